@@ -1,0 +1,1 @@
+//! Markov logic engine in Alchemy's file syntax. Knows nothing of sorting.
