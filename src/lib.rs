@@ -1,4 +1,5 @@
 //! sorter: teach a sorting robot by pointing; it generalises the gestures into Markov logic
 //! networks and keeps learning by itself with SMDP Q-learning (see README.md).
 
+pub mod domain;
 pub mod mln;

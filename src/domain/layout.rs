@@ -1,0 +1,473 @@
+//! Room layouts in TOML: positions with coordinates, counts, palette, pinned placement,
+//! timing and the step cap. Every error names the file, the line and the key.
+
+use super::colour::Colour;
+use super::state::{MAX_BASKETS, MAX_OBJECTS, MAX_THINGS};
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::fmt;
+use std::ops::Range;
+use std::path::Path;
+use toml::Spanned;
+
+/// The paper's room, embedded so that `sorter` runs with no files around it.
+pub const CLASSIC_TOML: &str = include_str!("../../layouts/classic.toml");
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Position {
+    pub name: String,
+    pub x: f64,
+    pub y: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Timing {
+    /// Distance units per time unit.
+    pub speed: f64,
+    /// Standard deviation of the multiplicative noise on a Goto's duration.
+    pub noise_sd: f64,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Layout {
+    pub name: String,
+    pub objects: usize,
+    pub baskets: usize,
+    pub palette: Vec<Colour>,
+    pub positions: Vec<Position>,
+    /// For each thing (objects first), the position it is pinned to, if any.
+    pub pinned: Vec<Option<usize>>,
+    pub timing: Timing,
+    pub step_cap: u32,
+}
+
+/// A layout that could not be read: `file:line:col: message`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LayoutError {
+    pub file: String,
+    pub line: usize,
+    pub col: usize,
+    pub message: String,
+}
+
+impl fmt::Display for LayoutError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.line == 0 {
+            write!(f, "{}: {}", self.file, self.message)
+        } else {
+            write!(
+                f,
+                "{}:{}:{}: {}",
+                self.file, self.line, self.col, self.message
+            )
+        }
+    }
+}
+
+impl std::error::Error for LayoutError {}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawLayout {
+    name: Spanned<String>,
+    objects: Spanned<i64>,
+    baskets: Spanned<i64>,
+    palette: Spanned<Vec<Spanned<String>>>,
+    step_cap: Spanned<i64>,
+    timing: RawTiming,
+    positions: Spanned<Vec<Spanned<RawPosition>>>,
+    placement: Option<Spanned<BTreeMap<String, Spanned<String>>>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawTiming {
+    speed: Spanned<f64>,
+    noise_sd: Spanned<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawPosition {
+    name: Spanned<String>,
+    x: Spanned<f64>,
+    y: Spanned<f64>,
+}
+
+impl Layout {
+    /// The embedded classic room.
+    pub fn classic() -> Layout {
+        Layout::from_toml(CLASSIC_TOML, "layouts/classic.toml").expect("embedded layout is valid")
+    }
+
+    pub fn load(path: &Path) -> Result<Layout, LayoutError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| LayoutError {
+            file: file.clone(),
+            line: 0,
+            col: 0,
+            message: format!("cannot read layout: {e}"),
+        })?;
+        Layout::from_toml(&text, &file)
+    }
+
+    pub fn from_toml(text: &str, file: &str) -> Result<Layout, LayoutError> {
+        let err = |span: Range<usize>, message: String| {
+            let (line, col) = line_col(text, span.start);
+            LayoutError {
+                file: file.to_string(),
+                line,
+                col,
+                message,
+            }
+        };
+        let raw: RawLayout = toml::from_str(text).map_err(|e| {
+            let message = e.message().trim().to_string();
+            err(e.span().unwrap_or(0..0), message)
+        })?;
+
+        let name = raw.name.get_ref().trim().to_string();
+        if name.is_empty() {
+            return Err(err(
+                raw.name.span(),
+                "key `name`: expected a non-empty name".into(),
+            ));
+        }
+        let count = |v: &Spanned<i64>, key: &str, max: usize| {
+            let n = *v.get_ref();
+            if n < 1 || n as usize > max {
+                Err(err(
+                    v.span(),
+                    format!("key `{key}`: expected a count from 1 to {max}, found {n}"),
+                ))
+            } else {
+                Ok(n as usize)
+            }
+        };
+        let objects = count(&raw.objects, "objects", MAX_OBJECTS)?;
+        let baskets = count(&raw.baskets, "baskets", MAX_BASKETS)?;
+        if objects + baskets > MAX_THINGS {
+            return Err(err(
+                raw.baskets.span(),
+                format!(
+                    "keys `objects` + `baskets`: at most {MAX_THINGS} things, found {}",
+                    objects + baskets
+                ),
+            ));
+        }
+
+        let mut palette = Vec::new();
+        for c in raw.palette.get_ref() {
+            let colour = Colour::from_name(c.get_ref()).ok_or_else(|| {
+                err(
+                    c.span(),
+                    format!(
+                        "key `palette`: unknown colour `{}` (expected one of {})",
+                        c.get_ref(),
+                        super::COLOUR_NAMES.join(", ")
+                    ),
+                )
+            })?;
+            if palette.contains(&colour) {
+                return Err(err(
+                    c.span(),
+                    format!("key `palette`: colour `{}` listed twice", c.get_ref()),
+                ));
+            }
+            palette.push(colour);
+        }
+        if palette.len() < 2 {
+            return Err(err(
+                raw.palette.span(),
+                format!(
+                    "key `palette`: expected at least 2 colours (with one, every drop is right), found {}",
+                    palette.len()
+                ),
+            ));
+        }
+
+        let speed = *raw.timing.speed.get_ref();
+        if !(speed.is_finite() && speed > 0.0) {
+            return Err(err(
+                raw.timing.speed.span(),
+                format!("key `timing.speed`: expected a positive number, found {speed}"),
+            ));
+        }
+        let noise_sd = *raw.timing.noise_sd.get_ref();
+        if !(noise_sd.is_finite() && noise_sd >= 0.0) {
+            return Err(err(
+                raw.timing.noise_sd.span(),
+                format!("key `timing.noise_sd`: expected a number >= 0, found {noise_sd}"),
+            ));
+        }
+
+        let mut positions: Vec<Position> = Vec::new();
+        for p in raw.positions.get_ref() {
+            let p = p.get_ref();
+            let pname = p.name.get_ref().trim().to_string();
+            if pname.is_empty() {
+                return Err(err(
+                    p.name.span(),
+                    "key `positions.name`: expected a non-empty name".into(),
+                ));
+            }
+            if positions.iter().any(|q| q.name == pname) {
+                return Err(err(
+                    p.name.span(),
+                    format!("key `positions.name`: duplicate position `{pname}`"),
+                ));
+            }
+            for v in [&p.x, &p.y] {
+                if !v.get_ref().is_finite() {
+                    return Err(err(
+                        v.span(),
+                        "key `positions.x`/`positions.y`: expected a finite coordinate".into(),
+                    ));
+                }
+            }
+            let (x, y) = (*p.x.get_ref(), *p.y.get_ref());
+            if let Some(q) = positions.iter().find(|q| q.x == x && q.y == y) {
+                return Err(err(
+                    p.x.span(),
+                    format!(
+                        "key `positions`: `{pname}` stands at ({x}, {y}) like `{}`",
+                        q.name
+                    ),
+                ));
+            }
+            positions.push(Position { name: pname, x, y });
+        }
+        if positions.len() < objects + baskets {
+            return Err(err(
+                raw.positions.span(),
+                format!(
+                    "key `positions`: {} things need at least {} positions, found {}",
+                    objects + baskets,
+                    objects + baskets,
+                    positions.len()
+                ),
+            ));
+        }
+
+        let mut pinned = vec![None; objects + baskets];
+        if let Some(placement) = &raw.placement {
+            for (thing, pos) in placement.get_ref() {
+                let index = thing_index(thing, objects, baskets).ok_or_else(|| {
+                    err(pos.span(), format!("key `placement.{thing}`: expected a thing O1..O{objects} or B1..B{baskets}"))
+                })?;
+                let p = positions
+                    .iter()
+                    .position(|q| q.name == *pos.get_ref())
+                    .ok_or_else(|| {
+                        err(
+                            pos.span(),
+                            format!(
+                                "key `placement.{thing}`: no position named `{}`",
+                                pos.get_ref()
+                            ),
+                        )
+                    })?;
+                if pinned.contains(&Some(p)) {
+                    return Err(err(
+                        pos.span(),
+                        format!(
+                            "key `placement.{thing}`: position `{}` is taken twice",
+                            pos.get_ref()
+                        ),
+                    ));
+                }
+                pinned[index] = Some(p);
+            }
+        }
+
+        let step_cap = *raw.step_cap.get_ref();
+        let least = 4 * objects as i64;
+        if step_cap < least || step_cap > u32::MAX as i64 {
+            return Err(err(
+                raw.step_cap.span(),
+                format!(
+                    "key `step_cap`: expected at least {least} (the optimal steps of this room), found {step_cap}"
+                ),
+            ));
+        }
+
+        Ok(Layout {
+            name,
+            objects,
+            baskets,
+            palette,
+            positions,
+            pinned,
+            timing: Timing { speed, noise_sd },
+            step_cap: step_cap as u32,
+        })
+    }
+
+    pub fn n_things(&self) -> usize {
+        self.objects + self.baskets
+    }
+
+    pub fn distance(&self, a: usize, b: usize) -> f64 {
+        let (p, q) = (&self.positions[a], &self.positions[b]);
+        ((p.x - q.x).powi(2) + (p.y - q.y).powi(2)).sqrt()
+    }
+}
+
+/// `O1` -> 0, `B1` -> objects, ...
+fn thing_index(name: &str, objects: usize, baskets: usize) -> Option<usize> {
+    let (kind, num) = name.split_at_checked(1)?;
+    let i: usize = num.parse().ok()?;
+    match kind {
+        "O" if (1..=objects).contains(&i) => Some(i - 1),
+        "B" if (1..=baskets).contains(&i) => Some(objects + i - 1),
+        _ => None,
+    }
+}
+
+/// 1-based line and column of a byte offset.
+fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let offset = offset.min(text.len());
+    let before = &text[..offset];
+    let line = before.matches('\n').count() + 1;
+    let col = before.rfind('\n').map_or(offset, |nl| offset - nl - 1) + 1;
+    (line, col)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn classic_is_the_papers_room() {
+        let l = Layout::classic();
+        assert_eq!((l.objects, l.baskets, l.positions.len()), (3, 3, 6));
+        assert!(l.pinned.iter().all(Option::is_some));
+    }
+
+    #[test]
+    fn large_loads() {
+        let l = Layout::load(Path::new("layouts/large.toml")).unwrap();
+        assert_eq!((l.objects, l.baskets, l.positions.len()), (4, 4, 8));
+        assert!(l.pinned.iter().all(Option::is_none));
+    }
+
+    fn bad(edit: impl Fn(&str) -> String) -> LayoutError {
+        Layout::from_toml(&edit(CLASSIC_TOML), "room.toml").unwrap_err()
+    }
+
+    fn line_of(needle: &str, text: &str) -> usize {
+        text.lines().position(|l| l.contains(needle)).unwrap() + 1
+    }
+
+    #[test]
+    fn each_bad_layout_is_named() {
+        let cases: Vec<(Box<dyn Fn(&str) -> String>, &str, &str)> = vec![
+            (
+                Box::new(|t| t.replace("step_cap = 200", "step_cap = 200\ncolour = 3")),
+                "unknown field `colour`",
+                "colour = 3",
+            ),
+            (
+                Box::new(|t| t.replace("name = \"P2\"", "name = \"P1\"")),
+                "duplicate position `P1`",
+                "name = \"P1\"",
+            ),
+            (
+                Box::new(|t| t.replace("objects = 3", "objects = 7")),
+                "10 things need at least 10 positions",
+                "[[positions]]",
+            ),
+            (
+                Box::new(|t| {
+                    t.replace(
+                        "palette = [\"red\", \"green\", \"blue\"]",
+                        "palette = [\"red\"]",
+                    )
+                }),
+                "at least 2 colours",
+                "palette =",
+            ),
+            (
+                Box::new(|t| t.replace("\"blue\"]", "\"mauve\"]")),
+                "unknown colour `mauve`",
+                "palette =",
+            ),
+            (
+                Box::new(|t| t.replace("noise_sd = 0.1", "noise_sd = -0.5")),
+                "expected a number >= 0",
+                "noise_sd",
+            ),
+            (
+                Box::new(|t| t.replace("speed = 2.0", "speed = -2.0")),
+                "expected a positive number",
+                "speed =",
+            ),
+            (
+                Box::new(|t| t.replace("B3 = \"P6\"", "B3 = \"P9\"")),
+                "no position named `P9`",
+                "B3 =",
+            ),
+            (
+                Box::new(|t| t.replace("B3 = \"P6\"", "B3 = \"P5\"")),
+                "position `P5` is taken twice",
+                "B3 =",
+            ),
+            (
+                Box::new(|t| t.replace("B3 = \"P6\"", "B4 = \"P6\"")),
+                "expected a thing O1..O3 or B1..B3",
+                "B4 =",
+            ),
+            (
+                Box::new(|t| t.replace("step_cap = 200", "step_cap = 5")),
+                "expected at least 12",
+                "step_cap",
+            ),
+            (
+                Box::new(|t| t.replace("x = 4.0\ny = 0.0", "x = 0.0\ny = 0.0")),
+                "stands at (0, 0) like `P1`",
+                "x = 0.0",
+            ),
+        ];
+        for (edit, message, at) in cases {
+            let text = edit(CLASSIC_TOML);
+            let e = bad(&edit);
+            assert!(e.to_string().contains(message), "{e} should say {message}");
+            assert_eq!(e.file, "room.toml");
+            let expected_line = if at == "x = 0.0" {
+                // the second position's x, not the first's
+                text.lines()
+                    .enumerate()
+                    .filter(|(_, l)| l.contains(at))
+                    .nth(1)
+                    .unwrap()
+                    .0
+                    + 1
+            } else if at == "name = \"P1\"" {
+                text.lines()
+                    .enumerate()
+                    .filter(|(_, l)| l.contains(at))
+                    .nth(1)
+                    .unwrap()
+                    .0
+                    + 1
+            } else {
+                line_of(at, &text)
+            };
+            assert_eq!(e.line, expected_line, "{e}: line for {message}");
+        }
+    }
+
+    #[test]
+    fn missing_key_and_malformed_toml() {
+        let e = bad(|t| t.replace("baskets = 3\n", ""));
+        assert!(e.to_string().contains("missing field `baskets`"), "{e}");
+        let e = bad(|t| t.replace("objects = 3", "objects = = 3"));
+        assert_eq!(e.line, line_of("objects = ", CLASSIC_TOML));
+        let e = Layout::load(Path::new("no/such/room.toml")).unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("no/such/room.toml: cannot read layout"),
+            "{e}"
+        );
+    }
+}
