@@ -1,5 +1,9 @@
 //! sorter: teach a sorting robot by pointing; it generalises the gestures into Markov logic
 //! networks and keeps learning by itself with SMDP Q-learning (see README.md).
 
+pub mod agent;
 pub mod domain;
+pub mod experiment;
 pub mod mln;
+pub mod rl;
+pub mod save;

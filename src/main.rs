@@ -1,1 +1,105 @@
-fn main() {}
+mod cli;
+
+use clap::Parser;
+use cli::{Cli, Command, RunArgs};
+use sorter::agent::SessionConfig;
+use sorter::domain::Layout;
+use sorter::experiment::{run, summarise, write_csv};
+use std::io::{IsTerminal, Write};
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) if !e.use_stderr() => {
+            let _ = e.print();
+            return ExitCode::SUCCESS;
+        }
+        Err(e) => {
+            // clap's first line says what was wrong; the usage block below it is noise here
+            let text = e.render().to_string();
+            let first = text.lines().next().unwrap_or("bad arguments");
+            eprintln!(
+                "sorter: {} (see sorter --help)",
+                first.trim_start_matches("error: ")
+            );
+            return ExitCode::from(2);
+        }
+    };
+    let result = match cli.command {
+        Some(Command::Run(args)) => run_command(args),
+        None => Err("the terminal app is not built yet; try `sorter run --help`".to_string()),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(message) => {
+            eprintln!("sorter: {message}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn load_layout(path: &Option<std::path::PathBuf>) -> Result<Layout, String> {
+    match path {
+        Some(p) => Layout::load(p).map_err(|e| e.to_string()),
+        None => Ok(Layout::classic()),
+    }
+}
+
+fn run_command(args: RunArgs) -> Result<(), String> {
+    let layout = load_layout(&args.layout)?;
+    let config = SessionConfig::new(layout, args.agent, args.start, args.seed);
+    let mut progress = Progress::new(args.episodes);
+    let rows = run(config, args.episodes, &mut |done, total| {
+        progress.update(done, total)
+    });
+    progress.finish();
+    if let Some(path) = &args.csv {
+        write_csv(path, &rows).map_err(|e| format!("{}: cannot write CSV: {e}", path.display()))?;
+    }
+    println!("{}", summarise(&rows, 100));
+    Ok(())
+}
+
+/// Progress on stderr: a bar on a terminal, a line per tenth for long runs elsewhere.
+struct Progress {
+    tty: bool,
+    shown: u32,
+    long: bool,
+}
+
+impl Progress {
+    fn new(total: u32) -> Progress {
+        Progress {
+            tty: std::io::stderr().is_terminal(),
+            shown: 0,
+            long: total >= 1000,
+        }
+    }
+
+    fn update(&mut self, done: u32, total: u32) {
+        let tenth = done * 10 / total.max(1);
+        if self.tty {
+            let pct = done * 100 / total.max(1);
+            if pct != self.shown || done == total {
+                self.shown = pct;
+                let filled = (pct / 4) as usize;
+                eprint!(
+                    "\r[{}{}] {done}/{total} episodes",
+                    "#".repeat(filled),
+                    ".".repeat(25 - filled)
+                );
+                let _ = std::io::stderr().flush();
+            }
+        } else if self.long && tenth != self.shown {
+            self.shown = tenth;
+            eprintln!("{done}/{total} episodes");
+        }
+    }
+
+    fn finish(&self) {
+        if self.tty {
+            eprintln!();
+        }
+    }
+}

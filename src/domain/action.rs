@@ -63,6 +63,32 @@ impl ActionSet {
     }
     /// The `k`-th action in index order.
     pub fn nth(self, k: usize) -> Option<Action> {
-        self.iter().nth(k)
+        let mut bits = self.0;
+        for _ in 0..k {
+            bits &= bits.wrapping_sub(1);
+        }
+        (bits != 0).then(|| Action::from_index(bits.trailing_zeros() as usize))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn nth_walks_the_set_in_index_order() {
+        for bits in [0u16, 1, 0b1010_0110, 0x3fff, 0x2001] {
+            let set = ActionSet(bits);
+            let listed: Vec<Action> = (0..MAX_ACTIONS)
+                .filter(|i| bits & (1 << i) != 0)
+                .map(Action::from_index)
+                .collect();
+            assert_eq!(set.iter().collect::<Vec<_>>(), listed);
+            assert_eq!(set.len(), listed.len());
+            for (k, a) in listed.iter().enumerate() {
+                assert_eq!(set.nth(k), Some(*a));
+            }
+            assert_eq!(set.nth(listed.len()), None);
+        }
     }
 }

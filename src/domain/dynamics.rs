@@ -6,6 +6,7 @@ use super::start::StartSampler;
 use super::state::State;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
 
 pub const REWARD_RIGHT_DROP: f64 = 50.0;
 pub const REWARD_WRONG_DROP: f64 = -50.0;
@@ -84,7 +85,11 @@ pub struct Env {
 
 impl Env {
     pub fn new(layout: Layout, seed: u64) -> Env {
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        Env::with_rng(layout, ChaCha8Rng::seed_from_u64(seed))
+    }
+
+    /// A room whose noise comes from `rng` (a stream of the caller's seed).
+    pub fn with_rng(layout: Layout, mut rng: ChaCha8Rng) -> Env {
         let state = StartSampler::new(&layout).draw(&mut rng);
         Env {
             layout,
@@ -156,18 +161,16 @@ impl Env {
                     self.state.position(self.state.robot_at),
                     self.state.position(t),
                 );
-                let noise = 1.0 + self.layout.timing.noise_sd * standard_normal(&mut self.rng);
+                let noise = if self.layout.timing.noise_sd == 0.0 {
+                    1.0
+                } else {
+                    let z: f64 = self.rng.sample(StandardNormal);
+                    1.0 + self.layout.timing.noise_sd * z
+                };
                 (d / self.layout.timing.speed * noise).max(1.0)
             }
         }
     }
-}
-
-/// Box-Muller; one draw per call keeps the stream simple to reason about.
-fn standard_normal(rng: &mut impl Rng) -> f64 {
-    let u1: f64 = 1.0 - rng.random::<f64>();
-    let u2: f64 = rng.random::<f64>();
-    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
 
 #[cfg(test)]

@@ -361,99 +361,107 @@ mod tests {
 
     #[test]
     fn each_bad_layout_is_named() {
-        let cases: Vec<(Box<dyn Fn(&str) -> String>, &str, &str)> = vec![
+        // (replace this, by that, the message, the line holding `at`, its n-th occurrence)
+        let cases = [
             (
-                Box::new(|t| t.replace("step_cap = 200", "step_cap = 200\ncolour = 3")),
+                "step_cap = 200",
+                "step_cap = 200\ncolour = 3",
                 "unknown field `colour`",
                 "colour = 3",
+                0,
             ),
             (
-                Box::new(|t| t.replace("name = \"P2\"", "name = \"P1\"")),
+                "name = \"P2\"",
+                "name = \"P1\"",
                 "duplicate position `P1`",
                 "name = \"P1\"",
+                1,
             ),
             (
-                Box::new(|t| t.replace("objects = 3", "objects = 7")),
+                "objects = 3",
+                "objects = 7",
                 "10 things need at least 10 positions",
                 "[[positions]]",
+                0,
             ),
             (
-                Box::new(|t| {
-                    t.replace(
-                        "palette = [\"red\", \"green\", \"blue\"]",
-                        "palette = [\"red\"]",
-                    )
-                }),
+                "[\"red\", \"green\", \"blue\"]",
+                "[\"red\"]",
                 "at least 2 colours",
                 "palette =",
+                0,
             ),
             (
-                Box::new(|t| t.replace("\"blue\"]", "\"mauve\"]")),
+                "\"blue\"]",
+                "\"mauve\"]",
                 "unknown colour `mauve`",
                 "palette =",
+                0,
             ),
             (
-                Box::new(|t| t.replace("noise_sd = 0.1", "noise_sd = -0.5")),
+                "noise_sd = 0.1",
+                "noise_sd = -0.5",
                 "expected a number >= 0",
                 "noise_sd",
+                0,
             ),
             (
-                Box::new(|t| t.replace("speed = 2.0", "speed = -2.0")),
+                "speed = 2.0",
+                "speed = -2.0",
                 "expected a positive number",
                 "speed =",
+                0,
             ),
             (
-                Box::new(|t| t.replace("B3 = \"P6\"", "B3 = \"P9\"")),
+                "B3 = \"P6\"",
+                "B3 = \"P9\"",
                 "no position named `P9`",
                 "B3 =",
+                0,
             ),
             (
-                Box::new(|t| t.replace("B3 = \"P6\"", "B3 = \"P5\"")),
+                "B3 = \"P6\"",
+                "B3 = \"P5\"",
                 "position `P5` is taken twice",
                 "B3 =",
+                0,
             ),
             (
-                Box::new(|t| t.replace("B3 = \"P6\"", "B4 = \"P6\"")),
+                "B3 = \"P6\"",
+                "B4 = \"P6\"",
                 "expected a thing O1..O3 or B1..B3",
                 "B4 =",
+                0,
             ),
             (
-                Box::new(|t| t.replace("step_cap = 200", "step_cap = 5")),
+                "step_cap = 200",
+                "step_cap = 5",
                 "expected at least 12",
                 "step_cap",
+                0,
             ),
             (
-                Box::new(|t| t.replace("x = 4.0\ny = 0.0", "x = 0.0\ny = 0.0")),
+                "x = 4.0\ny = 0.0",
+                "x = 0.0\ny = 0.0",
                 "stands at (0, 0) like `P1`",
                 "x = 0.0",
+                1,
             ),
         ];
-        for (edit, message, at) in cases {
-            let text = edit(CLASSIC_TOML);
-            let e = bad(&edit);
+        for (from, to, message, at, nth) in cases {
+            let text = CLASSIC_TOML.replace(from, to);
+            let e = bad(|t| t.replace(from, to));
             assert!(e.to_string().contains(message), "{e} should say {message}");
             assert_eq!(e.file, "room.toml");
-            let expected_line = if at == "x = 0.0" {
-                // the second position's x, not the first's
-                text.lines()
-                    .enumerate()
-                    .filter(|(_, l)| l.contains(at))
-                    .nth(1)
-                    .unwrap()
-                    .0
-                    + 1
-            } else if at == "name = \"P1\"" {
-                text.lines()
-                    .enumerate()
-                    .filter(|(_, l)| l.contains(at))
-                    .nth(1)
-                    .unwrap()
-                    .0
-                    + 1
-            } else {
-                line_of(at, &text)
-            };
-            assert_eq!(e.line, expected_line, "{e}: line for {message}");
+            let line = text
+                .lines()
+                .enumerate()
+                .filter(|(_, l)| l.contains(at))
+                .nth(nth)
+                .unwrap()
+                .0
+                + 1;
+            assert_eq!(e.line, line, "{e}: line for {message}");
         }
     }
 

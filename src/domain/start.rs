@@ -141,7 +141,7 @@ impl StartSchedule {
         let sampler = StartSampler::new(layout);
         let state = match (self.mode, self.current) {
             (StartMode::Fixed, Some(s)) => s,
-            (StartMode::Blocks(n), Some(mut s)) if episode % n == 0 => {
+            (StartMode::Blocks(n), Some(mut s)) if episode.is_multiple_of(n) => {
                 let mut present: Vec<Colour> = s.colours().to_vec();
                 present.sort();
                 present.dedup();

@@ -1,0 +1,162 @@
+//! `sorter run` end to end: figures, determinism and bad input, through the real binary.
+
+use std::process::{Command, Output};
+
+fn sorter(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_sorter"))
+        .args(args)
+        .output()
+        .expect("binary runs")
+}
+
+fn tmp(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("sorter-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+/// Mean steps over the last `n` CSV rows, and the mean optimum.
+fn tail_means(csv: &str, n: usize) -> (f64, f64) {
+    let rows: Vec<Vec<&str>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    let tail = &rows[rows.len() - n..];
+    let mean = |i: usize| {
+        tail.iter()
+            .map(|r| r[i].parse::<f64>().unwrap())
+            .sum::<f64>()
+            / n as f64
+    };
+    (mean(3), mean(4))
+}
+
+#[test]
+fn fixed_start_reaches_the_optimum_and_is_deterministic() {
+    let (a, b) = (tmp("a.csv"), tmp("b.csv"));
+    let args = |p: &std::path::Path| {
+        vec![
+            "run",
+            "--agent",
+            "q",
+            "--start",
+            "fixed",
+            "--episodes",
+            "3000",
+            "--seed",
+            "1",
+            "--csv",
+        ]
+        .into_iter()
+        .map(String::from)
+        .chain([p.display().to_string()])
+        .collect::<Vec<_>>()
+    };
+    for p in [&a, &b] {
+        let argv = args(p);
+        let out = sorter(&argv.iter().map(String::as_str).collect::<Vec<_>>());
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(
+            String::from_utf8_lossy(&out.stdout).contains("3000 episodes; last 100: mean steps")
+        );
+    }
+    let (ta, tb) = (
+        std::fs::read_to_string(&a).unwrap(),
+        std::fs::read_to_string(&b).unwrap(),
+    );
+    assert_eq!(ta, tb, "same seed, same bytes");
+    assert!(ta.starts_with(sorter::experiment::CSV_HEADER));
+    assert_eq!(ta.lines().count(), 3001);
+    let (steps, optimal) = tail_means(&ta, 100);
+    assert!(
+        steps <= 1.1 * optimal,
+        "mean steps {steps} vs optimal {optimal}"
+    );
+    // a different seed is a different run
+    let out = sorter(&[
+        "run",
+        "--start",
+        "fixed",
+        "--episodes",
+        "50",
+        "--seed",
+        "2",
+        "--csv",
+        tmp("c.csv").to_str().unwrap(),
+    ]);
+    assert!(out.status.success());
+    assert_ne!(
+        std::fs::read_to_string(tmp("c.csv"))
+            .unwrap()
+            .lines()
+            .nth(1),
+        ta.lines().nth(1)
+    );
+}
+
+#[test]
+fn large_room_runs() {
+    let out = sorter(&[
+        "run",
+        "--layout",
+        "layouts/large.toml",
+        "--episodes",
+        "200",
+        "--seed",
+        "3",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+fn assert_one_line_error(out: &Output, needle: &str) {
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.lines().count(), 1, "one line: {err}");
+    let first = err.lines().next().unwrap_or("");
+    assert!(
+        first.starts_with("sorter: ") && first.contains(needle),
+        "stderr: {err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn bad_input_is_one_clear_line() {
+    assert_one_line_error(&sorter(&["run", "--agent", "robot"]), "expected an agent");
+    assert_one_line_error(&sorter(&["run", "--episodes", "many"]), "--episodes");
+    assert_one_line_error(&sorter(&["run", "--start", "blocks:0"]), "blocks:N");
+    assert_one_line_error(&sorter(&["run", "--frobnicate"]), "--frobnicate");
+    assert_one_line_error(
+        &sorter(&["run", "--layout", "no/such.toml"]),
+        "no/such.toml: cannot read layout",
+    );
+    let bad = tmp("bad.toml");
+    std::fs::write(&bad, "name = \"x\"\nobjects = 3\nbaskets = [\n").unwrap();
+    assert_one_line_error(
+        &sorter(&["run", "--layout", bad.to_str().unwrap()]),
+        "bad.toml:3:",
+    );
+    let inconsistent = tmp("inconsistent.toml");
+    let text = std::fs::read_to_string("layouts/classic.toml")
+        .unwrap()
+        .replace("objects = 3", "objects = 5");
+    std::fs::write(&inconsistent, text).unwrap();
+    assert_one_line_error(
+        &sorter(&["run", "--layout", inconsistent.to_str().unwrap()]),
+        "8 things need at least 8 positions",
+    );
+    // an unwritable CSV fails after the run, naming the file
+    assert_one_line_error(
+        &sorter(&["run", "--episodes", "5", "--csv", "/no/such/dir/x.csv"]),
+        "/no/such/dir/x.csv: cannot write CSV",
+    );
+}
