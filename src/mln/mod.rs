@@ -1,1 +1,26 @@
 //! Markov logic engine in Alchemy's file syntax. Knows nothing of sorting.
+//!
+//! Layers, top to bottom: `syntax` (parse/print `.mln` and `.db`), `model` (the MLN as
+//! data), `dense` (a database indexed against an MLN), `ground` (compiled formulas and
+//! grounding with evidence simplification), then the algorithms: `exact`, `compiled`
+//! (the fast per-decision query), `mcsat`, `maxwalksat`, `learn_weights`, `learn_struct`,
+//! and `cli`. Nothing here prints.
+#![allow(clippy::needless_range_loop)] // dense index arithmetic reads clearer with indices
+
+mod compiled;
+mod database;
+mod dense;
+mod error;
+mod exact;
+#[allow(dead_code)] // parts used by MC-SAT and learning
+mod ground;
+mod model;
+mod syntax;
+
+pub use compiled::CompiledQuery;
+pub use database::Database;
+pub use error::MlnError;
+pub use exact::infer_exact;
+pub use model::{
+    Formula, GroundAtom, Mln, PredDecl, Term, TypeDecl, WeightedFormula, format_results,
+};

@@ -1,0 +1,317 @@
+//! The per-decision hot path. When every formula that mentions a query predicate is a
+//! single clause with exactly one query literal (hard formulas: every clause), the query
+//! atoms are independent given the evidence: each ground clause whose evidence literals are
+//! all false adds its weight to one query atom's score. A functional block is then a
+//! softmax over its atoms' scores and a free atom a logistic. The clauses are compiled once;
+//! per call we index the evidence densely, walk each clause's groundings with nested loops
+//! that stop at the first true evidence literal, and never allocate a string until the
+//! results are named. Anything else falls back to exact enumeration (same semantics).
+
+use super::database::Database;
+use super::dense::{Dense, Mode, T};
+use super::error::MlnError;
+use super::exact::network_marginals;
+use super::ground::{CAtom, CFormula, CTerm, Network, compile, query_preds};
+use super::model::{GroundAtom, Mln};
+
+#[derive(Debug, Clone)]
+struct FastClause {
+    /// None: hard.
+    weight: Option<f64>,
+    var_types: Vec<usize>,
+    /// Free variables in loop order.
+    order: Vec<usize>,
+    /// Evidence literals grouped by the loop depth after which they are fully bound.
+    ev: Vec<Vec<(CAtom, bool)>>,
+    q: CAtom,
+    qpos: bool,
+}
+
+/// An MLN compiled for repeated exact queries of the same query predicates under changing
+/// evidence (each evidence database may have its own constants).
+#[derive(Debug, Clone)]
+pub struct CompiledQuery {
+    mln: Mln,
+    qpreds: Vec<usize>,
+    open: Vec<bool>,
+    cf: Vec<CFormula>,
+    fast: Option<Vec<FastClause>>,
+}
+
+/// Exact fallback limit for non-factorising models.
+const FALLBACK_MAX_WORLDS: u64 = 1 << 22;
+
+impl CompiledQuery {
+    /// Compiles `mln` for queries of the predicates named in `query`.
+    pub fn new(mln: &Mln, query: &[&str]) -> Result<CompiledQuery, MlnError> {
+        let qpreds = query_preds(mln, query)?;
+        let mut open = vec![false; mln.preds.len()];
+        for &q in &qpreds {
+            open[q] = true;
+        }
+        let cf = compile(mln)?;
+        let fast = fast_clauses(&cf, &open);
+        Ok(CompiledQuery {
+            mln: mln.clone(),
+            qpreds,
+            open,
+            cf,
+            fast,
+        })
+    }
+
+    /// Whether the fast factorised path applies (otherwise exact enumeration is used).
+    pub fn is_fast(&self) -> bool {
+        self.fast.is_some()
+    }
+
+    /// Exact marginals of every atom of the query predicates, in declaration order of the
+    /// query list and argument order.
+    pub fn marginals(&self, evidence: &Database) -> Result<Vec<(GroundAtom, f64)>, MlnError> {
+        let listed_query = evidence
+            .atoms
+            .iter()
+            .any(|(p, _, _)| self.qpreds.iter().any(|&q| self.mln.preds[q].name == *p));
+        let (Some(fast), false) = (&self.fast, listed_query) else {
+            let net = Network::build(&self.mln, &self.cf, evidence, &self.qpreds, Mode::Infer)?;
+            let probs = network_marginals(&net, FALLBACK_MAX_WORLDS)?;
+            return Ok(net.results(&self.mln, &probs));
+        };
+        let d = Dense::build(&self.mln, evidence, &self.open, Mode::Infer)?;
+        let probs = self.fast_probs(fast, &d)?;
+        let mut out = Vec::with_capacity(probs.len());
+        let mut k = 0;
+        for &q in &self.qpreds {
+            let o = d.offset[q];
+            for a in o..o + d.pred_size(q) {
+                out.push((d.ground_atom(&self.mln, a), probs[k]));
+                k += 1;
+            }
+        }
+        Ok(out)
+    }
+
+    /// Marginals as a plain vector aligned with `marginals` (no atom names; cheapest call).
+    pub fn probabilities(&self, evidence: &Database) -> Result<Vec<f64>, MlnError> {
+        match &self.fast {
+            Some(fast)
+                if !evidence
+                    .atoms
+                    .iter()
+                    .any(|(p, _, _)| self.qpreds.iter().any(|&q| self.mln.preds[q].name == *p)) =>
+            {
+                let d = Dense::build(&self.mln, evidence, &self.open, Mode::Infer)?;
+                self.fast_probs(fast, &d)
+            }
+            _ => Ok(self.marginals(evidence)?.into_iter().map(|x| x.1).collect()),
+        }
+    }
+
+    fn fast_probs(&self, fast: &[FastClause], d: &Dense<'_>) -> Result<Vec<f64>, MlnError> {
+        let mut base = vec![0usize; self.mln.preds.len()];
+        let mut nq = 0;
+        for &q in &self.qpreds {
+            base[q] = nq;
+            nq += d.pred_size(q);
+        }
+        let mut score = vec![0.0f64; nq];
+        // bit 1: must be true (hard), bit 2: must be false (hard)
+        let mut flag = vec![0u8; nq];
+        let mut bind = [0u32; 16];
+        let mut bindv;
+        for c in fast {
+            let b: &mut [u32] = if c.var_types.len() <= 16 {
+                &mut bind[..c.var_types.len()]
+            } else {
+                bindv = vec![0u32; c.var_types.len()];
+                &mut bindv
+            };
+            let mut sink = |a: usize| {
+                let qi = base[c.q.pred] + a - d.offset[c.q.pred];
+                match c.weight {
+                    Some(w) => score[qi] += if c.qpos { w } else { -w },
+                    None => flag[qi] |= if c.qpos { 1 } else { 2 },
+                }
+            };
+            walk(c, d, 0, b, &mut sink);
+        }
+        let mut probs = vec![0.0; nq];
+        for &q in &self.qpreds {
+            let o = base[q];
+            let n = d.pred_size(q);
+            let decl = &self.mln.preds[q];
+            match decl.functional {
+                None => {
+                    for i in o..o + n {
+                        probs[i] = match flag[i] {
+                            3 => return Err(self.inconsistent(d, q, i - o)),
+                            1 => 1.0,
+                            2 => 0.0,
+                            _ => 1.0 / (1.0 + (-score[i]).exp()),
+                        };
+                    }
+                }
+                Some(fa) => {
+                    let stride = d.strides[q][fa];
+                    let dom = d.consts[self.mln.type_index(&decl.args[fa]).expect("typed")].len();
+                    for r in 0..n {
+                        if !(r / stride).is_multiple_of(dom) {
+                            continue;
+                        }
+                        let members = (0..dom).map(|k| o + r + k * stride);
+                        let musts = members.clone().filter(|&i| flag[i] & 1 != 0).count();
+                        if musts > 1
+                            || members.clone().all(|i| flag[i] & 2 != 0)
+                            || members.clone().any(|i| flag[i] == 3)
+                        {
+                            return Err(self.inconsistent(d, q, r));
+                        }
+                        if musts == 1 {
+                            for i in members {
+                                probs[i] = if flag[i] & 1 != 0 { 1.0 } else { 0.0 };
+                            }
+                            continue;
+                        }
+                        let m = members
+                            .clone()
+                            .filter(|&i| flag[i] == 0)
+                            .map(|i| score[i])
+                            .fold(f64::NEG_INFINITY, f64::max);
+                        let mut z = 0.0;
+                        for i in members.clone() {
+                            let e = if flag[i] == 0 {
+                                (score[i] - m).exp()
+                            } else {
+                                0.0
+                            };
+                            probs[i] = e;
+                            z += e;
+                        }
+                        for i in members {
+                            probs[i] /= z;
+                        }
+                    }
+                }
+            }
+        }
+        Ok(probs)
+    }
+
+    fn inconsistent(&self, d: &Dense<'_>, q: usize, r: usize) -> MlnError {
+        MlnError::Inconsistent(format!(
+            "hard formulas leave no possible value for {}",
+            d.ground_atom(&self.mln, d.offset[q] + r)
+        ))
+    }
+}
+
+fn walk(
+    c: &FastClause,
+    d: &Dense<'_>,
+    depth: usize,
+    bind: &mut [u32],
+    sink: &mut dyn FnMut(usize),
+) {
+    // evidence literals bound at this depth: a true one satisfies every grounding below
+    for (a, pos) in &c.ev[depth] {
+        let v = d.val[index(d, a, bind)];
+        if (v == T) == *pos {
+            return;
+        }
+    }
+    if depth == c.order.len() {
+        sink(index(d, &c.q, bind));
+        return;
+    }
+    let v = c.order[depth];
+    for i in 0..d.consts[c.var_types[v]].len() as u32 {
+        bind[v] = i;
+        walk(c, d, depth + 1, bind, sink);
+    }
+}
+
+#[inline]
+fn index(d: &Dense<'_>, a: &CAtom, bind: &[u32]) -> usize {
+    let st = &d.strides[a.pred];
+    let mut ix = d.offset[a.pred];
+    for (k, t) in a.args.iter().enumerate() {
+        let i = match t {
+            CTerm::Var(v) => bind[*v],
+            CTerm::Const(c) => *c,
+        };
+        ix += i as usize * st[k];
+    }
+    ix
+}
+
+/// The fast clauses, or None when some formula does not factorise.
+fn fast_clauses(cf: &[CFormula], open: &[bool]) -> Option<Vec<FastClause>> {
+    let mut out = Vec::new();
+    for f in cf {
+        let cnf = f.cnf.as_ref()?;
+        let mentions: Vec<usize> = cnf
+            .iter()
+            .map(|c| c.iter().filter(|l| open[l.atom.pred]).count())
+            .collect();
+        if mentions.iter().all(|&m| m == 0) {
+            continue; // constant given the evidence
+        }
+        if f.weight.is_some() && cnf.len() != 1 {
+            return None;
+        }
+        for (c, &m) in cnf.iter().zip(&mentions) {
+            if m == 0 {
+                continue;
+            }
+            if m != 1 {
+                return None;
+            }
+            let ql = c.iter().find(|l| open[l.atom.pred]).expect("one");
+            let vars_of = |a: &CAtom| -> Vec<usize> {
+                a.args
+                    .iter()
+                    .filter_map(|t| {
+                        if let CTerm::Var(v) = t {
+                            Some(*v)
+                        } else {
+                            None
+                        }
+                    })
+                    .collect()
+            };
+            // loop order: variables of evidence literals first (so pruning happens early),
+            // most-constrained first, then the query literal's remaining variables
+            let mut order: Vec<usize> = Vec::new();
+            for l in c.iter().filter(|l| !open[l.atom.pred]) {
+                for v in vars_of(&l.atom) {
+                    if !order.contains(&v) {
+                        order.push(v);
+                    }
+                }
+            }
+            for v in vars_of(&ql.atom) {
+                if !order.contains(&v) {
+                    order.push(v);
+                }
+            }
+            let mut ev = vec![Vec::new(); order.len() + 1];
+            for l in c.iter().filter(|l| !open[l.atom.pred]) {
+                let depth = vars_of(&l.atom)
+                    .iter()
+                    .map(|v| order.iter().position(|x| x == v).expect("ordered") + 1)
+                    .max()
+                    .unwrap_or(0);
+                ev[depth].push((l.atom.clone(), l.pos));
+            }
+            out.push(FastClause {
+                weight: f.weight,
+                var_types: f.var_types.clone(),
+                order,
+                ev,
+                q: ql.atom.clone(),
+                qpos: ql.pos,
+            });
+        }
+    }
+    Some(out)
+}

@@ -1,0 +1,124 @@
+//! Evidence and training databases: ground atoms with a truth value, for one world.
+//! Closed-world and functional semantics are applied when a database is used with an MLN
+//! (see `dense`), not here, so that one database can serve several MLNs.
+
+use super::error::MlnError;
+use super::model::{GroundAtom, Mln};
+use super::syntax::parse_db;
+use std::collections::HashMap;
+
+/// Ground atoms listed for one world. Later entries for the same atom replace earlier ones.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Database {
+    pub(crate) atoms: Vec<(String, Vec<String>, bool)>,
+    index: HashMap<(String, Vec<String>), usize>,
+}
+
+impl Database {
+    /// An empty database.
+    pub fn new() -> Database {
+        Database::default()
+    }
+
+    /// Parses an Alchemy `.db` file (`Pred(A,B)`, `!Pred(A)`, zero-arity `Pred`), checked
+    /// against the MLN's declarations.
+    pub fn parse(text: &str, file: &str, mln: &Mln) -> Result<Database, MlnError> {
+        let mut db = Database::new();
+        for (p, a, t) in parse_db(text, file, mln)? {
+            db.insert(p, a, t);
+        }
+        Ok(db)
+    }
+
+    /// Adds a ground atom. Names are checked to be identifiers here; predicate, arity and
+    /// types are checked against the MLN when the database is used.
+    pub fn add(&mut self, pred: &str, args: &[&str], truth: bool) -> Result<(), MlnError> {
+        let ok_name = |s: &str| {
+            !s.is_empty()
+                && s.chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+        };
+        if !ok_name(pred) {
+            return Err(MlnError::Evidence {
+                expected: "a predicate name".into(),
+                found: format!("'{pred}'"),
+            });
+        }
+        for a in args {
+            if !ok_name(a)
+                || !a
+                    .chars()
+                    .next()
+                    .is_some_and(|c| c.is_ascii_uppercase() || c.is_ascii_digit())
+            {
+                return Err(MlnError::Evidence {
+                    expected: "a capitalised constant".into(),
+                    found: format!("'{a}'"),
+                });
+            }
+        }
+        self.insert(
+            pred.to_string(),
+            args.iter().map(|s| s.to_string()).collect(),
+            truth,
+        );
+        Ok(())
+    }
+
+    fn insert(&mut self, pred: String, args: Vec<String>, truth: bool) {
+        let key = (pred, args);
+        if let Some(&i) = self.index.get(&key) {
+            self.atoms[i].2 = truth;
+        } else {
+            self.index.insert(key.clone(), self.atoms.len());
+            self.atoms.push((key.0, key.1, truth));
+        }
+    }
+
+    /// Number of listed atoms.
+    pub fn len(&self) -> usize {
+        self.atoms.len()
+    }
+    /// Whether no atom is listed.
+    pub fn is_empty(&self) -> bool {
+        self.atoms.is_empty()
+    }
+    /// The listed truth value of an atom, if listed.
+    pub fn get(&self, pred: &str, args: &[&str]) -> Option<bool> {
+        let key = (
+            pred.to_string(),
+            args.iter().map(|s| s.to_string()).collect::<Vec<_>>(),
+        );
+        self.index.get(&key).map(|&i| self.atoms[i].2)
+    }
+    /// The listed atoms with their truth values.
+    pub fn atoms(&self) -> impl Iterator<Item = (GroundAtom, bool)> + '_ {
+        self.atoms.iter().map(|(p, a, t)| {
+            (
+                GroundAtom {
+                    pred: p.clone(),
+                    args: a.clone(),
+                },
+                *t,
+            )
+        })
+    }
+    /// Prints the database in `.db` syntax.
+    pub fn to_db(&self) -> String {
+        let mut s = String::new();
+        for (p, a, t) in &self.atoms {
+            if !t {
+                s.push('!');
+            }
+            s.push_str(
+                &GroundAtom {
+                    pred: p.clone(),
+                    args: a.clone(),
+                }
+                .to_string(),
+            );
+            s.push('\n');
+        }
+        s
+    }
+}

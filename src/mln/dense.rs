@@ -1,0 +1,188 @@
+//! A database laid out densely against an MLN: per-type constant domains (the MLN's own
+//! constants first, so their indices are the same in every database), and one byte per
+//! ground atom of every predicate. This is what grounding and the compiled query read;
+//! it borrows all names, so building it allocates no strings.
+
+use super::database::Database;
+use super::error::MlnError;
+use super::model::{GroundAtom, Mln};
+use std::collections::HashMap;
+
+/// Truth byte: false.
+pub(crate) const F: u8 = 0;
+/// Truth byte: true.
+pub(crate) const T: u8 = 1;
+/// Truth byte: unknown (an open-world query atom).
+pub(crate) const U: u8 = 2;
+
+/// How query (open) predicates are read from the database.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+pub(crate) enum Mode {
+    /// Inference: listed atoms of open predicates are fixed evidence, the rest unknown.
+    Infer,
+    /// Learning: every atom of an open predicate is unknown to the grounder; its observed
+    /// (closed-world) value is kept in `obs`.
+    Train,
+}
+
+pub(crate) struct Dense<'a> {
+    pub consts: Vec<Vec<&'a str>>,
+    pub offset: Vec<usize>,
+    pub strides: Vec<Vec<usize>>,
+    pub total: usize,
+    /// Truth byte per atom as the grounder sees it.
+    pub val: Vec<u8>,
+    /// Observed truth per atom (closed world), used in training.
+    pub obs: Vec<bool>,
+}
+
+const MAX_ATOMS: usize = 50_000_000;
+
+impl<'a> Dense<'a> {
+    pub fn build(
+        mln: &'a Mln,
+        db: &'a Database,
+        open: &[bool],
+        mode: Mode,
+    ) -> Result<Dense<'a>, MlnError> {
+        let nt = mln.types.len();
+        let mut consts: Vec<Vec<&'a str>> = mln
+            .types
+            .iter()
+            .map(|t| t.constants.iter().map(|s| s.as_str()).collect())
+            .collect();
+        let mut lookup: Vec<HashMap<&'a str, u32>> = consts
+            .iter()
+            .map(|c| c.iter().enumerate().map(|(i, s)| (*s, i as u32)).collect())
+            .collect();
+        let type_of: Vec<Vec<usize>> = mln
+            .preds
+            .iter()
+            .map(|p| {
+                p.args
+                    .iter()
+                    .map(|a| mln.type_index(a).unwrap_or(usize::MAX))
+                    .collect()
+            })
+            .collect();
+        let pred_ix: HashMap<&str, usize> = mln
+            .preds
+            .iter()
+            .enumerate()
+            .map(|(i, p)| (p.name.as_str(), i))
+            .collect();
+        // resolve every listed atom first, growing the domains
+        let mut resolved: Vec<(usize, Vec<u32>, bool)> = Vec::with_capacity(db.atoms.len());
+        for (p, args, t) in &db.atoms {
+            let Some(&pi) = pred_ix.get(p.as_str()) else {
+                return Err(MlnError::Evidence {
+                    expected: "a declared predicate".into(),
+                    found: format!("'{p}'"),
+                });
+            };
+            if args.len() != type_of[pi].len() {
+                return Err(MlnError::Evidence {
+                    expected: format!("{} argument(s) for '{p}'", type_of[pi].len()),
+                    found: format!("{}", args.len()),
+                });
+            }
+            let mut ix = Vec::with_capacity(args.len());
+            for (k, a) in args.iter().enumerate() {
+                let ty = type_of[pi][k];
+                if ty >= nt {
+                    return Err(MlnError::Evidence {
+                        expected: "a declared type".into(),
+                        found: mln.preds[pi].args[k].clone(),
+                    });
+                }
+                let next = consts[ty].len() as u32;
+                let i = *lookup[ty].entry(a.as_str()).or_insert_with(|| {
+                    consts[ty].push(a.as_str());
+                    next
+                });
+                ix.push(i);
+            }
+            resolved.push((pi, ix, *t));
+        }
+        let mut offset = Vec::with_capacity(mln.preds.len());
+        let mut strides = Vec::with_capacity(mln.preds.len());
+        let mut total = 0usize;
+        for tys in &type_of {
+            offset.push(total);
+            let mut st = vec![0usize; tys.len()];
+            let mut size = 1usize;
+            for k in (0..tys.len()).rev() {
+                st[k] = size;
+                size = size.saturating_mul(consts[tys[k]].len());
+            }
+            strides.push(st);
+            total = total.saturating_add(size);
+            if total > MAX_ATOMS {
+                return Err(MlnError::usage(format!(
+                    "more than {MAX_ATOMS} ground atoms; domains too large"
+                )));
+            }
+        }
+        let mut val = vec![F; total];
+        let mut obs = vec![false; total];
+        for (pi, &o) in open.iter().enumerate() {
+            if o {
+                let end = offset.get(pi + 1).copied().unwrap_or(total);
+                val[offset[pi]..end].fill(U);
+            }
+        }
+        for (pi, ix, t) in resolved {
+            let a = offset[pi]
+                + ix.iter()
+                    .zip(&strides[pi])
+                    .map(|(i, s)| *i as usize * s)
+                    .sum::<usize>();
+            obs[a] = t;
+            if !open[pi] || mode == Mode::Infer {
+                val[a] = if t { T } else { F };
+            }
+        }
+        Ok(Dense {
+            consts,
+            offset,
+            strides,
+            total,
+            val,
+            obs,
+        })
+    }
+
+    pub fn pred_of(&self, atom: usize) -> usize {
+        self.offset.partition_point(|&o| o <= atom) - 1
+    }
+
+    pub fn pred_size(&self, pi: usize) -> usize {
+        self.offset.get(pi + 1).copied().unwrap_or(self.total) - self.offset[pi]
+    }
+
+    pub fn args_of(&self, pi: usize, atom: usize) -> Vec<usize> {
+        let mut r = atom - self.offset[pi];
+        self.strides[pi]
+            .iter()
+            .map(|s| {
+                let i = r / s;
+                r %= s;
+                i
+            })
+            .collect()
+    }
+
+    pub fn ground_atom(&self, mln: &Mln, atom: usize) -> GroundAtom {
+        let pi = self.pred_of(atom);
+        let p = &mln.preds[pi];
+        let args = self.args_of(pi, atom);
+        GroundAtom {
+            pred: p.name.clone(),
+            args: args
+                .iter()
+                .zip(&p.args)
+                .map(|(i, t)| self.consts[mln.type_index(t).expect("typed")][*i].to_string())
+                .collect(),
+        }
+    }
+}

@@ -1,0 +1,194 @@
+//! Exact inference: the unknown variables are split into connected components of the
+//! ground network, and each component's worlds are enumerated (a functional block is one
+//! variable with one value per atom, not 2^n assignments). A component with more worlds
+//! than the limit is refused with an error that points to MC-SAT.
+
+use super::database::Database;
+use super::dense::Mode;
+use super::error::MlnError;
+use super::ground::{Network, compile, query_preds};
+use super::model::{GroundAtom, Mln};
+
+/// Connected components of variables, each with the ground formulas inside it.
+pub(crate) fn components(net: &Network<'_>) -> Vec<(Vec<usize>, Vec<usize>)> {
+    let n = net.vars.len();
+    let mut parent: Vec<usize> = (0..n).collect();
+    fn find(p: &mut [usize], mut x: usize) -> usize {
+        while p[x] != x {
+            p[x] = p[p[x]];
+            x = p[x];
+        }
+        x
+    }
+    let mut buf = Vec::new();
+    let mut fvar = Vec::with_capacity(net.formulas.len());
+    for g in &net.formulas {
+        buf.clear();
+        g.expr.atoms(&mut buf);
+        let vs: Vec<usize> = buf
+            .iter()
+            .filter_map(|&a| net.atom_var[a as usize].map(|x| x.0))
+            .collect();
+        for w in vs.windows(2) {
+            let (a, b) = (find(&mut parent, w[0]), find(&mut parent, w[1]));
+            if a != b {
+                parent[a.max(b)] = a.min(b);
+            }
+        }
+        fvar.push(vs.first().copied());
+    }
+    let mut comp_of = vec![usize::MAX; n];
+    let mut comps: Vec<(Vec<usize>, Vec<usize>)> = Vec::new();
+    for v in 0..n {
+        let r = find(&mut parent, v);
+        if comp_of[r] == usize::MAX {
+            comp_of[r] = comps.len();
+            comps.push((Vec::new(), Vec::new()));
+        }
+        comp_of[v] = comp_of[r];
+        comps[comp_of[v]].0.push(v);
+    }
+    for (gi, fv) in fvar.iter().enumerate() {
+        if let Some(v) = fv {
+            let c = comp_of[find(&mut parent, *v)];
+            comps[c].1.push(gi);
+        }
+    }
+    comps
+}
+
+/// Number of worlds of a component (saturating).
+pub(crate) fn world_count(net: &Network<'_>, vars: &[usize]) -> u128 {
+    vars.iter().fold(1u128, |acc, &v| {
+        acc.saturating_mul(net.vars[v].size() as u128)
+    })
+}
+
+/// Calls `visit(truth, log_weight)` for every world of the component that satisfies its hard
+/// formulas (`truth` holds the world), leaving the variables at value 0 afterwards.
+pub(crate) fn enumerate(
+    net: &Network<'_>,
+    truth: &mut [bool],
+    vars: &[usize],
+    formulas: &[usize],
+    weights: &dyn Fn(usize) -> Option<f64>,
+    visit: &mut dyn FnMut(&[bool], f64),
+) {
+    let mut idx = vec![0usize; vars.len()];
+    for &v in vars {
+        net.vars[v].set(0, truth);
+    }
+    loop {
+        let mut lw = 0.0;
+        let mut ok = true;
+        for &gi in formulas {
+            let g = &net.formulas[gi];
+            let sat = g.expr.eval(truth);
+            match weights(g.f) {
+                None => {
+                    if !sat {
+                        ok = false;
+                        break;
+                    }
+                }
+                Some(w) => {
+                    if sat {
+                        lw += w;
+                    }
+                }
+            }
+        }
+        if ok {
+            visit(truth, lw);
+        }
+        let mut k = vars.len();
+        loop {
+            if k == 0 {
+                for &v in vars {
+                    net.vars[v].set(0, truth);
+                }
+                return;
+            }
+            k -= 1;
+            idx[k] += 1;
+            if idx[k] < net.vars[vars[k]].size() {
+                net.vars[vars[k]].set(idx[k], truth);
+                break;
+            }
+            idx[k] = 0;
+            net.vars[vars[k]].set(0, truth);
+        }
+    }
+}
+
+/// Exact marginals of a built network.
+pub(crate) fn network_marginals(net: &Network<'_>, max_worlds: u64) -> Result<Vec<f64>, MlnError> {
+    let comps = components(net);
+    for (vars, _) in &comps {
+        let wc = world_count(net, vars);
+        if wc > max_worlds as u128 {
+            return Err(MlnError::TooManyWorlds {
+                worlds: wc.to_string(),
+                limit: max_worlds,
+            });
+        }
+    }
+    let mut probs: Vec<f64> = net
+        .truth
+        .iter()
+        .map(|&t| if t { 1.0 } else { 0.0 })
+        .collect();
+    let mut truth = net.truth.clone();
+    for (vars, fs) in &comps {
+        let mut lws: Vec<f64> = Vec::new();
+        let mut worlds: Vec<Vec<u32>> = Vec::new();
+        let atoms: Vec<u32> = vars
+            .iter()
+            .flat_map(|&v| net.vars[v].atoms.iter().copied())
+            .collect();
+        enumerate(
+            net,
+            &mut truth,
+            vars,
+            fs,
+            &|f| net.fweights[f],
+            &mut |t, lw| {
+                lws.push(lw);
+                worlds.push(atoms.iter().copied().filter(|&a| t[a as usize]).collect());
+            },
+        );
+        if lws.is_empty() {
+            return Err(MlnError::Inconsistent(
+                "no world satisfies the hard formulas given the evidence".into(),
+            ));
+        }
+        let m = lws.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        let z: f64 = lws.iter().map(|l| (l - m).exp()).sum();
+        for &a in &atoms {
+            probs[a as usize] = 0.0;
+        }
+        for (lw, trues) in lws.iter().zip(&worlds) {
+            let p = (lw - m).exp() / z;
+            for &a in trues {
+                probs[a as usize] += p;
+            }
+        }
+    }
+    Ok(probs)
+}
+
+/// Exact marginals of every atom of the query predicates given the evidence. Evidence
+/// predicates are closed world; listed query atoms are fixed. Refuses (naming MC-SAT) when
+/// a connected component has more than `max_worlds` worlds.
+pub fn infer_exact(
+    mln: &Mln,
+    evidence: &Database,
+    query: &[&str],
+    max_worlds: u64,
+) -> Result<Vec<(GroundAtom, f64)>, MlnError> {
+    let qp = query_preds(mln, query)?;
+    let cf = compile(mln)?;
+    let net = Network::build(mln, &cf, evidence, &qp, Mode::Infer)?;
+    let probs = network_marginals(&net, max_worlds)?;
+    Ok(net.results(mln, &probs))
+}

@@ -1,0 +1,853 @@
+//! Grounding: formulas are compiled once against the declarations (variables numbered and
+//! typed, constants resolved to indices), then grounded against a `Dense` database with
+//! evidence simplification. A ground formula that evidence makes true or false is a
+//! constant factor and is dropped; what remains mentions only unknown (query) atoms.
+//! Quantifier-free formulas whose clausal form is one clause are grounded by nested loops
+//! that prune as soon as an evidence literal is true, which is what makes sorter-sized
+//! learning fast.
+
+use super::dense::{Dense, F, Mode, T, U};
+use super::error::MlnError;
+use super::model::{Formula, Mln, Term};
+
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) enum CTerm {
+    Var(usize),
+    Const(u32),
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct CAtom {
+    pub pred: usize,
+    pub args: Vec<CTerm>,
+}
+
+#[derive(Debug, Clone)]
+pub(crate) enum CExpr {
+    Atom(CAtom),
+    Not(Box<CExpr>),
+    And(Vec<CExpr>),
+    Or(Vec<CExpr>),
+    Implies(Box<CExpr>, Box<CExpr>),
+    Equiv(Box<CExpr>, Box<CExpr>),
+    Exists(Vec<usize>, Box<CExpr>),
+    Forall(Vec<usize>, Box<CExpr>),
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct CLit {
+    pub atom: CAtom,
+    pub pos: bool,
+}
+
+/// A formula compiled against the declarations.
+#[derive(Debug, Clone)]
+pub(crate) struct CFormula {
+    pub weight: Option<f64>,
+    /// Type index of every variable (free and bound).
+    pub var_types: Vec<usize>,
+    /// The free (implicitly universal) variables.
+    pub free: Vec<usize>,
+    pub expr: CExpr,
+    /// Clausal form when the formula is quantifier-free (empty = tautology).
+    pub cnf: Option<Vec<Vec<CLit>>>,
+}
+
+impl CFormula {
+    /// The single clause of the formula, when its clausal form is exactly one clause.
+    pub fn single_clause(&self) -> Option<&[CLit]> {
+        match &self.cnf {
+            Some(c) if c.len() == 1 => Some(&c[0]),
+            _ => None,
+        }
+    }
+}
+
+pub(crate) fn compile(mln: &Mln) -> Result<Vec<CFormula>, MlnError> {
+    mln.formulas
+        .iter()
+        .map(|wf| compile_one(mln, &wf.formula, wf.weight))
+        .collect()
+}
+
+pub(crate) fn compile_one(
+    mln: &Mln,
+    f: &Formula,
+    weight: Option<f64>,
+) -> Result<CFormula, MlnError> {
+    let mut vars: Vec<(String, Option<usize>)> = Vec::new();
+    let mut scope: Vec<(String, usize)> = Vec::new();
+    let mut free = Vec::new();
+    let expr = comp(mln, f, &mut vars, &mut scope, &mut free)?;
+    let var_types = vars
+        .iter()
+        .map(|(n, t)| {
+            t.ok_or_else(|| MlnError::usage(format!("variable '{n}' is quantified but never used")))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let cnf = to_cnf(&expr);
+    Ok(CFormula {
+        weight,
+        var_types,
+        free,
+        expr,
+        cnf,
+    })
+}
+
+fn comp(
+    mln: &Mln,
+    f: &Formula,
+    vars: &mut Vec<(String, Option<usize>)>,
+    scope: &mut Vec<(String, usize)>,
+    free: &mut Vec<usize>,
+) -> Result<CExpr, MlnError> {
+    Ok(match f {
+        Formula::Atom { pred, args } => {
+            let pi = mln
+                .pred_index(pred)
+                .ok_or_else(|| MlnError::usage(format!("undeclared predicate '{pred}'")))?;
+            let decl = &mln.preds[pi];
+            if decl.args.len() != args.len() {
+                return Err(MlnError::usage(format!(
+                    "'{pred}' takes {} argument(s), found {}",
+                    decl.args.len(),
+                    args.len()
+                )));
+            }
+            let mut cargs = Vec::new();
+            for (t, tyname) in args.iter().zip(&decl.args) {
+                let ty = mln
+                    .type_index(tyname)
+                    .ok_or_else(|| MlnError::usage(format!("undeclared type '{tyname}'")))?;
+                match t {
+                    Term::Var(v) => {
+                        let bound = scope.iter().rev().find(|(n, _)| n == v).map(|x| x.1);
+                        let id = match bound
+                            .or_else(|| free.iter().copied().find(|&id| vars[id].0 == *v))
+                        {
+                            Some(id) => id,
+                            None => {
+                                let id = vars.len();
+                                vars.push((v.clone(), Some(ty)));
+                                free.push(id);
+                                id
+                            }
+                        };
+                        match vars[id].1 {
+                            Some(t0) if t0 != ty => {
+                                return Err(MlnError::usage(format!(
+                                    "variable '{v}' used with types '{}' and '{tyname}'",
+                                    mln.types[t0].name
+                                )));
+                            }
+                            _ => vars[id].1 = Some(ty),
+                        }
+                        cargs.push(CTerm::Var(id));
+                    }
+                    Term::Const(c) => {
+                        let ix = mln.types[ty]
+                            .constants
+                            .iter()
+                            .position(|x| x == c)
+                            .ok_or_else(|| {
+                                MlnError::usage(format!(
+                                    "constant '{c}' is not declared in type '{tyname}'"
+                                ))
+                            })?;
+                        cargs.push(CTerm::Const(ix as u32));
+                    }
+                }
+            }
+            CExpr::Atom(CAtom {
+                pred: pi,
+                args: cargs,
+            })
+        }
+        Formula::Not(a) => CExpr::Not(Box::new(comp(mln, a, vars, scope, free)?)),
+        Formula::And(xs) => CExpr::And(
+            xs.iter()
+                .map(|x| comp(mln, x, vars, scope, free))
+                .collect::<Result<_, _>>()?,
+        ),
+        Formula::Or(xs) => CExpr::Or(
+            xs.iter()
+                .map(|x| comp(mln, x, vars, scope, free))
+                .collect::<Result<_, _>>()?,
+        ),
+        Formula::Implies(a, b) => CExpr::Implies(
+            Box::new(comp(mln, a, vars, scope, free)?),
+            Box::new(comp(mln, b, vars, scope, free)?),
+        ),
+        Formula::Equiv(a, b) => CExpr::Equiv(
+            Box::new(comp(mln, a, vars, scope, free)?),
+            Box::new(comp(mln, b, vars, scope, free)?),
+        ),
+        Formula::Exists(vs, b) | Formula::Forall(vs, b) => {
+            let n = scope.len();
+            let mut ids = Vec::new();
+            for v in vs {
+                let id = vars.len();
+                vars.push((v.clone(), None));
+                scope.push((v.clone(), id));
+                ids.push(id);
+            }
+            let body = comp(mln, b, vars, scope, free)?;
+            scope.truncate(n);
+            if matches!(f, Formula::Exists(..)) {
+                CExpr::Exists(ids, Box::new(body))
+            } else {
+                CExpr::Forall(ids, Box::new(body))
+            }
+        }
+    })
+}
+
+/// Negation normal form literals: Some(clauses) for quantifier-free formulas, at most 256 clauses.
+fn to_cnf(e: &CExpr) -> Option<Vec<Vec<CLit>>> {
+    fn cnf(e: &CExpr, neg: bool) -> Option<Vec<Vec<CLit>>> {
+        let and = |xs: Vec<Vec<Vec<CLit>>>| -> Option<Vec<Vec<CLit>>> {
+            Some(xs.into_iter().flatten().collect())
+        };
+        let or = |xs: Vec<Vec<Vec<CLit>>>| -> Option<Vec<Vec<CLit>>> {
+            let mut acc: Vec<Vec<CLit>> = vec![vec![]];
+            for x in xs {
+                let mut next = Vec::new();
+                for a in &acc {
+                    for c in &x {
+                        let mut m = a.clone();
+                        m.extend(c.iter().cloned());
+                        next.push(m);
+                    }
+                }
+                if next.len() > 256 {
+                    return None;
+                }
+                acc = next;
+            }
+            Some(acc)
+        };
+        match e {
+            CExpr::Atom(a) => Some(vec![vec![CLit {
+                atom: a.clone(),
+                pos: !neg,
+            }]]),
+            CExpr::Not(a) => cnf(a, !neg),
+            CExpr::And(xs) | CExpr::Or(xs) => {
+                let parts = xs.iter().map(|x| cnf(x, neg)).collect::<Option<Vec<_>>>()?;
+                if matches!(e, CExpr::And(_)) != neg {
+                    and(parts)
+                } else {
+                    or(parts)
+                }
+            }
+            CExpr::Implies(a, b) => {
+                let na = cnf(a, !neg)?;
+                let pb = cnf(b, neg)?;
+                if neg {
+                    // !(a => b) = a ^ !b
+                    and(vec![na, pb])
+                } else {
+                    or(vec![na, pb])
+                }
+            }
+            CExpr::Equiv(a, b) => {
+                // a <=> b = (!a v b) ^ (a v !b);  !(a <=> b) = (a v b) ^ (!a v !b)
+                let (pa, na, pb, nb) =
+                    (cnf(a, false)?, cnf(a, true)?, cnf(b, false)?, cnf(b, true)?);
+                if neg {
+                    and(vec![or(vec![pa, pb])?, or(vec![na, nb])?])
+                } else {
+                    and(vec![or(vec![na, pb])?, or(vec![pa, nb])?])
+                }
+            }
+            CExpr::Exists(..) | CExpr::Forall(..) => None,
+        }
+    }
+    let clauses = cnf(e, false)?;
+    let mut out: Vec<Vec<CLit>> = Vec::new();
+    for c in clauses {
+        let mut d: Vec<CLit> = Vec::new();
+        let mut taut = false;
+        for l in c {
+            if d.iter().any(|x| x.atom == l.atom && x.pos != l.pos) {
+                taut = true;
+                break;
+            }
+            if !d.contains(&l) {
+                d.push(l);
+            }
+        }
+        if !taut && !out.contains(&d) {
+            out.push(d);
+        }
+    }
+    Some(out)
+}
+
+/// A ground formula over unknown atoms (indices into the query-atom list).
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) enum GExpr {
+    True,
+    False,
+    Atom(u32),
+    Not(Box<GExpr>),
+    And(Vec<GExpr>),
+    Or(Vec<GExpr>),
+    /// A disjunction of literals (atom, positive).
+    Clause(Vec<(u32, bool)>),
+}
+
+impl GExpr {
+    pub fn eval(&self, truth: &[bool]) -> bool {
+        match self {
+            GExpr::True => true,
+            GExpr::False => false,
+            GExpr::Atom(a) => truth[*a as usize],
+            GExpr::Not(x) => !x.eval(truth),
+            GExpr::And(xs) => xs.iter().all(|x| x.eval(truth)),
+            GExpr::Or(xs) => xs.iter().any(|x| x.eval(truth)),
+            GExpr::Clause(ls) => ls.iter().any(|&(a, p)| truth[a as usize] == p),
+        }
+    }
+    pub fn atoms(&self, out: &mut Vec<u32>) {
+        match self {
+            GExpr::True | GExpr::False => {}
+            GExpr::Atom(a) => out.push(*a),
+            GExpr::Not(x) => x.atoms(out),
+            GExpr::And(xs) | GExpr::Or(xs) => xs.iter().for_each(|x| x.atoms(out)),
+            GExpr::Clause(ls) => out.extend(ls.iter().map(|l| l.0)),
+        }
+    }
+    fn not(self) -> GExpr {
+        match self {
+            GExpr::True => GExpr::False,
+            GExpr::False => GExpr::True,
+            GExpr::Not(x) => *x,
+            x => GExpr::Not(Box::new(x)),
+        }
+    }
+    fn nary(and: bool, xs: Vec<GExpr>) -> GExpr {
+        let (absorb, unit) = if and {
+            (GExpr::False, GExpr::True)
+        } else {
+            (GExpr::True, GExpr::False)
+        };
+        let mut out = Vec::new();
+        for x in xs {
+            if x == absorb {
+                return absorb;
+            }
+            if x != unit {
+                out.push(x);
+            }
+        }
+        match out.len() {
+            0 => unit,
+            1 => out.pop().expect("one"),
+            _ if and => GExpr::And(out),
+            _ => GExpr::Or(out),
+        }
+    }
+    /// Clausal form of a ground formula (used by MC-SAT for hard constraints).
+    pub fn cnf(&self, neg: bool) -> Vec<Vec<(u32, bool)>> {
+        match self {
+            GExpr::True => {
+                if neg {
+                    vec![vec![]]
+                } else {
+                    vec![]
+                }
+            }
+            GExpr::False => {
+                if neg {
+                    vec![]
+                } else {
+                    vec![vec![]]
+                }
+            }
+            GExpr::Atom(a) => vec![vec![(*a, !neg)]],
+            GExpr::Not(x) => x.cnf(!neg),
+            GExpr::Clause(ls) => {
+                if neg {
+                    ls.iter().map(|&(a, p)| vec![(a, !p)]).collect()
+                } else {
+                    vec![ls.clone()]
+                }
+            }
+            GExpr::And(xs) | GExpr::Or(xs) => {
+                let parts: Vec<_> = xs.iter().map(|x| x.cnf(neg)).collect();
+                if matches!(self, GExpr::And(_)) != neg {
+                    parts.into_iter().flatten().collect()
+                } else {
+                    let mut acc: Vec<Vec<(u32, bool)>> = vec![vec![]];
+                    for p in parts {
+                        let mut next = Vec::new();
+                        for a in &acc {
+                            for c in &p {
+                                let mut m = a.clone();
+                                for l in c {
+                                    if !m.contains(l) {
+                                        m.push(*l);
+                                    }
+                                }
+                                next.push(m);
+                            }
+                        }
+                        acc = next;
+                    }
+                    acc.retain(|c| !c.iter().any(|&(a, p)| c.contains(&(a, !p))));
+                    acc
+                }
+            }
+        }
+    }
+}
+
+pub(crate) fn atom_index(d: &Dense<'_>, a: &CAtom, bind: &[u32]) -> usize {
+    let st = &d.strides[a.pred];
+    let mut ix = d.offset[a.pred];
+    for (k, t) in a.args.iter().enumerate() {
+        let i = match t {
+            CTerm::Var(v) => bind[*v],
+            CTerm::Const(c) => *c,
+        };
+        ix += i as usize * st[k];
+    }
+    ix
+}
+
+/// Grounds one compiled formula, calling `out` with every residual that is not constant.
+/// `qmap` maps dense atoms to query-atom indices (u32::MAX for non-query atoms, which must
+/// then be known).
+pub(crate) fn ground_formula(
+    f: &CFormula,
+    d: &Dense<'_>,
+    qmap: &[u32],
+    out: &mut dyn FnMut(GExpr),
+) {
+    let mut bind = vec![0u32; f.var_types.len()];
+    let sizes: Vec<usize> = f.var_types.iter().map(|&t| d.consts[t].len()).collect();
+    if f.free.iter().any(|&v| sizes[v] == 0) {
+        return;
+    }
+    if let Some(clause) = f.single_clause() {
+        // order literals by the position of their last free variable
+        let pos_of = |v: usize| f.free.iter().position(|&x| x == v).unwrap_or(0);
+        let level: Vec<usize> = clause
+            .iter()
+            .map(|l| {
+                l.atom
+                    .args
+                    .iter()
+                    .filter_map(|t| {
+                        if let CTerm::Var(v) = t {
+                            Some(pos_of(*v) + 1)
+                        } else {
+                            None
+                        }
+                    })
+                    .max()
+                    .unwrap_or(0)
+            })
+            .collect();
+        // a literal of a constant-only atom true by evidence satisfies every grounding
+        for (l, &lv) in clause.iter().zip(&level) {
+            if lv == 0 {
+                let v = d.val[atom_index(d, &l.atom, &bind)];
+                if v != U && (v == T) == l.pos {
+                    return;
+                }
+            }
+        }
+        let mut lits = Vec::new();
+        clause_rec(
+            clause, &level, f, &sizes, d, qmap, 0, &mut bind, &mut lits, out,
+        );
+        return;
+    }
+    let n = f.free.len();
+    let mut idx = vec![0usize; n];
+    loop {
+        for (k, &v) in f.free.iter().enumerate() {
+            bind[v] = idx[k] as u32;
+        }
+        let g = ground_expr(&f.expr, d, qmap, &mut bind, &sizes);
+        if g != GExpr::True && g != GExpr::False {
+            out(g);
+        }
+        let mut k = n;
+        loop {
+            if k == 0 {
+                return;
+            }
+            k -= 1;
+            idx[k] += 1;
+            if idx[k] < sizes[f.free[k]] {
+                break;
+            }
+            idx[k] = 0;
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn clause_rec(
+    clause: &[CLit],
+    level: &[usize],
+    f: &CFormula,
+    sizes: &[usize],
+    d: &Dense<'_>,
+    qmap: &[u32],
+    depth: usize,
+    bind: &mut [u32],
+    lits: &mut Vec<(u32, bool)>,
+    out: &mut dyn FnMut(GExpr),
+) {
+    if depth == f.free.len() {
+        lits.clear();
+        for l in clause {
+            let a = atom_index(d, &l.atom, bind);
+            match d.val[a] {
+                U => {
+                    let q = (qmap[a], l.pos);
+                    if lits.iter().any(|x| x.0 == q.0 && x.1 != q.1) {
+                        return; // tautology
+                    }
+                    if !lits.contains(&q) {
+                        lits.push(q);
+                    }
+                }
+                v => {
+                    if (v == T) == l.pos {
+                        return;
+                    }
+                }
+            }
+        }
+        if !lits.is_empty() {
+            out(GExpr::Clause(lits.clone()));
+        }
+        return;
+    }
+    let v = f.free[depth];
+    'outer: for i in 0..sizes[v] as u32 {
+        bind[v] = i;
+        for (l, &lv) in clause.iter().zip(level) {
+            if lv == depth + 1 {
+                let x = d.val[atom_index(d, &l.atom, bind)];
+                if x != U && (x == T) == l.pos {
+                    continue 'outer;
+                }
+            }
+        }
+        clause_rec(clause, level, f, sizes, d, qmap, depth + 1, bind, lits, out);
+    }
+}
+
+fn ground_expr(e: &CExpr, d: &Dense<'_>, qmap: &[u32], bind: &mut [u32], sizes: &[usize]) -> GExpr {
+    match e {
+        CExpr::Atom(a) => {
+            let ix = atom_index(d, a, bind);
+            match d.val[ix] {
+                F => GExpr::False,
+                T => GExpr::True,
+                _ => GExpr::Atom(qmap[ix]),
+            }
+        }
+        CExpr::Not(x) => ground_expr(x, d, qmap, bind, sizes).not(),
+        CExpr::And(xs) | CExpr::Or(xs) => {
+            let and = matches!(e, CExpr::And(_));
+            let mut parts = Vec::with_capacity(xs.len());
+            for x in xs {
+                let g = ground_expr(x, d, qmap, bind, sizes);
+                if (and && g == GExpr::False) || (!and && g == GExpr::True) {
+                    return g;
+                }
+                parts.push(g);
+            }
+            GExpr::nary(and, parts)
+        }
+        CExpr::Implies(a, b) => {
+            let ga = ground_expr(a, d, qmap, bind, sizes).not();
+            if ga == GExpr::True {
+                return GExpr::True;
+            }
+            GExpr::nary(false, vec![ga, ground_expr(b, d, qmap, bind, sizes)])
+        }
+        CExpr::Equiv(a, b) => {
+            let ga = ground_expr(a, d, qmap, bind, sizes);
+            let gb = ground_expr(b, d, qmap, bind, sizes);
+            match (&ga, &gb) {
+                (GExpr::True, _) => gb,
+                (GExpr::False, _) => gb.not(),
+                (_, GExpr::True) => ga,
+                (_, GExpr::False) => ga.not(),
+                _ => GExpr::nary(
+                    false,
+                    vec![
+                        GExpr::nary(true, vec![ga.clone(), gb.clone()]),
+                        GExpr::nary(true, vec![ga.not(), gb.not()]),
+                    ],
+                ),
+            }
+        }
+        CExpr::Exists(vs, body) | CExpr::Forall(vs, body) => {
+            let and = matches!(e, CExpr::Forall(..));
+            let n = vs.len();
+            if vs.iter().any(|&v| sizes[v] == 0) {
+                return if and { GExpr::True } else { GExpr::False };
+            }
+            let mut idx = vec![0usize; n];
+            let mut parts = Vec::new();
+            loop {
+                for (k, &v) in vs.iter().enumerate() {
+                    bind[v] = idx[k] as u32;
+                }
+                let g = ground_expr(body, d, qmap, bind, sizes);
+                if (and && g == GExpr::False) || (!and && g == GExpr::True) {
+                    return g;
+                }
+                parts.push(g);
+                let mut k = n;
+                loop {
+                    if k == 0 {
+                        return GExpr::nary(and, parts);
+                    }
+                    k -= 1;
+                    idx[k] += 1;
+                    if idx[k] < sizes[vs[k]] {
+                        break;
+                    }
+                    idx[k] = 0;
+                }
+            }
+        }
+    }
+}
+
+/// An unknown variable of the ground network: a functional block (exactly one of `atoms`
+/// true, value = which) or a single atom (value 0 = false, 1 = true).
+#[derive(Debug, Clone)]
+pub(crate) struct Var {
+    pub atoms: Vec<u32>,
+    pub block: bool,
+}
+
+impl Var {
+    pub fn size(&self) -> usize {
+        if self.block { self.atoms.len() } else { 2 }
+    }
+    pub fn set(&self, value: usize, truth: &mut [bool]) {
+        if self.block {
+            for (k, &a) in self.atoms.iter().enumerate() {
+                truth[a as usize] = k == value;
+            }
+        } else {
+            truth[self.atoms[0] as usize] = value == 1;
+        }
+    }
+    pub fn get(&self, truth: &[bool]) -> usize {
+        if self.block {
+            self.atoms
+                .iter()
+                .position(|&a| truth[a as usize])
+                .unwrap_or(0)
+        } else {
+            truth[self.atoms[0] as usize] as usize
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+pub(crate) struct GroundFormula {
+    pub f: usize,
+    pub weight: Option<f64>,
+    pub expr: GExpr,
+}
+
+/// The ground Markov network of one database: the query atoms, the unknown variables over
+/// them, and the residual ground formulas.
+pub(crate) struct Network<'a> {
+    pub dense: Dense<'a>,
+    /// Dense atom index of every query atom, in output order.
+    pub qatoms: Vec<usize>,
+    pub vars: Vec<Var>,
+    /// Variable (and value index within it) of every query atom; `None` when fixed.
+    pub atom_var: Vec<Option<(usize, usize)>>,
+    /// Truth of every query atom: fixed ones by evidence, variable ones a current state.
+    pub truth: Vec<bool>,
+    /// Observed truth (closed world) of every query atom, for training.
+    pub observed: Vec<bool>,
+    pub formulas: Vec<GroundFormula>,
+    /// Weight of every compiled formula (None = hard).
+    pub fweights: Vec<Option<f64>>,
+}
+
+pub(crate) fn query_preds(mln: &Mln, query: &[&str]) -> Result<Vec<usize>, MlnError> {
+    let mut out = Vec::new();
+    for q in query {
+        let q = q.trim();
+        let pi = mln.pred_index(q).ok_or_else(|| {
+            MlnError::usage(format!(
+                "expected a declared query predicate name, found '{q}'"
+            ))
+        })?;
+        if !out.contains(&pi) {
+            out.push(pi);
+        }
+    }
+    if out.is_empty() {
+        return Err(MlnError::usage("expected at least one query predicate"));
+    }
+    Ok(out)
+}
+
+impl<'a> Network<'a> {
+    pub fn build(
+        mln: &'a Mln,
+        cf: &[CFormula],
+        db: &'a super::database::Database,
+        qpreds: &[usize],
+        mode: Mode,
+    ) -> Result<Network<'a>, MlnError> {
+        let mut open = vec![false; mln.preds.len()];
+        for &q in qpreds {
+            open[q] = true;
+        }
+        let mut dense = Dense::build(mln, db, &open, mode)?;
+        let mut qatoms = Vec::new();
+        for &q in qpreds {
+            let o = dense.offset[q];
+            qatoms.extend(o..o + dense.pred_size(q));
+        }
+        let mut qmap = vec![u32::MAX; dense.total];
+        for (i, &a) in qatoms.iter().enumerate() {
+            qmap[a] = i as u32;
+        }
+        let mut vars = Vec::new();
+        for &q in qpreds {
+            let o = dense.offset[q];
+            let n = dense.pred_size(q);
+            match mln.preds[q].functional {
+                None => {
+                    for a in o..o + n {
+                        if dense.val[a] == U {
+                            vars.push(Var {
+                                atoms: vec![qmap[a]],
+                                block: false,
+                            });
+                        }
+                    }
+                }
+                Some(fa) => {
+                    let stride = dense.strides[q][fa];
+                    let dom =
+                        dense.consts[mln.type_index(&mln.preds[q].args[fa]).expect("typed")].len();
+                    for a in o..o + n {
+                        let r = a - o;
+                        if !(r / stride).is_multiple_of(dom) {
+                            continue; // not the first atom of its block
+                        }
+                        let members: Vec<usize> = (0..dom).map(|k| a + k * stride).collect();
+                        let trues = members.iter().filter(|&&m| dense.val[m] == T).count();
+                        let name = || dense.ground_atom(mln, a).to_string();
+                        if trues > 1 {
+                            return Err(MlnError::Inconsistent(format!(
+                                "two true atoms in the functional block of {}",
+                                name()
+                            )));
+                        }
+                        if trues == 1 {
+                            for &m in &members {
+                                if dense.val[m] == U {
+                                    dense.val[m] = F;
+                                }
+                            }
+                            continue;
+                        }
+                        let cand: Vec<u32> = members
+                            .iter()
+                            .filter(|&&m| dense.val[m] == U)
+                            .map(|&m| qmap[m])
+                            .collect();
+                        if cand.is_empty() {
+                            return Err(MlnError::Inconsistent(format!(
+                                "every atom of the functional block of {} is false",
+                                name()
+                            )));
+                        }
+                        vars.push(Var {
+                            atoms: cand,
+                            block: true,
+                        });
+                    }
+                }
+            }
+        }
+        let mut atom_var = vec![None; qatoms.len()];
+        for (vi, v) in vars.iter().enumerate() {
+            for (k, &a) in v.atoms.iter().enumerate() {
+                atom_var[a as usize] = Some((vi, k));
+            }
+        }
+        let mut truth: Vec<bool> = qatoms.iter().map(|&a| dense.val[a] == T).collect();
+        let observed: Vec<bool> = qatoms.iter().map(|&a| dense.obs[a]).collect();
+        if mode == Mode::Train {
+            truth.clone_from(&observed);
+        } else {
+            for v in &vars {
+                v.set(0, &mut truth);
+            }
+        }
+        let mut formulas = Vec::new();
+        for (fi, f) in cf.iter().enumerate() {
+            ground_formula(f, &dense, &qmap, &mut |g| {
+                formulas.push(GroundFormula {
+                    f: fi,
+                    weight: f.weight,
+                    expr: g,
+                })
+            });
+        }
+        let fweights = cf.iter().map(|f| f.weight).collect();
+        Ok(Network {
+            dense,
+            qatoms,
+            vars,
+            atom_var,
+            truth,
+            observed,
+            formulas,
+            fweights,
+        })
+    }
+
+    /// Ground formulas touching each variable.
+    pub fn var_formulas(&self) -> Vec<Vec<usize>> {
+        let mut out = vec![Vec::new(); self.vars.len()];
+        let mut buf = Vec::new();
+        for (gi, g) in self.formulas.iter().enumerate() {
+            buf.clear();
+            g.expr.atoms(&mut buf);
+            let mut vs: Vec<usize> = buf
+                .iter()
+                .filter_map(|&a| self.atom_var[a as usize].map(|x| x.0))
+                .collect();
+            vs.sort_unstable();
+            vs.dedup();
+            for v in vs {
+                out[v].push(gi);
+            }
+        }
+        out
+    }
+
+    pub fn results(&self, mln: &Mln, probs: &[f64]) -> Vec<(super::model::GroundAtom, f64)> {
+        self.qatoms
+            .iter()
+            .zip(probs)
+            .map(|(&a, &p)| (self.dense.ground_atom(mln, a), p))
+            .collect()
+    }
+}

@@ -1,0 +1,774 @@
+//! Lexer and parsers for Alchemy `.mln` and `.db` files. Alchemy files are line oriented:
+//! every declaration, formula or ground atom sits on one line, so we lex and parse a line
+//! at a time and every error points at `file:line:col`.
+
+use super::error::MlnError;
+use super::model::{Formula, Mln, PredDecl, Term, TypeDecl, WeightedFormula};
+
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) enum Tok {
+    Ident(String),
+    Num(f64, String),
+    Sym(&'static str),
+    End,
+}
+
+impl Tok {
+    fn describe(&self) -> String {
+        match self {
+            Tok::Ident(s) => format!("'{s}'"),
+            Tok::Num(_, s) => format!("number {s}"),
+            Tok::Sym(s) => format!("'{s}'"),
+            Tok::End => "end of line".into(),
+        }
+    }
+}
+
+pub(crate) struct Line<'a> {
+    file: &'a str,
+    line: usize,
+    toks: Vec<(Tok, usize)>,
+    pos: usize,
+    end_col: usize,
+}
+
+fn lex<'a>(file: &'a str, line: usize, text: &str) -> Result<Line<'a>, MlnError> {
+    let chars: Vec<char> = text.chars().collect();
+    let mut toks = Vec::new();
+    let mut i = 0;
+    let err = |col: usize, found: String| MlnError::Parse {
+        file: file.to_string(),
+        line,
+        col,
+        expected: "a name, a number or one of = { } ( ) , ! ^ v => <=> . +".into(),
+        found,
+    };
+    while i < chars.len() {
+        let c = chars[i];
+        let col = i + 1;
+        if c.is_whitespace() {
+            i += 1;
+            continue;
+        }
+        if c == '/' && chars.get(i + 1) == Some(&'/') {
+            break;
+        }
+        if c.is_ascii_alphabetic() || c == '_' {
+            let s = i;
+            while i < chars.len()
+                && (chars[i].is_ascii_alphanumeric() || chars[i] == '_' || chars[i] == '-')
+            {
+                // a '-' inside a name only when followed by an alphanumeric (Alchemy allows it in constants)
+                if chars[i] == '-' && !chars.get(i + 1).is_some_and(|c| c.is_ascii_alphanumeric()) {
+                    break;
+                }
+                i += 1;
+            }
+            toks.push((Tok::Ident(chars[s..i].iter().collect()), col));
+            continue;
+        }
+        let starts_num = c.is_ascii_digit()
+            || ((c == '-' || c == '+')
+                && chars
+                    .get(i + 1)
+                    .is_some_and(|d| d.is_ascii_digit() || *d == '.'))
+            || (c == '.' && chars.get(i + 1).is_some_and(|d| d.is_ascii_digit()));
+        if starts_num && (c != '+' || toks.is_empty()) {
+            let s = i;
+            if c == '-' || c == '+' {
+                i += 1;
+            }
+            while i < chars.len() && chars[i].is_ascii_digit() {
+                i += 1;
+            }
+            if i < chars.len()
+                && chars[i] == '.'
+                && chars.get(i + 1).is_some_and(|d| d.is_ascii_digit())
+            {
+                i += 1;
+                while i < chars.len() && chars[i].is_ascii_digit() {
+                    i += 1;
+                }
+            }
+            if i < chars.len() && (chars[i] == 'e' || chars[i] == 'E') {
+                let mut j = i + 1;
+                if j < chars.len() && (chars[j] == '-' || chars[j] == '+') {
+                    j += 1;
+                }
+                if j < chars.len() && chars[j].is_ascii_digit() {
+                    i = j;
+                    while i < chars.len() && chars[i].is_ascii_digit() {
+                        i += 1;
+                    }
+                }
+            }
+            let text: String = chars[s..i].iter().collect();
+            match text.parse::<f64>() {
+                Ok(v) if v.is_finite() => toks.push((Tok::Num(v, text), col)),
+                _ => return Err(err(col, format!("'{text}'"))),
+            }
+            continue;
+        }
+        let rest: String = chars[i..chars.len().min(i + 3)].iter().collect();
+        let sym = if rest.starts_with("<=>") {
+            "<=>"
+        } else if rest.starts_with("=>") {
+            "=>"
+        } else {
+            match c {
+                '=' => "=",
+                '{' => "{",
+                '}' => "}",
+                '(' => "(",
+                ')' => ")",
+                ',' => ",",
+                '!' => "!",
+                '^' => "^",
+                '.' => ".",
+                '+' => "+",
+                _ => return Err(err(col, format!("'{c}'"))),
+            }
+        };
+        i += sym.len();
+        toks.push((Tok::Sym(sym), col));
+    }
+    Ok(Line {
+        file,
+        line,
+        toks,
+        pos: 0,
+        end_col: chars.len() + 1,
+    })
+}
+
+impl Line<'_> {
+    fn peek(&self) -> &Tok {
+        self.toks.get(self.pos).map(|t| &t.0).unwrap_or(&Tok::End)
+    }
+    fn peek_at(&self, k: usize) -> &Tok {
+        self.toks
+            .get(self.pos + k)
+            .map(|t| &t.0)
+            .unwrap_or(&Tok::End)
+    }
+    fn col(&self) -> usize {
+        self.toks.get(self.pos).map(|t| t.1).unwrap_or(self.end_col)
+    }
+    fn next(&mut self) -> Tok {
+        let t = self.peek().clone();
+        if self.pos < self.toks.len() {
+            self.pos += 1;
+        }
+        t
+    }
+    fn err(&self, expected: impl Into<String>) -> MlnError {
+        MlnError::Parse {
+            file: self.file.to_string(),
+            line: self.line,
+            col: self.col(),
+            expected: expected.into(),
+            found: self.peek().describe(),
+        }
+    }
+    fn err_at(
+        &self,
+        col: usize,
+        expected: impl Into<String>,
+        found: impl Into<String>,
+    ) -> MlnError {
+        MlnError::Parse {
+            file: self.file.to_string(),
+            line: self.line,
+            col,
+            expected: expected.into(),
+            found: found.into(),
+        }
+    }
+    fn is_sym(&self, s: &str) -> bool {
+        matches!(self.peek(), Tok::Sym(x) if *x == s)
+    }
+    fn is_or(&self) -> bool {
+        matches!(self.peek(), Tok::Ident(x) if x == "v")
+    }
+    fn expect_sym(&mut self, s: &str) -> Result<(), MlnError> {
+        if self.is_sym(s) {
+            self.pos += 1;
+            Ok(())
+        } else {
+            Err(self.err(format!("'{s}'")))
+        }
+    }
+    fn at_end(&self) -> bool {
+        self.pos >= self.toks.len()
+    }
+}
+
+fn is_var(s: &str) -> bool {
+    s.chars().next().is_some_and(|c| c.is_ascii_lowercase())
+}
+fn is_const(s: &str) -> bool {
+    s.chars()
+        .next()
+        .is_some_and(|c| c.is_ascii_uppercase() || c.is_ascii_digit())
+}
+const KEYWORDS: [&str; 3] = ["v", "EXIST", "FORALL"];
+
+/// Parser state for one `.mln` file.
+struct MlnParser {
+    mln: Mln,
+}
+
+impl MlnParser {
+    fn parse_line(&mut self, l: &mut Line<'_>) -> Result<(), MlnError> {
+        // type declaration: name = { C1, C2 }
+        if let (Tok::Ident(name), Tok::Sym("=")) = (l.peek().clone(), l.peek_at(1).clone()) {
+            let col = l.col();
+            if !is_var(&name) || KEYWORDS.contains(&name.as_str()) {
+                return Err(l.err("a lower-case type name"));
+            }
+            l.pos += 2;
+            l.expect_sym("{")?;
+            let mut consts = Vec::new();
+            loop {
+                match l.next() {
+                    Tok::Ident(c) if is_const(&c) => consts.push(c),
+                    Tok::Num(_, c) if c.chars().all(|d| d.is_ascii_digit()) => consts.push(c),
+                    _ => {
+                        l.pos -= 1;
+                        return Err(l.err("a capitalised constant"));
+                    }
+                }
+                if l.is_sym(",") {
+                    l.pos += 1;
+                } else {
+                    break;
+                }
+            }
+            l.expect_sym("}")?;
+            if !l.at_end() {
+                return Err(l.err("end of line after the type declaration"));
+            }
+            if let Some(t) = self.mln.types.iter_mut().find(|t| t.name == name) {
+                if !t.constants.is_empty() {
+                    return Err(l.err_at(
+                        col,
+                        "a new type name",
+                        format!("type '{name}' declared twice"),
+                    ));
+                }
+                t.constants = consts;
+            } else {
+                self.mln.types.push(TypeDecl {
+                    name,
+                    constants: consts,
+                });
+            }
+            dedup(&mut self.mln.types.last_mut().expect("pushed").constants);
+            return Ok(());
+        }
+        // predicate declaration: an undeclared predicate with type names, no weight, no '.'
+        if let Tok::Ident(name) = l.peek().clone()
+            && !KEYWORDS.contains(&name.as_str())
+            && self.mln.pred_index(&name).is_none()
+        {
+            return self.parse_pred_decl(l, name);
+        }
+        // weighted or hard formula
+        let weight = if let Tok::Num(w, _) = l.peek().clone() {
+            l.pos += 1;
+            Some(w)
+        } else {
+            None
+        };
+        let mut plus = Vec::new();
+        let mut scope = Vec::new();
+        let mut vtypes: Vec<(String, String)> = Vec::new();
+        let f = self.parse_formula(l, &mut plus, &mut scope, &mut vtypes)?;
+        let hard = if l.is_sym(".") {
+            l.pos += 1;
+            true
+        } else {
+            false
+        };
+        if !l.at_end() {
+            return Err(l.err(if hard {
+                "end of line after '.'"
+            } else {
+                "a connective, '.' or end of line"
+            }));
+        }
+        if hard && weight.is_some() {
+            return Err(l.err_at(1, "either a weight or a trailing '.'", "both"));
+        }
+        let weight = if hard {
+            None
+        } else {
+            Some(weight.unwrap_or(0.0))
+        };
+        if plus.is_empty() {
+            self.mln
+                .formulas
+                .push(WeightedFormula { formula: f, weight });
+            return Ok(());
+        }
+        // `+` expansion: one formula (with its own weight) per combination of constants
+        let mut domains = Vec::new();
+        for (v, col) in &plus {
+            let ty = vtypes
+                .iter()
+                .find(|(n, _)| n == v)
+                .map(|(_, t)| t.clone())
+                .unwrap_or_default();
+            let consts = self
+                .mln
+                .types
+                .iter()
+                .find(|t| t.name == ty)
+                .map(|t| t.constants.clone())
+                .unwrap_or_default();
+            if consts.is_empty() {
+                return Err(l.err_at(
+                    *col,
+                    format!("a '+' variable whose type declares its constants (type '{ty}')"),
+                    format!("'+{v}'"),
+                ));
+            }
+            domains.push(consts);
+        }
+        let mut idx = vec![0usize; plus.len()];
+        loop {
+            let subst: Vec<(String, String)> = plus
+                .iter()
+                .zip(&idx)
+                .enumerate()
+                .map(|(k, ((v, _), &i))| (v.clone(), domains[k][i].clone()))
+                .collect();
+            self.mln.formulas.push(WeightedFormula {
+                formula: substitute(&f, &subst),
+                weight,
+            });
+            let mut k = plus.len();
+            loop {
+                if k == 0 {
+                    return Ok(());
+                }
+                k -= 1;
+                idx[k] += 1;
+                if idx[k] < domains[k].len() {
+                    break;
+                }
+                idx[k] = 0;
+            }
+        }
+    }
+
+    fn parse_pred_decl(&mut self, l: &mut Line<'_>, name: String) -> Result<(), MlnError> {
+        l.pos += 1;
+        let mut args = Vec::new();
+        let mut functional = None;
+        if l.is_sym("(") {
+            l.pos += 1;
+            if !l.is_sym(")") {
+                loop {
+                    match l.next() {
+                        Tok::Ident(t) if is_var(&t) && !KEYWORDS.contains(&t.as_str()) => {
+                            args.push(t)
+                        }
+                        _ => {
+                            l.pos -= 1;
+                            return Err(l.err(format!(
+                                "a lower-case type name in the declaration of '{name}'"
+                            )));
+                        }
+                    }
+                    if l.is_sym("!") {
+                        if functional.is_some() {
+                            return Err(l.err("at most one '!' per predicate"));
+                        }
+                        functional = Some(args.len() - 1);
+                        l.pos += 1;
+                    }
+                    if l.is_sym(",") {
+                        l.pos += 1;
+                    } else {
+                        break;
+                    }
+                }
+            }
+            l.expect_sym(")")?;
+        }
+        if !l.at_end() {
+            return Err(l.err(format!(
+                "end of line after the declaration of '{name}' (undeclared predicate)"
+            )));
+        }
+        for a in &args {
+            if self.mln.type_index(a).is_none() {
+                self.mln.types.push(TypeDecl {
+                    name: a.clone(),
+                    constants: vec![],
+                });
+            }
+        }
+        self.mln.preds.push(PredDecl {
+            name,
+            args,
+            functional,
+        });
+        Ok(())
+    }
+
+    fn parse_formula(
+        &mut self,
+        l: &mut Line<'_>,
+        plus: &mut Vec<(String, usize)>,
+        scope: &mut Vec<String>,
+        vt: &mut Vec<(String, String)>,
+    ) -> Result<Formula, MlnError> {
+        if let Tok::Ident(q) = l.peek().clone()
+            && (q == "EXIST" || q == "FORALL")
+        {
+            l.pos += 1;
+            let mut vars = Vec::new();
+            loop {
+                match l.next() {
+                    Tok::Ident(v) if is_var(&v) && v != "v" => vars.push(v),
+                    _ => {
+                        l.pos -= 1;
+                        return Err(l.err(format!("a lower-case variable after {q}")));
+                    }
+                }
+                if l.is_sym(",") {
+                    l.pos += 1;
+                } else {
+                    break;
+                }
+            }
+            let n = scope.len();
+            scope.extend(vars.iter().cloned());
+            let body = self.parse_formula(l, plus, scope, vt)?;
+            scope.truncate(n);
+            let b = Box::new(body);
+            return Ok(if q == "EXIST" {
+                Formula::Exists(vars, b)
+            } else {
+                Formula::Forall(vars, b)
+            });
+        }
+        let lhs = self.parse_implies(l, plus, scope, vt)?;
+        if l.is_sym("<=>") {
+            l.pos += 1;
+            let rhs = self.parse_implies(l, plus, scope, vt)?;
+            return Ok(Formula::Equiv(Box::new(lhs), Box::new(rhs)));
+        }
+        Ok(lhs)
+    }
+
+    fn parse_implies(
+        &mut self,
+        l: &mut Line<'_>,
+        plus: &mut Vec<(String, usize)>,
+        scope: &mut Vec<String>,
+        vt: &mut Vec<(String, String)>,
+    ) -> Result<Formula, MlnError> {
+        let lhs = self.parse_nary(l, plus, scope, vt, true)?;
+        if l.is_sym("=>") {
+            l.pos += 1;
+            let rhs = self.parse_nary(l, plus, scope, vt, true)?;
+            return Ok(Formula::Implies(Box::new(lhs), Box::new(rhs)));
+        }
+        Ok(lhs)
+    }
+
+    /// `or == true`: disjunction of conjunctions; `false`: conjunction of unaries.
+    fn parse_nary(
+        &mut self,
+        l: &mut Line<'_>,
+        plus: &mut Vec<(String, usize)>,
+        scope: &mut Vec<String>,
+        vt: &mut Vec<(String, String)>,
+        or: bool,
+    ) -> Result<Formula, MlnError> {
+        let mut xs = vec![if or {
+            self.parse_nary(l, plus, scope, vt, false)?
+        } else {
+            self.parse_unary(l, plus, scope, vt)?
+        }];
+        while if or { l.is_or() } else { l.is_sym("^") } {
+            l.pos += 1;
+            xs.push(if or {
+                self.parse_nary(l, plus, scope, vt, false)?
+            } else {
+                self.parse_unary(l, plus, scope, vt)?
+            });
+        }
+        Ok(if xs.len() == 1 {
+            xs.pop().expect("one")
+        } else if or {
+            Formula::Or(xs)
+        } else {
+            Formula::And(xs)
+        })
+    }
+
+    fn parse_unary(
+        &mut self,
+        l: &mut Line<'_>,
+        plus: &mut Vec<(String, usize)>,
+        scope: &mut Vec<String>,
+        vt: &mut Vec<(String, String)>,
+    ) -> Result<Formula, MlnError> {
+        if l.is_sym("!") {
+            l.pos += 1;
+            return Ok(Formula::Not(Box::new(
+                self.parse_unary(l, plus, scope, vt)?,
+            )));
+        }
+        if l.is_sym("(") {
+            l.pos += 1;
+            let f = self.parse_formula(l, plus, scope, vt)?;
+            l.expect_sym(")")?;
+            return Ok(f);
+        }
+        if let Tok::Ident(q) = l.peek()
+            && (q == "EXIST" || q == "FORALL")
+        {
+            return self.parse_formula(l, plus, scope, vt);
+        }
+        let col = l.col();
+        let pred = match l.peek().clone() {
+            Tok::Ident(p) if p != "v" => p,
+            _ => return Err(l.err("an atom, '!' or '('")),
+        };
+        let Some(pi) = self.mln.pred_index(&pred) else {
+            return Err(l.err("a declared predicate"));
+        };
+        l.pos += 1;
+        let decl = self.mln.preds[pi].clone();
+        let mut args = Vec::new();
+        if l.is_sym("(") {
+            l.pos += 1;
+            if !l.is_sym(")") {
+                loop {
+                    let acol = l.col();
+                    let is_plus = l.is_sym("+");
+                    if is_plus {
+                        l.pos += 1;
+                    }
+                    let k = args.len();
+                    let ty = decl.args.get(k).cloned();
+                    let term = match l.next() {
+                        Tok::Ident(v) if is_var(&v) && v != "v" => {
+                            if is_plus && !plus.iter().any(|(p, _)| p == &v) {
+                                plus.push((v.clone(), acol));
+                            }
+                            Term::Var(v)
+                        }
+                        Tok::Ident(c) if is_const(&c) && !is_plus => Term::Const(c),
+                        Tok::Num(_, c) if c.chars().all(|d| d.is_ascii_digit()) && !is_plus => {
+                            Term::Const(c)
+                        }
+                        _ => {
+                            l.pos -= 1;
+                            return Err(l.err(if is_plus {
+                                "a variable after '+'"
+                            } else {
+                                "a variable or a constant"
+                            }));
+                        }
+                    };
+                    let Some(ty) = ty else {
+                        return Err(l.err_at(
+                            acol,
+                            format!("{} argument(s) for '{}'", decl.args.len(), decl.name),
+                            format!("{} or more", k + 1),
+                        ));
+                    };
+                    match &term {
+                        Term::Var(v) => {
+                            if let Some((_, t)) = vt.iter().find(|(n, _)| n == v) {
+                                if *t != ty {
+                                    return Err(l.err_at(
+                                        acol,
+                                        format!("an argument of type '{ty}' for '{}'", decl.name),
+                                        format!("variable '{v}' of type '{t}'"),
+                                    ));
+                                }
+                            } else {
+                                vt.push((v.clone(), ty.clone()));
+                            }
+                        }
+                        Term::Const(c) => {
+                            // a constant of another type is an error; unknown constants join the type
+                            if let Some(other) = self
+                                .mln
+                                .types
+                                .iter()
+                                .find(|t| t.name != ty && t.constants.contains(c))
+                            {
+                                return Err(l.err_at(
+                                    acol,
+                                    format!("a constant of type '{ty}' for '{}'", decl.name),
+                                    format!("'{c}' of type '{}'", other.name),
+                                ));
+                            }
+                            let ti = self
+                                .mln
+                                .type_index(&ty)
+                                .expect("declared with the predicate");
+                            if !self.mln.types[ti].constants.contains(c) {
+                                self.mln.types[ti].constants.push(c.clone());
+                            }
+                        }
+                    }
+                    args.push(term);
+                    if l.is_sym(",") {
+                        l.pos += 1;
+                    } else {
+                        break;
+                    }
+                }
+            }
+            l.expect_sym(")")?;
+        }
+        if args.len() != decl.args.len() {
+            return Err(l.err_at(
+                col,
+                format!("{} argument(s) for '{}'", decl.args.len(), decl.name),
+                format!("{}", args.len()),
+            ));
+        }
+        Ok(Formula::Atom { pred, args })
+    }
+}
+
+fn dedup(v: &mut Vec<String>) {
+    let mut seen = std::collections::HashSet::new();
+    v.retain(|c| seen.insert(c.clone()));
+}
+
+fn substitute(f: &Formula, s: &[(String, String)]) -> Formula {
+    let rec = |g: &Formula| substitute(g, s);
+    match f {
+        Formula::Atom { pred, args } => Formula::Atom {
+            pred: pred.clone(),
+            args: args
+                .iter()
+                .map(|t| match t {
+                    Term::Var(v) => match s.iter().find(|(n, _)| n == v) {
+                        Some((_, c)) => Term::Const(c.clone()),
+                        None => t.clone(),
+                    },
+                    c => c.clone(),
+                })
+                .collect(),
+        },
+        Formula::Not(a) => Formula::Not(Box::new(rec(a))),
+        Formula::And(xs) => Formula::And(xs.iter().map(rec).collect()),
+        Formula::Or(xs) => Formula::Or(xs.iter().map(rec).collect()),
+        Formula::Implies(a, b) => Formula::Implies(Box::new(rec(a)), Box::new(rec(b))),
+        Formula::Equiv(a, b) => Formula::Equiv(Box::new(rec(a)), Box::new(rec(b))),
+        Formula::Exists(v, b) => Formula::Exists(v.clone(), Box::new(rec(b))),
+        Formula::Forall(v, b) => Formula::Forall(v.clone(), Box::new(rec(b))),
+    }
+}
+
+impl Mln {
+    /// Parses an Alchemy `.mln` file. `file` names it in error messages.
+    pub fn parse(text: &str, file: &str) -> Result<Mln, MlnError> {
+        let mut p = MlnParser {
+            mln: Mln::default(),
+        };
+        for (i, raw) in text.lines().enumerate() {
+            let mut l = lex(file, i + 1, raw)?;
+            if l.at_end() {
+                continue;
+            }
+            p.parse_line(&mut l)?;
+        }
+        Ok(p.mln)
+    }
+}
+
+/// One parsed `.db` line: predicate, constants, truth.
+pub(crate) type DbAtom = (String, Vec<String>, bool);
+
+/// Parses a `.db` file against the MLN's declarations.
+pub(crate) fn parse_db(text: &str, file: &str, mln: &Mln) -> Result<Vec<DbAtom>, MlnError> {
+    let mut out = Vec::new();
+    for (i, raw) in text.lines().enumerate() {
+        let mut l = lex(file, i + 1, raw)?;
+        if l.at_end() {
+            continue;
+        }
+        let truth = if l.is_sym("!") {
+            l.pos += 1;
+            false
+        } else {
+            true
+        };
+        let col = l.col();
+        let pred = match l.next() {
+            Tok::Ident(p) => p,
+            _ => {
+                l.pos -= 1;
+                return Err(l.err("a ground atom"));
+            }
+        };
+        let Some(pi) = mln.pred_index(&pred) else {
+            l.pos -= 1;
+            return Err(l.err("a declared predicate"));
+        };
+        let decl = &mln.preds[pi];
+        let mut args = Vec::new();
+        if l.is_sym("(") {
+            l.pos += 1;
+            if !l.is_sym(")") {
+                loop {
+                    let acol = l.col();
+                    match l.next() {
+                        Tok::Ident(c) if is_const(&c) => args.push(c),
+                        Tok::Num(_, c) if c.chars().all(|d| d.is_ascii_digit()) => args.push(c),
+                        _ => {
+                            l.pos -= 1;
+                            return Err(l.err("a capitalised constant"));
+                        }
+                    }
+                    let k = args.len() - 1;
+                    if let Some(ty) = decl.args.get(k) {
+                        let c = &args[k];
+                        if let Some(other) = mln
+                            .types
+                            .iter()
+                            .find(|t| &t.name != ty && t.constants.contains(c))
+                        {
+                            return Err(l.err_at(
+                                acol,
+                                format!("a constant of type '{ty}' for '{pred}'"),
+                                format!("'{c}' of type '{}'", other.name),
+                            ));
+                        }
+                    }
+                    if l.is_sym(",") {
+                        l.pos += 1;
+                    } else {
+                        break;
+                    }
+                }
+            }
+            l.expect_sym(")")?;
+        }
+        if args.len() != decl.args.len() {
+            return Err(l.err_at(
+                col,
+                format!("{} argument(s) for '{pred}'", decl.args.len()),
+                format!("{}", args.len()),
+            ));
+        }
+        if !l.at_end() {
+            return Err(l.err("end of line after the ground atom"));
+        }
+        out.push((pred, args, truth));
+    }
+    Ok(out)
+}
