@@ -15,16 +15,25 @@ use super::ground::{CAtom, CFormula, CTerm, Network, compile, query_preds};
 use super::model::{GroundAtom, Mln};
 
 #[derive(Debug, Clone)]
-struct FastClause {
+pub(crate) struct FastClause {
+    /// Index of the formula this clause comes from.
+    pub formula: usize,
     /// None: hard.
-    weight: Option<f64>,
+    pub weight: Option<f64>,
     var_types: Vec<usize>,
     /// Free variables in loop order.
     order: Vec<usize>,
     /// Evidence literals grouped by the loop depth after which they are fully bound.
     ev: Vec<Vec<(CAtom, bool)>>,
-    q: CAtom,
-    qpos: bool,
+    pub q: CAtom,
+    pub qpos: bool,
+}
+
+/// Calls `sink(dense atom)` for every grounding of `c` whose evidence literals are all false
+/// (the groundings whose truth the query atom decides).
+pub(crate) fn for_each_live(c: &FastClause, d: &Dense<'_>, sink: &mut dyn FnMut(usize)) {
+    let mut bind = vec![0u32; c.var_types.len()];
+    walk(c, d, 0, &mut bind, sink);
 }
 
 /// An MLN compiled for repeated exact queries of the same query predicates under changing
@@ -245,9 +254,9 @@ fn index(d: &Dense<'_>, a: &CAtom, bind: &[u32]) -> usize {
 }
 
 /// The fast clauses, or None when some formula does not factorise.
-fn fast_clauses(cf: &[CFormula], open: &[bool]) -> Option<Vec<FastClause>> {
+pub(crate) fn fast_clauses(cf: &[CFormula], open: &[bool]) -> Option<Vec<FastClause>> {
     let mut out = Vec::new();
-    for f in cf {
+    for (fi, f) in cf.iter().enumerate() {
         let cnf = f.cnf.as_ref()?;
         let mentions: Vec<usize> = cnf
             .iter()
@@ -304,6 +313,7 @@ fn fast_clauses(cf: &[CFormula], open: &[bool]) -> Option<Vec<FastClause>> {
                 ev[depth].push((l.atom.clone(), l.pos));
             }
             out.push(FastClause {
+                formula: fi,
                 weight: f.weight,
                 var_types: f.var_types.clone(),
                 order,

@@ -14,6 +14,8 @@ mod error;
 mod exact;
 #[allow(dead_code)] // parts used by MC-SAT and learning
 mod ground;
+mod lbfgs;
+mod learn_weights;
 mod model;
 mod syntax;
 
@@ -21,6 +23,7 @@ pub use compiled::CompiledQuery;
 pub use database::Database;
 pub use error::MlnError;
 pub use exact::infer_exact;
+pub use learn_weights::{WeightMethod, WeightOptions, learn_weights};
 pub use model::{
     Formula, GroundAtom, Mln, PredDecl, Term, TypeDecl, WeightedFormula, format_results,
 };

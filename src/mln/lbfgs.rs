@@ -1,0 +1,103 @@
+//! A compact L-BFGS minimiser (Nocedal & Wright, algorithm 7.4) with a backtracking
+//! Armijo line search. Objectives here are smooth and convex (log-linear likelihood plus
+//! a Gaussian prior), so this is all that weight learning needs.
+
+/// Minimises `f` from `x0`. `f(x, grad)` returns the value and writes the gradient.
+/// Returns the minimiser and the number of iterations used.
+pub(crate) fn minimize(
+    x0: Vec<f64>,
+    max_iters: usize,
+    f: &mut dyn FnMut(&[f64], &mut [f64]) -> f64,
+) -> (Vec<f64>, usize) {
+    let n = x0.len();
+    let mut x = x0;
+    if n == 0 {
+        return (x, 0);
+    }
+    let m = 8;
+    let mut g = vec![0.0; n];
+    let mut fx = f(&x, &mut g);
+    let mut s_hist: Vec<Vec<f64>> = Vec::new();
+    let mut y_hist: Vec<Vec<f64>> = Vec::new();
+    let mut xn = vec![0.0; n];
+    let mut gn = vec![0.0; n];
+    for it in 0..max_iters {
+        let gnorm = g.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if !gnorm.is_finite() || gnorm < 1e-7 {
+            return (x, it);
+        }
+        // two-loop recursion
+        let mut q = g.clone();
+        let k = s_hist.len();
+        let mut alpha = vec![0.0; k];
+        for i in (0..k).rev() {
+            let rho = 1.0 / dot(&y_hist[i], &s_hist[i]);
+            alpha[i] = rho * dot(&s_hist[i], &q);
+            axpy(-alpha[i], &y_hist[i], &mut q);
+        }
+        let gamma = if k > 0 {
+            dot(&s_hist[k - 1], &y_hist[k - 1]) / dot(&y_hist[k - 1], &y_hist[k - 1])
+        } else {
+            1.0 / gnorm.max(1.0)
+        };
+        q.iter_mut().for_each(|v| *v *= gamma);
+        for i in 0..k {
+            let rho = 1.0 / dot(&y_hist[i], &s_hist[i]);
+            let beta = rho * dot(&y_hist[i], &q);
+            axpy(alpha[i] - beta, &s_hist[i], &mut q);
+        }
+        let mut d: Vec<f64> = q.iter().map(|v| -v).collect();
+        let mut slope = dot(&g, &d);
+        if slope >= 0.0 {
+            // not a descent direction: restart with steepest descent
+            s_hist.clear();
+            y_hist.clear();
+            d = g.iter().map(|v| -v / gnorm.max(1.0)).collect();
+            slope = dot(&g, &d);
+        }
+        let mut t = 1.0;
+        let mut fnew;
+        let mut tries = 0;
+        loop {
+            for i in 0..n {
+                xn[i] = x[i] + t * d[i];
+            }
+            fnew = f(&xn, &mut gn);
+            if fnew.is_finite() && fnew <= fx + 1e-4 * t * slope {
+                break;
+            }
+            t *= 0.5;
+            tries += 1;
+            if tries > 40 {
+                return (x, it);
+            }
+        }
+        let s: Vec<f64> = (0..n).map(|i| xn[i] - x[i]).collect();
+        let y: Vec<f64> = (0..n).map(|i| gn[i] - g[i]).collect();
+        let done = (fx - fnew).abs() <= 1e-12 * fx.abs().max(1.0);
+        std::mem::swap(&mut x, &mut xn);
+        std::mem::swap(&mut g, &mut gn);
+        fx = fnew;
+        if dot(&s, &y) > 1e-12 {
+            s_hist.push(s);
+            y_hist.push(y);
+            if s_hist.len() > m {
+                s_hist.remove(0);
+                y_hist.remove(0);
+            }
+        }
+        if done {
+            return (x, it + 1);
+        }
+    }
+    (x, max_iters)
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+fn axpy(a: f64, x: &[f64], y: &mut [f64]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += a * xi;
+    }
+}

@@ -1,0 +1,478 @@
+//! Weight learning. Every objective here has the same shape: a sum over *groups* (a query
+//! variable, or a connected component of them) of the log-probability of the observed row
+//! (value or world) among the group's possible rows, each row a vector of formula counts,
+//! minus a Gaussian prior. Discriminative learning uses exact conditional likelihood:
+//! with one query literal per clause the query variables are independent given the
+//! evidence, so the groups are single variables (fast path); otherwise connected components
+//! are enumerated exactly, and a component too large to enumerate falls back to
+//! per-variable pseudo-likelihood (documented deviation: Alchemy would use MC-SAT counts).
+//! Generative learning maximises weighted pseudo-log-likelihood over all predicates (each
+//! predicate's terms weighted by 1/its number of groundings, as Alchemy's WPLL).
+
+use super::compiled::{fast_clauses, for_each_live};
+use super::database::Database;
+use super::dense::{Dense, Mode};
+use super::error::MlnError;
+use super::exact::{components, enumerate, world_count};
+use super::ground::{CFormula, Network, compile, query_preds};
+use super::lbfgs::minimize;
+use super::model::Mln;
+
+/// Discriminative (conditional likelihood of the query predicates) or generative
+/// (pseudo-likelihood of all predicates).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WeightMethod {
+    Discriminative,
+    Generative,
+}
+
+/// Options for `learn_weights`.
+#[derive(Debug, Clone)]
+pub struct WeightOptions {
+    pub method: WeightMethod,
+    /// Standard deviation of the Gaussian prior (mean 0); None = Alchemy's default
+    /// (2 discriminative, 100 generative).
+    pub prior_sd: Option<f64>,
+    pub max_iters: usize,
+    /// Largest component enumerated exactly in discriminative learning.
+    pub max_worlds: u64,
+}
+
+impl Default for WeightOptions {
+    fn default() -> Self {
+        WeightOptions {
+            method: WeightMethod::Discriminative,
+            prior_sd: None,
+            max_iters: 200,
+            max_worlds: 1 << 12,
+        }
+    }
+}
+
+impl WeightOptions {
+    pub fn sd(&self) -> f64 {
+        self.prior_sd.unwrap_or(match self.method {
+            WeightMethod::Discriminative => 2.0,
+            WeightMethod::Generative => 100.0,
+        })
+    }
+}
+
+/// Rows of all groups, column-major by feature so that candidate features can be appended.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Dataset {
+    /// (first row, number of rows, observed row (absolute), scale)
+    pub groups: Vec<(usize, usize, usize, f64)>,
+    pub nrows: usize,
+    pub cols: Vec<Vec<f64>>,
+}
+
+impl Dataset {
+    /// Negative penalised log-likelihood and its gradient, over the first `cols.len()` features
+    /// plus optional extra columns.
+    pub fn objective(
+        &self,
+        extra: &[&[f64]],
+        w: &[f64],
+        sd: f64,
+        grad: &mut [f64],
+        s: &mut Vec<f64>,
+    ) -> f64 {
+        let nf = self.cols.len();
+        s.clear();
+        s.resize(self.nrows, 0.0);
+        for (f, &wf) in w.iter().enumerate() {
+            let col: &[f64] = if f < nf { &self.cols[f] } else { extra[f - nf] };
+            if wf != 0.0 {
+                for (si, c) in s.iter_mut().zip(col) {
+                    *si += wf * c;
+                }
+            }
+        }
+        let mut ll = 0.0;
+        // turn s into coefficients c_r = scale * (1[r = obs] - p_r)
+        for &(start, len, obs, scale) in &self.groups {
+            let row = &mut s[start..start + len];
+            let m = row.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+            let z: f64 = row.iter().map(|v| (v - m).exp()).sum();
+            let lz = m + z.ln();
+            ll += scale * (row[obs - start] - lz);
+            for v in row.iter_mut() {
+                *v = -scale * (*v - lz).exp();
+            }
+            row[obs - start] += scale;
+        }
+        let inv = 1.0 / (sd * sd);
+        let mut obj = -ll;
+        for (f, &wf) in w.iter().enumerate() {
+            let col: &[f64] = if f < nf { &self.cols[f] } else { extra[f - nf] };
+            let g: f64 = s.iter().zip(col).map(|(c, x)| c * x).sum();
+            grad[f] = -g + wf * inv;
+            obj += 0.5 * wf * wf * inv;
+        }
+        obj
+    }
+
+    /// Fits weights (warm start `w0`) with L-BFGS; returns weights and the objective.
+    pub fn fit(
+        &self,
+        extra: &[&[f64]],
+        w0: Vec<f64>,
+        sd: f64,
+        max_iters: usize,
+    ) -> (Vec<f64>, f64) {
+        let mut s = Vec::new();
+        let (w, _) = minimize(w0, max_iters, &mut |w, g| {
+            self.objective(extra, w, sd, g, &mut s)
+        });
+        let mut g = vec![0.0; w.len()];
+        let obj = self.objective(extra, &w, sd, &mut g, &mut s);
+        (w, obj)
+    }
+}
+
+/// Rows of the fast (factorised) discriminative path: row -> (database, query atom index)
+/// or a zero row (the "false" value of a free atom).
+pub(crate) struct FastRows {
+    pub rows: Vec<Option<(u32, u32)>>,
+    pub data: Dataset,
+    /// Query-atom base offset of each query predicate (per database).
+    pub bases: Vec<Vec<usize>>,
+}
+
+/// Builds the per-variable rows of the fast path for each database. Hard clauses remove
+/// rows; `soft` lists the fast clauses that are features (feature index = position).
+pub(crate) fn fast_rows(
+    mln: &Mln,
+    dense: &[Dense<'_>],
+    qpreds: &[usize],
+    hard: &[super::compiled::FastClause],
+    names: &[String],
+) -> Result<FastRows, MlnError> {
+    let mut rows = Vec::new();
+    let mut groups = Vec::new();
+    let mut bases = Vec::new();
+    for (di, d) in dense.iter().enumerate() {
+        let mut base = vec![0usize; mln.preds.len()];
+        let mut nq = 0;
+        for &q in qpreds {
+            base[q] = nq;
+            nq += d.pred_size(q);
+        }
+        let mut flag = vec![0u8; nq];
+        for c in hard {
+            for_each_live(c, d, &mut |a| {
+                let qi = base[c.q.pred] + a - d.offset[c.q.pred];
+                flag[qi] |= if c.qpos { 1 } else { 2 };
+            });
+        }
+        let bad = |qi: usize, what: &str| {
+            MlnError::Inconsistent(format!(
+                "training database {}: {what}",
+                names.get(di).map(|s| s.as_str()).unwrap_or("?")
+            ))
+            .with_atom(d, mln, qi, qpreds, &base)
+        };
+        for &q in qpreds {
+            let o = d.offset[q];
+            let n = d.pred_size(q);
+            match mln.preds[q].functional {
+                None => {
+                    for r in 0..n {
+                        let qi = base[q] + r;
+                        let obs = d.obs[o + r];
+                        if (obs && flag[qi] & 2 != 0) || (!obs && flag[qi] & 1 != 0) {
+                            return Err(bad(qi, "the observed value violates a hard formula at"));
+                        }
+                        if flag[qi] != 0 {
+                            continue;
+                        }
+                        let start = rows.len();
+                        rows.push(None);
+                        rows.push(Some((di as u32, qi as u32)));
+                        groups.push((start, 2, start + obs as usize, 1.0));
+                    }
+                }
+                Some(fa) => {
+                    let stride = d.strides[q][fa];
+                    let dom =
+                        d.consts[mln.type_index(&mln.preds[q].args[fa]).expect("typed")].len();
+                    for r in 0..n {
+                        if !(r / stride).is_multiple_of(dom) {
+                            continue;
+                        }
+                        let members: Vec<usize> = (0..dom).map(|k| r + k * stride).collect();
+                        let trues: Vec<usize> =
+                            members.iter().copied().filter(|&m| d.obs[o + m]).collect();
+                        if trues.len() != 1 {
+                            return Err(bad(
+                                base[q] + r,
+                                &format!(
+                                    "expected exactly one true atom in the functional block, found {}, at",
+                                    trues.len()
+                                ),
+                            ));
+                        }
+                        let t = base[q] + trues[0];
+                        if flag[t] & 2 != 0 {
+                            return Err(bad(t, "the observed value violates a hard formula at"));
+                        }
+                        let allowed: Vec<usize> = members
+                            .iter()
+                            .map(|m| base[q] + m)
+                            .filter(|&qi| flag[qi] & 2 == 0)
+                            .collect();
+                        if allowed.len() < 2 || members.iter().any(|m| flag[base[q] + m] & 1 != 0) {
+                            continue; // determined by hard formulas: no information
+                        }
+                        let start = rows.len();
+                        let obs = start + allowed.iter().position(|&x| x == t).expect("allowed");
+                        for qi in &allowed {
+                            rows.push(Some((di as u32, *qi as u32)));
+                        }
+                        groups.push((start, allowed.len(), obs, 1.0));
+                    }
+                }
+            }
+        }
+        bases.push(base);
+    }
+    let nrows = rows.len();
+    Ok(FastRows {
+        rows,
+        data: Dataset {
+            groups,
+            nrows,
+            cols: Vec::new(),
+        },
+        bases,
+    })
+}
+
+impl MlnError {
+    fn with_atom(
+        self,
+        d: &Dense<'_>,
+        mln: &Mln,
+        qi: usize,
+        qpreds: &[usize],
+        base: &[usize],
+    ) -> MlnError {
+        let q = qpreds
+            .iter()
+            .copied()
+            .filter(|&q| base[q] <= qi)
+            .max_by_key(|&q| base[q])
+            .unwrap_or(qpreds[0]);
+        let atom = d.ground_atom(mln, d.offset[q] + qi - base[q]);
+        match self {
+            MlnError::Inconsistent(s) => MlnError::Inconsistent(format!("{s} {atom}")),
+            e => e,
+        }
+    }
+}
+
+/// The feature column of one soft fast clause over the fast rows.
+pub(crate) fn fast_column(
+    c: &super::compiled::FastClause,
+    dense: &[Dense<'_>],
+    fr: &FastRows,
+    buf: &mut Vec<Vec<f64>>,
+) -> Vec<f64> {
+    if buf.len() < dense.len() {
+        buf.resize(dense.len(), Vec::new());
+    }
+    for (di, d) in dense.iter().enumerate() {
+        let base = &fr.bases[di];
+        let nq: usize = d.total; // upper bound of query-atom index
+        let delta = &mut buf[di];
+        delta.clear();
+        delta.resize(nq, 0.0);
+        let sign = if c.qpos { 1.0 } else { -1.0 };
+        for_each_live(c, d, &mut |a| {
+            delta[base[c.q.pred] + a - d.offset[c.q.pred]] += sign;
+        });
+    }
+    fr.rows
+        .iter()
+        .map(|r| {
+            r.map(|(di, qi)| buf[di as usize][qi as usize])
+                .unwrap_or(0.0)
+        })
+        .collect()
+}
+
+/// Learns the weights of every soft formula from the training databases (each grounded
+/// over its own constants plus the MLN's). Hard formulas stay hard.
+pub fn learn_weights(
+    mln: &Mln,
+    train: &[Database],
+    query: &[&str],
+    opts: &WeightOptions,
+) -> Result<Mln, MlnError> {
+    let names: Vec<String> = (0..train.len()).map(|i| format!("#{}", i + 1)).collect();
+    let (w, _) = learn_weights_obj(mln, train, query, opts, &names)?;
+    let mut out = mln.clone();
+    let mut k = 0;
+    for f in out.formulas.iter_mut() {
+        if f.weight.is_some() {
+            f.weight = Some(w[k]);
+            k += 1;
+        }
+    }
+    Ok(out)
+}
+
+/// Weights of the soft formulas (in order) and the final objective.
+pub(crate) fn learn_weights_obj(
+    mln: &Mln,
+    train: &[Database],
+    query: &[&str],
+    opts: &WeightOptions,
+    names: &[String],
+) -> Result<(Vec<f64>, f64), MlnError> {
+    if train.is_empty() {
+        return Err(MlnError::usage("expected at least one training database"));
+    }
+    let cf = compile(mln)?;
+    let soft: Vec<usize> = (0..cf.len()).filter(|&i| cf[i].weight.is_some()).collect();
+    let qpreds = match opts.method {
+        WeightMethod::Discriminative => query_preds(mln, query)?,
+        WeightMethod::Generative => (0..mln.preds.len()).collect(),
+    };
+    let mut open = vec![false; mln.preds.len()];
+    for &q in &qpreds {
+        open[q] = true;
+    }
+    let w0 = vec![0.0; soft.len()];
+    let sd = opts.sd();
+    if opts.method == WeightMethod::Discriminative
+        && let Some(fast) = fast_clauses(&cf, &open)
+    {
+        let dense = train
+            .iter()
+            .map(|db| Dense::build(mln, db, &open, Mode::Train))
+            .collect::<Result<Vec<_>, _>>()?;
+        let hard: Vec<_> = fast
+            .iter()
+            .filter(|c| c.weight.is_none())
+            .cloned()
+            .collect();
+        let mut fr = fast_rows(mln, &dense, &qpreds, &hard, names)?;
+        let mut buf = Vec::new();
+        for &fi in &soft {
+            let mut col = vec![0.0; fr.rows.len()];
+            for c in fast.iter().filter(|c| c.formula == fi) {
+                for (x, y) in col.iter_mut().zip(fast_column(c, &dense, &fr, &mut buf)) {
+                    *x += y;
+                }
+            }
+            fr.data.cols.push(col);
+        }
+        return Ok(fr.data.fit(&[], w0, sd, opts.max_iters));
+    }
+    let data = generic_dataset(mln, &cf, &soft, train, &qpreds, opts, names)?;
+    Ok(data.fit(&[], w0, sd, opts.max_iters))
+}
+
+fn generic_dataset(
+    mln: &Mln,
+    cf: &[CFormula],
+    soft: &[usize],
+    train: &[Database],
+    qpreds: &[usize],
+    opts: &WeightOptions,
+    names: &[String],
+) -> Result<Dataset, MlnError> {
+    let mut feat_of = vec![usize::MAX; cf.len()];
+    for (k, &f) in soft.iter().enumerate() {
+        feat_of[f] = k;
+    }
+    let nf = soft.len();
+    let mut rows: Vec<Vec<f64>> = Vec::new();
+    let mut groups = Vec::new();
+    for (di, db) in train.iter().enumerate() {
+        let net = Network::build(mln, cf, db, qpreds, Mode::Train)?;
+        let vf = net.var_formulas();
+        let name = names.get(di).cloned().unwrap_or_default();
+        let pseudo = opts.method == WeightMethod::Generative;
+        // groups: components (discriminative, when small) or single variables
+        let mut sets: Vec<(Vec<usize>, Vec<usize>, f64)> = Vec::new();
+        if pseudo {
+            let mut per_pred = vec![0usize; mln.preds.len()];
+            for v in &net.vars {
+                per_pred[net.dense.pred_of(net.qatoms[v.atoms[0] as usize])] += 1;
+            }
+            for (vi, v) in net.vars.iter().enumerate() {
+                let p = net.dense.pred_of(net.qatoms[v.atoms[0] as usize]);
+                sets.push((vec![vi], vf[vi].clone(), 1.0 / per_pred[p] as f64));
+            }
+        } else {
+            for (vars, fs) in components(&net) {
+                if world_count(&net, &vars) <= opts.max_worlds as u128 {
+                    sets.push((vars, fs, 1.0));
+                } else {
+                    for v in vars {
+                        sets.push((vec![v], vf[v].clone(), 1.0));
+                    }
+                }
+            }
+        }
+        let mut truth = net.observed.clone();
+        for (vars, fs, scale) in sets {
+            let atoms: Vec<u32> = vars
+                .iter()
+                .flat_map(|&v| net.vars[v].atoms.iter().copied())
+                .collect();
+            let obs_bits: Vec<bool> = atoms.iter().map(|&a| net.observed[a as usize]).collect();
+            let start = rows.len();
+            let mut obs = None;
+            enumerate(
+                &net,
+                &mut truth,
+                &vars,
+                &fs,
+                &|f| net.fweights[f],
+                &mut |t, _| {
+                    let mut row = vec![0.0; nf];
+                    for &gi in &fs {
+                        let g = &net.formulas[gi];
+                        if feat_of[g.f] != usize::MAX && g.expr.eval(t) {
+                            row[feat_of[g.f]] += 1.0;
+                        }
+                    }
+                    if atoms
+                        .iter()
+                        .zip(&obs_bits)
+                        .all(|(&a, &b)| t[a as usize] == b)
+                    {
+                        obs = Some(rows.len());
+                    }
+                    rows.push(row);
+                },
+            );
+            for &a in &atoms {
+                truth[a as usize] = net.observed[a as usize];
+            }
+            let Some(obs) = obs else {
+                return Err(MlnError::Inconsistent(format!(
+                    "training database {name}: the observed world violates a hard formula or a functional block"
+                )));
+            };
+            if rows.len() - start > 1 {
+                groups.push((start, rows.len() - start, obs, scale));
+            } else {
+                rows.truncate(start);
+            }
+        }
+    }
+    let nrows = rows.len();
+    let cols = (0..nf)
+        .map(|f| rows.iter().map(|r| r[f]).collect())
+        .collect();
+    Ok(Dataset {
+        groups,
+        nrows,
+        cols,
+    })
+}

@@ -1,0 +1,143 @@
+//! Weight learning against known answers.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use sorter::mln::{Database, Mln, WeightMethod, WeightOptions, infer_exact, learn_weights};
+
+fn weak(method: WeightMethod) -> WeightOptions {
+    WeightOptions {
+        method,
+        prior_sd: Some(1000.0),
+        ..WeightOptions::default()
+    }
+}
+
+#[test]
+fn single_formula_matches_log_odds() {
+    // one formula A(x) over n = 10 constants with k = 7 true: the likelihood is
+    // prod sigmoid(w)^k (1 - sigmoid(w))^(n-k), maximised at w = ln(k/(n-k)) = ln(7/3).
+    let m = Mln::parse(
+        "t = {C0,C1,C2,C3,C4,C5,C6,C7,C8,C9}\nA(t)\n0 A(x)\n",
+        "a.mln",
+    )
+    .unwrap();
+    let mut db = Database::new();
+    for i in 0..7 {
+        db.add("A", &[&format!("C{i}")], true).unwrap();
+    }
+    let want = (7.0f64 / 3.0).ln();
+    for method in [WeightMethod::Discriminative, WeightMethod::Generative] {
+        let out = learn_weights(&m, std::slice::from_ref(&db), &["A"], &weak(method)).unwrap();
+        let w = out.formulas()[0].weight().unwrap();
+        assert!((w - want).abs() < 1e-3, "{method:?}: {w} vs {want}");
+    }
+}
+
+fn sample_joint(rng: &mut ChaCha8Rng, n: usize, w1: f64, w2: f64) -> Database {
+    // exact sample of the MLN {w1 Q(x); w2 E(x) => Q(x)}: each constant's pair (E,Q) is
+    // independent with weights (0,0): e^w2, (0,1): e^(w1+w2), (1,0): 1, (1,1): e^(w1+w2)
+    let ws = [w2.exp(), (w1 + w2).exp(), 1.0, (w1 + w2).exp()];
+    let z: f64 = ws.iter().sum();
+    let mut db = Database::new();
+    for i in 0..n {
+        let c = format!("C{i}");
+        let u = rng.random::<f64>() * z;
+        let k = if u < ws[0] {
+            0
+        } else if u < ws[0] + ws[1] {
+            1
+        } else if u < ws[0] + ws[1] + ws[2] {
+            2
+        } else {
+            3
+        };
+        db.add("E", &[&c], k >= 2).unwrap();
+        db.add("Q", &[&c], k % 2 == 1).unwrap();
+    }
+    db
+}
+
+#[test]
+fn recovers_known_weights() {
+    // true model: -0.5 Q(x); 1.5 E(x) => Q(x). 200 databases of 10 constants sampled exactly
+    // from the joint distribution. Tolerance 0.25 (about 3 standard errors here).
+    let m = Mln::parse("t = {C0}\nE(t)\nQ(t)\n0 Q(x)\n0 E(x) => Q(x)\n", "k.mln").unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let train: Vec<Database> = (0..200)
+        .map(|_| sample_joint(&mut rng, 10, -0.5, 1.5))
+        .collect();
+    for method in [WeightMethod::Discriminative, WeightMethod::Generative] {
+        let out = learn_weights(
+            &m,
+            &train,
+            &["Q"],
+            &WeightOptions {
+                method,
+                ..WeightOptions::default()
+            },
+        )
+        .unwrap();
+        let w: Vec<f64> = out.formulas().iter().map(|f| f.weight().unwrap()).collect();
+        assert!(
+            (w[0] + 0.5).abs() < 0.25 && (w[1] - 1.5).abs() < 0.25,
+            "{method:?}: {w:?}"
+        );
+    }
+    // the same conditional distribution as {a Q(x); b Q(x) <=> E(x)}: log-odds of Q is a - b
+    // without E and a + b with E, so a = 0.25, b = 0.75. The equivalence has two clauses
+    // with a query literal, which exercises the component-enumeration path.
+    let m2 = Mln::parse("t = {C0}\nE(t)\nQ(t)\n0 Q(x)\n0 Q(x) <=> E(x)\n", "k2.mln").unwrap();
+    let out = learn_weights(&m2, &train, &["Q"], &WeightOptions::default()).unwrap();
+    let w: Vec<f64> = out.formulas().iter().map(|f| f.weight().unwrap()).collect();
+    assert!(
+        (w[0] - 0.25).abs() < 0.2 && (w[1] - 0.75).abs() < 0.2,
+        "equiv: {w:?}"
+    );
+}
+
+#[test]
+fn recovers_functional_weights() {
+    // Goto(t!) over 5 constants with 0.8 Goto(C0) and 1.2 E(x) => Goto(x): the action is
+    // drawn from the exact block distribution (softmax), 300 databases; tolerance 0.2.
+    let m = Mln::parse(
+        "t = {C0}\nE(t)\nGoto(t!)\n0.8 Goto(C0)\n1.2 E(x) => Goto(x)\n",
+        "f.mln",
+    )
+    .unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let train: Vec<Database> = (0..300)
+        .map(|_| {
+            let mut db = Database::new();
+            for i in 0..5 {
+                if rng.random_bool(0.5) {
+                    db.add("E", &[&format!("C{i}")], true).unwrap();
+                }
+            }
+            // every database declares its five constants through a false evidence atom
+            for i in 0..5 {
+                if db.get("E", &[&format!("C{i}")]).is_none() {
+                    db.add("E", &[&format!("C{i}")], false).unwrap();
+                }
+            }
+            let marg = infer_exact(&m, &db, &["Goto"], 100).unwrap();
+            let u: f64 = rng.random();
+            let mut acc = 0.0;
+            let mut pick = marg.last().unwrap().0.clone();
+            for (a, p) in &marg {
+                acc += p;
+                if u < acc {
+                    pick = a.clone();
+                    break;
+                }
+            }
+            db.add("Goto", &[&pick.args[0]], true).unwrap();
+            db
+        })
+        .collect();
+    let out = learn_weights(&m, &train, &["Goto"], &WeightOptions::default()).unwrap();
+    let w: Vec<f64> = out.formulas().iter().map(|f| f.weight().unwrap()).collect();
+    assert!(
+        (w[0] - 0.8).abs() < 0.2 && (w[1] - 1.2).abs() < 0.2,
+        "{w:?}"
+    );
+}
