@@ -120,14 +120,15 @@ impl Dataset {
         w0: Vec<f64>,
         sd: f64,
         max_iters: usize,
-    ) -> (Vec<f64>, f64) {
+    ) -> (Vec<f64>, f64, f64) {
         let mut s = Vec::new();
         let (w, _) = minimize(w0, max_iters, &mut |w, g| {
             self.objective(extra, w, sd, g, &mut s)
         });
         let mut g = vec![0.0; w.len()];
         let obj = self.objective(extra, &w, sd, &mut g, &mut s);
-        (w, obj)
+        let prior: f64 = w.iter().map(|x| 0.5 * x * x / (sd * sd)).sum();
+        (w, obj, prior - obj)
     }
 }
 
@@ -369,10 +370,12 @@ pub(crate) fn learn_weights_obj(
             }
             fr.data.cols.push(col);
         }
-        return Ok(fr.data.fit(&[], w0, sd, opts.max_iters));
+        let (w, o, _) = fr.data.fit(&[], w0, sd, opts.max_iters);
+        return Ok((w, o));
     }
     let data = generic_dataset(mln, &cf, &soft, train, &qpreds, opts, names)?;
-    Ok(data.fit(&[], w0, sd, opts.max_iters))
+    let (w, o, _) = data.fit(&[], w0, sd, opts.max_iters);
+    Ok((w, o))
 }
 
 fn generic_dataset(

@@ -15,6 +15,7 @@ mod exact;
 #[allow(dead_code)] // parts used by MC-SAT and learning
 mod ground;
 mod lbfgs;
+mod learn_struct;
 mod learn_weights;
 mod model;
 mod syntax;
@@ -23,6 +24,7 @@ pub use compiled::CompiledQuery;
 pub use database::Database;
 pub use error::MlnError;
 pub use exact::infer_exact;
+pub use learn_struct::{StructureOptions, learn_structure};
 pub use learn_weights::{WeightMethod, WeightOptions, learn_weights};
 pub use model::{
     Formula, GroundAtom, Mln, PredDecl, Term, TypeDecl, WeightedFormula, format_results,

@@ -1,0 +1,446 @@
+//! Structure learning by beam search over clauses (after Kok & Domingos 2005, simplified).
+//! Start: the given formulas plus a unit clause for each query predicate. Each round runs
+//! a beam search for the single clause whose addition most improves the score (the
+//! penalised conditional log-likelihood of the query predicates after relearning all
+//! weights, minus `penalty` per literal of the learned clauses), adds it, and repeats until
+//! no clause improves the score. Refinements: add a literal (either sign) that shares a
+//! variable with the clause, or flip a literal's sign. Honest simplifications: every
+//! candidate has exactly one query literal (with the evidence closed world, a clause
+//! without one is a constant and contributes nothing to the conditional likelihood), so
+//! candidates are scored on the fast factorised path with exact likelihood; the dense
+//! evidence of every database and the feature column of every accepted clause are cached.
+
+use super::compiled::{FastClause, fast_clauses};
+use super::database::Database;
+use super::dense::{Dense, Mode};
+use super::error::MlnError;
+use super::ground::{CAtom, CExpr, CFormula, CTerm, compile, compile_one, query_preds};
+use super::learn_weights::{FastRows, fast_column, fast_rows};
+use super::model::{Formula, Mln, Term, WeightedFormula};
+use std::collections::HashSet;
+
+/// Options for `learn_structure`.
+#[derive(Debug, Clone)]
+pub struct StructureOptions {
+    /// Longest clause (literals).
+    pub max_literals: usize,
+    /// Most distinct variables in a clause.
+    pub max_vars: usize,
+    /// Beam width.
+    pub beam: usize,
+    /// Score penalty per literal of every learned clause.
+    pub penalty: f64,
+    /// Most clauses added.
+    pub max_clauses: usize,
+    /// Gaussian prior standard deviation for the weights (default 2, as discriminative).
+    pub prior_sd: f64,
+    /// L-BFGS iterations when scoring a candidate (warm-started).
+    pub candidate_iters: usize,
+}
+
+impl Default for StructureOptions {
+    fn default() -> Self {
+        StructureOptions {
+            max_literals: 3,
+            max_vars: 3,
+            beam: 5,
+            penalty: 0.01,
+            max_clauses: 10,
+            prior_sd: 2.0,
+            candidate_iters: 25,
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord)]
+struct Lit {
+    pred: usize,
+    args: Vec<usize>,
+    pos: bool,
+}
+
+#[derive(Debug, Clone)]
+struct Clause {
+    lits: Vec<Lit>,
+    var_types: Vec<usize>,
+}
+
+impl Clause {
+    /// A canonical key: literals sorted, variables renamed by first occurrence (repeated
+    /// until stable, which identifies the usual renamings).
+    fn key(&self, open: &[bool]) -> Vec<Lit> {
+        let mut lits = self.lits.clone();
+        // flipping the query literal only negates the feature (same model): ignore its sign
+        for l in &mut lits {
+            if open[l.pred] {
+                l.pos = true;
+            }
+        }
+        for _ in 0..3 {
+            lits.sort();
+            let mut map: Vec<Option<usize>> = vec![None; self.var_types.len()];
+            let mut next = 0;
+            for l in &mut lits {
+                for a in &mut l.args {
+                    let m = *map[*a].get_or_insert_with(|| {
+                        next += 1;
+                        next - 1
+                    });
+                    *a = m;
+                }
+            }
+        }
+        lits.sort();
+        lits
+    }
+
+    fn to_cformula(&self) -> CFormula {
+        let lits: Vec<CExpr> = self
+            .lits
+            .iter()
+            .map(|l| {
+                let a = CExpr::Atom(CAtom {
+                    pred: l.pred,
+                    args: l.args.iter().map(|&v| CTerm::Var(v)).collect(),
+                });
+                if l.pos { a } else { CExpr::Not(Box::new(a)) }
+            })
+            .collect();
+        let expr = CExpr::Or(lits);
+        let cnf = Some(vec![
+            self.lits
+                .iter()
+                .map(|l| super::ground::CLit {
+                    atom: CAtom {
+                        pred: l.pred,
+                        args: l.args.iter().map(|&v| CTerm::Var(v)).collect(),
+                    },
+                    pos: l.pos,
+                })
+                .collect(),
+        ]);
+        let mut free: Vec<usize> = Vec::new();
+        for l in &self.lits {
+            for &a in &l.args {
+                if !free.contains(&a) {
+                    free.push(a);
+                }
+            }
+        }
+        CFormula {
+            weight: Some(0.0),
+            var_types: self.var_types.clone(),
+            free,
+            expr,
+            cnf,
+        }
+    }
+
+    fn to_formula(&self, mln: &Mln) -> Formula {
+        const NAMES: [&str; 12] = ["a", "b", "c", "d", "e", "f", "g", "h", "i", "j", "k", "l"];
+        let name = |v: usize| {
+            if v < NAMES.len() {
+                NAMES[v].to_string()
+            } else {
+                format!("x{v}")
+            }
+        };
+        let parts: Vec<Formula> = self
+            .lits
+            .iter()
+            .map(|l| {
+                let a = Formula::Atom {
+                    pred: mln.preds[l.pred].name.clone(),
+                    args: l.args.iter().map(|&v| Term::Var(name(v))).collect(),
+                };
+                if l.pos { a } else { Formula::Not(Box::new(a)) }
+            })
+            .collect();
+        if parts.len() == 1 {
+            parts.into_iter().next().expect("one")
+        } else {
+            Formula::Or(parts)
+        }
+    }
+}
+
+struct Search<'a> {
+    mln: &'a Mln,
+    dense: Vec<Dense<'a>>,
+    fr: FastRows,
+    open: Vec<bool>,
+    type_of: Vec<Vec<usize>>,
+    opts: StructureOptions,
+    buf: Vec<Vec<f64>>,
+}
+
+impl Search<'_> {
+    fn column(&mut self, c: &Clause) -> Vec<f64> {
+        let cf = c.to_cformula();
+        let fast: Vec<FastClause> =
+            fast_clauses(std::slice::from_ref(&cf), &self.open).unwrap_or_default();
+        let mut col = vec![0.0; self.fr.rows.len()];
+        for f in &fast {
+            for (x, y) in col
+                .iter_mut()
+                .zip(fast_column(f, &self.dense, &self.fr, &mut self.buf))
+            {
+                *x += y;
+            }
+        }
+        col
+    }
+
+    fn refinements(&self, c: &Clause) -> Vec<Clause> {
+        let mut out = Vec::new();
+        // flip a sign
+        for i in 0..c.lits.len() {
+            if self.open[c.lits[i].pred] {
+                continue; // only negates the feature
+            }
+            let mut d = c.clone();
+            d.lits[i].pos = !d.lits[i].pos;
+            out.push(d);
+        }
+        if c.lits.len() >= self.opts.max_literals {
+            return out;
+        }
+        let has_query = c.lits.iter().any(|l| self.open[l.pred]);
+        for p in 0..self.mln.preds.len() {
+            if self.open[p] && has_query {
+                continue;
+            }
+            let tys = &self.type_of[p];
+            // each argument: an existing variable of its type or a fresh one
+            let mut choices: Vec<Vec<Option<usize>>> = Vec::new();
+            for &t in tys {
+                let mut ch: Vec<Option<usize>> = (0..c.var_types.len())
+                    .filter(|&v| c.var_types[v] == t)
+                    .map(Some)
+                    .collect();
+                ch.push(None);
+                choices.push(ch);
+            }
+            let mut idx = vec![0usize; tys.len()];
+            'combos: loop {
+                let pick: Vec<Option<usize>> =
+                    idx.iter().zip(&choices).map(|(&i, ch)| ch[i]).collect();
+                let shares =
+                    pick.iter().any(|x| x.is_some()) || tys.is_empty() || c.var_types.is_empty();
+                let fresh = pick.iter().filter(|x| x.is_none()).count();
+                if shares && c.var_types.len() + fresh <= self.opts.max_vars {
+                    let mut vt = c.var_types.clone();
+                    let args: Vec<usize> = pick
+                        .iter()
+                        .zip(tys)
+                        .map(|(x, &t)| {
+                            x.unwrap_or_else(|| {
+                                vt.push(t);
+                                vt.len() - 1
+                            })
+                        })
+                        .collect();
+                    if !c.lits.iter().any(|l| l.pred == p && l.args == args) {
+                        for pos in [true, false] {
+                            let mut d = Clause {
+                                lits: c.lits.clone(),
+                                var_types: vt.clone(),
+                            };
+                            d.lits.push(Lit {
+                                pred: p,
+                                args: args.clone(),
+                                pos,
+                            });
+                            out.push(d);
+                        }
+                    }
+                }
+                let mut k = tys.len();
+                loop {
+                    if k == 0 {
+                        break 'combos;
+                    }
+                    k -= 1;
+                    idx[k] += 1;
+                    if idx[k] < choices[k].len() {
+                        break;
+                    }
+                    idx[k] = 0;
+                }
+            }
+        }
+        out
+    }
+}
+
+/// Learns clauses (and weights) for the query predicates from the training databases.
+/// Returns the input MLN's formulas (soft ones reweighted) followed by the learned clauses.
+pub fn learn_structure(
+    mln: &Mln,
+    train: &[Database],
+    query: &[&str],
+    opts: &StructureOptions,
+) -> Result<Mln, MlnError> {
+    if train.is_empty() {
+        return Err(MlnError::usage("expected at least one training database"));
+    }
+    let qpreds = query_preds(mln, query)?;
+    let mut open = vec![false; mln.preds.len()];
+    for &q in &qpreds {
+        open[q] = true;
+    }
+    let cf = compile(mln)?;
+    let Some(given) = fast_clauses(&cf, &open) else {
+        return Err(MlnError::usage(
+            "structure learning needs every given formula that mentions a query predicate to be a clause with one query literal",
+        ));
+    };
+    let type_of: Vec<Vec<usize>> = mln
+        .preds
+        .iter()
+        .map(|p| {
+            p.args
+                .iter()
+                .map(|a| mln.type_index(a).expect("declared"))
+                .collect()
+        })
+        .collect();
+    let dense = train
+        .iter()
+        .map(|db| Dense::build(mln, db, &open, Mode::Train))
+        .collect::<Result<Vec<_>, _>>()?;
+    let names: Vec<String> = (0..train.len()).map(|i| format!("#{}", i + 1)).collect();
+    let hard: Vec<FastClause> = given
+        .iter()
+        .filter(|c| c.weight.is_none())
+        .cloned()
+        .collect();
+    let fr = fast_rows(mln, &dense, &qpreds, &hard, &names)?;
+    let mut s = Search {
+        mln,
+        dense,
+        fr,
+        open,
+        type_of,
+        opts: opts.clone(),
+        buf: Vec::new(),
+    };
+    // features: given soft formulas
+    let soft: Vec<usize> = (0..cf.len()).filter(|&i| cf[i].weight.is_some()).collect();
+    for &fi in &soft {
+        let mut col = vec![0.0; s.fr.rows.len()];
+        for c in given.iter().filter(|c| c.formula == fi) {
+            for (x, y) in col
+                .iter_mut()
+                .zip(fast_column(c, &s.dense, &s.fr, &mut s.buf))
+            {
+                *x += y;
+            }
+        }
+        s.fr.data.cols.push(col);
+    }
+    let sd = opts.prior_sd;
+    let mut learned: Vec<Clause> = Vec::new();
+    let mut seeds: Vec<Clause> = Vec::new();
+    let mut seen: HashSet<Vec<Lit>> = HashSet::new();
+    // unit clauses of the query predicates
+    for &q in &qpreds {
+        let c = Clause {
+            lits: vec![Lit {
+                pred: q,
+                args: (0..s.type_of[q].len()).collect(),
+                pos: true,
+            }],
+            var_types: s.type_of[q].clone(),
+        };
+        seen.insert(c.key(&s.open));
+        let col = s.column(&c);
+        seeds.push(c.clone());
+        if col.iter().any(|&x| x != col[0]) {
+            s.fr.data.cols.push(col);
+            learned.push(c);
+        }
+    }
+    let (mut w, _, ll) = s.fr.data.fit(&[], vec![0.0; s.fr.data.cols.len()], sd, 200);
+    let lits_of = |l: &[Clause]| l.iter().map(|c| c.lits.len()).sum::<usize>() as f64;
+    // the score is the likelihood (not the prior, which would reward splitting one weight
+    // over collinear copies of a feature) minus the literal penalty
+    let mut score = ll - opts.penalty * lits_of(&learned);
+    for _round in 0..opts.max_clauses {
+        let base_lits = lits_of(&learned);
+        let mut beam = seeds.clone();
+        let mut best: Option<(f64, Clause, Vec<f64>)> = None;
+        let mut tried: HashSet<Vec<Lit>> = HashSet::new();
+        for _step in 0..opts.max_literals {
+            let mut scored: Vec<(f64, Clause, Vec<f64>)> = Vec::new();
+            for c in &beam {
+                for d in s.refinements(c) {
+                    if !d.lits.iter().any(|l| s.open[l.pred])
+                        || d.lits.iter().filter(|l| s.open[l.pred]).count() != 1
+                    {
+                        continue;
+                    }
+                    let key = d.key(&s.open);
+                    if seen.contains(&key) || !tried.insert(key) {
+                        continue;
+                    }
+                    let col = s.column(&d);
+                    if col.iter().all(|&x| x == col[0]) {
+                        continue; // constant feature
+                    }
+                    let mut w0 = w.clone();
+                    w0.push(0.0);
+                    let (_, _, ll) = s.fr.data.fit(&[&col], w0, sd, opts.candidate_iters);
+                    let sc = ll - opts.penalty * (base_lits + d.lits.len() as f64);
+                    scored.push((sc, d, col));
+                }
+            }
+            if scored.is_empty() {
+                break;
+            }
+            scored.sort_by(|a, b| b.0.total_cmp(&a.0));
+            scored.truncate(opts.beam.max(1));
+            let top = scored[0].0;
+            let improved = best.as_ref().is_none_or(|b| top > b.0);
+            if improved {
+                best = Some(scored[0].clone());
+            }
+            beam = scored.into_iter().map(|x| x.1).collect();
+            if !improved {
+                break;
+            }
+        }
+        let Some((sc, c, col)) = best else { break };
+        if sc <= score + 1e-9 {
+            break;
+        }
+        seen.insert(c.key(&s.open));
+        s.fr.data.cols.push(col);
+        let mut w0 = w.clone();
+        w0.push(0.0);
+        let (w1, _, ll) = s.fr.data.fit(&[], w0, sd, 200);
+        w = w1;
+        learned.push(c.clone());
+        score = ll - opts.penalty * lits_of(&learned);
+        seeds.push(c);
+    }
+    // assemble: given formulas (soft reweighted), then learned clauses
+    let mut out = mln.clone();
+    let mut k = 0;
+    for f in out.formulas.iter_mut() {
+        if f.weight.is_some() {
+            f.weight = Some(w[k]);
+            k += 1;
+        }
+    }
+    for c in &learned {
+        let formula = c.to_formula(mln);
+        compile_one(mln, &formula, Some(0.0))?;
+        out.formulas.push(WeightedFormula {
+            formula,
+            weight: Some(w[k]),
+        });
+        k += 1;
+    }
+    Ok(out)
+}
