@@ -22,10 +22,19 @@ pub enum Command {
 
 #[derive(Args, Debug)]
 pub struct RunArgs {
-    /// Which agent: q (SMDP Q-learning).
-    #[arg(long, default_value = "q")]
+    /// Which agent: q (SMDP Q-learning), pi (Pi+Q), phi (Phi+Q), if (Pi+Phi+Q).
+    #[arg(long, default_value = "if")]
     pub agent: sorter::agent::AgentKind,
-    /// Episodes to run.
+    /// Confidence measure for arbitration: margin, entropy, visits, returns.
+    #[arg(long, default_value = "margin")]
+    pub confidence: sorter::agent::ConfidenceKind,
+    /// Who teaches the training episodes: oracle or noisy:P.
+    #[arg(long, default_value = "oracle", value_parser = parse_automatic_teacher)]
+    pub teacher: sorter::instruct::TeacherKind,
+    /// Instructed episodes before the models are learned.
+    #[arg(long, default_value_t = 6)]
+    pub train_episodes: u32,
+    /// Episodes to run alone after training.
     #[arg(long, default_value_t = 1000)]
     pub episodes: u32,
     /// Start states: fixed, random, or blocks:N (a colour changes every N episodes).
@@ -40,4 +49,17 @@ pub struct RunArgs {
     /// Write the per-episode CSV here.
     #[arg(long)]
     pub csv: Option<PathBuf>,
+    /// Print the learned models' formulas with weights (Alchemy syntax).
+    #[arg(long)]
+    pub print_models: bool,
+}
+
+/// Headless runs have nobody at the keyboard.
+fn parse_automatic_teacher(s: &str) -> Result<sorter::instruct::TeacherKind, String> {
+    match s.parse()? {
+        sorter::instruct::TeacherKind::Human => {
+            Err("a headless run needs an automatic teacher: oracle or noisy:P".into())
+        }
+        t => Ok(t),
+    }
 }

@@ -4,6 +4,7 @@
 pub mod agent;
 pub mod domain;
 pub mod experiment;
+pub mod instruct;
 pub mod mln;
 pub mod rl;
 pub mod save;

@@ -48,16 +48,42 @@ fn load_layout(path: &Option<std::path::PathBuf>) -> Result<Layout, String> {
 
 fn run_command(args: RunArgs) -> Result<(), String> {
     let layout = load_layout(&args.layout)?;
-    let config = SessionConfig::new(layout, args.agent, args.start, args.seed);
-    let mut progress = Progress::new(args.episodes);
-    let rows = run(config, args.episodes, &mut |done, total| {
+    let mut config = SessionConfig::new(layout, args.agent, args.start, args.seed);
+    config.confidence = args.confidence;
+    config.teacher = args.teacher;
+    config.train_episodes = args.train_episodes;
+    let mut progress = Progress::new(args.train_episodes + args.episodes);
+    let session = run(config, args.episodes, &mut |done, total| {
         progress.update(done, total)
     });
     progress.finish();
+    let session = session.map_err(|e| format!("model learning failed: {e}"))?;
+    let rows = session.history();
     if let Some(path) = &args.csv {
-        write_csv(path, &rows).map_err(|e| format!("{}: cannot write CSV: {e}", path.display()))?;
+        write_csv(path, rows).map_err(|e| format!("{}: cannot write CSV: {e}", path.display()))?;
     }
-    println!("{}", summarise(&rows, 100));
+    if args.print_models {
+        match session.models() {
+            Some(m) => print!("{}", m.to_alchemy()),
+            None => println!("// agent {} learns no instruction models", args.agent),
+        }
+    }
+    println!("{}", summarise(rows, 100));
+    let s = session.stats();
+    if s.decisions > 0 {
+        let pct = |n: u64| 100.0 * n as f64 / s.decisions as f64;
+        println!(
+            "decisions after training {}: won by pi {:.1}% Phi {:.1}% Q {:.1}%; ties {:.1}% (broken pi > Phi > Q: to pi {}, to Phi {}, to Q {})",
+            s.decisions,
+            pct(s.wins[0]),
+            pct(s.wins[1]),
+            pct(s.wins[2]),
+            pct(s.ties),
+            s.tie_wins[0],
+            s.tie_wins[1],
+            s.tie_wins[2]
+        );
+    }
     Ok(())
 }
 

@@ -62,7 +62,8 @@ fn fixed_start_reaches_the_optimum_and_is_deterministic() {
             String::from_utf8_lossy(&out.stderr)
         );
         assert!(
-            String::from_utf8_lossy(&out.stdout).contains("3000 episodes; last 100: mean steps")
+            String::from_utf8_lossy(&out.stdout)
+                .contains("3000 episodes after training; last 100: mean steps")
         );
     }
     let (ta, tb) = (
@@ -71,7 +72,15 @@ fn fixed_start_reaches_the_optimum_and_is_deterministic() {
     );
     assert_eq!(ta, tb, "same seed, same bytes");
     assert!(ta.starts_with(sorter::experiment::CSV_HEADER));
-    assert_eq!(ta.lines().count(), 3001);
+    assert_eq!(
+        ta.lines().count(),
+        1 + 6 + 3000,
+        "header, 6 training episodes, 3000 alone"
+    );
+    assert!(
+        ta.lines().nth(6).unwrap().contains(",train,")
+            && ta.lines().nth(7).unwrap().contains(",test,")
+    );
     let (steps, optimal) = tail_means(&ta, 100);
     assert!(
         steps <= 1.1 * optimal,

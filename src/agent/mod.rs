@@ -1,6 +1,14 @@
-//! The Instruction Framework: who decides each step, and the session that runs episodes
-//! for both the terminal app and the headless runner.
+//! The Instruction Framework: confidence measures, arbitration, and the session that runs
+//! Algorithm 1 for both the terminal app and the headless runner.
 
+mod confidence;
 mod session;
 
-pub use session::{AgentKind, Controller, EpisodeRow, Phase, Session, SessionConfig, StepReport};
+pub use confidence::{
+    CONFIDENCE_NAMES, ConfidenceKind, Evidence, RETURNS_BETA, VISITS_K, arbitrate, confidence,
+    entropy_confidence, margin, temper, top_two,
+};
+pub use session::{
+    AgentKind, Controller, DecisionStats, DecisionView, EpisodeRow, ModelView, Phase, Session,
+    SessionConfig, StepReport,
+};

@@ -1,17 +1,46 @@
-//! A session: one room, one learner, episodes one option at a time. The TUI and the
-//! experiment runner drive the same `Session`.
+//! A session runs Algorithm 1 one option at a time: the training phase (the teacher
+//! instructs, both readings are stored, the pi reading is executed, the Q-learners update),
+//! model learning, and the post-training phase (the most confident model acts, the
+//! Q-learners keep updating). The TUI and the experiment runner drive the same `Session`.
 
-use crate::domain::{Action, Env, Layout, Outcome, StartMode, StartSchedule, State, optimal_steps};
+use super::confidence::{ConfidenceKind, Evidence, arbitrate, confidence, temper, top_two};
+use crate::domain::{
+    Action, Env, Layout, Outcome, StartMode, StartSchedule, State, Thing, optimal_steps,
+};
+use crate::instruct::{
+    Instruction, Models, PhiExample, PiExample, Teacher, TeacherKind, TrainingData, phi_key,
+    phi_reading, pi_reading,
+};
+use crate::mln::StructureOptions;
 use crate::rl::{QConfig, QLearner};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use rustc_hash::FxHashMap;
 use std::fmt;
 
-/// Which agent of the paper's section 6 this is.
+/// Which agent of the paper's section 6 this is: which models compete for control.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum AgentKind {
     /// Plain SMDP Q-learning.
     Q,
+    /// Pi+Q (the paper's A).
+    Pi,
+    /// Phi+Q (the paper's B).
+    Phi,
+    /// Pi+Phi+Q: the Instruction Framework.
+    If,
+}
+
+impl AgentKind {
+    /// The competing models, in the order that breaks ties.
+    pub fn controllers(self) -> &'static [Controller] {
+        match self {
+            AgentKind::Q => &[Controller::Q],
+            AgentKind::Pi => &[Controller::Pi, Controller::Q],
+            AgentKind::Phi => &[Controller::Phi, Controller::Q],
+            AgentKind::If => &[Controller::Pi, Controller::Phi, Controller::Q],
+        }
+    }
 }
 
 impl std::str::FromStr for AgentKind {
@@ -19,18 +48,43 @@ impl std::str::FromStr for AgentKind {
     fn from_str(s: &str) -> Result<AgentKind, String> {
         match s {
             "q" => Ok(AgentKind::Q),
-            _ => Err(format!("expected an agent q, found `{s}`")),
+            "pi" => Ok(AgentKind::Pi),
+            "phi" => Ok(AgentKind::Phi),
+            "if" => Ok(AgentKind::If),
+            _ => Err(format!("expected an agent q, pi, phi or if, found `{s}`")),
         }
     }
 }
 
+impl fmt::Display for AgentKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            AgentKind::Q => "q",
+            AgentKind::Pi => "pi",
+            AgentKind::Phi => "phi",
+            AgentKind::If => "if",
+        })
+    }
+}
+
 /// Who chose an option.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Controller {
     Teacher,
     Pi,
     Phi,
     Q,
+}
+
+impl fmt::Display for Controller {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Controller::Teacher => "teacher",
+            Controller::Pi => "pi",
+            Controller::Phi => "Phi",
+            Controller::Q => "Q",
+        })
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -55,9 +109,17 @@ pub struct SessionConfig {
     pub start: StartMode,
     pub seed: u64,
     pub q: QConfig,
+    /// Instructed episodes before the models are learned (the paper: 6).
+    pub train_episodes: u32,
+    pub teacher: TeacherKind,
+    pub confidence: ConfidenceKind,
+    /// Temperature of the softmax that turns Q-values into a distribution.
+    pub q_temperature: f64,
+    pub structure: StructureOptions,
 }
 
 impl SessionConfig {
+    /// The paper's set-up: 6 oracle-taught episodes, the margin measure.
     pub fn new(layout: Layout, agent: AgentKind, start: StartMode, seed: u64) -> SessionConfig {
         SessionConfig {
             layout,
@@ -65,6 +127,11 @@ impl SessionConfig {
             start,
             seed,
             q: QConfig::default(),
+            train_episodes: 6,
+            teacher: TeacherKind::Oracle,
+            confidence: ConfidenceKind::Margin,
+            q_temperature: 2.0,
+            structure: StructureOptions::default(),
         }
     }
 }
@@ -86,15 +153,55 @@ pub struct EpisodeRow {
     pub frac_q: f64,
 }
 
+/// One model's view of a state: its distribution over the admissible options, its
+/// confidence and the option it proposes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ModelView {
+    pub controller: Controller,
+    pub distribution: Vec<(Action, f64)>,
+    pub confidence: f64,
+    pub proposal: Action,
+}
+
+/// Every competing model's view and who won.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DecisionView {
+    pub models: Vec<ModelView>,
+    pub winner: Controller,
+    /// Another model was exactly as confident as the winner (the fixed order decided).
+    pub tie: bool,
+}
+
 /// What one step did.
 #[derive(Clone, Debug)]
 pub struct StepReport {
     pub before: State,
     pub action: Action,
     pub chosen_by: Controller,
+    /// The arbitration behind a post-training decision.
+    pub decision: Option<DecisionView>,
     pub outcome: Outcome,
     /// Set when this step ended the episode.
     pub finished: Option<EpisodeRow>,
+}
+
+/// Counts over the post-training decisions: who won, how often a tie decided.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct DecisionStats {
+    pub decisions: u64,
+    pub ties: u64,
+    /// Wins of Pi, Phi, Q.
+    pub wins: [u64; 3],
+    /// Of those, wins by the tie order.
+    pub tie_wins: [u64; 3],
+}
+
+fn slot(c: Controller) -> usize {
+    match c {
+        Controller::Pi => 0,
+        Controller::Phi => 1,
+        Controller::Q | Controller::Teacher => 2,
+    }
 }
 
 /// Running counts of the episode in progress.
@@ -104,20 +211,28 @@ struct Tally {
     ret: f64,
     wrong_drops: u32,
     duration: f64,
-    by_pi: u32,
-    by_phi: u32,
-    by_q: u32,
+    by: [u32; 3],
 }
 
 /// Independent random streams, so that changing one use never shifts another's draws.
 const STREAM_ENV: u64 = 1;
 const STREAM_START: u64 = 2;
 const STREAM_AGENT: u64 = 3;
+const STREAM_TEACHER: u64 = 4;
 
 fn stream(seed: u64, stream: u64) -> ChaCha8Rng {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     rng.set_stream(stream);
     rng
+}
+
+/// The projected learner's last step, waiting for the next binding to bootstrap from.
+#[derive(Clone, Copy, Debug)]
+struct PendingPhi {
+    key: u128,
+    action: Action,
+    reward: f64,
+    tau: f64,
 }
 
 pub struct Session {
@@ -126,10 +241,26 @@ pub struct Session {
     schedule: StartSchedule,
     start_rng: ChaCha8Rng,
     agent_rng: ChaCha8Rng,
+    teacher: Teacher,
     q: QLearner,
+    phi_q: QLearner,
+    data: TrainingData,
+    models: Option<Models>,
+    /// |D_pi| the models were learned from.
+    models_from: usize,
+    /// The pi model's distribution and the binding per state (both fixed once learned).
+    pi_cache: FxHashMap<u128, Vec<(Action, f64)>>,
+    binding_cache: FxHashMap<u128, Vec<(Thing, f64)>>,
+    /// The teacher's Phi reading in force (spoken words keep the last one).
+    binding: Option<Thing>,
+    pending_phi: Option<PendingPhi>,
+    train_until: u32,
     episode: u32,
+    episode_phase: Phase,
     optimal: u32,
     tally: Tally,
+    history: Vec<EpisodeRow>,
+    stats: DecisionStats,
 }
 
 impl Session {
@@ -140,10 +271,23 @@ impl Session {
             schedule: StartSchedule::new(config.start, &config.layout),
             start_rng: stream(config.seed, STREAM_START),
             agent_rng: stream(config.seed, STREAM_AGENT),
+            teacher: Teacher::new(config.teacher, stream(config.seed, STREAM_TEACHER)),
             q: QLearner::new(config.q),
+            phi_q: QLearner::new(config.q),
+            data: TrainingData::default(),
+            models: None,
+            models_from: 0,
+            pi_cache: FxHashMap::default(),
+            binding_cache: FxHashMap::default(),
+            binding: None,
+            pending_phi: None,
+            train_until: config.train_episodes,
             episode: 0,
+            episode_phase: Phase::Train,
             optimal: 0,
             tally: Tally::default(),
+            history: Vec::new(),
+            stats: DecisionStats::default(),
             config,
         };
         s.begin_episode();
@@ -157,8 +301,13 @@ impl Session {
         self.env.start(start);
         self.optimal = optimal_steps(&start);
         self.tally = Tally::default();
+        self.binding = None;
+        self.episode_phase = self.phase();
     }
 
+    pub fn config(&self) -> &SessionConfig {
+        &self.config
+    }
     pub fn state(&self) -> &State {
         self.env.state()
     }
@@ -178,42 +327,298 @@ impl Session {
     pub fn q(&self) -> &QLearner {
         &self.q
     }
+    pub fn history(&self) -> &[EpisodeRow] {
+        &self.history
+    }
+    pub fn stats(&self) -> &DecisionStats {
+        &self.stats
+    }
+    pub fn models(&self) -> Option<&Models> {
+        self.models.as_ref()
+    }
+    pub fn teacher(&self) -> TeacherKind {
+        self.teacher.kind()
+    }
+    /// |D_pi|, |D_Phi|.
+    pub fn dataset_sizes(&self) -> (usize, usize) {
+        (self.data.pi.len(), self.data.phi.len())
+    }
 
-    /// Takes one decision and executes it.
-    pub fn step(&mut self) -> StepReport {
-        let before = *self.env.state();
-        let key = before.key().0;
-        let action = self.q.act(key, before.admissible(), &mut self.agent_rng);
-        let outcome = self
-            .env
-            .step(action)
-            .expect("the learner only proposes admissible options");
-        let next = (!outcome.done).then(|| (outcome.state.key().0, outcome.state.admissible()));
-        self.q
-            .update(key, action, outcome.reward, outcome.tau, next);
-        self.record(Controller::Q, &outcome);
-        let finished =
-            (outcome.done || outcome.truncated).then(|| self.finish_episode(outcome.truncated));
-        StepReport {
-            before,
-            action,
-            chosen_by: Controller::Q,
-            outcome,
-            finished,
+    pub fn phase(&self) -> Phase {
+        if self.episode < self.train_until {
+            Phase::Train
+        } else {
+            Phase::Test
         }
     }
 
-    fn record(&mut self, by: Controller, outcome: &Outcome) {
+    /// The training episodes are over and the models have not seen all the instructions.
+    pub fn needs_model_learning(&self) -> bool {
+        self.phase() == Phase::Test
+            && self.config.agent != AgentKind::Q
+            && !self.data.pi.is_empty()
+            && (self.models.is_none() || self.models_from != self.data.pi.len())
+    }
+
+    pub fn training_data(&self) -> TrainingData {
+        self.data.clone()
+    }
+
+    pub fn set_models(&mut self, models: Models) {
+        self.models = Some(models);
+        self.models_from = self.data.pi.len();
+        self.pi_cache.clear();
+        self.binding_cache.clear();
+    }
+
+    /// Learns the models here and now (the runner's way; the TUI learns on a thread).
+    pub fn learn_models(
+        &mut self,
+        progress: &mut dyn FnMut(&str, f64),
+    ) -> Result<(), crate::mln::MlnError> {
+        let models = crate::instruct::learn_models(&self.data, &self.config.structure, progress)?;
+        self.set_models(models);
+        Ok(())
+    }
+
+    /// Hands control back to the teacher for `episodes` more episodes, starting now.
+    pub fn teach_more(&mut self, episodes: u32) {
+        self.train_until = self.episode + episodes;
+        self.episode_phase = Phase::Train;
+    }
+
+    /// A teacher's gesture (training phase): both readings are stored, the pi reading is
+    /// executed. Refused, changing nothing, when the pi reading is not admissible.
+    pub fn instruct(&mut self, instruction: Instruction) -> Result<StepReport, String> {
+        let before = *self.env.state();
+        let action = pi_reading(&before, instruction).ok_or_else(|| match instruction {
+            Instruction::Point(x) => format!(
+                "pointing at {} asks for nothing the robot can do here",
+                before.thing_name(x)
+            ),
+            Instruction::Say(w) => format!("{w:?} is not possible here"),
+        })?;
+        self.data.pi.push(PiExample {
+            state: before,
+            action,
+        });
+        if let Some(x) = phi_reading(instruction) {
+            self.data.phi.push(PhiExample {
+                state: before,
+                binding: x,
+            });
+            self.binding = Some(x);
+        }
+        Ok(self.execute(action, Controller::Teacher, None))
+    }
+
+    /// Takes one decision and executes it. Training: the automatic teacher instructs, or,
+    /// with a human teacher, the Q-learner acts. After training: arbitration.
+    pub fn step(&mut self) -> StepReport {
+        let state = *self.env.state();
+        if self.phase() == Phase::Train || self.episode_phase == Phase::Train {
+            if let Some(i) = self.teacher.instruct(&state, &self.config.layout) {
+                return self
+                    .instruct(i)
+                    .expect("automatic teachers gesture admissibly");
+            }
+            let action = self
+                .q
+                .act(state.key().0, state.admissible(), &mut self.agent_rng);
+            return self.execute(action, Controller::Q, None);
+        }
+        let view = self.decide(&state);
+        let action = match view.winner {
+            // the Q model acts epsilon-greedily when it wins
+            Controller::Q => self
+                .q
+                .act(state.key().0, state.admissible(), &mut self.agent_rng),
+            w => {
+                view.models
+                    .iter()
+                    .find(|m| m.controller == w)
+                    .expect("winner is a model")
+                    .proposal
+            }
+        };
+        let s = &mut self.stats;
+        s.decisions += 1;
+        s.wins[slot(view.winner)] += 1;
+        if view.tie {
+            s.ties += 1;
+            s.tie_wins[slot(view.winner)] += 1;
+        }
+        if self.config.agent.controllers().contains(&Controller::Phi) {
+            self.binding = self.argmax_binding(&state);
+        }
+        self.execute(action, view.winner, Some(view))
+    }
+
+    /// Runs the current episode to its end.
+    pub fn run_episode(&mut self) -> EpisodeRow {
+        loop {
+            if let Some(row) = self.step().finished {
+                return row;
+            }
+        }
+    }
+
+    /// The arbitration at the current state, for display.
+    pub fn decision_view(&mut self) -> Option<DecisionView> {
+        let state = *self.env.state();
+        (!state.is_done()).then(|| self.decide(&state))
+    }
+
+    fn decide(&mut self, state: &State) -> DecisionView {
+        let key = state.key().0;
+        let kind = self.config.confidence;
+        let critic_visits = self.q.state_visits(key);
+        let best_q = state
+            .admissible()
+            .iter()
+            .map(|a| self.q.value(key, a))
+            .fold(f64::NEG_INFINITY, f64::max);
+        let mut models = Vec::with_capacity(3);
+        for &c in self.config.agent.controllers() {
+            let (distribution, visits) = match c {
+                Controller::Pi if self.models.is_some() => (self.pi_distribution(state), None),
+                Controller::Phi if self.models.is_some() => self.phi_distribution(state),
+                Controller::Q => (
+                    self.q
+                        .boltzmann(key, state.admissible(), self.config.q_temperature),
+                    Some(critic_visits),
+                ),
+                _ => continue,
+            };
+            let distribution = if kind == ConfidenceKind::Returns && c != Controller::Q {
+                temper(
+                    &distribution,
+                    |a| self.q.value(key, a) - best_q,
+                    critic_visits,
+                )
+            } else {
+                distribution
+            };
+            let (proposal, _) = top_two(&distribution);
+            let Some(proposal) = proposal else { continue };
+            let confidence = confidence(kind, &distribution, &Evidence { visits });
+            models.push(ModelView {
+                controller: c,
+                distribution,
+                confidence,
+                proposal,
+            });
+        }
+        let confidences: Vec<f64> = models.iter().map(|m| m.confidence).collect();
+        let (i, tie) = arbitrate(&confidences);
+        DecisionView {
+            winner: models[i].controller,
+            tie,
+            models,
+        }
+    }
+
+    fn pi_distribution(&mut self, state: &State) -> Vec<(Action, f64)> {
+        let models = self.models.as_ref().expect("checked by caller");
+        self.pi_cache
+            .entry(state.key().0)
+            .or_insert_with(|| models.pi.distribution(state))
+            .clone()
+    }
+
+    fn binding_distribution(&mut self, state: &State) -> Vec<(Thing, f64)> {
+        let models = self.models.as_ref().expect("checked by caller");
+        self.binding_cache
+            .entry(state.key().0)
+            .or_insert_with(|| models.phi.binding(state))
+            .clone()
+    }
+
+    fn argmax_binding(&mut self, state: &State) -> Option<Thing> {
+        self.models.as_ref()?;
+        self.binding_distribution(state)
+            .into_iter()
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(t, _)| t)
+    }
+
+    /// Sum over bindings x of P(Attend(x)) times the projected learner's softmax at
+    /// (s projected onto x); its evidence is the visits of the most probable projection.
+    fn phi_distribution(&mut self, state: &State) -> (Vec<(Action, f64)>, Option<u32>) {
+        let binding = self.binding_distribution(state);
+        let admissible = state.admissible();
+        let mut mix: Vec<(Action, f64)> = admissible.iter().map(|a| (a, 0.0)).collect();
+        for &(x, p) in &binding {
+            let d = self
+                .phi_q
+                .boltzmann(phi_key(state, x), admissible, self.config.q_temperature);
+            for (slot, (_, q)) in mix.iter_mut().zip(d) {
+                slot.1 += p * q;
+            }
+        }
+        let best = binding
+            .iter()
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(t, _)| *t);
+        let visits = best.map_or(0, |x| self.phi_q.state_visits(phi_key(state, x)));
+        (crate::instruct::normalise(mix), Some(visits))
+    }
+
+    fn execute(
+        &mut self,
+        action: Action,
+        by: Controller,
+        decision: Option<DecisionView>,
+    ) -> StepReport {
+        let before = *self.env.state();
+        let outcome = self
+            .env
+            .step(action)
+            .expect("only admissible options are executed");
+        let next = (!outcome.done).then(|| (outcome.state.key().0, outcome.state.admissible()));
+        self.q
+            .update(before.key().0, action, outcome.reward, outcome.tau, next);
+        self.update_phi(&before, action, &outcome);
         let t = &mut self.tally;
         t.steps += 1;
         t.ret += outcome.reward;
         t.duration += outcome.tau;
         t.wrong_drops += u32::from(outcome.reward == crate::domain::REWARD_WRONG_DROP);
-        match by {
-            Controller::Pi => t.by_pi += 1,
-            Controller::Phi => t.by_phi += 1,
-            Controller::Q => t.by_q += 1,
-            Controller::Teacher => {}
+        if by != Controller::Teacher {
+            t.by[slot(by)] += 1;
+        }
+        let finished =
+            (outcome.done || outcome.truncated).then(|| self.finish_episode(outcome.truncated));
+        StepReport {
+            before,
+            action,
+            chosen_by: by,
+            decision,
+            outcome,
+            finished,
+        }
+    }
+
+    /// The projected learner updates under the binding in force; it bootstraps from the
+    /// next binding, so each update waits one step (or the episode's end).
+    fn update_phi(&mut self, before: &State, action: Action, outcome: &Outcome) {
+        let Some(x) = self.binding else { return };
+        let key = phi_key(before, x);
+        if let Some(p) = self.pending_phi.take() {
+            let next = Some((key, before.admissible()));
+            self.phi_q.update(p.key, p.action, p.reward, p.tau, next);
+        }
+        let pending = PendingPhi {
+            key,
+            action,
+            reward: outcome.reward,
+            tau: outcome.tau,
+        };
+        if outcome.done || outcome.truncated {
+            self.phi_q
+                .update(key, action, outcome.reward, outcome.tau, None);
+        } else {
+            self.pending_phi = Some(pending);
         }
     }
 
@@ -229,29 +634,23 @@ impl Session {
         let row = EpisodeRow {
             seed: self.config.seed,
             episode: self.episode,
-            phase: Phase::Test,
+            phase: self.episode_phase,
             steps: t.steps,
             optimal_steps: self.optimal,
             ret: t.ret,
             wrong_drops: t.wrong_drops,
             duration: t.duration,
             truncated,
-            frac_pi: frac(t.by_pi),
-            frac_phi: frac(t.by_phi),
-            frac_q: frac(t.by_q),
+            frac_pi: frac(t.by[0]),
+            frac_phi: frac(t.by[1]),
+            frac_q: frac(t.by[2]),
         };
+        self.pending_phi = None;
         self.q.end_episode();
+        self.phi_q.end_episode();
+        self.history.push(row.clone());
         self.episode += 1;
         self.begin_episode();
         row
-    }
-
-    /// Runs the current episode to its end.
-    pub fn run_episode(&mut self) -> EpisodeRow {
-        loop {
-            if let Some(row) = self.step().finished {
-                return row;
-            }
-        }
     }
 }

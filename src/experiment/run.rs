@@ -1,21 +1,25 @@
-//! `sorter run`: a session's episodes, headless, with a progress callback.
+//! `sorter run`: training episodes, model learning, then episodes alone; headless.
 
-use crate::agent::{EpisodeRow, Session, SessionConfig};
+use crate::agent::{EpisodeRow, Phase, Session, SessionConfig};
+use crate::mln::MlnError;
 
-/// Runs `episodes` episodes; `progress(done, total)` is called after each.
+/// Runs the training episodes and then `episodes` more; the models are learned as soon as
+/// the training ends. `progress(done, total)` is called after every episode.
 pub fn run(
     config: SessionConfig,
     episodes: u32,
     progress: &mut dyn FnMut(u32, u32),
-) -> Vec<EpisodeRow> {
+) -> Result<Session, MlnError> {
+    let total = config.train_episodes + episodes;
     let mut session = Session::new(config);
-    (0..episodes)
-        .map(|i| {
-            let row = session.run_episode();
-            progress(i + 1, episodes);
-            row
-        })
-        .collect()
+    for i in 0..total {
+        if session.needs_model_learning() {
+            session.learn_models(&mut |_, _| {})?;
+        }
+        session.run_episode();
+        progress(i + 1, total);
+    }
+    Ok(session)
 }
 
 /// The last-100 figures the runner prints.
@@ -27,21 +31,29 @@ pub struct RunSummary {
     pub mean_optimal: f64,
     pub mean_return: f64,
     pub wrong_drops_per_episode: f64,
+    pub frac_pi: f64,
+    pub frac_phi: f64,
+    pub frac_q: f64,
     pub truncated: usize,
 }
 
+/// Means over the last `window` post-training episodes.
 pub fn summarise(rows: &[EpisodeRow], window: usize) -> RunSummary {
-    let tail = &rows[rows.len().saturating_sub(window)..];
+    let test: Vec<&EpisodeRow> = rows.iter().filter(|r| r.phase == Phase::Test).collect();
+    let tail = &test[test.len().saturating_sub(window)..];
     let n = tail.len().max(1) as f64;
-    let mean = |f: &dyn Fn(&EpisodeRow) -> f64| tail.iter().map(f).sum::<f64>() / n;
+    let mean = |f: &dyn Fn(&EpisodeRow) -> f64| tail.iter().map(|r| f(r)).sum::<f64>() / n;
     RunSummary {
-        episodes: rows.len(),
+        episodes: test.len(),
         window: tail.len(),
         mean_steps: mean(&|r| r.steps as f64),
         mean_optimal: mean(&|r| r.optimal_steps as f64),
         mean_return: mean(&|r| r.ret),
         wrong_drops_per_episode: mean(&|r| r.wrong_drops as f64),
-        truncated: rows.iter().filter(|r| r.truncated).count(),
+        frac_pi: mean(&|r| r.frac_pi),
+        frac_phi: mean(&|r| r.frac_phi),
+        frac_q: mean(&|r| r.frac_q),
+        truncated: test.iter().filter(|r| r.truncated).count(),
     }
 }
 
@@ -50,7 +62,8 @@ impl std::fmt::Display for RunSummary {
         let over = 100.0 * (self.mean_steps / self.mean_optimal - 1.0);
         write!(
             f,
-            "{} episodes; last {}: mean steps {:.2} (optimal {:.2}, {:+.1}%), mean return {:.2}, wrong drops/episode {:.3}; truncated episodes {}",
+            "{} episodes after training; last {}: mean steps {:.2} (optimal {:.2}, {:+.1}%), mean return {:.2}, \
+             wrong drops/episode {:.3}, decisions pi {:.3} Phi {:.3} Q {:.3}; truncated episodes {}",
             self.episodes,
             self.window,
             self.mean_steps,
@@ -58,6 +71,9 @@ impl std::fmt::Display for RunSummary {
             over,
             self.mean_return,
             self.wrong_drops_per_episode,
+            self.frac_pi,
+            self.frac_phi,
+            self.frac_q,
             self.truncated
         )
     }

@@ -1,0 +1,230 @@
+//! How sure each model is, and who acts. The paper's margin (eq. 4) and three measures of
+//! ours aimed at what its section 6.3 finds missing: evidence and earned returns.
+
+use crate::domain::Action;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ConfidenceKind {
+    /// Eq. 4: top probability minus the second.
+    Margin,
+    /// One minus the normalised entropy of the distribution.
+    Entropy,
+    /// The margin, with a Q-learner's margin shrunk by n / (n + k) for n updates of the
+    /// state, so that one lucky update does not hand control to an ignorant learner.
+    Visits,
+    /// `Visits` on an instruction model's distribution tempered by the returns actually
+    /// earned: p'(a) ~ p(a) exp(beta * A(a) * n / (n + k)), A(a) = Q(s,a) - max_b Q(s,b) from
+    /// the full-state Q-learner with n updates of s. A proposal the critic has learned to be
+    /// worse loses probability (and the model may propose something else).
+    Returns,
+}
+
+pub const CONFIDENCE_NAMES: &str = "margin, entropy, visits, returns";
+
+impl std::str::FromStr for ConfidenceKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<ConfidenceKind, String> {
+        match s {
+            "margin" => Ok(ConfidenceKind::Margin),
+            "entropy" => Ok(ConfidenceKind::Entropy),
+            "visits" => Ok(ConfidenceKind::Visits),
+            "returns" => Ok(ConfidenceKind::Returns),
+            _ => Err(format!(
+                "expected a confidence measure ({CONFIDENCE_NAMES}), found `{s}`"
+            )),
+        }
+    }
+}
+
+impl std::fmt::Display for ConfidenceKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            ConfidenceKind::Margin => "margin",
+            ConfidenceKind::Entropy => "entropy",
+            ConfidenceKind::Visits => "visits",
+            ConfidenceKind::Returns => "returns",
+        })
+    }
+}
+
+/// Pseudo-count of the `Visits` shrinkage.
+pub const VISITS_K: f64 = 3.0;
+/// Log-probability lost per unit of return the critic expects an option to forgo.
+pub const RETURNS_BETA: f64 = 2.0;
+
+/// What the confidence measures need to know about one model at one state.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Evidence {
+    /// Updates behind a Q-learner's distribution; None for an instruction MLN, whose
+    /// evidence is the teacher's and is not shrunk.
+    pub visits: Option<u32>,
+}
+
+/// The most probable action (first in the list on ties) and eq. 4's margin.
+pub fn top_two(distribution: &[(Action, f64)]) -> (Option<Action>, f64) {
+    let mut best: Option<(Action, f64)> = None;
+    let mut second = 0.0f64;
+    for &(a, p) in distribution {
+        match best {
+            Some((_, bp)) if p <= bp => second = second.max(p),
+            Some((_, bp)) => {
+                second = bp;
+                best = Some((a, p));
+            }
+            None => best = Some((a, p)),
+        }
+    }
+    match best {
+        Some((a, p)) if distribution.len() == 1 => (Some(a), p),
+        Some((a, p)) => (Some(a), p - second),
+        None => (None, 0.0),
+    }
+}
+
+pub fn margin(distribution: &[(Action, f64)]) -> f64 {
+    top_two(distribution).1
+}
+
+/// 1 - H(p) / ln(n); a single admissible action is certain.
+pub fn entropy_confidence(distribution: &[(Action, f64)]) -> f64 {
+    let n = distribution.len();
+    if n <= 1 {
+        return if n == 1 { 1.0 } else { 0.0 };
+    }
+    let h: f64 = distribution
+        .iter()
+        .filter(|(_, p)| *p > 0.0)
+        .map(|(_, p)| -p * p.ln())
+        .sum();
+    (1.0 - h / (n as f64).ln()).clamp(0.0, 1.0)
+}
+
+fn shrink(n: u32) -> f64 {
+    n as f64 / (n as f64 + VISITS_K)
+}
+
+pub fn confidence(
+    kind: ConfidenceKind,
+    distribution: &[(Action, f64)],
+    evidence: &Evidence,
+) -> f64 {
+    let shrunk_margin = || margin(distribution) * evidence.visits.map_or(1.0, shrink);
+    match kind {
+        ConfidenceKind::Margin => margin(distribution),
+        ConfidenceKind::Entropy => entropy_confidence(distribution),
+        // `Returns` distributions arrive tempered (see `temper`)
+        ConfidenceKind::Visits | ConfidenceKind::Returns => shrunk_margin(),
+    }
+}
+
+/// The `Returns` reweighting of an instruction model's distribution by the critic.
+pub fn temper(
+    distribution: &[(Action, f64)],
+    advantage: impl Fn(Action) -> f64,
+    critic_visits: u32,
+) -> Vec<(Action, f64)> {
+    let trust = shrink(critic_visits);
+    let weighted: Vec<(Action, f64)> = distribution
+        .iter()
+        .map(|&(a, p)| (a, p * (RETURNS_BETA * advantage(a).min(0.0) * trust).exp()))
+        .collect();
+    let z: f64 = weighted.iter().map(|(_, p)| p).sum();
+    if z > 0.0 {
+        weighted.into_iter().map(|(a, p)| (a, p / z)).collect()
+    } else {
+        distribution.to_vec()
+    }
+}
+
+/// Index of the most confident model; ties (within 1e-9) go to the earliest in `order`,
+/// which the session passes as Pi, Phi, Q. Also says whether there was a tie at the top.
+pub fn arbitrate(confidences: &[f64]) -> (usize, bool) {
+    let best = confidences
+        .iter()
+        .copied()
+        .fold(f64::NEG_INFINITY, f64::max);
+    let at_top: Vec<usize> = (0..confidences.len())
+        .filter(|&i| confidences[i] >= best - 1e-9)
+        .collect();
+    (at_top[0], at_top.len() > 1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::domain::Thing;
+
+    const P: Action = Action::Pickup;
+    const D: Action = Action::Drop;
+    const G: Action = Action::Goto(Thing(0));
+
+    fn close(a: f64, b: f64) -> bool {
+        (a - b).abs() < 1e-12
+    }
+
+    #[test]
+    fn margin_is_equation_four() {
+        assert!(close(margin(&[(P, 0.7), (D, 0.2), (G, 0.1)]), 0.5));
+        assert!(close(margin(&[(P, 0.1), (D, 0.45), (G, 0.45)]), 0.0));
+        assert_eq!(top_two(&[(P, 0.1), (D, 0.45), (G, 0.45)]).0, Some(D));
+        assert!(close(margin(&[(G, 1.0)]), 1.0));
+        assert_eq!(margin(&[]), 0.0);
+    }
+
+    #[test]
+    fn entropy_by_hand() {
+        assert!(close(entropy_confidence(&[(P, 0.5), (D, 0.5)]), 0.0));
+        assert!(close(entropy_confidence(&[(P, 1.0), (D, 0.0)]), 1.0));
+        // p = (0.75, 0.25): H = -(0.75 ln 0.75 + 0.25 ln 0.25) = 0.5623351446; / ln 2
+        let c = entropy_confidence(&[(P, 0.75), (D, 0.25)]);
+        assert!(
+            (c - (1.0 - 0.562_335_144_6 / 2f64.ln())).abs() < 1e-9,
+            "{c}"
+        );
+    }
+
+    #[test]
+    fn visits_shrink_only_learners() {
+        let d = [(P, 0.9), (D, 0.1)];
+        let mln = Evidence { visits: None };
+        let q1 = Evidence { visits: Some(1) };
+        assert!(close(confidence(ConfidenceKind::Visits, &d, &mln), 0.8));
+        // one update: 0.8 * 1 / (1 + 3)
+        assert!(close(confidence(ConfidenceKind::Visits, &d, &q1), 0.2));
+        assert!(close(confidence(ConfidenceKind::Margin, &d, &q1), 0.8));
+    }
+
+    #[test]
+    fn returns_temper_what_the_critic_knows_is_worse() {
+        let d = [(P, 0.6), (D, 0.4)];
+        // the critic saw the state 9 times and rates P 1 unit below the best (D):
+        // p'(P) ~ 0.6 exp(2 * -1 * 9/12) = 0.6 e^-1.5, p'(D) ~ 0.4
+        let t = temper(&d, |a| if a == P { -1.0 } else { 0.0 }, 9);
+        let (wp, wd) = (0.6 * (-1.5f64).exp(), 0.4);
+        assert!(close(t[0].1, wp / (wp + wd)) && close(t[1].1, wd / (wp + wd)));
+        assert_eq!(top_two(&t).0, Some(D));
+        // an unvisited state leaves the distribution alone
+        assert_eq!(temper(&d, |_| -10.0, 0), d.to_vec());
+    }
+
+    #[test]
+    fn arbitration_picks_the_most_confident_and_breaks_ties_in_order() {
+        assert_eq!(arbitrate(&[0.2, 0.9, 0.5]), (1, false));
+        assert_eq!(arbitrate(&[1.0, 1.0, 0.5]), (0, true));
+        assert_eq!(arbitrate(&[0.3, 0.7, 0.7]), (1, true));
+        assert_eq!(arbitrate(&[0.0]), (0, false));
+    }
+
+    #[test]
+    fn names_parse() {
+        for k in ["margin", "entropy", "visits", "returns"] {
+            assert_eq!(k.parse::<ConfidenceKind>().unwrap().to_string(), k);
+        }
+        assert!(
+            "gut"
+                .parse::<ConfidenceKind>()
+                .unwrap_err()
+                .contains("margin, entropy")
+        );
+    }
+}

@@ -1,0 +1,17 @@
+//! Instructions: gestures and their two readings, teachers, the datasets D_pi and D_Phi,
+//! the translation of states into ground predicates, and the instruction models.
+
+mod dataset;
+mod evidence;
+mod instruction;
+mod models;
+mod projection;
+mod teacher;
+
+pub use dataset::{PhiExample, PiExample, TrainingData};
+pub use evidence::{ACTION_PREDICATES, DECLARATIONS, action_atom, state_atoms, state_database};
+pub use instruction::{Instruction, Spoken, phi_reading, pi_reading, point_at};
+pub use models::{LearnedMln, Models, PhiBinding, PiModel, learn_models, normalise};
+pub use projection::phi_key;
+pub use teacher::oracle_action;
+pub use teacher::{Teacher, TeacherKind};

@@ -1,0 +1,287 @@
+//! The instruction models: MLNs learned from D_pi (one per option kind, as in the paper)
+//! and from D_Phi (the binding), their structure searched from unit clauses and the
+//! background knowledge alone.
+
+use super::dataset::{PhiExample, PiExample, TrainingData};
+use super::evidence::{action_atom, state_database};
+use crate::domain::{Action, State};
+use crate::mln::{CompiledQuery, Database, Mln, MlnError, StructureOptions, learn_structure};
+
+/// An option kind's MLN: its target predicate and the background formulas it starts from.
+struct KindSpec {
+    name: &'static str,
+    /// Declaration of the target predicate.
+    target: &'static str,
+    background: &'static [&'static str],
+}
+
+/// A basket is not an object (every model); carrying rules out Pickup.
+const COMMON_BACKGROUND: &str = "isBasket(a) => !isObject(a).";
+
+const PI_KINDS: [KindSpec; 4] = [
+    KindSpec {
+        name: "Pickup",
+        target: "Pickup",
+        background: &["isCarrying => !Pickup."],
+    },
+    KindSpec {
+        name: "Drop",
+        target: "Drop",
+        background: &[],
+    },
+    KindSpec {
+        name: "GotoObject",
+        target: "GotoObject(thing)",
+        background: &[],
+    },
+    KindSpec {
+        name: "GotoBasket",
+        target: "GotoBasket(thing)",
+        background: &[],
+    },
+];
+
+/// The binding: exactly one thing is attended to.
+const PHI_KIND: KindSpec = KindSpec {
+    name: "Attend",
+    target: "Attend(thing!)",
+    background: &[],
+};
+
+const STATE_DECLARATIONS: &str = "\
+isCarrying
+Carrying(thing)
+Color(thing, color)
+inBasket(thing)
+Botat(thing)
+isObject(thing)
+isBasket(thing)
+colorequal(thing, thing)
+";
+
+fn seed_mln(spec: &KindSpec) -> Result<Mln, MlnError> {
+    let mut text = format!("{STATE_DECLARATIONS}{}\n{COMMON_BACKGROUND}\n", spec.target);
+    for b in spec.background {
+        text.push_str(b);
+        text.push('\n');
+    }
+    Mln::parse(&text, spec.name)
+}
+
+/// One learned MLN compiled for its target predicate.
+#[derive(Clone, Debug)]
+pub struct LearnedMln {
+    pub name: &'static str,
+    pub mln: Mln,
+    query: CompiledQuery,
+}
+
+impl LearnedMln {
+    fn learn(
+        spec: &KindSpec,
+        train: &[Database],
+        opts: &StructureOptions,
+    ) -> Result<LearnedMln, MlnError> {
+        let mln = learn_structure(&seed_mln(spec)?, train, &[spec.name], opts)?;
+        let query = CompiledQuery::new(&mln, &[spec.name])?;
+        Ok(LearnedMln {
+            name: spec.name,
+            mln,
+            query,
+        })
+    }
+
+    /// P(target atom) for each grounding, as (arguments, probability).
+    fn marginals(&self, evidence: &Database) -> Vec<(Vec<String>, f64)> {
+        self.query
+            .marginals(evidence)
+            .map(|m| m.into_iter().map(|(atom, p)| (atom.args, p)).collect())
+            .unwrap_or_default()
+    }
+
+    /// (weight, formula in Alchemy syntax) by decreasing |weight|; hard formulas first.
+    pub fn formulas(&self) -> Vec<(f64, String)> {
+        let mut out: Vec<(f64, String)> = self
+            .mln
+            .formulas()
+            .iter()
+            .map(|f| match f.weight() {
+                Some(w) => (w, f.formula.to_string()),
+                None => (f64::INFINITY, format!("{}.", f.formula)),
+            })
+            .collect();
+        out.sort_by(|a, b| b.0.abs().total_cmp(&a.0.abs()));
+        out
+    }
+}
+
+fn with_target(state: &State, atom: Option<(&str, Vec<String>)>) -> Result<Database, MlnError> {
+    let mut db = state_database(state)?;
+    if let Some((pred, args)) = atom {
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        db.add(pred, &args, true)?;
+    }
+    Ok(db)
+}
+
+/// The pi model: four MLNs whose marginals, normalised over the admissible options, are
+/// the policy.
+#[derive(Clone, Debug)]
+pub struct PiModel {
+    pub kinds: Vec<LearnedMln>,
+}
+
+impl PiModel {
+    /// `started(name)` is told as each option kind's search begins.
+    pub fn learn(
+        examples: &[PiExample],
+        opts: &StructureOptions,
+        started: &mut dyn FnMut(&'static str),
+    ) -> Result<PiModel, MlnError> {
+        let kinds = PI_KINDS
+            .iter()
+            .map(|spec| {
+                started(spec.name);
+                let train = examples
+                    .iter()
+                    .map(|e| {
+                        let atom = action_atom(&e.state, e.action);
+                        with_target(&e.state, (atom.0 == spec.name).then_some(atom))
+                    })
+                    .collect::<Result<Vec<_>, _>>()?;
+                LearnedMln::learn(spec, &train, opts)
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(PiModel { kinds })
+    }
+
+    pub fn distribution(&self, state: &State) -> Vec<(Action, f64)> {
+        let Ok(evidence) = state_database(state) else {
+            return Vec::new();
+        };
+        let admissible = state.admissible();
+        let mut scores: Vec<(Action, f64)> = admissible.iter().map(|a| (a, 0.0)).collect();
+        for kind in &self.kinds {
+            for (args, p) in kind.marginals(&evidence) {
+                let action = match (kind.name, args.first()) {
+                    ("Pickup", _) => Some(Action::Pickup),
+                    ("Drop", _) => Some(Action::Drop),
+                    (_, Some(thing)) => state.thing_named(thing).map(Action::Goto),
+                    _ => None,
+                };
+                let Some(action) = action else { continue };
+                // GotoObject scores objects only, GotoBasket baskets only
+                let fits = match action {
+                    Action::Goto(t) => (kind.name == "GotoObject") == state.is_object(t),
+                    _ => true,
+                };
+                if let Some(slot) = scores
+                    .iter_mut()
+                    .find(|(a, _)| *a == action)
+                    .filter(|_| fits)
+                {
+                    slot.1 = p;
+                }
+            }
+        }
+        normalise(scores)
+    }
+}
+
+/// The Phi model's binding MLN: P(Attend(x) | state).
+#[derive(Clone, Debug)]
+pub struct PhiBinding {
+    pub model: LearnedMln,
+}
+
+impl PhiBinding {
+    pub fn learn(examples: &[PhiExample], opts: &StructureOptions) -> Result<PhiBinding, MlnError> {
+        let train = examples
+            .iter()
+            .map(|e| {
+                with_target(
+                    &e.state,
+                    Some(("Attend", vec![e.state.thing_name(e.binding)])),
+                )
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(PhiBinding {
+            model: LearnedMln::learn(&PHI_KIND, &train, opts)?,
+        })
+    }
+
+    /// (thing, probability) for every thing of the state.
+    pub fn binding(&self, state: &State) -> Vec<(crate::domain::Thing, f64)> {
+        let Ok(evidence) = state_database(state) else {
+            return Vec::new();
+        };
+        self.model
+            .marginals(&evidence)
+            .into_iter()
+            .filter_map(|(args, p)| Some((state.thing_named(args.first()?)?, p)))
+            .collect()
+    }
+}
+
+/// Scales to a distribution; all-zero scores become uniform.
+pub fn normalise(mut scores: Vec<(Action, f64)>) -> Vec<(Action, f64)> {
+    let z: f64 = scores.iter().map(|(_, p)| p).sum();
+    let n = scores.len() as f64;
+    for (_, p) in &mut scores {
+        *p = if z > 0.0 { *p / z } else { 1.0 / n };
+    }
+    scores
+}
+
+/// Both instruction models, learned together.
+#[derive(Clone, Debug)]
+pub struct Models {
+    pub pi: PiModel,
+    pub phi: PhiBinding,
+}
+
+impl Models {
+    /// Model name -> (weight, formula), each by decreasing |weight| (the paper's Table 1).
+    pub fn formulas(&self) -> Vec<(String, Vec<(f64, String)>)> {
+        self.pi
+            .kinds
+            .iter()
+            .chain(std::iter::once(&self.phi.model))
+            .map(|k| (k.name.to_string(), k.formulas()))
+            .collect()
+    }
+
+    /// Every model in Alchemy syntax, for `--print-models`.
+    pub fn to_alchemy(&self) -> String {
+        let mut out = String::new();
+        for k in self.pi.kinds.iter().chain(std::iter::once(&self.phi.model)) {
+            out.push_str(&format!("// ---- {} ----\n", k.name));
+            out.push_str(&k.mln.to_alchemy());
+            out.push('\n');
+        }
+        out
+    }
+}
+
+/// Learns both models; `progress(stage, fraction)` is told as each MLN is done.
+pub fn learn_models(
+    data: &TrainingData,
+    opts: &StructureOptions,
+    progress: &mut dyn FnMut(&str, f64),
+) -> Result<Models, MlnError> {
+    if data.pi.is_empty() || data.phi.is_empty() {
+        return Err(MlnError::usage(
+            "no instructions to learn from: D_pi or D_Phi is empty",
+        ));
+    }
+    let total = (PI_KINDS.len() + 1) as f64;
+    let mut done = 0.0;
+    let pi = PiModel::learn(&data.pi, opts, &mut |name| {
+        progress(name, done / total);
+        done += 1.0;
+    })?;
+    progress("Attend", PI_KINDS.len() as f64 / total);
+    let phi = PhiBinding::learn(&data.phi, opts)?;
+    progress("done", 1.0);
+    Ok(Models { pi, phi })
+}
