@@ -18,6 +18,43 @@ pub struct Cli {
 pub enum Command {
     /// Run episodes headless and write the per-episode CSV.
     Run(RunArgs),
+    /// Run an experiment over many seeds and write its tables.
+    Experiment(ExperimentArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct ExperimentArgs {
+    /// Which experiment: confidence (agents q, pi, phi, if with every confidence measure).
+    #[arg(value_parser = ["confidence"])]
+    pub name: String,
+    /// Seeds 1..=N.
+    #[arg(long, default_value_t = 30)]
+    pub seeds: u64,
+    /// Where the tables and per-run CSVs go.
+    #[arg(long, default_value = "out")]
+    pub out: PathBuf,
+    /// Runs at once (the results do not depend on it).
+    #[arg(long, default_value_t = 2)]
+    pub jobs: usize,
+    /// The pi model: per-option (one MLN per option kind, as the paper) or gesture (one MLN
+    /// with the functional predicate Point(thing!)).
+    #[arg(long, default_value = "per-option")]
+    pub pi_model: sorter::instruct::PiForm,
+    /// Episodes alone after training.
+    #[arg(long, default_value_t = 1000)]
+    pub episodes: u32,
+    /// Instructed episodes before the models are learned.
+    #[arg(long, default_value_t = 6)]
+    pub train_episodes: u32,
+    /// Who teaches: oracle or noisy:P.
+    #[arg(long, default_value = "oracle", value_parser = parse_automatic_teacher)]
+    pub teacher: sorter::instruct::TeacherKind,
+    /// Start states: fixed, random, or blocks:N.
+    #[arg(long, default_value = "random")]
+    pub start: sorter::domain::StartMode,
+    /// Room layout (TOML); the classic room when absent.
+    #[arg(long)]
+    pub layout: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]
@@ -34,6 +71,10 @@ pub struct RunArgs {
     /// Instructed episodes before the models are learned.
     #[arg(long, default_value_t = 6)]
     pub train_episodes: u32,
+    /// The pi model: per-option (one MLN per option kind, as the paper) or gesture (one MLN
+    /// with the functional predicate Point(thing!)).
+    #[arg(long, default_value = "per-option")]
+    pub pi_model: sorter::instruct::PiForm,
     /// Episodes to run alone after training.
     #[arg(long, default_value_t = 1000)]
     pub episodes: u32,

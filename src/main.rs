@@ -1,7 +1,7 @@
 mod cli;
 
 use clap::Parser;
-use cli::{Cli, Command, RunArgs};
+use cli::{Cli, Command, ExperimentArgs, RunArgs};
 use sorter::agent::SessionConfig;
 use sorter::domain::Layout;
 use sorter::experiment::{run, summarise, write_csv};
@@ -28,6 +28,7 @@ fn main() -> ExitCode {
     };
     let result = match cli.command {
         Some(Command::Run(args)) => run_command(args),
+        Some(Command::Experiment(args)) => experiment_command(args),
         None => Err("the terminal app is not built yet; try `sorter run --help`".to_string()),
     };
     match result {
@@ -52,6 +53,7 @@ fn run_command(args: RunArgs) -> Result<(), String> {
     config.confidence = args.confidence;
     config.teacher = args.teacher;
     config.train_episodes = args.train_episodes;
+    config.pi_form = args.pi_model;
     let mut progress = Progress::new(args.train_episodes + args.episodes);
     let session = run(config, args.episodes, &mut |done, total| {
         progress.update(done, total)
@@ -84,6 +86,44 @@ fn run_command(args: RunArgs) -> Result<(), String> {
             s.tie_wins[2]
         );
     }
+    Ok(())
+}
+
+fn experiment_command(args: ExperimentArgs) -> Result<(), String> {
+    let layout = load_layout(&args.layout)?;
+    let mut base = SessionConfig::new(layout, sorter::agent::AgentKind::If, args.start, 1);
+    base.teacher = args.teacher;
+    base.train_episodes = args.train_episodes;
+    base.pi_form = args.pi_model;
+    if args.seeds == 0 {
+        return Err("--seeds must be at least 1".into());
+    }
+    let seeds: Vec<u64> = (1..=args.seeds).collect();
+    let arms = sorter::experiment::all_arms();
+    eprintln!(
+        "experiment {}: {} runs on {} threads",
+        args.name,
+        arms.len() * seeds.len(),
+        args.jobs
+    );
+    let outcomes = sorter::experiment::compare(&base, &arms, &seeds, args.episodes, args.jobs)
+        .map_err(|e| format!("model learning failed: {e}"))?;
+    let runs = args.out.join("runs");
+    std::fs::create_dir_all(&runs)
+        .map_err(|e| format!("{}: cannot create folder: {e}", runs.display()))?;
+    for o in &outcomes {
+        let path = runs.join(format!(
+            "{}-{}-seed{}.csv",
+            o.arm.agent, o.arm.confidence, o.seed
+        ));
+        sorter::save::write_atomic(&path, o.csv.as_bytes())
+            .map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
+    }
+    let table = sorter::experiment::markdown(&outcomes, &arms);
+    let path = args.out.join(format!("{}.md", args.name));
+    sorter::save::write_atomic(&path, table.as_bytes())
+        .map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
+    print!("{table}");
     Ok(())
 }
 

@@ -4,7 +4,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use sorter::domain::{Action, Colour, Env, Layout, StartSampler, State};
 use sorter::instruct::{
-    PhiExample, PiExample, Teacher, TeacherKind, TrainingData, learn_models, oracle_action,
+    PhiExample, PiExample, PiForm, Teacher, TeacherKind, TrainingData, learn_models, oracle_action,
     phi_reading, pi_reading,
 };
 use sorter::mln::StructureOptions;
@@ -64,7 +64,13 @@ fn argmax(d: &[(Action, f64)]) -> Action {
 fn pi_model_follows_the_oracle_on_held_out_states_and_new_colours() {
     let data = oracle_data(11, 6);
     assert!(data.pi.len() >= 66 && data.phi.len() == data.pi.len());
-    let models = learn_models(&data, &StructureOptions::default(), &mut |_, _| {}).unwrap();
+    for form in [PiForm::PerOption, PiForm::Gesture] {
+        check_form(form, &data);
+    }
+}
+
+fn check_form(form: PiForm, data: &TrainingData) {
+    let models = learn_models(form, data, &StructureOptions::default(), &mut |_, _| {}).unwrap();
     let layout = Layout::classic();
     for (label, recolour) in [
         ("seen colours", None),
@@ -88,7 +94,7 @@ fn pi_model_follows_the_oracle_on_held_out_states_and_new_colours() {
             })
             .count();
         let acc = right as f64 / states.len() as f64;
-        eprintln!("{label}: {right}/{} = {acc:.3}", states.len());
+        eprintln!("{form:?} {label}: {right}/{} = {acc:.3}", states.len());
         assert!(acc >= 0.95, "{label}: accuracy {acc}");
     }
     eprintln!("{}", models.to_alchemy());

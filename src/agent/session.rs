@@ -8,8 +8,8 @@ use crate::domain::{
     Action, Env, Layout, Outcome, StartMode, StartSchedule, State, Thing, optimal_steps,
 };
 use crate::instruct::{
-    Instruction, Models, PhiExample, PiExample, Teacher, TeacherKind, TrainingData, phi_key,
-    phi_reading, pi_reading,
+    Instruction, Models, PhiExample, PiExample, PiForm, Teacher, TeacherKind, TrainingData,
+    phi_key, phi_reading, pi_reading,
 };
 use crate::mln::StructureOptions;
 use crate::rl::{QConfig, QLearner};
@@ -116,6 +116,7 @@ pub struct SessionConfig {
     /// Temperature of the softmax that turns Q-values into a distribution.
     pub q_temperature: f64,
     pub structure: StructureOptions,
+    pub pi_form: PiForm,
 }
 
 impl SessionConfig {
@@ -132,6 +133,7 @@ impl SessionConfig {
             confidence: ConfidenceKind::Margin,
             q_temperature: 2.0,
             structure: StructureOptions::default(),
+            pi_form: PiForm::PerOption,
         }
     }
 }
@@ -376,7 +378,12 @@ impl Session {
         &mut self,
         progress: &mut dyn FnMut(&str, f64),
     ) -> Result<(), crate::mln::MlnError> {
-        let models = crate::instruct::learn_models(&self.data, &self.config.structure, progress)?;
+        let models = crate::instruct::learn_models(
+            self.config.pi_form,
+            &self.data,
+            &self.config.structure,
+            progress,
+        )?;
         self.set_models(models);
         Ok(())
     }

@@ -1,7 +1,11 @@
-//! Headless runs and the paper's experiments: runners, CSV, summaries.
+//! Headless runs and the paper's experiments: runners, seeds, statistics, CSV, tables.
 
+mod compare;
 mod csv;
 mod run;
+mod stats;
 
+pub use compare::{Arm, Outcome, all_arms, compare, markdown};
 pub use csv::{CSV_HEADER, csv_text, write_csv};
 pub use run::{RunSummary, run, summarise};
+pub use stats::mean_ci;

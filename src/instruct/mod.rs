@@ -11,7 +11,7 @@ mod teacher;
 pub use dataset::{PhiExample, PiExample, TrainingData};
 pub use evidence::{ACTION_PREDICATES, DECLARATIONS, action_atom, state_atoms, state_database};
 pub use instruction::{Instruction, Spoken, phi_reading, pi_reading, point_at};
-pub use models::{LearnedMln, Models, PhiBinding, PiModel, learn_models, normalise};
+pub use models::{LearnedMln, Models, PhiBinding, PiForm, PiModel, learn_models, normalise};
 pub use projection::phi_key;
 pub use teacher::oracle_action;
 pub use teacher::{Teacher, TeacherKind};

@@ -4,6 +4,7 @@
 
 use super::dataset::{PhiExample, PiExample, TrainingData};
 use super::evidence::{action_atom, state_database};
+use super::instruction::{Instruction, pi_reading, point_at};
 use crate::domain::{Action, State};
 use crate::mln::{CompiledQuery, Database, Mln, MlnError, StructureOptions, learn_structure};
 
@@ -40,6 +41,36 @@ const PI_KINDS: [KindSpec; 4] = [
         background: &[],
     },
 ];
+
+/// The single-MLN alternative: which thing the teacher points at, a functional predicate
+/// (exactly one), read as an option the way a gesture is.
+const GESTURE_KIND: KindSpec = KindSpec {
+    name: "Point",
+    target: "Point(thing!)",
+    background: &[],
+};
+
+/// How the pi model is built.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PiForm {
+    /// One MLN per option kind (Pickup, Drop, Goto(object), Goto(basket)), as the paper.
+    PerOption,
+    /// One MLN with the functional predicate Point(thing!).
+    Gesture,
+}
+
+impl std::str::FromStr for PiForm {
+    type Err = String;
+    fn from_str(s: &str) -> Result<PiForm, String> {
+        match s {
+            "per-option" => Ok(PiForm::PerOption),
+            "gesture" => Ok(PiForm::Gesture),
+            _ => Err(format!(
+                "expected a pi model form per-option or gesture, found `{s}`"
+            )),
+        }
+    }
+}
 
 /// The binding: exactly one thing is attended to.
 const PHI_KIND: KindSpec = KindSpec {
@@ -124,20 +155,36 @@ fn with_target(state: &State, atom: Option<(&str, Vec<String>)>) -> Result<Datab
     Ok(db)
 }
 
-/// The pi model: four MLNs whose marginals, normalised over the admissible options, are
-/// the policy.
+/// The pi model: MLNs whose marginals, normalised over the admissible options, are the
+/// policy.
 #[derive(Clone, Debug)]
 pub struct PiModel {
+    pub form: PiForm,
     pub kinds: Vec<LearnedMln>,
 }
 
 impl PiModel {
     /// `started(name)` is told as each option kind's search begins.
     pub fn learn(
+        form: PiForm,
         examples: &[PiExample],
         opts: &StructureOptions,
         started: &mut dyn FnMut(&'static str),
     ) -> Result<PiModel, MlnError> {
+        if form == PiForm::Gesture {
+            started(GESTURE_KIND.name);
+            let train = examples
+                .iter()
+                .map(|e| {
+                    let Instruction::Point(x) = point_at(&e.state, e.action) else {
+                        unreachable!("point_at points")
+                    };
+                    with_target(&e.state, Some(("Point", vec![e.state.thing_name(x)])))
+                })
+                .collect::<Result<Vec<_>, _>>()?;
+            let kinds = vec![LearnedMln::learn(&GESTURE_KIND, &train, opts)?];
+            return Ok(PiModel { form, kinds });
+        }
         let kinds = PI_KINDS
             .iter()
             .map(|spec| {
@@ -152,7 +199,7 @@ impl PiModel {
                 LearnedMln::learn(spec, &train, opts)
             })
             .collect::<Result<Vec<_>, _>>()?;
-        Ok(PiModel { kinds })
+        Ok(PiModel { form, kinds })
     }
 
     pub fn distribution(&self, state: &State) -> Vec<(Action, f64)> {
@@ -164,6 +211,9 @@ impl PiModel {
         for kind in &self.kinds {
             for (args, p) in kind.marginals(&evidence) {
                 let action = match (kind.name, args.first()) {
+                    ("Point", Some(thing)) => state
+                        .thing_named(thing)
+                        .and_then(|x| pi_reading(state, Instruction::Point(x))),
                     ("Pickup", _) => Some(Action::Pickup),
                     ("Drop", _) => Some(Action::Drop),
                     (_, Some(thing)) => state.thing_named(thing).map(Action::Goto),
@@ -172,7 +222,9 @@ impl PiModel {
                 let Some(action) = action else { continue };
                 // GotoObject scores objects only, GotoBasket baskets only
                 let fits = match action {
-                    Action::Goto(t) => (kind.name == "GotoObject") == state.is_object(t),
+                    Action::Goto(t) if kind.name != "Point" => {
+                        (kind.name == "GotoObject") == state.is_object(t)
+                    }
                     _ => true,
                 };
                 if let Some(slot) = scores
@@ -265,6 +317,7 @@ impl Models {
 
 /// Learns both models; `progress(stage, fraction)` is told as each MLN is done.
 pub fn learn_models(
+    form: PiForm,
     data: &TrainingData,
     opts: &StructureOptions,
     progress: &mut dyn FnMut(&str, f64),
@@ -274,13 +327,17 @@ pub fn learn_models(
             "no instructions to learn from: D_pi or D_Phi is empty",
         ));
     }
-    let total = (PI_KINDS.len() + 1) as f64;
+    let total = if form == PiForm::Gesture {
+        2.0
+    } else {
+        (PI_KINDS.len() + 1) as f64
+    };
     let mut done = 0.0;
-    let pi = PiModel::learn(&data.pi, opts, &mut |name| {
+    let pi = PiModel::learn(form, &data.pi, opts, &mut |name| {
         progress(name, done / total);
         done += 1.0;
     })?;
-    progress("Attend", PI_KINDS.len() as f64 / total);
+    progress("Attend", (total - 1.0) / total);
     let phi = PhiBinding::learn(&data.phi, opts)?;
     progress("done", 1.0);
     Ok(Models { pi, phi })
