@@ -303,12 +303,21 @@ impl Models {
             .collect()
     }
 
-    /// Every model in Alchemy syntax, for `--print-models`.
+    /// Every model in Alchemy syntax, formulas by decreasing |weight| (hard ones first),
+    /// for `--print-models`.
     pub fn to_alchemy(&self) -> String {
         let mut out = String::new();
         for k in self.pi.kinds.iter().chain(std::iter::once(&self.phi.model)) {
+            let mut formulas = k.mln.formulas().to_vec();
+            formulas.sort_by(|a, b| {
+                let w =
+                    |f: &crate::mln::WeightedFormula| f.weight().map_or(f64::INFINITY, f64::abs);
+                w(b).total_cmp(&w(a))
+            });
+            let mut sorted = k.mln.clone();
+            sorted.set_formulas(formulas);
             out.push_str(&format!("// ---- {} ----\n", k.name));
-            out.push_str(&k.mln.to_alchemy());
+            out.push_str(&sorted.to_alchemy());
             out.push('\n');
         }
         out

@@ -1,0 +1,59 @@
+//! One arbitration decision (three models) and a whole 6 + 1000 episode IF run.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use sorter::agent::{AgentKind, Session, SessionConfig};
+use sorter::domain::{Layout, StartMode};
+use std::hint::black_box;
+
+fn trained_session() -> Session {
+    let mut s = Session::new(SessionConfig::new(
+        Layout::classic(),
+        AgentKind::If,
+        StartMode::Random,
+        1,
+    ));
+    for _ in 0..6 {
+        s.run_episode();
+    }
+    s.learn_models(&mut |_, _| {}).unwrap();
+    s
+}
+
+fn decision(c: &mut Criterion) {
+    let mut s = trained_session();
+    // a state seen before: the MLN outputs come from the session's cache
+    c.bench_function("decision/three_models_cached", |b| {
+        b.iter(|| black_box(s.decision_view()))
+    });
+    // a state never seen: the MLN queries themselves (pi: four MLNs, Phi: the binding)
+    let models = s.models().unwrap().clone();
+    let state = *s.state();
+    c.bench_function("decision/mln_queries_uncached", |b| {
+        b.iter(|| {
+            (
+                black_box(models.pi.distribution(&state)),
+                black_box(models.phi.binding(&state)),
+            )
+        })
+    });
+}
+
+fn whole_run(c: &mut Criterion) {
+    let mut g = c.benchmark_group("if_run");
+    g.sample_size(10);
+    g.bench_function("6_train_plus_1000_episodes", |b| {
+        b.iter(|| {
+            let config = SessionConfig::new(Layout::classic(), AgentKind::If, StartMode::Random, 1);
+            black_box(
+                sorter::experiment::run(config, 1000, &mut |_, _| {})
+                    .unwrap()
+                    .history()
+                    .len(),
+            )
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, decision, whole_run);
+criterion_main!(benches);
