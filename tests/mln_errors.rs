@@ -1,0 +1,169 @@
+//! Every syntax or type error is one line `file:line:col: expected ..., found ...`.
+
+use sorter::mln::{Database, Mln, MlnError};
+
+fn err(text: &str) -> String {
+    let e = Mln::parse(text, "bad.mln").unwrap_err();
+    let s = e.to_string();
+    assert!(!s.contains('\n'), "multi-line: {s}");
+    s
+}
+
+#[test]
+fn unknown_character() {
+    assert_eq!(
+        err("P(t)\n1 P(x) & P(y)\n"),
+        "bad.mln:2:8: expected a name, a number or one of = { } ( ) , ! ^ v => <=> . +, found '&'"
+    );
+}
+
+#[test]
+fn undeclared_predicate_in_formula() {
+    assert_eq!(
+        err("P(t)\n1 P(x) => Q(x)\n"),
+        "bad.mln:2:11: expected a declared predicate, found 'Q'"
+    );
+}
+
+#[test]
+fn wrong_arity() {
+    assert_eq!(
+        err("P(t, t)\n1 P(x)\n"),
+        "bad.mln:2:3: expected 2 argument(s) for 'P', found 1"
+    );
+}
+
+#[test]
+fn type_mismatch_of_variable() {
+    assert_eq!(
+        err("P(t)\nC(t, color)\n1 C(x, x)\n"),
+        "bad.mln:3:8: expected an argument of type 'color' for 'C', found variable 'x' of type 't'"
+    );
+}
+
+#[test]
+fn constant_of_wrong_type() {
+    assert_eq!(
+        err("t = {O1}\ncolor = {Red}\nC(t, color)\n1 C(Red, c)\n"),
+        "bad.mln:4:5: expected a constant of type 't' for 'C', found 'Red' of type 'color'"
+    );
+}
+
+#[test]
+fn unbalanced_parenthesis() {
+    assert_eq!(
+        err("P(t)\n1 (P(x) ^ P(y)\n"),
+        "bad.mln:2:15: expected ')', found end of line"
+    );
+}
+
+#[test]
+fn missing_operand() {
+    assert_eq!(
+        err("P(t)\n1 P(x) ^\n"),
+        "bad.mln:2:9: expected an atom, '!' or '(', found end of line"
+    );
+}
+
+#[test]
+fn weight_and_dot() {
+    assert_eq!(
+        err("P(t)\n1 P(x).\n"),
+        "bad.mln:2:1: expected either a weight or a trailing '.', found both"
+    );
+}
+
+#[test]
+fn bad_type_declaration() {
+    assert_eq!(
+        err("t = {O1, o2}\n"),
+        "bad.mln:1:10: expected a capitalised constant, found 'o2'"
+    );
+    assert_eq!(err("t = O1\n"), "bad.mln:1:5: expected '{', found 'O1'");
+}
+
+#[test]
+fn two_functional_args() {
+    assert_eq!(
+        err("P(t!, t!)\n"),
+        "bad.mln:1:8: expected at most one '!' per predicate, found '!'"
+    );
+}
+
+#[test]
+fn plus_needs_declared_constants() {
+    assert_eq!(
+        err("P(t)\n1 P(+x)\n"),
+        "bad.mln:2:5: expected a '+' variable whose type declares its constants (type 't'), found '+x'"
+    );
+}
+
+#[test]
+fn plus_expands_one_formula_per_constant() {
+    let m = Mln::parse(
+        "color = {Red, Blue}\nt = {O1}\nC(t, color)\nG(t)\n0.5 C(x, +c) => G(x)\n",
+        "p.mln",
+    )
+    .unwrap();
+    let fs: Vec<String> = m.formulas().iter().map(|f| f.to_string()).collect();
+    assert_eq!(fs, vec!["0.5 C(x,Red) => G(x)", "0.5 C(x,Blue) => G(x)"]);
+}
+
+#[test]
+fn db_errors() {
+    let m = Mln::parse("t = {O1}\ncolor = {Red}\nC(t, color)\nG(t)\n", "ok.mln").unwrap();
+    let e = |s: &str| Database::parse(s, "bad.db", &m).unwrap_err().to_string();
+    assert_eq!(
+        e("G(O1)\nH(O1)\n"),
+        "bad.db:2:1: expected a declared predicate, found 'H'"
+    );
+    assert_eq!(
+        e("C(O1)\n"),
+        "bad.db:1:1: expected 2 argument(s) for 'C', found 1"
+    );
+    assert_eq!(
+        e("G(x)\n"),
+        "bad.db:1:3: expected a capitalised constant, found 'x'"
+    );
+    assert_eq!(
+        e("C(Red, Red)\n"),
+        "bad.db:1:3: expected a constant of type 't' for 'C', found 'Red' of type 'color'"
+    );
+    assert_eq!(
+        e("G(O1) G(O1)\n"),
+        "bad.db:1:7: expected end of line after the ground atom, found 'G'"
+    );
+    assert!(matches!(
+        Database::parse("G(O1", "bad.db", &m),
+        Err(MlnError::Parse {
+            line: 1,
+            col: 5,
+            ..
+        })
+    ));
+}
+
+#[test]
+fn zero_arity_and_comments() {
+    let m = Mln::parse(
+        "// a comment\nisCarrying\nPickup()\n1.5 isCarrying => !Pickup // trailing\n",
+        "z.mln",
+    )
+    .unwrap();
+    assert_eq!(m.formulas()[0].to_string(), "1.5 isCarrying => !Pickup");
+    assert!(m.predicates().iter().all(|p| p.args.is_empty()));
+    let db = Database::parse("isCarrying\n!Pickup()\n", "z.db", &m).unwrap();
+    assert_eq!(db.len(), 2);
+}
+
+#[test]
+fn quantifiers_parse_and_print() {
+    let m = Mln::parse(
+        "t = {A, B}\nP(t)\nR(t, t)\n1 EXIST y R(x, y)\nFORALL x, y (R(x, y) => P(x)).\n",
+        "q.mln",
+    )
+    .unwrap();
+    assert_eq!(m.formulas()[0].to_string(), "1 EXIST y R(x,y)");
+    assert_eq!(m.formulas()[1].to_string(), "FORALL x,y (R(x,y) => P(x)).");
+    assert_eq!(Mln::parse(&m.to_alchemy(), "q2.mln").unwrap(), m);
+}

@@ -1,0 +1,426 @@
+//! Property tests: print/parse round trip, exact inference against an independent brute
+//! force over all worlds (written against the AST, not the engine's grounder), MC-SAT near
+//! exact on small random MLNs, and no panic on arbitrary input.
+
+use proptest::prelude::*;
+use sorter::mln::{
+    CompiledQuery, Database, Formula, McSatOptions, Mln, Term, WeightedFormula, infer_exact, mcsat,
+};
+use std::collections::HashMap;
+
+const CONSTS: [&str; 3] = ["A", "B", "C"];
+// predicate name, arity, is query, functional
+const PREDS: [(&str, usize, bool, bool); 5] = [
+    ("Q", 1, true, false),
+    ("R", 2, true, false),
+    ("F", 1, true, true),
+    ("E", 1, false, false),
+    ("G", 2, false, false),
+];
+const HEADER: &str = "t = {A, B, C}\nQ(t)\nR(t, t)\nF(t!)\nE(t)\nG(t, t)\nZ\n";
+
+fn atom() -> impl Strategy<Value = Formula> {
+    let term = prop_oneof![
+        3 => prop::sample::select(vec!["x", "y"]).prop_map(|v| Term::Var(v.to_string())),
+        1 => prop::sample::select(CONSTS.to_vec()).prop_map(|c| Term::Const(c.to_string())),
+    ];
+    (0..PREDS.len() + 1, prop::collection::vec(term, 2)).prop_map(|(p, ts)| {
+        if p == PREDS.len() {
+            return Formula::Atom {
+                pred: "Z".into(),
+                args: vec![],
+            };
+        }
+        let (name, ar, _, _) = PREDS[p];
+        Formula::Atom {
+            pred: name.into(),
+            args: ts.into_iter().take(ar).collect(),
+        }
+    })
+}
+
+fn formula() -> impl Strategy<Value = Formula> {
+    atom().prop_recursive(3, 12, 3, |inner| {
+        prop_oneof![
+            inner.clone().prop_map(|f| Formula::Not(Box::new(f))),
+            prop::collection::vec(inner.clone(), 2..4).prop_map(Formula::And),
+            prop::collection::vec(inner.clone(), 2..4).prop_map(Formula::Or),
+            (inner.clone(), inner.clone())
+                .prop_map(|(a, b)| Formula::Implies(Box::new(a), Box::new(b))),
+            (inner.clone(), inner.clone())
+                .prop_map(|(a, b)| Formula::Equiv(Box::new(a), Box::new(b))),
+            (inner.clone(), any::<bool>()).prop_map(|(f, e)| quantify(f, e)),
+        ]
+    })
+}
+
+fn vars(f: &Formula, out: &mut Vec<String>) {
+    match f {
+        Formula::Atom { args, .. } => {
+            for a in args {
+                if let Term::Var(v) = a
+                    && !out.contains(v)
+                {
+                    out.push(v.clone());
+                }
+            }
+        }
+        Formula::Not(a) => vars(a, out),
+        Formula::And(xs) | Formula::Or(xs) => xs.iter().for_each(|x| vars(x, out)),
+        Formula::Implies(a, b) | Formula::Equiv(a, b) => {
+            vars(a, out);
+            vars(b, out)
+        }
+        Formula::Exists(_, b) | Formula::Forall(_, b) => vars(b, out),
+    }
+}
+
+/// Quantifies the first variable the body uses (a quantifier over an unused variable is rejected).
+fn quantify(f: Formula, exists: bool) -> Formula {
+    let mut vs = Vec::new();
+    vars(&f, &mut vs);
+    match vs.first() {
+        None => f,
+        Some(v) => {
+            let v = vec![v.clone()];
+            if exists {
+                Formula::Exists(v, Box::new(f))
+            } else {
+                Formula::Forall(v, Box::new(f))
+            }
+        }
+    }
+}
+
+fn mln_strategy(allow_hard: bool) -> impl Strategy<Value = Mln> {
+    prop::collection::vec((formula(), -3.0f64..3.0, any::<bool>()), 1..4).prop_map(move |fs| {
+        let mut m = Mln::parse(HEADER, "h.mln").unwrap();
+        m.set_formulas(
+            fs.into_iter()
+                .map(|(f, w, hard)| WeightedFormula {
+                    formula: f,
+                    weight: if hard && allow_hard { None } else { Some(w) },
+                })
+                .collect(),
+        );
+        m
+    })
+}
+
+fn evidence() -> impl Strategy<Value = Vec<(usize, usize, usize, bool)>> {
+    prop::collection::vec((3usize..6, 0usize..3, 0usize..3, any::<bool>()), 0..6)
+}
+
+fn make_db(m: &Mln, ev: &[(usize, usize, usize, bool)]) -> Database {
+    let mut db = Database::new();
+    for &(p, a, b, t) in ev {
+        if p == 5 {
+            db.add("Z", &[], t).unwrap();
+            continue;
+        }
+        let (name, ar, _, _) = PREDS[p];
+        let args = [CONSTS[a], CONSTS[b]];
+        db.add(name, &args[..ar], t).unwrap();
+    }
+    let _ = m;
+    db
+}
+
+// ---- independent brute force over the AST ----
+
+struct World<'a> {
+    q: &'a HashMap<(String, Vec<String>), bool>,
+    db: &'a Database,
+}
+
+fn truth(w: &World<'_>, f: &Formula, env: &mut Vec<(String, String)>) -> bool {
+    match f {
+        Formula::Atom { pred, args } => {
+            let a: Vec<String> = args
+                .iter()
+                .map(|t| match t {
+                    Term::Const(c) => c.clone(),
+                    Term::Var(v) => env.iter().rev().find(|(n, _)| n == v).unwrap().1.clone(),
+                })
+                .collect();
+            match w.q.get(&(pred.clone(), a.clone())) {
+                Some(&t) => t,
+                None => {
+                    let r: Vec<&str> = a.iter().map(|s| s.as_str()).collect();
+                    w.db.get(pred, &r).unwrap_or(false)
+                }
+            }
+        }
+        Formula::Not(a) => !truth(w, a, env),
+        Formula::And(xs) => xs.iter().all(|x| truth(w, x, env)),
+        Formula::Or(xs) => xs.iter().any(|x| truth(w, x, env)),
+        Formula::Implies(a, b) => !truth(w, a, env) || truth(w, b, env),
+        Formula::Equiv(a, b) => truth(w, a, env) == truth(w, b, env),
+        Formula::Exists(vs, b) | Formula::Forall(vs, b) => {
+            let ex = matches!(f, Formula::Exists(..));
+            let mut res = !ex;
+            for c in CONSTS {
+                env.push((vs[0].clone(), c.to_string()));
+                let t = truth(w, b, env);
+                env.pop();
+                if ex && t {
+                    res = true;
+                }
+                if !ex && !t {
+                    res = false;
+                }
+            }
+            res
+        }
+    }
+}
+
+/// Brute-force marginals of the query atoms: enumerate every assignment of all query
+/// atoms, drop those breaking a functional block or listed evidence, weight the rest by
+/// exp(sum of weights of true groundings). Formulas and groundings with no query atom
+/// are constant and skipped, as the engine documents.
+fn brute(m: &Mln, db: &Database, query: &[&str]) -> Vec<(String, f64)> {
+    let mut atoms: Vec<(String, Vec<String>)> = Vec::new();
+    for q in query {
+        let (_, ar, _, _) = *PREDS
+            .iter()
+            .find(|p| p.0 == *q)
+            .unwrap_or(&("Z", 0, true, false));
+        match ar {
+            0 => atoms.push((q.to_string(), vec![])),
+            1 => CONSTS
+                .iter()
+                .for_each(|c| atoms.push((q.to_string(), vec![c.to_string()]))),
+            _ => {
+                for a in CONSTS {
+                    for b in CONSTS {
+                        atoms.push((q.to_string(), vec![a.to_string(), b.to_string()]));
+                    }
+                }
+            }
+        }
+    }
+    let n = atoms.len();
+    let mut lw = Vec::new();
+    let mut worlds = Vec::new();
+    'w: for bits in 0u32..(1 << n) {
+        let mut q = HashMap::new();
+        for (i, a) in atoms.iter().enumerate() {
+            let t = bits >> i & 1 == 1;
+            let args: Vec<&str> = a.1.iter().map(|s| s.as_str()).collect();
+            if let Some(e) = db.get(&a.0, &args)
+                && e != t
+            {
+                continue 'w;
+            }
+            q.insert(a.clone(), t);
+        }
+        if query.contains(&"F")
+            && CONSTS
+                .iter()
+                .filter(|c| q[&("F".to_string(), vec![c.to_string()])])
+                .count()
+                != 1
+        {
+            continue;
+        }
+        let w = World { q: &q, db };
+        let mut total = 0.0;
+        for f in m.formulas() {
+            let mut fv = Vec::new();
+            vars(&f.formula, &mut fv);
+            // free variables = variables not bound by a quantifier: recompute by grounding
+            let free = free_vars(&f.formula);
+            let combos = 3usize.pow(free.len() as u32);
+            for k in 0..combos {
+                let mut env: Vec<(String, String)> = free
+                    .iter()
+                    .enumerate()
+                    .map(|(i, v)| (v.clone(), CONSTS[k / 3usize.pow(i as u32) % 3].to_string()))
+                    .collect();
+                // skip groundings whose truth does not depend on the query atoms
+                if !depends(m, db, &f.formula, &mut env, query) {
+                    continue;
+                }
+                let t = truth(&w, &f.formula, &mut env);
+                match f.weight() {
+                    Some(wt) => {
+                        if t {
+                            total += wt;
+                        }
+                    }
+                    None => {
+                        if !t {
+                            continue 'w;
+                        }
+                    }
+                }
+            }
+        }
+        lw.push(total);
+        worlds.push(q);
+    }
+    let mx = lw.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    let z: f64 = lw.iter().map(|l| (l - mx).exp()).sum();
+    atoms
+        .iter()
+        .map(|a| {
+            let p: f64 = lw
+                .iter()
+                .zip(&worlds)
+                .filter(|(_, q)| q[a])
+                .map(|(l, _)| (l - mx).exp() / z)
+                .sum();
+            let name = if a.1.is_empty() {
+                a.0.clone()
+            } else {
+                format!("{}({})", a.0, a.1.join(","))
+            };
+            (name, p)
+        })
+        .collect()
+}
+
+fn free_vars(f: &Formula) -> Vec<String> {
+    fn go(f: &Formula, bound: &mut Vec<String>, out: &mut Vec<String>) {
+        match f {
+            Formula::Atom { args, .. } => {
+                for a in args {
+                    if let Term::Var(v) = a
+                        && !bound.contains(v)
+                        && !out.contains(v)
+                    {
+                        out.push(v.clone());
+                    }
+                }
+            }
+            Formula::Not(a) => go(a, bound, out),
+            Formula::And(xs) | Formula::Or(xs) => xs.iter().for_each(|x| go(x, bound, out)),
+            Formula::Implies(a, b) | Formula::Equiv(a, b) => {
+                go(a, bound, out);
+                go(b, bound, out)
+            }
+            Formula::Exists(vs, b) | Formula::Forall(vs, b) => {
+                let n = bound.len();
+                bound.extend(vs.iter().cloned());
+                go(b, bound, out);
+                bound.truncate(n);
+            }
+        }
+    }
+    let mut out = Vec::new();
+    go(f, &mut Vec::new(), &mut out);
+    out
+}
+
+/// Whether the grounding's truth changes with some assignment of the free query atoms
+/// (brute force over the atoms it mentions).
+fn depends(
+    m: &Mln,
+    db: &Database,
+    f: &Formula,
+    env: &mut Vec<(String, String)>,
+    query: &[&str],
+) -> bool {
+    let _ = m;
+    // collect the query atoms the grounding can mention (all of them: tiny domains)
+    let mut atoms: Vec<(String, Vec<String>)> = Vec::new();
+    for q in query {
+        let ar = PREDS.iter().find(|p| p.0 == *q).map(|p| p.1).unwrap_or(0);
+        match ar {
+            0 => atoms.push((q.to_string(), vec![])),
+            1 => CONSTS
+                .iter()
+                .for_each(|c| atoms.push((q.to_string(), vec![c.to_string()]))),
+            _ => {
+                for a in CONSTS {
+                    for b in CONSTS {
+                        atoms.push((q.to_string(), vec![a.to_string(), b.to_string()]));
+                    }
+                }
+            }
+        }
+    }
+    let mut seen = None;
+    for bits in 0u32..(1 << atoms.len()) {
+        let q: HashMap<_, _> = atoms
+            .iter()
+            .enumerate()
+            .map(|(i, a)| (a.clone(), bits >> i & 1 == 1))
+            .collect();
+        // listed query atoms are fixed
+        if atoms.iter().zip(0..).any(|(a, i)| {
+            let args: Vec<&str> = a.1.iter().map(|s| s.as_str()).collect();
+            db.get(&a.0, &args)
+                .is_some_and(|e| e != (bits >> i & 1 == 1))
+        }) {
+            continue;
+        }
+        let t = truth(&World { q: &q, db }, f, env);
+        match seen {
+            None => seen = Some(t),
+            Some(s) if s != t => return true,
+            _ => {}
+        }
+    }
+    false
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 200, ..ProptestConfig::default() })]
+
+    #[test]
+    fn print_parse_round_trip(m in mln_strategy(true)) {
+        let text = m.to_alchemy();
+        let back = Mln::parse(&text, "rt.mln").map_err(|e| TestCaseError::fail(format!("{e}\n{text}")))?;
+        prop_assert_eq!(back, m);
+    }
+
+    #[test]
+    fn arbitrary_input_never_panics(s in "\\PC{0,80}", t in "[A-Za-z(),!=^v.{} +0-9=>-]{0,60}") {
+        let _ = Mln::parse(&s, "x.mln");
+        let _ = Mln::parse(&t, "x.mln");
+        let m = Mln::parse(HEADER, "h.mln").unwrap();
+        let _ = Database::parse(&s, "x.db", &m);
+        let _ = Database::parse(&t, "x.db", &m);
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+
+    #[test]
+    fn exact_equals_brute_force(m in mln_strategy(false), ev in evidence(), qsel in 0usize..4) {
+        // query sets of at most 7 atoms keep the brute force small
+        let query: &[&str] = match qsel { 0 => &["Q"], 1 => &["F"], 2 => &["Q", "F"], _ => &["F", "Q", "Z"] };
+        let db = make_db(&m, &ev);
+        // evidence may list two true atoms of the F block: a clean error, nothing to compare
+        let Ok(got) = infer_exact(&m, &db, query, 1 << 16) else { return Ok(()) };
+        let want = brute(&m, &db, query);
+        prop_assert_eq!(got.len(), want.len());
+        for ((a, x), (b, y)) in got.iter().zip(&want) {
+            prop_assert_eq!(a.to_string(), b.clone());
+            prop_assert!((x - y).abs() < 1e-9, "{}: engine {} brute {}\n{}", a, x, y, m.to_alchemy());
+        }
+        let cq = CompiledQuery::new(&m, query).unwrap();
+        for ((_, x), (_, y)) in cq.marginals(&db).unwrap().iter().zip(&got) {
+            prop_assert!((x - y).abs() < 1e-9);
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 6, ..ProptestConfig::default() })]
+
+    #[test]
+    fn mcsat_near_exact(m in mln_strategy(false), ev in evidence()) {
+        let query: &[&str] = &["Q", "F"];
+        let db = make_db(&m, &ev);
+        let Ok(exact) = infer_exact(&m, &db, query, 1 << 16) else { return Ok(()) };
+        let opts = McSatOptions { samples: 20000, burn_in: 500, seed: 5, ..McSatOptions::default() };
+        let s = mcsat(&m, &db, query, &opts).unwrap();
+        for ((a, x), (_, y)) in exact.iter().zip(&s) {
+            prop_assert!((x - y).abs() < 0.02, "{}: exact {} mcsat {}\n{}", a, x, y, m.to_alchemy());
+        }
+    }
+}
