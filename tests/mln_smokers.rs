@@ -66,3 +66,34 @@ fn smokers_exact_and_mcsat() {
     assert!(!cq.is_fast());
     assert_eq!(cq.marginals(&db).unwrap(), r);
 }
+
+#[test]
+fn smokers_map() {
+    // MAP: Anna smokes (evidence); the friendship formula pulls Bob and Chris to smoke,
+    // everyone who smokes gets cancer; Daniel (no friends) is best off not smoking
+    // (cost 0 either way for Smokes(Daniel) = false and Cancer(Daniel) free: both
+    // assignments with !Smokes(Daniel) cost 0, so only the others are asserted).
+    use sorter::mln::{MaxWalkSatOptions, map_maxwalksat};
+    let m = Mln::parse(MLN, "smokers.mln").unwrap();
+    let db = Database::parse(DB, "smokers.db", &m).unwrap();
+    let (state, cost) = map_maxwalksat(
+        &m,
+        &db,
+        &["Smokes", "Cancer"],
+        &MaxWalkSatOptions::default(),
+    )
+    .unwrap();
+    let t = |a: &str| state.iter().find(|(x, _)| x.to_string() == a).unwrap().1;
+    assert_eq!(cost, 0.0);
+    for a in [
+        "Smokes(Anna)",
+        "Smokes(Bob)",
+        "Smokes(Chris)",
+        "Cancer(Anna)",
+        "Cancer(Bob)",
+        "Cancer(Chris)",
+    ] {
+        assert!(t(a), "{a}");
+    }
+    assert!(!t("Smokes(Daniel)") || t("Cancer(Daniel)"));
+}

@@ -17,6 +17,7 @@ mod ground;
 mod lbfgs;
 mod learn_struct;
 mod learn_weights;
+mod maxwalksat;
 mod mcsat;
 mod model;
 mod syntax;
@@ -27,6 +28,7 @@ pub use error::MlnError;
 pub use exact::infer_exact;
 pub use learn_struct::{StructureOptions, learn_structure};
 pub use learn_weights::{WeightMethod, WeightOptions, learn_weights};
+pub use maxwalksat::{MaxWalkSatOptions, map_maxwalksat};
 pub use mcsat::{McSatOptions, mcsat};
 pub use model::{
     Formula, GroundAtom, Mln, PredDecl, Term, TypeDecl, WeightedFormula, format_results,
