@@ -7,6 +7,7 @@
 //! and `cli`. Nothing here prints.
 #![allow(clippy::needless_range_loop)] // dense index arithmetic reads clearer with indices
 
+pub mod cli;
 mod compiled;
 mod database;
 mod dense;

@@ -1,0 +1,322 @@
+//! The command line with Alchemy's flag names: `infer`, `learnwts`, `learnstruct`.
+//! Flags are parsed by hand because Alchemy's are multi-letter with one dash (`-ne`,
+//! `-ms`). Outputs are written to a temporary file and renamed, so a reader never sees a
+//! half-written file. The returned string is a short summary for stdout.
+
+use super::database::Database;
+use super::error::MlnError;
+use super::exact::infer_exact;
+use super::learn_struct::{StructureOptions, learn_structure};
+use super::learn_weights::{WeightMethod, WeightOptions, learn_weights};
+use super::maxwalksat::{MaxWalkSatOptions, map_maxwalksat};
+use super::mcsat::{McSatOptions, mcsat};
+use super::model::{Mln, format_results};
+use std::path::Path;
+
+const USAGE: &str = "sorter mln infer -i F.mln -e F.db -r OUT -q P1,P2 [--exact | -ms | -m] [--seed S] [--samples N] [--burn-in N] [--max-worlds N]\n\
+sorter mln learnwts -i F.mln -t A.db,B.db -o OUT.mln -ne P1,P2 [-d | -g] [--prior-sd X] [--max-iters N]\n\
+sorter mln learnstruct -i F.mln -t A.db,B.db -o OUT.mln -ne P1,P2 [--penalty X] [--max-literals N] [--max-vars N] [--beam N] [--max-clauses N]";
+
+/// Usage text.
+pub fn usage() -> &'static str {
+    USAGE
+}
+
+struct Flags {
+    pairs: Vec<(String, Option<String>)>,
+}
+
+/// Flags that take no value.
+const SWITCHES: [&str; 6] = ["--exact", "-ms", "-m", "-d", "-g", "-exact"];
+
+impl Flags {
+    fn parse(args: &[String], allowed: &[&str]) -> Result<Flags, MlnError> {
+        let mut pairs = Vec::new();
+        let mut i = 0;
+        while i < args.len() {
+            let a = args[i].as_str();
+            if !allowed.contains(&a) {
+                return Err(MlnError::usage(format!(
+                    "expected one of {}, found '{a}'",
+                    allowed.join(" ")
+                )));
+            }
+            if SWITCHES.contains(&a) {
+                pairs.push((a.to_string(), None));
+                i += 1;
+            } else {
+                let v = args.get(i + 1).ok_or_else(|| {
+                    MlnError::usage(format!(
+                        "expected a value after {a}, found end of arguments"
+                    ))
+                })?;
+                pairs.push((a.to_string(), Some(v.clone())));
+                i += 2;
+            }
+        }
+        Ok(Flags { pairs })
+    }
+    fn get(&self, names: &[&str]) -> Option<&str> {
+        self.pairs
+            .iter()
+            .rev()
+            .find(|(n, _)| names.contains(&n.as_str()))
+            .and_then(|(_, v)| v.as_deref())
+    }
+    fn has(&self, name: &str) -> bool {
+        self.pairs.iter().any(|(n, _)| n == name)
+    }
+    fn need(&self, names: &[&str]) -> Result<&str, MlnError> {
+        self.get(names)
+            .ok_or_else(|| MlnError::usage(format!("expected {} <value>, found nothing", names[0])))
+    }
+    fn num<T: std::str::FromStr>(&self, names: &[&str], default: T) -> Result<T, MlnError> {
+        match self.get(names) {
+            None => Ok(default),
+            Some(v) => v.parse().map_err(|_| {
+                MlnError::usage(format!("expected a number after {}, found '{v}'", names[0]))
+            }),
+        }
+    }
+}
+
+fn read(path: &str) -> Result<String, MlnError> {
+    std::fs::read_to_string(path).map_err(|e| MlnError::Io {
+        path: path.to_string(),
+        message: e.to_string(),
+    })
+}
+
+/// Writes `text` to `path` through a temporary file in the same directory and a rename.
+pub fn write_atomic(path: &str, text: &str) -> Result<(), MlnError> {
+    let io = |e: std::io::Error| MlnError::Io {
+        path: path.to_string(),
+        message: e.to_string(),
+    };
+    let p = Path::new(path);
+    let dir = p
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = p
+        .file_name()
+        .ok_or_else(|| MlnError::usage(format!("expected an output file name, found '{path}'")))?;
+    let tmp = dir.join(format!(
+        ".{}.tmp{}",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
+    std::fs::write(&tmp, text).map_err(io)?;
+    std::fs::rename(&tmp, p).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        io(e)
+    })
+}
+
+fn list(s: &str) -> Vec<&str> {
+    s.split(',')
+        .map(|x| x.trim())
+        .filter(|x| !x.is_empty())
+        .collect()
+}
+
+fn load_dbs(files: &str, mln: &Mln) -> Result<Vec<Database>, MlnError> {
+    let fs = list(files);
+    if fs.is_empty() {
+        return Err(MlnError::usage("expected at least one .db file"));
+    }
+    fs.iter()
+        .map(|f| Database::parse(&read(f)?, f, mln))
+        .collect()
+}
+
+/// Runs one subcommand; `args[0]` is `infer`, `learnwts` or `learnstruct`.
+pub fn run(args: &[String]) -> Result<String, MlnError> {
+    let Some(cmd) = args.first() else {
+        return Err(MlnError::usage(
+            format!("expected infer, learnwts or learnstruct, found nothing\n{USAGE}")
+                .replace('\n', "; "),
+        ));
+    };
+    let rest = &args[1..];
+    match cmd.as_str() {
+        "infer" => infer(rest),
+        "learnwts" => learnwts(rest),
+        "learnstruct" => learnstruct(rest),
+        "help" | "--help" | "-h" => Ok(USAGE.to_string()),
+        other => Err(MlnError::usage(format!(
+            "expected infer, learnwts or learnstruct, found '{other}'"
+        ))),
+    }
+}
+
+fn infer(args: &[String]) -> Result<String, MlnError> {
+    let f = Flags::parse(
+        args,
+        &[
+            "-i",
+            "-e",
+            "-r",
+            "-q",
+            "--exact",
+            "-exact",
+            "-ms",
+            "-m",
+            "--seed",
+            "-seed",
+            "--samples",
+            "-maxSteps",
+            "--burn-in",
+            "--max-worlds",
+        ],
+    )?;
+    let mln_path = f.need(&["-i"])?;
+    let mln = Mln::parse(&read(mln_path)?, mln_path)?;
+    let mut evidence = Database::new();
+    if let Some(e) = f.get(&["-e"]) {
+        for db in load_dbs(e, &mln)? {
+            for (a, t) in db.atoms() {
+                let args: Vec<&str> = a.args.iter().map(|s| s.as_str()).collect();
+                evidence.add(&a.pred, &args, t)?;
+            }
+        }
+    }
+    let out = f.need(&["-r"])?;
+    let q = list(f.need(&["-q"])?);
+    let seed = f.num(&["--seed", "-seed"], 1u64)?;
+    let modes = [
+        f.has("--exact") || f.has("-exact"),
+        f.has("-ms"),
+        f.has("-m"),
+    ];
+    if modes.iter().filter(|&&x| x).count() > 1 {
+        return Err(MlnError::usage(
+            "expected at most one of --exact, -ms, -m, found several",
+        ));
+    }
+    if modes[2] {
+        let opts = MaxWalkSatOptions {
+            seed,
+            ..MaxWalkSatOptions::default()
+        };
+        let (state, cost) = map_maxwalksat(&mln, &evidence, &q, &opts)?;
+        let text: String = state
+            .iter()
+            .map(|(a, t)| format!("{a} {}\n", *t as u8))
+            .collect();
+        write_atomic(out, &text)?;
+        return Ok(format!(
+            "MAP state of {} atoms (cost {cost:.4}) written to {out}",
+            state.len()
+        ));
+    }
+    let (res, how) = if modes[0] {
+        (
+            infer_exact(&mln, &evidence, &q, f.num(&["--max-worlds"], 1u64 << 20)?)?,
+            "exact",
+        )
+    } else {
+        let opts = McSatOptions {
+            samples: f.num(&["--samples", "-maxSteps"], 1000usize)?,
+            burn_in: f.num(&["--burn-in"], 100usize)?,
+            seed,
+            ..McSatOptions::default()
+        };
+        (mcsat(&mln, &evidence, &q, &opts)?, "MC-SAT")
+    };
+    write_atomic(out, &format_results(&res))?;
+    Ok(format!("{} marginals ({how}) written to {out}", res.len()))
+}
+
+fn learnwts(args: &[String]) -> Result<String, MlnError> {
+    let f = Flags::parse(
+        args,
+        &[
+            "-i",
+            "-t",
+            "-o",
+            "-ne",
+            "-d",
+            "-g",
+            "--prior-sd",
+            "-priorStdDev",
+            "--max-iters",
+        ],
+    )?;
+    let mln_path = f.need(&["-i"])?;
+    let mln = Mln::parse(&read(mln_path)?, mln_path)?;
+    let train = load_dbs(f.need(&["-t"])?, &mln)?;
+    let out = f.need(&["-o"])?;
+    let q = list(f.need(&["-ne"])?);
+    if f.has("-d") && f.has("-g") {
+        return Err(MlnError::usage("expected one of -d or -g, found both"));
+    }
+    let method = if f.has("-g") {
+        WeightMethod::Generative
+    } else {
+        WeightMethod::Discriminative
+    };
+    let prior_sd = match f.get(&["--prior-sd", "-priorStdDev"]) {
+        None => None,
+        Some(v) => Some(v.parse::<f64>().ok().filter(|x| *x > 0.0).ok_or_else(|| {
+            MlnError::usage(format!(
+                "expected a positive number after --prior-sd, found '{v}'"
+            ))
+        })?),
+    };
+    let opts = WeightOptions {
+        method,
+        prior_sd,
+        max_iters: f.num(&["--max-iters"], 200usize)?,
+        ..WeightOptions::default()
+    };
+    let learned = learn_weights(&mln, &train, &q, &opts)?;
+    write_atomic(out, &learned.to_alchemy())?;
+    Ok(format!(
+        "learned {} weights from {} databases ({method:?}), written to {out}",
+        learned.formulas().iter().filter(|x| !x.is_hard()).count(),
+        train.len()
+    ))
+}
+
+fn learnstruct(args: &[String]) -> Result<String, MlnError> {
+    let f = Flags::parse(
+        args,
+        &[
+            "-i",
+            "-t",
+            "-o",
+            "-ne",
+            "--penalty",
+            "-penalty",
+            "--max-literals",
+            "-maxNumPredicates",
+            "--max-vars",
+            "-maxVars",
+            "--beam",
+            "-beamSize",
+            "--max-clauses",
+        ],
+    )?;
+    let mln_path = f.need(&["-i"])?;
+    let mln = Mln::parse(&read(mln_path)?, mln_path)?;
+    let train = load_dbs(f.need(&["-t"])?, &mln)?;
+    let out = f.need(&["-o"])?;
+    let q = list(f.need(&["-ne"])?);
+    let d = StructureOptions::default();
+    let opts = StructureOptions {
+        penalty: f.num(&["--penalty", "-penalty"], d.penalty)?,
+        max_literals: f.num(&["--max-literals", "-maxNumPredicates"], d.max_literals)?,
+        max_vars: f.num(&["--max-vars", "-maxVars"], d.max_vars)?,
+        beam: f.num(&["--beam", "-beamSize"], d.beam)?,
+        max_clauses: f.num(&["--max-clauses"], d.max_clauses)?,
+        ..d
+    };
+    let learned = learn_structure(&mln, &train, &q, &opts)?;
+    write_atomic(out, &learned.to_alchemy())?;
+    let added = learned.formulas().len() - mln.formulas().len();
+    Ok(format!(
+        "learned {added} clauses from {} databases, written to {out}",
+        train.len()
+    ))
+}
