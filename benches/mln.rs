@@ -1,0 +1,178 @@
+//! Benchmarks of the Markov logic engine on sorter-sized problems (the data is generated
+//! here: the engine itself knows nothing of sorting).
+//! Run: `cargo bench --bench mln`.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use sorter::mln::{
+    CompiledQuery, Database, McSatOptions, Mln, StructureOptions, WeightMethod, WeightOptions,
+    learn_structure, learn_weights, mcsat,
+};
+use std::hint::black_box;
+
+const DECLS: &str = "Goto(thing!)
+isCarrying
+Carrying(thing)
+Color(thing, color)
+inBasket(thing)
+Botat(thing)
+isObject(thing)
+isBasket(thing)
+colorequal(thing, thing)
+isBasket(a) => !isObject(a).
+Goto(a) => isBasket(a).
+";
+
+/// Ten learned-looking clauses of up to 3 literals and 2-3 variables.
+const CLAUSES: &str = "2.1 Goto(a) v !Carrying(b) v !colorequal(a, b)
+-0.4 Goto(a) v !Botat(a)
+0.3 Goto(a) v !isBasket(a)
+-0.2 Goto(a) v !Color(a, c)
+0.5 Goto(a) v !Color(a, c) v !Color(b, c)
+-0.3 Goto(a) v !colorequal(a, b) v !inBasket(b)
+0.2 Goto(a) v !isCarrying
+0.1 Goto(a) v !Botat(b) v !colorequal(a, b)
+-0.1 !Goto(a) v isObject(b) v !colorequal(a, b)
+0.4 Goto(a) v !Carrying(b) v !Color(a, c)
+";
+
+const COLORS: [&str; 4] = ["Red", "Green", "Blue", "Purple"];
+
+/// A sorter state with `n` objects and `n` baskets: the robot carries a random object and
+/// the action is going to a basket of its colour.
+fn sorter_db(rng: &mut ChaCha8Rng, n: usize, with_action: bool) -> Database {
+    let mut db = Database::new();
+    let objs: Vec<String> = (1..=n).map(|i| format!("O{i}")).collect();
+    let baskets: Vec<String> = (1..=n).map(|i| format!("B{i}")).collect();
+    let mut color = std::collections::HashMap::new();
+    for o in &objs {
+        color.insert(o.clone(), COLORS[rng.random_range(0..COLORS.len())]);
+    }
+    // every object colour has a basket; the rest random
+    let mut bcols: Vec<&str> = objs.iter().map(|o| color[o]).collect();
+    bcols.sort();
+    bcols.dedup();
+    while bcols.len() < n {
+        bcols.push(COLORS[rng.random_range(0..COLORS.len())]);
+    }
+    for (b, c) in baskets.iter().zip(&bcols) {
+        color.insert(b.clone(), c);
+    }
+    let carried = objs[rng.random_range(0..n)].clone();
+    let things: Vec<&String> = objs.iter().chain(&baskets).collect();
+    db.add("isCarrying", &[], true).unwrap();
+    db.add("Carrying", &[&carried], true).unwrap();
+    db.add("Botat", &[things[rng.random_range(0..things.len())]], true)
+        .unwrap();
+    for t in &things {
+        db.add("Color", &[t, color[*t]], true).unwrap();
+        if t.starts_with('O') {
+            db.add("isObject", &[t], true).unwrap();
+            if **t != carried && rng.random_bool(0.3) {
+                db.add("inBasket", &[t], true).unwrap();
+            }
+        } else {
+            db.add("isBasket", &[t], true).unwrap();
+        }
+    }
+    for a in &things {
+        for b in &things {
+            if a != b && color[*a] == color[*b] {
+                db.add("colorequal", &[a, b], true).unwrap();
+            }
+        }
+    }
+    if with_action {
+        let want = color[&carried];
+        let targets: Vec<&String> = baskets.iter().filter(|b| color[*b] == want).collect();
+        db.add("Goto", &[targets[rng.random_range(0..targets.len())]], true)
+            .unwrap();
+    }
+    db
+}
+
+fn bench(c: &mut Criterion) {
+    let model = Mln::parse(&format!("{DECLS}{CLAUSES}"), "bench.mln").unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(2024);
+    let evidence = sorter_db(&mut rng, 4, false);
+    let cq = CompiledQuery::new(&model, &["Goto"]).unwrap();
+    assert!(cq.is_fast());
+    c.bench_function("compiled_query_marginals_8_things", |b| {
+        b.iter(|| cq.marginals(black_box(&evidence)).unwrap())
+    });
+    c.bench_function("compiled_query_probabilities_8_things", |b| {
+        b.iter(|| cq.probabilities(black_box(&evidence)).unwrap())
+    });
+
+    let train: Vec<Database> = (0..70).map(|_| sorter_db(&mut rng, 4, true)).collect();
+    let mut slow = c.benchmark_group("learning_70_databases");
+    slow.sample_size(10);
+    slow.bench_function("learn_weights_discriminative", |b| {
+        b.iter(|| {
+            learn_weights(
+                &model,
+                black_box(&train),
+                &["Goto"],
+                &WeightOptions::default(),
+            )
+            .unwrap()
+        })
+    });
+    slow.bench_function("learn_weights_generative", |b| {
+        let opts = WeightOptions {
+            method: WeightMethod::Generative,
+            ..WeightOptions::default()
+        };
+        b.iter(|| learn_weights(&model, black_box(&train), &["Goto"], &opts).unwrap())
+    });
+    let start = Mln::parse(DECLS, "start.mln").unwrap();
+    slow.bench_function("learn_structure", |b| {
+        b.iter(|| {
+            learn_structure(
+                &start,
+                black_box(&train),
+                &["Goto"],
+                &StructureOptions::default(),
+            )
+            .unwrap()
+        })
+    });
+    slow.finish();
+
+    let smokers = Mln::parse(
+        "person = {P1, P2, P3, P4, P5, P6, P7, P8}\nSmokes(person)\nCancer(person)\nFriends(person, person)\n\
+         1.5 Smokes(x) => Cancer(x)\n1.1 Friends(x, y) => (Smokes(x) <=> Smokes(y))\n",
+        "smokers.mln",
+    )
+    .unwrap();
+    let mut ev = Database::new();
+    for (a, b) in [
+        ("P1", "P2"),
+        ("P2", "P3"),
+        ("P3", "P4"),
+        ("P5", "P6"),
+        ("P6", "P7"),
+        ("P7", "P8"),
+        ("P8", "P1"),
+    ] {
+        ev.add("Friends", &[a, b], true).unwrap();
+        ev.add("Friends", &[b, a], true).unwrap();
+    }
+    ev.add("Smokes", &["P1"], true).unwrap();
+    let mut g = c.benchmark_group("mcsat");
+    g.sample_size(10);
+    g.bench_function("smokers_8_people_1000_samples", |b| {
+        let opts = McSatOptions {
+            samples: 1000,
+            burn_in: 0,
+            seed: 3,
+            ..McSatOptions::default()
+        };
+        b.iter(|| mcsat(&smokers, black_box(&ev), &["Smokes", "Cancer"], &opts).unwrap())
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
