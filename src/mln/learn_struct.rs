@@ -1,8 +1,8 @@
 //! Structure learning by beam search over clauses (after Kok & Domingos 2005, simplified).
 //! Start: the given formulas plus a unit clause for each query predicate. Each round runs
 //! a beam search for the single clause whose addition most improves the score (the
-//! penalised conditional log-likelihood of the query predicates after relearning all
-//! weights, minus `penalty` per literal of the learned clauses), adds it, and repeats until
+//! conditional log-likelihood of the query predicates after relearning all weights,
+//! averaged per query grounding, minus `penalty` per literal of the learned clauses), adds it, and repeats until
 //! no clause improves the score. Refinements: add a literal (either sign) that shares a
 //! variable with the clause, or flip a literal's sign. Honest simplifications: every
 //! candidate has exactly one query literal (with the evidence closed world, a clause
@@ -273,6 +273,56 @@ impl Search<'_> {
     }
 }
 
+/// Relative squared residual below which a candidate feature counts as redundant.
+const REDUNDANT: f64 = 1e-6;
+
+/// An orthonormal basis of the accepted feature columns, each centred within every group
+/// (a per-group constant does not change a conditional distribution). A candidate whose
+/// centred column lies in the span adds nothing but a way to split weights under the prior,
+/// so it is rejected (sign flips, symmetric copies, complements).
+struct Basis {
+    groups: Vec<(usize, usize)>,
+    q: Vec<Vec<f64>>,
+}
+
+impl Basis {
+    fn center(&self, col: &[f64]) -> Vec<f64> {
+        let mut x = col.to_vec();
+        for &(start, len) in &self.groups {
+            let m = x[start..start + len].iter().sum::<f64>() / len as f64;
+            x[start..start + len].iter_mut().for_each(|v| *v -= m);
+        }
+        x
+    }
+    fn project_out(&self, x: &mut [f64]) {
+        for q in &self.q {
+            let d: f64 = q.iter().zip(x.iter()).map(|(a, b)| a * b).sum();
+            x.iter_mut().zip(q).for_each(|(v, a)| *v -= d * a);
+        }
+    }
+    /// Squared norm of the part of the centred column outside the span, relative to the
+    /// centred column's norm (0 for a constant column).
+    fn residual(&self, col: &[f64]) -> f64 {
+        let mut x = self.center(col);
+        let n0: f64 = x.iter().map(|v| v * v).sum();
+        if n0 < 1e-12 {
+            return 0.0;
+        }
+        self.project_out(&mut x);
+        x.iter().map(|v| v * v).sum::<f64>() / n0
+    }
+    fn add(&mut self, col: &[f64]) {
+        let mut x = self.center(col);
+        self.project_out(&mut x);
+        self.project_out(&mut x);
+        let n: f64 = x.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if n > 1e-9 {
+            x.iter_mut().for_each(|v| *v /= n);
+            self.q.push(x);
+        }
+    }
+}
+
 /// Learns clauses (and weights) for the query predicates from the training databases.
 /// Returns the input MLN's formulas (soft ones reweighted) followed by the learned clauses.
 pub fn learn_structure(
@@ -340,6 +390,16 @@ pub fn learn_structure(
         s.fr.data.cols.push(col);
     }
     let sd = opts.prior_sd;
+    let mut basis = Basis {
+        groups: s.fr.data.groups.iter().map(|g| (g.0, g.1)).collect(),
+        q: Vec::new(),
+    };
+    for col in &s.fr.data.cols {
+        basis.add(col);
+    }
+    // the likelihood is averaged over the query groundings (as Alchemy's WPLL weights each
+    // predicate by 1/its groundings), so `penalty` is in nats per decision per literal
+    let norm = 1.0 / s.fr.data.groups.len().max(1) as f64;
     let mut learned: Vec<Clause> = Vec::new();
     let mut seeds: Vec<Clause> = Vec::new();
     let mut seen: HashSet<Vec<Lit>> = HashSet::new();
@@ -356,7 +416,8 @@ pub fn learn_structure(
         seen.insert(c.key(&s.open));
         let col = s.column(&c);
         seeds.push(c.clone());
-        if col.iter().any(|&x| x != col[0]) {
+        if basis.residual(&col) > REDUNDANT {
+            basis.add(&col);
             s.fr.data.cols.push(col);
             learned.push(c);
         }
@@ -365,7 +426,7 @@ pub fn learn_structure(
     let lits_of = |l: &[Clause]| l.iter().map(|c| c.lits.len()).sum::<usize>() as f64;
     // the score is the likelihood (not the prior, which would reward splitting one weight
     // over collinear copies of a feature) minus the literal penalty
-    let mut score = ll - opts.penalty * lits_of(&learned);
+    let mut score = ll * norm - opts.penalty * lits_of(&learned);
     for _round in 0..opts.max_clauses {
         let base_lits = lits_of(&learned);
         let mut beam = seeds.clone();
@@ -385,13 +446,13 @@ pub fn learn_structure(
                         continue;
                     }
                     let col = s.column(&d);
-                    if col.iter().all(|&x| x == col[0]) {
-                        continue; // constant feature
+                    if basis.residual(&col) <= REDUNDANT {
+                        continue; // constant, or a combination of accepted features
                     }
                     let mut w0 = w.clone();
                     w0.push(0.0);
                     let (_, _, ll) = s.fr.data.fit(&[&col], w0, sd, opts.candidate_iters);
-                    let sc = ll - opts.penalty * (base_lits + d.lits.len() as f64);
+                    let sc = ll * norm - opts.penalty * (base_lits + d.lits.len() as f64);
                     scored.push((sc, d, col));
                 }
             }
@@ -415,13 +476,14 @@ pub fn learn_structure(
             break;
         }
         seen.insert(c.key(&s.open));
+        basis.add(&col);
         s.fr.data.cols.push(col);
         let mut w0 = w.clone();
         w0.push(0.0);
         let (w1, _, ll) = s.fr.data.fit(&[], w0, sd, 200);
         w = w1;
         learned.push(c.clone());
-        score = ll - opts.penalty * lits_of(&learned);
+        score = ll * norm - opts.penalty * lits_of(&learned);
         seeds.push(c);
     }
     // assemble: given formulas (soft reweighted), then learned clauses

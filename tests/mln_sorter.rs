@@ -1,0 +1,131 @@
+//! Sorter-shaped end-to-end check: structure + weight learning on 70 synthetic decision
+//! states, then the compiled query picks the right basket on fresh states.
+//! (The generator is duplicated from benches/mln.rs: the engine knows nothing of sorting.)
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use sorter::mln::{
+    CompiledQuery, Database, Mln, StructureOptions, WeightOptions, learn_structure, learn_weights,
+};
+
+const DECLS: &str = "Goto(thing!)
+isCarrying
+Carrying(thing)
+Color(thing, color)
+inBasket(thing)
+Botat(thing)
+isObject(thing)
+isBasket(thing)
+colorequal(thing, thing)
+isBasket(a) => !isObject(a).
+Goto(a) => isBasket(a).
+";
+
+const COLORS: [&str; 4] = ["Red", "Green", "Blue", "Purple"];
+
+/// A sorter state with `n` objects and `n` baskets: the robot carries a random object and
+/// the action is going to a basket of its colour.
+fn sorter_db(rng: &mut ChaCha8Rng, n: usize, with_action: bool) -> Database {
+    let mut db = Database::new();
+    let objs: Vec<String> = (1..=n).map(|i| format!("O{i}")).collect();
+    let baskets: Vec<String> = (1..=n).map(|i| format!("B{i}")).collect();
+    let mut color = std::collections::HashMap::new();
+    for o in &objs {
+        color.insert(o.clone(), COLORS[rng.random_range(0..COLORS.len())]);
+    }
+    // every object colour has a basket; the rest random
+    let mut bcols: Vec<&str> = objs.iter().map(|o| color[o]).collect();
+    bcols.sort();
+    bcols.dedup();
+    while bcols.len() < n {
+        bcols.push(COLORS[rng.random_range(0..COLORS.len())]);
+    }
+    for (b, c) in baskets.iter().zip(&bcols) {
+        color.insert(b.clone(), c);
+    }
+    let carried = objs[rng.random_range(0..n)].clone();
+    let things: Vec<&String> = objs.iter().chain(&baskets).collect();
+    db.add("isCarrying", &[], true).unwrap();
+    db.add("Carrying", &[&carried], true).unwrap();
+    db.add("Botat", &[things[rng.random_range(0..things.len())]], true)
+        .unwrap();
+    for t in &things {
+        db.add("Color", &[t, color[*t]], true).unwrap();
+        if t.starts_with('O') {
+            db.add("isObject", &[t], true).unwrap();
+            if **t != carried && rng.random_bool(0.3) {
+                db.add("inBasket", &[t], true).unwrap();
+            }
+        } else {
+            db.add("isBasket", &[t], true).unwrap();
+        }
+    }
+    for a in &things {
+        for b in &things {
+            if a != b && color[*a] == color[*b] {
+                db.add("colorequal", &[a, b], true).unwrap();
+            }
+        }
+    }
+    if with_action {
+        let want = color[&carried];
+        let targets: Vec<&String> = baskets.iter().filter(|b| color[*b] == want).collect();
+        db.add("Goto", &[targets[rng.random_range(0..targets.len())]], true)
+            .unwrap();
+    }
+    db
+}
+
+#[test]
+fn learns_the_sorting_rule() {
+    let mut rng = ChaCha8Rng::seed_from_u64(99);
+    let train: Vec<Database> = (0..70).map(|_| sorter_db(&mut rng, 4, true)).collect();
+    let start = Mln::parse(DECLS, "start.mln").unwrap();
+    let t0 = std::time::Instant::now();
+    let learned = learn_structure(&start, &train, &["Goto"], &StructureOptions::default()).unwrap();
+    let t_struct = t0.elapsed();
+    let t0 = std::time::Instant::now();
+    let learned = learn_weights(&learned, &train, &["Goto"], &WeightOptions::default()).unwrap();
+    let t_wts = t0.elapsed();
+    eprintln!(
+        "structure {t_struct:?}, weights {t_wts:?}\n{}",
+        learned.to_alchemy()
+    );
+    let cq = CompiledQuery::new(&learned, &["Goto"]).unwrap();
+    assert!(cq.is_fast());
+    let mut right = 0;
+    let n = 100;
+    for _ in 0..n {
+        // rooms of 6 or 8 things
+        let k = if rng.random_bool(0.5) { 3 } else { 4 };
+        let db = sorter_db(&mut rng, k, true);
+        let truth: Vec<String> = db
+            .atoms()
+            .filter(|(a, _)| a.pred == "Goto")
+            .map(|(a, _)| a.args[0].clone())
+            .collect();
+        let mut ev = Database::new();
+        for (a, t) in db.atoms().filter(|(a, _)| a.pred != "Goto") {
+            let args: Vec<&str> = a.args.iter().map(|s| s.as_str()).collect();
+            ev.add(&a.pred, &args, t).unwrap();
+        }
+        let m = cq.marginals(&ev).unwrap();
+        let carried_color = db
+            .atoms()
+            .find(|(a, _)| a.pred == "Carrying")
+            .map(|(a, _)| a.args[0].clone())
+            .unwrap();
+        let col = |t: &str| {
+            db.atoms()
+                .find(|(a, _)| a.pred == "Color" && a.args[0] == t)
+                .map(|(a, _)| a.args[1].clone())
+                .unwrap()
+        };
+        let best = m.iter().max_by(|a, b| a.1.total_cmp(&b.1)).unwrap();
+        let _ = truth;
+        if best.0.args[0].starts_with('B') && col(&best.0.args[0]) == col(&carried_color) {
+            right += 1;
+        }
+    }
+    assert!(right >= 95, "{right}/{n} right");
+}
