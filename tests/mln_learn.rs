@@ -59,11 +59,12 @@ fn sample_joint(rng: &mut ChaCha8Rng, n: usize, w1: f64, w2: f64) -> Database {
 
 #[test]
 fn recovers_known_weights() {
-    // true model: -0.5 Q(x); 1.5 E(x) => Q(x). 200 databases of 10 constants sampled exactly
-    // from the joint distribution. Tolerance 0.25 (about 3 standard errors here).
+    // true model: -0.5 Q(x); 1.5 E(x) => Q(x). 1000 databases of 10 constants sampled
+    // exactly from the joint distribution. Tolerance 0.1 (about 2 standard errors here;
+    // the seed is fixed, so the test is deterministic).
     let m = Mln::parse("t = {C0}\nE(t)\nQ(t)\n0 Q(x)\n0 E(x) => Q(x)\n", "k.mln").unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(7);
-    let train: Vec<Database> = (0..200)
+    let train: Vec<Database> = (0..1000)
         .map(|_| sample_joint(&mut rng, 10, -0.5, 1.5))
         .collect();
     for method in [WeightMethod::Discriminative, WeightMethod::Generative] {
@@ -78,8 +79,9 @@ fn recovers_known_weights() {
         )
         .unwrap();
         let w: Vec<f64> = out.formulas().iter().map(|f| f.weight().unwrap()).collect();
+        eprintln!("recovery {method:?}: true [-0.5, 1.5], learned {w:?}");
         assert!(
-            (w[0] + 0.5).abs() < 0.25 && (w[1] - 1.5).abs() < 0.25,
+            (w[0] + 0.5).abs() < 0.1 && (w[1] - 1.5).abs() < 0.1,
             "{method:?}: {w:?}"
         );
     }
@@ -89,8 +91,9 @@ fn recovers_known_weights() {
     let m2 = Mln::parse("t = {C0}\nE(t)\nQ(t)\n0 Q(x)\n0 Q(x) <=> E(x)\n", "k2.mln").unwrap();
     let out = learn_weights(&m2, &train, &["Q"], &WeightOptions::default()).unwrap();
     let w: Vec<f64> = out.formulas().iter().map(|f| f.weight().unwrap()).collect();
+    eprintln!("recovery equiv: true [0.25, 0.75], learned {w:?}");
     assert!(
-        (w[0] - 0.25).abs() < 0.2 && (w[1] - 0.75).abs() < 0.2,
+        (w[0] - 0.25).abs() < 0.1 && (w[1] - 0.75).abs() < 0.1,
         "equiv: {w:?}"
     );
 }
@@ -98,14 +101,14 @@ fn recovers_known_weights() {
 #[test]
 fn recovers_functional_weights() {
     // Goto(t!) over 5 constants with 0.8 Goto(C0) and 1.2 E(x) => Goto(x): the action is
-    // drawn from the exact block distribution (softmax), 300 databases; tolerance 0.2.
+    // drawn from the exact block distribution (softmax), 5000 databases; tolerance 0.1.
     let m = Mln::parse(
         "t = {C0}\nE(t)\nGoto(t!)\n0.8 Goto(C0)\n1.2 E(x) => Goto(x)\n",
         "f.mln",
     )
     .unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(11);
-    let train: Vec<Database> = (0..300)
+    let train: Vec<Database> = (0..5000)
         .map(|_| {
             let mut db = Database::new();
             for i in 0..5 {
@@ -136,8 +139,9 @@ fn recovers_functional_weights() {
         .collect();
     let out = learn_weights(&m, &train, &["Goto"], &WeightOptions::default()).unwrap();
     let w: Vec<f64> = out.formulas().iter().map(|f| f.weight().unwrap()).collect();
+    eprintln!("recovery functional: true [0.8, 1.2], learned {w:?}");
     assert!(
-        (w[0] - 0.8).abs() < 0.2 && (w[1] - 1.2).abs() < 0.2,
+        (w[0] - 0.8).abs() < 0.1 && (w[1] - 1.2).abs() < 0.1,
         "{w:?}"
     );
 }
