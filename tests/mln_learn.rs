@@ -145,3 +145,37 @@ fn recovers_functional_weights() {
         "{w:?}"
     );
 }
+
+#[test]
+fn mcsat_expectations_match_exact_learning() {
+    // forcing the sampled path (max_worlds = 1) must give nearly the weights of the exact
+    // path on the same data: {a Q(x); b Q(x) <=> E(x)} on 20 sampled databases;
+    // tolerance 0.15 (MC-SAT noise, 100 samples per database and iteration)
+    let m2 = Mln::parse("t = {C0}\nE(t)\nQ(t)\n0 Q(x)\n0 Q(x) <=> E(x)\n", "k2.mln").unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(8);
+    let train: Vec<Database> = (0..20)
+        .map(|_| sample_joint(&mut rng, 10, -0.5, 1.5))
+        .collect();
+    let exact = learn_weights(&m2, &train, &["Q"], &WeightOptions::default()).unwrap();
+    let t0 = std::time::Instant::now();
+    let opts = WeightOptions {
+        max_worlds: 1,
+        mcsat_samples: 100,
+        ..WeightOptions::default()
+    };
+    let sampled = learn_weights(&m2, &train, &["Q"], &opts).unwrap();
+    let we: Vec<f64> = exact
+        .formulas()
+        .iter()
+        .map(|f| f.weight().unwrap())
+        .collect();
+    let ws: Vec<f64> = sampled
+        .formulas()
+        .iter()
+        .map(|f| f.weight().unwrap())
+        .collect();
+    eprintln!("exact {we:?} sampled {ws:?} in {:?}", t0.elapsed());
+    for (a, b) in we.iter().zip(&ws) {
+        assert!((a - b).abs() < 0.15, "exact {we:?} sampled {ws:?}");
+    }
+}

@@ -4,8 +4,8 @@
 //! minus a Gaussian prior. Discriminative learning uses exact conditional likelihood:
 //! with one query literal per clause the query variables are independent given the
 //! evidence, so the groups are single variables (fast path); otherwise connected components
-//! are enumerated exactly, and a component too large to enumerate falls back to
-//! per-variable pseudo-likelihood (documented deviation: Alchemy would use MC-SAT counts).
+//! are enumerated exactly, and when a component is too large to enumerate the expected
+//! counts come from MC-SAT (diagonal Newton steps, as Lowd & Domingos 2007).
 //! Generative learning maximises weighted pseudo-log-likelihood over all predicates (each
 //! predicate's terms weighted by 1/its number of groundings, as Alchemy's WPLL).
 
@@ -34,8 +34,13 @@ pub struct WeightOptions {
     /// (2 discriminative, 100 generative).
     pub prior_sd: Option<f64>,
     pub max_iters: usize,
-    /// Largest component enumerated exactly in discriminative learning.
+    /// Largest component enumerated exactly in discriminative learning; larger ones use
+    /// MC-SAT expectations.
     pub max_worlds: u64,
+    /// MC-SAT samples per database and iteration when expectations are sampled.
+    pub mcsat_samples: usize,
+    /// Seed of the MC-SAT runs.
+    pub seed: u64,
 }
 
 impl Default for WeightOptions {
@@ -45,6 +50,8 @@ impl Default for WeightOptions {
             prior_sd: None,
             max_iters: 200,
             max_worlds: 1 << 12,
+            mcsat_samples: 500,
+            seed: 1,
         }
     }
 }
@@ -373,9 +380,13 @@ pub(crate) fn learn_weights_obj(
         let (w, o, _) = fr.data.fit(&[], w0, sd, opts.max_iters);
         return Ok((w, o));
     }
-    let data = generic_dataset(mln, &cf, &soft, train, &qpreds, opts, names)?;
-    let (w, o, _) = data.fit(&[], w0, sd, opts.max_iters);
-    Ok((w, o))
+    match generic_dataset(mln, &cf, &soft, train, &qpreds, opts, names)? {
+        Some(data) => {
+            let (w, o, _) = data.fit(&[], w0, sd, opts.max_iters);
+            Ok((w, o))
+        }
+        None => learn_disc_mcsat(mln, &cf, &soft, train, &qpreds, opts),
+    }
 }
 
 fn generic_dataset(
@@ -386,7 +397,7 @@ fn generic_dataset(
     qpreds: &[usize],
     opts: &WeightOptions,
     names: &[String],
-) -> Result<Dataset, MlnError> {
+) -> Result<Option<Dataset>, MlnError> {
     let mut feat_of = vec![usize::MAX; cf.len()];
     for (k, &f) in soft.iter().enumerate() {
         feat_of[f] = k;
@@ -412,13 +423,10 @@ fn generic_dataset(
             }
         } else {
             for (vars, fs) in components(&net) {
-                if world_count(&net, &vars) <= opts.max_worlds as u128 {
-                    sets.push((vars, fs, 1.0));
-                } else {
-                    for v in vars {
-                        sets.push((vec![v], vf[v].clone(), 1.0));
-                    }
+                if world_count(&net, &vars) > opts.max_worlds as u128 {
+                    return Ok(None); // too large to enumerate: MC-SAT expectations instead
                 }
+                sets.push((vars, fs, 1.0));
             }
         }
         let mut truth = net.observed.clone();
@@ -473,9 +481,107 @@ fn generic_dataset(
     let cols = (0..nf)
         .map(|f| rows.iter().map(|r| r[f]).collect())
         .collect();
-    Ok(Dataset {
+    Ok(Some(Dataset {
         groups,
         nrows,
         cols,
-    })
+    }))
+}
+
+/// Discriminative learning when some component is too large to enumerate: the gradient
+/// of the conditional log-likelihood is observed minus expected counts, with expectations
+/// (and their variances, for a diagonal Newton step as in Lowd & Domingos 2007) estimated
+/// by MC-SAT under the current weights. Deterministic: the seed of every run derives from
+/// `opts.seed`, the iteration and the database.
+fn learn_disc_mcsat(
+    mln: &Mln,
+    cf: &[CFormula],
+    soft: &[usize],
+    train: &[Database],
+    qpreds: &[usize],
+    opts: &WeightOptions,
+) -> Result<(Vec<f64>, f64), MlnError> {
+    let mut feat_of = vec![usize::MAX; cf.len()];
+    for (k, &f) in soft.iter().enumerate() {
+        feat_of[f] = k;
+    }
+    let nf = soft.len();
+    let mut nets = train
+        .iter()
+        .map(|db| Network::build(mln, cf, db, qpreds, Mode::Train))
+        .collect::<Result<Vec<_>, _>>()?;
+    let count = |net: &Network<'_>, truth: &[bool], out: &mut [f64]| {
+        out.fill(0.0);
+        for g in &net.formulas {
+            if feat_of[g.f] != usize::MAX && g.expr.eval(truth) {
+                out[feat_of[g.f]] += 1.0;
+            }
+        }
+    };
+    let mut observed = vec![0.0; nf];
+    let mut buf = vec![0.0; nf];
+    for net in &nets {
+        count(net, &net.observed, &mut buf);
+        observed.iter_mut().zip(&buf).for_each(|(o, b)| *o += b);
+    }
+    let sd = opts.sd();
+    let inv = 1.0 / (sd * sd);
+    let mut w = vec![0.0; nf];
+    let iters = opts.max_iters.clamp(1, 50);
+    // Polyak averaging over the second half of the iterations smooths the sampling noise
+    let mut avg = vec![0.0; nf];
+    let mut navg = 0usize;
+    for it in 0..iters {
+        let mut mean = vec![0.0; nf];
+        let mut var = vec![0.0; nf];
+        for (di, net) in nets.iter_mut().enumerate() {
+            for g in net.formulas.iter_mut() {
+                if feat_of[g.f] != usize::MAX {
+                    g.weight = Some(w[feat_of[g.f]]);
+                }
+            }
+            let mc = super::mcsat::McSatOptions {
+                samples: opts.mcsat_samples.max(1),
+                burn_in: opts.mcsat_samples / 10,
+                seed: opts.seed ^ ((it as u64) << 32) ^ di as u64,
+                sample_steps: (10 * net.vars.len()).max(20),
+                ..super::mcsat::McSatOptions::default()
+            };
+            let mut s1 = vec![0.0; nf];
+            let mut s2 = vec![0.0; nf];
+            let net_ref: &Network<'_> = net;
+            super::mcsat::mcsat_run(net_ref, &mc, &mut |t| {
+                count(net_ref, t, &mut buf);
+                for k in 0..nf {
+                    s1[k] += buf[k];
+                    s2[k] += buf[k] * buf[k];
+                }
+            })?;
+            let n = mc.samples as f64;
+            for k in 0..nf {
+                let m = s1[k] / n;
+                mean[k] += m;
+                var[k] += (s2[k] / n - m * m).max(0.0);
+            }
+        }
+        let mut biggest: f64 = 0.0;
+        for k in 0..nf {
+            let grad = observed[k] - mean[k] - w[k] * inv;
+            let step = (grad / (var[k] + inv)).clamp(-1.0, 1.0);
+            w[k] += step;
+            biggest = biggest.max(step.abs());
+        }
+        if biggest < 1e-3 {
+            return Ok((w, f64::NAN));
+        }
+        if it >= iters / 2 {
+            avg.iter_mut().zip(&w).for_each(|(a, x)| *a += x);
+            navg += 1;
+        }
+    }
+    if navg > 0 {
+        avg.iter_mut().for_each(|a| *a /= navg as f64);
+        return Ok((avg, f64::NAN));
+    }
+    Ok((w, f64::NAN))
 }

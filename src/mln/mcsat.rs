@@ -235,6 +235,23 @@ pub fn mcsat(
 }
 
 pub(crate) fn network_mcsat(net: &Network<'_>, opts: &McSatOptions) -> Result<Vec<f64>, MlnError> {
+    let mut counts = vec![0u64; net.qatoms.len()];
+    mcsat_run(net, opts, &mut |truth| {
+        for (c, &t) in counts.iter_mut().zip(truth) {
+            *c += t as u64;
+        }
+    })?;
+    let n = opts.samples as f64;
+    Ok(counts.iter().map(|&c| c as f64 / n).collect())
+}
+
+/// Runs MC-SAT and calls `visit` with the state of every sample after burn-in, using the
+/// weights currently stored in the network's ground formulas.
+pub(crate) fn mcsat_run(
+    net: &Network<'_>,
+    opts: &McSatOptions,
+    visit: &mut dyn FnMut(&[bool]),
+) -> Result<(), MlnError> {
     if opts.samples == 0 {
         return Err(MlnError::usage("MC-SAT needs at least one sample"));
     }
@@ -246,7 +263,7 @@ pub(crate) fn network_mcsat(net: &Network<'_>, opts: &McSatOptions) -> Result<Ve
         let s = pool.len();
         pool.extend(g.expr.cnf(false));
         let m = pool.len();
-        if g.weight.is_some_and(|w| w < 0.0) {
+        if g.weight.is_some() {
             pool.extend(g.expr.cnf(true));
         }
         ranges.push(((s, m), (m, pool.len())));
@@ -281,7 +298,6 @@ pub(crate) fn network_mcsat(net: &Network<'_>, opts: &McSatOptions) -> Result<Ve
             ));
         }
     }
-    let mut counts = vec![0u64; net.qatoms.len()];
     let mut active: Vec<u32> = Vec::new();
     for it in 0..opts.burn_in + opts.samples {
         active.clear();
@@ -312,11 +328,8 @@ pub(crate) fn network_mcsat(net: &Network<'_>, opts: &McSatOptions) -> Result<Ve
             }
         }
         if it >= opts.burn_in {
-            for (c, &t) in counts.iter_mut().zip(&st.truth) {
-                *c += t as u64;
-            }
+            visit(&st.truth);
         }
     }
-    let n = opts.samples as f64;
-    Ok(counts.iter().map(|&c| c as f64 / n).collect())
+    Ok(())
 }
