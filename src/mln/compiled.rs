@@ -8,7 +8,7 @@
 //! results are named. Anything else falls back to exact enumeration (same semantics).
 
 use super::database::Database;
-use super::dense::{Dense, Mode, T};
+use super::dense::{Dense, Mode, Schema, T};
 use super::error::MlnError;
 use super::exact::network_marginals;
 use super::ground::{CAtom, CFormula, CTerm, Network, compile, query_preds};
@@ -45,6 +45,7 @@ pub struct CompiledQuery {
     open: Vec<bool>,
     cf: Vec<CFormula>,
     fast: Option<Vec<FastClause>>,
+    schema: Schema,
 }
 
 /// Exact fallback limit for non-factorising models.
@@ -61,6 +62,7 @@ impl CompiledQuery {
         let cf = compile(mln)?;
         let fast = fast_clauses(&cf, &open);
         Ok(CompiledQuery {
+            schema: Schema::new(mln),
             mln: mln.clone(),
             qpreds,
             open,
@@ -86,7 +88,7 @@ impl CompiledQuery {
             let probs = network_marginals(&net, FALLBACK_MAX_WORLDS)?;
             return Ok(net.results(&self.mln, &probs));
         };
-        let d = Dense::build(&self.mln, evidence, &self.open, Mode::Infer)?;
+        let d = Dense::build_with(&self.schema, &self.mln, evidence, &self.open, Mode::Infer)?;
         let probs = self.fast_probs(fast, &d)?;
         let mut out = Vec::with_capacity(probs.len());
         let mut k = 0;
@@ -109,7 +111,8 @@ impl CompiledQuery {
                     .iter()
                     .any(|(p, _, _)| self.qpreds.iter().any(|&q| self.mln.preds[q].name == *p)) =>
             {
-                let d = Dense::build(&self.mln, evidence, &self.open, Mode::Infer)?;
+                let d =
+                    Dense::build_with(&self.schema, &self.mln, evidence, &self.open, Mode::Infer)?;
                 self.fast_probs(fast, &d)
             }
             _ => Ok(self.marginals(evidence)?.into_iter().map(|x| x.1).collect()),

@@ -38,8 +38,72 @@ pub(crate) struct Dense<'a> {
 
 const MAX_ATOMS: usize = 50_000_000;
 
+/// FNV-1a: names are short, and SipHash dominated the per-decision cost.
+#[derive(Default, Clone, Copy)]
+pub(crate) struct Fnv(u64);
+
+impl std::hash::Hasher for Fnv {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        let mut h = if self.0 == 0 {
+            0xcbf2_9ce4_8422_2325
+        } else {
+            self.0
+        };
+        for b in bytes {
+            h ^= *b as u64;
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+        self.0 = h;
+    }
+}
+
+pub(crate) type FnvMap<K, V> = HashMap<K, V, std::hash::BuildHasherDefault<Fnv>>;
+
+/// What `Dense::build` needs from the declarations, computed once per MLN.
+#[derive(Debug, Clone)]
+pub(crate) struct Schema {
+    pred_ix: FnvMap<String, usize>,
+    type_of: Vec<Vec<usize>>,
+}
+
+impl Schema {
+    pub fn new(mln: &Mln) -> Schema {
+        Schema {
+            pred_ix: mln
+                .preds
+                .iter()
+                .enumerate()
+                .map(|(i, p)| (p.name.clone(), i))
+                .collect(),
+            type_of: mln
+                .preds
+                .iter()
+                .map(|p| {
+                    p.args
+                        .iter()
+                        .map(|a| mln.type_index(a).unwrap_or(usize::MAX))
+                        .collect()
+                })
+                .collect(),
+        }
+    }
+}
+
 impl<'a> Dense<'a> {
     pub fn build(
+        mln: &'a Mln,
+        db: &'a Database,
+        open: &[bool],
+        mode: Mode,
+    ) -> Result<Dense<'a>, MlnError> {
+        Dense::build_with(&Schema::new(mln), mln, db, open, mode)
+    }
+
+    pub fn build_with(
+        schema: &Schema,
         mln: &'a Mln,
         db: &'a Database,
         open: &[bool],
@@ -51,30 +115,16 @@ impl<'a> Dense<'a> {
             .iter()
             .map(|t| t.constants.iter().map(|s| s.as_str()).collect())
             .collect();
-        let mut lookup: Vec<HashMap<&'a str, u32>> = consts
+        let mut lookup: Vec<FnvMap<&'a str, u32>> = consts
             .iter()
             .map(|c| c.iter().enumerate().map(|(i, s)| (*s, i as u32)).collect())
             .collect();
-        let type_of: Vec<Vec<usize>> = mln
-            .preds
-            .iter()
-            .map(|p| {
-                p.args
-                    .iter()
-                    .map(|a| mln.type_index(a).unwrap_or(usize::MAX))
-                    .collect()
-            })
-            .collect();
-        let pred_ix: HashMap<&str, usize> = mln
-            .preds
-            .iter()
-            .enumerate()
-            .map(|(i, p)| (p.name.as_str(), i))
-            .collect();
+        let type_of = &schema.type_of;
         // resolve every listed atom first, growing the domains
-        let mut resolved: Vec<(usize, Vec<u32>, bool)> = Vec::with_capacity(db.atoms.len());
+        let mut resolved: Vec<(usize, usize, bool)> = Vec::with_capacity(db.atoms.len());
+        let mut flat: Vec<u32> = Vec::with_capacity(2 * db.atoms.len());
         for (p, args, t) in &db.atoms {
-            let Some(&pi) = pred_ix.get(p.as_str()) else {
+            let Some(&pi) = schema.pred_ix.get(p.as_str()) else {
                 return Err(MlnError::Evidence {
                     expected: "a declared predicate".into(),
                     found: format!("'{p}'"),
@@ -86,7 +136,7 @@ impl<'a> Dense<'a> {
                     found: format!("{}", args.len()),
                 });
             }
-            let mut ix = Vec::with_capacity(args.len());
+            let start = flat.len();
             for (k, a) in args.iter().enumerate() {
                 let ty = type_of[pi][k];
                 if ty >= nt {
@@ -100,14 +150,14 @@ impl<'a> Dense<'a> {
                     consts[ty].push(a.as_str());
                     next
                 });
-                ix.push(i);
+                flat.push(i);
             }
-            resolved.push((pi, ix, *t));
+            resolved.push((pi, start, *t));
         }
         let mut offset = Vec::with_capacity(mln.preds.len());
         let mut strides = Vec::with_capacity(mln.preds.len());
         let mut total = 0usize;
-        for tys in &type_of {
+        for tys in type_of {
             offset.push(total);
             let mut st = vec![0usize; tys.len()];
             let mut size = 1usize;
@@ -131,7 +181,8 @@ impl<'a> Dense<'a> {
                 val[offset[pi]..end].fill(U);
             }
         }
-        for (pi, ix, t) in resolved {
+        for (pi, start, t) in resolved {
+            let ix = &flat[start..start + strides[pi].len()];
             let a = offset[pi]
                 + ix.iter()
                     .zip(&strides[pi])

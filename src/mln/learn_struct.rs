@@ -12,7 +12,7 @@
 
 use super::compiled::{FastClause, fast_clauses};
 use super::database::Database;
-use super::dense::{Dense, Mode};
+use super::dense::{Dense, Mode, Schema};
 use super::error::MlnError;
 use super::ground::{CAtom, CExpr, CFormula, CTerm, compile, compile_one, query_preds};
 use super::learn_weights::{FastRows, fast_column, fast_rows};
@@ -355,9 +355,11 @@ pub fn learn_structure(
                 .collect()
         })
         .collect();
+    let schema = Schema::new(mln);
     let dense = train
         .iter()
-        .map(|db| Dense::build(mln, db, &open, Mode::Train))
+        // the schema is computed once for all databases
+        .map(|db| Dense::build_with(&schema, mln, db, &open, Mode::Train))
         .collect::<Result<Vec<_>, _>>()?;
     let names: Vec<String> = (0..train.len()).map(|i| format!("#{}", i + 1)).collect();
     let hard: Vec<FastClause> = given

@@ -11,7 +11,7 @@
 
 use super::compiled::{fast_clauses, for_each_live};
 use super::database::Database;
-use super::dense::{Dense, Mode};
+use super::dense::{Dense, Mode, Schema};
 use super::error::MlnError;
 use super::exact::{components, enumerate, world_count};
 use super::ground::{CFormula, Network, compile, query_preds};
@@ -357,9 +357,11 @@ pub(crate) fn learn_weights_obj(
     if opts.method == WeightMethod::Discriminative
         && let Some(fast) = fast_clauses(&cf, &open)
     {
+        let schema = Schema::new(mln);
         let dense = train
             .iter()
-            .map(|db| Dense::build(mln, db, &open, Mode::Train))
+            // the schema is computed once for all databases
+            .map(|db| Dense::build_with(&schema, mln, db, &open, Mode::Train))
             .collect::<Result<Vec<_>, _>>()?;
         let hard: Vec<_> = fast
             .iter()
