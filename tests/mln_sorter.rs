@@ -129,3 +129,76 @@ fn learns_the_sorting_rule() {
     }
     assert!(right >= 95, "{right}/{n} right");
 }
+
+/// A state for the zero-arity decision Pickup: true when not carrying and the robot stands
+/// at an object that is not in a basket.
+fn pickup_db(rng: &mut ChaCha8Rng, n: usize) -> (Database, bool) {
+    let mut db = Database::new();
+    let objs: Vec<String> = (1..=n).map(|i| format!("O{i}")).collect();
+    let baskets: Vec<String> = (1..=n).map(|i| format!("B{i}")).collect();
+    let carrying = rng.random_bool(0.3);
+    let mut in_basket = Vec::new();
+    for o in &objs {
+        db.add("isObject", &[o], true).unwrap();
+        db.add("Color", &[o, COLORS[rng.random_range(0..4)]], true)
+            .unwrap();
+        if rng.random_bool(0.4) {
+            db.add("inBasket", &[o], true).unwrap();
+            in_basket.push(o.clone());
+        }
+    }
+    for b in &baskets {
+        db.add("isBasket", &[b], true).unwrap();
+        db.add("Color", &[b, COLORS[rng.random_range(0..4)]], true)
+            .unwrap();
+    }
+    if carrying {
+        db.add("isCarrying", &[], true).unwrap();
+        let free: Vec<&String> = objs.iter().filter(|o| !in_basket.contains(o)).collect();
+        if let Some(o) = free.first() {
+            db.add("Carrying", &[o], true).unwrap();
+        }
+    }
+    let things: Vec<&String> = objs.iter().chain(&baskets).collect();
+    let at = things[rng.random_range(0..things.len())];
+    db.add("Botat", &[at], true).unwrap();
+    let pickup = !carrying && at.starts_with('O') && !in_basket.contains(at);
+    (db, pickup)
+}
+
+#[test]
+fn learns_a_zero_arity_decision() {
+    let decls = "Pickup\nisCarrying\nCarrying(thing)\nColor(thing, color)\ninBasket(thing)\nBotat(thing)\n\
+                 isObject(thing)\nisBasket(thing)\nisBasket(a) => !isObject(a).\nisCarrying => !Pickup.\n";
+    let start = Mln::parse(decls, "pickup.mln").unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let mut train = Vec::new();
+    for _ in 0..70 {
+        let (mut db, y) = pickup_db(&mut rng, 4);
+        db.add("Pickup", &[], y).unwrap();
+        train.push(db);
+    }
+    let opts = StructureOptions {
+        max_literals: 4,
+        ..StructureOptions::default()
+    };
+    let t0 = std::time::Instant::now();
+    let learned = learn_structure(&start, &train, &["Pickup"], &opts).unwrap();
+    eprintln!(
+        "pickup structure in {:?}:\n{}",
+        t0.elapsed(),
+        learned.to_alchemy()
+    );
+    let cq = CompiledQuery::new(&learned, &["Pickup"]).unwrap();
+    assert!(cq.is_fast());
+    let mut right = 0;
+    for _ in 0..200 {
+        let n = if rng.random_bool(0.5) { 3 } else { 4 };
+        let (db, y) = pickup_db(&mut rng, n);
+        let p = cq.marginals(&db).unwrap()[0].1;
+        if (p > 0.5) == y {
+            right += 1;
+        }
+    }
+    assert!(right >= 190, "{right}/200");
+}

@@ -436,11 +436,13 @@ pub fn learn_structure(
         let mut tried: HashSet<Vec<Lit>> = HashSet::new();
         for _step in 0..opts.max_literals {
             let mut scored: Vec<(f64, Clause, Vec<f64>)> = Vec::new();
+            // redundant refinements cannot be added but may lead somewhere: `Pickup v
+            // !Botat(a)` is constant, `Pickup v !Botat(a) v inBasket(a)` is not. Keep a few
+            // of them in the beam as stepping stones.
+            let mut stones: Vec<Clause> = Vec::new();
             for c in &beam {
                 for d in s.refinements(c) {
-                    if !d.lits.iter().any(|l| s.open[l.pred])
-                        || d.lits.iter().filter(|l| s.open[l.pred]).count() != 1
-                    {
+                    if d.lits.iter().filter(|l| s.open[l.pred]).count() != 1 {
                         continue;
                     }
                     let key = d.key(&s.open);
@@ -449,7 +451,10 @@ pub fn learn_structure(
                     }
                     let col = s.column(&d);
                     if basis.residual(&col) <= REDUNDANT {
-                        continue; // constant, or a combination of accepted features
+                        if stones.len() < 3 * opts.beam.max(1) {
+                            stones.push(d);
+                        }
+                        continue;
                     }
                     let mut w0 = w.clone();
                     w0.push(0.0);
@@ -458,20 +463,17 @@ pub fn learn_structure(
                     scored.push((sc, d, col));
                 }
             }
-            if scored.is_empty() {
+            if scored.is_empty() && stones.is_empty() {
                 break;
             }
             scored.sort_by(|a, b| b.0.total_cmp(&a.0));
             scored.truncate(opts.beam.max(1));
-            let top = scored[0].0;
-            let improved = best.as_ref().is_none_or(|b| top > b.0);
-            if improved {
-                best = Some(scored[0].clone());
+            if let Some(top) = scored.first()
+                && best.as_ref().is_none_or(|b| top.0 > b.0)
+            {
+                best = Some(top.clone());
             }
-            beam = scored.into_iter().map(|x| x.1).collect();
-            if !improved {
-                break;
-            }
+            beam = scored.into_iter().map(|x| x.1).chain(stones).collect();
         }
         let Some((sc, c, col)) = best else { break };
         if sc <= score + 1e-9 {
