@@ -7,6 +7,7 @@
 //! and `cli`. Nothing here prints.
 #![allow(clippy::needless_range_loop)] // dense index arithmetic reads clearer with indices
 
+pub mod cli;
 mod compiled;
 mod database;
 mod dense;
@@ -17,6 +18,8 @@ mod ground;
 mod lbfgs;
 mod learn_struct;
 mod learn_weights;
+mod maxwalksat;
+mod mcsat;
 mod model;
 mod syntax;
 
@@ -26,6 +29,8 @@ pub use error::MlnError;
 pub use exact::infer_exact;
 pub use learn_struct::{StructureOptions, learn_structure};
 pub use learn_weights::{WeightMethod, WeightOptions, learn_weights};
+pub use maxwalksat::{MaxWalkSatOptions, map_maxwalksat};
+pub use mcsat::{McSatOptions, mcsat};
 pub use model::{
     Formula, GroundAtom, Mln, PredDecl, Term, TypeDecl, WeightedFormula, format_results,
 };
