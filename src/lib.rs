@@ -7,3 +7,4 @@ pub mod experiment;
 pub mod mln;
 pub mod rl;
 pub mod save;
+pub mod tui;

@@ -1,0 +1,80 @@
+//! Terminal setup and restore: raw mode and the alternate screen on the way in; on the
+//! way out restored on a normal quit, on an error (the guard's drop), on a panic (a panic
+//! hook) and on SIGTERM, SIGINT and SIGHUP (a signal thread). In raw mode Ctrl-C arrives
+//! as a key, and the app quits on it.
+
+use ratatui::Terminal;
+use ratatui::backend::CrosstermBackend;
+use ratatui::crossterm::{cursor, execute, terminal};
+use std::io::{self, Stdout};
+use std::sync::Once;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Whether the terminal is in the app's mode, so that restoring happens once.
+static ACTIVE: AtomicBool = AtomicBool::new(false);
+static HOOKS: Once = Once::new();
+
+pub type Tty = Terminal<CrosstermBackend<Stdout>>;
+
+/// Restores the terminal on drop.
+pub struct Guard;
+
+impl Drop for Guard {
+    fn drop(&mut self) {
+        restore();
+    }
+}
+
+/// Leaves raw mode and the alternate screen and shows the cursor; does nothing when the
+/// terminal is not in the app's mode. Safe to call from any thread, more than once.
+pub fn restore() {
+    if ACTIVE.swap(false, Ordering::SeqCst) {
+        let _ = terminal::disable_raw_mode();
+        let _ = execute!(io::stdout(), terminal::LeaveAlternateScreen, cursor::Show);
+    }
+}
+
+/// Enters raw mode and the alternate screen, with the panic hook and the signal thread.
+pub fn setup() -> io::Result<(Tty, Guard)> {
+    install_hooks()?;
+    terminal::enable_raw_mode()?;
+    ACTIVE.store(true, Ordering::SeqCst);
+    let guard = Guard;
+    execute!(io::stdout(), terminal::EnterAlternateScreen, cursor::Hide)?;
+    let terminal = Terminal::new(CrosstermBackend::new(io::stdout()))?;
+    Ok((terminal, guard))
+}
+
+fn install_hooks() -> io::Result<()> {
+    let mut result = Ok(());
+    HOOKS.call_once(|| {
+        let previous = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            restore();
+            previous(info);
+        }));
+        result = install_signal_thread();
+    });
+    result
+}
+
+#[cfg(unix)]
+fn install_signal_thread() -> io::Result<()> {
+    use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
+    use signal_hook::iterator::Signals;
+    let mut signals = Signals::new([SIGTERM, SIGINT, SIGHUP])?;
+    std::thread::Builder::new()
+        .name("sorter-signals".into())
+        .spawn(move || {
+            if let Some(signal) = signals.forever().next() {
+                restore();
+                std::process::exit(128 + signal);
+            }
+        })?;
+    Ok(())
+}
+
+#[cfg(not(unix))]
+fn install_signal_thread() -> io::Result<()> {
+    Ok(())
+}

@@ -1,0 +1,3 @@
+//! Widgets that only draw.
+
+pub mod room;
