@@ -16,8 +16,32 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 pub enum Command {
+    /// The terminal app: teach the robot by pointing, then watch its three models.
+    Tui(TuiArgs),
     /// Run episodes headless and write the per-episode CSV.
     Run(RunArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct TuiArgs {
+    /// Room layout (TOML); the classic room when absent.
+    #[arg(long)]
+    pub layout: Option<PathBuf>,
+    /// Seed of every random draw.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Instructed episodes before the models are learned.
+    #[arg(long, default_value_t = 6)]
+    pub train_episodes: u32,
+    /// Who teaches the training episodes: human (you, with the keys), oracle or noisy:P.
+    #[arg(long, default_value = "human")]
+    pub teacher: sorter::instruct::TeacherKind,
+    /// Confidence measure for arbitration: margin, entropy, visits, returns.
+    #[arg(long)]
+    pub confidence: Option<sorter::agent::ConfidenceKind>,
+    /// Only ASCII: no box drawing or other special glyphs (for plain terminals).
+    #[arg(long)]
+    pub ascii: bool,
 }
 
 #[derive(Args, Debug)]

@@ -1,7 +1,7 @@
 mod cli;
 
 use clap::Parser;
-use cli::{Cli, Command, RunArgs};
+use cli::{Cli, Command, RunArgs, TuiArgs};
 use sorter::agent::SessionConfig;
 use sorter::domain::Layout;
 use sorter::experiment::{run, summarise, write_csv};
@@ -28,7 +28,8 @@ fn main() -> ExitCode {
     };
     let result = match cli.command {
         Some(Command::Run(args)) => run_command(args),
-        None => Err("the terminal app is not built yet; try `sorter run --help`".to_string()),
+        Some(Command::Tui(args)) => tui_command(args),
+        None => sorter::tui::run(sorter::tui::Options::defaults()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -37,6 +38,23 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+fn tui_command(args: TuiArgs) -> Result<(), String> {
+    if args.train_episodes == 0 {
+        return Err(
+            "--train-episodes must be at least 1: the models learn from the teaching".into(),
+        );
+    }
+    let options = sorter::tui::Options {
+        layout: load_layout(&args.layout)?,
+        seed: args.seed,
+        train_episodes: args.train_episodes,
+        teacher: args.teacher,
+        confidence: args.confidence,
+        ascii: args.ascii,
+    };
+    sorter::tui::run(options)
 }
 
 fn load_layout(path: &Option<std::path::PathBuf>) -> Result<Layout, String> {

@@ -45,8 +45,8 @@ pub fn neighbour(points: &[(f64, f64)], from: usize, dir: Dir) -> Option<usize> 
 }
 
 /// Screen rectangles for boxes of `w` x `h` cells at the layout's points, scaled into
-/// `area` (the smallest x at the left edge, the largest at the right). Every rectangle
-/// lies inside `area` (clipped when the area is smaller than a box).
+/// `area` with the room's proportions kept (a cell is about twice as tall as wide) and
+/// centred. Every rectangle lies inside `area` (clipped when the area is smaller than a box).
 pub fn place(points: &[(f64, f64)], area: Rect, w: u16, h: u16) -> Vec<Rect> {
     let w = w.min(area.width);
     let h = h.min(area.height);
@@ -54,18 +54,24 @@ pub fn place(points: &[(f64, f64)], area: Rect, w: u16, h: u16) -> Vec<Rect> {
     let (min_y, max_y) = span(points.iter().map(|p| p.1));
     let free_x = f64::from(area.width - w);
     let free_y = f64::from(area.height - h);
-    let scale = |v: f64, lo: f64, hi: f64, free: f64| {
-        if hi - lo < 1e-9 {
-            (free / 2.0).round() as u16
-        } else {
-            ((v - lo) / (hi - lo) * free).round() as u16
-        }
+    let (dx, dy) = (max_x - min_x, max_y - min_y);
+    // cells per layout unit across; half as many down
+    let unit = match (dx > 1e-9, dy > 1e-9) {
+        (true, true) => (free_x / dx).min(2.0 * free_y / dy),
+        (true, false) => free_x / dx,
+        (false, true) => 2.0 * free_y / dy,
+        (false, false) => 0.0,
     };
+    let off_x = (free_x - dx * unit) / 2.0;
+    let off_y = (free_y - dy * unit / 2.0) / 2.0;
     points
         .iter()
         .map(|&(x, y)| Rect {
-            x: area.x + scale(x, min_x, max_x, free_x),
-            y: area.y + scale(y, min_y, max_y, free_y),
+            x: area.x + ((off_x + (x - min_x) * unit).round().clamp(0.0, free_x)) as u16,
+            y: area.y
+                + ((off_y + (y - min_y) * unit / 2.0)
+                    .round()
+                    .clamp(0.0, free_y)) as u16,
             width: w,
             height: h,
         })
@@ -154,8 +160,11 @@ mod tests {
         let p = classic();
         let area = Rect::new(2, 3, 50, 12);
         let boxes = place(&p, area, 15, 5);
-        assert_eq!(boxes[0], Rect::new(2, 3, 15, 5));
-        assert_eq!(boxes[5], Rect::new(37, 10, 15, 5));
+        // 35 columns and 7 rows to spread over: the rows bind (3.5 cells per unit)
+        assert_eq!(boxes[0], Rect::new(6, 3, 15, 5));
+        assert_eq!(boxes[5], Rect::new(34, 10, 15, 5));
+        assert_eq!(boxes[1].x - boxes[0].x, boxes[2].x - boxes[1].x);
+        assert_eq!(boxes[3].x, boxes[0].x);
         for r in place(&p, Rect::new(0, 0, 5, 2), 15, 5) {
             assert!(r.right() <= 5 && r.bottom() <= 2);
         }

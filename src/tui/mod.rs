@@ -2,7 +2,95 @@
 //! state ([`update`]), view functions that only draw ([`view`]), terminal handling
 //! ([`terminal`]) and the event loop ([`run`]).
 
+pub mod app;
 pub mod geometry;
 pub mod terminal;
 pub mod theme;
+pub mod update;
 pub mod view;
+
+pub use app::{App, Options};
+
+use ratatui::crossterm::event::{self, Event, KeyEventKind};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+use update::{Effect, Msg, update};
+
+/// How long the loop blocks waiting for a key when nothing animates. Waking up this
+/// rarely costs nothing measurable.
+const IDLE_WAIT: Duration = Duration::from_secs(5);
+
+/// Runs the app until the user quits; the terminal is restored on every way out.
+pub fn run(options: Options) -> Result<(), String> {
+    let mut app = App::new(options);
+    let (mut tty, _guard) =
+        terminal::setup().map_err(|e| format!("cannot set up the terminal: {e}"))?;
+    let (tx, rx) = mpsc::channel::<Msg>();
+    let mut dirty = true;
+    let mut next_tick: Option<Instant> = None;
+    loop {
+        if dirty {
+            tty.draw(|f| view::draw(f, &app))
+                .map_err(|e| format!("cannot draw: {e}"))?;
+            dirty = false;
+        }
+        if app.quit {
+            break;
+        }
+        let now = Instant::now();
+        let wait = match (app.tick_interval(), next_tick) {
+            (None, _) => {
+                next_tick = None;
+                IDLE_WAIT
+            }
+            (Some(every), None) => {
+                next_tick = Some(now + every);
+                every
+            }
+            (Some(_), Some(at)) => at.saturating_duration_since(now),
+        };
+        let mut msgs = Vec::new();
+        if event::poll(wait).map_err(|e| format!("cannot read the terminal: {e}"))? {
+            match event::read().map_err(|e| format!("cannot read the terminal: {e}"))? {
+                Event::Key(k) if k.kind != KeyEventKind::Release => msgs.push(Msg::Key(k)),
+                Event::Resize(..) => dirty = true,
+                _ => {}
+            }
+        }
+        if let Some(at) = next_tick
+            && Instant::now() >= at
+        {
+            msgs.push(Msg::Tick);
+            next_tick = app
+                .tick_interval()
+                .map(|every| at.max(Instant::now() - every) + every);
+        }
+        msgs.extend(rx.try_iter());
+        for msg in msgs {
+            dirty = true;
+            if let Some(effect) = update(&mut app, msg) {
+                spawn(effect, &tx);
+            }
+        }
+    }
+    drop(tty);
+    Ok(())
+}
+
+/// Starts the work an update asked for.
+fn spawn(effect: Effect, tx: &mpsc::Sender<Msg>) {
+    match effect {
+        Effect::Learn(data, structure) => {
+            let tx = tx.clone();
+            std::thread::spawn(move || {
+                let progress_tx = tx.clone();
+                let mut progress = |stage: &str, fraction: f64| {
+                    let _ = progress_tx.send(Msg::Progress(stage.to_string(), fraction));
+                };
+                let result = crate::instruct::learn_models(&data, &structure, &mut progress)
+                    .map_err(|e| e.to_string());
+                let _ = tx.send(Msg::Learned(Box::new(result)));
+            });
+        }
+    }
+}

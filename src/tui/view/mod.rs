@@ -1,3 +1,225 @@
-//! Widgets that only draw.
+//! Widgets that only draw, and the screen's layout. [`draw`] is the whole frame.
 
+pub mod bars;
+pub mod formulas;
+pub mod help;
+pub mod plots;
 pub mod room;
+pub mod status;
+
+use crate::tui::app::{App, Mode, Overlay, Tab};
+use ratatui::Frame;
+use ratatui::buffer::Buffer;
+use ratatui::layout::{Constraint, Layout, Rect};
+use ratatui::text::Line;
+use ratatui::widgets::{Block, Clear, Paragraph, Widget, Wrap};
+
+/// Below this size the app shows only a request to enlarge the terminal.
+pub const MIN_WIDTH: u16 = 60;
+pub const MIN_HEIGHT: u16 = 18;
+
+/// Where the panels go.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Panels {
+    pub title: Rect,
+    pub room: Rect,
+    pub side: Option<Rect>,
+    pub bars: Option<Rect>,
+    pub length: Option<Rect>,
+    pub share: Option<Rect>,
+    pub status: Rect,
+    pub message: Rect,
+    pub hint: Rect,
+}
+
+/// All panels at once from 96x28 up; below, the panels after training become two tabs.
+pub fn is_wide(area: Rect) -> bool {
+    area.width >= 96 && area.height >= 28
+}
+
+pub fn too_small(area: Rect) -> bool {
+    area.width < MIN_WIDTH || area.height < MIN_HEIGHT
+}
+
+pub fn panels(area: Rect, mode: Mode, tab: Tab) -> Panels {
+    let [title, body, status, message, hint] = Layout::vertical([
+        Constraint::Length(1),
+        Constraint::Min(1),
+        Constraint::Length(1),
+        Constraint::Length(1),
+        Constraint::Length(1),
+    ])
+    .areas(area);
+    let mut p = Panels {
+        title,
+        status,
+        message,
+        hint,
+        ..Panels::default()
+    };
+    let side_by_side = |r: Rect, side: u16| -> (Rect, Rect) {
+        let [a, b] = Layout::horizontal([Constraint::Min(1), Constraint::Length(side)]).areas(r);
+        (a, b)
+    };
+    let side_width = (area.width * 2 / 5).clamp(30, 44);
+    match mode {
+        Mode::Teach | Mode::Learn => {
+            if area.width >= 76 {
+                let (room, side) = side_by_side(body, side_width);
+                p.room = room;
+                p.side = Some(side);
+            } else {
+                p.room = body;
+            }
+        }
+        Mode::Watch if is_wide(area) => {
+            let [top, bottom] =
+                Layout::vertical([Constraint::Percentage(55), Constraint::Percentage(45)])
+                    .areas(body);
+            let (room, bars) = side_by_side(top, side_width);
+            let [length, share] =
+                Layout::horizontal([Constraint::Percentage(55), Constraint::Percentage(45)])
+                    .areas(bottom);
+            p.room = room;
+            p.bars = Some(bars);
+            p.length = Some(length);
+            p.share = Some(share);
+        }
+        Mode::Watch => match tab {
+            Tab::Room if area.width >= 76 => {
+                let (room, bars) = side_by_side(body, side_width.min(36));
+                p.room = room;
+                p.bars = Some(bars);
+            }
+            Tab::Room => {
+                let [room, bars] =
+                    Layout::vertical([Constraint::Min(6), Constraint::Length(8)]).areas(body);
+                p.room = room;
+                p.bars = Some(bars);
+            }
+            Tab::Plots => {
+                let [length, share] =
+                    Layout::vertical([Constraint::Percentage(55), Constraint::Percentage(45)])
+                        .areas(body);
+                p.length = Some(length);
+                p.share = Some(share);
+            }
+        },
+    }
+    p
+}
+
+/// The whole frame.
+pub fn draw(frame: &mut Frame, app: &App) {
+    let area = frame.area();
+    render(app, area, frame.buffer_mut());
+}
+
+/// Draws the app into a buffer (the frame's, or a test's).
+pub fn render(app: &App, area: Rect, buf: &mut Buffer) {
+    if too_small(area) {
+        tiny(area, buf);
+        return;
+    }
+    let mode = app.mode();
+    let p = panels(area, mode, app.tab);
+    let theme = &app.theme;
+    status::title(app, is_wide(area)).render(p.title, buf);
+    if p.room.width > 0 && p.room.height > 0 {
+        let block = Block::bordered()
+            .border_set(theme.border())
+            .border_style(theme.dim())
+            .title(Line::styled(
+                format!(" Room: {} ", app.session.layout().name),
+                theme.title(),
+            ));
+        let inner = block.inner(p.room);
+        block.render(p.room, buf);
+        room::RoomView {
+            state: app.session.state(),
+            layout: app.session.layout(),
+            pointer: (mode == Mode::Teach && !app.automatic_teacher()).then_some(app.pointer),
+            theme,
+        }
+        .render(inner, buf);
+    }
+    if let Some(side) = p.side {
+        status::side_panel(app, side, buf);
+    }
+    if let Some(r) = p.bars {
+        bars::ConfidenceBars {
+            decision: app.decision.as_ref(),
+            state: app.session.state(),
+            theme,
+        }
+        .render(r, buf);
+    }
+    if let Some(r) = p.length {
+        plots::LengthPlot {
+            history: app.session.history(),
+            theme,
+        }
+        .render(r, buf);
+    }
+    if let Some(r) = p.share {
+        plots::SharePlot {
+            history: app.session.history(),
+            theme,
+        }
+        .render(r, buf);
+    }
+    status::status_line(app).render(p.status, buf);
+    status::message_line(app, p.message.width).render(p.message, buf);
+    status::hint_line(app).render(p.hint, buf);
+    if mode == Mode::Learn {
+        status::learning_popup(app, popup(area, 56, 7), buf);
+    }
+    match app.overlay {
+        Some(Overlay::Help) => help::Help { app }.render(popup(area, 72, 24), buf),
+        Some(Overlay::Formulas) => formulas::Formulas { app }.render(popup(area, 100, 40), buf),
+        None => {}
+    }
+}
+
+/// A centred rectangle of at most `w` x `h`, cleared.
+pub fn popup(area: Rect, w: u16, h: u16) -> Rect {
+    let w = w.min(area.width.saturating_sub(2)).max(1);
+    let h = h.min(area.height.saturating_sub(2)).max(1);
+    Rect {
+        x: area.x + (area.width - w) / 2,
+        y: area.y + (area.height - h) / 2,
+        width: w,
+        height: h,
+    }
+}
+
+/// Clears `area` and draws a bordered block there; returns the inside.
+pub fn framed(area: Rect, buf: &mut Buffer, title: &str, theme: &crate::tui::theme::Theme) -> Rect {
+    Clear.render(area, buf);
+    let block = Block::bordered()
+        .border_set(theme.border())
+        .title(Line::styled(format!(" {title} "), theme.title()));
+    let inner = block.inner(area);
+    block.render(area, buf);
+    inner
+}
+
+/// Below the minimum size: a clear request, never a panic.
+fn tiny(area: Rect, buf: &mut Buffer) {
+    let text = format!(
+        "Enlarge the terminal: sorter needs at least {MIN_WIDTH}x{MIN_HEIGHT}, this one is {}x{}. (q quits)",
+        area.width, area.height
+    );
+    Paragraph::new(text)
+        .wrap(Wrap { trim: true })
+        .render(area, buf);
+}
+
+/// Writes `s` at (x, y), clipped to `clip` and to the buffer: never out of bounds.
+pub fn put(buf: &mut Buffer, clip: Rect, x: u16, y: u16, s: &str, style: ratatui::style::Style) {
+    let clip = clip.intersection(buf.area);
+    if y < clip.top() || y >= clip.bottom() || x < clip.left() || x >= clip.right() {
+        return;
+    }
+    buf.set_stringn(x, y, s, usize::from(clip.right() - x), style);
+}

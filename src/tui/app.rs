@@ -1,0 +1,276 @@
+//! The app's state: the session and everything the screen shows beside it. Changed only
+//! by [`crate::tui::update`]; read by [`crate::tui::view`].
+
+use crate::agent::{
+    AgentKind, Controller, DecisionView, Phase, Session, SessionConfig, StepReport,
+};
+use crate::domain::{Layout, StartMode, Thing};
+use crate::instruct::{Instruction, TeacherKind, pi_reading};
+use crate::tui::theme::Theme;
+use crate::tui::view::room::thing_at;
+use std::path::PathBuf;
+use std::time::Duration;
+
+/// What `sorter tui` was asked for.
+#[derive(Clone, Debug)]
+pub struct Options {
+    pub layout: Layout,
+    pub seed: u64,
+    pub train_episodes: u32,
+    pub teacher: TeacherKind,
+    pub confidence: Option<crate::agent::ConfidenceKind>,
+    pub ascii: bool,
+}
+
+impl Options {
+    /// `sorter` with no arguments: the classic room, a human teaches 6 episodes.
+    pub fn defaults() -> Options {
+        Options {
+            layout: Layout::classic(),
+            seed: 1,
+            train_episodes: 6,
+            teacher: TeacherKind::Human,
+            confidence: None,
+            ascii: false,
+        }
+    }
+}
+
+/// Steps per second of the animation (running, automatic teaching).
+pub const SPEEDS: [u32; 10] = [1, 2, 4, 8, 16, 32, 64, 128, 256, 512];
+pub const DEFAULT_SPEED: usize = 2;
+/// Episodes of one fast-forward.
+pub const FAST_FORWARD: u32 = 100;
+/// Episodes the teacher takes back with `t`.
+pub const TEACH_MORE: u32 = 1;
+/// Frames per second at most while animating.
+const MAX_FPS: u64 = 30;
+
+/// Which part of the session the screen is in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    /// Training: the teacher instructs (by keys, or automatically).
+    Teach,
+    /// Between the phases: the models are being learned.
+    Learn,
+    /// After training: the robot decides by arbitration.
+    Watch,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Overlay {
+    Help,
+    Formulas,
+}
+
+/// On small terminals the panels after training become tabs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Tab {
+    Room,
+    Plots,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Learning {
+    pub stage: String,
+    pub fraction: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FastForward {
+    pub done: u32,
+    pub total: u32,
+}
+
+/// The last step, as the status line tells it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LastStep {
+    pub action: String,
+    pub by: Controller,
+    pub reward: f64,
+}
+
+pub struct App {
+    pub session: Session,
+    pub theme: Theme,
+    /// The position under the pointer.
+    pub pointer: usize,
+    pub overlay: Option<Overlay>,
+    pub tab: Tab,
+    /// Steps are taken on animation ticks.
+    pub running: bool,
+    /// The oracle teaches the rest of the training (`o`).
+    pub oracle_rest: bool,
+    pub speed: usize,
+    pub fast_forward: Option<FastForward>,
+    pub learning: Option<Learning>,
+    pub last: Option<LastStep>,
+    /// The arbitration at the current state (cached: computing it runs inference).
+    pub decision: Option<DecisionView>,
+    /// One line of feedback: what just happened, or why a key did nothing.
+    pub message: String,
+    pub quit: bool,
+    /// Animation ticks so far (the spinner).
+    pub ticks: u64,
+    /// Scroll offset of the formulas overlay.
+    pub scroll: u16,
+    /// Times the models were learned.
+    pub rounds: u32,
+    /// The state changed since `decision` was computed.
+    pub stale: bool,
+    /// Where the session would be saved (saving is a later issue).
+    pub save_path: Option<PathBuf>,
+}
+
+impl App {
+    pub fn new(options: Options) -> App {
+        let mut config = SessionConfig::new(
+            options.layout,
+            AgentKind::If,
+            StartMode::Random,
+            options.seed,
+        );
+        config.train_episodes = options.train_episodes;
+        config.teacher = options.teacher;
+        if let Some(c) = options.confidence {
+            config.confidence = c;
+        }
+        let session = Session::new(config);
+        let automatic = options.teacher != TeacherKind::Human;
+        let mut app = App {
+            session,
+            theme: Theme::from_env(options.ascii),
+            pointer: 0,
+            overlay: None,
+            tab: Tab::Room,
+            running: automatic,
+            oracle_rest: false,
+            speed: DEFAULT_SPEED,
+            fast_forward: None,
+            learning: None,
+            last: None,
+            decision: None,
+            message: String::new(),
+            quit: false,
+            ticks: 0,
+            scroll: 0,
+            rounds: 0,
+            stale: false,
+            save_path: None,
+        };
+        app.message = app.welcome();
+        app
+    }
+
+    fn welcome(&self) -> String {
+        match self.mode() {
+            Mode::Teach if self.automatic_teacher() => {
+                format!(
+                    "the {} teacher is teaching; r pauses",
+                    self.session.teacher()
+                )
+            }
+            Mode::Teach => "teach the robot: move the pointer with the arrows, Enter points".into(),
+            _ => String::new(),
+        }
+    }
+
+    pub fn mode(&self) -> Mode {
+        if self.learning.is_some() || self.session.needs_model_learning() {
+            Mode::Learn
+        } else if self.session.phase() == Phase::Train {
+            Mode::Teach
+        } else {
+            Mode::Watch
+        }
+    }
+
+    /// The training plays itself: an automatic teacher, or the oracle after `o`.
+    pub fn automatic_teacher(&self) -> bool {
+        self.session.teacher() != TeacherKind::Human || self.oracle_rest
+    }
+
+    pub fn steps_per_second(&self) -> u32 {
+        SPEEDS[self.speed.min(SPEEDS.len() - 1)]
+    }
+
+    /// Time to the next animation tick; `None` when nothing animates and the app only
+    /// waits for keys.
+    pub fn tick_interval(&self) -> Option<Duration> {
+        if self.quit {
+            None
+        } else if self.fast_forward.is_some() {
+            Some(Duration::from_millis(1))
+        } else if self.learning.is_some() {
+            Some(Duration::from_millis(100))
+        } else if self.running && self.mode() != Mode::Learn {
+            let ms = (1000 / u64::from(self.steps_per_second())).max(1000 / MAX_FPS);
+            Some(Duration::from_millis(ms))
+        } else {
+            None
+        }
+    }
+
+    /// Steps one animation tick takes at the current speed.
+    pub fn steps_per_tick(&self) -> u32 {
+        let sps = u64::from(self.steps_per_second());
+        let ms = (1000 / sps).max(1000 / MAX_FPS);
+        ((sps * ms).div_ceil(1000)).max(1) as u32
+    }
+
+    /// Layout coordinates of the positions.
+    pub fn points(&self) -> Vec<(f64, f64)> {
+        self.session
+            .layout()
+            .positions
+            .iter()
+            .map(|p| (p.x, p.y))
+            .collect()
+    }
+
+    /// The thing under the pointer.
+    pub fn pointed_thing(&self) -> Option<Thing> {
+        thing_at(self.session.state(), self.pointer)
+    }
+
+    /// What Enter would do now: the pi reading of pointing at the thing under the pointer.
+    pub fn enter_preview(&self) -> Option<String> {
+        let t = self.pointed_thing()?;
+        let state = self.session.state();
+        pi_reading(state, Instruction::Point(t)).map(|a| a.describe(state))
+    }
+
+    /// Records a step for the status line and refreshes the cached decision.
+    pub fn record(&mut self, report: &StepReport) {
+        self.stale = true;
+        self.last = Some(LastStep {
+            action: report.action.describe(&report.before),
+            by: report.chosen_by,
+            reward: report.outcome.reward,
+        });
+        if let Some(row) = &report.finished {
+            self.message = format!(
+                "episode {} ({}) over: {} steps, optimal {}{}",
+                row.episode + 1,
+                row.phase,
+                row.steps,
+                row.optimal_steps,
+                if row.wrong_drops > 0 {
+                    format!(", {} wrong drops", row.wrong_drops)
+                } else {
+                    String::new()
+                }
+            );
+        }
+    }
+
+    /// Recomputes the arbitration shown in the confidence bars (after training only).
+    pub fn refresh_decision(&mut self) {
+        self.stale = false;
+        self.decision = if self.mode() == Mode::Watch {
+            self.session.decision_view()
+        } else {
+            None
+        };
+    }
+}

@@ -1,0 +1,391 @@
+//! Events to state changes. `command` maps a key to what it means in the current mode;
+//! `update` applies a message to the app. Neither touches the terminal; the only effect
+//! that leaves the app is a request to learn the models on a worker thread.
+
+use crate::agent::{Controller, Phase, StepReport};
+use crate::instruct::{Instruction, Models, Spoken, TrainingData};
+use crate::mln::StructureOptions;
+use crate::tui::app::{
+    App, FAST_FORWARD, FastForward, Learning, Mode, Overlay, SPEEDS, TEACH_MORE, Tab,
+};
+use crate::tui::geometry::{Dir, neighbour};
+use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
+use std::time::{Duration, Instant};
+
+/// Everything the event loop feeds the app.
+pub enum Msg {
+    Key(KeyEvent),
+    /// An animation tick.
+    Tick,
+    /// The worker reports progress of the model learning.
+    Progress(String, f64),
+    /// The worker is done.
+    Learned(Box<Result<Models, String>>),
+}
+
+/// Work the event loop must start for the app.
+pub enum Effect {
+    /// Learn the models from this data on a worker thread.
+    Learn(TrainingData, StructureOptions),
+}
+
+/// What a key means.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Command {
+    Quit,
+    /// Esc: closes an overlay, else quits.
+    Back,
+    Help,
+    Formulas,
+    NextTab,
+    Move(Dir),
+    ScrollUp,
+    ScrollDown,
+    Point,
+    Say(Spoken),
+    /// The robot acts without an instruction.
+    Act,
+    /// The oracle teaches the rest of the training.
+    OracleRest,
+    Step,
+    FinishEpisode,
+    RunPause,
+    Faster,
+    Slower,
+    FastForward,
+    TeachMore,
+}
+
+/// The meaning of a key in this mode, with this overlay open.
+pub fn command(
+    key: KeyEvent,
+    mode: Mode,
+    automatic: bool,
+    overlay: Option<Overlay>,
+) -> Option<Command> {
+    use Command as C;
+    if key.kind == KeyEventKind::Release {
+        return None;
+    }
+    let ctrl = key.modifiers.contains(KeyModifiers::CONTROL);
+    match key.code {
+        KeyCode::Char('c') if ctrl => return Some(C::Quit),
+        KeyCode::Char('q') => return Some(C::Quit),
+        KeyCode::Esc => return Some(C::Back),
+        KeyCode::Char('?') | KeyCode::F(1) => return Some(C::Help),
+        KeyCode::Char('m') => return Some(C::Formulas),
+        KeyCode::Tab => return Some(C::NextTab),
+        _ => {}
+    }
+    if overlay == Some(Overlay::Formulas) {
+        match key.code {
+            KeyCode::Up | KeyCode::Char('k') => return Some(C::ScrollUp),
+            KeyCode::Down | KeyCode::Char('j') => return Some(C::ScrollDown),
+            _ => {}
+        }
+    }
+    let arrows = |code| match code {
+        KeyCode::Up => Some(C::Move(Dir::Up)),
+        KeyCode::Down => Some(C::Move(Dir::Down)),
+        KeyCode::Left => Some(C::Move(Dir::Left)),
+        KeyCode::Right => Some(C::Move(Dir::Right)),
+        _ => None,
+    };
+    let speed = |code| match code {
+        KeyCode::Char('+') | KeyCode::Char('=') => Some(C::Faster),
+        KeyCode::Char('-') | KeyCode::Char('_') => Some(C::Slower),
+        KeyCode::Char('r') => Some(C::RunPause),
+        KeyCode::Char(' ') => Some(C::Step),
+        _ => None,
+    };
+    match mode {
+        Mode::Teach if automatic => speed(key.code).or_else(|| arrows(key.code)),
+        Mode::Teach => match key.code {
+            KeyCode::Enter => Some(C::Point),
+            KeyCode::Char('p') => Some(C::Say(Spoken::Pickup)),
+            KeyCode::Char('d') => Some(C::Say(Spoken::Drop)),
+            KeyCode::Char('a') => Some(C::Act),
+            KeyCode::Char('o') => Some(C::OracleRest),
+            code => arrows(code),
+        },
+        Mode::Learn => None,
+        Mode::Watch => match key.code {
+            KeyCode::Enter => Some(C::FinishEpisode),
+            KeyCode::Char('f') => Some(C::FastForward),
+            KeyCode::Char('t') => Some(C::TeachMore),
+            code => speed(code),
+        },
+    }
+}
+
+/// Applies a message; returns the work the event loop must start, if any.
+pub fn update(app: &mut App, msg: Msg) -> Option<Effect> {
+    match msg {
+        Msg::Key(key) => {
+            let automatic = app.automatic_teacher();
+            if let Some(c) = command(key, app.mode(), automatic, app.overlay) {
+                apply(app, c);
+            }
+        }
+        Msg::Tick => tick(app),
+        Msg::Progress(stage, fraction) => {
+            if let Some(l) = &mut app.learning {
+                l.stage = stage;
+                l.fraction = fraction.clamp(0.0, 1.0);
+            }
+        }
+        Msg::Learned(result) => {
+            app.learning = None;
+            match *result {
+                Ok(models) => {
+                    app.session.set_models(models);
+                    app.rounds += 1;
+                    app.running = false;
+                    app.message =
+                        "models learned: space takes a decision, r runs, f fast-forwards".into();
+                }
+                Err(e) => {
+                    app.message = format!("learning the models failed: {e}");
+                }
+            }
+            app.refresh_decision();
+        }
+    }
+    let effect = start_learning(app);
+    if app.stale {
+        app.refresh_decision();
+    }
+    effect
+}
+
+/// When the training is over and the models are not learned yet, asks for learning.
+fn start_learning(app: &mut App) -> Option<Effect> {
+    if app.learning.is_none() && app.session.needs_model_learning() {
+        app.learning = Some(Learning {
+            stage: "starting".into(),
+            fraction: 0.0,
+        });
+        app.running = false;
+        app.fast_forward = None;
+        app.oracle_rest = false;
+        app.decision = None;
+        app.message = format!(
+            "training over: learning the models from |D_pi| {} and |D_Phi| {}",
+            app.session.dataset_sizes().0,
+            app.session.dataset_sizes().1
+        );
+        return Some(Effect::Learn(
+            app.session.training_data(),
+            app.session.config().structure.clone(),
+        ));
+    }
+    None
+}
+
+fn apply(app: &mut App, c: Command) {
+    use Command as C;
+    match c {
+        C::Quit => app.quit = true,
+        C::Back => {
+            if app.overlay.take().is_none() {
+                app.quit = true;
+            }
+        }
+        C::Help => toggle(app, Overlay::Help),
+        C::Formulas => {
+            if app.session.models().is_none() && app.overlay != Some(Overlay::Formulas) {
+                app.message = "no formulas yet: the models are learned after the training".into();
+            } else {
+                app.scroll = 0;
+                toggle(app, Overlay::Formulas);
+            }
+        }
+        C::NextTab => {
+            app.tab = match app.tab {
+                Tab::Room => Tab::Plots,
+                Tab::Plots => Tab::Room,
+            }
+        }
+        C::ScrollUp => app.scroll = app.scroll.saturating_sub(1),
+        C::ScrollDown => app.scroll = app.scroll.saturating_add(1),
+        other => {
+            // any other key closes an overlay and does its work
+            app.overlay = None;
+            act(app, other);
+        }
+    }
+}
+
+fn toggle(app: &mut App, o: Overlay) {
+    app.overlay = if app.overlay == Some(o) {
+        None
+    } else {
+        Some(o)
+    };
+}
+
+fn act(app: &mut App, c: Command) {
+    use Command as C;
+    match c {
+        C::Move(dir) => {
+            let points = app.points();
+            match neighbour(&points, app.pointer, dir) {
+                Some(p) => app.pointer = p,
+                None => app.message = format!("no position further {dir:?}").to_lowercase(),
+            }
+        }
+        C::Point => match app.pointed_thing() {
+            Some(t) => instruct(app, Instruction::Point(t)),
+            None => {
+                app.message = format!(
+                    "nothing to point at on {}",
+                    app.session.layout().positions[app.pointer].name
+                )
+            }
+        },
+        C::Say(word) => instruct(app, Instruction::Say(word)),
+        C::Act => {
+            let r = app.session.step();
+            after_step(app, &r);
+        }
+        C::OracleRest => {
+            app.oracle_rest = true;
+            app.running = true;
+            app.message = "the oracle teaches the rest of the training; r pauses".into();
+        }
+        C::Step => {
+            app.running = false;
+            one_step(app);
+        }
+        C::FinishEpisode => {
+            app.running = false;
+            let episode = app.session.episode();
+            let cap = app.session.layout().step_cap + 1;
+            for _ in 0..cap {
+                if app.session.episode() != episode || app.mode() != Mode::Watch {
+                    break;
+                }
+                one_step(app);
+            }
+        }
+        C::RunPause => {
+            app.running = !app.running;
+            app.message = if app.running {
+                format!("running at {} steps/s", app.steps_per_second())
+            } else {
+                "paused".into()
+            };
+        }
+        C::Faster | C::Slower => {
+            app.speed = if c == C::Faster {
+                (app.speed + 1).min(SPEEDS.len() - 1)
+            } else {
+                app.speed.saturating_sub(1)
+            };
+            app.message = format!("speed {} steps/s", app.steps_per_second());
+        }
+        C::FastForward => {
+            if app.fast_forward.take().is_some() {
+                app.message = "fast-forward stopped".into();
+            } else {
+                app.running = false;
+                app.fast_forward = Some(FastForward {
+                    done: 0,
+                    total: FAST_FORWARD,
+                });
+            }
+        }
+        C::TeachMore => {
+            app.running = false;
+            app.fast_forward = None;
+            app.session.teach_more(TEACH_MORE);
+            app.stale = true;
+            app.running = app.automatic_teacher();
+            app.message = format!(
+                "teach {TEACH_MORE} more episode: arrows, Enter, p, d (the models are learned again after)"
+            );
+        }
+        _ => {}
+    }
+}
+
+/// A teacher's gesture; a refused one changes nothing and says why.
+fn instruct(app: &mut App, i: Instruction) {
+    match app.session.instruct(i) {
+        Ok(r) => after_step(app, &r),
+        Err(e) => app.message = e,
+    }
+}
+
+/// One decision of whoever decides now: the oracle (after `o`), the session's automatic
+/// teacher or Q during training, the arbitration after.
+fn one_step(app: &mut App) {
+    match app.mode() {
+        Mode::Learn => {}
+        Mode::Teach
+            if app.oracle_rest && app.session.teacher() == crate::instruct::TeacherKind::Human =>
+        {
+            let state = *app.session.state();
+            let action = crate::instruct::oracle_action(&state, app.session.layout());
+            instruct(app, crate::instruct::point_at(&state, action));
+        }
+        _ => {
+            let r = app.session.step();
+            after_step(app, &r);
+        }
+    }
+}
+
+fn after_step(app: &mut App, r: &StepReport) {
+    app.record(r);
+    if r.finished.is_none() && r.chosen_by == Controller::Teacher {
+        app.message.clear();
+    }
+    if r.finished.is_some() && app.session.phase() == Phase::Train {
+        app.pointer = 0;
+    }
+}
+
+/// An animation tick: a chunk of the fast-forward, or the steps of one frame.
+fn tick(app: &mut App) {
+    app.ticks = app.ticks.wrapping_add(1);
+    if app.learning.is_some() {
+        return;
+    }
+    if let Some(mut ff) = app.fast_forward {
+        // whole episodes for about a frame's time, so that the gauge moves
+        let start = Instant::now();
+        while ff.done < ff.total && app.mode() == Mode::Watch {
+            let episode = app.session.episode();
+            while app.session.episode() == episode && app.mode() == Mode::Watch {
+                let r = app.session.step();
+                app.record(&r);
+            }
+            ff.done += 1;
+            if start.elapsed() > Duration::from_millis(30) {
+                break;
+            }
+        }
+        if ff.done >= ff.total || app.mode() != Mode::Watch {
+            app.fast_forward = None;
+            app.message = format!("fast-forwarded {} episodes", ff.done);
+        } else {
+            app.fast_forward = Some(ff);
+        }
+        return;
+    }
+    if app.running {
+        let mode = app.mode();
+        if mode == Mode::Teach && !app.automatic_teacher() {
+            // a human teaches: nothing plays by itself
+            app.running = false;
+            return;
+        }
+        for _ in 0..app.steps_per_tick() {
+            if app.mode() != mode {
+                break;
+            }
+            one_step(app);
+        }
+    }
+}

@@ -1,0 +1,130 @@
+//! Side-by-side confidence bars of the pi, Phi and Q models at the current state, each
+//! with the option it proposes; the one whose proposal is executed is marked.
+
+use crate::agent::{Controller, DecisionView};
+use crate::domain::State;
+use crate::tui::theme::Theme;
+use crate::tui::view::put;
+use ratatui::buffer::Buffer;
+use ratatui::layout::Rect;
+use ratatui::style::Modifier;
+use ratatui::text::{Line, Span};
+use ratatui::widgets::{Block, Paragraph, Widget};
+
+pub struct ConfidenceBars<'a> {
+    pub decision: Option<&'a DecisionView>,
+    pub state: &'a State,
+    pub theme: &'a Theme,
+}
+
+pub fn model_name(c: Controller) -> &'static str {
+    match c {
+        Controller::Pi => "pi",
+        Controller::Phi => "Phi",
+        Controller::Q => "Q",
+        Controller::Teacher => "teacher",
+    }
+}
+
+impl Widget for ConfidenceBars<'_> {
+    fn render(self, area: Rect, buf: &mut Buffer) {
+        let t = self.theme;
+        let block = Block::bordered()
+            .border_set(t.border())
+            .border_style(t.dim())
+            .title(Line::styled(" Confidence at this state ", t.title()));
+        let inner = block.inner(area);
+        block.render(area, buf);
+        let Some(d) = self.decision else {
+            Paragraph::new("no decision to take here").render(inner, buf);
+            return;
+        };
+        let n = d.models.len().max(1) as u16;
+        if inner.width < n * 4 || inner.height < 4 {
+            // too small for bars: one line per model
+            let lines: Vec<Line> = d
+                .models
+                .iter()
+                .map(|m| {
+                    Line::from(vec![
+                        Span::styled(
+                            format!("{:<4}", model_name(m.controller)),
+                            t.model(m.controller),
+                        ),
+                        Span::raw(format!(
+                            "{:.2} {}",
+                            m.confidence,
+                            m.proposal.describe(self.state)
+                        )),
+                        Span::raw(if m.controller == d.winner {
+                            " <- chosen"
+                        } else {
+                            ""
+                        }),
+                    ])
+                })
+                .collect();
+            Paragraph::new(lines).render(inner, buf);
+            return;
+        }
+        // rows: value, bars..., name, proposal, mark
+        let bar_rows = inner.height.saturating_sub(4).max(1);
+        let col_w = inner.width / n;
+        let bar_w = col_w.saturating_sub(4).clamp(1, 6);
+        let glyph = t.glyphs().bar.to_string();
+        for (i, m) in d.models.iter().enumerate() {
+            let x = inner.x + i as u16 * col_w;
+            let col = Rect::new(x, inner.y, col_w, inner.height);
+            let chosen = m.controller == d.winner;
+            let style = t.model(m.controller);
+            let centre = |s: &str| {
+                let w = s.chars().count() as u16;
+                col.x + col_w.saturating_sub(w) / 2
+            };
+            let text = |buf: &mut Buffer, y: u16, s: &str, st| {
+                let s: String = s.chars().take(col_w as usize).collect();
+                put(buf, col, centre(&s), y, &s, st);
+            };
+            text(buf, col.y, &format!("{:.2}", m.confidence), style);
+            let filled = (m.confidence.clamp(0.0, 1.0) * f64::from(bar_rows)).round() as u16;
+            let bx = col.x + col_w.saturating_sub(bar_w) / 2;
+            for r in 0..filled.min(bar_rows) {
+                let y = col.y + bar_rows - r;
+                put(buf, col, bx, y, &glyph.repeat(bar_w as usize), style);
+            }
+            // a baseline so that an empty bar is visible
+            let base = if t.ascii { "_" } else { "▁" };
+            if filled == 0 {
+                put(
+                    buf,
+                    col,
+                    bx,
+                    col.y + bar_rows,
+                    &base.repeat(bar_w as usize),
+                    t.dim(),
+                );
+            }
+            let name = if chosen {
+                format!("*{}*", model_name(m.controller))
+            } else {
+                model_name(m.controller).to_string()
+            };
+            let name_style = if chosen {
+                style.add_modifier(Modifier::BOLD | Modifier::UNDERLINED)
+            } else {
+                style
+            };
+            text(buf, col.y + bar_rows + 1, &name, name_style);
+            text(
+                buf,
+                col.y + bar_rows + 2,
+                &m.proposal.describe(self.state),
+                style,
+            );
+            if chosen {
+                let mark = if d.tie { "chosen (tie)" } else { "chosen" };
+                text(buf, col.y + bar_rows + 3, mark, t.key());
+            }
+        }
+    }
+}

@@ -1,0 +1,266 @@
+//! The title, the status line, the message line, the key hint, the teaching side panel
+//! and the learning popup.
+
+use crate::agent::{Controller, Phase};
+use crate::tui::app::{App, Mode, Tab};
+use crate::tui::view::framed;
+use crate::tui::view::room::{legend, token};
+use ratatui::buffer::Buffer;
+use ratatui::layout::Rect;
+use ratatui::style::Modifier;
+use ratatui::text::{Line, Span};
+use ratatui::widgets::{Block, Paragraph, Widget, Wrap};
+
+fn who(c: Controller) -> &'static str {
+    match c {
+        Controller::Teacher => "teacher",
+        Controller::Pi => "pi",
+        Controller::Phi => "Phi",
+        Controller::Q => "Q",
+    }
+}
+
+pub fn title(app: &App, wide: bool) -> Line<'static> {
+    let t = &app.theme;
+    let s = &app.session;
+    let phase = match app.mode() {
+        Mode::Teach => format!(
+            "training, teacher: {}",
+            if app.oracle_rest {
+                "oracle".to_string()
+            } else {
+                s.teacher().to_string()
+            }
+        ),
+        Mode::Learn => "learning the models".into(),
+        Mode::Watch => "after training".into(),
+    };
+    let mut spans = vec![
+        Span::styled(" sorter ", t.title().add_modifier(Modifier::REVERSED)),
+        Span::raw(format!(" {} room | {phase} ", s.layout().name)),
+    ];
+    if app.mode() == Mode::Watch && !wide {
+        let tab = |name: &str, on: bool| {
+            if on {
+                Span::styled(format!("[{name}]"), t.key())
+            } else {
+                Span::styled(format!(" {name} "), t.dim())
+            }
+        };
+        spans.push(Span::raw("| Tab: "));
+        spans.push(tab("room", app.tab == Tab::Room));
+        spans.push(tab("plots", app.tab == Tab::Plots));
+    }
+    Line::from(spans)
+}
+
+/// `episode 3 (train) | step 4, optimal 11 | last Goto(O2) by teacher, reward -1 | ...`
+pub fn status_line(app: &App) -> Line<'static> {
+    let t = &app.theme;
+    let s = &app.session;
+    let (d_pi, d_phi) = s.dataset_sizes();
+    let mut spans = vec![Span::raw(format!(
+        " episode {} ({}) | step {}, optimal {} | ",
+        s.episode() + 1,
+        s.phase(),
+        s.steps_in_episode(),
+        s.optimal_steps()
+    ))];
+    match &app.last {
+        Some(last) => {
+            spans.push(Span::raw(format!("last {} by ", last.action)));
+            spans.push(Span::styled(who(last.by), t.model(last.by)));
+            let style = if last.reward > 0.0 {
+                t.good()
+            } else if last.reward <= -50.0 {
+                t.bad()
+            } else {
+                ratatui::style::Style::default()
+            };
+            spans.push(Span::raw(", reward "));
+            spans.push(Span::styled(format!("{:+}", last.reward), style));
+        }
+        None => spans.push(Span::raw("last -")),
+    }
+    spans.push(Span::raw(format!(" | D_pi {d_pi} D_Phi {d_phi}")));
+    if app.running || app.automatic_teacher() && app.mode() == Mode::Teach {
+        let state = if app.running { "running" } else { "paused" };
+        spans.push(Span::raw(format!(
+            " | {} steps/s {state}",
+            app.steps_per_second()
+        )));
+    }
+    Line::from(spans)
+}
+
+/// The message, or the fast-forward gauge while it runs.
+pub fn message_line(app: &App, width: u16) -> Line<'static> {
+    let t = &app.theme;
+    if let Some(ff) = app.fast_forward {
+        let label = format!(" fast-forward {}/{} episodes ", ff.done, ff.total);
+        let bar_w = (width as usize).saturating_sub(label.len() + 4).min(50);
+        return Line::from(vec![
+            Span::styled(label, t.key()),
+            Span::raw("["),
+            Span::styled(
+                gauge(ff.done as f64 / ff.total.max(1) as f64, bar_w, app),
+                t.good(),
+            ),
+            Span::raw("]"),
+        ]);
+    }
+    Line::styled(format!(" {}", app.message), t.average())
+}
+
+/// A text gauge: `####....` (or blocks).
+pub fn gauge(fraction: f64, width: usize, app: &App) -> String {
+    let g = app.theme.glyphs();
+    let done = ((fraction.clamp(0.0, 1.0) * width as f64).round() as usize).min(width);
+    let mut s: String = std::iter::repeat_n(g.gauge_done, done).collect();
+    s.extend(std::iter::repeat_n(g.gauge_todo, width - done));
+    s
+}
+
+pub fn hint_line(app: &App) -> Line<'static> {
+    let t = &app.theme;
+    let keys: &[(&str, &str)] = match app.mode() {
+        Mode::Teach if app.automatic_teacher() => &[
+            ("space", "step"),
+            ("r", "run/pause"),
+            ("+/-", "speed"),
+            ("?", "help"),
+            ("q", "quit"),
+        ],
+        Mode::Teach => &[
+            ("arrows", "move"),
+            ("Enter", "point"),
+            ("p", "pickup"),
+            ("d", "drop"),
+            ("a", "robot acts"),
+            ("o", "oracle teaches rest"),
+            ("?", "help"),
+            ("q", "quit"),
+        ],
+        Mode::Learn => &[("?", "help"), ("q", "quit")],
+        Mode::Watch => &[
+            ("space", "step"),
+            ("Enter", "episode"),
+            ("r", "run"),
+            ("+/-", "speed"),
+            ("f", "ff 100"),
+            ("t", "teach"),
+            ("m", "formulas"),
+            ("?", "help"),
+            ("q", "quit"),
+        ],
+    };
+    let mut spans = vec![Span::raw(" ")];
+    for (k, what) in keys {
+        spans.push(Span::styled(*k, t.key()));
+        spans.push(Span::raw(format!(" {what}  ")));
+    }
+    Line::from(spans)
+}
+
+/// The panel beside the room while teaching (and learning).
+pub fn side_panel(app: &App, area: Rect, buf: &mut Buffer) {
+    let t = &app.theme;
+    let s = &app.session;
+    let block = Block::bordered()
+        .border_set(t.border())
+        .border_style(t.dim())
+        .title(Line::styled(" Teaching ", t.title()));
+    let inner = block.inner(area);
+    block.render(area, buf);
+    let (d_pi, d_phi) = s.dataset_sizes();
+    let train = s.config().train_episodes;
+    let episode = if s.phase() == Phase::Train && s.episode() < train {
+        format!("Training episode {} of {train}", s.episode() + 1)
+    } else {
+        format!("Episode {} ({})", s.episode() + 1, s.phase())
+    };
+    let mut lines = vec![
+        Line::styled(episode, t.title()),
+        Line::raw(format!(
+            "Step {}, optimal {}",
+            s.steps_in_episode(),
+            s.optimal_steps()
+        )),
+        match &app.last {
+            Some(l) => Line::from(vec![
+                Span::raw(format!("Last: {} by ", l.action)),
+                Span::styled(who(l.by), t.model(l.by)),
+                Span::raw(format!(", {:+}", l.reward)),
+            ]),
+            None => Line::raw("Last: -"),
+        },
+        Line::raw(format!("|D_pi| {d_pi}   |D_Phi| {d_phi}")),
+        Line::raw(""),
+    ];
+    let state = s.state();
+    if !app.automatic_teacher() && app.mode() == Mode::Teach {
+        let name = &s.layout().positions[app.pointer.min(s.layout().positions.len() - 1)].name;
+        let here = match app.pointed_thing() {
+            Some(th) => token(state, th),
+            None => "nothing".into(),
+        };
+        lines.push(Line::from(vec![
+            Span::styled("Pointer: ", t.pointer()),
+            Span::raw(format!("{name} {here}")),
+        ]));
+        lines.push(Line::from(vec![
+            Span::styled("Enter", t.key()),
+            Span::raw(format!(
+                " = {}",
+                app.enter_preview().unwrap_or_else(|| "nothing here".into())
+            )),
+        ]));
+        lines.push(Line::raw(""));
+        for (k, what) in [
+            ("arrows", "move the pointer"),
+            ("Enter", "point at the thing"),
+            ("p / d", "say Pickup / Drop"),
+            ("a", "let the robot act"),
+            ("o", "oracle teaches the rest"),
+        ] {
+            lines.push(Line::from(vec![
+                Span::styled(format!("{k:<7}"), t.key()),
+                Span::raw(what),
+            ]));
+        }
+    } else if app.mode() == Mode::Teach {
+        lines.push(Line::raw("The teacher points by itself."));
+        lines.push(Line::raw("Watch, or r to pause."));
+    }
+    lines.push(Line::raw(""));
+    lines.push(legend(state, t));
+    Paragraph::new(lines)
+        .wrap(Wrap { trim: false })
+        .render(inner, buf);
+}
+
+/// "Learning the models" with the stage, a gauge and a spinner: never a frozen screen.
+pub fn learning_popup(app: &App, area: Rect, buf: &mut Buffer) {
+    let t = &app.theme;
+    let inner = framed(area, buf, "Learning the models", t);
+    let (stage, fraction) = match &app.learning {
+        Some(l) => (l.stage.clone(), l.fraction),
+        None => ("starting".into(), 0.0),
+    };
+    let spin = t.glyphs().spinner;
+    let spinner = spin[(app.ticks as usize) % spin.len()];
+    let (d_pi, d_phi) = app.session.dataset_sizes();
+    let w = (inner.width as usize).saturating_sub(9);
+    let lines = vec![
+        Line::raw(format!(
+            "{spinner} pi and Phi MLNs from |D_pi| {d_pi}, |D_Phi| {d_phi}"
+        )),
+        Line::raw(format!("  {stage}")),
+        Line::from(vec![
+            Span::raw("  "),
+            Span::styled(gauge(fraction, w, app), t.good()),
+            Span::raw(format!(" {:>3.0}%", fraction * 100.0)),
+        ]),
+    ];
+    Paragraph::new(lines).render(inner, buf);
+}
