@@ -55,27 +55,45 @@ pub fn place(points: &[(f64, f64)], area: Rect, w: u16, h: u16) -> Vec<Rect> {
     let free_x = f64::from(area.width - w);
     let free_y = f64::from(area.height - h);
     let (dx, dy) = (max_x - min_x, max_y - min_y);
-    // cells per layout unit across; half as many down
-    let unit = match (dx > 1e-9, dy > 1e-9) {
-        (true, true) => (free_x / dx).min(2.0 * free_y / dy),
-        (true, false) => free_x / dx,
-        (false, true) => 2.0 * free_y / dy,
-        (false, false) => 0.0,
-    };
-    let off_x = (free_x - dx * unit) / 2.0;
-    let off_y = (free_y - dy * unit / 2.0) / 2.0;
+    // cells per layout unit, across and down: the whole area, then the longer direction
+    // shrunk towards the room's proportions (a cell is twice as tall as wide), but never
+    // so far that neighbouring boxes overlap
+    let full_x = if dx > 1e-9 { free_x / dx } else { 0.0 };
+    let full_y = if dy > 1e-9 { free_y / dy } else { 0.0 };
+    let (gap_x, gap_y) = (
+        min_gap(points.iter().map(|p| p.0)),
+        min_gap(points.iter().map(|p| p.1)),
+    );
+    let mut ux = full_x;
+    let mut uy = full_y;
+    if dx > 1e-9 && dy > 1e-9 {
+        if ux > 2.0 * uy {
+            ux = (2.0 * uy).max(f64::from(w + 1) / gap_x).min(full_x);
+        } else {
+            uy = (ux / 2.0).max(f64::from(h) / gap_y).min(full_y);
+        }
+    }
+    let off_x = (free_x - dx * ux) / 2.0;
+    let off_y = (free_y - dy * uy) / 2.0;
     points
         .iter()
         .map(|&(x, y)| Rect {
-            x: area.x + ((off_x + (x - min_x) * unit).round().clamp(0.0, free_x)) as u16,
-            y: area.y
-                + ((off_y + (y - min_y) * unit / 2.0)
-                    .round()
-                    .clamp(0.0, free_y)) as u16,
+            x: area.x + ((off_x + (x - min_x) * ux).round().clamp(0.0, free_x)) as u16,
+            y: area.y + ((off_y + (y - min_y) * uy).round().clamp(0.0, free_y)) as u16,
             width: w,
             height: h,
         })
         .collect()
+}
+
+/// The smallest positive difference between values (infinity when they are all equal).
+fn min_gap(values: impl Iterator<Item = f64>) -> f64 {
+    let mut v: Vec<f64> = values.collect();
+    v.sort_by(f64::total_cmp);
+    v.windows(2)
+        .map(|p| p[1] - p[0])
+        .filter(|&d| d > 1e-9)
+        .fold(f64::INFINITY, f64::min)
 }
 
 fn span(values: impl Iterator<Item = f64>) -> (f64, f64) {
@@ -160,9 +178,13 @@ mod tests {
         let p = classic();
         let area = Rect::new(2, 3, 50, 12);
         let boxes = place(&p, area, 15, 5);
-        // 35 columns and 7 rows to spread over: the rows bind (3.5 cells per unit)
-        assert_eq!(boxes[0], Rect::new(6, 3, 15, 5));
-        assert_eq!(boxes[5], Rect::new(34, 10, 15, 5));
+        // 35 columns and 7 rows to spread over: the rows bind (3.5 cells per unit), but
+        // boxes 15 wide 4 units apart need 4 cells per unit across
+        assert_eq!(boxes[0], Rect::new(4, 3, 15, 5));
+        assert_eq!(boxes[5], Rect::new(36, 10, 15, 5));
+        for pair in boxes.windows(2).take(2) {
+            assert!(pair[1].x >= pair[0].right(), "boxes overlap: {pair:?}");
+        }
         assert_eq!(boxes[1].x - boxes[0].x, boxes[2].x - boxes[1].x);
         assert_eq!(boxes[3].x, boxes[0].x);
         for r in place(&p, Rect::new(0, 0, 5, 2), 15, 5) {

@@ -389,3 +389,224 @@ fn tick(app: &mut App) {
         }
     }
 }
+
+/// Drives an app through its training with the keys' own paths (space, with the oracle
+/// teaching the rest), learns the models here and now, and takes `episodes` episodes after
+/// training: a trained app for tests, benchmarks and demos.
+pub fn train_and_run(app: &mut App, episodes: u32) -> Result<(), String> {
+    use ratatui::crossterm::event::KeyEvent;
+    let key = |c| Msg::Key(KeyEvent::from(c));
+    if app.mode() == Mode::Teach && !app.automatic_teacher() {
+        update(app, key(KeyCode::Char('o')));
+    }
+    let mut guard = 0u32;
+    while app.mode() != Mode::Watch {
+        guard += 1;
+        if guard > 100_000 {
+            return Err("the training did not end".into());
+        }
+        if let Some(Effect::Learn(data, structure)) = update(app, key(KeyCode::Char(' '))) {
+            let result = crate::instruct::learn_models(&data, &structure, &mut |_, _| {})
+                .map_err(|e| e.to_string());
+            update(app, Msg::Learned(Box::new(result)));
+        }
+    }
+    for _ in 0..episodes {
+        update(app, key(KeyCode::Enter));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::domain::Action;
+    use crate::instruct::{TeacherKind, oracle_action};
+    use crate::tui::app::Options;
+
+    fn key(c: KeyCode) -> Msg {
+        Msg::Key(KeyEvent::from(c))
+    }
+
+    fn human(train: u32) -> App {
+        let mut o = Options::defaults();
+        o.train_episodes = train;
+        App::new(o)
+    }
+
+    #[test]
+    fn tui_keys_mean_what_the_mode_says() {
+        let k = |c| KeyEvent::from(c);
+        let ctrl_c = KeyEvent::new(KeyCode::Char('c'), KeyModifiers::CONTROL);
+        for mode in [Mode::Teach, Mode::Learn, Mode::Watch] {
+            assert_eq!(
+                command(k(KeyCode::Char('q')), mode, false, None),
+                Some(Command::Quit)
+            );
+            assert_eq!(command(ctrl_c, mode, true, None), Some(Command::Quit));
+            assert_eq!(
+                command(k(KeyCode::Char('?')), mode, false, None),
+                Some(Command::Help)
+            );
+        }
+        assert_eq!(
+            command(k(KeyCode::Enter), Mode::Teach, false, None),
+            Some(Command::Point)
+        );
+        assert_eq!(
+            command(k(KeyCode::Enter), Mode::Watch, false, None),
+            Some(Command::FinishEpisode)
+        );
+        assert_eq!(
+            command(k(KeyCode::Char('p')), Mode::Teach, false, None),
+            Some(Command::Say(Spoken::Pickup))
+        );
+        assert_eq!(
+            command(k(KeyCode::Char('d')), Mode::Teach, false, None),
+            Some(Command::Say(Spoken::Drop))
+        );
+        assert_eq!(
+            command(k(KeyCode::Left), Mode::Teach, false, None),
+            Some(Command::Move(Dir::Left))
+        );
+        assert_eq!(
+            command(k(KeyCode::Char(' ')), Mode::Teach, true, None),
+            Some(Command::Step)
+        );
+        assert_eq!(
+            command(k(KeyCode::Char('f')), Mode::Watch, false, None),
+            Some(Command::FastForward)
+        );
+        assert_eq!(
+            command(k(KeyCode::Char('f')), Mode::Learn, false, None),
+            None
+        );
+        assert_eq!(
+            command(
+                k(KeyCode::Down),
+                Mode::Watch,
+                false,
+                Some(Overlay::Formulas)
+            ),
+            Some(Command::ScrollDown)
+        );
+        let mut release = k(KeyCode::Char('q'));
+        release.kind = KeyEventKind::Release;
+        assert_eq!(command(release, Mode::Teach, false, None), None);
+    }
+
+    #[test]
+    fn tui_a_human_teaches_by_pointing_and_speaking() {
+        let mut app = human(1);
+        assert_eq!(app.mode(), Mode::Teach);
+        assert_eq!(app.tick_interval(), None, "an idle app waits for keys only");
+        update(&mut app, key(KeyCode::Right));
+        assert_eq!(app.pointer, 1);
+        update(&mut app, key(KeyCode::Left));
+        assert_eq!(app.pointer, 0);
+        // teach the whole episode: pointer onto the oracle's target, then Enter, or speak
+        let mut said = 0;
+        while app.mode() == Mode::Teach {
+            let state = *app.session.state();
+            let steps = app.session.steps_in_episode();
+            match oracle_action(&state, app.session.layout()) {
+                Action::Goto(t) => {
+                    app.pointer = state.position(t);
+                    update(&mut app, key(KeyCode::Enter));
+                }
+                Action::Pickup => {
+                    said += 1;
+                    update(&mut app, key(KeyCode::Char('p')));
+                }
+                Action::Drop => {
+                    said += 1;
+                    update(&mut app, key(KeyCode::Char('d')));
+                }
+            }
+            if app.mode() == Mode::Teach {
+                assert_eq!(app.session.steps_in_episode(), steps + 1, "{}", app.message);
+            }
+        }
+        assert_eq!(said, 6);
+        let (pi, phi) = app.session.dataset_sizes();
+        let row = &app.session.history()[0];
+        assert_eq!(
+            row.steps, row.optimal_steps,
+            "the oracle's gestures are optimal"
+        );
+        // every gesture is in D_pi; spoken words have no Phi reading
+        assert_eq!((pi, phi), (row.steps as usize, row.steps as usize - said));
+        assert_eq!(app.mode(), Mode::Learn);
+        assert!(app.learning.is_some());
+    }
+
+    #[test]
+    fn tui_a_refused_gesture_changes_nothing_and_says_why() {
+        let mut app = human(1);
+        let before = *app.session.state();
+        // Drop with empty hands is not possible
+        update(&mut app, key(KeyCode::Char('d')));
+        assert_eq!(*app.session.state(), before);
+        assert_eq!(app.session.dataset_sizes(), (0, 0));
+        assert!(!app.message.is_empty());
+    }
+
+    #[test]
+    fn tui_training_learning_and_fast_forward() {
+        let mut o = Options::defaults();
+        o.train_episodes = 2;
+        o.teacher = TeacherKind::Oracle;
+        let mut app = App::new(o);
+        assert!(
+            app.running && app.tick_interval().is_some(),
+            "the oracle plays on ticks"
+        );
+        train_and_run(&mut app, 1).unwrap();
+        assert_eq!(app.mode(), Mode::Watch);
+        assert!(app.decision.is_some());
+        assert_eq!(app.decision.as_ref().unwrap().models.len(), 3);
+        assert_eq!(app.session.history().len(), 3);
+        assert_eq!(app.tick_interval(), None);
+        update(&mut app, key(KeyCode::Char('f')));
+        let mut ticks = 0;
+        while app.fast_forward.is_some() {
+            update(&mut app, Msg::Tick);
+            ticks += 1;
+            assert!(ticks < 10_000);
+        }
+        assert_eq!(app.session.history().len(), 103);
+        // t hands control back to the teacher; the models are learned again after
+        update(&mut app, key(KeyCode::Char('t')));
+        assert_eq!(app.mode(), Mode::Teach);
+        let mut effect = None;
+        for _ in 0..500 {
+            effect = update(&mut app, key(KeyCode::Char(' ')));
+            if effect.is_some() {
+                break;
+            }
+        }
+        assert!(matches!(effect, Some(Effect::Learn(..))));
+        assert_eq!(app.mode(), Mode::Learn);
+    }
+
+    #[test]
+    fn tui_speed_and_overlays() {
+        let mut app = human(1);
+        let s = app.steps_per_second();
+        update(&mut app, key(KeyCode::Char('?')));
+        assert_eq!(app.overlay, Some(Overlay::Help));
+        update(&mut app, key(KeyCode::Esc));
+        assert_eq!(app.overlay, None);
+        assert!(!app.quit);
+        update(&mut app, key(KeyCode::Char('m')));
+        assert_eq!(
+            app.overlay, None,
+            "no formulas before the models are learned"
+        );
+        update(&mut app, key(KeyCode::Char('o')));
+        update(&mut app, key(KeyCode::Char('+')));
+        assert!(app.steps_per_second() > s);
+        update(&mut app, key(KeyCode::Esc));
+        assert!(app.quit);
+    }
+}

@@ -168,9 +168,9 @@ pub fn render(app: &App, area: Rect, buf: &mut Buffer) {
         }
         .render(r, buf);
     }
-    status::status_line(app).render(p.status, buf);
+    status::status_line(app, area.width).render(p.status, buf);
     status::message_line(app, p.message.width).render(p.message, buf);
-    status::hint_line(app).render(p.hint, buf);
+    status::hint_line(app, area.width).render(p.hint, buf);
     if mode == Mode::Learn {
         status::learning_popup(app, popup(area, 56, 7), buf);
     }
@@ -222,4 +222,131 @@ pub fn put(buf: &mut Buffer, clip: Rect, x: u16, y: u16, s: &str, style: ratatui
         return;
     }
     buf.set_stringn(x, y, s, usize::from(clip.right() - x), style);
+}
+
+/// The buffer as text, one line per row (trailing spaces kept): what snapshot tests compare.
+pub fn buffer_text(buf: &Buffer) -> String {
+    let area = buf.area;
+    let mut out = String::with_capacity(usize::from(area.width + 1) * usize::from(area.height));
+    for y in area.top()..area.bottom() {
+        for x in area.left()..area.right() {
+            out.push_str(buf[(x, y)].symbol());
+        }
+        out.push('\n');
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::instruct::TeacherKind;
+    use crate::tui::app::Options;
+    use crate::tui::theme::Theme;
+    use crate::tui::update::{Msg, train_and_run, update};
+    use ratatui::Terminal;
+    use ratatui::backend::TestBackend;
+    use ratatui::crossterm::event::{KeyCode, KeyEvent};
+
+    fn screen(app: &App, w: u16, h: u16) -> String {
+        let mut t = Terminal::new(TestBackend::new(w, h)).unwrap();
+        t.draw(|f| draw(f, app)).unwrap();
+        buffer_text(t.backend().buffer())
+    }
+
+    fn key(app: &mut App, c: KeyCode) {
+        update(app, Msg::Key(KeyEvent::from(c)));
+    }
+
+    fn teaching(ascii: bool) -> App {
+        let mut app = App::new(Options::defaults());
+        app.theme = Theme {
+            colour: true,
+            ascii,
+        };
+        app
+    }
+
+    fn trained(ascii: bool) -> App {
+        let mut o = Options::defaults();
+        o.teacher = TeacherKind::Oracle;
+        let mut app = App::new(o);
+        app.theme = Theme {
+            colour: true,
+            ascii,
+        };
+        train_and_run(&mut app, 12).unwrap();
+        key(&mut app, KeyCode::Char(' '));
+        key(&mut app, KeyCode::Char(' '));
+        app
+    }
+
+    #[test]
+    fn tui_snapshot_teaching_screen() {
+        let mut app = teaching(false);
+        key(&mut app, KeyCode::Enter);
+        key(&mut app, KeyCode::Right);
+        insta::assert_snapshot!("teaching_100x30", screen(&app, 100, 30));
+        insta::assert_snapshot!("teaching_80x24", screen(&app, 80, 24));
+    }
+
+    #[test]
+    fn tui_snapshot_after_training_with_bars_and_plots() {
+        let mut app = trained(false);
+        let s = screen(&app, 100, 30);
+        assert!(s.contains("*pi*") || s.contains("*Phi*") || s.contains("*Q*"));
+        assert!(s.contains("Episode length") && s.contains("Decisions per model"));
+        insta::assert_snapshot!("trained_100x30", s);
+        insta::assert_snapshot!("trained_80x24_room", screen(&app, 80, 24));
+        key(&mut app, KeyCode::Tab);
+        insta::assert_snapshot!("trained_80x24_plots", screen(&app, 80, 24));
+    }
+
+    #[test]
+    fn tui_snapshot_help_overlay() {
+        let mut app = teaching(false);
+        key(&mut app, KeyCode::Char('?'));
+        insta::assert_snapshot!("help_100x30", screen(&app, 100, 30));
+    }
+
+    #[test]
+    fn tui_snapshot_tiny_terminal() {
+        let app = teaching(false);
+        let s = screen(&app, 40, 10);
+        assert!(s.contains("Enlarge the terminal"));
+        insta::assert_snapshot!("tiny_40x10", s);
+    }
+
+    #[test]
+    fn tui_snapshot_ascii_mode() {
+        let app = trained(true);
+        let s = screen(&app, 100, 30);
+        assert!(s.is_ascii(), "non-ASCII glyph in ASCII mode");
+        insta::assert_snapshot!("ascii_trained_100x30", s);
+        let mut t = teaching(true);
+        key(&mut t, KeyCode::Char('?'));
+        assert!(screen(&t, 100, 30).is_ascii());
+        key(&mut t, KeyCode::Esc);
+        let s = screen(&t, 100, 30);
+        assert!(s.is_ascii());
+        insta::assert_snapshot!("ascii_teaching_100x30", s);
+    }
+
+    #[test]
+    fn tui_never_panics_at_any_size() {
+        let mut apps = vec![teaching(false), trained(true)];
+        let mut help = teaching(false);
+        key(&mut help, KeyCode::Char('?'));
+        apps.push(help);
+        let mut formulas = trained(false);
+        key(&mut formulas, KeyCode::Char('m'));
+        apps.push(formulas);
+        for app in &apps {
+            for w in (0..140).step_by(7) {
+                for h in (0..50).step_by(3) {
+                    let _ = screen(app, w, h);
+                }
+            }
+        }
+    }
 }

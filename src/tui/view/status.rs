@@ -55,20 +55,35 @@ pub fn title(app: &App, wide: bool) -> Line<'static> {
 }
 
 /// `episode 3 (train) | step 4, optimal 11 | last Goto(O2) by teacher, reward -1 | ...`
-pub fn status_line(app: &App) -> Line<'static> {
+pub fn status_line(app: &App, width: u16) -> Line<'static> {
     let t = &app.theme;
     let s = &app.session;
     let (d_pi, d_phi) = s.dataset_sizes();
-    let mut spans = vec![Span::raw(format!(
-        " episode {} ({}) | step {}, optimal {} | ",
-        s.episode() + 1,
-        s.phase(),
-        s.steps_in_episode(),
-        s.optimal_steps()
-    ))];
+    let short = width < 100;
+    let mut spans = vec![Span::raw(if short {
+        format!(
+            " ep {} {} | step {}/opt {} | ",
+            s.episode() + 1,
+            s.phase(),
+            s.steps_in_episode(),
+            s.optimal_steps()
+        )
+    } else {
+        format!(
+            " episode {} ({}) | step {}, optimal {} | ",
+            s.episode() + 1,
+            s.phase(),
+            s.steps_in_episode(),
+            s.optimal_steps()
+        )
+    })];
     match &app.last {
         Some(last) => {
-            spans.push(Span::raw(format!("last {} by ", last.action)));
+            spans.push(Span::raw(if short {
+                format!("{} by ", last.action)
+            } else {
+                format!("last {} by ", last.action)
+            }));
             spans.push(Span::styled(who(last.by), t.model(last.by)));
             let style = if last.reward > 0.0 {
                 t.good()
@@ -77,7 +92,7 @@ pub fn status_line(app: &App) -> Line<'static> {
             } else {
                 ratatui::style::Style::default()
             };
-            spans.push(Span::raw(", reward "));
+            spans.push(Span::raw(if short { " " } else { ", reward " }));
             spans.push(Span::styled(format!("{:+}", last.reward), style));
         }
         None => spans.push(Span::raw("last -")),
@@ -121,8 +136,35 @@ pub fn gauge(fraction: f64, width: usize, app: &App) -> String {
     s
 }
 
-pub fn hint_line(app: &App) -> Line<'static> {
+pub fn hint_line(app: &App, width: u16) -> Line<'static> {
     let t = &app.theme;
+    if width < 100 && app.mode() == Mode::Watch {
+        let keys = [
+            ("spc", "step"),
+            ("Ent", "episode"),
+            ("r", "run"),
+            ("+-", "speed"),
+            ("f", "ff"),
+            ("t", "teach"),
+            ("m", "formulas"),
+            ("?", "help"),
+            ("q", "quit"),
+        ];
+        return key_spans(t, &keys, " ");
+    }
+    if width < 100 && app.mode() == Mode::Teach && !app.automatic_teacher() {
+        let keys = [
+            ("arrows", "move"),
+            ("Enter", "point"),
+            ("p", "pickup"),
+            ("d", "drop"),
+            ("a", "act"),
+            ("o", "oracle"),
+            ("?", "help"),
+            ("q", "quit"),
+        ];
+        return key_spans(t, &keys, " ");
+    }
     let keys: &[(&str, &str)] = match app.mode() {
         Mode::Teach if app.automatic_teacher() => &[
             ("space", "step"),
@@ -154,10 +196,14 @@ pub fn hint_line(app: &App) -> Line<'static> {
             ("q", "quit"),
         ],
     };
+    key_spans(t, keys, "  ")
+}
+
+fn key_spans(t: &crate::tui::theme::Theme, keys: &[(&str, &str)], gap: &str) -> Line<'static> {
     let mut spans = vec![Span::raw(" ")];
     for (k, what) in keys {
-        spans.push(Span::styled(*k, t.key()));
-        spans.push(Span::raw(format!(" {what}  ")));
+        spans.push(Span::styled(k.to_string(), t.key()));
+        spans.push(Span::raw(format!(" {what}{gap}")));
     }
     Line::from(spans)
 }
