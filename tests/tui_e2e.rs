@@ -1,0 +1,234 @@
+//! End to end: the real binary in tmux at 100x30. A person's first session: teach a whole
+//! training episode with the arrows, Enter, p and d (the screen checked after each step),
+//! let the oracle teach the rest, step once after training, see the three confidence bars
+//! and the plots, resize to 60x20 and back, quit with q; the process exits 0 and the
+//! normal screen is back.
+
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+const TIMEOUT: Duration = Duration::from_secs(30);
+
+/// A tmux session on a private server socket, killed on drop.
+struct Tmux {
+    socket: String,
+    name: String,
+}
+
+impl Tmux {
+    fn start(command: &str, width: u16, height: u16) -> Tmux {
+        let id = format!("sorter-e2e-{}-{}", std::process::id(), line!());
+        let t = Tmux {
+            socket: id.clone(),
+            name: id,
+        };
+        let status = Command::new("tmux")
+            .args([
+                "-u",
+                "-L",
+                &t.socket,
+                "-f",
+                "/dev/null",
+                "new-session",
+                "-d",
+            ])
+            .args([
+                "-s",
+                &t.name,
+                "-x",
+                &width.to_string(),
+                "-y",
+                &height.to_string(),
+            ])
+            .arg(command)
+            .env("LANG", "C.UTF-8")
+            .env_remove("NO_COLOR")
+            .env_remove("TMUX")
+            .status()
+            .unwrap_or_else(|e| {
+                panic!(
+                    "the end-to-end test needs tmux (`.ci/run` installs it): cannot run tmux: {e}"
+                )
+            });
+        assert!(status.success(), "tmux new-session failed: {status}");
+        t
+    }
+
+    fn tmux(&self, args: &[&str]) -> String {
+        let out = Command::new("tmux")
+            .args(["-u", "-L", &self.socket])
+            .args(args)
+            .output()
+            .expect("tmux runs");
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    }
+
+    fn keys(&self, keys: &[&str]) {
+        let mut args = vec!["send-keys", "-t", &self.name];
+        args.extend_from_slice(keys);
+        self.tmux(&args);
+    }
+
+    fn screen(&self) -> String {
+        self.tmux(&["capture-pane", "-p", "-t", &self.name])
+    }
+
+    /// Polls the screen until `ok` holds; fails with the last screen after the timeout.
+    fn wait_for(&self, what: &str, ok: impl Fn(&str) -> bool) -> String {
+        let start = Instant::now();
+        loop {
+            let s = self.screen();
+            if ok(&s) {
+                return s;
+            }
+            if start.elapsed() > TIMEOUT {
+                panic!("timed out waiting for {what}; the screen:\n{s}");
+            }
+            std::thread::sleep(Duration::from_millis(40));
+        }
+    }
+}
+
+impl Drop for Tmux {
+    fn drop(&mut self) {
+        self.tmux(&["kill-session", "-t", &self.name]);
+        self.tmux(&["kill-server"]);
+    }
+}
+
+/// The step count on the status line (`step 3, optimal 12`).
+fn step(screen: &str) -> Option<u32> {
+    let i = screen.find(" | step ")? + 8;
+    let digits: String = screen[i..]
+        .chars()
+        .take_while(char::is_ascii_digit)
+        .collect();
+    digits.parse().ok()
+}
+
+/// The status line (`episode 1 (train) | step ...`).
+fn status(screen: &str) -> &str {
+    screen
+        .lines()
+        .find(|l| l.contains(" | step "))
+        .unwrap_or("")
+}
+
+/// Presses a key and waits until the step count moves past `before`.
+fn act(t: &Tmux, key: &str, before: u32, what: &str) -> String {
+    t.keys(&[key]);
+    t.wait_for(what, |s| step(s).is_some_and(|n| n != before))
+}
+
+#[test]
+fn tui_e2e_teach_watch_resize_quit() {
+    let bin = env!("CARGO_BIN_EXE_sorter");
+    let cmd = format!("sh -c '\"{bin}\" tui --seed 3 --train-episodes 3; echo EXIT=$?; sleep 60'");
+    let t = Tmux::start(&cmd, 100, 30);
+    let s = t.wait_for("the teaching screen", |s| {
+        s.contains("Training episode 1 of 3")
+    });
+    assert!(s.contains(">P1<"), "the pointer starts on P1:\n{s}");
+    assert!(
+        s.contains("(O1 ") && s.contains("[B1 "),
+        "objects and baskets drawn:\n{s}"
+    );
+
+    // Teach episode 1: each object to the basket below it, with the arrows, Enter, p, d.
+    // The pointer is on P1; positions P1-P3 hold O1-O3, P4-P6 hold B1-B3.
+    let mut steps = 0;
+    for i in 0..3u32 {
+        if i > 0 {
+            t.keys(&["Up"]);
+            t.keys(&["Right"]);
+        }
+        let p = format!(">P{}<", i + 1);
+        t.wait_for(&p, |s| s.contains(&p));
+        let s = act(&t, "Enter", steps, "Enter to point at the object");
+        steps = step(&s).unwrap();
+        let line = status(&s).to_string();
+        if line.contains(&format!("Goto(O{})", i + 1)) {
+            // the robot went there; now say Pickup
+            let s = act(&t, "p", steps, "p to say Pickup");
+            steps = step(&s).unwrap();
+            assert!(status(&s).contains("Pickup by teacher"), "{s}");
+        } else {
+            // the robot stood at the object: pointing there reads Pickup
+            assert!(line.contains("Pickup by teacher"), "{s}");
+        }
+        let s = t.wait_for("the robot carrying", |s| {
+            s.contains(&format!("@ has (O{} ", i + 1))
+        });
+        assert!(s.contains("D_pi"), "{s}");
+        t.keys(&["Down"]);
+        let p = format!(">P{}<", i + 4);
+        t.wait_for(&p, |s| s.contains(&p));
+        let s = act(&t, "Enter", steps, "Enter to point at the basket");
+        steps = step(&s).unwrap();
+        assert!(
+            status(&s).contains(&format!("Goto(B{}) by teacher", i + 1)),
+            "{s}"
+        );
+        let s = act(&t, "d", steps, "d to say Drop");
+        steps = step(&s).unwrap();
+        if i < 2 {
+            assert!(status(&s).contains("Drop by teacher"), "{s}");
+            assert!(
+                s.contains(&format!("(O{} ", i + 1)),
+                "the object shows in its basket:\n{s}"
+            );
+        } else {
+            assert_eq!(steps, 0, "the episode is over:\n{s}");
+            assert!(s.contains("episode 1 (train) over"), "{s}");
+            assert!(s.contains("Training episode 2 of 3"), "{s}");
+        }
+    }
+
+    // The oracle teaches the rest, fast; then the models are learned.
+    t.keys(&["o"]);
+    for _ in 0..7 {
+        t.keys(&["+"]);
+    }
+    let s = t.wait_for("the screen after training", |s| {
+        s.contains("Confidence at this state")
+    });
+    assert!(s.contains("after training"), "{s}");
+    let before = step(&s).unwrap();
+    let s = act(&t, "Space", before, "space to take one decision");
+    assert!(
+        ["by pi", "by Phi", "by Q"]
+            .iter()
+            .any(|w| status(&s).contains(w)),
+        "a model decided:\n{s}"
+    );
+    let bars = s
+        .lines()
+        .find(|l| l.contains("*pi*") || l.contains("*Phi*") || l.contains("*Q*"))
+        .unwrap_or_else(|| panic!("the bars' labels:\n{s}"));
+    for name in ["pi", "Phi", "Q"] {
+        assert!(bars.contains(name), "bar {name} missing:\n{s}");
+    }
+    assert!(s.contains("chosen"), "{s}");
+    assert!(s.contains("Episode length") && s.contains("optimal"), "{s}");
+    assert!(s.contains("Decisions per model"), "{s}");
+
+    // Smaller and back.
+    t.tmux(&["resize-window", "-t", &t.name, "-x", "60", "-y", "20"]);
+    let s = t.wait_for("the 60x20 screen", |s| {
+        s.contains("Tab:") && s.lines().all(|l| l.chars().count() <= 60)
+    });
+    assert!(s.contains("Confidence"), "{s}");
+    t.tmux(&["resize-window", "-t", &t.name, "-x", "100", "-y", "30"]);
+    t.wait_for("the 100x30 screen again", |s| {
+        s.contains("Episode length") && s.contains("Confidence at this state")
+    });
+
+    // Quit: exit status 0, and the normal screen is back.
+    t.keys(&["q"]);
+    let s = t.wait_for("the exit status", |s| s.contains("EXIT="));
+    assert!(s.contains("EXIT=0"), "{s}");
+    assert!(
+        !s.contains("Confidence at this state"),
+        "still on the alternate screen:\n{s}"
+    );
+}
