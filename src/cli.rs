@@ -16,10 +16,23 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 pub enum Command {
+    /// The terminal app: teach the robot by pointing, then watch its three models.
+    Tui(TuiArgs),
     /// Run episodes headless and write the per-episode CSV.
     Run(RunArgs),
     /// Run an experiment over many seeds and write its tables.
     Experiment(ExperimentArgs),
+    /// The Markov logic engine with Alchemy's flags: infer, learnwts, learnstruct
+    /// (`sorter mln help` lists them).
+    #[command(disable_help_flag = true)]
+    Mln(MlnArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct MlnArgs {
+    /// infer|learnwts|learnstruct followed by Alchemy-style flags (-i, -e, -r, -q, -t, -o, -ne, ...).
+    #[arg(trailing_var_arg = true, allow_hyphen_values = true, num_args = 0..)]
+    pub args: Vec<String>,
 }
 
 #[derive(Args, Debug)]
@@ -55,6 +68,28 @@ pub struct ExperimentArgs {
     /// Room layout (TOML); the classic room when absent.
     #[arg(long)]
     pub layout: Option<PathBuf>,
+}
+
+#[derive(Args, Debug)]
+pub struct TuiArgs {
+    /// Room layout (TOML); the classic room when absent.
+    #[arg(long)]
+    pub layout: Option<PathBuf>,
+    /// Seed of every random draw.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Instructed episodes before the models are learned.
+    #[arg(long, default_value_t = 6)]
+    pub train_episodes: u32,
+    /// Who teaches the training episodes: human (you, with the keys), oracle or noisy:P.
+    #[arg(long, default_value = "human")]
+    pub teacher: sorter::instruct::TeacherKind,
+    /// Confidence measure for arbitration: margin, entropy, visits, returns.
+    #[arg(long)]
+    pub confidence: Option<sorter::agent::ConfidenceKind>,
+    /// Only ASCII: no box drawing or other special glyphs (for plain terminals).
+    #[arg(long)]
+    pub ascii: bool,
 }
 
 #[derive(Args, Debug)]

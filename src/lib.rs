@@ -8,3 +8,4 @@ pub mod instruct;
 pub mod mln;
 pub mod rl;
 pub mod save;
+pub mod tui;

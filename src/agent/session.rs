@@ -366,6 +366,15 @@ impl Session {
         self.data.clone()
     }
 
+    /// The model learning this session needs now, to run here or on another thread.
+    pub fn learning_job(&self) -> crate::instruct::LearningJob {
+        crate::instruct::LearningJob {
+            form: self.config.pi_form,
+            data: self.training_data(),
+            structure: self.config.structure.clone(),
+        }
+    }
+
     pub fn set_models(&mut self, models: Models) {
         self.models = Some(models);
         self.models_from = self.data.pi.len();
@@ -378,12 +387,7 @@ impl Session {
         &mut self,
         progress: &mut dyn FnMut(&str, f64),
     ) -> Result<(), crate::mln::MlnError> {
-        let models = crate::instruct::learn_models(
-            self.config.pi_form,
-            &self.data,
-            &self.config.structure,
-            progress,
-        )?;
+        let models = self.learning_job().run(progress)?;
         self.set_models(models);
         Ok(())
     }

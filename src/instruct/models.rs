@@ -324,6 +324,20 @@ impl Models {
     }
 }
 
+/// Everything model learning needs, owned, so that it can move to a worker thread.
+#[derive(Clone, Debug)]
+pub struct LearningJob {
+    pub form: PiForm,
+    pub data: TrainingData,
+    pub structure: StructureOptions,
+}
+
+impl LearningJob {
+    pub fn run(&self, progress: &mut dyn FnMut(&str, f64)) -> Result<Models, MlnError> {
+        learn_models(self.form, &self.data, &self.structure, progress)
+    }
+}
+
 /// Learns both models; `progress(stage, fraction)` is told as each MLN is done.
 pub fn learn_models(
     form: PiForm,

@@ -87,29 +87,11 @@ fn read(path: &str) -> Result<String, MlnError> {
     })
 }
 
-/// Writes `text` to `path` through a temporary file in the same directory and a rename.
-pub fn write_atomic(path: &str, text: &str) -> Result<(), MlnError> {
-    let io = |e: std::io::Error| MlnError::Io {
+/// Writes `text` to `path` through a temporary file and a rename (see `crate::save`).
+fn write_atomic(path: &str, text: &str) -> Result<(), MlnError> {
+    crate::save::write_atomic(Path::new(path), text.as_bytes()).map_err(|e| MlnError::Io {
         path: path.to_string(),
         message: e.to_string(),
-    };
-    let p = Path::new(path);
-    let dir = p
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let name = p
-        .file_name()
-        .ok_or_else(|| MlnError::usage(format!("expected an output file name, found '{path}'")))?;
-    let tmp = dir.join(format!(
-        ".{}.tmp{}",
-        name.to_string_lossy(),
-        std::process::id()
-    ));
-    std::fs::write(&tmp, text).map_err(io)?;
-    std::fs::rename(&tmp, p).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        io(e)
     })
 }
 

@@ -1,0 +1,607 @@
+//! Events to state changes. `command` maps a key to what it means in the current mode;
+//! `update` applies a message to the app. Neither touches the terminal; the only effect
+//! that leaves the app is a request to learn the models on a worker thread.
+
+use crate::agent::{Controller, Phase, StepReport};
+use crate::instruct::{Instruction, LearningJob, Models, Spoken};
+use crate::tui::app::{
+    App, FAST_FORWARD, FastForward, Learning, Mode, Overlay, SPEEDS, TEACH_MORE, Tab,
+};
+use crate::tui::geometry::{Dir, neighbour};
+use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
+use std::time::{Duration, Instant};
+
+/// Everything the event loop feeds the app.
+pub enum Msg {
+    Key(KeyEvent),
+    /// An animation tick.
+    Tick,
+    /// The worker reports progress of the model learning.
+    Progress(String, f64),
+    /// The worker is done.
+    Learned(Box<Result<Models, String>>),
+}
+
+/// Work the event loop must start for the app.
+pub enum Effect {
+    /// Learn the models from this data on a worker thread.
+    Learn(LearningJob),
+}
+
+/// What a key means.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Command {
+    Quit,
+    /// Esc: closes an overlay, else quits.
+    Back,
+    Help,
+    Formulas,
+    NextTab,
+    Move(Dir),
+    ScrollUp,
+    ScrollDown,
+    Point,
+    Say(Spoken),
+    /// The robot acts without an instruction.
+    Act,
+    /// The oracle teaches the rest of the training.
+    OracleRest,
+    Step,
+    FinishEpisode,
+    RunPause,
+    Faster,
+    Slower,
+    FastForward,
+    TeachMore,
+}
+
+/// The meaning of a key in this mode, with this overlay open.
+pub fn command(
+    key: KeyEvent,
+    mode: Mode,
+    automatic: bool,
+    overlay: Option<Overlay>,
+) -> Option<Command> {
+    use Command as C;
+    if key.kind == KeyEventKind::Release {
+        return None;
+    }
+    let ctrl = key.modifiers.contains(KeyModifiers::CONTROL);
+    match key.code {
+        KeyCode::Char('c') if ctrl => return Some(C::Quit),
+        KeyCode::Char('q') => return Some(C::Quit),
+        KeyCode::Esc => return Some(C::Back),
+        KeyCode::Char('?') | KeyCode::F(1) => return Some(C::Help),
+        KeyCode::Char('m') => return Some(C::Formulas),
+        KeyCode::Tab => return Some(C::NextTab),
+        _ => {}
+    }
+    if overlay == Some(Overlay::Formulas) {
+        match key.code {
+            KeyCode::Up | KeyCode::Char('k') => return Some(C::ScrollUp),
+            KeyCode::Down | KeyCode::Char('j') => return Some(C::ScrollDown),
+            _ => {}
+        }
+    }
+    let arrows = |code| match code {
+        KeyCode::Up => Some(C::Move(Dir::Up)),
+        KeyCode::Down => Some(C::Move(Dir::Down)),
+        KeyCode::Left => Some(C::Move(Dir::Left)),
+        KeyCode::Right => Some(C::Move(Dir::Right)),
+        _ => None,
+    };
+    let speed = |code| match code {
+        KeyCode::Char('+') | KeyCode::Char('=') => Some(C::Faster),
+        KeyCode::Char('-') | KeyCode::Char('_') => Some(C::Slower),
+        KeyCode::Char('r') => Some(C::RunPause),
+        KeyCode::Char(' ') => Some(C::Step),
+        _ => None,
+    };
+    match mode {
+        Mode::Teach if automatic => speed(key.code).or_else(|| arrows(key.code)),
+        Mode::Teach => match key.code {
+            KeyCode::Enter => Some(C::Point),
+            KeyCode::Char('p') => Some(C::Say(Spoken::Pickup)),
+            KeyCode::Char('d') => Some(C::Say(Spoken::Drop)),
+            KeyCode::Char('a') => Some(C::Act),
+            KeyCode::Char('o') => Some(C::OracleRest),
+            code => arrows(code),
+        },
+        Mode::Learn => None,
+        Mode::Watch => match key.code {
+            KeyCode::Enter => Some(C::FinishEpisode),
+            KeyCode::Char('f') => Some(C::FastForward),
+            KeyCode::Char('t') => Some(C::TeachMore),
+            code => speed(code),
+        },
+    }
+}
+
+/// Applies a message; returns the work the event loop must start, if any.
+pub fn update(app: &mut App, msg: Msg) -> Option<Effect> {
+    match msg {
+        Msg::Key(key) => {
+            let automatic = app.automatic_teacher();
+            if let Some(c) = command(key, app.mode(), automatic, app.overlay) {
+                apply(app, c);
+            }
+        }
+        Msg::Tick => tick(app),
+        Msg::Progress(stage, fraction) => {
+            if let Some(l) = &mut app.learning {
+                l.stage = stage;
+                l.fraction = fraction.clamp(0.0, 1.0);
+            }
+        }
+        Msg::Learned(result) => {
+            app.learning = None;
+            match *result {
+                Ok(models) => {
+                    app.session.set_models(models);
+                    app.rounds += 1;
+                    app.running = false;
+                    app.message =
+                        "models learned: space takes a decision, r runs, f fast-forwards".into();
+                }
+                Err(e) => {
+                    app.message = format!("learning the models failed: {e}");
+                }
+            }
+            app.refresh_decision();
+        }
+    }
+    let effect = start_learning(app);
+    if app.stale {
+        app.refresh_decision();
+    }
+    effect
+}
+
+/// When the training is over and the models are not learned yet, asks for learning.
+fn start_learning(app: &mut App) -> Option<Effect> {
+    if app.learning.is_none() && app.session.needs_model_learning() {
+        app.learning = Some(Learning {
+            stage: "starting".into(),
+            fraction: 0.0,
+        });
+        app.running = false;
+        app.fast_forward = None;
+        app.oracle_rest = false;
+        app.decision = None;
+        app.message = format!(
+            "training over: learning the models from |D_pi| {} and |D_Phi| {}",
+            app.session.dataset_sizes().0,
+            app.session.dataset_sizes().1
+        );
+        return Some(Effect::Learn(app.session.learning_job()));
+    }
+    None
+}
+
+fn apply(app: &mut App, c: Command) {
+    use Command as C;
+    match c {
+        C::Quit => app.quit = true,
+        C::Back => {
+            if app.overlay.take().is_none() {
+                app.quit = true;
+            }
+        }
+        C::Help => toggle(app, Overlay::Help),
+        C::Formulas => {
+            if app.session.models().is_none() && app.overlay != Some(Overlay::Formulas) {
+                app.message = "no formulas yet: the models are learned after the training".into();
+            } else {
+                app.scroll = 0;
+                toggle(app, Overlay::Formulas);
+            }
+        }
+        C::NextTab => {
+            app.tab = match app.tab {
+                Tab::Room => Tab::Plots,
+                Tab::Plots => Tab::Room,
+            }
+        }
+        C::ScrollUp => app.scroll = app.scroll.saturating_sub(1),
+        C::ScrollDown => app.scroll = app.scroll.saturating_add(1),
+        other => {
+            // any other key closes an overlay and does its work
+            app.overlay = None;
+            act(app, other);
+        }
+    }
+}
+
+fn toggle(app: &mut App, o: Overlay) {
+    app.overlay = if app.overlay == Some(o) {
+        None
+    } else {
+        Some(o)
+    };
+}
+
+fn act(app: &mut App, c: Command) {
+    use Command as C;
+    match c {
+        C::Move(dir) => {
+            let points = app.points();
+            match neighbour(&points, app.pointer, dir) {
+                Some(p) => app.pointer = p,
+                None => app.message = format!("no position further {dir:?}").to_lowercase(),
+            }
+        }
+        C::Point => match app.pointed_thing() {
+            Some(t) => instruct(app, Instruction::Point(t)),
+            None => {
+                app.message = format!(
+                    "nothing to point at on {}",
+                    app.session.layout().positions[app.pointer].name
+                )
+            }
+        },
+        C::Say(word) => instruct(app, Instruction::Say(word)),
+        C::Act => {
+            let r = app.session.step();
+            after_step(app, &r);
+        }
+        C::OracleRest => {
+            app.oracle_rest = true;
+            app.running = true;
+            app.message = "the oracle teaches the rest of the training; r pauses".into();
+        }
+        C::Step => {
+            app.running = false;
+            one_step(app);
+        }
+        C::FinishEpisode => {
+            app.running = false;
+            let episode = app.session.episode();
+            let cap = app.session.layout().step_cap + 1;
+            for _ in 0..cap {
+                if app.session.episode() != episode || app.mode() != Mode::Watch {
+                    break;
+                }
+                one_step(app);
+            }
+        }
+        C::RunPause => {
+            app.running = !app.running;
+            app.message = if app.running {
+                format!("running at {} steps/s", app.steps_per_second())
+            } else {
+                "paused".into()
+            };
+        }
+        C::Faster | C::Slower => {
+            app.speed = if c == C::Faster {
+                (app.speed + 1).min(SPEEDS.len() - 1)
+            } else {
+                app.speed.saturating_sub(1)
+            };
+            app.message = format!("speed {} steps/s", app.steps_per_second());
+        }
+        C::FastForward => {
+            if app.fast_forward.take().is_some() {
+                app.message = "fast-forward stopped".into();
+            } else {
+                app.running = false;
+                app.fast_forward = Some(FastForward {
+                    done: 0,
+                    total: FAST_FORWARD,
+                });
+            }
+        }
+        C::TeachMore => {
+            app.running = false;
+            app.fast_forward = None;
+            app.session.teach_more(TEACH_MORE);
+            app.stale = true;
+            app.running = app.automatic_teacher();
+            app.message = format!(
+                "teach {TEACH_MORE} more episode: arrows, Enter, p, d (the models are learned again after)"
+            );
+        }
+        _ => {}
+    }
+}
+
+/// A teacher's gesture; a refused one changes nothing and says why.
+fn instruct(app: &mut App, i: Instruction) {
+    match app.session.instruct(i) {
+        Ok(r) => after_step(app, &r),
+        Err(e) => app.message = e,
+    }
+}
+
+/// One decision of whoever decides now: the oracle (after `o`), the session's automatic
+/// teacher or Q during training, the arbitration after.
+fn one_step(app: &mut App) {
+    match app.mode() {
+        Mode::Learn => {}
+        Mode::Teach
+            if app.oracle_rest && app.session.teacher() == crate::instruct::TeacherKind::Human =>
+        {
+            let state = *app.session.state();
+            let action = crate::instruct::oracle_action(&state, app.session.layout());
+            instruct(app, crate::instruct::point_at(&state, action));
+        }
+        _ => {
+            let r = app.session.step();
+            after_step(app, &r);
+        }
+    }
+}
+
+fn after_step(app: &mut App, r: &StepReport) {
+    app.record(r);
+    if r.finished.is_none() && r.chosen_by == Controller::Teacher {
+        app.message.clear();
+    }
+    if r.finished.is_some() && app.session.phase() == Phase::Train {
+        app.pointer = 0;
+    }
+}
+
+/// An animation tick: a chunk of the fast-forward, or the steps of one frame.
+fn tick(app: &mut App) {
+    app.ticks = app.ticks.wrapping_add(1);
+    if app.learning.is_some() {
+        return;
+    }
+    if let Some(mut ff) = app.fast_forward {
+        // whole episodes for about a frame's time, so that the gauge moves
+        let start = Instant::now();
+        while ff.done < ff.total && app.mode() == Mode::Watch {
+            let episode = app.session.episode();
+            while app.session.episode() == episode && app.mode() == Mode::Watch {
+                let r = app.session.step();
+                app.record(&r);
+            }
+            ff.done += 1;
+            if start.elapsed() > Duration::from_millis(30) {
+                break;
+            }
+        }
+        if ff.done >= ff.total || app.mode() != Mode::Watch {
+            app.fast_forward = None;
+            app.message = format!("fast-forwarded {} episodes", ff.done);
+        } else {
+            app.fast_forward = Some(ff);
+        }
+        return;
+    }
+    if app.running {
+        let mode = app.mode();
+        if mode == Mode::Teach && !app.automatic_teacher() {
+            // a human teaches: nothing plays by itself
+            app.running = false;
+            return;
+        }
+        for _ in 0..app.steps_per_tick() {
+            if app.mode() != mode {
+                break;
+            }
+            one_step(app);
+        }
+    }
+}
+
+/// Drives an app through its training with the keys' own paths (space, with the oracle
+/// teaching the rest), learns the models here and now, and takes `episodes` episodes after
+/// training: a trained app for tests, benchmarks and demos.
+pub fn train_and_run(app: &mut App, episodes: u32) -> Result<(), String> {
+    use ratatui::crossterm::event::KeyEvent;
+    let key = |c| Msg::Key(KeyEvent::from(c));
+    if app.mode() == Mode::Teach && !app.automatic_teacher() {
+        update(app, key(KeyCode::Char('o')));
+    }
+    let mut guard = 0u32;
+    while app.mode() != Mode::Watch {
+        guard += 1;
+        if guard > 100_000 {
+            return Err("the training did not end".into());
+        }
+        if let Some(Effect::Learn(job)) = update(app, key(KeyCode::Char(' '))) {
+            let result = job.run(&mut |_, _| {}).map_err(|e| e.to_string());
+            update(app, Msg::Learned(Box::new(result)));
+        }
+    }
+    for _ in 0..episodes {
+        update(app, key(KeyCode::Enter));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::domain::Action;
+    use crate::instruct::{TeacherKind, oracle_action};
+    use crate::tui::app::Options;
+
+    fn key(c: KeyCode) -> Msg {
+        Msg::Key(KeyEvent::from(c))
+    }
+
+    fn human(train: u32) -> App {
+        let mut o = Options::defaults();
+        o.train_episodes = train;
+        App::new(o)
+    }
+
+    #[test]
+    fn tui_keys_mean_what_the_mode_says() {
+        let k = |c| KeyEvent::from(c);
+        let ctrl_c = KeyEvent::new(KeyCode::Char('c'), KeyModifiers::CONTROL);
+        for mode in [Mode::Teach, Mode::Learn, Mode::Watch] {
+            assert_eq!(
+                command(k(KeyCode::Char('q')), mode, false, None),
+                Some(Command::Quit)
+            );
+            assert_eq!(command(ctrl_c, mode, true, None), Some(Command::Quit));
+            assert_eq!(
+                command(k(KeyCode::Char('?')), mode, false, None),
+                Some(Command::Help)
+            );
+        }
+        assert_eq!(
+            command(k(KeyCode::Enter), Mode::Teach, false, None),
+            Some(Command::Point)
+        );
+        assert_eq!(
+            command(k(KeyCode::Enter), Mode::Watch, false, None),
+            Some(Command::FinishEpisode)
+        );
+        assert_eq!(
+            command(k(KeyCode::Char('p')), Mode::Teach, false, None),
+            Some(Command::Say(Spoken::Pickup))
+        );
+        assert_eq!(
+            command(k(KeyCode::Char('d')), Mode::Teach, false, None),
+            Some(Command::Say(Spoken::Drop))
+        );
+        assert_eq!(
+            command(k(KeyCode::Left), Mode::Teach, false, None),
+            Some(Command::Move(Dir::Left))
+        );
+        assert_eq!(
+            command(k(KeyCode::Char(' ')), Mode::Teach, true, None),
+            Some(Command::Step)
+        );
+        assert_eq!(
+            command(k(KeyCode::Char('f')), Mode::Watch, false, None),
+            Some(Command::FastForward)
+        );
+        assert_eq!(
+            command(k(KeyCode::Char('f')), Mode::Learn, false, None),
+            None
+        );
+        assert_eq!(
+            command(
+                k(KeyCode::Down),
+                Mode::Watch,
+                false,
+                Some(Overlay::Formulas)
+            ),
+            Some(Command::ScrollDown)
+        );
+        let mut release = k(KeyCode::Char('q'));
+        release.kind = KeyEventKind::Release;
+        assert_eq!(command(release, Mode::Teach, false, None), None);
+    }
+
+    #[test]
+    fn tui_a_human_teaches_by_pointing_and_speaking() {
+        let mut app = human(1);
+        assert_eq!(app.mode(), Mode::Teach);
+        assert_eq!(app.tick_interval(), None, "an idle app waits for keys only");
+        update(&mut app, key(KeyCode::Right));
+        assert_eq!(app.pointer, 1);
+        update(&mut app, key(KeyCode::Left));
+        assert_eq!(app.pointer, 0);
+        // teach the whole episode: pointer onto the oracle's target, then Enter, or speak
+        let mut said = 0;
+        while app.mode() == Mode::Teach {
+            let state = *app.session.state();
+            let steps = app.session.steps_in_episode();
+            match oracle_action(&state, app.session.layout()) {
+                Action::Goto(t) => {
+                    app.pointer = state.position(t);
+                    update(&mut app, key(KeyCode::Enter));
+                }
+                Action::Pickup => {
+                    said += 1;
+                    update(&mut app, key(KeyCode::Char('p')));
+                }
+                Action::Drop => {
+                    said += 1;
+                    update(&mut app, key(KeyCode::Char('d')));
+                }
+            }
+            if app.mode() == Mode::Teach {
+                assert_eq!(app.session.steps_in_episode(), steps + 1, "{}", app.message);
+            }
+        }
+        assert_eq!(said, 6);
+        let (pi, phi) = app.session.dataset_sizes();
+        let row = &app.session.history()[0];
+        assert_eq!(
+            row.steps, row.optimal_steps,
+            "the oracle's gestures are optimal"
+        );
+        // every gesture is in D_pi; spoken words have no Phi reading
+        assert_eq!((pi, phi), (row.steps as usize, row.steps as usize - said));
+        assert_eq!(app.mode(), Mode::Learn);
+        assert!(app.learning.is_some());
+    }
+
+    #[test]
+    fn tui_a_refused_gesture_changes_nothing_and_says_why() {
+        let mut app = human(1);
+        let before = *app.session.state();
+        // Drop with empty hands is not possible
+        update(&mut app, key(KeyCode::Char('d')));
+        assert_eq!(*app.session.state(), before);
+        assert_eq!(app.session.dataset_sizes(), (0, 0));
+        assert!(!app.message.is_empty());
+    }
+
+    #[test]
+    fn tui_training_learning_and_fast_forward() {
+        let mut o = Options::defaults();
+        o.train_episodes = 2;
+        o.teacher = TeacherKind::Oracle;
+        let mut app = App::new(o);
+        assert!(
+            app.running && app.tick_interval().is_some(),
+            "the oracle plays on ticks"
+        );
+        train_and_run(&mut app, 1).unwrap();
+        assert_eq!(app.mode(), Mode::Watch);
+        assert!(app.decision.is_some());
+        assert_eq!(app.decision.as_ref().unwrap().models.len(), 3);
+        assert_eq!(app.session.history().len(), 3);
+        assert_eq!(app.tick_interval(), None);
+        update(&mut app, key(KeyCode::Char('f')));
+        let mut ticks = 0;
+        while app.fast_forward.is_some() {
+            update(&mut app, Msg::Tick);
+            ticks += 1;
+            assert!(ticks < 10_000);
+        }
+        assert_eq!(app.session.history().len(), 103);
+        // t hands control back to the teacher; the models are learned again after
+        update(&mut app, key(KeyCode::Char('t')));
+        assert_eq!(app.mode(), Mode::Teach);
+        let mut effect = None;
+        for _ in 0..500 {
+            effect = update(&mut app, key(KeyCode::Char(' ')));
+            if effect.is_some() {
+                break;
+            }
+        }
+        assert!(matches!(effect, Some(Effect::Learn(..))));
+        assert_eq!(app.mode(), Mode::Learn);
+    }
+
+    #[test]
+    fn tui_speed_and_overlays() {
+        let mut app = human(1);
+        let s = app.steps_per_second();
+        update(&mut app, key(KeyCode::Char('?')));
+        assert_eq!(app.overlay, Some(Overlay::Help));
+        update(&mut app, key(KeyCode::Esc));
+        assert_eq!(app.overlay, None);
+        assert!(!app.quit);
+        update(&mut app, key(KeyCode::Char('m')));
+        assert_eq!(
+            app.overlay, None,
+            "no formulas before the models are learned"
+        );
+        update(&mut app, key(KeyCode::Char('o')));
+        update(&mut app, key(KeyCode::Char('+')));
+        assert!(app.steps_per_second() > s);
+        update(&mut app, key(KeyCode::Esc));
+        assert!(app.quit);
+    }
+}
