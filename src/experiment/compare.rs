@@ -84,8 +84,8 @@ pub fn compare(
 /// The Markdown table of means with 95% intervals over seeds.
 pub fn markdown(outcomes: &[Outcome], arms: &[Arm]) -> String {
     let mut out = String::from(
-        "| agent | confidence | seeds | steps (last 100) | over optimal | wrong drops / episode | truncated / run | pi share | Phi share | Q share | ties / decision |\n\
-         | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
+        "| agent | confidence | seeds | steps (last 100) | over optimal | wrong drops / episode | truncated / run | pi share | Phi share | Q share | ties / decision | ties went to pi / Phi / Q (all seeds) |\n\
+         | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
     );
     for arm in arms {
         let runs: Vec<&Outcome> = outcomes.iter().filter(|o| o.arm == *arm).collect();
@@ -101,6 +101,8 @@ pub fn markdown(outcomes: &[Outcome], arms: &[Arm]) -> String {
                 o.stats.ties as f64 / o.stats.decisions as f64
             }
         };
+        let tie_wins: [u64; 3] =
+            std::array::from_fn(|k| runs.iter().map(|o| o.stats.tie_wins[k]).sum());
         let measure = if arm.agent == AgentKind::Q {
             "-".to_string()
         } else {
@@ -108,7 +110,7 @@ pub fn markdown(outcomes: &[Outcome], arms: &[Arm]) -> String {
         };
         let _ = writeln!(
             out,
-            "| {} | {} | {} | {} | {}% | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {}% | {} | {} | {} | {} | {} | {} | {} / {} / {} |",
             arm.agent,
             measure,
             runs.len(),
@@ -120,6 +122,9 @@ pub fn markdown(outcomes: &[Outcome], arms: &[Arm]) -> String {
             col(&|o| o.summary.frac_phi),
             col(&|o| o.summary.frac_q),
             col(&ties),
+            tie_wins[0],
+            tie_wins[1],
+            tie_wins[2],
         );
     }
     out

@@ -21,7 +21,7 @@ pub const KEYS: &[(&str, &[(&str, &str)])] = &[
             ),
             (
                 "Enter",
-                "point at the thing under the pointer (Goto it, or Pickup/Drop there)",
+                "point: Goto the thing, or Pickup/Drop where the robot is",
             ),
             ("p  d", "say Pickup / say Drop"),
             ("a", "let the robot act on its own (the Q-learner)"),
@@ -35,10 +35,7 @@ pub const KEYS: &[(&str, &[(&str, &str)])] = &[
             ("Enter", "finish the episode"),
             ("r  + -", "run / pause, faster, slower"),
             ("f", "fast-forward 100 episodes (f again stops)"),
-            (
-                "t",
-                "teach one more episode; the models are learned again after",
-            ),
+            ("t", "teach one more episode, then the models are relearned"),
             (
                 "m",
                 "the learned formulas and their weights (arrows scroll)",
