@@ -29,12 +29,17 @@ fn decision(c: &mut Criterion) {
     let models = s.models().unwrap().clone();
     let state = *s.state();
     c.bench_function("decision/mln_queries_uncached", |b| {
-        b.iter(|| {
-            (
-                black_box(models.pi.distribution(&state)),
-                black_box(models.phi.binding(&state)),
-            )
-        })
+        b.iter(|| black_box(models.outputs(&state)))
+    });
+    // where the uncached time goes
+    c.bench_function("decision/parts/state_database", |b| {
+        b.iter(|| black_box(sorter::instruct::state_database(&state)))
+    });
+    c.bench_function("decision/parts/pi_distribution", |b| {
+        b.iter(|| black_box(models.pi.distribution(&state)))
+    });
+    c.bench_function("decision/parts/phi_binding", |b| {
+        b.iter(|| black_box(models.phi.binding(&state)))
     });
 }
 

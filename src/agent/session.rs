@@ -8,8 +8,8 @@ use crate::domain::{
     Action, Env, Layout, Outcome, StartMode, StartSchedule, State, Thing, optimal_steps,
 };
 use crate::instruct::{
-    Instruction, Models, PhiExample, PiExample, PiForm, Teacher, TeacherKind, TrainingData,
-    phi_key, phi_reading, pi_reading,
+    Instruction, ModelOutputs, Models, PhiExample, PiExample, PiForm, Teacher, TeacherKind,
+    TrainingData, phi_key, phi_reading, pi_reading,
 };
 use crate::mln::StructureOptions;
 use crate::rl::{QConfig, QLearner};
@@ -251,8 +251,8 @@ pub struct Session {
     /// |D_pi| the models were learned from.
     models_from: usize,
     /// The pi model's distribution and the binding per state (both fixed once learned).
-    pi_cache: FxHashMap<u128, Vec<(Action, f64)>>,
-    binding_cache: FxHashMap<u128, Vec<(Thing, f64)>>,
+    /// The models' outputs at every state met since they were learned.
+    outputs: FxHashMap<u128, ModelOutputs>,
     /// The teacher's Phi reading in force (spoken words keep the last one).
     binding: Option<Thing>,
     pending_phi: Option<PendingPhi>,
@@ -279,8 +279,7 @@ impl Session {
             data: TrainingData::default(),
             models: None,
             models_from: 0,
-            pi_cache: FxHashMap::default(),
-            binding_cache: FxHashMap::default(),
+            outputs: FxHashMap::default(),
             binding: None,
             pending_phi: None,
             train_until: config.train_episodes,
@@ -378,8 +377,7 @@ impl Session {
     pub fn set_models(&mut self, models: Models) {
         self.models = Some(models);
         self.models_from = self.data.pi.len();
-        self.pi_cache.clear();
-        self.binding_cache.clear();
+        self.outputs.clear();
     }
 
     /// Learns the models here and now (the runner's way; the TUI learns on a thread).
@@ -529,20 +527,19 @@ impl Session {
         }
     }
 
-    fn pi_distribution(&mut self, state: &State) -> Vec<(Action, f64)> {
+    fn model_outputs(&mut self, state: &State) -> &ModelOutputs {
         let models = self.models.as_ref().expect("checked by caller");
-        self.pi_cache
+        self.outputs
             .entry(state.key().0)
-            .or_insert_with(|| models.pi.distribution(state))
-            .clone()
+            .or_insert_with(|| models.outputs(state))
+    }
+
+    fn pi_distribution(&mut self, state: &State) -> Vec<(Action, f64)> {
+        self.model_outputs(state).pi.clone()
     }
 
     fn binding_distribution(&mut self, state: &State) -> Vec<(Thing, f64)> {
-        let models = self.models.as_ref().expect("checked by caller");
-        self.binding_cache
-            .entry(state.key().0)
-            .or_insert_with(|| models.phi.binding(state))
-            .clone()
+        self.model_outputs(state).binding.clone()
     }
 
     fn argmax_binding(&mut self, state: &State) -> Option<Thing> {

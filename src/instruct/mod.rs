@@ -12,7 +12,8 @@ pub use dataset::{PhiExample, PiExample, TrainingData};
 pub use evidence::{ACTION_PREDICATES, DECLARATIONS, action_atom, state_atoms, state_database};
 pub use instruction::{Instruction, Spoken, phi_reading, pi_reading, point_at};
 pub use models::{
-    LearnedMln, LearningJob, Models, PhiBinding, PiForm, PiModel, learn_models, normalise,
+    LearnedMln, LearningJob, ModelOutputs, Models, PhiBinding, PiForm, PiModel, learn_models,
+    normalise,
 };
 pub use projection::phi_key;
 pub use teacher::oracle_action;

@@ -203,13 +203,17 @@ impl PiModel {
     }
 
     pub fn distribution(&self, state: &State) -> Vec<(Action, f64)> {
-        let Ok(evidence) = state_database(state) else {
-            return Vec::new();
-        };
+        state_database(state)
+            .map(|evidence| self.distribution_given(state, &evidence))
+            .unwrap_or_default()
+    }
+
+    /// As `distribution`, with the state's evidence already built.
+    pub fn distribution_given(&self, state: &State, evidence: &Database) -> Vec<(Action, f64)> {
         let admissible = state.admissible();
         let mut scores: Vec<(Action, f64)> = admissible.iter().map(|a| (a, 0.0)).collect();
         for kind in &self.kinds {
-            for (args, p) in kind.marginals(&evidence) {
+            for (args, p) in kind.marginals(evidence) {
                 let action = match (kind.name, args.first()) {
                     ("Point", Some(thing)) => state
                         .thing_named(thing)
@@ -264,11 +268,19 @@ impl PhiBinding {
 
     /// (thing, probability) for every thing of the state.
     pub fn binding(&self, state: &State) -> Vec<(crate::domain::Thing, f64)> {
-        let Ok(evidence) = state_database(state) else {
-            return Vec::new();
-        };
+        state_database(state)
+            .map(|evidence| self.binding_given(state, &evidence))
+            .unwrap_or_default()
+    }
+
+    /// As `binding`, with the state's evidence already built.
+    pub fn binding_given(
+        &self,
+        state: &State,
+        evidence: &Database,
+    ) -> Vec<(crate::domain::Thing, f64)> {
         self.model
-            .marginals(&evidence)
+            .marginals(evidence)
             .into_iter()
             .filter_map(|(args, p)| Some((state.thing_named(args.first()?)?, p)))
             .collect()
@@ -292,7 +304,27 @@ pub struct Models {
     pub phi: PhiBinding,
 }
 
+/// What both models say about one state.
+#[derive(Clone, Debug, Default)]
+pub struct ModelOutputs {
+    /// The pi model's distribution over the admissible options.
+    pub pi: Vec<(Action, f64)>,
+    /// The Phi model's P(Attend(x)) for every thing x.
+    pub binding: Vec<(crate::domain::Thing, f64)>,
+}
+
 impl Models {
+    /// Both models' outputs at `state`, from one translation of the state into evidence.
+    pub fn outputs(&self, state: &State) -> ModelOutputs {
+        let Ok(evidence) = state_database(state) else {
+            return ModelOutputs::default();
+        };
+        ModelOutputs {
+            pi: self.pi.distribution_given(state, &evidence),
+            binding: self.phi.binding_given(state, &evidence),
+        }
+    }
+
     /// Model name -> (weight, formula), each by decreasing |weight| (the paper's Table 1).
     pub fn formulas(&self) -> Vec<(String, Vec<(f64, String)>)> {
         self.pi
