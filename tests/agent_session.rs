@@ -154,6 +154,7 @@ fn q_agent_needs_no_models_and_keeps_learning() {
     assert!(!s.needs_model_learning());
     let r = s.step();
     assert_eq!(r.chosen_by, Controller::Q);
-    assert!(r.decision.unwrap().models.len() == 1);
+    assert!(r.decision.is_none(), "Q alone: nothing to arbitrate");
+    assert_eq!(s.decision_view().unwrap().models.len(), 1);
     assert!(s.q().states() > 0);
 }

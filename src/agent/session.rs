@@ -180,7 +180,7 @@ pub struct StepReport {
     pub before: State,
     pub action: Action,
     pub chosen_by: Controller,
-    /// The arbitration behind a post-training decision.
+    /// The arbitration behind a post-training decision (none for Q alone).
     pub decision: Option<DecisionView>,
     pub outcome: Outcome,
     /// Set when this step ended the episode.
@@ -434,6 +434,15 @@ impl Session {
             let action = self
                 .q
                 .act(state.key().0, state.admissible(), &mut self.agent_rng);
+            return self.execute(action, Controller::Q, None);
+        }
+        if self.config.agent == AgentKind::Q {
+            // one model, nothing to arbitrate: the Q-learner acts epsilon-greedily
+            let action = self
+                .q
+                .act(state.key().0, state.admissible(), &mut self.agent_rng);
+            self.stats.decisions += 1;
+            self.stats.wins[slot(Controller::Q)] += 1;
             return self.execute(action, Controller::Q, None);
         }
         let view = self.decide(&state);
