@@ -51,7 +51,9 @@ fn cpu_seconds(pid: &str) -> Option<f64> {
 /// Runs the app in tmux, optionally presses keys, then leaves it idle for `secs` seconds.
 fn idle_cpu(label: &str, args: &[&str], keys: &[&str], marker: &str, secs: u64) {
     let bin = env!("CARGO_BIN_EXE_sorter");
-    let socket = format!("sorter-bench-{}", std::process::id());
+    // a server of its own per measurement, so that one's shutdown cannot race the next
+    let tag: String = label.chars().filter(char::is_ascii_alphanumeric).collect();
+    let socket = format!("sorter-bench-{}-{tag}", std::process::id());
     let tmux = |a: &[&str]| {
         Command::new("tmux")
             .args(["-L", &socket, "-f", "/dev/null"])
@@ -71,8 +73,8 @@ fn idle_cpu(label: &str, args: &[&str], keys: &[&str], marker: &str, secs: u64) 
         "30",
         &cmd.join(" "),
     ]);
-    if !started.is_ok_and(|o| o.status.success()) {
-        eprintln!("idle CPU ({label}): tmux is not available, skipped");
+    if !started.as_ref().is_ok_and(|o| o.status.success()) {
+        eprintln!("idle CPU ({label}): could not start tmux ({started:?}), skipped");
         return;
     }
     std::thread::sleep(Duration::from_secs(2));
