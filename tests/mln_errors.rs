@@ -167,3 +167,84 @@ fn quantifiers_parse_and_print() {
     assert_eq!(m.formulas()[1].to_string(), "FORALL x,y (R(x,y) => P(x)).");
     assert_eq!(Mln::parse(&m.to_alchemy(), "q2.mln").unwrap(), m);
 }
+
+#[test]
+fn block_comments_keep_positions() {
+    // a block comment may span lines; what follows it keeps its line and column
+    let m = Mln::parse(
+        "/* header\n   comment */ P(t)\nQ(t) /* inline */\n1 P(x) /* mid */ => Q(x) // tail /* not a block\n",
+        "c.mln",
+    )
+    .unwrap();
+    assert_eq!(m.formulas()[0].to_string(), "1 P(x) => Q(x)");
+    assert_eq!(
+        err("/* x\n */ P(t)\n1 P(x) /* y */ & P(y)\n"),
+        "bad.mln:3:16: expected a name, a number or one of = { } ( ) , ! ^ v => <=> . +, found '&'"
+    );
+    assert_eq!(
+        err("P(t)\n1 P(x) /* never closed\n"),
+        "bad.mln:2:8: expected '*/' closing this comment, found end of file"
+    );
+    let db = Database::parse("/* evidence */ P(A)\n/* !P(B) */\n", "c.db", &m).unwrap();
+    assert_eq!(db.len(), 1);
+}
+
+#[test]
+fn quantifiers_in_any_case() {
+    // Alchemy's lexer reads EXIST / FORALL in any letter case; we print them upper case
+    let m = Mln::parse(
+        "t = {A}\nR(t, t)\n1 exist y R(x, y)\nForAll x R(x, x).\n",
+        "q.mln",
+    )
+    .unwrap();
+    assert_eq!(m.formulas()[0].to_string(), "1 EXIST y R(x,y)");
+    assert_eq!(m.formulas()[1].to_string(), "FORALL x R(x,x).");
+}
+
+#[test]
+fn deep_nesting_is_an_error_not_a_crash() {
+    let deep = format!("P(t)\n1 {}P(x)\n", "!".repeat(100_000));
+    let e = err(&deep);
+    assert!(e.starts_with("bad.mln:2:"), "{e}");
+    assert!(e.contains("at most 256 nested"), "{e}");
+    let parens = format!("P(t)\n1 {}P(x){}\n", "(".repeat(5000), ")".repeat(5000));
+    assert!(err(&parens).contains("at most 256 nested"));
+    // 200 levels are fine
+    let ok = format!("P(t)\n1 {}P(x){}\n", "(".repeat(200), ")".repeat(200));
+    assert!(Mln::parse(&ok, "ok.mln").is_ok());
+}
+
+#[test]
+fn zero_arity_declarations_print_bare() {
+    // Alchemy's grammar declares a propositional predicate without parentheses
+    let m = Mln::parse("Pickup()\nisCarrying\n1 isCarrying => !Pickup\n", "z.mln").unwrap();
+    let text = m.to_alchemy();
+    assert!(text.starts_with("Pickup\nisCarrying\n"), "{text}");
+    assert_eq!(Mln::parse(&text, "z2.mln").unwrap(), m);
+}
+
+#[test]
+fn declaration_order_survives_printing() {
+    // the type created by P's declaration comes first; printing must not move `b` ahead
+    let m = Mln::parse("P(a)\nb = {X, Y}\nQ(b, a)\n1 Q(X, y) => P(y)\n", "o.mln").unwrap();
+    let text = m.to_alchemy();
+    assert_eq!(
+        text, "P(a)\nb = {X, Y}\nQ(b, a)\n\n1 Q(X,y) => P(y)\n",
+        "{text}"
+    );
+    assert_eq!(Mln::parse(&text, "o2.mln").unwrap(), m);
+}
+
+#[test]
+fn unused_quantified_variable() {
+    // a quantified variable that its formula never uses has no type: an error at its column
+    assert_eq!(
+        err("t = {A}\nP(t)\n1 EXIST y P(x)\n"),
+        "bad.mln:3:9: expected a use of 'y' in the formula it quantifies, found none"
+    );
+    // rebound inside: the outer y is unused
+    assert_eq!(
+        err("t = {A}\nR(t, t)\nP(t)\nFORALL x, y (EXIST y R(x, y)) => P(x).\n"),
+        "bad.mln:4:11: expected a use of 'y' in the formula it quantifies, found none"
+    );
+}

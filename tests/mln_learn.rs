@@ -179,3 +179,64 @@ fn mcsat_expectations_match_exact_learning() {
         assert!((a - b).abs() < 0.15, "exact {we:?} sampled {ws:?}");
     }
 }
+
+/// The root of a decreasing function on [-20, 20] by bisection.
+fn root(f: impl Fn(f64) -> f64) -> f64 {
+    let (mut lo, mut hi) = (-20.0f64, 20.0f64);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if f(mid) > 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+#[test]
+fn gaussian_prior_defaults_and_override() {
+    // the single formula A(x), 10 constants, 7 true. Discriminative maximises
+    // 7w - 10 ln(1 + e^w) - w^2 / (2 sd^2) with sd = 2 by default: 7 - 10 s(w) - w/4 = 0.
+    // Generative (pseudo-likelihood, each predicate scaled by 1/its 10 groundings) with
+    // sd = 100: 0.7 - s(w) - w/100^2 = 0. A given sd replaces either default.
+    let s = |w: f64| 1.0 / (1.0 + (-w).exp());
+    let m = Mln::parse(
+        "t = {C0,C1,C2,C3,C4,C5,C6,C7,C8,C9}\nA(t)\n0 A(x)\n",
+        "a.mln",
+    )
+    .unwrap();
+    let mut db = Database::new();
+    for i in 0..7 {
+        db.add("A", &[&format!("C{i}")], true).unwrap();
+    }
+    let learn = |method, prior_sd| {
+        let opts = WeightOptions {
+            method,
+            prior_sd,
+            ..WeightOptions::default()
+        };
+        learn_weights(&m, std::slice::from_ref(&db), &["A"], &opts)
+            .unwrap()
+            .formulas()[0]
+            .weight()
+            .unwrap()
+    };
+    let disc = root(|w| 7.0 - 10.0 * s(w) - w / 4.0);
+    let gen_ = root(|w| 0.7 - s(w) - w / 1e4);
+    let disc_half = root(|w| 7.0 - 10.0 * s(w) - w / 0.25);
+    let gen_half = root(|w| 0.7 - s(w) - w / 0.25);
+    let got = [
+        learn(WeightMethod::Discriminative, None),
+        learn(WeightMethod::Generative, None),
+        learn(WeightMethod::Discriminative, Some(0.5)),
+        learn(WeightMethod::Generative, Some(0.5)),
+    ];
+    let want = [disc, gen_, disc_half, gen_half];
+    eprintln!("prior: learned {got:?}, hand-computed {want:?}");
+    for (g, w) in got.iter().zip(&want) {
+        assert!((g - w).abs() < 1e-4, "learned {g} vs hand-computed {w}");
+    }
+    // and the defaults really differ: sd 2 pulls ln(7/3) = 0.847 down to 0.759
+    assert!(disc < 0.8 && gen_ > 0.84);
+}

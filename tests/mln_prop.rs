@@ -75,10 +75,10 @@ fn vars(f: &Formula, out: &mut Vec<String>) {
     }
 }
 
-/// Quantifies the first variable the body uses (a quantifier over an unused variable is rejected).
+/// Quantifies the first free variable of the body (a quantifier over a variable the body does
+/// not use is rejected).
 fn quantify(f: Formula, exists: bool) -> Formula {
-    let mut vs = Vec::new();
-    vars(&f, &mut vs);
+    let vs = free_vars(&f);
     match vs.first() {
         None => f,
         Some(v) => {
@@ -113,6 +113,12 @@ fn mln_strategy_w(allow_hard: bool, wmax: f64) -> impl Strategy<Value = Mln> {
 
 fn evidence() -> impl Strategy<Value = Vec<(usize, usize, usize, bool)>> {
     prop::collection::vec((3usize..6, 0usize..3, 0usize..3, any::<bool>()), 0..6)
+}
+
+/// Evidence on every predicate, query ones included (listed query atoms are fixed, an
+/// evidence predicate R is closed world).
+fn evidence_all() -> impl Strategy<Value = Vec<(usize, usize, usize, bool)>> {
+    prop::collection::vec((0usize..6, 0usize..3, 0usize..3, any::<bool>()), 0..7)
 }
 
 fn make_db(m: &Mln, ev: &[(usize, usize, usize, bool)]) -> Database {
@@ -179,11 +185,42 @@ fn truth(w: &World<'_>, f: &Formula, env: &mut Vec<(String, String)>) -> bool {
     }
 }
 
+type QueryAtom = (String, Vec<String>);
+type BruteWorlds = (Vec<QueryAtom>, Vec<f64>, Vec<HashMap<QueryAtom, bool>>);
+
 /// Brute-force marginals of the query atoms: enumerate every assignment of all query
 /// atoms, drop those breaking a functional block or listed evidence, weight the rest by
 /// exp(sum of weights of true groundings). Formulas and groundings with no query atom
 /// are constant and skipped, as the engine documents.
 fn brute(m: &Mln, db: &Database, query: &[&str]) -> Vec<(String, f64)> {
+    let (atoms, lw, worlds) = brute_worlds(m, db, query);
+    if lw.is_empty() {
+        return atoms.iter().map(|a| (a.0.clone(), f64::NAN)).collect();
+    }
+    let mx = lw.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    let z: f64 = lw.iter().map(|l| (l - mx).exp()).sum();
+    atoms
+        .iter()
+        .map(|a| {
+            let p: f64 = lw
+                .iter()
+                .zip(&worlds)
+                .filter(|(_, q)| q[a])
+                .map(|(l, _)| (l - mx).exp() / z)
+                .sum();
+            let name = if a.1.is_empty() {
+                a.0.clone()
+            } else {
+                format!("{}({})", a.0, a.1.join(","))
+            };
+            (name, p)
+        })
+        .collect()
+}
+
+/// Every world allowed by the evidence, the functional block and the hard formulas, with
+/// its log-weight (sum of the weights of the true groundings that depend on the query).
+fn brute_worlds(m: &Mln, db: &Database, query: &[&str]) -> BruteWorlds {
     let mut atoms: Vec<(String, Vec<String>)> = Vec::new();
     for q in query {
         let (_, ar, _, _) = *PREDS
@@ -264,28 +301,7 @@ fn brute(m: &Mln, db: &Database, query: &[&str]) -> Vec<(String, f64)> {
         lw.push(total);
         worlds.push(q);
     }
-    if lw.is_empty() {
-        return atoms.iter().map(|a| (a.0.clone(), f64::NAN)).collect();
-    }
-    let mx = lw.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-    let z: f64 = lw.iter().map(|l| (l - mx).exp()).sum();
-    atoms
-        .iter()
-        .map(|a| {
-            let p: f64 = lw
-                .iter()
-                .zip(&worlds)
-                .filter(|(_, q)| q[a])
-                .map(|(l, _)| (l - mx).exp() / z)
-                .sum();
-            let name = if a.1.is_empty() {
-                a.0.clone()
-            } else {
-                format!("{}({})", a.0, a.1.join(","))
-            };
-            (name, p)
-        })
-        .collect()
+    (atoms, lw, worlds)
 }
 
 fn free_vars(f: &Formula) -> Vec<String> {
@@ -320,8 +336,11 @@ fn free_vars(f: &Formula) -> Vec<String> {
     out
 }
 
-/// Whether the grounding's truth changes with some assignment of the free query atoms
-/// (brute force over the atoms it mentions).
+/// Whether the grounding's truth changes with some assignment of the free query atoms that
+/// respects the evidence (listed atoms, and the rest of a block with a listed true atom;
+/// brute force). A grounding the
+/// evidence decides is a constant factor: the engine drops it, hard or soft, as Alchemy
+/// (whose hard formulas are large finite weights) does.
 fn depends(
     m: &Mln,
     db: &Database,
@@ -355,6 +374,17 @@ fn depends(
             .enumerate()
             .map(|(i, a)| (a.clone(), bits >> i & 1 == 1))
             .collect();
+        // a listed true atom of the F block makes the other F atoms false evidence (the
+        // block itself decides nothing: a grounding false in every world it allows is an
+        // inconsistency, not a constant)
+        if query.contains(&"F")
+            && CONSTS.iter().any(|c| db.get("F", &[c]) == Some(true))
+            && CONSTS.iter().any(|c| {
+                db.get("F", &[c]) != Some(true) && q[&("F".to_string(), vec![c.to_string()])]
+            })
+        {
+            continue;
+        }
         // listed query atoms are fixed
         if atoms.iter().zip(0..).any(|(a, i)| {
             let args: Vec<&str> = a.1.iter().map(|s| s.as_str()).collect();
@@ -397,7 +427,7 @@ proptest! {
     #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
 
     #[test]
-    fn exact_equals_brute_force(m in mln_strategy(false), ev in evidence(), qsel in 0usize..4) {
+    fn exact_equals_brute_force(m in mln_strategy(false), ev in evidence_all(), qsel in 0usize..4) {
         // query sets of at most 7 atoms keep the brute force small
         let query: &[&str] = match qsel { 0 => &["Q"], 1 => &["F"], 2 => &["Q", "F"], _ => &["F", "Q", "Z"] };
         let db = make_db(&m, &ev);
@@ -493,6 +523,264 @@ proptest! {
         for ((a, x), (b, y)) in infer_exact(&m, &db, query, 1 << 16).unwrap().iter().zip(&got) {
             prop_assert_eq!(a, b);
             prop_assert!((x - y).abs() < 1e-12);
+        }
+    }
+}
+
+// ---- round trip with random declarations ----
+
+/// Random declarations: per type its constants (possibly none), per predicate its argument
+/// types and `!` position, and a random interleaving of the declaration lines.
+#[derive(Debug, Clone)]
+struct Decls {
+    types: Vec<Vec<String>>,
+    preds: Vec<(Vec<usize>, Option<usize>)>,
+    keys: Vec<u8>,
+}
+
+fn decls() -> impl Strategy<Value = Decls> {
+    (1usize..4, 1usize..5).prop_flat_map(|(nt, np)| {
+        let consts = prop::collection::vec(0usize..4, nt);
+        let pred = (
+            prop::collection::vec(0..nt, 0..4),
+            any::<prop::sample::Index>(),
+            any::<bool>(),
+        );
+        (
+            consts,
+            prop::collection::vec(pred, np),
+            prop::collection::vec(any::<u8>(), nt + np),
+        )
+            .prop_map(move |(cs, ps, keys)| Decls {
+                types: cs
+                    .iter()
+                    .enumerate()
+                    .map(|(t, &n)| {
+                        (0..n)
+                            // one numeric constant (Alchemy allows them) on type 0
+                            .map(|i| {
+                                if t == 0 && i == 0 {
+                                    "42".to_string()
+                                } else {
+                                    format!("K{t}x{i}")
+                                }
+                            })
+                            .collect()
+                    })
+                    .collect(),
+                preds: ps
+                    .into_iter()
+                    .map(|(args, ix, f)| {
+                        let func = (f && !args.is_empty()).then(|| ix.index(args.len()));
+                        (args, func)
+                    })
+                    .collect(),
+                keys,
+            })
+    })
+}
+
+impl Decls {
+    fn text(&self) -> String {
+        let mut lines: Vec<(u8, String)> = Vec::new();
+        for (t, cs) in self.types.iter().enumerate() {
+            if !cs.is_empty() {
+                lines.push((self.keys[t], format!("t{t} = {{{}}}", cs.join(", "))));
+            }
+        }
+        for (p, (args, func)) in self.preds.iter().enumerate() {
+            let a: Vec<String> = args
+                .iter()
+                .enumerate()
+                .map(|(i, t)| format!("t{t}{}", if *func == Some(i) { "!" } else { "" }))
+                .collect();
+            let line = if a.is_empty() && p % 2 == 0 {
+                format!("P{p}")
+            } else {
+                format!("P{p}({})", a.join(", "))
+            };
+            lines.push((self.keys[self.types.len() + p], line));
+        }
+        lines.sort_by_key(|l| l.0);
+        lines.into_iter().map(|l| l.1 + "\n").collect()
+    }
+}
+
+fn decl_atom(d: &Decls) -> impl Strategy<Value = Formula> + use<> {
+    let d = d.clone();
+    (
+        0..d.preds.len(),
+        prop::collection::vec((0usize..4, any::<prop::sample::Index>()), 3),
+    )
+        .prop_map(move |(p, picks)| {
+            let args = d.preds[p]
+                .0
+                .iter()
+                .zip(&picks)
+                .map(|(&t, (kind, ix))| match kind {
+                    0 => Term::Var(format!("x{t}")),
+                    1 => Term::Var(format!("y{t}")),
+                    // a constant not declared anywhere joins the argument's type
+                    2 => Term::Const(format!("N{t}")),
+                    _ if d.types[t].is_empty() => Term::Var(format!("x{t}")),
+                    _ => Term::Const(d.types[t][ix.index(d.types[t].len())].clone()),
+                })
+                .collect();
+            Formula::Atom {
+                pred: format!("P{p}"),
+                args,
+            }
+        })
+}
+
+fn decl_formula(d: &Decls) -> impl Strategy<Value = Formula> + use<> {
+    decl_atom(d).prop_recursive(3, 10, 3, |inner| {
+        prop_oneof![
+            inner.clone().prop_map(|f| Formula::Not(Box::new(f))),
+            prop::collection::vec(inner.clone(), 2..4).prop_map(Formula::And),
+            prop::collection::vec(inner.clone(), 2..4).prop_map(Formula::Or),
+            (inner.clone(), inner.clone())
+                .prop_map(|(a, b)| Formula::Implies(Box::new(a), Box::new(b))),
+            (inner.clone(), inner.clone())
+                .prop_map(|(a, b)| Formula::Equiv(Box::new(a), Box::new(b))),
+            (inner, any::<bool>()).prop_map(|(f, e)| quantify(f, e)),
+        ]
+    })
+}
+
+fn decl_mln() -> impl Strategy<Value = String> {
+    decls().prop_flat_map(|d| {
+        let text = d.text();
+        (
+            Just(text),
+            prop::collection::vec((decl_formula(&d), -5.0f64..5.0, 0u8..4), 0..4),
+        )
+            .prop_map(|(mut text, fs)| {
+                for (f, w, h) in fs {
+                    let wf = WeightedFormula {
+                        formula: f,
+                        weight: if h == 0 { None } else { Some(w) },
+                    };
+                    text.push_str(&format!("{wf}\n"));
+                }
+                text
+            })
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 300, ..ProptestConfig::default() })]
+
+    /// Any declarations (types with or without constants, arities 0-3, `!` anywhere, lines
+    /// in any order) and formulas over them: parse, print, parse gives the same MLN, and
+    /// printing is a fixpoint.
+    #[test]
+    fn random_declarations_round_trip(text in decl_mln()) {
+        let m = Mln::parse(&text, "gen.mln").map_err(|e| TestCaseError::fail(format!("{e}\n{text}")))?;
+        let printed = m.to_alchemy();
+        let back = Mln::parse(&printed, "printed.mln")
+            .map_err(|e| TestCaseError::fail(format!("{e}\n{printed}")))?;
+        prop_assert_eq!(&back, &m, "input:\n{}\nprinted:\n{}", text, printed);
+        prop_assert_eq!(back.to_alchemy(), printed);
+    }
+
+    /// `.db` files: print then parse gives the same database (negations, zero arity).
+    #[test]
+    fn db_round_trip(ev in prop::collection::vec((0usize..6, 0usize..3, 0usize..3, any::<bool>()), 0..12)) {
+        let m = Mln::parse(HEADER, "h.mln").unwrap();
+        let mut db = Database::new();
+        for (p, a, b, t) in ev {
+            if p == 5 {
+                db.add("Z", &[], t).unwrap();
+            } else {
+                let (name, ar, _, _) = PREDS[p];
+                db.add(name, &[CONSTS[a], CONSTS[b]][..ar], t).unwrap();
+            }
+        }
+        let back = Database::parse(&db.to_db(), "rt.db", &m).map_err(|e| TestCaseError::fail(e.to_string()))?;
+        prop_assert_eq!(back, db);
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+    /// MaxWalkSAT finds a most probable world: the log-weight of its state, scored by the
+    /// brute force, equals the brute-force maximum (hard formulas included; when no world
+    /// satisfies them the engine reports an infinite cost).
+    #[test]
+    fn maxwalksat_finds_a_most_probable_world(m in mln_strategy(true), ev in evidence_all(), qsel in 0usize..4) {
+        use sorter::mln::{MaxWalkSatOptions, map_maxwalksat};
+        let query: &[&str] = match qsel { 0 => &["Q"], 1 => &["F"], 2 => &["Q", "F"], _ => &["F", "Q", "Z"] };
+        let db = make_db(&m, &ev);
+        let (_, lw, worlds) = brute_worlds(&m, &db, query);
+        let Ok((state, cost)) = map_maxwalksat(&m, &db, query, &MaxWalkSatOptions::default()) else {
+            // the evidence lists two true atoms of the F block: nothing to compare
+            return Ok(());
+        };
+        if lw.is_empty() {
+            prop_assert!(cost.is_infinite(), "no world satisfies the hard formulas, cost {}", cost);
+            return Ok(());
+        }
+        let best = lw.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        let found = worlds.iter().position(|w| {
+            state.iter().all(|(a, t)| w.get(&(a.pred.clone(), a.args.clone())) == Some(t))
+        });
+        let Some(k) = found else {
+            return Err(TestCaseError::fail(format!("MAP state is not an allowed world: {state:?}\n{}", m.to_alchemy())));
+        };
+        prop_assert!((lw[k] - best).abs() < 1e-9, "MAP log-weight {} vs best {}\n{}", lw[k], best, m.to_alchemy());
+        prop_assert!(cost.is_finite());
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+    /// Every algorithm on random models (hard formulas, quantifiers, a functional block)
+    /// and random evidence, also on the query predicates, returns a value or a clean
+    /// error, never a panic: MC-SAT, MaxWalkSAT, both weight learners and structure learning.
+    #[test]
+    fn engine_never_panics_on_random_models(m in mln_strategy(true), ev in evidence_all(), ev2 in evidence_all(), qsel in 0usize..4) {
+        use sorter::mln::{
+            MaxWalkSatOptions, StructureOptions, WeightMethod, WeightOptions, learn_structure,
+            learn_weights, map_maxwalksat,
+        };
+        let query: &[&str] = match qsel { 0 => &["Q"], 1 => &["F"], 2 => &["Q", "F"], _ => &["F", "Q", "Z"] };
+        let db = make_db(&m, &ev);
+        let opts = McSatOptions { samples: 30, burn_in: 5, seed: 1, ..McSatOptions::default() };
+        if let Ok(r) = mcsat(&m, &db, query, &opts) {
+            prop_assert!(r.iter().all(|(_, p)| (0.0..=1.0).contains(p)));
+        }
+        let map = MaxWalkSatOptions { max_flips: 2000, ..MaxWalkSatOptions::default() };
+        let _ = map_maxwalksat(&m, &db, query, &map);
+        // learning: soft copies of the model (random hard formulas and random training
+        // worlds rarely agree) and training worlds with exactly one true F atom, so that the
+        // learners get past the consistency checks
+        let mut soft = m.clone();
+        soft.set_formulas(
+            m.formulas()
+                .iter()
+                .map(|f| WeightedFormula { formula: f.formula.clone(), weight: Some(f.weight().unwrap_or(1.0)) })
+                .collect(),
+        );
+        let world = |ev: &[(usize, usize, usize, bool)], f: &str| {
+            let kept: Vec<_> = ev.iter().copied().filter(|e| e.0 != 2).collect();
+            let mut db = make_db(&soft, &kept);
+            db.add("F", &[f], true).unwrap();
+            db
+        };
+        let train = [world(&ev, "A"), world(&ev2, "B")];
+        for method in [WeightMethod::Discriminative, WeightMethod::Generative] {
+            let o = WeightOptions { method, max_iters: 20, mcsat_samples: 20, max_worlds: 64, ..WeightOptions::default() };
+            if let Ok(out) = learn_weights(&soft, &train, query, &o) {
+                prop_assert!(out.formulas().iter().all(|f| f.weight().is_none_or(f64::is_finite)));
+                prop_assert!(Mln::parse(&out.to_alchemy(), "w.mln").is_ok());
+            }
+        }
+        let s = StructureOptions { max_clauses: 2, beam: 2, ..StructureOptions::default() };
+        if let Ok(out) = learn_structure(&soft, &train, query, &s) {
+            prop_assert!(Mln::parse(&out.to_alchemy(), "s.mln").is_ok());
         }
     }
 }

@@ -149,6 +149,7 @@ fn infer(args: &[String]) -> Result<String, MlnError> {
             "--samples",
             "-maxSteps",
             "--burn-in",
+            "-burnMaxSteps",
             "--max-worlds",
         ],
     )?;
@@ -198,11 +199,12 @@ fn infer(args: &[String]) -> Result<String, MlnError> {
             "exact",
         )
     } else {
+        let d = McSatOptions::default();
         let opts = McSatOptions {
-            samples: f.num(&["--samples", "-maxSteps"], 1000usize)?,
-            burn_in: f.num(&["--burn-in"], 100usize)?,
+            samples: f.num(&["--samples", "-maxSteps"], d.samples)?,
+            burn_in: f.num(&["--burn-in", "-burnMaxSteps"], d.burn_in)?,
             seed,
-            ..McSatOptions::default()
+            ..d
         };
         (mcsat(&mln, &evidence, &q, &opts)?, "MC-SAT")
     };

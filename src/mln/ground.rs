@@ -1,7 +1,11 @@
 //! Grounding: formulas are compiled once against the declarations (variables numbered and
 //! typed, constants resolved to indices), then grounded against a `Dense` database with
 //! evidence simplification. A ground formula that evidence makes true or false is a
-//! constant factor and is dropped; what remains mentions only unknown (query) atoms.
+//! constant factor and is dropped; what remains mentions only unknown (query) atoms. This
+//! holds for hard formulas too (as in Alchemy, whose hard formulas are large finite
+//! weights): evidence that falsifies a hard grounding outright is not an error, while hard
+//! formulas that leave the unknown atoms no possible world are (`MlnError::Inconsistent`).
+//! A listed true atom of a functional block makes the rest of its block false evidence.
 //! Quantifier-free formulas whose clausal form is one clause are grounded by nested loops
 //! that prune as soon as an evidence literal is true, which is what makes sorter-sized
 //! learning fast.

@@ -1,5 +1,7 @@
 //! Structure learning by beam search over clauses (after Kok & Domingos 2005, simplified).
-//! Start: the given formulas plus a unit clause for each query predicate. Each round runs
+//! Start: the given formulas plus a unit clause for each query predicate; the beam starts
+//! from the unit clauses, the given soft clauses (over variables, one query literal) and
+//! every clause accepted so far. Each round runs
 //! a beam search for the single clause whose addition most improves the score (the
 //! conditional log-likelihood of the query predicates after relearning all weights,
 //! averaged per query grounding, minus `penalty` per literal of the learned clauses), adds it, and repeats until
@@ -405,6 +407,45 @@ pub fn learn_structure(
     let mut learned: Vec<Clause> = Vec::new();
     let mut seeds: Vec<Clause> = Vec::new();
     let mut seen: HashSet<Vec<Lit>> = HashSet::new();
+    // the given soft formulas that are clauses over variables with one query literal are
+    // starting points too: they stay as given, their refinements are new clauses
+    for &fi in &soft {
+        let Some(cl) = cf[fi].single_clause() else {
+            continue;
+        };
+        if cl.iter().filter(|l| s.open[l.atom.pred]).count() != 1 {
+            continue;
+        }
+        let mut map: Vec<Option<usize>> = vec![None; cf[fi].var_types.len()];
+        let mut var_types = Vec::new();
+        let mut lits = Vec::new();
+        let mut only_vars = true;
+        for l in cl {
+            let mut args = Vec::new();
+            for t in &l.atom.args {
+                match t {
+                    CTerm::Var(v) => {
+                        let m = *map[*v].get_or_insert_with(|| {
+                            var_types.push(cf[fi].var_types[*v]);
+                            var_types.len() - 1
+                        });
+                        args.push(m);
+                    }
+                    CTerm::Const(_) => only_vars = false,
+                }
+            }
+            lits.push(Lit {
+                pred: l.atom.pred,
+                args,
+                pos: l.pos,
+            });
+        }
+        if only_vars {
+            let c = Clause { lits, var_types };
+            seen.insert(c.key(&s.open));
+            seeds.push(c);
+        }
+    }
     // unit clauses of the query predicates
     for &q in &qpreds {
         let c = Clause {

@@ -109,10 +109,19 @@ pub(crate) fn network_map(net: &Network<'_>, opts: &MaxWalkSatOptions) -> (Vec<b
         }
         let mut sat: Vec<bool> = net.formulas.iter().map(|g| g.expr.eval(&truth)).collect();
         let mut cost: f64 = (0..sat.len()).map(|g| cost_of(g, sat[g])).sum();
+        // kept up to date at every flip (a flip touches only the formulas of its variable):
+        // the violated formulas that some variable can change, and the false hard formulas
+        let mut violated = Violated::new(sat.len());
+        let mut hard_viol = 0usize;
+        for g in 0..sat.len() {
+            if net.formulas[g].weight.is_none() && !sat[g] {
+                hard_viol += 1;
+            }
+            if cost_of(g, sat[g]) > 0.0 && !fvars[g].is_empty() {
+                violated.insert(g);
+            }
+        }
         for flip in 0..=opts.max_flips {
-            let hard_viol = (0..sat.len())
-                .filter(|&g| net.formulas[g].weight.is_none() && !sat[g])
-                .count();
             if hard_viol < best_hard || (hard_viol == best_hard && cost < best_cost - 1e-12) {
                 best_hard = hard_viol;
                 best_cost = cost;
@@ -121,16 +130,16 @@ pub(crate) fn network_map(net: &Network<'_>, opts: &MaxWalkSatOptions) -> (Vec<b
             if flip == opts.max_flips {
                 break;
             }
-            let violated: Vec<usize> = (0..sat.len())
-                .filter(|&g| cost_of(g, sat[g]) > 0.0 && !fvars[g].is_empty())
-                .collect();
-            if violated.is_empty() {
+            if violated.list.is_empty() {
                 break;
             }
-            let g = violated[rng.random_range(0..violated.len())];
+            let g = violated.list[rng.random_range(0..violated.list.len())];
             let (v, k) = if rng.random::<f64>() < opts.noise {
                 let v = fvars[g][rng.random_range(0..fvars[g].len())];
                 let size = net.vars[v].size();
+                if size < 2 {
+                    continue; // a block with one possible atom: nothing to move
+                }
                 let mut k = rng.random_range(0..size - 1);
                 if k >= value[v] {
                     k += 1;
@@ -157,14 +166,32 @@ pub(crate) fn network_map(net: &Network<'_>, opts: &MaxWalkSatOptions) -> (Vec<b
                     }
                     net.vars[v].set(old, &mut truth);
                 }
+                if best.0 == f64::INFINITY {
+                    continue; // every variable of the formula is a one-atom block
+                }
                 (best.1, best.2)
             };
             net.vars[v].set(k, &mut truth);
             value[v] = k;
             for &h in &vf[v] {
                 let s = net.formulas[h].expr.eval(&truth);
+                if s == sat[h] {
+                    continue;
+                }
                 cost += cost_of(h, s) - cost_of(h, sat[h]);
                 sat[h] = s;
+                if net.formulas[h].weight.is_none() {
+                    if s {
+                        hard_viol -= 1;
+                    } else {
+                        hard_viol += 1;
+                    }
+                }
+                if cost_of(h, s) > 0.0 {
+                    violated.insert(h);
+                } else {
+                    violated.remove(h);
+                }
             }
         }
     }
@@ -175,4 +202,37 @@ pub(crate) fn network_map(net: &Network<'_>, opts: &MaxWalkSatOptions) -> (Vec<b
     let _ = best_cost;
     let cost = if best_hard > 0 { f64::INFINITY } else { exact };
     (best_truth, cost)
+}
+
+/// A set of formula indices with O(1) insert, remove and uniform choice.
+struct Violated {
+    list: Vec<usize>,
+    pos: Vec<usize>,
+}
+
+impl Violated {
+    fn new(n: usize) -> Violated {
+        Violated {
+            list: Vec::new(),
+            pos: vec![usize::MAX; n],
+        }
+    }
+    fn insert(&mut self, g: usize) {
+        if self.pos[g] == usize::MAX {
+            self.pos[g] = self.list.len();
+            self.list.push(g);
+        }
+    }
+    fn remove(&mut self, g: usize) {
+        let p = self.pos[g];
+        if p == usize::MAX {
+            return;
+        }
+        let last = *self.list.last().expect("listed");
+        self.list.swap_remove(p);
+        if last != g {
+            self.pos[last] = p;
+        }
+        self.pos[g] = usize::MAX;
+    }
 }

@@ -1,12 +1,25 @@
 //! MC-SAT (Poon & Domingos 2006): a slice sampler whose every step draws a random subset
 //! of the currently satisfied weighted ground formulas (each with probability 1 - e^-|w|;
 //! a negative weight selects the negated formula when it is currently false), then draws a
-//! near-uniform state satisfying the selection (and the hard formulas) with SampleSAT
-//! (here a Metropolis walk that keeps the uniform distribution on the solutions
-//! invariant; WalkSAT only finds the first state). Selected formulas are hard
-//! constraints, so turning each into clauses is exact, whatever its shape. Functional
-//! blocks are variables with one value per atom: moves keep exactly one atom true, which
-//! is why the marginals on `!` blocks are unbiased (Alchemy's are not).
+//! near-uniform state satisfying the selection (and the hard formulas) with SampleSAT.
+//! Selected formulas are hard constraints, so turning each into clauses is exact, whatever
+//! its shape.
+//!
+//! SampleSAT here is a Markov chain on the solution set S of the selection whose every
+//! kernel is symmetric on S, so the uniform distribution on S is invariant and the slice
+//! step stays exact (WalkSAT repairs would bias it towards the boundary of S):
+//! * lazy single-variable moves: a random variable takes a uniformly random value (possibly
+//!   its current one); a move that leaves S is undone;
+//! * lazy pair moves: a random variable and a random neighbour (sharing a ground clause; the
+//!   neighbour graph is fixed) both take random values; undone if the result leaves S;
+//! * one tempered excursion per sample: a Metropolis walk over all states with weight
+//!   e^(-false selected clauses / T), kept only if it ends in S. It crosses between parts
+//!   of S that single and pair moves cannot connect (x <=> y <=> z selected).
+//!
+//! Laziness matters: a chain that always changes the variable it picks is periodic (one
+//! free variable returns to its start after an even number of moves). Functional blocks
+//! are variables with one value per atom: moves keep exactly one atom true, which is why
+//! the marginals on `!` blocks are unbiased (Alchemy's are not).
 
 use super::database::Database;
 use super::dense::Mode;
@@ -17,6 +30,12 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 /// Options for `mcsat`.
+///
+/// The defaults are ten times Alchemy's (`-maxSteps 1000`, `-burnMaxSteps 100`): successive
+/// MC-SAT samples are correlated (a satisfied formula is re-selected with probability
+/// 1 - e^-w), so 1000 samples leave an error of about 0.02 on a single atom of weight 1.5
+/// (standard deviation 0.018; the exact MC-SAT chain there has lag-one correlation 0.39),
+/// and 10000 bring it under 0.006 at a cost of about 25 ms for a small network.
 #[derive(Debug, Clone)]
 pub struct McSatOptions {
     /// Samples counted (after burn-in).
@@ -24,20 +43,25 @@ pub struct McSatOptions {
     /// Samples discarded first.
     pub burn_in: usize,
     pub seed: u64,
-    /// SampleSAT moves per sample; 0 = automatic (max(100, 10 x variables)).
+    /// SampleSAT moves inside the solution set per sample; 0 = automatic
+    /// (max(100, 10 x variables)).
     pub sample_steps: usize,
-    /// Simulated-annealing temperature of SampleSAT.
+    /// Temperature of SampleSAT's tempered excursion (weight e^(-false clauses / T)).
     pub temperature: f64,
+    /// Start from a MaxWalkSAT state (else from a random state); either way WalkSAT then
+    /// repairs the hard formulas.
+    pub map_init: bool,
 }
 
 impl Default for McSatOptions {
     fn default() -> Self {
         McSatOptions {
-            samples: 1000,
-            burn_in: 100,
+            samples: 10_000,
+            burn_in: 1_000,
             seed: 1,
             sample_steps: 0,
             temperature: 0.5,
+            map_init: true,
         }
     }
 }
@@ -54,6 +78,8 @@ pub(crate) struct SatState<'n> {
     unsat_pos: Vec<u32>,
     pub truth: Vec<bool>,
     pub value: Vec<usize>,
+    /// For every variable, the variables sharing a clause of the pool with it (fixed).
+    nbrs: Vec<Vec<u32>>,
 }
 
 const NONE: u32 = u32::MAX;
@@ -69,6 +95,34 @@ impl<'n> SatState<'n> {
         let n = clauses.len();
         let truth = net.truth.clone();
         let value = net.vars.iter().map(|v| v.get(&truth)).collect();
+        // the neighbour graph is fixed (it does not depend on the state or the selection),
+        // so choosing a pair is a symmetric proposal; long clauses (from quantifiers) are
+        // left out to keep it small, which changes nothing but the pair moves on offer
+        let mut nbrs: Vec<Vec<u32>> = vec![Vec::new(); net.vars.len()];
+        let mut vs: Vec<u32> = Vec::new();
+        for c in &clauses {
+            vs.clear();
+            vs.extend(
+                c.iter()
+                    .filter_map(|&(a, _)| net.atom_var[a as usize].map(|x| x.0 as u32)),
+            );
+            vs.sort_unstable();
+            vs.dedup();
+            if vs.len() > 8 {
+                continue;
+            }
+            for &a in &vs {
+                for &b in &vs {
+                    if a != b {
+                        nbrs[a as usize].push(b);
+                    }
+                }
+            }
+        }
+        for l in &mut nbrs {
+            l.sort_unstable();
+            l.dedup();
+        }
         let mut s = SatState {
             net,
             clauses,
@@ -79,6 +133,7 @@ impl<'n> SatState<'n> {
             unsat_pos: vec![NONE; n],
             truth,
             value,
+            nbrs,
         };
         s.recount();
         s
@@ -107,6 +162,74 @@ impl<'n> SatState<'n> {
                 self.unsat_pos[last as usize] = p as u32;
             }
             self.unsat_pos[ci] = NONE;
+        }
+    }
+
+    /// Flips clusters: the variables connected through active clauses form components
+    /// (fixed for a given selection, whatever the state); each component with two or more
+    /// binary variables has all its binary variables flipped with probability 1/2, undone
+    /// if an active clause becomes false. Each such move is an involution chosen
+    /// independently of the state, so it is symmetric on S. It moves a run of atoms tied by
+    /// selected equivalences (`Smokes(x) <=> Smokes(y)`) in one step.
+    pub fn cluster_flips(
+        &mut self,
+        rng: &mut ChaCha8Rng,
+        active: &[u32],
+        scratch: &mut Vec<usize>,
+    ) {
+        let nv = self.net.vars.len();
+        scratch.clear();
+        scratch.extend(0..nv);
+        fn find(p: &mut [usize], mut x: usize) -> usize {
+            while p[x] != x {
+                p[x] = p[p[x]];
+                x = p[x];
+            }
+            x
+        }
+        for &c in active {
+            let mut first = None;
+            for &(a, _) in &self.clauses[c as usize] {
+                if let Some((v, _)) = self.net.atom_var[a as usize] {
+                    match first {
+                        None => first = Some(find(scratch, v)),
+                        Some(r) => {
+                            let o = find(scratch, v);
+                            if o != r {
+                                let (lo, hi) = (r.min(o), r.max(o));
+                                scratch[hi] = lo;
+                                first = Some(lo);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        // members of each component, binary variables only, grouped by root
+        let mut members: Vec<(usize, usize)> = (0..nv)
+            .filter(|&v| !self.net.vars[v].block)
+            .map(|v| (find(scratch, v), v))
+            .collect();
+        members.sort_unstable();
+        let mut i = 0;
+        while i < members.len() {
+            let mut j = i + 1;
+            while j < members.len() && members[j].0 == members[i].0 {
+                j += 1;
+            }
+            if j - i >= 2 && rng.random::<bool>() {
+                for &(_, v) in &members[i..j] {
+                    let k = 1 - self.value[v];
+                    self.assign(v, k);
+                }
+                if !self.unsat.is_empty() {
+                    for &(_, v) in &members[i..j] {
+                        let k = 1 - self.value[v];
+                        self.assign(v, k);
+                    }
+                }
+            }
+            i = j;
         }
     }
 
@@ -188,27 +311,59 @@ impl<'n> SatState<'n> {
         }
     }
 
-    /// One simulated-annealing move: a random variable to a random other value.
+    /// One lazy Metropolis move at `temperature` on the number of false active clauses: a
+    /// random variable to a uniformly random value (possibly its current one).
     pub fn anneal_move(&mut self, rng: &mut ChaCha8Rng, temperature: f64) {
         let nv = self.net.vars.len();
         if nv == 0 {
             return;
         }
         let v = rng.random_range(0..nv);
-        let size = self.net.vars[v].size();
-        if size < 2 {
-            return;
-        }
         let old = self.value[v];
-        let mut k = rng.random_range(0..size - 1);
-        if k >= old {
-            k += 1;
+        let k = rng.random_range(0..self.net.vars[v].size());
+        if k == old {
+            return;
         }
         let before = self.unsat.len() as f64;
         self.assign(v, k);
         let delta = self.unsat.len() as f64 - before;
         if delta > 0.0 && rng.random::<f64>() >= (-delta / temperature).exp() {
             self.assign(v, old);
+        }
+    }
+
+    /// One lazy move inside the solution set (call only when no active clause is false): a
+    /// random variable, or with probability 1/2 that variable and a random neighbour, take
+    /// uniformly random values; undone if an active clause becomes false.
+    pub fn solution_move(&mut self, rng: &mut ChaCha8Rng) {
+        let nv = self.net.vars.len();
+        if nv == 0 {
+            return;
+        }
+        let v = rng.random_range(0..nv);
+        let old_v = self.value[v];
+        let pair = !self.nbrs[v].is_empty() && rng.random::<bool>();
+        let kv = rng.random_range(0..self.net.vars[v].size());
+        if !pair {
+            if kv != old_v {
+                self.assign(v, kv);
+                if !self.unsat.is_empty() {
+                    self.assign(v, old_v);
+                }
+            }
+            return;
+        }
+        let u = self.nbrs[v][rng.random_range(0..self.nbrs[v].len())] as usize;
+        let old_u = self.value[u];
+        let ku = rng.random_range(0..self.net.vars[u].size());
+        if kv == old_v && ku == old_u {
+            return;
+        }
+        self.assign(v, kv);
+        self.assign(u, ku);
+        if !self.unsat.is_empty() {
+            self.assign(u, old_u);
+            self.assign(v, old_v);
         }
     }
 
@@ -281,8 +436,23 @@ pub(crate) fn mcsat_run(
     } else {
         (10 * net.vars.len()).max(100)
     };
-    // initial state: satisfy the hard formulas
-    st.randomize(&mut rng);
+    // initial state: a MaxWalkSAT (MAP) state, then WalkSAT repairs until the hard formulas
+    // hold. The start does not change what the chain converges to, but a strongly coupled
+    // model (friends and smokers with many friendships) has modes MC-SAT does not leave in
+    // any practical time, and the MAP state lies in the most probable one.
+    if opts.map_init {
+        let map = super::maxwalksat::MaxWalkSatOptions {
+            max_flips: (1000 + 20 * net.formulas.len()).min(100_000),
+            seed: opts.seed ^ 0x9e37_79b9_7f4a_7c15,
+            ..super::maxwalksat::MaxWalkSatOptions::default()
+        };
+        let (truth, _) = super::maxwalksat::network_map(net, &map);
+        for (v, var) in net.vars.iter().enumerate() {
+            st.assign(v, var.get(&truth));
+        }
+    } else {
+        st.randomize(&mut rng);
+    }
     st.set_active(&hard);
     let mut tries = 0usize;
     while st.n_unsat() > 0 {
@@ -298,6 +468,11 @@ pub(crate) fn mcsat_run(
             ));
         }
     }
+    // the excursion is short: its chance of ending in S falls with every selected clause
+    // it may break, so long ones are almost always thrown away
+    let excursion = (2 * net.vars.len()).clamp(4, steps.max(4));
+    let mut saved: Vec<usize> = Vec::new();
+    let mut scratch: Vec<usize> = Vec::new();
     let mut active: Vec<u32> = Vec::new();
     for it in 0..opts.burn_in + opts.samples {
         active.clear();
@@ -312,14 +487,15 @@ pub(crate) fn mcsat_run(
             }
         }
         st.set_active(&active);
-        // SampleSAT step: a Metropolis chain over all states with stationary weight
-        // e^(-false selected clauses / T), started in the selection's solution set S; its end
-        // state is taken if it lies in S, else the chain stays put. The chain is reversible and
-        // its weight is constant on S, so this kernel is symmetric on S and leaves the uniform
-        // distribution on S invariant: the slice-sampling step stays exact (WalkSAT repairs
-        // would bias it towards the boundary of S).
-        let saved = st.value.clone();
+        // SampleSAT (see the module comment). The current state satisfies every formula
+        // just selected (only satisfied ones are selected) and the hard ones, so it lies in S.
+        debug_assert_eq!(st.n_unsat(), 0);
+        st.cluster_flips(&mut rng, &active, &mut scratch);
         for _ in 0..steps {
+            st.solution_move(&mut rng);
+        }
+        saved.clone_from(&st.value);
+        for _ in 0..excursion {
             st.anneal_move(&mut rng, opts.temperature);
         }
         if st.n_unsat() > 0 {

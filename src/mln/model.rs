@@ -93,15 +93,21 @@ impl Mln {
         self.types.iter().position(|t| t.name == name)
     }
     /// Prints the MLN in Alchemy syntax; `Mln::parse` reads it back to an equal value.
+    ///
+    /// Declarations come first, in an order that recreates the same type order on parsing:
+    /// a type with constants is declared `t = {A, B}` at its turn; a type without is
+    /// created by the first predicate declaration that uses it, so predicate declarations
+    /// (in their own order) are printed up to that one. A type that a predicate created and
+    /// that has constants (added later by a declaration or by a formula) gets its constant
+    /// list after the predicates. Zero-arity predicates are declared bare (`Pickup`), as
+    /// Alchemy's grammar wants.
     pub fn to_alchemy(&self) -> String {
         let mut s = String::new();
-        for t in &self.types {
-            if !t.constants.is_empty() {
-                s.push_str(&format!("{} = {{{}}}\n", t.name, t.constants.join(", ")));
-            }
-        }
-        s.push('\n');
-        for p in &self.preds {
+        let mut created = vec![false; self.types.len()];
+        let mut listed = vec![false; self.types.len()];
+        let mut next_pred = 0;
+        let type_decl = |t: &TypeDecl| format!("{} = {{{}}}\n", t.name, t.constants.join(", "));
+        let pred_decl = |s: &mut String, created: &mut [bool], p: &PredDecl| {
             let args: Vec<String> = p
                 .args
                 .iter()
@@ -114,7 +120,39 @@ impl Mln {
                     }
                 })
                 .collect();
-            s.push_str(&format!("{}({})\n", p.name, args.join(", ")));
+            if args.is_empty() {
+                s.push_str(&format!("{}\n", p.name));
+            } else {
+                s.push_str(&format!("{}({})\n", p.name, args.join(", ")));
+            }
+            for a in &p.args {
+                if let Some(ti) = self.type_index(a) {
+                    created[ti] = true;
+                }
+            }
+        };
+        for ti in 0..self.types.len() {
+            if created[ti] {
+                continue;
+            }
+            if !self.types[ti].constants.is_empty() {
+                s.push_str(&type_decl(&self.types[ti]));
+                created[ti] = true;
+                listed[ti] = true;
+                continue;
+            }
+            while !created[ti] && next_pred < self.preds.len() {
+                pred_decl(&mut s, &mut created, &self.preds[next_pred]);
+                next_pred += 1;
+            }
+        }
+        for p in &self.preds[next_pred..] {
+            pred_decl(&mut s, &mut created, p);
+        }
+        for (ti, t) in self.types.iter().enumerate() {
+            if !listed[ti] && !t.constants.is_empty() {
+                s.push_str(&type_decl(t));
+            }
         }
         s.push('\n');
         for f in &self.formulas {

@@ -1,6 +1,7 @@
 //! Lexer and parsers for Alchemy `.mln` and `.db` files. Alchemy files are line oriented:
 //! every declaration, formula or ground atom sits on one line, so we lex and parse a line
-//! at a time and every error points at `file:line:col`.
+//! at a time and every error points at `file:line:col`. Comments are `// to end of line`
+//! and `/* ... */` (which may span lines; it is blanked out first, so columns stay right).
 
 use super::error::MlnError;
 use super::model::{Formula, Mln, PredDecl, Term, TypeDecl, WeightedFormula};
@@ -203,6 +204,72 @@ impl Line<'_> {
     }
 }
 
+/// Replaces every `/* ... */` comment by spaces (keeping its newlines), so that line and
+/// column numbers of the rest are unchanged. `/*` inside a `//` comment starts nothing.
+fn blank_block_comments<'t>(
+    text: &'t str,
+    file: &str,
+) -> Result<std::borrow::Cow<'t, str>, MlnError> {
+    if !text.contains("/*") {
+        return Ok(std::borrow::Cow::Borrowed(text));
+    }
+    let mut out = String::with_capacity(text.len());
+    let mut it = text.chars().peekable();
+    let (mut line, mut col) = (1usize, 1usize);
+    let mut line_comment = false;
+    while let Some(c) = it.next() {
+        if c == '\n' {
+            line_comment = false;
+            out.push(c);
+            line += 1;
+            col = 1;
+            continue;
+        }
+        if !line_comment && c == '/' {
+            match it.peek() {
+                Some('/') => line_comment = true,
+                Some('*') => {
+                    let start = (line, col);
+                    it.next();
+                    out.push_str("  ");
+                    col += 2;
+                    let mut closed = false;
+                    while let Some(d) = it.next() {
+                        if d == '\n' {
+                            out.push('\n');
+                            line += 1;
+                            col = 1;
+                        } else if d == '*' && it.peek() == Some(&'/') {
+                            it.next();
+                            out.push_str("  ");
+                            col += 2;
+                            closed = true;
+                            break;
+                        } else {
+                            out.push(' ');
+                            col += 1;
+                        }
+                    }
+                    if !closed {
+                        return Err(MlnError::Parse {
+                            file: file.to_string(),
+                            line: start.0,
+                            col: start.1,
+                            expected: "'*/' closing this comment".into(),
+                            found: "end of file".into(),
+                        });
+                    }
+                    continue;
+                }
+                _ => {}
+            }
+        }
+        out.push(c);
+        col += 1;
+    }
+    Ok(std::borrow::Cow::Owned(out))
+}
+
 fn is_var(s: &str) -> bool {
     s.chars().next().is_some_and(|c| c.is_ascii_lowercase())
 }
@@ -211,11 +278,30 @@ fn is_const(s: &str) -> bool {
         .next()
         .is_some_and(|c| c.is_ascii_uppercase() || c.is_ascii_digit())
 }
-const KEYWORDS: [&str; 3] = ["v", "EXIST", "FORALL"];
+/// `Some(true)` for EXIST, `Some(false)` for FORALL, in any letter case (as Alchemy's lexer).
+fn quantifier(s: &str) -> Option<bool> {
+    if s.eq_ignore_ascii_case("EXIST") {
+        Some(true)
+    } else if s.eq_ignore_ascii_case("FORALL") {
+        Some(false)
+    } else {
+        None
+    }
+}
+
+/// Words that cannot name a type, predicate or variable.
+fn is_keyword(s: &str) -> bool {
+    s == "v" || quantifier(s).is_some()
+}
+
+/// Deepest nesting of `!`, `(` and quantifiers accepted (deeper input is an error, not a
+/// stack overflow).
+const MAX_DEPTH: usize = 256;
 
 /// Parser state for one `.mln` file.
 struct MlnParser {
     mln: Mln,
+    depth: usize,
 }
 
 impl MlnParser {
@@ -223,7 +309,7 @@ impl MlnParser {
         // type declaration: name = { C1, C2 }
         if let (Tok::Ident(name), Tok::Sym("=")) = (l.peek().clone(), l.peek_at(1).clone()) {
             let col = l.col();
-            if !is_var(&name) || KEYWORDS.contains(&name.as_str()) {
+            if !is_var(&name) || is_keyword(&name) {
                 return Err(l.err("a lower-case type name"));
             }
             l.pos += 2;
@@ -268,7 +354,7 @@ impl MlnParser {
         }
         // predicate declaration: an undeclared predicate with type names, no weight, no '.'
         if let Tok::Ident(name) = l.peek().clone()
-            && !KEYWORDS.contains(&name.as_str())
+            && !is_keyword(&name)
             && self.mln.pred_index(&name).is_none()
         {
             return self.parse_pred_decl(l, name);
@@ -371,9 +457,7 @@ impl MlnParser {
             if !l.is_sym(")") {
                 loop {
                     match l.next() {
-                        Tok::Ident(t) if is_var(&t) && !KEYWORDS.contains(&t.as_str()) => {
-                            args.push(t)
-                        }
+                        Tok::Ident(t) if is_var(&t) && !is_keyword(&t) => args.push(t),
                         _ => {
                             l.pos -= 1;
                             return Err(l.err(format!(
@@ -426,13 +510,24 @@ impl MlnParser {
         vt: &mut Vec<(String, String)>,
     ) -> Result<Formula, MlnError> {
         if let Tok::Ident(q) = l.peek().clone()
-            && (q == "EXIST" || q == "FORALL")
+            && let Some(exists) = quantifier(&q)
         {
+            let q = if exists { "EXIST" } else { "FORALL" };
+            if self.depth >= MAX_DEPTH {
+                return Err(l.err(format!(
+                    "at most {MAX_DEPTH} nested '!', '(' or quantifiers"
+                )));
+            }
             l.pos += 1;
             let mut vars = Vec::new();
+            let mut cols = Vec::new();
             loop {
+                let col = l.col();
                 match l.next() {
-                    Tok::Ident(v) if is_var(&v) && v != "v" => vars.push(v),
+                    Tok::Ident(v) if is_var(&v) && !is_keyword(&v) => {
+                        vars.push(v);
+                        cols.push(col);
+                    }
                     _ => {
                         l.pos -= 1;
                         return Err(l.err(format!("a lower-case variable after {q}")));
@@ -446,10 +541,23 @@ impl MlnParser {
             }
             let n = scope.len();
             scope.extend(vars.iter().cloned());
-            let body = self.parse_formula(l, plus, scope, vt)?;
+            self.depth += 1;
+            let body = self.parse_formula(l, plus, scope, vt);
+            self.depth -= 1;
+            let body = body?;
             scope.truncate(n);
+            // a quantified variable must occur in its formula (else it has no type)
+            for (v, &c) in vars.iter().zip(&cols) {
+                if !occurs_free(&body, v) {
+                    return Err(l.err_at(
+                        c,
+                        format!("a use of '{v}' in the formula it quantifies"),
+                        "none",
+                    ));
+                }
+            }
             let b = Box::new(body);
-            return Ok(if q == "EXIST" {
+            return Ok(if exists {
                 Formula::Exists(vars, b)
             } else {
                 Formula::Forall(vars, b)
@@ -518,6 +626,24 @@ impl MlnParser {
         scope: &mut Vec<String>,
         vt: &mut Vec<(String, String)>,
     ) -> Result<Formula, MlnError> {
+        if self.depth >= MAX_DEPTH {
+            return Err(l.err(format!(
+                "at most {MAX_DEPTH} nested '!', '(' or quantifiers"
+            )));
+        }
+        self.depth += 1;
+        let r = self.parse_unary_inner(l, plus, scope, vt);
+        self.depth -= 1;
+        r
+    }
+
+    fn parse_unary_inner(
+        &mut self,
+        l: &mut Line<'_>,
+        plus: &mut Vec<(String, usize)>,
+        scope: &mut Vec<String>,
+        vt: &mut Vec<(String, String)>,
+    ) -> Result<Formula, MlnError> {
         if l.is_sym("!") {
             l.pos += 1;
             return Ok(Formula::Not(Box::new(
@@ -531,13 +657,13 @@ impl MlnParser {
             return Ok(f);
         }
         if let Tok::Ident(q) = l.peek()
-            && (q == "EXIST" || q == "FORALL")
+            && quantifier(q).is_some()
         {
             return self.parse_formula(l, plus, scope, vt);
         }
         let col = l.col();
         let pred = match l.peek().clone() {
-            Tok::Ident(p) if p != "v" => p,
+            Tok::Ident(p) if !is_keyword(&p) => p,
             _ => return Err(l.err("an atom, '!' or '('")),
         };
         let Some(pi) = self.mln.pred_index(&pred) else {
@@ -558,7 +684,7 @@ impl MlnParser {
                     let k = args.len();
                     let ty = decl.args.get(k).cloned();
                     let term = match l.next() {
-                        Tok::Ident(v) if is_var(&v) && v != "v" => {
+                        Tok::Ident(v) if is_var(&v) && !is_keyword(&v) => {
                             if is_plus && !plus.iter().any(|(p, _)| p == &v) {
                                 plus.push((v.clone(), acol));
                             }
@@ -642,6 +768,19 @@ impl MlnParser {
     }
 }
 
+/// Whether variable `v` occurs in `f` outside any quantifier that rebinds it.
+fn occurs_free(f: &Formula, v: &str) -> bool {
+    match f {
+        Formula::Atom { args, .. } => args.iter().any(|t| matches!(t, Term::Var(x) if x == v)),
+        Formula::Not(a) => occurs_free(a, v),
+        Formula::And(xs) | Formula::Or(xs) => xs.iter().any(|x| occurs_free(x, v)),
+        Formula::Implies(a, b) | Formula::Equiv(a, b) => occurs_free(a, v) || occurs_free(b, v),
+        Formula::Exists(vs, b) | Formula::Forall(vs, b) => {
+            !vs.iter().any(|x| x == v) && occurs_free(b, v)
+        }
+    }
+}
+
 fn dedup(v: &mut Vec<String>) {
     let mut seen = std::collections::HashSet::new();
     v.retain(|c| seen.insert(c.clone()));
@@ -678,7 +817,9 @@ impl Mln {
     pub fn parse(text: &str, file: &str) -> Result<Mln, MlnError> {
         let mut p = MlnParser {
             mln: Mln::default(),
+            depth: 0,
         };
+        let text = blank_block_comments(text, file)?;
         for (i, raw) in text.lines().enumerate() {
             let mut l = lex(file, i + 1, raw)?;
             if l.at_end() {
@@ -696,6 +837,7 @@ pub(crate) type DbAtom = (String, Vec<String>, bool);
 /// Parses a `.db` file against the MLN's declarations.
 pub(crate) fn parse_db(text: &str, file: &str, mln: &Mln) -> Result<Vec<DbAtom>, MlnError> {
     let mut out = Vec::new();
+    let text = blank_block_comments(text, file)?;
     for (i, raw) in text.lines().enumerate() {
         let mut l = lex(file, i + 1, raw)?;
         if l.at_end() {
