@@ -3,7 +3,7 @@
 //! Run: `cargo bench --bench mln`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use sorter::mln::{
     CompiledQuery, Database, McSatOptions, Mln, StructureOptions, WeightMethod, WeightOptions,
@@ -11,18 +11,9 @@ use sorter::mln::{
 };
 use std::hint::black_box;
 
-const DECLS: &str = "Goto(thing!)
-isCarrying
-Carrying(thing)
-Color(thing, color)
-inBasket(thing)
-Botat(thing)
-isObject(thing)
-isBasket(thing)
-colorequal(thing, thing)
-isBasket(a) => !isObject(a).
-Goto(a) => isBasket(a).
-";
+#[path = "../tests/common/sorter_data.rs"]
+mod sorter_data;
+use sorter_data::{DECLS, sorter_db};
 
 /// Ten learned-looking clauses of up to 3 literals and 2-3 variables.
 const CLAUSES: &str = "2.1 Goto(a) v !Carrying(b) v !colorequal(a, b)
@@ -36,61 +27,6 @@ const CLAUSES: &str = "2.1 Goto(a) v !Carrying(b) v !colorequal(a, b)
 -0.1 !Goto(a) v isObject(b) v !colorequal(a, b)
 0.4 Goto(a) v !Carrying(b) v !Color(a, c)
 ";
-
-const COLORS: [&str; 4] = ["Red", "Green", "Blue", "Purple"];
-
-/// A sorter state with `n` objects and `n` baskets: the robot carries a random object and
-/// the action is going to a basket of its colour.
-fn sorter_db(rng: &mut ChaCha8Rng, n: usize, with_action: bool) -> Database {
-    let mut db = Database::new();
-    let objs: Vec<String> = (1..=n).map(|i| format!("O{i}")).collect();
-    let baskets: Vec<String> = (1..=n).map(|i| format!("B{i}")).collect();
-    let mut color = std::collections::HashMap::new();
-    for o in &objs {
-        color.insert(o.clone(), COLORS[rng.random_range(0..COLORS.len())]);
-    }
-    // every object colour has a basket; the rest random
-    let mut bcols: Vec<&str> = objs.iter().map(|o| color[o]).collect();
-    bcols.sort();
-    bcols.dedup();
-    while bcols.len() < n {
-        bcols.push(COLORS[rng.random_range(0..COLORS.len())]);
-    }
-    for (b, c) in baskets.iter().zip(&bcols) {
-        color.insert(b.clone(), c);
-    }
-    let carried = objs[rng.random_range(0..n)].clone();
-    let things: Vec<&String> = objs.iter().chain(&baskets).collect();
-    db.add("isCarrying", &[], true).unwrap();
-    db.add("Carrying", &[&carried], true).unwrap();
-    db.add("Botat", &[things[rng.random_range(0..things.len())]], true)
-        .unwrap();
-    for t in &things {
-        db.add("Color", &[t, color[*t]], true).unwrap();
-        if t.starts_with('O') {
-            db.add("isObject", &[t], true).unwrap();
-            if **t != carried && rng.random_bool(0.3) {
-                db.add("inBasket", &[t], true).unwrap();
-            }
-        } else {
-            db.add("isBasket", &[t], true).unwrap();
-        }
-    }
-    for a in &things {
-        for b in &things {
-            if a != b && color[*a] == color[*b] {
-                db.add("colorequal", &[a, b], true).unwrap();
-            }
-        }
-    }
-    if with_action {
-        let want = color[&carried];
-        let targets: Vec<&String> = baskets.iter().filter(|b| color[*b] == want).collect();
-        db.add("Goto", &[targets[rng.random_range(0..targets.len())]], true)
-            .unwrap();
-    }
-    db
-}
 
 fn bench(c: &mut Criterion) {
     let model = Mln::parse(&format!("{DECLS}{CLAUSES}"), "bench.mln").unwrap();

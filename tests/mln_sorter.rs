@@ -1,6 +1,6 @@
 //! Sorter-shaped end-to-end check: structure + weight learning on 70 synthetic decision
 //! states, then the compiled query picks the right basket on fresh states.
-//! (The generator is duplicated from benches/mln.rs: the engine knows nothing of sorting.)
+//! (The generator, shared with benches/mln.rs, is in tests/common/sorter_data.rs.)
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -8,73 +8,9 @@ use sorter::mln::{
     CompiledQuery, Database, Mln, StructureOptions, WeightOptions, learn_structure, learn_weights,
 };
 
-const DECLS: &str = "Goto(thing!)
-isCarrying
-Carrying(thing)
-Color(thing, color)
-inBasket(thing)
-Botat(thing)
-isObject(thing)
-isBasket(thing)
-colorequal(thing, thing)
-isBasket(a) => !isObject(a).
-Goto(a) => isBasket(a).
-";
-
-const COLORS: [&str; 4] = ["Red", "Green", "Blue", "Purple"];
-
-/// A sorter state with `n` objects and `n` baskets: the robot carries a random object and
-/// the action is going to a basket of its colour.
-fn sorter_db(rng: &mut ChaCha8Rng, n: usize, with_action: bool) -> Database {
-    let mut db = Database::new();
-    let objs: Vec<String> = (1..=n).map(|i| format!("O{i}")).collect();
-    let baskets: Vec<String> = (1..=n).map(|i| format!("B{i}")).collect();
-    let mut color = std::collections::HashMap::new();
-    for o in &objs {
-        color.insert(o.clone(), COLORS[rng.random_range(0..COLORS.len())]);
-    }
-    // every object colour has a basket; the rest random
-    let mut bcols: Vec<&str> = objs.iter().map(|o| color[o]).collect();
-    bcols.sort();
-    bcols.dedup();
-    while bcols.len() < n {
-        bcols.push(COLORS[rng.random_range(0..COLORS.len())]);
-    }
-    for (b, c) in baskets.iter().zip(&bcols) {
-        color.insert(b.clone(), c);
-    }
-    let carried = objs[rng.random_range(0..n)].clone();
-    let things: Vec<&String> = objs.iter().chain(&baskets).collect();
-    db.add("isCarrying", &[], true).unwrap();
-    db.add("Carrying", &[&carried], true).unwrap();
-    db.add("Botat", &[things[rng.random_range(0..things.len())]], true)
-        .unwrap();
-    for t in &things {
-        db.add("Color", &[t, color[*t]], true).unwrap();
-        if t.starts_with('O') {
-            db.add("isObject", &[t], true).unwrap();
-            if **t != carried && rng.random_bool(0.3) {
-                db.add("inBasket", &[t], true).unwrap();
-            }
-        } else {
-            db.add("isBasket", &[t], true).unwrap();
-        }
-    }
-    for a in &things {
-        for b in &things {
-            if a != b && color[*a] == color[*b] {
-                db.add("colorequal", &[a, b], true).unwrap();
-            }
-        }
-    }
-    if with_action {
-        let want = color[&carried];
-        let targets: Vec<&String> = baskets.iter().filter(|b| color[*b] == want).collect();
-        db.add("Goto", &[targets[rng.random_range(0..targets.len())]], true)
-            .unwrap();
-    }
-    db
-}
+#[path = "common/sorter_data.rs"]
+mod sorter_data;
+use sorter_data::{COLORS, DECLS, sorter_db};
 
 #[test]
 fn learns_the_sorting_rule() {
