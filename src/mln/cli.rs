@@ -212,6 +212,29 @@ fn infer(args: &[String]) -> Result<String, MlnError> {
     Ok(format!("{} marginals ({how}) written to {out}", res.len()))
 }
 
+/// What both learners read: `-i` the MLN, `-t` the databases, `-o` the output, `-ne` the
+/// query predicates.
+struct Training<'f> {
+    mln: Mln,
+    train: Vec<Database>,
+    out: &'f str,
+    q: Vec<&'f str>,
+}
+
+impl<'f> Training<'f> {
+    fn read(f: &'f Flags) -> Result<Training<'f>, MlnError> {
+        let mln_path = f.need(&["-i"])?;
+        let mln = Mln::parse(&read(mln_path)?, mln_path)?;
+        let train = load_dbs(f.need(&["-t"])?, &mln)?;
+        Ok(Training {
+            mln,
+            train,
+            out: f.need(&["-o"])?,
+            q: list(f.need(&["-ne"])?),
+        })
+    }
+}
+
 fn learnwts(args: &[String]) -> Result<String, MlnError> {
     let f = Flags::parse(
         args,
@@ -227,11 +250,7 @@ fn learnwts(args: &[String]) -> Result<String, MlnError> {
             "--max-iters",
         ],
     )?;
-    let mln_path = f.need(&["-i"])?;
-    let mln = Mln::parse(&read(mln_path)?, mln_path)?;
-    let train = load_dbs(f.need(&["-t"])?, &mln)?;
-    let out = f.need(&["-o"])?;
-    let q = list(f.need(&["-ne"])?);
+    let Training { mln, train, out, q } = Training::read(&f)?;
     if f.has("-d") && f.has("-g") {
         return Err(MlnError::usage("expected one of -d or -g, found both"));
     }
@@ -282,11 +301,7 @@ fn learnstruct(args: &[String]) -> Result<String, MlnError> {
             "--max-clauses",
         ],
     )?;
-    let mln_path = f.need(&["-i"])?;
-    let mln = Mln::parse(&read(mln_path)?, mln_path)?;
-    let train = load_dbs(f.need(&["-t"])?, &mln)?;
-    let out = f.need(&["-o"])?;
-    let q = list(f.need(&["-ne"])?);
+    let Training { mln, train, out, q } = Training::read(&f)?;
     let d = StructureOptions::default();
     let opts = StructureOptions {
         penalty: f.num(&["--penalty", "-penalty"], d.penalty)?,
