@@ -60,8 +60,7 @@ pub fn state_atoms(state: &State) -> Vec<(&'static str, Vec<String>)> {
 pub fn state_database(state: &State) -> Result<Database, MlnError> {
     let mut db = Database::new();
     for (pred, args) in state_atoms(state) {
-        let args: Vec<&str> = args.iter().map(String::as_str).collect();
-        db.add(pred, &args, true)?;
+        db.add_owned(pred, args, true)?;
     }
     Ok(db)
 }

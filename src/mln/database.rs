@@ -2,16 +2,18 @@
 //! Closed-world and functional semantics are applied when a database is used with an MLN
 //! (see `dense`), not here, so that one database can serve several MLNs.
 
+use super::dense::FnvMap;
 use super::error::MlnError;
 use super::model::{GroundAtom, Mln};
 use super::syntax::parse_db;
-use std::collections::HashMap;
 
 /// Ground atoms listed for one world. Later entries for the same atom replace earlier ones.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Database {
     pub(crate) atoms: Vec<(String, Vec<String>, bool)>,
-    index: HashMap<(String, Vec<String>), usize>,
+    /// FNV hash of (predicate, arguments) -> positions in `atoms` with that hash; the
+    /// atoms are not stored twice (building the evidence of a decision is on the hot path).
+    index: FnvMap<u64, Vec<usize>>,
 }
 
 impl Database {
@@ -33,10 +35,20 @@ impl Database {
     /// Adds a ground atom. Names are checked to be identifiers here; predicate, arity and
     /// types are checked against the MLN when the database is used.
     pub fn add(&mut self, pred: &str, args: &[&str], truth: bool) -> Result<(), MlnError> {
+        self.add_owned(pred, args.iter().map(|s| s.to_string()).collect(), truth)
+    }
+
+    /// As `add`, taking the arguments it stores.
+    pub fn add_owned(
+        &mut self,
+        pred: &str,
+        args: Vec<String>,
+        truth: bool,
+    ) -> Result<(), MlnError> {
         let ok_name = |s: &str| {
             !s.is_empty()
-                && s.chars()
-                    .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+                && s.bytes()
+                    .all(|c| c.is_ascii_alphanumeric() || c == b'_' || c == b'-')
         };
         if !ok_name(pred) {
             return Err(MlnError::Evidence {
@@ -44,10 +56,10 @@ impl Database {
                 found: format!("'{pred}'"),
             });
         }
-        for a in args {
+        for a in &args {
             if !ok_name(a)
                 || !a
-                    .chars()
+                    .bytes()
                     .next()
                     .is_some_and(|c| c.is_ascii_uppercase() || c.is_ascii_digit())
             {
@@ -57,21 +69,40 @@ impl Database {
                 });
             }
         }
-        self.insert(
-            pred.to_string(),
-            args.iter().map(|s| s.to_string()).collect(),
-            truth,
-        );
+        self.insert(pred.to_string(), args, truth);
         Ok(())
     }
 
+    fn key_hash<S: AsRef<str>>(pred: &str, args: &[S]) -> u64 {
+        use std::hash::{Hash, Hasher};
+        let mut h = super::dense::Fnv::default();
+        pred.hash(&mut h);
+        for a in args {
+            a.as_ref().hash(&mut h);
+        }
+        h.finish()
+    }
+
+    fn position<S: AsRef<str>>(&self, pred: &str, args: &[S]) -> Option<usize> {
+        self.index
+            .get(&Self::key_hash(pred, args))?
+            .iter()
+            .copied()
+            .find(|&i| {
+                let (p, a, _) = &self.atoms[i];
+                p == pred
+                    && a.len() == args.len()
+                    && a.iter().zip(args).all(|(x, y)| x == y.as_ref())
+            })
+    }
+
     fn insert(&mut self, pred: String, args: Vec<String>, truth: bool) {
-        let key = (pred, args);
-        if let Some(&i) = self.index.get(&key) {
+        if let Some(i) = self.position(&pred, &args) {
             self.atoms[i].2 = truth;
         } else {
-            self.index.insert(key.clone(), self.atoms.len());
-            self.atoms.push((key.0, key.1, truth));
+            let h = Self::key_hash(&pred, &args);
+            self.index.entry(h).or_default().push(self.atoms.len());
+            self.atoms.push((pred, args, truth));
         }
     }
 
@@ -85,11 +116,7 @@ impl Database {
     }
     /// The listed truth value of an atom, if listed.
     pub fn get(&self, pred: &str, args: &[&str]) -> Option<bool> {
-        let key = (
-            pred.to_string(),
-            args.iter().map(|s| s.to_string()).collect::<Vec<_>>(),
-        );
-        self.index.get(&key).map(|&i| self.atoms[i].2)
+        self.position(pred, args).map(|i| self.atoms[i].2)
     }
     /// The listed atoms with their truth values.
     pub fn atoms(&self) -> impl Iterator<Item = (GroundAtom, bool)> + '_ {
