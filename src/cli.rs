@@ -125,6 +125,10 @@ pub struct RunArgs {
     /// Write the per-episode CSV here.
     #[arg(long)]
     pub csv: Option<PathBuf>,
+    /// Write every post-training decision here (CSV: each model's confidence, proposal and
+    /// distribution, the winner, whether a tie decided).
+    #[arg(long)]
+    pub decisions: Option<PathBuf>,
     /// Print the learned models' formulas with weights (Alchemy syntax).
     #[arg(long)]
     pub print_models: bool,

@@ -4,7 +4,7 @@ use clap::Parser;
 use cli::{Cli, Command, ExperimentArgs, RunArgs, TuiArgs};
 use sorter::agent::SessionConfig;
 use sorter::domain::Layout;
-use sorter::experiment::{run, summarise, write_csv};
+use sorter::experiment::{DecisionLog, run_observed, summarise, write_csv};
 use std::io::{IsTerminal, Write};
 use std::process::ExitCode;
 
@@ -76,14 +76,26 @@ fn run_command(args: RunArgs) -> Result<(), String> {
     config.train_episodes = args.train_episodes;
     config.pi_form = args.pi_model;
     let mut progress = Progress::new(args.train_episodes + args.episodes);
-    let session = run(config, args.episodes, &mut |done, total| {
-        progress.update(done, total)
-    });
+    let mut log = args.decisions.as_ref().map(|_| DecisionLog::new());
+    let session = run_observed(
+        config,
+        args.episodes,
+        &mut |done, total| progress.update(done, total),
+        &mut |episode, report| {
+            if let Some(log) = &mut log {
+                log.record(episode, report);
+            }
+        },
+    );
     progress.finish();
     let session = session.map_err(|e| format!("model learning failed: {e}"))?;
     let rows = session.history();
     if let Some(path) = &args.csv {
         write_csv(path, rows).map_err(|e| format!("{}: cannot write CSV: {e}", path.display()))?;
+    }
+    if let (Some(path), Some(log)) = (&args.decisions, &log) {
+        sorter::save::write_atomic(path, log.text().as_bytes())
+            .map_err(|e| format!("{}: cannot write the decisions: {e}", path.display()))?;
     }
     if args.print_models {
         match session.models() {

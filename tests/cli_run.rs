@@ -169,3 +169,66 @@ fn bad_input_is_one_clear_line() {
         "/no/such/dir/x.csv: cannot write CSV",
     );
 }
+
+#[test]
+fn decisions_are_recorded_model_by_model() {
+    let path = tmp("decisions.csv");
+    let episodes = tmp("episodes.csv");
+    let p = path.to_str().unwrap();
+    let out = sorter(&[
+        "run",
+        "--agent",
+        "if",
+        "--episodes",
+        "5",
+        "--seed",
+        "4",
+        "--decisions",
+        p,
+        "--csv",
+        episodes.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&path).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next(),
+        Some("episode,step,model,confidence,proposal,distribution,winner,tie,chosen")
+    );
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    // three models per decision, in the tie order, one decision per post-training step
+    assert_eq!(rows.len() % 3, 0);
+    let test_steps: usize = std::fs::read_to_string(&episodes)
+        .unwrap()
+        .lines()
+        .filter(|l| l.contains(",test,"))
+        .map(|l| l.split(',').nth(3).unwrap().parse::<usize>().unwrap())
+        .sum();
+    assert_eq!(rows.len() / 3, test_steps);
+    for d in rows.chunks(3) {
+        let models: Vec<&str> = d.iter().map(|r| r[2]).collect();
+        assert_eq!(models, ["pi", "Phi", "Q"]);
+        let conf: Vec<f64> = d.iter().map(|r| r[3].parse().unwrap()).collect();
+        let best = conf.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        let winner = d[0][6];
+        let w = models.iter().position(|m| *m == winner).unwrap();
+        // the winner is the most confident (the tie order is tested in agent::confidence)
+        assert!((conf[w] - best).abs() < 1e-6, "{d:?}");
+        // an instruction model that wins acts on its proposal
+        if winner != "Q" {
+            assert_eq!(d[w][4], d[w][8], "{d:?}");
+        }
+        // each distribution sums to one
+        for r in d {
+            let total: f64 = r[5]
+                .split(' ')
+                .map(|kv| kv.rsplit('=').next().unwrap().parse::<f64>().unwrap())
+                .sum();
+            assert!((total - 1.0).abs() < 1e-3, "{r:?}");
+        }
+    }
+}

@@ -474,8 +474,15 @@ impl Session {
 
     /// Runs the current episode to its end.
     pub fn run_episode(&mut self) -> EpisodeRow {
+        self.run_episode_observed(&mut |_| {})
+    }
+
+    /// As `run_episode`, showing `observe` every step.
+    pub fn run_episode_observed(&mut self, observe: &mut dyn FnMut(&StepReport)) -> EpisodeRow {
         loop {
-            if let Some(row) = self.step().finished {
+            let report = self.step();
+            observe(&report);
+            if let Some(row) = report.finished {
                 return row;
             }
         }

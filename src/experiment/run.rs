@@ -1,6 +1,6 @@
 //! `sorter run`: training episodes, model learning, then episodes alone; headless.
 
-use crate::agent::{EpisodeRow, Phase, Session, SessionConfig};
+use crate::agent::{EpisodeRow, Phase, Session, SessionConfig, StepReport};
 use crate::mln::MlnError;
 
 /// Runs the training episodes and then `episodes` more; the models are learned as soon as
@@ -10,13 +10,23 @@ pub fn run(
     episodes: u32,
     progress: &mut dyn FnMut(u32, u32),
 ) -> Result<Session, MlnError> {
+    run_observed(config, episodes, progress, &mut |_, _| {})
+}
+
+/// As `run`, showing `observe(episode, report)` every step.
+pub fn run_observed(
+    config: SessionConfig,
+    episodes: u32,
+    progress: &mut dyn FnMut(u32, u32),
+    observe: &mut dyn FnMut(u32, &StepReport),
+) -> Result<Session, MlnError> {
     let total = config.train_episodes + episodes;
     let mut session = Session::new(config);
     for i in 0..total {
         if session.needs_model_learning() {
             session.learn_models(&mut |_, _| {})?;
         }
-        session.run_episode();
+        session.run_episode_observed(&mut |report| observe(i, report));
         progress(i + 1, total);
     }
     Ok(session)
