@@ -183,7 +183,7 @@ pub fn render(app: &App, area: Rect, buf: &mut Buffer) {
 
 /// A centred rectangle of at most `w` x `h`, cleared.
 pub fn popup(area: Rect, w: u16, h: u16) -> Rect {
-    let w = w.min(area.width.saturating_sub(2)).max(1);
+    let w = w.min(area.width.saturating_sub(4)).max(1);
     let h = h.min(area.height.saturating_sub(2)).max(1);
     Rect {
         x: area.x + (area.width - w) / 2,
