@@ -1,0 +1,84 @@
+//! `sorter experiment confidence` through the real binary: the same tables and per-run CSVs,
+//! byte for byte, whatever the number of parallel jobs.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn out_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("sorter-exp-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn experiment(jobs: &str, out: &Path) {
+    let o = Command::new(env!("CARGO_BIN_EXE_sorter"))
+        .args([
+            "experiment",
+            "confidence",
+            "--seeds",
+            "2",
+            "--episodes",
+            "15",
+        ])
+        .args(["--jobs", jobs, "--out"])
+        .arg(out)
+        .output()
+        .expect("binary runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+/// Every file below `dir`, by relative path, with its bytes.
+fn files(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                out.push((
+                    p.strip_prefix(dir).unwrap().to_path_buf(),
+                    std::fs::read(&p).unwrap(),
+                ));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+#[test]
+fn experiment_output_does_not_depend_on_jobs() {
+    let (a, b) = (out_dir("one"), out_dir("two"));
+    experiment("1", &a);
+    experiment("2", &b);
+    let (fa, fb) = (files(&a), files(&b));
+    // the table and one CSV per agent, measure and seed: q has one arm, the others four
+    assert_eq!(
+        fa.len(),
+        1 + 13 * 2,
+        "{:?}",
+        fa.iter().map(|f| &f.0).collect::<Vec<_>>()
+    );
+    let table = String::from_utf8(
+        fa.iter()
+            .find(|f| f.0 == Path::new("confidence.md"))
+            .unwrap()
+            .1
+            .clone(),
+    )
+    .unwrap();
+    assert_eq!(table.lines().count(), 2 + 13, "{table}");
+    assert!(table.lines().all(|l| l.starts_with('|')), "{table}");
+    for ((pa, da), (pb, db)) in fa.iter().zip(&fb) {
+        assert_eq!(pa, pb);
+        assert!(
+            da == db,
+            "{} differs between --jobs 1 and --jobs 2",
+            pa.display()
+        );
+    }
+    let _ = std::fs::remove_dir_all(&a);
+    let _ = std::fs::remove_dir_all(&b);
+}
