@@ -19,10 +19,10 @@ fn main() -> ExitCode {
             // clap's first line says what was wrong; the usage block below it is noise here
             let text = e.render().to_string();
             let first = text.lines().next().unwrap_or("bad arguments");
-            eprintln!(
+            say_err(&format!(
                 "sorter: {} (see sorter --help)",
                 first.trim_start_matches("error: ")
-            );
+            ));
             return ExitCode::from(2);
         }
     };
@@ -31,18 +31,60 @@ fn main() -> ExitCode {
         Some(Command::Experiment(args)) => experiment_command(args),
         Some(Command::Tui(args)) => tui_command(args),
         Some(Command::Mln(args)) => sorter::mln::cli::run(&args.args)
-            .map(|summary| println!("{summary}"))
-            .map_err(|e| e.to_string()),
+            .map_err(|e| e.to_string())
+            .and_then(|summary| out(&format!("{summary}\n"))),
         None => sorter::tui::run(sorter::tui::Options::defaults()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
+        // the reader of stdout went away (`sorter ... | head`): nothing left to say
+        Err(message) if message == BROKEN_PIPE => ExitCode::SUCCESS,
         Err(message) => {
-            eprintln!("sorter: {message}");
+            say_err(&format!("sorter: {message}"));
             ExitCode::FAILURE
         }
     }
 }
+
+/// The error `out` returns when stdout's reader has gone.
+const BROKEN_PIPE: &str = "broken pipe";
+
+/// Writes to stdout; a failed write (a full disk, a closed pipe) is an error, not a panic.
+fn out(text: &str) -> Result<(), String> {
+    let mut stdout = std::io::stdout().lock();
+    match stdout
+        .write_all(text.as_bytes())
+        .and_then(|()| stdout.flush())
+    {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Err(BROKEN_PIPE.into()),
+        Err(e) => Err(format!("cannot write to stdout: {e}")),
+    }
+}
+
+/// One line to stderr; if even stderr is gone there is no one left to tell.
+fn say_err(line: &str) {
+    let _ = writeln!(std::io::stderr(), "{line}");
+}
+
+/// Checks before a long run that an output file can be written at its end.
+fn check_output(path: &std::path::Path, what: &str) -> Result<(), String> {
+    sorter::save::check_writable(path)
+        .map_err(|e| format!("{}: cannot write {what}: {e}", path.display()))
+}
+
+/// Training plus post-training episodes, which must fit the episode counter.
+fn total_episodes(train: u32, episodes: u32) -> Result<u32, String> {
+    train.checked_add(episodes).ok_or_else(|| {
+        format!(
+            "--train-episodes {train} + --episodes {episodes}: expected at most {} episodes in all",
+            u32::MAX
+        )
+    })
+}
+
+/// Seeds one experiment runs at most (every run's CSV is kept in memory until the end).
+const MAX_SEEDS: u64 = 10_000;
 
 fn tui_command(args: TuiArgs) -> Result<(), String> {
     if args.train_episodes == 0 {
@@ -75,7 +117,14 @@ fn run_command(args: RunArgs) -> Result<(), String> {
     config.teacher = args.teacher;
     config.train_episodes = args.train_episodes;
     config.pi_form = args.pi_model;
-    let mut progress = Progress::new(args.train_episodes + args.episodes);
+    let total = total_episodes(args.train_episodes, args.episodes)?;
+    if let Some(path) = &args.csv {
+        check_output(path, "CSV")?;
+    }
+    if let Some(path) = &args.decisions {
+        check_output(path, "the decisions")?;
+    }
+    let mut progress = Progress::new(total);
     let mut log = args.decisions.as_ref().map(|_| DecisionLog::new());
     let session = run_observed(
         config,
@@ -97,17 +146,21 @@ fn run_command(args: RunArgs) -> Result<(), String> {
         sorter::save::write_atomic(path, log.text().as_bytes())
             .map_err(|e| format!("{}: cannot write the decisions: {e}", path.display()))?;
     }
+    let mut text = String::new();
     if args.print_models {
         match session.models() {
-            Some(m) => print!("{}", m.to_alchemy()),
-            None => println!("// agent {} learns no instruction models", args.agent),
+            Some(m) => text.push_str(&m.to_alchemy()),
+            None => text.push_str(&format!(
+                "// agent {} learns no instruction models\n",
+                args.agent
+            )),
         }
     }
-    println!("{}", summarise(rows, 100));
+    text.push_str(&format!("{}\n", summarise(rows, 100)));
     let s = session.stats();
     if s.decisions > 0 {
         let pct = |n: u64| 100.0 * n as f64 / s.decisions as f64;
-        println!(
+        text.push_str(&format!(
             "decisions after training {}: won by pi {:.1}% Phi {:.1}% Q {:.1}%; ties {:.1}% (broken pi > Phi > Q: to pi {}, to Phi {}, to Q {})",
             s.decisions,
             pct(s.wins[0]),
@@ -117,9 +170,9 @@ fn run_command(args: RunArgs) -> Result<(), String> {
             s.tie_wins[0],
             s.tie_wins[1],
             s.tie_wins[2]
-        );
+        ));
     }
-    Ok(())
+    out(&text)
 }
 
 fn experiment_command(args: ExperimentArgs) -> Result<(), String> {
@@ -128,22 +181,36 @@ fn experiment_command(args: ExperimentArgs) -> Result<(), String> {
     base.teacher = args.teacher;
     base.train_episodes = args.train_episodes;
     base.pi_form = args.pi_model;
-    if args.seeds == 0 {
-        return Err("--seeds must be at least 1".into());
+    if !(1..=MAX_SEEDS).contains(&args.seeds) {
+        return Err(format!(
+            "--seeds must be from 1 to {MAX_SEEDS}, found {}",
+            args.seeds
+        ));
     }
+    if args.episodes == 0 {
+        return Err(
+            "--episodes must be at least 1: the tables summarise the episodes after training"
+                .into(),
+        );
+    }
+    total_episodes(args.train_episodes, args.episodes)?;
     let seeds: Vec<u64> = (1..=args.seeds).collect();
     let arms = sorter::experiment::all_arms();
-    eprintln!(
-        "experiment {}: {} runs on {} threads",
-        args.name,
-        arms.len() * seeds.len(),
-        args.jobs
-    );
-    let outcomes = sorter::experiment::compare(&base, &arms, &seeds, args.episodes, args.jobs)
-        .map_err(|e| format!("model learning failed: {e}"))?;
+    // before the runs, so that a bad --out fails now rather than after them
     let runs = args.out.join("runs");
     std::fs::create_dir_all(&runs)
         .map_err(|e| format!("{}: cannot create folder: {e}", runs.display()))?;
+    let table_path = args.out.join(format!("{}.md", args.name));
+    check_output(&table_path, "the table")?;
+    // no more workers than runs
+    let jobs = args.jobs.clamp(1, arms.len() * seeds.len());
+    say_err(&format!(
+        "experiment {}: {} runs on {jobs} threads",
+        args.name,
+        arms.len() * seeds.len(),
+    ));
+    let outcomes = sorter::experiment::compare(&base, &arms, &seeds, args.episodes, jobs)
+        .map_err(|e| format!("model learning failed: {e}"))?;
     for o in &outcomes {
         let path = runs.join(format!(
             "{}-{}-seed{}.csv",
@@ -153,11 +220,9 @@ fn experiment_command(args: ExperimentArgs) -> Result<(), String> {
             .map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
     }
     let table = sorter::experiment::markdown(&outcomes, &arms);
-    let path = args.out.join(format!("{}.md", args.name));
-    sorter::save::write_atomic(&path, table.as_bytes())
-        .map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
-    print!("{table}");
-    Ok(())
+    sorter::save::write_atomic(&table_path, table.as_bytes())
+        .map_err(|e| format!("{}: cannot write: {e}", table_path.display()))?;
+    out(&table)
 }
 
 /// Progress on stderr: a bar on a terminal, a line per tenth for long runs elsewhere.
@@ -177,28 +242,32 @@ impl Progress {
     }
 
     fn update(&mut self, done: u32, total: u32) {
-        let tenth = done * 10 / total.max(1);
+        // in u64: `done * 100` overflows u32 from 43 million episodes on
+        let (done64, total64) = (u64::from(done), u64::from(total.max(1)));
+        let tenth = (done64 * 10 / total64).min(10) as u32;
         if self.tty {
-            let pct = done * 100 / total.max(1);
+            let pct = (done64 * 100 / total64).min(100) as u32;
             if pct != self.shown || done == total {
                 self.shown = pct;
                 let filled = (pct / 4) as usize;
-                eprint!(
+                let mut err = std::io::stderr();
+                let _ = write!(
+                    err,
                     "\r[{}{}] {done}/{total} episodes",
                     "#".repeat(filled),
                     ".".repeat(25 - filled)
                 );
-                let _ = std::io::stderr().flush();
+                let _ = err.flush();
             }
         } else if self.long && tenth != self.shown {
             self.shown = tenth;
-            eprintln!("{done}/{total} episodes");
+            say_err(&format!("{done}/{total} episodes"));
         }
     }
 
     fn finish(&self) {
         if self.tty {
-            eprintln!();
+            say_err("");
         }
     }
 }

@@ -163,7 +163,7 @@ fn bad_input_is_one_clear_line() {
         &sorter(&["run", "--layout", inconsistent.to_str().unwrap()]),
         "8 things need at least 8 positions",
     );
-    // an unwritable CSV fails after the run, naming the file
+    // an unwritable CSV fails before the run, naming the file
     assert_one_line_error(
         &sorter(&["run", "--episodes", "5", "--csv", "/no/such/dir/x.csv"]),
         "/no/such/dir/x.csv: cannot write CSV",

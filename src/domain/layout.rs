@@ -2,13 +2,17 @@
 //! timing and the step cap. Every error names the file, the line and the key.
 
 use super::colour::Colour;
-use super::state::{MAX_BASKETS, MAX_OBJECTS, MAX_THINGS};
+use super::state::{MAX_BASKETS, MAX_OBJECTS, MAX_POSITIONS, MAX_THINGS};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::fmt;
 use std::ops::Range;
 use std::path::Path;
 use toml::Spanned;
+
+/// Largest layout file read: 256 positions take about 20 KB, so a larger file is no
+/// layout (and reading a device such as /dev/zero must end).
+const MAX_LAYOUT_BYTES: u64 = 1 << 20;
 
 /// The paper's room, embedded so that `sorter` runs with no files around it.
 pub const CLASSIC_TOML: &str = include_str!("../../layouts/classic.toml");
@@ -101,12 +105,37 @@ impl Layout {
     }
 
     pub fn load(path: &Path) -> Result<Layout, LayoutError> {
+        use std::io::Read;
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| LayoutError {
+        let fail = |line: usize, col: usize, message: String| LayoutError {
             file: file.clone(),
-            line: 0,
-            col: 0,
-            message: format!("cannot read layout: {e}"),
+            line,
+            col,
+            message,
+        };
+        // read at most one byte past the limit: a device such as /dev/zero never ends
+        let mut bytes = Vec::new();
+        std::fs::File::open(path)
+            .and_then(|f| f.take(MAX_LAYOUT_BYTES + 1).read_to_end(&mut bytes))
+            .map_err(|e| fail(0, 0, format!("cannot read layout: {e}")))?;
+        if bytes.len() as u64 > MAX_LAYOUT_BYTES {
+            return Err(fail(
+                0,
+                0,
+                format!(
+                    "cannot read layout: expected at most {MAX_LAYOUT_BYTES} bytes, found more"
+                ),
+            ));
+        }
+        let text = String::from_utf8(bytes).map_err(|e| {
+            let valid = e.utf8_error().valid_up_to();
+            let before = std::str::from_utf8(&e.as_bytes()[..valid]).unwrap_or_default();
+            let (line, col) = line_col(before, valid);
+            fail(
+                line,
+                col,
+                "cannot read layout: expected UTF-8 text, found a byte that is not".into(),
+            )
         })?;
         Layout::from_toml(&text, &file)
     }
@@ -131,6 +160,12 @@ impl Layout {
             return Err(err(
                 raw.name.span(),
                 "key `name`: expected a non-empty name".into(),
+            ));
+        }
+        if name.chars().any(char::is_control) {
+            return Err(err(
+                raw.name.span(),
+                "key `name`: expected a name without control characters".into(),
             ));
         }
         let count = |v: &Spanned<i64>, key: &str, max: usize| {
@@ -158,16 +193,21 @@ impl Layout {
 
         let mut palette = Vec::new();
         for c in raw.palette.get_ref() {
-            let colour = Colour::from_name(c.get_ref()).ok_or_else(|| {
-                err(
-                    c.span(),
-                    format!(
-                        "key `palette`: unknown colour `{}` (expected one of {})",
-                        c.get_ref(),
-                        super::COLOUR_NAMES.join(", ")
-                    ),
-                )
-            })?;
+            // only the listed names: `c<N>` is how the experiments name colours they invent
+            let colour = super::COLOUR_NAMES
+                .iter()
+                .position(|n| n == c.get_ref())
+                .map(|i| Colour(i as u8))
+                .ok_or_else(|| {
+                    err(
+                        c.span(),
+                        format!(
+                            "key `palette`: unknown colour `{}` (expected one of {})",
+                            c.get_ref(),
+                            super::COLOUR_NAMES.join(", ")
+                        ),
+                    )
+                })?;
             if palette.contains(&colour) {
                 return Err(err(
                     c.span(),
@@ -201,6 +241,15 @@ impl Layout {
             ));
         }
 
+        if raw.positions.get_ref().len() > MAX_POSITIONS {
+            return Err(err(
+                raw.positions.span(),
+                format!(
+                    "key `positions`: expected at most {MAX_POSITIONS} positions, found {}",
+                    raw.positions.get_ref().len()
+                ),
+            ));
+        }
         let mut positions: Vec<Position> = Vec::new();
         for p in raw.positions.get_ref() {
             let p = p.get_ref();
@@ -209,6 +258,12 @@ impl Layout {
                 return Err(err(
                     p.name.span(),
                     "key `positions.name`: expected a non-empty name".into(),
+                ));
+            }
+            if pname.chars().any(char::is_control) {
+                return Err(err(
+                    p.name.span(),
+                    "key `positions.name`: expected a name without control characters".into(),
                 ));
             }
             if positions.iter().any(|q| q.name == pname) {
@@ -313,9 +368,12 @@ impl Layout {
     }
 }
 
-/// `O1` -> 0, `B1` -> objects, ...
+/// `O1` -> 0, `B1` -> objects, ... Only these exact spellings (not `O01` or `O+1`).
 fn thing_index(name: &str, objects: usize, baskets: usize) -> Option<usize> {
     let (kind, num) = name.split_at_checked(1)?;
+    if !num.starts_with(|c: char| c.is_ascii_digit() && c != '0') {
+        return None;
+    }
     let i: usize = num.parse().ok()?;
     match kind {
         "O" if (1..=objects).contains(&i) => Some(i - 1),
@@ -324,12 +382,16 @@ fn thing_index(name: &str, objects: usize, baskets: usize) -> Option<usize> {
     }
 }
 
-/// 1-based line and column of a byte offset.
+/// 1-based line and column (in characters, as an editor counts them) of a byte offset.
 fn line_col(text: &str, offset: usize) -> (usize, usize) {
-    let offset = offset.min(text.len());
+    let mut offset = offset.min(text.len());
+    while !text.is_char_boundary(offset) {
+        offset -= 1;
+    }
     let before = &text[..offset];
     let line = before.matches('\n').count() + 1;
-    let col = before.rfind('\n').map_or(offset, |nl| offset - nl - 1) + 1;
+    let line_start = before.rfind('\n').map_or(0, |nl| nl + 1);
+    let col = before[line_start..].chars().count() + 1;
     (line, col)
 }
 
@@ -466,11 +528,117 @@ mod tests {
     }
 
     #[test]
+    fn odd_names_and_spellings_are_refused_where_they_stand() {
+        // (replace this, by that, the message, the line holding `at`)
+        let cases = [
+            (
+                "O1 = \"P1\"",
+                "O01 = \"P1\"",
+                "expected a thing O1..O3",
+                "O01 =",
+            ),
+            (
+                "O1 = \"P1\"",
+                "\"O+1\" = \"P1\"",
+                "expected a thing O1..O3",
+                "\"O+1\"",
+            ),
+            (
+                "O1 = \"P1\"",
+                "O0 = \"P1\"",
+                "expected a thing O1..O3",
+                "O0 =",
+            ),
+            // `c<N>` names colours the experiments invent; a layout uses the listed names
+            (
+                "\"blue\"]",
+                "\"c255\"]",
+                "unknown colour `c255`",
+                "palette =",
+            ),
+            ("\"blue\"]", "\"c0\"]", "unknown colour `c0`", "palette ="),
+            (
+                "name = \"classic\"",
+                "name = \"a\\u001b[31mred\"",
+                "key `name`: expected a name without control characters",
+                "name = \"a",
+            ),
+            (
+                "name = \"P2\"",
+                "name = \"P\\t2\"",
+                "key `positions.name`: expected a name without control characters",
+                "name = \"P\\t2\"",
+            ),
+        ];
+        for (from, to, message, at) in cases {
+            let text = CLASSIC_TOML.replace(from, to);
+            let e = bad(|t| t.replace(from, to));
+            assert!(e.to_string().contains(message), "{e} should say {message}");
+            assert_eq!(e.line, line_of(at, &text), "{e}: line for {message}");
+        }
+    }
+
+    #[test]
+    fn at_most_256_positions() {
+        // a state keeps position indices in a byte: P300 was stored as P44
+        let with = |n: usize| {
+            let mut t = CLASSIC_TOML[..CLASSIC_TOML.find("[[positions]]").unwrap()].to_string();
+            for k in 1..=n {
+                t.push_str(&format!(
+                    "[[positions]]\nname = \"P{k}\"\nx = {k}.0\ny = 0.0\n"
+                ));
+            }
+            t
+        };
+        assert_eq!(
+            Layout::from_toml(&with(256), "room.toml")
+                .unwrap()
+                .positions
+                .len(),
+            256
+        );
+        let e = Layout::from_toml(&with(257), "room.toml").unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("key `positions`: expected at most 256 positions, found 257"),
+            "{e}"
+        );
+        assert_eq!(e.line, line_of("[[positions]]", &with(1)));
+    }
+
+    #[test]
+    fn columns_count_characters_not_bytes() {
+        // `Ö` is two bytes: the value after `"Ö1" = ` starts in column 8
+        let e = bad(|t| t.replace("O1 = \"P1\"", "\"Ö1\" = \"P1\""));
+        assert!(e.to_string().contains("key `placement.Ö1`"), "{e}");
+        assert_eq!(e.col, 8, "{e}");
+        assert_eq!(line_col("ab\nÄÖx", 7), (2, 3));
+        // an offset inside a character counts as that character
+        assert_eq!(line_col("ÄÖ", 3), (1, 2));
+    }
+
+    #[test]
     fn missing_key_and_malformed_toml() {
         let e = bad(|t| t.replace("baskets = 3\n", ""));
         assert!(e.to_string().contains("missing field `baskets`"), "{e}");
         let e = bad(|t| t.replace("objects = 3", "objects = = 3"));
         assert_eq!(e.line, line_of("objects = ", CLASSIC_TOML));
+        let e = Layout::load(Path::new("/dev/zero")).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("cannot read layout: expected at most 1048576 bytes"),
+            "{e}"
+        );
+        let dir = std::env::temp_dir().join(format!("sorter-layout-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("latin1.toml");
+        std::fs::write(&p, b"name = \"ok\"\nobjects = 3 # \xe9t\xe9\n").unwrap();
+        let e = Layout::load(&p).unwrap_err();
+        assert_eq!((e.line, e.col), (2, 15), "{e}");
+        assert!(e.to_string().contains("expected UTF-8 text"), "{e}");
+        let e = Layout::load(&dir).unwrap_err();
+        assert!(e.to_string().contains("cannot read layout"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
         let e = Layout::load(Path::new("no/such/room.toml")).unwrap_err();
         assert!(
             e.to_string()

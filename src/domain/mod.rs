@@ -15,4 +15,4 @@ pub use dynamics::{Env, Outcome, REWARD_RIGHT_DROP, REWARD_STEP, REWARD_WRONG_DR
 pub use layout::{Layout, LayoutError, Position, Timing};
 pub use planner::{optimal_steps, optimal_steps_by_search};
 pub use start::{StartMode, StartSampler, StartSchedule, draw_colours};
-pub use state::{MAX_BASKETS, MAX_OBJECTS, MAX_THINGS, State, StateKey, Thing};
+pub use state::{MAX_BASKETS, MAX_OBJECTS, MAX_POSITIONS, MAX_THINGS, State, StateKey, Thing};

@@ -7,6 +7,8 @@ pub const MAX_OBJECTS: usize = 8;
 pub const MAX_BASKETS: usize = 8;
 /// Objects and baskets together; bounded so that a state's features pack into 128 bits.
 pub const MAX_THINGS: usize = 12;
+/// Positions of a layout: a state stores each thing's position index in a byte.
+pub const MAX_POSITIONS: usize = 256;
 
 /// An object or basket: objects are `0..n_objects`, baskets follow.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]

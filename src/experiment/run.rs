@@ -29,6 +29,10 @@ pub fn run_observed(
         session.run_episode_observed(&mut |report| observe(i, report));
         progress(i + 1, total);
     }
+    // with no episode after training the loop never reached the learning
+    if session.needs_model_learning() {
+        session.learn_models(&mut |_, _| {})?;
+    }
     Ok(session)
 }
 
@@ -69,6 +73,10 @@ pub fn summarise(rows: &[EpisodeRow], window: usize) -> RunSummary {
 
 impl std::fmt::Display for RunSummary {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.window == 0 {
+            // no episode after training: no means to show (they would read -0.00 and NaN)
+            return write!(f, "{} episodes after training", self.episodes);
+        }
         let over = 100.0 * (self.mean_steps / self.mean_optimal - 1.0);
         write!(
             f,
@@ -86,5 +94,31 @@ impl std::fmt::Display for RunSummary {
             self.frac_q,
             self.truncated
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_run_without_episodes_after_training_still_learns_the_models() {
+        // `sorter run --episodes 0 --print-models` said "learns no instruction models"
+        let mut config = SessionConfig::new(
+            crate::domain::Layout::classic(),
+            crate::agent::AgentKind::If,
+            crate::domain::StartMode::Random,
+            1,
+        );
+        config.train_episodes = 1;
+        let session = run(config, 0, &mut |_, _| {}).unwrap();
+        assert!(session.models().is_some());
+        assert_eq!(session.history().len(), 1);
+    }
+
+    #[test]
+    fn a_run_without_episodes_after_training_says_so_plainly() {
+        let s = summarise(&[], 100).to_string();
+        assert_eq!(s, "0 episodes after training");
     }
 }

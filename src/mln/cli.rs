@@ -67,8 +67,27 @@ impl Flags {
         self.pairs.iter().any(|(n, _)| n == name)
     }
     fn need(&self, names: &[&str]) -> Result<&str, MlnError> {
-        self.get(names)
-            .ok_or_else(|| MlnError::usage(format!("expected {} <value>, found nothing", names[0])))
+        match self.get(names) {
+            None => Err(MlnError::usage(format!(
+                "expected {} <value>, found nothing",
+                names[0]
+            ))),
+            Some(v) if v.trim().is_empty() => Err(MlnError::usage(format!(
+                "expected a value after {}, found '{v}'",
+                names[0]
+            ))),
+            Some(v) => Ok(v),
+        }
+    }
+    /// A count that must be at least 1.
+    fn positive(&self, names: &[&str], default: usize) -> Result<usize, MlnError> {
+        match self.num(names, default)? {
+            0 => Err(MlnError::usage(format!(
+                "expected a number of at least 1 after {}, found '0'",
+                names[0]
+            ))),
+            n => Ok(n),
+        }
     }
     fn num<T: std::str::FromStr>(&self, names: &[&str], default: T) -> Result<T, MlnError> {
         match self.get(names) {
@@ -78,6 +97,14 @@ impl Flags {
             }),
         }
     }
+}
+
+/// Checks before the work that `path` can be written at its end (see `crate::save`).
+fn check_writable(path: &str) -> Result<(), MlnError> {
+    crate::save::check_writable(Path::new(path)).map_err(|e| MlnError::Io {
+        path: path.to_string(),
+        message: e.to_string(),
+    })
 }
 
 fn read(path: &str) -> Result<String, MlnError> {
@@ -165,6 +192,7 @@ fn infer(args: &[String]) -> Result<String, MlnError> {
         }
     }
     let out = f.need(&["-r"])?;
+    check_writable(out)?;
     let q = list(f.need(&["-q"])?);
     let seed = f.num(&["--seed", "-seed"], 1u64)?;
     let modes = [
@@ -183,6 +211,11 @@ fn infer(args: &[String]) -> Result<String, MlnError> {
             ..MaxWalkSatOptions::default()
         };
         let (state, cost) = map_maxwalksat(&mln, &evidence, &q, &opts)?;
+        if cost.is_infinite() {
+            return Err(MlnError::Inconsistent(
+                "MaxWalkSAT found no state satisfying the hard formulas".into(),
+            ));
+        }
         let text: String = state
             .iter()
             .map(|(a, t)| format!("{a} {}\n", *t as u8))
@@ -226,10 +259,12 @@ impl<'f> Training<'f> {
         let mln_path = f.need(&["-i"])?;
         let mln = Mln::parse(&read(mln_path)?, mln_path)?;
         let train = load_dbs(f.need(&["-t"])?, &mln)?;
+        let out = f.need(&["-o"])?;
+        check_writable(out)?;
         Ok(Training {
             mln,
             train,
-            out: f.need(&["-o"])?,
+            out,
             q: list(f.need(&["-ne"])?),
         })
     }
@@ -303,11 +338,18 @@ fn learnstruct(args: &[String]) -> Result<String, MlnError> {
     )?;
     let Training { mln, train, out, q } = Training::read(&f)?;
     let d = StructureOptions::default();
+    let penalty = f.num(&["--penalty", "-penalty"], d.penalty)?;
+    if !penalty.is_finite() {
+        return Err(MlnError::usage(format!(
+            "expected a finite number after --penalty, found '{}'",
+            f.get(&["--penalty", "-penalty"]).unwrap_or_default()
+        )));
+    }
     let opts = StructureOptions {
-        penalty: f.num(&["--penalty", "-penalty"], d.penalty)?,
-        max_literals: f.num(&["--max-literals", "-maxNumPredicates"], d.max_literals)?,
+        penalty,
+        max_literals: f.positive(&["--max-literals", "-maxNumPredicates"], d.max_literals)?,
         max_vars: f.num(&["--max-vars", "-maxVars"], d.max_vars)?,
-        beam: f.num(&["--beam", "-beamSize"], d.beam)?,
+        beam: f.positive(&["--beam", "-beamSize"], d.beam)?,
         max_clauses: f.num(&["--max-clauses"], d.max_clauses)?,
         ..d
     };

@@ -106,7 +106,16 @@ fn lex<'a>(file: &'a str, line: usize, text: &str) -> Result<Line<'a>, MlnError>
             let text: String = chars[s..i].iter().collect();
             match text.parse::<f64>() {
                 Ok(v) if v.is_finite() => toks.push((Tok::Num(v, text), col)),
-                _ => return Err(err(col, format!("'{text}'"))),
+                Ok(_) => {
+                    return Err(MlnError::Parse {
+                        file: file.to_string(),
+                        line,
+                        col,
+                        expected: "a number of at most 1.8e308 in magnitude".into(),
+                        found: format!("'{text}'"),
+                    });
+                }
+                Err(_) => return Err(err(col, format!("'{text}'"))),
             }
             continue;
         }
@@ -270,6 +279,12 @@ fn blank_block_comments<'t>(
     Ok(std::borrow::Cow::Owned(out))
 }
 
+/// The text without the byte-order mark some editors put first: it is no character of
+/// the file as its author sees it, and columns on the first line count without it.
+fn strip_bom(text: &str) -> &str {
+    text.strip_prefix('\u{feff}').unwrap_or(text)
+}
+
 fn is_var(s: &str) -> bool {
     s.chars().next().is_some_and(|c| c.is_ascii_lowercase())
 }
@@ -334,6 +349,9 @@ impl MlnParser {
             if !l.at_end() {
                 return Err(l.err("end of line after the type declaration"));
             }
+            // `{A, A}` lists A once; deduplicated here, on the type declared (which is not
+            // the last one when a predicate declaration created it)
+            dedup(&mut consts);
             if let Some(t) = self.mln.types.iter_mut().find(|t| t.name == name) {
                 if !t.constants.is_empty() {
                     return Err(l.err_at(
@@ -349,7 +367,6 @@ impl MlnParser {
                     constants: consts,
                 });
             }
-            dedup(&mut self.mln.types.last_mut().expect("pushed").constants);
             return Ok(());
         }
         // predicate declaration: an undeclared predicate with type names, no weight, no '.'
@@ -524,6 +541,13 @@ impl MlnParser {
             loop {
                 let col = l.col();
                 match l.next() {
+                    Tok::Ident(v) if vars.contains(&v) => {
+                        return Err(l.err_at(
+                            col,
+                            format!("each variable once after {q}"),
+                            format!("'{v}' twice"),
+                        ));
+                    }
                     Tok::Ident(v) if is_var(&v) && !is_keyword(&v) => {
                         vars.push(v);
                         cols.push(col);
@@ -725,12 +749,16 @@ impl MlnParser {
                             }
                         }
                         Term::Const(c) => {
-                            // a constant of another type is an error; unknown constants join the type
-                            if let Some(other) = self
-                                .mln
-                                .types
+                            // a constant only of other types is an error (a type may share
+                            // constants with another); unknown constants join the type
+                            let types = &self.mln.types;
+                            let of_ty = types
                                 .iter()
-                                .find(|t| t.name != ty && t.constants.contains(c))
+                                .any(|t| t.name == ty && t.constants.contains(c));
+                            if !of_ty
+                                && let Some(other) = types
+                                    .iter()
+                                    .find(|t| t.name != ty && t.constants.contains(c))
                             {
                                 return Err(l.err_at(
                                     acol,
@@ -819,7 +847,7 @@ impl Mln {
             mln: Mln::default(),
             depth: 0,
         };
-        let text = blank_block_comments(text, file)?;
+        let text = blank_block_comments(strip_bom(text), file)?;
         for (i, raw) in text.lines().enumerate() {
             let mut l = lex(file, i + 1, raw)?;
             if l.at_end() {
@@ -837,7 +865,7 @@ pub(crate) type DbAtom = (String, Vec<String>, bool);
 /// Parses a `.db` file against the MLN's declarations.
 pub(crate) fn parse_db(text: &str, file: &str, mln: &Mln) -> Result<Vec<DbAtom>, MlnError> {
     let mut out = Vec::new();
-    let text = blank_block_comments(text, file)?;
+    let text = blank_block_comments(strip_bom(text), file)?;
     for (i, raw) in text.lines().enumerate() {
         let mut l = lex(file, i + 1, raw)?;
         if l.at_end() {
@@ -879,10 +907,15 @@ pub(crate) fn parse_db(text: &str, file: &str, mln: &Mln) -> Result<Vec<DbAtom>,
                     let k = args.len() - 1;
                     if let Some(ty) = decl.args.get(k) {
                         let c = &args[k];
-                        if let Some(other) = mln
+                        let of_ty = mln
                             .types
                             .iter()
-                            .find(|t| &t.name != ty && t.constants.contains(c))
+                            .any(|t| &t.name == ty && t.constants.contains(c));
+                        if !of_ty
+                            && let Some(other) = mln
+                                .types
+                                .iter()
+                                .find(|t| &t.name != ty && t.constants.contains(c))
                         {
                             return Err(l.err_at(
                                 acol,
@@ -913,4 +946,84 @@ pub(crate) fn parse_db(text: &str, file: &str, mln: &Mln) -> Result<Vec<DbAtom>,
         out.push((pred, args, truth));
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mln::{Database, infer_exact};
+
+    fn err(text: &str) -> String {
+        Mln::parse(text, "bad.mln").unwrap_err().to_string()
+    }
+
+    #[test]
+    fn repeated_constants_are_listed_once_in_the_type_declared() {
+        // the type comes from the predicate declaration, so it is not the last type: the
+        // duplicate A stayed, and every P(A, T) atom was grounded twice
+        let m = Mln::parse(
+            "P(person, thing)\nperson = {A, A}\nthing = {T}\n1 P(x, y)\n",
+            "d.mln",
+        )
+        .unwrap();
+        let person = m.types().iter().find(|t| t.name == "person").unwrap();
+        assert_eq!(person.constants, ["A"]);
+        let r = infer_exact(&m, &Database::new(), &["P"], 1 << 20).unwrap();
+        assert_eq!(r.len(), 1, "{r:?}");
+        assert!((r[0].1 - 1.0 / (1.0 + (-1.0f64).exp())).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_constant_of_two_types_is_usable_as_either() {
+        // A in both types used to be refused as "of the other type" wherever it was used
+        let text = "person = {A}\nthing = {A}\nSmokes(person)\nHas(thing)\n1 Smokes(A)\n1 Has(A)\n";
+        let m = Mln::parse(text, "two.mln").unwrap();
+        let db = Database::parse("Has(A)\n!Smokes(A)\n", "two.db", &m).unwrap();
+        assert_eq!(db.atoms().count(), 2);
+        // a constant only of another type is still an error
+        let e = Database::parse(
+            "Has(B)\n",
+            "two.db",
+            &Mln::parse("person = {B}\nthing = {A}\nHas(thing)\n", "m").unwrap(),
+        )
+        .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "two.db:1:5: expected a constant of type 'thing' for 'Has', found 'B' of type 'person'"
+        );
+    }
+
+    #[test]
+    fn a_variable_quantified_twice_is_a_parse_error() {
+        // it used to pass the parser and fail in grounding as "usage: variable 'x' is
+        // quantified but never used", with no file or line
+        assert_eq!(
+            err("t = {A}\nP(t)\n1 EXIST x,x P(x)\n"),
+            "bad.mln:3:11: expected each variable once after EXIST, found 'x' twice"
+        );
+        assert_eq!(
+            err("t = {A}\nP(t)\n1 forall y, x , y P(x) v P(y)\n"),
+            "bad.mln:3:17: expected each variable once after FORALL, found 'y' twice"
+        );
+    }
+
+    #[test]
+    fn an_overflowing_number_says_so() {
+        assert_eq!(
+            err("P\n1e309 P\n"),
+            "bad.mln:2:1: expected a number of at most 1.8e308 in magnitude, found '1e309'"
+        );
+    }
+
+    #[test]
+    fn a_byte_order_mark_is_not_a_character_of_the_file() {
+        let m = Mln::parse("\u{feff}t = {A}\nP(t)\n1 P(x)\n", "bom.mln").unwrap();
+        let db = Database::parse("\u{feff}P(A)\n", "bom.db", &m).unwrap();
+        assert_eq!(db.atoms().count(), 1);
+        // columns on the first line count without it
+        assert_eq!(
+            err("\u{feff}t = {A} x\n"),
+            "bad.mln:1:9: expected end of line after the type declaration, found 'x'"
+        );
+    }
 }

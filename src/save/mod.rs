@@ -1,24 +1,16 @@
 //! Writing files so that nothing already saved is lost or half-written.
 
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Writes `bytes` to a temporary file beside `path`, syncs it and renames it over `path`,
 /// so a crash leaves either the old file or the new one, never a torn one.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let name = path
-        .file_name()
-        .ok_or_else(|| std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a file name"))?;
-    let tmp = dir.join(format!(
-        ".{}.tmp{}",
-        name.to_string_lossy(),
-        std::process::id()
-    ));
+    let (_, tmp) = temp_beside(path)?;
     let result = (|| {
+        if path.is_dir() {
+            return Err(is_a_folder());
+        }
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(bytes)?;
         f.sync_all()?;
@@ -28,6 +20,51 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         let _ = std::fs::remove_file(&tmp);
     }
     result
+}
+
+/// The folder of `path` and the temporary file beside it that `write_atomic` writes first.
+fn temp_beside(path: &Path) -> std::io::Result<(PathBuf, PathBuf)> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let name = path.file_name().ok_or_else(|| {
+        std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "expected a file name, found none",
+        )
+    })?;
+    let tmp = dir.join(format!(
+        ".{}.tmp{}",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
+    Ok((dir.to_path_buf(), tmp))
+}
+
+/// Checks, before a long computation, that [`write_atomic`] can write `path`: it names a
+/// file (not a folder) in a folder that exists and takes a new file. Probes by creating and
+/// removing the temporary file; an existing `path` is not touched.
+pub fn check_writable(path: &Path) -> std::io::Result<()> {
+    let (dir, tmp) = temp_beside(path)?;
+    if path.is_dir() {
+        return Err(is_a_folder());
+    }
+    if !dir.is_dir() {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::NotFound,
+            format!("no folder {}", dir.display()),
+        ));
+    }
+    std::fs::File::create(&tmp)?;
+    std::fs::remove_file(&tmp)
+}
+
+fn is_a_folder() -> std::io::Error {
+    std::io::Error::new(
+        std::io::ErrorKind::IsADirectory,
+        "is a folder, expected a file name",
+    )
 }
 
 #[cfg(test)]
@@ -45,6 +82,16 @@ mod tests {
         assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1);
         // a missing folder fails and leaves nothing behind
         assert!(write_atomic(&dir.join("no/such/b.csv"), b"x").is_err());
+        // the checks before a long run say the same, and leave nothing behind either
+        assert!(check_writable(&p).is_ok());
+        assert_eq!(std::fs::read(&p).unwrap(), b"new contents");
+        let e = check_writable(&dir.join("no/such/b.csv")).unwrap_err();
+        assert!(e.to_string().contains("no folder"), "{e}");
+        let e = check_writable(&dir).unwrap_err();
+        assert!(e.to_string().contains("is a folder"), "{e}");
+        assert!(write_atomic(&dir, b"x").is_err());
+        assert!(check_writable(Path::new("")).is_err());
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1);
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -22,6 +22,12 @@ const IDLE_WAIT: Duration = Duration::from_secs(5);
 
 /// Runs the app until the user quits; the terminal is restored on every way out.
 pub fn run(options: Options) -> Result<(), String> {
+    use std::io::IsTerminal;
+    if !std::io::stdout().is_terminal() {
+        return Err(
+            "the app needs a terminal, and stdout is not one (headless runs: sorter run)".into(),
+        );
+    }
     let mut app = App::new(options);
     let (mut tty, _guard) =
         terminal::setup().map_err(|e| format!("cannot set up the terminal: {e}"))?;

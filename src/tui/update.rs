@@ -256,7 +256,7 @@ fn act(app: &mut App, c: Command) {
         C::FinishEpisode => {
             app.running = false;
             let episode = app.session.episode();
-            let cap = app.session.layout().step_cap + 1;
+            let cap = app.session.layout().step_cap.saturating_add(1);
             for _ in 0..cap {
                 if app.session.episode() != episode || app.mode() != Mode::Watch {
                     break;
@@ -582,6 +582,20 @@ mod tests {
         }
         assert!(matches!(effect, Some(Effect::Learn(..))));
         assert_eq!(app.mode(), Mode::Learn);
+    }
+
+    #[test]
+    fn tui_enter_finishes_the_episode_under_the_largest_step_cap() {
+        // `step_cap + 1` wrapped to 0 here, and Enter did nothing
+        let mut o = Options::defaults();
+        o.layout.step_cap = u32::MAX;
+        o.train_episodes = 1;
+        o.teacher = TeacherKind::Oracle;
+        let mut app = App::new(o);
+        train_and_run(&mut app, 0).unwrap();
+        let episode = app.session.episode();
+        update(&mut app, key(KeyCode::Enter));
+        assert_eq!(app.session.episode(), episode + 1, "{}", app.message);
     }
 
     #[test]

@@ -1,0 +1,399 @@
+//! Bad input through the real binary: odd flag values, outputs that cannot be written,
+//! layouts and Markov logic files at the edges, stdout that goes away. Each gives one
+//! clear line on stderr and a non-zero exit (or runs correctly), never a panic, and fails
+//! before a long computation rather than after it.
+
+use std::io::Read;
+use std::path::PathBuf;
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn sorter(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_sorter"))
+        .args(args)
+        .stdin(Stdio::null())
+        .output()
+        .expect("binary runs")
+}
+
+/// Runs the binary, killing it (and failing) if it has not finished within `limit`: for
+/// input that must be refused at once although the run it asks for would take hours.
+fn sorter_within(limit: Duration, args: &[&str]) -> Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_sorter"))
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("binary runs");
+    let start = Instant::now();
+    loop {
+        if child.try_wait().expect("wait").is_some() {
+            return child.wait_with_output().expect("output");
+        }
+        if start.elapsed() > limit {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("{args:?} still running after {limit:?}: the bad input was not refused first");
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+/// A fresh folder for one test.
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("sorter-robust-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+/// A failure: non-zero exit, one line `sorter: ...` on stderr containing `needle`, no panic.
+fn one_line_error(out: &Output, needle: &str) {
+    let err = text(&out.stderr);
+    assert!(!out.status.success(), "succeeded: {}", text(&out.stdout));
+    assert!(!err.contains("panicked"), "panicked: {err}");
+    assert_eq!(err.lines().count(), 1, "not one line: {err}");
+    assert!(
+        err.starts_with("sorter: ") && err.contains(needle),
+        "expected `{needle}` in: {err}"
+    );
+}
+
+const FAST: Duration = Duration::from_secs(3);
+
+#[test]
+fn episode_counts_that_overflow_are_refused() {
+    // training + episodes wrapped around u32 (a panic in a debug build)
+    let out = sorter_within(
+        FAST,
+        &[
+            "run",
+            "--episodes",
+            "4294967295",
+            "--train-episodes",
+            "4294967295",
+        ],
+    );
+    one_line_error(&out, "expected at most 4294967295 episodes in all");
+    let out = sorter_within(
+        FAST,
+        &[
+            "experiment",
+            "confidence",
+            "--episodes",
+            "4294967295",
+            "--train-episodes",
+            "1",
+        ],
+    );
+    one_line_error(&out, "expected at most 4294967295 episodes in all");
+}
+
+#[test]
+fn a_run_with_no_episodes_after_training_prints_no_nan() {
+    let out = sorter(&[
+        "run",
+        "--episodes",
+        "0",
+        "--train-episodes",
+        "1",
+        "--agent",
+        "q",
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert_eq!(text(&out.stdout), "0 episodes after training\n");
+}
+
+#[test]
+fn outputs_that_cannot_be_written_fail_before_the_run() {
+    let d = dir("outputs");
+    let missing = d.join("no/such/x.csv");
+    let missing = missing.to_str().unwrap();
+    let folder = d.to_str().unwrap();
+    // each of these runs would take hours: the refusal must come first
+    let long = ["run", "--episodes", "4000000000", "--agent", "q"];
+    for (flag, path, what, why) in [
+        ("--csv", missing, "cannot write CSV", "no folder"),
+        ("--csv", folder, "cannot write CSV", "is a folder"),
+        (
+            "--decisions",
+            missing,
+            "cannot write the decisions",
+            "no folder",
+        ),
+        (
+            "--decisions",
+            folder,
+            "cannot write the decisions",
+            "is a folder",
+        ),
+    ] {
+        let mut args = long.to_vec();
+        args.extend([flag, path]);
+        let out = sorter_within(FAST, &args);
+        one_line_error(&out, &format!("{path}: {what}: {why}"));
+    }
+    // an experiment's --out that is a file
+    let file = d.join("a-file");
+    std::fs::write(&file, "x").unwrap();
+    let out = sorter_within(
+        FAST,
+        &[
+            "experiment",
+            "confidence",
+            "--episodes",
+            "4000000000",
+            "--out",
+            file.to_str().unwrap(),
+        ],
+    );
+    one_line_error(&out, "cannot create folder");
+    assert_eq!(std::fs::read(&file).unwrap(), b"x");
+    // nothing was left behind
+    let left: Vec<_> = std::fs::read_dir(&d).unwrap().collect();
+    assert_eq!(left.len(), 1, "{left:?}");
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn experiment_flags_at_the_edges() {
+    // collecting 2^64 - 1 seeds was a capacity-overflow panic
+    let out = sorter_within(
+        FAST,
+        &[
+            "experiment",
+            "confidence",
+            "--seeds",
+            "18446744073709551615",
+        ],
+    );
+    one_line_error(&out, "--seeds must be from 1 to 10000");
+    one_line_error(
+        &sorter(&["experiment", "confidence", "--seeds", "0"]),
+        "--seeds must be from 1 to 10000, found 0",
+    );
+    // no episode after training made a table of NaN
+    one_line_error(
+        &sorter(&["experiment", "confidence", "--episodes", "0"]),
+        "--episodes must be at least 1",
+    );
+}
+
+#[test]
+fn stdout_that_goes_away_is_no_panic() {
+    // a reader that has gone (`sorter mln help | head -0`)
+    let mut child = Command::new(env!("CARGO_BIN_EXE_sorter"))
+        .args(["mln", "help"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let mut err = String::new();
+    child
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut err)
+        .unwrap();
+    let status = child.wait().unwrap();
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(status.success(), "{status}: {err}");
+    // a full disk
+    if let Ok(full) = std::fs::File::create("/dev/full") {
+        let out = Command::new(env!("CARGO_BIN_EXE_sorter"))
+            .args(["mln", "help"])
+            .stdout(full)
+            .output()
+            .unwrap();
+        one_line_error(&out, "cannot write to stdout");
+    }
+}
+
+#[test]
+fn the_app_without_a_terminal_says_so() {
+    // stdout is a pipe here
+    one_line_error(&sorter(&["tui"]), "the app needs a terminal");
+    one_line_error(&sorter(&[]), "the app needs a terminal");
+}
+
+#[test]
+fn layouts_at_the_edges() {
+    let d = dir("layouts");
+    let classic = std::fs::read_to_string("layouts/classic.toml").unwrap();
+    let bad = |name: &str, text: &str, needle: &str| {
+        let p = d.join(name);
+        std::fs::write(&p, text).unwrap();
+        let path = p.to_str().unwrap();
+        one_line_error(
+            &sorter(&["run", "--layout", path, "--episodes", "1"]),
+            &format!("{path}:{needle}"),
+        );
+    };
+    bad(
+        "c255.toml",
+        &classic.replace("\"blue\"]", "\"c255\"]"),
+        "6:28: key `palette`: unknown colour `c255`",
+    );
+    bad(
+        "o01.toml",
+        &classic.replace("O1 = \"P1\"", "O01 = \"P1\""),
+        "48:7: key `placement.O01`: expected a thing O1..O3 or B1..B3",
+    );
+    bad(
+        "esc.toml",
+        &classic.replace("name = \"classic\"", "name = \"\\u001b[2J\""),
+        "2:8: key `name`: expected a name without control characters",
+    );
+    let mut many = classic[..classic.find("[[positions]]").unwrap()].to_string();
+    for k in 1..=300 {
+        many.push_str(&format!(
+            "[[positions]]\nname = \"P{k}\"\nx = {k}.0\ny = 0.0\n"
+        ));
+    }
+    bad(
+        "many.toml",
+        &many,
+        "17:1: key `positions`: expected at most 256 positions",
+    );
+    // an empty file, a folder, a binary file: one line naming it
+    bad("empty.toml", "", "1:1: missing field `name`");
+    one_line_error(
+        &sorter(&["run", "--layout", d.to_str().unwrap()]),
+        "cannot read layout",
+    );
+    let binary = d.join("binary.toml");
+    std::fs::write(&binary, [0xff, 0xfe, 0x00]).unwrap();
+    one_line_error(
+        &sorter(&["run", "--layout", binary.to_str().unwrap()]),
+        "binary.toml:1:1: cannot read layout: expected UTF-8 text",
+    );
+    // a device that never ends was read until memory ran out
+    if std::path::Path::new("/dev/zero").exists() {
+        one_line_error(
+            &sorter_within(FAST, &["run", "--layout", "/dev/zero"]),
+            "/dev/zero: cannot read layout: expected at most 1048576 bytes",
+        );
+    }
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn mln_commands_at_the_edges() {
+    let d = dir("mln");
+    let write = |name: &str, text: &str| {
+        let p = d.join(name);
+        std::fs::write(&p, text).unwrap();
+        p.to_str().unwrap().to_string()
+    };
+    let unsat = write("unsat.mln", "t = {A}\nP(t)\nP(x) ^ !P(x).\n");
+    let empty = write("empty.db", "");
+    let out = d.join("out.txt");
+    let r = out.to_str().unwrap();
+    // MaxWalkSAT wrote a state violating the hard formulas, with "cost inf", and exit 0
+    one_line_error(
+        &sorter(&[
+            "mln", "infer", "-i", &unsat, "-e", &empty, "-r", r, "-q", "P", "-m",
+        ]),
+        "inconsistent: MaxWalkSAT found no state satisfying the hard formulas",
+    );
+    assert!(!out.exists());
+    // an empty value for a file flag said ": not a file name"
+    one_line_error(
+        &sorter(&[
+            "mln", "infer", "-i", &unsat, "-e", &empty, "-r", "", "-q", "P",
+        ]),
+        "usage: expected a value after -r, found ''",
+    );
+    // an output in a missing folder fails before the work
+    let smokers = "tests/data/mln/smokers.mln";
+    let db = "tests/data/mln/smokers.db";
+    let nowhere = d.join("no/such/out.txt");
+    let nowhere = nowhere.to_str().unwrap();
+    one_line_error(
+        &sorter(&[
+            "mln",
+            "infer",
+            "-i",
+            smokers,
+            "-e",
+            db,
+            "-r",
+            nowhere,
+            "-q",
+            "Smokes",
+            "--samples",
+            "1000000000",
+        ]),
+        &format!("{nowhere}: no folder"),
+    );
+    // structure learning options that made it search nothing, or compare with NaN
+    let goto = "tests/data/mln/goto.mln";
+    let train = "tests/data/mln/goto1.db,tests/data/mln/goto2.db";
+    let o = d.join("o.mln");
+    let o = o.to_str().unwrap();
+    for (flag, value, needle) in [
+        (
+            "--penalty",
+            "nan",
+            "expected a finite number after --penalty, found 'nan'",
+        ),
+        (
+            "--penalty",
+            "-inf",
+            "expected a finite number after --penalty, found '-inf'",
+        ),
+        (
+            "--beam",
+            "0",
+            "expected a number of at least 1 after --beam, found '0'",
+        ),
+        (
+            "--max-literals",
+            "0",
+            "expected a number of at least 1 after --max-literals, found '0'",
+        ),
+    ] {
+        one_line_error(
+            &sorter(&[
+                "mln",
+                "learnstruct",
+                "-i",
+                goto,
+                "-t",
+                train,
+                "-o",
+                o,
+                "-ne",
+                "Goto",
+                flag,
+                value,
+            ]),
+            needle,
+        );
+    }
+    // file errors with file:line:col
+    let dupq = write("dupq.mln", "t = {A}\nP(t)\n1 EXIST x,x P(x)\n");
+    one_line_error(
+        &sorter(&[
+            "mln", "infer", "-i", &dupq, "-e", &empty, "-r", r, "-q", "P",
+        ]),
+        &format!("{dupq}:3:11: expected each variable once after EXIST, found 'x' twice"),
+    );
+    let bom = write("bom.db", "\u{feff}Smokes(Anna)\n");
+    let ok = sorter(&[
+        "mln", "infer", "-i", smokers, "-e", &bom, "-r", r, "-q", "Cancer", "--exact",
+    ]);
+    assert!(ok.status.success(), "{}", text(&ok.stderr));
+    assert!(
+        std::fs::read_to_string(&out)
+            .unwrap()
+            .contains("Cancer(Anna) 0.8176")
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+}
