@@ -124,6 +124,14 @@ fn run_command(args: RunArgs) -> Result<(), String> {
     if let Some(path) = &args.decisions {
         check_output(path, "the decisions")?;
     }
+    if let (Some(a), Some(b)) = (&args.csv, &args.decisions)
+        && a == b
+    {
+        return Err(format!(
+            "--csv and --decisions both name {}: expected two different files",
+            a.display()
+        ));
+    }
     let mut progress = Progress::new(total);
     let mut log = args.decisions.as_ref().map(|_| DecisionLog::new());
     let session = run_observed(

@@ -138,6 +138,15 @@ fn outputs_that_cannot_be_written_fail_before_the_run() {
         let out = sorter_within(FAST, &args);
         one_line_error(&out, &format!("{path}: {what}: {why}"));
     }
+    // one file for both outputs
+    let both = d.join("both.csv");
+    let both = both.to_str().unwrap();
+    let mut args = long.to_vec();
+    args.extend(["--csv", both, "--decisions", both]);
+    one_line_error(
+        &sorter_within(FAST, &args),
+        "--csv and --decisions both name",
+    );
     // an experiment's --out that is a file
     let file = d.join("a-file");
     std::fs::write(&file, "x").unwrap();
