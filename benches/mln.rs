@@ -13,7 +13,7 @@ use std::hint::black_box;
 
 #[path = "../tests/common/sorter_data.rs"]
 mod sorter_data;
-use sorter_data::{DECLS, sorter_db};
+use sorter_data::{decls, sorter_db};
 
 /// Ten learned-looking clauses of up to 3 literals and 2-3 variables.
 const CLAUSES: &str = "2.1 Goto(a) v !Carrying(b) v !colorequal(a, b)
@@ -29,7 +29,7 @@ const CLAUSES: &str = "2.1 Goto(a) v !Carrying(b) v !colorequal(a, b)
 ";
 
 fn bench(c: &mut Criterion) {
-    let model = Mln::parse(&format!("{DECLS}{CLAUSES}"), "bench.mln").unwrap();
+    let model = Mln::parse(&format!("{}{CLAUSES}", decls()), "bench.mln").unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(2024);
     let evidence = sorter_db(&mut rng, 4, false);
     let cq = CompiledQuery::new(&model, &["Goto"]).unwrap();
@@ -62,7 +62,7 @@ fn bench(c: &mut Criterion) {
         };
         b.iter(|| learn_weights(&model, black_box(&train), &["Goto"], &opts).unwrap())
     });
-    let start = Mln::parse(DECLS, "start.mln").unwrap();
+    let start = Mln::parse(&decls(), "start.mln").unwrap();
     slow.bench_function("learn_structure", |b| {
         b.iter(|| {
             learn_structure(

@@ -10,13 +10,13 @@ use sorter::mln::{
 
 #[path = "common/sorter_data.rs"]
 mod sorter_data;
-use sorter_data::{COLORS, DECLS, sorter_db};
+use sorter_data::{COLORS, decls, sorter_db};
 
 #[test]
 fn learns_the_sorting_rule() {
     let mut rng = ChaCha8Rng::seed_from_u64(99);
     let train: Vec<Database> = (0..70).map(|_| sorter_db(&mut rng, 4, true)).collect();
-    let start = Mln::parse(DECLS, "start.mln").unwrap();
+    let start = Mln::parse(&decls(), "start.mln").unwrap();
     let t0 = std::time::Instant::now();
     let learned = learn_structure(&start, &train, &["Goto"], &StructureOptions::default()).unwrap();
     let t_struct = t0.elapsed();

@@ -3,12 +3,9 @@
 use crate::domain::{Action, State};
 use crate::mln::{Database, MlnError};
 
-/// The target predicate of each option kind's MLN, and the Phi model's binding.
-pub const ACTION_PREDICATES: [&str; 5] = ["Pickup", "Drop", "GotoObject", "GotoBasket", "Attend"];
-
-/// Declarations shared by every model; things and colours come from each database.
-pub const DECLARATIONS: &str = "\
-// the state (evidence)
+/// The state's predicates, declared in every model (things and colours come from each
+/// database; each model adds its own target predicate).
+pub const STATE_DECLARATIONS: &str = "\
 isCarrying
 Carrying(thing)
 Color(thing, color)
@@ -17,12 +14,6 @@ Botat(thing)
 isObject(thing)
 isBasket(thing)
 colorequal(thing, thing)
-// the instructions (queries)
-Pickup
-Drop
-GotoObject(thing)
-GotoBasket(thing)
-Attend(thing)
 ";
 
 /// True ground atoms of a state, as (predicate, arguments); every other atom is false.

@@ -9,7 +9,7 @@ mod projection;
 mod teacher;
 
 pub use dataset::{PhiExample, PiExample, TrainingData};
-pub use evidence::{ACTION_PREDICATES, DECLARATIONS, action_atom, state_atoms, state_database};
+pub use evidence::{STATE_DECLARATIONS, action_atom, state_atoms, state_database};
 pub use instruction::{Instruction, Spoken, phi_reading, pi_reading, point_at};
 pub use models::{
     LearnedMln, LearningJob, ModelOutputs, Models, PhiBinding, PiForm, PiModel, learn_models,

@@ -3,7 +3,7 @@
 //! background knowledge alone.
 
 use super::dataset::{PhiExample, PiExample, TrainingData};
-use super::evidence::{action_atom, state_database};
+use super::evidence::{STATE_DECLARATIONS, action_atom, state_database};
 use super::instruction::{Instruction, pi_reading, point_at};
 use crate::domain::{Action, State};
 use crate::mln::{CompiledQuery, Database, Mln, MlnError, StructureOptions, learn_structure};
@@ -78,17 +78,6 @@ const PHI_KIND: KindSpec = KindSpec {
     target: "Attend(thing!)",
     background: &[],
 };
-
-const STATE_DECLARATIONS: &str = "\
-isCarrying
-Carrying(thing)
-Color(thing, color)
-inBasket(thing)
-Botat(thing)
-isObject(thing)
-isBasket(thing)
-colorequal(thing, thing)
-";
 
 fn seed_mln(spec: &KindSpec) -> Result<Mln, MlnError> {
     let mut text = format!("{STATE_DECLARATIONS}{}\n{COMMON_BACKGROUND}\n", spec.target);

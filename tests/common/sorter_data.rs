@@ -6,18 +6,13 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use sorter::mln::Database;
 
-pub const DECLS: &str = "Goto(thing!)
-isCarrying
-Carrying(thing)
-Color(thing, color)
-inBasket(thing)
-Botat(thing)
-isObject(thing)
-isBasket(thing)
-colorequal(thing, thing)
-isBasket(a) => !isObject(a).
-Goto(a) => isBasket(a).
-";
+/// The app's state predicates, a functional Goto and the background knowledge.
+pub fn decls() -> String {
+    format!(
+        "Goto(thing!)\n{}isBasket(a) => !isObject(a).\nGoto(a) => isBasket(a).\n",
+        sorter::instruct::STATE_DECLARATIONS
+    )
+}
 
 pub const COLORS: [&str; 4] = ["Red", "Green", "Blue", "Purple"];
 
