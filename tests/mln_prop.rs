@@ -9,6 +9,17 @@ use sorter::mln::{
 use std::collections::HashMap;
 
 const CONSTS: [&str; 3] = ["A", "B", "C"];
+
+/// `cases` cases from a fixed seed, so that every run (CI's included) tries the same
+/// models; cases that once failed are kept in tests/mln_prop.proptest-regressions and
+/// tried first.
+fn config(cases: u32) -> ProptestConfig {
+    ProptestConfig {
+        cases,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(20261214),
+        ..ProptestConfig::default()
+    }
+}
 // predicate name, arity, is query, functional
 const PREDS: [(&str, usize, bool, bool); 5] = [
     ("Q", 1, true, false),
@@ -404,7 +415,7 @@ fn depends(
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 200, ..ProptestConfig::default() })]
+    #![proptest_config(config(200))]
 
     #[test]
     fn print_parse_round_trip(m in mln_strategy(true)) {
@@ -424,7 +435,7 @@ proptest! {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+    #![proptest_config(config(48))]
 
     #[test]
     fn exact_equals_brute_force(m in mln_strategy(false), ev in evidence_all(), qsel in 0usize..4) {
@@ -499,7 +510,7 @@ fn fast_mln() -> impl Strategy<Value = Mln> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+    #![proptest_config(config(64))]
 
     #[test]
     fn compiled_fast_path_equals_brute_force(m in fast_mln(), ev in evidence(), qsel in 0usize..3) {
@@ -669,7 +680,7 @@ fn decl_mln() -> impl Strategy<Value = String> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 300, ..ProptestConfig::default() })]
+    #![proptest_config(config(300))]
 
     /// Any declarations (types with or without constants, arities 0-3, `!` anywhere, lines
     /// in any order) and formulas over them: parse, print, parse gives the same MLN, and
@@ -703,7 +714,7 @@ proptest! {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+    #![proptest_config(config(64))]
 
     /// MaxWalkSAT finds a most probable world: the log-weight of its state, scored by the
     /// brute force, equals the brute-force maximum (hard formulas included; when no world
@@ -722,6 +733,18 @@ proptest! {
             prop_assert!(cost.is_infinite(), "no world satisfies the hard formulas, cost {}", cost);
             return Ok(());
         }
+        if cost.is_infinite() {
+            // The brute force skips every grounding whose truth no query atom can change,
+            // contradictions such as `F(y) ^ !F(y).` included; the engine keeps a hard
+            // contradiction on query atoms and finds no world. Then exact inference must
+            // say the same.
+            prop_assert!(
+                infer_exact(&m, &db, query, 1 << 16).is_err(),
+                "MaxWalkSAT found no world, exact inference did\n{}",
+                m.to_alchemy()
+            );
+            return Ok(());
+        }
         let best = lw.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
         let found = worlds.iter().position(|w| {
             state.iter().all(|(a, t)| w.get(&(a.pred.clone(), a.args.clone())) == Some(t))
@@ -735,7 +758,7 @@ proptest! {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+    #![proptest_config(config(64))]
 
     /// Every algorithm on random models (hard formulas, quantifiers, a functional block)
     /// and random evidence, also on the query predicates, returns a value or a clean

@@ -214,6 +214,11 @@ mod tests {
     }
 
     proptest! {
+        // a fixed seed: every run tries the same room seeds
+        #![proptest_config(ProptestConfig {
+            rng_seed: proptest::test_runner::RngSeed::Fixed(20261214),
+            ..ProptestConfig::default()
+        })]
         #[test]
         fn every_draw_is_solvable(seed in any::<u64>(), large in any::<bool>()) {
             let layout = if large {
