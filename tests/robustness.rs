@@ -64,7 +64,8 @@ fn one_line_error(out: &Output, needle: &str) {
     );
 }
 
-const FAST: Duration = Duration::from_secs(3);
+/// A hang guard, not a speed test: a refusal takes milliseconds, the refused runs hours.
+const FAST: Duration = Duration::from_secs(20);
 
 #[test]
 fn episode_counts_that_overflow_are_refused() {
