@@ -150,7 +150,7 @@ pub fn hint_line(app: &App, width: u16) -> Line<'static> {
             ("?", "help"),
             ("q", "quit"),
         ];
-        return key_spans(t, &keys, " ");
+        return key_spans(t, &fit(&keys, width), " ");
     }
     if width < 100 && app.mode() == Mode::Teach && !app.automatic_teacher() {
         let keys = [
@@ -163,7 +163,7 @@ pub fn hint_line(app: &App, width: u16) -> Line<'static> {
             ("?", "help"),
             ("q", "quit"),
         ];
-        return key_spans(t, &keys, " ");
+        return key_spans(t, &fit(&keys, width), " ");
     }
     let keys: &[(&str, &str)] = match app.mode() {
         Mode::Teach if app.automatic_teacher() => &[
@@ -197,6 +197,18 @@ pub fn hint_line(app: &App, width: u16) -> Line<'static> {
         ],
     };
     key_spans(t, keys, "  ")
+}
+
+/// The compact keys that fit in `width`: the last ones before `? help` go first (the
+/// help lists them all).
+fn fit<'a>(keys: &[(&'a str, &'a str)], width: u16) -> Vec<(&'a str, &'a str)> {
+    let len =
+        |ks: &[(&str, &str)]| 1 + ks.iter().map(|(k, w)| k.len() + w.len() + 2).sum::<usize>();
+    let mut keys = keys.to_vec();
+    while len(&keys) > width as usize && keys.len() > 2 {
+        keys.remove(keys.len() - 3);
+    }
+    keys
 }
 
 fn key_spans(t: &crate::tui::theme::Theme, keys: &[(&str, &str)], gap: &str) -> Line<'static> {
@@ -309,4 +321,34 @@ pub fn learning_popup(app: &App, area: Rect, buf: &mut Buffer) {
         ]),
     ];
     Paragraph::new(lines).render(inner, buf);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::fit;
+
+    #[test]
+    fn tui_key_legend_fits_and_keeps_help_and_quit() {
+        let keys = [
+            ("arrows", "move"),
+            ("Enter", "point"),
+            ("p", "pickup"),
+            ("d", "drop"),
+            ("a", "act"),
+            ("o", "oracle"),
+            ("?", "help"),
+            ("q", "quit"),
+        ];
+        // 1 leading space, then "key what " per entry
+        assert_eq!(fit(&keys, 80).len(), 8);
+        let narrow = fit(&keys, 60);
+        let width: usize = 1 + narrow
+            .iter()
+            .map(|(k, w)| k.len() + w.len() + 2)
+            .sum::<usize>();
+        assert!(width <= 60, "{narrow:?}");
+        assert_eq!(&narrow[narrow.len() - 2..], &[("?", "help"), ("q", "quit")]);
+        assert_eq!(narrow[0], ("arrows", "move"));
+        assert_eq!(fit(&keys, 5), [("?", "help"), ("q", "quit")]);
+    }
 }
