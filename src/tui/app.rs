@@ -170,7 +170,7 @@ impl App {
                     self.session.teacher()
                 )
             }
-            Mode::Teach => "teach the robot: move the pointer with the arrows, Enter points".into(),
+            Mode::Teach => "teach: the arrows move the pointer, Enter points at a thing".into(),
             _ => String::new(),
         }
     }
