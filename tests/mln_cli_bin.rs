@@ -386,3 +386,34 @@ fn map_with_a_one_atom_block() {
         "Goto(A) 0.0000\nGoto(B) 0.0000\nGoto(C) 1.0000\n"
     );
 }
+
+#[test]
+fn a_training_database_that_breaks_a_hard_formula_is_named_by_its_file() {
+    let d = dir("named-db");
+    let mln = write(
+        &d,
+        "g.mln",
+        "Goto(thing!)\nisBasket(thing)\n0 Goto(a) v !isBasket(a)\nisBasket(a) v !Goto(a).\n",
+    );
+    let good = write(&d, "good.db", "isBasket(B1)\nGoto(B1)\n");
+    let bad = write(&d, "bad.db", "isBasket(B1)\nGoto(O1)\n");
+    let out = d.join("out.mln");
+    let out = out.to_str().unwrap();
+    for cmd in ["learnwts", "learnstruct"] {
+        let err = fails(&[
+            "mln",
+            cmd,
+            "-i",
+            &mln,
+            "-t",
+            &format!("{good},{bad}"),
+            "-o",
+            out,
+            "-ne",
+            "Goto",
+        ]);
+        assert!(err.contains("bad.db"), "{cmd}: {err}");
+        assert!(!err.contains("good.db"), "{cmd}: {err}");
+    }
+    assert!(!Path::new(out).exists(), "nothing written");
+}

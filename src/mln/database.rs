@@ -8,12 +8,22 @@ use super::model::{GroundAtom, Mln};
 use super::syntax::parse_db;
 
 /// Ground atoms listed for one world. Later entries for the same atom replace earlier ones.
-#[derive(Debug, Clone, Default, PartialEq)]
+#[derive(Debug, Clone, Default)]
 pub struct Database {
     pub(crate) atoms: Vec<(String, Vec<String>, bool)>,
     /// FNV hash of (predicate, arguments) -> positions in `atoms` with that hash; the
     /// atoms are not stored twice (building the evidence of a decision is on the hot path).
     index: FnvMap<u64, Vec<usize>>,
+    /// The file it was read from, for the errors of learning.
+    source: Option<String>,
+}
+
+/// Two databases are equal when they list the same atoms in the same order, wherever
+/// they came from.
+impl PartialEq for Database {
+    fn eq(&self, other: &Database) -> bool {
+        self.atoms == other.atoms
+    }
 }
 
 impl Database {
@@ -29,7 +39,26 @@ impl Database {
         for (p, a, t) in parse_db(text, file, mln)? {
             db.insert(p, a, t);
         }
+        db.source = Some(file.to_string());
         Ok(db)
+    }
+
+    /// The file the database was read from, if it was.
+    pub fn source(&self) -> Option<&str> {
+        self.source.as_deref()
+    }
+
+    /// How errors name the `i`-th (from 0) of several training databases: its file, or
+    /// its place in the list.
+    pub(crate) fn names(train: &[Database]) -> Vec<String> {
+        train
+            .iter()
+            .enumerate()
+            .map(|(i, d)| {
+                d.source()
+                    .map_or_else(|| format!("#{}", i + 1), str::to_string)
+            })
+            .collect()
     }
 
     /// Adds a ground atom. Names are checked to be identifiers here; predicate, arity and

@@ -363,7 +363,7 @@ pub fn learn_structure(
         // the schema is computed once for all databases
         .map(|db| Dense::build_with(&schema, mln, db, &open, Mode::Train))
         .collect::<Result<Vec<_>, _>>()?;
-    let names: Vec<String> = (0..train.len()).map(|i| format!("#{}", i + 1)).collect();
+    let names = Database::names(train);
     let hard: Vec<FastClause> = given
         .iter()
         .filter(|c| c.weight.is_none())

@@ -318,7 +318,7 @@ pub fn learn_weights(
     query: &[&str],
     opts: &WeightOptions,
 ) -> Result<Mln, MlnError> {
-    let names: Vec<String> = (0..train.len()).map(|i| format!("#{}", i + 1)).collect();
+    let names = Database::names(train);
     let (w, _) = learn_weights_obj(mln, train, query, opts, &names)?;
     let mut out = mln.clone();
     let mut k = 0;
