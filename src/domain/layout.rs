@@ -3,6 +3,11 @@
 
 use super::colour::Colour;
 use super::state::{MAX_BASKETS, MAX_OBJECTS, MAX_POSITIONS, MAX_THINGS};
+
+/// Bounds on speed and coordinates, so that every Goto's duration is a finite number.
+const MIN_SPEED: f64 = 1e-6;
+const MAX_SPEED: f64 = 1e6;
+const MAX_COORDINATE: f64 = 1e6;
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::fmt;
@@ -227,10 +232,12 @@ impl Layout {
         }
 
         let speed = *raw.timing.speed.get_ref();
-        if !(speed.is_finite() && speed > 0.0) {
+        if !(MIN_SPEED..=MAX_SPEED).contains(&speed) {
             return Err(err(
                 raw.timing.speed.span(),
-                format!("key `timing.speed`: expected a positive number, found {speed}"),
+                format!(
+                    "key `timing.speed`: expected a positive number from {MIN_SPEED} to {MAX_SPEED}, found {speed:?}"
+                ),
             ));
         }
         let noise_sd = *raw.timing.noise_sd.get_ref();
@@ -273,10 +280,13 @@ impl Layout {
                 ));
             }
             for v in [&p.x, &p.y] {
-                if !v.get_ref().is_finite() {
+                if !(-MAX_COORDINATE..=MAX_COORDINATE).contains(v.get_ref()) {
                     return Err(err(
                         v.span(),
-                        "key `positions.x`/`positions.y`: expected a finite coordinate".into(),
+                        format!(
+                            "key `positions.x`/`positions.y`: expected a coordinate from -{MAX_COORDINATE} to {MAX_COORDINATE}, found {:?}",
+                            v.get_ref()
+                        ),
                     ));
                 }
             }
@@ -508,6 +518,20 @@ mod tests {
                 "stands at (0, 0) like `P1`",
                 "x = 0.0",
                 1,
+            ),
+            (
+                "speed = 2.0",
+                "speed = 1e-300",
+                "expected a positive number from 0.000001 to 1000000",
+                "speed =",
+                0,
+            ),
+            (
+                "x = 4.0\ny = 0.0",
+                "x = 1e300\ny = 0.0",
+                "expected a coordinate from -1000000 to 1000000, found 1e300",
+                "x = 1e300",
+                0,
             ),
         ];
         for (from, to, message, at, nth) in cases {
