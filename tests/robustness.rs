@@ -289,6 +289,24 @@ fn layouts_at_the_edges() {
             &sorter_within(FAST, &["run", "--layout", "/dev/zero"]),
             "/dev/zero: cannot read layout: expected at most 1048576 bytes",
         );
+        // the engine's inputs too (their cap is higher: a .db may be large)
+        let out = d.join("zero.result");
+        one_line_error(
+            &sorter_within(
+                FAST,
+                &[
+                    "mln",
+                    "infer",
+                    "-i",
+                    "/dev/zero",
+                    "-r",
+                    out.to_str().unwrap(),
+                    "-q",
+                    "P",
+                ],
+            ),
+            "/dev/zero: expected at most 268435456 bytes, found more",
+        );
     }
     std::fs::remove_dir_all(&d).unwrap();
 }

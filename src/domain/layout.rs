@@ -110,7 +110,6 @@ impl Layout {
     }
 
     pub fn load(path: &Path) -> Result<Layout, LayoutError> {
-        use std::io::Read;
         let file = path.display().to_string();
         let fail = |line: usize, col: usize, message: String| LayoutError {
             file: file.clone(),
@@ -118,20 +117,8 @@ impl Layout {
             col,
             message,
         };
-        // read at most one byte past the limit: a device such as /dev/zero never ends
-        let mut bytes = Vec::new();
-        std::fs::File::open(path)
-            .and_then(|f| f.take(MAX_LAYOUT_BYTES + 1).read_to_end(&mut bytes))
+        let bytes = crate::save::read_bounded(path, MAX_LAYOUT_BYTES)
             .map_err(|e| fail(0, 0, format!("cannot read layout: {e}")))?;
-        if bytes.len() as u64 > MAX_LAYOUT_BYTES {
-            return Err(fail(
-                0,
-                0,
-                format!(
-                    "cannot read layout: expected at most {MAX_LAYOUT_BYTES} bytes, found more"
-                ),
-            ));
-        }
         let text = String::from_utf8(bytes).map_err(|e| {
             let valid = e.utf8_error().valid_up_to();
             let before = std::str::from_utf8(&e.as_bytes()[..valid]).unwrap_or_default();

@@ -107,11 +107,18 @@ fn check_writable(path: &str) -> Result<(), MlnError> {
     })
 }
 
+/// Model and evidence files larger than this are refused (a .db of millions of atoms
+/// fits; /dev/zero does not).
+const MAX_INPUT_BYTES: u64 = 1 << 28;
+
 fn read(path: &str) -> Result<String, MlnError> {
-    std::fs::read_to_string(path).map_err(|e| MlnError::Io {
+    let io = |message: String| MlnError::Io {
         path: path.to_string(),
-        message: e.to_string(),
-    })
+        message,
+    };
+    let bytes = crate::save::read_bounded(Path::new(path), MAX_INPUT_BYTES)
+        .map_err(|e| io(e.to_string()))?;
+    String::from_utf8(bytes).map_err(|_| io("expected UTF-8 text, found a byte that is not".into()))
 }
 
 /// Writes `text` to `path` through a temporary file and a rename (see `crate::save`).

@@ -3,6 +3,23 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+/// Reads at most `max` bytes of `path`: a device such as /dev/zero never ends, and a
+/// file larger than any real input is refused rather than filling the memory.
+pub fn read_bounded(path: &Path, max: u64) -> std::io::Result<Vec<u8>> {
+    use std::io::Read;
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)?
+        .take(max + 1)
+        .read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > max {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("expected at most {max} bytes, found more"),
+        ));
+    }
+    Ok(bytes)
+}
+
 /// Writes `bytes` to a temporary file beside `path`, syncs it and renames it over `path`,
 /// so a crash leaves either the old file or the new one, never a torn one.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
@@ -70,6 +87,19 @@ fn is_a_folder() -> std::io::Error {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn bounded_reads_refuse_what_is_longer() {
+        let dir = std::env::temp_dir().join(format!("sorter-bounded-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("f.txt");
+        std::fs::write(&p, b"12345").unwrap();
+        assert_eq!(read_bounded(&p, 5).unwrap(), b"12345");
+        let e = read_bounded(&p, 4).unwrap_err();
+        assert_eq!(e.to_string(), "expected at most 4 bytes, found more");
+        assert!(read_bounded(&dir.join("none"), 4).is_err());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 
     #[test]
     fn replaces_whole_file_and_leaves_no_temp() {
