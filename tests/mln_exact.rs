@@ -91,3 +91,12 @@ fn hard_formula_forbids() {
     let cq = CompiledQuery::new(&m, &["Pickup"]).unwrap();
     assert_eq!(p(&cq.marginals(&db).unwrap(), "Pickup"), 0.0);
 }
+
+#[test]
+fn weights_that_sum_past_the_largest_float_give_no_nan() {
+    // two formulas of weight 1e308 true together when P(A): the world's log-weight is +inf,
+    // the other's 0; all the mass goes to P(A) (it was NaN)
+    let m = Mln::parse("t = {A}\nP(t)\n1e308 P(x)\n1e308 P(x) v P(x)\n", "big.mln").unwrap();
+    let r = infer_exact(&m, &Database::new(), &["P"], 1000).unwrap();
+    assert_eq!(p(&r, "P(A)"), 1.0);
+}

@@ -163,12 +163,20 @@ pub(crate) fn network_marginals(net: &Network<'_>, max_worlds: u64) -> Result<Ve
             ));
         }
         let m = lws.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-        let z: f64 = lws.iter().map(|l| (l - m).exp()).sum();
+        // weights near f64::MAX can sum past it: then the worlds at +inf share the mass
+        let rel = |l: f64| {
+            if m == f64::INFINITY {
+                f64::from(u8::from(l == m))
+            } else {
+                (l - m).exp()
+            }
+        };
+        let z: f64 = lws.iter().map(|&l| rel(l)).sum();
         for &a in &atoms {
             probs[a as usize] = 0.0;
         }
         for (lw, trues) in lws.iter().zip(&worlds) {
-            let p = (lw - m).exp() / z;
+            let p = rel(*lw) / z;
             for &a in trues {
                 probs[a as usize] += p;
             }
