@@ -124,7 +124,27 @@ pub fn message_line(app: &App, width: u16) -> Line<'static> {
             Span::raw("]"),
         ]);
     }
-    Line::styled(format!(" {}", app.message), t.average())
+    Line::styled(
+        format!(
+            " {}",
+            shorten(&app.message, (width as usize).saturating_sub(1))
+        ),
+        t.average(),
+    )
+}
+
+/// `text` in at most `width` characters, cut at a word with `...` when it is longer.
+fn shorten(text: &str, width: usize) -> String {
+    if text.chars().count() <= width {
+        return text.to_string();
+    }
+    let room = width.saturating_sub(3);
+    let head: String = text.chars().take(room).collect();
+    let cut = match head.rfind(' ') {
+        Some(i) if i > 0 => head[..i].trim_end_matches([',', ':', ';']).to_string(),
+        _ => head,
+    };
+    format!("{cut}...")
 }
 
 /// A text gauge: `####....` (or blocks).
@@ -325,7 +345,17 @@ pub fn learning_popup(app: &App, area: Rect, buf: &mut Buffer) {
 
 #[cfg(test)]
 mod tests {
-    use super::fit;
+    use super::{fit, shorten};
+
+    #[test]
+    fn tui_long_messages_are_cut_at_a_word() {
+        let m = "models learned: space takes a decision, r runs, f fast-forwards";
+        assert_eq!(shorten(m, 80), m);
+        assert_eq!(shorten(m, 40), "models learned: space takes a...");
+        assert!(shorten(m, 40).chars().count() <= 40);
+        assert_eq!(shorten("abcdefghij", 6), "abc...");
+        assert_eq!(shorten("abc", 2), "...");
+    }
 
     #[test]
     fn tui_key_legend_fits_and_keeps_help_and_quit() {
