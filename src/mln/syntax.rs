@@ -695,103 +695,68 @@ impl MlnParser {
         };
         l.pos += 1;
         let decl = self.mln.preds[pi].clone();
-        let mut args = Vec::new();
-        if l.is_sym("(") {
-            l.pos += 1;
-            if !l.is_sym(")") {
-                loop {
-                    let acol = l.col();
-                    let is_plus = l.is_sym("+");
-                    if is_plus {
-                        l.pos += 1;
+        let args = parse_args(l, |l, k| {
+            let acol = l.col();
+            let is_plus = l.is_sym("+");
+            if is_plus {
+                l.pos += 1;
+            }
+            let term = match l.next() {
+                Tok::Ident(v) if is_var(&v) && !is_keyword(&v) => {
+                    if is_plus && !plus.iter().any(|(p, _)| p == &v) {
+                        plus.push((v.clone(), acol));
                     }
-                    let k = args.len();
-                    let ty = decl.args.get(k).cloned();
-                    let term = match l.next() {
-                        Tok::Ident(v) if is_var(&v) && !is_keyword(&v) => {
-                            if is_plus && !plus.iter().any(|(p, _)| p == &v) {
-                                plus.push((v.clone(), acol));
-                            }
-                            Term::Var(v)
-                        }
-                        Tok::Ident(c) if is_const(&c) && !is_plus => Term::Const(c),
-                        Tok::Num(_, c) if c.chars().all(|d| d.is_ascii_digit()) && !is_plus => {
-                            Term::Const(c)
-                        }
-                        _ => {
-                            l.pos -= 1;
-                            return Err(l.err(if is_plus {
-                                "a variable after '+'"
-                            } else {
-                                "a variable or a constant"
-                            }));
-                        }
-                    };
-                    let Some(ty) = ty else {
-                        return Err(l.err_at(
-                            acol,
-                            format!("{} argument(s) for '{}'", decl.args.len(), decl.name),
-                            format!("{} or more", k + 1),
-                        ));
-                    };
-                    match &term {
-                        Term::Var(v) => {
-                            if let Some((_, t)) = vt.iter().find(|(n, _)| n == v) {
-                                if *t != ty {
-                                    return Err(l.err_at(
-                                        acol,
-                                        format!("an argument of type '{ty}' for '{}'", decl.name),
-                                        format!("variable '{v}' of type '{t}'"),
-                                    ));
-                                }
-                            } else {
-                                vt.push((v.clone(), ty.clone()));
-                            }
-                        }
-                        Term::Const(c) => {
-                            // a constant only of other types is an error (a type may share
-                            // constants with another); unknown constants join the type
-                            let types = &self.mln.types;
-                            let of_ty = types
-                                .iter()
-                                .any(|t| t.name == ty && t.constants.contains(c));
-                            if !of_ty
-                                && let Some(other) = types
-                                    .iter()
-                                    .find(|t| t.name != ty && t.constants.contains(c))
-                            {
-                                return Err(l.err_at(
-                                    acol,
-                                    format!("a constant of type '{ty}' for '{}'", decl.name),
-                                    format!("'{c}' of type '{}'", other.name),
-                                ));
-                            }
-                            let ti = self
-                                .mln
-                                .type_index(&ty)
-                                .expect("declared with the predicate");
-                            if !self.mln.types[ti].constants.contains(c) {
-                                self.mln.types[ti].constants.push(c.clone());
-                            }
-                        }
-                    }
-                    args.push(term);
-                    if l.is_sym(",") {
-                        l.pos += 1;
+                    Term::Var(v)
+                }
+                Tok::Ident(c) if is_const(&c) && !is_plus => Term::Const(c),
+                Tok::Num(_, c) if c.chars().all(|d| d.is_ascii_digit()) && !is_plus => {
+                    Term::Const(c)
+                }
+                _ => {
+                    l.pos -= 1;
+                    return Err(l.err(if is_plus {
+                        "a variable after '+'"
                     } else {
-                        break;
+                        "a variable or a constant"
+                    }));
+                }
+            };
+            let Some(ty) = decl.args.get(k).cloned() else {
+                return Err(l.err_at(
+                    acol,
+                    format!("{} argument(s) for '{}'", decl.args.len(), decl.name),
+                    format!("{} or more", k + 1),
+                ));
+            };
+            match &term {
+                Term::Var(v) => {
+                    if let Some((_, t)) = vt.iter().find(|(n, _)| n == v) {
+                        if *t != ty {
+                            return Err(l.err_at(
+                                acol,
+                                format!("an argument of type '{ty}' for '{}'", decl.name),
+                                format!("variable '{v}' of type '{t}'"),
+                            ));
+                        }
+                    } else {
+                        vt.push((v.clone(), ty.clone()));
+                    }
+                }
+                Term::Const(c) => {
+                    check_constant_type(&self.mln.types, &ty, c, &decl.name, l, acol)?;
+                    // an unknown constant joins the type
+                    let ti = self
+                        .mln
+                        .type_index(&ty)
+                        .expect("declared with the predicate");
+                    if !self.mln.types[ti].constants.contains(c) {
+                        self.mln.types[ti].constants.push(c.clone());
                     }
                 }
             }
-            l.expect_sym(")")?;
-        }
-        if args.len() != decl.args.len() {
-            return Err(l.err_at(
-                col,
-                format!("{} argument(s) for '{}'", decl.args.len(), decl.name),
-                format!("{}", args.len()),
-            ));
-        }
+            Ok(term)
+        })?;
+        check_arity(l, col, &decl.name, decl.args.len(), args.len())?;
         Ok(Formula::Atom { pred, args })
     }
 }
@@ -862,6 +827,73 @@ impl Mln {
 /// One parsed `.db` line: predicate, constants, truth.
 pub(crate) type DbAtom = (String, Vec<String>, bool);
 
+/// `(a, b, ...)` after a predicate's name, or nothing (zero arity); `arg(line, k)` reads
+/// the k-th argument.
+fn parse_args<T>(
+    l: &mut Line<'_>,
+    mut arg: impl FnMut(&mut Line<'_>, usize) -> Result<T, MlnError>,
+) -> Result<Vec<T>, MlnError> {
+    let mut args = Vec::new();
+    if l.is_sym("(") {
+        l.pos += 1;
+        if !l.is_sym(")") {
+            loop {
+                args.push(arg(l, args.len())?);
+                if l.is_sym(",") {
+                    l.pos += 1;
+                } else {
+                    break;
+                }
+            }
+        }
+        l.expect_sym(")")?;
+    }
+    Ok(args)
+}
+
+/// A constant of other types only, where `pred` wants a `ty`, is an error (types may
+/// share constants; a constant of no type yet is no error).
+fn check_constant_type(
+    types: &[TypeDecl],
+    ty: &str,
+    c: &str,
+    pred: &str,
+    l: &Line<'_>,
+    acol: usize,
+) -> Result<(), MlnError> {
+    let of_ty = types
+        .iter()
+        .any(|t| t.name == ty && t.constants.iter().any(|k| k == c));
+    match types
+        .iter()
+        .find(|t| t.name != ty && t.constants.iter().any(|k| k == c))
+    {
+        Some(other) if !of_ty => Err(l.err_at(
+            acol,
+            format!("a constant of type '{ty}' for '{pred}'"),
+            format!("'{c}' of type '{}'", other.name),
+        )),
+        _ => Ok(()),
+    }
+}
+
+fn check_arity(
+    l: &Line<'_>,
+    col: usize,
+    pred: &str,
+    want: usize,
+    found: usize,
+) -> Result<(), MlnError> {
+    if want == found {
+        return Ok(());
+    }
+    Err(l.err_at(
+        col,
+        format!("{want} argument(s) for '{pred}'"),
+        format!("{found}"),
+    ))
+}
+
 /// Parses a `.db` file against the MLN's declarations.
 pub(crate) fn parse_db(text: &str, file: &str, mln: &Mln) -> Result<Vec<DbAtom>, MlnError> {
     let mut out = Vec::new();
@@ -890,56 +922,22 @@ pub(crate) fn parse_db(text: &str, file: &str, mln: &Mln) -> Result<Vec<DbAtom>,
             return Err(l.err("a declared predicate"));
         };
         let decl = &mln.preds[pi];
-        let mut args = Vec::new();
-        if l.is_sym("(") {
-            l.pos += 1;
-            if !l.is_sym(")") {
-                loop {
-                    let acol = l.col();
-                    match l.next() {
-                        Tok::Ident(c) if is_const(&c) => args.push(c),
-                        Tok::Num(_, c) if c.chars().all(|d| d.is_ascii_digit()) => args.push(c),
-                        _ => {
-                            l.pos -= 1;
-                            return Err(l.err("a capitalised constant"));
-                        }
-                    }
-                    let k = args.len() - 1;
-                    if let Some(ty) = decl.args.get(k) {
-                        let c = &args[k];
-                        let of_ty = mln
-                            .types
-                            .iter()
-                            .any(|t| &t.name == ty && t.constants.contains(c));
-                        if !of_ty
-                            && let Some(other) = mln
-                                .types
-                                .iter()
-                                .find(|t| &t.name != ty && t.constants.contains(c))
-                        {
-                            return Err(l.err_at(
-                                acol,
-                                format!("a constant of type '{ty}' for '{pred}'"),
-                                format!("'{c}' of type '{}'", other.name),
-                            ));
-                        }
-                    }
-                    if l.is_sym(",") {
-                        l.pos += 1;
-                    } else {
-                        break;
-                    }
+        let args = parse_args(&mut l, |l, k| {
+            let acol = l.col();
+            let c = match l.next() {
+                Tok::Ident(c) if is_const(&c) => c,
+                Tok::Num(_, c) if c.chars().all(|d| d.is_ascii_digit()) => c,
+                _ => {
+                    l.pos -= 1;
+                    return Err(l.err("a capitalised constant"));
                 }
+            };
+            if let Some(ty) = decl.args.get(k) {
+                check_constant_type(&mln.types, ty, &c, &pred, l, acol)?;
             }
-            l.expect_sym(")")?;
-        }
-        if args.len() != decl.args.len() {
-            return Err(l.err_at(
-                col,
-                format!("{} argument(s) for '{pred}'", decl.args.len()),
-                format!("{}", args.len()),
-            ));
-        }
+            Ok(c)
+        })?;
+        check_arity(&l, col, &pred, decl.args.len(), args.len())?;
         if !l.at_end() {
             return Err(l.err("end of line after the ground atom"));
         }
