@@ -60,7 +60,17 @@ pub fn status_line(app: &App, width: u16) -> Line<'static> {
     let s = &app.session;
     let (d_pi, d_phi) = s.dataset_sizes();
     let short = width < 100;
-    let mut spans = vec![Span::raw(if short {
+    // below 70 columns: `6/12` for step/optimal, `D 12/11` for the dataset sizes, `128/s`
+    let tiny = width < 70;
+    let mut spans = vec![Span::raw(if tiny {
+        format!(
+            " ep {} {} | {}/{} | ",
+            s.episode() + 1,
+            s.phase(),
+            s.steps_in_episode(),
+            s.optimal_steps()
+        )
+    } else if short {
         format!(
             " ep {} {} | step {}/opt {} | ",
             s.episode() + 1,
@@ -97,13 +107,18 @@ pub fn status_line(app: &App, width: u16) -> Line<'static> {
         }
         None => spans.push(Span::raw("last -")),
     }
-    spans.push(Span::raw(format!(" | D_pi {d_pi} D_Phi {d_phi}")));
+    spans.push(Span::raw(if tiny {
+        format!(" | D {d_pi}/{d_phi}")
+    } else {
+        format!(" | D_pi {d_pi} D_Phi {d_phi}")
+    }));
     if app.running || app.automatic_teacher() && app.mode() == Mode::Teach {
         let state = if app.running { "running" } else { "paused" };
-        spans.push(Span::raw(format!(
-            " | {} steps/s {state}",
-            app.steps_per_second()
-        )));
+        spans.push(Span::raw(if tiny {
+            format!(" | {}/s", app.steps_per_second())
+        } else {
+            format!(" | {} steps/s {state}", app.steps_per_second())
+        }));
     }
     Line::from(spans)
 }
