@@ -360,7 +360,31 @@ pub fn learning_popup(app: &App, area: Rect, buf: &mut Buffer) {
 
 #[cfg(test)]
 mod tests {
-    use super::{fit, shorten};
+    use super::{fit, shorten, status_line};
+    use crate::tui::{App, Options};
+
+    #[test]
+    fn tui_status_line_fits_sixty_columns_while_the_oracle_teaches() {
+        let mut o = Options::defaults();
+        o.teacher = crate::instruct::TeacherKind::Oracle;
+        let mut app = App::new(o);
+        for _ in 0..5 {
+            crate::tui::update::update(
+                &mut app,
+                crate::tui::update::Msg::Key(ratatui::crossterm::event::KeyEvent::from(
+                    ratatui::crossterm::event::KeyCode::Char(' '),
+                )),
+            );
+        }
+        let line = status_line(&app, 60).to_string();
+        assert!(line.chars().count() <= 60, "{line}");
+        assert!(
+            line.contains("by teacher") && line.contains("| D "),
+            "{line}"
+        );
+        let wide = status_line(&app, 120).to_string();
+        assert!(wide.contains("| step ") && wide.contains("D_pi"), "{wide}");
+    }
 
     #[test]
     fn tui_long_messages_are_cut_at_a_word() {
