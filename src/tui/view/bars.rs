@@ -126,5 +126,73 @@ impl Widget for ConfidenceBars<'_> {
                 text(buf, col.y + bar_rows + 3, mark, t.key());
             }
         }
+        // all bars empty: say why, in the room they leave (it puzzles a first-time user)
+        if d.tie && d.models.iter().all(|m| m.confidence < 0.005) && bar_rows >= 3 {
+            let h = bar_rows.saturating_sub(1).min(3);
+            Paragraph::new("no model prefers one option here: the order pi > Phi > Q decides")
+                .style(t.dim())
+                .wrap(ratatui::widgets::Wrap { trim: true })
+                .alignment(ratatui::layout::Alignment::Center)
+                .render(
+                    Rect::new(inner.x + 1, inner.y + 1, inner.width.saturating_sub(2), h),
+                    buf,
+                );
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::agent::ModelView;
+    use crate::domain::{Action, Colour, Thing};
+
+    fn screen(confidence: f64, tie: bool) -> String {
+        let state = State::new(1, 1, &[Colour(0), Colour(0)], &[0, 1], Thing(1));
+        let models = [Controller::Pi, Controller::Phi, Controller::Q]
+            .into_iter()
+            .map(|c| ModelView {
+                controller: c,
+                distribution: vec![(Action::Goto(Thing(0)), 1.0)],
+                confidence,
+                proposal: Action::Goto(Thing(0)),
+            })
+            .collect();
+        let d = DecisionView {
+            models,
+            winner: Controller::Pi,
+            tie,
+        };
+        let theme = Theme {
+            colour: false,
+            ascii: true,
+        };
+        let area = Rect::new(0, 0, 40, 14);
+        let mut buf = Buffer::empty(area);
+        ConfidenceBars {
+            decision: Some(&d),
+            state: &state,
+            theme: &theme,
+        }
+        .render(area, &mut buf);
+        (0..area.height)
+            .map(|y| {
+                (0..area.width)
+                    .map(|x| buf[(x, y)].symbol())
+                    .collect::<String>()
+            })
+            .collect::<Vec<_>>()
+            .join("\n")
+    }
+
+    #[test]
+    fn tui_empty_bars_say_why() {
+        let s = screen(0.0, true);
+        assert!(
+            s.contains("no model prefers") && s.contains("chosen (tie)"),
+            "{s}"
+        );
+        let s = screen(0.8, true);
+        assert!(!s.contains("no model prefers"), "{s}");
     }
 }
