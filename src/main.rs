@@ -31,34 +31,49 @@ fn main() -> ExitCode {
         Some(Command::Experiment(args)) => experiment_command(args),
         Some(Command::Tui(args)) => tui_command(args),
         Some(Command::Mln(args)) => sorter::mln::cli::run(&args.args)
-            .map_err(|e| e.to_string())
+            .map_err(|e| Failure::Message(e.to_string()))
             .and_then(|summary| out(&format!("{summary}\n"))),
-        None => sorter::tui::run(sorter::tui::Options::defaults()),
+        None => sorter::tui::run(sorter::tui::Options::defaults()).map_err(Failure::from),
     };
     match result {
-        Ok(()) => ExitCode::SUCCESS,
-        // the reader of stdout went away (`sorter ... | head`): nothing left to say
-        Err(message) if message == BROKEN_PIPE => ExitCode::SUCCESS,
-        Err(message) => {
+        Ok(()) | Err(Failure::StdoutGone) => ExitCode::SUCCESS,
+        Err(Failure::Message(message)) => {
             say_err(&format!("sorter: {message}"));
             ExitCode::FAILURE
         }
     }
 }
 
-/// The error `out` returns when stdout's reader has gone.
-const BROKEN_PIPE: &str = "broken pipe";
+/// Why a command stopped early.
+enum Failure {
+    /// One line for stderr, exit status 1.
+    Message(String),
+    /// The reader of stdout went away (`sorter ... | head`): nothing left to say.
+    StdoutGone,
+}
+
+impl From<String> for Failure {
+    fn from(message: String) -> Failure {
+        Failure::Message(message)
+    }
+}
+
+impl From<&str> for Failure {
+    fn from(message: &str) -> Failure {
+        Failure::Message(message.to_string())
+    }
+}
 
 /// Writes to stdout; a failed write (a full disk, a closed pipe) is an error, not a panic.
-fn out(text: &str) -> Result<(), String> {
+fn out(text: &str) -> Result<(), Failure> {
     let mut stdout = std::io::stdout().lock();
     match stdout
         .write_all(text.as_bytes())
         .and_then(|()| stdout.flush())
     {
         Ok(()) => Ok(()),
-        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Err(BROKEN_PIPE.into()),
-        Err(e) => Err(format!("cannot write to stdout: {e}")),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Err(Failure::StdoutGone),
+        Err(e) => Err(format!("cannot write to stdout: {e}").into()),
     }
 }
 
@@ -86,7 +101,7 @@ fn total_episodes(train: u32, episodes: u32) -> Result<u32, String> {
 /// Seeds one experiment runs at most (every run's CSV is kept in memory until the end).
 const MAX_SEEDS: u64 = 10_000;
 
-fn tui_command(args: TuiArgs) -> Result<(), String> {
+fn tui_command(args: TuiArgs) -> Result<(), Failure> {
     if args.train_episodes == 0 {
         return Err(
             "--train-episodes must be at least 1: the models learn from the teaching".into(),
@@ -100,7 +115,7 @@ fn tui_command(args: TuiArgs) -> Result<(), String> {
         confidence: args.confidence,
         ascii: args.ascii,
     };
-    sorter::tui::run(options)
+    Ok(sorter::tui::run(options)?)
 }
 
 fn load_layout(path: &Option<std::path::PathBuf>) -> Result<Layout, String> {
@@ -110,7 +125,7 @@ fn load_layout(path: &Option<std::path::PathBuf>) -> Result<Layout, String> {
     }
 }
 
-fn run_command(args: RunArgs) -> Result<(), String> {
+fn run_command(args: RunArgs) -> Result<(), Failure> {
     let layout = load_layout(&args.layout)?;
     let mut config = SessionConfig::new(layout, args.agent, args.start, args.seed);
     config.confidence = args.confidence;
@@ -130,7 +145,8 @@ fn run_command(args: RunArgs) -> Result<(), String> {
         return Err(format!(
             "--csv and --decisions both name {}: expected two different files",
             a.display()
-        ));
+        )
+        .into());
     }
     let mut progress = Progress::new(total);
     let mut log = args.decisions.as_ref().map(|_| DecisionLog::new());
@@ -183,7 +199,7 @@ fn run_command(args: RunArgs) -> Result<(), String> {
     out(&text)
 }
 
-fn experiment_command(args: ExperimentArgs) -> Result<(), String> {
+fn experiment_command(args: ExperimentArgs) -> Result<(), Failure> {
     let layout = load_layout(&args.layout)?;
     let mut base = SessionConfig::new(layout, sorter::agent::AgentKind::If, args.start, 1);
     base.teacher = args.teacher;
@@ -193,7 +209,8 @@ fn experiment_command(args: ExperimentArgs) -> Result<(), String> {
         return Err(format!(
             "--seeds must be from 1 to {MAX_SEEDS}, found {}",
             args.seeds
-        ));
+        )
+        .into());
     }
     if args.episodes == 0 {
         return Err(
