@@ -153,7 +153,10 @@ fn shorten(text: &str, width: usize) -> String {
     if text.chars().count() <= width {
         return text.to_string();
     }
-    let room = width.saturating_sub(3);
+    if width < 4 {
+        return text.chars().take(width).collect();
+    }
+    let room = width - 3;
     let head: String = text.chars().take(room).collect();
     let cut = match head.rfind(' ') {
         Some(i) if i > 0 => head[..i].trim_end_matches([',', ':', ';']).to_string(),
@@ -171,34 +174,36 @@ pub fn gauge(fraction: f64, width: usize, app: &App) -> String {
     s
 }
 
+/// The key legends below 100 columns.
+const COMPACT_WATCH_KEYS: [(&str, &str); 9] = [
+    ("spc", "step"),
+    ("Ent", "episode"),
+    ("r", "run"),
+    ("+-", "speed"),
+    ("f", "ff"),
+    ("t", "teach"),
+    ("m", "formulas"),
+    ("?", "help"),
+    ("q", "quit"),
+];
+const COMPACT_TEACH_KEYS: [(&str, &str); 8] = [
+    ("arrows", "move"),
+    ("Enter", "point"),
+    ("p", "pickup"),
+    ("d", "drop"),
+    ("a", "act"),
+    ("o", "oracle"),
+    ("?", "help"),
+    ("q", "quit"),
+];
+
 pub fn hint_line(app: &App, width: u16) -> Line<'static> {
     let t = &app.theme;
     if width < 100 && app.mode() == Mode::Watch {
-        let keys = [
-            ("spc", "step"),
-            ("Ent", "episode"),
-            ("r", "run"),
-            ("+-", "speed"),
-            ("f", "ff"),
-            ("t", "teach"),
-            ("m", "formulas"),
-            ("?", "help"),
-            ("q", "quit"),
-        ];
-        return key_spans(t, &fit(&keys, width), " ");
+        return key_spans(t, &fit(&COMPACT_WATCH_KEYS, width), " ");
     }
     if width < 100 && app.mode() == Mode::Teach && !app.automatic_teacher() {
-        let keys = [
-            ("arrows", "move"),
-            ("Enter", "point"),
-            ("p", "pickup"),
-            ("d", "drop"),
-            ("a", "act"),
-            ("o", "oracle"),
-            ("?", "help"),
-            ("q", "quit"),
-        ];
-        return key_spans(t, &fit(&keys, width), " ");
+        return key_spans(t, &fit(&COMPACT_TEACH_KEYS, width), " ");
     }
     let keys: &[(&str, &str)] = match app.mode() {
         Mode::Teach if app.automatic_teacher() => &[
@@ -360,7 +365,7 @@ pub fn learning_popup(app: &App, area: Rect, buf: &mut Buffer) {
 
 #[cfg(test)]
 mod tests {
-    use super::{fit, shorten, status_line};
+    use super::{COMPACT_TEACH_KEYS, fit, key_spans, shorten, status_line};
     use crate::tui::{App, Options};
 
     #[test]
@@ -393,29 +398,17 @@ mod tests {
         assert_eq!(shorten(m, 40), "models learned: space takes a...");
         assert!(shorten(m, 40).chars().count() <= 40);
         assert_eq!(shorten("abcdefghij", 6), "abc...");
-        assert_eq!(shorten("abc", 2), "...");
+        assert_eq!(shorten("abcdef", 3), "abc");
     }
 
     #[test]
     fn tui_key_legend_fits_and_keeps_help_and_quit() {
-        let keys = [
-            ("arrows", "move"),
-            ("Enter", "point"),
-            ("p", "pickup"),
-            ("d", "drop"),
-            ("a", "act"),
-            ("o", "oracle"),
-            ("?", "help"),
-            ("q", "quit"),
-        ];
-        // 1 leading space, then "key what " per entry
-        assert_eq!(fit(&keys, 80).len(), 8);
+        let keys = COMPACT_TEACH_KEYS;
+        assert_eq!(fit(&keys, 80).len(), keys.len());
         let narrow = fit(&keys, 60);
-        let width: usize = 1 + narrow
-            .iter()
-            .map(|(k, w)| k.len() + w.len() + 2)
-            .sum::<usize>();
-        assert!(width <= 60, "{narrow:?}");
+        let theme = crate::tui::theme::Theme::from_env(true);
+        let line = key_spans(&theme, &narrow, " ").to_string();
+        assert!(line.chars().count() <= 60, "{line}");
         assert_eq!(&narrow[narrow.len() - 2..], &[("?", "help"), ("q", "quit")]);
         assert_eq!(narrow[0], ("arrows", "move"));
         assert_eq!(fit(&keys, 5), [("?", "help"), ("q", "quit")]);
