@@ -147,19 +147,24 @@ impl Layout {
             err(e.span().unwrap_or(0..0), message)
         })?;
 
-        let name = raw.name.get_ref().trim().to_string();
-        if name.is_empty() {
-            return Err(err(
-                raw.name.span(),
-                "key `name`: expected a non-empty name".into(),
-            ));
-        }
-        if name.chars().any(char::is_control) {
-            return Err(err(
-                raw.name.span(),
-                "key `name`: expected a name without control characters".into(),
-            ));
-        }
+        // a room's or a position's name: trimmed, not empty, no control characters
+        let name_at = |raw: &Spanned<String>, key: &str| {
+            let name = raw.get_ref().trim().to_string();
+            if name.is_empty() {
+                return Err(err(
+                    raw.span(),
+                    format!("key `{key}`: expected a non-empty name"),
+                ));
+            }
+            if name.chars().any(char::is_control) {
+                return Err(err(
+                    raw.span(),
+                    format!("key `{key}`: expected a name without control characters"),
+                ));
+            }
+            Ok(name)
+        };
+        let name = name_at(&raw.name, "name")?;
         let count = |v: &Spanned<i64>, key: &str, max: usize| {
             let n = *v.get_ref();
             if n < 1 || n as usize > max {
@@ -247,19 +252,7 @@ impl Layout {
         let mut positions: Vec<Position> = Vec::new();
         for p in raw.positions.get_ref() {
             let p = p.get_ref();
-            let pname = p.name.get_ref().trim().to_string();
-            if pname.is_empty() {
-                return Err(err(
-                    p.name.span(),
-                    "key `positions.name`: expected a non-empty name".into(),
-                ));
-            }
-            if pname.chars().any(char::is_control) {
-                return Err(err(
-                    p.name.span(),
-                    "key `positions.name`: expected a name without control characters".into(),
-                ));
-            }
+            let pname = name_at(&p.name, "positions.name")?;
             if positions.iter().any(|q| q.name == pname) {
                 return Err(err(
                     p.name.span(),
