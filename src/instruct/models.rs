@@ -119,19 +119,31 @@ impl LearnedMln {
             .unwrap_or_default()
     }
 
-    /// (weight, formula in Alchemy syntax) by decreasing |weight|; hard formulas first.
+    /// The formulas by decreasing |weight|, hard ones first (the paper's Table 1).
+    fn by_weight(&self) -> Vec<crate::mln::WeightedFormula> {
+        let mut formulas = self.mln.formulas().to_vec();
+        let w = |f: &crate::mln::WeightedFormula| f.weight().map_or(f64::INFINITY, f64::abs);
+        formulas.sort_by(|a, b| w(b).total_cmp(&w(a)));
+        formulas
+    }
+
+    /// (weight, formula in Alchemy syntax) by decreasing |weight|; hard formulas first,
+    /// with weight infinity.
     pub fn formulas(&self) -> Vec<(f64, String)> {
-        let mut out: Vec<(f64, String)> = self
-            .mln
-            .formulas()
+        self.by_weight()
             .iter()
             .map(|f| match f.weight() {
                 Some(w) => (w, f.formula.to_string()),
                 None => (f64::INFINITY, format!("{}.", f.formula)),
             })
-            .collect();
-        out.sort_by(|a, b| b.0.abs().total_cmp(&a.0.abs()));
-        out
+            .collect()
+    }
+
+    /// The MLN in Alchemy syntax, formulas by decreasing |weight|.
+    fn to_alchemy(&self) -> String {
+        let mut sorted = self.mln.clone();
+        sorted.set_formulas(self.by_weight());
+        sorted.to_alchemy()
     }
 }
 
@@ -316,10 +328,7 @@ impl Models {
 
     /// Model name -> (weight, formula), each by decreasing |weight| (the paper's Table 1).
     pub fn formulas(&self) -> Vec<(String, Vec<(f64, String)>)> {
-        self.pi
-            .kinds
-            .iter()
-            .chain(std::iter::once(&self.phi.model))
+        self.all()
             .map(|k| (k.name.to_string(), k.formulas()))
             .collect()
     }
@@ -327,21 +336,14 @@ impl Models {
     /// Every model in Alchemy syntax, formulas by decreasing |weight| (hard ones first),
     /// for `--print-models`.
     pub fn to_alchemy(&self) -> String {
-        let mut out = String::new();
-        for k in self.pi.kinds.iter().chain(std::iter::once(&self.phi.model)) {
-            let mut formulas = k.mln.formulas().to_vec();
-            formulas.sort_by(|a, b| {
-                let w =
-                    |f: &crate::mln::WeightedFormula| f.weight().map_or(f64::INFINITY, f64::abs);
-                w(b).total_cmp(&w(a))
-            });
-            let mut sorted = k.mln.clone();
-            sorted.set_formulas(formulas);
-            out.push_str(&format!("// ---- {} ----\n", k.name));
-            out.push_str(&sorted.to_alchemy());
-            out.push('\n');
-        }
-        out
+        self.all()
+            .map(|k| format!("// ---- {} ----\n{}\n", k.name, k.to_alchemy()))
+            .collect()
+    }
+
+    /// The pi model's MLNs, then the Phi model's.
+    fn all(&self) -> impl Iterator<Item = &LearnedMln> {
+        self.pi.kinds.iter().chain(std::iter::once(&self.phi.model))
     }
 }
 
