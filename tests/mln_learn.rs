@@ -12,10 +12,8 @@ fn weak(method: WeightMethod) -> WeightOptions {
     }
 }
 
-#[test]
-fn single_formula_matches_log_odds() {
-    // one formula A(x) over n = 10 constants with k = 7 true: the likelihood is
-    // prod sigmoid(w)^k (1 - sigmoid(w))^(n-k), maximised at w = ln(k/(n-k)) = ln(7/3).
+/// The single formula `A(x)` over 10 constants, 7 of them true in the one database.
+fn seven_of_ten() -> (Mln, Database) {
     let m = Mln::parse(
         "t = {C0,C1,C2,C3,C4,C5,C6,C7,C8,C9}\nA(t)\n0 A(x)\n",
         "a.mln",
@@ -25,6 +23,14 @@ fn single_formula_matches_log_odds() {
     for i in 0..7 {
         db.add("A", &[&format!("C{i}")], true).unwrap();
     }
+    (m, db)
+}
+
+#[test]
+fn single_formula_matches_log_odds() {
+    // one formula A(x) over n = 10 constants with k = 7 true: the likelihood is
+    // prod sigmoid(w)^k (1 - sigmoid(w))^(n-k), maximised at w = ln(k/(n-k)) = ln(7/3).
+    let (m, db) = seven_of_ten();
     let want = (7.0f64 / 3.0).ln();
     for method in [WeightMethod::Discriminative, WeightMethod::Generative] {
         let out = learn_weights(&m, std::slice::from_ref(&db), &["A"], &weak(method)).unwrap();
@@ -201,15 +207,7 @@ fn gaussian_prior_defaults_and_override() {
     // Generative (pseudo-likelihood, each predicate scaled by 1/its 10 groundings) with
     // sd = 100: 0.7 - s(w) - w/100^2 = 0. A given sd replaces either default.
     let s = |w: f64| 1.0 / (1.0 + (-w).exp());
-    let m = Mln::parse(
-        "t = {C0,C1,C2,C3,C4,C5,C6,C7,C8,C9}\nA(t)\n0 A(x)\n",
-        "a.mln",
-    )
-    .unwrap();
-    let mut db = Database::new();
-    for i in 0..7 {
-        db.add("A", &[&format!("C{i}")], true).unwrap();
-    }
+    let (m, db) = seven_of_ten();
     let learn = |method, prior_sd| {
         let opts = WeightOptions {
             method,

@@ -10,6 +10,17 @@ use std::collections::HashMap;
 
 const CONSTS: [&str; 3] = ["A", "B", "C"];
 
+/// The query predicates a case asks for: the plain Q, the functional F, both, or all
+/// three with the zero-arity Z (at most 7 atoms, so that the brute force stays small).
+fn query_set(qsel: usize) -> &'static [&'static str] {
+    match qsel {
+        0 => &["Q"],
+        1 => &["F"],
+        2 => &["Q", "F"],
+        _ => &["F", "Q", "Z"],
+    }
+}
+
 /// `cases` cases from a fixed seed, so that every run (CI's included) tries the same
 /// models; cases that once failed are kept in tests/mln_prop.proptest-regressions and
 /// tried first.
@@ -439,8 +450,7 @@ proptest! {
 
     #[test]
     fn exact_equals_brute_force(m in mln_strategy(false), ev in evidence_all(), qsel in 0usize..4) {
-        // query sets of at most 7 atoms keep the brute force small
-        let query: &[&str] = match qsel { 0 => &["Q"], 1 => &["F"], 2 => &["Q", "F"], _ => &["F", "Q", "Z"] };
+        let query = query_set(qsel);
         let db = make_db(&m, &ev);
         // evidence may list two true atoms of the F block: a clean error, nothing to compare
         let Ok(got) = infer_exact(&m, &db, query, 1 << 16) else { return Ok(()) };
@@ -722,7 +732,7 @@ proptest! {
     #[test]
     fn maxwalksat_finds_a_most_probable_world(m in mln_strategy(true), ev in evidence_all(), qsel in 0usize..4) {
         use sorter::mln::{MaxWalkSatOptions, map_maxwalksat};
-        let query: &[&str] = match qsel { 0 => &["Q"], 1 => &["F"], 2 => &["Q", "F"], _ => &["F", "Q", "Z"] };
+        let query = query_set(qsel);
         let db = make_db(&m, &ev);
         let (_, lw, worlds) = brute_worlds(&m, &db, query);
         let Ok((state, cost)) = map_maxwalksat(&m, &db, query, &MaxWalkSatOptions::default()) else {
@@ -769,7 +779,7 @@ proptest! {
             MaxWalkSatOptions, StructureOptions, WeightMethod, WeightOptions, learn_structure,
             learn_weights, map_maxwalksat,
         };
-        let query: &[&str] = match qsel { 0 => &["Q"], 1 => &["F"], 2 => &["Q", "F"], _ => &["F", "Q", "Z"] };
+        let query = query_set(qsel);
         let db = make_db(&m, &ev);
         let opts = McSatOptions { samples: 30, burn_in: 5, seed: 1, ..McSatOptions::default() };
         if let Ok(r) = mcsat(&m, &db, query, &opts) {
