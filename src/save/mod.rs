@@ -1,4 +1,5 @@
-//! Writing files so that nothing already saved is lost or half-written.
+//! Files: written so that nothing already saved is lost or half-written, checked before a
+//! long run, read without trusting their size.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
