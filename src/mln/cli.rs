@@ -99,12 +99,17 @@ impl Flags {
     }
 }
 
+/// An error about the file at `path`.
+fn io_error(path: &str, message: impl ToString) -> MlnError {
+    MlnError::Io {
+        path: path.to_string(),
+        message: message.to_string(),
+    }
+}
+
 /// Checks before the work that `path` can be written at its end (see `crate::save`).
 fn check_writable(path: &str) -> Result<(), MlnError> {
-    crate::save::check_writable(Path::new(path)).map_err(|e| MlnError::Io {
-        path: path.to_string(),
-        message: e.to_string(),
-    })
+    crate::save::check_writable(Path::new(path)).map_err(|e| io_error(path, e))
 }
 
 /// Model and evidence files larger than this are refused (a .db of millions of atoms
@@ -112,21 +117,15 @@ fn check_writable(path: &str) -> Result<(), MlnError> {
 const MAX_INPUT_BYTES: u64 = 1 << 28;
 
 fn read(path: &str) -> Result<String, MlnError> {
-    let io = |message: String| MlnError::Io {
-        path: path.to_string(),
-        message,
-    };
     let bytes = crate::save::read_bounded(Path::new(path), MAX_INPUT_BYTES)
-        .map_err(|e| io(e.to_string()))?;
-    String::from_utf8(bytes).map_err(|_| io("expected UTF-8 text, found a byte that is not".into()))
+        .map_err(|e| io_error(path, e))?;
+    String::from_utf8(bytes)
+        .map_err(|_| io_error(path, "expected UTF-8 text, found a byte that is not"))
 }
 
 /// Writes `text` to `path` through a temporary file and a rename (see `crate::save`).
 fn write_atomic(path: &str, text: &str) -> Result<(), MlnError> {
-    crate::save::write_atomic(Path::new(path), text.as_bytes()).map_err(|e| MlnError::Io {
-        path: path.to_string(),
-        message: e.to_string(),
-    })
+    crate::save::write_atomic(Path::new(path), text.as_bytes()).map_err(|e| io_error(path, e))
 }
 
 fn list(s: &str) -> Vec<&str> {
