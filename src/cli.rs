@@ -84,7 +84,8 @@ pub struct TuiArgs {
     /// Who teaches the training episodes: human (you, with the keys), oracle or noisy:P.
     #[arg(long, default_value = "human")]
     pub teacher: sorter::instruct::TeacherKind,
-    /// Confidence measure for arbitration: margin, entropy, visits, returns.
+    /// Confidence measure for arbitration: margin (the paper's), entropy, visits, returns,
+    /// critic [default: critic].
     #[arg(long)]
     pub confidence: Option<sorter::agent::ConfidenceKind>,
     /// Only ASCII: no box drawing or other special glyphs (for plain terminals).
@@ -97,8 +98,9 @@ pub struct RunArgs {
     /// Which agent: q (SMDP Q-learning), pi (Pi+Q), phi (Phi+Q), if (Pi+Phi+Q).
     #[arg(long, default_value = "if")]
     pub agent: sorter::agent::AgentKind,
-    /// Confidence measure for arbitration: margin, entropy, visits, returns.
-    #[arg(long, default_value = "margin")]
+    /// Confidence measure for arbitration: margin (the paper's), entropy, visits, returns,
+    /// critic.
+    #[arg(long, default_value = "critic")]
     pub confidence: sorter::agent::ConfidenceKind,
     /// Who teaches the training episodes: oracle or noisy:P.
     #[arg(long, default_value = "oracle", value_parser = parse_automatic_teacher)]

@@ -4,8 +4,8 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use sorter::domain::{Action, Colour, Env, Layout, StartSampler, State};
 use sorter::instruct::{
-    PhiExample, PiExample, PiForm, Teacher, TeacherKind, TrainingData, learn_models, oracle_action,
-    phi_reading, pi_reading,
+    PhiExample, PiExample, PiForm, Teacher, TeacherKind, TrainingData, Verdict, learn_models,
+    oracle_action, phi_reading, pi_reading,
 };
 use sorter::mln::StructureOptions;
 
@@ -25,6 +25,8 @@ fn oracle_data(seed: u64, episodes: usize) -> TrainingData {
             data.pi.push(PiExample {
                 state: s,
                 action: a,
+                verdict: Verdict::Shown,
+                taught: true,
             });
             if let Some(x) = phi_reading(i) {
                 data.phi.push(PhiExample {

@@ -1,4 +1,4 @@
-//! How sure each model is, and who acts. The paper's margin (eq. 4) and three measures of
+//! How sure each model is, and who acts. The paper's margin (eq. 4) and four measures of
 //! ours aimed at what its section 6.3 finds missing: evidence and earned returns.
 
 use crate::domain::Action;
@@ -17,9 +17,27 @@ pub enum ConfidenceKind {
     /// the full-state Q-learner with n updates of s. A proposal the critic has learned to be
     /// worse loses probability (and the model may propose something else).
     Returns,
+    /// `Visits` with critics: options the learners have found wrong at this state are
+    /// struck out of every model's distribution; equally good options do not count
+    /// against each other; ties are broken by a seeded draw. The default (see README, "Teaching
+    /// mistakes and unlearning").
+    Critic,
 }
 
-pub const CONFIDENCE_NAMES: &str = "margin, entropy, visits, returns";
+impl ConfidenceKind {
+    /// Every measure, in the order the experiments and help texts list them.
+    pub const ALL: [ConfidenceKind; 5] = [
+        ConfidenceKind::Margin,
+        ConfidenceKind::Entropy,
+        ConfidenceKind::Visits,
+        ConfidenceKind::Returns,
+        ConfidenceKind::Critic,
+    ];
+    /// The measure a session uses unless told otherwise.
+    pub const DEFAULT: ConfidenceKind = ConfidenceKind::Critic;
+}
+
+pub const CONFIDENCE_NAMES: &str = "margin, entropy, visits, returns, critic";
 
 impl std::str::FromStr for ConfidenceKind {
     type Err = String;
@@ -29,6 +47,7 @@ impl std::str::FromStr for ConfidenceKind {
             "entropy" => Ok(ConfidenceKind::Entropy),
             "visits" => Ok(ConfidenceKind::Visits),
             "returns" => Ok(ConfidenceKind::Returns),
+            "critic" => Ok(ConfidenceKind::Critic),
             _ => Err(format!(
                 "expected a confidence measure ({CONFIDENCE_NAMES}), found `{s}`"
             )),
@@ -43,6 +62,7 @@ impl std::fmt::Display for ConfidenceKind {
             ConfidenceKind::Entropy => "entropy",
             ConfidenceKind::Visits => "visits",
             ConfidenceKind::Returns => "returns",
+            ConfidenceKind::Critic => "critic",
         })
     }
 }
@@ -51,6 +71,14 @@ impl std::fmt::Display for ConfidenceKind {
 pub const VISITS_K: f64 = 3.0;
 /// Log-probability lost per unit of return the critic expects an option to forgo.
 pub const RETURNS_BETA: f64 = 2.0;
+/// `Critic`: the full-state Q-learner vetoes an option it has tried at a state when its
+/// value there lies this far (in return) below the best admissible option's. A wrong drop
+/// (-50) is worth -10 after one update at alpha 0.2; a plain step costs 1.
+pub const VETO_GAP: f64 = 5.0;
+/// `Critic`: a critic MLN vetoes an option it gives less than this probability of being
+/// right (at least 3:1 that it is wrong; a critic learned from a handful of judged options
+/// can be mildly wrong about a right one, and a veto costs steps).
+pub const VETO_BELOW: f64 = 0.25;
 
 /// What the confidence measures need to know about one model at one state.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -85,6 +113,33 @@ pub fn margin(distribution: &[(Action, f64)]) -> f64 {
     top_two(distribution).1
 }
 
+/// The options tied (within 1e-9) at the top, and the gap from them to the best option
+/// below them: a model indifferent between two options it rates equally is not unsure
+/// about the rest. All options tied: gap 0; a single option: its probability.
+pub fn top_ties(distribution: &[(Action, f64)]) -> (Vec<Action>, f64) {
+    let best = distribution
+        .iter()
+        .map(|(_, p)| *p)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let tops: Vec<Action> = distribution
+        .iter()
+        .filter(|(_, p)| *p >= best - 1e-9)
+        .map(|(a, _)| *a)
+        .collect();
+    let below = distribution
+        .iter()
+        .map(|(_, p)| *p)
+        .filter(|p| *p < best - 1e-9)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let gap = match distribution.len() {
+        0 => 0.0,
+        1 => best,
+        _ if below.is_finite() => best - below,
+        _ => 0.0,
+    };
+    (tops, gap)
+}
+
 /// 1 - H(p) / ln(n); a single admissible action is certain.
 pub fn entropy_confidence(distribution: &[(Action, f64)]) -> f64 {
     let n = distribution.len();
@@ -114,6 +169,7 @@ pub fn confidence(
         ConfidenceKind::Entropy => entropy_confidence(distribution),
         // `Returns` distributions arrive tempered (see `temper`)
         ConfidenceKind::Visits | ConfidenceKind::Returns => shrunk_margin(),
+        ConfidenceKind::Critic => top_ties(distribution).1 * evidence.visits.map_or(1.0, shrink),
     }
 }
 
@@ -147,6 +203,19 @@ pub fn arbitrate(confidences: &[f64]) -> (usize, bool) {
         .filter(|&i| confidences[i] >= best - 1e-9)
         .collect();
     (at_top[0], at_top.len() > 1)
+}
+
+/// As `arbitrate`, but a tie at the top goes to a model drawn uniformly among the tied ones.
+pub fn arbitrate_drawn(confidences: &[f64], rng: &mut impl rand::Rng) -> (usize, bool) {
+    let (first, tie) = arbitrate(confidences);
+    if !tie {
+        return (first, false);
+    }
+    let best = confidences[first];
+    let at_top: Vec<usize> = (0..confidences.len())
+        .filter(|&i| confidences[i] >= best - 1e-9)
+        .collect();
+    (at_top[rng.random_range(0..at_top.len())], true)
 }
 
 #[cfg(test)]
@@ -216,8 +285,48 @@ mod tests {
     }
 
     #[test]
+    fn critic_counts_the_gap_below_equally_good_options() {
+        // two baskets of the right colour at 0.48, the drop at 0.04: the margin is 0, the
+        // gap below the tie 0.44
+        let d = [(P, 0.04), (D, 0.48), (G, 0.48)];
+        assert!(close(margin(&d), 0.0));
+        let (tops, gap) = top_ties(&d);
+        assert_eq!(tops, vec![D, G]);
+        assert!(close(gap, 0.44));
+        let mln = Evidence { visits: None };
+        assert!(close(confidence(ConfidenceKind::Critic, &d, &mln), 0.44));
+        // uniform: no gap; a single option: its probability
+        assert!(close(top_ties(&[(P, 0.5), (D, 0.5)]).1, 0.0));
+        assert!(close(top_ties(&[(P, 1.0)]).1, 1.0));
+        // a learner with one update is shrunk as under `visits`
+        let q1 = Evidence { visits: Some(1) };
+        assert!(close(
+            confidence(ConfidenceKind::Critic, &[(P, 0.9), (D, 0.1)], &q1),
+            0.2
+        ));
+    }
+
+    #[test]
+    fn drawn_arbitration_breaks_ties_among_the_tied_only() {
+        use rand::SeedableRng;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let mut seen = [0; 3];
+        for _ in 0..200 {
+            let (i, tie) = arbitrate_drawn(&[0.7, 0.2, 0.7], &mut rng);
+            assert!(tie);
+            seen[i] += 1;
+        }
+        assert_eq!(seen[1], 0);
+        assert!(seen[0] > 60 && seen[2] > 60, "{seen:?}");
+        assert_eq!(arbitrate_drawn(&[0.1, 0.9, 0.2], &mut rng), (1, false));
+    }
+
+    #[test]
     fn names_parse() {
-        for k in ["margin", "entropy", "visits", "returns"] {
+        for k in ConfidenceKind::ALL.map(|k| k.to_string()) {
+            assert_eq!(k.parse::<ConfidenceKind>().unwrap().to_string(), k);
+        }
+        for k in ["margin", "entropy", "visits", "returns", "critic"] {
             assert_eq!(k.parse::<ConfidenceKind>().unwrap().to_string(), k);
         }
         assert!(

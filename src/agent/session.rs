@@ -3,17 +3,20 @@
 //! model learning, and the post-training phase (the most confident model acts, the
 //! Q-learners keep updating). The TUI and the experiment runner drive the same `Session`.
 
-use super::confidence::{ConfidenceKind, Evidence, arbitrate, confidence, temper, top_two};
+use super::confidence::{
+    ConfidenceKind, Evidence, VETO_BELOW, VETO_GAP, arbitrate, arbitrate_drawn, confidence, temper,
+    top_ties, top_two,
+};
 use crate::domain::{
-    Action, Env, Layout, Outcome, StartMode, StartSchedule, State, Thing, optimal_steps,
+    Action, ActionSet, Env, Layout, Outcome, StartMode, StartSchedule, State, Thing, optimal_steps,
 };
 use crate::instruct::{
     Instruction, ModelOutputs, Models, PhiExample, PiExample, PiForm, Teacher, TeacherKind,
-    TrainingData, phi_key, phi_reading, pi_reading,
+    TrainingData, Verdict, phi_key, phi_reading, pi_reading,
 };
 use crate::mln::StructureOptions;
 use crate::rl::{QConfig, QLearner};
-use rand::SeedableRng;
+use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rustc_hash::FxHashMap;
 use std::fmt;
@@ -120,7 +123,8 @@ pub struct SessionConfig {
 }
 
 impl SessionConfig {
-    /// The paper's set-up: 6 oracle-taught episodes, the margin measure.
+    /// The paper's set-up (6 oracle-taught episodes) with the default confidence measure
+    /// and the instruction models' structure search.
     pub fn new(layout: Layout, agent: AgentKind, start: StartMode, seed: u64) -> SessionConfig {
         SessionConfig {
             layout,
@@ -130,9 +134,9 @@ impl SessionConfig {
             q: QConfig::default(),
             train_episodes: 6,
             teacher: TeacherKind::Oracle,
-            confidence: ConfidenceKind::Margin,
+            confidence: ConfidenceKind::DEFAULT,
             q_temperature: 2.0,
-            structure: StructureOptions::default(),
+            structure: crate::instruct::structure_options(),
             pi_form: PiForm::PerOption,
         }
     }
@@ -170,8 +174,11 @@ pub struct ModelView {
 pub struct DecisionView {
     pub models: Vec<ModelView>,
     pub winner: Controller,
-    /// Another model was exactly as confident as the winner (the fixed order decided).
+    /// Another model was exactly as confident as the winner (the tie rule decided).
     pub tie: bool,
+    /// Under `Critic`: the options a learner found wrong at this state, struck out of
+    /// every distribution.
+    pub vetoed: ActionSet,
 }
 
 /// What one step did.
@@ -216,11 +223,24 @@ struct Tally {
     by: [u32; 3],
 }
 
+/// Most examples the robot earns itself, so that relearning stays bounded.
+pub const MAX_EARNED: usize = 1000;
+/// Surprising bonuses earned before the models are learned again for them.
+pub const BONUS_BATCH: u32 = 10;
+
+/// The admissible options less the vetoed ones; all of them if every one was vetoed.
+fn allowed(admissible: ActionSet, vetoed: ActionSet) -> ActionSet {
+    let rest = ActionSet(admissible.0 & !vetoed.0);
+    if rest.is_empty() { admissible } else { rest }
+}
+
 /// Independent random streams, so that changing one use never shifts another's draws.
 const STREAM_ENV: u64 = 1;
 const STREAM_START: u64 = 2;
 const STREAM_AGENT: u64 = 3;
 const STREAM_TEACHER: u64 = 4;
+/// Tie-breaking draws of the post-training decisions, one block of words per decision.
+const STREAM_TIES: u64 = 5;
 
 fn stream(seed: u64, stream: u64) -> ChaCha8Rng {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -248,8 +268,12 @@ pub struct Session {
     phi_q: QLearner,
     data: TrainingData,
     models: Option<Models>,
-    /// |D_pi| the models were learned from.
-    models_from: usize,
+    /// Bumped at every change of the training data; the models are current when they were
+    /// learned at the same version.
+    data_version: u64,
+    models_version: u64,
+    /// Earned examples not yet counted as a change of the data (see `BONUS_BATCH`).
+    unlearned_bonuses: u32,
     /// The pi model's distribution and the binding per state (both fixed once learned).
     /// The models' outputs at every state met since they were learned.
     outputs: FxHashMap<u128, ModelOutputs>,
@@ -278,7 +302,9 @@ impl Session {
             phi_q: QLearner::new(config.q),
             data: TrainingData::default(),
             models: None,
-            models_from: 0,
+            data_version: 0,
+            models_version: 0,
+            unlearned_bonuses: 0,
             outputs: FxHashMap::default(),
             binding: None,
             pending_phi: None,
@@ -344,6 +370,17 @@ impl Session {
     pub fn dataset_sizes(&self) -> (usize, usize) {
         (self.data.pi.len(), self.data.phi.len())
     }
+    /// Examples the robot earned itself (options its rewards labelled), and how many of
+    /// the teacher's options were penalised.
+    pub fn earned_sizes(&self) -> (usize, usize) {
+        let penalised = self
+            .data
+            .pi
+            .iter()
+            .filter(|e| e.verdict == Verdict::Penalised)
+            .count();
+        (self.data.earned.len(), penalised)
+    }
 
     pub fn phase(&self) -> Phase {
         if self.episode < self.train_until {
@@ -353,12 +390,21 @@ impl Session {
         }
     }
 
-    /// The training episodes are over and the models have not seen all the instructions.
+    /// The training episodes are over and the models have not seen all the examples (the
+    /// teacher's, or those the robot earned since): true only between episodes, so that a
+    /// relearning never changes the models mid-episode.
     pub fn needs_model_learning(&self) -> bool {
         self.phase() == Phase::Test
+            && self.tally.steps == 0
             && self.config.agent != AgentKind::Q
             && !self.data.pi.is_empty()
-            && (self.models.is_none() || self.models_from != self.data.pi.len())
+            && (self.models.is_none() || self.models_version != self.data_version)
+    }
+
+    /// Whether the models were learned at least once (a later learning is a relearning
+    /// from the examples the robot earned or from more teaching).
+    pub fn has_models(&self) -> bool {
+        self.models.is_some()
     }
 
     pub fn training_data(&self) -> TrainingData {
@@ -371,12 +417,13 @@ impl Session {
             form: self.config.pi_form,
             data: self.training_data(),
             structure: self.config.structure.clone(),
+            previous: self.models.clone(),
         }
     }
 
     pub fn set_models(&mut self, models: Models) {
         self.models = Some(models);
-        self.models_from = self.data.pi.len();
+        self.models_version = self.data_version;
         self.outputs.clear();
     }
 
@@ -410,7 +457,10 @@ impl Session {
         self.data.pi.push(PiExample {
             state: before,
             action,
+            verdict: Verdict::Shown,
+            taught: true,
         });
+        self.data_version += 1;
         if let Some(x) = phi_reading(instruction) {
             self.data.phi.push(PhiExample {
                 state: before,
@@ -447,10 +497,13 @@ impl Session {
         }
         let view = self.decide(&state);
         let action = match view.winner {
-            // the Q model acts epsilon-greedily when it wins
-            Controller::Q => self
-                .q
-                .act(state.key().0, state.admissible(), &mut self.agent_rng),
+            // the Q model acts epsilon-greedily when it wins, among the options not vetoed
+            Controller::Q => self.q.act_among(
+                state.key().0,
+                state.admissible(),
+                allowed(state.admissible(), view.vetoed),
+                &mut self.agent_rng,
+            ),
             w => {
                 view.models
                     .iter()
@@ -497,20 +550,29 @@ impl Session {
     fn decide(&mut self, state: &State) -> DecisionView {
         let key = state.key().0;
         let kind = self.config.confidence;
+        let critic = kind == ConfidenceKind::Critic;
+        // the same decision draws the same ties, whether it is shown first or not
+        let mut draws = stream(self.config.seed, STREAM_TIES);
+        draws.set_word_pos(u128::from(self.stats.decisions) * 64);
         let critic_visits = self.q.state_visits(key);
         let best_q = state
             .admissible()
             .iter()
             .map(|a| self.q.value(key, a))
             .fold(f64::NEG_INFINITY, f64::max);
+        let vetoed = if critic {
+            self.vetoed(state, best_q)
+        } else {
+            ActionSet::default()
+        };
+        let allowed = allowed(state.admissible(), vetoed);
         let mut models = Vec::with_capacity(3);
         for &c in self.config.agent.controllers() {
             let (distribution, visits) = match c {
                 Controller::Pi if self.models.is_some() => (self.pi_distribution(state), None),
                 Controller::Phi if self.models.is_some() => self.phi_distribution(state),
                 Controller::Q => (
-                    self.q
-                        .boltzmann(key, state.admissible(), self.config.q_temperature),
+                    self.q.boltzmann(key, allowed, self.config.q_temperature),
                     Some(critic_visits),
                 ),
                 _ => continue,
@@ -521,10 +583,26 @@ impl Session {
                     |a| self.q.value(key, a) - best_q,
                     critic_visits,
                 )
+            } else if critic {
+                crate::instruct::normalise(
+                    distribution
+                        .into_iter()
+                        .filter(|(a, _)| allowed.contains(*a))
+                        .collect(),
+                )
             } else {
                 distribution
             };
-            let (proposal, _) = top_two(&distribution);
+            let proposal = if critic {
+                let tops = top_ties(&distribution).0;
+                match tops.len() {
+                    0 => None,
+                    1 => Some(tops[0]),
+                    n => Some(tops[draws.random_range(0..n)]),
+                }
+            } else {
+                top_two(&distribution).0
+            };
             let Some(proposal) = proposal else { continue };
             let confidence = confidence(kind, &distribution, &Evidence { visits });
             models.push(ModelView {
@@ -535,12 +613,39 @@ impl Session {
             });
         }
         let confidences: Vec<f64> = models.iter().map(|m| m.confidence).collect();
-        let (i, tie) = arbitrate(&confidences);
+        let (i, tie) = if critic {
+            arbitrate_drawn(&confidences, &mut draws)
+        } else {
+            arbitrate(&confidences)
+        };
         DecisionView {
             winner: models[i].controller,
             tie,
             models,
+            vetoed,
         }
+    }
+
+    /// Under `Critic`, the options a learner has found wrong at `state`: those the
+    /// Q-learner tried here and values `VETO_GAP` below the best option, and, where the
+    /// agent has a pi model, those its critic MLNs (learned from the options rewards
+    /// judged) give less than `VETO_BELOW` of being right.
+    fn vetoed(&mut self, state: &State, best_q: f64) -> ActionSet {
+        let key = state.key().0;
+        let mut out = ActionSet::default();
+        for a in state.admissible().iter() {
+            if self.q.visits(key, a) > 0 && self.q.value(key, a) < best_q - VETO_GAP {
+                out.insert(a);
+            }
+        }
+        if self.models.is_some() && self.config.agent.controllers().contains(&Controller::Pi) {
+            for &(a, p) in &self.model_outputs(state).critic {
+                if p < VETO_BELOW {
+                    out.insert(a);
+                }
+            }
+        }
+        out
     }
 
     fn model_outputs(&mut self, state: &State) -> &ModelOutputs {
@@ -603,6 +708,7 @@ impl Session {
         self.q
             .update(before.key().0, action, outcome.reward, outcome.tau, next);
         self.update_phi(&before, action, &outcome);
+        self.label(&before, action, by, outcome.reward);
         let t = &mut self.tally;
         t.steps += 1;
         t.ret += outcome.reward;
@@ -621,6 +727,52 @@ impl Session {
             outcome,
             finished,
         }
+    }
+
+    /// Rewards label options. A taught option the environment penalised is marked so in
+    /// D_pi; the robot's own option joins the earned examples when its reward surprised
+    /// the pi model: any penalty, or a bonus for an option it gave less than even odds.
+    fn label(&mut self, before: &State, action: Action, by: Controller, reward: f64) {
+        if !self.config.agent.controllers().contains(&Controller::Pi) {
+            return;
+        }
+        let Some(verdict) = Verdict::of_reward(reward) else {
+            return;
+        };
+        if by == Controller::Teacher {
+            if let Some(e) = self.data.pi.last_mut() {
+                e.verdict = verdict;
+                self.data_version += 1;
+            }
+            return;
+        }
+        let surprised = match verdict {
+            Verdict::Penalised => true,
+            _ => self.models.is_some() && self.doubted(before, action),
+        };
+        if surprised && self.data.earned.len() < MAX_EARNED && !self.data.has_earned(before, action)
+        {
+            self.data.earned.push(PiExample {
+                state: *before,
+                action,
+                verdict,
+                taught: false,
+            });
+            // a penalty is a mistake to learn from at once; bonuses only refine, so they
+            // wait for a batch
+            self.unlearned_bonuses += 1;
+            if verdict == Verdict::Penalised || self.unlearned_bonuses >= BONUS_BATCH {
+                self.data_version += 1;
+                self.unlearned_bonuses = 0;
+            }
+        }
+    }
+
+    /// The pi model gave the option less than even odds, or its critic thought it wrong.
+    fn doubted(&mut self, state: &State, action: Action) -> bool {
+        let out = self.model_outputs(state);
+        let p = |d: &[(Action, f64)]| d.iter().find(|(a, _)| *a == action).map(|(_, p)| *p);
+        p(&out.pi).is_none_or(|p| p < 0.5) || p(&out.critic).is_some_and(|p| p < VETO_BELOW)
     }
 
     /// The projected learner updates under the binding in force; it bootstraps from the

@@ -8,12 +8,12 @@ mod models;
 mod projection;
 mod teacher;
 
-pub use dataset::{PhiExample, PiExample, TrainingData};
+pub use dataset::{PhiExample, PiExample, TrainingData, Verdict};
 pub use evidence::{STATE_DECLARATIONS, action_atom, state_atoms, state_database};
 pub use instruction::{Instruction, Spoken, phi_reading, pi_reading, point_at};
 pub use models::{
     LearnedMln, LearningJob, ModelOutputs, Models, PhiBinding, PiForm, PiModel, learn_models,
-    normalise,
+    learn_models_from, normalise, structure_options,
 };
 pub use projection::phi_key;
 pub use teacher::oracle_action;

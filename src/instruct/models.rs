@@ -2,7 +2,7 @@
 //! and from D_Phi (the binding), their structure searched from unit clauses and the
 //! background knowledge alone.
 
-use super::dataset::{PhiExample, PiExample, TrainingData};
+use super::dataset::{PhiExample, PiExample, TrainingData, Verdict};
 use super::evidence::{STATE_DECLARATIONS, action_atom, state_database};
 use super::instruction::{Instruction, pi_reading, point_at};
 use crate::domain::{Action, State};
@@ -88,27 +88,82 @@ fn seed_mln(spec: &KindSpec) -> Result<Mln, MlnError> {
     Mln::parse(&text, spec.name)
 }
 
+/// The structure search of the instruction models: the engine's defaults, but clauses of
+/// up to four literals, the shortest that can say "drop where the basket's colour is the
+/// carried object's" (`Drop v !Carrying(a) v !Botat(b) v !colorequal(a,b)`).
+pub fn structure_options() -> StructureOptions {
+    StructureOptions {
+        max_literals: 4,
+        ..StructureOptions::default()
+    }
+}
+
 /// One learned MLN compiled for its target predicate.
 #[derive(Clone, Debug)]
 pub struct LearnedMln {
     pub name: &'static str,
     pub mln: Mln,
     query: CompiledQuery,
+    /// Fingerprint of the examples it was learned from: an MLN whose examples did not
+    /// change is not learned again.
+    trained_on: u64,
+    /// A critic: learned from the options of its kind that rewards judged (target true for
+    /// a bonus, false for a penalty), so its marginal is P(this option is right here).
+    pub critic: bool,
+}
+
+/// One training example of an MLN: the state, and the target atom when it is true.
+type Labelled<'a> = (&'a State, Option<(&'static str, Vec<String>)>);
+
+fn fingerprint(examples: &[Labelled]) -> u64 {
+    use std::hash::{Hash, Hasher};
+    let mut h = rustc_hash::FxHasher::default();
+    for (state, target) in examples {
+        state.hash(&mut h);
+        target.hash(&mut h);
+    }
+    examples.len().hash(&mut h);
+    h.finish()
 }
 
 impl LearnedMln {
+    /// Learns the MLN of `spec` from `examples`, or reuses `previous` when it was learned
+    /// from the same examples with the same options.
     fn learn(
         spec: &KindSpec,
-        train: &[Database],
+        examples: &[Labelled],
         opts: &StructureOptions,
+        previous: Option<&LearnedMln>,
+        critic: bool,
     ) -> Result<LearnedMln, MlnError> {
-        let mln = learn_structure(&seed_mln(spec)?, train, &[spec.name], opts)?;
+        let trained_on = fingerprint(examples);
+        if let Some(p) = previous
+            .filter(|p| p.name == spec.name && p.critic == critic && p.trained_on == trained_on)
+        {
+            return Ok(p.clone());
+        }
+        let train = examples
+            .iter()
+            .map(|(state, target)| with_target(state, target.clone()))
+            .collect::<Result<Vec<_>, _>>()?;
+        let mln = learn_structure(&seed_mln(spec)?, &train, &[spec.name], opts)?;
         let query = CompiledQuery::new(&mln, &[spec.name])?;
         Ok(LearnedMln {
             name: spec.name,
             mln,
             query,
+            trained_on,
+            critic,
         })
+    }
+
+    /// The name shown with its formulas: the option kind, or `Drop critic`.
+    pub fn title(&self) -> String {
+        if self.critic {
+            format!("{} critic", self.name)
+        } else {
+            self.name.to_string()
+        }
     }
 
     /// P(target atom) for each grounding, as (arguments, probability).
@@ -147,6 +202,51 @@ impl LearnedMln {
     }
 }
 
+/// The examples of one option kind's MLN. A taught option says "this kind here, and no
+/// other"; a rewarded or penalised option says only "this option here was right / wrong",
+/// so it joins its own kind's data alone (the target atom true or false).
+fn per_option_examples<'a>(
+    kind: &str,
+    taught: &'a [PiExample],
+    earned: &'a [PiExample],
+) -> Vec<Labelled<'a>> {
+    let mut out = Vec::with_capacity(taught.len() + earned.len());
+    for e in taught.iter().chain(earned) {
+        let atom = action_atom(&e.state, e.action);
+        let own = atom.0 == kind;
+        let label = match (e.taught, e.verdict, own) {
+            (_, Verdict::Penalised, true) => None,
+            (_, Verdict::Penalised, false) | (false, _, false) => continue,
+            (true, _, false) => None,
+            (_, _, true) => Some(atom),
+        };
+        out.push((&e.state, label));
+    }
+    out
+}
+
+/// The examples of one option kind's critic: its options that a reward judged, taught or
+/// earned (the target atom true for a bonus, false for a penalty).
+fn judged_examples<'a>(
+    kind: &str,
+    taught: &'a [PiExample],
+    earned: &'a [PiExample],
+) -> Vec<Labelled<'a>> {
+    taught
+        .iter()
+        .chain(earned)
+        .filter_map(|e| {
+            let atom = action_atom(&e.state, e.action);
+            (atom.0 == kind).then_some(())?;
+            match e.verdict {
+                Verdict::Shown => None,
+                Verdict::Rewarded => Some((&e.state, Some(atom))),
+                Verdict::Penalised => Some((&e.state, None)),
+            }
+        })
+        .collect()
+}
+
 fn with_target(state: &State, atom: Option<(&str, Vec<String>)>) -> Result<Database, MlnError> {
     let mut db = state_database(state)?;
     if let Some((pred, args)) = atom {
@@ -162,45 +262,103 @@ fn with_target(state: &State, atom: Option<(&str, Vec<String>)>) -> Result<Datab
 pub struct PiModel {
     pub form: PiForm,
     pub kinds: Vec<LearnedMln>,
+    /// One critic per option kind that rewards have penalised at least once.
+    pub critics: Vec<LearnedMln>,
 }
 
 impl PiModel {
-    /// `started(name)` is told as each option kind's search begins.
+    /// `started(name)` is told as each option kind's search begins. `earned` are the
+    /// robot's own rewarded or penalised options; an MLN whose examples are those
+    /// `previous` was learned from is reused. Every option kind with a penalised example
+    /// also gets a critic.
     pub fn learn(
         form: PiForm,
         examples: &[PiExample],
+        earned: &[PiExample],
         opts: &StructureOptions,
+        previous: Option<&PiModel>,
         started: &mut dyn FnMut(&'static str),
     ) -> Result<PiModel, MlnError> {
+        let before = |name: &str| {
+            previous
+                .filter(|p| p.form == form)
+                .and_then(|p| p.kinds.iter().find(|k| k.name == name))
+        };
+        let critics = PI_KINDS
+            .iter()
+            .filter_map(|spec| {
+                let judged = judged_examples(spec.name, examples, earned);
+                judged.iter().any(|(_, t)| t.is_none()).then(|| {
+                    started(spec.name);
+                    let before =
+                        previous.and_then(|p| p.critics.iter().find(|k| k.name == spec.name));
+                    LearnedMln::learn(spec, &judged, opts, before, true)
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
         if form == PiForm::Gesture {
             started(GESTURE_KIND.name);
-            let train = examples
+            // a functional Point cannot say "not this one": penalised options are left out
+            let labelled: Vec<Labelled> = examples
                 .iter()
+                .chain(earned)
+                .filter(|e| e.verdict != Verdict::Penalised)
                 .map(|e| {
                     let Instruction::Point(x) = point_at(&e.state, e.action) else {
                         unreachable!("point_at points")
                     };
-                    with_target(&e.state, Some(("Point", vec![e.state.thing_name(x)])))
+                    (&e.state, Some(("Point", vec![e.state.thing_name(x)])))
                 })
-                .collect::<Result<Vec<_>, _>>()?;
-            let kinds = vec![LearnedMln::learn(&GESTURE_KIND, &train, opts)?];
-            return Ok(PiModel { form, kinds });
+                .collect();
+            let kinds = vec![LearnedMln::learn(
+                &GESTURE_KIND,
+                &labelled,
+                opts,
+                before(GESTURE_KIND.name),
+                false,
+            )?];
+            return Ok(PiModel {
+                form,
+                kinds,
+                critics,
+            });
         }
         let kinds = PI_KINDS
             .iter()
             .map(|spec| {
                 started(spec.name);
-                let train = examples
-                    .iter()
-                    .map(|e| {
-                        let atom = action_atom(&e.state, e.action);
-                        with_target(&e.state, (atom.0 == spec.name).then_some(atom))
-                    })
-                    .collect::<Result<Vec<_>, _>>()?;
-                LearnedMln::learn(spec, &train, opts)
+                let labelled = per_option_examples(spec.name, examples, earned);
+                LearnedMln::learn(spec, &labelled, opts, before(spec.name), false)
             })
             .collect::<Result<Vec<_>, _>>()?;
-        Ok(PiModel { form, kinds })
+        Ok(PiModel {
+            form,
+            kinds,
+            critics,
+        })
+    }
+
+    /// P(the option is right here) for each admissible option whose kind has a critic.
+    pub fn critic_given(&self, state: &State, evidence: &Database) -> Vec<(Action, f64)> {
+        let mut out = Vec::new();
+        for critic in &self.critics {
+            for (args, p) in critic.marginals(evidence) {
+                let action = match args.first() {
+                    None if critic.name == "Pickup" => Action::Pickup,
+                    None => Action::Drop,
+                    Some(thing) => match state.thing_named(thing) {
+                        Some(t) => Action::Goto(t),
+                        None => continue,
+                    },
+                };
+                if state.admissible().contains(action)
+                    && action_atom(state, action).0 == critic.name
+                {
+                    out.push((action, p));
+                }
+            }
+        }
+        out
     }
 
     pub fn distribution(&self, state: &State) -> Vec<(Action, f64)> {
@@ -211,6 +369,11 @@ impl PiModel {
 
     /// As `distribution`, with the state's evidence already built.
     pub fn distribution_given(&self, state: &State, evidence: &Database) -> Vec<(Action, f64)> {
+        normalise(self.scores_given(state, evidence))
+    }
+
+    /// Each admissible option's target-atom marginal, before normalisation.
+    fn scores_given(&self, state: &State, evidence: &Database) -> Vec<(Action, f64)> {
         let admissible = state.admissible();
         let mut scores: Vec<(Action, f64)> = admissible.iter().map(|a| (a, 0.0)).collect();
         for kind in &self.kinds {
@@ -241,7 +404,7 @@ impl PiModel {
                 }
             }
         }
-        normalise(scores)
+        scores
     }
 }
 
@@ -252,18 +415,28 @@ pub struct PhiBinding {
 }
 
 impl PhiBinding {
-    pub fn learn(examples: &[PhiExample], opts: &StructureOptions) -> Result<PhiBinding, MlnError> {
-        let train = examples
+    pub fn learn(
+        examples: &[PhiExample],
+        opts: &StructureOptions,
+        previous: Option<&PhiBinding>,
+    ) -> Result<PhiBinding, MlnError> {
+        let labelled: Vec<Labelled> = examples
             .iter()
             .map(|e| {
-                with_target(
+                (
                     &e.state,
                     Some(("Attend", vec![e.state.thing_name(e.binding)])),
                 )
             })
-            .collect::<Result<Vec<_>, _>>()?;
+            .collect();
         Ok(PhiBinding {
-            model: LearnedMln::learn(&PHI_KIND, &train, opts)?,
+            model: LearnedMln::learn(
+                &PHI_KIND,
+                &labelled,
+                opts,
+                previous.map(|p| &p.model),
+                false,
+            )?,
         })
     }
 
@@ -310,6 +483,8 @@ pub struct Models {
 pub struct ModelOutputs {
     /// The pi model's distribution over the admissible options.
     pub pi: Vec<(Action, f64)>,
+    /// P(right) of the admissible options whose kind has a critic.
+    pub critic: Vec<(Action, f64)>,
     /// The Phi model's P(Attend(x)) for every thing x.
     pub binding: Vec<(crate::domain::Thing, f64)>,
 }
@@ -322,28 +497,31 @@ impl Models {
         };
         ModelOutputs {
             pi: self.pi.distribution_given(state, &evidence),
+            critic: self.pi.critic_given(state, &evidence),
             binding: self.phi.binding_given(state, &evidence),
         }
     }
 
     /// Model name -> (weight, formula), each by decreasing |weight| (the paper's Table 1).
     pub fn formulas(&self) -> Vec<(String, Vec<(f64, String)>)> {
-        self.all()
-            .map(|k| (k.name.to_string(), k.formulas()))
-            .collect()
+        self.all().map(|k| (k.title(), k.formulas())).collect()
     }
 
     /// Every model in Alchemy syntax, formulas by decreasing |weight| (hard ones first),
     /// for `--print-models`.
     pub fn to_alchemy(&self) -> String {
         self.all()
-            .map(|k| format!("// ---- {} ----\n{}\n", k.name, k.to_alchemy()))
+            .map(|k| format!("// ---- {} ----\n{}\n", k.title(), k.to_alchemy()))
             .collect()
     }
 
-    /// The pi model's MLNs, then the Phi model's.
+    /// The pi model's MLNs, the Phi model's, then the critics.
     fn all(&self) -> impl Iterator<Item = &LearnedMln> {
-        self.pi.kinds.iter().chain(std::iter::once(&self.phi.model))
+        self.pi
+            .kinds
+            .iter()
+            .chain(std::iter::once(&self.phi.model))
+            .chain(&self.pi.critics)
     }
 }
 
@@ -353,11 +531,19 @@ pub struct LearningJob {
     pub form: PiForm,
     pub data: TrainingData,
     pub structure: StructureOptions,
+    /// The models in force, whose MLNs are reused where their examples did not change.
+    pub previous: Option<Models>,
 }
 
 impl LearningJob {
     pub fn run(&self, progress: &mut dyn FnMut(&str, f64)) -> Result<Models, MlnError> {
-        learn_models(self.form, &self.data, &self.structure, progress)
+        learn_models_from(
+            self.form,
+            &self.data,
+            &self.structure,
+            self.previous.as_ref(),
+            progress,
+        )
     }
 }
 
@@ -366,6 +552,17 @@ pub fn learn_models(
     form: PiForm,
     data: &TrainingData,
     opts: &StructureOptions,
+    progress: &mut dyn FnMut(&str, f64),
+) -> Result<Models, MlnError> {
+    learn_models_from(form, data, opts, None, progress)
+}
+
+/// As `learn_models`, reusing the MLNs of `previous` whose examples did not change.
+pub fn learn_models_from(
+    form: PiForm,
+    data: &TrainingData,
+    opts: &StructureOptions,
+    previous: Option<&Models>,
     progress: &mut dyn FnMut(&str, f64),
 ) -> Result<Models, MlnError> {
     if data.pi.is_empty() || data.phi.is_empty() {
@@ -379,12 +576,19 @@ pub fn learn_models(
         (PI_KINDS.len() + 1) as f64
     };
     let mut done = 0.0;
-    let pi = PiModel::learn(form, &data.pi, opts, &mut |name| {
-        progress(name, done / total);
-        done += 1.0;
-    })?;
+    let pi = PiModel::learn(
+        form,
+        &data.pi,
+        &data.earned,
+        opts,
+        previous.map(|m| &m.pi),
+        &mut |name| {
+            progress(name, done / total);
+            done += 1.0;
+        },
+    )?;
     progress("Attend", (total - 1.0) / total);
-    let phi = PhiBinding::learn(&data.phi, opts)?;
+    let phi = PhiBinding::learn(&data.phi, opts, previous.map(|m| &m.phi))?;
     progress("done", 1.0);
     Ok(Models { pi, phi })
 }

@@ -123,11 +123,24 @@ impl QLearner {
 
     /// Epsilon-greedy.
     pub fn act(&self, key: u128, admissible: ActionSet, rng: &mut impl Rng) -> Action {
+        self.act_among(key, admissible, admissible, rng)
+    }
+
+    /// Epsilon-greedy with the exploration drawn from `explore` and the greedy choice made
+    /// among `greedy` (a critic may strike options from the latter, never from the former:
+    /// exploration is how a wrong veto is found out).
+    pub fn act_among(
+        &self,
+        key: u128,
+        explore: ActionSet,
+        greedy: ActionSet,
+        rng: &mut impl Rng,
+    ) -> Action {
         if rng.random::<f64>() < self.epsilon {
-            let k = rng.random_range(0..admissible.len());
-            admissible.nth(k).expect("k < len")
+            let k = rng.random_range(0..explore.len());
+            explore.nth(k).expect("k < len")
         } else {
-            self.greedy(key, admissible, rng)
+            self.greedy(key, greedy, rng)
         }
     }
 

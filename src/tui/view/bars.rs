@@ -162,6 +162,7 @@ mod tests {
             models,
             winner: Controller::Pi,
             tie,
+            vetoed: Default::default(),
         };
         let theme = Theme {
             colour: false,
