@@ -134,6 +134,10 @@ pub struct RunArgs {
     /// Print the learned models' formulas with weights (Alchemy syntax).
     #[arg(long)]
     pub print_models: bool,
+    /// Learn the instruction models from the teacher's examples alone, once, as the paper
+    /// does (no examples earned from rewards, no relearning).
+    #[arg(long)]
+    pub teacher_only: bool,
 }
 
 /// Headless runs have nobody at the keyboard.

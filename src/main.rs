@@ -132,6 +132,7 @@ fn run_command(args: RunArgs) -> Result<(), Failure> {
     config.teacher = args.teacher;
     config.train_episodes = args.train_episodes;
     config.pi_form = args.pi_model;
+    config.learn_from_rewards = !args.teacher_only;
     let total = total_episodes(args.train_episodes, args.episodes)?;
     if let Some(path) = &args.csv {
         check_output(path, "CSV")?;
@@ -184,8 +185,13 @@ fn run_command(args: RunArgs) -> Result<(), Failure> {
     let s = session.stats();
     if s.decisions > 0 {
         let pct = |n: u64| 100.0 * n as f64 / s.decisions as f64;
+        let rule = if session.config().confidence == sorter::agent::ConfidenceKind::Critic {
+            "by a seeded draw"
+        } else {
+            "in the order pi > Phi > Q"
+        };
         text.push_str(&format!(
-            "decisions after training {}: won by pi {:.1}% Phi {:.1}% Q {:.1}%; ties {:.1}% (broken pi > Phi > Q: to pi {}, to Phi {}, to Q {})",
+            "decisions after training {}: won by pi {:.1}% Phi {:.1}% Q {:.1}%; ties {:.1}% (broken {rule}: to pi {}, to Phi {}, to Q {})\n",
             s.decisions,
             pct(s.wins[0]),
             pct(s.wins[1]),
@@ -194,6 +200,13 @@ fn run_command(args: RunArgs) -> Result<(), Failure> {
             s.tie_wins[0],
             s.tie_wins[1],
             s.tie_wins[2]
+        ));
+    }
+    if session.has_models() {
+        let (earned, penalised) = session.earned_sizes();
+        text.push_str(&format!(
+            "models learned {} times; examples the robot earned {earned}; taught options the rewards penalised {penalised}\n",
+            session.learnings()
         ));
     }
     out(&text)

@@ -63,7 +63,7 @@ fn fixed_start_reaches_the_optimum_and_is_deterministic() {
         );
         assert!(
             String::from_utf8_lossy(&out.stdout)
-                .contains("3000 episodes after training; last 100: mean steps")
+                .contains("3000 episodes after training; last 100: mean return")
         );
     }
     let (ta, tb) = (

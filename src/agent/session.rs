@@ -8,7 +8,8 @@ use super::confidence::{
     top_ties, top_two,
 };
 use crate::domain::{
-    Action, ActionSet, Env, Layout, Outcome, StartMode, StartSchedule, State, Thing, optimal_steps,
+    Action, ActionSet, Env, Layout, Outcome, StartMode, StartSchedule, State, Thing,
+    optimal_return, optimal_steps,
 };
 use crate::instruct::{
     Instruction, ModelOutputs, Models, PhiExample, PiExample, PiForm, Teacher, TeacherKind,
@@ -120,6 +121,9 @@ pub struct SessionConfig {
     pub q_temperature: f64,
     pub structure: StructureOptions,
     pub pi_form: PiForm,
+    /// Rewards label options and the models are relearned from them (see `Session::label`);
+    /// false learns from the teacher alone, once, as the paper.
+    pub learn_from_rewards: bool,
 }
 
 impl SessionConfig {
@@ -138,6 +142,7 @@ impl SessionConfig {
             q_temperature: 2.0,
             structure: crate::instruct::structure_options(),
             pi_form: PiForm::PerOption,
+            learn_from_rewards: true,
         }
     }
 }
@@ -151,6 +156,8 @@ pub struct EpisodeRow {
     pub steps: u32,
     pub optimal_steps: u32,
     pub ret: f64,
+    /// The best return from the episode's start (`domain::optimal_return`).
+    pub optimal_return: f64,
     pub wrong_drops: u32,
     pub duration: f64,
     pub truncated: bool,
@@ -274,6 +281,7 @@ pub struct Session {
     models_version: u64,
     /// Earned examples not yet counted as a change of the data (see `BONUS_BATCH`).
     unlearned_bonuses: u32,
+    learnings: u32,
     /// The pi model's distribution and the binding per state (both fixed once learned).
     /// The models' outputs at every state met since they were learned.
     outputs: FxHashMap<u128, ModelOutputs>,
@@ -284,6 +292,7 @@ pub struct Session {
     episode: u32,
     episode_phase: Phase,
     optimal: u32,
+    optimal_return: f64,
     tally: Tally,
     history: Vec<EpisodeRow>,
     stats: DecisionStats,
@@ -305,6 +314,7 @@ impl Session {
             data_version: 0,
             models_version: 0,
             unlearned_bonuses: 0,
+            learnings: 0,
             outputs: FxHashMap::default(),
             binding: None,
             pending_phi: None,
@@ -312,6 +322,7 @@ impl Session {
             episode: 0,
             episode_phase: Phase::Train,
             optimal: 0,
+            optimal_return: 0.0,
             tally: Tally::default(),
             history: Vec::new(),
             stats: DecisionStats::default(),
@@ -327,6 +338,7 @@ impl Session {
             .start(self.episode, &self.config.layout, &mut self.start_rng);
         self.env.start(start);
         self.optimal = optimal_steps(&start);
+        self.optimal_return = optimal_return(&start);
         self.tally = Tally::default();
         self.binding = None;
         self.episode_phase = self.phase();
@@ -401,6 +413,11 @@ impl Session {
             && (self.models.is_none() || self.models_version != self.data_version)
     }
 
+    /// How many times the models were learned (the first time, and every relearning).
+    pub fn learnings(&self) -> u32 {
+        self.learnings
+    }
+
     /// Whether the models were learned at least once (a later learning is a relearning
     /// from the examples the robot earned or from more teaching).
     pub fn has_models(&self) -> bool {
@@ -423,6 +440,7 @@ impl Session {
 
     pub fn set_models(&mut self, models: Models) {
         self.models = Some(models);
+        self.learnings += 1;
         self.models_version = self.data_version;
         self.outputs.clear();
     }
@@ -733,7 +751,9 @@ impl Session {
     /// D_pi; the robot's own option joins the earned examples when its reward surprised
     /// the pi model: any penalty, or a bonus for an option it gave less than even odds.
     fn label(&mut self, before: &State, action: Action, by: Controller, reward: f64) {
-        if !self.config.agent.controllers().contains(&Controller::Pi) {
+        if !self.config.learn_from_rewards
+            || !self.config.agent.controllers().contains(&Controller::Pi)
+        {
             return;
         }
         let Some(verdict) = Verdict::of_reward(reward) else {
@@ -813,6 +833,7 @@ impl Session {
             phase: self.episode_phase,
             steps: t.steps,
             optimal_steps: self.optimal,
+            optimal_return: self.optimal_return,
             ret: t.ret,
             wrong_drops: t.wrong_drops,
             duration: t.duration,

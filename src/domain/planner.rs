@@ -27,6 +27,14 @@ pub fn optimal_steps(state: &State) -> u32 {
     steps - u32::from(at_unsorted_object)
 }
 
+/// The best return from `state`: +50 for each drop still to make, -1 for each other option
+/// of an optimal plan (classic room: 142 from an object, 141 from a basket).
+pub fn optimal_return(state: &State) -> f64 {
+    let drops = state.objects().filter(|o| !state.in_basket(*o)).count() as f64;
+    let steps = optimal_steps(state) as f64;
+    super::REWARD_RIGHT_DROP * drops + super::REWARD_STEP * (steps - drops)
+}
+
 /// Breadth-first search over the options that never drop into a wrong basket; the ground
 /// truth that [`optimal_steps`] is tested against. `None` if no correct sorting exists.
 pub fn optimal_steps_by_search(start: &State) -> Option<u32> {

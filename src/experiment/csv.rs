@@ -4,7 +4,7 @@ use crate::agent::EpisodeRow;
 use std::fmt::Write;
 use std::path::Path;
 
-pub const CSV_HEADER: &str = "seed,episode,phase,steps,optimal_steps,return,wrong_drops,duration,truncated,frac_pi,frac_phi,frac_q";
+pub const CSV_HEADER: &str = "seed,episode,phase,steps,optimal_steps,return,wrong_drops,duration,truncated,frac_pi,frac_phi,frac_q,optimal_return";
 
 /// The CSV text, header first; fixed decimals so equal runs give equal bytes.
 pub fn csv_text(rows: &[EpisodeRow]) -> String {
@@ -14,7 +14,7 @@ pub fn csv_text(rows: &[EpisodeRow]) -> String {
     for r in rows {
         let _ = writeln!(
             out,
-            "{},{},{},{},{},{},{},{:.4},{},{:.4},{:.4},{:.4}",
+            "{},{},{},{},{},{},{},{:.4},{},{:.4},{:.4},{:.4},{}",
             r.seed,
             r.episode,
             r.phase,
@@ -26,7 +26,8 @@ pub fn csv_text(rows: &[EpisodeRow]) -> String {
             r.truncated,
             r.frac_pi,
             r.frac_phi,
-            r.frac_q
+            r.frac_q,
+            r.optimal_return
         );
     }
     out

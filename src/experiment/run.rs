@@ -44,6 +44,7 @@ pub struct RunSummary {
     pub mean_steps: f64,
     pub mean_optimal: f64,
     pub mean_return: f64,
+    pub mean_optimal_return: f64,
     pub wrong_drops_per_episode: f64,
     pub frac_pi: f64,
     pub frac_phi: f64,
@@ -63,6 +64,7 @@ pub fn summarise(rows: &[EpisodeRow], window: usize) -> RunSummary {
         mean_steps: mean(&|r| r.steps as f64),
         mean_optimal: mean(&|r| r.optimal_steps as f64),
         mean_return: mean(&|r| r.ret),
+        mean_optimal_return: mean(&|r| r.optimal_return),
         wrong_drops_per_episode: mean(&|r| r.wrong_drops as f64),
         frac_pi: mean(&|r| r.frac_pi),
         frac_phi: mean(&|r| r.frac_phi),
@@ -78,17 +80,21 @@ impl std::fmt::Display for RunSummary {
             return write!(f, "{} episodes after training", self.episodes);
         }
         let over = 100.0 * (self.mean_steps / self.mean_optimal - 1.0);
+        // return and wrong drops first: steps cannot see a drop into the wrong basket
         write!(
             f,
-            "{} episodes after training; last {}: mean steps {:.2} (optimal {:.2}, {:+.1}%), mean return {:.2}, \
-             wrong drops/episode {:.3}, decisions pi {:.3} Phi {:.3} Q {:.3}; truncated episodes {}",
+            "{} episodes after training; last {}: mean return {:.2} ({:.1}% of optimal {:.2}), \
+             wrong drops/episode {:.3}, mean steps {:.2} (optimal {:.2}, {:+.1}%), \
+             decisions pi {:.3} Phi {:.3} Q {:.3}; truncated episodes {}",
             self.episodes,
             self.window,
+            self.mean_return,
+            100.0 * self.mean_return / self.mean_optimal_return,
+            self.mean_optimal_return,
+            self.wrong_drops_per_episode,
             self.mean_steps,
             self.mean_optimal,
             over,
-            self.mean_return,
-            self.wrong_drops_per_episode,
             self.frac_pi,
             self.frac_phi,
             self.frac_q,

@@ -74,6 +74,8 @@ pub enum Tab {
 pub struct Learning {
     pub stage: String,
     pub fraction: f64,
+    /// Relearning from what the robot earned: a run or fast-forward goes on afterwards.
+    pub relearning: bool,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -134,14 +134,19 @@ pub fn update(app: &mut App, msg: Msg) -> Option<Effect> {
             }
         }
         Msg::Learned(result) => {
-            app.learning = None;
+            let relearning = app.learning.take().is_some_and(|l| l.relearning);
             match *result {
                 Ok(models) => {
                     app.session.set_models(models);
                     app.rounds += 1;
-                    app.running = false;
-                    app.message =
-                        "models learned: space takes a decision, r runs, f fast-forwards".into();
+                    if relearning {
+                        app.message = "models relearned from the robot's own rewards".into();
+                    } else {
+                        app.running = false;
+                        app.message =
+                            "models learned: space takes a decision, r runs, f fast-forwards"
+                                .into();
+                    }
                 }
                 Err(e) => {
                     app.message = format!("learning the models failed: {e}");
@@ -160,19 +165,35 @@ pub fn update(app: &mut App, msg: Msg) -> Option<Effect> {
 /// When the training is over and the models are not learned yet, asks for learning.
 fn start_learning(app: &mut App) -> Option<Effect> {
     if app.learning.is_none() && app.session.needs_model_learning() {
+        // after a teaching round the models are learned anew and the user takes over; a
+        // relearning from the robot's own rewards happens between two episodes of a run
+        let relearning = app.session.has_models()
+            && app
+                .session
+                .history()
+                .last()
+                .is_some_and(|r| r.phase == Phase::Test);
         app.learning = Some(Learning {
             stage: "starting".into(),
             fraction: 0.0,
+            relearning,
         });
-        app.running = false;
-        app.fast_forward = None;
-        app.oracle_rest = false;
         app.decision = None;
-        app.message = format!(
-            "training over: learning the models from |D_pi| {} and |D_Phi| {}",
-            app.session.dataset_sizes().0,
-            app.session.dataset_sizes().1
-        );
+        if relearning {
+            let (earned, penalised) = app.session.earned_sizes();
+            app.message = format!(
+                "relearning: {earned} examples the robot earned, {penalised} taught options penalised"
+            );
+        } else {
+            app.running = false;
+            app.fast_forward = None;
+            app.oracle_rest = false;
+            app.message = format!(
+                "training over: learning the models from |D_pi| {} and |D_Phi| {}",
+                app.session.dataset_sizes().0,
+                app.session.dataset_sizes().1
+            );
+        }
         return Some(Effect::Learn(app.session.learning_job()));
     }
     None
@@ -362,7 +383,8 @@ fn tick(app: &mut App) {
                 break;
             }
         }
-        if ff.done >= ff.total || app.mode() != Mode::Watch {
+        // a relearning between episodes pauses the fast-forward, a teaching round ends it
+        if ff.done >= ff.total || app.mode() == Mode::Teach {
             app.fast_forward = None;
             app.message = format!("fast-forwarded {} episodes", ff.done);
         } else {

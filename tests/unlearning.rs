@@ -1,0 +1,141 @@
+//! Outcome tests of "Sort by colour even when taught badly": fixed seeds, bounds that fail
+//! on a regression (wrong drops, return), never timings.
+
+use sorter::agent::{AgentKind, Phase, Session, SessionConfig};
+use sorter::domain::{Layout, StartMode};
+use sorter::experiment::run;
+use sorter::instruct::{Instruction, TeacherKind, oracle_action, point_at};
+
+fn config(start: StartMode, seed: u64, teacher: TeacherKind) -> SessionConfig {
+    let mut c = SessionConfig::new(Layout::classic(), AgentKind::If, start, seed);
+    c.teacher = teacher;
+    c
+}
+
+fn mean(xs: impl Iterator<Item = f64>) -> f64 {
+    let v: Vec<f64> = xs.collect();
+    v.iter().sum::<f64>() / v.len() as f64
+}
+
+#[test]
+fn experiment_one_seed_six_no_longer_locks_into_wrong_drops() {
+    // landed main: from the second block on, 2 wrong drops of 3 in every episode
+    let s = run(
+        config(StartMode::Blocks(200), 6, TeacherKind::Oracle),
+        1000,
+        &mut |_, _| {},
+    )
+    .unwrap();
+    let test: Vec<_> = s
+        .history()
+        .iter()
+        .filter(|r| r.phase == Phase::Test)
+        .collect();
+    for block in 0..5 {
+        let last50 = &test[block * 200 + 150..block * 200 + 200];
+        let wrong = mean(last50.iter().map(|r| r.wrong_drops as f64));
+        assert!(
+            wrong <= 0.05,
+            "block {block}: {wrong} wrong drops per episode"
+        );
+    }
+    let last100 = &test[900..];
+    let ret = mean(last100.iter().map(|r| r.ret));
+    let best = mean(last100.iter().map(|r| r.optimal_return));
+    assert!(ret >= 0.97 * best, "return {ret} of {best}");
+}
+
+/// Teaches six episodes from one start as the oracle would, except that in the first
+/// episode the teacher carries the object to a basket of another colour and drops it there.
+fn taught_with_one_wrong_drop(seed: u64) -> Session {
+    let mut config = config(StartMode::Fixed, seed, TeacherKind::Human);
+    config.train_episodes = 6;
+    let layout = config.layout.clone();
+    let mut s = Session::new(config);
+    let mut erred = false;
+    while s.phase() == Phase::Train {
+        let state = *s.state();
+        let wrong_basket = state.carrying().and_then(|o| {
+            state
+                .baskets()
+                .find(|b| state.colour(*b) != state.colour(o))
+        });
+        let gesture = match wrong_basket {
+            // point at the wrong basket, and again once there: a Drop into it
+            Some(b) if !erred => {
+                if state.robot_at() == b {
+                    erred = true;
+                }
+                Instruction::Point(b)
+            }
+            _ => point_at(&state, oracle_action(&state, &layout)),
+        };
+        s.instruct(gesture).unwrap();
+    }
+    assert!(erred, "seed {seed}: the start state offers no wrong basket");
+    assert_eq!(s.earned_sizes().1, 1, "the wrong drop is marked penalised");
+    assert_eq!(s.history()[0].wrong_drops, 1);
+    s
+}
+
+#[test]
+fn one_wrong_drop_in_the_teaching_is_not_repeated() {
+    for seed in [1, 2, 3] {
+        let mut s = taught_with_one_wrong_drop(seed);
+        s.learn_models(&mut |_, _| {}).unwrap();
+        let mut wrong = Vec::new();
+        for _ in 0..100 {
+            if s.needs_model_learning() {
+                s.learn_models(&mut |_, _| {}).unwrap();
+            }
+            let r = s.run_episode();
+            if r.wrong_drops > 0 {
+                wrong.push((r.episode, r.wrong_drops));
+            }
+        }
+        // measured: seed 1 makes one wrong drop in its first episode alone (episode 6),
+        // learns from that penalty too, and never again; seeds 2 and 3 make none
+        assert!(
+            wrong.iter().all(|&(e, n)| e == 6 && n == 1),
+            "seed {seed}: wrong drops (episode, count) {wrong:?}"
+        );
+        // the drop the teacher got wrong is one the pi model now refuses
+        let last = s.history().last().unwrap();
+        assert!(
+            last.ret >= last.optimal_return - 2.0,
+            "seed {seed}: {last:?}"
+        );
+    }
+}
+
+#[test]
+fn a_teacher_wrong_three_times_in_ten_ends_with_few_wrong_drops() {
+    for seed in [1, 3] {
+        let s = run(
+            config(StartMode::Random, seed, TeacherKind::Noisy(0.3)),
+            1000,
+            &mut |_, _| {},
+        )
+        .unwrap();
+        let h = s.history();
+        let last100 = &h[h.len() - 100..];
+        let wrong = mean(last100.iter().map(|r| r.wrong_drops as f64));
+        let ret = mean(last100.iter().map(|r| r.ret));
+        let best = mean(last100.iter().map(|r| r.optimal_return));
+        assert!(
+            wrong <= 0.02,
+            "seed {seed}: {wrong} wrong drops per episode"
+        );
+        assert!(ret >= 0.97 * best, "seed {seed}: return {ret} of {best}");
+    }
+}
+
+#[test]
+fn the_paper_s_set_up_learns_once_from_the_teacher() {
+    let mut c = config(StartMode::Random, 1, TeacherKind::Noisy(0.3));
+    c.learn_from_rewards = false;
+    c.confidence = sorter::agent::ConfidenceKind::Margin;
+    let s = run(c, 50, &mut |_, _| {}).unwrap();
+    assert_eq!(s.learnings(), 1);
+    assert_eq!(s.earned_sizes().0, 0);
+}
