@@ -117,24 +117,16 @@ pub fn margin(distribution: &[(Action, f64)]) -> f64 {
 /// below them: a model indifferent between two options it rates equally is not unsure
 /// about the rest. All options tied: gap 0; a single option: its probability.
 pub fn top_ties(distribution: &[(Action, f64)]) -> (Vec<Action>, f64) {
-    let best = distribution
-        .iter()
-        .map(|(_, p)| *p)
+    let ps: Vec<f64> = distribution.iter().map(|(_, p)| *p).collect();
+    let tied = at_top(&ps);
+    let tops: Vec<Action> = tied.iter().map(|&i| distribution[i].0).collect();
+    let below = (0..ps.len())
+        .filter(|i| !tied.contains(i))
+        .map(|i| ps[i])
         .fold(f64::NEG_INFINITY, f64::max);
-    let tops: Vec<Action> = distribution
-        .iter()
-        .filter(|(_, p)| *p >= best - 1e-9)
-        .map(|(a, _)| *a)
-        .collect();
-    let below = distribution
-        .iter()
-        .map(|(_, p)| *p)
-        .filter(|p| *p < best - 1e-9)
-        .fold(f64::NEG_INFINITY, f64::max);
-    let gap = match distribution.len() {
-        0 => 0.0,
-        1 => best,
-        _ if below.is_finite() => best - below,
+    let gap = match (ps.len(), tied.first()) {
+        (1, Some(&i)) => ps[i],
+        (_, Some(&i)) if below.is_finite() => ps[i] - below,
         _ => 0.0,
     };
     (tops, gap)
@@ -192,30 +184,28 @@ pub fn temper(
     }
 }
 
+/// Indices of the values tied (within 1e-9) at the maximum.
+fn at_top(values: &[f64]) -> Vec<usize> {
+    let best = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    (0..values.len())
+        .filter(|&i| values[i] >= best - 1e-9)
+        .collect()
+}
+
 /// Index of the most confident model; ties (within 1e-9) go to the earliest in `order`,
 /// which the session passes as Pi, Phi, Q. Also says whether there was a tie at the top.
 pub fn arbitrate(confidences: &[f64]) -> (usize, bool) {
-    let best = confidences
-        .iter()
-        .copied()
-        .fold(f64::NEG_INFINITY, f64::max);
-    let at_top: Vec<usize> = (0..confidences.len())
-        .filter(|&i| confidences[i] >= best - 1e-9)
-        .collect();
-    (at_top[0], at_top.len() > 1)
+    let tied = at_top(confidences);
+    (tied[0], tied.len() > 1)
 }
 
 /// As `arbitrate`, but a tie at the top goes to a model drawn uniformly among the tied ones.
 pub fn arbitrate_drawn(confidences: &[f64], rng: &mut impl rand::Rng) -> (usize, bool) {
-    let (first, tie) = arbitrate(confidences);
-    if !tie {
-        return (first, false);
+    let tied = at_top(confidences);
+    match tied.len() {
+        1 => (tied[0], false),
+        n => (tied[rng.random_range(0..n)], true),
     }
-    let best = confidences[first];
-    let at_top: Vec<usize> = (0..confidences.len())
-        .filter(|&i| confidences[i] >= best - 1e-9)
-        .collect();
-    (at_top[rng.random_range(0..at_top.len())], true)
 }
 
 #[cfg(test)]
@@ -323,10 +313,10 @@ mod tests {
 
     #[test]
     fn names_parse() {
-        for k in ConfidenceKind::ALL.map(|k| k.to_string()) {
-            assert_eq!(k.parse::<ConfidenceKind>().unwrap().to_string(), k);
-        }
-        for k in ["margin", "entropy", "visits", "returns", "critic"] {
+        let all = ConfidenceKind::ALL.map(|k| k.to_string());
+        assert_eq!(all, ["margin", "entropy", "visits", "returns", "critic"]);
+        assert_eq!(CONFIDENCE_NAMES, all.join(", "));
+        for k in all {
             assert_eq!(k.parse::<ConfidenceKind>().unwrap().to_string(), k);
         }
         assert!(

@@ -569,9 +569,13 @@ impl Session {
         let key = state.key().0;
         let kind = self.config.confidence;
         let critic = kind == ConfidenceKind::Critic;
-        // the same decision draws the same ties, whether it is shown first or not
-        let mut draws = stream(self.config.seed, STREAM_TIES);
-        draws.set_word_pos(u128::from(self.stats.decisions) * 64);
+        // the same decision draws the same ties, whether it is shown first or not; only
+        // `Critic` draws, so the other measures do not seed a stream per decision
+        let mut draws = critic.then(|| {
+            let mut r = stream(self.config.seed, STREAM_TIES);
+            r.set_word_pos(u128::from(self.stats.decisions) * 64);
+            r
+        });
         let critic_visits = self.q.state_visits(key);
         let best_q = state
             .admissible()
@@ -611,15 +615,16 @@ impl Session {
             } else {
                 distribution
             };
-            let proposal = if critic {
-                let tops = top_ties(&distribution).0;
-                match tops.len() {
-                    0 => None,
-                    1 => Some(tops[0]),
-                    n => Some(tops[draws.random_range(0..n)]),
+            let proposal = match draws.as_mut() {
+                Some(draws) => {
+                    let tops = top_ties(&distribution).0;
+                    match tops.len() {
+                        0 => None,
+                        1 => Some(tops[0]),
+                        n => Some(tops[draws.random_range(0..n)]),
+                    }
                 }
-            } else {
-                top_two(&distribution).0
+                None => top_two(&distribution).0,
             };
             let Some(proposal) = proposal else { continue };
             let confidence = confidence(kind, &distribution, &Evidence { visits });
@@ -631,10 +636,9 @@ impl Session {
             });
         }
         let confidences: Vec<f64> = models.iter().map(|m| m.confidence).collect();
-        let (i, tie) = if critic {
-            arbitrate_drawn(&confidences, &mut draws)
-        } else {
-            arbitrate(&confidences)
+        let (i, tie) = match draws.as_mut() {
+            Some(draws) => arbitrate_drawn(&confidences, draws),
+            None => arbitrate(&confidences),
         };
         DecisionView {
             winner: models[i].controller,

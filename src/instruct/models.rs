@@ -340,25 +340,16 @@ impl PiModel {
 
     /// P(the option is right here) for each admissible option whose kind has a critic.
     pub fn critic_given(&self, state: &State, evidence: &Database) -> Vec<(Action, f64)> {
-        let mut out = Vec::new();
-        for critic in &self.critics {
-            for (args, p) in critic.marginals(evidence) {
-                let action = match args.first() {
-                    None if critic.name == "Pickup" => Action::Pickup,
-                    None => Action::Drop,
-                    Some(thing) => match state.thing_named(thing) {
-                        Some(t) => Action::Goto(t),
-                        None => continue,
-                    },
-                };
-                if state.admissible().contains(action)
-                    && action_atom(state, action).0 == critic.name
-                {
-                    out.push((action, p));
-                }
-            }
-        }
-        out
+        self.critics
+            .iter()
+            .flat_map(|critic| {
+                critic
+                    .marginals(evidence)
+                    .into_iter()
+                    .filter_map(|(args, p)| Some((option_of(critic.name, &args, state)?, p)))
+            })
+            .filter(|(a, _)| state.admissible().contains(*a))
+            .collect()
     }
 
     pub fn distribution(&self, state: &State) -> Vec<(Action, f64)> {
@@ -378,33 +369,29 @@ impl PiModel {
         let mut scores: Vec<(Action, f64)> = admissible.iter().map(|a| (a, 0.0)).collect();
         for kind in &self.kinds {
             for (args, p) in kind.marginals(evidence) {
-                let action = match (kind.name, args.first()) {
-                    ("Point", Some(thing)) => state
-                        .thing_named(thing)
-                        .and_then(|x| pi_reading(state, Instruction::Point(x))),
-                    ("Pickup", _) => Some(Action::Pickup),
-                    ("Drop", _) => Some(Action::Drop),
-                    (_, Some(thing)) => state.thing_named(thing).map(Action::Goto),
-                    _ => None,
+                let Some(action) = option_of(kind.name, &args, state) else {
+                    continue;
                 };
-                let Some(action) = action else { continue };
-                // GotoObject scores objects only, GotoBasket baskets only
-                let fits = match action {
-                    Action::Goto(t) if kind.name != "Point" => {
-                        (kind.name == "GotoObject") == state.is_object(t)
-                    }
-                    _ => true,
-                };
-                if let Some(slot) = scores
-                    .iter_mut()
-                    .find(|(a, _)| *a == action)
-                    .filter(|_| fits)
-                {
+                if let Some(slot) = scores.iter_mut().find(|(a, _)| *a == action) {
                     slot.1 = p;
                 }
             }
         }
         scores
+    }
+}
+
+/// The option a target atom of the MLN `kind` stands for: `Point(x)` read as a gesture is,
+/// `GotoObject` only of objects, `GotoBasket` only of baskets.
+fn option_of(kind: &str, args: &[String], state: &State) -> Option<Action> {
+    let thing = || state.thing_named(args.first()?);
+    match kind {
+        "Point" => pi_reading(state, Instruction::Point(thing()?)),
+        "Pickup" => Some(Action::Pickup),
+        "Drop" => Some(Action::Drop),
+        "GotoObject" => thing().filter(|t| state.is_object(*t)).map(Action::Goto),
+        "GotoBasket" => thing().filter(|t| state.is_basket(*t)).map(Action::Goto),
+        _ => None,
     }
 }
 
