@@ -2,9 +2,9 @@
 //! on a regression (wrong drops, return), never timings.
 
 use sorter::agent::{AgentKind, Phase, Session, SessionConfig};
-use sorter::domain::{Layout, StartMode};
+use sorter::domain::{Action, Layout, REWARD_WRONG_DROP, StartMode};
 use sorter::experiment::run;
-use sorter::instruct::{Instruction, TeacherKind, oracle_action, point_at};
+use sorter::instruct::{Instruction, TeacherKind, Verdict, oracle_action, point_at};
 
 fn config(start: StartMode, seed: u64, teacher: TeacherKind) -> SessionConfig {
     let mut c = SessionConfig::new(Layout::classic(), AgentKind::If, start, seed);
@@ -83,23 +83,51 @@ fn one_wrong_drop_in_the_teaching_is_not_repeated() {
     for seed in [1, 2, 3] {
         let mut s = taught_with_one_wrong_drop(seed);
         s.learn_models(&mut |_, _| {}).unwrap();
+        let taught_wrong = s
+            .training_data()
+            .pi
+            .iter()
+            .find(|e| e.verdict == Verdict::Penalised)
+            .unwrap()
+            .state;
+        // (episode, the state before) of every wrong drop after the training
         let mut wrong = Vec::new();
         for _ in 0..100 {
             if s.needs_model_learning() {
                 s.learn_models(&mut |_, _| {}).unwrap();
             }
-            let r = s.run_episode();
-            if r.wrong_drops > 0 {
-                wrong.push((r.episode, r.wrong_drops));
-            }
+            let episode = s.episode();
+            s.run_episode_observed(&mut |r| {
+                if r.outcome.reward == REWARD_WRONG_DROP {
+                    wrong.push((episode, r.before));
+                }
+            });
         }
-        // measured: seed 1 makes one wrong drop in its first episode alone (episode 6),
-        // learns from that penalty too, and never again; seeds 2 and 3 make none
         assert!(
-            wrong.iter().all(|&(e, n)| e == 6 && n == 1),
-            "seed {seed}: wrong drops (episode, count) {wrong:?}"
+            wrong.iter().all(|(_, b)| b.key() != taught_wrong.key()),
+            "seed {seed}: the taught wrong drop was repeated"
         );
-        // the drop the teacher got wrong is one the pi model now refuses
+        // measured: seed 1 makes one other wrong drop in its first episode alone (episode
+        // 6), learns from that penalty too, and never again; seeds 2 and 3 make none
+        assert!(
+            wrong.iter().all(|(e, _)| *e == 6) && wrong.len() <= 1,
+            "seed {seed}: wrong drops after training {wrong:?}"
+        );
+        // where the teacher dropped wrongly the pi model, which learned from the penalised
+        // example, proposes something else; the critic learned from one penalty among
+        // the taught drops rates the drop below even odds (measured 0.30-0.38), not yet
+        // low enough to veto it (VETO_BELOW)
+        let out = s.models().unwrap().outputs(&taught_wrong);
+        let critic = out
+            .critic
+            .iter()
+            .find(|(a, _)| *a == Action::Drop)
+            .unwrap()
+            .1;
+        assert!(critic < 0.5, "seed {seed}: P(right) of the drop {critic}");
+        let top = out.pi.iter().max_by(|a, b| a.1.total_cmp(&b.1)).unwrap();
+        assert_ne!(top.0, Action::Drop, "seed {seed}: {:?}", out.pi);
+        // and the last episode is within two steps of the optimal return
         let last = s.history().last().unwrap();
         assert!(
             last.ret >= last.optimal_return - 2.0,

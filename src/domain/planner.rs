@@ -91,6 +91,19 @@ mod tests {
     }
 
     #[test]
+    fn optimal_return_by_hand() {
+        // from an object: 3 drops at +50, 8 other options at -1; from a basket, 9
+        assert_eq!(optimal_return(&classic(0)), 142.0);
+        assert_eq!(optimal_return(&classic(4)), 141.0);
+        // carrying O1 (colour 0) at B3 (colour 0): the drop here, then Goto, Pickup, Goto,
+        // Drop for each of the two others: 3 drops, 6 other options
+        let (s, _) = crate::domain::apply(&classic(0), crate::domain::Action::Pickup);
+        let (s, _) = crate::domain::apply(&s, crate::domain::Action::Goto(Thing(5)));
+        assert_eq!(optimal_steps(&s), 1 + 8);
+        assert_eq!(optimal_return(&s), 150.0 - 6.0);
+    }
+
+    #[test]
     fn formula_matches_search_on_reachable_states() {
         let large = Layout::load(std::path::Path::new("layouts/large.toml")).unwrap();
         for (seed, layout) in (0..200u64).zip([Layout::classic(), large].iter().cycle()) {

@@ -152,6 +152,7 @@ mod tests {
             }
             assert_eq!(env.steps(), optimal_steps(&start), "{start}");
             assert_eq!(ret, 3.0 * 50.0 - (env.steps() - 3) as f64);
+            assert_eq!(ret, crate::domain::optimal_return(&start));
             if start.is_object(start.robot_at()) {
                 assert_eq!(env.steps(), 11);
                 from_object += 1;

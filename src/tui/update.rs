@@ -607,6 +607,40 @@ mod tests {
     }
 
     #[test]
+    fn tui_a_relearning_between_episodes_does_not_stop_a_fast_forward() {
+        let mut o = Options::defaults();
+        o.train_episodes = 2;
+        o.teacher = TeacherKind::Noisy(0.5);
+        let mut app = App::new(o);
+        train_and_run(&mut app, 0).unwrap();
+        let first = app.session.learnings();
+        update(&mut app, key(KeyCode::Char('f')));
+        let mut relearned = 0;
+        let mut ticks = 0;
+        while app.fast_forward.is_some() {
+            ticks += 1;
+            assert!(ticks < 10_000);
+            if let Some(Effect::Learn(job)) = update(&mut app, Msg::Tick) {
+                assert!(app.learning.as_ref().is_some_and(|l| l.relearning));
+                assert!(
+                    app.fast_forward.is_some(),
+                    "the relearning paused it, no more"
+                );
+                let result = job.run(&mut |_, _| {}).map_err(|e| e.to_string());
+                update(&mut app, Msg::Learned(Box::new(result)));
+                assert_eq!(app.mode(), Mode::Watch);
+                relearned += 1;
+            }
+        }
+        assert!(
+            relearned > 0,
+            "a noisy teacher's robot earns examples to relearn from"
+        );
+        assert_eq!(app.session.learnings(), first + relearned);
+        assert_eq!(app.session.history().len(), 102);
+    }
+
+    #[test]
     fn tui_enter_finishes_the_episode_under_the_largest_step_cap() {
         // `step_cap + 1` wrapped to 0 here, and Enter did nothing
         let mut o = Options::defaults();
