@@ -54,10 +54,13 @@ fn experiment_output_does_not_depend_on_jobs() {
     experiment("1", &a);
     experiment("2", &b);
     let (fa, fb) = (files(&a), files(&b));
-    // the table and one CSV per agent, measure and seed: q has one arm, the others four
+    // the table and one CSV per agent, measure and seed: q has one arm, the other three
+    // agents one per measure
+    let arms = 1 + 3 * sorter::agent::ConfidenceKind::ALL.len();
+    assert_eq!(arms, 16);
     assert_eq!(
         fa.len(),
-        1 + 13 * 2,
+        1 + arms * 2,
         "{:?}",
         fa.iter().map(|f| &f.0).collect::<Vec<_>>()
     );
@@ -69,7 +72,7 @@ fn experiment_output_does_not_depend_on_jobs() {
             .clone(),
     )
     .unwrap();
-    assert_eq!(table.lines().count(), 2 + 13, "{table}");
+    assert_eq!(table.lines().count(), 2 + arms, "{table}");
     assert!(table.lines().all(|l| l.starts_with('|')), "{table}");
     for ((pa, da), (pb, db)) in fa.iter().zip(&fb) {
         assert_eq!(pa, pb);

@@ -17,12 +17,7 @@ pub struct Arm {
 /// The arms of the comparison: Q alone once (it never arbitrates), then every instructed
 /// agent with every measure.
 pub fn all_arms() -> Vec<Arm> {
-    let measures = [
-        ConfidenceKind::Margin,
-        ConfidenceKind::Entropy,
-        ConfidenceKind::Visits,
-        ConfidenceKind::Returns,
-    ];
+    let measures = ConfidenceKind::ALL;
     let mut arms = vec![Arm {
         agent: AgentKind::Q,
         confidence: ConfidenceKind::Margin,
