@@ -1,4 +1,5 @@
-//! One arbitration decision (three models) and a whole 6 + 1000 episode IF run.
+//! One arbitration decision (three models) and whole 6 + 1000 episode IF runs (an oracle
+//! teacher, and a noisy one whose robot relearns).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use sorter::agent::{AgentKind, Session, SessionConfig};
@@ -49,6 +50,20 @@ fn whole_run(c: &mut Criterion) {
     g.bench_function("6_train_plus_1000_episodes", |b| {
         b.iter(|| {
             let config = SessionConfig::new(Layout::classic(), AgentKind::If, StartMode::Random, 1);
+            black_box(
+                sorter::experiment::run(config, 1000, &mut |_, _| {})
+                    .unwrap()
+                    .history()
+                    .len(),
+            )
+        })
+    });
+    // a teacher wrong 3 times in 10: the robot earns examples and relearns its models
+    g.bench_function("noisy_0.3_seed_2_6_train_plus_1000_episodes", |b| {
+        b.iter(|| {
+            let mut config =
+                SessionConfig::new(Layout::classic(), AgentKind::If, StartMode::Random, 2);
+            config.teacher = sorter::instruct::TeacherKind::Noisy(0.3);
             black_box(
                 sorter::experiment::run(config, 1000, &mut |_, _| {})
                     .unwrap()
