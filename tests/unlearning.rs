@@ -136,23 +136,46 @@ fn one_wrong_drop_in_the_teaching_is_not_repeated() {
     }
 }
 
+/// A 1000-episode run taught by a teacher wrong three times in ten: every episode, and
+/// the last 100's wrong drops per episode, mean return and mean optimal return.
+fn noisy_run(seed: u64) -> (Vec<sorter::agent::EpisodeRow>, f64, f64, f64) {
+    let s = run(
+        config(StartMode::Random, seed, TeacherKind::Noisy(0.3)),
+        1000,
+        &mut |_, _| {},
+    )
+    .unwrap();
+    let h = s.history().to_vec();
+    let last100 = &h[h.len() - 100..];
+    let wrong = mean(last100.iter().map(|r| r.wrong_drops as f64));
+    let ret = mean(last100.iter().map(|r| r.ret));
+    let best = mean(last100.iter().map(|r| r.optimal_return));
+    (h, wrong, ret, best)
+}
+
 #[test]
 fn a_teacher_wrong_three_times_in_ten_ends_with_few_wrong_drops() {
     for seed in [1, 3] {
-        let s = run(
-            config(StartMode::Random, seed, TeacherKind::Noisy(0.3)),
-            1000,
-            &mut |_, _| {},
-        )
-        .unwrap();
-        let h = s.history();
-        let last100 = &h[h.len() - 100..];
-        let wrong = mean(last100.iter().map(|r| r.wrong_drops as f64));
-        let ret = mean(last100.iter().map(|r| r.ret));
-        let best = mean(last100.iter().map(|r| r.optimal_return));
+        let (_, wrong, ret, best) = noisy_run(seed);
         assert!(
             wrong <= 0.02,
             "seed {seed}: {wrong} wrong drops per episode"
+        );
+        assert!(ret >= 0.97 * best, "seed {seed}: return {ret} of {best}");
+    }
+}
+
+/// Seeds 2 and 4 learn a Phi model that, carrying an object, sends the robot from one
+/// wrong basket to the other and back (it walked 200-step episodes to the end 126 times
+/// in seed 2's run). Coming back to a state strikes out the option taken there before.
+#[test]
+fn a_model_that_walks_in_cycles_is_overruled_by_the_episode_s_memory() {
+    for seed in [2, 4] {
+        let (h, _, ret, best) = noisy_run(seed);
+        assert_eq!(
+            h.iter().filter(|r| r.truncated).count(),
+            0,
+            "seed {seed}: episodes cut at the step limit"
         );
         assert!(ret >= 0.97 * best, "seed {seed}: return {ret} of {best}");
     }

@@ -228,6 +228,9 @@ struct Tally {
     wrong_drops: u32,
     duration: f64,
     by: [u32; 3],
+    /// The options taken from each state so far: the world is deterministic, so taking
+    /// one again on coming back repeats the cycle that led back.
+    taken: FxHashMap<u128, ActionSet>,
 }
 
 /// Most examples the robot earns itself, so that relearning stays bounded.
@@ -651,7 +654,8 @@ impl Session {
     /// Under `Critic`, the options a learner has found wrong at `state`: those the
     /// Q-learner tried here and values `VETO_GAP` below the best option, and, where the
     /// agent has a pi model, those its critic MLNs (learned from the options rewards
-    /// judged) give less than `VETO_BELOW` of being right.
+    /// judged) give less than `VETO_BELOW` of being right, and those already taken from
+    /// `state` in this episode (coming back proves they led round in a cycle).
     fn vetoed(&mut self, state: &State, best_q: f64) -> ActionSet {
         let key = state.key().0;
         let mut out = ActionSet::default();
@@ -659,6 +663,9 @@ impl Session {
             if self.q.visits(key, a) > 0 && self.q.value(key, a) < best_q - VETO_GAP {
                 out.insert(a);
             }
+        }
+        if let Some(taken) = self.tally.taken.get(&key) {
+            out = ActionSet(out.0 | taken.0);
         }
         if self.models.is_some() && self.config.agent.controllers().contains(&Controller::Pi) {
             for &(a, p) in &self.model_outputs(state).critic {
@@ -732,6 +739,7 @@ impl Session {
         self.update_phi(&before, action, &outcome);
         self.label(&before, action, by, outcome.reward);
         let t = &mut self.tally;
+        t.taken.entry(before.key().0).or_default().insert(action);
         t.steps += 1;
         t.ret += outcome.reward;
         t.duration += outcome.tau;
