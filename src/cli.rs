@@ -68,6 +68,10 @@ pub struct ExperimentArgs {
     /// Room layout (TOML); the classic room when absent.
     #[arg(long)]
     pub layout: Option<PathBuf>,
+    /// Learn the instruction models from the teacher's examples alone, once, as the paper
+    /// does (no examples earned from rewards, no relearning).
+    #[arg(long)]
+    pub teacher_only: bool,
 }
 
 #[derive(Args, Debug)]

@@ -218,6 +218,7 @@ fn experiment_command(args: ExperimentArgs) -> Result<(), Failure> {
     base.teacher = args.teacher;
     base.train_episodes = args.train_episodes;
     base.pi_form = args.pi_model;
+    base.learn_from_rewards = !args.teacher_only;
     if !(1..=MAX_SEEDS).contains(&args.seeds) {
         return Err(format!(
             "--seeds must be from 1 to {MAX_SEEDS}, found {}",
@@ -254,10 +255,14 @@ fn experiment_command(args: ExperimentArgs) -> Result<(), Failure> {
             "{}-{}-seed{}.csv",
             o.arm.agent, o.arm.confidence, o.seed
         ));
-        sorter::save::write_atomic(&path, o.csv.as_bytes())
+        sorter::save::write_atomic(&path, sorter::experiment::csv_text(&o.history).as_bytes())
             .map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
     }
-    let table = sorter::experiment::markdown(&outcomes, &arms);
+    let blocks = match args.start {
+        sorter::domain::StartMode::Blocks(n) => Some(n),
+        _ => None,
+    };
+    let table = sorter::experiment::markdown(&outcomes, &arms, blocks);
     sorter::save::write_atomic(&table_path, table.as_bytes())
         .map_err(|e| format!("{}: cannot write: {e}", table_path.display()))?;
     out(&table)

@@ -2,12 +2,16 @@
 
 mod compare;
 mod csv;
+mod curve;
 mod decisions;
 mod run;
 mod stats;
 
-pub use compare::{Arm, Outcome, all_arms, compare, markdown};
+pub use compare::{
+    Arm, BLOCK_TAIL, CURVE_WINDOW, Outcome, SETTLED_BELOW, all_arms, compare, markdown,
+};
 pub use csv::{CSV_HEADER, csv_text, write_csv};
+pub use curve::{settled_at, window_means, worst_block_tail, worst_window_gap};
 pub use decisions::{DECISIONS_HEADER, DecisionLog};
 pub use run::{RunSummary, run, run_observed, summarise};
 pub use stats::mean_ci;
