@@ -195,24 +195,37 @@ fn decisions_are_recorded_model_by_model() {
     );
     let text = std::fs::read_to_string(&path).unwrap();
     let mut lines = text.lines();
+    assert_eq!(lines.next(), Some(sorter::experiment::DECISIONS_HEADER));
     assert_eq!(
-        lines.next(),
-        Some("episode,step,model,confidence,proposal,distribution,winner,tie,chosen")
+        sorter::experiment::DECISIONS_HEADER,
+        "episode,step,return,wrong_drops,reward,chosen,winner,tie,vetoed,model,confidence,proposal,distribution"
     );
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
     // three models per decision, in the tie order, one decision per post-training step
     assert_eq!(rows.len() % 3, 0);
-    let test_steps: usize = std::fs::read_to_string(&episodes)
+    let test: Vec<Vec<String>> = std::fs::read_to_string(&episodes)
         .unwrap()
         .lines()
         .filter(|l| l.contains(",test,"))
-        .map(|l| l.split(',').nth(3).unwrap().parse::<usize>().unwrap())
-        .sum();
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .collect();
+    let test_steps: usize = test.iter().map(|r| r[3].parse::<usize>().unwrap()).sum();
     assert_eq!(rows.len() / 3, test_steps);
+    // the return and wrong drops of an episode's last decision are the episode's own
+    for e in &test {
+        let last = rows.iter().rfind(|r| r[0] == e[1]).unwrap();
+        let ret: f64 = last[2].parse().unwrap();
+        assert_eq!(ret, e[5].parse::<f64>().unwrap(), "episode {}", e[1]);
+        assert_eq!(last[3], e[6], "episode {}", e[1]);
+    }
+    let mut ret = 0.0;
     for d in rows.chunks(3) {
-        let models: Vec<&str> = d.iter().map(|r| r[2]).collect();
+        // the return so far is the sum of the rewards so far
+        ret = if d[0][1] == "0" { 0.0 } else { ret } + d[0][4].parse::<f64>().unwrap();
+        assert_eq!(d[0][2].parse::<f64>().unwrap(), ret, "{d:?}");
+        let models: Vec<&str> = d.iter().map(|r| r[9]).collect();
         assert_eq!(models, ["pi", "Phi", "Q"]);
-        let conf: Vec<f64> = d.iter().map(|r| r[3].parse().unwrap()).collect();
+        let conf: Vec<f64> = d.iter().map(|r| r[10].parse().unwrap()).collect();
         let best = conf.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
         let winner = d[0][6];
         let w = models.iter().position(|m| *m == winner).unwrap();
@@ -220,11 +233,11 @@ fn decisions_are_recorded_model_by_model() {
         assert!((conf[w] - best).abs() < 1e-6, "{d:?}");
         // an instruction model that wins acts on its proposal
         if winner != "Q" {
-            assert_eq!(d[w][4], d[w][8], "{d:?}");
+            assert_eq!(d[w][11], d[w][5], "{d:?}");
         }
         // each distribution sums to one
         for r in d {
-            let total: f64 = r[5]
+            let total: f64 = r[12]
                 .split(' ')
                 .map(|kv| kv.rsplit('=').next().unwrap().parse::<f64>().unwrap())
                 .sum();

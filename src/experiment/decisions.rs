@@ -1,31 +1,43 @@
 //! The per-decision record of a run (`sorter run --decisions F`): for every post-training
-//! decision, each competing model's distribution, confidence and proposal, and the winner.
+//! decision, the episode's return and wrong drops so far first, then the option chosen,
+//! the winner, the options struck out, and each competing model's confidence, proposal
+//! and distribution.
 
 use crate::agent::StepReport;
 use std::fmt::Write;
 
-pub const DECISIONS_HEADER: &str =
-    "episode,step,model,confidence,proposal,distribution,winner,tie,chosen";
+pub const DECISIONS_HEADER: &str = "episode,step,return,wrong_drops,reward,chosen,winner,tie,vetoed,model,confidence,proposal,distribution";
 
 /// Rows of the decision CSV, appended step by step.
 #[derive(Debug, Default)]
 pub struct DecisionLog {
     text: String,
     step: u32,
+    /// The episode's return and wrong drops up to the step being recorded.
+    ret: f64,
+    wrong_drops: u32,
 }
 
 impl DecisionLog {
     pub fn new() -> DecisionLog {
         DecisionLog {
             text: format!("{DECISIONS_HEADER}\n"),
-            step: 0,
+            ..DecisionLog::default()
         }
     }
 
     /// Records one step of episode `episode`; a step without arbitration (training, or Q
     /// alone) adds no row but counts as a step.
     pub fn record(&mut self, episode: u32, report: &StepReport) {
+        let reward = report.outcome.reward;
+        self.ret += reward;
+        self.wrong_drops += u32::from(reward == crate::domain::REWARD_WRONG_DROP);
         if let Some(view) = &report.decision {
+            let vetoed: Vec<String> = view
+                .vetoed
+                .iter()
+                .map(|a| a.describe(&report.before))
+                .collect();
             for m in &view.models {
                 let distribution: Vec<String> = m
                     .distribution
@@ -34,23 +46,27 @@ impl DecisionLog {
                     .collect();
                 let _ = writeln!(
                     self.text,
-                    "{episode},{},{},{:.6},{},{},{},{},{}",
+                    "{episode},{},{},{},{},{},{},{},{},{},{:.6},{},{}",
                     self.step,
+                    self.ret,
+                    self.wrong_drops,
+                    reward,
+                    report.action.describe(&report.before),
+                    view.winner,
+                    view.tie,
+                    vetoed.join(" "),
                     m.controller,
                     m.confidence,
                     m.proposal.describe(&report.before),
                     distribution.join(" "),
-                    view.winner,
-                    view.tie,
-                    report.action.describe(&report.before),
                 );
             }
         }
-        self.step = if report.finished.is_some() {
-            0
+        if report.finished.is_some() {
+            (self.step, self.ret, self.wrong_drops) = (0, 0.0, 0);
         } else {
-            self.step + 1
-        };
+            self.step += 1;
+        }
     }
 
     pub fn text(&self) -> &str {
