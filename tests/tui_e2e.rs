@@ -96,21 +96,30 @@ impl Drop for Tmux {
     }
 }
 
-/// The step count on the status line (`step 3, optimal 12`).
+/// The step count on the status line: `step 3, optimal 12` from 120 columns,
+/// `3/12 steps` below.
 fn step(screen: &str) -> Option<u32> {
-    let i = screen.find(" | step ")? + 8;
-    let digits: String = screen[i..]
+    let line = status(screen);
+    let digits = match line.find(" | step ") {
+        Some(i) => &line[i + 8..],
+        None => {
+            let before = &line[..line.find(" steps | ")?];
+            &before[before.rfind(" | ")? + 3..]
+        }
+    };
+    digits
         .chars()
         .take_while(char::is_ascii_digit)
-        .collect();
-    digits.parse().ok()
+        .collect::<String>()
+        .parse()
+        .ok()
 }
 
-/// The status line (`episode 1 (train) | step ...`).
+/// The status line (`episode 1 (train) | return ... | step ...`, or compact).
 fn status(screen: &str) -> &str {
     screen
         .lines()
-        .find(|l| l.contains(" | step "))
+        .find(|l| l.contains(" | step ") || l.contains(" steps | "))
         .unwrap_or("")
 }
 

@@ -363,6 +363,17 @@ impl Session {
     pub fn steps_in_episode(&self) -> u32 {
         self.tally.steps
     }
+    /// The return of the episode in progress so far.
+    pub fn episode_return(&self) -> f64 {
+        self.tally.ret
+    }
+    pub fn episode_wrong_drops(&self) -> u32 {
+        self.tally.wrong_drops
+    }
+    /// The best return from the episode's start (`domain::optimal_return`).
+    pub fn optimal_return(&self) -> f64 {
+        self.optimal_return
+    }
     pub fn optimal_steps(&self) -> u32 {
         self.optimal
     }

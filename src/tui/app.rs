@@ -251,17 +251,18 @@ impl App {
             reward: report.outcome.reward,
         });
         if let Some(row) = &report.finished {
+            // return and wrong drops first: steps cannot see a drop into the wrong basket
             self.message = format!(
-                "episode {} ({}) over: {} steps, optimal {}{}",
+                "episode {} ({}) over: return {} of {} ({:.0}%), {} wrong drop{}, {} steps (optimal {})",
                 row.episode + 1,
                 row.phase,
+                row.ret,
+                row.optimal_return,
+                100.0 * row.ret / row.optimal_return,
+                row.wrong_drops,
+                if row.wrong_drops == 1 { "" } else { "s" },
                 row.steps,
                 row.optimal_steps,
-                if row.wrong_drops > 0 {
-                    format!(", {} wrong drops", row.wrong_drops)
-                } else {
-                    String::new()
-                }
             );
         }
     }

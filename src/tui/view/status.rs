@@ -54,39 +54,52 @@ pub fn title(app: &App, wide: bool) -> Line<'static> {
     Line::from(spans)
 }
 
-/// `episode 3 (train) | step 4, optimal 11 | last Goto(O2) by teacher, reward -1 | ...`
+/// `episode 3 (train) | return -4 of 141, wrong drops 0 | step 4, optimal 11 | last Goto(O2) by teacher, reward -1 | ...`
 pub fn status_line(app: &App, width: u16) -> Line<'static> {
     let t = &app.theme;
     let s = &app.session;
     let (d_pi, d_phi) = s.dataset_sizes();
-    let short = width < 100;
-    // below 70 columns: `6/12` for step/optimal, `D 12/11` for the dataset sizes, `128/s`
+    let short = width < 120;
+    // below 70 columns: `R 46/141 W0` for return and wrong drops, `6/12` for step/optimal,
+    // `128/s`
     let tiny = width < 70;
-    let mut spans = vec![Span::raw(if tiny {
-        format!(
-            " ep {} {} | {}/{} | ",
-            s.episode() + 1,
-            s.phase(),
-            s.steps_in_episode(),
-            s.optimal_steps()
+    let (ret, best, wrong) = (
+        s.episode_return(),
+        s.optimal_return(),
+        s.episode_wrong_drops(),
+    );
+    let (episode, phase) = (s.episode() + 1, s.phase());
+    let (steps, optimal) = (s.steps_in_episode(), s.optimal_steps());
+    // return and wrong drops first (steps cannot see a drop into the wrong basket)
+    let (head, wrong_text, tail) = if tiny {
+        (
+            format!(" {episode} {phase} | R {ret}/{best} "),
+            format!("W{wrong}"),
+            format!(" {steps}/{optimal} | "),
         )
     } else if short {
-        format!(
-            " ep {} {} | step {}/opt {} | ",
-            s.episode() + 1,
-            s.phase(),
-            s.steps_in_episode(),
-            s.optimal_steps()
+        (
+            format!(" ep {episode} {phase} | ret {ret}/{best}, "),
+            format!("{wrong} wrong"),
+            format!(" | {steps}/{optimal} steps | "),
         )
     } else {
-        format!(
-            " episode {} ({}) | step {}, optimal {} | ",
-            s.episode() + 1,
-            s.phase(),
-            s.steps_in_episode(),
-            s.optimal_steps()
+        (
+            format!(" episode {episode} ({phase}) | return {ret} of {best}, "),
+            format!("wrong drops {wrong}"),
+            format!(" | step {steps}, optimal {optimal} | "),
         )
-    })];
+    };
+    let wrong_style = if wrong > 0 {
+        t.bad()
+    } else {
+        ratatui::style::Style::default()
+    };
+    let mut spans = vec![
+        Span::raw(head),
+        Span::styled(wrong_text, wrong_style),
+        Span::raw(tail),
+    ];
     match &app.last {
         Some(last) => {
             spans.push(Span::raw(if short {
@@ -107,11 +120,12 @@ pub fn status_line(app: &App, width: u16) -> Line<'static> {
         }
         None => spans.push(Span::raw("last -")),
     }
-    spans.push(Span::raw(if tiny {
-        format!(" | D {d_pi}/{d_phi}")
-    } else {
-        format!(" | D_pi {d_pi} D_Phi {d_phi}")
-    }));
+    // below 70 columns the dataset sizes give way to the return (the side panel has them)
+    if short && !tiny {
+        spans.push(Span::raw(format!(" | D {d_pi}/{d_phi}")));
+    } else if !short {
+        spans.push(Span::raw(format!(" | D_pi {d_pi} D_Phi {d_phi}")));
+    }
     if app.running || app.automatic_teacher() && app.mode() == Mode::Teach {
         let state = if app.running { "running" } else { "paused" };
         spans.push(Span::raw(if tiny {
@@ -277,8 +291,24 @@ pub fn side_panel(app: &App, area: Rect, buf: &mut Buffer) {
     } else {
         format!("Episode {} ({})", s.episode() + 1, s.phase())
     };
+    let wrong = s.episode_wrong_drops();
     let mut lines = vec![
         Line::styled(episode, t.title()),
+        Line::from(vec![
+            Span::raw(format!(
+                "Return {} of {}, ",
+                s.episode_return(),
+                s.optimal_return()
+            )),
+            Span::styled(
+                format!("{wrong} wrong"),
+                if wrong > 0 {
+                    t.bad()
+                } else {
+                    ratatui::style::Style::default()
+                },
+            ),
+        ]),
         Line::raw(format!(
             "Step {}, optimal {}",
             s.steps_in_episode(),
@@ -384,11 +414,16 @@ mod tests {
         let line = status_line(&app, 60).to_string();
         assert!(line.chars().count() <= 60, "{line}");
         assert!(
-            line.contains("by teacher") && line.contains("| D "),
+            line.contains("by teacher") && line.contains("| R ") && line.contains(" W0 "),
             "{line}"
         );
         let wide = status_line(&app, 120).to_string();
-        assert!(wide.contains("| step ") && wide.contains("D_pi"), "{wide}");
+        assert!(
+            wide.contains("| return ") && wide.contains("| step ") && wide.contains("D_pi"),
+            "{wide}"
+        );
+        // the return leads the steps
+        assert!(wide.find("| return ") < wide.find("| step "), "{wide}");
     }
 
     #[test]
