@@ -37,8 +37,10 @@ pub struct MlnArgs {
 
 #[derive(Args, Debug)]
 pub struct ExperimentArgs {
-    /// Which experiment: confidence (agents q, pi, phi, if with every confidence measure).
-    #[arg(value_parser = ["confidence"])]
+    /// Which experiment: confidence (agents q, pi, phi, if with every confidence measure),
+    /// rules (how often IF's learned pi model sorts by colour, after the teaching and at
+    /// the end).
+    #[arg(value_parser = ["confidence", "rules"])]
     pub name: String,
     /// Seeds 1..=N.
     #[arg(long, default_value_t = 30)]

@@ -234,6 +234,9 @@ fn experiment_command(args: ExperimentArgs) -> Result<(), Failure> {
     }
     total_episodes(args.train_episodes, args.episodes)?;
     let seeds: Vec<u64> = (1..=args.seeds).collect();
+    if args.name == "rules" {
+        return rules_command(&args, &base, &seeds);
+    }
     let arms = sorter::experiment::all_arms();
     // before the runs, so that a bad --out fails now rather than after them
     let runs = args.out.join("runs");
@@ -263,6 +266,31 @@ fn experiment_command(args: ExperimentArgs) -> Result<(), Failure> {
         _ => None,
     };
     let table = sorter::experiment::markdown(&outcomes, &arms, blocks);
+    sorter::save::write_atomic(&table_path, table.as_bytes())
+        .map_err(|e| format!("{}: cannot write: {e}", table_path.display()))?;
+    out(&table)
+}
+
+/// `sorter experiment rules`: IF (with the default confidence) for every seed, its pi
+/// model scored against the colour rule after the teaching and at the end.
+fn rules_command(
+    args: &ExperimentArgs,
+    base: &SessionConfig,
+    seeds: &[u64],
+) -> Result<(), Failure> {
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| format!("{}: cannot create folder: {e}", args.out.display()))?;
+    let table_path = args.out.join("rules.md");
+    check_output(&table_path, "the table")?;
+    let jobs = args.jobs.clamp(1, seeds.len());
+    say_err(&format!(
+        "experiment rules: {} runs on {jobs} threads, {} probe states",
+        seeds.len(),
+        sorter::experiment::PROBE_STATES
+    ));
+    let outcomes = sorter::experiment::rules(base, seeds, args.episodes, jobs)
+        .map_err(|e| format!("model learning failed: {e}"))?;
+    let table = sorter::experiment::rules_markdown(&outcomes);
     sorter::save::write_atomic(&table_path, table.as_bytes())
         .map_err(|e| format!("{}: cannot write: {e}", table_path.display()))?;
     out(&table)

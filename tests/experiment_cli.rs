@@ -85,3 +85,25 @@ fn experiment_output_does_not_depend_on_jobs() {
     let _ = std::fs::remove_dir_all(&a);
     let _ = std::fs::remove_dir_all(&b);
 }
+
+#[test]
+fn the_rules_table_does_not_depend_on_jobs() {
+    let table = |jobs: &str| {
+        let out = out_dir(&format!("rules-{jobs}"));
+        let o = Command::new(env!("CARGO_BIN_EXE_sorter"))
+            .args(["experiment", "rules", "--seeds", "2", "--episodes", "10"])
+            .args(["--jobs", jobs, "--out"])
+            .arg(&out)
+            .output()
+            .expect("binary runs");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let text = std::fs::read_to_string(out.join("rules.md")).unwrap();
+        let _ = std::fs::remove_dir_all(&out);
+        text
+    };
+    let one = table("1");
+    // a header, a rule, the models after the teaching and at the end
+    assert_eq!(one.lines().count(), 4, "{one}");
+    assert!(one.contains("| after the teaching | 2 |"), "{one}");
+    assert_eq!(one, table("2"));
+}

@@ -190,3 +190,14 @@ fn the_paper_s_set_up_learns_once_from_the_teacher() {
     assert_eq!(s.learnings(), 1);
     assert_eq!(s.earned_sizes().0, 0);
 }
+
+/// The clean oracle never stands at a wrong basket, so its demonstrations cannot show that
+/// a Drop there is wrong; a teacher who errs does, and the penalties teach the critics.
+#[test]
+fn penalised_drops_teach_the_critics_the_colour_rule() {
+    let base = config(StartMode::Random, 1, TeacherKind::Noisy(0.3));
+    let out = sorter::experiment::rules(&base, &[1], 1000, 1).unwrap();
+    let end = out[0].end;
+    assert!(end.drops_at_right >= 0.95, "{end:?}");
+    assert_eq!(end.holds_at_wrong_with_critics, 1.0, "{end:?}");
+}

@@ -53,11 +53,7 @@ pub fn compare(
         .iter()
         .flat_map(|a| seeds.iter().map(move |s| (*a, *s)))
         .collect();
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs.max(1))
-        .build()
-        .map_err(|e| MlnError::usage(format!("cannot start {jobs} worker threads: {e}")))?;
-    pool.install(|| {
+    in_parallel(jobs, || {
         cells
             .par_iter()
             .map(|&(arm, seed)| {
@@ -76,6 +72,19 @@ pub fn compare(
             })
             .collect()
     })
+}
+
+/// Runs `work` on `jobs` worker threads: rayon keeps the order of `collect`, so the
+/// result does not depend on `jobs`.
+pub(super) fn in_parallel<T: Send>(
+    jobs: usize,
+    work: impl FnOnce() -> Result<T, MlnError> + Send,
+) -> Result<T, MlnError> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs.max(1))
+        .build()
+        .map_err(|e| MlnError::usage(format!("cannot start {jobs} worker threads: {e}")))?
+        .install(work)
 }
 
 /// The window of the curve figures: Q alone is compared, and wrong drops must settle,

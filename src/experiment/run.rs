@@ -20,19 +20,41 @@ pub fn run_observed(
     progress: &mut dyn FnMut(u32, u32),
     observe: &mut dyn FnMut(u32, &StepReport),
 ) -> Result<Session, MlnError> {
+    drive(config, episodes, progress, observe, &mut |_| {})
+}
+
+/// As `run`, showing the session to `learned` after every model learning.
+pub fn run_learning(
+    config: SessionConfig,
+    episodes: u32,
+    learned: &mut dyn FnMut(&Session),
+) -> Result<Session, MlnError> {
+    drive(config, episodes, &mut |_, _| {}, &mut |_, _| {}, learned)
+}
+
+fn drive(
+    config: SessionConfig,
+    episodes: u32,
+    progress: &mut dyn FnMut(u32, u32),
+    observe: &mut dyn FnMut(u32, &StepReport),
+    learned: &mut dyn FnMut(&Session),
+) -> Result<Session, MlnError> {
     let total = config.train_episodes + episodes;
     let mut session = Session::new(config);
-    for i in 0..total {
+    let mut learn = |session: &mut Session| -> Result<(), MlnError> {
         if session.needs_model_learning() {
             session.learn_models(&mut |_, _| {})?;
+            learned(session);
         }
+        Ok(())
+    };
+    for i in 0..total {
+        learn(&mut session)?;
         session.run_episode_observed(&mut |report| observe(i, report));
         progress(i + 1, total);
     }
     // with no episode after training the loop never reached the learning
-    if session.needs_model_learning() {
-        session.learn_models(&mut |_, _| {})?;
-    }
+    learn(&mut session)?;
     Ok(session)
 }
 

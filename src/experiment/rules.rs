@@ -1,0 +1,234 @@
+//! Did the structure search find the colour rule? `sorter experiment rules` scores the
+//! learned pi model against the Sorter Domain's rule on a fixed set of reachable states
+//! where the robot carries an object: Drop exactly at a basket of the carried object's
+//! colour, and otherwise Goto such a basket. Scored after the teaching (the first models)
+//! and at the end of the run (after relearning from the rewards).
+
+use super::compare::in_parallel;
+use super::run::run_learning;
+use super::stats::mean_ci;
+use crate::agent::{Session, SessionConfig, VETO_BELOW};
+use crate::domain::{Action, Layout, StartSampler, State, apply};
+use crate::instruct::{Models, oracle_action};
+use crate::mln::MlnError;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use std::fmt::Write;
+
+/// States scored per model set.
+pub const PROBE_STATES: usize = 2000;
+/// The probe states do not depend on the run's seed: every seed is scored on the same.
+const PROBE_SEED: u64 = 99;
+
+/// Reachable states where the robot carries an object, each from a fresh random start:
+/// a random number of the oracle's options, then (half the time) one random Goto, so that
+/// the robot stands at right baskets, wrong baskets and objects' places alike.
+pub fn probe_states(layout: &Layout, n: usize) -> Vec<State> {
+    let mut rng = ChaCha8Rng::seed_from_u64(PROBE_SEED);
+    let sampler = StartSampler::new(layout);
+    let mut out = Vec::with_capacity(n);
+    while out.len() < n {
+        let mut s = sampler.draw(&mut rng);
+        for _ in 0..rng.random_range(0..3 * layout.n_things()) {
+            if s.is_done() {
+                break;
+            }
+            s = apply(&s, oracle_action(&s, layout)).0;
+        }
+        if rng.random_bool(0.5) && !s.is_done() {
+            let gotos: Vec<Action> = s
+                .admissible()
+                .iter()
+                .filter(|a| matches!(a, Action::Goto(_)))
+                .collect();
+            if !gotos.is_empty() {
+                s = apply(&s, gotos[rng.random_range(0..gotos.len())]).0;
+            }
+        }
+        if s.carrying().is_some() {
+            out.push(s);
+        }
+    }
+    out
+}
+
+/// `b` is a basket of the carried object's colour.
+fn right_basket(s: &State, b: crate::domain::Thing) -> bool {
+    s.is_basket(b) && s.carrying().is_some_and(|o| s.colour(o) == s.colour(b))
+}
+
+/// How one model set decides at the probe states.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RuleScore {
+    /// At a basket of the carried object's colour: the pi model's top option is Drop.
+    pub drops_at_right: f64,
+    /// At a basket of another colour: the pi model's top option is not Drop.
+    pub holds_at_wrong: f64,
+    /// The same once the options the critics veto (P(right) below `VETO_BELOW`) are
+    /// struck out, as the robot does under `critic`.
+    pub holds_at_wrong_with_critics: f64,
+    /// Away from the baskets: the top option is Goto a basket of the carried object's
+    /// colour.
+    pub goto_right: f64,
+}
+
+fn top(d: &[(Action, f64)]) -> Option<Action> {
+    d.iter().max_by(|a, b| a.1.total_cmp(&b.1)).map(|x| x.0)
+}
+
+/// The share of `hits` that are true (1 if there is none).
+fn share(hits: &[bool]) -> f64 {
+    if hits.is_empty() {
+        return 1.0;
+    }
+    hits.iter().filter(|&&h| h).count() as f64 / hits.len() as f64
+}
+
+/// Scores `models` at `states` (states not carrying anything are skipped).
+pub fn score(models: &Models, states: &[State]) -> RuleScore {
+    let (mut at_right, mut at_wrong, mut at_wrong_c, mut goto) = (vec![], vec![], vec![], vec![]);
+    for s in states.iter().filter(|s| s.carrying().is_some()) {
+        let out = models.outputs(s);
+        let drops = top(&out.pi) == Some(Action::Drop);
+        if right_basket(s, s.robot_at()) {
+            at_right.push(drops);
+            continue;
+        }
+        if s.is_basket(s.robot_at()) {
+            at_wrong.push(!drops);
+            let kept: Vec<(Action, f64)> = out
+                .pi
+                .iter()
+                .copied()
+                .filter(|(a, _)| !out.critic.iter().any(|(c, p)| c == a && *p < VETO_BELOW))
+                .collect();
+            at_wrong_c.push(kept.is_empty() || top(&kept) != Some(Action::Drop));
+            continue;
+        }
+        goto.push(matches!(top(&out.pi), Some(Action::Goto(b)) if right_basket(s, b)));
+    }
+    RuleScore {
+        drops_at_right: share(&at_right),
+        holds_at_wrong: share(&at_wrong),
+        holds_at_wrong_with_critics: share(&at_wrong_c),
+        goto_right: share(&goto),
+    }
+}
+
+/// One seed's scores after the teaching and at the end.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RuleOutcome {
+    pub seed: u64,
+    pub taught: RuleScore,
+    pub end: RuleScore,
+    pub learnings: u32,
+}
+
+/// Runs `base` for every seed (`jobs` at a time; the result does not depend on `jobs`)
+/// and scores its first and last models.
+pub fn rules(
+    base: &SessionConfig,
+    seeds: &[u64],
+    episodes: u32,
+    jobs: usize,
+) -> Result<Vec<RuleOutcome>, MlnError> {
+    let states = probe_states(&base.layout, PROBE_STATES);
+    in_parallel(jobs, || {
+        seeds
+            .par_iter()
+            .map(|&seed| {
+                let mut config = base.clone();
+                config.seed = seed;
+                let mut taught = None;
+                let session: Session = run_learning(config, episodes, &mut |s| {
+                    if taught.is_none() {
+                        taught = s.models().map(|m| score(m, &states));
+                    }
+                })?;
+                let end = score(session.models().expect("a run learns models"), &states);
+                Ok(RuleOutcome {
+                    seed,
+                    taught: taught.unwrap_or(end),
+                    end,
+                    learnings: session.learnings(),
+                })
+            })
+            .collect()
+    })
+}
+
+/// The Markdown table: a row after the teaching and a row at the end.
+pub fn rules_markdown(outcomes: &[RuleOutcome]) -> String {
+    let mut out = String::from(
+        "| models | seeds | Drop at a right basket (pi) | no Drop at a wrong basket (pi) | no Drop at a wrong basket (pi and critics) | seeds never dropping wrong (pi and critics) | from elsewhere, Goto a right basket (pi) | seeds always going right (pi) | model learnings per run |\n\
+         | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
+    );
+    for (label, pick) in [
+        (
+            "after the teaching",
+            (|o: &RuleOutcome| o.taught) as fn(&RuleOutcome) -> RuleScore,
+        ),
+        ("at the end of the run", |o: &RuleOutcome| o.end),
+    ] {
+        let scores: Vec<RuleScore> = outcomes.iter().map(pick).collect();
+        let col = |f: &dyn Fn(&RuleScore) -> f64| {
+            let (m, h) = mean_ci(&scores.iter().map(f).collect::<Vec<_>>());
+            format!("{:.1} ± {:.1}%", 100.0 * m, 100.0 * h)
+        };
+        let all = |f: &dyn Fn(&RuleScore) -> f64| scores.iter().filter(|s| f(s) == 1.0).count();
+        let (m, h) = mean_ci(
+            &outcomes
+                .iter()
+                .map(|o| f64::from(o.learnings))
+                .collect::<Vec<_>>(),
+        );
+        let _ = writeln!(
+            out,
+            "| {label} | {} | {} | {} | {} | {} | {} | {} | {m:.1} ± {h:.1} |",
+            scores.len(),
+            col(&|s| s.drops_at_right),
+            col(&|s| s.holds_at_wrong),
+            col(&|s| s.holds_at_wrong_with_critics),
+            all(&|s| s.holds_at_wrong_with_critics),
+            col(&|s| s.goto_right),
+            all(&|s| s.goto_right),
+        );
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::domain::{Colour, Thing};
+
+    #[test]
+    fn probe_states_carry_at_right_baskets_wrong_baskets_and_elsewhere() {
+        let layout = Layout::classic();
+        let states = probe_states(&layout, 300);
+        assert_eq!(states.len(), 300);
+        assert!(states.iter().all(|s| s.carrying().is_some()));
+        // both kinds of place: at a basket (right or wrong) and at an object's position
+        assert!(states.iter().any(|s| right_basket(s, s.robot_at())));
+        assert!(
+            states
+                .iter()
+                .any(|s| s.is_basket(s.robot_at()) && !right_basket(s, s.robot_at()))
+        );
+        assert!(states.iter().any(|s| !s.is_basket(s.robot_at())));
+        assert_eq!(states, probe_states(&layout, 300));
+    }
+
+    #[test]
+    fn the_right_basket_is_the_carried_object_s_colour() {
+        let c = Colour;
+        let pos = [0, 1, 2, 3, 4, 5];
+        let s = State::new(3, 3, &[c(0), c(1), c(2), c(1), c(0), c(2)], &pos, Thing(0));
+        let s = apply(&s, Action::Pickup).0;
+        // O1 is colour 0; B2 (thing 4) is colour 0
+        assert!(right_basket(&s, Thing(4)));
+        assert!(!right_basket(&s, Thing(3)));
+        assert!(!right_basket(&s, Thing(1)));
+    }
+}
