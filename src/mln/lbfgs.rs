@@ -101,3 +101,48 @@ fn axpy(a: f64, x: &[f64], y: &mut [f64]) {
         *yi += a * xi;
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::minimize;
+
+    #[test]
+    fn a_quadratic_s_known_minimum() {
+        // f(x) = sum_i c_i (x_i - m_i)^2 with c = (1, 10, 100): minimum at m, value 0
+        let (c, m) = ([1.0, 10.0, 100.0], [3.0, -2.0, 0.5]);
+        let (x, iters) = minimize(vec![0.0; 3], 100, &mut |x, g| {
+            let mut f = 0.0;
+            for i in 0..3 {
+                f += c[i] * (x[i] - m[i]).powi(2);
+                g[i] = 2.0 * c[i] * (x[i] - m[i]);
+            }
+            f
+        });
+        for i in 0..3 {
+            assert!((x[i] - m[i]).abs() < 1e-6, "{x:?}");
+        }
+        // a quadratic in three variables: a quasi-Newton method needs few steps
+        assert!(iters < 30, "{iters} iterations");
+    }
+
+    #[test]
+    fn rosenbrock_s_valley() {
+        // f(x, y) = (1 - x)^2 + 100 (y - x^2)^2, minimum 0 at (1, 1), from the textbook
+        // start (-1.2, 1)
+        let (x, _) = minimize(vec![-1.2, 1.0], 500, &mut |v, g| {
+            let (x, y) = (v[0], v[1]);
+            g[0] = -2.0 * (1.0 - x) - 400.0 * x * (y - x * x);
+            g[1] = 200.0 * (y - x * x);
+            (1.0 - x).powi(2) + 100.0 * (y - x * x).powi(2)
+        });
+        assert!(
+            (x[0] - 1.0).abs() < 1e-4 && (x[1] - 1.0).abs() < 1e-4,
+            "{x:?}"
+        );
+    }
+
+    #[test]
+    fn nothing_to_minimise() {
+        assert_eq!(minimize(vec![], 10, &mut |_, _| 0.0), (vec![], 0));
+    }
+}
