@@ -74,6 +74,12 @@ pub struct ExperimentArgs {
     /// does (no examples earned from rewards, no relearning).
     #[arg(long)]
     pub teacher_only: bool,
+    /// confidence: only these agents (comma-separated; all when absent).
+    #[arg(long, value_delimiter = ',')]
+    pub agents: Vec<sorter::agent::AgentKind>,
+    /// confidence: only these measures (comma-separated; all when absent).
+    #[arg(long, value_delimiter = ',')]
+    pub measures: Vec<sorter::agent::ConfidenceKind>,
 }
 
 #[derive(Args, Debug)]

@@ -237,7 +237,19 @@ fn experiment_command(args: ExperimentArgs) -> Result<(), Failure> {
     if args.name == "rules" {
         return rules_command(&args, &base, &seeds);
     }
-    let arms = sorter::experiment::all_arms();
+    let arms: Vec<_> = sorter::experiment::all_arms()
+        .into_iter()
+        .filter(|a| args.agents.is_empty() || args.agents.contains(&a.agent))
+        // Q alone has no measure: it stays whatever measures are asked for
+        .filter(|a| {
+            a.agent == sorter::agent::AgentKind::Q
+                || args.measures.is_empty()
+                || args.measures.contains(&a.confidence)
+        })
+        .collect();
+    if arms.is_empty() {
+        return Err("--agents and --measures leave no arm to run".into());
+    }
     // before the runs, so that a bad --out fails now rather than after them
     let runs = args.out.join("runs");
     std::fs::create_dir_all(&runs)

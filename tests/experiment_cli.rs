@@ -107,3 +107,31 @@ fn the_rules_table_does_not_depend_on_jobs() {
     assert!(one.contains("| after the teaching | 2 |"), "{one}");
     assert_eq!(one, table("2"));
 }
+
+#[test]
+fn agents_and_measures_pick_the_arms() {
+    let out = out_dir("arms");
+    let o = Command::new(env!("CARGO_BIN_EXE_sorter"))
+        .args([
+            "experiment",
+            "confidence",
+            "--seeds",
+            "1",
+            "--episodes",
+            "5",
+        ])
+        .args(["--agents", "if,q", "--measures", "critic", "--out"])
+        .arg(&out)
+        .output()
+        .expect("binary runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let table = std::fs::read_to_string(out.join("confidence.md")).unwrap();
+    let arms: Vec<Vec<&str>> = table
+        .lines()
+        .skip(2)
+        .map(|l| l.split('|').skip(1).take(2).map(str::trim).collect())
+        .collect();
+    // Q alone has no measure and stays
+    assert_eq!(arms, [["q", "-"], ["if", "critic"]], "{table}");
+    let _ = std::fs::remove_dir_all(&out);
+}
