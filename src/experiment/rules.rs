@@ -68,9 +68,11 @@ pub struct RuleScore {
     /// The same once the options the critics veto (P(right) below `VETO_BELOW`) are
     /// struck out, as the robot does under `critic`.
     pub holds_at_wrong_with_critics: f64,
-    /// Away from the baskets: the top option is Goto a basket of the carried object's
-    /// colour.
-    pub goto_right: f64,
+    /// Where the robot picked the object up (the only place a clean teacher goes to a
+    /// basket from): the top option is Goto a basket of the carried object's colour.
+    pub goto_right_from_pickup: f64,
+    /// The same at any other object's place (after a detour no teacher shows).
+    pub goto_right_after_detour: f64,
 }
 
 fn top(d: &[(Action, f64)]) -> Option<Action> {
@@ -87,7 +89,8 @@ fn share(hits: &[bool]) -> f64 {
 
 /// Scores `models` at `states` (states not carrying anything are skipped).
 pub fn score(models: &Models, states: &[State]) -> RuleScore {
-    let (mut at_right, mut at_wrong, mut at_wrong_c, mut goto) = (vec![], vec![], vec![], vec![]);
+    let (mut at_right, mut at_wrong, mut at_wrong_c) = (vec![], vec![], vec![]);
+    let (mut from_pickup, mut after_detour) = (vec![], vec![]);
     for s in states.iter().filter(|s| s.carrying().is_some()) {
         let out = models.outputs(s);
         let drops = top(&out.pi) == Some(Action::Drop);
@@ -106,13 +109,19 @@ pub fn score(models: &Models, states: &[State]) -> RuleScore {
             at_wrong_c.push(kept.is_empty() || top(&kept) != Some(Action::Drop));
             continue;
         }
-        goto.push(matches!(top(&out.pi), Some(Action::Goto(b)) if right_basket(s, b)));
+        let right = matches!(top(&out.pi), Some(Action::Goto(b)) if right_basket(s, b));
+        if s.carrying() == Some(s.robot_at()) {
+            from_pickup.push(right);
+        } else {
+            after_detour.push(right);
+        }
     }
     RuleScore {
         drops_at_right: share(&at_right),
         holds_at_wrong: share(&at_wrong),
         holds_at_wrong_with_critics: share(&at_wrong_c),
-        goto_right: share(&goto),
+        goto_right_from_pickup: share(&from_pickup),
+        goto_right_after_detour: share(&after_detour),
     }
 }
 
@@ -161,8 +170,8 @@ pub fn rules(
 /// The Markdown table: a row after the teaching and a row at the end.
 pub fn rules_markdown(outcomes: &[RuleOutcome]) -> String {
     let mut out = String::from(
-        "| models | seeds | Drop at a right basket (pi) | no Drop at a wrong basket (pi) | no Drop at a wrong basket (pi and critics) | seeds never dropping wrong (pi and critics) | from elsewhere, Goto a right basket (pi) | seeds always going right (pi) | model learnings per run |\n\
-         | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
+        "| models | seeds | Drop at a right basket (pi) | no Drop at a wrong basket (pi) | no Drop at a wrong basket (pi and critics) | seeds never dropping wrong (pi and critics) | from the pickup, Goto a right basket (pi) | seeds always going right from the pickup (pi) | after a detour, Goto a right basket (pi) | model learnings per run |\n\
+         | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
     );
     for (label, pick) in [
         (
@@ -185,14 +194,15 @@ pub fn rules_markdown(outcomes: &[RuleOutcome]) -> String {
         );
         let _ = writeln!(
             out,
-            "| {label} | {} | {} | {} | {} | {} | {} | {} | {m:.1} ± {h:.1} |",
+            "| {label} | {} | {} | {} | {} | {} | {} | {} | {} | {m:.1} ± {h:.1} |",
             scores.len(),
             col(&|s| s.drops_at_right),
             col(&|s| s.holds_at_wrong),
             col(&|s| s.holds_at_wrong_with_critics),
             all(&|s| s.holds_at_wrong_with_critics),
-            col(&|s| s.goto_right),
-            all(&|s| s.goto_right),
+            col(&|s| s.goto_right_from_pickup),
+            all(&|s| s.goto_right_from_pickup),
+            col(&|s| s.goto_right_after_detour),
         );
     }
     out
@@ -216,7 +226,12 @@ mod tests {
                 .iter()
                 .any(|s| s.is_basket(s.robot_at()) && !right_basket(s, s.robot_at()))
         );
-        assert!(states.iter().any(|s| !s.is_basket(s.robot_at())));
+        assert!(states.iter().any(|s| s.carrying() == Some(s.robot_at())));
+        assert!(
+            states
+                .iter()
+                .any(|s| !s.is_basket(s.robot_at()) && s.carrying() != Some(s.robot_at()))
+        );
         assert_eq!(states, probe_states(&layout, 300));
     }
 
