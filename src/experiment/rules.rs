@@ -7,7 +7,7 @@
 use super::compare::in_parallel;
 use super::run::run_learning;
 use super::stats::mean_ci;
-use crate::agent::{Session, SessionConfig, VETO_BELOW};
+use crate::agent::{Session, SessionConfig, VETO_BELOW, top_two};
 use crate::domain::{Action, Layout, StartSampler, State, apply};
 use crate::instruct::{Models, oracle_action};
 use crate::mln::MlnError;
@@ -75,8 +75,9 @@ pub struct RuleScore {
     pub goto_right_after_detour: f64,
 }
 
+/// The model's top option, ties to the first as under the paper's measures.
 fn top(d: &[(Action, f64)]) -> Option<Action> {
-    d.iter().max_by(|a, b| a.1.total_cmp(&b.1)).map(|x| x.0)
+    top_two(d).0
 }
 
 /// The share of `hits` that are true (1 if there is none).
