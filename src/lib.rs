@@ -4,8 +4,8 @@
 pub mod agent;
 pub mod domain;
 pub mod experiment;
+pub mod files;
 pub mod instruct;
 pub mod mln;
 pub mod rl;
-pub mod save;
 pub mod tui;

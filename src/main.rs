@@ -84,7 +84,7 @@ fn say_err(line: &str) {
 
 /// Checks before a long run that an output file can be written at its end.
 fn check_output(path: &std::path::Path, what: &str) -> Result<(), String> {
-    sorter::save::check_writable(path)
+    sorter::files::check_writable(path)
         .map_err(|e| format!("{}: cannot write {what}: {e}", path.display()))
 }
 
@@ -168,7 +168,7 @@ fn run_command(args: RunArgs) -> Result<(), Failure> {
         write_csv(path, rows).map_err(|e| format!("{}: cannot write CSV: {e}", path.display()))?;
     }
     if let (Some(path), Some(log)) = (&args.decisions, &log) {
-        sorter::save::write_atomic(path, log.text().as_bytes())
+        sorter::files::write_atomic(path, log.text().as_bytes())
             .map_err(|e| format!("{}: cannot write the decisions: {e}", path.display()))?;
     }
     let mut text = String::new();
@@ -270,7 +270,7 @@ fn experiment_command(args: ExperimentArgs) -> Result<(), Failure> {
             "{}-{}-seed{}.csv",
             o.arm.agent, o.arm.confidence, o.seed
         ));
-        sorter::save::write_atomic(&path, sorter::experiment::csv_text(&o.history).as_bytes())
+        sorter::files::write_atomic(&path, sorter::experiment::csv_text(&o.history).as_bytes())
             .map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
     }
     let blocks = match args.start {
@@ -278,7 +278,7 @@ fn experiment_command(args: ExperimentArgs) -> Result<(), Failure> {
         _ => None,
     };
     let table = sorter::experiment::markdown(&outcomes, &arms, blocks);
-    sorter::save::write_atomic(&table_path, table.as_bytes())
+    sorter::files::write_atomic(&table_path, table.as_bytes())
         .map_err(|e| format!("{}: cannot write: {e}", table_path.display()))?;
     out(&table)
 }
@@ -303,7 +303,7 @@ fn rules_command(
     let outcomes = sorter::experiment::rules(base, seeds, args.episodes, jobs)
         .map_err(|e| format!("model learning failed: {e}"))?;
     let table = sorter::experiment::rules_markdown(&outcomes);
-    sorter::save::write_atomic(&table_path, table.as_bytes())
+    sorter::files::write_atomic(&table_path, table.as_bytes())
         .map_err(|e| format!("{}: cannot write: {e}", table_path.display()))?;
     out(&table)
 }

@@ -117,7 +117,7 @@ impl Layout {
             col,
             message,
         };
-        let bytes = crate::save::read_bounded(path, MAX_LAYOUT_BYTES)
+        let bytes = crate::files::read_bounded(path, MAX_LAYOUT_BYTES)
             .map_err(|e| fail(0, 0, format!("cannot read layout: {e}")))?;
         let text = String::from_utf8(bytes).map_err(|e| {
             let valid = e.utf8_error().valid_up_to();

@@ -34,5 +34,5 @@ pub fn csv_text(rows: &[EpisodeRow]) -> String {
 }
 
 pub fn write_csv(path: &Path, rows: &[EpisodeRow]) -> std::io::Result<()> {
-    crate::save::write_atomic(path, csv_text(rows).as_bytes())
+    crate::files::write_atomic(path, csv_text(rows).as_bytes())
 }

@@ -109,7 +109,7 @@ fn io_error(path: &str, message: impl ToString) -> MlnError {
 
 /// Checks before the work that `path` can be written at its end (see `crate::save`).
 fn check_writable(path: &str) -> Result<(), MlnError> {
-    crate::save::check_writable(Path::new(path)).map_err(|e| io_error(path, e))
+    crate::files::check_writable(Path::new(path)).map_err(|e| io_error(path, e))
 }
 
 /// Model and evidence files larger than this are refused (a .db of millions of atoms
@@ -117,7 +117,7 @@ fn check_writable(path: &str) -> Result<(), MlnError> {
 const MAX_INPUT_BYTES: u64 = 1 << 28;
 
 fn read(path: &str) -> Result<String, MlnError> {
-    let bytes = crate::save::read_bounded(Path::new(path), MAX_INPUT_BYTES)
+    let bytes = crate::files::read_bounded(Path::new(path), MAX_INPUT_BYTES)
         .map_err(|e| io_error(path, e))?;
     String::from_utf8(bytes)
         .map_err(|_| io_error(path, "expected UTF-8 text, found a byte that is not"))
@@ -125,7 +125,7 @@ fn read(path: &str) -> Result<String, MlnError> {
 
 /// Writes `text` to `path` through a temporary file and a rename (see `crate::save`).
 fn write_atomic(path: &str, text: &str) -> Result<(), MlnError> {
-    crate::save::write_atomic(Path::new(path), text.as_bytes()).map_err(|e| io_error(path, e))
+    crate::files::write_atomic(Path::new(path), text.as_bytes()).map_err(|e| io_error(path, e))
 }
 
 fn list(s: &str) -> Vec<&str> {
