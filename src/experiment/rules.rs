@@ -133,6 +133,21 @@ pub struct RuleOutcome {
     pub taught: RuleScore,
     pub end: RuleScore,
     pub learnings: u32,
+    /// Whether the teaching could tell the colour rule from its look-alikes: some taught
+    /// state has objects of two colours. When every object shares one colour, "a basket
+    /// of the carried object's colour" and "a basket of some object's colour" label every
+    /// taught example alike, and no search can choose between them from the data.
+    pub informative: bool,
+}
+
+/// Whether any taught state holds objects of two colours (see `RuleOutcome::informative`).
+fn teaching_is_informative(session: &Session) -> bool {
+    session.training_data().pi.iter().any(|e| {
+        let mut colours = e.state.objects().map(|o| e.state.colour(o));
+        colours
+            .next()
+            .is_some_and(|first| colours.any(|c| c != first))
+    })
 }
 
 /// Runs `base` for every seed (`jobs` at a time; the result does not depend on `jobs`)
@@ -162,6 +177,7 @@ pub fn rules(
                     taught: taught.unwrap_or(end),
                     end,
                     learnings: session.learnings(),
+                    informative: teaching_is_informative(&session),
                 })
             })
             .collect()
@@ -171,8 +187,8 @@ pub fn rules(
 /// The Markdown table: a row after the teaching and a row at the end.
 pub fn rules_markdown(outcomes: &[RuleOutcome]) -> String {
     let mut out = String::from(
-        "| models | seeds | Drop at a right basket (pi) | no Drop at a wrong basket (pi) | no Drop at a wrong basket (pi and critics) | seeds never dropping wrong (pi and critics) | from the pickup, Goto a right basket (pi) | seeds always going right from the pickup (pi) | after a detour, Goto a right basket (pi) | model learnings per run |\n\
-         | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
+        "| models | seeds | Drop at a right basket (pi) | no Drop at a wrong basket (pi) | no Drop at a wrong basket (pi and critics) | seeds never dropping wrong (pi and critics) | from the pickup, Goto a right basket (pi) | seeds always going right from the pickup (pi) | of the seeds taught objects of two colours | after a detour, Goto a right basket (pi) | model learnings per run |\n\
+         | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
     );
     for (label, pick) in [
         (
@@ -187,6 +203,11 @@ pub fn rules_markdown(outcomes: &[RuleOutcome]) -> String {
             format!("{:.1} ± {:.1}%", 100.0 * m, 100.0 * h)
         };
         let all = |f: &dyn Fn(&RuleScore) -> f64| scores.iter().filter(|s| f(s) == 1.0).count();
+        let informative: Vec<_> = outcomes.iter().filter(|o| o.informative).collect();
+        let informative_right = informative
+            .iter()
+            .filter(|o| pick(o).goto_right_from_pickup == 1.0)
+            .count();
         let (m, h) = mean_ci(
             &outcomes
                 .iter()
@@ -195,7 +216,7 @@ pub fn rules_markdown(outcomes: &[RuleOutcome]) -> String {
         );
         let _ = writeln!(
             out,
-            "| {label} | {} | {} | {} | {} | {} | {} | {} | {} | {m:.1} ± {h:.1} |",
+            "| {label} | {} | {} | {} | {} | {} | {} | {} | {informative_right} of {} | {} | {m:.1} ± {h:.1} |",
             scores.len(),
             col(&|s| s.drops_at_right),
             col(&|s| s.holds_at_wrong),
@@ -203,6 +224,7 @@ pub fn rules_markdown(outcomes: &[RuleOutcome]) -> String {
             all(&|s| s.holds_at_wrong_with_critics),
             col(&|s| s.goto_right_from_pickup),
             all(&|s| s.goto_right_from_pickup),
+            informative.len(),
             col(&|s| s.goto_right_after_detour),
         );
     }
@@ -213,6 +235,37 @@ pub fn rules_markdown(outcomes: &[RuleOutcome]) -> String {
 mod tests {
     use super::*;
     use crate::domain::{Colour, Thing};
+
+    fn taught_from_one_start(seed: u64) -> Session {
+        use crate::agent::AgentKind;
+        use crate::domain::StartMode;
+        let config = SessionConfig::new(
+            Layout::classic(),
+            AgentKind::If,
+            StartMode::Blocks(200),
+            seed,
+        );
+        let mut session = Session::new(config);
+        while !session.needs_model_learning() {
+            session.run_episode();
+        }
+        session
+    }
+
+    #[test]
+    fn teaching_from_objects_of_one_colour_cannot_show_the_colour_rule() {
+        // seed 3's one start: O1, O2, O3 all red (and baskets red, red, blue)
+        let one = taught_from_one_start(3);
+        let first = one.training_data().pi[0].state;
+        assert!(
+            first
+                .objects()
+                .all(|o| first.colour(o) == first.colour(Thing(0)))
+        );
+        assert!(!teaching_is_informative(&one));
+        // seed 4's: green, blue, green
+        assert!(teaching_is_informative(&taught_from_one_start(4)));
+    }
 
     #[test]
     fn probe_states_carry_at_right_baskets_wrong_baskets_and_elsewhere() {
