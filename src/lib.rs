@@ -8,4 +8,5 @@ pub mod files;
 pub mod instruct;
 pub mod mln;
 pub mod rl;
+pub mod save;
 pub mod tui;

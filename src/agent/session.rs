@@ -22,6 +22,8 @@ use rand_chacha::ChaCha8Rng;
 use rustc_hash::FxHashMap;
 use std::fmt;
 
+mod resume;
+
 /// Which agent of the paper's section 6 this is: which models compete for control.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum AgentKind {
@@ -91,7 +93,8 @@ impl fmt::Display for Controller {
     }
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Phase {
     Train,
     Test,
@@ -147,9 +150,11 @@ impl SessionConfig {
     }
 }
 
-/// One CSV row: DESIGN.md's per-episode record.
-#[derive(Clone, Debug, PartialEq)]
+/// One CSV row: DESIGN.md's per-episode record (saved without the seed, the session's).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct EpisodeRow {
+    #[serde(skip)]
     pub seed: u64,
     pub episode: u32,
     pub phase: Phase,

@@ -99,6 +99,20 @@ impl Env {
         }
     }
 
+    /// A room resumed from a saved session: its state, steps so far and noise stream.
+    pub(crate) fn resume(layout: Layout, state: State, steps: u32, rng: ChaCha8Rng) -> Env {
+        Env {
+            layout,
+            state,
+            steps,
+            rng,
+        }
+    }
+
+    pub(crate) fn rng(&self) -> &ChaCha8Rng {
+        &self.rng
+    }
+
     pub fn layout(&self) -> &Layout {
         &self.layout
     }

@@ -136,6 +136,21 @@ impl StartSchedule {
         }
     }
 
+    /// A schedule resumed from a saved session.
+    pub(crate) fn resume(mode: StartMode, current: Option<State>, next_fresh: u8) -> StartSchedule {
+        StartSchedule {
+            mode,
+            current,
+            next_fresh,
+        }
+    }
+
+    /// The block's start state (under `Blocks`, or the one start under `Fixed`) and the
+    /// next never-seen colour.
+    pub(crate) fn position(&self) -> (Option<State>, u8) {
+        (self.current, self.next_fresh)
+    }
+
     /// The start state of episode `episode` (0-based, counted over the whole run).
     pub fn start(&mut self, episode: u32, layout: &Layout, rng: &mut impl Rng) -> State {
         let sampler = StartSampler::new(layout);

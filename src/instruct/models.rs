@@ -147,14 +147,48 @@ impl LearnedMln {
             .map(|(state, target)| with_target(state, target.clone()))
             .collect::<Result<Vec<_>, _>>()?;
         let mln = learn_structure(&seed_mln(spec)?, &train, &[spec.name], opts)?;
-        let query = CompiledQuery::new(&mln, &[spec.name])?;
+        LearnedMln::compiled(spec, mln, trained_on, critic)
+    }
+
+    fn compiled(
+        spec: &KindSpec,
+        mln: Mln,
+        trained_on: u64,
+        critic: bool,
+    ) -> Result<LearnedMln, MlnError> {
         Ok(LearnedMln {
             name: spec.name,
+            query: CompiledQuery::new(&mln, &[spec.name])?,
             mln,
-            query,
             trained_on,
             critic,
         })
+    }
+
+    /// An MLN resumed from a saved session: `text` in Alchemy syntax (as `Mln::to_alchemy`
+    /// writes it, formulas in their learned order), learned for the kind called `name`
+    /// from examples whose fingerprint was `trained_on`.
+    pub(crate) fn resume(
+        name: &str,
+        text: &str,
+        file: &str,
+        trained_on: u64,
+        critic: bool,
+    ) -> Result<LearnedMln, MlnError> {
+        let spec = PI_KINDS
+            .iter()
+            .chain([&GESTURE_KIND, &PHI_KIND])
+            .find(|s| s.name == name)
+            .ok_or_else(|| {
+                MlnError::usage(format!(
+                    "expected a model of Pickup, Drop, GotoObject, GotoBasket, Point or Attend, found `{name}`"
+                ))
+            })?;
+        LearnedMln::compiled(spec, Mln::parse(text, file)?, trained_on, critic)
+    }
+
+    pub(crate) fn trained_on(&self) -> u64 {
+        self.trained_on
     }
 
     /// The name shown with its formulas: the option kind, or `Drop critic`.

@@ -56,6 +56,10 @@ impl Teacher {
         self.kind
     }
 
+    pub(crate) fn rng(&self) -> &ChaCha8Rng {
+        &self.rng
+    }
+
     /// Whether this teacher instructs by itself.
     pub fn is_automatic(&self) -> bool {
         self.kind != TeacherKind::Human

@@ -22,7 +22,8 @@ use super::model::{Formula, Mln, Term, WeightedFormula};
 use std::collections::HashSet;
 
 /// Options for `learn_structure`.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct StructureOptions {
     /// Longest clause (literals).
     pub max_literals: usize,

@@ -60,6 +60,33 @@ impl QLearner {
         }
     }
 
+    /// A learner resumed from a saved session: (key, Q, visits) per state met.
+    pub(crate) fn resume(
+        config: QConfig,
+        epsilon: f64,
+        rows: impl IntoIterator<Item = (u128, [f64; MAX_ACTIONS], [u32; MAX_ACTIONS])>,
+    ) -> QLearner {
+        QLearner {
+            config,
+            epsilon,
+            table: rows
+                .into_iter()
+                .map(|(key, q, visits)| (key, Entry { q, visits }))
+                .collect(),
+        }
+    }
+
+    /// (key, Q, visits) per state met, sorted by key.
+    pub(crate) fn rows(&self) -> Vec<(u128, [f64; MAX_ACTIONS], [u32; MAX_ACTIONS])> {
+        let mut rows: Vec<_> = self
+            .table
+            .iter()
+            .map(|(&key, e)| (key, e.q, e.visits))
+            .collect();
+        rows.sort_by_key(|r| r.0);
+        rows
+    }
+
     pub fn config(&self) -> &QConfig {
         &self.config
     }

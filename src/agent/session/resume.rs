@@ -1,0 +1,631 @@
+//! A session to and from its saved form (`save::SessionFile`): everything needed to go on
+//! exactly where it stopped. The models' output cache is left out: it is a pure function of
+//! the models and is refilled as states are met.
+
+use super::*;
+use crate::domain::{Colour, MAX_ACTIONS};
+use crate::instruct::{LearnedMln, PhiBinding, PiModel};
+use crate::save::file::*;
+use crate::save::layout_toml;
+use crate::save::{FORMAT_VERSION, Invalid};
+
+fn text<T: fmt::Display>(x: T) -> String {
+    x.to_string()
+}
+
+fn number<T: std::str::FromStr>(s: &str, key: &str, what: &str) -> Result<T, Invalid> {
+    s.parse()
+        .map_err(|_| Invalid::new(key, format!("expected {what}, found `{s}`")))
+}
+
+fn word_pos(rng: &ChaCha8Rng) -> String {
+    rng.get_word_pos().to_string()
+}
+
+fn resumed_stream(seed: u64, which: u64, pos: &str, key: &str) -> Result<ChaCha8Rng, Invalid> {
+    let mut rng = stream(seed, which);
+    rng.set_word_pos(number(pos, key, "a random stream's word position")?);
+    Ok(rng)
+}
+
+fn state_file(s: &State) -> StateFile {
+    let name = |t: Option<Thing>| t.map_or(String::new(), |t| s.thing_name(t));
+    StateFile {
+        colours: s.colours().iter().map(|c| c.name()).collect(),
+        positions: s.things().map(|t| s.position(t) as u32).collect(),
+        dropped_in: s.objects().map(|o| name(s.dropped_in(o))).collect(),
+        robot: s.thing_name(s.robot_at()),
+        carrying: name(s.carrying()),
+    }
+}
+
+/// A state of `layout`'s room, every field checked.
+fn state_of(f: &StateFile, layout: &Layout, key: &str) -> Result<State, Invalid> {
+    let (n_obj, n_bas) = (layout.objects, layout.baskets);
+    let n = n_obj + n_bas;
+    let count = |field: &str, len: usize, want: usize, of: &str| {
+        if len == want {
+            Ok(())
+        } else {
+            Err(Invalid::new(
+                &format!("{key}.{field}"),
+                format!("expected {want} entries (one per {of} of the layout), found {len}"),
+            ))
+        }
+    };
+    count("colours", f.colours.len(), n, "thing")?;
+    count("positions", f.positions.len(), n, "thing")?;
+    count("dropped_in", f.dropped_in.len(), n_obj, "object")?;
+    let colours = f
+        .colours
+        .iter()
+        .map(|c| {
+            Colour::from_name(c).ok_or_else(|| {
+                Invalid::new(
+                    &format!("{key}.colours"),
+                    format!("expected a colour name, found `{c}`"),
+                )
+            })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let positions = f
+        .positions
+        .iter()
+        .map(|&p| {
+            (p as usize)
+                .lt(&layout.positions.len())
+                .then_some(p as u8)
+                .ok_or_else(|| {
+                    Invalid::new(
+                        &format!("{key}.positions"),
+                        format!(
+                            "expected a position index below {}, found {p}",
+                            layout.positions.len()
+                        ),
+                    )
+                })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let probe = State::new(n_obj, n_bas, &colours, &positions, Thing(0));
+    let thing = |name: &str, field: &str| {
+        probe.thing_named(name).ok_or_else(|| {
+            Invalid::new(
+                &format!("{key}.{field}"),
+                format!(
+                    "expected a thing of the room (O1..O{n_obj}, B1..B{n_bas}), found `{name}`"
+                ),
+            )
+        })
+    };
+    let mut state = State::new(
+        n_obj,
+        n_bas,
+        &colours,
+        &positions,
+        thing(&f.robot, "robot")?,
+    );
+    for (i, b) in f.dropped_in.iter().enumerate() {
+        if b.is_empty() {
+            continue;
+        }
+        let basket = thing(b, "dropped_in")?;
+        if !state.is_basket(basket) {
+            return Err(Invalid::new(
+                &format!("{key}.dropped_in"),
+                format!("expected a basket, found the object `{b}`"),
+            ));
+        }
+        state.dropped_in[i] = Some(basket);
+    }
+    if !f.carrying.is_empty() {
+        let o = thing(&f.carrying, "carrying")?;
+        if !state.is_object(o) || state.in_basket(o) {
+            return Err(Invalid::new(
+                &format!("{key}.carrying"),
+                format!("expected an object not yet sorted, found `{}`", f.carrying),
+            ));
+        }
+        state.carrying = Some(o);
+    }
+    Ok(state)
+}
+
+fn action_of(name: &str, state: &State, key: &str) -> Result<Action, Invalid> {
+    let goto = name
+        .strip_prefix("Goto(")
+        .and_then(|r| r.strip_suffix(')'))
+        .and_then(|t| state.thing_named(t));
+    match (name, goto) {
+        ("Pickup", _) => Ok(Action::Pickup),
+        ("Drop", _) => Ok(Action::Drop),
+        (_, Some(t)) => Ok(Action::Goto(t)),
+        _ => Err(Invalid::new(
+            key,
+            format!("expected Pickup, Drop or Goto(a thing of the room), found `{name}`"),
+        )),
+    }
+}
+
+fn verdict_name(v: Verdict) -> &'static str {
+    match v {
+        Verdict::Shown => "shown",
+        Verdict::Rewarded => "rewarded",
+        Verdict::Penalised => "penalised",
+    }
+}
+
+fn verdict_of(s: &str, key: &str) -> Result<Verdict, Invalid> {
+    match s {
+        "shown" => Ok(Verdict::Shown),
+        "rewarded" => Ok(Verdict::Rewarded),
+        "penalised" => Ok(Verdict::Penalised),
+        _ => Err(Invalid::new(
+            key,
+            format!("expected shown, rewarded or penalised, found `{s}`"),
+        )),
+    }
+}
+
+fn phase_of(s: &str, key: &str) -> Result<Phase, Invalid> {
+    match s {
+        "train" => Ok(Phase::Train),
+        "test" => Ok(Phase::Test),
+        _ => Err(Invalid::new(
+            key,
+            format!("expected train or test, found `{s}`"),
+        )),
+    }
+}
+
+fn start_name(m: StartMode) -> String {
+    match m {
+        StartMode::Fixed => "fixed".into(),
+        StartMode::Random => "random".into(),
+        StartMode::Blocks(n) => format!("blocks:{n}"),
+    }
+}
+
+fn pi_form_name(f: PiForm) -> &'static str {
+    match f {
+        PiForm::PerOption => "per-option",
+        PiForm::Gesture => "gesture",
+    }
+}
+
+fn parsed<T: std::str::FromStr<Err = String>>(s: &str, key: &str) -> Result<T, Invalid> {
+    s.parse().map_err(|e: String| Invalid::new(key, e))
+}
+
+fn probability(x: f64, key: &str) -> Result<f64, Invalid> {
+    if (0.0..=1.0).contains(&x) {
+        Ok(x)
+    } else {
+        Err(Invalid::new(
+            key,
+            format!("expected a probability between 0 and 1, found {x}"),
+        ))
+    }
+}
+
+fn mln_file(m: &LearnedMln) -> MlnFile {
+    MlnFile {
+        name: m.name.to_string(),
+        trained_on: text(m.trained_on()),
+        mln: m.mln.to_alchemy(),
+    }
+}
+
+fn mln_of(f: &MlnFile, critic: bool, key: &str) -> Result<LearnedMln, Invalid> {
+    let trained_on = number(&f.trained_on, &format!("{key}.trained_on"), "a fingerprint")?;
+    LearnedMln::resume(&f.name, &f.mln, &format!("{key}.mln"), trained_on, critic)
+        .map_err(|e| Invalid::new(&format!("{key}.mln"), e.to_string()))
+}
+
+fn q_file(q: &QLearner) -> QFile {
+    QFile {
+        epsilon: q.epsilon(),
+        rows: q
+            .rows()
+            .into_iter()
+            .map(|(key, q, visits)| QRowFile {
+                key: text(key),
+                q: q.to_vec(),
+                visits: visits.to_vec(),
+            })
+            .collect(),
+    }
+}
+
+fn q_of(f: &QFile, config: QConfig, layout: &Layout, key: &str) -> Result<QLearner, Invalid> {
+    probability(f.epsilon, &format!("{key}.epsilon"))?;
+    let options = 2 + layout.objects + layout.baskets;
+    let mut rows = Vec::with_capacity(f.rows.len());
+    for (i, r) in f.rows.iter().enumerate() {
+        let at = format!("{key}.rows[{i}]");
+        let k: u128 = number(&r.key, &format!("{at}.key"), "a packed state key")?;
+        let (Ok(q), Ok(visits)) = (
+            <[f64; MAX_ACTIONS]>::try_from(r.q.as_slice()),
+            <[u32; MAX_ACTIONS]>::try_from(r.visits.as_slice()),
+        ) else {
+            return Err(Invalid::new(
+                &at,
+                format!("expected {MAX_ACTIONS} values in q and in visits"),
+            ));
+        };
+        if let Some(a) = (options..MAX_ACTIONS).find(|&a| visits[a] != 0 || q[a] != config.initial)
+        {
+            return Err(Invalid::new(
+                &at,
+                format!(
+                    "has a value for option {a}, but the layout has only {options} options (Goto to {} things)",
+                    options - 2
+                ),
+            ));
+        }
+        rows.push((k, q, visits));
+    }
+    Ok(QLearner::resume(config, f.epsilon, rows))
+}
+
+fn pi_example_file(e: &PiExample) -> PiExampleFile {
+    PiExampleFile {
+        state: state_file(&e.state),
+        action: e.action.describe(&e.state),
+        verdict: verdict_name(e.verdict).into(),
+        taught: e.taught,
+    }
+}
+
+fn pi_example_of(f: &PiExampleFile, layout: &Layout, key: &str) -> Result<PiExample, Invalid> {
+    let state = state_of(&f.state, layout, &format!("{key}.state"))?;
+    Ok(PiExample {
+        action: action_of(&f.action, &state, &format!("{key}.action"))?,
+        verdict: verdict_of(&f.verdict, &format!("{key}.verdict"))?,
+        taught: f.taught,
+        state,
+    })
+}
+
+fn pi_examples(es: &[PiExample]) -> Vec<PiExampleFile> {
+    es.iter().map(pi_example_file).collect()
+}
+
+fn pi_examples_of(
+    fs: &[PiExampleFile],
+    layout: &Layout,
+    key: &str,
+) -> Result<Vec<PiExample>, Invalid> {
+    fs.iter()
+        .enumerate()
+        .map(|(i, f)| pi_example_of(f, layout, &format!("{key}[{i}]")))
+        .collect()
+}
+
+fn row_of(f: &EpisodeRow, seed: u64, index: usize, key: &str) -> Result<EpisodeRow, Invalid> {
+    if f.episode as usize != index {
+        return Err(Invalid::new(
+            &format!("{key}.episode"),
+            format!(
+                "expected {index} (the rows in episode order), found {}",
+                f.episode
+            ),
+        ));
+    }
+    for (name, x) in [
+        ("frac_pi", f.frac_pi),
+        ("frac_phi", f.frac_phi),
+        ("frac_q", f.frac_q),
+    ] {
+        probability(x, &format!("{key}.{name}"))?;
+    }
+    Ok(EpisodeRow { seed, ..f.clone() })
+}
+
+fn count_text(xs: [u64; 3]) -> [String; 3] {
+    xs.map(text)
+}
+
+fn counts_of(xs: &[String; 3], key: &str) -> Result<[u64; 3], Invalid> {
+    let mut out = [0; 3];
+    for (o, x) in out.iter_mut().zip(xs) {
+        *o = number(x, key, "a count")?;
+    }
+    Ok(out)
+}
+
+impl Session {
+    /// Everything needed to go on exactly where this session stands.
+    pub fn to_file(&self) -> SessionFile {
+        let c = &self.config;
+        let (block, next_fresh) = self.schedule.position();
+        let models = self.models.as_ref().map(|m| ModelsFile {
+            pi_form: pi_form_name(m.pi.form).into(),
+            pi: m.pi.kinds.iter().map(mln_file).collect(),
+            critics: m.pi.critics.iter().map(mln_file).collect(),
+            phi: mln_file(&m.phi.model),
+        });
+        let mut taken: Vec<_> = self.tally.taken.iter().collect();
+        taken.sort_by_key(|(k, _)| **k);
+        let state = self.env.state();
+        SessionFile {
+            format_version: FORMAT_VERSION,
+            layout: layout_toml(&c.layout),
+            config: ConfigFile {
+                agent: text(c.agent),
+                start: start_name(c.start),
+                seed: text(c.seed),
+                train_episodes: c.train_episodes,
+                teacher: text(c.teacher),
+                confidence: text(c.confidence),
+                q_temperature: c.q_temperature,
+                pi_form: pi_form_name(c.pi_form).into(),
+                learn_from_rewards: c.learn_from_rewards,
+                q: c.q,
+                structure: c.structure.clone(),
+            },
+            streams: StreamsFile {
+                env: word_pos(self.env.rng()),
+                start: word_pos(&self.start_rng),
+                agent: word_pos(&self.agent_rng),
+                teacher: word_pos(self.teacher.rng()),
+            },
+            progress: ProgressFile {
+                episode: self.episode,
+                train_until: self.train_until,
+                phase: self.episode_phase.to_string(),
+                steps_in_episode: self.env.steps(),
+                optimal_steps: self.optimal,
+                optimal_return: self.optimal_return,
+                data_version: text(self.data_version),
+                models_version: text(self.models_version),
+                unlearned_bonuses: self.unlearned_bonuses,
+                learnings: self.learnings,
+                binding: self.binding.map_or(String::new(), |t| state.thing_name(t)),
+                pending_phi: self.pending_phi.map(|p| PendingFile {
+                    key: text(p.key),
+                    action: text(p.action.index()),
+                    reward: p.reward,
+                    tau: p.tau,
+                }),
+            },
+            room: state_file(state),
+            block: BlockFile {
+                current: block.as_ref().map(state_file),
+                next_fresh_colour: u32::from(next_fresh),
+            },
+            episode_so_far: TallyFile {
+                steps: self.tally.steps,
+                ret: self.tally.ret,
+                wrong_drops: self.tally.wrong_drops,
+                duration: self.tally.duration,
+                chosen_by: self.tally.by,
+                taken: taken
+                    .into_iter()
+                    .map(|(k, set)| TakenFile {
+                        key: text(*k),
+                        actions: set.iter().map(|a| text(a.index())).collect(),
+                    })
+                    .collect(),
+            },
+            decisions: StatsFile {
+                decisions: text(self.stats.decisions),
+                ties: text(self.stats.ties),
+                wins: count_text(self.stats.wins),
+                tie_wins: count_text(self.stats.tie_wins),
+            },
+            q: q_file(&self.q),
+            phi_q: q_file(&self.phi_q),
+            data: DataFile {
+                pi: pi_examples(&self.data.pi),
+                phi: self
+                    .data
+                    .phi
+                    .iter()
+                    .map(|e| PhiExampleFile {
+                        state: state_file(&e.state),
+                        binding: e.state.thing_name(e.binding),
+                    })
+                    .collect(),
+                earned: pi_examples(&self.data.earned),
+            },
+            models,
+            history: self.history.clone(),
+        }
+    }
+
+    /// The session a file describes, every part checked against the others; `layout` is
+    /// the file's room, already read.
+    pub fn from_file(f: &SessionFile, layout: Layout) -> Result<Session, Invalid> {
+        if f.format_version != FORMAT_VERSION {
+            return Err(Invalid::new(
+                "format_version",
+                format!(
+                    "expected {FORMAT_VERSION} (this sorter's session format), found {}",
+                    f.format_version
+                ),
+            ));
+        }
+        let c = &f.config;
+        let seed: u64 = number(&c.seed, "config.seed", "a seed (0 to 2^64-1)")?;
+        let q = c.q;
+        probability(q.epsilon, "config.q.epsilon")?;
+        probability(q.epsilon_min, "config.q.epsilon_min")?;
+        let teacher: TeacherKind = parsed(&c.teacher, "config.teacher")?;
+        let config = SessionConfig {
+            layout: layout.clone(),
+            agent: parsed(&c.agent, "config.agent")?,
+            start: parsed(&c.start, "config.start")?,
+            seed,
+            q,
+            train_episodes: c.train_episodes,
+            teacher,
+            confidence: parsed(&c.confidence, "config.confidence")?,
+            q_temperature: c.q_temperature,
+            structure: c.structure.clone(),
+            pi_form: parsed(&c.pi_form, "config.pi_form")?,
+            learn_from_rewards: c.learn_from_rewards,
+        };
+        let p = &f.progress;
+        if f.history.len() != p.episode as usize {
+            return Err(Invalid::new(
+                "history",
+                format!(
+                    "expected one row per finished episode ({}), found {}",
+                    p.episode,
+                    f.history.len()
+                ),
+            ));
+        }
+        let room = state_of(&f.room, &layout, "room")?;
+        let current = f
+            .block
+            .current
+            .as_ref()
+            .map(|b| state_of(b, &layout, "block.current"))
+            .transpose()?;
+        let next_fresh = u8::try_from(f.block.next_fresh_colour).map_err(|_| {
+            Invalid::new(
+                "block.next_fresh_colour",
+                "expected a colour index below 256",
+            )
+        })?;
+        let key_of = |s: &str, key: &str| number::<u128>(s, key, "a packed state key");
+        let action_index = |s: &str, key: &str| {
+            number::<usize>(s, key, "an option index")
+                .ok()
+                .filter(|&i| i < 2 + layout.n_things())
+                .map(Action::from_index)
+                .ok_or_else(|| {
+                    Invalid::new(key, format!("expected an option of the room, found `{s}`"))
+                })
+        };
+        let mut taken = FxHashMap::default();
+        for (i, t) in f.episode_so_far.taken.iter().enumerate() {
+            let at = format!("episode_so_far.taken[{i}]");
+            let mut set = ActionSet::default();
+            for a in &t.actions {
+                set.insert(action_index(a, &format!("{at}.actions"))?);
+            }
+            taken.insert(key_of(&t.key, &format!("{at}.key"))?, set);
+        }
+        let pending_phi = p
+            .pending_phi
+            .as_ref()
+            .map(|x| -> Result<PendingPhi, Invalid> {
+                Ok(PendingPhi {
+                    key: key_of(&x.key, "progress.pending_phi.key")?,
+                    action: action_index(&x.action, "progress.pending_phi.action")?,
+                    reward: x.reward,
+                    tau: x.tau,
+                })
+            })
+            .transpose()?;
+        let binding = match p.binding.as_str() {
+            "" => None,
+            name => Some(room.thing_named(name).ok_or_else(|| {
+                Invalid::new(
+                    "progress.binding",
+                    format!("expected a thing of the room, found `{name}`"),
+                )
+            })?),
+        };
+        let phi = f
+            .data
+            .phi
+            .iter()
+            .enumerate()
+            .map(|(i, e)| {
+                let at = format!("data.phi[{i}]");
+                let state = state_of(&e.state, &layout, &format!("{at}.state"))?;
+                let binding = state.thing_named(&e.binding).ok_or_else(|| {
+                    Invalid::new(
+                        &format!("{at}.binding"),
+                        format!("expected a thing of the room, found `{}`", e.binding),
+                    )
+                })?;
+                Ok(PhiExample { state, binding })
+            })
+            .collect::<Result<Vec<_>, Invalid>>()?;
+        let data = TrainingData {
+            pi: pi_examples_of(&f.data.pi, &layout, "data.pi")?,
+            phi,
+            earned: pi_examples_of(&f.data.earned, &layout, "data.earned")?,
+        };
+        let models = f
+            .models
+            .as_ref()
+            .map(|m| -> Result<Models, Invalid> {
+                let many = |fs: &[MlnFile], critic: bool, key: &str| {
+                    fs.iter()
+                        .enumerate()
+                        .map(|(i, x)| mln_of(x, critic, &format!("{key}[{i}]")))
+                        .collect::<Result<Vec<_>, _>>()
+                };
+                Ok(Models {
+                    pi: PiModel {
+                        form: parsed(&m.pi_form, "models.pi_form")?,
+                        kinds: many(&m.pi, false, "models.pi")?,
+                        critics: many(&m.critics, true, "models.critics")?,
+                    },
+                    phi: PhiBinding {
+                        model: mln_of(&m.phi, false, "models.phi")?,
+                    },
+                })
+            })
+            .transpose()?;
+        let history = f
+            .history
+            .iter()
+            .enumerate()
+            .map(|(i, r)| row_of(r, seed, i, &format!("history[{i}]")))
+            .collect::<Result<Vec<_>, _>>()?;
+        let st = &f.streams;
+        Ok(Session {
+            env: Env::resume(
+                layout.clone(),
+                room,
+                p.steps_in_episode,
+                resumed_stream(seed, STREAM_ENV, &st.env, "streams.env")?,
+            ),
+            schedule: StartSchedule::resume(config.start, current, next_fresh),
+            start_rng: resumed_stream(seed, STREAM_START, &st.start, "streams.start")?,
+            agent_rng: resumed_stream(seed, STREAM_AGENT, &st.agent, "streams.agent")?,
+            teacher: Teacher::new(
+                teacher,
+                resumed_stream(seed, STREAM_TEACHER, &st.teacher, "streams.teacher")?,
+            ),
+            q: q_of(&f.q, q, &layout, "q")?,
+            phi_q: q_of(&f.phi_q, q, &layout, "phi_q")?,
+            data,
+            models,
+            data_version: number(&p.data_version, "progress.data_version", "a count")?,
+            models_version: number(&p.models_version, "progress.models_version", "a count")?,
+            unlearned_bonuses: p.unlearned_bonuses,
+            learnings: p.learnings,
+            outputs: FxHashMap::default(),
+            binding,
+            pending_phi,
+            train_until: p.train_until,
+            episode: p.episode,
+            episode_phase: phase_of(&p.phase, "progress.phase")?,
+            optimal: p.optimal_steps,
+            optimal_return: p.optimal_return,
+            tally: Tally {
+                steps: f.episode_so_far.steps,
+                ret: f.episode_so_far.ret,
+                wrong_drops: f.episode_so_far.wrong_drops,
+                duration: f.episode_so_far.duration,
+                by: f.episode_so_far.chosen_by,
+                taken,
+            },
+            history,
+            stats: DecisionStats {
+                decisions: number(&f.decisions.decisions, "decisions.decisions", "a count")?,
+                ties: number(&f.decisions.ties, "decisions.ties", "a count")?,
+                wins: counts_of(&f.decisions.wins, "decisions.wins")?,
+                tie_wins: counts_of(&f.decisions.tie_wins, "decisions.tie_wins")?,
+            },
+            config,
+        })
+    }
+}

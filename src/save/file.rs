@@ -1,0 +1,195 @@
+//! The session file's shape: plain serde structs, readable in TOML. Numbers that do not fit
+//! TOML's 64-bit signed integers (seeds, random-stream positions, packed state keys,
+//! fingerprints) are written as text; options and things by their names.
+
+use crate::agent::EpisodeRow;
+use crate::mln::StructureOptions;
+use crate::rl::QConfig;
+use serde::{Deserialize, Serialize};
+
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SessionFile {
+    pub format_version: u32,
+    /// The room, as a layout file.
+    pub layout: String,
+    pub config: ConfigFile,
+    /// Where each random stream of the seed stands (ChaCha8 word positions).
+    pub streams: StreamsFile,
+    pub progress: ProgressFile,
+    /// The room's state now (the current episode's).
+    pub room: StateFile,
+    pub block: BlockFile,
+    pub episode_so_far: TallyFile,
+    pub decisions: StatsFile,
+    pub q: QFile,
+    pub phi_q: QFile,
+    pub data: DataFile,
+    pub models: Option<ModelsFile>,
+    pub history: Vec<EpisodeRow>,
+}
+
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ConfigFile {
+    pub agent: String,
+    pub start: String,
+    pub seed: String,
+    pub train_episodes: u32,
+    pub teacher: String,
+    pub confidence: String,
+    pub q_temperature: f64,
+    pub pi_form: String,
+    pub learn_from_rewards: bool,
+    pub q: QConfig,
+    pub structure: StructureOptions,
+}
+
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct StreamsFile {
+    pub env: String,
+    pub start: String,
+    pub agent: String,
+    pub teacher: String,
+}
+
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ProgressFile {
+    /// Episodes finished.
+    pub episode: u32,
+    /// Episodes before this one are taught.
+    pub train_until: u32,
+    /// The phase the current episode began in.
+    pub phase: String,
+    pub steps_in_episode: u32,
+    pub optimal_steps: u32,
+    pub optimal_return: f64,
+    pub data_version: String,
+    pub models_version: String,
+    pub unlearned_bonuses: u32,
+    pub learnings: u32,
+    /// The teacher's Phi reading in force ("" for none).
+    pub binding: String,
+    pub pending_phi: Option<PendingFile>,
+}
+
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PendingFile {
+    pub key: String,
+    pub action: String,
+    pub reward: f64,
+    pub tau: f64,
+}
+
+/// A state: colours (objects, then baskets), position indices, the basket each object was
+/// dropped into ("" for none), where the robot is and what it carries ("" for nothing).
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct StateFile {
+    pub colours: Vec<String>,
+    pub positions: Vec<u32>,
+    pub dropped_in: Vec<String>,
+    pub robot: String,
+    pub carrying: String,
+}
+
+/// Experiment 1's schedule: the block's start state and the next never-seen colour.
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct BlockFile {
+    pub current: Option<StateFile>,
+    pub next_fresh_colour: u32,
+}
+
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct TallyFile {
+    pub steps: u32,
+    pub ret: f64,
+    pub wrong_drops: u32,
+    pub duration: f64,
+    /// Options chosen by pi, Phi and Q (or the teacher).
+    pub chosen_by: [u32; 3],
+    /// The options already taken from each state this episode.
+    pub taken: Vec<TakenFile>,
+}
+
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct TakenFile {
+    pub key: String,
+    pub actions: Vec<String>,
+}
+
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct StatsFile {
+    pub decisions: String,
+    pub ties: String,
+    pub wins: [String; 3],
+    pub tie_wins: [String; 3],
+}
+
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct QFile {
+    pub epsilon: f64,
+    /// One row per state met, sorted by key, so that the file does not depend on a hash
+    /// map's order.
+    pub rows: Vec<QRowFile>,
+}
+
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct QRowFile {
+    pub key: String,
+    /// Q of every option index (Pickup, Drop, Goto(thing 1), ...).
+    pub q: Vec<f64>,
+    pub visits: Vec<u32>,
+}
+
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct DataFile {
+    pub pi: Vec<PiExampleFile>,
+    pub phi: Vec<PhiExampleFile>,
+    pub earned: Vec<PiExampleFile>,
+}
+
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PiExampleFile {
+    pub state: StateFile,
+    pub action: String,
+    /// shown, rewarded or penalised.
+    pub verdict: String,
+    pub taught: bool,
+}
+
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PhiExampleFile {
+    pub state: StateFile,
+    pub binding: String,
+}
+
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ModelsFile {
+    pub pi_form: String,
+    pub pi: Vec<MlnFile>,
+    pub critics: Vec<MlnFile>,
+    pub phi: MlnFile,
+}
+
+/// A learned MLN in Alchemy syntax, with the fingerprint of the examples it came from.
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct MlnFile {
+    pub name: String,
+    pub trained_on: String,
+    pub mln: String,
+}

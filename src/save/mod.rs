@@ -1,0 +1,177 @@
+//! Saved sessions: `saves/NAME.toml`, a versioned TOML file holding everything a session
+//! needs to go on exactly where it stopped (the room, the config, where every random stream
+//! stands, D_pi and D_Phi, the learned MLNs in Alchemy syntax, both Q-tables, the episode
+//! history and the episode in progress). Saving then loading then saving gives the same
+//! bytes; a session resumed and run on gives the same CSV as one never stopped.
+
+pub mod file;
+
+use crate::agent::Session;
+use crate::domain::Layout;
+use file::SessionFile;
+use std::fmt::Write;
+use std::path::Path;
+
+/// The session file format this sorter writes and reads.
+pub const FORMAT_VERSION: u32 = 1;
+/// Largest session file read (a session of 1000 episodes takes well under 1 MB).
+const MAX_SAVE_BYTES: u64 = 256 << 20;
+/// Where the app saves by default and autosaves.
+pub const SAVES_DIR: &str = "saves";
+pub const AUTOSAVE: &str = "saves/autosave.toml";
+
+/// A part of a session file that does not fit the rest: the key it sits at (a dotted path
+/// with array indices, `history[3].frac_pi`) and what was expected.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{key}: {message}")]
+pub struct Invalid {
+    pub key: String,
+    pub message: String,
+}
+
+impl Invalid {
+    pub fn new(key: &str, message: impl Into<String>) -> Invalid {
+        Invalid {
+            key: key.to_string(),
+            message: message.into(),
+        }
+    }
+}
+
+/// A session file that could not be read: `file:line: key: what was expected`.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{file}{}: {message}", line.map_or(String::new(), |l| format!(":{l}")))]
+pub struct SaveError {
+    pub file: String,
+    /// 1-based, when the place is known.
+    pub line: Option<usize>,
+    pub message: String,
+}
+
+/// The layout as a layout file (`layouts/*.toml`'s keys), so that a save holds its room.
+pub fn layout_toml(layout: &Layout) -> String {
+    let mut s = String::new();
+    let quoted = |x: &str| toml::Value::String(x.to_string()).to_string();
+    let _ = writeln!(s, "name = {}", quoted(&layout.name));
+    let _ = writeln!(s, "objects = {}", layout.objects);
+    let _ = writeln!(s, "baskets = {}", layout.baskets);
+    let palette: Vec<String> = layout.palette.iter().map(|c| quoted(&c.name())).collect();
+    let _ = writeln!(s, "palette = [{}]", palette.join(", "));
+    let _ = writeln!(s, "step_cap = {}", layout.step_cap);
+    let float = |x: f64| toml::Value::Float(x).to_string();
+    let _ = writeln!(
+        s,
+        "\n[timing]\nspeed = {}\nnoise_sd = {}",
+        float(layout.timing.speed),
+        float(layout.timing.noise_sd)
+    );
+    for p in &layout.positions {
+        let _ = writeln!(
+            s,
+            "\n[[positions]]\nname = {}\nx = {}\ny = {}",
+            quoted(&p.name),
+            float(p.x),
+            float(p.y)
+        );
+    }
+    if layout.pinned.iter().any(Option::is_some) {
+        s.push_str("\n[placement]\n");
+        for (i, pin) in layout.pinned.iter().enumerate() {
+            if let Some(p) = pin {
+                let thing = if i < layout.objects {
+                    format!("O{}", i + 1)
+                } else {
+                    format!("B{}", i + 1 - layout.objects)
+                };
+                let _ = writeln!(s, "{thing} = {}", quoted(&layout.positions[*p].name));
+            }
+        }
+    }
+    s
+}
+
+/// The session as the text of a session file.
+pub fn to_toml(session: &Session) -> String {
+    toml::to_string(&session.to_file()).expect("a session file is plain TOML")
+}
+
+/// Writes the session to `path` atomically (temp file, fsync, rename): an interrupted save
+/// leaves the previous file as it was.
+pub fn save(path: &Path, session: &Session) -> std::io::Result<()> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)?;
+    }
+    crate::files::write_atomic(path, to_toml(session).as_bytes())
+}
+
+/// The session a file's text describes; `file` names it in errors.
+pub fn from_toml(text: &str, file: &str) -> Result<Session, SaveError> {
+    let fail = |line: Option<usize>, message: String| SaveError {
+        file: file.to_string(),
+        line,
+        message,
+    };
+    let f: SessionFile = toml::from_str(text).map_err(|e| {
+        let line = e.span().map(|s| text[..s.start].matches('\n').count() + 1);
+        fail(line, e.message().trim().to_string())
+    })?;
+    let layout = Layout::from_toml(&f.layout, &format!("{file}: layout"))
+        .map_err(|e| fail(line_of(text, "layout"), format!("layout: {e}")))?;
+    Session::from_file(&f, layout).map_err(|e| fail(line_of(text, &e.key), e.to_string()))
+}
+
+/// Reads a session file.
+pub fn load(path: &Path) -> Result<Session, SaveError> {
+    let file = path.display().to_string();
+    let bytes = crate::files::read_bounded(path, MAX_SAVE_BYTES).map_err(|e| SaveError {
+        file: file.clone(),
+        line: None,
+        message: format!("cannot read the session: {e}"),
+    })?;
+    let text = String::from_utf8(bytes).map_err(|_| SaveError {
+        file: file.clone(),
+        line: None,
+        message: "expected a session file in UTF-8 text".into(),
+    })?;
+    from_toml(&text, &file)
+}
+
+/// The line of a dotted key path (`data.pi[2].state.colours`) in a file as `toml` writes
+/// it: each `name[i]` is the (i+1)-th `[[prefix.name]]` header after the parent, each
+/// other segment the next `name =` line or `[prefix.name]` header.
+fn line_of(text: &str, key: &str) -> Option<usize> {
+    let lines: Vec<&str> = text.lines().collect();
+    let mut at = 0;
+    let mut prefix = String::new();
+    for seg in key.split('.') {
+        let (name, index) = match seg.split_once('[') {
+            Some((n, rest)) => (n, rest.trim_end_matches(']').parse::<usize>().ok()),
+            None => (seg, None),
+        };
+        let path = if prefix.is_empty() {
+            name.to_string()
+        } else {
+            format!("{prefix}.{name}")
+        };
+        let found = match index {
+            Some(i) => {
+                let header = format!("[[{path}]]");
+                (at..lines.len())
+                    .filter(|&l| lines[l].trim() == header)
+                    .nth(i)
+            }
+            None => {
+                let header = format!("[{path}]");
+                (at..lines.len()).find(|&l| {
+                    let t = lines[l].trim_start();
+                    t == header
+                        || t.strip_prefix(name)
+                            .is_some_and(|r| r.trim_start().starts_with('='))
+                })
+            }
+        }?;
+        at = found;
+        prefix = path;
+    }
+    Some(at + 1)
+}
