@@ -150,6 +150,13 @@ pub struct RunArgs {
     /// does (no examples earned from rewards, no relearning).
     #[arg(long)]
     pub teacher_only: bool,
+    /// Save the session at the end (a session file, see "Saving and resuming").
+    #[arg(long)]
+    pub save: Option<PathBuf>,
+    /// Go on with a saved session for --episodes more episodes (its own room, agent,
+    /// teacher and seed; the flags that would set them are refused).
+    #[arg(long, conflicts_with_all = ["agent", "confidence", "teacher", "train_episodes", "pi_model", "start", "seed", "layout", "teacher_only"])]
+    pub load: Option<PathBuf>,
 }
 
 /// Headless runs have nobody at the keyboard.

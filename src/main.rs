@@ -4,7 +4,7 @@ use clap::Parser;
 use cli::{Cli, Command, ExperimentArgs, RunArgs, TuiArgs};
 use sorter::agent::SessionConfig;
 use sorter::domain::Layout;
-use sorter::experiment::{DecisionLog, run_observed, summarise, write_csv};
+use sorter::experiment::{DecisionLog, go_on_observed, run_observed, summarise, write_csv};
 use std::io::{IsTerminal, Write};
 use std::process::ExitCode;
 
@@ -126,19 +126,22 @@ fn load_layout(path: &Option<std::path::PathBuf>) -> Result<Layout, String> {
 }
 
 fn run_command(args: RunArgs) -> Result<(), Failure> {
-    let layout = load_layout(&args.layout)?;
-    let mut config = SessionConfig::new(layout, args.agent, args.start, args.seed);
-    config.confidence = args.confidence;
-    config.teacher = args.teacher;
-    config.train_episodes = args.train_episodes;
-    config.pi_form = args.pi_model;
-    config.learn_from_rewards = !args.teacher_only;
-    let total = total_episodes(args.train_episodes, args.episodes)?;
+    let loaded = match &args.load {
+        Some(path) => Some(sorter::save::load(path).map_err(|e| e.to_string())?),
+        None => None,
+    };
+    let total = match &loaded {
+        Some(_) => args.episodes,
+        None => total_episodes(args.train_episodes, args.episodes)?,
+    };
     if let Some(path) = &args.csv {
         check_output(path, "CSV")?;
     }
     if let Some(path) = &args.decisions {
         check_output(path, "the decisions")?;
+    }
+    if let Some(path) = &args.save {
+        check_output(path, "the session")?;
     }
     if let (Some(a), Some(b)) = (&args.csv, &args.decisions)
         && a == b
@@ -151,21 +154,34 @@ fn run_command(args: RunArgs) -> Result<(), Failure> {
     }
     let mut progress = Progress::new(total);
     let mut log = args.decisions.as_ref().map(|_| DecisionLog::new());
-    let session = run_observed(
-        config,
-        args.episodes,
-        &mut |done, total| progress.update(done, total),
-        &mut |episode, report| {
-            if let Some(log) = &mut log {
-                log.record(episode, report);
-            }
-        },
-    );
+    let mut show = |done, total| progress.update(done, total);
+    let mut observe = |episode, report: &_| {
+        if let Some(log) = &mut log {
+            log.record(episode, report);
+        }
+    };
+    let session = match loaded {
+        Some(session) => go_on_observed(session, args.episodes, &mut show, &mut observe),
+        None => {
+            let layout = load_layout(&args.layout)?;
+            let mut config = SessionConfig::new(layout, args.agent, args.start, args.seed);
+            config.confidence = args.confidence;
+            config.teacher = args.teacher;
+            config.train_episodes = args.train_episodes;
+            config.pi_form = args.pi_model;
+            config.learn_from_rewards = !args.teacher_only;
+            run_observed(config, args.episodes, &mut show, &mut observe)
+        }
+    };
     progress.finish();
     let session = session.map_err(|e| format!("model learning failed: {e}"))?;
     let rows = session.history();
     if let Some(path) = &args.csv {
         write_csv(path, rows).map_err(|e| format!("{}: cannot write CSV: {e}", path.display()))?;
+    }
+    if let Some(path) = &args.save {
+        sorter::save::save(path, &session)
+            .map_err(|e| format!("{}: cannot save the session: {e}", path.display()))?;
     }
     if let (Some(path), Some(log)) = (&args.decisions, &log) {
         sorter::files::write_atomic(path, log.text().as_bytes())

@@ -245,3 +245,37 @@ fn decisions_are_recorded_model_by_model() {
         }
     }
 }
+
+#[test]
+fn a_run_saved_and_loaded_goes_on_as_if_it_had_never_stopped() {
+    let (whole, saved, resumed) = (tmp("whole.csv"), tmp("s.toml"), tmp("resumed.csv"));
+    let common = ["run", "--teacher", "noisy:0.3", "--seed", "3"];
+    let ok = |args: &[&str]| {
+        let out = sorter(args);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    };
+    let path = |p: &std::path::Path| p.to_str().unwrap().to_string();
+    ok(&[&common[..], &["--episodes", "50", "--csv", &path(&whole)]].concat());
+    ok(&[&common[..], &["--episodes", "20", "--save", &path(&saved)]].concat());
+    ok(&[
+        "run",
+        "--load",
+        &path(&saved),
+        "--episodes",
+        "30",
+        "--csv",
+        &path(&resumed),
+    ]);
+    assert_eq!(
+        std::fs::read_to_string(&whole).unwrap(),
+        std::fs::read_to_string(&resumed).unwrap()
+    );
+    // a loaded session keeps its own seed: the flag that would change it is refused
+    let out = sorter(&["run", "--load", &path(&saved), "--seed", "4"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot be used with"));
+}

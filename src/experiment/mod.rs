@@ -15,5 +15,5 @@ pub use csv::{CSV_HEADER, csv_text, write_csv};
 pub use curve::{settled_at, window_means, worst_block_tail, worst_window_gap};
 pub use decisions::{DECISIONS_HEADER, DecisionLog};
 pub use rules::{PROBE_STATES, RuleOutcome, RuleScore, probe_states, rules, rules_markdown, score};
-pub use run::{RunSummary, run, run_learning, run_observed, summarise};
+pub use run::{RunSummary, go_on_observed, run, run_learning, run_observed, summarise};
 pub use stats::mean_ci;

@@ -20,7 +20,19 @@ pub fn run_observed(
     progress: &mut dyn FnMut(u32, u32),
     observe: &mut dyn FnMut(u32, &StepReport),
 ) -> Result<Session, MlnError> {
-    drive(config, episodes, progress, observe, &mut |_| {})
+    let total = config.train_episodes + episodes;
+    drive(Session::new(config), total, progress, observe, &mut |_| {})
+}
+
+/// Goes on with a session (a loaded save) for `episodes` more finished episodes, the one in
+/// progress first; the same as if it had never stopped.
+pub fn go_on_observed(
+    session: Session,
+    episodes: u32,
+    progress: &mut dyn FnMut(u32, u32),
+    observe: &mut dyn FnMut(u32, &StepReport),
+) -> Result<Session, MlnError> {
+    drive(session, episodes, progress, observe, &mut |_| {})
 }
 
 /// As `run`, showing the session to `learned` after every model learning.
@@ -29,18 +41,24 @@ pub fn run_learning(
     episodes: u32,
     learned: &mut dyn FnMut(&Session),
 ) -> Result<Session, MlnError> {
-    drive(config, episodes, &mut |_, _| {}, &mut |_, _| {}, learned)
+    let total = config.train_episodes + episodes;
+    drive(
+        Session::new(config),
+        total,
+        &mut |_, _| {},
+        &mut |_, _| {},
+        learned,
+    )
 }
 
+/// Runs `total` episodes of `session`, learning the models whenever they are due.
 fn drive(
-    config: SessionConfig,
-    episodes: u32,
+    mut session: Session,
+    total: u32,
     progress: &mut dyn FnMut(u32, u32),
     observe: &mut dyn FnMut(u32, &StepReport),
     learned: &mut dyn FnMut(&Session),
 ) -> Result<Session, MlnError> {
-    let total = config.train_episodes + episodes;
-    let mut session = Session::new(config);
     let mut learn = |session: &mut Session| -> Result<(), MlnError> {
         if session.needs_model_learning() {
             session.learn_models(&mut |_, _| {})?;
@@ -50,7 +68,8 @@ fn drive(
     };
     for i in 0..total {
         learn(&mut session)?;
-        session.run_episode_observed(&mut |report| observe(i, report));
+        let episode = session.episode();
+        session.run_episode_observed(&mut |report| observe(episode, report));
         progress(i + 1, total);
     }
     // with no episode after training the loop never reached the learning
