@@ -103,6 +103,9 @@ pub struct TuiArgs {
     /// Only ASCII: no box drawing or other special glyphs (for plain terminals).
     #[arg(long)]
     pub ascii: bool,
+    /// Resume a saved session (a file), or pick one from a folder of saves (`saves`).
+    #[arg(long, conflicts_with_all = ["layout", "seed", "train_episodes", "teacher", "confidence"])]
+    pub load: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]

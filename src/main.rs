@@ -114,6 +114,7 @@ fn tui_command(args: TuiArgs) -> Result<(), Failure> {
         teacher: args.teacher,
         confidence: args.confidence,
         ascii: args.ascii,
+        load: args.load,
     };
     Ok(sorter::tui::run(options)?)
 }

@@ -98,10 +98,15 @@ pub fn to_toml(session: &Session) -> String {
 /// Writes the session to `path` atomically (temp file, fsync, rename): an interrupted save
 /// leaves the previous file as it was.
 pub fn save(path: &Path, session: &Session) -> std::io::Result<()> {
+    write(path, &to_toml(session))
+}
+
+/// Writes a session file's text as `save` does, creating its folder (`saves/`) if need be.
+pub fn write(path: &Path, text: &str) -> std::io::Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)?;
     }
-    crate::files::write_atomic(path, to_toml(session).as_bytes())
+    crate::files::write_atomic(path, text.as_bytes())
 }
 
 /// The session a file's text describes; `file` names it in errors.

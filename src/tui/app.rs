@@ -20,6 +20,8 @@ pub struct Options {
     pub teacher: TeacherKind,
     pub confidence: Option<crate::agent::ConfidenceKind>,
     pub ascii: bool,
+    /// A session file to resume, or a folder of them to pick from.
+    pub load: Option<PathBuf>,
 }
 
 impl Options {
@@ -32,6 +34,7 @@ impl Options {
             teacher: TeacherKind::Human,
             confidence: None,
             ascii: false,
+            load: None,
         }
     }
 }
@@ -57,10 +60,23 @@ pub enum Mode {
     Watch,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq)]
 pub enum Overlay {
     Help,
     Formulas,
+    /// `s`: the name to save under (in `saves/`), being typed; the app quits once saved
+    /// when `then_quit` (asked from the quit question).
+    SaveAs {
+        name: String,
+        then_quit: bool,
+    },
+    /// q or Esc with work not saved: save, quit anyway, or go back.
+    ConfirmQuit,
+    /// `--load FOLDER`: the saves found there, and the one selected.
+    Pick {
+        saves: Vec<PathBuf>,
+        selected: usize,
+    },
 }
 
 /// On small terminals the panels after training become tabs.
@@ -120,8 +136,14 @@ pub struct App {
     pub rounds: u32,
     /// The state changed since `decision` was computed.
     pub stale: bool,
-    /// Where the session would be saved (saving is a later issue).
+    /// Where `s` saves: the file loaded or last saved to.
     pub save_path: Option<PathBuf>,
+    /// The session changed since it was last saved by `s` (q and Esc ask before quitting).
+    pub unsaved: bool,
+    /// The session changed since the last autosave.
+    pub changed: bool,
+    /// The episode the last autosave was taken at (autosaves happen at episode ends).
+    pub autosaved_episode: u32,
 }
 
 impl App {
@@ -137,15 +159,22 @@ impl App {
         if let Some(c) = options.confidence {
             config.confidence = c;
         }
-        let session = Session::new(config);
-        let automatic = options.teacher != TeacherKind::Human;
+        App::resume(Session::new(config), options.ascii, None)
+    }
+
+    /// The app around a session (a fresh one, or one loaded from `save_path`).
+    pub fn resume(session: Session, ascii: bool, save_path: Option<PathBuf>) -> App {
+        // an automatic teacher starts teaching at once; a resumed run waits for a key
+        let running = session.teacher() != TeacherKind::Human && session.phase() == Phase::Train;
+        let autosaved_episode = session.episode();
+        let rounds = session.learnings();
         let mut app = App {
             session,
-            theme: Theme::from_env(options.ascii),
+            theme: Theme::from_env(ascii),
             pointer: 0,
             overlay: None,
             tab: Tab::Room,
-            running: automatic,
+            running,
             oracle_rest: false,
             speed: DEFAULT_SPEED,
             fast_forward: None,
@@ -156,12 +185,30 @@ impl App {
             quit: false,
             ticks: 0,
             scroll: 0,
-            rounds: 0,
+            rounds,
             stale: false,
-            save_path: None,
+            save_path,
+            unsaved: false,
+            changed: false,
+            autosaved_episode,
         };
-        app.message = app.welcome();
+        app.refresh_decision();
+        app.message = match &app.save_path {
+            Some(p) => format!(
+                "resumed {} at episode {}, step {}",
+                p.display(),
+                app.session.episode() + 1,
+                app.session.steps_in_episode()
+            ),
+            None => app.welcome(),
+        };
         app
+    }
+
+    /// Swaps in a loaded session, keeping the screen's settings.
+    pub fn load(&mut self, session: Session, path: PathBuf) {
+        let ascii = self.theme.ascii;
+        *self = App::resume(session, ascii, Some(path));
     }
 
     fn welcome(&self) -> String {
@@ -245,6 +292,8 @@ impl App {
     /// Records a step for the status line and refreshes the cached decision.
     pub fn record(&mut self, report: &StepReport) {
         self.stale = true;
+        self.unsaved = true;
+        self.changed = true;
         self.last = Some(LastStep {
             action: report.action.describe(&report.before),
             by: report.chosen_by,

@@ -28,7 +28,7 @@ pub fn run(options: Options) -> Result<(), String> {
             "the app needs a terminal, and stdout is not one (headless runs: sorter run)".into(),
         );
     }
-    let mut app = App::new(options);
+    let mut app = start(options)?;
     let (mut tty, _guard) =
         terminal::setup().map_err(|e| format!("cannot set up the terminal: {e}"))?;
     let (tx, rx) = mpsc::channel::<Msg>();
@@ -74,13 +74,35 @@ pub fn run(options: Options) -> Result<(), String> {
         msgs.extend(rx.try_iter());
         for msg in msgs {
             dirty = true;
-            if let Some(effect) = update(&mut app, msg) {
+            for effect in update(&mut app, msg) {
                 spawn(effect, &tx);
             }
         }
     }
     drop(tty);
     Ok(())
+}
+
+/// The app `options` ask for: a new session, a loaded one, or a new one with the list of
+/// the saves in a folder open. Read before the terminal is taken, so that a bad file is
+/// reported as plain text.
+fn start(options: Options) -> Result<App, String> {
+    let Some(path) = options.load.clone() else {
+        return Ok(App::new(options));
+    };
+    if !path.is_dir() {
+        let session = crate::save::load(&path).map_err(|e| e.to_string())?;
+        return Ok(App::resume(session, options.ascii, Some(path)));
+    }
+    let mut saves: Vec<std::path::PathBuf> = std::fs::read_dir(&path)
+        .map_err(|e| format!("{}: cannot list the saves: {e}", path.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "toml") && p.is_file())
+        .collect();
+    saves.sort();
+    let mut app = App::new(options);
+    app.overlay = Some(app::Overlay::Pick { saves, selected: 0 });
+    Ok(app)
 }
 
 /// Starts the work an update asked for.
@@ -96,6 +118,15 @@ fn spawn(effect: Effect, tx: &mpsc::Sender<Msg>) {
                 let result = job.run(&mut progress).map_err(|e| e.to_string());
                 let _ = tx.send(Msg::Learned(Box::new(result)));
             });
+        }
+        // a save or load is quick (milliseconds for a long session): done here, in order
+        Effect::Save { save, path, text } => {
+            let result = crate::save::write(&path, &text).map_err(|e| e.to_string());
+            let _ = tx.send(Msg::Saved { save, path, result });
+        }
+        Effect::Load(path) => {
+            let result = crate::save::load(&path).map_err(|e| e.to_string());
+            let _ = tx.send(Msg::Loaded(path, Box::new(result)));
         }
     }
 }

@@ -2,13 +2,14 @@
 //! `update` applies a message to the app. Neither touches the terminal; the only effect
 //! that leaves the app is a request to learn the models on a worker thread.
 
-use crate::agent::{Controller, Phase, StepReport};
+use crate::agent::{Controller, Phase, Session, StepReport};
 use crate::instruct::{Instruction, LearningJob, Models, Spoken};
 use crate::tui::app::{
     App, FAST_FORWARD, FastForward, Learning, Mode, Overlay, SPEEDS, TEACH_MORE, Tab,
 };
 use crate::tui::geometry::{Dir, neighbour};
 use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
+use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 /// Everything the event loop feeds the app.
@@ -20,12 +21,37 @@ pub enum Msg {
     Progress(String, f64),
     /// The worker is done.
     Learned(Box<Result<Models, String>>),
+    /// A save asked for by `Effect::Save` was written, or failed.
+    Saved {
+        save: SaveKind,
+        path: PathBuf,
+        result: Result<(), String>,
+    },
+    /// A save picked from the list was read, or could not be.
+    Loaded(PathBuf, Box<Result<Session, String>>),
 }
 
-/// Work the event loop must start for the app.
+/// Who asked for a save.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SaveKind {
+    /// The autosave at an episode end or on quit.
+    Auto,
+    /// `s`; the app quits once it is written when `then_quit`.
+    User { then_quit: bool },
+}
+
+/// Work the event loop must do for the app.
 pub enum Effect {
     /// Learn the models from this data on a worker thread.
-    Learn(LearningJob),
+    Learn(Box<LearningJob>),
+    /// Write this session file (atomically) and answer with `Msg::Saved`.
+    Save {
+        save: SaveKind,
+        path: PathBuf,
+        text: String,
+    },
+    /// Read this session file and answer with `Msg::Loaded`.
+    Load(PathBuf),
 }
 
 /// What a key means.
@@ -53,6 +79,16 @@ pub enum Command {
     Slower,
     FastForward,
     TeachMore,
+    /// `s`: asks for a name to save under.
+    Save,
+    /// A character typed into the save name.
+    Input(char),
+    /// Backspace in the save name.
+    Erase,
+    /// Enter in a prompt or list.
+    Confirm,
+    /// Quit without saving (the autosave is still written).
+    QuitAnyway,
 }
 
 /// The meaning of a key in this mode, with this overlay open.
@@ -60,23 +96,54 @@ pub fn command(
     key: KeyEvent,
     mode: Mode,
     automatic: bool,
-    overlay: Option<Overlay>,
+    overlay: Option<&Overlay>,
 ) -> Option<Command> {
     use Command as C;
     if key.kind == KeyEventKind::Release {
         return None;
     }
     let ctrl = key.modifiers.contains(KeyModifiers::CONTROL);
+    match (overlay, key.code) {
+        (_, KeyCode::Char('c')) if ctrl => return Some(C::Quit),
+        (Some(Overlay::SaveAs { .. }), code) => {
+            return match code {
+                KeyCode::Esc => Some(C::Back),
+                KeyCode::Enter => Some(C::Confirm),
+                KeyCode::Backspace => Some(C::Erase),
+                KeyCode::Char(c) => Some(C::Input(c)),
+                _ => None,
+            };
+        }
+        (Some(Overlay::ConfirmQuit), code) => {
+            return match code {
+                KeyCode::Esc | KeyCode::Char('n') => Some(C::Back),
+                KeyCode::Char('s') => Some(C::Save),
+                KeyCode::Char('y') | KeyCode::Char('q') => Some(C::QuitAnyway),
+                _ => None,
+            };
+        }
+        (Some(Overlay::Pick { .. }), code) => {
+            return match code {
+                KeyCode::Esc => Some(C::Back),
+                KeyCode::Enter => Some(C::Confirm),
+                KeyCode::Up | KeyCode::Char('k') => Some(C::ScrollUp),
+                KeyCode::Down | KeyCode::Char('j') => Some(C::ScrollDown),
+                KeyCode::Char('q') => Some(C::Quit),
+                _ => None,
+            };
+        }
+        _ => {}
+    }
     match key.code {
-        KeyCode::Char('c') if ctrl => return Some(C::Quit),
         KeyCode::Char('q') => return Some(C::Quit),
         KeyCode::Esc => return Some(C::Back),
         KeyCode::Char('?') | KeyCode::F(1) => return Some(C::Help),
         KeyCode::Char('m') => return Some(C::Formulas),
+        KeyCode::Char('s') => return Some(C::Save),
         KeyCode::Tab => return Some(C::NextTab),
         _ => {}
     }
-    if overlay == Some(Overlay::Formulas) {
+    if overlay == Some(&Overlay::Formulas) {
         match key.code {
             KeyCode::Up | KeyCode::Char('k') => return Some(C::ScrollUp),
             KeyCode::Down | KeyCode::Char('j') => return Some(C::ScrollDown),
@@ -117,15 +184,21 @@ pub fn command(
     }
 }
 
-/// Applies a message; returns the work the event loop must start, if any.
-pub fn update(app: &mut App, msg: Msg) -> Option<Effect> {
+/// Applies a message; returns the work the event loop must do.
+pub fn update(app: &mut App, msg: Msg) -> Vec<Effect> {
+    let mut effects = Vec::new();
     match msg {
         Msg::Key(key) => {
             let automatic = app.automatic_teacher();
-            if let Some(c) = command(key, app.mode(), automatic, app.overlay) {
-                apply(app, c);
+            if let Some(c) = command(key, app.mode(), automatic, app.overlay.as_ref()) {
+                effects.extend(apply(app, c));
             }
         }
+        Msg::Saved { save, path, result } => saved(app, save, path, result),
+        Msg::Loaded(path, result) => match *result {
+            Ok(session) => app.load(session, path),
+            Err(e) => app.message = e,
+        },
         Msg::Tick => tick(app),
         Msg::Progress(stage, fraction) => {
             if let Some(l) = &mut app.learning {
@@ -152,14 +225,83 @@ pub fn update(app: &mut App, msg: Msg) -> Option<Effect> {
                     app.message = format!("learning the models failed: {e}");
                 }
             }
+            app.unsaved = true;
+            app.changed = true;
             app.refresh_decision();
         }
     }
-    let effect = start_learning(app);
+    effects.extend(start_learning(app));
     if app.stale {
         app.refresh_decision();
     }
-    effect
+    effects.extend(autosave(app));
+    effects
+}
+
+/// The autosave, at every episode end (after a fast-forward, at its end) and on quit, when
+/// the session changed: a dropped connection or a crash loses at most the episode in
+/// progress, and quitting a session that did nothing leaves the last autosave alone.
+fn autosave(app: &mut App) -> Option<Effect> {
+    let due = app.quit || app.session.episode() != app.autosaved_episode;
+    if !(app.changed && due && app.fast_forward.is_none()) {
+        return None;
+    }
+    app.changed = false;
+    app.autosaved_episode = app.session.episode();
+    Some(Effect::Save {
+        save: SaveKind::Auto,
+        path: PathBuf::from(crate::save::AUTOSAVE),
+        text: crate::save::to_toml(&app.session),
+    })
+}
+
+fn saved(app: &mut App, save: SaveKind, path: PathBuf, result: Result<(), String>) {
+    match (save, result) {
+        (SaveKind::User { then_quit }, Ok(())) => {
+            app.unsaved = false;
+            app.message = format!("saved to {}", path.display());
+            app.save_path = Some(path);
+            app.quit |= then_quit;
+        }
+        (SaveKind::User { .. }, Err(e)) => {
+            app.message = format!("{}: cannot save: {e}", path.display());
+        }
+        (SaveKind::Auto, Ok(())) => {}
+        (SaveKind::Auto, Err(e)) => {
+            app.message = format!("{}: cannot autosave: {e}", path.display());
+        }
+    }
+}
+
+/// The name `s` offers: the file last saved to or loaded, else `session`.
+fn default_save_name(app: &App) -> String {
+    app.save_path
+        .as_ref()
+        .and_then(|p| p.file_stem())
+        .map(|s| s.to_string_lossy().into_owned())
+        .filter(|s| s != "autosave")
+        .unwrap_or_else(|| "session".into())
+}
+
+/// A save name: letters, digits, `-`, `_` and `.`, not starting with `.`, so that it names
+/// a file in `saves/` and nothing else.
+fn save_path_for(name: &str) -> Result<PathBuf, String> {
+    let ok = !name.is_empty()
+        && name.len() <= 64
+        && !name.starts_with('.')
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.'));
+    if !ok {
+        return Err(format!(
+            "a save name is 1-64 letters, digits, - _ or . (not first), found `{}`",
+            name.escape_debug()
+        ));
+    }
+    if name == "autosave" {
+        return Err("`autosave` is the autosave's own name: choose another".into());
+    }
+    Ok(PathBuf::from(crate::save::SAVES_DIR).join(format!("{name}.toml")))
 }
 
 /// When the training is over and the models are not learned yet, asks for learning.
@@ -194,20 +336,43 @@ fn start_learning(app: &mut App) -> Option<Effect> {
                 app.session.dataset_sizes().1
             );
         }
-        return Some(Effect::Learn(app.session.learning_job()));
+        return Some(Effect::Learn(Box::new(app.session.learning_job())));
     }
     None
 }
 
-fn apply(app: &mut App, c: Command) {
+fn apply(app: &mut App, c: Command) -> Option<Effect> {
     use Command as C;
     match c {
-        C::Quit => app.quit = true,
-        C::Back => {
-            if app.overlay.take().is_none() {
+        C::Quit | C::Back if app.overlay.is_some() && c == C::Back => app.overlay = None,
+        C::Quit | C::Back => {
+            if app.unsaved {
+                app.overlay = Some(Overlay::ConfirmQuit);
+            } else {
                 app.quit = true;
             }
         }
+        C::QuitAnyway => app.quit = true,
+        C::Save => {
+            let then_quit = app.overlay == Some(Overlay::ConfirmQuit);
+            app.overlay = Some(Overlay::SaveAs {
+                name: default_save_name(app),
+                then_quit,
+            });
+        }
+        C::Input(ch) => {
+            if let Some(Overlay::SaveAs { name, .. }) = &mut app.overlay
+                && name.len() < 64
+            {
+                name.push(ch);
+            }
+        }
+        C::Erase => {
+            if let Some(Overlay::SaveAs { name, .. }) = &mut app.overlay {
+                name.pop();
+            }
+        }
+        C::Confirm => return confirm(app),
         C::Help => toggle(app, Overlay::Help),
         C::Formulas => {
             if app.session.models().is_none() && app.overlay != Some(Overlay::Formulas) {
@@ -223,18 +388,54 @@ fn apply(app: &mut App, c: Command) {
                 Tab::Plots => Tab::Room,
             }
         }
-        C::ScrollUp => app.scroll = app.scroll.saturating_sub(1),
-        C::ScrollDown => app.scroll = app.scroll.saturating_add(1),
+        C::ScrollUp | C::ScrollDown => {
+            let down = c == C::ScrollDown;
+            match &mut app.overlay {
+                Some(Overlay::Pick { saves, selected }) => {
+                    *selected = if down {
+                        (*selected + 1).min(saves.len().saturating_sub(1))
+                    } else {
+                        selected.saturating_sub(1)
+                    };
+                }
+                _ if down => app.scroll = app.scroll.saturating_add(1),
+                _ => app.scroll = app.scroll.saturating_sub(1),
+            }
+        }
         other => {
             // any other key closes an overlay and does its work
             app.overlay = None;
             act(app, other);
         }
     }
+    None
+}
+
+/// Enter in the save prompt (save under the name) or in the list of saves (load it).
+fn confirm(app: &mut App) -> Option<Effect> {
+    match app.overlay.take() {
+        Some(Overlay::SaveAs { name, then_quit }) => match save_path_for(&name) {
+            Ok(path) => Some(Effect::Save {
+                save: SaveKind::User { then_quit },
+                path,
+                text: crate::save::to_toml(&app.session),
+            }),
+            Err(e) => {
+                app.message = e;
+                app.overlay = Some(Overlay::SaveAs { name, then_quit });
+                None
+            }
+        },
+        Some(Overlay::Pick { saves, selected }) => saves.get(selected).cloned().map(Effect::Load),
+        other => {
+            app.overlay = other;
+            None
+        }
+    }
 }
 
 fn toggle(app: &mut App, o: Overlay) {
-    app.overlay = if app.overlay == Some(o) {
+    app.overlay = if app.overlay.as_ref() == Some(&o) {
         None
     } else {
         Some(o)
@@ -423,9 +624,11 @@ pub fn train_and_run(app: &mut App, episodes: u32) -> Result<(), String> {
         if guard > 100_000 {
             return Err("the training did not end".into());
         }
-        if let Some(Effect::Learn(job)) = update(app, key(KeyCode::Char(' '))) {
-            let result = job.run(&mut |_, _| {}).map_err(|e| e.to_string());
-            update(app, Msg::Learned(Box::new(result)));
+        for effect in update(app, key(KeyCode::Char(' '))) {
+            if let Effect::Learn(job) = effect {
+                let result = job.run(&mut |_, _| {}).map_err(|e| e.to_string());
+                update(app, Msg::Learned(Box::new(result)));
+            }
         }
     }
     for _ in 0..episodes {
@@ -503,7 +706,7 @@ mod tests {
                 k(KeyCode::Down),
                 Mode::Watch,
                 false,
-                Some(Overlay::Formulas)
+                Some(&Overlay::Formulas)
             ),
             Some(Command::ScrollDown)
         );
@@ -595,14 +798,15 @@ mod tests {
         // t hands control back to the teacher; the models are learned again after
         update(&mut app, key(KeyCode::Char('t')));
         assert_eq!(app.mode(), Mode::Teach);
-        let mut effect = None;
+        let mut learn = false;
         for _ in 0..500 {
-            effect = update(&mut app, key(KeyCode::Char(' ')));
-            if effect.is_some() {
+            let effects = update(&mut app, key(KeyCode::Char(' ')));
+            learn = effects.iter().any(|e| matches!(e, Effect::Learn(..)));
+            if learn {
                 break;
             }
         }
-        assert!(matches!(effect, Some(Effect::Learn(..))));
+        assert!(learn);
         assert_eq!(app.mode(), Mode::Learn);
     }
 
@@ -620,7 +824,13 @@ mod tests {
         while app.fast_forward.is_some() {
             ticks += 1;
             assert!(ticks < 10_000);
-            if let Some(Effect::Learn(job)) = update(&mut app, Msg::Tick) {
+            let job = update(&mut app, Msg::Tick)
+                .into_iter()
+                .find_map(|e| match e {
+                    Effect::Learn(job) => Some(job),
+                    _ => None,
+                });
+            if let Some(job) = job {
                 assert!(app.learning.as_ref().is_some_and(|l| l.relearning));
                 assert!(
                     app.fast_forward.is_some(),
@@ -673,5 +883,191 @@ mod tests {
         assert!(app.steps_per_second() > s);
         update(&mut app, key(KeyCode::Esc));
         assert!(app.quit);
+    }
+
+    /// The session file a list of effects writes, if it writes one to `path`.
+    fn written(effects: &[Effect], path: &str) -> Option<String> {
+        effects.iter().find_map(|e| match e {
+            Effect::Save { path: p, text, .. } if p == std::path::Path::new(path) => {
+                Some(text.clone())
+            }
+            _ => None,
+        })
+    }
+
+    #[test]
+    fn tui_quitting_unsaved_work_asks_first_and_the_autosave_is_written_either_way() {
+        let mut app = human(1);
+        // nothing done: q quits at once and leaves the last autosave alone
+        let effects = update(&mut app, key(KeyCode::Char('q')));
+        assert!(app.quit && effects.is_empty());
+        let mut app = human(1);
+        update(&mut app, key(KeyCode::Char('a')));
+        for quit in [KeyCode::Char('q'), KeyCode::Esc] {
+            update(&mut app, key(quit));
+            assert_eq!(app.overlay, Some(Overlay::ConfirmQuit));
+            assert!(!app.quit);
+            update(&mut app, key(KeyCode::Esc));
+            assert_eq!(app.overlay, None, "Esc goes back");
+        }
+        update(&mut app, key(KeyCode::Char('q')));
+        let effects = update(&mut app, key(KeyCode::Char('y')));
+        assert!(app.quit);
+        let text = written(&effects, crate::save::AUTOSAVE).expect("autosaved on quit");
+        let resumed = crate::save::from_toml(&text, "autosave").unwrap();
+        assert_eq!(resumed.steps_in_episode(), 1);
+    }
+
+    #[test]
+    fn tui_s_saves_under_a_name_and_then_q_quits_at_once() {
+        let mut app = human(1);
+        update(&mut app, key(KeyCode::Char('a')));
+        update(&mut app, key(KeyCode::Char('s')));
+        assert_eq!(
+            app.overlay,
+            Some(Overlay::SaveAs {
+                name: "session".into(),
+                then_quit: false
+            })
+        );
+        for _ in 0.."session".len() {
+            update(&mut app, key(KeyCode::Backspace));
+        }
+        // keys that mean something elsewhere are letters of the name here
+        for c in "q/x".chars() {
+            update(&mut app, key(KeyCode::Char(c)));
+        }
+        assert!(!app.quit);
+        assert!(update(&mut app, key(KeyCode::Enter)).is_empty());
+        assert!(app.message.contains("found `q/x`"), "{}", app.message);
+        update(&mut app, key(KeyCode::Backspace));
+        update(&mut app, key(KeyCode::Backspace));
+        update(&mut app, key(KeyCode::Char('1')));
+        let effects = update(&mut app, key(KeyCode::Enter));
+        let text = written(&effects, "saves/q1.toml").expect("saved under the name");
+        assert_eq!(text, crate::save::to_toml(&app.session));
+        let path = std::path::PathBuf::from("saves/q1.toml");
+        update(
+            &mut app,
+            Msg::Saved {
+                save: SaveKind::User { then_quit: false },
+                path: path.clone(),
+                result: Ok(()),
+            },
+        );
+        assert_eq!(app.message, "saved to saves/q1.toml");
+        assert_eq!(app.save_path, Some(path));
+        update(&mut app, key(KeyCode::Char('q')));
+        assert!(app.quit, "saved work: no question");
+    }
+
+    #[test]
+    fn tui_saving_from_the_quit_question_quits_once_written() {
+        let mut app = human(1);
+        update(&mut app, key(KeyCode::Char('a')));
+        update(&mut app, key(KeyCode::Char('q')));
+        update(&mut app, key(KeyCode::Char('s')));
+        let effects = update(&mut app, key(KeyCode::Enter));
+        assert!(written(&effects, "saves/session.toml").is_some());
+        assert!(!app.quit, "not before the file is written");
+        let saved = |result| Msg::Saved {
+            save: SaveKind::User { then_quit: true },
+            path: "saves/session.toml".into(),
+            result,
+        };
+        update(&mut app, saved(Err("disk full".into())));
+        assert!(!app.quit);
+        assert_eq!(app.message, "saves/session.toml: cannot save: disk full");
+        update(&mut app, saved(Ok(())));
+        assert!(app.quit);
+    }
+
+    /// `update`, with any model learning it asks for done here and now.
+    fn update_learning(app: &mut App, msg: Msg) -> Vec<Effect> {
+        let mut effects = update(app, msg);
+        while let Some(i) = effects.iter().position(|e| matches!(e, Effect::Learn(..))) {
+            let Effect::Learn(job) = effects.remove(i) else {
+                unreachable!()
+            };
+            let result = job.run(&mut |_, _| {}).map_err(|e| e.to_string());
+            effects.extend(update(app, Msg::Learned(Box::new(result))));
+        }
+        effects
+    }
+
+    #[test]
+    fn tui_autosaves_at_every_episode_end_and_after_a_fast_forward() {
+        let mut o = Options::defaults();
+        o.train_episodes = 1;
+        o.teacher = TeacherKind::Oracle;
+        let mut app = App::new(o);
+        let mut autosaves = Vec::new();
+        for _ in 0..200 {
+            if app.mode() == Mode::Watch {
+                break;
+            }
+            let effects = update_learning(&mut app, Msg::Tick);
+            autosaves.extend(written(&effects, crate::save::AUTOSAVE));
+        }
+        // the taught episode's end: resumed, it starts the next episode
+        assert_eq!(autosaves.len(), 1);
+        let resumed = crate::save::from_toml(&autosaves[0], "autosave").unwrap();
+        assert_eq!((resumed.episode(), resumed.steps_in_episode()), (1, 0));
+        update(&mut app, key(KeyCode::Char('f')));
+        let mut during = 0;
+        let mut last = None;
+        let mut ticks = 0;
+        while app.fast_forward.is_some() {
+            ticks += 1;
+            assert!(ticks < 10_000);
+            let effects = update_learning(&mut app, Msg::Tick);
+            if app.fast_forward.is_some() {
+                during += written(&effects, crate::save::AUTOSAVE).iter().count();
+            } else {
+                last = written(&effects, crate::save::AUTOSAVE);
+            }
+        }
+        assert_eq!(during, 0, "a fast-forward autosaves at its end only");
+        let resumed = crate::save::from_toml(&last.expect("autosaved at the end"), "a").unwrap();
+        assert_eq!(resumed.episode(), app.session.episode());
+    }
+
+    #[test]
+    fn tui_a_save_picked_from_the_list_replaces_the_session() {
+        let mut o = Options::defaults();
+        o.train_episodes = 1;
+        o.teacher = TeacherKind::Oracle;
+        let mut trained = App::new(o);
+        train_and_run(&mut trained, 3).unwrap();
+        let saved = crate::save::to_toml(&trained.session);
+        let mut app = human(1);
+        let saves: Vec<std::path::PathBuf> = vec!["saves/a.toml".into(), "saves/b.toml".into()];
+        app.overlay = Some(Overlay::Pick { saves, selected: 0 });
+        update(&mut app, key(KeyCode::Down));
+        update(&mut app, key(KeyCode::Down));
+        let effects = update(&mut app, key(KeyCode::Enter));
+        assert!(
+            matches!(&effects[..], [Effect::Load(p)] if p == std::path::Path::new("saves/b.toml"))
+        );
+        let session = crate::save::from_toml(&saved, "saves/b.toml").unwrap();
+        update(
+            &mut app,
+            Msg::Loaded("saves/b.toml".into(), Box::new(Ok(session))),
+        );
+        assert_eq!(crate::save::to_toml(&app.session), saved);
+        assert_eq!(app.mode(), Mode::Watch);
+        assert!(
+            app.message.starts_with("resumed saves/b.toml at episode 5"),
+            "{}",
+            app.message
+        );
+        // a file that does not load says why and changes nothing
+        let before = crate::save::to_toml(&app.session);
+        update(
+            &mut app,
+            Msg::Loaded("x.toml".into(), Box::new(Err("x.toml:3: bad".into()))),
+        );
+        assert_eq!(app.message, "x.toml:3: bad");
+        assert_eq!(crate::save::to_toml(&app.session), before);
     }
 }

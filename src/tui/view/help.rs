@@ -47,8 +47,12 @@ pub const KEYS: &[(&str, &[(&str, &str)])] = &[
         "Always",
         &[
             ("?", "this help"),
+            (
+                "s",
+                "save to saves/NAME.toml (autosave: saves/autosave.toml)",
+            ),
             ("Esc", "close a window, or quit"),
-            ("q  Ctrl-C", "quit"),
+            ("q  Ctrl-C", "quit (asks first if the work is not saved)"),
         ],
     ),
 ];

@@ -5,6 +5,7 @@ pub mod formulas;
 pub mod help;
 pub mod plots;
 pub mod room;
+pub mod saving;
 pub mod status;
 
 use crate::tui::app::{App, Mode, Overlay, Tab};
@@ -174,9 +175,19 @@ pub fn render(app: &App, area: Rect, buf: &mut Buffer) {
     if mode == Mode::Learn {
         status::learning_popup(app, popup(area, 56, 7), buf);
     }
-    match app.overlay {
+    match &app.overlay {
         Some(Overlay::Help) => help::Help { app }.render(popup(area, 72, 24), buf),
         Some(Overlay::Formulas) => formulas::Formulas { app }.render(popup(area, 100, 40), buf),
+        Some(Overlay::SaveAs { name, .. }) => {
+            saving::SaveAs { app, name }.render(popup(area, 50, 7), buf)
+        }
+        Some(Overlay::ConfirmQuit) => saving::ConfirmQuit { app }.render(popup(area, 50, 7), buf),
+        Some(Overlay::Pick { saves, selected }) => saving::Pick {
+            app,
+            saves,
+            selected: *selected,
+        }
+        .render(popup(area, 70, 16), buf),
         None => {}
     }
 }
@@ -307,6 +318,32 @@ mod tests {
         let mut app = teaching(false);
         key(&mut app, KeyCode::Char('?'));
         insta::assert_snapshot!("help_100x30", screen(&app, 100, 30));
+    }
+
+    #[test]
+    fn tui_snapshot_saving_windows() {
+        let mut app = teaching(false);
+        key(&mut app, KeyCode::Char('a'));
+        key(&mut app, KeyCode::Char('q'));
+        let s = screen(&app, 80, 24);
+        assert!(s.contains("not saved") && s.contains("save, then quit"));
+        insta::assert_snapshot!("confirm_quit_80x24", s);
+        key(&mut app, KeyCode::Char('s'));
+        let s = screen(&app, 60, 18);
+        assert!(s.contains("saves/session.toml"));
+        insta::assert_snapshot!("save_as_60x18", s);
+        app.overlay = Some(crate::tui::app::Overlay::Pick {
+            saves: (1..=20)
+                .map(|i| format!("saves/s{i:02}.toml").into())
+                .collect(),
+            selected: 17,
+        });
+        let s = screen(&app, 80, 24);
+        assert!(
+            s.contains("> saves/s18.toml"),
+            "the selected save stays in view"
+        );
+        insta::assert_snapshot!("pick_80x24", s);
     }
 
     #[test]
