@@ -1,38 +1,169 @@
 //! Files: written so that nothing already saved is lost or half-written, checked before a
-//! long run, read without trusting their size.
+//! long run, read without trusting their size. Only regular files are read or replaced: a
+//! device, a FIFO, a socket, a folder or a symbolic link is refused with a [`FileError`]
+//! before anything is opened, so a FIFO never blocks and `/dev/null` is never replaced.
 
+use std::fs::{FileType, Metadata};
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use thiserror::Error;
 
-/// Reads at most `max` bytes of `path`: a device such as /dev/zero never ends, and a
-/// file larger than any real input is refused rather than filling the memory.
-pub fn read_bounded(path: &Path, max: u64) -> std::io::Result<Vec<u8>> {
+/// Why a file could not be read or written; one line, to follow the file's name.
+#[derive(Debug, Error)]
+pub enum FileError {
+    /// An input that is not a regular file (or a link to one).
+    #[error("expected a regular file, found {0}")]
+    NotRegularInput(Kind),
+    /// An output path naming something other than a regular file.
+    #[error("expected a regular file or a new path, found {0}")]
+    NotRegularOutput(Kind),
+    /// An output naming an existing file without write permission.
+    #[error("expected a writable file or a new path, found a read-only file (mode {0:o})")]
+    ReadOnly(u32),
+    /// An input longer than its cap.
+    #[error("expected at most {0} bytes, found more")]
+    TooLong(u64),
+    #[error("expected a file name, found none")]
+    NoFileName,
+    #[error("no folder {}", .0.display())]
+    NoFolder(PathBuf),
+    #[error("{0}")]
+    Io(#[from] std::io::Error),
+}
+
+/// What a path names when it is not a regular file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    Folder,
+    SymbolicLink,
+    Fifo,
+    Socket,
+    CharacterDevice,
+    BlockDevice,
+    Unknown,
+}
+
+impl Kind {
+    fn of(t: FileType) -> Kind {
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::FileTypeExt;
+            if t.is_fifo() {
+                return Kind::Fifo;
+            }
+            if t.is_socket() {
+                return Kind::Socket;
+            }
+            if t.is_char_device() {
+                return Kind::CharacterDevice;
+            }
+            if t.is_block_device() {
+                return Kind::BlockDevice;
+            }
+        }
+        if t.is_dir() {
+            Kind::Folder
+        } else if t.is_symlink() {
+            Kind::SymbolicLink
+        } else {
+            Kind::Unknown
+        }
+    }
+}
+
+impl std::fmt::Display for Kind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Kind::Folder => "a folder",
+            Kind::SymbolicLink => "a symbolic link",
+            Kind::Fifo => "a FIFO",
+            Kind::Socket => "a socket",
+            Kind::CharacterDevice => "a character device",
+            Kind::BlockDevice => "a block device",
+            Kind::Unknown => "something that is not a file",
+        })
+    }
+}
+
+/// Reads at most `max` bytes of `path`, which must be a regular file (or a link to one):
+/// a FIFO would block and a device such as /dev/zero never ends; a file larger than any
+/// real input is refused rather than filling the memory.
+pub fn read_bounded(path: &Path, max: u64) -> Result<Vec<u8>, FileError> {
     use std::io::Read;
+    let meta = std::fs::metadata(path)?;
+    if !meta.is_file() {
+        return Err(FileError::NotRegularInput(Kind::of(meta.file_type())));
+    }
     let mut bytes = Vec::new();
     std::fs::File::open(path)?
         .take(max + 1)
         .read_to_end(&mut bytes)?;
     if bytes.len() as u64 > max {
-        return Err(std::io::Error::new(
-            std::io::ErrorKind::InvalidData,
-            format!("expected at most {max} bytes, found more"),
-        ));
+        return Err(FileError::TooLong(max));
     }
     Ok(bytes)
 }
 
+/// Checks that `path` may be replaced: it is a new path, or a regular file (not a link)
+/// that is not read-only. The mode bits are checked here, since a rename replaces a
+/// read-only file and root may open one for writing.
+pub fn check_replaceable(path: &Path) -> Result<(), FileError> {
+    match std::fs::symlink_metadata(path) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
+        Err(e) => Err(e.into()),
+        Ok(meta) => replaceable(&meta),
+    }
+}
+
+fn replaceable(meta: &Metadata) -> Result<(), FileError> {
+    if !meta.file_type().is_file() {
+        return Err(FileError::NotRegularOutput(Kind::of(meta.file_type())));
+    }
+    if meta.permissions().readonly() {
+        return Err(FileError::ReadOnly(mode(meta)));
+    }
+    Ok(())
+}
+
+#[cfg(unix)]
+fn mode(meta: &Metadata) -> u32 {
+    use std::os::unix::fs::PermissionsExt;
+    meta.permissions().mode() & 0o7777
+}
+
+#[cfg(not(unix))]
+fn mode(_: &Metadata) -> u32 {
+    0o444
+}
+
+/// Whether `a` and `b` name the same file: the same inode when both exist (hard and
+/// symbolic links included), else the same canonical folder and name.
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    #[cfg(unix)]
+    if let (Ok(x), Ok(y)) = (std::fs::metadata(a), std::fs::metadata(b)) {
+        use std::os::unix::fs::MetadataExt;
+        return (x.dev(), x.ino()) == (y.dev(), y.ino());
+    }
+    let canonical = |p: &Path| {
+        let (dir, _) = temp_beside(p).ok()?;
+        Some(dir.canonicalize().ok()?.join(p.file_name()?))
+    };
+    canonical(a).is_some_and(|c| Some(c) == canonical(b))
+}
+
 /// Writes `bytes` to a temporary file beside `path`, syncs it and renames it over `path`,
-/// so a crash leaves either the old file or the new one, never a torn one.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+/// so a crash leaves either the old file or the new one, never a torn one. Only a new path
+/// or a regular file is replaced (checked again just before the rename).
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
+    check_replaceable(path)?;
     let (_, tmp) = temp_beside(path)?;
     let result = (|| {
-        if path.is_dir() {
-            return Err(is_a_folder());
-        }
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(bytes)?;
         f.sync_all()?;
-        std::fs::rename(&tmp, path)
+        check_replaceable(path)?;
+        std::fs::rename(&tmp, path)?;
+        Ok(())
     })();
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
@@ -41,17 +172,12 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 }
 
 /// The folder of `path` and the temporary file beside it that `write_atomic` writes first.
-fn temp_beside(path: &Path) -> std::io::Result<(PathBuf, PathBuf)> {
+fn temp_beside(path: &Path) -> Result<(PathBuf, PathBuf), FileError> {
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
     };
-    let name = path.file_name().ok_or_else(|| {
-        std::io::Error::new(
-            std::io::ErrorKind::InvalidInput,
-            "expected a file name, found none",
-        )
-    })?;
+    let name = path.file_name().ok_or(FileError::NoFileName)?;
     let tmp = dir.join(format!(
         ".{}.tmp{}",
         name.to_string_lossy(),
@@ -60,29 +186,18 @@ fn temp_beside(path: &Path) -> std::io::Result<(PathBuf, PathBuf)> {
     Ok((dir.to_path_buf(), tmp))
 }
 
-/// Checks, before a long computation, that [`write_atomic`] can write `path`: it names a
-/// file (not a folder) in a folder that exists and takes a new file. Probes by creating and
-/// removing the temporary file; an existing `path` is not touched.
-pub fn check_writable(path: &Path) -> std::io::Result<()> {
+/// Checks, before a long computation, that [`write_atomic`] can write `path`: it may be
+/// replaced ([`check_replaceable`]) and its folder exists and takes a new file. Probes by
+/// creating and removing the temporary file; an existing `path` is not touched.
+pub fn check_writable(path: &Path) -> Result<(), FileError> {
+    check_replaceable(path)?;
     let (dir, tmp) = temp_beside(path)?;
-    if path.is_dir() {
-        return Err(is_a_folder());
-    }
     if !dir.is_dir() {
-        return Err(std::io::Error::new(
-            std::io::ErrorKind::NotFound,
-            format!("no folder {}", dir.display()),
-        ));
+        return Err(FileError::NoFolder(dir));
     }
     std::fs::File::create(&tmp)?;
-    std::fs::remove_file(&tmp)
-}
-
-fn is_a_folder() -> std::io::Error {
-    std::io::Error::new(
-        std::io::ErrorKind::IsADirectory,
-        "is a folder, expected a file name",
-    )
+    std::fs::remove_file(&tmp)?;
+    Ok(())
 }
 
 #[cfg(test)]
@@ -99,6 +214,8 @@ mod tests {
         let e = read_bounded(&p, 4).unwrap_err();
         assert_eq!(e.to_string(), "expected at most 4 bytes, found more");
         assert!(read_bounded(&dir.join("none"), 4).is_err());
+        let e = read_bounded(&dir, 4).unwrap_err();
+        assert_eq!(e.to_string(), "expected a regular file, found a folder");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
@@ -119,10 +236,60 @@ mod tests {
         let e = check_writable(&dir.join("no/such/b.csv")).unwrap_err();
         assert!(e.to_string().contains("no folder"), "{e}");
         let e = check_writable(&dir).unwrap_err();
-        assert!(e.to_string().contains("is a folder"), "{e}");
+        assert!(e.to_string().contains("found a folder"), "{e}");
         assert!(write_atomic(&dir, b"x").is_err());
         assert!(check_writable(Path::new("")).is_err());
         assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn devices_links_and_read_only_files_are_never_replaced() {
+        let dir = std::env::temp_dir().join(format!("sorter-kinds-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        // only checked, never written: a failure here must not replace the real devices
+        for dev in ["/dev/null", "/dev/full"] {
+            let e = check_writable(Path::new(dev)).unwrap_err();
+            assert_eq!(
+                e.to_string(),
+                "expected a regular file or a new path, found a character device"
+            );
+            let e = read_bounded(Path::new(dev), 4).unwrap_err();
+            assert_eq!(
+                e.to_string(),
+                "expected a regular file, found a character device"
+            );
+        }
+        let target = dir.join("target");
+        std::fs::write(&target, b"kept").unwrap();
+        let link = dir.join("link");
+        std::os::unix::fs::symlink(&target, &link).unwrap();
+        let e = write_atomic(&link, b"new").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "expected a regular file or a new path, found a symbolic link"
+        );
+        assert!(std::fs::symlink_metadata(&link).unwrap().is_symlink());
+        // a link to a regular file is a fine input
+        assert_eq!(read_bounded(&link, 4).unwrap(), b"kept");
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(&target, std::fs::Permissions::from_mode(0o444)).unwrap();
+        let e = write_atomic(&target, b"new").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "expected a writable file or a new path, found a read-only file (mode 444)"
+        );
+        assert!(check_writable(&target).is_err());
+        assert_eq!(std::fs::read(&target).unwrap(), b"kept");
+        // the same file by other names
+        assert!(same_file(&target, &link));
+        assert!(same_file(&target, &dir.join("./target")));
+        assert!(same_file(
+            &dir.join("new"),
+            &dir.join("../").join(dir.file_name().unwrap()).join("new")
+        ));
+        assert!(!same_file(&target, &dir.join("new")));
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 2);
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

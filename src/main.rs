@@ -4,8 +4,9 @@ use clap::Parser;
 use cli::{Cli, Command, ExperimentArgs, RunArgs, TuiArgs};
 use sorter::agent::SessionConfig;
 use sorter::domain::Layout;
-use sorter::experiment::{DecisionLog, run_observed, summarise, write_csv};
+use sorter::experiment::{DecisionLog, csv_text, run_observed, summarise};
 use std::io::{IsTerminal, Write};
+use std::path::Path;
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
@@ -83,9 +84,17 @@ fn say_err(line: &str) {
 }
 
 /// Checks before a long run that an output file can be written at its end.
-fn check_output(path: &std::path::Path, what: &str) -> Result<(), String> {
-    sorter::files::check_writable(path)
-        .map_err(|e| format!("{}: cannot write {what}: {e}", path.display()))
+fn check_output(path: &Path, what: &str) -> Result<(), String> {
+    sorter::files::check_writable(path).map_err(|e| cannot_write(path, what, e))
+}
+
+/// Writes an output file through a temporary file and a rename.
+fn write_output(path: &Path, bytes: &[u8], what: &str) -> Result<(), String> {
+    sorter::files::write_atomic(path, bytes).map_err(|e| cannot_write(path, what, e))
+}
+
+fn cannot_write(path: &Path, what: &str, e: sorter::files::FileError) -> String {
+    format!("{}: cannot write {what}: {e}", path.display())
 }
 
 /// Training plus post-training episodes, which must fit the episode counter.
@@ -141,7 +150,7 @@ fn run_command(args: RunArgs) -> Result<(), Failure> {
         check_output(path, "the decisions")?;
     }
     if let (Some(a), Some(b)) = (&args.csv, &args.decisions)
-        && a == b
+        && sorter::files::same_file(a, b)
     {
         return Err(format!(
             "--csv and --decisions both name {}: expected two different files",
@@ -165,11 +174,10 @@ fn run_command(args: RunArgs) -> Result<(), Failure> {
     let session = session.map_err(|e| format!("model learning failed: {e}"))?;
     let rows = session.history();
     if let Some(path) = &args.csv {
-        write_csv(path, rows).map_err(|e| format!("{}: cannot write CSV: {e}", path.display()))?;
+        write_output(path, csv_text(rows).as_bytes(), "CSV")?;
     }
     if let (Some(path), Some(log)) = (&args.decisions, &log) {
-        sorter::files::write_atomic(path, log.text().as_bytes())
-            .map_err(|e| format!("{}: cannot write the decisions: {e}", path.display()))?;
+        write_output(path, log.text().as_bytes(), "the decisions")?;
     }
     let mut text = String::new();
     if args.print_models {
@@ -256,6 +264,16 @@ fn experiment_command(args: ExperimentArgs) -> Result<(), Failure> {
         .map_err(|e| format!("{}: cannot create folder: {e}", runs.display()))?;
     let table_path = args.out.join(format!("{}.md", args.name));
     check_output(&table_path, "the table")?;
+    let run_path = |arm: &sorter::experiment::Arm, seed: u64| {
+        runs.join(format!("{}-{}-seed{seed}.csv", arm.agent, arm.confidence))
+    };
+    for arm in &arms {
+        for &seed in &seeds {
+            let path = run_path(arm, seed);
+            sorter::files::check_replaceable(&path)
+                .map_err(|e| cannot_write(&path, "a run's CSV", e))?;
+        }
+    }
     // no more workers than runs
     let jobs = args.jobs.clamp(1, arms.len() * seeds.len());
     say_err(&format!(
@@ -266,20 +284,15 @@ fn experiment_command(args: ExperimentArgs) -> Result<(), Failure> {
     let outcomes = sorter::experiment::compare(&base, &arms, &seeds, args.episodes, jobs)
         .map_err(|e| format!("model learning failed: {e}"))?;
     for o in &outcomes {
-        let path = runs.join(format!(
-            "{}-{}-seed{}.csv",
-            o.arm.agent, o.arm.confidence, o.seed
-        ));
-        sorter::files::write_atomic(&path, sorter::experiment::csv_text(&o.history).as_bytes())
-            .map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
+        let path = run_path(&o.arm, o.seed);
+        write_output(&path, csv_text(&o.history).as_bytes(), "a run's CSV")?;
     }
     let blocks = match args.start {
         sorter::domain::StartMode::Blocks(n) => Some(n),
         _ => None,
     };
     let table = sorter::experiment::markdown(&outcomes, &arms, blocks);
-    sorter::files::write_atomic(&table_path, table.as_bytes())
-        .map_err(|e| format!("{}: cannot write: {e}", table_path.display()))?;
+    write_output(&table_path, table.as_bytes(), "the table")?;
     out(&table)
 }
 
@@ -303,8 +316,7 @@ fn rules_command(
     let outcomes = sorter::experiment::rules(base, seeds, args.episodes, jobs)
         .map_err(|e| format!("model learning failed: {e}"))?;
     let table = sorter::experiment::rules_markdown(&outcomes);
-    sorter::files::write_atomic(&table_path, table.as_bytes())
-        .map_err(|e| format!("{}: cannot write: {e}", table_path.display()))?;
+    write_output(&table_path, table.as_bytes(), "the table")?;
     out(&table)
 }
 

@@ -3,69 +3,12 @@
 //! clear line on stderr and a non-zero exit (or runs correctly), never a panic, and fails
 //! before a long computation rather than after it.
 
+#[path = "common/bin.rs"]
+mod bin;
+
+use bin::{FAST, dir, one_line_error, sorter, sorter_within, text};
 use std::io::Read;
-use std::path::PathBuf;
-use std::process::{Command, Output, Stdio};
-use std::time::{Duration, Instant};
-
-fn sorter(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sorter"))
-        .args(args)
-        .stdin(Stdio::null())
-        .output()
-        .expect("binary runs")
-}
-
-/// Runs the binary, killing it (and failing) if it has not finished within `limit`: for
-/// input that must be refused at once although the run it asks for would take hours.
-fn sorter_within(limit: Duration, args: &[&str]) -> Output {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_sorter"))
-        .args(args)
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("binary runs");
-    let start = Instant::now();
-    loop {
-        if child.try_wait().expect("wait").is_some() {
-            return child.wait_with_output().expect("output");
-        }
-        if start.elapsed() > limit {
-            let _ = child.kill();
-            let _ = child.wait();
-            panic!("{args:?} still running after {limit:?}: the bad input was not refused first");
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-}
-
-/// A fresh folder for one test.
-fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("sorter-robust-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
-}
-
-/// A failure: non-zero exit, one line `sorter: ...` on stderr containing `needle`, no panic.
-fn one_line_error(out: &Output, needle: &str) {
-    let err = text(&out.stderr);
-    assert!(!out.status.success(), "succeeded: {}", text(&out.stdout));
-    assert!(!err.contains("panicked"), "panicked: {err}");
-    assert_eq!(err.lines().count(), 1, "not one line: {err}");
-    assert!(
-        err.starts_with("sorter: ") && err.contains(needle),
-        "expected `{needle}` in: {err}"
-    );
-}
-
-/// A hang guard, not a speed test: a refusal takes milliseconds, the refused runs hours.
-const FAST: Duration = Duration::from_secs(20);
+use std::process::{Command, Stdio};
 
 #[test]
 fn episode_counts_that_overflow_are_refused() {
@@ -120,7 +63,12 @@ fn outputs_that_cannot_be_written_fail_before_the_run() {
     let long = ["run", "--episodes", "4000000000", "--agent", "q"];
     for (flag, path, what, why) in [
         ("--csv", missing, "cannot write CSV", "no folder"),
-        ("--csv", folder, "cannot write CSV", "is a folder"),
+        (
+            "--csv",
+            folder,
+            "cannot write CSV",
+            "expected a regular file or a new path, found a folder",
+        ),
         (
             "--decisions",
             missing,
@@ -131,7 +79,7 @@ fn outputs_that_cannot_be_written_fail_before_the_run() {
             "--decisions",
             folder,
             "cannot write the decisions",
-            "is a folder",
+            "expected a regular file or a new path, found a folder",
         ),
     ] {
         let mut args = long.to_vec();
@@ -283,13 +231,13 @@ fn layouts_at_the_edges() {
         &sorter(&["run", "--layout", binary.to_str().unwrap()]),
         "binary.toml:1:1: cannot read layout: expected UTF-8 text",
     );
-    // a device that never ends was read until memory ran out
+    // a device that never ends was read until memory ran out; now no device is read
     if std::path::Path::new("/dev/zero").exists() {
         one_line_error(
             &sorter_within(FAST, &["run", "--layout", "/dev/zero"]),
-            "/dev/zero: cannot read layout: expected at most 1048576 bytes",
+            "/dev/zero: cannot read layout: expected a regular file, found a character device",
         );
-        // the engine's inputs too (their cap is higher: a .db may be large)
+        // the engine's inputs too
         let out = d.join("zero.result");
         one_line_error(
             &sorter_within(
@@ -305,7 +253,7 @@ fn layouts_at_the_edges() {
                     "P",
                 ],
             ),
-            "/dev/zero: expected at most 268435456 bytes, found more",
+            "/dev/zero: expected a regular file, found a character device",
         );
     }
     std::fs::remove_dir_all(&d).unwrap();

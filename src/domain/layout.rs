@@ -630,7 +630,7 @@ mod tests {
         let e = Layout::load(Path::new("/dev/zero")).unwrap_err();
         assert!(
             e.to_string()
-                .contains("cannot read layout: expected at most 1048576 bytes"),
+                .contains("cannot read layout: expected a regular file, found a character device"),
             "{e}"
         );
         let dir = std::env::temp_dir().join(format!("sorter-layout-{}", std::process::id()));

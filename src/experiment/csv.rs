@@ -2,7 +2,6 @@
 
 use crate::agent::EpisodeRow;
 use std::fmt::Write;
-use std::path::Path;
 
 pub const CSV_HEADER: &str = "seed,episode,phase,steps,optimal_steps,return,wrong_drops,duration,truncated,frac_pi,frac_phi,frac_q,optimal_return";
 
@@ -31,8 +30,4 @@ pub fn csv_text(rows: &[EpisodeRow]) -> String {
         );
     }
     out
-}
-
-pub fn write_csv(path: &Path, rows: &[EpisodeRow]) -> std::io::Result<()> {
-    crate::files::write_atomic(path, csv_text(rows).as_bytes())
 }

@@ -11,7 +11,7 @@ mod stats;
 pub use compare::{
     Arm, BLOCK_TAIL, CURVE_WINDOW, Outcome, SETTLED_BELOW, all_arms, compare, markdown,
 };
-pub use csv::{CSV_HEADER, csv_text, write_csv};
+pub use csv::{CSV_HEADER, csv_text};
 pub use curve::{settled_at, window_means, worst_block_tail, worst_window_gap};
 pub use decisions::{DECISIONS_HEADER, DecisionLog};
 pub use rules::{PROBE_STATES, RuleOutcome, RuleScore, probe_states, rules, rules_markdown, score};

@@ -107,9 +107,20 @@ fn io_error(path: &str, message: impl ToString) -> MlnError {
     }
 }
 
-/// Checks before the work that `path` can be written at its end (see `crate::save`).
-fn check_writable(path: &str) -> Result<(), MlnError> {
-    crate::files::check_writable(Path::new(path)).map_err(|e| io_error(path, e))
+/// Checks before the work that `path` can be written at its end (see `crate::files`) and
+/// is none of the `inputs` it would overwrite.
+fn check_output(path: &str, inputs: &[&str]) -> Result<(), MlnError> {
+    crate::files::check_writable(Path::new(path)).map_err(|e| io_error(path, e))?;
+    match inputs
+        .iter()
+        .find(|i| crate::files::same_file(Path::new(path), Path::new(i)))
+    {
+        Some(input) => Err(MlnError::OutputIsInput {
+            output: path.to_string(),
+            input: input.to_string(),
+        }),
+        None => Ok(()),
+    }
 }
 
 /// Model and evidence files larger than this are refused (a .db of millions of atoms
@@ -123,7 +134,7 @@ fn read(path: &str) -> Result<String, MlnError> {
         .map_err(|_| io_error(path, "expected UTF-8 text, found a byte that is not"))
 }
 
-/// Writes `text` to `path` through a temporary file and a rename (see `crate::save`).
+/// Writes `text` to `path` through a temporary file and a rename (see `crate::files`).
 fn write_atomic(path: &str, text: &str) -> Result<(), MlnError> {
     crate::files::write_atomic(Path::new(path), text.as_bytes()).map_err(|e| io_error(path, e))
 }
@@ -198,7 +209,9 @@ fn infer(args: &[String]) -> Result<String, MlnError> {
         }
     }
     let out = f.need(&["-r"])?;
-    check_writable(out)?;
+    let mut inputs = vec![mln_path];
+    inputs.extend(f.get(&["-e"]).map(list).unwrap_or_default());
+    check_output(out, &inputs)?;
     let q = list(f.need(&["-q"])?);
     let seed = f.num(&["--seed", "-seed"], 1u64)?;
     let modes = [
@@ -264,9 +277,12 @@ impl<'f> Training<'f> {
     fn read(f: &'f Flags) -> Result<Training<'f>, MlnError> {
         let mln_path = f.need(&["-i"])?;
         let mln = Mln::parse(&read(mln_path)?, mln_path)?;
-        let train = load_dbs(f.need(&["-t"])?, &mln)?;
+        let train_paths = f.need(&["-t"])?;
+        let train = load_dbs(train_paths, &mln)?;
         let out = f.need(&["-o"])?;
-        check_writable(out)?;
+        let mut inputs = vec![mln_path];
+        inputs.extend(list(train_paths));
+        check_output(out, &inputs)?;
         Ok(Training {
             mln,
             train,

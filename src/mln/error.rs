@@ -30,6 +30,9 @@ pub enum MlnError {
     /// A bad argument to an API function or the command line.
     #[error("usage: {0}")]
     Usage(String),
+    /// An output file that is one of the inputs (it would be overwritten).
+    #[error("{output}: expected an output other than the input {input}, found the same file")]
+    OutputIsInput { output: String, input: String },
     /// Reading or writing a file failed.
     #[error("{path}: {message}")]
     Io { path: String, message: String },
