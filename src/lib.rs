@@ -3,6 +3,7 @@
 
 pub mod agent;
 pub mod domain;
+pub mod escape;
 pub mod experiment;
 pub mod files;
 pub mod instruct;

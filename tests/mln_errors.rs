@@ -248,3 +248,19 @@ fn unused_quantified_variable() {
         "bad.mln:4:11: expected a use of 'y' in the formula it quantifies, found none"
     );
 }
+
+#[test]
+fn control_characters_found_are_escaped() {
+    assert_eq!(
+        err("P(t)\n1 P(x) \u{1b}[2J\n"),
+        "bad.mln:2:8: expected a name, a number or one of = { } ( ) , ! ^ v => <=> . +, found '\\u{1b}'"
+    );
+    assert_eq!(
+        err("P(t)\n1 P(x)\0\n"),
+        "bad.mln:2:7: expected a name, a number or one of = { } ( ) , ! ^ v => <=> . +, found '\\0'"
+    );
+    let m = Mln::parse("P(t)\n", "m.mln").unwrap();
+    let e = Database::parse("P(A)\n\u{1b}P(B)\n", "e.db", &m).unwrap_err();
+    assert!(e.to_string().starts_with("e.db:2:1: "), "{e}");
+    assert!(e.to_string().ends_with("found '\\u{1b}'"), "{e}");
+}

@@ -208,6 +208,12 @@ fn layouts_at_the_edges() {
         &classic.replace("name = \"classic\"", "name = \"\\u001b[2J\""),
         "2:8: key `name`: expected a name without control characters",
     );
+    // a value with an ESC that cleared the terminal the error was printed to
+    bad(
+        "esc-placement.toml",
+        &classic.replace("O1 = \"P1\"", "O1 = \"P\\u001b[2J\""),
+        "48:6: key `placement.O1`: no position named `P\\u{1b}[2J`",
+    );
     let mut many = classic[..classic.find("[[positions]]").unwrap()].to_string();
     for k in 1..=300 {
         many.push_str(&format!(
@@ -220,7 +226,7 @@ fn layouts_at_the_edges() {
         "17:1: key `positions`: expected at most 256 positions",
     );
     // an empty file, a folder, a binary file: one line naming it
-    bad("empty.toml", "", "1:1: missing field `name`");
+    bad("empty.toml", "", "1:1: key `name`: missing");
     one_line_error(
         &sorter(&["run", "--layout", d.to_str().unwrap()]),
         "cannot read layout",

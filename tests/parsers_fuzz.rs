@@ -1,0 +1,225 @@
+//! Fuzzing the three parsers of user files (layouts, `.mln`, `.db`) with random text and
+//! with mutations of real files (lines deleted, doubled, swapped, tokens and control
+//! characters spliced in, the file cut short). Whatever the input: no panic, and an error
+//! names the file and a line (a layout error also the key or table it is about), with no
+//! raw control character in it. From a fixed seed, so every run tries the same inputs:
+//! `CASES` per parser and kind of input (random, mutated): 10000 inputs per parser, well
+//! under a second for all three in a release build.
+
+use proptest::prelude::*;
+use sorter::domain::Layout;
+use sorter::mln::{Database, Mln, MlnError};
+
+const CASES: u32 = 5000;
+
+fn config() -> ProptestConfig {
+    ProptestConfig {
+        cases: CASES,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(20260610),
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    }
+}
+
+const SMOKERS_MLN: &str = include_str!("data/mln/smokers.mln");
+const GOTO_MLN: &str = include_str!("data/mln/goto.mln");
+const SMOKERS_DB: &str = include_str!("data/mln/smokers.db");
+const GOTO_DB: &str = include_str!("data/mln/goto1.db");
+const CLASSIC: &str = include_str!("../layouts/classic.toml");
+const LARGE: &str = include_str!("../layouts/large.toml");
+
+/// Pieces spliced into files: the syntax of all three formats, odd numbers, controls.
+const TOKENS: [&str; 40] = [
+    "=",
+    "[",
+    "]",
+    "[[",
+    "]]",
+    "{",
+    "}",
+    "(",
+    ")",
+    ",",
+    "\"",
+    "'",
+    "\"\"\"",
+    "#",
+    "//",
+    "/*",
+    "*/",
+    "!",
+    "^",
+    " v ",
+    "=>",
+    "<=>",
+    ".",
+    "+",
+    "EXIST x",
+    "\n",
+    "\u{1b}[2J",
+    "\0",
+    "\t",
+    "\r",
+    "\u{feff}",
+    "1e400",
+    "-1",
+    "3.5",
+    "true",
+    "\"x\"",
+    "[timing]",
+    "[[positions]]",
+    "name = \"P1\"",
+    "Smokes(Anna)",
+];
+
+/// Random text: mostly the formats' own characters, some controls, some anything.
+fn random_text() -> impl Strategy<Value = String> {
+    let c = prop_oneof![
+        6 => prop::sample::select(
+            "abxyzABPQ019 =[]{}(),.!^v<>\"'#/*+-_\n\t".chars().collect::<Vec<_>>()
+        ),
+        1 => (0u32..32).prop_map(|c| char::from_u32(c).unwrap()),
+        1 => any::<char>(),
+    ];
+    prop::collection::vec(c, 0..200).prop_map(|v| v.into_iter().collect())
+}
+
+/// One edit of a file.
+#[derive(Debug, Clone)]
+enum Edit {
+    DeleteLine(usize),
+    DoubleLine(usize),
+    SwapLines(usize, usize),
+    Splice(usize, usize, usize),
+    Cut(usize),
+}
+
+fn edits() -> impl Strategy<Value = Vec<Edit>> {
+    let n = usize::MAX;
+    let edit = prop_oneof![
+        1 => (0..n).prop_map(Edit::DeleteLine),
+        1 => (0..n).prop_map(Edit::DoubleLine),
+        1 => (0..n, 0..n).prop_map(|(a, b)| Edit::SwapLines(a, b)),
+        4 => (0..n, 0usize..8, 0..TOKENS.len()).prop_map(|(at, len, t)| Edit::Splice(at, len, t)),
+        1 => (0..n).prop_map(Edit::Cut),
+    ];
+    prop::collection::vec(edit, 1..6)
+}
+
+/// `text` with the edits applied in turn (positions taken modulo the length).
+fn mutate(text: &str, edits: &[Edit]) -> String {
+    let mut text = text.to_string();
+    for e in edits {
+        let mut lines: Vec<String> = text.split('\n').map(str::to_string).collect();
+        let n = lines.len();
+        match *e {
+            Edit::DeleteLine(i) => {
+                lines.remove(i % n);
+            }
+            Edit::DoubleLine(i) => lines.insert(i % n, lines[i % n].clone()),
+            Edit::SwapLines(a, b) => lines.swap(a % n, b % n),
+            Edit::Splice(at, len, t) => {
+                let start = floor(&text, at % (text.len() + 1));
+                let end = floor(&text, (start + len).min(text.len()));
+                text.replace_range(start..end, TOKENS[t]);
+                continue;
+            }
+            Edit::Cut(at) => {
+                let at = floor(&text, at % (text.len() + 1));
+                text.truncate(at);
+                continue;
+            }
+        }
+        text = lines.join("\n");
+    }
+    text
+}
+
+fn floor(text: &str, mut i: usize) -> usize {
+    while !text.is_char_boundary(i) {
+        i -= 1;
+    }
+    i
+}
+
+/// A layout error names the file, a line and a column, then a key or a table.
+fn check_layout(text: &str) -> Result<(), TestCaseError> {
+    let Err(e) = Layout::from_toml(text, "room.toml") else {
+        return Ok(());
+    };
+    let shown = e.to_string();
+    prop_assert!(e.line >= 1 && e.col >= 1, "{shown}");
+    prop_assert!(
+        !shown.chars().any(char::is_control),
+        "raw control: {shown:?}"
+    );
+    let prefix = format!("room.toml:{}:{}: ", e.line, e.col);
+    let rest = shown.strip_prefix(&prefix).unwrap_or("");
+    prop_assert!(
+        ["key `", "keys `", "table `", "top-level table: "]
+            .iter()
+            .any(|p| rest.starts_with(p)),
+        "names no key or table: {shown}\n{text}"
+    );
+    Ok(())
+}
+
+/// An `.mln` or `.db` error is a syntax or type error at a line of the file.
+fn check_mln_error(result: Result<(), MlnError>, file: &str) -> Result<(), TestCaseError> {
+    let Err(e) = result else { return Ok(()) };
+    let shown = e.to_string();
+    prop_assert!(
+        !shown.chars().any(char::is_control),
+        "raw control: {shown:?}"
+    );
+    match e {
+        MlnError::Parse {
+            file: f, line, col, ..
+        } => prop_assert!(f == file && line >= 1 && col >= 1, "{shown}"),
+        other => prop_assert!(false, "not a file error: {other}"),
+    }
+    Ok(())
+}
+
+fn check_mln(text: &str) -> Result<(), TestCaseError> {
+    check_mln_error(Mln::parse(text, "f.mln").map(drop), "f.mln")
+}
+
+fn check_db(text: &str) -> Result<(), TestCaseError> {
+    let mln = Mln::parse(&format!("{SMOKERS_MLN}\n{GOTO_MLN}"), "both.mln").unwrap();
+    check_mln_error(Database::parse(text, "f.db", &mln).map(drop), "f.db")
+}
+
+proptest! {
+    #![proptest_config(config())]
+
+    #[test]
+    fn layouts_random(text in random_text()) {
+        check_layout(&text)?;
+    }
+
+    #[test]
+    fn layouts_mutated(large in any::<bool>(), e in edits()) {
+        check_layout(&mutate(if large { LARGE } else { CLASSIC }, &e))?;
+    }
+
+    #[test]
+    fn mln_random(text in random_text()) {
+        check_mln(&text)?;
+    }
+
+    #[test]
+    fn mln_mutated(goto in any::<bool>(), e in edits()) {
+        check_mln(&mutate(if goto { GOTO_MLN } else { SMOKERS_MLN }, &e))?;
+    }
+
+    #[test]
+    fn db_random(text in random_text()) {
+        check_db(&text)?;
+    }
+
+    #[test]
+    fn db_mutated(goto in any::<bool>(), e in edits()) {
+        check_db(&mutate(if goto { GOTO_DB } else { SMOKERS_DB }, &e))?;
+    }
+}
