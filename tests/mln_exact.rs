@@ -73,6 +73,23 @@ fn refuses_naming_mcsat() {
     .unwrap();
     let e = infer_exact(&m, &Database::new(), &["P", "Q"], 1000).unwrap_err();
     assert!(e.to_string().contains("MC-SAT"), "{e}");
+    assert!(e.to_string().contains(": 4194304 worlds"), "{e}");
+    // 200 atoms in one component: 2^200 worlds, not a saturated u128
+    let consts: Vec<String> = (1..=200).map(|i| format!("C{i}")).collect();
+    let text = format!("t = {{{}}}\nP(t)\n1 P(x) => P(y)\n", consts.join(","));
+    let m = Mln::parse(&text, "big.mln").unwrap();
+    let e = infer_exact(&m, &Database::new(), &["P"], 1 << 20).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "exact inference refused: 2^200 worlds in one component exceed the limit of 1048576; use MC-SAT (-ms) instead"
+    );
+    // a functional block is one variable with a value per atom
+    let m = Mln::parse(&format!("{text}F(t!)\n1 F(x) => P(x)\n"), "f.mln").unwrap();
+    let e = infer_exact(&m, &Database::new(), &["P", "F"], 1 << 20).unwrap_err();
+    assert!(
+        e.to_string().contains("refused: 2^200 x 200^1 worlds"),
+        "{e}"
+    );
 }
 
 #[test]

@@ -64,6 +64,23 @@ pub(crate) fn world_count(net: &Network<'_>, vars: &[usize]) -> u128 {
     })
 }
 
+/// The number of worlds of variables of these sizes, exactly: the number when it fits in
+/// a u128, else as powers (`2^200`, `2^150 x 3^4`).
+fn worlds_text(sizes: impl Iterator<Item = usize> + Clone) -> String {
+    if let Some(n) = sizes
+        .clone()
+        .try_fold(1u128, |acc, s| acc.checked_mul(s as u128))
+    {
+        return n.to_string();
+    }
+    let mut powers = std::collections::BTreeMap::new();
+    for s in sizes.filter(|&s| s > 1) {
+        *powers.entry(s).or_insert(0usize) += 1;
+    }
+    let powers: Vec<String> = powers.iter().map(|(b, e)| format!("{b}^{e}")).collect();
+    powers.join(" x ")
+}
+
 /// Calls `visit(truth, log_weight)` for every world of the component that satisfies its hard
 /// formulas (`truth` holds the world), leaving the variables at value 0 afterwards.
 pub(crate) fn enumerate(
@@ -128,7 +145,7 @@ pub(crate) fn network_marginals(net: &Network<'_>, max_worlds: u64) -> Result<Ve
         let wc = world_count(net, vars);
         if wc > max_worlds as u128 {
             return Err(MlnError::TooManyWorlds {
-                worlds: wc.to_string(),
+                worlds: worlds_text(vars.iter().map(|&v| net.vars[v].size())),
                 limit: max_worlds,
             });
         }
