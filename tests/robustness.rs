@@ -379,3 +379,59 @@ fn mln_commands_at_the_edges() {
     );
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+#[test]
+fn grounding_that_would_not_fit_is_refused_before_it_starts() {
+    // 20^6 groundings of one formula: 3.9 GB and an abort, in every algorithm
+    let d = dir("grounding");
+    let consts: Vec<String> = (1..=20).map(|i| format!("C{i}")).collect();
+    let chain = d.join("chain.mln");
+    std::fs::write(
+        &chain,
+        format!(
+            "t = {{{}}}\nR(t,t)\nS(t)\n1 R(a,b)^R(b,c)^R(c,d)^R(d,e)^R(e,f) => S(a)\n",
+            consts.join(",")
+        ),
+    )
+    .unwrap();
+    let empty = d.join("empty.db");
+    std::fs::write(&empty, "").unwrap();
+    let (chain, empty) = (chain.to_str().unwrap(), empty.to_str().unwrap());
+    let out = d.join("out");
+    let out = out.to_str().unwrap();
+    let refused = "grounding refused: 64000000 ground formulas (about 9.7 GB) exceed the limit of 500000; raise it with --max-ground-clauses N";
+    for mode in ["--exact", "-ms", "-m"] {
+        let args = [
+            "mln", "infer", "-i", chain, "-e", empty, "-r", out, "-q", "R,S", mode,
+        ];
+        one_line_error(&sorter_within(FAST, &args), refused);
+    }
+    for learner in ["learnwts", "learnstruct"] {
+        let args = [
+            "mln", learner, "-i", chain, "-t", empty, "-o", out, "-ne", "S",
+        ];
+        one_line_error(&sorter_within(FAST, &args), refused);
+    }
+    // the limit is the user's: lowered, the smokers refuse; raised, they run
+    let smokers = [
+        "mln",
+        "infer",
+        "-i",
+        "tests/data/mln/smokers.mln",
+        "-e",
+        "tests/data/mln/smokers.db",
+        "-r",
+        out,
+        "-q",
+        "Cancer",
+        "--exact",
+        "--max-ground-clauses",
+    ];
+    one_line_error(
+        &sorter(&[&smokers[..], &["10"]].concat()),
+        "ground formulas (about",
+    );
+    let ok = sorter(&[&smokers[..], &["1000"]].concat());
+    assert!(ok.status.success(), "{}", text(&ok.stderr));
+    std::fs::remove_dir_all(&d).unwrap();
+}

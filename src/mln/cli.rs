@@ -6,6 +6,7 @@
 use super::database::Database;
 use super::error::MlnError;
 use super::exact::infer_exact;
+use super::ground::DEFAULT_MAX_GROUND_CLAUSES;
 use super::learn_struct::{StructureOptions, learn_structure};
 use super::learn_weights::{WeightMethod, WeightOptions, learn_weights};
 use super::maxwalksat::{MaxWalkSatOptions, map_maxwalksat};
@@ -13,9 +14,9 @@ use super::mcsat::{McSatOptions, mcsat};
 use super::model::{Mln, format_results};
 use std::path::Path;
 
-const USAGE: &str = "sorter mln infer -i F.mln -e F.db -r OUT -q P1,P2 [--exact | -ms | -m] [--seed S] [--samples N] [--burn-in N] [--max-worlds N]\n\
-sorter mln learnwts -i F.mln -t A.db,B.db -o OUT.mln -ne P1,P2 [-d | -g] [--prior-sd X] [--max-iters N]\n\
-sorter mln learnstruct -i F.mln -t A.db,B.db -o OUT.mln -ne P1,P2 [--penalty X] [--max-literals N] [--max-vars N] [--beam N] [--max-clauses N]";
+const USAGE: &str = "sorter mln infer -i F.mln -e F.db -r OUT -q P1,P2 [--exact | -ms | -m] [--seed S] [--samples N] [--burn-in N] [--max-worlds N] [--max-ground-clauses N]\n\
+sorter mln learnwts -i F.mln -t A.db,B.db -o OUT.mln -ne P1,P2 [-d | -g] [--prior-sd X] [--max-iters N] [--max-ground-clauses N]\n\
+sorter mln learnstruct -i F.mln -t A.db,B.db -o OUT.mln -ne P1,P2 [--penalty X] [--max-literals N] [--max-vars N] [--beam N] [--max-clauses N] [--max-ground-clauses N]";
 
 /// Usage text.
 pub fn usage() -> &'static str {
@@ -139,6 +140,17 @@ fn write_atomic(path: &str, text: &str) -> Result<(), MlnError> {
     crate::files::write_atomic(Path::new(path), text.as_bytes()).map_err(|e| io_error(path, e))
 }
 
+/// The flag that raises (or lowers) the limit on ground formulas per database.
+const MAX_GROUND: &str = "--max-ground-clauses";
+
+/// Refuses, before the work, databases over which the MLN would ground more formulas than
+/// `--max-ground-clauses` allows.
+fn check_grounding(f: &Flags, mln: &Mln, dbs: &[&Database]) -> Result<(), MlnError> {
+    let limit = f.num(&[MAX_GROUND], DEFAULT_MAX_GROUND_CLAUSES)?;
+    dbs.iter()
+        .try_for_each(|db| super::ground::check_grounding(mln, db, limit))
+}
+
 fn list(s: &str) -> Vec<&str> {
     s.split(',')
         .map(|x| x.trim())
@@ -195,6 +207,7 @@ fn infer(args: &[String]) -> Result<String, MlnError> {
             "--burn-in",
             "-burnMaxSteps",
             "--max-worlds",
+            MAX_GROUND,
         ],
     )?;
     let mln_path = f.need(&["-i"])?;
@@ -213,6 +226,7 @@ fn infer(args: &[String]) -> Result<String, MlnError> {
     inputs.extend(f.get(&["-e"]).map(list).unwrap_or_default());
     check_output(out, &inputs)?;
     let q = list(f.need(&["-q"])?);
+    check_grounding(&f, &mln, &[&evidence])?;
     let seed = f.num(&["--seed", "-seed"], 1u64)?;
     let modes = [
         f.has("--exact") || f.has("-exact"),
@@ -283,6 +297,7 @@ impl<'f> Training<'f> {
         let mut inputs = vec![mln_path];
         inputs.extend(list(train_paths));
         check_output(out, &inputs)?;
+        check_grounding(f, &mln, &train.iter().collect::<Vec<_>>())?;
         Ok(Training {
             mln,
             train,
@@ -305,6 +320,7 @@ fn learnwts(args: &[String]) -> Result<String, MlnError> {
             "--prior-sd",
             "-priorStdDev",
             "--max-iters",
+            MAX_GROUND,
         ],
     )?;
     let Training { mln, train, out, q } = Training::read(&f)?;
@@ -356,6 +372,7 @@ fn learnstruct(args: &[String]) -> Result<String, MlnError> {
             "--beam",
             "-beamSize",
             "--max-clauses",
+            MAX_GROUND,
         ],
     )?;
     let Training { mln, train, out, q } = Training::read(&f)?;

@@ -26,6 +26,17 @@ pub enum MlnError {
         "exact inference refused: {worlds} worlds in one component exceed the limit of {limit}; use MC-SAT (-ms) instead"
     )]
     TooManyWorlds { worlds: String, limit: u64 },
+    /// Grounding refused before it starts: the ground formulas would not fit in memory.
+    #[error(
+        "grounding refused: {} ground formulas (about {}) exceed the limit of {limit}; raise it with --max-ground-clauses N",
+        show_count(*.clauses),
+        show_bytes(*.bytes)
+    )]
+    TooManyGroundClauses {
+        clauses: f64,
+        bytes: f64,
+        limit: u64,
+    },
     /// The evidence (or a training database) contradicts a hard formula or a functional block.
     #[error("inconsistent: {0}")]
     Inconsistent(String),
@@ -38,6 +49,28 @@ pub enum MlnError {
     /// Reading or writing a file failed.
     #[error("{path}: {message}")]
     Io { path: String, message: String },
+}
+
+/// A count that may be past any integer: exact up to 10^15, then as `1.2e20`.
+fn show_count(n: f64) -> String {
+    if n < 1e15 {
+        format!("{n:.0}")
+    } else {
+        format!("{n:.1e}")
+    }
+}
+
+/// Bytes in the unit a person reads: `3.8 GB`.
+fn show_bytes(b: f64) -> String {
+    const UNITS: [&str; 4] = ["KB", "MB", "GB", "TB"];
+    if b < 1e3 {
+        return format!("{b:.0} bytes");
+    }
+    if b >= 1e15 {
+        return format!("{b:.1e} bytes");
+    }
+    let i = ((b.log10() / 3.0).floor() as usize).clamp(1, 4);
+    format!("{:.1} {}", b / 1000f64.powi(i as i32), UNITS[i - 1])
 }
 
 impl MlnError {

@@ -10,6 +10,7 @@
 //! that prune as soon as an evidence literal is true, which is what makes sorter-sized
 //! learning fast.
 
+use super::database::Database;
 use super::dense::{Dense, F, Mode, T, U};
 use super::error::MlnError;
 use super::model::{Formula, Mln, Term};
@@ -668,6 +669,50 @@ pub(crate) struct GroundFormula {
     pub f: usize,
     pub weight: Option<f64>,
     pub expr: GExpr,
+}
+
+/// Ground formulas `sorter mln` grounds per database unless `--max-ground-clauses` raises
+/// it: some 100 MB for clauses of a few literals (and seconds to minutes of sampling), far
+/// above the app's models (hundreds).
+pub const DEFAULT_MAX_GROUND_CLAUSES: u64 = 500_000;
+
+/// Refuses, before grounding, an MLN whose formulas would have more than `limit` ground
+/// formulas over `db`'s domains. The count is the product of each formula's variable
+/// domains (an upper bound: the evidence drops some); it takes the domains and no more.
+pub(crate) fn check_grounding(mln: &Mln, db: &Database, limit: u64) -> Result<(), MlnError> {
+    let dense = Dense::build(mln, db, &vec![false; mln.preds.len()], Mode::Infer)?;
+    let (mut clauses, mut bytes) = (0f64, 0f64);
+    for f in compile(mln)? {
+        let n: f64 = f
+            .var_types
+            .iter()
+            .map(|&t| dense.consts[t].len() as f64)
+            .product();
+        let each = std::mem::size_of::<GroundFormula>() + atoms_in(&f.expr) * GROUND_ATOM_BYTES;
+        clauses += n;
+        bytes += n * each as f64;
+    }
+    if clauses > limit as f64 {
+        return Err(MlnError::TooManyGroundClauses {
+            clauses,
+            bytes,
+            limit,
+        });
+    }
+    Ok(())
+}
+
+/// Bytes a ground atom takes in a ground formula: its literal in the clause and its entry
+/// in the index of the formulas touching each variable.
+const GROUND_ATOM_BYTES: usize = std::mem::size_of::<(u32, bool)>() + std::mem::size_of::<usize>();
+
+fn atoms_in(e: &CExpr) -> usize {
+    match e {
+        CExpr::Atom(_) => 1,
+        CExpr::Not(a) | CExpr::Exists(_, a) | CExpr::Forall(_, a) => atoms_in(a),
+        CExpr::And(v) | CExpr::Or(v) => v.iter().map(atoms_in).sum(),
+        CExpr::Implies(a, b) | CExpr::Equiv(a, b) => atoms_in(a) + atoms_in(b),
+    }
 }
 
 /// The ground Markov network of one database: the query atoms, the unknown variables over
