@@ -3,69 +3,12 @@
 //! clear line on stderr and a non-zero exit (or runs correctly), never a panic, and fails
 //! before a long computation rather than after it.
 
+#[path = "common/bin.rs"]
+mod bin;
+
+use bin::{FAST, dir, one_line_error, sorter, sorter_within, text};
 use std::io::Read;
-use std::path::PathBuf;
-use std::process::{Command, Output, Stdio};
-use std::time::{Duration, Instant};
-
-fn sorter(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sorter"))
-        .args(args)
-        .stdin(Stdio::null())
-        .output()
-        .expect("binary runs")
-}
-
-/// Runs the binary, killing it (and failing) if it has not finished within `limit`: for
-/// input that must be refused at once although the run it asks for would take hours.
-fn sorter_within(limit: Duration, args: &[&str]) -> Output {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_sorter"))
-        .args(args)
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("binary runs");
-    let start = Instant::now();
-    loop {
-        if child.try_wait().expect("wait").is_some() {
-            return child.wait_with_output().expect("output");
-        }
-        if start.elapsed() > limit {
-            let _ = child.kill();
-            let _ = child.wait();
-            panic!("{args:?} still running after {limit:?}: the bad input was not refused first");
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-}
-
-/// A fresh folder for one test.
-fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("sorter-robust-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
-}
-
-/// A failure: non-zero exit, one line `sorter: ...` on stderr containing `needle`, no panic.
-fn one_line_error(out: &Output, needle: &str) {
-    let err = text(&out.stderr);
-    assert!(!out.status.success(), "succeeded: {}", text(&out.stdout));
-    assert!(!err.contains("panicked"), "panicked: {err}");
-    assert_eq!(err.lines().count(), 1, "not one line: {err}");
-    assert!(
-        err.starts_with("sorter: ") && err.contains(needle),
-        "expected `{needle}` in: {err}"
-    );
-}
-
-/// A hang guard, not a speed test: a refusal takes milliseconds, the refused runs hours.
-const FAST: Duration = Duration::from_secs(20);
+use std::process::{Command, Stdio};
 
 #[test]
 fn episode_counts_that_overflow_are_refused() {
@@ -120,7 +63,12 @@ fn outputs_that_cannot_be_written_fail_before_the_run() {
     let long = ["run", "--episodes", "4000000000", "--agent", "q"];
     for (flag, path, what, why) in [
         ("--csv", missing, "cannot write CSV", "no folder"),
-        ("--csv", folder, "cannot write CSV", "is a folder"),
+        (
+            "--csv",
+            folder,
+            "cannot write CSV",
+            "expected a regular file or a new path, found a folder",
+        ),
         (
             "--decisions",
             missing,
@@ -131,7 +79,7 @@ fn outputs_that_cannot_be_written_fail_before_the_run() {
             "--decisions",
             folder,
             "cannot write the decisions",
-            "is a folder",
+            "expected a regular file or a new path, found a folder",
         ),
     ] {
         let mut args = long.to_vec();
@@ -260,6 +208,12 @@ fn layouts_at_the_edges() {
         &classic.replace("name = \"classic\"", "name = \"\\u001b[2J\""),
         "2:8: key `name`: expected a name without control characters",
     );
+    // a value with an ESC that cleared the terminal the error was printed to
+    bad(
+        "esc-placement.toml",
+        &classic.replace("O1 = \"P1\"", "O1 = \"P\\u001b[2J\""),
+        "48:6: key `placement.O1`: no position named `P\\u{1b}[2J`",
+    );
     let mut many = classic[..classic.find("[[positions]]").unwrap()].to_string();
     for k in 1..=300 {
         many.push_str(&format!(
@@ -272,7 +226,7 @@ fn layouts_at_the_edges() {
         "17:1: key `positions`: expected at most 256 positions",
     );
     // an empty file, a folder, a binary file: one line naming it
-    bad("empty.toml", "", "1:1: missing field `name`");
+    bad("empty.toml", "", "1:1: key `name`: missing");
     one_line_error(
         &sorter(&["run", "--layout", d.to_str().unwrap()]),
         "cannot read layout",
@@ -283,13 +237,13 @@ fn layouts_at_the_edges() {
         &sorter(&["run", "--layout", binary.to_str().unwrap()]),
         "binary.toml:1:1: cannot read layout: expected UTF-8 text",
     );
-    // a device that never ends was read until memory ran out
+    // a device that never ends was read until memory ran out; now no device is read
     if std::path::Path::new("/dev/zero").exists() {
         one_line_error(
             &sorter_within(FAST, &["run", "--layout", "/dev/zero"]),
-            "/dev/zero: cannot read layout: expected at most 1048576 bytes",
+            "/dev/zero: cannot read layout: expected a regular file, found a character device",
         );
-        // the engine's inputs too (their cap is higher: a .db may be large)
+        // the engine's inputs too
         let out = d.join("zero.result");
         one_line_error(
             &sorter_within(
@@ -305,7 +259,7 @@ fn layouts_at_the_edges() {
                     "P",
                 ],
             ),
-            "/dev/zero: expected at most 268435456 bytes, found more",
+            "/dev/zero: expected a regular file, found a character device",
         );
     }
     std::fs::remove_dir_all(&d).unwrap();
@@ -423,5 +377,61 @@ fn mln_commands_at_the_edges() {
             .unwrap()
             .contains("Cancer(Anna) 0.8176")
     );
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn grounding_that_would_not_fit_is_refused_before_it_starts() {
+    // 20^6 groundings of one formula: 3.9 GB and an abort, in every algorithm
+    let d = dir("grounding");
+    let consts: Vec<String> = (1..=20).map(|i| format!("C{i}")).collect();
+    let chain = d.join("chain.mln");
+    std::fs::write(
+        &chain,
+        format!(
+            "t = {{{}}}\nR(t,t)\nS(t)\n1 R(a,b)^R(b,c)^R(c,d)^R(d,e)^R(e,f) => S(a)\n",
+            consts.join(",")
+        ),
+    )
+    .unwrap();
+    let empty = d.join("empty.db");
+    std::fs::write(&empty, "").unwrap();
+    let (chain, empty) = (chain.to_str().unwrap(), empty.to_str().unwrap());
+    let out = d.join("out");
+    let out = out.to_str().unwrap();
+    let refused = "grounding refused: 64000000 ground formulas (about 9.7 GB) exceed the limit of 500000; raise it with --max-ground-clauses N";
+    for mode in ["--exact", "-ms", "-m"] {
+        let args = [
+            "mln", "infer", "-i", chain, "-e", empty, "-r", out, "-q", "R,S", mode,
+        ];
+        one_line_error(&sorter_within(FAST, &args), refused);
+    }
+    for learner in ["learnwts", "learnstruct"] {
+        let args = [
+            "mln", learner, "-i", chain, "-t", empty, "-o", out, "-ne", "S",
+        ];
+        one_line_error(&sorter_within(FAST, &args), refused);
+    }
+    // the limit is the user's: lowered, the smokers refuse; raised, they run
+    let smokers = [
+        "mln",
+        "infer",
+        "-i",
+        "tests/data/mln/smokers.mln",
+        "-e",
+        "tests/data/mln/smokers.db",
+        "-r",
+        out,
+        "-q",
+        "Cancer",
+        "--exact",
+        "--max-ground-clauses",
+    ];
+    one_line_error(
+        &sorter(&[&smokers[..], &["10"]].concat()),
+        "ground formulas (about",
+    );
+    let ok = sorter(&[&smokers[..], &["1000"]].concat());
+    assert!(ok.status.success(), "{}", text(&ok.stderr));
     std::fs::remove_dir_all(&d).unwrap();
 }

@@ -2,7 +2,8 @@
 //! training episode with the arrows, Enter, p and d (the screen checked after each step),
 //! let the oracle teach the rest, step once after training, see the three confidence bars
 //! and the plots, resize to 60x20 and back, quit with q; the process exits 0 and the
-//! normal screen is back.
+//! normal screen is back. And the autosave: the app killed with SIGKILL mid-episode
+//! leaves an autosave that resumes at that episode's start.
 
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -17,7 +18,10 @@ struct Tmux {
 
 impl Tmux {
     fn start(command: &str, width: u16, height: u16) -> Tmux {
-        let id = format!("sorter-e2e-{}-{}", std::process::id(), line!());
+        // one tmux server per test: the tests run in parallel
+        static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+        let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+        let id = format!("sorter-e2e-{}-{n}", std::process::id());
         let t = Tmux {
             socket: id.clone(),
             name: id,
@@ -132,7 +136,12 @@ fn act(t: &Tmux, key: &str, before: u32, what: &str) -> String {
 #[test]
 fn tui_e2e_teach_watch_resize_quit() {
     let bin = env!("CARGO_BIN_EXE_sorter");
-    let cmd = format!("sh -c '\"{bin}\" tui --seed 3 --train-episodes 3; echo EXIT=$?; sleep 60'");
+    // in a folder of its own: the app autosaves to saves/ beside it
+    let dir = scratch("teach");
+    let cmd = format!(
+        "sh -c 'cd \"{}\" && \"{bin}\" tui --seed 3 --train-episodes 3; echo EXIT=$?; sleep 60'",
+        dir.display()
+    );
     let t = Tmux::start(&cmd, 100, 30);
     let s = t.wait_for("the teaching screen", |s| {
         s.contains("Training episode 1 of 3")
@@ -232,12 +241,70 @@ fn tui_e2e_teach_watch_resize_quit() {
         s.contains("Episode length") && s.contains("Confidence at this state")
     });
 
-    // Quit: exit status 0, and the normal screen is back.
+    // Quit: the app asks first (the work is not saved), y quits; exit status 0, the
+    // normal screen is back, and the session is autosaved.
     t.keys(&["q"]);
+    t.wait_for("the quit question", |s| s.contains("not saved"));
+    t.keys(&["y"]);
     let s = t.wait_for("the exit status", |s| s.contains("EXIT="));
     assert!(s.contains("EXIT=0"), "{s}");
+    assert!(
+        dir.join("saves/autosave.toml").is_file(),
+        "autosaved on quit"
+    );
     assert!(
         !s.contains("Confidence at this state"),
         "still on the alternate screen:\n{s}"
     );
+}
+
+/// A fresh folder for one test's files.
+fn scratch(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("sorter-e2e-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+#[test]
+fn tui_e2e_the_autosave_survives_sigkill_mid_episode() {
+    let bin = env!("CARGO_BIN_EXE_sorter");
+    let dir = scratch("kill");
+    // exec: the pane's process is the app itself
+    let cmd = format!(
+        "sh -c 'cd \"{}\" && exec \"{bin}\" tui --seed 5 --train-episodes 2 --teacher oracle'",
+        dir.display()
+    );
+    let t = Tmux::start(&cmd, 100, 30);
+    // training episode 2 under way, past its first step: episode 1's end was autosaved
+    t.wait_for("the second training episode, mid-way", |s| {
+        s.contains("Training episode 2") && step(s).is_some_and(|n| n > 0)
+    });
+    t.keys(&["r"]); // pause, so that the episode stays unfinished
+    let pid = t.tmux(&["display-message", "-p", "-t", &t.name, "#{pane_pid}"]);
+    let killed = Command::new("kill")
+        .args(["-KILL", pid.trim()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let save = dir.join("saves/autosave.toml");
+    let session = sorter::save::load(&save).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(session.episode(), 1, "episode 1 was the last to end");
+    assert_eq!(
+        session.steps_in_episode(),
+        0,
+        "it resumes at the episode's start"
+    );
+    // and the binary goes on from it
+    let out = Command::new(bin)
+        .args(["run", "--episodes", "2", "--load"])
+        .arg(&save)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let _ = std::fs::remove_dir_all(&dir);
 }

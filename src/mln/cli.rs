@@ -6,6 +6,7 @@
 use super::database::Database;
 use super::error::MlnError;
 use super::exact::infer_exact;
+use super::ground::DEFAULT_MAX_GROUND_CLAUSES;
 use super::learn_struct::{StructureOptions, learn_structure};
 use super::learn_weights::{WeightMethod, WeightOptions, learn_weights};
 use super::maxwalksat::{MaxWalkSatOptions, map_maxwalksat};
@@ -13,9 +14,9 @@ use super::mcsat::{McSatOptions, mcsat};
 use super::model::{Mln, format_results};
 use std::path::Path;
 
-const USAGE: &str = "sorter mln infer -i F.mln -e F.db -r OUT -q P1,P2 [--exact | -ms | -m] [--seed S] [--samples N] [--burn-in N] [--max-worlds N]\n\
-sorter mln learnwts -i F.mln -t A.db,B.db -o OUT.mln -ne P1,P2 [-d | -g] [--prior-sd X] [--max-iters N]\n\
-sorter mln learnstruct -i F.mln -t A.db,B.db -o OUT.mln -ne P1,P2 [--penalty X] [--max-literals N] [--max-vars N] [--beam N] [--max-clauses N]";
+const USAGE: &str = "sorter mln infer -i F.mln -e F.db -r OUT -q P1,P2 [--exact | -ms | -m] [--seed S] [--samples N] [--burn-in N] [--max-worlds N] [--max-ground-clauses N]\n\
+sorter mln learnwts -i F.mln -t A.db,B.db -o OUT.mln -ne P1,P2 [-d | -g] [--prior-sd X] [--max-iters N] [--max-ground-clauses N]\n\
+sorter mln learnstruct -i F.mln -t A.db,B.db -o OUT.mln -ne P1,P2 [--penalty X] [--max-literals N] [--max-vars N] [--beam N] [--max-clauses N] [--max-ground-clauses N]";
 
 /// Usage text.
 pub fn usage() -> &'static str {
@@ -107,9 +108,20 @@ fn io_error(path: &str, message: impl ToString) -> MlnError {
     }
 }
 
-/// Checks before the work that `path` can be written at its end (see `crate::save`).
-fn check_writable(path: &str) -> Result<(), MlnError> {
-    crate::files::check_writable(Path::new(path)).map_err(|e| io_error(path, e))
+/// Checks before the work that `path` can be written at its end (see `crate::files`) and
+/// is none of the `inputs` it would overwrite.
+fn check_output(path: &str, inputs: &[&str]) -> Result<(), MlnError> {
+    crate::files::check_writable(Path::new(path)).map_err(|e| io_error(path, e))?;
+    match inputs
+        .iter()
+        .find(|i| crate::files::same_file(Path::new(path), Path::new(i)))
+    {
+        Some(input) => Err(MlnError::OutputIsInput {
+            output: path.to_string(),
+            input: input.to_string(),
+        }),
+        None => Ok(()),
+    }
 }
 
 /// Model and evidence files larger than this are refused (a .db of millions of atoms
@@ -123,9 +135,20 @@ fn read(path: &str) -> Result<String, MlnError> {
         .map_err(|_| io_error(path, "expected UTF-8 text, found a byte that is not"))
 }
 
-/// Writes `text` to `path` through a temporary file and a rename (see `crate::save`).
+/// Writes `text` to `path` through a temporary file and a rename (see `crate::files`).
 fn write_atomic(path: &str, text: &str) -> Result<(), MlnError> {
     crate::files::write_atomic(Path::new(path), text.as_bytes()).map_err(|e| io_error(path, e))
+}
+
+/// The flag that raises (or lowers) the limit on ground formulas per database.
+const MAX_GROUND: &str = "--max-ground-clauses";
+
+/// Refuses, before the work, databases over which the MLN would ground more formulas than
+/// `--max-ground-clauses` allows.
+fn check_grounding(f: &Flags, mln: &Mln, dbs: &[&Database]) -> Result<(), MlnError> {
+    let limit = f.num(&[MAX_GROUND], DEFAULT_MAX_GROUND_CLAUSES)?;
+    dbs.iter()
+        .try_for_each(|db| super::ground::check_grounding(mln, db, limit))
 }
 
 fn list(s: &str) -> Vec<&str> {
@@ -184,6 +207,7 @@ fn infer(args: &[String]) -> Result<String, MlnError> {
             "--burn-in",
             "-burnMaxSteps",
             "--max-worlds",
+            MAX_GROUND,
         ],
     )?;
     let mln_path = f.need(&["-i"])?;
@@ -198,8 +222,11 @@ fn infer(args: &[String]) -> Result<String, MlnError> {
         }
     }
     let out = f.need(&["-r"])?;
-    check_writable(out)?;
+    let mut inputs = vec![mln_path];
+    inputs.extend(f.get(&["-e"]).map(list).unwrap_or_default());
+    check_output(out, &inputs)?;
     let q = list(f.need(&["-q"])?);
+    check_grounding(&f, &mln, &[&evidence])?;
     let seed = f.num(&["--seed", "-seed"], 1u64)?;
     let modes = [
         f.has("--exact") || f.has("-exact"),
@@ -264,9 +291,13 @@ impl<'f> Training<'f> {
     fn read(f: &'f Flags) -> Result<Training<'f>, MlnError> {
         let mln_path = f.need(&["-i"])?;
         let mln = Mln::parse(&read(mln_path)?, mln_path)?;
-        let train = load_dbs(f.need(&["-t"])?, &mln)?;
+        let train_paths = f.need(&["-t"])?;
+        let train = load_dbs(train_paths, &mln)?;
         let out = f.need(&["-o"])?;
-        check_writable(out)?;
+        let mut inputs = vec![mln_path];
+        inputs.extend(list(train_paths));
+        check_output(out, &inputs)?;
+        check_grounding(f, &mln, &train.iter().collect::<Vec<_>>())?;
         Ok(Training {
             mln,
             train,
@@ -289,6 +320,7 @@ fn learnwts(args: &[String]) -> Result<String, MlnError> {
             "--prior-sd",
             "-priorStdDev",
             "--max-iters",
+            MAX_GROUND,
         ],
     )?;
     let Training { mln, train, out, q } = Training::read(&f)?;
@@ -340,6 +372,7 @@ fn learnstruct(args: &[String]) -> Result<String, MlnError> {
             "--beam",
             "-beamSize",
             "--max-clauses",
+            MAX_GROUND,
         ],
     )?;
     let Training { mln, train, out, q } = Training::read(&f)?;

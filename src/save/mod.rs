@@ -8,6 +8,7 @@ pub mod file;
 
 use crate::agent::Session;
 use crate::domain::Layout;
+use crate::files::FileError;
 use file::SessionFile;
 use std::fmt::Write;
 use std::path::Path;
@@ -97,12 +98,12 @@ pub fn to_toml(session: &Session) -> String {
 
 /// Writes the session to `path` atomically (temp file, fsync, rename): an interrupted save
 /// leaves the previous file as it was.
-pub fn save(path: &Path, session: &Session) -> std::io::Result<()> {
+pub fn save(path: &Path, session: &Session) -> Result<(), FileError> {
     write(path, &to_toml(session))
 }
 
 /// Writes a session file's text as `save` does, creating its folder (`saves/`) if need be.
-pub fn write(path: &Path, text: &str) -> std::io::Result<()> {
+pub fn write(path: &Path, text: &str) -> Result<(), FileError> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)?;
     }
