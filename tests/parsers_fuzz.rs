@@ -1,20 +1,25 @@
-//! Fuzzing the three parsers of user files (layouts, `.mln`, `.db`) with random text and
+//! Fuzzing the four parsers of user files (layouts, `.mln`, `.db`, saved sessions) with random text and
 //! with mutations of real files (lines deleted, doubled, swapped, tokens and control
 //! characters spliced in, the file cut short). Whatever the input: no panic, and an error
 //! names the file and a line (a layout error also the key or table it is about), with no
 //! raw control character in it. From a fixed seed, so every run tries the same inputs:
-//! `CASES` per parser and kind of input (random, mutated): 10000 inputs per parser, well
-//! under a second for all three in a release build.
+//! `CASES` per parser and kind of input (random, mutated): 10000 inputs per parser, a few
+//! seconds for all four in a release build.
 
 use proptest::prelude::*;
 use sorter::domain::Layout;
 use sorter::mln::{Database, Mln, MlnError};
 
 const CASES: u32 = 5000;
+const SAVE_CASES: u32 = CASES;
 
 fn config() -> ProptestConfig {
+    config_of(CASES)
+}
+
+fn config_of(cases: u32) -> ProptestConfig {
     ProptestConfig {
-        cases: CASES,
+        cases,
         rng_seed: proptest::test_runner::RngSeed::Fixed(20260610),
         failure_persistence: None,
         ..ProptestConfig::default()
@@ -221,5 +226,48 @@ proptest! {
     #[test]
     fn db_mutated(goto in any::<bool>(), e in edits()) {
         check_db(&mutate(if goto { GOTO_DB } else { SMOKERS_DB }, &e))?;
+    }
+}
+
+/// A small session's file: taught, models learned, one episode alone, stopped mid-way.
+fn small_save() -> &'static str {
+    static TEXT: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    TEXT.get_or_init(|| {
+        use sorter::agent::{AgentKind, SessionConfig};
+        use sorter::domain::StartMode;
+        let mut c = SessionConfig::new(Layout::classic(), AgentKind::If, StartMode::Random, 4);
+        c.train_episodes = 1;
+        c.teacher = sorter::instruct::TeacherKind::Noisy(0.3);
+        let mut s = sorter::experiment::run(c, 1, &mut |_, _| {}).unwrap();
+        s.step();
+        sorter::save::to_toml(&s)
+    })
+}
+
+/// A save that does not load says so in one line naming the file, with no raw control.
+fn check_save(text: &str) -> Result<(), TestCaseError> {
+    let Err(e) = sorter::save::from_toml(text, "s.toml") else {
+        return Ok(());
+    };
+    let shown = e.to_string();
+    prop_assert!(shown.starts_with("s.toml"), "{shown}");
+    prop_assert!(
+        !shown.chars().any(char::is_control),
+        "raw control: {shown:?}"
+    );
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(config_of(SAVE_CASES))]
+
+    #[test]
+    fn saves_random(text in random_text()) {
+        check_save(&text)?;
+    }
+
+    #[test]
+    fn saves_mutated(e in edits()) {
+        check_save(&mutate(small_save(), &e))?;
     }
 }

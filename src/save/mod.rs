@@ -112,10 +112,11 @@ pub fn write(path: &Path, text: &str) -> Result<(), FileError> {
 
 /// The session a file's text describes; `file` names it in errors.
 pub fn from_toml(text: &str, file: &str) -> Result<Session, SaveError> {
+    // what the file holds is echoed escaped: an ESC in a save cannot clear the terminal
     let fail = |line: Option<usize>, message: String| SaveError {
         file: file.to_string(),
         line,
-        message,
+        message: crate::escape::escape_controls(&message).into_owned(),
     };
     let f: SessionFile = toml::from_str(text).map_err(|e| {
         let line = e.span().map(|s| text[..s.start].matches('\n').count() + 1);
