@@ -264,3 +264,64 @@ fn control_characters_found_are_escaped() {
     assert!(e.to_string().starts_with("e.db:2:1: "), "{e}");
     assert!(e.to_string().ends_with("found '\\u{1b}'"), "{e}");
 }
+
+/// An MLN with a functional block `G(x, y!)`, and a database read from `file`.
+fn block(db: &str, file: &str) -> (Mln, Database) {
+    let mln = Mln::parse("P(t)\nG(t, t!)\n1 P(x) => G(x, x)\n", "g.mln").unwrap();
+    let db = Database::parse(db, file, &mln).unwrap();
+    (mln, db)
+}
+
+#[test]
+fn a_contradicted_functional_block_is_shown_at_its_evidence_lines() {
+    use sorter::mln::infer_exact;
+    let (mln, db) = block("P(A)\nG(A,A)\nG(A,B)\n", "two.db");
+    assert_eq!(
+        infer_exact(&mln, &db, &["G"], 1 << 20)
+            .unwrap_err()
+            .to_string(),
+        "two.db:3: inconsistent: two true atoms in the functional block of G(A,·): G(A,A) at two.db:2, G(A,B) at two.db:3"
+    );
+    let (mln, db) = block("P(A)\n!G(A,A)\n", "none.db");
+    assert_eq!(
+        infer_exact(&mln, &db, &["G"], 1 << 20)
+            .unwrap_err()
+            .to_string(),
+        "none.db:2: inconsistent: every atom false in the functional block of G(A,·): G(A,A) at none.db:2"
+    );
+    // several evidence files in one keep where each atom came from
+    let (_, first) = block("P(A)\nG(A,A)\n", "first.db");
+    let (_, second) = block("// the second\nG(A,B)\n", "second.db");
+    let mut both = Database::new();
+    both.merge(&first);
+    both.merge(&second);
+    assert_eq!(
+        infer_exact(&mln, &both, &["G"], 1 << 20)
+            .unwrap_err()
+            .to_string(),
+        "second.db:2: inconsistent: two true atoms in the functional block of G(A,·): G(A,A) at first.db:2, G(A,B) at second.db:2"
+    );
+}
+
+#[test]
+fn a_training_database_that_breaks_a_functional_block_is_shown_at_its_line() {
+    use sorter::mln::{WeightOptions, learn_weights};
+    let (mln, db) = block("P(A)\n!G(A,A)\n", "t.db");
+    let e = learn_weights(&mln, &[db], &["G"], &WeightOptions::default()).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "t.db:2: inconsistent: training database t.db: expected exactly one true atom in the functional block, found 0, at G(A,A)"
+    );
+}
+
+#[test]
+fn a_formula_structure_learning_cannot_take_is_named_at_its_line() {
+    use sorter::mln::{StructureOptions, learn_structure};
+    let mln = Mln::parse("P(t)\nQ(t)\n\n1 P(x) ^ Q(x)\n", "s.mln").unwrap();
+    let db = Database::parse("P(A)\nQ(A)\n", "s.db", &mln).unwrap();
+    let e = learn_structure(&mln, &[db], &["Q"], &StructureOptions::default()).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "s.mln:4: structure learning needs every given formula that mentions a query predicate to be a clause with one query literal, found `P(x) ^ Q(x)`"
+    );
+}

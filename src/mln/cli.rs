@@ -215,10 +215,7 @@ fn infer(args: &[String]) -> Result<String, MlnError> {
     let mut evidence = Database::new();
     if let Some(e) = f.get(&["-e"]) {
         for db in load_dbs(e, &mln)? {
-            for (a, t) in db.atoms() {
-                let args: Vec<&str> = a.args.iter().map(|s| s.as_str()).collect();
-                evidence.add(&a.pred, &args, t)?;
-            }
+            evidence.merge(&db);
         }
     }
     let out = f.need(&["-r"])?;

@@ -16,6 +16,10 @@ pub struct Database {
     index: FnvMap<u64, Vec<usize>>,
     /// The file it was read from, for the errors of learning.
     source: Option<String>,
+    /// For each atom, where it was read: an index into `files` and the line (None when it
+    /// was added by code), so that an error can point at the line.
+    origin: Vec<Option<(usize, usize)>>,
+    files: Vec<String>,
 }
 
 /// Two databases are equal when they list the same atoms in the same order, wherever
@@ -36,9 +40,10 @@ impl Database {
     /// against the MLN's declarations.
     pub fn parse(text: &str, file: &str, mln: &Mln) -> Result<Database, MlnError> {
         let mut db = Database::new();
-        for (p, a, t) in parse_db(text, file, mln)? {
-            db.insert(p, a, t);
+        for (p, a, t, line) in parse_db(text, file, mln)? {
+            db.insert(p, a, t, Some((0, line)));
         }
+        db.files.push(file.to_string());
         db.source = Some(file.to_string());
         Ok(db)
     }
@@ -98,8 +103,19 @@ impl Database {
                 });
             }
         }
-        self.insert(pred.to_string(), args, truth);
+        self.insert(pred.to_string(), args, truth, None);
         Ok(())
+    }
+
+    /// Adds every atom of `other` (a later one overrides an earlier), keeping where each
+    /// was read: the evidence of several `.db` files in one.
+    pub fn merge(&mut self, other: &Database) {
+        let base = self.files.len();
+        self.files.extend(other.files.iter().cloned());
+        for (i, (p, a, t)) in other.atoms.iter().enumerate() {
+            let origin = other.origin[i].map(|(f, line)| (base + f, line));
+            self.insert(p.clone(), a.clone(), *t, origin);
+        }
     }
 
     fn key_hash<S: AsRef<str>>(pred: &str, args: &[S]) -> u64 {
@@ -125,14 +141,33 @@ impl Database {
             })
     }
 
-    fn insert(&mut self, pred: String, args: Vec<String>, truth: bool) {
+    fn insert(
+        &mut self,
+        pred: String,
+        args: Vec<String>,
+        truth: bool,
+        origin: Option<(usize, usize)>,
+    ) {
         if let Some(i) = self.position(&pred, &args) {
             self.atoms[i].2 = truth;
+            self.origin[i] = origin;
         } else {
             let h = Self::key_hash(&pred, &args);
             self.index.entry(h).or_default().push(self.atoms.len());
             self.atoms.push((pred, args, truth));
+            self.origin.push(origin);
         }
+    }
+
+    /// Where an atom was read, `file:line`, if it was read from a file.
+    pub(crate) fn place_of(&self, pred: &str, args: &[String]) -> Option<String> {
+        let (f, line) = self.origin[self.position(pred, args)?]?;
+        Some(format!("{}:{line}", self.files[f]))
+    }
+
+    /// The files the atoms were read from, for an error about atoms none of them lists.
+    pub(crate) fn files(&self) -> &[String] {
+        &self.files
     }
 
     /// Number of listed atoms.

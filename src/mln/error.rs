@@ -40,6 +40,12 @@ pub enum MlnError {
     /// The evidence (or a training database) contradicts a hard formula or a functional block.
     #[error("inconsistent: {0}")]
     Inconsistent(String),
+    /// As `Inconsistent`, at the evidence line (`file:line`) or file that says so.
+    #[error("{place}: inconsistent: {message}")]
+    InconsistentAt { place: String, message: String },
+    /// A formula of a file that an algorithm cannot take, at its `file:line`.
+    #[error("{place}: {message}")]
+    InFile { place: String, message: String },
     /// A bad argument to an API function or the command line.
     #[error("usage: {0}")]
     Usage(String),

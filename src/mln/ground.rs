@@ -799,14 +799,22 @@ impl<'a> Network<'a> {
                             continue; // not the first atom of its block
                         }
                         let members: Vec<usize> = (0..dom).map(|k| a + k * stride).collect();
-                        let trues = members.iter().filter(|&&m| dense.val[m] == T).count();
-                        let name = || dense.ground_atom(mln, a).to_string();
-                        if trues > 1 {
-                            return Err(MlnError::Inconsistent(format!(
-                                "two true atoms in the functional block of {}",
-                                name()
-                            )));
+                        let trues: Vec<usize> = members
+                            .iter()
+                            .copied()
+                            .filter(|&m| dense.val[m] == T)
+                            .collect();
+                        if trues.len() > 1 {
+                            return Err(block_error(
+                                mln,
+                                db,
+                                &dense,
+                                &trues,
+                                fa,
+                                "two true atoms in the functional block of",
+                            ));
                         }
+                        let trues = trues.len();
                         if trues == 1 {
                             for &m in &members {
                                 if dense.val[m] == U {
@@ -821,10 +829,14 @@ impl<'a> Network<'a> {
                             .map(|&m| qmap[m])
                             .collect();
                         if cand.is_empty() {
-                            return Err(MlnError::Inconsistent(format!(
-                                "every atom of the functional block of {} is false",
-                                name()
-                            )));
+                            return Err(block_error(
+                                mln,
+                                db,
+                                &dense,
+                                &members,
+                                fa,
+                                "every atom false in the functional block of",
+                            ));
                         }
                         vars.push(Var {
                             atoms: cand,
@@ -898,5 +910,45 @@ impl<'a> Network<'a> {
             .zip(probs)
             .map(|(&a, &p)| (self.dense.ground_atom(mln, a), p))
             .collect()
+    }
+}
+
+/// A functional block the evidence contradicts, at the evidence that says so: the block
+/// (`G(A,·)`, the `!` argument as `·`), then each of `atoms` with its `file:line`; the
+/// place is the last listed atom's line, or the evidence files when none was read.
+fn block_error(
+    mln: &Mln,
+    db: &super::database::Database,
+    dense: &Dense,
+    atoms: &[usize],
+    functional: usize,
+    what: &str,
+) -> MlnError {
+    let ground: Vec<_> = atoms.iter().map(|&m| dense.ground_atom(mln, m)).collect();
+    let mut block = ground[0].clone();
+    block.args[functional] = "·".into();
+    let places: Vec<Option<String>> = ground
+        .iter()
+        .map(|g| db.place_of(&g.pred, &g.args))
+        .collect();
+    let listed: Vec<String> = ground
+        .iter()
+        .zip(&places)
+        .filter_map(|(g, p)| p.as_ref().map(|p| format!("{g} at {p}")))
+        .collect();
+    let mut message = format!("{what} {block}");
+    if !listed.is_empty() {
+        message.push_str(&format!(": {}", listed.join(", ")));
+    }
+    let place = places
+        .iter()
+        .rev()
+        .flatten()
+        .next()
+        .cloned()
+        .or_else(|| (!db.files().is_empty()).then(|| db.files().join(", ")));
+    match place {
+        Some(place) => MlnError::InconsistentAt { place, message },
+        None => MlnError::Inconsistent(message),
     }
 }

@@ -344,9 +344,17 @@ pub fn learn_structure(
     }
     let cf = compile(mln)?;
     let Some(given) = fast_clauses(&cf, &open) else {
-        return Err(MlnError::usage(
-            "structure learning needs every given formula that mentions a query predicate to be a clause with one query literal",
-        ));
+        let bad = (0..cf.len())
+            .find(|&i| fast_clauses(&cf[i..=i], &open).is_none())
+            .unwrap_or(0);
+        let message = format!(
+            "structure learning needs every given formula that mentions a query predicate to be a clause with one query literal, found `{}`",
+            mln.formulas[bad].formula
+        );
+        return Err(match mln.place_of_formula(bad) {
+            Some(place) => MlnError::InFile { place, message },
+            None => MlnError::usage(message),
+        });
     };
     let type_of: Vec<Vec<usize>> = mln
         .preds
@@ -370,7 +378,7 @@ pub fn learn_structure(
         .filter(|c| c.weight.is_none())
         .cloned()
         .collect();
-    let fr = fast_rows(mln, &dense, &qpreds, &hard, &names)?;
+    let fr = fast_rows(mln, &dense, &qpreds, &hard, train, &names)?;
     let mut s = Search {
         mln,
         dense,

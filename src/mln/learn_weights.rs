@@ -155,6 +155,7 @@ pub(crate) fn fast_rows(
     dense: &[Dense<'_>],
     qpreds: &[usize],
     hard: &[super::compiled::FastClause],
+    train: &[Database],
     names: &[String],
 ) -> Result<FastRows, MlnError> {
     let mut rows = Vec::new();
@@ -175,11 +176,8 @@ pub(crate) fn fast_rows(
             });
         }
         let bad = |qi: usize, what: &str| {
-            MlnError::Inconsistent(format!(
-                "training database {}: {what}",
-                names.get(di).map(|s| s.as_str()).unwrap_or("?")
-            ))
-            .with_atom(d, mln, qi, qpreds, &base)
+            let name = names.get(di).map_or("?", |s| s.as_str());
+            training_error(&train[di], name, d, mln, qi, qpreds, &base, what)
         };
         for &q in qpreds {
             let o = d.offset[q];
@@ -257,26 +255,30 @@ pub(crate) fn fast_rows(
     })
 }
 
-impl MlnError {
-    fn with_atom(
-        self,
-        d: &Dense<'_>,
-        mln: &Mln,
-        qi: usize,
-        qpreds: &[usize],
-        base: &[usize],
-    ) -> MlnError {
-        let q = qpreds
-            .iter()
-            .copied()
-            .filter(|&q| base[q] <= qi)
-            .max_by_key(|&q| base[q])
-            .unwrap_or(qpreds[0]);
-        let atom = d.ground_atom(mln, d.offset[q] + qi - base[q]);
-        match self {
-            MlnError::Inconsistent(s) => MlnError::Inconsistent(format!("{s} {atom}")),
-            e => e,
-        }
+/// A training database that contradicts a hard formula or a functional block at query
+/// atom `qi`: at that atom's line when the database was read from a file and lists it.
+#[allow(clippy::too_many_arguments)]
+fn training_error(
+    db: &Database,
+    name: &str,
+    d: &Dense<'_>,
+    mln: &Mln,
+    qi: usize,
+    qpreds: &[usize],
+    base: &[usize],
+    what: &str,
+) -> MlnError {
+    let q = qpreds
+        .iter()
+        .copied()
+        .filter(|&q| base[q] <= qi)
+        .max_by_key(|&q| base[q])
+        .unwrap_or(qpreds[0]);
+    let atom = d.ground_atom(mln, d.offset[q] + qi - base[q]);
+    let message = format!("training database {name}: {what} {atom}");
+    match db.place_of(&atom.pred, &atom.args) {
+        Some(place) => MlnError::InconsistentAt { place, message },
+        None => MlnError::Inconsistent(message),
     }
 }
 
@@ -368,7 +370,7 @@ pub(crate) fn learn_weights_obj(
             .filter(|c| c.weight.is_none())
             .cloned()
             .collect();
-        let mut fr = fast_rows(mln, &dense, &qpreds, &hard, names)?;
+        let mut fr = fast_rows(mln, &dense, &qpreds, &hard, train, names)?;
         let mut buf = Vec::new();
         for &fi in &soft {
             let mut col = vec![0.0; fr.rows.len()];

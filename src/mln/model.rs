@@ -61,11 +61,22 @@ impl WeightedFormula {
 }
 
 /// A Markov logic network: declarations plus weighted formulas.
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Debug, Clone, Default)]
 pub struct Mln {
     pub(crate) types: Vec<TypeDecl>,
     pub(crate) preds: Vec<PredDecl>,
     pub(crate) formulas: Vec<WeightedFormula>,
+    /// The file it was read from and each formula's line there (0 for a formula added
+    /// since), so that an error about a formula can point at it.
+    pub(crate) file: Option<String>,
+    pub(crate) lines: Vec<usize>,
+}
+
+/// Two MLNs are equal when they declare and say the same, wherever they were read.
+impl PartialEq for Mln {
+    fn eq(&self, other: &Mln) -> bool {
+        self.types == other.types && self.preds == other.preds && self.formulas == other.formulas
+    }
 }
 
 impl Mln {
@@ -85,6 +96,12 @@ impl Mln {
     /// predicates (checked when the MLN is used).
     pub fn set_formulas(&mut self, formulas: Vec<WeightedFormula>) {
         self.formulas = formulas;
+        self.lines.clear();
+    }
+    /// Where formula `i` was read, `file:line`, if it was.
+    pub(crate) fn place_of_formula(&self, i: usize) -> Option<String> {
+        let line = *self.lines.get(i).filter(|&&l| l > 0)?;
+        Some(format!("{}:{line}", self.file.as_deref()?))
     }
     pub(crate) fn pred_index(&self, name: &str) -> Option<usize> {
         self.preds.iter().position(|p| p.name == name)

@@ -819,13 +819,18 @@ impl Mln {
                 continue;
             }
             p.parse_line(&mut l)?;
+            // a line adds one formula, or one per constant of its `+` variables
+            let added = p.mln.formulas.len() - p.mln.lines.len();
+            p.mln.lines.extend(std::iter::repeat_n(i + 1, added));
         }
+        p.mln.file = Some(file.to_string());
         Ok(p.mln)
     }
 }
 
 /// One parsed `.db` line: predicate, constants, truth.
-pub(crate) type DbAtom = (String, Vec<String>, bool);
+/// A ground atom of a `.db` file: predicate, arguments, truth, and its line.
+pub(crate) type DbAtom = (String, Vec<String>, bool, usize);
 
 /// `(a, b, ...)` after a predicate's name, or nothing (zero arity); `arg(line, k)` reads
 /// the k-th argument.
@@ -941,7 +946,7 @@ pub(crate) fn parse_db(text: &str, file: &str, mln: &Mln) -> Result<Vec<DbAtom>,
         if !l.at_end() {
             return Err(l.err("end of line after the ground atom"));
         }
-        out.push((pred, args, truth));
+        out.push((pred, args, truth, i + 1));
     }
     Ok(out)
 }
