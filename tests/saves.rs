@@ -200,3 +200,34 @@ fn a_failed_save_leaves_the_previous_one_intact() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn the_app_resumed_from_its_save_goes_on_as_the_app_never_stopped() {
+    use ratatui::crossterm::event::{KeyCode, KeyEvent};
+    use sorter::tui::update::{Msg, train_and_run, update};
+    use sorter::tui::{App, Options};
+    let key = |c| Msg::Key(KeyEvent::from(c));
+    let mut o = Options::defaults();
+    o.train_episodes = 2;
+    o.teacher = TeacherKind::Noisy(0.3);
+    let mut app = App::new(o);
+    train_and_run(&mut app, 3).unwrap();
+    // mid-episode, as a person stepping leaves it
+    for _ in 0..3 {
+        update(&mut app, key(KeyCode::Char(' ')));
+    }
+    let text = save::to_toml(&app.session);
+    let mut resumed = App::resume(
+        save::from_toml(&text, "s.toml").unwrap(),
+        false,
+        Some("s.toml".into()),
+    );
+    for a in [&mut app, &mut resumed] {
+        for _ in 0..20 {
+            update(a, key(KeyCode::Enter));
+        }
+        update(a, key(KeyCode::Char(' ')));
+    }
+    assert_eq!(save::to_toml(&app.session), save::to_toml(&resumed.session));
+    assert!(app.session.episode() >= 25);
+}
