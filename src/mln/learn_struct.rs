@@ -177,7 +177,133 @@ struct Search<'a> {
     buf: Vec<Vec<f64>>,
 }
 
-impl Search<'_> {
+impl<'a> Search<'a> {
+    /// The search over `train`: its evidence made dense once, and the rows of the
+    /// factorised likelihood (which the hard given clauses prune).
+    fn new(
+        mln: &'a Mln,
+        train: &'a [Database],
+        qpreds: &[usize],
+        open: Vec<bool>,
+        given: &[FastClause],
+        opts: &StructureOptions,
+    ) -> Result<Search<'a>, MlnError> {
+        let type_of: Vec<Vec<usize>> = mln
+            .preds
+            .iter()
+            .map(|p| {
+                p.args
+                    .iter()
+                    .map(|a| mln.type_index(a).expect("declared"))
+                    .collect()
+            })
+            .collect();
+        let schema = Schema::new(mln);
+        let dense = train
+            .iter()
+            // the schema is computed once for all databases
+            .map(|db| Dense::build_with(&schema, mln, db, &open, Mode::Train))
+            .collect::<Result<Vec<_>, _>>()?;
+        let names = Database::names(train);
+        let hard: Vec<FastClause> = given
+            .iter()
+            .filter(|c| c.weight.is_none())
+            .cloned()
+            .collect();
+        let fr = fast_rows(mln, &dense, qpreds, &hard, train, &names)?;
+        Ok(Search {
+            mln,
+            dense,
+            fr,
+            open,
+            type_of,
+            opts: opts.clone(),
+            buf: Vec::new(),
+        })
+    }
+
+    /// The feature column of given formula `fi`: the sum of its fast clauses' columns.
+    fn given_column(&mut self, given: &[FastClause], fi: usize) -> Vec<f64> {
+        let mut col = vec![0.0; self.fr.rows.len()];
+        for c in given.iter().filter(|c| c.formula == fi) {
+            for (x, y) in col
+                .iter_mut()
+                .zip(fast_column(c, &self.dense, &self.fr, &mut self.buf))
+            {
+                *x += y;
+            }
+        }
+        col
+    }
+
+    /// The unit clause of query predicate `q`, over fresh variables: `Q(a,b)`.
+    fn unit_clause(&self, q: usize) -> Clause {
+        Clause {
+            lits: vec![Lit {
+                pred: q,
+                args: (0..self.type_of[q].len()).collect(),
+                pos: true,
+            }],
+            var_types: self.type_of[q].clone(),
+        }
+    }
+
+    /// One round of the beam search (Kok & Domingos 2005, section 4): refine the beam
+    /// a literal at a time, up to `max_literals` steps; score every new non-redundant
+    /// candidate by the likelihood with its weight fitted warm (`candidate_iters`) minus
+    /// the literal penalty; keep the `beam` best and up to 3 x `beam` redundant stepping
+    /// stones; return the best candidate met, with its score and feature column.
+    fn best_clause(&mut self, r: &Round) -> Option<(f64, Clause, Vec<f64>)> {
+        let opts = self.opts.clone();
+        let sd = opts.prior_sd;
+        let mut beam = r.seeds.to_vec();
+        let mut best: Option<(f64, Clause, Vec<f64>)> = None;
+        let mut tried: HashSet<Vec<Lit>> = HashSet::new();
+        for _step in 0..opts.max_literals {
+            let mut scored: Vec<(f64, Clause, Vec<f64>)> = Vec::new();
+            // redundant refinements cannot be added but may lead somewhere: `Pickup v
+            // !Botat(a)` is constant, `Pickup v !Botat(a) v inBasket(a)` is not. Keep a few
+            // of them in the beam as stepping stones.
+            let mut stones: Vec<Clause> = Vec::new();
+            for c in &beam {
+                for d in self.refinements(c) {
+                    if d.lits.iter().filter(|l| self.open[l.pred]).count() != 1 {
+                        continue;
+                    }
+                    let key = d.key(&self.open);
+                    if r.seen.contains(&key) || !tried.insert(key) {
+                        continue;
+                    }
+                    let col = self.column(&d);
+                    if r.basis.residual(&col) <= REDUNDANT {
+                        if stones.len() < 3 * opts.beam.max(1) {
+                            stones.push(d);
+                        }
+                        continue;
+                    }
+                    let mut w0 = r.w.to_vec();
+                    w0.push(0.0);
+                    let (_, _, ll) = self.fr.data.fit(&[&col], w0, sd, opts.candidate_iters);
+                    let sc = ll * r.norm - opts.penalty * (r.base_lits + d.lits.len() as f64);
+                    scored.push((sc, d, col));
+                }
+            }
+            if scored.is_empty() && stones.is_empty() {
+                break;
+            }
+            scored.sort_by(|a, b| b.0.total_cmp(&a.0));
+            scored.truncate(opts.beam.max(1));
+            if let Some(top) = scored.first()
+                && best.as_ref().is_none_or(|b| top.0 > b.0)
+            {
+                best = Some(top.clone());
+            }
+            beam = scored.into_iter().map(|x| x.1).chain(stones).collect();
+        }
+        best
+    }
+
+    /// The feature column of a candidate clause over every training database.
     fn column(&mut self, c: &Clause) -> Vec<f64> {
         let cf = c.to_cformula();
         let fast: Vec<FastClause> =
@@ -343,63 +469,12 @@ pub fn learn_structure(
         open[q] = true;
     }
     let cf = compile(mln)?;
-    let Some(given) = fast_clauses(&cf, &open) else {
-        let bad = (0..cf.len())
-            .find(|&i| fast_clauses(&cf[i..=i], &open).is_none())
-            .unwrap_or(0);
-        let message = format!(
-            "structure learning needs every given formula that mentions a query predicate to be a clause with one query literal, found `{}`",
-            mln.formulas[bad].formula
-        );
-        return Err(match mln.place_of_formula(bad) {
-            Some(place) => MlnError::InFile { place, message },
-            None => MlnError::usage(message),
-        });
-    };
-    let type_of: Vec<Vec<usize>> = mln
-        .preds
-        .iter()
-        .map(|p| {
-            p.args
-                .iter()
-                .map(|a| mln.type_index(a).expect("declared"))
-                .collect()
-        })
-        .collect();
-    let schema = Schema::new(mln);
-    let dense = train
-        .iter()
-        // the schema is computed once for all databases
-        .map(|db| Dense::build_with(&schema, mln, db, &open, Mode::Train))
-        .collect::<Result<Vec<_>, _>>()?;
-    let names = Database::names(train);
-    let hard: Vec<FastClause> = given
-        .iter()
-        .filter(|c| c.weight.is_none())
-        .cloned()
-        .collect();
-    let fr = fast_rows(mln, &dense, &qpreds, &hard, train, &names)?;
-    let mut s = Search {
-        mln,
-        dense,
-        fr,
-        open,
-        type_of,
-        opts: opts.clone(),
-        buf: Vec::new(),
-    };
+    let given = given_clauses(mln, &cf, &open)?;
+    let mut s = Search::new(mln, train, &qpreds, open, &given, opts)?;
     // features: given soft formulas
     let soft: Vec<usize> = (0..cf.len()).filter(|&i| cf[i].weight.is_some()).collect();
     for &fi in &soft {
-        let mut col = vec![0.0; s.fr.rows.len()];
-        for c in given.iter().filter(|c| c.formula == fi) {
-            for (x, y) in col
-                .iter_mut()
-                .zip(fast_column(c, &s.dense, &s.fr, &mut s.buf))
-            {
-                *x += y;
-            }
-        }
+        let col = s.given_column(&given, fi);
         s.fr.data.cols.push(col);
     }
     let sd = opts.prior_sd;
@@ -414,57 +489,19 @@ pub fn learn_structure(
     // predicate by 1/its groundings), so `penalty` is in nats per decision per literal
     let norm = 1.0 / s.fr.data.groups.len().max(1) as f64;
     let mut learned: Vec<Clause> = Vec::new();
-    let mut seeds: Vec<Clause> = Vec::new();
     let mut seen: HashSet<Vec<Lit>> = HashSet::new();
     // the given soft formulas that are clauses over variables with one query literal are
     // starting points too: they stay as given, their refinements are new clauses
-    for &fi in &soft {
-        let Some(cl) = cf[fi].single_clause() else {
-            continue;
-        };
-        if cl.iter().filter(|l| s.open[l.atom.pred]).count() != 1 {
-            continue;
-        }
-        let mut map: Vec<Option<usize>> = vec![None; cf[fi].var_types.len()];
-        let mut var_types = Vec::new();
-        let mut lits = Vec::new();
-        let mut only_vars = true;
-        for l in cl {
-            let mut args = Vec::new();
-            for t in &l.atom.args {
-                match t {
-                    CTerm::Var(v) => {
-                        let m = *map[*v].get_or_insert_with(|| {
-                            var_types.push(cf[fi].var_types[*v]);
-                            var_types.len() - 1
-                        });
-                        args.push(m);
-                    }
-                    CTerm::Const(_) => only_vars = false,
-                }
-            }
-            lits.push(Lit {
-                pred: l.atom.pred,
-                args,
-                pos: l.pos,
-            });
-        }
-        if only_vars {
-            let c = Clause { lits, var_types };
-            seen.insert(c.key(&s.open));
-            seeds.push(c);
-        }
+    let mut seeds: Vec<Clause> = soft
+        .iter()
+        .filter_map(|&fi| given_seed(&cf[fi], &s.open))
+        .collect();
+    for c in &seeds {
+        seen.insert(c.key(&s.open));
     }
     // unit clauses of the query predicates
     for &q in &qpreds {
-        let c = Clause {
-            lits: vec![Lit {
-                pred: q,
-                args: (0..s.type_of[q].len()).collect(),
-                pos: true,
-            }],
-            var_types: s.type_of[q].clone(),
-        };
+        let c = s.unit_clause(q);
         seen.insert(c.key(&s.open));
         let col = s.column(&c);
         seeds.push(c.clone());
@@ -480,52 +517,17 @@ pub fn learn_structure(
     // over collinear copies of a feature) minus the literal penalty
     let mut score = ll * norm - opts.penalty * lits_of(&learned);
     for _round in 0..opts.max_clauses {
-        let base_lits = lits_of(&learned);
-        let mut beam = seeds.clone();
-        let mut best: Option<(f64, Clause, Vec<f64>)> = None;
-        let mut tried: HashSet<Vec<Lit>> = HashSet::new();
-        for _step in 0..opts.max_literals {
-            let mut scored: Vec<(f64, Clause, Vec<f64>)> = Vec::new();
-            // redundant refinements cannot be added but may lead somewhere: `Pickup v
-            // !Botat(a)` is constant, `Pickup v !Botat(a) v inBasket(a)` is not. Keep a few
-            // of them in the beam as stepping stones.
-            let mut stones: Vec<Clause> = Vec::new();
-            for c in &beam {
-                for d in s.refinements(c) {
-                    if d.lits.iter().filter(|l| s.open[l.pred]).count() != 1 {
-                        continue;
-                    }
-                    let key = d.key(&s.open);
-                    if seen.contains(&key) || !tried.insert(key) {
-                        continue;
-                    }
-                    let col = s.column(&d);
-                    if basis.residual(&col) <= REDUNDANT {
-                        if stones.len() < 3 * opts.beam.max(1) {
-                            stones.push(d);
-                        }
-                        continue;
-                    }
-                    let mut w0 = w.clone();
-                    w0.push(0.0);
-                    let (_, _, ll) = s.fr.data.fit(&[&col], w0, sd, opts.candidate_iters);
-                    let sc = ll * norm - opts.penalty * (base_lits + d.lits.len() as f64);
-                    scored.push((sc, d, col));
-                }
-            }
-            if scored.is_empty() && stones.is_empty() {
-                break;
-            }
-            scored.sort_by(|a, b| b.0.total_cmp(&a.0));
-            scored.truncate(opts.beam.max(1));
-            if let Some(top) = scored.first()
-                && best.as_ref().is_none_or(|b| top.0 > b.0)
-            {
-                best = Some(top.clone());
-            }
-            beam = scored.into_iter().map(|x| x.1).chain(stones).collect();
-        }
-        let Some((sc, c, col)) = best else { break };
+        let round = Round {
+            seeds: &seeds,
+            seen: &seen,
+            basis: &basis,
+            w: &w,
+            base_lits: lits_of(&learned),
+            norm,
+        };
+        let Some((sc, c, col)) = s.best_clause(&round) else {
+            break;
+        };
         if sc <= score + 1e-9 {
             break;
         }
@@ -540,7 +542,75 @@ pub fn learn_structure(
         score = ll * norm - opts.penalty * lits_of(&learned);
         seeds.push(c);
     }
-    // assemble: given formulas (soft reweighted), then learned clauses
+    assemble(mln, &w, &learned)
+}
+
+/// The given formulas as fast clauses (each with one query literal), or the error naming
+/// the first formula that is not one.
+fn given_clauses(mln: &Mln, cf: &[CFormula], open: &[bool]) -> Result<Vec<FastClause>, MlnError> {
+    if let Some(given) = fast_clauses(cf, open) {
+        return Ok(given);
+    }
+    let bad = (0..cf.len())
+        .find(|&i| fast_clauses(&cf[i..=i], open).is_none())
+        .unwrap_or(0);
+    let message = format!(
+        "structure learning needs every given formula that mentions a query predicate to be a clause with one query literal, found `{}`",
+        mln.formulas[bad].formula
+    );
+    Err(match mln.place_of_formula(bad) {
+        Some(place) => MlnError::InFile { place, message },
+        None => MlnError::usage(message),
+    })
+}
+
+/// A given soft formula as a starting clause of the search: a clause over variables only
+/// (no constants) with exactly one query literal, its variables renumbered in order.
+fn given_seed(f: &CFormula, open: &[bool]) -> Option<Clause> {
+    let cl = f.single_clause()?;
+    if cl.iter().filter(|l| open[l.atom.pred]).count() != 1 {
+        return None;
+    }
+    let mut map: Vec<Option<usize>> = vec![None; f.var_types.len()];
+    let mut var_types = Vec::new();
+    let mut lits = Vec::new();
+    for l in cl {
+        let mut args = Vec::new();
+        for t in &l.atom.args {
+            match t {
+                CTerm::Var(v) => {
+                    let m = *map[*v].get_or_insert_with(|| {
+                        var_types.push(f.var_types[*v]);
+                        var_types.len() - 1
+                    });
+                    args.push(m);
+                }
+                CTerm::Const(_) => return None,
+            }
+        }
+        lits.push(Lit {
+            pred: l.atom.pred,
+            args,
+            pos: l.pos,
+        });
+    }
+    Some(Clause { lits, var_types })
+}
+
+/// What one round of the search starts from: the clauses it refines, the keys it must not
+/// find again, the accepted features' span and weights, and how the score is counted.
+struct Round<'r> {
+    seeds: &'r [Clause],
+    seen: &'r HashSet<Vec<Lit>>,
+    basis: &'r Basis,
+    w: &'r [f64],
+    base_lits: f64,
+    norm: f64,
+}
+
+/// The input MLN's formulas (soft ones reweighted with the first weights of `w`), then
+/// the learned clauses with the rest.
+fn assemble(mln: &Mln, w: &[f64], learned: &[Clause]) -> Result<Mln, MlnError> {
     let mut out = mln.clone();
     let mut k = 0;
     for f in out.formulas.iter_mut() {
@@ -549,7 +619,7 @@ pub fn learn_structure(
             k += 1;
         }
     }
-    for c in &learned {
+    for c in learned {
         let formula = c.to_formula(mln);
         compile_one(mln, &formula, Some(0.0))?;
         out.formulas.push(WeightedFormula {
