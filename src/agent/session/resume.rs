@@ -445,26 +445,8 @@ impl Session {
                 ),
             ));
         }
-        let c = &f.config;
-        let seed: u64 = number(&c.seed, "config.seed", "a seed (0 to 2^64-1)")?;
-        let q = c.q;
-        probability(q.epsilon, "config.q.epsilon")?;
-        probability(q.epsilon_min, "config.q.epsilon_min")?;
-        let teacher: TeacherKind = parsed(&c.teacher, "config.teacher")?;
-        let config = SessionConfig {
-            layout: layout.clone(),
-            agent: parsed(&c.agent, "config.agent")?,
-            start: parsed(&c.start, "config.start")?,
-            seed,
-            q,
-            train_episodes: c.train_episodes,
-            teacher,
-            confidence: parsed(&c.confidence, "config.confidence")?,
-            q_temperature: c.q_temperature,
-            structure: c.structure.clone(),
-            pi_form: parsed(&c.pi_form, "config.pi_form")?,
-            learn_from_rewards: c.learn_from_rewards,
-        };
+        let config = config_of(&f.config, &layout)?;
+        let seed = config.seed;
         let p = &f.progress;
         if f.history.len() != p.episode as usize {
             return Err(Invalid::new(
@@ -489,37 +471,6 @@ impl Session {
                 "expected a colour index below 256",
             )
         })?;
-        let key_of = |s: &str, key: &str| number::<u128>(s, key, "a packed state key");
-        let action_index = |s: &str, key: &str| {
-            number::<usize>(s, key, "an option index")
-                .ok()
-                .filter(|&i| i < 2 + layout.n_things())
-                .map(Action::from_index)
-                .ok_or_else(|| {
-                    Invalid::new(key, format!("expected an option of the room, found `{s}`"))
-                })
-        };
-        let mut taken = FxHashMap::default();
-        for (i, t) in f.episode_so_far.taken.iter().enumerate() {
-            let at = format!("episode_so_far.taken[{i}]");
-            let mut set = ActionSet::default();
-            for a in &t.actions {
-                set.insert(action_index(a, &format!("{at}.actions"))?);
-            }
-            taken.insert(key_of(&t.key, &format!("{at}.key"))?, set);
-        }
-        let pending_phi = p
-            .pending_phi
-            .as_ref()
-            .map(|x| -> Result<PendingPhi, Invalid> {
-                Ok(PendingPhi {
-                    key: key_of(&x.key, "progress.pending_phi.key")?,
-                    action: action_index(&x.action, "progress.pending_phi.action")?,
-                    reward: x.reward,
-                    tau: x.tau,
-                })
-            })
-            .transpose()?;
         let binding = match p.binding.as_str() {
             "" => None,
             name => Some(room.thing_named(name).ok_or_else(|| {
@@ -529,50 +480,6 @@ impl Session {
                 )
             })?),
         };
-        let phi = f
-            .data
-            .phi
-            .iter()
-            .enumerate()
-            .map(|(i, e)| {
-                let at = format!("data.phi[{i}]");
-                let state = state_of(&e.state, &layout, &format!("{at}.state"))?;
-                let binding = state.thing_named(&e.binding).ok_or_else(|| {
-                    Invalid::new(
-                        &format!("{at}.binding"),
-                        format!("expected a thing of the room, found `{}`", e.binding),
-                    )
-                })?;
-                Ok(PhiExample { state, binding })
-            })
-            .collect::<Result<Vec<_>, Invalid>>()?;
-        let data = TrainingData {
-            pi: pi_examples_of(&f.data.pi, &layout, "data.pi")?,
-            phi,
-            earned: pi_examples_of(&f.data.earned, &layout, "data.earned")?,
-        };
-        let models = f
-            .models
-            .as_ref()
-            .map(|m| -> Result<Models, Invalid> {
-                let many = |fs: &[MlnFile], critic: bool, key: &str| {
-                    fs.iter()
-                        .enumerate()
-                        .map(|(i, x)| mln_of(x, critic, &format!("{key}[{i}]")))
-                        .collect::<Result<Vec<_>, _>>()
-                };
-                Ok(Models {
-                    pi: PiModel {
-                        form: parsed(&m.pi_form, "models.pi_form")?,
-                        kinds: many(&m.pi, false, "models.pi")?,
-                        critics: many(&m.critics, true, "models.critics")?,
-                    },
-                    phi: PhiBinding {
-                        model: mln_of(&m.phi, false, "models.phi")?,
-                    },
-                })
-            })
-            .transpose()?;
         let history = f
             .history
             .iter()
@@ -591,33 +498,30 @@ impl Session {
             start_rng: resumed_stream(seed, STREAM_START, &st.start, "streams.start")?,
             agent_rng: resumed_stream(seed, STREAM_AGENT, &st.agent, "streams.agent")?,
             teacher: Teacher::new(
-                teacher,
+                config.teacher,
                 resumed_stream(seed, STREAM_TEACHER, &st.teacher, "streams.teacher")?,
             ),
-            q: q_of(&f.q, q, &layout, "q")?,
-            phi_q: q_of(&f.phi_q, q, &layout, "phi_q")?,
-            data,
-            models,
+            q: q_of(&f.q, config.q, &layout, "q")?,
+            phi_q: q_of(&f.phi_q, config.q, &layout, "phi_q")?,
+            data: data_of(&f.data, &layout)?,
+            models: f.models.as_ref().map(models_of).transpose()?,
             data_version: number(&p.data_version, "progress.data_version", "a count")?,
             models_version: number(&p.models_version, "progress.models_version", "a count")?,
             unlearned_bonuses: p.unlearned_bonuses,
             learnings: p.learnings,
             outputs: FxHashMap::default(),
             binding,
-            pending_phi,
+            pending_phi: p
+                .pending_phi
+                .as_ref()
+                .map(|x| pending_of(x, &layout))
+                .transpose()?,
             train_until: p.train_until,
             episode: p.episode,
             episode_phase: phase_of(&p.phase, "progress.phase")?,
             optimal: p.optimal_steps,
             optimal_return: p.optimal_return,
-            tally: Tally {
-                steps: f.episode_so_far.steps,
-                ret: f.episode_so_far.ret,
-                wrong_drops: f.episode_so_far.wrong_drops,
-                duration: f.episode_so_far.duration,
-                by: f.episode_so_far.chosen_by,
-                taken,
-            },
+            tally: tally_of(&f.episode_so_far, &layout)?,
             history,
             stats: DecisionStats {
                 decisions: number(&f.decisions.decisions, "decisions.decisions", "a count")?,
@@ -628,4 +532,107 @@ impl Session {
             config,
         })
     }
+}
+
+fn config_of(c: &ConfigFile, layout: &Layout) -> Result<SessionConfig, Invalid> {
+    probability(c.q.epsilon, "config.q.epsilon")?;
+    probability(c.q.epsilon_min, "config.q.epsilon_min")?;
+    Ok(SessionConfig {
+        layout: layout.clone(),
+        agent: parsed(&c.agent, "config.agent")?,
+        start: parsed(&c.start, "config.start")?,
+        seed: number(&c.seed, "config.seed", "a seed (0 to 2^64-1)")?,
+        q: c.q,
+        train_episodes: c.train_episodes,
+        teacher: parsed(&c.teacher, "config.teacher")?,
+        confidence: parsed(&c.confidence, "config.confidence")?,
+        q_temperature: c.q_temperature,
+        structure: c.structure.clone(),
+        pi_form: parsed(&c.pi_form, "config.pi_form")?,
+        learn_from_rewards: c.learn_from_rewards,
+    })
+}
+
+fn key_of(s: &str, key: &str) -> Result<u128, Invalid> {
+    number(s, key, "a packed state key")
+}
+
+fn action_index(s: &str, layout: &Layout, key: &str) -> Result<Action, Invalid> {
+    number::<usize>(s, key, "an option index")
+        .ok()
+        .filter(|&i| i < 2 + layout.n_things())
+        .map(Action::from_index)
+        .ok_or_else(|| Invalid::new(key, format!("expected an option of the room, found `{s}`")))
+}
+
+fn pending_of(x: &PendingFile, layout: &Layout) -> Result<PendingPhi, Invalid> {
+    Ok(PendingPhi {
+        key: key_of(&x.key, "progress.pending_phi.key")?,
+        action: action_index(&x.action, layout, "progress.pending_phi.action")?,
+        reward: x.reward,
+        tau: x.tau,
+    })
+}
+
+fn tally_of(t: &TallyFile, layout: &Layout) -> Result<Tally, Invalid> {
+    let mut taken = FxHashMap::default();
+    for (i, row) in t.taken.iter().enumerate() {
+        let at = format!("episode_so_far.taken[{i}]");
+        let mut set = ActionSet::default();
+        for a in &row.actions {
+            set.insert(action_index(a, layout, &format!("{at}.actions"))?);
+        }
+        taken.insert(key_of(&row.key, &format!("{at}.key"))?, set);
+    }
+    Ok(Tally {
+        steps: t.steps,
+        ret: t.ret,
+        wrong_drops: t.wrong_drops,
+        duration: t.duration,
+        by: t.chosen_by,
+        taken,
+    })
+}
+
+fn data_of(d: &DataFile, layout: &Layout) -> Result<TrainingData, Invalid> {
+    let phi = d
+        .phi
+        .iter()
+        .enumerate()
+        .map(|(i, e)| {
+            let at = format!("data.phi[{i}]");
+            let state = state_of(&e.state, layout, &format!("{at}.state"))?;
+            let binding = state.thing_named(&e.binding).ok_or_else(|| {
+                Invalid::new(
+                    &format!("{at}.binding"),
+                    format!("expected a thing of the room, found `{}`", e.binding),
+                )
+            })?;
+            Ok(PhiExample { state, binding })
+        })
+        .collect::<Result<Vec<_>, Invalid>>()?;
+    Ok(TrainingData {
+        pi: pi_examples_of(&d.pi, layout, "data.pi")?,
+        phi,
+        earned: pi_examples_of(&d.earned, layout, "data.earned")?,
+    })
+}
+
+fn models_of(m: &ModelsFile) -> Result<Models, Invalid> {
+    let many = |fs: &[MlnFile], critic: bool, key: &str| {
+        fs.iter()
+            .enumerate()
+            .map(|(i, x)| mln_of(x, critic, &format!("{key}[{i}]")))
+            .collect::<Result<Vec<_>, _>>()
+    };
+    Ok(Models {
+        pi: PiModel {
+            form: parsed(&m.pi_form, "models.pi_form")?,
+            kinds: many(&m.pi, false, "models.pi")?,
+            critics: many(&m.critics, true, "models.critics")?,
+        },
+        phi: PhiBinding {
+            model: mln_of(&m.phi, false, "models.phi")?,
+        },
+    })
 }
