@@ -133,50 +133,13 @@ impl Layout {
     }
 
     pub fn from_toml(text: &str, file: &str) -> Result<Layout, LayoutError> {
-        let err = |span: Range<usize>, message: String| {
-            let (line, col) = line_col(text, span.start);
-            LayoutError {
-                file: file.to_string(),
-                line,
-                col,
-                message,
-            }
-        };
-        let raw = parse_raw(text).map_err(|(span, message)| err(span, message))?;
-
-        // a room's or a position's name: trimmed, not empty, no control characters
-        let name_at = |raw: &Spanned<String>, key: &str| {
-            let name = raw.get_ref().trim().to_string();
-            if name.is_empty() {
-                return Err(err(
-                    raw.span(),
-                    format!("key `{key}`: expected a non-empty name"),
-                ));
-            }
-            if name.chars().any(char::is_control) {
-                return Err(err(
-                    raw.span(),
-                    format!("key `{key}`: expected a name without control characters"),
-                ));
-            }
-            Ok(name)
-        };
-        let name = name_at(&raw.name, "name")?;
-        let count = |v: &Spanned<i64>, key: &str, max: usize| {
-            let n = *v.get_ref();
-            if n < 1 || n as usize > max {
-                Err(err(
-                    v.span(),
-                    format!("key `{key}`: expected a count from 1 to {max}, found {n}"),
-                ))
-            } else {
-                Ok(n as usize)
-            }
-        };
-        let objects = count(&raw.objects, "objects", MAX_OBJECTS)?;
-        let baskets = count(&raw.baskets, "baskets", MAX_BASKETS)?;
+        let c = Checker { text, file };
+        let raw = parse_raw(text).map_err(|(span, message)| c.err(span, message))?;
+        let name = c.name(&raw.name, "name")?;
+        let objects = c.count(&raw.objects, "objects", MAX_OBJECTS)?;
+        let baskets = c.count(&raw.baskets, "baskets", MAX_BASKETS)?;
         if objects + baskets > MAX_THINGS {
-            return Err(err(
+            return Err(c.err(
                 raw.baskets.span(),
                 format!(
                     "keys `objects` + `baskets`: at most {MAX_THINGS} things, found {}",
@@ -184,155 +147,11 @@ impl Layout {
                 ),
             ));
         }
-
-        let mut palette = Vec::new();
-        for c in raw.palette.get_ref() {
-            // only the listed names: `c<N>` is how the experiments name colours they invent
-            let colour = super::COLOUR_NAMES
-                .iter()
-                .position(|n| n == c.get_ref())
-                .map(|i| Colour(i as u8))
-                .ok_or_else(|| {
-                    err(
-                        c.span(),
-                        format!(
-                            "key `palette`: unknown colour `{}` (expected one of {})",
-                            c.get_ref(),
-                            super::COLOUR_NAMES.join(", ")
-                        ),
-                    )
-                })?;
-            if palette.contains(&colour) {
-                return Err(err(
-                    c.span(),
-                    format!("key `palette`: colour `{}` listed twice", c.get_ref()),
-                ));
-            }
-            palette.push(colour);
-        }
-        if palette.len() < 2 {
-            return Err(err(
-                raw.palette.span(),
-                format!(
-                    "key `palette`: expected at least 2 colours (with one, every drop is right), found {}",
-                    palette.len()
-                ),
-            ));
-        }
-
-        let speed = *raw.timing.speed.get_ref();
-        if !(MIN_SPEED..=MAX_SPEED).contains(&speed) {
-            return Err(err(
-                raw.timing.speed.span(),
-                format!(
-                    "key `timing.speed`: expected a positive number from {MIN_SPEED} to {MAX_SPEED}, found {speed:?}"
-                ),
-            ));
-        }
-        let noise_sd = *raw.timing.noise_sd.get_ref();
-        if !(noise_sd.is_finite() && noise_sd >= 0.0) {
-            return Err(err(
-                raw.timing.noise_sd.span(),
-                format!("key `timing.noise_sd`: expected a number >= 0, found {noise_sd}"),
-            ));
-        }
-
-        if raw.positions.get_ref().len() > MAX_POSITIONS {
-            return Err(err(
-                raw.positions.span(),
-                format!(
-                    "key `positions`: expected at most {MAX_POSITIONS} positions, found {}",
-                    raw.positions.get_ref().len()
-                ),
-            ));
-        }
-        let mut positions: Vec<Position> = Vec::new();
-        for p in raw.positions.get_ref() {
-            let p = p.get_ref();
-            let pname = name_at(&p.name, "positions.name")?;
-            if positions.iter().any(|q| q.name == pname) {
-                return Err(err(
-                    p.name.span(),
-                    format!("key `positions.name`: duplicate position `{pname}`"),
-                ));
-            }
-            for v in [&p.x, &p.y] {
-                if !(-MAX_COORDINATE..=MAX_COORDINATE).contains(v.get_ref()) {
-                    return Err(err(
-                        v.span(),
-                        format!(
-                            "key `positions.x`/`positions.y`: expected a coordinate from -{MAX_COORDINATE} to {MAX_COORDINATE}, found {:?}",
-                            v.get_ref()
-                        ),
-                    ));
-                }
-            }
-            let (x, y) = (*p.x.get_ref(), *p.y.get_ref());
-            if let Some(q) = positions.iter().find(|q| q.x == x && q.y == y) {
-                return Err(err(
-                    p.x.span(),
-                    format!(
-                        "key `positions`: `{pname}` stands at ({x}, {y}) like `{}`",
-                        q.name
-                    ),
-                ));
-            }
-            positions.push(Position { name: pname, x, y });
-        }
-        if positions.len() < objects + baskets {
-            return Err(err(
-                raw.positions.span(),
-                format!(
-                    "key `positions`: {} things need at least {} positions, found {}",
-                    objects + baskets,
-                    objects + baskets,
-                    positions.len()
-                ),
-            ));
-        }
-
-        let mut pinned = vec![None; objects + baskets];
-        if let Some(placement) = &raw.placement {
-            for (thing, pos) in placement.get_ref() {
-                let index = thing_index(thing, objects, baskets).ok_or_else(|| {
-                    err(pos.span(), format!("key `placement.{thing}`: expected a thing O1..O{objects} or B1..B{baskets}"))
-                })?;
-                let p = positions
-                    .iter()
-                    .position(|q| q.name == *pos.get_ref())
-                    .ok_or_else(|| {
-                        err(
-                            pos.span(),
-                            format!(
-                                "key `placement.{thing}`: no position named `{}`",
-                                pos.get_ref()
-                            ),
-                        )
-                    })?;
-                if pinned.contains(&Some(p)) {
-                    return Err(err(
-                        pos.span(),
-                        format!(
-                            "key `placement.{thing}`: position `{}` is taken twice",
-                            pos.get_ref()
-                        ),
-                    ));
-                }
-                pinned[index] = Some(p);
-            }
-        }
-
-        let step_cap = *raw.step_cap.get_ref();
-        let least = 4 * objects as i64;
-        if step_cap < least || step_cap > u32::MAX as i64 {
-            return Err(err(
-                raw.step_cap.span(),
-                format!(
-                    "key `step_cap`: expected at least {least} (the optimal steps of this room), found {step_cap}"
-                ),
-            ));
-        }
-
+        let palette = c.palette(&raw.palette)?;
+        let timing = c.timing(&raw.timing)?;
+        let positions = c.positions(&raw.positions, objects + baskets)?;
+        let pinned = c.placement(raw.placement.as_ref(), &positions, objects, baskets)?;
+        let step_cap = c.step_cap(&raw.step_cap, objects)?;
         Ok(Layout {
             name,
             objects,
@@ -340,8 +159,8 @@ impl Layout {
             palette,
             positions,
             pinned,
-            timing: Timing { speed, noise_sd },
-            step_cap: step_cap as u32,
+            timing,
+            step_cap,
         })
     }
 
@@ -538,6 +357,236 @@ fn line_col(text: &str, offset: usize) -> (usize, usize) {
     let line_start = before.rfind('\n').map_or(0, |nl| nl + 1);
     let col = before[line_start..].chars().count() + 1;
     (line, col)
+}
+
+/// The checks of a layout file's values, each error at the value's line and column and
+/// naming its key.
+struct Checker<'t> {
+    text: &'t str,
+    file: &'t str,
+}
+
+impl Checker<'_> {
+    fn err(&self, span: Range<usize>, message: String) -> LayoutError {
+        let (line, col) = line_col(self.text, span.start);
+        LayoutError {
+            file: self.file.to_string(),
+            line,
+            col,
+            message,
+        }
+    }
+
+    /// A room's or a position's name: trimmed, not empty, no control characters.
+    fn name(&self, raw: &Spanned<String>, key: &str) -> Result<String, LayoutError> {
+        let name = raw.get_ref().trim().to_string();
+        if name.is_empty() {
+            return Err(self.err(
+                raw.span(),
+                format!("key `{key}`: expected a non-empty name"),
+            ));
+        }
+        if name.chars().any(char::is_control) {
+            return Err(self.err(
+                raw.span(),
+                format!("key `{key}`: expected a name without control characters"),
+            ));
+        }
+        Ok(name)
+    }
+
+    fn count(&self, v: &Spanned<i64>, key: &str, max: usize) -> Result<usize, LayoutError> {
+        let n = *v.get_ref();
+        if n < 1 || n as usize > max {
+            Err(self.err(
+                v.span(),
+                format!("key `{key}`: expected a count from 1 to {max}, found {n}"),
+            ))
+        } else {
+            Ok(n as usize)
+        }
+    }
+
+    /// At least two listed colour names, none twice (`c<N>` is how the experiments name
+    /// colours they invent, not a layout's).
+    fn palette(&self, raw: &Spanned<Vec<Spanned<String>>>) -> Result<Vec<Colour>, LayoutError> {
+        let mut palette = Vec::new();
+        for c in raw.get_ref() {
+            let colour = super::COLOUR_NAMES
+                .iter()
+                .position(|n| n == c.get_ref())
+                .map(|i| Colour(i as u8))
+                .ok_or_else(|| {
+                    self.err(
+                        c.span(),
+                        format!(
+                            "key `palette`: unknown colour `{}` (expected one of {})",
+                            c.get_ref(),
+                            super::COLOUR_NAMES.join(", ")
+                        ),
+                    )
+                })?;
+            if palette.contains(&colour) {
+                return Err(self.err(
+                    c.span(),
+                    format!("key `palette`: colour `{}` listed twice", c.get_ref()),
+                ));
+            }
+            palette.push(colour);
+        }
+        if palette.len() < 2 {
+            return Err(self.err(
+                raw.span(),
+                format!(
+                    "key `palette`: expected at least 2 colours (with one, every drop is right), found {}",
+                    palette.len()
+                ),
+            ));
+        }
+        Ok(palette)
+    }
+
+    fn timing(&self, raw: &RawTiming) -> Result<Timing, LayoutError> {
+        let speed = *raw.speed.get_ref();
+        if !(MIN_SPEED..=MAX_SPEED).contains(&speed) {
+            return Err(self.err(
+                raw.speed.span(),
+                format!(
+                    "key `timing.speed`: expected a positive number from {MIN_SPEED} to {MAX_SPEED}, found {speed:?}"
+                ),
+            ));
+        }
+        let noise_sd = *raw.noise_sd.get_ref();
+        if !(noise_sd.is_finite() && noise_sd >= 0.0) {
+            return Err(self.err(
+                raw.noise_sd.span(),
+                format!("key `timing.noise_sd`: expected a number >= 0, found {noise_sd}"),
+            ));
+        }
+        Ok(Timing { speed, noise_sd })
+    }
+
+    /// Named positions, no name or place twice, enough for the `things`.
+    fn positions(
+        &self,
+        raw: &Spanned<Vec<Spanned<RawPosition>>>,
+        things: usize,
+    ) -> Result<Vec<Position>, LayoutError> {
+        if raw.get_ref().len() > MAX_POSITIONS {
+            return Err(self.err(
+                raw.span(),
+                format!(
+                    "key `positions`: expected at most {MAX_POSITIONS} positions, found {}",
+                    raw.get_ref().len()
+                ),
+            ));
+        }
+        let mut positions: Vec<Position> = Vec::new();
+        for p in raw.get_ref() {
+            let p = p.get_ref();
+            let pname = self.name(&p.name, "positions.name")?;
+            if positions.iter().any(|q| q.name == pname) {
+                return Err(self.err(
+                    p.name.span(),
+                    format!("key `positions.name`: duplicate position `{pname}`"),
+                ));
+            }
+            for v in [&p.x, &p.y] {
+                if !(-MAX_COORDINATE..=MAX_COORDINATE).contains(v.get_ref()) {
+                    return Err(self.err(
+                        v.span(),
+                        format!(
+                            "key `positions.x`/`positions.y`: expected a coordinate from -{MAX_COORDINATE} to {MAX_COORDINATE}, found {:?}",
+                            v.get_ref()
+                        ),
+                    ));
+                }
+            }
+            let (x, y) = (*p.x.get_ref(), *p.y.get_ref());
+            if let Some(q) = positions.iter().find(|q| q.x == x && q.y == y) {
+                return Err(self.err(
+                    p.x.span(),
+                    format!(
+                        "key `positions`: `{pname}` stands at ({x}, {y}) like `{}`",
+                        q.name
+                    ),
+                ));
+            }
+            positions.push(Position { name: pname, x, y });
+        }
+        if positions.len() < things {
+            return Err(self.err(
+                raw.span(),
+                format!(
+                    "key `positions`: {things} things need at least {things} positions, found {}",
+                    positions.len()
+                ),
+            ));
+        }
+        Ok(positions)
+    }
+
+    /// For each thing, the position `[placement]` pins it to, if any; no position twice.
+    fn placement(
+        &self,
+        raw: Option<&Spanned<BTreeMap<String, Spanned<String>>>>,
+        positions: &[Position],
+        objects: usize,
+        baskets: usize,
+    ) -> Result<Vec<Option<usize>>, LayoutError> {
+        let mut pinned = vec![None; objects + baskets];
+        let Some(placement) = raw else {
+            return Ok(pinned);
+        };
+        for (thing, pos) in placement.get_ref() {
+            let index = thing_index(thing, objects, baskets).ok_or_else(|| {
+                self.err(
+                    pos.span(),
+                    format!(
+                        "key `placement.{thing}`: expected a thing O1..O{objects} or B1..B{baskets}"
+                    ),
+                )
+            })?;
+            let p = positions
+                .iter()
+                .position(|q| q.name == *pos.get_ref())
+                .ok_or_else(|| {
+                    self.err(
+                        pos.span(),
+                        format!(
+                            "key `placement.{thing}`: no position named `{}`",
+                            pos.get_ref()
+                        ),
+                    )
+                })?;
+            if pinned.contains(&Some(p)) {
+                return Err(self.err(
+                    pos.span(),
+                    format!(
+                        "key `placement.{thing}`: position `{}` is taken twice",
+                        pos.get_ref()
+                    ),
+                ));
+            }
+            pinned[index] = Some(p);
+        }
+        Ok(pinned)
+    }
+
+    /// At least the optimal steps of the room (4 per object), and a u32.
+    fn step_cap(&self, raw: &Spanned<i64>, objects: usize) -> Result<u32, LayoutError> {
+        let step_cap = *raw.get_ref();
+        let least = 4 * objects as i64;
+        if step_cap < least || step_cap > u32::MAX as i64 {
+            return Err(self.err(
+                raw.span(),
+                format!(
+                    "key `step_cap`: expected at least {least} (the optimal steps of this room), found {step_cap}"
+                ),
+            ));
+        }
+        Ok(step_cap as u32)
+    }
 }
 
 #[cfg(test)]
