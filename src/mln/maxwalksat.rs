@@ -57,49 +57,94 @@ pub fn map_maxwalksat(
 
 pub(crate) fn network_map(net: &Network<'_>, opts: &MaxWalkSatOptions) -> (Vec<bool>, f64) {
     let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
-    let soft_total: f64 = net
-        .formulas
-        .iter()
-        .filter_map(|g| g.weight)
-        .map(f64::abs)
-        .sum();
-    let hard_cost = 1.0 + 2.0 * soft_total;
-    let cost_of = |gi: usize, sat: bool| -> f64 {
-        match net.formulas[gi].weight {
-            None => {
-                if sat {
-                    0.0
-                } else {
-                    hard_cost
-                }
-            }
-            Some(w) if w >= 0.0 => {
-                if sat {
-                    0.0
-                } else {
-                    w
-                }
-            }
-            Some(w) => {
-                if sat {
-                    -w
-                } else {
-                    0.0
-                }
-            }
-        }
-    };
-    let vf = net.var_formulas();
-    let mut fvars: Vec<Vec<usize>> = vec![Vec::new(); net.formulas.len()];
-    for (v, fs) in vf.iter().enumerate() {
-        for &g in fs {
-            fvars[g].push(v);
-        }
-    }
+    let walk = Walk::new(net);
     let mut best_truth = net.truth.clone();
     let mut best_cost = f64::INFINITY;
     let mut best_hard = usize::MAX;
     for _ in 0..opts.max_tries.max(1) {
+        let mut t = walk.start(&mut rng);
+        for flip in 0..=opts.max_flips {
+            if t.hard_viol < best_hard || (t.hard_viol == best_hard && t.cost < best_cost - 1e-12) {
+                best_hard = t.hard_viol;
+                best_cost = t.cost;
+                best_truth.clone_from(&t.truth);
+            }
+            if flip == opts.max_flips || t.violated.list.is_empty() {
+                break;
+            }
+            let g = t.violated.list[rng.random_range(0..t.violated.list.len())];
+            if let Some((v, k)) = walk.choose(&mut t, g, opts.noise, &mut rng) {
+                walk.flip(&mut t, v, k);
+            }
+        }
+    }
+    // recompute from scratch (the running sum drifts by rounding)
+    let exact: f64 = (0..net.formulas.len())
+        .map(|g| walk.cost_of(g, net.formulas[g].expr.eval(&best_truth)))
+        .sum();
+    let cost = if best_hard > 0 { f64::INFINITY } else { exact };
+    (best_truth, cost)
+}
+
+/// The ground network as MaxWalkSAT walks it: each formula's variables and each
+/// variable's formulas, and the cost of a false hard formula (more than all soft weights
+/// together, so that no soft gain pays for breaking one).
+struct Walk<'n, 'a> {
+    net: &'n Network<'a>,
+    vf: Vec<Vec<usize>>,
+    fvars: Vec<Vec<usize>>,
+    hard_cost: f64,
+}
+
+/// One try's state, kept up to date at every flip (a flip touches only the formulas of
+/// its variable): the truth, each variable's value, each formula's truth, the total cost,
+/// the violated formulas that some variable can change, and the false hard formulas.
+struct Try {
+    truth: Vec<bool>,
+    value: Vec<usize>,
+    sat: Vec<bool>,
+    cost: f64,
+    violated: Violated,
+    hard_viol: usize,
+}
+
+impl<'n, 'a> Walk<'n, 'a> {
+    fn new(net: &'n Network<'a>) -> Walk<'n, 'a> {
+        let soft_total: f64 = net
+            .formulas
+            .iter()
+            .filter_map(|g| g.weight)
+            .map(f64::abs)
+            .sum();
+        let vf = net.var_formulas();
+        let mut fvars: Vec<Vec<usize>> = vec![Vec::new(); net.formulas.len()];
+        for (v, fs) in vf.iter().enumerate() {
+            for &g in fs {
+                fvars[g].push(v);
+            }
+        }
+        Walk {
+            net,
+            vf,
+            fvars,
+            hard_cost: 1.0 + 2.0 * soft_total,
+        }
+    }
+
+    /// What formula `g` costs with truth `sat`: a false hard one `hard_cost`, a false
+    /// positive-weight one its weight, a true negative-weight one minus its weight.
+    fn cost_of(&self, g: usize, sat: bool) -> f64 {
+        match self.net.formulas[g].weight {
+            None if !sat => self.hard_cost,
+            Some(w) if w >= 0.0 && !sat => w,
+            Some(w) if w < 0.0 && sat => -w,
+            _ => 0.0,
+        }
+    }
+
+    /// A try from a uniformly random value of every variable.
+    fn start(&self, rng: &mut ChaCha8Rng) -> Try {
+        let net = self.net;
         let mut truth = net.truth.clone();
         let mut value: Vec<usize> = Vec::with_capacity(net.vars.len());
         for v in &net.vars {
@@ -107,101 +152,103 @@ pub(crate) fn network_map(net: &Network<'_>, opts: &MaxWalkSatOptions) -> (Vec<b
             v.set(k, &mut truth);
             value.push(k);
         }
-        let mut sat: Vec<bool> = net.formulas.iter().map(|g| g.expr.eval(&truth)).collect();
-        let mut cost: f64 = (0..sat.len()).map(|g| cost_of(g, sat[g])).sum();
-        // kept up to date at every flip (a flip touches only the formulas of its variable):
-        // the violated formulas that some variable can change, and the false hard formulas
+        let sat: Vec<bool> = net.formulas.iter().map(|g| g.expr.eval(&truth)).collect();
+        let cost: f64 = (0..sat.len()).map(|g| self.cost_of(g, sat[g])).sum();
         let mut violated = Violated::new(sat.len());
         let mut hard_viol = 0usize;
         for g in 0..sat.len() {
             if net.formulas[g].weight.is_none() && !sat[g] {
                 hard_viol += 1;
             }
-            if cost_of(g, sat[g]) > 0.0 && !fvars[g].is_empty() {
+            if self.cost_of(g, sat[g]) > 0.0 && !self.fvars[g].is_empty() {
                 violated.insert(g);
             }
         }
-        for flip in 0..=opts.max_flips {
-            if hard_viol < best_hard || (hard_viol == best_hard && cost < best_cost - 1e-12) {
-                best_hard = hard_viol;
-                best_cost = cost;
-                best_truth.clone_from(&truth);
+        Try {
+            truth,
+            value,
+            sat,
+            cost,
+            violated,
+            hard_viol,
+        }
+    }
+
+    /// The flip that fixes violated formula `g` (Kautz, Selman & Jiang 1997): with
+    /// probability `noise` a random other value of one of its variables, else the value of
+    /// one of its variables that lowers the total cost most. None when no variable of `g`
+    /// has another value.
+    fn choose(
+        &self,
+        t: &mut Try,
+        g: usize,
+        noise: f64,
+        rng: &mut ChaCha8Rng,
+    ) -> Option<(usize, usize)> {
+        let net = self.net;
+        if rng.random::<f64>() < noise {
+            let v = self.fvars[g][rng.random_range(0..self.fvars[g].len())];
+            let size = net.vars[v].size();
+            if size < 2 {
+                return None; // a block with one possible atom: nothing to move
             }
-            if flip == opts.max_flips {
-                break;
+            let mut k = rng.random_range(0..size - 1);
+            if k >= t.value[v] {
+                k += 1;
             }
-            if violated.list.is_empty() {
-                break;
-            }
-            let g = violated.list[rng.random_range(0..violated.list.len())];
-            let (v, k) = if rng.random::<f64>() < opts.noise {
-                let v = fvars[g][rng.random_range(0..fvars[g].len())];
-                let size = net.vars[v].size();
-                if size < 2 {
-                    continue; // a block with one possible atom: nothing to move
-                }
-                let mut k = rng.random_range(0..size - 1);
-                if k >= value[v] {
-                    k += 1;
-                }
-                (v, k)
-            } else {
-                let mut best = (f64::INFINITY, 0, 0);
-                for &v in &fvars[g] {
-                    let old = value[v];
-                    for k in 0..net.vars[v].size() {
-                        if k == old {
-                            continue;
-                        }
-                        net.vars[v].set(k, &mut truth);
-                        let d: f64 = vf[v]
-                            .iter()
-                            .map(|&h| {
-                                cost_of(h, net.formulas[h].expr.eval(&truth)) - cost_of(h, sat[h])
-                            })
-                            .sum();
-                        if d < best.0 {
-                            best = (d, v, k);
-                        }
-                    }
-                    net.vars[v].set(old, &mut truth);
-                }
-                if best.0 == f64::INFINITY {
-                    continue; // every variable of the formula is a one-atom block
-                }
-                (best.1, best.2)
-            };
-            net.vars[v].set(k, &mut truth);
-            value[v] = k;
-            for &h in &vf[v] {
-                let s = net.formulas[h].expr.eval(&truth);
-                if s == sat[h] {
+            return Some((v, k));
+        }
+        let mut best = (f64::INFINITY, 0, 0);
+        for &v in &self.fvars[g] {
+            let old = t.value[v];
+            for k in 0..net.vars[v].size() {
+                if k == old {
                     continue;
                 }
-                cost += cost_of(h, s) - cost_of(h, sat[h]);
-                sat[h] = s;
-                if net.formulas[h].weight.is_none() {
-                    if s {
-                        hard_viol -= 1;
-                    } else {
-                        hard_viol += 1;
-                    }
+                net.vars[v].set(k, &mut t.truth);
+                let d: f64 = self.vf[v]
+                    .iter()
+                    .map(|&h| {
+                        self.cost_of(h, net.formulas[h].expr.eval(&t.truth))
+                            - self.cost_of(h, t.sat[h])
+                    })
+                    .sum();
+                if d < best.0 {
+                    best = (d, v, k);
                 }
-                if cost_of(h, s) > 0.0 {
-                    violated.insert(h);
+            }
+            net.vars[v].set(old, &mut t.truth);
+        }
+        // infinite when every variable of the formula is a one-atom block
+        (best.0 != f64::INFINITY).then_some((best.1, best.2))
+    }
+
+    /// Sets variable `v` to value `k`, updating the formulas it touches.
+    fn flip(&self, t: &mut Try, v: usize, k: usize) {
+        let net = self.net;
+        net.vars[v].set(k, &mut t.truth);
+        t.value[v] = k;
+        for &h in &self.vf[v] {
+            let s = net.formulas[h].expr.eval(&t.truth);
+            if s == t.sat[h] {
+                continue;
+            }
+            t.cost += self.cost_of(h, s) - self.cost_of(h, t.sat[h]);
+            t.sat[h] = s;
+            if net.formulas[h].weight.is_none() {
+                if s {
+                    t.hard_viol -= 1;
                 } else {
-                    violated.remove(h);
+                    t.hard_viol += 1;
                 }
+            }
+            if self.cost_of(h, s) > 0.0 {
+                t.violated.insert(h);
+            } else {
+                t.violated.remove(h);
             }
         }
     }
-    // recompute from scratch (the running sum drifts by rounding)
-    let exact: f64 = (0..net.formulas.len())
-        .map(|g| cost_of(g, net.formulas[g].expr.eval(&best_truth)))
-        .sum();
-    let _ = best_cost;
-    let cost = if best_hard > 0 { f64::INFINITY } else { exact };
-    (best_truth, cost)
 }
 
 /// A set of formula indices with O(1) insert, remove and uniform choice.
