@@ -317,57 +317,23 @@ const MAX_DEPTH: usize = 256;
 struct MlnParser {
     mln: Mln,
     depth: usize,
+    /// What the formula being parsed has met so far.
+    formula: FormulaContext,
+}
+
+/// The `+` variables of a formula (with their columns, for errors) and the type each of
+/// its variables took from its first argument position.
+#[derive(Default)]
+struct FormulaContext {
+    plus: Vec<(String, usize)>,
+    vtypes: Vec<(String, String)>,
 }
 
 impl MlnParser {
     fn parse_line(&mut self, l: &mut Line<'_>) -> Result<(), MlnError> {
         // type declaration: name = { C1, C2 }
         if let (Tok::Ident(name), Tok::Sym("=")) = (l.peek().clone(), l.peek_at(1).clone()) {
-            let col = l.col();
-            if !is_var(&name) || is_keyword(&name) {
-                return Err(l.err("a lower-case type name"));
-            }
-            l.pos += 2;
-            l.expect_sym("{")?;
-            let mut consts = Vec::new();
-            loop {
-                match l.next() {
-                    Tok::Ident(c) if is_const(&c) => consts.push(c),
-                    Tok::Num(_, c) if c.chars().all(|d| d.is_ascii_digit()) => consts.push(c),
-                    _ => {
-                        l.pos -= 1;
-                        return Err(l.err("a capitalised constant"));
-                    }
-                }
-                if l.is_sym(",") {
-                    l.pos += 1;
-                } else {
-                    break;
-                }
-            }
-            l.expect_sym("}")?;
-            if !l.at_end() {
-                return Err(l.err("end of line after the type declaration"));
-            }
-            // `{A, A}` lists A once; deduplicated here, on the type declared (which is not
-            // the last one when a predicate declaration created it)
-            dedup(&mut consts);
-            if let Some(t) = self.mln.types.iter_mut().find(|t| t.name == name) {
-                if !t.constants.is_empty() {
-                    return Err(l.err_at(
-                        col,
-                        "a new type name",
-                        format!("type '{name}' declared twice"),
-                    ));
-                }
-                t.constants = consts;
-            } else {
-                self.mln.types.push(TypeDecl {
-                    name,
-                    constants: consts,
-                });
-            }
-            return Ok(());
+            return self.parse_type_decl(l, name);
         }
         // predicate declaration: an undeclared predicate with type names, no weight, no '.'
         if let Tok::Ident(name) = l.peek().clone()
@@ -376,17 +342,68 @@ impl MlnParser {
         {
             return self.parse_pred_decl(l, name);
         }
-        // weighted or hard formula
+        self.parse_formula_line(l)
+    }
+
+    /// `name = { C1, C2 }`: a type and its constants (listed once each).
+    fn parse_type_decl(&mut self, l: &mut Line<'_>, name: String) -> Result<(), MlnError> {
+        let col = l.col();
+        if !is_var(&name) || is_keyword(&name) {
+            return Err(l.err("a lower-case type name"));
+        }
+        l.pos += 2;
+        l.expect_sym("{")?;
+        let mut consts = Vec::new();
+        loop {
+            match l.next() {
+                Tok::Ident(c) if is_const(&c) => consts.push(c),
+                Tok::Num(_, c) if c.chars().all(|d| d.is_ascii_digit()) => consts.push(c),
+                _ => {
+                    l.pos -= 1;
+                    return Err(l.err("a capitalised constant"));
+                }
+            }
+            if l.is_sym(",") {
+                l.pos += 1;
+            } else {
+                break;
+            }
+        }
+        l.expect_sym("}")?;
+        if !l.at_end() {
+            return Err(l.err("end of line after the type declaration"));
+        }
+        // `{A, A}` lists A once; deduplicated here, on the type declared (which is not
+        // the last one when a predicate declaration created it)
+        dedup(&mut consts);
+        if let Some(t) = self.mln.types.iter_mut().find(|t| t.name == name) {
+            if !t.constants.is_empty() {
+                return Err(l.err_at(
+                    col,
+                    "a new type name",
+                    format!("type '{name}' declared twice"),
+                ));
+            }
+            t.constants = consts;
+        } else {
+            self.mln.types.push(TypeDecl {
+                name,
+                constants: consts,
+            });
+        }
+        Ok(())
+    }
+
+    /// A weighted (`1.5 F`), unweighted (`F`, weight 0) or hard (`F.`) formula.
+    fn parse_formula_line(&mut self, l: &mut Line<'_>) -> Result<(), MlnError> {
         let weight = if let Tok::Num(w, _) = l.peek().clone() {
             l.pos += 1;
             Some(w)
         } else {
             None
         };
-        let mut plus = Vec::new();
-        let mut scope = Vec::new();
-        let mut vtypes: Vec<(String, String)> = Vec::new();
-        let f = self.parse_formula(l, &mut plus, &mut scope, &mut vtypes)?;
+        self.formula = FormulaContext::default();
+        let f = self.parse_formula(l)?;
         let hard = if l.is_sym(".") {
             l.pos += 1;
             true
@@ -408,13 +425,25 @@ impl MlnParser {
         } else {
             Some(weight.unwrap_or(0.0))
         };
-        if plus.is_empty() {
+        if self.formula.plus.is_empty() {
             self.mln
                 .formulas
                 .push(WeightedFormula { formula: f, weight });
             return Ok(());
         }
-        // `+` expansion: one formula (with its own weight) per combination of constants
+        self.expand_plus(l, &f, weight)
+    }
+
+    /// `+` expansion: one formula (with its own weight) per combination of the constants
+    /// of the `+` variables' types.
+    fn expand_plus(
+        &mut self,
+        l: &Line<'_>,
+        f: &Formula,
+        weight: Option<f64>,
+    ) -> Result<(), MlnError> {
+        let plus = std::mem::take(&mut self.formula.plus);
+        let vtypes = &self.formula.vtypes;
         let mut domains = Vec::new();
         for (v, col) in &plus {
             let ty = vtypes
@@ -447,7 +476,7 @@ impl MlnParser {
                 .map(|(k, ((v, _), &i))| (v.clone(), domains[k][i].clone()))
                 .collect();
             self.mln.formulas.push(WeightedFormula {
-                formula: substitute(&f, &subst),
+                formula: substitute(f, &subst),
                 weight,
             });
             let mut k = plus.len();
@@ -519,13 +548,7 @@ impl MlnParser {
         Ok(())
     }
 
-    fn parse_formula(
-        &mut self,
-        l: &mut Line<'_>,
-        plus: &mut Vec<(String, usize)>,
-        scope: &mut Vec<String>,
-        vt: &mut Vec<(String, String)>,
-    ) -> Result<Formula, MlnError> {
+    fn parse_formula(&mut self, l: &mut Line<'_>) -> Result<Formula, MlnError> {
         if let Tok::Ident(q) = l.peek().clone()
             && let Some(exists) = quantifier(&q)
         {
@@ -563,13 +586,10 @@ impl MlnParser {
                     break;
                 }
             }
-            let n = scope.len();
-            scope.extend(vars.iter().cloned());
             self.depth += 1;
-            let body = self.parse_formula(l, plus, scope, vt);
+            let body = self.parse_formula(l);
             self.depth -= 1;
             let body = body?;
-            scope.truncate(n);
             // a quantified variable must occur in its formula (else it has no type)
             for (v, &c) in vars.iter().zip(&cols) {
                 if !occurs_free(&body, v) {
@@ -587,51 +607,38 @@ impl MlnParser {
                 Formula::Forall(vars, b)
             });
         }
-        let lhs = self.parse_implies(l, plus, scope, vt)?;
+        let lhs = self.parse_implies(l)?;
         if l.is_sym("<=>") {
             l.pos += 1;
-            let rhs = self.parse_implies(l, plus, scope, vt)?;
+            let rhs = self.parse_implies(l)?;
             return Ok(Formula::Equiv(Box::new(lhs), Box::new(rhs)));
         }
         Ok(lhs)
     }
 
-    fn parse_implies(
-        &mut self,
-        l: &mut Line<'_>,
-        plus: &mut Vec<(String, usize)>,
-        scope: &mut Vec<String>,
-        vt: &mut Vec<(String, String)>,
-    ) -> Result<Formula, MlnError> {
-        let lhs = self.parse_nary(l, plus, scope, vt, true)?;
+    fn parse_implies(&mut self, l: &mut Line<'_>) -> Result<Formula, MlnError> {
+        let lhs = self.parse_nary(l, true)?;
         if l.is_sym("=>") {
             l.pos += 1;
-            let rhs = self.parse_nary(l, plus, scope, vt, true)?;
+            let rhs = self.parse_nary(l, true)?;
             return Ok(Formula::Implies(Box::new(lhs), Box::new(rhs)));
         }
         Ok(lhs)
     }
 
     /// `or == true`: disjunction of conjunctions; `false`: conjunction of unaries.
-    fn parse_nary(
-        &mut self,
-        l: &mut Line<'_>,
-        plus: &mut Vec<(String, usize)>,
-        scope: &mut Vec<String>,
-        vt: &mut Vec<(String, String)>,
-        or: bool,
-    ) -> Result<Formula, MlnError> {
+    fn parse_nary(&mut self, l: &mut Line<'_>, or: bool) -> Result<Formula, MlnError> {
         let mut xs = vec![if or {
-            self.parse_nary(l, plus, scope, vt, false)?
+            self.parse_nary(l, false)?
         } else {
-            self.parse_unary(l, plus, scope, vt)?
+            self.parse_unary(l)?
         }];
         while if or { l.is_or() } else { l.is_sym("^") } {
             l.pos += 1;
             xs.push(if or {
-                self.parse_nary(l, plus, scope, vt, false)?
+                self.parse_nary(l, false)?
             } else {
-                self.parse_unary(l, plus, scope, vt)?
+                self.parse_unary(l)?
             });
         }
         Ok(if xs.len() == 1 {
@@ -643,47 +650,33 @@ impl MlnParser {
         })
     }
 
-    fn parse_unary(
-        &mut self,
-        l: &mut Line<'_>,
-        plus: &mut Vec<(String, usize)>,
-        scope: &mut Vec<String>,
-        vt: &mut Vec<(String, String)>,
-    ) -> Result<Formula, MlnError> {
+    fn parse_unary(&mut self, l: &mut Line<'_>) -> Result<Formula, MlnError> {
         if self.depth >= MAX_DEPTH {
             return Err(l.err(format!(
                 "at most {MAX_DEPTH} nested '!', '(' or quantifiers"
             )));
         }
         self.depth += 1;
-        let r = self.parse_unary_inner(l, plus, scope, vt);
+        let r = self.parse_unary_inner(l);
         self.depth -= 1;
         r
     }
 
-    fn parse_unary_inner(
-        &mut self,
-        l: &mut Line<'_>,
-        plus: &mut Vec<(String, usize)>,
-        scope: &mut Vec<String>,
-        vt: &mut Vec<(String, String)>,
-    ) -> Result<Formula, MlnError> {
+    fn parse_unary_inner(&mut self, l: &mut Line<'_>) -> Result<Formula, MlnError> {
         if l.is_sym("!") {
             l.pos += 1;
-            return Ok(Formula::Not(Box::new(
-                self.parse_unary(l, plus, scope, vt)?,
-            )));
+            return Ok(Formula::Not(Box::new(self.parse_unary(l)?)));
         }
         if l.is_sym("(") {
             l.pos += 1;
-            let f = self.parse_formula(l, plus, scope, vt)?;
+            let f = self.parse_formula(l)?;
             l.expect_sym(")")?;
             return Ok(f);
         }
         if let Tok::Ident(q) = l.peek()
             && quantifier(q).is_some()
         {
-            return self.parse_formula(l, plus, scope, vt);
+            return self.parse_formula(l);
         }
         let col = l.col();
         let pred = match l.peek().clone() {
@@ -703,8 +696,8 @@ impl MlnParser {
             }
             let term = match l.next() {
                 Tok::Ident(v) if is_var(&v) && !is_keyword(&v) => {
-                    if is_plus && !plus.iter().any(|(p, _)| p == &v) {
-                        plus.push((v.clone(), acol));
+                    if is_plus && !self.formula.plus.iter().any(|(p, _)| p == &v) {
+                        self.formula.plus.push((v.clone(), acol));
                     }
                     Term::Var(v)
                 }
@@ -730,7 +723,7 @@ impl MlnParser {
             };
             match &term {
                 Term::Var(v) => {
-                    if let Some((_, t)) = vt.iter().find(|(n, _)| n == v) {
+                    if let Some((_, t)) = self.formula.vtypes.iter().find(|(n, _)| n == v) {
                         if *t != ty {
                             return Err(l.err_at(
                                 acol,
@@ -739,7 +732,7 @@ impl MlnParser {
                             ));
                         }
                     } else {
-                        vt.push((v.clone(), ty.clone()));
+                        self.formula.vtypes.push((v.clone(), ty.clone()));
                     }
                 }
                 Term::Const(c) => {
@@ -811,6 +804,7 @@ impl Mln {
         let mut p = MlnParser {
             mln: Mln::default(),
             depth: 0,
+            formula: FormulaContext::default(),
         };
         let text = blank_block_comments(strip_bom(text), file)?;
         for (i, raw) in text.lines().enumerate() {
