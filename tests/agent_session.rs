@@ -102,7 +102,7 @@ fn a_human_teacher_instructs_through_the_session() {
     let start = *s.state();
     // pointing at a sorted-or-carried-nothing target that is not possible is refused
     let refused = s.instruct(Instruction::Say(Spoken::Drop)).unwrap_err();
-    assert!(refused.contains("not possible"), "{refused}");
+    assert_eq!(refused.to_string(), "Drop is not possible here");
     assert_eq!(*s.state(), start);
     assert_eq!(s.dataset_sizes(), (0, 0));
     // point at a thing elsewhere: Goto, both readings stored

@@ -9,6 +9,6 @@ pub use confidence::{
     arbitrate, arbitrate_drawn, confidence, entropy_confidence, margin, temper, top_ties, top_two,
 };
 pub use session::{
-    AgentKind, Controller, DecisionStats, DecisionView, EpisodeRow, ModelView, Phase, Session,
-    SessionConfig, StepReport,
+    AgentKind, Controller, DecisionStats, DecisionView, EpisodeRow, ModelView, Phase, Refused,
+    Session, SessionConfig, StepReport,
 };

@@ -150,6 +150,17 @@ impl SessionConfig {
     }
 }
 
+/// A teacher's gesture the session refuses (it changes nothing).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum Refused {
+    /// Pointing at this thing reads as no admissible option here.
+    #[error("pointing at {0} asks for nothing the robot can do here")]
+    NothingToDo(String),
+    /// The spoken word's option is not admissible here.
+    #[error("{0} is not possible here")]
+    NotPossible(String),
+}
+
 /// One CSV row: DESIGN.md's per-episode record (saved without the seed, the session's).
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -482,14 +493,11 @@ impl Session {
 
     /// A teacher's gesture (training phase): both readings are stored, the pi reading is
     /// executed. Refused, changing nothing, when the pi reading is not admissible.
-    pub fn instruct(&mut self, instruction: Instruction) -> Result<StepReport, String> {
+    pub fn instruct(&mut self, instruction: Instruction) -> Result<StepReport, Refused> {
         let before = *self.env.state();
         let action = pi_reading(&before, instruction).ok_or_else(|| match instruction {
-            Instruction::Point(x) => format!(
-                "pointing at {} asks for nothing the robot can do here",
-                before.thing_name(x)
-            ),
-            Instruction::Say(w) => format!("{w:?} is not possible here"),
+            Instruction::Point(x) => Refused::NothingToDo(before.thing_name(x)),
+            Instruction::Say(w) => Refused::NotPossible(format!("{w:?}")),
         })?;
         self.data.pi.push(PiExample {
             state: before,

@@ -83,6 +83,16 @@ pub struct Env {
     rng: ChaCha8Rng,
 }
 
+/// An option the room refuses.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum StepError {
+    #[error("the episode is over")]
+    EpisodeOver,
+    /// The option, as the paper names it (`Goto(B2)`).
+    #[error("{0} is not admissible here")]
+    NotAdmissible(String),
+}
+
 impl Env {
     pub fn new(layout: Layout, seed: u64) -> Env {
         Env::with_rng(layout, ChaCha8Rng::seed_from_u64(seed))
@@ -142,15 +152,12 @@ impl Env {
     }
 
     /// Executes an option; an inadmissible one is refused and changes nothing.
-    pub fn step(&mut self, action: Action) -> Result<Outcome, String> {
+    pub fn step(&mut self, action: Action) -> Result<Outcome, StepError> {
         if self.state.is_done() {
-            return Err("the episode is over".into());
+            return Err(StepError::EpisodeOver);
         }
         if !self.state.admissible().contains(action) {
-            return Err(format!(
-                "{} is not admissible here",
-                action.describe(&self.state)
-            ));
+            return Err(StepError::NotAdmissible(action.describe(&self.state)));
         }
         let tau = self.duration(action);
         let (next, reward) = apply(&self.state, action);
@@ -285,10 +292,9 @@ mod tests {
     fn step_refuses_inadmissible_and_changes_nothing() {
         let mut env = Env::new(crate::domain::Layout::classic(), 1);
         let s = env.start(classic_state(0));
-        assert!(
-            env.step(Action::Drop)
-                .unwrap_err()
-                .contains("Drop is not admissible")
+        assert_eq!(
+            env.step(Action::Drop).unwrap_err().to_string(),
+            "Drop is not admissible here"
         );
         assert_eq!(*env.state(), s);
         assert_eq!(env.steps(), 0);

@@ -11,7 +11,6 @@ const MAX_COORDINATE: f64 = 1e6;
 use crate::escape::escape_controls;
 use serde::Deserialize;
 use std::collections::BTreeMap;
-use std::fmt;
 use std::ops::Range;
 use std::path::Path;
 use toml::Spanned;
@@ -52,8 +51,11 @@ pub struct Layout {
     pub step_cap: u32,
 }
 
-/// A layout that could not be read: `file:line:col: message`.
-#[derive(Debug, Clone, PartialEq)]
+/// A layout that could not be read: `file:line:col: message` (the file alone when the
+/// place is not known, `line` 0), shown with control characters escaped: the message
+/// quotes the file's values.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{file}{}: {}", place(*.line, *.col), escape_controls(.message))]
 pub struct LayoutError {
     pub file: String,
     pub line: usize,
@@ -61,19 +63,13 @@ pub struct LayoutError {
     pub message: String,
 }
 
-/// Shown with control characters escaped: the message quotes the file's values.
-impl fmt::Display for LayoutError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let message = escape_controls(&self.message);
-        if self.line == 0 {
-            write!(f, "{}: {message}", self.file)
-        } else {
-            write!(f, "{}:{}:{}: {message}", self.file, self.line, self.col)
-        }
+fn place(line: usize, col: usize) -> String {
+    if line == 0 {
+        String::new()
+    } else {
+        format!(":{line}:{col}")
     }
 }
-
-impl std::error::Error for LayoutError {}
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -11,7 +11,9 @@ mod state;
 
 pub use action::{Action, ActionSet, MAX_ACTIONS};
 pub use colour::{COLOUR_NAMES, Colour};
-pub use dynamics::{Env, Outcome, REWARD_RIGHT_DROP, REWARD_STEP, REWARD_WRONG_DROP, apply};
+pub use dynamics::{
+    Env, Outcome, REWARD_RIGHT_DROP, REWARD_STEP, REWARD_WRONG_DROP, StepError, apply,
+};
 pub use layout::{Layout, LayoutError, Position, Timing};
 pub use planner::{optimal_return, optimal_steps, optimal_steps_by_search};
 pub use start::{StartMode, StartSampler, StartSchedule, draw_colours};

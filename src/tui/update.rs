@@ -531,7 +531,7 @@ fn act(app: &mut App, c: Command) {
 fn instruct(app: &mut App, i: Instruction) {
     match app.session.instruct(i) {
         Ok(r) => after_step(app, &r),
-        Err(e) => app.message = e,
+        Err(e) => app.message = e.to_string(),
     }
 }
 
