@@ -51,8 +51,7 @@ pub struct ExperimentArgs {
     /// Runs at once (the results do not depend on it).
     #[arg(long, default_value_t = 2)]
     pub jobs: usize,
-    /// The pi model: per-option (one MLN per option kind, as the paper) or gesture (one MLN
-    /// with the functional predicate Point(thing!)).
+    /// How the pi model is built.
     #[arg(long, default_value = "per-option")]
     pub pi_model: sorter::instruct::PiForm,
     /// Episodes alone after training.
@@ -96,8 +95,7 @@ pub struct TuiArgs {
     /// Who teaches the training episodes: human (you, with the keys), oracle or noisy:P.
     #[arg(long, default_value = "human")]
     pub teacher: sorter::instruct::TeacherKind,
-    /// Confidence measure for arbitration: margin (the paper's), entropy, visits, returns,
-    /// critic [default: critic].
+    /// Confidence measure for arbitration (margin is the paper's) [default: critic].
     #[arg(long)]
     pub confidence: Option<sorter::agent::ConfidenceKind>,
     /// Only ASCII: no box drawing or other special glyphs (for plain terminals).
@@ -110,11 +108,10 @@ pub struct TuiArgs {
 
 #[derive(Args, Debug)]
 pub struct RunArgs {
-    /// Which agent: q (SMDP Q-learning), pi (Pi+Q), phi (Phi+Q), if (Pi+Phi+Q).
+    /// Which agent of the paper's section 6.
     #[arg(long, default_value = "if")]
     pub agent: sorter::agent::AgentKind,
-    /// Confidence measure for arbitration: margin (the paper's), entropy, visits, returns,
-    /// critic.
+    /// Confidence measure for arbitration (margin is the paper's).
     #[arg(long, default_value = "critic")]
     pub confidence: sorter::agent::ConfidenceKind,
     /// Who teaches the training episodes: oracle or noisy:P.
@@ -123,8 +120,7 @@ pub struct RunArgs {
     /// Instructed episodes before the models are learned.
     #[arg(long, default_value_t = 6)]
     pub train_episodes: u32,
-    /// The pi model: per-option (one MLN per option kind, as the paper) or gesture (one MLN
-    /// with the functional predicate Point(thing!)).
+    /// How the pi model is built.
     #[arg(long, default_value = "per-option")]
     pub pi_model: sorter::instruct::PiForm,
     /// Episodes to run alone after training.

@@ -8,6 +8,7 @@ pub mod experiment;
 pub mod files;
 pub mod instruct;
 pub mod mln;
+pub mod named;
 pub mod rl;
 pub mod save;
 pub mod tui;

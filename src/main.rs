@@ -17,11 +17,18 @@ fn main() -> ExitCode {
             return ExitCode::SUCCESS;
         }
         Err(e) => {
-            // clap's first line says what was wrong; the usage block below it is noise here
+            // clap's first line says what was wrong; the usage block below it is noise here,
+            // but for a value not among a flag's, the values are what the user needs
             let text = e.render().to_string();
             let first = text.lines().next().unwrap_or("bad arguments");
+            let values = match e.get(clap::error::ContextKind::ValidValue) {
+                Some(clap::error::ContextValue::Strings(v)) => {
+                    format!(": expected one of {}", v.join(", "))
+                }
+                _ => String::new(),
+            };
             say_err(&format!(
-                "sorter: {} (see sorter --help)",
+                "sorter: {}{values} (see sorter --help)",
                 first.trim_start_matches("error: ")
             ));
             return ExitCode::from(2);

@@ -140,7 +140,10 @@ fn assert_one_line_error(out: &Output, needle: &str) {
 
 #[test]
 fn bad_input_is_one_clear_line() {
-    assert_one_line_error(&sorter(&["run", "--agent", "robot"]), "expected an agent");
+    assert_one_line_error(
+        &sorter(&["run", "--agent", "robot"]),
+        "expected one of q, pi, phi, if",
+    );
     assert_one_line_error(&sorter(&["run", "--episodes", "many"]), "--episodes");
     assert_one_line_error(&sorter(&["run", "--start", "blocks:0"]), "blocks:N");
     assert_one_line_error(&sorter(&["run", "--frobnicate"]), "--frobnicate");

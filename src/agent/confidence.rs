@@ -3,7 +3,7 @@
 
 use crate::domain::Action;
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum ConfidenceKind {
     /// Eq. 4: top probability minus the second.
     Margin,
@@ -37,35 +37,7 @@ impl ConfidenceKind {
     pub const DEFAULT: ConfidenceKind = ConfidenceKind::Critic;
 }
 
-pub const CONFIDENCE_NAMES: &str = "margin, entropy, visits, returns, critic";
-
-impl std::str::FromStr for ConfidenceKind {
-    type Err = String;
-    fn from_str(s: &str) -> Result<ConfidenceKind, String> {
-        match s {
-            "margin" => Ok(ConfidenceKind::Margin),
-            "entropy" => Ok(ConfidenceKind::Entropy),
-            "visits" => Ok(ConfidenceKind::Visits),
-            "returns" => Ok(ConfidenceKind::Returns),
-            "critic" => Ok(ConfidenceKind::Critic),
-            _ => Err(format!(
-                "expected a confidence measure ({CONFIDENCE_NAMES}), found `{s}`"
-            )),
-        }
-    }
-}
-
-impl std::fmt::Display for ConfidenceKind {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            ConfidenceKind::Margin => "margin",
-            ConfidenceKind::Entropy => "entropy",
-            ConfidenceKind::Visits => "visits",
-            ConfidenceKind::Returns => "returns",
-            ConfidenceKind::Critic => "critic",
-        })
-    }
-}
+crate::named!(ConfidenceKind, "a confidence measure");
 
 /// Pseudo-count of the `Visits` shrinkage.
 pub const VISITS_K: f64 = 3.0;
@@ -315,7 +287,7 @@ mod tests {
     fn names_parse() {
         let all = ConfidenceKind::ALL.map(|k| k.to_string());
         assert_eq!(all, ["margin", "entropy", "visits", "returns", "critic"]);
-        assert_eq!(CONFIDENCE_NAMES, all.join(", "));
+        assert_eq!(crate::named::names::<ConfidenceKind>(), all.join(", "));
         for k in all {
             assert_eq!(k.parse::<ConfidenceKind>().unwrap().to_string(), k);
         }

@@ -5,8 +5,8 @@ mod confidence;
 mod session;
 
 pub use confidence::{
-    CONFIDENCE_NAMES, ConfidenceKind, Evidence, RETURNS_BETA, VETO_BELOW, VETO_GAP, VISITS_K,
-    arbitrate, arbitrate_drawn, confidence, entropy_confidence, margin, temper, top_ties, top_two,
+    ConfidenceKind, Evidence, RETURNS_BETA, VETO_BELOW, VETO_GAP, VISITS_K, arbitrate,
+    arbitrate_drawn, confidence, entropy_confidence, margin, temper, top_ties, top_two,
 };
 pub use session::{
     AgentKind, Controller, DecisionStats, DecisionView, EpisodeRow, ModelView, Phase, Refused,

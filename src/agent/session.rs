@@ -25,7 +25,7 @@ use std::fmt;
 mod resume;
 
 /// Which agent of the paper's section 6 this is: which models compete for control.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum AgentKind {
     /// Plain SMDP Q-learning.
     Q,
@@ -49,29 +49,7 @@ impl AgentKind {
     }
 }
 
-impl std::str::FromStr for AgentKind {
-    type Err = String;
-    fn from_str(s: &str) -> Result<AgentKind, String> {
-        match s {
-            "q" => Ok(AgentKind::Q),
-            "pi" => Ok(AgentKind::Pi),
-            "phi" => Ok(AgentKind::Phi),
-            "if" => Ok(AgentKind::If),
-            _ => Err(format!("expected an agent q, pi, phi or if, found `{s}`")),
-        }
-    }
-}
-
-impl fmt::Display for AgentKind {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            AgentKind::Q => "q",
-            AgentKind::Pi => "pi",
-            AgentKind::Phi => "phi",
-            AgentKind::If => "if",
-        })
-    }
-}
+crate::named!(AgentKind, "an agent");
 
 /// Who chose an option.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

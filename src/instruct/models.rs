@@ -51,7 +51,7 @@ const GESTURE_KIND: KindSpec = KindSpec {
 };
 
 /// How the pi model is built.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum PiForm {
     /// One MLN per option kind (Pickup, Drop, Goto(object), Goto(basket)), as the paper.
     PerOption,
@@ -59,18 +59,7 @@ pub enum PiForm {
     Gesture,
 }
 
-impl std::str::FromStr for PiForm {
-    type Err = String;
-    fn from_str(s: &str) -> Result<PiForm, String> {
-        match s {
-            "per-option" => Ok(PiForm::PerOption),
-            "gesture" => Ok(PiForm::Gesture),
-            _ => Err(format!(
-                "expected a pi model form per-option or gesture, found `{s}`"
-            )),
-        }
-    }
-}
+crate::named!(PiForm, "a pi model form");
 
 /// The binding: exactly one thing is attended to.
 const PHI_KIND: KindSpec = KindSpec {

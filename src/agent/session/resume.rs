@@ -185,13 +185,6 @@ fn start_name(m: StartMode) -> String {
     }
 }
 
-fn pi_form_name(f: PiForm) -> &'static str {
-    match f {
-        PiForm::PerOption => "per-option",
-        PiForm::Gesture => "gesture",
-    }
-}
-
 fn parsed<T: std::str::FromStr<Err = String>>(s: &str, key: &str) -> Result<T, Invalid> {
     s.parse().map_err(|e: String| Invalid::new(key, e))
 }
@@ -339,7 +332,7 @@ impl Session {
         let c = &self.config;
         let (block, next_fresh) = self.schedule.position();
         let models = self.models.as_ref().map(|m| ModelsFile {
-            pi_form: pi_form_name(m.pi.form).into(),
+            pi_form: m.pi.form.to_string(),
             pi: m.pi.kinds.iter().map(mln_file).collect(),
             critics: m.pi.critics.iter().map(mln_file).collect(),
             phi: mln_file(&m.phi.model),
@@ -358,7 +351,7 @@ impl Session {
                 teacher: text(c.teacher),
                 confidence: text(c.confidence),
                 q_temperature: c.q_temperature,
-                pi_form: pi_form_name(c.pi_form).into(),
+                pi_form: c.pi_form.to_string(),
                 learn_from_rewards: c.learn_from_rewards,
                 q: c.q,
                 structure: c.structure.clone(),
