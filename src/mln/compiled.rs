@@ -11,7 +11,7 @@ use super::database::Database;
 use super::dense::{Dense, Mode, Schema, T};
 use super::error::MlnError;
 use super::exact::network_marginals;
-use super::ground::{CAtom, CFormula, CTerm, Network, compile, query_preds};
+use super::ground::{CAtom, CFormula, CTerm, Network, atom_index, compile, query_preds};
 use super::model::{GroundAtom, Mln};
 
 #[derive(Debug, Clone)]
@@ -226,13 +226,13 @@ fn walk(
 ) {
     // evidence literals bound at this depth: a true one satisfies every grounding below
     for (a, pos) in &c.ev[depth] {
-        let v = d.val[index(d, a, bind)];
+        let v = d.val[atom_index(d, a, bind)];
         if (v == T) == *pos {
             return;
         }
     }
     if depth == c.order.len() {
-        sink(index(d, &c.q, bind));
+        sink(atom_index(d, &c.q, bind));
         return;
     }
     let v = c.order[depth];
@@ -240,20 +240,6 @@ fn walk(
         bind[v] = i;
         walk(c, d, depth + 1, bind, sink);
     }
-}
-
-#[inline]
-fn index(d: &Dense<'_>, a: &CAtom, bind: &[u32]) -> usize {
-    let st = &d.strides[a.pred];
-    let mut ix = d.offset[a.pred];
-    for (k, t) in a.args.iter().enumerate() {
-        let i = match t {
-            CTerm::Var(v) => bind[*v],
-            CTerm::Const(c) => *c,
-        };
-        ix += i as usize * st[k];
-    }
-    ix
 }
 
 /// The fast clauses, or None when some formula does not factorise.

@@ -6,7 +6,7 @@
 use super::database::Database;
 use super::dense::Mode;
 use super::error::MlnError;
-use super::ground::{Network, compile, query_preds};
+use super::ground::{Network, compile, next_combination, query_preds};
 use super::model::{GroundAtom, Mln};
 
 /// Connected components of variables, each with the ground formulas inside it.
@@ -118,22 +118,13 @@ pub(crate) fn enumerate(
         if ok {
             visit(truth, lw);
         }
-        let mut k = vars.len();
-        loop {
-            if k == 0 {
-                for &v in vars {
-                    net.vars[v].set(0, truth);
-                }
-                return;
-            }
-            k -= 1;
-            idx[k] += 1;
-            if idx[k] < net.vars[vars[k]].size() {
-                net.vars[vars[k]].set(idx[k], truth);
-                break;
-            }
-            idx[k] = 0;
-            net.vars[vars[k]].set(0, truth);
+        let more = next_combination(
+            &mut idx,
+            |k| net.vars[vars[k]].size(),
+            |k, value| net.vars[vars[k]].set(value, truth),
+        );
+        if !more {
+            return; // every variable was set back to 0 on the way
         }
     }
 }

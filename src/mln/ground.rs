@@ -409,6 +409,30 @@ impl GExpr {
     }
 }
 
+/// Steps `idx` to the next combination in odometer order (the last position fastest,
+/// position k counting 0..size(k)), telling `moved(k, value)` each position it changes;
+/// false after the last combination, with every position back at 0. Every grounding loop
+/// walks its domains this way.
+pub(crate) fn next_combination(
+    idx: &mut [usize],
+    size: impl Fn(usize) -> usize,
+    mut moved: impl FnMut(usize, usize),
+) -> bool {
+    for k in (0..idx.len()).rev() {
+        idx[k] += 1;
+        if idx[k] < size(k) {
+            moved(k, idx[k]);
+            return true;
+        }
+        idx[k] = 0;
+        moved(k, 0);
+    }
+    false
+}
+
+/// The dense index of atom `a` with its variables bound by `bind` (constants as their
+/// indices): the predicate's offset plus each argument times its stride.
+#[inline]
 pub(crate) fn atom_index(d: &Dense<'_>, a: &CAtom, bind: &[u32]) -> usize {
     let st = &d.strides[a.pred];
     let mut ix = d.offset[a.pred];
@@ -481,17 +505,8 @@ pub(crate) fn ground_formula(
         if g != GExpr::True && g != GExpr::False {
             out(g);
         }
-        let mut k = n;
-        loop {
-            if k == 0 {
-                return;
-            }
-            k -= 1;
-            idx[k] += 1;
-            if idx[k] < sizes[f.free[k]] {
-                break;
-            }
-            idx[k] = 0;
+        if !next_combination(&mut idx, |k| sizes[f.free[k]], |_, _| {}) {
+            return;
         }
     }
 }
@@ -614,17 +629,8 @@ fn ground_expr(e: &CExpr, d: &Dense<'_>, qmap: &[u32], bind: &mut [u32], sizes: 
                     return g;
                 }
                 parts.push(g);
-                let mut k = n;
-                loop {
-                    if k == 0 {
-                        return GExpr::nary(and, parts);
-                    }
-                    k -= 1;
-                    idx[k] += 1;
-                    if idx[k] < sizes[vs[k]] {
-                        break;
-                    }
-                    idx[k] = 0;
+                if !next_combination(&mut idx, |k| sizes[vs[k]], |_, _| {}) {
+                    return GExpr::nary(and, parts);
                 }
             }
         }

@@ -16,7 +16,9 @@ use super::compiled::{FastClause, fast_clauses};
 use super::database::Database;
 use super::dense::{Dense, Mode, Schema};
 use super::error::MlnError;
-use super::ground::{CAtom, CExpr, CFormula, CTerm, compile, compile_one, query_preds};
+use super::ground::{
+    CAtom, CExpr, CFormula, CTerm, compile, compile_one, next_combination, query_preds,
+};
 use super::learn_weights::{FastRows, fast_column, fast_rows};
 use super::model::{Formula, Mln, Term, WeightedFormula};
 use std::collections::HashSet;
@@ -384,17 +386,8 @@ impl<'a> Search<'a> {
                         }
                     }
                 }
-                let mut k = tys.len();
-                loop {
-                    if k == 0 {
-                        break 'combos;
-                    }
-                    k -= 1;
-                    idx[k] += 1;
-                    if idx[k] < choices[k].len() {
-                        break;
-                    }
-                    idx[k] = 0;
+                if !next_combination(&mut idx, |k| choices[k].len(), |_, _| {}) {
+                    break 'combos;
                 }
             }
         }

@@ -13,7 +13,6 @@ mod database;
 mod dense;
 mod error;
 mod exact;
-#[allow(dead_code)] // parts used by MC-SAT and learning
 mod ground;
 mod lbfgs;
 mod learn_struct;

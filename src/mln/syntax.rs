@@ -4,6 +4,7 @@
 //! and `/* ... */` (which may span lines; it is blanked out first, so columns stay right).
 
 use super::error::MlnError;
+use super::ground::next_combination;
 use super::model::{Formula, Mln, PredDecl, Term, TypeDecl, WeightedFormula};
 
 #[derive(Debug, Clone, PartialEq)]
@@ -479,17 +480,8 @@ impl MlnParser {
                 formula: substitute(f, &subst),
                 weight,
             });
-            let mut k = plus.len();
-            loop {
-                if k == 0 {
-                    return Ok(());
-                }
-                k -= 1;
-                idx[k] += 1;
-                if idx[k] < domains[k].len() {
-                    break;
-                }
-                idx[k] = 0;
+            if !next_combination(&mut idx, |k| domains[k].len(), |_, _| {}) {
+                return Ok(());
             }
         }
     }
