@@ -68,6 +68,7 @@ impl CFormula {
     }
 }
 
+/// Every formula of the MLN compiled (`compile_one`), in file order.
 pub(crate) fn compile(mln: &Mln) -> Result<Vec<CFormula>, MlnError> {
     mln.formulas
         .iter()
@@ -75,6 +76,9 @@ pub(crate) fn compile(mln: &Mln) -> Result<Vec<CFormula>, MlnError> {
         .collect()
 }
 
+/// One formula compiled for grounding: variables numbered and typed (each from its first
+/// argument position), free variables listed, and its CNF when it is quantifier-free and
+/// at most 256 clauses (so that the grounder can take the clause path).
 pub(crate) fn compile_one(
     mln: &Mln,
     f: &Formula,
@@ -100,6 +104,8 @@ pub(crate) fn compile_one(
     })
 }
 
+/// Compiles a formula's body, numbering each variable at its first use (quantified ones
+/// per `scope`) and typing it from the predicate's declaration.
 fn comp(
     mln: &Mln,
     f: &Formula,
@@ -210,6 +216,8 @@ fn comp(
 
 /// Negation normal form literals: Some(clauses) for quantifier-free formulas, at most 256 clauses.
 fn to_cnf(e: &CExpr) -> Option<Vec<Vec<CLit>>> {
+    /// The clauses of `e` (of `!e` when `neg`) by pushing negations in and distributing
+    /// Or over And; None under a quantifier or past 256 clauses.
     fn cnf(e: &CExpr, neg: bool) -> Option<Vec<Vec<CLit>>> {
         let and = |xs: Vec<Vec<Vec<CLit>>>| -> Option<Vec<Vec<CLit>>> {
             Some(xs.into_iter().flatten().collect())
@@ -304,6 +312,7 @@ pub(crate) enum GExpr {
 }
 
 impl GExpr {
+    /// The ground formula's truth in the world `truth` (indexed by query atom).
     pub fn eval(&self, truth: &[bool]) -> bool {
         match self {
             GExpr::True => true,
@@ -315,6 +324,7 @@ impl GExpr {
             GExpr::Clause(ls) => ls.iter().any(|&(a, p)| truth[a as usize] == p),
         }
     }
+    /// Appends the query atoms the formula mentions (with repeats).
     pub fn atoms(&self, out: &mut Vec<u32>) {
         match self {
             GExpr::True | GExpr::False => {}
@@ -324,6 +334,7 @@ impl GExpr {
             GExpr::Clause(ls) => out.extend(ls.iter().map(|l| l.0)),
         }
     }
+    /// Negation, folding constants and double negations.
     fn not(self) -> GExpr {
         match self {
             GExpr::True => GExpr::False,
@@ -332,6 +343,8 @@ impl GExpr {
             x => GExpr::Not(Box::new(x)),
         }
     }
+    /// A conjunction (`and`) or disjunction of `xs`, simplified: an absorbing constant
+    /// decides it, unit constants drop out, one part stands alone.
     fn nary(and: bool, xs: Vec<GExpr>) -> GExpr {
         let (absorb, unit) = if and {
             (GExpr::False, GExpr::True)
@@ -511,6 +524,10 @@ pub(crate) fn ground_formula(
     }
 }
 
+/// Grounds a clause by binding its free variables depth-first (`level[i]`: the depth at
+/// which literal i is fully bound), pruning a binding as soon as a bound literal is true
+/// in the evidence; each surviving grounding is the clause over its unknown atoms (none
+/// when the evidence falsifies it, skipped when a tautology).
 #[allow(clippy::too_many_arguments)]
 fn clause_rec(
     clause: &[CLit],
@@ -565,6 +582,8 @@ fn clause_rec(
     }
 }
 
+/// The ground residual of `e` under the binding: evidence atoms become constants, unknown
+/// ones query atoms, quantifiers expand over their domains (short-circuiting).
 fn ground_expr(e: &CExpr, d: &Dense<'_>, qmap: &[u32], bind: &mut [u32], sizes: &[usize]) -> GExpr {
     match e {
         CExpr::Atom(a) => {
@@ -646,9 +665,12 @@ pub(crate) struct Var {
 }
 
 impl Var {
+    /// The variable's number of values: a block's atoms, or 2 for a single atom.
     pub fn size(&self) -> usize {
         if self.block { self.atoms.len() } else { 2 }
     }
+    /// Writes value `value` into the world: a block's `value`-th atom true and the rest
+    /// false, or a single atom true when `value` is 1.
     pub fn set(&self, value: usize, truth: &mut [bool]) {
         if self.block {
             for (k, &a) in self.atoms.iter().enumerate() {
@@ -658,6 +680,7 @@ impl Var {
             truth[self.atoms[0] as usize] = value == 1;
         }
     }
+    /// The variable's value in the world (inverse of `set`).
     pub fn get(&self, truth: &[bool]) -> usize {
         if self.block {
             self.atoms
@@ -712,6 +735,7 @@ pub(crate) fn check_grounding(mln: &Mln, db: &Database, limit: u64) -> Result<()
 /// in the index of the formulas touching each variable.
 const GROUND_ATOM_BYTES: usize = std::mem::size_of::<(u32, bool)>() + std::mem::size_of::<usize>();
 
+/// Atoms a compiled formula mentions (quantified bodies once), for the size estimate.
 fn atoms_in(e: &CExpr) -> usize {
     match e {
         CExpr::Atom(_) => 1,
@@ -739,6 +763,8 @@ pub(crate) struct Network<'a> {
     pub fweights: Vec<Option<f64>>,
 }
 
+/// The declared predicates named by `query` (each once), or a usage error naming the
+/// first that is not declared.
 pub(crate) fn query_preds(mln: &Mln, query: &[&str]) -> Result<Vec<usize>, MlnError> {
     let mut out = Vec::new();
     for q in query {
@@ -759,6 +785,9 @@ pub(crate) fn query_preds(mln: &Mln, query: &[&str]) -> Result<Vec<usize>, MlnEr
 }
 
 impl<'a> Network<'a> {
+    /// The ground network of `cf` over the evidence `db` with `qpreds` unknown: the
+    /// evidence made dense, each query atom (or functional block) one variable, every
+    /// formula grounded to the residuals that are not constant.
     pub fn build(
         mln: &'a Mln,
         cf: &[CFormula],
@@ -910,6 +939,7 @@ impl<'a> Network<'a> {
         out
     }
 
+    /// Pairs each query atom with its probability in `probs`, named.
     pub fn results(&self, mln: &Mln, probs: &[f64]) -> Vec<(super::model::GroundAtom, f64)> {
         self.qatoms
             .iter()

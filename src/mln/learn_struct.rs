@@ -99,6 +99,7 @@ impl Clause {
         lits
     }
 
+    /// The clause compiled as the grounder takes it (one Or of literals, typed variables).
     fn to_cformula(&self) -> CFormula {
         let lits: Vec<CExpr> = self
             .lits
@@ -141,6 +142,7 @@ impl Clause {
         }
     }
 
+    /// The clause as a formula of the MLN, its variables named a, b, c, ... in order.
     fn to_formula(&self, mln: &Mln) -> Formula {
         const NAMES: [&str; 12] = ["a", "b", "c", "d", "e", "f", "g", "h", "i", "j", "k", "l"];
         let name = |v: usize| {
@@ -322,6 +324,10 @@ impl<'a> Search<'a> {
         col
     }
 
+    /// Kok & Domingos's clause refinements: every sign flip of a non-query literal, and
+    /// (below `max_literals`) every literal of either sign that shares a variable with the
+    /// clause (each argument an existing variable of its type or a fresh one, within
+    /// `max_vars`), not already in it; a second query literal is never added.
     fn refinements(&self, c: &Clause) -> Vec<Clause> {
         let mut out = Vec::new();
         // flip a sign
@@ -408,6 +414,7 @@ struct Basis {
 }
 
 impl Basis {
+    /// `col` less its mean within each group.
     fn center(&self, col: &[f64]) -> Vec<f64> {
         let mut x = col.to_vec();
         for &(start, len) in &self.groups {
@@ -416,6 +423,7 @@ impl Basis {
         }
         x
     }
+    /// `x` less its projection on every basis vector (Gram-Schmidt).
     fn project_out(&self, x: &mut [f64]) {
         for q in &self.q {
             let d: f64 = q.iter().zip(x.iter()).map(|(a, b)| a * b).sum();
@@ -433,6 +441,8 @@ impl Basis {
         self.project_out(&mut x);
         x.iter().map(|v| v * v).sum::<f64>() / n0
     }
+    /// Adds `col`'s centred direction to the basis, projected out twice (for numerical
+    /// orthogonality) and normalised, unless nothing of it is new.
     fn add(&mut self, col: &[f64]) {
         let mut x = self.center(col);
         self.project_out(&mut x);
