@@ -1,19 +1,8 @@
 //! `sorter run` end to end: figures, determinism and bad input, through the real binary.
 
-use std::process::{Command, Output};
-
-fn sorter(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sorter"))
-        .args(args)
-        .output()
-        .expect("binary runs")
-}
-
-fn tmp(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("sorter-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
-}
+#[path = "common/bin.rs"]
+mod common;
+use common::{file as tmp, one_line_error, sorter};
 
 /// Mean steps over the last `n` CSV rows, and the mean optimum.
 fn tail_means(csv: &str, n: usize) -> (f64, f64) {
@@ -126,34 +115,22 @@ fn large_room_runs() {
     );
 }
 
-fn assert_one_line_error(out: &Output, needle: &str) {
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(err.lines().count(), 1, "one line: {err}");
-    let first = err.lines().next().unwrap_or("");
-    assert!(
-        first.starts_with("sorter: ") && first.contains(needle),
-        "stderr: {err}"
-    );
-    assert!(!err.contains("panicked"), "{err}");
-}
-
 #[test]
 fn bad_input_is_one_clear_line() {
-    assert_one_line_error(
+    one_line_error(
         &sorter(&["run", "--agent", "robot"]),
         "expected one of q, pi, phi, if",
     );
-    assert_one_line_error(&sorter(&["run", "--episodes", "many"]), "--episodes");
-    assert_one_line_error(&sorter(&["run", "--start", "blocks:0"]), "blocks:N");
-    assert_one_line_error(&sorter(&["run", "--frobnicate"]), "--frobnicate");
-    assert_one_line_error(
+    one_line_error(&sorter(&["run", "--episodes", "many"]), "--episodes");
+    one_line_error(&sorter(&["run", "--start", "blocks:0"]), "blocks:N");
+    one_line_error(&sorter(&["run", "--frobnicate"]), "--frobnicate");
+    one_line_error(
         &sorter(&["run", "--layout", "no/such.toml"]),
         "no/such.toml: cannot read layout",
     );
     let bad = tmp("bad.toml");
     std::fs::write(&bad, "name = \"x\"\nobjects = 3\nbaskets = [\n").unwrap();
-    assert_one_line_error(
+    one_line_error(
         &sorter(&["run", "--layout", bad.to_str().unwrap()]),
         "bad.toml:3:",
     );
@@ -162,12 +139,12 @@ fn bad_input_is_one_clear_line() {
         .unwrap()
         .replace("objects = 3", "objects = 5");
     std::fs::write(&inconsistent, text).unwrap();
-    assert_one_line_error(
+    one_line_error(
         &sorter(&["run", "--layout", inconsistent.to_str().unwrap()]),
         "8 things need at least 8 positions",
     );
     // an unwritable CSV fails before the run, naming the file
-    assert_one_line_error(
+    one_line_error(
         &sorter(&["run", "--episodes", "5", "--csv", "/no/such/dir/x.csv"]),
         "/no/such/dir/x.csv: cannot write CSV",
     );

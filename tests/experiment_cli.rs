@@ -1,29 +1,25 @@
 //! `sorter experiment confidence` through the real binary: the same tables and per-run CSVs,
 //! byte for byte, whatever the number of parallel jobs.
 
+#[path = "common/bin.rs"]
+mod common;
+use common::{dir as out_dir, sorter};
 use std::path::{Path, PathBuf};
-use std::process::Command;
-
-fn out_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("sorter-exp-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
 
 fn experiment(jobs: &str, out: &Path) {
-    let o = Command::new(env!("CARGO_BIN_EXE_sorter"))
-        .args([
-            "experiment",
-            "confidence",
-            "--seeds",
-            "2",
-            "--episodes",
-            "15",
-        ])
-        .args(["--jobs", jobs, "--out"])
-        .arg(out)
-        .output()
-        .expect("binary runs");
+    let out = out.to_str().unwrap();
+    let o = sorter(&[
+        "experiment",
+        "confidence",
+        "--seeds",
+        "2",
+        "--episodes",
+        "15",
+        "--jobs",
+        jobs,
+        "--out",
+        out,
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
@@ -90,12 +86,19 @@ fn experiment_output_does_not_depend_on_jobs() {
 fn the_rules_table_does_not_depend_on_jobs() {
     let table = |jobs: &str| {
         let out = out_dir(&format!("rules-{jobs}"));
-        let o = Command::new(env!("CARGO_BIN_EXE_sorter"))
-            .args(["experiment", "rules", "--seeds", "2", "--episodes", "10"])
-            .args(["--jobs", jobs, "--out"])
-            .arg(&out)
-            .output()
-            .expect("binary runs");
+        let dir = out.to_str().unwrap();
+        let o = sorter(&[
+            "experiment",
+            "rules",
+            "--seeds",
+            "2",
+            "--episodes",
+            "10",
+            "--jobs",
+            jobs,
+            "--out",
+            dir,
+        ]);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         let text = std::fs::read_to_string(out.join("rules.md")).unwrap();
         let _ = std::fs::remove_dir_all(&out);
@@ -111,19 +114,20 @@ fn the_rules_table_does_not_depend_on_jobs() {
 #[test]
 fn agents_and_measures_pick_the_arms() {
     let out = out_dir("arms");
-    let o = Command::new(env!("CARGO_BIN_EXE_sorter"))
-        .args([
-            "experiment",
-            "confidence",
-            "--seeds",
-            "1",
-            "--episodes",
-            "5",
-        ])
-        .args(["--agents", "if,q", "--measures", "critic", "--out"])
-        .arg(&out)
-        .output()
-        .expect("binary runs");
+    let o = sorter(&[
+        "experiment",
+        "confidence",
+        "--seeds",
+        "1",
+        "--episodes",
+        "5",
+        "--agents",
+        "if,q",
+        "--measures",
+        "critic",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let table = std::fs::read_to_string(out.join("confidence.md")).unwrap();
     let arms: Vec<Vec<&str>> = table

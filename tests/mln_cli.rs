@@ -1,252 +1,622 @@
-//! The command line: infer, learnwts, learnstruct, and bad flags.
+//! `sorter mln infer | learnwts | learnstruct`: through the library's entry point
+//! (`mln::cli::run`) and through the real binary in a temporary directory, outputs checked
+//! against known answers, bad flags and bad input one line on stderr, a non-zero exit and
+//! no panic.
 
-use sorter::mln::{Mln, cli};
-use std::path::PathBuf;
+#[path = "common/bin.rs"]
+mod common;
 
-fn data(f: &str) -> String {
-    format!("{}/tests/data/mln/{f}", env!("CARGO_MANIFEST_DIR"))
-}
+/// Through `mln::cli::run`, as `main` calls it.
+mod library {
 
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("sorter-mln-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d.join(name)
-}
+    use super::common::file as tmp;
+    use sorter::mln::{Mln, cli};
 
-fn run(args: &[&str]) -> Result<String, sorter::mln::MlnError> {
-    cli::run(&args.iter().map(|s| s.to_string()).collect::<Vec<_>>())
-}
+    fn data(f: &str) -> String {
+        format!("{}/tests/data/mln/{f}", env!("CARGO_MANIFEST_DIR"))
+    }
 
-#[test]
-fn infer_exact_writes_result_lines() {
-    let out = tmp("smokers.result");
-    let o = out.to_str().unwrap();
-    let msg = run(&[
-        "infer",
-        "-i",
-        &data("smokers.mln"),
-        "-e",
-        &data("smokers.db"),
-        "-r",
-        o,
-        "-q",
-        "Smokes,Cancer",
-        "--exact",
-    ])
-    .unwrap();
-    assert!(msg.contains("exact"), "{msg}");
-    let text = std::fs::read_to_string(&out).unwrap();
-    assert_eq!(text.lines().count(), 8);
-    // Cancer(Anna) = sigmoid(1.5)
-    assert!(text.contains("Cancer(Anna) 0.8176\n"), "{text}");
-    assert!(text.contains("Smokes(Anna) 1.0000\n"), "{text}");
-    // MC-SAT with a seed is reproducible
-    let run_ms = || {
+    fn run(args: &[&str]) -> Result<String, sorter::mln::MlnError> {
+        cli::run(&args.iter().map(|s| s.to_string()).collect::<Vec<_>>())
+    }
+
+    #[test]
+    fn infer_exact_writes_result_lines() {
+        let out = tmp("smokers.result");
+        let o = out.to_str().unwrap();
+        // infer on the smokers, with the query and the algorithm's flags
+        let (mln, db) = (data("smokers.mln"), data("smokers.db"));
+        let infer = |rest: &[&str]| {
+            let args = ["infer", "-i", &mln, "-e", &db, "-r", o, "-q"];
+            run(&[&args[..], rest].concat()).unwrap()
+        };
+        let msg = infer(&["Smokes,Cancer", "--exact"]);
+        assert!(msg.contains("exact"), "{msg}");
+        let text = std::fs::read_to_string(&out).unwrap();
+        assert_eq!(text.lines().count(), 8);
+        // Cancer(Anna) = sigmoid(1.5)
+        assert!(text.contains("Cancer(Anna) 0.8176\n"), "{text}");
+        assert!(text.contains("Smokes(Anna) 1.0000\n"), "{text}");
+        // MC-SAT with a seed is reproducible
+        let run_ms = || {
+            infer(&["Smokes", "-ms", "--seed", "9"]);
+            std::fs::read_to_string(&out).unwrap()
+        };
+        assert_eq!(run_ms(), run_ms());
+        infer(&["Smokes,Cancer", "-m"]);
+        assert!(
+            std::fs::read_to_string(&out)
+                .unwrap()
+                .contains("Smokes(Bob) 1\n")
+        );
+    }
+
+    #[test]
+    fn learnwts_then_infer() {
+        let out = tmp("goto-learned.mln");
+        let o = out.to_str().unwrap();
+        let dbs = format!(
+            "{},{},{}",
+            data("goto1.db"),
+            data("goto2.db"),
+            data("goto3.db")
+        );
+        let learnwts = |extra: &[&str]| {
+            let args = [
+                "learnwts",
+                "-i",
+                &data("goto.mln"),
+                "-t",
+                &dbs,
+                "-o",
+                o,
+                "-ne",
+                "Goto",
+            ];
+            run(&[&args[..], extra].concat()).unwrap();
+        };
+        learnwts(&["-d"]);
+        let m = Mln::parse(&std::fs::read_to_string(&out).unwrap(), o).unwrap();
+        assert!(m.formulas()[0].weight().unwrap() > 1.0);
+        assert!(m.formulas()[1].is_hard());
+        let res = tmp("goto.result");
+        let r = res.to_str().unwrap();
         run(&[
             "infer",
             "-i",
-            &data("smokers.mln"),
-            "-e",
-            &data("smokers.db"),
-            "-r",
             o,
+            "-e",
+            &data("goto_query.db"),
+            "-r",
+            r,
             "-q",
-            "Smokes",
-            "-ms",
-            "--seed",
-            "9",
+            "Goto",
+            "--exact",
         ])
         .unwrap();
-        std::fs::read_to_string(&out).unwrap()
-    };
-    assert_eq!(run_ms(), run_ms());
-    run(&[
-        "infer",
-        "-i",
-        &data("smokers.mln"),
-        "-e",
-        &data("smokers.db"),
-        "-r",
-        o,
-        "-q",
-        "Smokes,Cancer",
-        "-m",
-    ])
-    .unwrap();
-    assert!(
-        std::fs::read_to_string(&out)
-            .unwrap()
-            .contains("Smokes(Bob) 1\n")
-    );
-}
+        let text = std::fs::read_to_string(&res).unwrap();
+        let p = |a: &str| -> f64 {
+            text.lines()
+                .find(|l| l.starts_with(a))
+                .unwrap()
+                .split(' ')
+                .nth(1)
+                .unwrap()
+                .parse()
+                .unwrap()
+        };
+        assert!(p("Goto(B2)") > 0.7, "{text}");
+        assert_eq!(p("Goto(O1)"), 0.0, "hard formula: only baskets");
+        // generative
+        learnwts(&["-g", "--prior-sd", "10"]);
+    }
 
-#[test]
-fn learnwts_then_infer() {
-    let out = tmp("goto-learned.mln");
-    let o = out.to_str().unwrap();
-    let dbs = format!(
-        "{},{},{}",
-        data("goto1.db"),
-        data("goto2.db"),
-        data("goto3.db")
-    );
-    run(&[
-        "learnwts",
-        "-i",
-        &data("goto.mln"),
-        "-t",
-        &dbs,
-        "-o",
-        o,
-        "-ne",
-        "Goto",
-        "-d",
-    ])
-    .unwrap();
-    let m = Mln::parse(&std::fs::read_to_string(&out).unwrap(), o).unwrap();
-    assert!(m.formulas()[0].weight().unwrap() > 1.0);
-    assert!(m.formulas()[1].is_hard());
-    let res = tmp("goto.result");
-    let r = res.to_str().unwrap();
-    run(&[
-        "infer",
-        "-i",
-        o,
-        "-e",
-        &data("goto_query.db"),
-        "-r",
-        r,
-        "-q",
-        "Goto",
-        "--exact",
-    ])
-    .unwrap();
-    let text = std::fs::read_to_string(&res).unwrap();
-    let p = |a: &str| -> f64 {
-        text.lines()
-            .find(|l| l.starts_with(a))
-            .unwrap()
-            .split(' ')
-            .nth(1)
-            .unwrap()
-            .parse()
-            .unwrap()
-    };
-    assert!(p("Goto(B2)") > 0.7, "{text}");
-    assert_eq!(p("Goto(O1)"), 0.0, "hard formula: only baskets");
-    // generative
-    run(&[
-        "learnwts",
-        "-i",
-        &data("goto.mln"),
-        "-t",
-        &dbs,
-        "-o",
-        o,
-        "-ne",
-        "Goto",
-        "-g",
-        "--prior-sd",
-        "10",
-    ])
-    .unwrap();
-}
-
-#[test]
-fn learnstruct_runs() {
-    let out = tmp("goto-struct.mln");
-    let o = out.to_str().unwrap();
-    let dbs = format!(
-        "{},{},{}",
-        data("goto1.db"),
-        data("goto2.db"),
-        data("goto3.db")
-    );
-    let m = Mln::parse("Goto(thing!)\nCarrying(thing)\nColor(thing, color)\nisBasket(thing)\nisBasket(a) v !Goto(a).\n", "x.mln").unwrap();
-    let input = tmp("struct-in.mln");
-    std::fs::write(&input, m.to_alchemy()).unwrap();
-    let msg = run(&[
-        "learnstruct",
-        "-i",
-        input.to_str().unwrap(),
-        "-t",
-        &dbs,
-        "-o",
-        o,
-        "-ne",
-        "Goto",
-        "--penalty",
-        "0.1",
-        "--beam",
-        "3",
-    ])
-    .unwrap();
-    assert!(msg.starts_with("learned"), "{msg}");
-    assert!(Mln::parse(&std::fs::read_to_string(&out).unwrap(), o).is_ok());
-}
-
-#[test]
-fn bad_flags_are_one_line_errors() {
-    for args in [
-        vec!["infer", "-x"],
-        vec!["frobnicate"],
-        vec!["infer", "-i"],
-        vec![
-            "learnwts", "-i", "nope.mln", "-t", "a.db", "-o", "o.mln", "-ne", "P",
-        ],
-        vec![
-            "infer",
+    #[test]
+    fn learnstruct_runs() {
+        let out = tmp("goto-struct.mln");
+        let o = out.to_str().unwrap();
+        let dbs = format!(
+            "{},{},{}",
+            data("goto1.db"),
+            data("goto2.db"),
+            data("goto3.db")
+        );
+        let m = Mln::parse("Goto(thing!)\nCarrying(thing)\nColor(thing, color)\nisBasket(thing)\nisBasket(a) v !Goto(a).\n", "x.mln").unwrap();
+        let input = tmp("struct-in.mln");
+        std::fs::write(&input, m.to_alchemy()).unwrap();
+        let msg = run(&[
+            "learnstruct",
             "-i",
-            &data("smokers.mln"),
-            "-r",
-            "/tmp/x",
-            "-q",
-            "Nope",
-            "--exact",
-        ],
-        vec![
-            "infer",
-            "-i",
-            &data("smokers.mln"),
-            "-r",
-            "/tmp/x",
-            "-q",
-            "Smokes",
-            "--exact",
-            "-ms",
-        ],
-        vec![
-            "learnwts",
-            "-i",
-            &data("goto.mln"),
+            input.to_str().unwrap(),
             "-t",
-            &data("goto1.db"),
+            &dbs,
             "-o",
-            "/tmp/x",
+            o,
             "-ne",
             "Goto",
-            "--prior-sd",
-            "abc",
-        ],
-    ] {
-        let e = run(&args).unwrap_err().to_string();
-        assert!(!e.contains('\n') && !e.is_empty(), "{args:?}: {e}");
+            "--penalty",
+            "0.1",
+            "--beam",
+            "3",
+        ])
+        .unwrap();
+        assert!(msg.starts_with("learned"), "{msg}");
+        assert!(Mln::parse(&std::fs::read_to_string(&out).unwrap(), o).is_ok());
     }
-    let bad = tmp("bad.mln");
-    std::fs::write(&bad, "P(t)\n1 P(x) ^\n").unwrap();
-    let e = run(&[
-        "infer",
-        "-i",
-        bad.to_str().unwrap(),
-        "-r",
-        "/tmp/x",
-        "-q",
-        "P",
-    ])
-    .unwrap_err()
-    .to_string();
-    assert!(
-        e.ends_with("bad.mln:2:9: expected an atom, '!' or '(', found end of line"),
-        "{e}"
-    );
+
+    #[test]
+    fn bad_flags_are_one_line_errors() {
+        for args in [
+            vec!["infer", "-x"],
+            vec!["frobnicate"],
+            vec!["infer", "-i"],
+            vec![
+                "learnwts", "-i", "nope.mln", "-t", "a.db", "-o", "o.mln", "-ne", "P",
+            ],
+            vec![
+                "infer",
+                "-i",
+                &data("smokers.mln"),
+                "-r",
+                "/tmp/x",
+                "-q",
+                "Nope",
+                "--exact",
+            ],
+            vec![
+                "infer",
+                "-i",
+                &data("smokers.mln"),
+                "-r",
+                "/tmp/x",
+                "-q",
+                "Smokes",
+                "--exact",
+                "-ms",
+            ],
+            vec![
+                "learnwts",
+                "-i",
+                &data("goto.mln"),
+                "-t",
+                &data("goto1.db"),
+                "-o",
+                "/tmp/x",
+                "-ne",
+                "Goto",
+                "--prior-sd",
+                "abc",
+            ],
+        ] {
+            let e = run(&args).unwrap_err().to_string();
+            assert!(!e.contains('\n') && !e.is_empty(), "{args:?}: {e}");
+        }
+        let bad = tmp("bad.mln");
+        std::fs::write(&bad, "P(t)\n1 P(x) ^\n").unwrap();
+        let e = run(&[
+            "infer",
+            "-i",
+            bad.to_str().unwrap(),
+            "-r",
+            "/tmp/x",
+            "-q",
+            "P",
+        ])
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.ends_with("bad.mln:2:9: expected an atom, '!' or '(', found end of line"),
+            "{e}"
+        );
+    }
+}
+
+/// Through the real binary.
+mod binary {
+
+    use super::common::{dir, text};
+    use sorter::mln::{Formula, Mln};
+    use std::path::Path;
+
+    fn write(d: &Path, name: &str, text: &str) -> String {
+        let p = d.join(name);
+        std::fs::write(&p, text).unwrap();
+        p.to_str().unwrap().to_string()
+    }
+
+    struct Out {
+        ok: bool,
+        code: Option<i32>,
+        stdout: String,
+        stderr: String,
+    }
+
+    fn sorter(args: &[&str]) -> Out {
+        let o = super::common::sorter(args);
+        Out {
+            ok: o.status.success(),
+            code: o.status.code(),
+            stdout: text(&o.stdout),
+            stderr: text(&o.stderr),
+        }
+    }
+
+    /// Runs and expects success; returns stdout.
+    fn ok(args: &[&str]) -> String {
+        let o = sorter(args);
+        assert!(o.ok, "{args:?} failed: {}", o.stderr);
+        assert!(
+            o.stderr.is_empty(),
+            "{args:?} wrote to stderr: {}",
+            o.stderr
+        );
+        o.stdout
+    }
+
+    /// Runs and expects failure: non-zero exit, exactly one line on stderr, no panic. Returns it.
+    fn fails(args: &[&str]) -> String {
+        let o = sorter(args);
+        assert!(!o.ok, "{args:?} succeeded: {}", o.stdout);
+        assert_ne!(o.code, Some(0));
+        assert!(
+            !o.stderr.contains("panicked"),
+            "{args:?} panicked: {}",
+            o.stderr
+        );
+        assert_eq!(
+            o.stderr.lines().count(),
+            1,
+            "{args:?}: not one line:\n{}",
+            o.stderr
+        );
+        assert!(o.stderr.ends_with('\n'));
+        o.stderr.trim_end().to_string()
+    }
+
+    fn marginal(result: &str, atom: &str) -> f64 {
+        let line = result
+            .lines()
+            .find(|l| l.split(' ').next() == Some(atom))
+            .unwrap_or_else(|| panic!("no {atom} in\n{result}"));
+        line.split(' ').nth(1).unwrap().parse().unwrap()
+    }
+
+    const SMOKE: &str = "Smokes(person)\nCancer(person)\n1.5 Smokes(x) => Cancer(x)\n";
+    /// sigmoid(1.5): Cancer(Anna) true satisfies the only grounding left (weight e^1.5).
+    const SIGMOID_1_5: f64 = 0.817_574_476_193_643_6;
+
+    #[test]
+    fn infer_exact_mcsat_and_map() {
+        let d = dir("infer");
+        let mln = write(&d, "s.mln", SMOKE);
+        let db = write(&d, "s.db", "Smokes(Anna)\n");
+        let out = d.join("out").to_str().unwrap().to_string();
+        let base = [
+            "mln", "infer", "-i", &mln, "-e", &db, "-r", &out, "-q", "Cancer",
+        ];
+
+        let say = ok(&[&base[..], &["--exact"]].concat());
+        assert_eq!(say, format!("1 marginals (exact) written to {out}\n"));
+        assert_eq!(
+            std::fs::read_to_string(&out).unwrap(),
+            "Cancer(Anna) 0.8176\n"
+        );
+
+        // MC-SAT with the default options: within 0.02 of exact for every seed tried
+        for seed in ["1", "2", "3", "4", "5"] {
+            let say = ok(&[&base[..], &["-ms", "--seed", seed]].concat());
+            assert!(say.contains("(MC-SAT)"), "{say}");
+            let text = std::fs::read_to_string(&out).unwrap();
+            let p = marginal(&text, "Cancer(Anna)");
+            assert!((p - SIGMOID_1_5).abs() < 0.02, "seed {seed}: {p}");
+        }
+        // same seed, same file; MC-SAT is also the default when no method is named
+        ok(&[&base[..], &["-ms", "--seed", "7"]].concat());
+        let a = std::fs::read_to_string(&out).unwrap();
+        ok(&[&base[..], &["--seed", "7"]].concat());
+        assert_eq!(a, std::fs::read_to_string(&out).unwrap());
+        // Alchemy's names for the sample counts
+        ok(&[
+            &base[..],
+            &["-ms", "-maxSteps", "200", "-burnMaxSteps", "10"],
+        ]
+        .concat());
+
+        // MAP: Cancer(Anna) true (cost 0)
+        let say = ok(&[&base[..], &["-m"]].concat());
+        assert!(say.contains("cost 0.0000"), "{say}");
+        assert_eq!(std::fs::read_to_string(&out).unwrap(), "Cancer(Anna) 1\n");
+    }
+
+    #[test]
+    fn infer_textbook_smokers() {
+        let d = dir("smokers");
+        let data = |f: &str| format!("{}/tests/data/mln/{f}", env!("CARGO_MANIFEST_DIR"));
+        let out = d.join("smokers.result").to_str().unwrap().to_string();
+        let (mln, db) = (data("smokers.mln"), data("smokers.db"));
+        let base = [
+            "mln",
+            "infer",
+            "-i",
+            &mln,
+            "-e",
+            &db,
+            "-r",
+            &out,
+            "-q",
+            "Smokes,Cancer",
+        ];
+        ok(&[&base[..], &["--exact"]].concat());
+        let exact = std::fs::read_to_string(&out).unwrap();
+        assert_eq!(exact.lines().count(), 8);
+        // Daniel has no friends: P(Smokes) = (1 + e^1.5) / (3 e^1.5 + 1)
+        let e = 1.5f64.exp();
+        assert!((marginal(&exact, "Smokes(Daniel)") - (1.0 + e) / (3.0 * e + 1.0)).abs() < 5e-5);
+        ok(&[&base[..], &["-ms", "--samples", "20000"]].concat());
+        let sampled = std::fs::read_to_string(&out).unwrap();
+        for line in exact.lines() {
+            let atom = line.split(' ').next().unwrap();
+            let (x, y) = (marginal(&exact, atom), marginal(&sampled, atom));
+            assert!((x - y).abs() < 0.02, "{atom}: exact {x} MC-SAT {y}");
+        }
+        // too many worlds for the given limit: refused, naming MC-SAT
+        let e = fails(&[&base[..], &["--exact", "--max-worlds", "10"]].concat());
+        assert!(e.contains("use MC-SAT (-ms)"), "{e}");
+    }
+
+    #[test]
+    fn learnwts_writes_parsable_mln_with_known_weights() {
+        let d = dir("learnwts");
+        // one formula over 10 constants, 7 true in each of two databases: with a flat prior
+        // the weight is the log-odds ln(7/3) of the empirical frequency 0.7
+        let mln = write(
+            &d,
+            "a.mln",
+            "t = {C0, C1, C2, C3, C4, C5, C6, C7, C8, C9}\nA(t)\nB(t)\n0 A(x)\nB(x) => A(x).\n",
+        );
+        let a1 = write(
+            &d,
+            "a1.db",
+            "A(C0)\nA(C1)\nA(C2)\nA(C3)\nA(C4)\nA(C5)\nA(C6)\n",
+        );
+        let a2 = write(
+            &d,
+            "a2.db",
+            "A(C3)\nA(C4)\nA(C5)\nA(C6)\nA(C7)\nA(C8)\nA(C9)\n",
+        );
+        let out = d.join("learned.mln").to_str().unwrap().to_string();
+        let dbs = format!("{a1},{a2}");
+        for method in ["-d", "-g"] {
+            let say = ok(&[
+                "mln",
+                "learnwts",
+                "-i",
+                &mln,
+                "-t",
+                &dbs,
+                "-o",
+                &out,
+                "-ne",
+                "A",
+                method,
+                "--prior-sd",
+                "1000",
+            ]);
+            assert!(say.contains("from 2 databases"), "{say}");
+            let text = std::fs::read_to_string(&out).unwrap();
+            let m = Mln::parse(&text, &out).unwrap_or_else(|e| panic!("{e}\n{text}"));
+            let w = m.formulas()[0].weight().unwrap();
+            assert!((w - (7.0f64 / 3.0).ln()).abs() < 1e-3, "{method}: {w}");
+            assert!(m.formulas()[1].is_hard());
+        }
+        // the default prior (sd 2, discriminative) pulls the weight towards 0: the optimum of
+        // 14 w - 20 ln(1 + e^w) - w^2 / 8 solves 14 - 20 sigmoid(w) - w / 4 = 0 (w = 0.8001)
+        ok(&[
+            "mln", "learnwts", "-i", &mln, "-t", &dbs, "-o", &out, "-ne", "A",
+        ]);
+        let m = Mln::parse(&std::fs::read_to_string(&out).unwrap(), &out).unwrap();
+        let w = m.formulas()[0].weight().unwrap();
+        let (mut lo, mut hi) = (0.0f64, 2.0f64);
+        for _ in 0..100 {
+            let mid = 0.5 * (lo + hi);
+            if 14.0 - 20.0 / (1.0 + (-mid).exp()) - mid / 4.0 > 0.0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        assert!((w - lo).abs() < 1e-4, "learned {w}, optimum {lo}");
+    }
+
+    #[test]
+    fn learnstruct_finds_planted_clause() {
+        // five databases of six things: exactly one thing has both P and R, and Goto is that
+        // thing; the others have P or R or neither (a fixed pattern, no randomness)
+        let d = dir("learnstruct");
+        let mln = write(&d, "p.mln", "Goto(thing!)\nP(thing)\nR(thing)\nS(thing)\n");
+        let mut dbs = Vec::new();
+        for k in 0..5 {
+            let mut text = String::new();
+            for i in 0..6 {
+                let star = i == k;
+                let (p, r) = if star {
+                    (true, true)
+                } else {
+                    ((i + k) % 3 == 0, (i + k) % 3 == 1)
+                };
+                for (pred, t) in [("P", p), ("R", r), ("S", (i * 7 + k) % 2 == 0)] {
+                    text.push_str(&format!("{}{pred}(T{i})\n", if t { "" } else { "!" }));
+                }
+                if star {
+                    text.push_str(&format!("Goto(T{i})\n"));
+                }
+            }
+            dbs.push(write(&d, &format!("p{k}.db"), &text));
+        }
+        let out = d.join("learned.mln").to_str().unwrap().to_string();
+        let say = ok(&[
+            "mln",
+            "learnstruct",
+            "-i",
+            &mln,
+            "-t",
+            &dbs.join(","),
+            "-o",
+            &out,
+            "-ne",
+            "Goto",
+            "--penalty",
+            "0.01",
+            "--max-literals",
+            "3",
+            "--beam",
+            "5",
+        ]);
+        assert!(say.contains("from 5 databases"), "{say}");
+        let text = std::fs::read_to_string(&out).unwrap();
+        let m = Mln::parse(&text, &out).unwrap_or_else(|e| panic!("{e}\n{text}"));
+        let lits = |f: &Formula| -> Vec<String> {
+            let mut v: Vec<String> = match f {
+                Formula::Or(xs) => xs.iter().map(|x| x.to_string()).collect(),
+                x => vec![x.to_string()],
+            };
+            v.sort();
+            v
+        };
+        assert!(
+            m.formulas()
+                .iter()
+                .any(|f| lits(&f.formula) == ["!P(a)", "!R(a)", "Goto(a)"]
+                    && f.weight().unwrap() > 1.0),
+            "planted clause missing:\n{text}"
+        );
+    }
+
+    #[test]
+    fn bad_input_is_one_line_and_non_zero() {
+        let d = dir("bad");
+        let good = write(&d, "s.mln", SMOKE);
+        let db = write(&d, "s.db", "Smokes(Anna)\n");
+        let bad = write(&d, "bad.mln", "Smokes(person)\n1 Smokes(x) ^\n");
+        let bad_db = write(&d, "bad.db", "Smokes(Anna)\nCancer(Anna, Bob)\n");
+        let out = d.join("out").to_str().unwrap().to_string();
+        let missing = d.join("nope.mln").to_str().unwrap().to_string();
+
+        // a missing file names the file
+        let e = fails(&["mln", "infer", "-i", &missing, "-r", &out, "-q", "Cancer"]);
+        assert!(e.starts_with("sorter: ") && e.contains("nope.mln"), "{e}");
+        // a syntax error: file:line:col and what was expected
+        let e = fails(&["mln", "infer", "-i", &bad, "-r", &out, "-q", "Smokes"]);
+        assert_eq!(
+            e,
+            format!("sorter: {bad}:2:14: expected an atom, '!' or '(', found end of line")
+        );
+        // an error in the evidence file
+        let e = fails(&[
+            "mln", "infer", "-i", &good, "-e", &bad_db, "-r", &out, "-q", "Cancer",
+        ]);
+        assert_eq!(
+            e,
+            format!("sorter: {bad_db}:2:1: expected 1 argument(s) for 'Cancer', found 2")
+        );
+        // an unknown flag, a missing value, an unknown command, nothing at all
+        let e = fails(&["mln", "infer", "-i", &good, "--frobnicate"]);
+        assert!(e.contains("found '--frobnicate'"), "{e}");
+        let e = fails(&["mln", "infer", "-i"]);
+        assert!(e.contains("expected a value after -i"), "{e}");
+        let e = fails(&["mln", "frobnicate"]);
+        assert!(e.contains("expected infer, learnwts or learnstruct"), "{e}");
+        fails(&["mln"]);
+        // a query predicate that is not declared, two methods at once, a bad number
+        let base = ["mln", "infer", "-i", &good, "-e", &db, "-r", &out];
+        let e = fails(&[&base[..], &["-q", "Nope"]].concat());
+        assert!(e.contains("'Nope'"), "{e}");
+        fails(&[&base[..], &["-q", "Cancer", "--exact", "-ms"]].concat());
+        let e = fails(&[&base[..], &["-q", "Cancer", "--samples", "many"]].concat());
+        assert!(e.contains("'many'"), "{e}");
+        fails(&[&base[..], &["-q", "Cancer", "--samples", "0"]].concat());
+        // learning: a missing training file, a bad prior
+        let nodb = d.join("none.db").to_str().unwrap().to_string();
+        let lw = ["mln", "learnwts", "-i", &good, "-o", &out, "-ne", "Cancer"];
+        let e = fails(&[&lw[..], &["-t", &nodb]].concat());
+        assert!(e.contains("none.db"), "{e}");
+        fails(&[&lw[..], &["-t", &db, "--prior-sd", "-1"]].concat());
+        fails(&[&lw[..], &["-t", &db, "-d", "-g"]].concat());
+        fails(&[
+            "mln",
+            "learnstruct",
+            "-i",
+            &good,
+            "-t",
+            &db,
+            "-o",
+            &out,
+            "-ne",
+            "Cancer",
+            "--beam",
+            "x",
+        ]);
+        // nothing was written by the failed runs
+        assert!(!Path::new(&out).exists());
+        // help is not an error
+        let help = ok(&["mln", "help"]);
+        assert!(help.contains("sorter mln learnstruct"), "{help}");
+    }
+
+    #[test]
+    fn map_with_a_one_atom_block() {
+        // evidence rules out Goto(A) and Goto(B): the block has one possible atom, and the
+        // formula that wants it false is violated whatever MaxWalkSAT does (it used to panic
+        // drawing a random other value for that block)
+        let d = dir("map1");
+        let mln = write(&d, "g.mln", "thing = {A, B, C}\nGoto(thing!)\n2 !Goto(x)\n");
+        let db = write(&d, "g.db", "!Goto(A)\n!Goto(B)\n");
+        let out = d.join("out").to_str().unwrap().to_string();
+        let say = ok(&[
+            "mln", "infer", "-i", &mln, "-e", &db, "-r", &out, "-q", "Goto", "-m",
+        ]);
+        assert!(say.contains("cost 2.0000"), "{say}");
+        assert_eq!(
+            std::fs::read_to_string(&out).unwrap(),
+            "Goto(A) 0\nGoto(B) 0\nGoto(C) 1\n"
+        );
+        ok(&[
+            "mln", "infer", "-i", &mln, "-e", &db, "-r", &out, "-q", "Goto", "--exact",
+        ]);
+        assert_eq!(
+            std::fs::read_to_string(&out).unwrap(),
+            "Goto(A) 0.0000\nGoto(B) 0.0000\nGoto(C) 1.0000\n"
+        );
+    }
+
+    #[test]
+    fn a_training_database_that_breaks_a_hard_formula_is_named_by_its_file() {
+        let d = dir("named-db");
+        let mln = write(
+            &d,
+            "g.mln",
+            "Goto(thing!)\nisBasket(thing)\n0 Goto(a) v !isBasket(a)\nisBasket(a) v !Goto(a).\n",
+        );
+        let good = write(&d, "good.db", "isBasket(B1)\nGoto(B1)\n");
+        let bad = write(&d, "bad.db", "isBasket(B1)\nGoto(O1)\n");
+        let out = d.join("out.mln");
+        let out = out.to_str().unwrap();
+        for cmd in ["learnwts", "learnstruct"] {
+            let err = fails(&[
+                "mln",
+                cmd,
+                "-i",
+                &mln,
+                "-t",
+                &format!("{good},{bad}"),
+                "-o",
+                out,
+                "-ne",
+                "Goto",
+            ]);
+            assert!(err.contains("bad.db"), "{cmd}: {err}");
+            assert!(!err.contains("good.db"), "{cmd}: {err}");
+        }
+        assert!(!Path::new(out).exists(), "nothing written");
+    }
 }

@@ -1,6 +1,8 @@
 //! Saved sessions: exact round trips, resuming equals never stopping, bad files refused
 //! with file, line and key, and a failed save leaving the previous one intact.
 
+#[path = "common/bin.rs"]
+mod common;
 use proptest::prelude::*;
 use sorter::agent::{AgentKind, Session, SessionConfig};
 use sorter::domain::{Layout, StartMode};
@@ -171,8 +173,7 @@ fn a_q_table_over_things_the_layout_lacks_is_refused() {
 
 #[test]
 fn a_failed_save_leaves_the_previous_one_intact() {
-    let dir = std::env::temp_dir().join(format!("sorter-saves-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::dir("failed-save");
     let path = dir.join("s.toml");
     let first = stopped(
         config(AgentKind::Q, StartMode::Random, 1, TeacherKind::Oracle),

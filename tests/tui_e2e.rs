@@ -5,6 +5,9 @@
 //! normal screen is back. And the autosave: the app killed with SIGKILL mid-episode
 //! leaves an autosave that resumes at that episode's start.
 
+#[path = "common/bin.rs"]
+mod common;
+use common::dir as scratch;
 use std::process::Command;
 use std::time::{Duration, Instant};
 
@@ -256,14 +259,6 @@ fn tui_e2e_teach_watch_resize_quit() {
         !s.contains("Confidence at this state"),
         "still on the alternate screen:\n{s}"
     );
-}
-
-/// A fresh folder for one test's files.
-fn scratch(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("sorter-e2e-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
 }
 
 #[test]

@@ -40,10 +40,18 @@ pub fn sorter_within(limit: Duration, args: &[&str]) -> Output {
 
 /// A fresh folder for one test.
 pub fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("sorter-robust-{}-{name}", std::process::id()));
+    let d = std::env::temp_dir().join(format!("sorter-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
+}
+
+/// A path named `name` in a folder this test binary shares (created, never cleared: each
+/// test names its own files).
+pub fn file(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("sorter-{}-files", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d.join(name)
 }
 
 pub fn text(bytes: &[u8]) -> String {
