@@ -2,13 +2,14 @@
 //! Algorithm 1 for both the terminal app and the headless runner.
 
 mod confidence;
+mod kinds;
 mod session;
 
 pub use confidence::{
     ConfidenceKind, Evidence, RETURNS_BETA, VETO_BELOW, VETO_GAP, VISITS_K, arbitrate,
     arbitrate_drawn, confidence, entropy_confidence, margin, temper, top_ties, top_two,
 };
+pub use kinds::{AgentKind, Controller, Phase};
 pub use session::{
-    AgentKind, Controller, DecisionStats, DecisionView, EpisodeRow, ModelView, Phase, Refused,
-    Session, SessionConfig, StepReport,
+    DecisionStats, DecisionView, EpisodeRow, ModelView, Refused, Session, SessionConfig, StepReport,
 };

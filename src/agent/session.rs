@@ -24,68 +24,10 @@ use std::fmt;
 
 mod resume;
 
-/// Which agent of the paper's section 6 this is: which models compete for control.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum AgentKind {
-    /// Plain SMDP Q-learning.
-    Q,
-    /// Pi+Q (the paper's A).
-    Pi,
-    /// Phi+Q (the paper's B).
-    Phi,
-    /// Pi+Phi+Q: the Instruction Framework.
-    If,
-}
+use super::kinds::{AgentKind, Controller, Phase};
+pub use report::{DecisionStats, DecisionView, EpisodeRow, ModelView, Refused, StepReport};
 
-impl AgentKind {
-    /// The competing models, in the order that breaks ties.
-    pub fn controllers(self) -> &'static [Controller] {
-        match self {
-            AgentKind::Q => &[Controller::Q],
-            AgentKind::Pi => &[Controller::Pi, Controller::Q],
-            AgentKind::Phi => &[Controller::Phi, Controller::Q],
-            AgentKind::If => &[Controller::Pi, Controller::Phi, Controller::Q],
-        }
-    }
-}
-
-crate::named!(AgentKind, "an agent");
-
-/// Who chose an option.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Controller {
-    Teacher,
-    Pi,
-    Phi,
-    Q,
-}
-
-impl fmt::Display for Controller {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            Controller::Teacher => "teacher",
-            Controller::Pi => "pi",
-            Controller::Phi => "Phi",
-            Controller::Q => "Q",
-        })
-    }
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Phase {
-    Train,
-    Test,
-}
-
-impl fmt::Display for Phase {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            Phase::Train => "train",
-            Phase::Test => "test",
-        })
-    }
-}
+mod report;
 
 #[derive(Clone, Debug)]
 pub struct SessionConfig {
@@ -126,84 +68,6 @@ impl SessionConfig {
             learn_from_rewards: true,
         }
     }
-}
-
-/// A teacher's gesture the session refuses (it changes nothing).
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-pub enum Refused {
-    /// Pointing at this thing reads as no admissible option here.
-    #[error("pointing at {0} asks for nothing the robot can do here")]
-    NothingToDo(String),
-    /// The spoken word's option is not admissible here.
-    #[error("{0} is not possible here")]
-    NotPossible(String),
-}
-
-/// One CSV row: DESIGN.md's per-episode record (saved without the seed, the session's).
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct EpisodeRow {
-    #[serde(skip)]
-    pub seed: u64,
-    pub episode: u32,
-    pub phase: Phase,
-    pub steps: u32,
-    pub optimal_steps: u32,
-    pub ret: f64,
-    /// The best return from the episode's start (`domain::optimal_return`).
-    pub optimal_return: f64,
-    pub wrong_drops: u32,
-    pub duration: f64,
-    pub truncated: bool,
-    pub frac_pi: f64,
-    pub frac_phi: f64,
-    pub frac_q: f64,
-}
-
-/// One model's view of a state: its distribution over the admissible options, its
-/// confidence and the option it proposes.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ModelView {
-    pub controller: Controller,
-    pub distribution: Vec<(Action, f64)>,
-    pub confidence: f64,
-    pub proposal: Action,
-}
-
-/// Every competing model's view and who won.
-#[derive(Clone, Debug, PartialEq)]
-pub struct DecisionView {
-    pub models: Vec<ModelView>,
-    pub winner: Controller,
-    /// Another model was exactly as confident as the winner (the tie rule decided).
-    pub tie: bool,
-    /// Under `Critic`: the options a learner found wrong at this state, struck out of
-    /// every distribution.
-    pub vetoed: ActionSet,
-}
-
-/// What one step did.
-#[derive(Clone, Debug)]
-pub struct StepReport {
-    pub before: State,
-    pub action: Action,
-    pub chosen_by: Controller,
-    /// The arbitration behind a post-training decision (none for Q alone).
-    pub decision: Option<DecisionView>,
-    pub outcome: Outcome,
-    /// Set when this step ended the episode.
-    pub finished: Option<EpisodeRow>,
-}
-
-/// Counts over the post-training decisions: who won, how often a tie decided.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct DecisionStats {
-    pub decisions: u64,
-    pub ties: u64,
-    /// Wins of Pi, Phi, Q.
-    pub wins: [u64; 3],
-    /// Of those, wins by the tie order.
-    pub tie_wins: [u64; 3],
 }
 
 fn slot(c: Controller) -> usize {
