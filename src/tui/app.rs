@@ -100,6 +100,15 @@ pub struct FastForward {
     pub total: u32,
 }
 
+/// What the episode plot shows (`g` switches).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PlotKind {
+    /// Steps per episode against the optimum, truncated episodes marked.
+    Length,
+    /// Return per episode against the optimal return, wrong drops marked.
+    Return,
+}
+
 /// The last step, as the status line tells it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LastStep {
@@ -115,6 +124,7 @@ pub struct App {
     pub pointer: usize,
     pub overlay: Option<Overlay>,
     pub tab: Tab,
+    pub plot: PlotKind,
     /// Steps are taken on animation ticks.
     pub running: bool,
     /// The oracle teaches the rest of the training (`o`).
@@ -174,6 +184,7 @@ impl App {
             pointer: 0,
             overlay: None,
             tab: Tab::Room,
+            plot: PlotKind::Length,
             running,
             oracle_rest: false,
             speed: DEFAULT_SPEED,

@@ -45,6 +45,8 @@ pub struct Glyphs {
     pub steps: char,
     pub average: char,
     pub optimal: char,
+    /// An episode truncated (length) or with a wrong drop (return).
+    pub flagged: char,
     pub share_pi: char,
     pub share_phi: char,
     pub share_q: char,
@@ -55,9 +57,10 @@ pub struct Glyphs {
 
 const UNICODE_GLYPHS: Glyphs = Glyphs {
     bar: '█',
-    steps: '·',
-    average: '●',
-    optimal: '─',
+    steps: '•',
+    average: '─',
+    optimal: '═',
+    flagged: 'x',
     share_pi: '█',
     share_phi: '▒',
     share_q: '░',
@@ -68,9 +71,10 @@ const UNICODE_GLYPHS: Glyphs = Glyphs {
 
 const ASCII_GLYPHS: Glyphs = Glyphs {
     bar: '#',
-    steps: '.',
-    average: 'o',
-    optimal: '-',
+    steps: 'o',
+    average: '-',
+    optimal: '=',
+    flagged: 'x',
     share_pi: '#',
     share_phi: '+',
     share_q: '.',
@@ -244,6 +248,7 @@ mod tests {
             g.steps,
             g.average,
             g.optimal,
+            g.flagged,
             g.share_pi,
             g.share_phi,
             g.share_q,

@@ -63,6 +63,8 @@ pub enum Command {
     Help,
     Formulas,
     NextTab,
+    /// `g`: the episode plot shows the other series.
+    SwitchPlot,
     Move(Dir),
     ScrollUp,
     ScrollDown,
@@ -179,6 +181,7 @@ pub fn command(
             KeyCode::Enter => Some(C::FinishEpisode),
             KeyCode::Char('f') => Some(C::FastForward),
             KeyCode::Char('t') => Some(C::TeachMore),
+            KeyCode::Char('g') => Some(C::SwitchPlot),
             code => speed(code),
         },
     }
@@ -388,6 +391,7 @@ fn apply(app: &mut App, c: Command) -> Option<Effect> {
                 Tab::Plots => Tab::Room,
             }
         }
+        C::SwitchPlot => app.plot = app.plot.other(),
         C::ScrollUp | C::ScrollDown => {
             let down = c == C::ScrollDown;
             match &mut app.overlay {

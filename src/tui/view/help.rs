@@ -40,6 +40,7 @@ pub const KEYS: &[(&str, &[(&str, &str)])] = &[
                 "m",
                 "the learned formulas and their weights (arrows scroll)",
             ),
+            ("g", "the episode plot: its length, or its return"),
             ("Tab", "switch panels on small terminals"),
         ],
     ),

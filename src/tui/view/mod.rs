@@ -156,8 +156,9 @@ pub fn render(app: &App, area: Rect, buf: &mut Buffer) {
         .render(r, buf);
     }
     if let Some(r) = p.length {
-        plots::LengthPlot {
+        plots::EpisodePlot {
             history: app.session.history(),
+            kind: app.plot,
             theme,
         }
         .render(r, buf);
@@ -311,6 +312,10 @@ mod tests {
         insta::assert_snapshot!("trained_80x24_room", screen(&app, 80, 24));
         key(&mut app, KeyCode::Tab);
         insta::assert_snapshot!("trained_80x24_plots", screen(&app, 80, 24));
+        key(&mut app, KeyCode::Char('g'));
+        let s = screen(&app, 80, 24);
+        assert!(s.contains(" Return g: length ") && s.contains("x wrong drop"));
+        insta::assert_snapshot!("trained_80x24_return", s);
     }
 
     #[test]

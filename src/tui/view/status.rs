@@ -189,13 +189,14 @@ pub fn gauge(fraction: f64, width: usize, app: &App) -> String {
 }
 
 /// The key legends below 100 columns.
-const COMPACT_WATCH_KEYS: [(&str, &str); 9] = [
+const COMPACT_WATCH_KEYS: [(&str, &str); 10] = [
     ("spc", "step"),
     ("Ent", "episode"),
     ("r", "run"),
     ("+-", "speed"),
     ("f", "ff"),
     ("t", "teach"),
+    ("g", "plot"),
     ("m", "formulas"),
     ("?", "help"),
     ("q", "quit"),
@@ -245,6 +246,7 @@ pub fn hint_line(app: &App, width: u16) -> Line<'static> {
             ("+/-", "speed"),
             ("f", "ff 100"),
             ("t", "teach"),
+            ("g", "plot"),
             ("m", "formulas"),
             ("?", "help"),
             ("q", "quit"),
