@@ -198,7 +198,10 @@ fn tui_e2e_teach_watch_resize_quit() {
         } else {
             assert_eq!(steps, 0, "the episode is over:\n{s}");
             assert!(s.contains("episode 1 (train) over"), "{s}");
-            assert!(s.contains("Training episode 2 of 3"), "{s}");
+            // the final room is held until a key: every object in its basket
+            assert!(s.contains("Training episode 1 of 3: over"), "{s}");
+            assert!(s.contains("A key starts episode 2."), "{s}");
+            assert!(s.contains("episode over: a key goes on"), "{s}");
         }
     }
 

@@ -2,9 +2,9 @@
 //! by [`crate::tui::update`]; read by [`crate::tui::view`].
 
 use crate::agent::{
-    AgentKind, Controller, DecisionView, Phase, Session, SessionConfig, StepReport,
+    AgentKind, Controller, DecisionView, EpisodeRow, Phase, Session, SessionConfig, StepReport,
 };
-use crate::domain::{Layout, StartMode, Thing};
+use crate::domain::{Action, Layout, REWARD_WRONG_DROP, StartMode, State, Thing};
 use crate::instruct::{Instruction, TeacherKind, pi_reading};
 use crate::tui::theme::Theme;
 use crate::tui::view::room::thing_at;
@@ -115,6 +115,29 @@ pub struct LastStep {
     pub action: String,
     pub by: Controller,
     pub reward: f64,
+    /// A Drop into a basket of another colour.
+    pub wrong_drop: bool,
+}
+
+/// The end of an episode, held on screen until the next key: its last room and its row.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Held {
+    pub state: State,
+    pub row: EpisodeRow,
+}
+
+/// `1 step`, `2 steps`.
+pub fn count(n: u64, noun: &str) -> String {
+    if n == 1 {
+        format!("1 {noun}")
+    } else {
+        format!("{n} {noun}s")
+    }
+}
+
+/// `1 step/s`, `4 steps/s`.
+pub fn per_second(n: u32) -> String {
+    format!("{}/s", count(n.into(), "step"))
 }
 
 pub struct App {
@@ -135,8 +158,14 @@ pub struct App {
     pub last: Option<LastStep>,
     /// The arbitration at the current state (cached: computing it runs inference).
     pub decision: Option<DecisionView>,
-    /// One line of feedback: what just happened, or why a key did nothing.
+    /// One line of feedback: what just happened, or why a key did nothing. Cleared on
+    /// every key.
     pub message: String,
+    /// A message that is bad news (a truncated episode, a wrong drop): drawn in red while
+    /// it is the message shown.
+    pub alert: Option<String>,
+    /// The last episode's end, shown until the next key (or the next step of a run).
+    pub held: Option<Held>,
     pub quit: bool,
     /// Animation ticks so far (the spinner).
     pub ticks: u64,
@@ -193,6 +222,8 @@ impl App {
             last: None,
             decision: None,
             message: String::new(),
+            alert: None,
+            held: None,
             quit: false,
             ticks: 0,
             scroll: 0,
@@ -309,22 +340,30 @@ impl App {
             action: report.action.describe(&report.before),
             by: report.chosen_by,
             reward: report.outcome.reward,
+            wrong_drop: report.action == Action::Drop && report.outcome.reward == REWARD_WRONG_DROP,
         });
-        if let Some(row) = &report.finished {
-            // return and wrong drops first: steps cannot see a drop into the wrong basket
-            self.message = format!(
-                "episode {} ({}) over: return {} of {} ({:.0}%), {} wrong drop{}, {} steps (optimal {})",
-                row.episode + 1,
-                row.phase,
-                row.ret,
-                row.optimal_return,
-                100.0 * row.ret / row.optimal_return,
-                row.wrong_drops,
-                if row.wrong_drops == 1 { "" } else { "s" },
-                row.steps,
-                row.optimal_steps,
-            );
+        self.held = report.finished.clone().map(|row| Held {
+            state: report.outcome.state,
+            row,
+        });
+        if let Some(Held { row, .. }) = &self.held {
+            self.message = episode_end(row);
+            if row.truncated || row.wrong_drops > 0 {
+                self.alert = Some(self.message.clone());
+            }
         }
+    }
+
+    /// Whether `message` is bad news, to be drawn in red.
+    pub fn alerting(&self) -> bool {
+        self.alert.as_deref() == Some(self.message.as_str())
+    }
+
+    /// The room on screen: the last episode's end while it is held, else the session's.
+    pub fn room(&self) -> &State {
+        self.held
+            .as_ref()
+            .map_or(self.session.state(), |h| &h.state)
     }
 
     /// Recomputes the arbitration shown in the confidence bars (after training only).
@@ -335,5 +374,35 @@ impl App {
         } else {
             None
         };
+    }
+}
+
+/// The line at an episode's end: return and wrong drops first (steps cannot see a drop
+/// into the wrong basket), a truncation and wrong drops in capitals.
+pub fn episode_end(row: &EpisodeRow) -> String {
+    let head = format!("episode {} ({}) over: ", row.episode + 1, row.phase);
+    let ret = format!(
+        "return {} of {} ({:.0}%)",
+        row.ret,
+        row.optimal_return,
+        100.0 * row.ret / row.optimal_return
+    );
+    let wrong = count(row.wrong_drops.into(), "wrong drop");
+    let wrong = if row.wrong_drops > 0 {
+        wrong.to_uppercase()
+    } else {
+        wrong
+    };
+    if row.truncated {
+        format!(
+            "{head}TRUNCATED at {} steps, room unsorted, {ret}, {wrong} (optimal {} steps)",
+            row.steps, row.optimal_steps
+        )
+    } else {
+        format!(
+            "{head}{ret}, {wrong}, {} (optimal {})",
+            count(row.steps.into(), "step"),
+            row.optimal_steps
+        )
     }
 }

@@ -5,7 +5,8 @@
 use crate::agent::{Controller, Phase, Session, StepReport};
 use crate::instruct::{Instruction, LearningJob, Models, Spoken};
 use crate::tui::app::{
-    App, FAST_FORWARD, FastForward, Learning, Mode, Overlay, SPEEDS, TEACH_MORE, Tab,
+    App, FAST_FORWARD, FastForward, Learning, Mode, Overlay, SPEEDS, TEACH_MORE, Tab, count,
+    per_second,
 };
 use crate::tui::geometry::{Dir, neighbour};
 use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
@@ -192,9 +193,21 @@ pub fn update(app: &mut App, msg: Msg) -> Vec<Effect> {
     let mut effects = Vec::new();
     match msg {
         Msg::Key(key) => {
+            // every key clears the last message: what it does says something new
+            app.message.clear();
             let automatic = app.automatic_teacher();
-            if let Some(c) = command(key, app.mode(), automatic, app.overlay.as_ref()) {
-                effects.extend(apply(app, c));
+            match command(key, app.mode(), automatic, app.overlay.as_ref()) {
+                Some(c) => effects.extend(apply(app, c)),
+                None if app.mode() == Mode::Learn => {
+                    app.message = "the models are being learned: a moment (q quits)".into();
+                }
+                None => {
+                    let name = key.code.to_string();
+                    app.message = format!(
+                        "{} does nothing here (? lists the keys)",
+                        name.escape_debug()
+                    );
+                }
             }
         }
         Msg::Saved { save, path, result } => saved(app, save, path, result),
@@ -218,7 +231,9 @@ pub fn update(app: &mut App, msg: Msg) -> Vec<Effect> {
                     if relearning {
                         app.message = "models relearned from the robot's own rewards".into();
                     } else {
+                        // the training's last room was shown while learning: let go of it
                         app.running = false;
+                        app.held = None;
                         app.message =
                             "models learned: space takes a decision, r runs, f fast-forwards"
                                 .into();
@@ -406,6 +421,14 @@ fn apply(app: &mut App, c: Command) -> Option<Effect> {
                 _ => app.scroll = app.scroll.saturating_sub(1),
             }
         }
+        C::Move(_) | C::Point | C::Say(_) | C::Act | C::Step | C::FinishEpisode
+            if app.held.is_some() =>
+        {
+            // a key that acts on the room first lets go of the last episode's end
+            app.overlay = None;
+            app.held = None;
+            app.message = format!("episode {} starts", app.session.episode() + 1);
+        }
         other => {
             // any other key closes an overlay and does its work
             app.overlay = None;
@@ -493,7 +516,7 @@ fn act(app: &mut App, c: Command) {
         C::RunPause => {
             app.running = !app.running;
             app.message = if app.running {
-                format!("running at {} steps/s", app.steps_per_second())
+                format!("running at {}", per_second(app.steps_per_second()))
             } else {
                 "paused".into()
             };
@@ -504,7 +527,7 @@ fn act(app: &mut App, c: Command) {
             } else {
                 app.speed.saturating_sub(1)
             };
-            app.message = format!("speed {} steps/s", app.steps_per_second());
+            app.message = format!("speed {}", per_second(app.steps_per_second()));
         }
         C::FastForward => {
             if app.fast_forward.take().is_some() {
@@ -591,7 +614,7 @@ fn tick(app: &mut App) {
         // a relearning between episodes pauses the fast-forward, a teaching round ends it
         if ff.done >= ff.total || app.mode() == Mode::Teach {
             app.fast_forward = None;
-            app.message = format!("fast-forwarded {} episodes", ff.done);
+            app.message = format!("fast-forwarded {}", count(ff.done.into(), "episode"));
         } else {
             app.fast_forward = Some(ff);
         }
@@ -628,6 +651,7 @@ pub fn train_and_run(app: &mut App, episodes: u32) -> Result<(), String> {
         if guard > 100_000 {
             return Err("the training did not end".into());
         }
+        app.held = None;
         for effect in update(app, key(KeyCode::Char(' '))) {
             if let Effect::Learn(job) = effect {
                 let result = job.run(&mut |_, _| {}).map_err(|e| e.to_string());
@@ -636,8 +660,10 @@ pub fn train_and_run(app: &mut App, episodes: u32) -> Result<(), String> {
         }
     }
     for _ in 0..episodes {
+        app.held = None;
         update(app, key(KeyCode::Enter));
     }
+    app.held = None;
     Ok(())
 }
 
@@ -762,6 +788,105 @@ mod tests {
         assert_eq!((pi, phi), (row.steps as usize, row.steps as usize - said));
         assert_eq!(app.mode(), Mode::Learn);
         assert!(app.learning.is_some());
+    }
+
+    /// Points at `t` with the pointer and Enter.
+    fn point(app: &mut App, t: crate::domain::Thing) {
+        app.pointer = app.session.state().position(t);
+        update(app, key(KeyCode::Enter));
+    }
+
+    #[test]
+    fn tui_an_episode_end_is_held_until_a_key_that_acts_on_the_room() {
+        let mut app = human(2);
+        while app.held.is_none() {
+            let state = *app.session.state();
+            let gesture =
+                crate::instruct::point_at(&state, oracle_action(&state, app.session.layout()));
+            let crate::instruct::Instruction::Point(t) = gesture else {
+                unreachable!("the oracle points")
+            };
+            point(&mut app, t);
+        }
+        let held = app.held.clone().unwrap();
+        assert!(held.state.is_done(), "the final room, every object sorted");
+        assert_eq!(app.room(), &held.state);
+        assert_ne!(app.room(), app.session.state());
+        assert!(
+            app.message.starts_with("episode 1 (train) over: return "),
+            "{}",
+            app.message
+        );
+        assert!(!app.alerting(), "a clean episode is no bad news");
+        // ? opens the help and keeps the end; the next key that acts on the room only
+        // lets go of it
+        update(&mut app, key(KeyCode::Char('?')));
+        assert!(app.held.is_some());
+        update(&mut app, key(KeyCode::Enter));
+        assert_eq!(app.held, None);
+        assert_eq!(app.session.steps_in_episode(), 0, "Enter did nothing else");
+        assert_eq!(app.message, "episode 2 starts");
+        assert_eq!(app.room(), app.session.state());
+    }
+
+    #[test]
+    fn tui_truncation_and_wrong_drops_are_flagged_in_words() {
+        let mut o = Options::defaults();
+        o.layout.step_cap = 6;
+        o.train_episodes = 2;
+        let mut app = App::new(o);
+        for _ in 0..6 {
+            update(&mut app, key(KeyCode::Char('a')));
+        }
+        assert!(
+            app.message
+                .contains("over: TRUNCATED at 6 steps, room unsorted, return "),
+            "{}",
+            app.message
+        );
+        assert!(app.alerting());
+        assert!(app.held.as_ref().is_some_and(|h| h.row.truncated));
+        // a wrong drop: O1 into a basket of another colour
+        update(&mut app, key(KeyCode::Char('a')));
+        let state = *app.session.state();
+        let o1 = state.objects().next().unwrap();
+        let wrong = state
+            .baskets()
+            .find(|&b| state.colour(b) != state.colour(o1))
+            .unwrap();
+        for t in [o1, o1, wrong, wrong] {
+            if app.session.state().robot_at() == t || app.session.state().carrying() == Some(t) {
+                let word = if app.session.state().carrying().is_some() {
+                    'd'
+                } else {
+                    'p'
+                };
+                update(&mut app, key(KeyCode::Char(word)));
+            } else {
+                point(&mut app, t);
+            }
+        }
+        let last = app.last.clone().unwrap();
+        assert!(last.action == "Drop" && last.wrong_drop, "{last:?}");
+        // a key that means nothing replaces the message, any other clears it
+        update(&mut app, key(KeyCode::Char('x')));
+        assert_eq!(app.message, "x does nothing here (? lists the keys)");
+        update(&mut app, key(KeyCode::Right));
+        assert_eq!(app.message, "");
+    }
+
+    #[test]
+    fn tui_counts_are_singular_for_one() {
+        use crate::tui::app::{count, per_second};
+        assert_eq!(count(1, "wrong drop"), "1 wrong drop");
+        assert_eq!(count(0, "wrong drop"), "0 wrong drops");
+        assert_eq!(per_second(1), "1 step/s");
+        assert_eq!(per_second(4), "4 steps/s");
+        let mut app = human(1);
+        app.speed = 0;
+        update(&mut app, key(KeyCode::Char('o')));
+        update(&mut app, key(KeyCode::Char('-')));
+        assert_eq!(app.message, "speed 1 step/s");
     }
 
     #[test]

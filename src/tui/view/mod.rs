@@ -134,12 +134,17 @@ pub fn render(app: &App, area: Rect, buf: &mut Buffer) {
                 format!(" Room: {} ", app.session.layout().name),
                 theme.title(),
             ));
+        let block = match &app.held {
+            Some(_) => block.title(Line::styled(" episode over: a key goes on ", theme.key())),
+            None => block,
+        };
         let inner = block.inner(p.room);
         block.render(p.room, buf);
+        let teaching = mode == Mode::Teach && !app.automatic_teacher() && app.held.is_none();
         room::RoomView {
-            state: app.session.state(),
+            state: app.room(),
             layout: app.session.layout(),
-            pointer: (mode == Mode::Teach && !app.automatic_teacher()).then_some(app.pointer),
+            pointer: teaching.then_some(app.pointer),
             theme,
         }
         .render(inner, buf);
@@ -316,6 +321,35 @@ mod tests {
         let s = screen(&app, 80, 24);
         assert!(s.contains(" Return g: length ") && s.contains("x wrong drop"));
         insta::assert_snapshot!("trained_80x24_return", s);
+    }
+
+    #[test]
+    fn tui_snapshot_a_truncated_episode_is_held_and_flagged() {
+        let mut o = Options::defaults();
+        o.layout.step_cap = 6;
+        let mut app = App::new(o);
+        app.theme = Theme {
+            colour: true,
+            ascii: false,
+        };
+        for _ in 0..6 {
+            key(&mut app, KeyCode::Char('a'));
+        }
+        let s = screen(&app, 80, 24);
+        assert!(s.contains("episode over: a key goes on"), "{s}");
+        assert!(s.contains("Training episode 1 of 6: over"), "{s}");
+        assert!(s.contains("Step 6, optimal 12: TRUNCATED"), "{s}");
+        assert!(s.contains("A key starts episode 2."), "{s}");
+        assert!(
+            s.contains("over: TRUNCATED at 6 steps, room unsorted"),
+            "{s}"
+        );
+        insta::assert_snapshot!("truncated_80x24", s);
+        // the message in red
+        let mut t = Terminal::new(TestBackend::new(80, 24)).unwrap();
+        t.draw(|f| draw(f, &app)).unwrap();
+        let cell = &t.backend().buffer()[(2, 22)];
+        assert_eq!(cell.fg, ratatui::style::Color::Red, "{cell:?}");
     }
 
     #[test]

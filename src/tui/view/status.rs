@@ -2,7 +2,7 @@
 //! and the learning popup.
 
 use crate::agent::{Controller, Phase};
-use crate::tui::app::{App, Mode, Tab};
+use crate::tui::app::{App, Mode, Tab, per_second};
 use crate::tui::view::framed;
 use crate::tui::view::room::{legend, token};
 use ratatui::buffer::Buffer;
@@ -117,6 +117,9 @@ pub fn status_line(app: &App, width: u16) -> Line<'static> {
             };
             spans.push(Span::raw(if short { " " } else { ", reward " }));
             spans.push(Span::styled(format!("{:+}", last.reward), style));
+            if last.wrong_drop && !tiny {
+                spans.push(Span::styled(" wrong basket", t.bad()));
+            }
         }
         None => spans.push(Span::raw("last -")),
     }
@@ -131,7 +134,7 @@ pub fn status_line(app: &App, width: u16) -> Line<'static> {
         spans.push(Span::raw(if tiny {
             format!(" | {}/s", app.steps_per_second())
         } else {
-            format!(" | {} steps/s {state}", app.steps_per_second())
+            format!(" | {} {state}", per_second(app.steps_per_second()))
         }));
     }
     Line::from(spans)
@@ -158,7 +161,7 @@ pub fn message_line(app: &App, width: u16) -> Line<'static> {
             " {}",
             shorten(&app.message, (width as usize).saturating_sub(1))
         ),
-        t.average(),
+        if app.alerting() { t.bad() } else { t.average() },
     )
 }
 
@@ -214,8 +217,18 @@ const COMPACT_TEACH_KEYS: [(&str, &str); 8] = [
 
 pub fn hint_line(app: &App, width: u16) -> Line<'static> {
     let t = &app.theme;
+    // `r` says what it will do: pause while running
+    let r = |keys: &[(&'static str, &'static str)]| -> Vec<(&'static str, &'static str)> {
+        keys.iter()
+            .map(|&(k, what)| match k {
+                "r" if app.running => ("r", "pause"),
+                "r" => ("r", "run"),
+                _ => (k, what),
+            })
+            .collect()
+    };
     if width < 100 && app.mode() == Mode::Watch {
-        return key_spans(t, &fit(&COMPACT_WATCH_KEYS, width), " ");
+        return key_spans(t, &fit(&r(&COMPACT_WATCH_KEYS), width), " ");
     }
     if width < 100 && app.mode() == Mode::Teach && !app.automatic_teacher() {
         return key_spans(t, &fit(&COMPACT_TEACH_KEYS, width), " ");
@@ -223,7 +236,7 @@ pub fn hint_line(app: &App, width: u16) -> Line<'static> {
     let keys: &[(&str, &str)] = match app.mode() {
         Mode::Teach if app.automatic_teacher() => &[
             ("space", "step"),
-            ("r", "run/pause"),
+            ("r", "run"),
             ("+/-", "speed"),
             ("?", "help"),
             ("q", "quit"),
@@ -252,7 +265,7 @@ pub fn hint_line(app: &App, width: u16) -> Line<'static> {
             ("q", "quit"),
         ],
     };
-    key_spans(t, keys, "  ")
+    key_spans(t, &r(keys), "  ")
 }
 
 /// The compact keys that fit in `width`: the last ones before `? help` go first (the
@@ -288,47 +301,67 @@ pub fn side_panel(app: &App, area: Rect, buf: &mut Buffer) {
     block.render(area, buf);
     let (d_pi, d_phi) = s.dataset_sizes();
     let train = s.config().train_episodes;
-    let episode = if s.phase() == Phase::Train && s.episode() < train {
-        format!("Training episode {} of {train}", s.episode() + 1)
-    } else {
-        format!("Episode {} ({})", s.episode() + 1, s.phase())
+    let heading = |episode: u32, phase: Phase| {
+        if phase == Phase::Train && episode < train {
+            format!("Training episode {} of {train}", episode + 1)
+        } else {
+            format!("Episode {} ({phase})", episode + 1)
+        }
     };
-    let wrong = s.episode_wrong_drops();
+    // the episode that just ended while its end is held, else the one under way
+    let (episode, ret, best, wrong, steps, optimal, truncated) = match &app.held {
+        Some(h) => (
+            format!("{}: over", heading(h.row.episode, h.row.phase)),
+            h.row.ret,
+            h.row.optimal_return,
+            h.row.wrong_drops,
+            h.row.steps,
+            h.row.optimal_steps,
+            h.row.truncated,
+        ),
+        None => (
+            heading(s.episode(), s.phase()),
+            s.episode_return(),
+            s.optimal_return(),
+            s.episode_wrong_drops(),
+            s.steps_in_episode(),
+            s.optimal_steps(),
+            false,
+        ),
+    };
+    let plain = ratatui::style::Style::default();
     let mut lines = vec![
         Line::styled(episode, t.title()),
         Line::from(vec![
-            Span::raw(format!(
-                "Return {} of {}, ",
-                s.episode_return(),
-                s.optimal_return()
-            )),
+            Span::raw(format!("Return {ret} of {best}, ")),
             Span::styled(
                 format!("{wrong} wrong"),
-                if wrong > 0 {
-                    t.bad()
-                } else {
-                    ratatui::style::Style::default()
-                },
+                if wrong > 0 { t.bad() } else { plain },
             ),
         ]),
-        Line::raw(format!(
-            "Step {}, optimal {}",
-            s.steps_in_episode(),
-            s.optimal_steps()
-        )),
+        Line::from(vec![
+            Span::raw(format!("Step {steps}, optimal {optimal}")),
+            Span::styled(if truncated { ": TRUNCATED" } else { "" }, t.bad()),
+        ]),
         match &app.last {
             Some(l) => Line::from(vec![
                 Span::raw(format!("Last: {} by ", l.action)),
                 Span::styled(who(l.by), t.model(l.by)),
                 Span::raw(format!(", {:+}", l.reward)),
+                Span::styled(if l.wrong_drop { " (wrong basket)" } else { "" }, t.bad()),
             ]),
             None => Line::raw("Last: -"),
         },
         Line::raw(format!("|D_pi| {d_pi}   |D_Phi| {d_phi}")),
         Line::raw(""),
     ];
-    let state = s.state();
-    if !app.automatic_teacher() && app.mode() == Mode::Teach {
+    let state = app.room();
+    if app.held.is_some() {
+        lines.push(Line::styled(
+            format!("A key starts episode {}.", s.episode() + 1),
+            t.key(),
+        ));
+    } else if !app.automatic_teacher() && app.mode() == Mode::Teach {
         let name = &s.layout().positions[app.pointer.min(s.layout().positions.len() - 1)].name;
         let here = match app.pointed_thing() {
             Some(th) => token(state, th),
