@@ -146,7 +146,7 @@ pub fn command(
         KeyCode::Tab => return Some(C::NextTab),
         _ => {}
     }
-    if overlay == Some(&Overlay::Formulas) {
+    if matches!(overlay, Some(Overlay::Formulas | Overlay::Help)) {
         match key.code {
             KeyCode::Up | KeyCode::Char('k') => return Some(C::ScrollUp),
             KeyCode::Down | KeyCode::Char('j') => return Some(C::ScrollDown),
@@ -391,7 +391,10 @@ fn apply(app: &mut App, c: Command) -> Option<Effect> {
             }
         }
         C::Confirm => return confirm(app),
-        C::Help => toggle(app, Overlay::Help),
+        C::Help => {
+            app.scroll = 0;
+            toggle(app, Overlay::Help);
+        }
         C::Formulas => {
             if app.session.models().is_none() && app.overlay != Some(Overlay::Formulas) {
                 app.message = "no formulas yet: the models are learned after the training".into();

@@ -138,6 +138,12 @@ pub fn render(app: &App, area: Rect, buf: &mut Buffer) {
             Some(_) => block.title(Line::styled(" episode over: a key goes on ", theme.key())),
             None => block,
         };
+        let block = if mode == Mode::Watch {
+            block
+        } else {
+            let border = p.room.width.saturating_sub(2);
+            block.title_bottom(Line::styled(help::goal(border), theme.key()))
+        };
         let inner = block.inner(p.room);
         block.render(p.room, buf);
         let teaching = mode == Mode::Teach && !app.automatic_teacher() && app.held.is_none();
@@ -350,6 +356,51 @@ mod tests {
         t.draw(|f| draw(f, &app)).unwrap();
         let cell = &t.backend().buffer()[(2, 22)];
         assert_eq!(cell.fg, ratatui::style::Color::Red, "{cell:?}");
+    }
+
+    #[test]
+    fn tui_help_fits_60x18_and_scrolls_to_its_end() {
+        for (w, h) in [(60, 18), (80, 24)] {
+            let mut app = teaching(false);
+            let teaching_screen = screen(&app, w, h);
+            assert!(
+                teaching_screen.contains(" goal: ") && teaching_screen.contains(" colour "),
+                "the goal on the teaching screen:\n{teaching_screen}"
+            );
+            key(&mut app, KeyCode::Char('?'));
+            let first = screen(&app, w, h);
+            assert!(first.contains("arrows scroll: 1-"), "{first}");
+            let mut seen = first.clone();
+            for _ in 0..60 {
+                key(&mut app, KeyCode::Down);
+                seen.push_str(&screen(&app, w, h));
+            }
+            assert_eq!(
+                app.overlay,
+                Some(Overlay::Help),
+                "the arrows scroll, not close"
+            );
+            for term in [
+                "  pi ",
+                "  Phi ",
+                "  Q ",
+                "  confidence ",
+                "  tie ",
+                "critic)",
+                "seeded",
+            ] {
+                assert!(seen.contains(term), "{term} at {w}x{h}");
+            }
+            let last = screen(&app, w, h);
+            assert!(
+                last.contains("(ASCII: #)."),
+                "the end is reachable:\n{last}"
+            );
+            if (w, h) == (60, 18) {
+                insta::assert_snapshot!("help_60x18", first);
+                insta::assert_snapshot!("help_60x18_end", last);
+            }
+        }
     }
 
     #[test]
