@@ -459,6 +459,114 @@ mod tests {
         insta::assert_snapshot!("ascii_teaching_100x30", s);
     }
 
+    /// The text of `r` on a screen drawn by `screen`.
+    fn cut(screen: &str, r: Rect) -> String {
+        screen
+            .lines()
+            .skip(usize::from(r.y))
+            .take(usize::from(r.height))
+            .map(|l| {
+                let row: String = l
+                    .chars()
+                    .skip(usize::from(r.x))
+                    .take(usize::from(r.width))
+                    .collect();
+                row + "\n"
+            })
+            .collect()
+    }
+
+    #[test]
+    fn tui_the_room_never_overlaps_nor_cuts_a_word_from_60x18_to_200x60() {
+        let mut apps = Vec::new();
+        for layout in ["layouts/classic.toml", "layouts/large.toml"] {
+            let mut o = Options::defaults();
+            o.layout = crate::domain::Layout::load(std::path::Path::new(layout)).unwrap();
+            apps.push(App::new(o.clone()));
+            // after training, the robot carrying, objects in baskets
+            o.teacher = TeacherKind::Oracle;
+            let mut app = App::new(o);
+            train_and_run(&mut app, 2).unwrap();
+            while app.session.state().carrying().is_none()
+                || app
+                    .session
+                    .state()
+                    .objects()
+                    .all(|x| !app.session.state().in_basket(x))
+            {
+                key(&mut app, KeyCode::Char(' '));
+                app.held = None;
+            }
+            apps.push(app);
+        }
+        let mut lists = 0;
+        for app in &apps {
+            let state = app.session.state();
+            for w in (60..=200).step_by(7) {
+                for h in (18..=60).step_by(3) {
+                    let area = Rect::new(0, 0, w, h);
+                    let p = panels(area, app.mode(), app.tab);
+                    let inner = Block::bordered().inner(p.room);
+                    let view = room::RoomView {
+                        state,
+                        layout: app.session.layout(),
+                        pointer: Some(app.pointer),
+                        theme: &app.theme,
+                    };
+                    if let room::Arrangement::Boxes(boxes) = view.arrange(inner) {
+                        for (i, a) in boxes.iter().enumerate() {
+                            assert!(
+                                inner.contains(a.as_position())
+                                    && a.right() <= inner.right()
+                                    && a.bottom() <= inner.bottom(),
+                                "{a:?} outside {inner:?} at {w}x{h}"
+                            );
+                            for b in &boxes[i + 1..] {
+                                assert!(!a.intersects(*b), "{a:?} overlaps {b:?} at {w}x{h}");
+                            }
+                        }
+                    } else {
+                        lists += 1;
+                    }
+                    let text = cut(&screen(app, w, h), inner);
+                    for t in state.things() {
+                        let shown = if state.carrying() == Some(t) {
+                            format!("@ has {}", room::token(state, t))
+                        } else {
+                            room::token(state, t)
+                        };
+                        assert!(text.contains(&shown), "{shown} at {w}x{h}:\n{text}");
+                    }
+                    assert!(text.contains('@'), "the robot at {w}x{h}:\n{text}");
+                }
+            }
+        }
+        assert!(lists > 0, "the small sizes use the list");
+    }
+
+    #[test]
+    fn tui_snapshot_both_rooms_at_ssh_sizes() {
+        for (layout, ascii) in [("classic", true), ("large", false)] {
+            let mut o = Options::defaults();
+            o.layout = crate::domain::Layout::load(std::path::Path::new(&format!(
+                "layouts/{layout}.toml"
+            )))
+            .unwrap();
+            let mut app = App::new(o.clone());
+            app.theme.ascii = ascii;
+            insta::assert_snapshot!(format!("{layout}_teaching_60x18"), screen(&app, 60, 18));
+            o.teacher = TeacherKind::Oracle;
+            let mut app = App::new(o);
+            app.theme.ascii = ascii;
+            train_and_run(&mut app, 2).unwrap();
+            while app.session.state().carrying().is_none() {
+                key(&mut app, KeyCode::Char(' '));
+            }
+            insta::assert_snapshot!(format!("{layout}_trained_60x18"), screen(&app, 60, 18));
+            insta::assert_snapshot!(format!("{layout}_trained_80x24"), screen(&app, 80, 24));
+        }
+    }
+
     #[test]
     fn tui_never_panics_at_any_size() {
         let mut apps = vec![teaching(false), trained(true)];

@@ -1,7 +1,9 @@
 //! The room: a box per layout position where the layout puts it; objects `(O1 r)` and
 //! baskets `[B1 g]` with their colour and a colour letter, so that the room reads without
 //! colour; the robot `@` and what it carries; sorted objects inside their baskets; the
-//! pointer as a double (ASCII: `#`) border with `>P1<` in the title.
+//! pointer as a double (ASCII: `#`) border with `>P1<` in the title. The boxes take the
+//! largest size at which none overlaps another and each holds its lines whole; where none
+//! fits, the room is a list, a line per row of the room.
 
 use crate::domain::{Layout, State, Thing};
 use crate::tui::geometry::{distinct, place};
@@ -45,67 +47,92 @@ pub fn thing_at(state: &State, position: usize) -> Option<Thing> {
     })
 }
 
-impl Widget for RoomView<'_> {
-    fn render(self, area: Rect, buf: &mut Buffer) {
-        let points: Vec<(f64, f64)> = self.layout.positions.iter().map(|p| (p.x, p.y)).collect();
-        if points.is_empty() || area.width < 3 || area.height < 3 {
-            return;
-        }
-        let cols = distinct(points.iter().map(|p| p.0)) as u16;
-        let rows = distinct(points.iter().map(|p| p.1)) as u16;
-        let w = (area.width / cols).saturating_sub(1).clamp(8, 18);
-        let h = (area.height / rows).saturating_sub(0).clamp(3, 5);
-        let boxes = place(&points, area, w, h);
-        let robot_pos = self.state.position(self.state.robot_at());
-        // the pointer's box last, so that it stays whole where boxes overlap
-        let mut order: Vec<usize> = (0..points.len())
-            .filter(|&i| Some(i) != self.pointer)
-            .collect();
-        order.extend(self.pointer.filter(|&p| p < points.len()));
-        for p in order {
-            let rect = boxes[p].intersection(area);
-            let pointed = Some(p) == self.pointer;
-            let name = &self.layout.positions[p].name;
-            let block = if pointed {
-                Block::bordered()
-                    .border_set(self.theme.pointer_border())
-                    .border_style(self.theme.pointer())
-                    .title(Span::styled(format!(">{name}<"), self.theme.pointer()))
-            } else {
-                Block::bordered()
-                    .border_set(self.theme.border())
-                    .border_style(self.theme.dim())
-                    .title(Span::styled(name.clone(), self.theme.dim()))
-            };
-            let inner = block.inner(rect);
-            block.render(rect, buf);
-            let lines = self.lines(p, p == robot_pos, inner.height as usize);
-            Paragraph::new(lines).render(inner, buf);
+/// How the room fits its area: a box per position where the boxes fit without
+/// overlapping and hold their lines whole, else a list of the positions, row by row.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Arrangement {
+    Boxes(Vec<Rect>),
+    List,
+}
+
+/// Display width of a group of spans.
+fn width(items: &[Span]) -> usize {
+    items.iter().map(|s| s.content.chars().count()).sum()
+}
+
+/// Items flowed into lines of at most `w` columns, an item never cut; the robot's item
+/// (the last, when `robot_line`) starts a line of its own.
+fn flow(items: Vec<Vec<Span<'static>>>, w: usize, robot_line: bool) -> Vec<Vec<Span<'static>>> {
+    let n = items.len();
+    let mut lines: Vec<Vec<Span<'static>>> = Vec::new();
+    for (i, item) in items.into_iter().enumerate() {
+        let fresh = robot_line && i + 1 == n;
+        match lines.last_mut() {
+            Some(line) if !fresh && width(line) + 1 + width(&item) <= w => {
+                line.push(Span::raw(" "));
+                line.extend(item);
+            }
+            _ => lines.push(item),
         }
     }
+    lines
 }
 
 impl RoomView<'_> {
-    /// The box's lines: the thing, the basket's contents, the robot; folded onto the last
-    /// line when the box is short.
-    fn lines(&self, position: usize, robot_here: bool, height: usize) -> Vec<Line<'static>> {
-        let s = self.state;
-        let mut lines: Vec<Vec<Span<'static>>> = Vec::new();
-        match thing_at(s, position) {
-            Some(t) => {
-                lines.push(vec![token_span(s, t, self.theme)]);
-                if s.is_basket(t) {
-                    let inside: Vec<Span> = s
-                        .objects()
-                        .filter(|&o| s.dropped_in(o) == Some(t))
-                        .map(|o| token_span(s, o, self.theme))
-                        .collect();
-                    if !inside.is_empty() {
-                        lines.push(inside);
-                    }
+    fn points(&self) -> Vec<(f64, f64)> {
+        self.layout.positions.iter().map(|p| (p.x, p.y)).collect()
+    }
+
+    /// The first box size, from the largest down, whose boxes do not overlap and hold
+    /// their lines whole; else the list.
+    pub fn arrange(&self, area: Rect) -> Arrangement {
+        let points = self.points();
+        let cols = distinct(points.iter().map(|p| p.0)) as u16;
+        let rows = distinct(points.iter().map(|p| p.1)) as u16;
+        let max_w = (area.width / cols).saturating_sub(1).clamp(8, 18);
+        let max_h = (area.height / rows).clamp(3, 5);
+        let robot = self.state.position(self.state.robot_at());
+        for w in (8..=max_w).rev() {
+            for h in (3..=max_h).rev() {
+                if w > area.width || h > area.height {
+                    continue;
+                }
+                let boxes = place(&points, area, w, h);
+                let apart = boxes
+                    .iter()
+                    .enumerate()
+                    .all(|(i, a)| boxes[i + 1..].iter().all(|b| !a.intersects(*b)));
+                let whole = (0..points.len()).all(|p| {
+                    let items = self.items(p, p == robot);
+                    let inner = usize::from(w - 2);
+                    items.iter().all(|i| width(i) <= inner)
+                        && flow(items, inner, p == robot).len() <= usize::from(h - 2)
+                });
+                if apart && whole {
+                    return Arrangement::Boxes(boxes);
                 }
             }
-            None => lines.push(vec![Span::styled(".", self.theme.dim())]),
+        }
+        Arrangement::List
+    }
+
+    /// What a position shows, item by item: the thing (or `.`), the objects sorted into
+    /// it, the robot and what it carries.
+    fn items(&self, position: usize, robot_here: bool) -> Vec<Vec<Span<'static>>> {
+        let s = self.state;
+        let mut items = Vec::new();
+        match thing_at(s, position) {
+            Some(t) => {
+                items.push(vec![token_span(s, t, self.theme)]);
+                if s.is_basket(t) {
+                    items.extend(
+                        s.objects()
+                            .filter(|&o| s.dropped_in(o) == Some(t))
+                            .map(|o| vec![token_span(s, o, self.theme)]),
+                    );
+                }
+            }
+            None => items.push(vec![Span::styled(".", self.theme.dim())]),
         }
         if robot_here {
             let mut robot = vec![Span::styled("@", self.theme.robot())];
@@ -113,17 +140,95 @@ impl RoomView<'_> {
                 robot.push(Span::raw(" has "));
                 robot.push(token_span(s, o, self.theme));
             }
-            lines.push(robot);
+            items.push(robot);
         }
-        let height = height.max(1);
-        while lines.len() > height {
-            let last = lines.pop().unwrap_or_default();
-            if let Some(prev) = lines.last_mut() {
-                prev.push(Span::raw(" "));
-                prev.extend(last);
+        items
+    }
+
+    /// The position's name, as the pointer marks it.
+    fn name(&self, p: usize) -> Span<'static> {
+        let name = &self.layout.positions[p].name;
+        if Some(p) == self.pointer {
+            Span::styled(format!(">{name}<"), self.theme.pointer())
+        } else {
+            Span::styled(name.clone(), self.theme.dim())
+        }
+    }
+
+    fn boxes(&self, boxes: &[Rect], buf: &mut Buffer) {
+        let robot = self.state.position(self.state.robot_at());
+        // the pointer's box last, so that its double border shows whole
+        let mut order: Vec<usize> = (0..boxes.len())
+            .filter(|&i| Some(i) != self.pointer)
+            .collect();
+        order.extend(self.pointer.filter(|&p| p < boxes.len()));
+        for p in order {
+            let (set, style) = if Some(p) == self.pointer {
+                (self.theme.pointer_border(), self.theme.pointer())
+            } else {
+                (self.theme.border(), self.theme.dim())
+            };
+            let block = Block::bordered()
+                .border_set(set)
+                .border_style(style)
+                .title(self.name(p));
+            let inner = block.inner(boxes[p]);
+            block.render(boxes[p], buf);
+            let lines = flow(
+                self.items(p, p == robot),
+                usize::from(inner.width),
+                p == robot,
+            );
+            Paragraph::new(lines.into_iter().map(Line::from).collect::<Vec<_>>())
+                .render(inner, buf);
+        }
+    }
+
+    /// The positions row by row (by the layout's y, then x), `P1 (O1 r)` each, flowed
+    /// into the area's lines.
+    fn list(&self, area: Rect, buf: &mut Buffer) {
+        let points = self.points();
+        let robot = self.state.position(self.state.robot_at());
+        let mut order: Vec<usize> = (0..points.len()).collect();
+        order.sort_by(|&a, &b| {
+            points[a]
+                .1
+                .total_cmp(&points[b].1)
+                .then(points[a].0.total_cmp(&points[b].0))
+        });
+        let entry = |p: usize| {
+            let mut entry = vec![self.name(p), Span::raw(" ")];
+            for (i, item) in self.items(p, p == robot).into_iter().enumerate() {
+                if i > 0 {
+                    entry.push(Span::raw(" "));
+                }
+                entry.extend(item);
             }
+            entry.push(Span::raw(" "));
+            entry
+        };
+        // a line (or more) per row of the room
+        let mut lines = Vec::new();
+        for row in order.chunk_by(|&a, &b| (points[a].1 - points[b].1).abs() < 1e-3) {
+            lines.extend(flow(
+                row.iter().map(|&p| entry(p)).collect(),
+                usize::from(area.width),
+                false,
+            ));
         }
-        lines.into_iter().map(Line::from).collect()
+        Paragraph::new(lines.into_iter().map(Line::from).collect::<Vec<_>>()).render(area, buf);
+    }
+}
+
+impl Widget for RoomView<'_> {
+    fn render(self, area: Rect, buf: &mut Buffer) {
+        if self.layout.positions.is_empty() || area.width < 3 || area.height < 1 {
+            return;
+        }
+        match self.arrange(area) {
+            Arrangement::Boxes(boxes) => self.boxes(&boxes, buf),
+            Arrangement::List => self.list(area, buf),
+        }
     }
 }
 
