@@ -1,4 +1,4 @@
-//! The terminal app: time to render one frame at 120x40 (target under 1 ms), and the idle
+//! The terminal app: time to render one frame at 120x40 and 60x18 (target under 1 ms), and the idle
 //! CPU of the running binary (in tmux, 10 s untouched while teaching and after training).
 
 use criterion::Criterion;
@@ -12,23 +12,22 @@ use std::process::Command;
 use std::time::Duration;
 
 fn frames(c: &mut Criterion) {
-    let mut teaching = App::new(Options::defaults());
+    let teaching = App::new(Options::defaults());
     let mut o = Options::defaults();
     o.teacher = TeacherKind::Oracle;
     let mut trained = App::new(o);
     train_and_run(&mut trained, 120).expect("training ends");
-    for (name, app) in [
-        ("teaching", &mut teaching),
-        ("after_training", &mut trained),
-    ] {
-        let mut t = Terminal::new(TestBackend::new(120, 40)).unwrap();
-        c.bench_function(&format!("tui/frame_120x40_{name}"), |b| {
-            b.iter(|| {
-                // a fresh buffer each time, so that every cell is drawn and diffed
-                t.clear().unwrap();
-                t.draw(|f| view::draw(f, black_box(&*app))).unwrap();
-            })
-        });
+    for (w, h) in [(120, 40), (60, 18)] {
+        for (name, app) in [("teaching", &teaching), ("after_training", &trained)] {
+            let mut t = Terminal::new(TestBackend::new(w, h)).unwrap();
+            c.bench_function(&format!("tui/frame_{w}x{h}_{name}"), |b| {
+                b.iter(|| {
+                    // a fresh buffer each time, so that every cell is drawn and diffed
+                    t.clear().unwrap();
+                    t.draw(|f| view::draw(f, black_box(app))).unwrap();
+                })
+            });
+        }
     }
 }
 
