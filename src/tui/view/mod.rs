@@ -134,12 +134,23 @@ pub fn render(app: &App, area: Rect, buf: &mut Buffer) {
                 format!(" Room: {} ", app.session.layout().name),
                 theme.title(),
             ));
+        let block = match &app.held {
+            Some(_) => block.title(Line::styled(" episode over: a key goes on ", theme.key())),
+            None => block,
+        };
+        let block = if mode == Mode::Watch {
+            block
+        } else {
+            let border = p.room.width.saturating_sub(2);
+            block.title_bottom(Line::styled(help::goal(border), theme.key()))
+        };
         let inner = block.inner(p.room);
         block.render(p.room, buf);
+        let teaching = mode == Mode::Teach && !app.automatic_teacher() && app.held.is_none();
         room::RoomView {
-            state: app.session.state(),
+            state: app.room(),
             layout: app.session.layout(),
-            pointer: (mode == Mode::Teach && !app.automatic_teacher()).then_some(app.pointer),
+            pointer: teaching.then_some(app.pointer),
             theme,
         }
         .render(inner, buf);
@@ -156,8 +167,9 @@ pub fn render(app: &App, area: Rect, buf: &mut Buffer) {
         .render(r, buf);
     }
     if let Some(r) = p.length {
-        plots::LengthPlot {
+        plots::EpisodePlot {
             history: app.session.history(),
+            kind: app.plot,
             theme,
         }
         .render(r, buf);
@@ -311,6 +323,84 @@ mod tests {
         insta::assert_snapshot!("trained_80x24_room", screen(&app, 80, 24));
         key(&mut app, KeyCode::Tab);
         insta::assert_snapshot!("trained_80x24_plots", screen(&app, 80, 24));
+        key(&mut app, KeyCode::Char('g'));
+        let s = screen(&app, 80, 24);
+        assert!(s.contains(" Return g: length ") && s.contains("x wrong drop"));
+        insta::assert_snapshot!("trained_80x24_return", s);
+    }
+
+    #[test]
+    fn tui_snapshot_a_truncated_episode_is_held_and_flagged() {
+        let mut o = Options::defaults();
+        o.layout.step_cap = 6;
+        let mut app = App::new(o);
+        app.theme = Theme {
+            colour: true,
+            ascii: false,
+        };
+        for _ in 0..6 {
+            key(&mut app, KeyCode::Char('a'));
+        }
+        let s = screen(&app, 80, 24);
+        assert!(s.contains("episode over: a key goes on"), "{s}");
+        assert!(s.contains("Training episode 1 of 6: over"), "{s}");
+        assert!(s.contains("Step 6, optimal 12: TRUNCATED"), "{s}");
+        assert!(s.contains("A key starts episode 2."), "{s}");
+        assert!(
+            s.contains("over: TRUNCATED at 6 steps, room unsorted"),
+            "{s}"
+        );
+        insta::assert_snapshot!("truncated_80x24", s);
+        // the message in red
+        let mut t = Terminal::new(TestBackend::new(80, 24)).unwrap();
+        t.draw(|f| draw(f, &app)).unwrap();
+        let cell = &t.backend().buffer()[(2, 22)];
+        assert_eq!(cell.fg, ratatui::style::Color::Red, "{cell:?}");
+    }
+
+    #[test]
+    fn tui_help_fits_60x18_and_scrolls_to_its_end() {
+        for (w, h) in [(60, 18), (80, 24)] {
+            let mut app = teaching(false);
+            let teaching_screen = screen(&app, w, h);
+            assert!(
+                teaching_screen.contains(" goal: ") && teaching_screen.contains(" colour "),
+                "the goal on the teaching screen:\n{teaching_screen}"
+            );
+            key(&mut app, KeyCode::Char('?'));
+            let first = screen(&app, w, h);
+            assert!(first.contains("arrows scroll: 1-"), "{first}");
+            let mut seen = first.clone();
+            for _ in 0..60 {
+                key(&mut app, KeyCode::Down);
+                seen.push_str(&screen(&app, w, h));
+            }
+            assert_eq!(
+                app.overlay,
+                Some(Overlay::Help),
+                "the arrows scroll, not close"
+            );
+            for term in [
+                "  pi ",
+                "  Phi ",
+                "  Q ",
+                "  confidence ",
+                "  tie ",
+                "critic)",
+                "seeded",
+            ] {
+                assert!(seen.contains(term), "{term} at {w}x{h}");
+            }
+            let last = screen(&app, w, h);
+            assert!(
+                last.contains("(ASCII: #)."),
+                "the end is reachable:\n{last}"
+            );
+            if (w, h) == (60, 18) {
+                insta::assert_snapshot!("help_60x18", first);
+                insta::assert_snapshot!("help_60x18_end", last);
+            }
+        }
     }
 
     #[test]
@@ -367,6 +457,114 @@ mod tests {
         let s = screen(&t, 100, 30);
         assert!(s.is_ascii());
         insta::assert_snapshot!("ascii_teaching_100x30", s);
+    }
+
+    /// The text of `r` on a screen drawn by `screen`.
+    fn cut(screen: &str, r: Rect) -> String {
+        screen
+            .lines()
+            .skip(usize::from(r.y))
+            .take(usize::from(r.height))
+            .map(|l| {
+                let row: String = l
+                    .chars()
+                    .skip(usize::from(r.x))
+                    .take(usize::from(r.width))
+                    .collect();
+                row + "\n"
+            })
+            .collect()
+    }
+
+    #[test]
+    fn tui_the_room_never_overlaps_nor_cuts_a_word_from_60x18_to_200x60() {
+        let mut apps = Vec::new();
+        for layout in ["layouts/classic.toml", "layouts/large.toml"] {
+            let mut o = Options::defaults();
+            o.layout = crate::domain::Layout::load(std::path::Path::new(layout)).unwrap();
+            apps.push(App::new(o.clone()));
+            // after training, the robot carrying, objects in baskets
+            o.teacher = TeacherKind::Oracle;
+            let mut app = App::new(o);
+            train_and_run(&mut app, 2).unwrap();
+            while app.session.state().carrying().is_none()
+                || app
+                    .session
+                    .state()
+                    .objects()
+                    .all(|x| !app.session.state().in_basket(x))
+            {
+                key(&mut app, KeyCode::Char(' '));
+                app.held = None;
+            }
+            apps.push(app);
+        }
+        let mut lists = 0;
+        for app in &apps {
+            let state = app.session.state();
+            for w in (60..=200).step_by(7) {
+                for h in (18..=60).step_by(3) {
+                    let area = Rect::new(0, 0, w, h);
+                    let p = panels(area, app.mode(), app.tab);
+                    let inner = Block::bordered().inner(p.room);
+                    let view = room::RoomView {
+                        state,
+                        layout: app.session.layout(),
+                        pointer: Some(app.pointer),
+                        theme: &app.theme,
+                    };
+                    if let room::Arrangement::Boxes(boxes) = view.arrange(inner) {
+                        for (i, a) in boxes.iter().enumerate() {
+                            assert!(
+                                inner.contains(a.as_position())
+                                    && a.right() <= inner.right()
+                                    && a.bottom() <= inner.bottom(),
+                                "{a:?} outside {inner:?} at {w}x{h}"
+                            );
+                            for b in &boxes[i + 1..] {
+                                assert!(!a.intersects(*b), "{a:?} overlaps {b:?} at {w}x{h}");
+                            }
+                        }
+                    } else {
+                        lists += 1;
+                    }
+                    let text = cut(&screen(app, w, h), inner);
+                    for t in state.things() {
+                        let shown = if state.carrying() == Some(t) {
+                            format!("@ has {}", room::token(state, t))
+                        } else {
+                            room::token(state, t)
+                        };
+                        assert!(text.contains(&shown), "{shown} at {w}x{h}:\n{text}");
+                    }
+                    assert!(text.contains('@'), "the robot at {w}x{h}:\n{text}");
+                }
+            }
+        }
+        assert!(lists > 0, "the small sizes use the list");
+    }
+
+    #[test]
+    fn tui_snapshot_both_rooms_at_ssh_sizes() {
+        for (layout, ascii) in [("classic", true), ("large", false)] {
+            let mut o = Options::defaults();
+            o.layout = crate::domain::Layout::load(std::path::Path::new(&format!(
+                "layouts/{layout}.toml"
+            )))
+            .unwrap();
+            let mut app = App::new(o.clone());
+            app.theme.ascii = ascii;
+            insta::assert_snapshot!(format!("{layout}_teaching_60x18"), screen(&app, 60, 18));
+            o.teacher = TeacherKind::Oracle;
+            let mut app = App::new(o);
+            app.theme.ascii = ascii;
+            train_and_run(&mut app, 2).unwrap();
+            while app.session.state().carrying().is_none() {
+                key(&mut app, KeyCode::Char(' '));
+            }
+            insta::assert_snapshot!(format!("{layout}_trained_60x18"), screen(&app, 60, 18));
+            insta::assert_snapshot!(format!("{layout}_trained_80x24"), screen(&app, 80, 24));
+        }
     }
 
     #[test]
