@@ -217,11 +217,7 @@ fn run_command(args: RunArgs) -> Result<(), Failure> {
     let s = session.stats();
     if s.decisions > 0 {
         let pct = |n: u64| 100.0 * n as f64 / s.decisions as f64;
-        let rule = if session.config().confidence == sorter::agent::ConfidenceKind::Critic {
-            "by a seeded draw"
-        } else {
-            "in the order pi > Phi > Q"
-        };
+        let rule = session.config().confidence.tie_rule();
         text.push_str(&format!(
             "decisions after training {}: won by pi {:.1}% Phi {:.1}% Q {:.1}%; ties {:.1}% (broken {rule}: to pi {}, to Phi {}, to Q {})\n",
             s.decisions,

@@ -35,6 +35,15 @@ impl ConfidenceKind {
     ];
     /// The measure a session uses unless told otherwise.
     pub const DEFAULT: ConfidenceKind = ConfidenceKind::Critic;
+
+    /// How a tie between equally confident models is broken under this measure, as the
+    /// app and the run summary say it: `ties are broken {tie_rule}`.
+    pub fn tie_rule(self) -> &'static str {
+        match self {
+            ConfidenceKind::Critic => "by a seeded draw",
+            _ => "in the order pi > Phi > Q",
+        }
+    }
 }
 
 crate::named!(ConfidenceKind, "a confidence measure");

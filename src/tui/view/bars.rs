@@ -1,7 +1,7 @@
 //! Side-by-side confidence bars of the pi, Phi and Q models at the current state, each
 //! with the option it proposes; the one whose proposal is executed is marked.
 
-use crate::agent::{Controller, DecisionView};
+use crate::agent::{ConfidenceKind, Controller, DecisionView};
 use crate::domain::State;
 use crate::tui::theme::Theme;
 use crate::tui::view::put;
@@ -15,6 +15,8 @@ pub struct ConfidenceBars<'a> {
     pub decision: Option<&'a DecisionView>,
     pub state: &'a State,
     pub theme: &'a Theme,
+    /// The measure in use: it decides how a tie is broken.
+    pub confidence: ConfidenceKind,
 }
 
 pub fn model_name(c: Controller) -> &'static str {
@@ -129,7 +131,11 @@ impl Widget for ConfidenceBars<'_> {
         // all bars empty: say why, in the room they leave (it puzzles a first-time user)
         if d.tie && d.models.iter().all(|m| m.confidence < 0.005) && bar_rows >= 3 {
             let h = bar_rows.saturating_sub(1).min(3);
-            Paragraph::new("no model prefers one option here: the order pi > Phi > Q decides")
+            let why = format!(
+                "no model prefers one option here: the tie is broken {}",
+                self.confidence.tie_rule()
+            );
+            Paragraph::new(why)
                 .style(t.dim())
                 .wrap(ratatui::widgets::Wrap { trim: true })
                 .alignment(ratatui::layout::Alignment::Center)
@@ -174,6 +180,7 @@ mod tests {
             decision: Some(&d),
             state: &state,
             theme: &theme,
+            confidence: ConfidenceKind::DEFAULT,
         }
         .render(area, &mut buf);
         (0..area.height)

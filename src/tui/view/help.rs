@@ -80,10 +80,7 @@ const KEY_WIDTH: usize = 13;
 
 /// The terms, a sentence each; the tie rule is the measure's own.
 fn terms(confidence: ConfidenceKind) -> Vec<(&'static str, String)> {
-    let tie = match confidence {
-        ConfidenceKind::Critic => "a seeded draw picks among them",
-        _ => "the first in the order pi, Phi, Q acts",
-    };
+    let tie = format!("the tie is broken {}", confidence.tie_rule());
     vec![
         (
             "pi",

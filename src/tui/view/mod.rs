@@ -163,6 +163,7 @@ pub fn render(app: &App, area: Rect, buf: &mut Buffer) {
             decision: app.decision.as_ref(),
             state: app.session.state(),
             theme,
+            confidence: app.session.config().confidence,
         }
         .render(r, buf);
     }
