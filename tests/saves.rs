@@ -205,7 +205,7 @@ fn a_failed_save_leaves_the_previous_one_intact() {
 #[test]
 fn the_app_resumed_from_its_save_goes_on_as_the_app_never_stopped() {
     use ratatui::crossterm::event::{KeyCode, KeyEvent};
-    use sorter::tui::update::{Msg, train_and_run, update};
+    use sorter::tui::update::{Effect, Msg, train_and_run, update};
     use sorter::tui::{App, Options};
     let key = |c| Msg::Key(KeyEvent::from(c));
     let mut o = Options::defaults();
@@ -223,12 +223,23 @@ fn the_app_resumed_from_its_save_goes_on_as_the_app_never_stopped() {
         false,
         Some("s.toml".into()),
     );
+    // Enter finishes an episode (and the next key lets go of its end); a relearning the
+    // app asks for is done here and now
+    let target = app.session.episode() + 15;
     for a in [&mut app, &mut resumed] {
-        for _ in 0..20 {
-            update(a, key(KeyCode::Enter));
+        for _ in 0..200 {
+            if a.session.episode() >= target {
+                break;
+            }
+            for effect in update(a, key(KeyCode::Enter)) {
+                if let Effect::Learn(job) = effect {
+                    let result = job.run(&mut |_, _| {}).map_err(|e| e.to_string());
+                    update(a, Msg::Learned(Box::new(result)));
+                }
+            }
         }
         update(a, key(KeyCode::Char(' ')));
     }
+    assert_eq!(app.session.episode(), target);
     assert_eq!(save::to_toml(&app.session), save::to_toml(&resumed.session));
-    assert!(app.session.episode() >= 25);
 }
