@@ -7,11 +7,15 @@ use std::path::PathBuf;
 #[command(
     name = "sorter",
     version,
-    about = "Teach a sorting robot by pointing; it generalises with Markov logic and keeps learning with SMDP Q-learning."
+    about = "Teach a sorting robot by pointing; it generalises with Markov logic and keeps learning with SMDP Q-learning.",
+    args_conflicts_with_subcommands = true
 )]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Option<Command>,
+    /// `sorter` alone is `sorter tui`, and takes its flags.
+    #[command(flatten)]
+    pub tui: TuiArgs,
 }
 
 #[derive(Subcommand, Debug)]

@@ -41,7 +41,7 @@ fn main() -> ExitCode {
         Some(Command::Mln(args)) => sorter::mln::cli::run(&args.args)
             .map_err(|e| Failure::Message(e.to_string()))
             .and_then(|summary| out(&format!("{summary}\n"))),
-        None => sorter::tui::run(sorter::tui::Options::defaults()).map_err(Failure::from),
+        None => tui_command(cli.tui),
     };
     match result {
         Ok(()) | Err(Failure::StdoutGone) => ExitCode::SUCCESS,

@@ -259,3 +259,15 @@ fn a_run_saved_and_loaded_goes_on_as_if_it_had_never_stopped() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("cannot be used with"));
 }
+
+#[test]
+fn sorter_alone_takes_the_app_s_flags() {
+    // accepted: the app then asks for a terminal, which a test's pipe is not
+    let out = sorter(&["--teacher", "oracle", "--seed", "3", "--ascii"]);
+    one_line_error(&out, "the app needs a terminal");
+    assert_eq!(out.status.code(), Some(1));
+    // a flag of `run` is not one of the app's
+    let out = sorter(&["--agent", "if"]);
+    assert_eq!(out.status.code(), Some(2));
+    one_line_error(&out, "--agent");
+}

@@ -19,6 +19,29 @@ struct Tmux {
     name: String,
 }
 
+/// Whether tmux can run here. Without it the end-to-end tests say so and pass, so that the
+/// README's test command works on a machine without tmux; under CI (CI=true, where
+/// `.ci/run` installs it) a missing tmux is a failure.
+fn tmux_available() -> bool {
+    let found = Command::new("tmux")
+        .arg("-V")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !found {
+        assert!(
+            std::env::var("CI").as_deref() != Ok("true"),
+            "CI=true but tmux is missing: `.ci/run` installs it"
+        );
+        // written past the test harness's capture, so that the skip is seen
+        use std::io::Write;
+        let _ = writeln!(
+            std::io::stderr(),
+            "tui_e2e skipped: it drives the app in tmux, and tmux is not installed (apt-get install tmux)"
+        );
+    }
+    found
+}
+
 impl Tmux {
     fn start(command: &str, width: u16, height: u16) -> Tmux {
         // one tmux server per test: the tests run in parallel
@@ -145,6 +168,9 @@ fn tui_e2e_teach_watch_resize_quit() {
         "sh -c 'cd \"{}\" && \"{bin}\" tui --seed 3 --train-episodes 3; echo EXIT=$?; sleep 60'",
         dir.display()
     );
+    if !tmux_available() {
+        return;
+    }
     let t = Tmux::start(&cmd, 100, 30);
     let s = t.wait_for("the teaching screen", |s| {
         s.contains("Training episode 1 of 3")
@@ -273,6 +299,9 @@ fn tui_e2e_the_autosave_survives_sigkill_mid_episode() {
         "sh -c 'cd \"{}\" && exec \"{bin}\" tui --seed 5 --train-episodes 2 --teacher oracle'",
         dir.display()
     );
+    if !tmux_available() {
+        return;
+    }
     let t = Tmux::start(&cmd, 100, 30);
     // training episode 2 under way, past its first step: episode 1's end was autosaved
     t.wait_for("the second training episode, mid-way", |s| {

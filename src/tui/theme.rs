@@ -83,13 +83,27 @@ const ASCII_GLYPHS: Glyphs = Glyphs {
     spinner: &["|", "/", "-", "\\"],
 };
 
+/// Whether the character locale is UTF-8: the first of LC_ALL, LC_CTYPE and LANG that is
+/// set and not empty decides (POSIX's order); none set is the C locale.
+pub fn utf8_locale(vars: [Option<String>; 3]) -> bool {
+    vars.into_iter()
+        .flatten()
+        .find(|v| !v.is_empty())
+        .is_some_and(|v| {
+            let v = v.to_ascii_lowercase();
+            v.contains("utf-8") || v.contains("utf8")
+        })
+}
+
 impl Theme {
-    /// From the environment: NO_COLOR set to anything non-empty turns colour off.
+    /// From the environment: NO_COLOR set to anything non-empty turns colour off; a locale
+    /// that is not UTF-8 (`LC_ALL=C`) turns ASCII on, as `--ascii` does.
     pub fn from_env(ascii: bool) -> Theme {
         let no_color = std::env::var_os("NO_COLOR").is_some_and(|v| !v.is_empty());
+        let var = |name| std::env::var(name).ok();
         Theme {
             colour: !no_color,
-            ascii,
+            ascii: ascii || !utf8_locale([var("LC_ALL"), var("LC_CTYPE"), var("LANG")]),
         }
     }
 
@@ -234,6 +248,23 @@ mod tests {
         };
         assert_eq!(t.thing(Colour(0)).fg, None);
         assert_eq!(t.model(Controller::Pi).fg, None);
+    }
+
+    #[test]
+    fn tui_a_locale_that_is_not_utf8_means_ascii() {
+        let v = |s: &str| Some(s.to_string());
+        assert!(utf8_locale([None, None, v("C.UTF-8")]));
+        assert!(utf8_locale([None, v("en_GB.utf8"), v("C")]));
+        assert!(
+            !utf8_locale([v("C"), None, v("C.UTF-8")]),
+            "LC_ALL decides first"
+        );
+        assert!(
+            utf8_locale([v(""), None, v("de_DE.UTF-8")]),
+            "empty is unset"
+        );
+        assert!(!utf8_locale([None, None, None]), "none set is the C locale");
+        assert!(!utf8_locale([None, None, v("POSIX")]));
     }
 
     #[test]
