@@ -47,22 +47,22 @@ pub struct ExperimentArgs {
     #[arg(value_parser = ["confidence", "rules"])]
     pub name: String,
     /// Seeds 1..=N.
-    #[arg(long, default_value_t = 30)]
+    #[arg(long, default_value_t = 30, allow_hyphen_values = true, value_parser = whole::<u64>)]
     pub seeds: u64,
     /// Where the tables and per-run CSVs go.
     #[arg(long, default_value = "out")]
     pub out: PathBuf,
     /// Runs at once (the results do not depend on it).
-    #[arg(long, default_value_t = 2)]
+    #[arg(long, default_value_t = 2, allow_hyphen_values = true, value_parser = whole::<usize>)]
     pub jobs: usize,
     /// How the pi model is built.
     #[arg(long, default_value = "per-option")]
     pub pi_model: sorter::instruct::PiForm,
     /// Episodes alone after training.
-    #[arg(long, default_value_t = 1000)]
+    #[arg(long, default_value_t = 1000, allow_hyphen_values = true, value_parser = whole::<u32>)]
     pub episodes: u32,
     /// Instructed episodes before the models are learned.
-    #[arg(long, default_value_t = 6)]
+    #[arg(long, default_value_t = 6, allow_hyphen_values = true, value_parser = whole::<u32>)]
     pub train_episodes: u32,
     /// Who teaches: oracle or noisy:P.
     #[arg(long, default_value = "oracle", value_parser = parse_automatic_teacher)]
@@ -91,10 +91,10 @@ pub struct TuiArgs {
     #[arg(long)]
     pub layout: Option<PathBuf>,
     /// Seed of every random draw.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, allow_hyphen_values = true, value_parser = whole::<u64>)]
     pub seed: u64,
     /// Instructed episodes before the models are learned.
-    #[arg(long, default_value_t = 6)]
+    #[arg(long, default_value_t = 6, allow_hyphen_values = true, value_parser = whole::<u32>)]
     pub train_episodes: u32,
     /// Who teaches the training episodes: human (you, with the keys), oracle or noisy:P.
     #[arg(long, default_value = "human")]
@@ -122,19 +122,19 @@ pub struct RunArgs {
     #[arg(long, default_value = "oracle", value_parser = parse_automatic_teacher)]
     pub teacher: sorter::instruct::TeacherKind,
     /// Instructed episodes before the models are learned.
-    #[arg(long, default_value_t = 6)]
+    #[arg(long, default_value_t = 6, allow_hyphen_values = true, value_parser = whole::<u32>)]
     pub train_episodes: u32,
     /// How the pi model is built.
     #[arg(long, default_value = "per-option")]
     pub pi_model: sorter::instruct::PiForm,
     /// Episodes to run alone after training.
-    #[arg(long, default_value_t = 1000)]
+    #[arg(long, default_value_t = 1000, allow_hyphen_values = true, value_parser = whole::<u32>)]
     pub episodes: u32,
     /// Start states: fixed, random, or blocks:N (a colour changes every N episodes).
     #[arg(long, default_value = "random")]
     pub start: sorter::domain::StartMode,
     /// Seed of every random draw.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, allow_hyphen_values = true, value_parser = whole::<u64>)]
     pub seed: u64,
     /// Room layout (TOML); the classic room when absent.
     #[arg(long)]
@@ -170,4 +170,17 @@ fn parse_automatic_teacher(s: &str) -> Result<sorter::instruct::TeacherKind, Str
         }
         t => Ok(t),
     }
+}
+
+/// A whole number for a count or seed flag: `-1`, `2.5` or `many` are explained, not
+/// taken for flags or left as a parser's `invalid digit`.
+fn whole<T: std::str::FromStr>(s: &str) -> Result<T, String> {
+    s.parse::<T>().map_err(|_| {
+        let shown = sorter::escape::escape_controls(s);
+        if !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit()) {
+            format!("expected a whole number, found `{shown}`, which is too large")
+        } else {
+            format!("expected a whole number (0, 1, 2, ...), found `{shown}`")
+        }
+    })
 }

@@ -147,6 +147,13 @@ fn run_command(args: RunArgs) -> Result<(), Failure> {
         Some(path) => Some(sorter::save::load(path).map_err(|e| e.to_string())?),
         None => None,
     };
+    if loaded.is_none() && args.train_episodes == 0 && args.agent != sorter::agent::AgentKind::Q {
+        return Err(format!(
+            "--train-episodes 0 with --agent {}: expected at least 1, its models learn from the teaching (only --agent q needs none)",
+            args.agent
+        )
+        .into());
+    }
     let total = match &loaded {
         Some(_) => args.episodes,
         None => total_episodes(args.train_episodes, args.episodes)?,

@@ -122,6 +122,16 @@ fn bad_input_is_one_clear_line() {
         "expected one of q, pi, phi, if",
     );
     one_line_error(&sorter(&["run", "--episodes", "many"]), "--episodes");
+    // negative and malformed numbers are explained, not taken for flags
+    one_line_error(
+        &sorter(&["run", "--seed", "-1"]),
+        "expected a whole number (0, 1, 2, ...), found `-1`",
+    );
+    one_line_error(&sorter(&["run", "--episodes", "2.5"]), "found `2.5`");
+    one_line_error(
+        &sorter(&["run", "--agent", "if", "--train-episodes", "0"]),
+        "--train-episodes 0 with --agent if: expected at least 1",
+    );
     one_line_error(&sorter(&["run", "--start", "blocks:0"]), "blocks:N");
     one_line_error(&sorter(&["run", "--frobnicate"]), "--frobnicate");
     one_line_error(

@@ -145,6 +145,18 @@ mod library {
     }
 
     #[test]
+    fn a_verb_s_help_is_its_usage_line() {
+        for verb in ["infer", "learnwts", "learnstruct"] {
+            let line = run(&[verb, "--help"]).unwrap();
+            assert!(
+                line.starts_with(&format!("sorter mln {verb} -i ")),
+                "{line}"
+            );
+            assert_eq!(line.lines().count(), 1);
+        }
+    }
+
+    #[test]
     fn bad_flags_are_one_line_errors() {
         for args in [
             vec!["infer", "-x"],

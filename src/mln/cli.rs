@@ -177,6 +177,14 @@ pub fn run(args: &[String]) -> Result<String, MlnError> {
         ));
     };
     let rest = &args[1..];
+    // `sorter mln infer --help`: that verb's line of the usage
+    if rest.iter().any(|a| a == "--help" || a == "-h")
+        && let Some(line) = USAGE
+            .lines()
+            .find(|l| l.starts_with(&format!("sorter mln {cmd} ")))
+    {
+        return Ok(line.to_string());
+    }
     match cmd.as_str() {
         "infer" => infer(rest),
         "learnwts" => learnwts(rest),
