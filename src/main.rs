@@ -132,7 +132,7 @@ fn tui_command(args: TuiArgs) -> Result<(), Failure> {
         ascii: args.ascii,
         load: args.load,
     };
-    Ok(sorter::tui::run(options)?)
+    sorter::tui::run(options).map_err(|e| Failure::Message(e.to_string()))
 }
 
 fn load_layout(path: &Option<std::path::PathBuf>) -> Result<Layout, String> {

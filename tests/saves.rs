@@ -233,7 +233,7 @@ fn the_app_resumed_from_its_save_goes_on_as_the_app_never_stopped() {
             }
             for effect in update(a, key(KeyCode::Enter)) {
                 if let Effect::Learn(job) = effect {
-                    let result = job.run(&mut |_, _| {}).map_err(|e| e.to_string());
+                    let result = job.run(&mut |_, _| {});
                     update(a, Msg::Learned(Box::new(result)));
                 }
             }

@@ -16,28 +16,44 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant};
 use update::{Effect, Msg, update};
 
+/// Why the app could not run or had to stop.
+#[derive(Debug, thiserror::Error)]
+pub enum AppError {
+    #[error("the app needs a terminal, and stdout is not one (headless runs: sorter run)")]
+    NotATerminal,
+    #[error("cannot set up the terminal: {0}")]
+    Setup(std::io::Error),
+    #[error("cannot draw: {0}")]
+    Draw(std::io::Error),
+    #[error("cannot read the terminal: {0}")]
+    Read(std::io::Error),
+    #[error(transparent)]
+    Load(#[from] crate::save::SaveError),
+    #[error("{}: cannot list the saves: {error}", folder.display())]
+    ListSaves {
+        folder: std::path::PathBuf,
+        error: std::io::Error,
+    },
+}
+
 /// How long the loop blocks waiting for a key when nothing animates. Waking up this
 /// rarely costs nothing measurable.
 const IDLE_WAIT: Duration = Duration::from_secs(5);
 
 /// Runs the app until the user quits; the terminal is restored on every way out.
-pub fn run(options: Options) -> Result<(), String> {
+pub fn run(options: Options) -> Result<(), AppError> {
     use std::io::IsTerminal;
     if !std::io::stdout().is_terminal() {
-        return Err(
-            "the app needs a terminal, and stdout is not one (headless runs: sorter run)".into(),
-        );
+        return Err(AppError::NotATerminal);
     }
     let mut app = start(options)?;
-    let (mut tty, _guard) =
-        terminal::setup().map_err(|e| format!("cannot set up the terminal: {e}"))?;
+    let (mut tty, _guard) = terminal::setup().map_err(AppError::Setup)?;
     let (tx, rx) = mpsc::channel::<Msg>();
     let mut dirty = true;
     let mut next_tick: Option<Instant> = None;
     loop {
         if dirty {
-            tty.draw(|f| view::draw(f, &app))
-                .map_err(|e| format!("cannot draw: {e}"))?;
+            tty.draw(|f| view::draw(f, &app)).map_err(AppError::Draw)?;
             dirty = false;
         }
         if app.quit {
@@ -56,8 +72,8 @@ pub fn run(options: Options) -> Result<(), String> {
             (Some(_), Some(at)) => at.saturating_duration_since(now),
         };
         let mut msgs = Vec::new();
-        if event::poll(wait).map_err(|e| format!("cannot read the terminal: {e}"))? {
-            match event::read().map_err(|e| format!("cannot read the terminal: {e}"))? {
+        if event::poll(wait).map_err(AppError::Read)? {
+            match event::read().map_err(AppError::Read)? {
                 Event::Key(k) if k.kind != KeyEventKind::Release => msgs.push(Msg::Key(k)),
                 Event::Resize(..) => dirty = true,
                 _ => {}
@@ -86,16 +102,19 @@ pub fn run(options: Options) -> Result<(), String> {
 /// The app `options` ask for: a new session, a loaded one, or a new one with the list of
 /// the saves in a folder open. Read before the terminal is taken, so that a bad file is
 /// reported as plain text.
-fn start(options: Options) -> Result<App, String> {
+fn start(options: Options) -> Result<App, AppError> {
     let Some(path) = options.load.clone() else {
         return Ok(App::new(options));
     };
     if !path.is_dir() {
-        let session = crate::save::load(&path).map_err(|e| e.to_string())?;
+        let session = crate::save::load(&path)?;
         return Ok(App::resume(session, options.ascii, Some(path)));
     }
     let mut saves: Vec<std::path::PathBuf> = std::fs::read_dir(&path)
-        .map_err(|e| format!("{}: cannot list the saves: {e}", path.display()))?
+        .map_err(|error| AppError::ListSaves {
+            folder: path.clone(),
+            error,
+        })?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.extension().is_some_and(|x| x == "toml") && p.is_file())
         .collect();
@@ -115,7 +134,7 @@ fn spawn(effect: Effect, tx: &mpsc::Sender<Msg>) {
                 let mut progress = |stage: &str, fraction: f64| {
                     let _ = progress_tx.send(Msg::Progress(stage.to_string(), fraction));
                 };
-                let result = job.run(&mut progress).map_err(|e| e.to_string());
+                let result = job.run(&mut progress);
                 let _ = tx.send(Msg::Learned(Box::new(result)));
             });
         }

@@ -4,6 +4,7 @@
 
 use crate::agent::{Controller, Phase, Session, StepReport};
 use crate::instruct::{Instruction, LearningJob, Models, Spoken};
+use crate::mln::MlnError;
 use crate::tui::app::{
     App, FAST_FORWARD, FastForward, Learning, Mode, Overlay, SPEEDS, TEACH_MORE, Tab, count,
     per_second,
@@ -21,7 +22,7 @@ pub enum Msg {
     /// The worker reports progress of the model learning.
     Progress(String, f64),
     /// The worker is done.
-    Learned(Box<Result<Models, String>>),
+    Learned(Box<Result<Models, MlnError>>),
     /// A save asked for by `Effect::Save` was written, or failed.
     Saved {
         save: SaveKind,
@@ -657,7 +658,7 @@ pub fn train_and_run(app: &mut App, episodes: u32) -> Result<(), String> {
         app.held = None;
         for effect in update(app, key(KeyCode::Char(' '))) {
             if let Effect::Learn(job) = effect {
-                let result = job.run(&mut |_, _| {}).map_err(|e| e.to_string());
+                let result = job.run(&mut |_, _| {});
                 update(app, Msg::Learned(Box::new(result)));
             }
         }
@@ -968,7 +969,7 @@ mod tests {
                     app.fast_forward.is_some(),
                     "the relearning paused it, no more"
                 );
-                let result = job.run(&mut |_, _| {}).map_err(|e| e.to_string());
+                let result = job.run(&mut |_, _| {});
                 update(&mut app, Msg::Learned(Box::new(result)));
                 assert_eq!(app.mode(), Mode::Watch);
                 relearned += 1;
@@ -1121,7 +1122,7 @@ mod tests {
             let Effect::Learn(job) = effects.remove(i) else {
                 unreachable!()
             };
-            let result = job.run(&mut |_, _| {}).map_err(|e| e.to_string());
+            let result = job.run(&mut |_, _| {});
             effects.extend(update(app, Msg::Learned(Box::new(result))));
         }
         effects
