@@ -2,7 +2,7 @@
 //! with the option it proposes; the one whose proposal is executed is marked.
 
 use crate::agent::{ConfidenceKind, Controller, DecisionView};
-use crate::domain::State;
+use crate::domain::{Action, State};
 use crate::tui::theme::Theme;
 use crate::tui::view::put;
 use ratatui::buffer::Buffer;
@@ -28,13 +28,51 @@ pub fn model_name(c: Controller) -> &'static str {
     }
 }
 
+/// The `n` most probable options of a distribution, most probable first; among equals the
+/// model's own proposal first (it breaks its ties), then as listed.
+fn top_options(
+    d: &[(Action, f64)],
+    proposal: Action,
+    n: u16,
+) -> impl Iterator<Item = (Action, f64)> + '_ {
+    let mut order: Vec<usize> = (0..d.len()).collect();
+    order.sort_by(|&a, &b| {
+        d[b].1
+            .total_cmp(&d[a].1)
+            .then_with(|| (d[b].0 == proposal).cmp(&(d[a].0 == proposal)))
+    });
+    order.into_iter().take(usize::from(n)).map(|i| d[i])
+}
+
+/// An option in at most four characters, for the narrow rows under the bars: `B2` for
+/// Goto(B2), `Pick`, `Drop`.
+fn short_name(a: Action, state: &State) -> String {
+    match a {
+        Action::Goto(t) => state.thing_name(t),
+        Action::Pickup => "Pick".into(),
+        Action::Drop => "Drop".into(),
+    }
+}
+
+/// A probability in three characters: `.62`, `1.0`.
+fn probability(p: f64) -> String {
+    if p >= 0.995 {
+        "1.0".into()
+    } else {
+        format!("{p:.2}").trim_start_matches('0').to_string()
+    }
+}
+
 impl Widget for ConfidenceBars<'_> {
     fn render(self, area: Rect, buf: &mut Buffer) {
         let t = self.theme;
         let block = Block::bordered()
             .border_set(t.border())
             .border_style(t.dim())
-            .title(Line::styled(" Confidence at this state ", t.title()));
+            .title(Line::styled(
+                format!(" Confidence at this state ({}) ", self.confidence),
+                t.title(),
+            ));
         let inner = block.inner(area);
         block.render(area, buf);
         let Some(d) = self.decision else {
@@ -69,8 +107,10 @@ impl Widget for ConfidenceBars<'_> {
             Paragraph::new(lines).render(inner, buf);
             return;
         }
-        // rows: value, bars..., name, proposal, mark
-        let bar_rows = inner.height.saturating_sub(4).max(1);
+        // rows: value, bars..., name, proposal, mark, then (when there is room) the model's
+        // top options with their probabilities: what it holds, not only how sure it is
+        let shown_options = if inner.height >= 11 { 2 } else { 0 };
+        let bar_rows = inner.height.saturating_sub(4 + shown_options).max(1);
         let col_w = inner.width / n;
         let bar_w = col_w.saturating_sub(4).clamp(1, 6);
         let glyph = t.glyphs().bar.to_string();
@@ -126,6 +166,10 @@ impl Widget for ConfidenceBars<'_> {
             if chosen {
                 let mark = if d.tie { "chosen (tie)" } else { "chosen" };
                 text(buf, col.y + bar_rows + 3, mark, t.key());
+            }
+            for (k, (a, p)) in top_options(&m.distribution, m.proposal, shown_options).enumerate() {
+                let line = format!("{} {}", short_name(a, self.state), probability(p));
+                text(buf, col.y + bar_rows + 4 + k as u16, &line, t.dim());
             }
         }
         // all bars empty: say why, in the room they leave (it puzzles a first-time user)
@@ -191,6 +235,23 @@ mod tests {
             })
             .collect::<Vec<_>>()
             .join("\n")
+    }
+
+    #[test]
+    fn tui_the_top_options_put_the_proposal_first_among_equals() {
+        let (a, b, c) = (
+            Action::Pickup,
+            Action::Drop,
+            Action::Goto(crate::domain::Thing(4)),
+        );
+        let d = [(a, 0.25), (b, 0.5), (c, 0.25)];
+        let top: Vec<_> = top_options(&d, c, 2).collect();
+        assert_eq!(top, [(b, 0.5), (c, 0.25)]);
+        let top: Vec<_> = top_options(&d, b, 3).collect();
+        assert_eq!(top, [(b, 0.5), (a, 0.25), (c, 0.25)]);
+        assert_eq!(probability(0.62), ".62");
+        assert_eq!(probability(0.999), "1.0");
+        assert_eq!(probability(0.0), ".00");
     }
 
     #[test]
