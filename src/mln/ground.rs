@@ -811,74 +811,19 @@ impl<'a> Network<'a> {
         }
         let mut vars = Vec::new();
         for &q in qpreds {
-            let o = dense.offset[q];
-            let n = dense.pred_size(q);
             match mln.preds[q].functional {
                 None => {
-                    for a in o..o + n {
-                        if dense.val[a] == U {
-                            vars.push(Var {
+                    let o = dense.offset[q];
+                    vars.extend(
+                        (o..o + dense.pred_size(q))
+                            .filter(|&a| dense.val[a] == U)
+                            .map(|a| Var {
                                 atoms: vec![qmap[a]],
                                 block: false,
-                            });
-                        }
-                    }
+                            }),
+                    );
                 }
-                Some(fa) => {
-                    let stride = dense.strides[q][fa];
-                    let dom =
-                        dense.consts[mln.type_index(&mln.preds[q].args[fa]).expect("typed")].len();
-                    for a in o..o + n {
-                        let r = a - o;
-                        if !(r / stride).is_multiple_of(dom) {
-                            continue; // not the first atom of its block
-                        }
-                        let members: Vec<usize> = (0..dom).map(|k| a + k * stride).collect();
-                        let trues: Vec<usize> = members
-                            .iter()
-                            .copied()
-                            .filter(|&m| dense.val[m] == T)
-                            .collect();
-                        if trues.len() > 1 {
-                            return Err(block_error(
-                                mln,
-                                db,
-                                &dense,
-                                &trues,
-                                fa,
-                                "two true atoms in the functional block of",
-                            ));
-                        }
-                        let trues = trues.len();
-                        if trues == 1 {
-                            for &m in &members {
-                                if dense.val[m] == U {
-                                    dense.val[m] = F;
-                                }
-                            }
-                            continue;
-                        }
-                        let cand: Vec<u32> = members
-                            .iter()
-                            .filter(|&&m| dense.val[m] == U)
-                            .map(|&m| qmap[m])
-                            .collect();
-                        if cand.is_empty() {
-                            return Err(block_error(
-                                mln,
-                                db,
-                                &dense,
-                                &members,
-                                fa,
-                                "every atom false in the functional block of",
-                            ));
-                        }
-                        vars.push(Var {
-                            atoms: cand,
-                            block: true,
-                        });
-                    }
-                }
+                Some(fa) => vars.extend(block_vars(mln, db, &mut dense, &qmap, q, fa)?),
             }
         }
         let mut atom_var = vec![None; qatoms.len()];
@@ -947,6 +892,62 @@ impl<'a> Network<'a> {
             .map(|(&a, &p)| (self.dense.ground_atom(mln, a), p))
             .collect()
     }
+}
+
+/// The variables of functional predicate `q` (its `!` argument `fa`): one per block whose
+/// value the evidence leaves open. A listed true atom makes the rest of its block false
+/// evidence (and the block no variable); two true atoms, or every atom false, contradict
+/// the block.
+fn block_vars(
+    mln: &Mln,
+    db: &super::database::Database,
+    dense: &mut Dense<'_>,
+    qmap: &[u32],
+    q: usize,
+    fa: usize,
+) -> Result<Vec<Var>, MlnError> {
+    let o = dense.offset[q];
+    let n = dense.pred_size(q);
+    let stride = dense.strides[q][fa];
+    let dom = dense.consts[mln.type_index(&mln.preds[q].args[fa]).expect("typed")].len();
+    let mut vars = Vec::new();
+    for a in o..o + n {
+        if !((a - o) / stride).is_multiple_of(dom) {
+            continue; // not the first atom of its block
+        }
+        let members: Vec<usize> = (0..dom).map(|k| a + k * stride).collect();
+        let trues: Vec<usize> = members
+            .iter()
+            .copied()
+            .filter(|&m| dense.val[m] == T)
+            .collect();
+        if trues.len() > 1 {
+            let what = "two true atoms in the functional block of";
+            return Err(block_error(mln, db, dense, &trues, fa, what));
+        }
+        if trues.len() == 1 {
+            for &m in &members {
+                if dense.val[m] == U {
+                    dense.val[m] = F;
+                }
+            }
+            continue;
+        }
+        let cand: Vec<u32> = members
+            .iter()
+            .filter(|&&m| dense.val[m] == U)
+            .map(|&m| qmap[m])
+            .collect();
+        if cand.is_empty() {
+            let what = "every atom false in the functional block of";
+            return Err(block_error(mln, db, dense, &members, fa, what));
+        }
+        vars.push(Var {
+            atoms: cand,
+            block: true,
+        });
+    }
+    Ok(vars)
 }
 
 /// A functional block the evidence contradicts, at the evidence that says so: the block
