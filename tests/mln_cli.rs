@@ -16,6 +16,11 @@ mod library {
         format!("{}/tests/data/mln/{f}", env!("CARGO_MANIFEST_DIR"))
     }
 
+    /// The three goto training databases, as `-t` takes them.
+    fn goto_dbs() -> String {
+        ["goto1.db", "goto2.db", "goto3.db"].map(data).join(",")
+    }
+
     fn run(args: &[&str]) -> Result<String, sorter::mln::MlnError> {
         cli::run(&args.iter().map(|s| s.to_string()).collect::<Vec<_>>())
     }
@@ -55,12 +60,7 @@ mod library {
     fn learnwts_then_infer() {
         let out = tmp("goto-learned.mln");
         let o = out.to_str().unwrap();
-        let dbs = format!(
-            "{},{},{}",
-            data("goto1.db"),
-            data("goto2.db"),
-            data("goto3.db")
-        );
+        let dbs = goto_dbs();
         let learnwts = |extra: &[&str]| {
             let args = [
                 "learnwts",
@@ -115,12 +115,7 @@ mod library {
     fn learnstruct_runs() {
         let out = tmp("goto-struct.mln");
         let o = out.to_str().unwrap();
-        let dbs = format!(
-            "{},{},{}",
-            data("goto1.db"),
-            data("goto2.db"),
-            data("goto3.db")
-        );
+        let dbs = goto_dbs();
         let m = Mln::parse("Goto(thing!)\nCarrying(thing)\nColor(thing, color)\nisBasket(thing)\nisBasket(a) v !Goto(a).\n", "x.mln").unwrap();
         let input = tmp("struct-in.mln");
         std::fs::write(&input, m.to_alchemy()).unwrap();

@@ -205,7 +205,7 @@ fn a_failed_save_leaves_the_previous_one_intact() {
 #[test]
 fn the_app_resumed_from_its_save_goes_on_as_the_app_never_stopped() {
     use ratatui::crossterm::event::{KeyCode, KeyEvent};
-    use sorter::tui::update::{Effect, Msg, train_and_run, update};
+    use sorter::tui::update::{Msg, train_and_run, update, update_learning};
     use sorter::tui::{App, Options};
     let key = |c| Msg::Key(KeyEvent::from(c));
     let mut o = Options::defaults();
@@ -231,12 +231,7 @@ fn the_app_resumed_from_its_save_goes_on_as_the_app_never_stopped() {
             if a.session.episode() >= target {
                 break;
             }
-            for effect in update(a, key(KeyCode::Enter)) {
-                if let Effect::Learn(job) = effect {
-                    let result = job.run(&mut |_, _| {});
-                    update(a, Msg::Learned(Box::new(result)));
-                }
-            }
+            update_learning(a, key(KeyCode::Enter));
         }
         update(a, key(KeyCode::Char(' ')));
     }

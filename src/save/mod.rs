@@ -182,3 +182,20 @@ fn line_of(text: &str, key: &str) -> Option<usize> {
     }
     Some(at + 1)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_layout_written_into_a_save_reads_back_as_itself() {
+        for (name, text) in [
+            ("classic", include_str!("../../layouts/classic.toml")),
+            ("large", include_str!("../../layouts/large.toml")),
+        ] {
+            let layout = Layout::from_toml(text, name).unwrap();
+            let again = Layout::from_toml(&layout_toml(&layout), name).unwrap();
+            assert_eq!(again, layout, "{name}");
+        }
+    }
+}

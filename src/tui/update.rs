@@ -91,7 +91,8 @@ pub enum Command {
     Erase,
     /// Enter in a prompt or list.
     Confirm,
-    /// Quit without saving (the autosave is still written).
+    /// Quit without asking (`y` to the question, Ctrl-C anywhere); the autosave is still
+    /// written.
     QuitAnyway,
 }
 
@@ -108,7 +109,8 @@ pub fn command(
     }
     let ctrl = key.modifiers.contains(KeyModifiers::CONTROL);
     match (overlay, key.code) {
-        (_, KeyCode::Char('c')) if ctrl => return Some(C::Quit),
+        // Ctrl-C quits at once, whatever is open (the autosave is still written)
+        (_, KeyCode::Char('c')) if ctrl => return Some(C::QuitAnyway),
         (Some(Overlay::SaveAs { .. }), code) => {
             return match code {
                 KeyCode::Esc => Some(C::Back),
@@ -363,7 +365,7 @@ fn start_learning(app: &mut App) -> Option<Effect> {
 fn apply(app: &mut App, c: Command) -> Option<Effect> {
     use Command as C;
     match c {
-        C::Quit | C::Back if app.overlay.is_some() && c == C::Back => app.overlay = None,
+        C::Back if app.overlay.is_some() => app.overlay = None,
         C::Quit | C::Back => {
             if app.unsaved {
                 app.overlay = Some(Overlay::ConfirmQuit);
@@ -640,6 +642,20 @@ fn tick(app: &mut App) {
     }
 }
 
+/// `update`, with the model learning it asks for done here and now rather than on a
+/// worker thread; returns the other effects (saves, loads) for the caller.
+pub fn update_learning(app: &mut App, msg: Msg) -> Vec<Effect> {
+    let mut effects = update(app, msg);
+    while let Some(i) = effects.iter().position(|e| matches!(e, Effect::Learn(..))) {
+        let Effect::Learn(job) = effects.remove(i) else {
+            unreachable!("found at i")
+        };
+        let result = job.run(&mut |_, _| {});
+        effects.extend(update(app, Msg::Learned(Box::new(result))));
+    }
+    effects
+}
+
 /// Drives an app through its training with the keys' own paths (space, with the oracle
 /// teaching the rest), learns the models here and now, and takes `episodes` episodes after
 /// training: a trained app for tests, benchmarks and demos.
@@ -656,12 +672,7 @@ pub fn train_and_run(app: &mut App, episodes: u32) -> Result<(), String> {
             return Err("the training did not end".into());
         }
         app.held = None;
-        for effect in update(app, key(KeyCode::Char(' '))) {
-            if let Effect::Learn(job) = effect {
-                let result = job.run(&mut |_, _| {});
-                update(app, Msg::Learned(Box::new(result)));
-            }
-        }
+        update_learning(app, key(KeyCode::Char(' ')));
     }
     for _ in 0..episodes {
         app.held = None;
@@ -697,7 +708,11 @@ mod tests {
                 command(k(KeyCode::Char('q')), mode, false, None),
                 Some(Command::Quit)
             );
-            assert_eq!(command(ctrl_c, mode, true, None), Some(Command::Quit));
+            assert_eq!(command(ctrl_c, mode, true, None), Some(Command::QuitAnyway));
+            assert_eq!(
+                command(ctrl_c, mode, false, Some(&Overlay::ConfirmQuit)),
+                Some(Command::QuitAnyway)
+            );
             assert_eq!(
                 command(k(KeyCode::Char('?')), mode, false, None),
                 Some(Command::Help)
@@ -1049,6 +1064,14 @@ mod tests {
         let text = written(&effects, crate::save::AUTOSAVE).expect("autosaved on quit");
         let resumed = crate::save::from_toml(&text, "autosave").unwrap();
         assert_eq!(resumed.steps_in_episode(), 1);
+        // Ctrl-C asks nothing, even from the question, and autosaves too
+        let ctrl_c = Msg::Key(KeyEvent::new(KeyCode::Char('c'), KeyModifiers::CONTROL));
+        let mut app = human(1);
+        update(&mut app, key(KeyCode::Char('a')));
+        update(&mut app, key(KeyCode::Char('q')));
+        let effects = update(&mut app, ctrl_c);
+        assert!(app.quit);
+        assert!(written(&effects, crate::save::AUTOSAVE).is_some());
     }
 
     #[test]
@@ -1113,19 +1136,6 @@ mod tests {
         assert_eq!(app.message, "saves/session.toml: cannot save: disk full");
         update(&mut app, saved(Ok(())));
         assert!(app.quit);
-    }
-
-    /// `update`, with any model learning it asks for done here and now.
-    fn update_learning(app: &mut App, msg: Msg) -> Vec<Effect> {
-        let mut effects = update(app, msg);
-        while let Some(i) = effects.iter().position(|e| matches!(e, Effect::Learn(..))) {
-            let Effect::Learn(job) = effects.remove(i) else {
-                unreachable!()
-            };
-            let result = job.run(&mut |_, _| {});
-            effects.extend(update(app, Msg::Learned(Box::new(result))));
-        }
-        effects
     }
 
     #[test]

@@ -70,7 +70,7 @@ pub const KEYS: &[(&str, &[(&str, &str)])] = &[
                 "save to saves/NAME.toml (autosave: saves/autosave.toml)",
             ),
             ("Esc", "close a window, or quit"),
-            ("q  Ctrl-C", "quit (asks first if the work is not saved)"),
+            ("q  Ctrl-C", "quit (q asks first if the work is not saved)"),
         ],
     ),
 ];
