@@ -34,6 +34,17 @@ impl std::str::FromStr for StartMode {
     }
 }
 
+/// The name `FromStr` reads back: `fixed`, `random`, `blocks:200`.
+impl std::fmt::Display for StartMode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            StartMode::Fixed => f.write_str("fixed"),
+            StartMode::Random => f.write_str("random"),
+            StartMode::Blocks(n) => write!(f, "blocks:{n}"),
+        }
+    }
+}
+
 /// Draws start states of one layout.
 pub struct StartSampler<'a> {
     layout: &'a Layout,

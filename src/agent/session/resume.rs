@@ -177,14 +177,6 @@ fn phase_of(s: &str, key: &str) -> Result<Phase, Invalid> {
     }
 }
 
-fn start_name(m: StartMode) -> String {
-    match m {
-        StartMode::Fixed => "fixed".into(),
-        StartMode::Random => "random".into(),
-        StartMode::Blocks(n) => format!("blocks:{n}"),
-    }
-}
-
 fn parsed<T: std::str::FromStr<Err = String>>(s: &str, key: &str) -> Result<T, Invalid> {
     s.parse().map_err(|e: String| Invalid::new(key, e))
 }
@@ -345,7 +337,7 @@ impl Session {
             layout: layout_toml(&c.layout),
             config: ConfigFile {
                 agent: text(c.agent),
-                start: start_name(c.start),
+                start: text(c.start),
                 seed: text(c.seed),
                 train_episodes: c.train_episodes,
                 teacher: text(c.teacher),
