@@ -41,48 +41,42 @@ pub struct MlnArgs {
 
 #[derive(Args, Debug)]
 pub struct ExperimentArgs {
-    /// Which experiment: confidence (agents q, pi, phi, if with every confidence measure),
-    /// rules (how often IF's learned pi model sorts by colour, after the teaching and at
-    /// the end).
-    #[arg(value_parser = ["confidence", "rules"])]
-    pub name: String,
+    /// Which experiment (all: every one, sharing the runs they have in common).
+    pub name: sorter::experiment::Experiment,
     /// Seeds 1..=N.
     #[arg(long, default_value_t = 30, allow_hyphen_values = true, value_parser = whole::<u64>)]
     pub seeds: u64,
-    /// Where the tables and per-run CSVs go.
+    /// Where DIR/<experiment>/ (summary.md, runs.csv, curves.csv, figures) goes.
     #[arg(long, default_value = "out")]
     pub out: PathBuf,
-    /// Runs at once (the results do not depend on it).
-    #[arg(long, default_value_t = 2, allow_hyphen_values = true, value_parser = whole::<usize>)]
-    pub jobs: usize,
+    /// Runs at once (the results do not depend on it); all cores when absent.
+    #[arg(long, allow_hyphen_values = true, value_parser = whole::<usize>)]
+    pub jobs: Option<usize>,
     /// How the pi model is built.
     #[arg(long, default_value = "per-option")]
     pub pi_model: sorter::instruct::PiForm,
-    /// Episodes alone after training.
+    /// Episodes alone after training (exp1: five blocks of a fifth each).
     #[arg(long, default_value_t = 1000, allow_hyphen_values = true, value_parser = whole::<u32>)]
     pub episodes: u32,
-    /// Instructed episodes before the models are learned.
+    /// Instructed episodes before the models are learned (demos varies it).
     #[arg(long, default_value_t = 6, allow_hyphen_values = true, value_parser = whole::<u32>)]
     pub train_episodes: u32,
-    /// Who teaches: oracle or noisy:P.
+    /// Who teaches (noise varies it).
     #[arg(long, default_value = "oracle", value_parser = parse_automatic_teacher)]
     pub teacher: sorter::instruct::TeacherKind,
-    /// Start states: fixed, random, or blocks:N.
-    #[arg(long, default_value = "random")]
-    pub start: sorter::domain::StartMode,
+    /// Confidence measure of the instructed agents (confidence varies it).
+    #[arg(long, default_value = "critic")]
+    pub confidence: sorter::agent::ConfidenceKind,
     /// Room layout (TOML); the classic room when absent.
     #[arg(long)]
     pub layout: Option<PathBuf>,
+    /// Where transfer runs (TOML); the embedded large room when absent.
+    #[arg(long)]
+    pub transfer_layout: Option<PathBuf>,
     /// Learn the instruction models from the teacher's examples alone, once, as the paper
     /// does (no examples earned from rewards, no relearning).
     #[arg(long)]
     pub teacher_only: bool,
-    /// confidence: only these agents (comma-separated; all when absent).
-    #[arg(long, value_delimiter = ',')]
-    pub agents: Vec<sorter::agent::AgentKind>,
-    /// confidence: only these measures (comma-separated; all when absent).
-    #[arg(long, value_delimiter = ',')]
-    pub measures: Vec<sorter::agent::ConfidenceKind>,
 }
 
 #[derive(Args, Debug)]

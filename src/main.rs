@@ -176,7 +176,7 @@ fn run_command(args: RunArgs) -> Result<(), Failure> {
         )
         .into());
     }
-    let mut progress = Progress::new(total);
+    let mut progress = Progress::new("episodes", total >= 1000);
     let mut log = args.decisions.as_ref().map(|_| DecisionLog::new());
     let mut show = |done, total| progress.update(done, total);
     let mut observe = |episode, report: &_| {
@@ -248,12 +248,7 @@ fn run_command(args: RunArgs) -> Result<(), Failure> {
 }
 
 fn experiment_command(args: ExperimentArgs) -> Result<(), Failure> {
-    let layout = load_layout(&args.layout)?;
-    let mut base = SessionConfig::new(layout, sorter::agent::AgentKind::If, args.start, 1);
-    base.teacher = args.teacher;
-    base.train_episodes = args.train_episodes;
-    base.pi_form = args.pi_model;
-    base.learn_from_rewards = !args.teacher_only;
+    use sorter::experiment::{Settings, report, run_arms};
     if !(1..=MAX_SEEDS).contains(&args.seeds) {
         return Err(format!(
             "--seeds must be from 1 to {MAX_SEEDS}, found {}",
@@ -267,99 +262,122 @@ fn experiment_command(args: ExperimentArgs) -> Result<(), Failure> {
                 .into(),
         );
     }
+    if args.train_episodes == 0 {
+        return Err(
+            "--train-episodes must be at least 1: the models learn from the teaching".into(),
+        );
+    }
     total_episodes(args.train_episodes, args.episodes)?;
-    let seeds: Vec<u64> = (1..=args.seeds).collect();
-    if args.name == "rules" {
-        return rules_command(&args, &base, &seeds);
-    }
-    let arms: Vec<_> = sorter::experiment::all_arms()
-        .into_iter()
-        .filter(|a| args.agents.is_empty() || args.agents.contains(&a.agent))
-        // Q alone has no measure: it stays whatever measures are asked for
-        .filter(|a| {
-            a.agent == sorter::agent::AgentKind::Q
-                || args.measures.is_empty()
-                || args.measures.contains(&a.confidence)
-        })
-        .collect();
-    if arms.is_empty() {
-        return Err("--agents and --measures leave no arm to run".into());
-    }
+    // demos teaches up to its largest count
+    let most = sorter::experiment::DEMOS.iter().max().copied().unwrap_or(0);
+    total_episodes(most, args.episodes)?;
+    let mut base = SessionConfig::new(
+        load_layout(&args.layout)?,
+        sorter::agent::AgentKind::If,
+        sorter::domain::StartMode::Random,
+        1,
+    );
+    base.teacher = args.teacher;
+    base.train_episodes = args.train_episodes;
+    base.pi_form = args.pi_model;
+    base.confidence = args.confidence;
+    base.learn_from_rewards = !args.teacher_only;
+    let transfer_layout = match &args.transfer_layout {
+        Some(p) => Layout::load(p).map_err(|e| e.to_string())?,
+        None => Layout::large(),
+    };
+    let settings = Settings {
+        base,
+        episodes: args.episodes,
+        seeds: (1..=args.seeds).collect(),
+        transfer_layout,
+    };
+    let parts = args.name.parts();
     // before the runs, so that a bad --out fails now rather than after them
-    let runs = args.out.join("runs");
-    std::fs::create_dir_all(&runs)
-        .map_err(|e| format!("{}: cannot create folder: {e}", runs.display()))?;
-    let table_path = args.out.join(format!("{}.md", args.name));
-    check_output(&table_path, "the table")?;
-    let run_path = |arm: &sorter::experiment::Arm, seed: u64| {
-        runs.join(format!("{}-{}-seed{seed}.csv", arm.agent, arm.confidence))
-    };
-    for arm in &arms {
-        for &seed in &seeds {
-            let path = run_path(arm, seed);
-            sorter::files::check_replaceable(&path)
-                .map_err(|e| cannot_write(&path, "a run's CSV", e))?;
+    let mut outputs = vec![];
+    for part in &parts {
+        let dir = args.out.join(part.to_string());
+        std::fs::create_dir_all(&dir)
+            .map_err(|e| format!("{}: cannot create folder: {e}", dir.display()))?;
+        for name in sorter::experiment::FILES {
+            let path = dir.join(name);
+            check_output(&path, "a report file")?;
         }
+        outputs.push((*part, dir));
     }
-    // no more workers than runs
-    let jobs = args.jobs.clamp(1, arms.len() * seeds.len());
+    let arms = settings.arms(args.name);
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let jobs = args
+        .jobs
+        .unwrap_or(cores)
+        .clamp(1, arms.len() * settings.seeds.len());
     say_err(&format!(
-        "experiment {}: {} runs on {jobs} threads",
+        "experiment {}: {} arms x {} seeds on {jobs} threads",
         args.name,
-        arms.len() * seeds.len(),
+        arms.len(),
+        settings.seeds.len()
     ));
-    let outcomes = sorter::experiment::compare(&base, &arms, &seeds, args.episodes, jobs)
-        .map_err(|e| format!("model learning failed: {e}"))?;
-    for o in &outcomes {
-        let path = run_path(&o.arm, o.seed);
-        write_output(&path, csv_text(&o.history).as_bytes(), "a run's CSV")?;
+    let started = std::time::Instant::now();
+    let progress = std::sync::Mutex::new(Progress::new("teachings and runs", true));
+    let runs = run_arms(&settings, &arms, jobs, &|done, total| {
+        if let Ok(mut p) = progress.lock() {
+            p.update(done as u32, total as u32);
+        }
+    });
+    if let Ok(p) = progress.lock() {
+        p.finish();
     }
-    let blocks = match args.start {
-        sorter::domain::StartMode::Blocks(n) => Some(n),
-        _ => None,
-    };
-    let table = sorter::experiment::markdown(&outcomes, &arms, blocks);
-    write_output(&table_path, table.as_bytes(), "the table")?;
-    out(&table)
+    let runs = runs.map_err(|e| format!("model learning failed: {e}"))?;
+    let command = recorded_command();
+    let mut text = String::new();
+    for (part, dir) in &outputs {
+        for (name, body) in report(*part, &settings, &runs, &command) {
+            let path = dir.join(&name);
+            write_output(&path, body.as_bytes(), "a report file")?;
+        }
+        text.push_str(&format!("{}: {}\n", part, dir.join("summary.md").display()));
+    }
+    say_err(&format!(
+        "experiment {} done in {:.1} s",
+        args.name,
+        started.elapsed().as_secs_f64()
+    ));
+    out(&text)
 }
 
-/// `sorter experiment rules`: IF (with the default confidence) for every seed, its pi
-/// model scored against the colour rule after the teaching and at the end.
-fn rules_command(
-    args: &ExperimentArgs,
-    base: &SessionConfig,
-    seeds: &[u64],
-) -> Result<(), Failure> {
-    std::fs::create_dir_all(&args.out)
-        .map_err(|e| format!("{}: cannot create folder: {e}", args.out.display()))?;
-    let table_path = args.out.join("rules.md");
-    check_output(&table_path, "the table")?;
-    let jobs = args.jobs.clamp(1, seeds.len());
-    say_err(&format!(
-        "experiment rules: {} runs on {jobs} threads, {} probe states",
-        seeds.len(),
-        sorter::experiment::PROBE_STATES
-    ));
-    let outcomes = sorter::experiment::rules(base, seeds, args.episodes, jobs)
-        .map_err(|e| format!("model learning failed: {e}"))?;
-    let table = sorter::experiment::rules_markdown(&outcomes);
-    write_output(&table_path, table.as_bytes(), "the table")?;
-    out(&table)
+/// The command line as the summaries record it: `--jobs` changes nothing in the results,
+/// so it is left out and the output is the same whatever the job count.
+fn recorded_command() -> String {
+    let mut words = vec!["sorter".to_string()];
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        if a == "--jobs" {
+            args.next();
+        } else if !a.starts_with("--jobs=") {
+            words.push(a);
+        }
+    }
+    words.join(" ")
 }
 
 /// Progress on stderr: a bar on a terminal, a line per tenth for long runs elsewhere.
 struct Progress {
     tty: bool,
     shown: u32,
-    long: bool,
+    /// Off a terminal, a line per tenth (short runs stay quiet).
+    tenths: bool,
+    unit: &'static str,
+    started: std::time::Instant,
 }
 
 impl Progress {
-    fn new(total: u32) -> Progress {
+    fn new(unit: &'static str, tenths: bool) -> Progress {
         Progress {
             tty: std::io::stderr().is_terminal(),
             shown: 0,
-            long: total >= 1000,
+            tenths,
+            unit,
+            started: std::time::Instant::now(),
         }
     }
 
@@ -367,23 +385,26 @@ impl Progress {
         // in u64: `done * 100` overflows u32 from 43 million episodes on
         let (done64, total64) = (u64::from(done), u64::from(total.max(1)));
         let tenth = (done64 * 10 / total64).min(10) as u32;
+        let unit = self.unit;
         if self.tty {
             let pct = (done64 * 100 / total64).min(100) as u32;
             if pct != self.shown || done == total {
                 self.shown = pct;
                 let filled = (pct / 4) as usize;
+                let elapsed = self.started.elapsed().as_secs_f64();
+                let eta = elapsed * (total64 - done64.min(total64)) as f64 / done64.max(1) as f64;
                 let mut err = std::io::stderr();
                 let _ = write!(
                     err,
-                    "\r[{}{}] {done}/{total} episodes",
+                    "\r[{}{}] {done}/{total} {unit}, ETA {eta:.0} s ",
                     "#".repeat(filled),
                     ".".repeat(25 - filled)
                 );
                 let _ = err.flush();
             }
-        } else if self.long && tenth != self.shown {
+        } else if self.tenths && tenth != self.shown {
             self.shown = tenth;
-            say_err(&format!("{done}/{total} episodes"));
+            say_err(&format!("{done}/{total} {unit}"));
         }
     }
 

@@ -146,38 +146,36 @@ fn experiment_outputs_that_are_not_regular_files_are_refused() {
     let d = dir("experiment-out");
     let long = [
         "experiment",
-        "confidence",
+        "exp1",
         "--episodes",
         "4000000000",
-        "--agents",
-        "q",
         "--seeds",
         "2",
         "--out",
     ];
-    // a run's CSV that is a FIFO
-    std::fs::create_dir_all(d.join("runs")).unwrap();
-    let run = fifo(&d.join("runs/q-margin-seed2.csv"));
+    // the long-format CSV that is a FIFO
+    std::fs::create_dir_all(d.join("exp1")).unwrap();
+    let runs = fifo(&d.join("exp1/runs.csv"));
     let mut args = long.to_vec();
     args.push(d.to_str().unwrap());
     one_line_error(
         &sorter_within(FAST, &args),
         &format!(
-            "{run}: cannot write a run's CSV: expected a regular file or a new path, found a FIFO"
+            "{runs}: cannot write a report file: expected a regular file or a new path, found a FIFO"
         ),
     );
-    // the table that is a symbolic link
-    let table = d.join("confidence.md");
-    std::os::unix::fs::symlink("/dev/null", &table).unwrap();
-    std::fs::remove_file(&run).unwrap();
+    // the summary that is a symbolic link
+    let summary = d.join("exp1/summary.md");
+    std::os::unix::fs::symlink("/dev/null", &summary).unwrap();
+    std::fs::remove_file(&runs).unwrap();
     one_line_error(
         &sorter_within(FAST, &args),
         &format!(
-            "{}: cannot write the table: expected a regular file or a new path, found a symbolic link",
-            table.display()
+            "{}: cannot write a report file: expected a regular file or a new path, found a symbolic link",
+            summary.display()
         ),
     );
-    assert!(std::fs::symlink_metadata(&table).unwrap().is_symlink());
+    assert!(std::fs::symlink_metadata(&summary).unwrap().is_symlink());
     std::fs::remove_dir_all(&d).unwrap();
 }
 
@@ -265,7 +263,7 @@ fn inputs_that_are_fifos_are_refused_at_once() {
     for cmd in ["run", "experiment", "tui"] {
         let mut args = vec![cmd];
         if cmd == "experiment" {
-            args.push("confidence");
+            args.push("exp2");
         }
         args.extend(["--layout", &f]);
         one_line_error(

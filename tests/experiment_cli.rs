@@ -1,26 +1,26 @@
-//! `sorter experiment confidence` through the real binary: the same tables and per-run CSVs,
-//! byte for byte, whatever the number of parallel jobs.
+//! `sorter experiment` through the real binary: every experiment's folder, and the same
+//! files byte for byte whatever the number of parallel jobs.
 
 #[path = "common/bin.rs"]
 mod common;
 use common::{dir as out_dir, sorter};
 use std::path::{Path, PathBuf};
 
-fn experiment(jobs: &str, out: &Path) {
-    let out = out.to_str().unwrap();
+fn experiment(name: &str, seeds: &str, episodes: &str, jobs: &str, out: &Path) -> String {
     let o = sorter(&[
         "experiment",
-        "confidence",
+        name,
         "--seeds",
-        "2",
+        seeds,
         "--episodes",
-        "15",
+        episodes,
         "--jobs",
         jobs,
         "--out",
-        out,
+        out.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    String::from_utf8(o.stdout).unwrap()
 }
 
 /// Every file below `dir`, by relative path, with its bytes.
@@ -47,95 +47,89 @@ fn files(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
 #[test]
 fn experiment_output_does_not_depend_on_jobs() {
     let (a, b) = (out_dir("one"), out_dir("two"));
-    experiment("1", &a);
-    experiment("2", &b);
+    experiment("exp1", "2", "10", "1", &a);
+    experiment("exp1", "2", "10", "2", &b);
     let (fa, fb) = (files(&a), files(&b));
-    // the table and one CSV per agent, measure and seed: q has one arm, the other three
-    // agents one per measure
-    let arms = 1 + 3 * sorter::agent::ConfidenceKind::ALL.len();
-    assert_eq!(arms, 16);
+    let names: Vec<_> = fa.iter().map(|f| f.0.display().to_string()).collect();
     assert_eq!(
-        fa.len(),
-        1 + arms * 2,
-        "{:?}",
-        fa.iter().map(|f| &f.0).collect::<Vec<_>>()
+        names,
+        ["exp1/curves.csv", "exp1/runs.csv", "exp1/summary.md"]
     );
-    let table = String::from_utf8(
-        fa.iter()
-            .find(|f| f.0 == Path::new("confidence.md"))
-            .unwrap()
-            .1
-            .clone(),
-    )
-    .unwrap();
-    assert_eq!(table.lines().count(), 2 + arms, "{table}");
-    assert!(table.lines().all(|l| l.starts_with('|')), "{table}");
+    // the summaries record the command, whose --out differs
+    let (sa, sb) = (a.display().to_string(), b.display().to_string());
+    let same_out = |bytes: &[u8]| String::from_utf8_lossy(bytes).replace(&sb, &sa);
     for ((pa, da), (pb, db)) in fa.iter().zip(&fb) {
         assert_eq!(pa, pb);
         assert!(
-            da == db,
+            same_out(da) == same_out(db),
             "{} differs between --jobs 1 and --jobs 2",
             pa.display()
         );
     }
+    let summary = String::from_utf8(fa[2].1.clone()).unwrap();
+    // the command as given, without --jobs, and the settings
+    assert!(
+        summary.contains(&format!(
+            "`sorter experiment exp1 --seeds 2 --episodes 10 --out {}`",
+            a.display()
+        )),
+        "{summary}"
+    );
+    assert!(summary.contains("- seeds: 2 (1..=2)"), "{summary}");
+    assert!(summary.contains("blocks:2"), "{summary}");
+    // IF, SMDP Q and the optimum; then five blocks for each agent
+    for row in [
+        "| IF | 2 |",
+        "| SMDP Q | 2 |",
+        "| optimal | 2 |",
+        "| IF | 5 |",
+        "| SMDP Q | 5 |",
+    ] {
+        assert!(summary.contains(row), "{row} missing from {summary}");
+    }
+    // train rows and test rows of every arm and seed
+    let csv = String::from_utf8(fa[1].1.clone()).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 2 * 2 * (6 + 10));
+    assert!(
+        csv.lines()
+            .nth(1)
+            .unwrap()
+            .starts_with("1,1,IF,critic,oracle,6,classic,train,")
+    );
     let _ = std::fs::remove_dir_all(&a);
     let _ = std::fs::remove_dir_all(&b);
 }
 
 #[test]
-fn the_rules_table_does_not_depend_on_jobs() {
-    let table = |jobs: &str| {
-        let out = out_dir(&format!("rules-{jobs}"));
-        let dir = out.to_str().unwrap();
-        let o = sorter(&[
-            "experiment",
-            "rules",
-            "--seeds",
-            "2",
-            "--episodes",
-            "10",
-            "--jobs",
-            jobs,
-            "--out",
-            dir,
-        ]);
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        let text = std::fs::read_to_string(out.join("rules.md")).unwrap();
-        let _ = std::fs::remove_dir_all(&out);
-        text
-    };
-    let one = table("1");
-    // a header, a rule, the models after the teaching and at the end
-    assert_eq!(one.lines().count(), 4, "{one}");
-    assert!(one.contains("| after the teaching | 2 |"), "{one}");
-    assert_eq!(one, table("2"));
-}
-
-#[test]
-fn agents_and_measures_pick_the_arms() {
-    let out = out_dir("arms");
-    let o = sorter(&[
-        "experiment",
-        "confidence",
-        "--seeds",
-        "1",
-        "--episodes",
-        "5",
-        "--agents",
-        "if,q",
-        "--measures",
-        "critic",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let table = std::fs::read_to_string(out.join("confidence.md")).unwrap();
-    let arms: Vec<Vec<&str>> = table
-        .lines()
-        .skip(2)
-        .map(|l| l.split('|').skip(1).take(2).map(str::trim).collect())
+fn every_experiment_writes_its_folder_and_one_seed_shows_no_interval() {
+    let out = out_dir("all");
+    let said = experiment("all", "1", "4", "2", &out);
+    let names: Vec<String> = files(&out)
+        .iter()
+        .map(|f| f.0.display().to_string())
+        .filter(|n| n.ends_with("summary.md"))
         .collect();
-    // Q alone has no measure and stays
-    assert_eq!(arms, [["q", "-"], ["if", "critic"]], "{table}");
+    assert_eq!(
+        names,
+        [
+            "confidence",
+            "demos",
+            "exp1",
+            "exp2",
+            "fig4",
+            "noise",
+            "table1",
+            "transfer"
+        ]
+        .map(|e| format!("{e}/summary.md"))
+    );
+    assert_eq!(said.lines().count(), 8, "{said}");
+    let read = |e: &str| std::fs::read_to_string(out.join(e).join("summary.md")).unwrap();
+    for e in ["exp2", "noise", "demos", "transfer", "confidence"] {
+        assert!(!read(e).contains('±'), "{e}: an interval from one seed");
+    }
+    assert!(read("table1").contains("| formula of GotoBasket"));
+    assert!(read("transfer").contains("transfer runs in large"));
+    assert!(read("demos").contains("| IF 1 taught episode | 1 |"));
     let _ = std::fs::remove_dir_all(&out);
 }

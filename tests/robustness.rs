@@ -28,7 +28,7 @@ fn episode_counts_that_overflow_are_refused() {
         FAST,
         &[
             "experiment",
-            "confidence",
+            "exp2",
             "--episodes",
             "4294967295",
             "--train-episodes",

@@ -196,8 +196,9 @@ fn the_paper_s_set_up_learns_once_from_the_teacher() {
 #[test]
 fn penalised_drops_teach_the_critics_the_colour_rule() {
     let base = config(StartMode::Random, 1, TeacherKind::Noisy(0.3));
-    let out = sorter::experiment::rules(&base, &[1], 1000, 1).unwrap();
-    let end = out[0].end;
+    let end_models = run(base.clone(), 1000, &mut |_, _| {}).unwrap();
+    let probes = sorter::experiment::probe_states(&base.layout, sorter::experiment::PROBE_STATES);
+    let end = sorter::experiment::score(end_models.models().unwrap(), &probes);
     assert!(end.drops_at_right >= 0.95, "{end:?}");
     assert_eq!(end.holds_at_wrong_with_critics, 1.0, "{end:?}");
 }

@@ -70,6 +70,12 @@ impl SessionConfig {
     }
 }
 
+/// Episode `episode` counted from the end of the training (`None` during it): the start
+/// schedule's blocks hold episodes of the robot alone.
+pub(crate) fn after_training(episode: u32, train_until: u32) -> Option<u32> {
+    episode.checked_sub(train_until)
+}
+
 fn slot(c: Controller) -> usize {
     match c {
         Controller::Pi => 0,
@@ -125,6 +131,7 @@ struct PendingPhi {
     tau: f64,
 }
 
+#[derive(Clone)]
 pub struct Session {
     config: SessionConfig,
     env: Env,
@@ -193,10 +200,39 @@ impl Session {
         s
     }
 
+    /// This session as `agent` deciding by `confidence` from now on. Every agent of a seed
+    /// sees the same training (the teacher gestures whatever the agent, and the models
+    /// learn from that data alone), so an experiment teaches once and hands copies of the
+    /// taught session to its agents: the same as teaching each of them separately.
+    pub fn with_agent(mut self, agent: AgentKind, confidence: ConfidenceKind) -> Session {
+        self.config.agent = agent;
+        self.config.confidence = confidence;
+        self
+    }
+
+    /// A new session in `layout` (with its own start schedule `start`) that keeps what
+    /// this one was taught and learned relationally: the training data and the models.
+    /// The Q-tables do not come along: they are keyed by this room's states.
+    pub fn transfer(&self, layout: Layout, start: StartMode) -> Session {
+        let mut config = self.config.clone();
+        config.layout = layout;
+        config.start = start;
+        config.train_episodes = 0;
+        let mut s = Session::new(config);
+        s.data = self.data.clone();
+        s.models = self.models.clone();
+        s.data_version = self.data_version;
+        s.models_version = self.models_version;
+        s.learnings = self.learnings;
+        s
+    }
+
     fn begin_episode(&mut self) {
-        let start = self
-            .schedule
-            .start(self.episode, &self.config.layout, &mut self.start_rng);
+        let start = self.schedule.start(
+            after_training(self.episode, self.train_until),
+            &self.config.layout,
+            &mut self.start_rng,
+        );
         self.env.start(start);
         self.optimal = optimal_steps(&start);
         self.optimal_return = optimal_return(&start);
@@ -629,19 +665,22 @@ impl Session {
     /// D_pi; the robot's own option joins the earned examples when its reward surprised
     /// the pi model: any penalty, or a bonus for an option it gave less than even odds.
     fn label(&mut self, before: &State, action: Action, by: Controller, reward: f64) {
-        if !self.config.learn_from_rewards
-            || !self.config.agent.controllers().contains(&Controller::Pi)
-        {
+        if !self.config.learn_from_rewards {
             return;
         }
         let Some(verdict) = Verdict::of_reward(reward) else {
             return;
         };
+        // the teacher's examples are labelled whatever the agent, so that every agent of
+        // a seed holds the same training data (experiments share it)
         if by == Controller::Teacher {
             if let Some(e) = self.data.pi.last_mut() {
                 e.verdict = verdict;
                 self.data_version += 1;
             }
+            return;
+        }
+        if !self.config.agent.controllers().contains(&Controller::Pi) {
             return;
         }
         let surprised = match verdict {

@@ -22,6 +22,7 @@ const MAX_LAYOUT_BYTES: u64 = 1 << 20;
 
 /// The paper's room, embedded so that `sorter` runs with no files around it.
 pub const CLASSIC_TOML: &str = include_str!("../../layouts/classic.toml");
+pub const LARGE_TOML: &str = include_str!("../../layouts/large.toml");
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Position {
@@ -103,6 +104,12 @@ impl Layout {
     /// The embedded classic room.
     pub fn classic() -> Layout {
         Layout::from_toml(CLASSIC_TOML, "layouts/classic.toml").expect("embedded layout is valid")
+    }
+
+    /// The embedded large room (4 objects, 4 baskets, 8 positions): where experiments
+    /// test whether what was taught in the classic room transfers.
+    pub fn large() -> Layout {
+        Layout::from_toml(LARGE_TOML, "layouts/large.toml").expect("embedded layout is valid")
     }
 
     pub fn load(path: &Path) -> Result<Layout, LayoutError> {

@@ -130,9 +130,12 @@ fn surjections(m: usize, k: usize) -> f64 {
 }
 
 /// The sequence of start states an experiment walks through.
+#[derive(Clone, Debug)]
 pub struct StartSchedule {
     mode: StartMode,
     current: Option<State>,
+    /// The block `current` belongs to (under `Blocks`).
+    block: u32,
     /// Colours handed out so far, so that a replacement is never one seen before.
     next_fresh: u8,
 }
@@ -143,15 +146,23 @@ impl StartSchedule {
         StartSchedule {
             mode,
             current: None,
+            block: 0,
             next_fresh,
         }
     }
 
-    /// A schedule resumed from a saved session.
-    pub(crate) fn resume(mode: StartMode, current: Option<State>, next_fresh: u8) -> StartSchedule {
+    /// A schedule resumed from a saved session whose episode in progress is `episode`
+    /// (as `start` counts them).
+    pub(crate) fn resume(
+        mode: StartMode,
+        current: Option<State>,
+        next_fresh: u8,
+        episode: Option<u32>,
+    ) -> StartSchedule {
         StartSchedule {
             mode,
             current,
+            block: block_of(mode, episode),
             next_fresh,
         }
     }
@@ -162,12 +173,15 @@ impl StartSchedule {
         (self.current, self.next_fresh)
     }
 
-    /// The start state of episode `episode` (0-based, counted over the whole run).
-    pub fn start(&mut self, episode: u32, layout: &Layout, rng: &mut impl Rng) -> State {
+    /// The start state of episode `episode` after training (0-based), or of a training
+    /// episode (`None`): the training shows the first block's start, so that every block
+    /// holds `n` episodes of the robot alone.
+    pub fn start(&mut self, episode: Option<u32>, layout: &Layout, rng: &mut impl Rng) -> State {
         let sampler = StartSampler::new(layout);
+        let block = block_of(self.mode, episode);
         let state = match (self.mode, self.current) {
             (StartMode::Fixed, Some(s)) => s,
-            (StartMode::Blocks(n), Some(mut s)) if episode.is_multiple_of(n) => {
+            (StartMode::Blocks(_), Some(mut s)) if block > self.block => {
                 let mut present: Vec<Colour> = s.colours().to_vec();
                 present.sort();
                 present.dedup();
@@ -180,7 +194,16 @@ impl StartSchedule {
             _ => sampler.draw(rng),
         };
         self.current = Some(state);
+        self.block = block;
         state
+    }
+}
+
+/// The block of an episode after training (training episodes are in the first).
+fn block_of(mode: StartMode, episode: Option<u32>) -> u32 {
+    match (mode, episode) {
+        (StartMode::Blocks(n), Some(e)) => e / n,
+        _ => 0,
     }
 }
 
@@ -269,8 +292,16 @@ mod tests {
         let layout = Layout::classic();
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let mut sched = StartSchedule::new(StartMode::Blocks(3), &layout);
-        let starts: Vec<State> = (0..9).map(|e| sched.start(e, &layout, &mut rng)).collect();
+        // two training episodes show the first block's start, then blocks of 3 after them
+        let taught: Vec<State> = (0..2)
+            .map(|_| sched.start(None, &layout, &mut rng))
+            .collect();
+        let starts: Vec<State> = (0..9)
+            .map(|e| sched.start(Some(e), &layout, &mut rng))
+            .collect();
+        assert_eq!(taught, [starts[0], starts[0]]);
         assert_eq!(starts[0], starts[2]);
+        assert_eq!(starts[3], starts[5]);
         assert_ne!(starts[2], starts[3]);
         let mut seen: Vec<Colour> = layout.palette.clone();
         for b in [3, 6] {

@@ -1,6 +1,5 @@
-//! Figures over a run's learning curve rather than its last window: how an arm compares
-//! with Q alone window by window, when it stops dropping into wrong baskets, and how it
-//! does at the end of every block of an experiment-1 run.
+//! A figure over a run's learning curve rather than its last window: when it stops
+//! dropping into wrong baskets.
 
 use crate::agent::{EpisodeRow, Phase};
 
@@ -11,27 +10,6 @@ fn test_rows(rows: &[EpisodeRow]) -> impl Iterator<Item = &EpisodeRow> {
 
 fn mean(xs: &[f64]) -> f64 {
     xs.iter().sum::<f64>() / xs.len().max(1) as f64
-}
-
-/// Means of consecutive windows of `w` values; a shorter last window counts too.
-pub fn window_means(values: &[f64], w: usize) -> Vec<f64> {
-    values.chunks(w.max(1)).map(mean).collect()
-}
-
-/// The smallest difference, window by window, between the mean returns of `rows` and
-/// those of `baseline` over the same episodes (negative: the baseline did better in some
-/// window); `None` if the two runs have different numbers of episodes after training.
-pub fn worst_window_gap(rows: &[EpisodeRow], baseline: &[EpisodeRow], w: usize) -> Option<f64> {
-    let ret = |rs: &[EpisodeRow]| test_rows(rs).map(|r| r.ret).collect::<Vec<f64>>();
-    let (a, b) = (ret(rows), ret(baseline));
-    if a.len() != b.len() || a.is_empty() {
-        return None;
-    }
-    window_means(&a, w)
-        .into_iter()
-        .zip(window_means(&b, w))
-        .map(|(x, y)| x - y)
-        .reduce(f64::min)
 }
 
 /// The first episode after training (counted from 0) from which every `w` consecutive
@@ -50,23 +28,6 @@ pub fn settled_at(rows: &[EpisodeRow], w: usize, bar: f64) -> Option<usize> {
         Some(j) if j + 1 >= starts => None,
         Some(j) => Some(j + 1),
     }
-}
-
-/// Under `blocks:n` starts: the largest mean of wrong drops over the last `tail` episodes
-/// after training of any block of `n` episodes (blocks count every episode, training
-/// included, as the start schedule does).
-pub fn worst_block_tail(rows: &[EpisodeRow], n: u32, tail: u32) -> f64 {
-    let n = n.max(1);
-    let mut by_block: std::collections::BTreeMap<u32, Vec<f64>> = Default::default();
-    for r in test_rows(rows) {
-        if r.episode % n >= n.saturating_sub(tail) {
-            by_block
-                .entry(r.episode / n)
-                .or_default()
-                .push(f64::from(r.wrong_drops));
-        }
-    }
-    by_block.values().map(|v| mean(v)).fold(0.0, f64::max)
 }
 
 #[cfg(test)]
@@ -100,19 +61,6 @@ mod tests {
     }
 
     #[test]
-    fn windows_and_the_worst_gap_by_hand() {
-        assert_eq!(
-            window_means(&[1.0, 3.0, 5.0, 7.0, 10.0], 2),
-            [2.0, 6.0, 10.0]
-        );
-        let a = rows(&[0; 4], &[10.0, 10.0, 0.0, 20.0], 6);
-        let b = rows(&[0; 4], &[5.0, 5.0, 12.0, 12.0], 0);
-        // windows of 2: 10 - 5 = 5, then 10 - 12 = -2
-        assert_eq!(worst_window_gap(&a, &b, 2), Some(-2.0));
-        assert_eq!(worst_window_gap(&a, &b[..3], 2), None);
-    }
-
-    #[test]
     fn settling_by_hand() {
         let r = |w: &[u32]| rows(w, &vec![0.0; w.len()], 6);
         // windows of 2 at a bar of 0.5: the window starting at 3 ([1, 0]) is the last bad
@@ -123,17 +71,5 @@ mod tests {
         // shorter than a window: the whole run is the window
         assert_eq!(settled_at(&r(&[0, 1, 0]), 10, 0.5), Some(0));
         assert_eq!(settled_at(&r(&[1, 1, 0]), 10, 0.5), None);
-    }
-
-    #[test]
-    fn block_tails_by_hand() {
-        // blocks of 4 episodes (2 of training first), tails of 2: episodes 2-3, 6-7, 10-11
-        let wrong = [1, 0, 0, 0, 1, 1, 0, 0, 1, 0];
-        let r = rows(&wrong, &[0.0; 10], 2);
-        // episode: 2:1 3:0 | 6:1 7:1 | 10:1 11:0
-        assert_eq!(worst_block_tail(&r, 4, 2), 1.0);
-        let calm = rows(&[1, 0, 0, 0, 1, 0, 0, 0, 0, 0], &[0.0; 10], 2);
-        // 2:1 3:0 | 6:1 7:0 | 10:0 11:0
-        assert_eq!(worst_block_tail(&calm, 4, 2), 0.5);
     }
 }

@@ -1,19 +1,27 @@
 //! Headless runs and the paper's experiments: runners, seeds, statistics, CSV, tables.
 
-mod compare;
 mod csv;
 mod curve;
 mod decisions;
+mod report;
 mod rules;
 mod run;
+mod series;
 mod stats;
+mod suite;
 
-pub use compare::{
-    Arm, BLOCK_TAIL, CURVE_WINDOW, Outcome, SETTLED_BELOW, all_arms, compare, markdown,
-};
 pub use csv::{CSV_HEADER, csv_text};
-pub use curve::{settled_at, window_means, worst_block_tail, worst_window_gap};
+pub use curve::settled_at;
 pub use decisions::{DECISIONS_HEADER, DecisionLog};
-pub use rules::{PROBE_STATES, RuleOutcome, RuleScore, probe_states, rules, rules_markdown, score};
-pub use run::{RunSummary, go_on_observed, run, run_learning, run_observed, summarise};
+pub use report::{FILES, ReportFile, is_colour_rule, label, paper_name, report, summary};
+pub use rules::{PROBE_STATES, RuleOutcome, RuleScore, probe_states, rules_markdown, score};
+pub use run::{RunSummary, go_on_observed, run, run_observed, summarise};
+pub use series::{
+    Curve, SMOOTHING, WINDOW, curve, smooth, smoothed_curve, stays_within, window_mean, windows,
+    with_interval,
+};
 pub use stats::mean_ci;
+pub use suite::{
+    Arm, BLOCKS, DEMOS, Experiment, NOISE_LEVELS, Run, Settings, Teaching, erring_teachers,
+    run_arms, taught,
+};

@@ -1,19 +1,15 @@
-//! Did the structure search find the colour rule? `sorter experiment rules` scores the
+//! Did the structure search find the colour rule? `sorter experiment table1` scores the
 //! learned pi model against the Sorter Domain's rule on a fixed set of reachable states
 //! where the robot carries an object: Drop exactly at a basket of the carried object's
 //! colour, and otherwise Goto such a basket. Scored after the teaching (the first models)
 //! and at the end of the run (after relearning from the rewards).
 
-use super::compare::in_parallel;
-use super::run::run_learning;
 use super::stats::mean_ci;
-use crate::agent::{Session, SessionConfig, VETO_BELOW, top_two};
+use crate::agent::{Session, VETO_BELOW, top_two};
 use crate::domain::{Action, Layout, StartSampler, State, apply};
 use crate::instruct::{Models, oracle_action};
-use crate::mln::MlnError;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rayon::prelude::*;
 use std::fmt::Write;
 
 /// States scored per model set.
@@ -141,46 +137,12 @@ pub struct RuleOutcome {
 }
 
 /// Whether any taught state holds objects of two colours (see `RuleOutcome::informative`).
-fn teaching_is_informative(session: &Session) -> bool {
+pub(super) fn teaching_is_informative(session: &Session) -> bool {
     session.training_data().pi.iter().any(|e| {
         let mut colours = e.state.objects().map(|o| e.state.colour(o));
         colours
             .next()
             .is_some_and(|first| colours.any(|c| c != first))
-    })
-}
-
-/// Runs `base` for every seed (`jobs` at a time; the result does not depend on `jobs`)
-/// and scores its first and last models.
-pub fn rules(
-    base: &SessionConfig,
-    seeds: &[u64],
-    episodes: u32,
-    jobs: usize,
-) -> Result<Vec<RuleOutcome>, MlnError> {
-    let states = probe_states(&base.layout, PROBE_STATES);
-    in_parallel(jobs, || {
-        seeds
-            .par_iter()
-            .map(|&seed| {
-                let mut config = base.clone();
-                config.seed = seed;
-                let mut taught = None;
-                let session: Session = run_learning(config, episodes, &mut |s| {
-                    if taught.is_none() {
-                        taught = s.models().map(|m| score(m, &states));
-                    }
-                })?;
-                let end = score(session.models().expect("a run learns models"), &states);
-                Ok(RuleOutcome {
-                    seed,
-                    taught: taught.unwrap_or(end),
-                    end,
-                    learnings: session.learnings(),
-                    informative: teaching_is_informative(&session),
-                })
-            })
-            .collect()
     })
 }
 
@@ -239,7 +201,7 @@ mod tests {
     fn taught_from_one_start(seed: u64) -> Session {
         use crate::agent::AgentKind;
         use crate::domain::StartMode;
-        let config = SessionConfig::new(
+        let config = crate::agent::SessionConfig::new(
             Layout::classic(),
             AgentKind::If,
             StartMode::Blocks(200),

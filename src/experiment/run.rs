@@ -35,22 +35,6 @@ pub fn go_on_observed(
     drive(session, episodes, progress, observe, &mut |_| {})
 }
 
-/// As `run`, showing the session to `learned` after every model learning.
-pub fn run_learning(
-    config: SessionConfig,
-    episodes: u32,
-    learned: &mut dyn FnMut(&Session),
-) -> Result<Session, MlnError> {
-    let total = config.train_episodes + episodes;
-    drive(
-        Session::new(config),
-        total,
-        &mut |_, _| {},
-        &mut |_, _| {},
-        learned,
-    )
-}
-
 /// Runs `total` episodes of `session`, learning the models whenever they are due.
 fn drive(
     mut session: Session,

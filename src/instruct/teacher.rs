@@ -42,6 +42,7 @@ impl std::fmt::Display for TeacherKind {
     }
 }
 
+#[derive(Clone)]
 pub struct Teacher {
     kind: TeacherKind,
     rng: ChaCha8Rng,

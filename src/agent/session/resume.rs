@@ -479,7 +479,12 @@ impl Session {
                 p.steps_in_episode,
                 resumed_stream(seed, STREAM_ENV, &st.env, "streams.env")?,
             ),
-            schedule: StartSchedule::resume(config.start, current, next_fresh),
+            schedule: StartSchedule::resume(
+                config.start,
+                current,
+                next_fresh,
+                super::after_training(p.episode, p.train_until),
+            ),
             start_rng: resumed_stream(seed, STREAM_START, &st.start, "streams.start")?,
             agent_rng: resumed_stream(seed, STREAM_AGENT, &st.agent, "streams.agent")?,
             teacher: Teacher::new(

@@ -1,0 +1,500 @@
+//! What an experiment writes to DIR/<experiment>/: the long-format CSV of every episode,
+//! the per-episode curves (raw and smoothed), and `summary.md`, which opens with the
+//! command and settings and leads every table with return and wrong drops.
+
+use super::curve::settled_at;
+use super::rules::{RuleOutcome, rules_markdown};
+use super::series::{
+    SMOOTHING, curve, smoothed_curve, stays_within, window_mean, windows, with_interval,
+};
+use super::stats::mean_ci;
+use super::suite::{Arm, Experiment, Run, Settings};
+use crate::agent::{AgentKind, EpisodeRow, Phase};
+use crate::domain::StartMode;
+use std::fmt::Write;
+
+/// Wrong drops per episode a run must stay under to count as having unlearned them.
+const SETTLED_BELOW: f64 = 0.05;
+/// Episodes the settling of wrong drops is judged over.
+const SETTLE_WINDOW: usize = 100;
+/// How near the optimum the smoothed return must stay (a fraction of it).
+const NEAR_OPTIMAL: f64 = 0.05;
+
+/// The paper's name of an agent.
+pub fn paper_name(agent: AgentKind) -> &'static str {
+    match agent {
+        AgentKind::Q => "SMDP Q",
+        AgentKind::Pi => "Pi+Q",
+        AgentKind::Phi => "Phi+Q",
+        AgentKind::If => "IF",
+    }
+}
+
+/// An arm's name in `experiment`'s tables and figures: the agent, and what this
+/// experiment varies.
+pub fn label(experiment: Experiment, arm: &Arm) -> String {
+    let mut out = paper_name(arm.agent).to_string();
+    if arm.agent == AgentKind::Q {
+        return out;
+    }
+    match experiment {
+        Experiment::Confidence => {
+            let start = match arm.teaching.start {
+                StartMode::Blocks(_) => "exp1",
+                _ => "exp2",
+            };
+            let _ = write!(out, " {}, {start}", arm.confidence);
+        }
+        Experiment::Noise => {
+            let _ = write!(out, " {}", arm.teaching.teacher);
+        }
+        Experiment::Demos => {
+            let n = arm.teaching.episodes;
+            let _ = write!(out, " {n} taught episode{}", if n == 1 { "" } else { "s" });
+        }
+        _ => {}
+    }
+    out
+}
+
+/// The files every experiment's folder gets.
+pub const FILES: [&str; 3] = ["summary.md", "runs.csv", "curves.csv"];
+
+/// One file of the report: its name in the experiment's folder and its text.
+pub type ReportFile = (String, String);
+
+/// The runs of `arm`, in seed order.
+pub fn runs_of<'a>(runs: &'a [Run], arm: &Arm) -> Vec<&'a Run> {
+    runs.iter().filter(|r| r.arm == *arm).collect()
+}
+
+/// The episodes after training of a run.
+fn alone(run: &Run) -> impl Iterator<Item = &EpisodeRow> {
+    run.history.iter().filter(|r| r.phase == Phase::Test)
+}
+
+/// A measure of every episode after training, per run.
+pub fn per_episode(runs: &[&Run], f: Measure) -> Vec<Vec<f64>> {
+    runs.iter().map(|r| alone(r).map(f).collect()).collect()
+}
+
+/// A measure of one episode.
+pub type Measure = fn(&EpisodeRow) -> f64;
+
+pub const STEPS: Measure = |r| f64::from(r.steps);
+pub const RETURN: Measure = |r| r.ret;
+pub const WRONG_DROPS: Measure = |r| f64::from(r.wrong_drops);
+pub const OPTIMAL_STEPS: Measure = |r| f64::from(r.optimal_steps);
+pub const OPTIMAL_RETURN: Measure = |r| r.optimal_return;
+pub const SHARES: [(&str, Measure); 3] = [
+    ("pi", |r| r.frac_pi),
+    ("Phi", |r| r.frac_phi),
+    ("Q", |r| r.frac_q),
+];
+
+/// The long-format CSV of every run of `arms`: one row per episode.
+pub fn long_csv(experiment: Experiment, settings: &Settings, arms: &[Arm], runs: &[Run]) -> String {
+    let mut out = String::from(
+        "seed,episode,agent,confidence,teacher,taught_episodes,layout,phase,steps,optimal_steps,return,optimal_return,wrong_drops,truncated,frac_pi,frac_phi,frac_q\n",
+    );
+    for arm in arms {
+        let agent = label(experiment, arm);
+        let room = |phase| match (phase, arm.transferred) {
+            (Phase::Test, true) => &settings.transfer_layout.name,
+            _ => &settings.base.layout.name,
+        };
+        for run in runs_of(runs, arm) {
+            let mut counts = [0u32; 2];
+            for r in &run.history {
+                let n = &mut counts[usize::from(r.phase == Phase::Test)];
+                *n += 1;
+                let _ = writeln!(
+                    out,
+                    "{},{},{agent},{},{},{},{},{},{},{},{},{},{},{},{:.4},{:.4},{:.4}",
+                    run.seed,
+                    n,
+                    arm.confidence,
+                    arm.teaching.teacher,
+                    arm.teaching.episodes,
+                    room(r.phase),
+                    r.phase,
+                    r.steps,
+                    r.optimal_steps,
+                    r.ret,
+                    r.optimal_return,
+                    r.wrong_drops,
+                    r.truncated,
+                    r.frac_pi,
+                    r.frac_phi,
+                    r.frac_q
+                );
+            }
+        }
+    }
+    out
+}
+
+/// Every arm's per-episode curves: mean and 95% bounds, raw and smoothed.
+pub fn curves_csv(experiment: Experiment, arms: &[Arm], runs: &[Run]) -> String {
+    let mut out = format!(
+        "agent,measure,episode,mean,lo,hi,smoothed_mean,smoothed_lo,smoothed_hi\n# smoothed: trailing mean over {SMOOTHING} episodes per run, then over seeds\n"
+    );
+    let measures: Vec<(&str, Measure)> = [
+        ("steps", STEPS),
+        ("return", RETURN),
+        ("wrong_drops", WRONG_DROPS),
+        ("optimal_steps", OPTIMAL_STEPS),
+        ("optimal_return", OPTIMAL_RETURN),
+    ]
+    .into_iter()
+    .chain(SHARES)
+    .collect();
+    for arm in arms {
+        let name = label(experiment, arm);
+        let of_arm = runs_of(runs, arm);
+        for (measure, f) in &measures {
+            let values = per_episode(&of_arm, *f);
+            let (raw, smooth) = (curve(&values), smoothed_curve(&values, SMOOTHING));
+            for e in 0..raw.mean.len() {
+                let _ = writeln!(
+                    out,
+                    "{name},{measure},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4}",
+                    e + 1,
+                    raw.mean[e],
+                    raw.lo[e],
+                    raw.hi[e],
+                    smooth.mean[e],
+                    smooth.lo[e],
+                    smooth.hi[e]
+                );
+            }
+        }
+    }
+    out
+}
+
+/// The summary's opening: the command, the version and every setting.
+pub fn preamble(experiment: Experiment, settings: &Settings, command: &str) -> String {
+    let b = &settings.base;
+    let seeds = &settings.seeds;
+    format!(
+        "# sorter experiment {experiment}\n\n\
+         `{command}` (sorter {}; `--jobs` changes nothing in the results and is not recorded)\n\n\
+         - seeds: {} ({}..={})\n\
+         - episodes alone after training: {}; summary windows {}\n\
+         - teaching: {} taught episodes by the {} teacher (unless a row says otherwise); pi model {}; {}\n\
+         - confidence: {} (unless a row says otherwise)\n\
+         - room: {} ({} objects, {} baskets, {} positions){}\n\
+         - exp1's start schedule: {} (blocks counted after training; the training shows the first block's start)\n\
+         - intervals: 95% over seeds (Student's t); none is printed for one seed\n\n",
+        env!("CARGO_PKG_VERSION"),
+        seeds.len(),
+        seeds.first().copied().unwrap_or(0),
+        seeds.last().copied().unwrap_or(0),
+        settings.episodes,
+        windows(settings.episodes as usize)
+            .map(|(a, z)| format!("{a}-{z}"))
+            .join(", "),
+        b.train_episodes,
+        b.teacher,
+        b.pi_form,
+        if b.learn_from_rewards {
+            "the robot relearns from examples its rewards earn"
+        } else {
+            "teacher's examples only, learned once (--teacher-only)"
+        },
+        b.confidence,
+        b.layout.name,
+        b.layout.objects,
+        b.layout.baskets,
+        b.layout.positions.len(),
+        if experiment == Experiment::Transfer || experiment == Experiment::All {
+            format!(
+                "; transfer runs in {} ({} objects, {} baskets, {} positions, random starts)",
+                settings.transfer_layout.name,
+                settings.transfer_layout.objects,
+                settings.transfer_layout.baskets,
+                settings.transfer_layout.positions.len()
+            )
+        } else {
+            String::new()
+        },
+        settings.blocks(),
+    )
+}
+
+/// The table of every arm: return, wrong drops and steps over the three windows, when
+/// the smoothed return reaches the optimum's neighbourhood, when wrong drops stop, and
+/// who decides.
+pub fn summary_table(
+    experiment: Experiment,
+    settings: &Settings,
+    arms: &[Arm],
+    runs: &[Run],
+) -> String {
+    let w = windows(settings.episodes as usize);
+    let span = |(a, z): (usize, usize)| format!("{a}-{z}");
+    let mut out = String::from("| agent | seeds |");
+    for what in ["return", "wrong drops / episode", "steps"] {
+        for win in w {
+            let _ = write!(out, " {what} {} |", span(win));
+        }
+    }
+    out.push_str(" smoothed return within 5% of optimal from episode | wrong drops under 0.05 from episode (seeds never) | decisions pi / Phi / Q (last window) | model learnings per run |\n");
+    out.push_str(&"| --- ".repeat(2 + 9 + 4));
+    out.push_str("|\n");
+    // the optimum of the first arm's episodes (every arm of a room meets the same starts)
+    let mut optimal: Option<[Vec<Vec<f64>>; 2]> = None;
+    for arm in arms {
+        let of_arm = runs_of(runs, arm);
+        let n = of_arm.len();
+        let cell = |values: &[Vec<f64>], win, d| {
+            let (m, h) = window_mean(values, win);
+            with_interval(m, h, n, d)
+        };
+        let _ = write!(out, "| {} | {n} |", label(experiment, arm));
+        for (f, d) in [(RETURN, 2), (WRONG_DROPS, 3), (STEPS, 2)] {
+            let values = per_episode(&of_arm, f);
+            for win in w {
+                let _ = write!(out, " {} |", cell(&values, win, d));
+            }
+        }
+        let ret = smoothed_curve(&per_episode(&of_arm, RETURN), SMOOTHING).mean;
+        let best = smoothed_curve(&per_episode(&of_arm, OPTIMAL_RETURN), SMOOTHING).mean;
+        let near =
+            stays_within(&ret, &best, NEAR_OPTIMAL).map_or("never".into(), |e| e.to_string());
+        let settled: Vec<Option<usize>> = of_arm
+            .iter()
+            .map(|r| settled_at(&r.history, SETTLE_WINDOW, SETTLED_BELOW).map(|e| e + 1))
+            .collect();
+        let reached: Vec<f64> = settled.iter().flatten().map(|&e| e as f64).collect();
+        let never = n - reached.len();
+        let settle = if reached.is_empty() {
+            format!("- ({never})")
+        } else {
+            let (m, h) = mean_ci(&reached);
+            format!("{} ({never})", with_interval(m, h, reached.len(), 0))
+        };
+        let shares: Vec<String> = SHARES
+            .iter()
+            .map(|(_, f)| format!("{:.2}", window_mean(&per_episode(&of_arm, *f), w[2]).0))
+            .collect();
+        let (lm, lh) = mean_ci(
+            &of_arm
+                .iter()
+                .map(|r| f64::from(r.learnings))
+                .collect::<Vec<_>>(),
+        );
+        let _ = writeln!(
+            out,
+            " {near} | {settle} | {} | {} |",
+            shares.join(" / "),
+            with_interval(lm, lh, n, 1)
+        );
+        if optimal.is_none() && !arm.transferred {
+            optimal = Some([OPTIMAL_RETURN, OPTIMAL_STEPS].map(|f| per_episode(&of_arm, f)));
+        }
+    }
+    if let Some([ret, steps]) = optimal {
+        let n = ret.len();
+        let _ = write!(out, "| optimal | {n} |");
+        for win in w {
+            let (m, h) = window_mean(&ret, win);
+            let _ = write!(out, " {} |", with_interval(m, h, n, 2));
+        }
+        out.push_str(&" 0 |".repeat(3));
+        for win in w {
+            let (m, h) = window_mean(&steps, win);
+            let _ = write!(out, " {} |", with_interval(m, h, n, 2));
+        }
+        out.push_str(" | | | |\n");
+    }
+    out
+}
+
+/// Experiment 1 block by block: the return over the first episodes after each colour
+/// change and over the block's last episodes.
+pub fn blocks_table(settings: &Settings, arms: &[Arm], runs: &[Run]) -> String {
+    let StartMode::Blocks(n) = settings.blocks() else {
+        return String::new();
+    };
+    let n = n as usize;
+    let head = 20.min(n);
+    let tail = super::series::WINDOW.min(n);
+    let mut out = format!(
+        "| agent | block | return, its first {head} episodes | return, its last {tail} | wrong drops / episode, first {head} | wrong drops, last {tail} |\n| --- | --- | --- | --- | --- | --- |\n"
+    );
+    for arm in arms {
+        let of_arm = runs_of(runs, arm);
+        let ret = per_episode(&of_arm, RETURN);
+        let wrong = per_episode(&of_arm, WRONG_DROPS);
+        let seeds = of_arm.len();
+        for b in 0..(settings.episodes as usize).div_ceil(n) {
+            let first = (b * n + 1, b * n + head);
+            let last = ((b + 1) * n - tail + 1, (b + 1) * n);
+            let c = |v: &[Vec<f64>], win, d| {
+                let (m, h) = window_mean(v, win);
+                with_interval(m, h, seeds, d)
+            };
+            let _ = writeln!(
+                out,
+                "| {} | {} | {} | {} | {} | {} |",
+                label(Experiment::Exp1, arm),
+                b + 1,
+                c(&ret, first, 2),
+                c(&ret, last, 2),
+                c(&wrong, first, 3),
+                c(&wrong, last, 3)
+            );
+        }
+    }
+    out
+}
+
+/// Table 1: the Goto(basket) formulas learned from the teaching, over seeds, with their
+/// weights; then how the models decide at the probe states.
+pub fn formulas_table(runs: &[&Run]) -> String {
+    let mut found: Vec<(String, Vec<f64>)> = vec![];
+    for run in runs {
+        let Some(models) = &run.taught_models else {
+            continue;
+        };
+        for kind in models.pi.kinds.iter().filter(|k| k.name == "GotoBasket") {
+            for (w, text) in kind.formulas() {
+                match found.iter_mut().find(|(t, _)| *t == text) {
+                    Some((_, ws)) => ws.push(w),
+                    None => found.push((text, vec![w])),
+                }
+            }
+        }
+    }
+    found.sort_by(|a, b| b.1.len().cmp(&a.1.len()).then(a.0.cmp(&b.0)));
+    let seeds = runs.len();
+    let mut out = String::from(
+        "| formula of GotoBasket (learned from the teaching) | colour rule | seeds | weight | weight range |\n| --- | --- | --- | --- | --- |\n",
+    );
+    for (text, ws) in &found {
+        let (m, h) = mean_ci(ws);
+        let (lo, hi) = ws
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &w| {
+                (a.min(w), b.max(w))
+            });
+        let _ = writeln!(
+            out,
+            "| `{text}` | {} | {} of {seeds} | {} | {lo:.2} to {hi:.2} |",
+            if is_colour_rule(text) { "yes" } else { "" },
+            ws.len(),
+            with_interval(m, h, ws.len(), 2),
+        );
+    }
+    let with_rule = runs
+        .iter()
+        .filter(|r| {
+            r.taught_models.as_ref().is_some_and(|m| {
+                m.pi.kinds
+                    .iter()
+                    .filter(|k| k.name == "GotoBasket")
+                    .any(|k| k.formulas().iter().any(|(_, t)| is_colour_rule(t)))
+            })
+        })
+        .count();
+    let _ = writeln!(
+        out,
+        "\nA formula linking the basket's colour to the carried object's (`colorequal` with `Carrying`) was learned in {with_rule} of {seeds} seeds.\n"
+    );
+    let outcomes: Vec<RuleOutcome> = runs.iter().filter_map(|r| r.rule).collect();
+    out.push_str(&rules_markdown(&outcomes));
+    out
+}
+
+/// A clause that makes Goto(b) likelier when b's colour equals the carried object's:
+/// `GotoBasket(x)` with `!colorequal` over x and some y and `!Carrying(y)`.
+pub fn is_colour_rule(clause: &str) -> bool {
+    let literals: Vec<&str> = clause.split(" v ").map(str::trim).collect();
+    let args = |lit: &str, name: &str| -> Option<Vec<String>> {
+        let inner = lit
+            .strip_prefix(name)?
+            .strip_prefix('(')?
+            .strip_suffix(')')?;
+        Some(inner.split(',').map(|a| a.trim().to_string()).collect())
+    };
+    literals
+        .iter()
+        .filter_map(|l| args(l, "GotoBasket"))
+        .any(|target| {
+            let x = &target[0];
+            literals
+                .iter()
+                .filter_map(|l| args(l, "!Carrying"))
+                .any(|carried| {
+                    let y = &carried[0];
+                    literals
+                        .iter()
+                        .filter_map(|l| args(l, "!colorequal"))
+                        .any(|pair| {
+                            (pair[0] == *x && pair[1] == *y) || (pair[0] == *y && pair[1] == *x)
+                        })
+                })
+        })
+}
+
+/// `summary.md` of `experiment`.
+pub fn summary(experiment: Experiment, settings: &Settings, runs: &[Run], command: &str) -> String {
+    let arms = settings.arms(experiment);
+    let mut out = preamble(experiment, settings, command);
+    out.push_str(&summary_table(experiment, settings, &arms, runs));
+    match experiment {
+        Experiment::Exp1 => {
+            out.push_str("\nBlock by block (a colour is replaced by a never-seen one at the start of every block after the first):\n\n");
+            out.push_str(&blocks_table(settings, &arms, runs));
+        }
+        Experiment::Table1 => {
+            out.push('\n');
+            out.push_str(&formulas_table(&runs_of(runs, &arms[0])));
+        }
+        _ => {}
+    }
+    out
+}
+
+/// Every file of `experiment`'s report but the figures.
+pub fn report(
+    experiment: Experiment,
+    settings: &Settings,
+    runs: &[Run],
+    command: &str,
+) -> Vec<ReportFile> {
+    let arms = settings.arms(experiment);
+    let [summary_md, runs_csv, curves] = FILES.map(String::from);
+    vec![
+        (summary_md, summary(experiment, settings, runs, command)),
+        (runs_csv, long_csv(experiment, settings, &arms, runs)),
+        (curves, curves_csv(experiment, &arms, runs)),
+    ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_colour_rule_by_its_literals() {
+        assert!(is_colour_rule(
+            "GotoBasket(a) v isObject(a) v !colorequal(a,b) v !Carrying(b)"
+        ));
+        assert!(is_colour_rule(
+            "!Carrying(b) v !colorequal(b,a) v GotoBasket(a)"
+        ));
+        // some object's colour, not the carried one's
+        assert!(!is_colour_rule(
+            "GotoBasket(a) v !colorequal(a,b) v !isObject(b)"
+        ));
+        assert!(!is_colour_rule(
+            "!GotoBasket(a) v !colorequal(a,b) v !Carrying(b)"
+        ));
+        assert!(!is_colour_rule(
+            "GotoBasket(a) v !colorequal(c,b) v !Carrying(b)"
+        ));
+    }
+}

@@ -1,0 +1,390 @@
+//! The paper's experiments by name, on one protocol: every agent of a seed sees the same
+//! instructed training episodes, then runs alone. A teaching (teacher, number of taught
+//! episodes, start schedule) is taught and its models learned once per seed; every arm
+//! that uses it starts from a copy of that taught session, which is the same as teaching
+//! it separately (`Session::with_agent`), so `all` never repeats a learning.
+
+use super::rules::{RuleOutcome, probe_states, score, teaching_is_informative};
+use crate::agent::{AgentKind, ConfidenceKind, DecisionStats, EpisodeRow, Session, SessionConfig};
+use crate::domain::{Layout, StartMode};
+use crate::instruct::{Models, TeacherKind};
+use crate::mln::MlnError;
+use rayon::prelude::*;
+
+/// An experiment of the paper's section 6, or one of ours.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, clap::ValueEnum)]
+pub enum Experiment {
+    /// Fig 2: blocks of one start state, a colour replaced at each block's end; IF and Q.
+    Exp1,
+    /// Fig 3: a random start every episode; Pi+Q, Phi+Q, IF and Q.
+    Exp2,
+    /// Fig 4: IF's share of decisions per model in exp2, beside its episode length.
+    Fig4,
+    /// Table 1: the learned Goto(basket) formulas and their weights over seeds.
+    Table1,
+    /// Every confidence measure on exp1 and exp2.
+    Confidence,
+    /// Teachers who err: noisy:P and pointing:P for P in 0, 0.1, 0.2, 0.3, 0.5.
+    Noise,
+    /// How few demonstrations suffice: 1, 2, 3, 6 and 12 taught episodes.
+    Demos,
+    /// Taught in the classic room, run in the large one with no new teaching.
+    Transfer,
+    /// Every experiment above, sharing the runs they have in common.
+    All,
+}
+
+crate::named!(Experiment, "an experiment");
+
+impl Experiment {
+    /// The experiments `self` stands for (`All`: every other one).
+    pub fn parts(self) -> Vec<Experiment> {
+        use clap::ValueEnum;
+        match self {
+            Experiment::All => Experiment::value_variants()
+                .iter()
+                .copied()
+                .filter(|e| *e != Experiment::All)
+                .collect(),
+            e => vec![e],
+        }
+    }
+}
+
+/// Teacher error rates of the noise experiment.
+pub const NOISE_LEVELS: [f64; 5] = [0.0, 0.1, 0.2, 0.3, 0.5];
+/// Taught episodes of the demos experiment.
+pub const DEMOS: [u32; 5] = [1, 2, 3, 6, 12];
+/// Blocks of experiment 1.
+pub const BLOCKS: u32 = 5;
+
+/// The teachers wrong with probability `p`, one of each kind.
+pub fn erring_teachers(p: f64) -> [TeacherKind; 1] {
+    [TeacherKind::Noisy(p)]
+}
+
+/// What the robot is shown before it runs alone.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Teaching {
+    pub teacher: TeacherKind,
+    pub episodes: u32,
+    pub start: StartMode,
+}
+
+/// One agent of an experiment: its teaching, and the room it then runs in.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Arm {
+    pub agent: AgentKind,
+    pub confidence: ConfidenceKind,
+    pub teaching: Teaching,
+    /// Runs in the transfer room rather than the room it was taught in.
+    pub transferred: bool,
+}
+
+/// What every experiment shares: the room, the default teaching and agents, the seeds.
+#[derive(Clone, Debug)]
+pub struct Settings {
+    /// Room, teacher, taught episodes, pi model form, learning from rewards, Q settings.
+    pub base: SessionConfig,
+    /// Episodes alone after training.
+    pub episodes: u32,
+    pub seeds: Vec<u64>,
+    /// Where `transfer` runs.
+    pub transfer_layout: Layout,
+}
+
+impl Settings {
+    /// Experiment 1's start schedule: `BLOCKS` blocks over the episodes after training.
+    pub fn blocks(&self) -> StartMode {
+        StartMode::Blocks((self.episodes / BLOCKS).max(1))
+    }
+
+    fn teaching(&self, start: StartMode) -> Teaching {
+        Teaching {
+            teacher: self.base.teacher,
+            episodes: self.base.train_episodes,
+            start,
+        }
+    }
+
+    fn arm(&self, agent: AgentKind, teaching: Teaching) -> Arm {
+        Arm {
+            agent,
+            confidence: self.base.confidence,
+            teaching,
+            transferred: false,
+        }
+    }
+
+    /// The arms of `experiment`, in the order its tables show them.
+    pub fn arms(&self, experiment: Experiment) -> Vec<Arm> {
+        let one_start = self.teaching(self.blocks());
+        let random = self.teaching(StartMode::Random);
+        let q = self.arm(AgentKind::Q, random);
+        let with = |agent, teaching| self.arm(agent, teaching);
+        match experiment {
+            Experiment::Exp1 => vec![
+                with(AgentKind::If, one_start),
+                with(AgentKind::Q, one_start),
+            ],
+            Experiment::Exp2 => [AgentKind::Pi, AgentKind::Phi, AgentKind::If, AgentKind::Q]
+                .map(|a| with(a, random))
+                .to_vec(),
+            Experiment::Fig4 | Experiment::Table1 => vec![with(AgentKind::If, random)],
+            Experiment::Confidence => [one_start, random]
+                .iter()
+                .flat_map(|&t| {
+                    ConfidenceKind::ALL.iter().map(move |&confidence| Arm {
+                        confidence,
+                        ..self.arm(AgentKind::If, t)
+                    })
+                })
+                .collect(),
+            Experiment::Noise => {
+                let mut arms = vec![with(AgentKind::If, random)];
+                for p in NOISE_LEVELS.into_iter().filter(|&p| p > 0.0) {
+                    for teacher in erring_teachers(p) {
+                        arms.push(with(AgentKind::If, Teaching { teacher, ..random }));
+                    }
+                }
+                arms.push(q);
+                arms
+            }
+            Experiment::Demos => DEMOS
+                .iter()
+                .map(|&episodes| with(AgentKind::If, Teaching { episodes, ..random }))
+                .chain([q])
+                .collect(),
+            Experiment::Transfer => [AgentKind::If, AgentKind::Q]
+                .map(|a| Arm {
+                    transferred: true,
+                    ..with(a, random)
+                })
+                .to_vec(),
+            Experiment::All => {
+                let mut arms: Vec<Arm> = vec![];
+                for part in experiment.parts() {
+                    for arm in self.arms(part) {
+                        if !arms.contains(&arm) {
+                            arms.push(arm);
+                        }
+                    }
+                }
+                arms
+            }
+        }
+    }
+
+    /// The session of one seed taught by `teaching` (agent If, which learns every model).
+    fn config(&self, teaching: Teaching, seed: u64) -> SessionConfig {
+        let mut config = self.base.clone();
+        config.agent = AgentKind::If;
+        config.teacher = teaching.teacher;
+        config.train_episodes = teaching.episodes;
+        config.start = teaching.start;
+        config.seed = seed;
+        config
+    }
+}
+
+/// A seed's session at the end of its teaching, its models learned.
+pub fn taught(config: SessionConfig) -> Result<Session, MlnError> {
+    let mut session = Session::new(config);
+    while !session.needs_model_learning() {
+        session.run_episode();
+    }
+    session.learn_models(&mut |_, _| {})?;
+    Ok(session)
+}
+
+/// Runs `work` on `jobs` worker threads: rayon keeps the order of `collect`, so the
+/// result does not depend on `jobs`.
+fn in_parallel<T: Send>(
+    jobs: usize,
+    work: impl FnOnce() -> Result<T, MlnError> + Send,
+) -> Result<T, MlnError> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs.max(1))
+        .build()
+        .map_err(|e| MlnError::usage(format!("cannot start {jobs} worker threads: {e}")))?
+        .install(work)
+}
+
+/// One arm's run for one seed.
+#[derive(Clone, Debug)]
+pub struct Run {
+    pub arm: Arm,
+    pub seed: u64,
+    /// Every episode, the taught ones first.
+    pub history: Vec<EpisodeRow>,
+    pub stats: DecisionStats,
+    pub learnings: u32,
+    /// The models right after the teaching, and at the end (agents with models).
+    pub taught_models: Option<Models>,
+    pub end_models: Option<Models>,
+    /// The models' decisions by colour at the probe states, after the teaching and at
+    /// the end (agents with models, in the room they were taught in).
+    pub rule: Option<RuleOutcome>,
+}
+
+/// Runs `arms` for every seed: each teaching once per seed, then every arm from a copy
+/// of its taught session. `progress(done, total)` counts teachings and runs; the result
+/// (order and bytes) does not depend on `jobs`.
+pub fn run_arms(
+    settings: &Settings,
+    arms: &[Arm],
+    jobs: usize,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<Vec<Run>, MlnError> {
+    let mut teachings: Vec<Teaching> = vec![];
+    for arm in arms {
+        if !teachings.contains(&arm.teaching) {
+            teachings.push(arm.teaching);
+        }
+    }
+    let seeds = &settings.seeds;
+    let total = teachings.len() * seeds.len() + arms.len() * seeds.len();
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let tick = || {
+        progress(
+            done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1,
+            total,
+        )
+    };
+    let probes = probe_states(&settings.base.layout, super::rules::PROBE_STATES);
+    in_parallel(jobs, || {
+        let cells: Vec<(usize, u64)> = (0..teachings.len())
+            .flat_map(|t| seeds.iter().map(move |&s| (t, s)))
+            .collect();
+        let sessions: Vec<Session> = cells
+            .par_iter()
+            .map(|&(t, seed)| {
+                let s = taught(settings.config(teachings[t], seed));
+                tick();
+                s
+            })
+            .collect::<Result<_, _>>()?;
+        let taught_of = |arm: &Arm, seed_index: usize| {
+            let t = teachings
+                .iter()
+                .position(|t| *t == arm.teaching)
+                .expect("listed");
+            &sessions[t * seeds.len() + seed_index]
+        };
+        let runs: Vec<(Arm, usize)> = arms
+            .iter()
+            .flat_map(|a| (0..seeds.len()).map(move |i| (*a, i)))
+            .collect();
+        runs.par_iter()
+            .map(|&(arm, i)| {
+                let r = run_arm(settings, arm, seeds[i], taught_of(&arm, i), &probes);
+                tick();
+                r
+            })
+            .collect()
+    })
+}
+
+/// One arm from its seed's taught session to the end of its episodes alone.
+fn run_arm(
+    settings: &Settings,
+    arm: Arm,
+    seed: u64,
+    taught: &Session,
+    probes: &[crate::domain::State],
+) -> Result<Run, MlnError> {
+    let taught_rows = taught.history().to_vec();
+    let mut session = if arm.transferred {
+        taught.transfer(settings.transfer_layout.clone(), StartMode::Random)
+    } else {
+        taught.clone()
+    }
+    .with_agent(arm.agent, arm.confidence);
+    for _ in 0..settings.episodes {
+        if session.needs_model_learning() {
+            session.learn_models(&mut |_, _| {})?;
+        }
+        session.run_episode();
+    }
+    let mut history = taught_rows;
+    if arm.transferred {
+        history.extend(session.history().iter().cloned());
+    } else {
+        history = session.history().to_vec();
+    }
+    let uses_models = arm.agent != AgentKind::Q;
+    let taught_models = taught.models().filter(|_| uses_models).cloned();
+    let end_models = session.models().filter(|_| uses_models).cloned();
+    let rule = match (&taught_models, &end_models) {
+        (Some(t), Some(e)) if !arm.transferred => Some(RuleOutcome {
+            seed,
+            taught: score(t, probes),
+            end: score(e, probes),
+            learnings: session.learnings(),
+            informative: teaching_is_informative(taught),
+        }),
+        _ => None,
+    };
+    Ok(Run {
+        arm,
+        seed,
+        history,
+        stats: session.stats().clone(),
+        learnings: session.learnings(),
+        taught_models,
+        end_models,
+        rule,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn settings(episodes: u32, seeds: &[u64]) -> Settings {
+        Settings {
+            base: SessionConfig::new(Layout::classic(), AgentKind::If, StartMode::Random, 1),
+            episodes,
+            seeds: seeds.to_vec(),
+            transfer_layout: Layout::large(),
+        }
+    }
+
+    #[test]
+    fn all_holds_every_arm_once() {
+        let s = settings(1000, &[1]);
+        let all = s.arms(Experiment::All);
+        for e in Experiment::All.parts() {
+            assert!(s.arms(e).iter().all(|a| all.contains(a)), "{e}");
+        }
+        for (i, a) in all.iter().enumerate() {
+            assert!(!all[i + 1..].contains(a), "{a:?} twice");
+        }
+        // exp2's IF is fig4's, table1's, noise's at P = 0 and demos' at 6 episodes
+        let exp2 = s.arms(Experiment::Exp2);
+        assert!(s.arms(Experiment::Fig4).iter().all(|a| exp2.contains(a)));
+        assert_eq!(s.blocks(), StartMode::Blocks(200));
+    }
+
+    #[test]
+    fn shared_teaching_equals_teaching_each_agent_separately() {
+        // a teacher who errs: its penalised options are labelled whatever the agent
+        let mut s = settings(30, &[2]);
+        s.base.teacher = TeacherKind::Noisy(0.3);
+        for arm in s.arms(Experiment::Exp2) {
+            let shared = &run_arms(&s, &[arm], 1, &|_, _| {}).unwrap()[0];
+            let mut alone = s.config(arm.teaching, 2);
+            alone.agent = arm.agent;
+            let separate = super::super::run::run(alone, 30, &mut |_, _| {}).unwrap();
+            assert_eq!(shared.history, separate.history(), "{}", arm.agent);
+            assert_eq!(&shared.stats, separate.stats(), "{}", arm.agent);
+            let printed = |m: Option<&Models>| m.map(Models::to_alchemy);
+            if arm.agent != AgentKind::Q {
+                assert_eq!(
+                    printed(shared.end_models.as_ref()),
+                    printed(separate.models())
+                );
+            }
+        }
+    }
+}
