@@ -299,7 +299,7 @@ fn experiment_command(args: ExperimentArgs) -> Result<(), Failure> {
         let dir = args.out.join(part.to_string());
         std::fs::create_dir_all(&dir)
             .map_err(|e| format!("{}: cannot create folder: {e}", dir.display()))?;
-        for name in sorter::experiment::FILES {
+        for name in sorter::experiment::file_names(*part, &settings) {
             let path = dir.join(name);
             check_output(&path, "a report file")?;
         }
@@ -331,7 +331,9 @@ fn experiment_command(args: ExperimentArgs) -> Result<(), Failure> {
     let command = recorded_command();
     let mut text = String::new();
     for (part, dir) in &outputs {
-        for (name, body) in report(*part, &settings, &runs, &command) {
+        let files = report(*part, &settings, &runs, &command)
+            .map_err(|e| format!("{}: cannot draw a figure: {e}", dir.display()))?;
+        for (name, body) in files {
             let path = dir.join(&name);
             write_output(&path, body.as_bytes(), "a report file")?;
         }

@@ -53,8 +53,43 @@ fn experiment_output_does_not_depend_on_jobs() {
     let names: Vec<_> = fa.iter().map(|f| f.0.display().to_string()).collect();
     assert_eq!(
         names,
-        ["exp1/curves.csv", "exp1/runs.csv", "exp1/summary.md"]
+        [
+            "exp1/curves.csv",
+            "exp1/return.svg",
+            "exp1/runs.csv",
+            "exp1/steps.svg",
+            "exp1/summary.md"
+        ]
     );
+    // each figure is XML with one mean line of 10 points per agent (IF, SMDP Q) and the
+    // colour changes marked
+    let palette =
+        sorter::experiment::PALETTE.map(|c| format!("#{:02X}{:02X}{:02X}", c.0, c.1, c.2));
+    for svg in [&fa[1].1, &fa[3].1] {
+        let text = String::from_utf8(svg.clone()).unwrap();
+        let doc = roxmltree::Document::parse(&text).unwrap();
+        let lines: Vec<(String, usize)> = doc
+            .descendants()
+            .filter(|n| n.has_tag_name("polyline"))
+            .map(|n| {
+                let points = n
+                    .attribute("points")
+                    .unwrap_or("")
+                    .split_whitespace()
+                    .count();
+                (n.attribute("stroke").unwrap_or("").to_string(), points)
+            })
+            .collect();
+        for colour in &palette[..2] {
+            let of: Vec<usize> = lines
+                .iter()
+                .filter(|l| l.0.eq_ignore_ascii_case(colour))
+                .map(|l| l.1)
+                .collect();
+            assert_eq!(of, [10], "{colour}: {lines:?}");
+        }
+        assert!(text.contains("colour change"));
+    }
     // the summaries record the command, whose --out differs
     let (sa, sb) = (a.display().to_string(), b.display().to_string());
     let same_out = |bytes: &[u8]| String::from_utf8_lossy(bytes).replace(&sb, &sa);
@@ -66,7 +101,7 @@ fn experiment_output_does_not_depend_on_jobs() {
             pa.display()
         );
     }
-    let summary = String::from_utf8(fa[2].1.clone()).unwrap();
+    let summary = String::from_utf8(fa[4].1.clone()).unwrap();
     // the command as given, without --jobs, and the settings
     assert!(
         summary.contains(&format!(
@@ -88,7 +123,7 @@ fn experiment_output_does_not_depend_on_jobs() {
         assert!(summary.contains(row), "{row} missing from {summary}");
     }
     // train rows and test rows of every arm and seed
-    let csv = String::from_utf8(fa[1].1.clone()).unwrap();
+    let csv = String::from_utf8(fa[2].1.clone()).unwrap();
     assert_eq!(csv.lines().count(), 1 + 2 * 2 * (6 + 10));
     assert!(
         csv.lines()

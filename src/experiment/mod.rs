@@ -9,11 +9,14 @@ mod run;
 mod series;
 mod stats;
 mod suite;
+mod svg;
 
 pub use csv::{CSV_HEADER, csv_text};
 pub use curve::settled_at;
 pub use decisions::{DECISIONS_HEADER, DecisionLog};
-pub use report::{FILES, ReportFile, is_colour_rule, label, paper_name, report, summary};
+pub use report::{
+    FILES, ReportFile, file_names, is_colour_rule, label, paper_name, report, summary,
+};
 pub use rules::{PROBE_STATES, RuleOutcome, RuleScore, probe_states, rules_markdown, score};
 pub use run::{RunSummary, go_on_observed, run, run_observed, summarise};
 pub use series::{
@@ -25,3 +28,4 @@ pub use suite::{
     Arm, BLOCKS, DEMOS, Experiment, NOISE_LEVELS, Run, Settings, Teaching, erring_teachers,
     run_arms, taught,
 };
+pub use svg::{Band, Chart, PALETTE, SvgError, svg};
