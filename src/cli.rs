@@ -133,6 +133,10 @@ pub struct RunArgs {
     /// Room layout (TOML); the classic room when absent.
     #[arg(long)]
     pub layout: Option<PathBuf>,
+    /// Teach in this room (TOML, or `classic`), then run in --layout with no new teaching:
+    /// the models and their examples go along, the Q-tables start afresh.
+    #[arg(long)]
+    pub train_layout: Option<PathBuf>,
     /// Write the per-episode CSV here.
     #[arg(long)]
     pub csv: Option<PathBuf>,
@@ -152,7 +156,7 @@ pub struct RunArgs {
     pub save: Option<PathBuf>,
     /// Go on with a saved session for --episodes more episodes (its own room, agent,
     /// teacher and seed; the flags that would set them are refused).
-    #[arg(long, conflicts_with_all = ["agent", "confidence", "teacher", "train_episodes", "pi_model", "start", "seed", "layout", "teacher_only"])]
+    #[arg(long, conflicts_with_all = ["agent", "confidence", "teacher", "train_episodes", "pi_model", "start", "seed", "layout", "train_layout", "teacher_only"])]
     pub load: Option<PathBuf>,
 }
 

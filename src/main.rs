@@ -188,13 +188,21 @@ fn run_command(args: RunArgs) -> Result<(), Failure> {
         Some(session) => go_on_observed(session, args.episodes, &mut show, &mut observe),
         None => {
             let layout = load_layout(&args.layout)?;
+            let taught_in = match &args.train_layout {
+                Some(p) if p.as_os_str() == "classic" => Some(Layout::classic()),
+                Some(p) => Some(Layout::load(p).map_err(|e| e.to_string())?),
+                None => None,
+            };
             let mut config = SessionConfig::new(layout, args.agent, args.start, args.seed);
             config.confidence = args.confidence;
             config.teacher = args.teacher;
             config.train_episodes = args.train_episodes;
             config.pi_form = args.pi_model;
             config.learn_from_rewards = !args.teacher_only;
-            run_observed(config, args.episodes, &mut show, &mut observe)
+            match taught_in {
+                Some(room) => transferred_run(config, room, args.episodes, &mut show, &mut observe),
+                None => run_observed(config, args.episodes, &mut show, &mut observe),
+            }
         }
     };
     progress.finish();
@@ -245,6 +253,27 @@ fn run_command(args: RunArgs) -> Result<(), Failure> {
         ));
     }
     out(&text)
+}
+
+/// Teaches `config`'s agent in `room`, then runs it `episodes` episodes in `config`'s
+/// room with no new teaching; the history holds the taught episodes first.
+fn transferred_run(
+    config: SessionConfig,
+    room: Layout,
+    episodes: u32,
+    show: &mut dyn FnMut(u32, u32),
+    observe: &mut dyn FnMut(u32, &sorter::agent::StepReport),
+) -> Result<sorter::agent::Session, sorter::mln::MlnError> {
+    let (agent, confidence) = (config.agent, config.confidence);
+    let mut teaching = config.clone();
+    teaching.layout = room;
+    let taught = sorter::experiment::taught(teaching)?;
+    let alone = taught
+        .transfer(config.layout, config.start)
+        .with_agent(agent, confidence);
+    let mut session = go_on_observed(alone, episodes, show, observe)?;
+    session.prepend_history(taught.history());
+    Ok(session)
 }
 
 fn experiment_command(args: ExperimentArgs) -> Result<(), Failure> {

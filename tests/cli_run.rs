@@ -281,3 +281,37 @@ fn sorter_alone_takes_the_app_s_flags() {
     assert_eq!(out.status.code(), Some(2));
     one_line_error(&out, "--agent");
 }
+
+#[test]
+fn taught_in_the_classic_room_the_robot_sorts_the_large_one_without_new_teaching() {
+    let csv = tmp("transfer.csv");
+    let out = sorter(&[
+        "run",
+        "--train-layout",
+        "classic",
+        "--layout",
+        "layouts/large.toml",
+        "--seed",
+        "3",
+        "--episodes",
+        "60",
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let rows: Vec<Vec<&str>> = text.lines().skip(1).map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 6 + 60);
+    // numbered on from the taught episodes; the classic room's optimum is 11 or 12, the
+    // large room's (4 objects) 15 or 16
+    for (i, r) in rows.iter().enumerate() {
+        assert_eq!(r[1], i.to_string());
+        let optimal: u32 = r[4].parse().unwrap();
+        let large = (15..=16).contains(&optimal);
+        assert_eq!(large, r[2] == "test", "row {i}: {r:?}");
+    }
+    // no wrong drop in the last 20 episodes (seed 3, measured: none in all 60)
+    let wrong: u32 = rows[46..].iter().map(|r| r[6].parse::<u32>().unwrap()).sum();
+    assert_eq!(wrong, 0);
+    let _ = std::fs::remove_file(&csv);
+}

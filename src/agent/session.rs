@@ -227,6 +227,18 @@ impl Session {
         s
     }
 
+    /// Puts the episodes of the session this one was transferred from before its own
+    /// (numbered after them), so that its history reads from the first taught episode.
+    pub fn prepend_history(&mut self, earlier: &[EpisodeRow]) {
+        let mut rows = earlier.to_vec();
+        let offset = rows.len() as u32;
+        rows.extend(self.history.drain(..).map(|r| EpisodeRow {
+            episode: r.episode + offset,
+            ..r
+        }));
+        self.history = rows;
+    }
+
     fn begin_episode(&mut self) {
         let start = self.schedule.start(
             after_training(self.episode, self.train_until),

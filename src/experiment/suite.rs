@@ -187,13 +187,16 @@ impl Settings {
     }
 }
 
-/// A seed's session at the end of its teaching, its models learned.
+/// A seed's session at the end of its teaching, its models learned from it (unless the
+/// agent is Q alone; experiments teach as IF, whose copies serve every agent).
 pub fn taught(config: SessionConfig) -> Result<Session, MlnError> {
     let mut session = Session::new(config);
-    while !session.needs_model_learning() {
+    while session.phase() == crate::agent::Phase::Train {
         session.run_episode();
     }
-    session.learn_models(&mut |_, _| {})?;
+    if session.config().agent != AgentKind::Q && session.dataset_sizes().0 > 0 {
+        session.learn_models(&mut |_, _| {})?;
+    }
     Ok(session)
 }
 
