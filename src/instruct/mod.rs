@@ -16,5 +16,5 @@ pub use models::{
     learn_models_from, normalise, structure_options,
 };
 pub use projection::phi_key;
-pub use teacher::oracle_action;
 pub use teacher::{Teacher, TeacherKind};
+pub use teacher::{near_misses, oracle_action};

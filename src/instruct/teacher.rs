@@ -1,7 +1,7 @@
 //! Teachers behind one interface: a human (the app feeds the gestures), the paper's oracle,
-//! and a noisy oracle.
+//! a noisy oracle (a wrong thing at random) and a near-miss pointer (a neighbouring thing).
 
-use super::instruction::{Instruction, pi_reading, point_at};
+use super::instruction::{Instruction, phi_reading, pi_reading, point_at};
 use crate::domain::{Action, Layout, State, Thing};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
@@ -14,6 +14,9 @@ pub enum TeacherKind {
     Oracle,
     /// The oracle, but with probability p it points at a uniformly random wrong target.
     Noisy(f64),
+    /// The oracle, but with probability p the gesture lands on the thing nearest to the
+    /// intended one (a depth camera's or a hurried hand's near miss).
+    Pointing(f64),
 }
 
 impl std::str::FromStr for TeacherKind {
@@ -22,22 +25,32 @@ impl std::str::FromStr for TeacherKind {
         match s {
             "human" => Ok(TeacherKind::Human),
             "oracle" => Ok(TeacherKind::Oracle),
-            _ => match s.strip_prefix("noisy:").map(str::parse::<f64>) {
-                Some(Ok(p)) if (0.0..=1.0).contains(&p) => Ok(TeacherKind::Noisy(p)),
-                _ => Err(format!(
-                    "expected human, oracle or noisy:P with 0 <= P <= 1, found `{s}`"
-                )),
-            },
+            _ => rate(s, "noisy:")
+                .map(TeacherKind::Noisy)
+                .or_else(|| rate(s, "pointing:").map(TeacherKind::Pointing))
+                .ok_or_else(|| {
+                    format!(
+                        "expected human, oracle, noisy:P or pointing:P with 0 <= P <= 1, found `{s}`"
+                    )
+                }),
         }
     }
 }
 
+/// The P of `PREFIX:P` when it is a probability (NaN is not).
+fn rate(s: &str, prefix: &str) -> Option<f64> {
+    let p: f64 = s.strip_prefix(prefix)?.parse().ok()?;
+    (0.0..=1.0).contains(&p).then_some(p)
+}
+
+/// The name `FromStr` reads back (the save files store the teacher so).
 impl std::fmt::Display for TeacherKind {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             TeacherKind::Human => f.write_str("human"),
             TeacherKind::Oracle => f.write_str("oracle"),
             TeacherKind::Noisy(p) => write!(f, "noisy:{p}"),
+            TeacherKind::Pointing(p) => write!(f, "pointing:{p}"),
         }
     }
 }
@@ -66,28 +79,72 @@ impl Teacher {
     }
 
     /// The gesture at `state`, or None for the human (who gestures through the app).
+    /// Every gesture given has an admissible pi reading (`Session::step` relies on it).
     pub fn instruct(&mut self, state: &State, layout: &Layout) -> Option<Instruction> {
-        let best = oracle_action(state, layout);
-        match self.kind {
-            TeacherKind::Human => None,
-            TeacherKind::Oracle => Some(point_at(state, best)),
-            TeacherKind::Noisy(p) => {
-                if self.rng.random::<f64>() >= p {
-                    return Some(point_at(state, best));
-                }
-                let right = point_at(state, best);
-                let wrong: Vec<Instruction> = state
-                    .things()
-                    .map(Instruction::Point)
-                    .filter(|i| *i != right && pi_reading(state, *i).is_some())
-                    .collect();
-                if wrong.is_empty() {
-                    return Some(right);
-                }
-                Some(wrong[self.rng.random_range(0..wrong.len())])
-            }
+        if self.kind == TeacherKind::Human {
+            return None;
         }
+        let right = point_at(state, oracle_action(state, layout));
+        let kind = self.kind;
+        let instead = match kind {
+            TeacherKind::Noisy(p) if self.slips(p) => self.pick(&wrong_things(state, right)),
+            TeacherKind::Pointing(p) if self.slips(p) => {
+                let target = phi_reading(right).expect("the oracle points");
+                self.pick(&near_misses(state, layout, target))
+            }
+            _ => None,
+        };
+        Some(instead.map_or(right, Instruction::Point))
     }
+
+    /// Whether this gesture goes wrong, with probability `p` (one draw, always).
+    fn slips(&mut self, p: f64) -> bool {
+        self.rng.random::<f64>() < p
+    }
+
+    /// One of `among`, uniformly (one draw whenever there is a choice to make, even of
+    /// one: the noisy teacher's stream has always been drawn so).
+    fn pick(&mut self, among: &[Thing]) -> Option<Thing> {
+        if among.is_empty() {
+            return None;
+        }
+        Some(among[self.rng.random_range(0..among.len())])
+    }
+}
+
+/// The things other than the one `right` points at whose gesture is admissible: the noisy
+/// teacher's wrong targets.
+fn wrong_things(state: &State, right: Instruction) -> Vec<Thing> {
+    state
+        .things()
+        .filter(|t| Instruction::Point(*t) != right && admissible(state, *t))
+        .collect()
+}
+
+fn admissible(state: &State, t: Thing) -> bool {
+    pi_reading(state, Instruction::Point(t)).is_some()
+}
+
+/// Where a near miss of a gesture at `target` lands: among the other things whose gesture
+/// is admissible, those whose positions are nearest (Euclidean, in the layout's
+/// coordinates) to `target`'s, in thing order; several when tied exactly, none when no
+/// other gesture is admissible. An inadmissible nearer thing is passed over, since an
+/// automatic teacher gestures admissibly.
+pub fn near_misses(state: &State, layout: &Layout, target: Thing) -> Vec<Thing> {
+    let at = state.position(target);
+    let others: Vec<(f64, Thing)> = state
+        .things()
+        .filter(|t| *t != target && admissible(state, *t))
+        .map(|t| (layout.distance(at, state.position(t)), t))
+        .collect();
+    let Some(nearest) = others.iter().map(|o| o.0).min_by(f64::total_cmp) else {
+        return Vec::new();
+    };
+    others
+        .into_iter()
+        .filter(|o| o.0 == nearest)
+        .map(|o| o.1)
+        .collect()
 }
 
 /// The oracle's option: go to the nearest unsorted object, pick it up, go to the nearest
@@ -131,8 +188,9 @@ pub fn oracle_action(state: &State, layout: &Layout) -> Action {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::domain::{Env, StartSampler, optimal_steps};
+    use crate::domain::{Colour, Env, StartSampler, apply, optimal_steps};
     use rand::SeedableRng;
+    use rand::seq::IndexedRandom;
 
     #[test]
     fn oracle_is_optimal_in_steps() {
@@ -193,7 +251,7 @@ mod tests {
             "robot"
                 .parse::<TeacherKind>()
                 .unwrap_err()
-                .contains("human, oracle or noisy:P")
+                .contains("human, oracle, noisy:P or pointing:P")
         );
         assert_eq!(
             Teacher::new(TeacherKind::Human, ChaCha8Rng::seed_from_u64(0)).instruct(
@@ -202,5 +260,177 @@ mod tests {
             ),
             None
         );
+    }
+
+    /// The classic room's colours matched by index: O1, B1 red; O2, B2 green; O3, B3 blue.
+    fn classic_state(positions: &[u8], robot_at: u8) -> State {
+        let c = [0, 1, 2, 0, 1, 2].map(Colour);
+        State::new(3, 3, &c, positions, Thing(robot_at))
+    }
+
+    /// The gesture of a teacher of `kind` (seeded `seed`) at `state` in the classic room.
+    fn gesture(kind: TeacherKind, seed: u64, state: &State) -> Instruction {
+        let mut t = Teacher::new(kind, ChaCha8Rng::seed_from_u64(seed));
+        t.instruct(state, &Layout::classic()).unwrap()
+    }
+
+    /// States that random admissible walks from random starts pass through (unfinished
+    /// ones, so the oracle has a gesture), in `layout`.
+    fn visited(layout: &Layout, seed: u64, n: usize) -> Vec<State> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut out = Vec::with_capacity(n);
+        let mut s = StartSampler::new(layout).draw(&mut rng);
+        while out.len() < n {
+            if s.is_done() {
+                s = StartSampler::new(layout).draw(&mut rng);
+                continue;
+            }
+            out.push(s);
+            let options: Vec<Action> = s.admissible().iter().collect();
+            s = apply(&s, *options.choose(&mut rng).unwrap()).0;
+        }
+        out
+    }
+
+    #[test]
+    fn near_miss_is_the_nearest_other_thing_in_the_classic_room() {
+        // things on their own positions: O1..O3 at P1..P3 (y = 0), B1..B3 at P4..P6 (y = 4);
+        // the robot empty-handed at B1 (P4) is sent to O1 (P1, distance 4)
+        let layout = Layout::classic();
+        let s = classic_state(&[0, 1, 2, 3, 4, 5], 3);
+        assert_eq!(oracle_action(&s, &layout), Action::Goto(Thing(0)));
+        // O2 (P2) and B1 (P4) are both 4 from P1, but B1 is where the robot stands and a
+        // Pickup at a basket is not admissible: O2 it is
+        assert_eq!(near_misses(&s, &layout, Thing(0)), vec![Thing(1)]);
+        assert_eq!(layout.distance(0, 1), 4.0);
+        for t in [2, 4, 5] {
+            assert!(layout.distance(0, t) > 4.0, "P{} is farther", t + 1);
+        }
+        let i = gesture(TeacherKind::Pointing(1.0), 3, &s);
+        assert_eq!(i, Instruction::Point(Thing(1)));
+        assert_eq!(pi_reading(&s, i), Some(Action::Goto(Thing(1))));
+        assert_eq!(phi_reading(i), Some(Thing(1)));
+    }
+
+    #[test]
+    fn near_miss_passes_over_nearer_things_whose_gesture_is_not_admissible() {
+        // B1 (red) at P1, O1 (red) at P2, O2 at P4, O3 at P3, B2 at P5, B3 at P6
+        let layout = Layout::classic();
+        let mut s = classic_state(&[1, 3, 2, 0, 4, 5], 1);
+        // sort O2 into B2, then pick up O1: the oracle now sends the robot to B1 (P1)
+        for a in [
+            Action::Pickup,
+            Action::Goto(Thing(4)),
+            Action::Drop,
+            Action::Goto(Thing(0)),
+            Action::Pickup,
+        ] {
+            s = apply(&s, a).0;
+        }
+        assert_eq!(oracle_action(&s, &layout), Action::Goto(Thing(3)));
+        // nearest to P1: O1 at P2 (the robot's place, where Drop is not admissible) and O2
+        // at P4 (sorted), both 4 away; next B2 at P5, sqrt(32) away, admissible
+        assert_eq!(pi_reading(&s, Instruction::Point(Thing(0))), None);
+        assert_eq!(pi_reading(&s, Instruction::Point(Thing(1))), None);
+        assert_eq!(near_misses(&s, &layout, Thing(3)), vec![Thing(4)]);
+        assert_eq!(layout.distance(0, 4), 32f64.sqrt());
+        let i = gesture(TeacherKind::Pointing(1.0), 9, &s);
+        assert_eq!(pi_reading(&s, i), Some(Action::Goto(Thing(4))));
+    }
+
+    #[test]
+    fn near_miss_ties_are_drawn_from_the_teachers_rng() {
+        // the robot at O1 (P1) is to pick it up: O2 (P2) and B1 (P4) are both 4 away
+        let layout = Layout::classic();
+        let s = classic_state(&[0, 1, 2, 3, 4, 5], 0);
+        assert_eq!(oracle_action(&s, &layout), Action::Pickup);
+        assert_eq!(near_misses(&s, &layout, Thing(0)), vec![Thing(1), Thing(3)]);
+        let draws = |seed| {
+            let mut t = Teacher::new(TeacherKind::Pointing(1.0), ChaCha8Rng::seed_from_u64(seed));
+            (0..200)
+                .map(|_| phi_reading(t.instruct(&s, &layout).unwrap()).unwrap())
+                .collect::<Vec<_>>()
+        };
+        let a = draws(4);
+        assert_eq!(a, draws(4), "the same seed draws the same");
+        assert_ne!(a, draws(5));
+        let o2 = a.iter().filter(|t| **t == Thing(1)).count();
+        assert!(a.iter().all(|t| [Thing(1), Thing(3)].contains(t)));
+        assert!((70..130).contains(&o2), "{o2} of 200 at O2");
+    }
+
+    #[test]
+    fn pointing_never_missing_is_the_oracle() {
+        for (i, s) in visited(&Layout::classic(), 11, 2000).iter().enumerate() {
+            let oracle = gesture(TeacherKind::Oracle, i as u64, s);
+            assert_eq!(
+                gesture(TeacherKind::Pointing(0.0), i as u64, s),
+                oracle,
+                "{s}"
+            );
+        }
+    }
+
+    #[test]
+    fn pointing_always_missing_never_gives_the_intended_gesture_when_it_can_miss() {
+        let layout = Layout::classic();
+        let mut t = Teacher::new(TeacherKind::Pointing(1.0), ChaCha8Rng::seed_from_u64(2));
+        let mut missed = 0;
+        for s in visited(&layout, 12, 2000) {
+            let right = point_at(&s, oracle_action(&s, &layout));
+            let near = near_misses(&s, &layout, phi_reading(right).unwrap());
+            let i = t.instruct(&s, &layout).unwrap();
+            if near.is_empty() {
+                assert_eq!(i, right, "{s}");
+            } else {
+                assert!(near.contains(&phi_reading(i).unwrap()), "{s}");
+                missed += 1;
+            }
+        }
+        assert!(missed > 1900, "{missed}");
+    }
+
+    #[test]
+    fn pointing_gestures_are_admissible_and_miss_at_the_rate_asked() {
+        let large = Layout::load(std::path::Path::new("layouts/large.toml")).unwrap();
+        for (seed, layout) in [(21, Layout::classic()), (22, large)] {
+            let mut t = Teacher::new(TeacherKind::Pointing(0.3), ChaCha8Rng::seed_from_u64(seed));
+            let states = visited(&layout, seed, 3000);
+            let mut missed = 0;
+            for s in &states {
+                let i = t.instruct(s, &layout).unwrap();
+                assert!(pi_reading(s, i).is_some(), "{i:?} in {s}");
+                missed += u32::from(i != point_at(s, oracle_action(s, &layout)));
+            }
+            // a miss is impossible only where no other gesture is admissible: rare
+            let rate = f64::from(missed) / states.len() as f64;
+            assert!((0.26..0.33).contains(&rate), "{} {rate}", layout.name);
+        }
+    }
+
+    #[test]
+    fn pointing_teachers_parse_and_print_as_the_saves_read_them() {
+        for kind in [
+            TeacherKind::Pointing(0.3),
+            TeacherKind::Pointing(0.0),
+            TeacherKind::Pointing(1.0),
+            TeacherKind::Noisy(0.125),
+        ] {
+            assert_eq!(kind.to_string().parse::<TeacherKind>(), Ok(kind));
+        }
+        assert_eq!(TeacherKind::Pointing(0.3).to_string(), "pointing:0.3");
+        for bad in [
+            "pointing:1.5",
+            "pointing:-0.1",
+            "pointing:",
+            "pointing:NaN",
+            "pointing",
+        ] {
+            let e = bad.parse::<TeacherKind>().unwrap_err();
+            assert!(
+                e.contains("pointing:P with 0 <= P <= 1") && !e.contains('\n'),
+                "{e}"
+            );
+        }
     }
 }
