@@ -64,7 +64,7 @@ pub struct ExperimentArgs {
     /// Instructed episodes before the models are learned.
     #[arg(long, default_value_t = 6, allow_hyphen_values = true, value_parser = whole::<u32>)]
     pub train_episodes: u32,
-    /// Who teaches: oracle or noisy:P.
+    /// Who teaches: oracle, noisy:P or pointing:P.
     #[arg(long, default_value = "oracle", value_parser = parse_automatic_teacher)]
     pub teacher: sorter::instruct::TeacherKind,
     /// Start states: fixed, random, or blocks:N.
@@ -96,7 +96,8 @@ pub struct TuiArgs {
     /// Instructed episodes before the models are learned.
     #[arg(long, default_value_t = 6, allow_hyphen_values = true, value_parser = whole::<u32>)]
     pub train_episodes: u32,
-    /// Who teaches the training episodes: human (you, with the keys), oracle or noisy:P.
+    /// Who teaches the training episodes: human (you, with the keys), oracle, noisy:P or
+    /// pointing:P.
     #[arg(long, default_value = "human")]
     pub teacher: sorter::instruct::TeacherKind,
     /// Confidence measure for arbitration (margin is the paper's) [default: critic].
@@ -118,7 +119,7 @@ pub struct RunArgs {
     /// Confidence measure for arbitration (margin is the paper's).
     #[arg(long, default_value = "critic")]
     pub confidence: sorter::agent::ConfidenceKind,
-    /// Who teaches the training episodes: oracle or noisy:P.
+    /// Who teaches the training episodes: oracle, noisy:P or pointing:P.
     #[arg(long, default_value = "oracle", value_parser = parse_automatic_teacher)]
     pub teacher: sorter::instruct::TeacherKind,
     /// Instructed episodes before the models are learned.
@@ -166,7 +167,7 @@ pub struct RunArgs {
 fn parse_automatic_teacher(s: &str) -> Result<sorter::instruct::TeacherKind, String> {
     match s.parse()? {
         sorter::instruct::TeacherKind::Human => {
-            Err("a headless run needs an automatic teacher: oracle or noisy:P".into())
+            Err("a headless run needs an automatic teacher: oracle, noisy:P or pointing:P".into())
         }
         t => Ok(t),
     }

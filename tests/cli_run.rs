@@ -116,6 +116,36 @@ fn large_room_runs() {
 }
 
 #[test]
+fn a_near_miss_pointing_teacher_runs_and_is_deterministic() {
+    let runs: Vec<String> = (0..2)
+        .map(|_| {
+            let out = sorter(&["run", "--teacher", "pointing:0.3", "--seed", "1"]);
+            assert!(
+                out.status.success(),
+                "{}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+            String::from_utf8_lossy(&out.stdout).into_owned()
+        })
+        .collect();
+    assert!(
+        runs[0].contains("1000 episodes after training; last 100: mean return"),
+        "{}",
+        runs[0]
+    );
+    assert_eq!(runs[0], runs[1]);
+    one_line_error(
+        &sorter(&["run", "--teacher", "pointing:1.5"]),
+        "expected human, oracle, noisy:P or pointing:P with 0 <= P <= 1, found `pointing:1.5`",
+    );
+    // the app takes it too (and then asks for a terminal, which a test's pipe is not)
+    one_line_error(
+        &sorter(&["tui", "--teacher", "pointing:0.3"]),
+        "the app needs a terminal",
+    );
+}
+
+#[test]
 fn bad_input_is_one_clear_line() {
     one_line_error(
         &sorter(&["run", "--agent", "robot"]),

@@ -67,6 +67,28 @@ fn resuming_mid_episode_and_going_on_equals_never_stopping() {
     }
 }
 
+#[test]
+fn a_pointing_teacher_saved_mid_training_reads_back_and_teaches_on_alike() {
+    let mut never = Session::new(config(
+        AgentKind::If,
+        StartMode::Random,
+        9,
+        TeacherKind::Pointing(0.3),
+    ));
+    // into the second training episode: the teacher's stream has been drawn from
+    for _ in 0..15 {
+        never.step();
+    }
+    let text = save::to_toml(&never);
+    assert!(text.contains("teacher = \"pointing:0.3\""), "{text}");
+    let mut resumed = reload(&never);
+    assert_eq!(resumed.teacher(), TeacherKind::Pointing(0.3));
+    assert_eq!(save::to_toml(&resumed), text);
+    go_on(&mut never, 8);
+    go_on(&mut resumed, 8);
+    assert_eq!(csv_text(never.history()), csv_text(resumed.history()));
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 12, ..ProptestConfig::default() })]
     #[test]
