@@ -59,8 +59,8 @@ pub const DEMOS: [u32; 5] = [1, 2, 3, 6, 12];
 pub const BLOCKS: u32 = 5;
 
 /// The teachers wrong with probability `p`, one of each kind.
-pub fn erring_teachers(p: f64) -> [TeacherKind; 1] {
-    [TeacherKind::Noisy(p)]
+pub fn erring_teachers(p: f64) -> [TeacherKind; 2] {
+    [TeacherKind::Noisy(p), TeacherKind::Pointing(p)]
 }
 
 /// What the robot is shown before it runs alone.
