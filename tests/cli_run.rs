@@ -328,9 +328,17 @@ fn taught_in_the_classic_room_the_robot_sorts_the_large_one_without_new_teaching
         "--csv",
         csv.to_str().unwrap(),
     ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let text = std::fs::read_to_string(&csv).unwrap();
-    let rows: Vec<Vec<&str>> = text.lines().skip(1).map(|l| l.split(',').collect()).collect();
+    let rows: Vec<Vec<&str>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
     assert_eq!(rows.len(), 6 + 60);
     // numbered on from the taught episodes; the classic room's optimum is 11 or 12, the
     // large room's (4 objects) 15 or 16
@@ -341,7 +349,10 @@ fn taught_in_the_classic_room_the_robot_sorts_the_large_one_without_new_teaching
         assert_eq!(large, r[2] == "test", "row {i}: {r:?}");
     }
     // no wrong drop in the last 20 episodes (seed 3, measured: none in all 60)
-    let wrong: u32 = rows[46..].iter().map(|r| r[6].parse::<u32>().unwrap()).sum();
+    let wrong: u32 = rows[46..]
+        .iter()
+        .map(|r| r[6].parse::<u32>().unwrap())
+        .sum();
     assert_eq!(wrong, 0);
     let _ = std::fs::remove_file(&csv);
 }

@@ -514,6 +514,14 @@ pub fn formulas_table(runs: &[&Run]) -> String {
         "| formula of GotoBasket (learned from the teaching) | colour rule | seeds | weight | weight range |\n| --- | --- | --- | --- | --- |\n",
     );
     for (text, ws) in &found {
+        if ws.iter().any(|w| !w.is_finite()) {
+            let _ = writeln!(
+                out,
+                "| `{text}` (hard) | | {} of {seeds} | hard | |",
+                ws.len()
+            );
+            continue;
+        }
         let (m, h) = mean_ci(ws);
         let (lo, hi) = ws
             .iter()

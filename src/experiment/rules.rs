@@ -4,6 +4,7 @@
 //! colour, and otherwise Goto such a basket. Scored after the teaching (the first models)
 //! and at the end of the run (after relearning from the rewards).
 
+use super::series::with_interval;
 use super::stats::mean_ci;
 use crate::agent::{Session, VETO_BELOW, top_two};
 use crate::domain::{Action, Layout, StartSampler, State, apply};
@@ -162,7 +163,7 @@ pub fn rules_markdown(outcomes: &[RuleOutcome]) -> String {
         let scores: Vec<RuleScore> = outcomes.iter().map(pick).collect();
         let col = |f: &dyn Fn(&RuleScore) -> f64| {
             let (m, h) = mean_ci(&scores.iter().map(f).collect::<Vec<_>>());
-            format!("{:.1} ± {:.1}%", 100.0 * m, 100.0 * h)
+            format!("{}%", with_interval(100.0 * m, 100.0 * h, scores.len(), 1))
         };
         let all = |f: &dyn Fn(&RuleScore) -> f64| scores.iter().filter(|s| f(s) == 1.0).count();
         let informative: Vec<_> = outcomes.iter().filter(|o| o.informative).collect();
@@ -176,9 +177,10 @@ pub fn rules_markdown(outcomes: &[RuleOutcome]) -> String {
                 .map(|o| f64::from(o.learnings))
                 .collect::<Vec<_>>(),
         );
+        let learnings = with_interval(m, h, outcomes.len(), 1);
         let _ = writeln!(
             out,
-            "| {label} | {} | {} | {} | {} | {} | {} | {} | {informative_right} of {} | {} | {m:.1} ± {h:.1} |",
+            "| {label} | {} | {} | {} | {} | {} | {} | {} | {informative_right} of {} | {} | {learnings} |",
             scores.len(),
             col(&|s| s.drops_at_right),
             col(&|s| s.holds_at_wrong),
