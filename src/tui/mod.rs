@@ -1,9 +1,11 @@
 //! The terminal app (ratatui + crossterm): app state ([`app`]), the update from events to
 //! state ([`update`]), view functions that only draw ([`view`]), terminal handling
-//! ([`terminal`]) and the event loop ([`run`]).
+//! ([`terminal`], with [`sgr`] writing the 16 named colours as the classic codes) and the
+//! event loop ([`run`]).
 
 pub mod app;
 pub mod geometry;
+pub mod sgr;
 pub mod terminal;
 pub mod theme;
 pub mod update;

@@ -3,6 +3,7 @@
 //! hook) and on SIGTERM, SIGINT and SIGHUP (a signal thread). In raw mode Ctrl-C arrives
 //! as a key, and the app quits on it.
 
+use crate::tui::sgr::Ansi16Writer;
 use ratatui::Terminal;
 use ratatui::backend::CrosstermBackend;
 use ratatui::crossterm::{cursor, execute, terminal};
@@ -14,7 +15,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 static ACTIVE: AtomicBool = AtomicBool::new(false);
 static HOOKS: Once = Once::new();
 
-pub type Tty = Terminal<CrosstermBackend<Stdout>>;
+/// The terminal: crossterm's backend writing through [`Ansi16Writer`], so that the named
+/// colours reach a 16-colour terminal as codes it reads.
+pub type Tty = Terminal<CrosstermBackend<Ansi16Writer<Stdout>>>;
 
 /// Restores the terminal on drop.
 pub struct Guard;
@@ -41,7 +44,7 @@ pub fn setup() -> io::Result<(Tty, Guard)> {
     ACTIVE.store(true, Ordering::SeqCst);
     let guard = Guard;
     execute!(io::stdout(), terminal::EnterAlternateScreen, cursor::Hide)?;
-    let terminal = Terminal::new(CrosstermBackend::new(io::stdout()))?;
+    let terminal = Terminal::new(CrosstermBackend::new(Ansi16Writer::new(io::stdout())))?;
     Ok((terminal, guard))
 }
 

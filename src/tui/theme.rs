@@ -1,5 +1,6 @@
-//! Colours and glyphs: 16 ANSI colours at most, none at all under NO_COLOR, and plain
-//! ASCII (no box drawing, no blocks) with `--ascii`.
+//! Colours and glyphs: as many colours as the terminal says it shows (true colour, 256,
+//! the 16 ANSI colours, or none under NO_COLOR and TERM=dumb), and plain ASCII (no box
+//! drawing, no blocks) with `--ascii` or a locale that is not UTF-8.
 
 use crate::agent::Controller;
 use crate::domain::Colour;
@@ -30,12 +31,45 @@ pub const ASCII_POINTER_BORDER: border::Set = border::Set {
     horizontal_bottom: "#",
 };
 
+/// How many colours the terminal shows, as its environment says.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Depth {
+    /// No colour: NO_COLOR, or a terminal that shows none (TERM=dumb).
+    Mono,
+    /// The 16 ANSI colours (ratatui's named colours) and nothing else.
+    Ansi16,
+    /// The 256-colour palette.
+    Indexed256,
+    /// 24-bit colour.
+    TrueColour,
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Theme {
-    /// Colours allowed (false under NO_COLOR).
-    pub colour: bool,
+    /// The colours the theme may use.
+    pub depth: Depth,
     /// Only ASCII glyphs.
     pub ascii: bool,
+}
+
+/// The colour depth the environment's values announce, a pure function so that a table of
+/// terminals can test it. NO_COLOR (non-empty) and TERM=dumb mean no colour; then
+/// COLORTERM=truecolor or 24bit (what true-colour terminals set) means 24-bit; a TERM
+/// naming `256color` (or `direct`, terminfo's 24-bit entries) means that many; anything
+/// else (`xterm`, `xterm-16color`, `linux`, `screen`, `vt100`, unset) gets the 16 ANSI
+/// colours, which every colour terminal shows.
+pub fn colour_depth(term: Option<&str>, colorterm: Option<&str>, no_color: Option<&str>) -> Depth {
+    let term = term.unwrap_or("").to_ascii_lowercase();
+    let colorterm = colorterm.unwrap_or("").to_ascii_lowercase();
+    if no_color.is_some_and(|v| !v.is_empty()) || term == "dumb" {
+        Depth::Mono
+    } else if colorterm == "truecolor" || colorterm == "24bit" || term.ends_with("-direct") {
+        Depth::TrueColour
+    } else if term.contains("256color") {
+        Depth::Indexed256
+    } else {
+        Depth::Ansi16
+    }
 }
 
 /// Glyphs of the plots and bars.
@@ -96,13 +130,17 @@ pub fn utf8_locale(vars: [Option<String>; 3]) -> bool {
 }
 
 impl Theme {
-    /// From the environment: NO_COLOR set to anything non-empty turns colour off; a locale
-    /// that is not UTF-8 (`LC_ALL=C`) turns ASCII on, as `--ascii` does.
+    /// From the environment: the colour depth from TERM, COLORTERM and NO_COLOR
+    /// ([`colour_depth`]); a locale that is not UTF-8 (`LC_ALL=C`) turns ASCII on, as
+    /// `--ascii` does.
     pub fn from_env(ascii: bool) -> Theme {
-        let no_color = std::env::var_os("NO_COLOR").is_some_and(|v| !v.is_empty());
         let var = |name| std::env::var(name).ok();
         Theme {
-            colour: !no_color,
+            depth: colour_depth(
+                var("TERM").as_deref(),
+                var("COLORTERM").as_deref(),
+                var("NO_COLOR").as_deref(),
+            ),
             ascii: ascii || !utf8_locale([var("LC_ALL"), var("LC_CTYPE"), var("LANG")]),
         }
     }
@@ -131,17 +169,29 @@ impl Theme {
         }
     }
 
+    /// The roles' colours are named ANSI colours, which every depth but `Mono` shows (and
+    /// the user's palette tunes).
     fn fg(&self, c: Color) -> Style {
-        if self.colour {
-            Style::default().fg(c)
-        } else {
+        if self.depth == Depth::Mono {
             Style::default()
+        } else {
+            Style::default().fg(c)
         }
     }
 
-    /// The style of a thing of this colour.
+    /// The style of a thing of this colour: the hue itself where the terminal shows it,
+    /// the nearest ANSI colour on a 16-colour terminal.
     pub fn thing(&self, c: Colour) -> Style {
-        self.fg(terminal_colour(c))
+        let i = c.0 as usize % ANSI.len();
+        match self.depth {
+            Depth::Mono => Style::default(),
+            Depth::Ansi16 => Style::default().fg(ANSI[i]),
+            Depth::Indexed256 => Style::default().fg(Color::Indexed(INDEXED[i])),
+            Depth::TrueColour => {
+                let (r, g, b) = RGB[i];
+                Style::default().fg(Color::Rgb(r, g, b))
+            }
+        }
     }
 
     pub fn model(&self, c: Controller) -> Style {
@@ -194,28 +244,51 @@ impl Theme {
     }
 }
 
-/// One of the 16 ANSI colours for each named colour; never-seen colours cycle.
-pub fn terminal_colour(c: Colour) -> Color {
-    const MAP: [Color; 16] = [
-        Color::Red,          // red
-        Color::Green,        // green
-        Color::Blue,         // blue
-        Color::Yellow,       // yellow
-        Color::Magenta,      // magenta
-        Color::Cyan,         // cyan
-        Color::White,        // white
-        Color::LightRed,     // orange
-        Color::LightMagenta, // purple
-        Color::LightRed,     // pink
-        Color::Yellow,       // brown
-        Color::Gray,         // grey
-        Color::DarkGray,     // black (visible on a dark background)
-        Color::LightGreen,   // lime
-        Color::LightCyan,    // teal
-        Color::LightBlue,    // navy
-    ];
-    MAP[c.0 as usize % MAP.len()]
-}
+/// The nearest of the 16 ANSI colours to each named colour, in `Colour`'s order (a few
+/// share one); never-seen colours cycle through the list.
+const ANSI: [Color; 16] = [
+    Color::Red,          // red
+    Color::Green,        // green
+    Color::Blue,         // blue
+    Color::Yellow,       // yellow
+    Color::Magenta,      // magenta
+    Color::Cyan,         // cyan
+    Color::White,        // white
+    Color::LightRed,     // orange
+    Color::LightMagenta, // purple
+    Color::LightRed,     // pink
+    Color::Yellow,       // brown
+    Color::Gray,         // grey
+    Color::DarkGray,     // black (visible on a dark background)
+    Color::LightGreen,   // lime
+    Color::LightCyan,    // teal
+    Color::LightBlue,    // navy
+];
+
+/// The same colours in the 256-colour palette's 6x6x6 cube and grey ramp: each its own.
+const INDEXED: [u8; 16] = [
+    196, 40, 33, 226, 201, 51, 231, 208, 129, 211, 130, 246, 240, 118, 37, 27,
+];
+
+/// The same colours in 24 bits (black and navy lightened, to show on a dark background).
+const RGB: [(u8, u8, u8); 16] = [
+    (230, 40, 40),   // red
+    (40, 200, 60),   // green
+    (60, 110, 255),  // blue
+    (240, 220, 40),  // yellow
+    (220, 60, 220),  // magenta
+    (40, 210, 220),  // cyan
+    (245, 245, 245), // white
+    (255, 140, 0),   // orange
+    (150, 70, 220),  // purple
+    (255, 130, 180), // pink
+    (165, 95, 40),   // brown
+    (150, 150, 150), // grey
+    (95, 95, 95),    // black
+    (160, 240, 40),  // lime
+    (0, 150, 140),   // teal
+    (70, 90, 200),   // navy
+];
 
 /// A short tag for a colour, so that the room reads without colour: one letter for the
 /// named colours (distinct), the number for invented ones (`c20` -> `20`).
@@ -243,11 +316,87 @@ mod tests {
     #[test]
     fn tui_no_colour_means_plain_styles() {
         let t = Theme {
-            colour: false,
+            depth: Depth::Mono,
             ascii: false,
         };
         assert_eq!(t.thing(Colour(0)).fg, None);
         assert_eq!(t.model(Controller::Pi).fg, None);
+    }
+
+    #[test]
+    fn tui_colour_depth_from_term_colorterm_and_no_color() {
+        use Depth::*;
+        /// TERM, COLORTERM, NO_COLOR (None: unset) and the depth they mean.
+        type Row = (
+            Option<&'static str>,
+            Option<&'static str>,
+            Option<&'static str>,
+            Depth,
+        );
+        let table: [Row; 22] = [
+            (Some("xterm-16color"), None, None, Ansi16),
+            (Some("xterm"), None, None, Ansi16),
+            (Some("linux"), None, None, Ansi16),
+            (Some("screen"), None, None, Ansi16),
+            (Some("vt100"), None, None, Ansi16),
+            (Some("rxvt-unicode"), None, None, Ansi16),
+            (None, None, None, Ansi16),
+            (Some(""), None, None, Ansi16),
+            (Some("xterm-256color"), None, None, Indexed256),
+            (Some("screen-256color"), None, None, Indexed256),
+            (Some("tmux-256color"), Some(""), None, Indexed256),
+            (Some("XTERM-256COLOR"), None, None, Indexed256),
+            (Some("xterm-256color"), Some("truecolor"), None, TrueColour),
+            (Some("xterm-16color"), Some("24bit"), None, TrueColour),
+            (Some("xterm"), Some("TrueColor"), None, TrueColour),
+            (Some("xterm-direct"), None, None, TrueColour),
+            (Some("xterm-256color"), Some("yes"), None, Indexed256),
+            (Some("dumb"), None, None, Mono),
+            (Some("dumb"), Some("truecolor"), None, Mono),
+            (Some("xterm-256color"), Some("truecolor"), Some("1"), Mono),
+            (Some("xterm-16color"), None, Some("yes"), Mono),
+            (Some("xterm-256color"), None, Some(""), Indexed256),
+        ];
+        for (term, colorterm, no_color, depth) in table {
+            assert_eq!(
+                colour_depth(term, colorterm, no_color),
+                depth,
+                "TERM={term:?} COLORTERM={colorterm:?} NO_COLOR={no_color:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn tui_things_take_the_depth_s_kind_of_colour() {
+        let at = |depth| Theme {
+            depth,
+            ascii: false,
+        };
+        for i in 0..40 {
+            let c = Colour(i);
+            assert!(matches!(
+                at(Depth::Ansi16).thing(c).fg,
+                Some(f) if !matches!(f, Color::Indexed(_) | Color::Rgb(..) | Color::Reset)
+            ));
+            assert!(matches!(
+                at(Depth::Indexed256).thing(c).fg,
+                Some(Color::Indexed(_))
+            ));
+            assert!(matches!(
+                at(Depth::TrueColour).thing(c).fg,
+                Some(Color::Rgb(..))
+            ));
+            assert_eq!(at(Depth::Mono).thing(c).fg, None);
+        }
+        // the 16 named colours are distinct from 256 colours up
+        let distinct = |depth| {
+            (0..16)
+                .map(|i| format!("{:?}", at(depth).thing(Colour(i)).fg))
+                .collect::<std::collections::BTreeSet<_>>()
+                .len()
+        };
+        assert_eq!(distinct(Depth::Indexed256), 16);
+        assert_eq!(distinct(Depth::TrueColour), 16);
     }
 
     #[test]
@@ -270,7 +419,7 @@ mod tests {
     #[test]
     fn tui_ascii_glyphs_are_ascii() {
         let t = Theme {
-            colour: true,
+            depth: Depth::Ansi16,
             ascii: true,
         };
         let g = t.glyphs();

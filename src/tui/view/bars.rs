@@ -196,6 +196,7 @@ mod tests {
     use super::*;
     use crate::agent::ModelView;
     use crate::domain::{Action, Colour, Thing};
+    use crate::tui::theme::Depth;
 
     fn screen(confidence: f64, tie: bool) -> String {
         let state = State::new(1, 1, &[Colour(0), Colour(0)], &[0, 1], Thing(1));
@@ -215,7 +216,7 @@ mod tests {
             vetoed: Default::default(),
         };
         let theme = Theme {
-            colour: false,
+            depth: Depth::Mono,
             ascii: true,
         };
         let area = Rect::new(0, 0, 40, 14);

@@ -266,7 +266,7 @@ mod tests {
     use super::*;
     use crate::instruct::TeacherKind;
     use crate::tui::app::Options;
-    use crate::tui::theme::Theme;
+    use crate::tui::theme::{Depth, Theme};
     use crate::tui::update::{Msg, train_and_run, update};
     use ratatui::Terminal;
     use ratatui::backend::TestBackend;
@@ -285,7 +285,7 @@ mod tests {
     fn teaching(ascii: bool) -> App {
         let mut app = App::new(Options::defaults());
         app.theme = Theme {
-            colour: true,
+            depth: Depth::Ansi16,
             ascii,
         };
         app
@@ -296,7 +296,7 @@ mod tests {
         o.teacher = TeacherKind::Oracle;
         let mut app = App::new(o);
         app.theme = Theme {
-            colour: true,
+            depth: Depth::Ansi16,
             ascii,
         };
         train_and_run(&mut app, 12).unwrap();
@@ -336,7 +336,7 @@ mod tests {
         o.layout.step_cap = 6;
         let mut app = App::new(o);
         app.theme = Theme {
-            colour: true,
+            depth: Depth::Ansi16,
             ascii: false,
         };
         for _ in 0..6 {
@@ -352,11 +352,11 @@ mod tests {
             "{s}"
         );
         insta::assert_snapshot!("truncated_80x24", s);
-        // the message in red
+        // the message in the theme's bad colour (red)
         let mut t = Terminal::new(TestBackend::new(80, 24)).unwrap();
         t.draw(|f| draw(f, &app)).unwrap();
         let cell = &t.backend().buffer()[(2, 22)];
-        assert_eq!(cell.fg, ratatui::style::Color::Red, "{cell:?}");
+        assert_eq!(Some(cell.fg), app.theme.bad().fg, "{cell:?}");
     }
 
     #[test]

@@ -332,6 +332,7 @@ impl Widget for SharePlot<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::tui::theme::Depth;
     use crate::tui::view::buffer_text;
 
     #[test]
@@ -369,7 +370,7 @@ mod tests {
 
     fn plot(kind: PlotKind, w: u16, h: u16) -> Vec<String> {
         let theme = Theme {
-            colour: false,
+            depth: Depth::Mono,
             ascii: true,
         };
         let area = Rect::new(0, 0, w, h);
