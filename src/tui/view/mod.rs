@@ -568,6 +568,121 @@ mod tests {
         }
     }
 
+    /// One letter per cell for its foreground colour (`.` the default, upper case for the
+    /// bright half of the 16, `?` for a colour outside them): what a 16-colour snapshot
+    /// shows beside the text.
+    fn colour_grid(buf: &Buffer) -> String {
+        use ratatui::style::Color::*;
+        let mut out = String::new();
+        for y in buf.area.top()..buf.area.bottom() {
+            for x in buf.area.left()..buf.area.right() {
+                out.push(match buf[(x, y)].fg {
+                    Reset => '.',
+                    Black => 'k',
+                    Red => 'r',
+                    Green => 'g',
+                    Yellow => 'y',
+                    Blue => 'b',
+                    Magenta => 'm',
+                    Cyan => 'c',
+                    Gray => 'w',
+                    DarkGray => 'K',
+                    LightRed => 'R',
+                    LightGreen => 'G',
+                    LightYellow => 'Y',
+                    LightBlue => 'B',
+                    LightMagenta => 'M',
+                    LightCyan => 'C',
+                    White => 'W',
+                    Indexed(_) | Rgb(..) => '?',
+                });
+            }
+            out.push('\n');
+        }
+        out
+    }
+
+    /// The frame drawn at `w` x `h`.
+    fn frame(app: &App, w: u16, h: u16) -> Buffer {
+        let mut t = Terminal::new(TestBackend::new(w, h)).unwrap();
+        t.draw(|f| draw(f, app)).unwrap();
+        t.backend().buffer().clone()
+    }
+
+    /// How many cells use a colour outside the 16 ANSI ones, foreground or background.
+    fn outside_16(buf: &Buffer) -> usize {
+        use ratatui::style::Color::{Indexed, Rgb};
+        let outside = |c| matches!(c, Indexed(_) | Rgb(..));
+        buf.content()
+            .iter()
+            .filter(|c| outside(c.fg) || outside(c.bg))
+            .count()
+    }
+
+    /// The screen's text and its colour grid, after checking that every cell keeps to
+    /// the 16 ANSI colours.
+    fn sixteen_colour_screen(app: &App, w: u16, h: u16) -> String {
+        let buf = frame(app, w, h);
+        assert_eq!(outside_16(&buf), 0, "colours outside the 16 at {w}x{h}");
+        format!("{}\n{}", buffer_text(&buf), colour_grid(&buf))
+    }
+
+    /// An app in the large room, in 16-colour mode.
+    fn large_16(teacher: TeacherKind) -> App {
+        let mut o = Options::defaults();
+        o.layout = crate::domain::Layout::load(std::path::Path::new("layouts/large.toml")).unwrap();
+        o.teacher = teacher;
+        let mut app = App::new(o);
+        app.theme = Theme {
+            depth: Depth::Ansi16,
+            ascii: false,
+        };
+        app
+    }
+
+    #[test]
+    fn tui_snapshot_sixteen_colours_room_and_side_panels() {
+        // teaching: the room and the teaching panel, the pointer moved, the robot carrying
+        let mut app = large_16(TeacherKind::Human);
+        let o1 = app.room().objects().next().unwrap();
+        app.pointer = app.room().position(o1);
+        key(&mut app, KeyCode::Enter);
+        if app.room().carrying().is_none() {
+            key(&mut app, KeyCode::Char('p'));
+        }
+        assert_eq!(app.room().carrying(), Some(o1));
+        key(&mut app, KeyCode::Right);
+        insta::assert_snapshot!(
+            "large_16_teaching_80x24",
+            sixteen_colour_screen(&app, 80, 24)
+        );
+        // after training: the room with the bars beside it, and every panel at 100x30
+        let mut app = large_16(TeacherKind::Oracle);
+        train_and_run(&mut app, 2).unwrap();
+        while app.session.state().carrying().is_none() {
+            key(&mut app, KeyCode::Char(' '));
+        }
+        insta::assert_snapshot!(
+            "large_16_trained_80x24",
+            sixteen_colour_screen(&app, 80, 24)
+        );
+        insta::assert_snapshot!(
+            "large_16_trained_100x30",
+            sixteen_colour_screen(&app, 100, 30)
+        );
+        for overlay in ['?', 'm'] {
+            key(&mut app, KeyCode::Char(overlay));
+            sixteen_colour_screen(&app, 100, 30);
+            key(&mut app, KeyCode::Esc);
+        }
+        // the check can fail: from 256 colours up the things take their own hue
+        app.theme.depth = Depth::Indexed256;
+        assert!(
+            outside_16(&frame(&app, 100, 30)) > 0,
+            "256 colours are seen"
+        );
+    }
+
     #[test]
     fn tui_never_panics_at_any_size() {
         let mut apps = vec![teaching(false), trained(true)];
