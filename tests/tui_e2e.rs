@@ -3,7 +3,10 @@
 //! let the oracle teach the rest, step once after training, see the three confidence bars
 //! and the plots, resize to 60x20 and back, quit with q; the process exits 0 and the
 //! normal screen is back. And the autosave: the app killed with SIGKILL mid-episode
-//! leaves an autosave that resumes at that episode's start.
+//! leaves an autosave that resumes at that episode's start. And plain terminals: the large
+//! room at 80x24 and 60x18 under TERM=xterm-16color (no 256-colour nor 24-bit codes in the
+//! pane) and under LC_ALL=C (only ASCII), every thing and the carried object whole, and
+//! the terminal restored on quit.
 
 #[path = "common/bin.rs"]
 mod common;
@@ -103,8 +106,9 @@ impl Tmux {
         self.tmux(&["capture-pane", "-p", "-t", &self.name])
     }
 
-    /// Polls the screen until `ok` holds; fails with the last screen after the timeout.
-    fn wait_for(&self, what: &str, ok: impl Fn(&str) -> bool) -> String {
+    /// Polls the screen until `ok` holds, doing `between` with each screen that does not;
+    /// fails with the last screen after the timeout.
+    fn poll(&self, what: &str, ok: impl Fn(&str) -> bool, mut between: impl FnMut(&str)) -> String {
         let start = Instant::now();
         loop {
             let s = self.screen();
@@ -114,8 +118,26 @@ impl Tmux {
             if start.elapsed() > TIMEOUT {
                 panic!("timed out waiting for {what}; the screen:\n{s}");
             }
-            std::thread::sleep(Duration::from_millis(40));
+            between(&s);
         }
+    }
+
+    /// Polls the screen until `ok` holds.
+    fn wait_for(&self, what: &str, ok: impl Fn(&str) -> bool) -> String {
+        self.poll(what, ok, |_| std::thread::sleep(Duration::from_millis(40)))
+    }
+
+    /// Presses `key` until `ok` holds, waiting up to a second for each press to show. For
+    /// a state a few decisions away (an episode's end is held until a key, so the step
+    /// count alone cannot be waited on).
+    fn press_until(&self, key: &str, what: &str, ok: impl Fn(&str) -> bool) -> String {
+        self.poll(what, ok, |before| {
+            self.keys(&[key]);
+            let pressed = Instant::now();
+            while self.screen() == before && pressed.elapsed() < Duration::from_secs(1) {
+                std::thread::sleep(Duration::from_millis(40));
+            }
+        })
     }
 }
 
@@ -334,4 +356,134 @@ fn tui_e2e_the_autosave_survives_sigkill_mid_episode() {
         String::from_utf8_lossy(&out.stderr)
     );
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The things of the large room as drawn: `(O1 ` .. `(O4 `, `[B1 ` .. `[B4 `.
+const LARGE_ROOM_THINGS: [&str; 8] = [
+    "(O1 ", "(O2 ", "(O3 ", "(O4 ", "[B1 ", "[B2 ", "[B3 ", "[B4 ",
+];
+
+/// What the robot carries, whole: `@ has (O2 r)` gives `O2 r`.
+fn carried(screen: &str) -> Option<&str> {
+    let at = screen.find("@ has (")? + "@ has (".len();
+    let token = screen.get(at..)?.split(')').next()?;
+    let mut parts = token.split(' ');
+    let name = parts.next()?;
+    let tag = parts.next()?;
+    let whole = name.len() == 2
+        && name.starts_with('O')
+        && !tag.is_empty()
+        && tag.chars().all(|c| c.is_ascii_alphanumeric())
+        && parts.next().is_none();
+    whole.then_some(token)
+}
+
+/// The large room on a plain terminal: the app started under `env` (an `env` argument
+/// list) at 80x24, the oracle teaches (`o`, faster with `+`), then steps until the robot
+/// carries; at 80x24 and at 60x18 every thing is on screen and the carried object reads
+/// whole, and `check` looks at the screen (its text and the pane with escape codes).
+/// Quitting (q, y) exits 0 with the terminal restored: the normal screen, the cursor
+/// shown, the line discipline cooked again (icanon, echo).
+fn large_room_on_a_plain_terminal(name: &str, env: &str, check: impl Fn(&str, &str, &str)) {
+    let bin = env!("CARGO_BIN_EXE_sorter");
+    let layout = concat!(env!("CARGO_MANIFEST_DIR"), "/layouts/large.toml");
+    let dir = scratch(name);
+    // a script, so that the quoting stays readable; the shell reports the tty after exit
+    let script = dir.join("run.sh");
+    std::fs::write(
+        &script,
+        format!(
+            "cd \"{}\" || exit 1\n\
+             env -u COLORTERM -u NO_COLOR {env} \"{bin}\" tui --layout \"{layout}\" --seed 4 --train-episodes 2\n\
+             echo \"EXIT=$? TTY=$(stty -a | tr ' ;' '\\n\\n' | grep -x -e icanon -e -icanon -e echo -e -echo | tr '\\n' ' ')\"\n\
+             sleep 60\n",
+            dir.display()
+        ),
+    )
+    .unwrap();
+    if !tmux_available() {
+        return;
+    }
+    let t = Tmux::start(&format!("sh \"{}\"", script.display()), 80, 24);
+    t.wait_for("the teaching screen", |s| {
+        s.contains("Training episode 1 of 2")
+    });
+    t.keys(&["o"]);
+    for _ in 0..7 {
+        t.keys(&["+"]);
+    }
+    t.wait_for("the screen after training", |s| {
+        s.contains("after training")
+    });
+    t.press_until("Space", "the robot carrying", |s| carried(s).is_some());
+    for (w, h) in [(80u16, 24u16), (60, 18)] {
+        let size = format!("{w}x{h}");
+        t.tmux(&[
+            "resize-window",
+            "-t",
+            &t.name,
+            "-x",
+            &w.to_string(),
+            "-y",
+            &h.to_string(),
+        ]);
+        // until redrawn: tmux cuts the old lines at once, the app redraws on SIGWINCH
+        let s = t.wait_for(&format!("every thing whole at {size}"), |s| {
+            s.lines().count() == usize::from(h)
+                && s.lines().all(|l| l.chars().count() <= usize::from(w))
+                && LARGE_ROOM_THINGS.iter().all(|thing| s.contains(thing))
+                && carried(s).is_some()
+        });
+        let pane = t.tmux(&["capture-pane", "-p", "-e", "-t", &t.name]);
+        check(&size, &s, &pane);
+    }
+    t.keys(&["q"]);
+    t.wait_for("the quit question", |s| s.contains("not saved"));
+    t.keys(&["y"]);
+    let s = t.wait_for("the exit status", |s| s.contains("EXIT="));
+    assert!(
+        s.contains("EXIT=0 TTY=icanon echo"),
+        "exit status or tty:\n{s}"
+    );
+    let flags = t.tmux(&[
+        "display-message",
+        "-p",
+        "-t",
+        &t.name,
+        "#{alternate_on} #{cursor_flag}",
+    ]);
+    assert_eq!(
+        flags.trim(),
+        "0 1",
+        "alternate screen off, cursor shown:\n{s}"
+    );
+    assert!(!s.contains("[B1 "), "the room is still drawn:\n{s}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn tui_e2e_large_room_on_a_16_colour_terminal() {
+    large_room_on_a_plain_terminal("sixteen", "TERM=xterm-16color", |size, _, pane| {
+        for code in ["38;5;", "38;2;", "48;5;", "48;2;"] {
+            assert!(
+                !pane.contains(code),
+                "{code} at {size} under xterm-16color:\n{pane:?}"
+            );
+        }
+        assert!(
+            pane.contains("\x1b[3") || pane.contains("\x1b[9"),
+            "no colour at all at {size}:\n{pane:?}"
+        );
+    });
+}
+
+#[test]
+fn tui_e2e_large_room_in_the_c_locale() {
+    large_room_on_a_plain_terminal("c-locale", "LC_ALL=C TERM=xterm-256color", |size, s, _| {
+        assert!(s.is_ascii(), "not ASCII at {size} under LC_ALL=C:\n{s}");
+        assert!(
+            s.contains("+-") && s.contains('|'),
+            "ASCII borders at {size}:\n{s}"
+        );
+    });
 }
