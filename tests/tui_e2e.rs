@@ -199,7 +199,7 @@ fn tui_e2e_teach_watch_resize_quit() {
     });
     assert!(s.contains(">P1<"), "the pointer starts on P1:\n{s}");
     assert!(
-        s.contains("(O1 ") && s.contains("[B1 "),
+        shows_token(&s, "O1") && shows_token(&s, "B1"),
         "objects and baskets drawn:\n{s}"
     );
 
@@ -226,7 +226,7 @@ fn tui_e2e_teach_watch_resize_quit() {
             assert!(line.contains("Pickup by teacher"), "{s}");
         }
         let s = t.wait_for("the robot carrying", |s| {
-            s.contains(&format!("@ has (O{} ", i + 1))
+            carried(s).is_some_and(|t| t.starts_with(&format!("O{}", i + 1)))
         });
         assert!(s.contains("D_pi"), "{s}");
         t.keys(&["Down"]);
@@ -243,7 +243,7 @@ fn tui_e2e_teach_watch_resize_quit() {
         if i < 2 {
             assert!(status(&s).contains("Drop by teacher"), "{s}");
             assert!(
-                s.contains(&format!("(O{} ", i + 1)),
+                shows_token(&s, &format!("O{}", i + 1)),
                 "the object shows in its basket:\n{s}"
             );
         } else {
@@ -358,24 +358,40 @@ fn tui_e2e_the_autosave_survives_sigkill_mid_episode() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// The things of the large room as drawn: `(O1 ` .. `(O4 `, `[B1 ` .. `[B4 `.
-const LARGE_ROOM_THINGS: [&str; 8] = [
-    "(O1 ", "(O2 ", "(O3 ", "(O4 ", "[B1 ", "[B2 ", "[B3 ", "[B4 ",
-];
+/// The things of the large room.
+const LARGE_ROOM_THINGS: [&str; 8] = ["O1", "O2", "O3", "O4", "B1", "B2", "B3", "B4"];
 
-/// What the robot carries, whole: `@ has (O2 r)` gives `O2 r`.
+/// The thing's token at `at` in `text`, whole: its name (`O1`), a colour tag (`r`, or
+/// `:20` for a colour without a letter), then the end of the word.
+fn token_at(text: &str, at: usize) -> Option<&str> {
+    let rest = text.get(at..)?;
+    let end = rest
+        .find(|c: char| !c.is_ascii_alphanumeric() && c != ':')
+        .unwrap_or(rest.len());
+    let token = &rest[..end];
+    let name_ok =
+        token.starts_with(['O', 'B']) && token[1..].starts_with(|c: char| c.is_ascii_digit());
+    let tag = token.get(2..)?;
+    let tag_ok = tag.chars().all(|c| c.is_ascii_lowercase())
+        || tag
+            .strip_prefix(':')
+            .is_some_and(|n| !n.is_empty() && n.chars().all(|c| c.is_ascii_digit()));
+    (name_ok && !tag.is_empty() && tag_ok).then_some(token)
+}
+
+/// Whether the thing `name` (`O1`) is drawn as a whole token (`O1r`), not only named
+/// (`Goto(O1)`, `O1 .14` in the bars).
+fn shows_token(screen: &str, name: &str) -> bool {
+    screen.match_indices(name).any(|(at, _)| {
+        let starts_word = !screen[..at].ends_with(|c: char| c.is_ascii_alphanumeric());
+        starts_word && token_at(screen, at).is_some()
+    })
+}
+
+/// What the robot carries, whole: `@ has O2r` gives `O2r`.
 fn carried(screen: &str) -> Option<&str> {
-    let at = screen.find("@ has (")? + "@ has (".len();
-    let token = screen.get(at..)?.split(')').next()?;
-    let mut parts = token.split(' ');
-    let name = parts.next()?;
-    let tag = parts.next()?;
-    let whole = name.len() == 2
-        && name.starts_with('O')
-        && !tag.is_empty()
-        && tag.chars().all(|c| c.is_ascii_alphanumeric())
-        && parts.next().is_none();
-    whole.then_some(token)
+    let at = screen.find("@ has ")? + "@ has ".len();
+    token_at(screen, at).filter(|t| t.starts_with('O'))
 }
 
 /// The large room on a plain terminal: the app started under `env` (an `env` argument
@@ -431,7 +447,7 @@ fn large_room_on_a_plain_terminal(name: &str, env: &str, check: impl Fn(&str, &s
         let s = t.wait_for(&format!("every thing whole at {size}"), |s| {
             s.lines().count() == usize::from(h)
                 && s.lines().all(|l| l.chars().count() <= usize::from(w))
-                && LARGE_ROOM_THINGS.iter().all(|thing| s.contains(thing))
+                && LARGE_ROOM_THINGS.iter().all(|thing| shows_token(s, thing))
                 && carried(s).is_some()
         });
         let pane = t.tmux(&["capture-pane", "-p", "-e", "-t", &t.name]);
@@ -457,7 +473,7 @@ fn large_room_on_a_plain_terminal(name: &str, env: &str, check: impl Fn(&str, &s
         "0 1",
         "alternate screen off, cursor shown:\n{s}"
     );
-    assert!(!s.contains("[B1 "), "the room is still drawn:\n{s}");
+    assert!(!shows_token(&s, "B1"), "the room is still drawn:\n{s}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

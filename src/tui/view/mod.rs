@@ -640,28 +640,59 @@ mod tests {
         app
     }
 
+    /// The large room in 16-colour mode with the robot carrying: taught O1 with Enter and
+    /// p, the pointer moved on (a human teacher), or after training (the oracle), stepped
+    /// until it picks up.
+    fn large_carrying(teacher: TeacherKind) -> App {
+        let mut app = large_16(teacher);
+        if teacher == TeacherKind::Human {
+            let o1 = app.room().objects().next().unwrap();
+            app.pointer = app.room().position(o1);
+            key(&mut app, KeyCode::Enter);
+            if app.room().carrying().is_none() {
+                key(&mut app, KeyCode::Char('p'));
+            }
+            assert_eq!(app.room().carrying(), Some(o1));
+            key(&mut app, KeyCode::Right);
+        } else {
+            train_and_run(&mut app, 2).unwrap();
+            while app.session.state().carrying().is_none() {
+                key(&mut app, KeyCode::Char(' '));
+            }
+        }
+        app
+    }
+
+    #[test]
+    fn tui_the_large_room_keeps_its_boxes_at_80x24_while_the_robot_carries() {
+        for teacher in [TeacherKind::Human, TeacherKind::Oracle] {
+            let app = large_carrying(teacher);
+            let p = panels(Rect::new(0, 0, 80, 24), app.mode(), app.tab);
+            let view = room::RoomView {
+                state: app.room(),
+                layout: app.session.layout(),
+                pointer: Some(app.pointer),
+                theme: &app.theme,
+            };
+            let arrangement = view.arrange(Block::bordered().inner(p.room));
+            assert!(
+                matches!(arrangement, room::Arrangement::Boxes(_)),
+                "{teacher:?}: the list at 80x24:\n{}",
+                screen(&app, 80, 24)
+            );
+        }
+    }
+
     #[test]
     fn tui_snapshot_sixteen_colours_room_and_side_panels() {
         // teaching: the room and the teaching panel, the pointer moved, the robot carrying
-        let mut app = large_16(TeacherKind::Human);
-        let o1 = app.room().objects().next().unwrap();
-        app.pointer = app.room().position(o1);
-        key(&mut app, KeyCode::Enter);
-        if app.room().carrying().is_none() {
-            key(&mut app, KeyCode::Char('p'));
-        }
-        assert_eq!(app.room().carrying(), Some(o1));
-        key(&mut app, KeyCode::Right);
+        let app = large_carrying(TeacherKind::Human);
         insta::assert_snapshot!(
             "large_16_teaching_80x24",
             sixteen_colour_screen(&app, 80, 24)
         );
         // after training: the room with the bars beside it, and every panel at 100x30
-        let mut app = large_16(TeacherKind::Oracle);
-        train_and_run(&mut app, 2).unwrap();
-        while app.session.state().carrying().is_none() {
-            key(&mut app, KeyCode::Char(' '));
-        }
+        let mut app = large_carrying(TeacherKind::Oracle);
         insta::assert_snapshot!(
             "large_16_trained_80x24",
             sixteen_colour_screen(&app, 80, 24)

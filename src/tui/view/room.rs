@@ -1,5 +1,5 @@
-//! The room: a box per layout position where the layout puts it; objects `(O1 r)` and
-//! baskets `[B1 g]` with their colour and a colour letter, so that the room reads without
+//! The room: a box per layout position where the layout puts it; objects `O1r` and
+//! baskets `B1g` in their colour and with a colour letter, so that the room reads without
 //! colour; the robot `@` and what it carries; sorted objects inside their baskets; the
 //! pointer as a double (ASCII: `#`) border with `>P1<` in the title. The boxes take the
 //! largest size at which none overlaps another and each holds its lines whole; where none
@@ -22,13 +22,17 @@ pub struct RoomView<'a> {
     pub theme: &'a Theme,
 }
 
-/// `(O1 r)` for an object, `[B1 g]` for a basket.
+/// The thing's name and its colour's tag, `O1r` or `B1g` (the name says object or
+/// basket): short, so that the large room's boxes hold a carrying robot's `@ has O1r` at
+/// 80x24. A colour without a letter is set off by a colon (`O1:20`), so that its number
+/// never reads as part of the name.
 pub fn token(state: &State, t: Thing) -> String {
     let tag = colour_tag(state.colour(t));
-    if state.is_object(t) {
-        format!("({} {tag})", state.thing_name(t))
+    let name = state.thing_name(t);
+    if tag.starts_with(|c: char| c.is_ascii_digit()) {
+        format!("{name}:{tag}")
     } else {
-        format!("[{} {tag}]", state.thing_name(t))
+        format!("{name}{tag}")
     }
 }
 
@@ -84,15 +88,20 @@ impl RoomView<'_> {
     }
 
     /// The first box size, from the largest down, whose boxes do not overlap and hold
-    /// their lines whole; else the list.
+    /// their lines whole; else the list. Boxes keep a column between them where they can;
+    /// the last try before the list is boxes that take their column's whole share and may
+    /// touch, since touching boxes still read better than a list (the large room at
+    /// 80x24 needs that column for `@ has O1r`).
     pub fn arrange(&self, area: Rect) -> Arrangement {
         let points = self.points();
         let cols = distinct(points.iter().map(|p| p.0)) as u16;
         let rows = distinct(points.iter().map(|p| p.1)) as u16;
-        let max_w = (area.width / cols).saturating_sub(1).clamp(8, 18);
+        let share = area.width / cols;
+        let spaced = share.saturating_sub(1).clamp(8, 18);
+        let touching = (share > spaced && share <= 18).then_some(share);
         let max_h = (area.height / rows).clamp(3, 5);
         let robot = self.state.position(self.state.robot_at());
-        for w in (8..=max_w).rev() {
+        for w in (8..=spaced).rev().chain(touching) {
             for h in (3..=max_h).rev() {
                 if w > area.width || h > area.height {
                     continue;
@@ -184,7 +193,7 @@ impl RoomView<'_> {
         }
     }
 
-    /// The positions row by row (by the layout's y, then x), `P1 (O1 r)` each, flowed
+    /// The positions row by row (by the layout's y, then x), `P1 O1r` each, flowed
     /// into the area's lines.
     fn list(&self, area: Rect, buf: &mut Buffer) {
         let points = self.points();
@@ -237,7 +246,7 @@ pub fn legend(state: &State, theme: &Theme) -> Line<'static> {
     let mut colours: Vec<_> = state.colours().to_vec();
     colours.sort();
     colours.dedup();
-    let mut spans = vec![Span::raw("( ) object  [ ] basket  @ robot  ")];
+    let mut spans = vec![Span::raw("O object  B basket  @ robot  ")];
     for c in colours {
         spans.push(Span::styled(
             format!("{}={} ", colour_tag(c), c.name()),
