@@ -266,7 +266,7 @@ mod tests {
     use super::*;
     use crate::instruct::TeacherKind;
     use crate::tui::app::Options;
-    use crate::tui::theme::Theme;
+    use crate::tui::theme::{Depth, Theme};
     use crate::tui::update::{Msg, train_and_run, update};
     use ratatui::Terminal;
     use ratatui::backend::TestBackend;
@@ -285,7 +285,7 @@ mod tests {
     fn teaching(ascii: bool) -> App {
         let mut app = App::new(Options::defaults());
         app.theme = Theme {
-            colour: true,
+            depth: Depth::Ansi16,
             ascii,
         };
         app
@@ -296,7 +296,7 @@ mod tests {
         o.teacher = TeacherKind::Oracle;
         let mut app = App::new(o);
         app.theme = Theme {
-            colour: true,
+            depth: Depth::Ansi16,
             ascii,
         };
         train_and_run(&mut app, 12).unwrap();
@@ -336,7 +336,7 @@ mod tests {
         o.layout.step_cap = 6;
         let mut app = App::new(o);
         app.theme = Theme {
-            colour: true,
+            depth: Depth::Ansi16,
             ascii: false,
         };
         for _ in 0..6 {
@@ -352,11 +352,11 @@ mod tests {
             "{s}"
         );
         insta::assert_snapshot!("truncated_80x24", s);
-        // the message in red
+        // the message in the theme's bad colour (red)
         let mut t = Terminal::new(TestBackend::new(80, 24)).unwrap();
         t.draw(|f| draw(f, &app)).unwrap();
         let cell = &t.backend().buffer()[(2, 22)];
-        assert_eq!(cell.fg, ratatui::style::Color::Red, "{cell:?}");
+        assert_eq!(Some(cell.fg), app.theme.bad().fg, "{cell:?}");
     }
 
     #[test]
@@ -566,6 +566,152 @@ mod tests {
             insta::assert_snapshot!(format!("{layout}_trained_60x18"), screen(&app, 60, 18));
             insta::assert_snapshot!(format!("{layout}_trained_80x24"), screen(&app, 80, 24));
         }
+    }
+
+    /// One letter per cell for its foreground colour (`.` the default, upper case for the
+    /// bright half of the 16, `?` for a colour outside them): what a 16-colour snapshot
+    /// shows beside the text.
+    fn colour_grid(buf: &Buffer) -> String {
+        use ratatui::style::Color::*;
+        let mut out = String::new();
+        for y in buf.area.top()..buf.area.bottom() {
+            for x in buf.area.left()..buf.area.right() {
+                out.push(match buf[(x, y)].fg {
+                    Reset => '.',
+                    Black => 'k',
+                    Red => 'r',
+                    Green => 'g',
+                    Yellow => 'y',
+                    Blue => 'b',
+                    Magenta => 'm',
+                    Cyan => 'c',
+                    Gray => 'w',
+                    DarkGray => 'K',
+                    LightRed => 'R',
+                    LightGreen => 'G',
+                    LightYellow => 'Y',
+                    LightBlue => 'B',
+                    LightMagenta => 'M',
+                    LightCyan => 'C',
+                    White => 'W',
+                    Indexed(_) | Rgb(..) => '?',
+                });
+            }
+            out.push('\n');
+        }
+        out
+    }
+
+    /// The frame drawn at `w` x `h`.
+    fn frame(app: &App, w: u16, h: u16) -> Buffer {
+        let mut t = Terminal::new(TestBackend::new(w, h)).unwrap();
+        t.draw(|f| draw(f, app)).unwrap();
+        t.backend().buffer().clone()
+    }
+
+    /// How many cells use a colour outside the 16 ANSI ones, foreground or background.
+    fn outside_16(buf: &Buffer) -> usize {
+        use ratatui::style::Color::{Indexed, Rgb};
+        let outside = |c| matches!(c, Indexed(_) | Rgb(..));
+        buf.content()
+            .iter()
+            .filter(|c| outside(c.fg) || outside(c.bg))
+            .count()
+    }
+
+    /// The screen's text and its colour grid, after checking that every cell keeps to
+    /// the 16 ANSI colours.
+    fn sixteen_colour_screen(app: &App, w: u16, h: u16) -> String {
+        let buf = frame(app, w, h);
+        assert_eq!(outside_16(&buf), 0, "colours outside the 16 at {w}x{h}");
+        format!("{}\n{}", buffer_text(&buf), colour_grid(&buf))
+    }
+
+    /// An app in the large room, in 16-colour mode.
+    fn large_16(teacher: TeacherKind) -> App {
+        let mut o = Options::defaults();
+        o.layout = crate::domain::Layout::load(std::path::Path::new("layouts/large.toml")).unwrap();
+        o.teacher = teacher;
+        let mut app = App::new(o);
+        app.theme = Theme {
+            depth: Depth::Ansi16,
+            ascii: false,
+        };
+        app
+    }
+
+    /// The large room in 16-colour mode with the robot carrying: taught O1 with Enter and
+    /// p, the pointer moved on (a human teacher), or after training (the oracle), stepped
+    /// until it picks up.
+    fn large_carrying(teacher: TeacherKind) -> App {
+        let mut app = large_16(teacher);
+        if teacher == TeacherKind::Human {
+            let o1 = app.room().objects().next().unwrap();
+            app.pointer = app.room().position(o1);
+            key(&mut app, KeyCode::Enter);
+            if app.room().carrying().is_none() {
+                key(&mut app, KeyCode::Char('p'));
+            }
+            assert_eq!(app.room().carrying(), Some(o1));
+            key(&mut app, KeyCode::Right);
+        } else {
+            train_and_run(&mut app, 2).unwrap();
+            while app.session.state().carrying().is_none() {
+                key(&mut app, KeyCode::Char(' '));
+            }
+        }
+        app
+    }
+
+    #[test]
+    fn tui_the_large_room_keeps_its_boxes_at_80x24_while_the_robot_carries() {
+        for teacher in [TeacherKind::Human, TeacherKind::Oracle] {
+            let app = large_carrying(teacher);
+            let p = panels(Rect::new(0, 0, 80, 24), app.mode(), app.tab);
+            let view = room::RoomView {
+                state: app.room(),
+                layout: app.session.layout(),
+                pointer: Some(app.pointer),
+                theme: &app.theme,
+            };
+            let arrangement = view.arrange(Block::bordered().inner(p.room));
+            assert!(
+                matches!(arrangement, room::Arrangement::Boxes(_)),
+                "{teacher:?}: the list at 80x24:\n{}",
+                screen(&app, 80, 24)
+            );
+        }
+    }
+
+    #[test]
+    fn tui_snapshot_sixteen_colours_room_and_side_panels() {
+        // teaching: the room and the teaching panel, the pointer moved, the robot carrying
+        let app = large_carrying(TeacherKind::Human);
+        insta::assert_snapshot!(
+            "large_16_teaching_80x24",
+            sixteen_colour_screen(&app, 80, 24)
+        );
+        // after training: the room with the bars beside it, and every panel at 100x30
+        let mut app = large_carrying(TeacherKind::Oracle);
+        insta::assert_snapshot!(
+            "large_16_trained_80x24",
+            sixteen_colour_screen(&app, 80, 24)
+        );
+        insta::assert_snapshot!(
+            "large_16_trained_100x30",
+            sixteen_colour_screen(&app, 100, 30)
+        );
+        for overlay in ['?', 'm'] {
+            key(&mut app, KeyCode::Char(overlay));
+            sixteen_colour_screen(&app, 100, 30);
+            key(&mut app, KeyCode::Esc);
+        }
+        // the check can fail: from 256 colours up the things take their own hue
+        app.theme.depth = Depth::Indexed256;
+        assert!(
+            outside_16(&frame(&app, 100, 30)) > 0,
+            "256 colours are seen"
+        );
     }
 
     #[test]
