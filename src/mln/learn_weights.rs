@@ -75,49 +75,98 @@ pub(crate) struct Dataset {
 }
 
 impl Dataset {
+    /// The column of feature `f`: one of `cols`, then the extra ones.
+    fn col<'c>(&'c self, extra: &[&'c [f64]], f: usize) -> &'c [f64] {
+        let nf = self.cols.len();
+        if f < nf { &self.cols[f] } else { extra[f - nf] }
+    }
+
     /// Negative penalised log-likelihood and its gradient, over the first `cols.len()` features
-    /// plus optional extra columns.
-    pub fn objective(
+    /// plus optional extra columns. The exp and log work is done once per distinct group of
+    /// `classes`; the sums run over every group in order, so the result is the same as
+    /// evaluating each group on its own.
+    fn objective(
         &self,
         extra: &[&[f64]],
+        classes: &Classes,
         w: &[f64],
         sd: f64,
         grad: &mut [f64],
-        s: &mut Vec<f64>,
+        scratch: &mut Scratch,
     ) -> f64 {
-        let nf = self.cols.len();
+        let Scratch { s, term } = scratch;
         s.clear();
         s.resize(self.nrows, 0.0);
         for (f, &wf) in w.iter().enumerate() {
-            let col: &[f64] = if f < nf { &self.cols[f] } else { extra[f - nf] };
+            let col = self.col(extra, f);
             if wf != 0.0 {
-                for (si, c) in s.iter_mut().zip(col) {
-                    *si += wf * c;
+                for &g in &classes.reps {
+                    let (start, len, _, _) = self.groups[g];
+                    for (si, c) in s[start..start + len].iter_mut().zip(&col[start..]) {
+                        *si += wf * c;
+                    }
                 }
             }
         }
-        let mut ll = 0.0;
-        // turn s into coefficients c_r = scale * (1[r = obs] - p_r)
-        for &(start, len, obs, scale) in &self.groups {
+        // turn s into coefficients c_r = scale * (1[r = obs] - p_r), on the representatives
+        term.clear();
+        for &g in &classes.reps {
+            let (start, len, obs, scale) = self.groups[g];
             let row = &mut s[start..start + len];
             let m = row.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
             let z: f64 = row.iter().map(|v| (v - m).exp()).sum();
             let lz = m + z.ln();
-            ll += scale * (row[obs - start] - lz);
+            term.push(scale * (row[obs - start] - lz));
             for v in row.iter_mut() {
                 *v = -scale * (*v - lz).exp();
             }
             row[obs - start] += scale;
         }
+        let mut ll = 0.0;
+        for (&(start, len, _, _), &k) in self.groups.iter().zip(&classes.class) {
+            ll += term[k as usize];
+            let rep = self.groups[classes.reps[k as usize]].0;
+            if rep != start {
+                s.copy_within(rep..rep + len, start);
+            }
+        }
         let inv = 1.0 / (sd * sd);
         let mut obj = -ll;
         for (f, &wf) in w.iter().enumerate() {
-            let col: &[f64] = if f < nf { &self.cols[f] } else { extra[f - nf] };
+            let col = self.col(extra, f);
             let g: f64 = s.iter().zip(col).map(|(c, x)| c * x).sum();
             grad[f] = -g + wf * inv;
             obj += 0.5 * wf * wf * inv;
         }
         obj
+    }
+
+    /// The groups that are alike under `cols` and `extra`: same length, observed row,
+    /// scale and feature values row by row (the sorter's hundreds of query groups have a
+    /// few dozen distinct ones).
+    fn classes(&self, extra: &[&[f64]]) -> Classes {
+        let nf = self.cols.len() + extra.len();
+        let mut keys: Vec<u64> = Vec::new();
+        let mut bounds = Vec::with_capacity(self.groups.len() + 1);
+        bounds.push(0);
+        for &(start, len, obs, scale) in &self.groups {
+            keys.extend([len as u64, (obs - start) as u64, scale.to_bits()]);
+            for r in start..start + len {
+                keys.extend((0..nf).map(|f| self.col(extra, f)[r].to_bits()));
+            }
+            bounds.push(keys.len());
+        }
+        let mut seen: rustc_hash::FxHashMap<&[u64], u32> = Default::default();
+        let mut classes = Classes::default();
+        for (g, b) in bounds.windows(2).enumerate() {
+            let next = classes.reps.len() as u32;
+            let k = *seen.entry(&keys[b[0]..b[1]]).or_insert(next);
+            if k == next {
+                classes.reps.push(g);
+            }
+            classes.class.push(k);
+        }
+        classes
     }
 
     /// Fits weights (warm start `w0`) with L-BFGS; returns weights and the objective.
@@ -128,15 +177,31 @@ impl Dataset {
         sd: f64,
         max_iters: usize,
     ) -> (Vec<f64>, f64, f64) {
-        let mut s = Vec::new();
+        let classes = self.classes(extra);
+        let mut scratch = Scratch::default();
         let (w, _) = minimize(w0, max_iters, &mut |w, g| {
-            self.objective(extra, w, sd, g, &mut s)
+            self.objective(extra, &classes, w, sd, g, &mut scratch)
         });
         let mut g = vec![0.0; w.len()];
-        let obj = self.objective(extra, &w, sd, &mut g, &mut s);
+        let obj = self.objective(extra, &classes, &w, sd, &mut g, &mut scratch);
         let prior: f64 = w.iter().map(|x| 0.5 * x * x / (sd * sd)).sum();
         (w, obj, prior - obj)
     }
+}
+
+/// Groups with identical rows: the first group of each class, and every group's class.
+#[derive(Default)]
+struct Classes {
+    reps: Vec<usize>,
+    class: Vec<u32>,
+}
+
+/// Buffers of `Dataset::objective`, reused across its calls: the row scores (then
+/// coefficients) and each class's log-likelihood term.
+#[derive(Default)]
+struct Scratch {
+    s: Vec<f64>,
+    term: Vec<f64>,
 }
 
 /// Rows of the fast (factorised) discriminative path: row -> (database, query atom index)
