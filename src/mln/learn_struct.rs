@@ -179,6 +179,9 @@ struct Search<'a> {
     type_of: Vec<Vec<usize>>,
     opts: StructureOptions,
     buf: Vec<Vec<f64>>,
+    /// The column of every clause met, by key (its query literal positive): each round
+    /// meets most of the previous round's refinements again.
+    columns: rustc_hash::FxHashMap<Vec<Lit>, Vec<f64>>,
 }
 
 impl<'a> Search<'a> {
@@ -223,6 +226,7 @@ impl<'a> Search<'a> {
             type_of,
             opts: opts.clone(),
             buf: Vec::new(),
+            columns: Default::default(),
         })
     }
 
@@ -275,10 +279,10 @@ impl<'a> Search<'a> {
                         continue;
                     }
                     let key = d.key(&self.open);
-                    if r.seen.contains(&key) || !tried.insert(key) {
+                    if r.seen.contains(&key) || !tried.insert(key.clone()) {
                         continue;
                     }
-                    let col = self.column(&d);
+                    let col = self.column(&d, key);
                     if r.basis.residual(&col) <= REDUNDANT {
                         if stones.len() < 3 * opts.beam.max(1) {
                             stones.push(d);
@@ -307,8 +311,25 @@ impl<'a> Search<'a> {
         best
     }
 
-    /// The feature column of a candidate clause over every training database.
-    fn column(&mut self, c: &Clause) -> Vec<f64> {
+    /// The feature column of a candidate clause over every training database, whose key
+    /// is `key`. Renaming the variables leaves a column as it is and flipping the query
+    /// literal negates it (exactly: its entries are small integers), so it is computed once
+    /// per key.
+    fn column(&mut self, c: &Clause, key: Vec<Lit>) -> Vec<f64> {
+        let positive = c.lits.iter().any(|l| self.open[l.pred] && l.pos);
+        let col = match self.columns.get(&key) {
+            Some(col) => col.clone(),
+            None => {
+                let col = signed(self.clause_column(c), positive);
+                self.columns.insert(key, col.clone());
+                col
+            }
+        };
+        signed(col, positive)
+    }
+
+    /// The feature column of a clause, computed from its groundings.
+    fn clause_column(&mut self, c: &Clause) -> Vec<f64> {
         let cf = c.to_cformula();
         let fast: Vec<FastClause> =
             fast_clauses(std::slice::from_ref(&cf), &self.open).unwrap_or_default();
@@ -398,6 +419,15 @@ impl<'a> Search<'a> {
             }
         }
         out
+    }
+}
+
+/// `col`, negated unless `positive` (as 0 - x, which leaves no negative zeros).
+fn signed(col: Vec<f64>, positive: bool) -> Vec<f64> {
+    if positive {
+        col
+    } else {
+        col.into_iter().map(|x| 0.0 - x).collect()
     }
 }
 
@@ -505,8 +535,9 @@ pub fn learn_structure(
     // unit clauses of the query predicates
     for &q in &qpreds {
         let c = s.unit_clause(q);
-        seen.insert(c.key(&s.open));
-        let col = s.column(&c);
+        let key = c.key(&s.open);
+        seen.insert(key.clone());
+        let col = s.column(&c, key);
         seeds.push(c.clone());
         if basis.residual(&col) > REDUNDANT {
             basis.add(&col);
