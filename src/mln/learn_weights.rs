@@ -83,8 +83,8 @@ impl Dataset {
 
     /// Negative penalised log-likelihood and its gradient, over the first `cols.len()` features
     /// plus optional extra columns. The exp and log work is done once per distinct group of
-    /// `classes`; the sums run over every group in order, so the result is the same as
-    /// evaluating each group on its own.
+    /// `classes`; the sums run over every group (and nonzero entry) in order, so the result
+    /// is the same as evaluating each group on its own.
     fn objective(
         &self,
         extra: &[&[f64]],
@@ -122,19 +122,15 @@ impl Dataset {
             }
             row[obs - start] += scale;
         }
-        let mut ll = 0.0;
-        for (&(start, len, _, _), &k) in self.groups.iter().zip(&classes.class) {
-            ll += term[k as usize];
-            let rep = self.groups[classes.reps[k as usize]].0;
-            if rep != start {
-                s.copy_within(rep..rep + len, start);
-            }
-        }
+        let ll = (classes.class.iter()).fold(0.0, |ll, &k| ll + term[k as usize]);
         let inv = 1.0 / (sd * sd);
         let mut obj = -ll;
         for (f, &wf) in w.iter().enumerate() {
-            let col = self.col(extra, f);
-            let g: f64 = s.iter().zip(col).map(|(c, x)| c * x).sum();
+            // the zero entries of a column add nothing to its sum (not even a zero's sign)
+            let g: f64 = classes.nonzero[f]
+                .iter()
+                .map(|&(r, x)| s[classes.source[r as usize] as usize] * x)
+                .sum();
             grad[f] = -g + wf * inv;
             obj += 0.5 * wf * wf * inv;
         }
@@ -146,7 +142,7 @@ impl Dataset {
     /// few dozen distinct ones).
     fn classes(&self, extra: &[&[f64]]) -> Classes {
         let nf = self.cols.len() + extra.len();
-        let mut keys: Vec<u64> = Vec::new();
+        let mut keys: Vec<u64> = Vec::with_capacity(3 * self.groups.len() + nf * self.nrows);
         let mut bounds = Vec::with_capacity(self.groups.len() + 1);
         bounds.push(0);
         for &(start, len, obs, scale) in &self.groups {
@@ -157,7 +153,19 @@ impl Dataset {
             bounds.push(keys.len());
         }
         let mut seen: rustc_hash::FxHashMap<&[u64], u32> = Default::default();
-        let mut classes = Classes::default();
+        let mut classes = Classes {
+            source: (0..self.nrows as u32).collect(),
+            nonzero: (0..nf)
+                .map(|f| {
+                    let col = self.col(extra, f);
+                    (0..self.nrows as u32)
+                        .filter(|&r| col[r as usize] != 0.0)
+                        .map(|r| (r, col[r as usize]))
+                        .collect()
+                })
+                .collect(),
+            ..Classes::default()
+        };
         for (g, b) in bounds.windows(2).enumerate() {
             let next = classes.reps.len() as u32;
             let k = *seen.entry(&keys[b[0]..b[1]]).or_insert(next);
@@ -165,6 +173,11 @@ impl Dataset {
                 classes.reps.push(g);
             }
             classes.class.push(k);
+            let (start, len, _, _) = self.groups[g];
+            let rep = self.groups[classes.reps[k as usize]].0 as u32;
+            for (i, src) in classes.source[start..start + len].iter_mut().enumerate() {
+                *src = rep + i as u32;
+            }
         }
         classes
     }
@@ -189,11 +202,14 @@ impl Dataset {
     }
 }
 
-/// Groups with identical rows: the first group of each class, and every group's class.
+/// Groups with identical rows: the first group of each class, every group's class, the
+/// representative's row of every row, and each feature's nonzero entries (row, value).
 #[derive(Default)]
 struct Classes {
     reps: Vec<usize>,
     class: Vec<u32>,
+    source: Vec<u32>,
+    nonzero: Vec<Vec<(u32, f64)>>,
 }
 
 /// Buffers of `Dataset::objective`, reused across its calls: the row scores (then
