@@ -263,10 +263,10 @@ impl<'a> Search<'a> {
     /// stones; return the best candidate met, with its score and feature column.
     fn best_clause(&mut self, r: &Round) -> Option<(f64, Clause, Vec<f64>)> {
         let opts = self.opts.clone();
-        let sd = opts.prior_sd;
         let mut beam = r.seeds.to_vec();
         let mut best: Option<(f64, Clause, Vec<f64>)> = None;
         let mut tried: HashSet<Vec<Lit>> = HashSet::new();
+        let mut fitted = Default::default();
         for _step in 0..opts.max_literals {
             let mut scored: Vec<(f64, Clause, Vec<f64>)> = Vec::new();
             // redundant refinements cannot be added but may lead somewhere: `Pickup v
@@ -283,15 +283,12 @@ impl<'a> Search<'a> {
                         continue;
                     }
                     let col = self.column(&d, key);
-                    if r.basis.residual(&col) <= REDUNDANT {
+                    let Some(ll) = self.candidate_ll(r, &col, &mut fitted) else {
                         if stones.len() < 3 * opts.beam.max(1) {
                             stones.push(d);
                         }
                         continue;
-                    }
-                    let mut w0 = r.w.to_vec();
-                    w0.push(0.0);
-                    let (_, _, ll) = self.fr.data.fit(&[&col], w0, sd, opts.candidate_iters);
+                    };
                     let sc = ll * r.norm - opts.penalty * (r.base_lits + d.lits.len() as f64);
                     scored.push((sc, d, col));
                 }
@@ -309,6 +306,31 @@ impl<'a> Search<'a> {
             beam = scored.into_iter().map(|x| x.1).chain(stones).collect();
         }
         best
+    }
+
+    /// The likelihood with `col` added to the accepted features and the weights fitted
+    /// warm (`candidate_iters`), or None when `col` is in their span. Different clauses
+    /// often have the same column (every thing is an object or a basket, say) and within a
+    /// round a column's answer is always the same, so `fitted` keeps it by the column's bits.
+    fn candidate_ll(
+        &self,
+        r: &Round,
+        col: &[f64],
+        fitted: &mut rustc_hash::FxHashMap<Vec<u64>, Option<f64>>,
+    ) -> Option<f64> {
+        let bits = col.iter().map(|x| x.to_bits()).collect();
+        *fitted.entry(bits).or_insert_with(|| {
+            if r.basis.residual(col) <= REDUNDANT {
+                return None;
+            }
+            let mut w0 = r.w.to_vec();
+            w0.push(0.0);
+            let (_, _, ll) =
+                self.fr
+                    .data
+                    .fit(&[col], w0, self.opts.prior_sd, self.opts.candidate_iters);
+            Some(ll)
+        })
     }
 
     /// The feature column of a candidate clause over every training database, whose key
