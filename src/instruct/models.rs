@@ -6,7 +6,10 @@ use super::dataset::{PhiExample, PiExample, TrainingData, Verdict};
 use super::evidence::{STATE_DECLARATIONS, action_atom, state_database};
 use super::instruction::{Instruction, pi_reading, point_at};
 use crate::domain::{Action, State};
-use crate::mln::{CompiledQuery, Database, Mln, MlnError, StructureOptions, learn_structure};
+use crate::mln::{
+    ColumnCache, CompiledQuery, Database, Mln, MlnError, StructureOptions, learn_structure_cached,
+};
+use std::sync::{Arc, Mutex};
 
 /// An option kind's MLN: its target predicate and the background formulas it starts from.
 struct KindSpec {
@@ -99,6 +102,9 @@ pub struct LearnedMln {
     /// A critic: learned from the options of its kind that rewards judged (target true for
     /// a bonus, false for a penalty), so its marginal is P(this option is right here).
     pub critic: bool,
+    /// The clause counts of its structure search, shared with the MLN relearned from it,
+    /// whose search then walks only the examples that are new.
+    columns: Arc<Mutex<ColumnCache>>,
 }
 
 /// One training example of an MLN: the state, and the target atom when it is true.
@@ -135,8 +141,18 @@ impl LearnedMln {
             .iter()
             .map(|(state, target)| with_target(state, target.clone()))
             .collect::<Result<Vec<_>, _>>()?;
-        let mln = learn_structure(&seed_mln(spec)?, &train, &[spec.name], opts)?;
-        LearnedMln::compiled(spec, mln, trained_on, critic)
+        let columns = previous
+            .filter(|p| p.name == spec.name && p.critic == critic)
+            .map_or_else(Default::default, |p| Arc::clone(&p.columns));
+        let mln = learn_structure_cached(
+            &seed_mln(spec)?,
+            &train,
+            &[spec.name],
+            opts,
+            // a search that panicked left the counts as they were before it
+            &mut columns.lock().unwrap_or_else(|e| e.into_inner()),
+        )?;
+        LearnedMln::compiled(spec, mln, trained_on, critic, columns)
     }
 
     fn compiled(
@@ -144,6 +160,7 @@ impl LearnedMln {
         mln: Mln,
         trained_on: u64,
         critic: bool,
+        columns: Arc<Mutex<ColumnCache>>,
     ) -> Result<LearnedMln, MlnError> {
         Ok(LearnedMln {
             name: spec.name,
@@ -151,6 +168,7 @@ impl LearnedMln {
             mln,
             trained_on,
             critic,
+            columns,
         })
     }
 
@@ -173,7 +191,8 @@ impl LearnedMln {
                     "expected a model of Pickup, Drop, GotoObject, GotoBasket, Point or Attend, found `{name}`"
                 ))
             })?;
-        LearnedMln::compiled(spec, Mln::parse(text, file)?, trained_on, critic)
+        let columns = Default::default();
+        LearnedMln::compiled(spec, Mln::parse(text, file)?, trained_on, critic, columns)
     }
 
     pub(crate) fn trained_on(&self) -> u64 {

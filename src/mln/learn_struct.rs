@@ -12,7 +12,7 @@
 //! candidates are scored on the fast factorised path with exact likelihood; the dense
 //! evidence of every database and the feature column of every accepted clause are cached.
 
-use super::compiled::{FastClause, fast_clauses};
+use super::compiled::{FastClause, fast_clauses, for_each_live};
 use super::database::Database;
 use super::dense::{Dense, Mode, Schema};
 use super::error::MlnError;
@@ -21,6 +21,7 @@ use super::ground::{
 };
 use super::learn_weights::{FastRows, fast_column, fast_rows};
 use super::model::{Formula, Mln, Term, WeightedFormula};
+use rustc_hash::FxHashMap;
 use std::collections::HashSet;
 
 /// Options for `learn_structure`.
@@ -179,9 +180,49 @@ struct Search<'a> {
     type_of: Vec<Vec<usize>>,
     opts: StructureOptions,
     buf: Vec<Vec<f64>>,
-    /// The column of every clause met, by key (its query literal positive): each round
-    /// meets most of the previous round's refinements again.
-    columns: rustc_hash::FxHashMap<Vec<Lit>, Vec<f64>>,
+    /// The live groundings of every clause met (its query literal positive), by key, per
+    /// query atom of every database: each round meets most of the previous round's
+    /// refinements again.
+    counts: FxHashMap<Vec<Lit>, Vec<f64>>,
+    /// Where each database's query atoms start in `counts`' entries, and their total last.
+    offsets: Vec<usize>,
+    /// The previous search's counts, and the database there equal to each one here.
+    old: ColumnCache,
+    old_slot: Vec<Option<usize>>,
+}
+
+/// What one structure search leaves for the next over much the same databases (a model
+/// relearned with a few more examples): every clause's live groundings per database, so
+/// that only new databases are walked again. The results are the same without it.
+#[derive(Default)]
+pub struct ColumnCache {
+    /// The MLN (in Alchemy syntax) and query predicates the counts are for.
+    signature: (String, Vec<usize>),
+    /// Each database as the walk reads it: its constants by type and its truth bytes.
+    dbs: Vec<(Vec<Vec<String>>, Vec<u8>)>,
+    offsets: Vec<usize>,
+    counts: FxHashMap<Vec<Lit>, Vec<f64>>,
+}
+
+impl std::fmt::Debug for ColumnCache {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "ColumnCache({} databases, {} clauses)",
+            self.dbs.len(),
+            self.counts.len()
+        )
+    }
+}
+
+/// A database as the walk of a clause reads it (equal ones have equal counts).
+fn walked(d: &Dense<'_>) -> (Vec<Vec<String>>, Vec<u8>) {
+    let consts = d
+        .consts
+        .iter()
+        .map(|c| c.iter().map(|s| s.to_string()).collect())
+        .collect();
+    (consts, d.val.clone())
 }
 
 impl<'a> Search<'a> {
@@ -218,6 +259,11 @@ impl<'a> Search<'a> {
             .cloned()
             .collect();
         let fr = fast_rows(mln, &dense, qpreds, &hard, train, &names)?;
+        let mut offsets = vec![0];
+        for d in &dense {
+            let nq: usize = qpreds.iter().map(|&q| d.pred_size(q)).sum();
+            offsets.push(offsets.last().expect("first") + nq);
+        }
         Ok(Search {
             mln,
             dense,
@@ -226,8 +272,36 @@ impl<'a> Search<'a> {
             type_of,
             opts: opts.clone(),
             buf: Vec::new(),
-            columns: Default::default(),
+            counts: Default::default(),
+            offsets,
+            old: ColumnCache::default(),
+            old_slot: Vec::new(),
         })
+    }
+
+    /// Takes over `old`'s counts where its MLN, query and databases are this search's.
+    fn resume(&mut self, old: ColumnCache, signature: &(String, Vec<usize>)) {
+        if old.signature != *signature {
+            return;
+        }
+        let slot: FxHashMap<&(Vec<Vec<String>>, Vec<u8>), usize> =
+            old.dbs.iter().enumerate().map(|(j, db)| (db, j)).collect();
+        self.old_slot = self
+            .dense
+            .iter()
+            .map(|d| slot.get(&walked(d)).copied())
+            .collect();
+        self.old = old;
+    }
+
+    /// The counts of this search, to resume the next from.
+    fn into_cache(self, signature: (String, Vec<usize>)) -> ColumnCache {
+        ColumnCache {
+            signature,
+            dbs: self.dense.iter().map(walked).collect(),
+            offsets: self.offsets,
+            counts: self.counts,
+        }
     }
 
     /// The feature column of given formula `fi`: the sum of its fast clauses' columns.
@@ -335,36 +409,47 @@ impl<'a> Search<'a> {
 
     /// The feature column of a candidate clause over every training database, whose key
     /// is `key`. Renaming the variables leaves a column as it is and flipping the query
-    /// literal negates it (exactly: its entries are small integers), so it is computed once
+    /// literal negates it (exactly: its entries are small integers), so it is counted once
     /// per key.
     fn column(&mut self, c: &Clause, key: Vec<Lit>) -> Vec<f64> {
         let positive = c.lits.iter().any(|l| self.open[l.pred] && l.pos);
-        let col = match self.columns.get(&key) {
-            Some(col) => col.clone(),
-            None => {
-                let col = signed(self.clause_column(c), positive);
-                self.columns.insert(key, col.clone());
-                col
-            }
-        };
+        if !self.counts.contains_key(&key) {
+            let counts = self.clause_counts(c, &key);
+            self.counts.insert(key.clone(), counts);
+        }
+        let counts = &self.counts[&key];
+        let col = (self.fr.rows.iter())
+            .map(|r| {
+                r.map_or(0.0, |(di, qi)| {
+                    counts[self.offsets[di as usize] + qi as usize]
+                })
+            })
+            .collect();
         signed(col, positive)
     }
 
-    /// The feature column of a clause, computed from its groundings.
-    fn clause_column(&mut self, c: &Clause) -> Vec<f64> {
+    /// The live groundings of a clause (one query literal, taken as positive) per query
+    /// atom of every database: walked, or copied from the previous search's equal database.
+    fn clause_counts(&self, c: &Clause, key: &[Lit]) -> Vec<f64> {
         let cf = c.to_cformula();
         let fast: Vec<FastClause> =
             fast_clauses(std::slice::from_ref(&cf), &self.open).unwrap_or_default();
-        let mut col = vec![0.0; self.fr.rows.len()];
-        for f in &fast {
-            for (x, y) in col
-                .iter_mut()
-                .zip(fast_column(f, &self.dense, &self.fr, &mut self.buf))
-            {
-                *x += y;
+        let old = self.old.counts.get(key);
+        let mut out = vec![0.0; *self.offsets.last().expect("first")];
+        for (di, d) in self.dense.iter().enumerate() {
+            let seg = &mut out[self.offsets[di]..self.offsets[di + 1]];
+            if let (Some(old), Some(j)) = (old, self.old_slot.get(di).copied().flatten()) {
+                seg.copy_from_slice(&old[self.old.offsets[j]..self.old.offsets[j + 1]]);
+                continue;
+            }
+            let base = &self.fr.bases[di];
+            for f in &fast {
+                for_each_live(f, d, &mut |a| {
+                    seg[base[f.q.pred] + a - d.offset[f.q.pred]] += 1.0;
+                });
             }
         }
-        col
+        out
     }
 
     /// Kok & Domingos's clause refinements: every sign flip of a non-query literal, and
@@ -515,6 +600,18 @@ pub fn learn_structure(
     query: &[&str],
     opts: &StructureOptions,
 ) -> Result<Mln, MlnError> {
+    learn_structure_cached(mln, train, query, opts, &mut ColumnCache::default())
+}
+
+/// As `learn_structure`, resuming from (and leaving for the next search) the clause
+/// counts of `cache`: a relearning over mostly the same databases walks only the new ones.
+pub fn learn_structure_cached(
+    mln: &Mln,
+    train: &[Database],
+    query: &[&str],
+    opts: &StructureOptions,
+    cache: &mut ColumnCache,
+) -> Result<Mln, MlnError> {
     if train.is_empty() {
         return Err(MlnError::usage("expected at least one training database"));
     }
@@ -526,6 +623,8 @@ pub fn learn_structure(
     let cf = compile(mln)?;
     let given = given_clauses(mln, &cf, &open)?;
     let mut s = Search::new(mln, train, &qpreds, open, &given, opts)?;
+    let signature = (mln.to_alchemy(), qpreds.clone());
+    s.resume(std::mem::take(cache), &signature);
     // features: given soft formulas
     let soft: Vec<usize> = (0..cf.len()).filter(|&i| cf[i].weight.is_some()).collect();
     for &fi in &soft {
@@ -598,6 +697,7 @@ pub fn learn_structure(
         score = ll * norm - opts.penalty * lits_of(&learned);
         seeds.push(c);
     }
+    *cache = s.into_cache(signature);
     assemble(mln, &w, &learned)
 }
 

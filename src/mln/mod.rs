@@ -26,7 +26,7 @@ pub use compiled::CompiledQuery;
 pub use database::Database;
 pub use error::MlnError;
 pub use exact::infer_exact;
-pub use learn_struct::{StructureOptions, learn_structure};
+pub use learn_struct::{ColumnCache, StructureOptions, learn_structure, learn_structure_cached};
 pub use learn_weights::{WeightMethod, WeightOptions, learn_weights};
 pub use maxwalksat::{MaxWalkSatOptions, map_maxwalksat};
 pub use mcsat::{McSatOptions, mcsat};
