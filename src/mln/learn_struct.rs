@@ -12,7 +12,7 @@
 //! candidates are scored on the fast factorised path with exact likelihood; the dense
 //! evidence of every database and the feature column of every accepted clause are cached.
 
-use super::compiled::{FastClause, fast_clauses};
+use super::compiled::{FastClause, fast_clauses, for_each_live};
 use super::database::Database;
 use super::dense::{Dense, Mode, Schema};
 use super::error::MlnError;
@@ -21,6 +21,7 @@ use super::ground::{
 };
 use super::learn_weights::{FastRows, fast_column, fast_rows};
 use super::model::{Formula, Mln, Term, WeightedFormula};
+use rustc_hash::FxHashMap;
 use std::collections::HashSet;
 
 /// Options for `learn_structure`.
@@ -179,6 +180,49 @@ struct Search<'a> {
     type_of: Vec<Vec<usize>>,
     opts: StructureOptions,
     buf: Vec<Vec<f64>>,
+    /// The live groundings of every clause met (its query literal positive), by key, per
+    /// query atom of every database: each round meets most of the previous round's
+    /// refinements again.
+    counts: FxHashMap<Vec<Lit>, Vec<f64>>,
+    /// Where each database's query atoms start in `counts`' entries, and their total last.
+    offsets: Vec<usize>,
+    /// The previous search's counts, and the database there equal to each one here.
+    old: ColumnCache,
+    old_slot: Vec<Option<usize>>,
+}
+
+/// What one structure search leaves for the next over much the same databases (a model
+/// relearned with a few more examples): every clause's live groundings per database, so
+/// that only new databases are walked again. The results are the same without it.
+#[derive(Default)]
+pub struct ColumnCache {
+    /// The MLN (in Alchemy syntax) and query predicates the counts are for.
+    signature: (String, Vec<usize>),
+    /// Each database as the walk reads it: its constants by type and its truth bytes.
+    dbs: Vec<(Vec<Vec<String>>, Vec<u8>)>,
+    offsets: Vec<usize>,
+    counts: FxHashMap<Vec<Lit>, Vec<f64>>,
+}
+
+impl std::fmt::Debug for ColumnCache {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "ColumnCache({} databases, {} clauses)",
+            self.dbs.len(),
+            self.counts.len()
+        )
+    }
+}
+
+/// A database as the walk of a clause reads it (equal ones have equal counts).
+fn walked(d: &Dense<'_>) -> (Vec<Vec<String>>, Vec<u8>) {
+    let consts = d
+        .consts
+        .iter()
+        .map(|c| c.iter().map(|s| s.to_string()).collect())
+        .collect();
+    (consts, d.val.clone())
 }
 
 impl<'a> Search<'a> {
@@ -215,6 +259,11 @@ impl<'a> Search<'a> {
             .cloned()
             .collect();
         let fr = fast_rows(mln, &dense, qpreds, &hard, train, &names)?;
+        let mut offsets = vec![0];
+        for d in &dense {
+            let nq: usize = qpreds.iter().map(|&q| d.pred_size(q)).sum();
+            offsets.push(offsets.last().expect("first") + nq);
+        }
         Ok(Search {
             mln,
             dense,
@@ -223,7 +272,36 @@ impl<'a> Search<'a> {
             type_of,
             opts: opts.clone(),
             buf: Vec::new(),
+            counts: Default::default(),
+            offsets,
+            old: ColumnCache::default(),
+            old_slot: Vec::new(),
         })
+    }
+
+    /// Takes over `old`'s counts where its MLN, query and databases are this search's.
+    fn resume(&mut self, old: ColumnCache, signature: &(String, Vec<usize>)) {
+        if old.signature != *signature {
+            return;
+        }
+        let slot: FxHashMap<&(Vec<Vec<String>>, Vec<u8>), usize> =
+            old.dbs.iter().enumerate().map(|(j, db)| (db, j)).collect();
+        self.old_slot = self
+            .dense
+            .iter()
+            .map(|d| slot.get(&walked(d)).copied())
+            .collect();
+        self.old = old;
+    }
+
+    /// The counts of this search, to resume the next from.
+    fn into_cache(self, signature: (String, Vec<usize>)) -> ColumnCache {
+        ColumnCache {
+            signature,
+            dbs: self.dense.iter().map(walked).collect(),
+            offsets: self.offsets,
+            counts: self.counts,
+        }
     }
 
     /// The feature column of given formula `fi`: the sum of its fast clauses' columns.
@@ -259,10 +337,10 @@ impl<'a> Search<'a> {
     /// stones; return the best candidate met, with its score and feature column.
     fn best_clause(&mut self, r: &Round) -> Option<(f64, Clause, Vec<f64>)> {
         let opts = self.opts.clone();
-        let sd = opts.prior_sd;
         let mut beam = r.seeds.to_vec();
         let mut best: Option<(f64, Clause, Vec<f64>)> = None;
         let mut tried: HashSet<Vec<Lit>> = HashSet::new();
+        let mut fitted = Default::default();
         for _step in 0..opts.max_literals {
             let mut scored: Vec<(f64, Clause, Vec<f64>)> = Vec::new();
             // redundant refinements cannot be added but may lead somewhere: `Pickup v
@@ -275,19 +353,16 @@ impl<'a> Search<'a> {
                         continue;
                     }
                     let key = d.key(&self.open);
-                    if r.seen.contains(&key) || !tried.insert(key) {
+                    if r.seen.contains(&key) || !tried.insert(key.clone()) {
                         continue;
                     }
-                    let col = self.column(&d);
-                    if r.basis.residual(&col) <= REDUNDANT {
+                    let col = self.column(&d, key);
+                    let Some(ll) = self.candidate_ll(r, &col, &mut fitted) else {
                         if stones.len() < 3 * opts.beam.max(1) {
                             stones.push(d);
                         }
                         continue;
-                    }
-                    let mut w0 = r.w.to_vec();
-                    w0.push(0.0);
-                    let (_, _, ll) = self.fr.data.fit(&[&col], w0, sd, opts.candidate_iters);
+                    };
                     let sc = ll * r.norm - opts.penalty * (r.base_lits + d.lits.len() as f64);
                     scored.push((sc, d, col));
                 }
@@ -307,21 +382,74 @@ impl<'a> Search<'a> {
         best
     }
 
-    /// The feature column of a candidate clause over every training database.
-    fn column(&mut self, c: &Clause) -> Vec<f64> {
+    /// The likelihood with `col` added to the accepted features and the weights fitted
+    /// warm (`candidate_iters`), or None when `col` is in their span. Different clauses
+    /// often have the same column (every thing is an object or a basket, say) and within a
+    /// round a column's answer is always the same, so `fitted` keeps it by the column's bits.
+    fn candidate_ll(
+        &self,
+        r: &Round,
+        col: &[f64],
+        fitted: &mut rustc_hash::FxHashMap<Vec<u64>, Option<f64>>,
+    ) -> Option<f64> {
+        let bits = col.iter().map(|x| x.to_bits()).collect();
+        *fitted.entry(bits).or_insert_with(|| {
+            if r.basis.residual(col) <= REDUNDANT {
+                return None;
+            }
+            let mut w0 = r.w.to_vec();
+            w0.push(0.0);
+            let (_, _, ll) =
+                self.fr
+                    .data
+                    .fit(&[col], w0, self.opts.prior_sd, self.opts.candidate_iters);
+            Some(ll)
+        })
+    }
+
+    /// The feature column of a candidate clause over every training database, whose key
+    /// is `key`. Renaming the variables leaves a column as it is and flipping the query
+    /// literal negates it (exactly: its entries are small integers), so it is counted once
+    /// per key.
+    fn column(&mut self, c: &Clause, key: Vec<Lit>) -> Vec<f64> {
+        let positive = c.lits.iter().any(|l| self.open[l.pred] && l.pos);
+        if !self.counts.contains_key(&key) {
+            let counts = self.clause_counts(c, &key);
+            self.counts.insert(key.clone(), counts);
+        }
+        let counts = &self.counts[&key];
+        let col = (self.fr.rows.iter())
+            .map(|r| {
+                r.map_or(0.0, |(di, qi)| {
+                    counts[self.offsets[di as usize] + qi as usize]
+                })
+            })
+            .collect();
+        signed(col, positive)
+    }
+
+    /// The live groundings of a clause (one query literal, taken as positive) per query
+    /// atom of every database: walked, or copied from the previous search's equal database.
+    fn clause_counts(&self, c: &Clause, key: &[Lit]) -> Vec<f64> {
         let cf = c.to_cformula();
         let fast: Vec<FastClause> =
             fast_clauses(std::slice::from_ref(&cf), &self.open).unwrap_or_default();
-        let mut col = vec![0.0; self.fr.rows.len()];
-        for f in &fast {
-            for (x, y) in col
-                .iter_mut()
-                .zip(fast_column(f, &self.dense, &self.fr, &mut self.buf))
-            {
-                *x += y;
+        let old = self.old.counts.get(key);
+        let mut out = vec![0.0; *self.offsets.last().expect("first")];
+        for (di, d) in self.dense.iter().enumerate() {
+            let seg = &mut out[self.offsets[di]..self.offsets[di + 1]];
+            if let (Some(old), Some(j)) = (old, self.old_slot.get(di).copied().flatten()) {
+                seg.copy_from_slice(&old[self.old.offsets[j]..self.old.offsets[j + 1]]);
+                continue;
+            }
+            let base = &self.fr.bases[di];
+            for f in &fast {
+                for_each_live(f, d, &mut |a| {
+                    seg[base[f.q.pred] + a - d.offset[f.q.pred]] += 1.0;
+                });
             }
         }
-        col
+        out
     }
 
     /// Kok & Domingos's clause refinements: every sign flip of a non-query literal, and
@@ -401,6 +529,15 @@ impl<'a> Search<'a> {
     }
 }
 
+/// `col`, negated unless `positive` (as 0 - x, which leaves no negative zeros).
+fn signed(col: Vec<f64>, positive: bool) -> Vec<f64> {
+    if positive {
+        col
+    } else {
+        col.into_iter().map(|x| 0.0 - x).collect()
+    }
+}
+
 /// Relative squared residual below which a candidate feature counts as redundant.
 const REDUNDANT: f64 = 1e-6;
 
@@ -463,6 +600,18 @@ pub fn learn_structure(
     query: &[&str],
     opts: &StructureOptions,
 ) -> Result<Mln, MlnError> {
+    learn_structure_cached(mln, train, query, opts, &mut ColumnCache::default())
+}
+
+/// As `learn_structure`, resuming from (and leaving for the next search) the clause
+/// counts of `cache`: a relearning over mostly the same databases walks only the new ones.
+pub fn learn_structure_cached(
+    mln: &Mln,
+    train: &[Database],
+    query: &[&str],
+    opts: &StructureOptions,
+    cache: &mut ColumnCache,
+) -> Result<Mln, MlnError> {
     if train.is_empty() {
         return Err(MlnError::usage("expected at least one training database"));
     }
@@ -474,6 +623,8 @@ pub fn learn_structure(
     let cf = compile(mln)?;
     let given = given_clauses(mln, &cf, &open)?;
     let mut s = Search::new(mln, train, &qpreds, open, &given, opts)?;
+    let signature = (mln.to_alchemy(), qpreds.clone());
+    s.resume(std::mem::take(cache), &signature);
     // features: given soft formulas
     let soft: Vec<usize> = (0..cf.len()).filter(|&i| cf[i].weight.is_some()).collect();
     for &fi in &soft {
@@ -505,8 +656,9 @@ pub fn learn_structure(
     // unit clauses of the query predicates
     for &q in &qpreds {
         let c = s.unit_clause(q);
-        seen.insert(c.key(&s.open));
-        let col = s.column(&c);
+        let key = c.key(&s.open);
+        seen.insert(key.clone());
+        let col = s.column(&c, key);
         seeds.push(c.clone());
         if basis.residual(&col) > REDUNDANT {
             basis.add(&col);
@@ -545,6 +697,7 @@ pub fn learn_structure(
         score = ll * norm - opts.penalty * lits_of(&learned);
         seeds.push(c);
     }
+    *cache = s.into_cache(signature);
     assemble(mln, &w, &learned)
 }
 
