@@ -347,7 +347,7 @@ fn experiment_command(args: ExperimentArgs) -> Result<(), Failure> {
         settings.seeds.len()
     ));
     let started = std::time::Instant::now();
-    let progress = std::sync::Mutex::new(Progress::new("teachings and runs", true));
+    let progress = std::sync::Mutex::new(Progress::new("runs", true));
     let runs = run_arms(&settings, &arms, jobs, &|done, total| {
         if let Ok(mut p) = progress.lock() {
             p.update(done as u32, total as u32);

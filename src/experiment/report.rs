@@ -333,7 +333,9 @@ pub fn preamble(experiment: Experiment, settings: &Settings, command: &str) -> S
         seeds.last().copied().unwrap_or(0),
         settings.episodes,
         windows(settings.episodes as usize)
+            .iter()
             .map(|(a, z)| format!("{a}-{z}"))
+            .collect::<Vec<_>>()
             .join(", "),
         b.train_episodes,
         b.teacher,
@@ -376,14 +378,15 @@ pub fn summary_table(
     let span = |(a, z): (usize, usize)| format!("{a}-{z}");
     let mut out = String::from("| agent | seeds |");
     for what in ["return", "wrong drops / episode", "steps"] {
-        for win in w {
+        for &win in &w {
             let _ = write!(out, " {what} {} |", span(win));
         }
     }
     out.push_str(" smoothed return within 5% of optimal from episode | wrong drops under 0.05 from episode (seeds never) | decisions pi / Phi / Q (last window) | model learnings per run |\n");
-    out.push_str(&"| --- ".repeat(2 + 9 + 4));
+    out.push_str(&"| --- ".repeat(2 + 3 * w.len() + 4));
     out.push_str("|\n");
-    // the optimum of the first arm's episodes (every arm of a room meets the same starts)
+    // the optimum of the first arm's episodes (every arm of an experiment meets the same
+    // starts in the same room)
     let mut optimal: Option<[Vec<Vec<f64>>; 2]> = None;
     for arm in arms {
         let of_arm = runs_of(runs, arm);
@@ -395,7 +398,7 @@ pub fn summary_table(
         let _ = write!(out, "| {} | {n} |", label(experiment, arm));
         for (f, d) in [(RETURN, 2), (WRONG_DROPS, 3), (STEPS, 2)] {
             let values = per_episode(&of_arm, f);
-            for win in w {
+            for &win in &w {
                 let _ = write!(out, " {} |", cell(&values, win, d));
             }
         }
@@ -417,7 +420,12 @@ pub fn summary_table(
         };
         let shares: Vec<String> = SHARES
             .iter()
-            .map(|(_, f)| format!("{:.2}", window_mean(&per_episode(&of_arm, *f), w[2]).0))
+            .map(|(_, f)| {
+                format!(
+                    "{:.2}",
+                    window_mean(&per_episode(&of_arm, *f), w[w.len() - 1]).0
+                )
+            })
             .collect();
         let (lm, lh) = mean_ci(
             &of_arm
@@ -431,23 +439,45 @@ pub fn summary_table(
             shares.join(" / "),
             with_interval(lm, lh, n, 1)
         );
-        if optimal.is_none() && !arm.transferred {
+        if optimal.is_none() {
             optimal = Some([OPTIMAL_RETURN, OPTIMAL_STEPS].map(|f| per_episode(&of_arm, f)));
         }
     }
     if let Some([ret, steps]) = optimal {
         let n = ret.len();
         let _ = write!(out, "| optimal | {n} |");
-        for win in w {
+        for &win in &w {
             let (m, h) = window_mean(&ret, win);
             let _ = write!(out, " {} |", with_interval(m, h, n, 2));
         }
-        out.push_str(&" 0 |".repeat(3));
-        for win in w {
+        out.push_str(&" 0 |".repeat(w.len()));
+        for &win in &w {
             let (m, h) = window_mean(&steps, win);
             let _ = write!(out, " {} |", with_interval(m, h, n, 2));
         }
         out.push_str(" | | | |\n");
+    }
+    out
+}
+
+/// fig4: the share of decisions each model takes, over the summary windows, beside the
+/// episode length.
+pub fn shares_table(settings: &Settings, arm: &Arm, runs: &[Run]) -> String {
+    let of_arm = runs_of(runs, arm);
+    let n = of_arm.len();
+    let mut out =
+        String::from("| episodes | pi | Phi | Q | steps |\n| --- | --- | --- | --- | --- |\n");
+    for win in windows(settings.episodes as usize) {
+        let cells: Vec<String> = SHARES
+            .iter()
+            .map(|(_, f)| *f)
+            .chain([STEPS])
+            .map(|f| {
+                let (m, h) = window_mean(&per_episode(&of_arm, f), win);
+                with_interval(m, h, n, 3)
+            })
+            .collect();
+        let _ = writeln!(out, "| {}-{} | {} |", win.0, win.1, cells.join(" | "));
     }
     out
 }
@@ -496,11 +526,11 @@ pub fn blocks_table(settings: &Settings, arms: &[Arm], runs: &[Run]) -> String {
 pub fn formulas_table(runs: &[&Run]) -> String {
     let mut found: Vec<(String, Vec<f64>)> = vec![];
     for run in runs {
-        let Some(models) = &run.taught_models else {
+        let Some(models) = &run.taught_formulas else {
             continue;
         };
-        for kind in models.pi.kinds.iter().filter(|k| k.name == "GotoBasket") {
-            for (w, text) in kind.formulas() {
+        for (_, formulas) in models.iter().filter(|(title, _)| title == "GotoBasket") {
+            for (w, text) in formulas.iter().cloned() {
                 match found.iter_mut().find(|(t, _)| *t == text) {
                     Some((_, ws)) => ws.push(w),
                     None => found.push((text, vec![w])),
@@ -539,11 +569,10 @@ pub fn formulas_table(runs: &[&Run]) -> String {
     let with_rule = runs
         .iter()
         .filter(|r| {
-            r.taught_models.as_ref().is_some_and(|m| {
-                m.pi.kinds
-                    .iter()
-                    .filter(|k| k.name == "GotoBasket")
-                    .any(|k| k.formulas().iter().any(|(_, t)| is_colour_rule(t)))
+            r.taught_formulas.as_ref().is_some_and(|m| {
+                m.iter()
+                    .filter(|(title, _)| title == "GotoBasket")
+                    .any(|(_, fs)| fs.iter().any(|(_, t)| is_colour_rule(t)))
             })
         })
         .count();
@@ -596,6 +625,12 @@ pub fn summary(experiment: Experiment, settings: &Settings, runs: &[Run], comman
         Experiment::Exp1 => {
             out.push_str("\nBlock by block (a colour is replaced by a never-seen one at the start of every block after the first):\n\n");
             out.push_str(&blocks_table(settings, &arms, runs));
+        }
+        Experiment::Fig4 => {
+            out.push_str(
+                "\nIF's decisions taken by each model (mean over seeds of each run's share):\n\n",
+            );
+            out.push_str(&shares_table(settings, &arms[0], runs));
         }
         Experiment::Table1 => {
             out.push('\n');

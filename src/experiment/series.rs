@@ -54,15 +54,14 @@ pub fn smoothed_curve(runs: &[Vec<f64>], w: usize) -> Curve {
 
 /// The summary windows of a run of `episodes` episodes after training, 1-based and
 /// inclusive: the first `WINDOW`, those ending halfway and the last (1-50, 451-500 and
-/// 951-1000 of 1000).
-pub fn windows(episodes: usize) -> [(usize, usize); 3] {
+/// 951-1000 of 1000), each once (a short run has fewer).
+pub fn windows(episodes: usize) -> Vec<(usize, usize)> {
     let w = WINDOW.min(episodes).max(1);
     let half = (episodes / 2).max(w);
-    [
-        (1, w),
-        (half - w + 1, half),
-        (episodes.max(w) - w + 1, episodes.max(w)),
-    ]
+    let last = episodes.max(w);
+    let mut out = vec![(1, w), (half - w + 1, half), (last - w + 1, last)];
+    out.dedup();
+    out
 }
 
 /// The mean over seeds of every run's mean over episodes `from..=to` (1-based), with the
@@ -124,7 +123,8 @@ mod tests {
     #[test]
     fn windows_of_the_paper_s_runs() {
         assert_eq!(windows(1000), [(1, 50), (451, 500), (951, 1000)]);
-        assert_eq!(windows(30), [(1, 30), (1, 30), (1, 30)]);
+        assert_eq!(windows(30), [(1, 30)]);
+        assert_eq!(windows(100), [(1, 50), (51, 100)]);
         assert_eq!(windows(120), [(1, 50), (11, 60), (71, 120)]);
         // 1 2 | 3 4: run means over episodes 3-4 are 3.5 and 7.5
         let runs = [vec![1.0, 2.0, 3.0, 4.0], vec![0.0, 0.0, 7.0, 8.0]];

@@ -200,18 +200,8 @@ pub fn taught(config: SessionConfig) -> Result<Session, MlnError> {
     Ok(session)
 }
 
-/// Runs `work` on `jobs` worker threads: rayon keeps the order of `collect`, so the
-/// result does not depend on `jobs`.
-fn in_parallel<T: Send>(
-    jobs: usize,
-    work: impl FnOnce() -> Result<T, MlnError> + Send,
-) -> Result<T, MlnError> {
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs.max(1))
-        .build()
-        .map_err(|e| MlnError::usage(format!("cannot start {jobs} worker threads: {e}")))?
-        .install(work)
-}
+/// Every MLN's title with its formulas (weight, text), as `Models::formulas` lists them.
+pub type Formulas = Vec<(String, Vec<(f64, String)>)>;
 
 /// One arm's run for one seed.
 #[derive(Clone, Debug)]
@@ -222,17 +212,20 @@ pub struct Run {
     pub history: Vec<EpisodeRow>,
     pub stats: DecisionStats,
     pub learnings: u32,
-    /// The models right after the teaching, and at the end (agents with models).
-    pub taught_models: Option<Models>,
-    pub end_models: Option<Models>,
+    /// The models' formulas (by MLN: weight and text) right after the teaching, and at
+    /// the end (agents with models); the models themselves are not kept, they hold
+    /// the structure search's caches.
+    pub taught_formulas: Option<Formulas>,
+    pub end_formulas: Option<Formulas>,
     /// The models' decisions by colour at the probe states, after the teaching and at
     /// the end (agents with models, in the room they were taught in).
     pub rule: Option<RuleOutcome>,
 }
 
 /// Runs `arms` for every seed: each teaching once per seed, then every arm from a copy
-/// of its taught session. `progress(done, total)` counts teachings and runs; the result
-/// (order and bytes) does not depend on `jobs`.
+/// of its taught session, in one task per teaching and seed (so that only `jobs` taught
+/// sessions are held at once). `progress(done, total)` counts the runs; the result (arm
+/// by arm, seeds in order, every byte) does not depend on `jobs`.
 pub fn run_arms(
     settings: &Settings,
     arms: &[Arm],
@@ -246,7 +239,7 @@ pub fn run_arms(
         }
     }
     let seeds = &settings.seeds;
-    let total = teachings.len() * seeds.len() + arms.len() * seeds.len();
+    let total = arms.len() * seeds.len();
     let done = std::sync::atomic::AtomicUsize::new(0);
     let tick = || {
         progress(
@@ -255,37 +248,48 @@ pub fn run_arms(
         )
     };
     let probes = probe_states(&settings.base.layout, super::rules::PROBE_STATES);
-    in_parallel(jobs, || {
-        let cells: Vec<(usize, u64)> = (0..teachings.len())
-            .flat_map(|t| seeds.iter().map(move |&s| (t, s)))
-            .collect();
-        let sessions: Vec<Session> = cells
+    let cells: Vec<(Teaching, u64)> = teachings
+        .iter()
+        .flat_map(|&t| seeds.iter().map(move |&s| (t, s)))
+        .collect();
+    let by_cell: Vec<Vec<Run>> = in_parallel(jobs, || {
+        cells
             .par_iter()
-            .map(|&(t, seed)| {
-                let s = taught(settings.config(teachings[t], seed));
-                tick();
-                s
-            })
-            .collect::<Result<_, _>>()?;
-        let taught_of = |arm: &Arm, seed_index: usize| {
-            let t = teachings
-                .iter()
-                .position(|t| *t == arm.teaching)
-                .expect("listed");
-            &sessions[t * seeds.len() + seed_index]
-        };
-        let runs: Vec<(Arm, usize)> = arms
-            .iter()
-            .flat_map(|a| (0..seeds.len()).map(move |i| (*a, i)))
-            .collect();
-        runs.par_iter()
-            .map(|&(arm, i)| {
-                let r = run_arm(settings, arm, seeds[i], taught_of(&arm, i), &probes);
-                tick();
-                r
+            .map(|&(teaching, seed)| {
+                let session = taught(settings.config(teaching, seed))?;
+                arms.iter()
+                    .filter(|a| a.teaching == teaching)
+                    .map(|&arm| {
+                        let r = run_arm(settings, arm, seed, &session, &probes);
+                        tick();
+                        r
+                    })
+                    .collect()
             })
             .collect()
-    })
+    })?;
+    // arm by arm, seeds in order
+    let mut runs: Vec<Run> = by_cell.into_iter().flatten().collect();
+    let rank = |r: &Run| {
+        let arm = arms.iter().position(|a| *a == r.arm).expect("listed");
+        let seed = seeds.iter().position(|s| *s == r.seed).expect("listed");
+        (arm, seed)
+    };
+    runs.sort_by_key(rank);
+    Ok(runs)
+}
+
+/// Runs `work` on `jobs` worker threads: rayon keeps the order of `collect`, so the
+/// result does not depend on `jobs`.
+fn in_parallel<T: Send>(
+    jobs: usize,
+    work: impl FnOnce() -> Result<T, MlnError> + Send,
+) -> Result<T, MlnError> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs.max(1))
+        .build()
+        .map_err(|e| MlnError::usage(format!("cannot start {jobs} worker threads: {e}")))?
+        .install(work)
 }
 
 /// One arm from its seed's taught session to the end of its episodes alone.
@@ -316,10 +320,9 @@ fn run_arm(
         history = session.history().to_vec();
     }
     let uses_models = arm.agent != AgentKind::Q;
-    let taught_models = taught.models().filter(|_| uses_models).cloned();
-    let end_models = session.models().filter(|_| uses_models).cloned();
-    let rule = match (&taught_models, &end_models) {
-        (Some(t), Some(e)) if !arm.transferred => Some(RuleOutcome {
+    let models = |s: &Session| s.models().filter(|_| uses_models).map(Models::formulas);
+    let rule = match (taught.models(), session.models()) {
+        (Some(t), Some(e)) if uses_models && !arm.transferred => Some(RuleOutcome {
             seed,
             taught: score(t, probes),
             end: score(e, probes),
@@ -334,8 +337,8 @@ fn run_arm(
         history,
         stats: session.stats().clone(),
         learnings: session.learnings(),
-        taught_models,
-        end_models,
+        taught_formulas: models(taught),
+        end_formulas: models(&session),
         rule,
     })
 }
@@ -381,12 +384,9 @@ mod tests {
             let separate = super::super::run::run(alone, 30, &mut |_, _| {}).unwrap();
             assert_eq!(shared.history, separate.history(), "{}", arm.agent);
             assert_eq!(&shared.stats, separate.stats(), "{}", arm.agent);
-            let printed = |m: Option<&Models>| m.map(Models::to_alchemy);
             if arm.agent != AgentKind::Q {
-                assert_eq!(
-                    printed(shared.end_models.as_ref()),
-                    printed(separate.models())
-                );
+                let separate_formulas = separate.models().map(Models::formulas);
+                assert_eq!(shared.end_formulas, separate_formulas);
             }
         }
     }
