@@ -32,6 +32,16 @@ pub(crate) struct FastClause {
 /// Calls `sink(dense atom)` for every grounding of `c` whose evidence literals are all false
 /// (the groundings whose truth the query atom decides).
 pub(crate) fn for_each_live(c: &FastClause, d: &Dense<'_>, sink: &mut dyn FnMut(usize)) {
+    for_each_live_bound(c, d, &mut |a, _| sink(a));
+}
+
+/// As `for_each_live`, with the binding of the clause's variables (constant indices) that
+/// makes the grounding, so that an explanation can name it.
+pub(crate) fn for_each_live_bound(
+    c: &FastClause,
+    d: &Dense<'_>,
+    sink: &mut dyn FnMut(usize, &[u32]),
+) {
     let mut bind = vec![0u32; c.var_types.len()];
     walk(c, d, 0, &mut bind, sink);
 }
@@ -40,12 +50,12 @@ pub(crate) fn for_each_live(c: &FastClause, d: &Dense<'_>, sink: &mut dyn FnMut(
 /// evidence (each evidence database may have its own constants).
 #[derive(Debug, Clone)]
 pub struct CompiledQuery {
-    mln: Mln,
-    qpreds: Vec<usize>,
-    open: Vec<bool>,
-    cf: Vec<CFormula>,
-    fast: Option<Vec<FastClause>>,
-    schema: Schema,
+    pub(super) mln: Mln,
+    pub(super) qpreds: Vec<usize>,
+    pub(super) open: Vec<bool>,
+    pub(super) cf: Vec<CFormula>,
+    pub(super) fast: Option<Vec<FastClause>>,
+    pub(super) schema: Schema,
 }
 
 /// Exact fallback limit for non-factorising models.
@@ -79,11 +89,7 @@ impl CompiledQuery {
     /// Exact marginals of every atom of the query predicates, in declaration order of the
     /// query list and argument order.
     pub fn marginals(&self, evidence: &Database) -> Result<Vec<(GroundAtom, f64)>, MlnError> {
-        let listed_query = evidence
-            .atoms
-            .iter()
-            .any(|(p, _, _)| self.qpreds.iter().any(|&q| self.mln.preds[q].name == *p));
-        let (Some(fast), false) = (&self.fast, listed_query) else {
+        let (Some(fast), false) = (&self.fast, self.lists_query(evidence)) else {
             let net = Network::build(&self.mln, &self.cf, evidence, &self.qpreds, Mode::Infer)?;
             let probs = network_marginals(&net, FALLBACK_MAX_WORLDS)?;
             return Ok(net.results(&self.mln, &probs));
@@ -105,18 +111,22 @@ impl CompiledQuery {
     /// Marginals as a plain vector aligned with `marginals` (no atom names; cheapest call).
     pub fn probabilities(&self, evidence: &Database) -> Result<Vec<f64>, MlnError> {
         match &self.fast {
-            Some(fast)
-                if !evidence
-                    .atoms
-                    .iter()
-                    .any(|(p, _, _)| self.qpreds.iter().any(|&q| self.mln.preds[q].name == *p)) =>
-            {
+            Some(fast) if !self.lists_query(evidence) => {
                 let d =
                     Dense::build_with(&self.schema, &self.mln, evidence, &self.open, Mode::Infer)?;
                 self.fast_probs(fast, &d)
             }
             _ => Ok(self.marginals(evidence)?.into_iter().map(|x| x.1).collect()),
         }
+    }
+
+    /// Whether the evidence lists an atom of a query predicate: such an atom is fixed, the
+    /// clauses are then not simplified the fast path's way, and exact enumeration answers.
+    pub(super) fn lists_query(&self, evidence: &Database) -> bool {
+        evidence
+            .atoms
+            .iter()
+            .any(|(p, _, _)| self.qpreds.iter().any(|&q| self.mln.preds[q].name == *p))
     }
 
     fn fast_probs(&self, fast: &[FastClause], d: &Dense<'_>) -> Result<Vec<f64>, MlnError> {
@@ -138,7 +148,7 @@ impl CompiledQuery {
                 bindv = vec![0u32; c.var_types.len()];
                 &mut bindv
             };
-            let mut sink = |a: usize| {
+            let mut sink = |a: usize, _: &[u32]| {
                 let qi = base[c.q.pred] + a - d.offset[c.q.pred];
                 match c.weight {
                     Some(w) => score[qi] += if c.qpos { w } else { -w },
@@ -222,7 +232,7 @@ fn walk(
     d: &Dense<'_>,
     depth: usize,
     bind: &mut [u32],
-    sink: &mut dyn FnMut(usize),
+    sink: &mut dyn FnMut(usize, &[u32]),
 ) {
     // evidence literals bound at this depth: a true one satisfies every grounding below
     for (a, pos) in &c.ev[depth] {
@@ -232,7 +242,7 @@ fn walk(
         }
     }
     if depth == c.order.len() {
-        sink(atom_index(d, &c.q, bind));
+        sink(atom_index(d, &c.q, bind), bind);
         return;
     }
     let v = c.order[depth];

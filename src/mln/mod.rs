@@ -3,7 +3,8 @@
 //! Layers, top to bottom: `syntax` (parse/print `.mln` and `.db`), `model` (the MLN as
 //! data), `dense` (a database indexed against an MLN), `ground` (compiled formulas and
 //! grounding with evidence simplification), then the algorithms: `exact`, `compiled`
-//! (the fast per-decision query), `mcsat`, `maxwalksat`, `learn_weights`, `learn_struct`,
+//! (the fast per-decision query), `explain` (its log-odds as
+//! clause contributions), `mcsat`, `maxwalksat`, `learn_weights`, `learn_struct`,
 //! and `cli`. Nothing here prints.
 #![allow(clippy::needless_range_loop)] // dense index arithmetic reads clearer with indices
 
@@ -13,6 +14,7 @@ mod database;
 mod dense;
 mod error;
 mod exact;
+mod explain;
 mod ground;
 mod lbfgs;
 mod learn_struct;
@@ -26,6 +28,7 @@ pub use compiled::CompiledQuery;
 pub use database::Database;
 pub use error::MlnError;
 pub use exact::infer_exact;
+pub use explain::{Contribution, ExplainError, Explanation};
 pub use learn_struct::{StructureOptions, learn_structure};
 pub use learn_weights::{WeightMethod, WeightOptions, learn_weights};
 pub use maxwalksat::{MaxWalkSatOptions, map_maxwalksat};
