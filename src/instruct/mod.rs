@@ -1,8 +1,10 @@
 //! Instructions: gestures and their two readings, teachers, the datasets D_pi and D_Phi,
-//! the translation of states into ground predicates, and the instruction models.
+//! the translation of states into ground predicates, the instruction models, and why they
+//! choose as they do.
 
 mod dataset;
 mod evidence;
+mod explain;
 mod instruction;
 mod models;
 mod projection;
@@ -10,6 +12,7 @@ mod teacher;
 
 pub use dataset::{PhiExample, PiExample, TrainingData, Verdict};
 pub use evidence::{STATE_DECLARATIONS, action_atom, state_atoms, state_database};
+pub use explain::{Contrast, Reason, WhyError};
 pub use instruction::{Instruction, Spoken, phi_reading, pi_reading, point_at};
 pub use models::{
     LearnedMln, LearningJob, ModelOutputs, Models, PhiBinding, PiForm, PiModel, learn_models,

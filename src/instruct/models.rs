@@ -176,6 +176,11 @@ impl LearnedMln {
         LearnedMln::compiled(spec, Mln::parse(text, file)?, trained_on, critic)
     }
 
+    /// The compiled query of its target predicate (what `explain` asks why of).
+    pub(super) fn query(&self) -> &CompiledQuery {
+        &self.query
+    }
+
     pub(crate) fn trained_on(&self) -> u64 {
         self.trained_on
     }
