@@ -145,6 +145,10 @@ pub struct RunArgs {
     /// distribution, the winner, whether a tie decided).
     #[arg(long)]
     pub decisions: Option<PathBuf>,
+    /// Add a column `why` to --decisions: each model's top three reasons (the MLN clauses'
+    /// contributions to its log-odds, the Q-values) and who won the arbitration by how much.
+    #[arg(long, requires = "decisions")]
+    pub explain: bool,
     /// Print the learned models' formulas with weights (Alchemy syntax).
     #[arg(long)]
     pub print_models: bool,

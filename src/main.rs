@@ -177,7 +177,10 @@ fn run_command(args: RunArgs) -> Result<(), Failure> {
         .into());
     }
     let mut progress = Progress::new("episodes", total >= 1000);
-    let mut log = args.decisions.as_ref().map(|_| DecisionLog::new());
+    let mut log = args.decisions.as_ref().map(|_| match args.explain {
+        true => DecisionLog::explaining(),
+        false => DecisionLog::new(),
+    });
     let mut show = |done, total| progress.update(done, total);
     let mut observe = |episode, report: &_| {
         if let Some(log) = &mut log {
@@ -185,7 +188,10 @@ fn run_command(args: RunArgs) -> Result<(), Failure> {
         }
     };
     let session = match loaded {
-        Some(session) => go_on_observed(session, args.episodes, &mut show, &mut observe),
+        Some(mut session) => {
+            session.set_explain(args.explain);
+            go_on_observed(session, args.episodes, &mut show, &mut observe)
+        }
         None => {
             let layout = load_layout(&args.layout)?;
             let taught_in = match &args.train_layout {
@@ -199,6 +205,7 @@ fn run_command(args: RunArgs) -> Result<(), Failure> {
             config.train_episodes = args.train_episodes;
             config.pi_form = args.pi_model;
             config.learn_from_rewards = !args.teacher_only;
+            config.explain = args.explain;
             match taught_in {
                 Some(room) => transferred_run(config, room, args.episodes, &mut show, &mut observe),
                 None => run_observed(config, args.episodes, &mut show, &mut observe),

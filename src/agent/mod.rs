@@ -2,6 +2,7 @@
 //! Algorithm 1 for both the terminal app and the headless runner.
 
 mod confidence;
+mod explain;
 mod kinds;
 mod session;
 
@@ -9,6 +10,7 @@ pub use confidence::{
     ConfidenceKind, Evidence, RETURNS_BETA, VETO_BELOW, VETO_GAP, VISITS_K, arbitrate,
     arbitrate_drawn, confidence, entropy_confidence, margin, temper, top_ties, top_two,
 };
+pub use explain::{Arbitration, ModelWhy, QValue, Why, explain_decision};
 pub use kinds::{AgentKind, Controller, Phase};
 pub use session::{
     DecisionStats, DecisionView, EpisodeRow, ModelView, Refused, Session, SessionConfig, StepReport,

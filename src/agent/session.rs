@@ -47,6 +47,9 @@ pub struct SessionConfig {
     /// Rewards label options and the models are relearned from them (see `Session::label`);
     /// false learns from the teacher alone, once, as the paper.
     pub learn_from_rewards: bool,
+    /// Explain every post-training decision in its `StepReport` (`Why`): read-only, so it
+    /// changes no decision; a display choice, not saved with the session.
+    pub explain: bool,
 }
 
 impl SessionConfig {
@@ -66,6 +69,7 @@ impl SessionConfig {
             structure: crate::instruct::structure_options(),
             pi_form: PiForm::PerOption,
             learn_from_rewards: true,
+            explain: false,
         }
     }
 }
@@ -253,6 +257,11 @@ impl Session {
         self.episode_phase = self.phase();
     }
 
+    /// Explain the decisions from now on (`SessionConfig::explain`), e.g. of a loaded save.
+    pub fn set_explain(&mut self, on: bool) {
+        self.config.explain = on;
+    }
+
     pub fn config(&self) -> &SessionConfig {
         &self.config
     }
@@ -431,6 +440,10 @@ impl Session {
             return self.execute(action, Controller::Q, None);
         }
         let view = self.decide(&state);
+        let why = self.config.explain.then(|| {
+            let rule = self.config.confidence.tie_rule();
+            super::explain_decision(self.models.as_ref(), &self.q, &state, &view, rule)
+        });
         let action = match view.winner {
             // the Q model acts epsilon-greedily when it wins, among the options not vetoed
             Controller::Q => self.q.act_among(
@@ -457,7 +470,9 @@ impl Session {
         if self.config.agent.controllers().contains(&Controller::Phi) {
             self.binding = self.argmax_binding(&state);
         }
-        self.execute(action, view.winner, Some(view))
+        let mut report = self.execute(action, view.winner, Some(view));
+        report.why = why;
+        report
     }
 
     /// Runs the current episode to its end.
@@ -670,6 +685,7 @@ impl Session {
             decision,
             outcome,
             finished,
+            why: None,
         }
     }
 

@@ -1,7 +1,8 @@
 //! The per-decision record of a run (`sorter run --decisions F`): for every post-training
 //! decision, the episode's return and wrong drops so far first, then the option chosen,
 //! the winner, the options struck out, and each competing model's confidence, proposal
-//! and distribution.
+//! and distribution. With `--explain` a last column `why` holds each model's reasons
+//! (`agent::Why::text`), always quoted (its atoms have commas), items separated by `; `.
 
 use crate::agent::StepReport;
 use std::fmt::Write;
@@ -16,12 +17,23 @@ pub struct DecisionLog {
     /// The episode's return and wrong drops up to the step being recorded.
     ret: f64,
     wrong_drops: u32,
+    /// Whether the rows carry the `why` column.
+    why: bool,
 }
 
 impl DecisionLog {
     pub fn new() -> DecisionLog {
         DecisionLog {
             text: format!("{DECISIONS_HEADER}\n"),
+            ..DecisionLog::default()
+        }
+    }
+
+    /// As `new`, with the `why` column (the reports must carry `StepReport::why`).
+    pub fn explaining() -> DecisionLog {
+        DecisionLog {
+            text: format!("{DECISIONS_HEADER},why\n"),
+            why: true,
             ..DecisionLog::default()
         }
     }
@@ -44,7 +56,7 @@ impl DecisionLog {
                     .iter()
                     .map(|(a, p)| format!("{}={p:.4}", a.describe(&report.before)))
                     .collect();
-                let _ = writeln!(
+                let _ = write!(
                     self.text,
                     "{episode},{},{},{},{},{},{},{},{},{},{:.6},{},{}",
                     self.step,
@@ -60,6 +72,11 @@ impl DecisionLog {
                     m.proposal.describe(&report.before),
                     distribution.join(" "),
                 );
+                if self.why {
+                    let why = report.why.as_ref().map(|w| w.text(m.controller));
+                    let _ = write!(self.text, ",{}", quoted(&why.unwrap_or_default()));
+                }
+                self.text.push('\n');
             }
         }
         if report.finished.is_some() {
@@ -72,4 +89,9 @@ impl DecisionLog {
     pub fn text(&self) -> &str {
         &self.text
     }
+}
+
+/// A CSV field in double quotes, inner quotes doubled (RFC 4180).
+fn quoted(s: &str) -> String {
+    format!("\"{}\"", s.replace('"', "\"\""))
 }

@@ -69,6 +69,8 @@ pub struct StepReport {
     pub outcome: Outcome,
     /// Set when this step ended the episode.
     pub finished: Option<EpisodeRow>,
+    /// Why the decision went so, when the session explains (`SessionConfig::explain`).
+    pub why: Option<super::super::Why>,
 }
 
 /// Counts over the post-training decisions: who won, how often a tie decided.

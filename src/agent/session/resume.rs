@@ -540,6 +540,7 @@ fn config_of(c: &ConfigFile, layout: &Layout) -> Result<SessionConfig, Invalid> 
         structure: c.structure.clone(),
         pi_form: parsed(&c.pi_form, "config.pi_form")?,
         learn_from_rewards: c.learn_from_rewards,
+        explain: false,
     })
 }
 
