@@ -147,7 +147,7 @@ pub struct RunArgs {
     pub decisions: Option<PathBuf>,
     /// Add a column `why` to --decisions: each model's top three reasons (the MLN clauses'
     /// contributions to its log-odds, the Q-values) and who won the arbitration by how much.
-    #[arg(long, requires = "decisions")]
+    #[arg(long)]
     pub explain: bool,
     /// Print the learned models' formulas with weights (Alchemy syntax).
     #[arg(long)]

@@ -158,6 +158,10 @@ fn run_command(args: RunArgs) -> Result<(), Failure> {
         Some(_) => args.episodes,
         None => total_episodes(args.train_episodes, args.episodes)?,
     };
+    if args.explain && args.decisions.is_none() {
+        // clap's own `requires` message names the missing flag on a line we do not show
+        return Err("--explain adds a column to --decisions: expected --decisions F too".into());
+    }
     if let Some(path) = &args.csv {
         check_output(path, "CSV")?;
     }

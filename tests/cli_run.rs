@@ -356,3 +356,60 @@ fn taught_in_the_classic_room_the_robot_sorts_the_large_one_without_new_teaching
     assert_eq!(wrong, 0);
     let _ = std::fs::remove_file(&csv);
 }
+
+/// `--explain` adds a quoted `why` column and nothing else: the other columns are the
+/// bytes of a run without it, whose first row is the one the README shows (as before
+/// explanations existed).
+#[test]
+fn explain_adds_a_why_column_and_leaves_the_rest_unchanged() {
+    let (plain, why) = (tmp("plain.csv"), tmp("why.csv"));
+    let run = |path: &std::path::Path, explain: bool| {
+        let mut args = vec!["run", "--agent", "if", "--episodes", "3", "--seed", "4"];
+        args.extend(["--decisions", path.to_str().unwrap()]);
+        if explain {
+            args.push("--explain");
+        }
+        let out = sorter(&args);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        std::fs::read_to_string(path).unwrap()
+    };
+    let (plain, why) = (run(&plain, false), run(&why, true));
+    let first = "6,0,-1,0,-1,Pickup,pi,false,,pi,0.528338,Pickup,Pickup=0.6843 Goto(O1)=0.1560 Goto(O2)=0.1560 Goto(B1)=0.0012 Goto(B2)=0.0012 Goto(B3)=0.0012";
+    assert_eq!(plain.lines().nth(1), Some(first));
+    let mut lines = why.lines();
+    let header = format!("{},why", sorter::experiment::DECISIONS_HEADER);
+    assert_eq!(lines.next(), Some(header.as_str()));
+    let mut stripped = format!("{}\n", sorter::experiment::DECISIONS_HEADER);
+    for line in lines {
+        // the why field is the only quoted one, and the last
+        let at = line.find(",\"").expect("a quoted why field");
+        let (row, field) = (&line[..at], &line[at + 1..]);
+        assert!(field.len() >= 2 && field.ends_with('"'), "{line}");
+        assert!(!field[1..field.len() - 1].contains('"'), "{line}");
+        let cells: Vec<&str> = row.split(',').collect();
+        assert_eq!(cells.len(), 13, "{line}");
+        // the winner's row says who won; pi and Phi give their reasons, Q its values
+        if cells[9] == cells[6] {
+            assert!(field.starts_with(&format!("\"{} won", cells[6])), "{line}");
+        }
+        match cells[9] {
+            "pi" | "Phi" => assert!(field.contains(" over "), "{line}"),
+            _ => assert!(field.contains(" Q=") && field.contains(" n="), "{line}"),
+        }
+        stripped.push_str(row);
+        stripped.push('\n');
+    }
+    assert_eq!(stripped, plain);
+    assert!(why.contains("Pickup over Goto(O1) by +9.35"), "{why}");
+}
+
+#[test]
+fn explain_needs_decisions() {
+    let out = sorter(&["run", "--episodes", "1", "--explain"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--decisions"));
+}
