@@ -1,4 +1,4 @@
-//! One arbitration decision (three models) and whole 6 + 1000 episode IF runs (an oracle
+//! One arbitration decision (three models), its explanation (`run --explain`), and whole 6 + 1000 episode IF runs (an oracle
 //! teacher, and a noisy one whose robot relearns).
 
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -41,6 +41,20 @@ fn decision(c: &mut Criterion) {
     });
     c.bench_function("decision/parts/phi_binding", |b| {
         b.iter(|| black_box(models.phi.binding(&state)))
+    });
+    // `run --explain`: the reasons of all three models and the arbitration, one decision
+    let view = s.decision_view().unwrap();
+    let rule = s.config().confidence.tie_rule();
+    c.bench_function("decision/explain", |b| {
+        b.iter(|| {
+            black_box(sorter::agent::explain_decision(
+                Some(&models),
+                s.q(),
+                &state,
+                &view,
+                rule,
+            ))
+        })
     });
 }
 
