@@ -225,7 +225,10 @@ impl PiModel {
         let evidence = state_database(state).map_err(ExplainError::from)?;
         match self.form {
             PiForm::PerOption => self.explain_per_option(state, &evidence, chosen, runner_up),
-            PiForm::Gesture => self.explain_gesture(state, &evidence, chosen, runner_up),
+            PiForm::Gesture => {
+                let r = runner_up.ok_or_else(|| WhyError::Alone(chosen.describe(state)))?;
+                self.explain_gesture(state, &evidence, [chosen, r])
+            }
         }
     }
 
@@ -269,20 +272,19 @@ impl PiModel {
         Ok(contrast(c.label, Some(r.label), (p_c, Some(p_r)), &placed))
     }
 
-    /// log P(Point(x)) / P(Point(y)) of the gesture form's block.
+    /// log P(Point(x)) / P(Point(y)) of the gesture form's block, x and y the things the
+    /// two options point at.
     fn explain_gesture(
         &self,
         state: &State,
         evidence: &Database,
-        chosen: Action,
-        runner_up: Option<Action>,
+        [chosen, r]: [Action; 2],
     ) -> Result<Contrast, WhyError> {
         let label = chosen.describe(state);
         let mln = self
             .kinds
             .first()
             .ok_or_else(|| WhyError::NoModel(label.clone()))?;
-        let r = runner_up.ok_or_else(|| WhyError::Alone(label.clone()))?;
         let thing = |a: Action| match point_at(state, a) {
             Instruction::Point(x) => x,
             Instruction::Say(_) => state.robot_at(),

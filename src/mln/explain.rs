@@ -98,7 +98,8 @@ impl CompiledQuery {
 
     /// log P(x) / P(y) for two values `x`, `y` of one functional block: the softmax's
     /// log-ratio is the difference of the two atoms' clause sums; y's contributions come
-    /// negated.
+    /// negated. Refused when a hard clause touches any value of the block (conservative:
+    /// one that only forbids a third value would leave the ratio finite).
     pub fn explain_ratio(
         &self,
         evidence: &Database,
