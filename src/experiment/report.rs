@@ -276,9 +276,8 @@ pub fn long_csv(experiment: Experiment, settings: &Settings, arms: &[Arm], runs:
 
 /// Every arm's per-episode curves: mean and 95% bounds, raw and smoothed.
 pub fn curves_csv(experiment: Experiment, arms: &[Arm], runs: &[Run]) -> String {
-    let mut out = format!(
-        "agent,measure,episode,mean,lo,hi,smoothed_mean,smoothed_lo,smoothed_hi\n# smoothed: trailing mean over {SMOOTHING} episodes per run, then over seeds\n"
-    );
+    let mut out =
+        String::from("agent,measure,episode,mean,lo,hi,smoothed_mean,smoothed_lo,smoothed_hi\n");
     let measures: Vec<(&str, Measure)> = [
         ("steps", STEPS),
         ("return", RETURN),
@@ -287,7 +286,12 @@ pub fn curves_csv(experiment: Experiment, arms: &[Arm], runs: &[Run]) -> String 
         ("optimal_return", OPTIMAL_RETURN),
     ]
     .into_iter()
-    .chain(SHARES)
+    // named as runs.csv names them
+    .chain(
+        ["frac_pi", "frac_phi", "frac_q"]
+            .into_iter()
+            .zip(SHARES.map(|(_, f)| f)),
+    )
     .collect();
     for arm in arms {
         let name = label(experiment, arm);
