@@ -123,7 +123,7 @@ fn figures_of(experiment: Experiment, settings: &Settings) -> Vec<Figure> {
         ] {
             out.push(Figure {
                 file: format!("{stem}{suffix}.svg"),
-                title: format!("{experiment}{of}: {what} (mean over seeds, {SMOOTHING}-episode moving average, 95% band)"),
+                title: format!("{experiment}{of}: {what}"),
                 y_label,
                 arms: arms.clone(),
                 shares: false,
@@ -135,7 +135,7 @@ fn figures_of(experiment: Experiment, settings: &Settings) -> Vec<Figure> {
     if experiment == Experiment::Fig4 {
         out.push(Figure {
             file: "shares.svg".into(),
-            title: format!("fig4: IF's decisions taken by each model (mean over seeds, {SMOOTHING}-episode moving average, 95% band)"),
+            title: "fig4: IF's decisions taken by each model".into(),
             y_label: "share of decisions",
             arms: arms.clone(),
             shares: true,
@@ -191,7 +191,9 @@ fn chart(experiment: Experiment, settings: &Settings, figure: &Figure, runs: &[R
     };
     Chart {
         title: figure.title.clone(),
-        x_label: "episode after training".into(),
+        x_label: format!(
+            "episode after training (mean over seeds of a {SMOOTHING}-episode moving average, 95% band)"
+        ),
         y_label: figure.y_label.into(),
         first_episode: 1,
         bands,
