@@ -1,6 +1,6 @@
 //! A state as ground predicates (the paper's Table 1 vocabulary), for the Markov logic models.
 
-use crate::domain::{Action, State};
+use crate::domain::{Action, State, Thing};
 use crate::mln::{Database, MlnError};
 
 /// The state's predicates, declared in every model (things and colours come from each
@@ -18,7 +18,9 @@ colorequal(thing, thing)
 
 /// True ground atoms of a state, as (predicate, arguments); every other atom is false.
 pub fn state_atoms(state: &State) -> Vec<(&'static str, Vec<String>)> {
-    let name = |t| state.thing_name(t);
+    // each name built once (formatting them per atom was a good part of a decision)
+    let names: Vec<String> = state.things().map(|t| state.thing_name(t)).collect();
+    let name = |t: Thing| names[t.0 as usize].clone();
     let mut atoms = Vec::with_capacity(4 * state.n_things());
     if let Some(o) = state.carrying() {
         atoms.push(("isCarrying", vec![]));
@@ -49,8 +51,10 @@ pub fn state_atoms(state: &State) -> Vec<(&'static str, Vec<String>)> {
 
 /// The state as an evidence database.
 pub fn state_database(state: &State) -> Result<Database, MlnError> {
+    let atoms = state_atoms(state);
     let mut db = Database::new();
-    for (pred, args) in state_atoms(state) {
+    db.reserve(atoms.len());
+    for (pred, args) in atoms {
         db.add_owned(pred, args, true)?;
     }
     Ok(db)
@@ -69,7 +73,7 @@ pub fn action_atom(state: &State, action: Action) -> (&'static str, Vec<String>)
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::domain::{Colour, Thing, apply};
+    use crate::domain::{Colour, apply};
 
     #[test]
     fn a_carrying_state_in_predicates() {

@@ -7,13 +7,21 @@ use super::error::MlnError;
 use super::model::{GroundAtom, Mln};
 use super::syntax::parse_db;
 
+/// The end of a `same_hash` chain.
+const NONE: u32 = u32::MAX;
+
 /// Ground atoms listed for one world. Later entries for the same atom replace earlier ones.
 #[derive(Debug, Clone, Default)]
 pub struct Database {
     pub(crate) atoms: Vec<(String, Vec<String>, bool)>,
-    /// FNV hash of (predicate, arguments) -> positions in `atoms` with that hash; the
-    /// atoms are not stored twice (building the evidence of a decision is on the hot path).
-    index: FnvMap<u64, Vec<usize>>,
+    /// FNV hash of (predicate, arguments) -> the last position in `atoms` with that hash;
+    /// the atoms are not stored twice (building the evidence of a decision is on the hot
+    /// path).
+    index: FnvMap<u64, u32>,
+    /// For each atom, the previous position with the same hash (`NONE` ends the chain):
+    /// collisions chained through one vector rather than a vector per hash, so adding an
+    /// atom allocates nothing beyond its own names.
+    same_hash: Vec<u32>,
     /// The file it was read from, for the errors of learning.
     source: Option<String>,
     /// For each atom, where it was read: an index into `files` and the line (None when it
@@ -129,16 +137,27 @@ impl Database {
     }
 
     fn position<S: AsRef<str>>(&self, pred: &str, args: &[S]) -> Option<usize> {
-        self.index
-            .get(&Self::key_hash(pred, args))?
-            .iter()
-            .copied()
-            .find(|&i| {
-                let (p, a, _) = &self.atoms[i];
-                p == pred
-                    && a.len() == args.len()
-                    && a.iter().zip(args).all(|(x, y)| x == y.as_ref())
-            })
+        let mut i = *self.index.get(&Self::key_hash(pred, args))?;
+        while i != NONE {
+            let (p, a, _) = &self.atoms[i as usize];
+            if p == pred
+                && a.len() == args.len()
+                && a.iter().zip(args).all(|(x, y)| x == y.as_ref())
+            {
+                return Some(i as usize);
+            }
+            i = self.same_hash[i as usize];
+        }
+        None
+    }
+
+    /// Reserves room for `n` more atoms (the evidence of a state is built at every
+    /// decision, and its size is known).
+    pub fn reserve(&mut self, n: usize) {
+        self.atoms.reserve(n);
+        self.index.reserve(n);
+        self.same_hash.reserve(n);
+        self.origin.reserve(n);
     }
 
     fn insert(
@@ -153,7 +172,8 @@ impl Database {
             self.origin[i] = origin;
         } else {
             let h = Self::key_hash(&pred, &args);
-            self.index.entry(h).or_default().push(self.atoms.len());
+            let i = u32::try_from(self.atoms.len()).expect("fewer than 2^32 - 1 atoms");
+            self.same_hash.push(self.index.insert(h, i).unwrap_or(NONE));
             self.atoms.push((pred, args, truth));
             self.origin.push(origin);
         }
