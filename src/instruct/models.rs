@@ -208,12 +208,22 @@ impl LearnedMln {
         }
     }
 
-    /// P(target atom) for each grounding, as (arguments, probability).
-    fn marginals(&self, evidence: &Database) -> Vec<(Vec<String>, f64)> {
-        self.query
-            .marginals(evidence)
-            .map(|m| m.into_iter().map(|(atom, p)| (atom.args, p)).collect())
-            .unwrap_or_default()
+    /// P(target atom) for each grounding, as (arguments, probability), read as `read`
+    /// says; the arguments are borrowed, so a decision builds no strings for them. An
+    /// inconsistent query reads nothing.
+    fn marginals<T>(
+        &self,
+        evidence: &Database,
+        mut read: impl FnMut(&[&str], f64) -> Option<T>,
+    ) -> Vec<T> {
+        let mut out = Vec::new();
+        let queried = self.query.for_each_marginal(evidence, &mut |_, args, p| {
+            out.extend(read(args, p));
+        });
+        if queried.is_err() {
+            out.clear();
+        }
+        out
     }
 
     /// The formulas by decreasing |weight|, hard ones first (the paper's Table 1).
@@ -385,10 +395,9 @@ impl PiModel {
         self.critics
             .iter()
             .flat_map(|critic| {
-                critic
-                    .marginals(evidence)
-                    .into_iter()
-                    .filter_map(|(args, p)| Some((option_of(critic.name, &args, state)?, p)))
+                critic.marginals(evidence, |args, p| {
+                    Some((option_of(critic.name, args, state)?, p))
+                })
             })
             .filter(|(a, _)| state.admissible().contains(*a))
             .collect()
@@ -410,10 +419,8 @@ impl PiModel {
         let admissible = state.admissible();
         let mut scores: Vec<(Action, f64)> = admissible.iter().map(|a| (a, 0.0)).collect();
         for kind in &self.kinds {
-            for (args, p) in kind.marginals(evidence) {
-                let Some(action) = option_of(kind.name, &args, state) else {
-                    continue;
-                };
+            let read = |args: &[&str], p| Some((option_of(kind.name, args, state)?, p));
+            for (action, p) in kind.marginals(evidence, read) {
                 if let Some(slot) = scores.iter_mut().find(|(a, _)| *a == action) {
                     slot.1 = p;
                 }
@@ -425,7 +432,7 @@ impl PiModel {
 
 /// The option a target atom of the MLN `kind` stands for: `Point(x)` read as a gesture is,
 /// `GotoObject` only of objects, `GotoBasket` only of baskets.
-fn option_of(kind: &str, args: &[String], state: &State) -> Option<Action> {
+fn option_of(kind: &str, args: &[&str], state: &State) -> Option<Action> {
     let thing = || state.thing_named(args.first()?);
     match kind {
         "Point" => pi_reading(state, Instruction::Point(thing()?)),
@@ -482,11 +489,9 @@ impl PhiBinding {
         state: &State,
         evidence: &Database,
     ) -> Vec<(crate::domain::Thing, f64)> {
-        self.model
-            .marginals(evidence)
-            .into_iter()
-            .filter_map(|(args, p)| Some((state.thing_named(args.first()?)?, p)))
-            .collect()
+        self.model.marginals(evidence, |args, p| {
+            Some((state.thing_named(args.first()?)?, p))
+        })
     }
 }
 

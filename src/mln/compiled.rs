@@ -79,38 +79,60 @@ impl CompiledQuery {
     /// Exact marginals of every atom of the query predicates, in declaration order of the
     /// query list and argument order.
     pub fn marginals(&self, evidence: &Database) -> Result<Vec<(GroundAtom, f64)>, MlnError> {
-        let listed_query = evidence
-            .atoms
-            .iter()
-            .any(|(p, _, _)| self.qpreds.iter().any(|&q| self.mln.preds[q].name == *p));
-        let (Some(fast), false) = (&self.fast, listed_query) else {
+        let mut out = Vec::new();
+        self.for_each_marginal(evidence, &mut |pred, args, p| {
+            let args = args.iter().map(|a| a.to_string()).collect();
+            let pred = pred.to_string();
+            out.push((GroundAtom { pred, args }, p));
+        })?;
+        Ok(out)
+    }
+
+    /// As `marginals`, handing `sink` each atom's predicate, arguments and probability
+    /// borrowed: a decision reads a handful of marginals and names none of them, so the
+    /// fast path builds no strings.
+    pub fn for_each_marginal(
+        &self,
+        evidence: &Database,
+        sink: &mut dyn FnMut(&str, &[&str], f64),
+    ) -> Result<(), MlnError> {
+        let Some(fast) = self.fast.as_ref().filter(|_| !self.lists_query(evidence)) else {
             let net = Network::build(&self.mln, &self.cf, evidence, &self.qpreds, Mode::Infer)?;
             let probs = network_marginals(&net, FALLBACK_MAX_WORLDS)?;
-            return Ok(net.results(&self.mln, &probs));
+            for (atom, p) in net.results(&self.mln, &probs) {
+                let args: Vec<&str> = atom.args.iter().map(String::as_str).collect();
+                sink(&atom.pred, &args, p);
+            }
+            return Ok(());
         };
         let d = Dense::build_with(&self.schema, &self.mln, evidence, &self.open, Mode::Infer)?;
         let probs = self.fast_probs(fast, &d)?;
-        let mut out = Vec::with_capacity(probs.len());
+        let mut args = Vec::new();
         let mut k = 0;
         for &q in &self.qpreds {
             let o = d.offset[q];
             for a in o..o + d.pred_size(q) {
-                out.push((d.ground_atom(&self.mln, a), probs[k]));
+                d.names_into(&self.schema, q, a, &mut args);
+                sink(&self.mln.preds[q].name, &args, probs[k]);
                 k += 1;
             }
         }
-        Ok(out)
+        Ok(())
+    }
+
+    /// Whether the evidence lists an atom of a query predicate (the fast path assumes
+    /// every query atom is open).
+    fn lists_query(&self, evidence: &Database) -> bool {
+        evidence
+            .atoms
+            .iter()
+            .any(|(p, _, _)| self.qpreds.iter().any(|&q| self.mln.preds[q].name == *p))
     }
 
     /// Marginals as a plain vector aligned with `marginals` (no atom names; cheapest call).
     pub fn probabilities(&self, evidence: &Database) -> Result<Vec<f64>, MlnError> {
         match &self.fast {
-            Some(fast)
-                if !evidence
-                    .atoms
-                    .iter()
-                    .any(|(p, _, _)| self.qpreds.iter().any(|&q| self.mln.preds[q].name == *p)) =>
-            {
+            Some(fast) if !self.lists_query(evidence) => {
                 let d =
                     Dense::build_with(&self.schema, &self.mln, evidence, &self.open, Mode::Infer)?;
                 self.fast_probs(fast, &d)

@@ -223,6 +223,17 @@ impl<'a> Dense<'a> {
             .collect()
     }
 
+    /// The constants of `atom`, an atom of predicate `pi`, into `out` (cleared first):
+    /// its arguments' names borrowed, with the types looked up once in `schema`.
+    pub fn names_into(&self, schema: &Schema, pi: usize, atom: usize, out: &mut Vec<&'a str>) {
+        out.clear();
+        let mut r = atom - self.offset[pi];
+        for (s, &ty) in self.strides[pi].iter().zip(&schema.type_of[pi]) {
+            out.push(self.consts[ty][r / s]);
+            r %= s;
+        }
+    }
+
     pub fn ground_atom(&self, mln: &Mln, atom: usize) -> GroundAtom {
         let pi = self.pred_of(atom);
         let p = &mln.preds[pi];
