@@ -62,6 +62,57 @@ impl std::hash::Hasher for Fnv {
 
 pub(crate) type FnvMap<K, V> = HashMap<K, V, std::hash::BuildHasherDefault<Fnv>>;
 
+/// Up to this many constants a type's domain is searched by a scan, past it by a map.
+const SCAN_MAX: usize = 16;
+
+/// A type's constants as `Dense::build` grows them, each with its index (its place in
+/// `names`). A state's types have a handful of constants, and hashing every argument of
+/// every atom into a map was most of a query; a scan is found faster, and the map is built
+/// only past `SCAN_MAX` constants, so large domains stay linear.
+struct Domain<'a> {
+    names: Vec<&'a str>,
+    /// Empty until `names` outgrows a scan.
+    index: FnvMap<&'a str, u32>,
+}
+
+impl<'a> Domain<'a> {
+    fn new(names: Vec<&'a str>) -> Domain<'a> {
+        let mut d = Domain {
+            names,
+            index: FnvMap::default(),
+        };
+        if d.names.len() > SCAN_MAX {
+            d.index_all();
+        }
+        d
+    }
+
+    fn index_all(&mut self) {
+        self.index = (self.names.iter().enumerate())
+            .map(|(i, s)| (*s, i as u32))
+            .collect();
+    }
+
+    /// The index of `name`, added at the end when it is new.
+    fn id(&mut self, name: &'a str) -> u32 {
+        let next = self.names.len() as u32;
+        if self.index.is_empty() {
+            if let Some(i) = self.names.iter().position(|n| *n == name) {
+                return i as u32;
+            }
+            self.names.push(name);
+            if self.names.len() > SCAN_MAX {
+                self.index_all();
+            }
+            return next;
+        }
+        *self.index.entry(name).or_insert_with(|| {
+            self.names.push(name);
+            next
+        })
+    }
+}
+
 /// What `Dense::build` needs from the declarations, computed once per MLN.
 #[derive(Debug, Clone)]
 pub(crate) struct Schema {
@@ -110,14 +161,10 @@ impl<'a> Dense<'a> {
         mode: Mode,
     ) -> Result<Dense<'a>, MlnError> {
         let nt = mln.types.len();
-        let mut consts: Vec<Vec<&'a str>> = mln
+        let mut domains: Vec<Domain<'a>> = mln
             .types
             .iter()
-            .map(|t| t.constants.iter().map(|s| s.as_str()).collect())
-            .collect();
-        let mut lookup: Vec<FnvMap<&'a str, u32>> = consts
-            .iter()
-            .map(|c| c.iter().enumerate().map(|(i, s)| (*s, i as u32)).collect())
+            .map(|t| Domain::new(t.constants.iter().map(|s| s.as_str()).collect()))
             .collect();
         let type_of = &schema.type_of;
         // resolve every listed atom first, growing the domains
@@ -145,15 +192,11 @@ impl<'a> Dense<'a> {
                         found: mln.preds[pi].args[k].clone(),
                     });
                 }
-                let next = consts[ty].len() as u32;
-                let i = *lookup[ty].entry(a.as_str()).or_insert_with(|| {
-                    consts[ty].push(a.as_str());
-                    next
-                });
-                flat.push(i);
+                flat.push(domains[ty].id(a.as_str()));
             }
             resolved.push((pi, start, *t));
         }
+        let consts: Vec<Vec<&'a str>> = domains.into_iter().map(|d| d.names).collect();
         let mut offset = Vec::with_capacity(mln.preds.len());
         let mut strides = Vec::with_capacity(mln.preds.len());
         let mut total = 0usize;
@@ -246,5 +289,25 @@ impl<'a> Dense<'a> {
                 .map(|(i, t)| self.consts[mln.type_index(t).expect("typed")][*i].to_string())
                 .collect(),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Scanned or mapped, a domain gives each constant its place of first appearance.
+    #[test]
+    fn a_domain_keeps_first_appearance_order_past_the_scan() {
+        let names: Vec<String> = (0..3 * SCAN_MAX).map(|i| format!("C{}", i % 40)).collect();
+        let mut d = Domain::new(vec!["C5"]);
+        let ids: Vec<u32> = names.iter().map(|n| d.id(n)).collect();
+        assert!(!d.index.is_empty());
+        for (n, i) in names.iter().zip(&ids) {
+            assert_eq!(d.names[*i as usize], n.as_str());
+        }
+        assert_eq!(ids[5], 0);
+        assert_eq!((ids[0], ids[6], ids[45]), (1, 6, 0));
+        assert_eq!(d.names.len(), 40);
     }
 }
