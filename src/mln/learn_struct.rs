@@ -22,7 +22,7 @@ use super::ground::{
 use super::learn_weights::{FastRows, fast_column, fast_rows};
 use super::model::{Formula, Mln, Term, WeightedFormula};
 use rustc_hash::FxHashMap;
-use std::collections::HashSet;
+use rustc_hash::FxHashSet;
 
 /// Options for `learn_structure`.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -339,7 +339,7 @@ impl<'a> Search<'a> {
         let opts = self.opts.clone();
         let mut beam = r.seeds.to_vec();
         let mut best: Option<(f64, Clause, Vec<f64>)> = None;
-        let mut tried: HashSet<Vec<Lit>> = HashSet::new();
+        let mut tried: FxHashSet<Vec<Lit>> = FxHashSet::default();
         let mut fitted = Default::default();
         for _step in 0..opts.max_literals {
             let mut scored: Vec<(f64, Clause, Vec<f64>)> = Vec::new();
@@ -643,7 +643,7 @@ pub fn learn_structure_cached(
     // predicate by 1/its groundings), so `penalty` is in nats per decision per literal
     let norm = 1.0 / s.fr.data.groups.len().max(1) as f64;
     let mut learned: Vec<Clause> = Vec::new();
-    let mut seen: HashSet<Vec<Lit>> = HashSet::new();
+    let mut seen: FxHashSet<Vec<Lit>> = FxHashSet::default();
     // the given soft formulas that are clauses over variables with one query literal are
     // starting points too: they stay as given, their refinements are new clauses
     let mut seeds: Vec<Clause> = soft
@@ -757,7 +757,7 @@ fn given_seed(f: &CFormula, open: &[bool]) -> Option<Clause> {
 /// find again, the accepted features' span and weights, and how the score is counted.
 struct Round<'r> {
     seeds: &'r [Clause],
-    seen: &'r HashSet<Vec<Lit>>,
+    seen: &'r FxHashSet<Vec<Lit>>,
     basis: &'r Basis,
     w: &'r [f64],
     base_lits: f64,
