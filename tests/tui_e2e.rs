@@ -194,8 +194,9 @@ fn tui_e2e_teach_watch_resize_quit() {
         return;
     }
     let t = Tmux::start(&cmd, 100, 30);
+    // the whole frame: the panel's first line is drawn before the room's last rows
     let s = t.wait_for("the teaching screen", |s| {
-        s.contains("Training episode 1 of 3")
+        s.contains("Training episode 1 of 3") && shows_token(s, "B3")
     });
     assert!(s.contains(">P1<"), "the pointer starts on P1:\n{s}");
     assert!(

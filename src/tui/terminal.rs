@@ -7,7 +7,7 @@ use crate::tui::sgr::Ansi16Writer;
 use ratatui::Terminal;
 use ratatui::backend::CrosstermBackend;
 use ratatui::crossterm::{cursor, execute, terminal};
-use std::io::{self, Stdout};
+use std::io::{self, BufWriter, Stdout};
 use std::sync::Once;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -16,8 +16,13 @@ static ACTIVE: AtomicBool = AtomicBool::new(false);
 static HOOKS: Once = Once::new();
 
 /// The terminal: crossterm's backend writing through [`Ansi16Writer`], so that the named
-/// colours reach a 16-colour terminal as codes it reads.
-pub type Tty = Terminal<CrosstermBackend<Ansi16Writer<Stdout>>>;
+/// colours reach a 16-colour terminal as codes it reads, into a buffer that holds a whole
+/// frame: ratatui flushes once per frame, so a frame reaches the terminal (and an SSH
+/// link) in one piece rather than in pieces a viewer can catch half drawn.
+pub type Tty = Terminal<CrosstermBackend<Ansi16Writer<BufWriter<Stdout>>>>;
+
+/// Bytes of a frame held before they are written: a full 200x60 frame in colour.
+const FRAME_BUFFER: usize = 1 << 18;
 
 /// Restores the terminal on drop.
 pub struct Guard;
@@ -44,7 +49,8 @@ pub fn setup() -> io::Result<(Tty, Guard)> {
     ACTIVE.store(true, Ordering::SeqCst);
     let guard = Guard;
     execute!(io::stdout(), terminal::EnterAlternateScreen, cursor::Hide)?;
-    let terminal = Terminal::new(CrosstermBackend::new(Ansi16Writer::new(io::stdout())))?;
+    let out = BufWriter::with_capacity(FRAME_BUFFER, io::stdout());
+    let terminal = Terminal::new(CrosstermBackend::new(Ansi16Writer::new(out)))?;
     Ok((terminal, guard))
 }
 
