@@ -67,10 +67,10 @@ pub struct ExperimentArgs {
     /// Confidence measure of the instructed agents (confidence varies it).
     #[arg(long, default_value = "critic")]
     pub confidence: sorter::agent::ConfidenceKind,
-    /// Room layout (TOML); the classic room when absent.
+    /// Room layout: a TOML file, or `classic` / `large` (the embedded rooms); classic when absent.
     #[arg(long)]
     pub layout: Option<PathBuf>,
-    /// Where transfer runs (TOML); the embedded large room when absent.
+    /// Where transfer runs: a TOML file, or `classic` / `large`; large when absent.
     #[arg(long)]
     pub transfer_layout: Option<PathBuf>,
     /// Learn the instruction models from the teacher's examples alone, once, as the paper
@@ -81,7 +81,7 @@ pub struct ExperimentArgs {
 
 #[derive(Args, Debug)]
 pub struct TuiArgs {
-    /// Room layout (TOML); the classic room when absent.
+    /// Room layout: a TOML file, or `classic` / `large` (the embedded rooms); classic when absent.
     #[arg(long)]
     pub layout: Option<PathBuf>,
     /// Seed of every random draw.
@@ -131,10 +131,10 @@ pub struct RunArgs {
     /// Seed of every random draw.
     #[arg(long, default_value_t = 1, allow_hyphen_values = true, value_parser = whole::<u64>)]
     pub seed: u64,
-    /// Room layout (TOML); the classic room when absent.
+    /// Room layout: a TOML file, or `classic` / `large` (the embedded rooms); classic when absent.
     #[arg(long)]
     pub layout: Option<PathBuf>,
-    /// Teach in this room (TOML, or `classic`), then run in --layout with no new teaching:
+    /// Teach in this room (a TOML file, or `classic` / `large`), then run in --layout with no new teaching:
     /// the models and their examples go along, the Q-tables start afresh.
     #[arg(long)]
     pub train_layout: Option<PathBuf>,

@@ -136,9 +136,16 @@ fn tui_command(args: TuiArgs) -> Result<(), Failure> {
 }
 
 fn load_layout(path: &Option<std::path::PathBuf>) -> Result<Layout, String> {
-    match path {
-        Some(p) => Layout::load(p).map_err(|e| e.to_string()),
-        None => Ok(Layout::classic()),
+    path.as_deref().map_or(Ok(Layout::classic()), room)
+}
+
+/// A room named on the command line: `classic` and `large` are the embedded rooms, any
+/// other name a layout file.
+fn room(path: &Path) -> Result<Layout, String> {
+    match path.to_str() {
+        Some("classic") => Ok(Layout::classic()),
+        Some("large") => Ok(Layout::large()),
+        _ => Layout::load(path).map_err(|e| e.to_string()),
     }
 }
 
@@ -198,11 +205,7 @@ fn run_command(args: RunArgs) -> Result<(), Failure> {
         }
         None => {
             let layout = load_layout(&args.layout)?;
-            let taught_in = match &args.train_layout {
-                Some(p) if p.as_os_str() == "classic" => Some(Layout::classic()),
-                Some(p) => Some(Layout::load(p).map_err(|e| e.to_string())?),
-                None => None,
-            };
+            let taught_in = args.train_layout.as_deref().map(room).transpose()?;
             let mut config = SessionConfig::new(layout, args.agent, args.start, args.seed);
             config.confidence = args.confidence;
             config.teacher = args.teacher;
@@ -322,10 +325,11 @@ fn experiment_command(args: ExperimentArgs) -> Result<(), Failure> {
     base.pi_form = args.pi_model;
     base.confidence = args.confidence;
     base.learn_from_rewards = !args.teacher_only;
-    let transfer_layout = match &args.transfer_layout {
-        Some(p) => Layout::load(p).map_err(|e| e.to_string())?,
-        None => Layout::large(),
-    };
+    let transfer_layout = room(
+        args.transfer_layout
+            .as_deref()
+            .unwrap_or(Path::new("large")),
+    )?;
     let settings = Settings {
         base,
         episodes: args.episodes,

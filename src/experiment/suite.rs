@@ -5,6 +5,7 @@
 //! it separately (`Session::with_agent`), so `all` never repeats a learning.
 
 use super::rules::{RuleOutcome, probe_states, score, teaching_is_informative};
+use super::run::go_on_observed;
 use crate::agent::{AgentKind, ConfidenceKind, DecisionStats, EpisodeRow, Session, SessionConfig};
 use crate::domain::{Layout, StartMode};
 use crate::instruct::{Models, TeacherKind};
@@ -300,24 +301,20 @@ fn run_arm(
     taught: &Session,
     probes: &[crate::domain::State],
 ) -> Result<Run, MlnError> {
-    let taught_rows = taught.history().to_vec();
-    let mut session = if arm.transferred {
+    let alone = if arm.transferred {
         taught.transfer(settings.transfer_layout.clone(), StartMode::Random)
     } else {
         taught.clone()
-    }
-    .with_agent(arm.agent, arm.confidence);
-    for _ in 0..settings.episodes {
-        if session.needs_model_learning() {
-            session.learn_models(&mut |_, _| {})?;
-        }
-        session.run_episode();
-    }
-    let mut history = taught_rows;
+    };
+    // as `sorter run` goes on, relearning after the last episode too
+    let mut session = go_on_observed(
+        alone.with_agent(arm.agent, arm.confidence),
+        settings.episodes,
+        &mut |_, _| {},
+        &mut |_, _| {},
+    )?;
     if arm.transferred {
-        history.extend(session.history().iter().cloned());
-    } else {
-        history = session.history().to_vec();
+        session.prepend_history(taught.history());
     }
     let uses_models = arm.agent != AgentKind::Q;
     let models = |s: &Session| s.models().filter(|_| uses_models).map(Models::formulas);
@@ -334,7 +331,7 @@ fn run_arm(
     Ok(Run {
         arm,
         seed,
-        history,
+        history: session.history().to_vec(),
         stats: session.stats().clone(),
         learnings: session.learnings(),
         taught_formulas: models(taught),
