@@ -49,7 +49,7 @@ fn decision(c: &mut Criterion) {
         b.iter(|| {
             black_box(sorter::agent::explain_decision(
                 Some(&models),
-                s.q(),
+                &sorter::agent::q_in_play(s.q(), &state),
                 &state,
                 &view,
                 rule,

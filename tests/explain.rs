@@ -113,3 +113,103 @@ fn explaining_changes_no_decision() {
         key(explained(PiForm::PerOption, 5, false))
     );
 }
+
+/// A session taught by a teacher who errs, run on alone with every decision explained live:
+/// (episode, report) per step, and the session.
+fn lived(episodes: u32) -> (sorter::agent::Session, Vec<(u32, StepReport)>) {
+    let mut config = SessionConfig::new(Layout::classic(), AgentKind::If, StartMode::Random, 3);
+    config.teacher = sorter::instruct::TeacherKind::Noisy(0.3);
+    config.explain = true;
+    let mut s = sorter::agent::Session::new(config);
+    let mut reports = Vec::new();
+    while s.episode() < 6 + episodes {
+        if s.needs_model_learning() {
+            s.learn_models(&mut |_, _| {}).unwrap();
+        }
+        let episode = s.episode();
+        reports.push((episode, s.step()));
+    }
+    (s, reports)
+}
+
+#[test]
+fn replaying_an_episode_reproduces_the_live_run_and_its_explanations() {
+    let (s, reports) = lived(40);
+    assert!(
+        s.learnings() > 1,
+        "the test wants relearnings between episodes"
+    );
+    let mut explained = 0;
+    for episode in 0..s.episode() {
+        let trace = s.trace(episode).expect("every episode is recorded");
+        let live: Vec<&StepReport> = reports
+            .iter()
+            .filter(|(e, _)| *e == episode)
+            .map(|(_, r)| r)
+            .collect();
+        let replayed = trace.replay();
+        assert_eq!(replayed.len(), live.len(), "episode {episode}");
+        for (k, (r, l)) in replayed.iter().zip(&live).enumerate() {
+            let at = format!("episode {episode} step {k}");
+            assert_eq!(r.before, l.before, "{at}");
+            assert_eq!(r.after, l.outcome.state, "{at}");
+            assert_eq!(r.step.action, l.action, "{at}");
+            assert_eq!(r.step.chosen_by, l.chosen_by, "{at}");
+            assert_eq!(r.reward, l.outcome.reward, "{at}");
+            assert_eq!(r.step.tau, l.outcome.tau, "{at}");
+            assert_eq!(r.step.decision, l.decision, "{at}");
+            // the explanation, recomputed with the models and Q-values of that moment
+            // (the models were relearned since), is the one given live
+            assert_eq!(s.explain_step(trace, k), l.why, "{at}");
+            explained += usize::from(l.why.is_some());
+        }
+        let row = &s.history()[episode as usize];
+        let ret: f64 = replayed.iter().map(|r| r.reward).sum();
+        assert_eq!(ret, row.ret, "episode {episode}'s return");
+        let wrong = replayed.iter().filter(|r| r.wrong_drop).count() as u32;
+        assert_eq!(wrong, row.wrong_drops, "episode {episode}'s wrong drops");
+    }
+    assert!(explained > 300, "{explained} decisions explained");
+    // the taught episodes hold the teacher's gestures, wrong drops among them
+    let taught = s.trace(0).unwrap();
+    assert!(taught.steps.iter().all(|t| t.gesture.is_some()));
+    assert!(
+        (0..6).any(|e| s.trace(e).unwrap().replay().iter().any(|r| r.wrong_drop)),
+        "the erring teacher's wrong drops are replayable"
+    );
+}
+
+#[test]
+fn replays_survive_a_save_exactly() {
+    let (s, _) = lived(12);
+    let text = sorter::save::to_toml(&s);
+    let dir = std::env::temp_dir().join(format!("sorter-replay-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("s.toml");
+    sorter::save::write(&path, &text).unwrap();
+    let loaded = sorter::save::load(&path).unwrap();
+    assert_eq!(
+        sorter::save::to_toml(&loaded),
+        text,
+        "save, load, save: same bytes"
+    );
+    assert_eq!(loaded.traces(), s.traces());
+    assert_eq!(loaded.current_trace(), s.current_trace());
+    let last = s.traces().last().unwrap();
+    for k in 0..last.steps.len() {
+        assert_eq!(loaded.explain_step(last, k), s.explain_step(last, k));
+    }
+    // a replay line that breaks the room's rules is refused with its place
+    let at = text.find("steps = [\"teacher ").unwrap() + "steps = [\"teacher ".len();
+    let bad = format!("{}9{}", &text[..at], &text[at + 1..]);
+    sorter::save::write(&path, &bad).unwrap();
+    let Err(e) = sorter::save::load(&path) else {
+        panic!("a bad replay line was read")
+    };
+    let e = e.to_string();
+    assert!(
+        e.contains("replays[0].steps[0]") && e.contains("expected an option"),
+        "{e}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -79,6 +79,32 @@ pub struct Why {
 }
 
 impl Why {
+    /// The explanation as lines a person reads: who won the arbitration, then each
+    /// model's contrast and its top three reasons, indented (the Q-learner: its values).
+    pub fn lines(&self) -> Vec<String> {
+        let mut out = vec![self.arbitration.to_string()];
+        for (c, m) in &self.models {
+            match m {
+                ModelWhy::Mln(Ok(contrast)) => {
+                    out.push(format!("{c}: {}", contrast.headline()));
+                    let before = out.len();
+                    out.extend(contrast.top(3).map(|r| format!("- {r}")));
+                    if out.len() == before {
+                        out.push("- no formula tells the two apart".into());
+                    }
+                }
+                ModelWhy::Mln(Err(e)) => out.push(format!("{c}: {e}")),
+                ModelWhy::Q(values) => {
+                    out.push(format!("{c}: its values of the options in play"));
+                    out.extend(values.iter().take(3).map(|v| {
+                        format!("- {} Q={:.2} after {} updates", v.option, v.value, v.visits)
+                    }));
+                }
+            }
+        }
+        out
+    }
+
     /// One model's reasons as text; the winner's begin with the arbitration.
     pub fn text(&self, controller: Controller) -> String {
         let own = self
@@ -95,10 +121,12 @@ impl Why {
     }
 }
 
-/// Explains the decision `view` at `state`, read-only: nothing here draws or updates.
+/// Explains the decision `view` at `state` from the models and the Q-values and visits
+/// (`q`: per admissible option) it was taken with; read-only: nothing here draws or
+/// updates.
 pub fn explain_decision(
     models: Option<&Models>,
-    q: &QLearner,
+    q: &[(Action, f64, u32)],
     state: &State,
     view: &DecisionView,
     rule: &'static str,
@@ -157,15 +185,26 @@ fn explain_binding(models: &Models, state: &State) -> Result<Contrast, WhyError>
     models.phi.explain(state, chosen, next)
 }
 
-/// Q(s, a) and visits of the options in the model's distribution, best first.
-fn q_values(q: &QLearner, state: &State, options: &[(Action, f64)]) -> Vec<QValue> {
+/// Q(s, a) and its updates for every option admissible at `state`: what
+/// [`explain_decision`] reads of the Q-learner, taken before the step's update.
+pub fn q_in_play(q: &QLearner, state: &State) -> Vec<(Action, f64, u32)> {
     let key = state.key().0;
+    state
+        .admissible()
+        .iter()
+        .map(|a| (a, q.value(key, a), q.visits(key, a)))
+        .collect()
+}
+
+/// Q(s, a) and visits of the options in the model's distribution, best first.
+fn q_values(q: &[(Action, f64, u32)], state: &State, options: &[(Action, f64)]) -> Vec<QValue> {
     let mut values: Vec<QValue> = options
         .iter()
-        .map(|&(a, _)| QValue {
+        .filter_map(|&(a, _)| q.iter().find(|(b, ..)| *b == a))
+        .map(|&(a, value, visits)| QValue {
             option: a.describe(state),
-            value: q.value(key, a),
-            visits: q.visits(key, a),
+            value,
+            visits,
         })
         .collect();
     values.sort_by(|a, b| b.value.total_cmp(&a.value));

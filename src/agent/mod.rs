@@ -10,8 +10,9 @@ pub use confidence::{
     ConfidenceKind, Evidence, RETURNS_BETA, VETO_BELOW, VETO_GAP, VISITS_K, arbitrate,
     arbitrate_drawn, confidence, entropy_confidence, margin, temper, top_ties, top_two,
 };
-pub use explain::{Arbitration, ModelWhy, QValue, Why, explain_decision};
+pub use explain::{Arbitration, ModelWhy, QValue, Why, explain_decision, q_in_play};
 pub use kinds::{AgentKind, Controller, Phase};
 pub use session::{
-    DecisionStats, DecisionView, EpisodeRow, ModelView, Refused, Session, SessionConfig, StepReport,
+    DecisionStats, DecisionView, EpisodeRow, EpisodeTrace, ModelView, Refused, ReplayStep, Session,
+    SessionConfig, StepReport, TraceStep,
 };

@@ -21,11 +21,15 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rustc_hash::FxHashMap;
 use std::fmt;
+use std::sync::Arc;
 
 mod resume;
+mod trace;
+mod trace_file;
 
 use super::kinds::{AgentKind, Controller, Phase};
 pub use report::{DecisionStats, DecisionView, EpisodeRow, ModelView, Refused, StepReport};
+pub use trace::{EpisodeTrace, ReplayStep, TraceStep};
 
 mod report;
 
@@ -50,6 +54,9 @@ pub struct SessionConfig {
     /// Explain every post-training decision in its `StepReport` (`Why`): read-only, so it
     /// changes no decision; a display choice, not saved with the session.
     pub explain: bool,
+    /// Keep every episode's trace for replay (`Session::trace`). Read-only too; the
+    /// experiments, which never replay, leave it off to save the memory.
+    pub replays: bool,
 }
 
 impl SessionConfig {
@@ -70,6 +77,7 @@ impl SessionConfig {
             pi_form: PiForm::PerOption,
             learn_from_rewards: true,
             explain: false,
+            replays: true,
         }
     }
 }
@@ -126,6 +134,15 @@ fn stream(seed: u64, stream: u64) -> ChaCha8Rng {
     rng
 }
 
+/// How an option came to be chosen, as the trace records it.
+enum Decided {
+    Taught(Instruction),
+    /// The Q-learner alone (training with a human teacher, or the Q agent), with the
+    /// values it chose from.
+    Alone(Vec<(Action, f64, u32)>),
+    Arbitrated(DecisionView, Vec<(Action, f64, u32)>),
+}
+
 /// The projected learner's last step, waiting for the next binding to bootstrap from.
 #[derive(Clone, Copy, Debug)]
 struct PendingPhi {
@@ -147,6 +164,9 @@ pub struct Session {
     phi_q: QLearner,
     data: TrainingData,
     models: Option<Models>,
+    /// The models learned before the current ones, oldest first, kept for replay's
+    /// explanations (`models_at`); shared between copies of the session.
+    earlier_models: Vec<Arc<Models>>,
     /// Bumped at every change of the training data; the models are current when they were
     /// learned at the same version.
     data_version: u64,
@@ -167,6 +187,10 @@ pub struct Session {
     optimal_return: f64,
     tally: Tally,
     history: Vec<EpisodeRow>,
+    /// The finished episodes' traces, by episode (those recorded: see `replays`).
+    traces: Vec<EpisodeTrace>,
+    /// The episode in progress, when it is recorded from its start.
+    trace: Option<EpisodeTrace>,
     stats: DecisionStats,
 }
 
@@ -183,6 +207,7 @@ impl Session {
             phi_q: QLearner::new(config.q),
             data: TrainingData::default(),
             models: None,
+            earlier_models: Vec::new(),
             data_version: 0,
             models_version: 0,
             unlearned_bonuses: 0,
@@ -197,6 +222,8 @@ impl Session {
             optimal_return: 0.0,
             tally: Tally::default(),
             history: Vec::new(),
+            traces: Vec::new(),
+            trace: None,
             stats: DecisionStats::default(),
             config,
         };
@@ -225,6 +252,7 @@ impl Session {
         let mut s = Session::new(config);
         s.data = self.data.clone();
         s.models = self.models.clone();
+        s.earlier_models = self.earlier_models.clone();
         s.data_version = self.data_version;
         s.models_version = self.models_version;
         s.learnings = self.learnings;
@@ -241,6 +269,10 @@ impl Session {
             ..r
         }));
         self.history = rows;
+        // the earlier episodes were in another room: only this session's can be replayed
+        for t in self.traces.iter_mut().chain(self.trace.as_mut()) {
+            t.episode += offset;
+        }
     }
 
     fn begin_episode(&mut self) {
@@ -250,6 +282,10 @@ impl Session {
             &mut self.start_rng,
         );
         self.env.start(start);
+        self.trace = self
+            .config
+            .replays
+            .then(|| EpisodeTrace::new(self.episode, start));
         self.optimal = optimal_steps(&start);
         self.optimal_return = optimal_return(&start);
         self.tally = Tally::default();
@@ -297,6 +333,44 @@ impl Session {
     }
     pub fn history(&self) -> &[EpisodeRow] {
         &self.history
+    }
+    /// The finished episode `episode`'s trace, when it was recorded.
+    pub fn trace(&self, episode: u32) -> Option<&EpisodeTrace> {
+        let i = self
+            .traces
+            .binary_search_by_key(&episode, |t| t.episode)
+            .ok()?;
+        Some(&self.traces[i])
+    }
+    /// Every recorded trace of a finished episode, in order.
+    pub fn traces(&self) -> &[EpisodeTrace] {
+        &self.traces
+    }
+    /// The episode in progress so far, when it is recorded.
+    pub fn current_trace(&self) -> Option<&EpisodeTrace> {
+        self.trace.as_ref()
+    }
+    /// The models numbered `version` in the order they were learned (a trace's
+    /// `TraceStep::models`): the current ones are the last.
+    pub fn models_at(&self, version: u32) -> Option<&Models> {
+        let v = version as usize;
+        match v.cmp(&self.earlier_models.len()) {
+            std::cmp::Ordering::Less => Some(&self.earlier_models[v]),
+            std::cmp::Ordering::Equal => self.models.as_ref(),
+            std::cmp::Ordering::Greater => None,
+        }
+    }
+    /// Why the recorded decision `step` of `trace` went as it did, explained with the
+    /// models and Q-values it was taken with; none for a taught step.
+    pub fn explain_step(&self, trace: &EpisodeTrace, step: usize) -> Option<super::Why> {
+        let replayed = trace.replay();
+        let r = replayed.get(step)?;
+        let view = r.step.decision.as_ref()?;
+        let models = r.step.models.and_then(|v| self.models_at(v));
+        let rule = self.config.confidence.tie_rule();
+        Some(super::explain_decision(
+            models, &r.step.q, &r.before, view, rule,
+        ))
     }
     pub fn stats(&self) -> &DecisionStats {
         &self.stats
@@ -368,7 +442,9 @@ impl Session {
     }
 
     pub fn set_models(&mut self, models: Models) {
-        self.models = Some(models);
+        if let Some(old) = self.models.replace(models) {
+            self.earlier_models.push(Arc::new(old));
+        }
         self.learnings += 1;
         self.models_version = self.data_version;
         self.outputs.clear();
@@ -412,7 +488,7 @@ impl Session {
             });
             self.binding = Some(x);
         }
-        Ok(self.execute(action, Controller::Teacher, None))
+        Ok(self.execute(action, Controller::Teacher, Decided::Taught(instruction)))
     }
 
     /// Takes one decision and executes it. Training: the automatic teacher instructs, or,
@@ -425,24 +501,27 @@ impl Session {
                     .instruct(i)
                     .expect("automatic teachers gesture admissibly");
             }
+            let seen = self.q_seen(&state);
             let action = self
                 .q
                 .act(state.key().0, state.admissible(), &mut self.agent_rng);
-            return self.execute(action, Controller::Q, None);
+            return self.execute(action, Controller::Q, Decided::Alone(seen));
         }
         if self.config.agent == AgentKind::Q {
             // one model, nothing to arbitrate: the Q-learner acts epsilon-greedily
+            let seen = self.q_seen(&state);
             let action = self
                 .q
                 .act(state.key().0, state.admissible(), &mut self.agent_rng);
             self.stats.decisions += 1;
             self.stats.wins[slot(Controller::Q)] += 1;
-            return self.execute(action, Controller::Q, None);
+            return self.execute(action, Controller::Q, Decided::Alone(seen));
         }
         let view = self.decide(&state);
+        let seen = self.q_seen(&state);
         let why = self.config.explain.then(|| {
             let rule = self.config.confidence.tie_rule();
-            super::explain_decision(self.models.as_ref(), &self.q, &state, &view, rule)
+            super::explain_decision(self.models.as_ref(), &seen, &state, &view, rule)
         });
         let action = match view.winner {
             // the Q model acts epsilon-greedily when it wins, among the options not vetoed
@@ -470,9 +549,25 @@ impl Session {
         if self.config.agent.controllers().contains(&Controller::Phi) {
             self.binding = self.argmax_binding(&state);
         }
-        let mut report = self.execute(action, view.winner, Some(view));
+        let mut report = self.execute(action, view.winner, Decided::Arbitrated(view, seen));
         report.why = why;
         report
+    }
+
+    /// Q(s, a) and its visits for every option admissible at `state`, when a trace or an
+    /// explanation will read them.
+    fn q_seen(&self, state: &State) -> Vec<(Action, f64, u32)> {
+        if !(self.config.replays || self.config.explain) {
+            return Vec::new();
+        }
+        super::explain::q_in_play(&self.q, state)
+    }
+
+    /// The version number of the models in force (`models_at`).
+    fn models_version_number(&self) -> Option<u32> {
+        self.models
+            .as_ref()
+            .map(|_| self.earlier_models.len() as u32)
     }
 
     /// Runs the current episode to its end.
@@ -651,17 +746,29 @@ impl Session {
         (crate::instruct::normalise(mix), Some(visits))
     }
 
-    fn execute(
-        &mut self,
-        action: Action,
-        by: Controller,
-        decision: Option<DecisionView>,
-    ) -> StepReport {
+    fn execute(&mut self, action: Action, by: Controller, decided: Decided) -> StepReport {
         let before = *self.env.state();
         let outcome = self
             .env
             .step(action)
             .expect("only admissible options are executed");
+        let (gesture, decision, q) = match decided {
+            Decided::Taught(g) => (Some(g), None, Vec::new()),
+            Decided::Alone(q) => (None, None, q),
+            Decided::Arbitrated(view, q) => (None, Some(view), q),
+        };
+        let models = decision.as_ref().and(self.models_version_number());
+        if let Some(trace) = self.trace.as_mut() {
+            trace.steps.push(TraceStep {
+                action,
+                chosen_by: by,
+                tau: outcome.tau,
+                gesture,
+                decision: decision.clone(),
+                q,
+                models,
+            });
+        }
         let next = (!outcome.done).then(|| (outcome.state.key().0, outcome.state.admissible()));
         self.q
             .update(before.key().0, action, outcome.reward, outcome.tau, next);
@@ -791,6 +898,7 @@ impl Session {
         self.q.end_episode();
         self.phi_q.end_episode();
         self.history.push(row.clone());
+        self.traces.extend(self.trace.take());
         self.episode += 1;
         self.begin_episode();
         row

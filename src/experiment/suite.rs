@@ -184,6 +184,8 @@ impl Settings {
         config.train_episodes = teaching.episodes;
         config.start = teaching.start;
         config.seed = seed;
+        // an experiment never replays an episode
+        config.replays = false;
         config
     }
 }

@@ -90,23 +90,20 @@ impl Contrast {
     }
 }
 
+impl Contrast {
+    /// `Goto(B2) over Goto(B1) by +9.07`, or `Pickup at log-odds +2.10` alone.
+    pub fn headline(&self) -> String {
+        match &self.runner_up {
+            Some(r) => format!("{} over {r} by {:+.2}", self.chosen, shown(self.log_odds)),
+            None => format!("{} at log-odds {:+.2}", self.chosen, shown(self.log_odds)),
+        }
+    }
+}
+
 impl fmt::Display for Contrast {
     /// `Goto(B2) over Goto(B1) by +9.07: reason; reason; reason` (the top three).
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match &self.runner_up {
-            Some(r) => write!(
-                f,
-                "{} over {r} by {:+.2}",
-                self.chosen,
-                shown(self.log_odds)
-            )?,
-            None => write!(
-                f,
-                "{} at log-odds {:+.2}",
-                self.chosen,
-                shown(self.log_odds)
-            )?,
-        }
+        f.write_str(&self.headline())?;
         let top: Vec<String> = self.top(3).map(Reason::to_string).collect();
         if !top.is_empty() {
             write!(f, ": {}", top.join("; "))?;

@@ -27,6 +27,26 @@ pub struct SessionFile {
     pub data: DataFile,
     pub models: Option<ModelsFile>,
     pub history: Vec<EpisodeRow>,
+    /// The models learned before `models`, oldest first: what replay explains the earlier
+    /// episodes' decisions with.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub earlier_models: Vec<ModelsFile>,
+    /// The finished episodes' traces (a save from before replays has none).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub replays: Vec<ReplayFile>,
+    /// The trace of the episode in progress, from its start.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub replay_so_far: Option<ReplayFile>,
+}
+
+/// One episode's trace: its start and one line per step (`agent::session` trace format:
+/// `chooser option tau` then `key=value` fields; see the README, "Replay").
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ReplayFile {
+    pub episode: u32,
+    pub start: StateFile,
+    pub steps: Vec<String>,
 }
 
 #[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]

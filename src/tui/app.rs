@@ -2,7 +2,8 @@
 //! by [`crate::tui::update`]; read by [`crate::tui::view`].
 
 use crate::agent::{
-    AgentKind, Controller, DecisionView, EpisodeRow, Phase, Session, SessionConfig, StepReport,
+    AgentKind, Controller, DecisionView, EpisodeRow, EpisodeTrace, Phase, Session, SessionConfig,
+    StepReport, Why,
 };
 use crate::domain::{Action, Layout, REWARD_WRONG_DROP, StartMode, State, Thing};
 use crate::instruct::{Instruction, TeacherKind, pi_reading};
@@ -77,6 +78,21 @@ pub enum Overlay {
         saves: Vec<PathBuf>,
         selected: usize,
     },
+    /// `h`: the finished episodes, newest first, `selected` counted in the list shown
+    /// (`x`: only those with a wrong drop).
+    History {
+        wrong_only: bool,
+        selected: usize,
+    },
+    /// An episode of the history opened at a step (Enter in the list); `list` is the
+    /// history view to go back to.
+    Replay {
+        episode: u32,
+        step: usize,
+        list: (bool, usize),
+    },
+    /// `w`: why the decision shown at the current state would go as it does.
+    Why,
 }
 
 /// On small terminals the panels after training become tabs.
@@ -158,6 +174,11 @@ pub struct App {
     pub last: Option<LastStep>,
     /// The arbitration at the current state (cached: computing it runs inference).
     pub decision: Option<DecisionView>,
+    /// Why: the current decision's explanation (`w`), or the replayed step's; computed
+    /// when it is asked for, never by the view.
+    pub why: Option<Why>,
+    /// The replay shows the explanation below the step (`w` in replay).
+    pub replay_why: bool,
     /// One line of feedback: what just happened, or why a key did nothing. Cleared on
     /// every key.
     pub message: String,
@@ -221,6 +242,8 @@ impl App {
             learning: None,
             last: None,
             decision: None,
+            why: None,
+            replay_why: false,
             message: String::new(),
             alert: None,
             held: None,
@@ -366,7 +389,8 @@ impl App {
             .map_or(self.session.state(), |h| &h.state)
     }
 
-    /// Recomputes the arbitration shown in the confidence bars (after training only).
+    /// Recomputes the arbitration shown in the confidence bars (after training only), and
+    /// its explanation when it is shown.
     pub fn refresh_decision(&mut self) {
         self.stale = false;
         self.decision = if self.mode() == Mode::Watch {
@@ -374,6 +398,45 @@ impl App {
         } else {
             None
         };
+        self.refresh_why();
+    }
+
+    /// The explanation the open window shows: the current decision's (`w`) or the
+    /// replayed step's (`w` in replay); none otherwise.
+    pub fn refresh_why(&mut self) {
+        self.why = match &self.overlay {
+            Some(Overlay::Why) => self.decision.as_ref().map(|view| {
+                let state = self.session.state();
+                let q = crate::agent::q_in_play(self.session.q(), state);
+                let rule = self.session.config().confidence.tie_rule();
+                crate::agent::explain_decision(self.session.models(), &q, state, view, rule)
+            }),
+            Some(Overlay::Replay { episode, step, .. }) if self.replay_why => self
+                .session
+                .trace(*episode)
+                .and_then(|t| self.session.explain_step(t, *step)),
+            _ => None,
+        };
+    }
+
+    /// The finished episodes the history view lists, newest first.
+    pub fn history_rows(&self, wrong_only: bool) -> Vec<&EpisodeRow> {
+        self.session
+            .history()
+            .iter()
+            .rev()
+            .filter(|r| !wrong_only || r.wrong_drops > 0)
+            .collect()
+    }
+
+    /// The episode being replayed, with the step shown.
+    pub fn replayed(&self) -> Option<(&EpisodeTrace, usize)> {
+        match &self.overlay {
+            Some(Overlay::Replay { episode, step, .. }) => {
+                self.session.trace(*episode).map(|t| (t, *step))
+            }
+            _ => None,
+        }
     }
 }
 

@@ -94,6 +94,23 @@ pub enum Command {
     /// Quit without asking (`y` to the question, Ctrl-C anywhere); the autosave is still
     /// written.
     QuitAnyway,
+    /// `h`: the history of episodes, or back from it.
+    History,
+    /// `x` in the history: only the episodes with a wrong drop, or all.
+    WrongOnly,
+    /// Through the replayed episode.
+    Replay(ReplayMove),
+    /// `w`: why the decision goes as it does (in replay: the step's).
+    Why,
+}
+
+/// Where a replay goes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ReplayMove {
+    Back,
+    On,
+    First,
+    Last,
 }
 
 /// The meaning of a key in this mode, with this overlay open.
@@ -128,6 +145,30 @@ pub fn command(
                 _ => None,
             };
         }
+        (Some(Overlay::History { .. }), code) => {
+            return match code {
+                KeyCode::Esc | KeyCode::Char('h') => Some(C::Back),
+                KeyCode::Enter => Some(C::Confirm),
+                KeyCode::Up | KeyCode::Char('k') => Some(C::ScrollUp),
+                KeyCode::Down | KeyCode::Char('j') => Some(C::ScrollDown),
+                KeyCode::Char('x') => Some(C::WrongOnly),
+                KeyCode::Char('q') => Some(C::Quit),
+                KeyCode::Char('?') => Some(C::Help),
+                _ => None,
+            };
+        }
+        (Some(Overlay::Replay { .. }), code) => {
+            return match code {
+                KeyCode::Esc | KeyCode::Char('h') => Some(C::Back),
+                KeyCode::Left | KeyCode::Char('[') => Some(C::Replay(ReplayMove::Back)),
+                KeyCode::Right | KeyCode::Char(']') => Some(C::Replay(ReplayMove::On)),
+                KeyCode::Home => Some(C::Replay(ReplayMove::First)),
+                KeyCode::End => Some(C::Replay(ReplayMove::Last)),
+                KeyCode::Char('w') => Some(C::Why),
+                KeyCode::Char('q') => Some(C::Quit),
+                _ => None,
+            };
+        }
         (Some(Overlay::Pick { .. }), code) => {
             return match code {
                 KeyCode::Esc => Some(C::Back),
@@ -145,6 +186,8 @@ pub fn command(
         KeyCode::Esc => return Some(C::Back),
         KeyCode::Char('?') | KeyCode::F(1) => return Some(C::Help),
         KeyCode::Char('m') => return Some(C::Formulas),
+        KeyCode::Char('h') => return Some(C::History),
+        KeyCode::Char('w') => return Some(C::Why),
         KeyCode::Char('s') => return Some(C::Save),
         KeyCode::Tab => return Some(C::NextTab),
         _ => {}
@@ -365,8 +408,56 @@ fn start_learning(app: &mut App) -> Option<Effect> {
 fn apply(app: &mut App, c: Command) -> Option<Effect> {
     use Command as C;
     match c {
-        C::Back if app.overlay.is_some() => app.overlay = None,
-        C::Quit | C::Back => {
+        C::Back => {
+            if let Some(Overlay::Replay { list, .. }) = app.overlay {
+                // leaving a replay goes back to the list it was opened from
+                app.overlay = Some(Overlay::History {
+                    wrong_only: list.0,
+                    selected: list.1,
+                });
+            } else if app.overlay.is_some() {
+                app.overlay = None;
+            } else if app.unsaved {
+                app.overlay = Some(Overlay::ConfirmQuit);
+            } else {
+                app.quit = true;
+            }
+            app.refresh_why();
+        }
+        C::History => open_history(app),
+        C::WrongOnly => {
+            if let Some(Overlay::History {
+                wrong_only,
+                selected,
+            }) = &mut app.overlay
+            {
+                *wrong_only = !*wrong_only;
+                *selected = 0;
+            }
+        }
+        C::Replay(to) => {
+            let len = app.replayed().map_or(0, |(t, _)| t.steps.len());
+            if let Some(Overlay::Replay { step, .. }) = &mut app.overlay {
+                *step = match to {
+                    ReplayMove::Back => step.saturating_sub(1),
+                    ReplayMove::On => (*step + 1).min(len.saturating_sub(1)),
+                    ReplayMove::First => 0,
+                    ReplayMove::Last => len.saturating_sub(1),
+                };
+            }
+            app.refresh_why();
+        }
+        C::Why => {
+            if matches!(app.overlay, Some(Overlay::Replay { .. })) {
+                app.replay_why = !app.replay_why;
+            } else if app.decision.is_none() {
+                app.message = "no decision to explain: the models decide after the training".into();
+            } else {
+                toggle(app, Overlay::Why);
+            }
+            app.refresh_why();
+        }
+        C::Quit => {
             if app.unsaved {
                 app.overlay = Some(Overlay::ConfirmQuit);
             } else {
@@ -415,14 +506,22 @@ fn apply(app: &mut App, c: Command) -> Option<Effect> {
         C::SwitchPlot => app.plot = app.plot.other(),
         C::ScrollUp | C::ScrollDown => {
             let down = c == C::ScrollDown;
+            let listed = match app.overlay {
+                Some(Overlay::History { wrong_only, .. }) => app.history_rows(wrong_only).len(),
+                _ => 0,
+            };
+            let moved = |selected: usize, len: usize| {
+                if down {
+                    (selected + 1).min(len.saturating_sub(1))
+                } else {
+                    selected.saturating_sub(1)
+                }
+            };
             match &mut app.overlay {
                 Some(Overlay::Pick { saves, selected }) => {
-                    *selected = if down {
-                        (*selected + 1).min(saves.len().saturating_sub(1))
-                    } else {
-                        selected.saturating_sub(1)
-                    };
+                    *selected = moved(*selected, saves.len())
                 }
+                Some(Overlay::History { selected, .. }) => *selected = moved(*selected, listed),
                 _ if down => app.scroll = app.scroll.saturating_add(1),
                 _ => app.scroll = app.scroll.saturating_sub(1),
             }
@@ -460,10 +559,68 @@ fn confirm(app: &mut App) -> Option<Effect> {
             }
         },
         Some(Overlay::Pick { saves, selected }) => saves.get(selected).cloned().map(Effect::Load),
+        Some(Overlay::History {
+            wrong_only,
+            selected,
+        }) => {
+            open_replay(app, wrong_only, selected);
+            None
+        }
         other => {
             app.overlay = other;
             None
         }
+    }
+}
+
+/// `h`: the history view, the session paused (replay never changes the session, and a
+/// run going on behind it would move the list).
+fn open_history(app: &mut App) {
+    if matches!(app.overlay, Some(Overlay::History { .. })) {
+        app.overlay = None;
+    } else if app.fast_forward.is_some() || app.learning.is_some() {
+        app.message = "the history opens once the fast-forward or the learning is over".into();
+    } else if app.session.history().is_empty() {
+        app.message = "no episode has finished yet: the history lists finished episodes".into();
+    } else {
+        if app.running {
+            app.running = false;
+            app.message = "paused: r runs on once you leave the history".into();
+        }
+        app.overlay = Some(Overlay::History {
+            wrong_only: false,
+            selected: 0,
+        });
+    }
+}
+
+/// Enter in the history: the selected episode replayed from its first step.
+fn open_replay(app: &mut App, wrong_only: bool, selected: usize) {
+    let episode = app
+        .history_rows(wrong_only)
+        .get(selected)
+        .map(|r| r.episode);
+    let list = Overlay::History {
+        wrong_only,
+        selected,
+    };
+    match episode {
+        Some(e) if app.session.trace(e).is_some_and(|t| !t.steps.is_empty()) => {
+            app.overlay = Some(Overlay::Replay {
+                episode: e,
+                step: 0,
+                list: (wrong_only, selected),
+            });
+            app.refresh_why();
+        }
+        Some(e) => {
+            app.message = format!(
+                "episode {} was not recorded for replay (a save from before replays)",
+                e + 1
+            );
+            app.overlay = Some(list);
+        }
+        None => app.overlay = Some(list),
     }
 }
 
@@ -676,7 +833,7 @@ pub fn train_and_run(app: &mut App, episodes: u32) -> Result<(), String> {
     }
     for _ in 0..episodes {
         app.held = None;
-        update(app, key(KeyCode::Enter));
+        update_learning(app, key(KeyCode::Enter));
     }
     app.held = None;
     Ok(())

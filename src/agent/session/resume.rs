@@ -2,6 +2,7 @@
 //! exactly where it stopped. The models' output cache is left out: it is a pure function of
 //! the models and is refilled as states are met.
 
+use super::trace_file::{trace_file, trace_of};
 use super::*;
 use crate::domain::{Colour, MAX_ACTIONS};
 use crate::instruct::{LearnedMln, PhiBinding, PiModel};
@@ -28,7 +29,7 @@ fn resumed_stream(seed: u64, which: u64, pos: &str, key: &str) -> Result<ChaCha8
     Ok(rng)
 }
 
-fn state_file(s: &State) -> StateFile {
+pub(super) fn state_file(s: &State) -> StateFile {
     let name = |t: Option<Thing>| t.map_or(String::new(), |t| s.thing_name(t));
     StateFile {
         colours: s.colours().iter().map(|c| c.name()).collect(),
@@ -40,7 +41,7 @@ fn state_file(s: &State) -> StateFile {
 }
 
 /// A state of `layout`'s room, every field checked.
-fn state_of(f: &StateFile, layout: &Layout, key: &str) -> Result<State, Invalid> {
+pub(super) fn state_of(f: &StateFile, layout: &Layout, key: &str) -> Result<State, Invalid> {
     let (n_obj, n_bas) = (layout.objects, layout.baskets);
     let n = n_obj + n_bas;
     let count = |field: &str, len: usize, want: usize, of: &str| {
@@ -323,12 +324,7 @@ impl Session {
     pub fn to_file(&self) -> SessionFile {
         let c = &self.config;
         let (block, next_fresh) = self.schedule.position();
-        let models = self.models.as_ref().map(|m| ModelsFile {
-            pi_form: m.pi.form.to_string(),
-            pi: m.pi.kinds.iter().map(mln_file).collect(),
-            critics: m.pi.critics.iter().map(mln_file).collect(),
-            phi: mln_file(&m.phi.model),
-        });
+        let models = self.models.as_ref().map(models_file);
         let mut taken: Vec<_> = self.tally.taken.iter().collect();
         taken.sort_by_key(|(k, _)| **k);
         let state = self.env.state();
@@ -415,6 +411,9 @@ impl Session {
             },
             models,
             history: self.history.clone(),
+            earlier_models: self.earlier_models.iter().map(|m| models_file(m)).collect(),
+            replays: self.traces.iter().map(trace_file).collect(),
+            replay_so_far: self.trace.as_ref().map(trace_file),
         }
     }
 
@@ -471,6 +470,53 @@ impl Session {
             .enumerate()
             .map(|(i, r)| row_of(r, seed, i, &format!("history[{i}]")))
             .collect::<Result<Vec<_>, _>>()?;
+        let earlier_models = f
+            .earlier_models
+            .iter()
+            .map(|m| models_of(m).map(Arc::new))
+            .collect::<Result<Vec<_>, _>>()?;
+        let versions = (earlier_models.len() + usize::from(f.models.is_some())) as u32;
+        let traces = f
+            .replays
+            .iter()
+            .enumerate()
+            .map(|(i, r)| trace_of(r, &layout, versions, &format!("replays[{i}]")))
+            .collect::<Result<Vec<_>, _>>()?;
+        // finished episodes, each once, in order
+        let out_of_order = |i: usize| {
+            traces[i].episode >= p.episode || (i > 0 && traces[i].episode <= traces[i - 1].episode)
+        };
+        if let Some(i) = (0..traces.len()).find(|&i| out_of_order(i)) {
+            return Err(Invalid::new(
+                &format!("replays[{i}].episode"),
+                format!(
+                    "expected finished episodes in order (below {}), found {}",
+                    p.episode, traces[i].episode
+                ),
+            ));
+        }
+        let trace = f
+            .replay_so_far
+            .as_ref()
+            .map(|r| trace_of(r, &layout, versions, "replay_so_far"))
+            .transpose()?
+            // a save from before replays: the episode is recorded from its start, if it
+            // has not begun
+            .or_else(|| (p.steps_in_episode == 0).then(|| EpisodeTrace::new(p.episode, room)));
+        if let Some(t) = &trace
+            && (t.episode != p.episode || t.steps.len() != p.steps_in_episode as usize)
+        {
+            return Err(Invalid::new(
+                "replay_so_far",
+                format!(
+                    "expected the episode in progress ({}, {} steps so far), found episode {} with {} steps",
+                    p.episode,
+                    p.steps_in_episode,
+                    t.episode,
+                    t.steps.len()
+                ),
+            ));
+        }
         let st = &f.streams;
         Ok(Session {
             env: Env::resume(
@@ -495,6 +541,7 @@ impl Session {
             phi_q: q_of(&f.phi_q, config.q, &layout, "phi_q")?,
             data: data_of(&f.data, &layout)?,
             models: f.models.as_ref().map(models_of).transpose()?,
+            earlier_models,
             data_version: number(&p.data_version, "progress.data_version", "a count")?,
             models_version: number(&p.models_version, "progress.models_version", "a count")?,
             unlearned_bonuses: p.unlearned_bonuses,
@@ -513,6 +560,8 @@ impl Session {
             optimal_return: p.optimal_return,
             tally: tally_of(&f.episode_so_far, &layout)?,
             history,
+            traces,
+            trace,
             stats: DecisionStats {
                 decisions: number(&f.decisions.decisions, "decisions.decisions", "a count")?,
                 ties: number(&f.decisions.ties, "decisions.ties", "a count")?,
@@ -541,6 +590,7 @@ fn config_of(c: &ConfigFile, layout: &Layout) -> Result<SessionConfig, Invalid> 
         pi_form: parsed(&c.pi_form, "config.pi_form")?,
         learn_from_rewards: c.learn_from_rewards,
         explain: false,
+        replays: true,
     })
 }
 
@@ -607,6 +657,15 @@ fn data_of(d: &DataFile, layout: &Layout) -> Result<TrainingData, Invalid> {
         phi,
         earned: pi_examples_of(&d.earned, layout, "data.earned")?,
     })
+}
+
+fn models_file(m: &Models) -> ModelsFile {
+    ModelsFile {
+        pi_form: m.pi.form.to_string(),
+        pi: m.pi.kinds.iter().map(mln_file).collect(),
+        critics: m.pi.critics.iter().map(mln_file).collect(),
+        phi: mln_file(&m.phi.model),
+    }
 }
 
 fn models_of(m: &ModelsFile) -> Result<Models, Invalid> {

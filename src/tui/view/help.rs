@@ -54,6 +54,7 @@ pub const KEYS: &[(&str, &[(&str, &str)])] = &[
             ("f", "fast-forward 100 episodes (f again stops)"),
             ("t", "teach one more episode, then the models are relearned"),
             ("g", "the episode plot: its length, or its return"),
+            ("w", "why: the reasons behind the decision the bars show"),
             (
                 "m",
                 "the learned formulas and their weights (arrows scroll)",
@@ -65,6 +66,10 @@ pub const KEYS: &[(&str, &[(&str, &str)])] = &[
         "Always",
         &[
             ("?", "this help (arrows scroll)"),
+            (
+                "h",
+                "history: replay a finished episode (left/right, Home/End, w)",
+            ),
             (
                 "s",
                 "save to saves/NAME.toml (autosave: saves/autosave.toml)",

@@ -4,6 +4,7 @@ pub mod bars;
 pub mod formulas;
 pub mod help;
 pub mod plots;
+pub mod replay;
 pub mod room;
 pub mod saving;
 pub mod status;
@@ -201,6 +202,19 @@ pub fn render(app: &App, area: Rect, buf: &mut Buffer) {
             selected: *selected,
         }
         .render(popup(area, 70, 16), buf),
+        Some(Overlay::History {
+            wrong_only,
+            selected,
+        }) => replay::History {
+            app,
+            wrong_only: *wrong_only,
+            selected: *selected,
+        }
+        .render(popup(area, 84, 40), buf),
+        Some(Overlay::Replay { .. }) => {
+            replay::Replay { app }.render(popup(area, area.width, area.height), buf)
+        }
+        Some(Overlay::Why) => replay::WhyPanel { app }.render(popup(area, 100, 22), buf),
         None => {}
     }
 }
@@ -303,6 +317,84 @@ mod tests {
         key(&mut app, KeyCode::Char(' '));
         key(&mut app, KeyCode::Char(' '));
         app
+    }
+
+    /// Taught by a teacher who points at a wrong target half the time, then 12 episodes
+    /// alone: the history holds taught episodes with wrong drops.
+    fn taught_badly() -> App {
+        let mut o = Options::defaults();
+        o.teacher = TeacherKind::Noisy(0.5);
+        let mut app = App::new(o);
+        app.theme = Theme {
+            depth: Depth::Ansi16,
+            ascii: false,
+        };
+        train_and_run(&mut app, 12).unwrap();
+        app
+    }
+
+    #[test]
+    fn tui_snapshot_history_replay_and_why() {
+        let mut app = taught_badly();
+        let saved = crate::save::to_toml(&app.session);
+        key(&mut app, KeyCode::Char('h'));
+        let s = screen(&app, 80, 24);
+        assert!(s.contains("History of episodes") && s.contains("> "), "{s}");
+        insta::assert_snapshot!("history_80x24", s);
+        insta::assert_snapshot!("history_120x40", screen(&app, 120, 40));
+        key(&mut app, KeyCode::Char('x'));
+        let s = screen(&app, 80, 24);
+        assert!(s.contains("with a wrong drop"), "{s}");
+        // the newest episode with a wrong drop, replayed at its first wrong drop
+        key(&mut app, KeyCode::Enter);
+        let (trace, _) = app.replayed().expect("a replay is open");
+        let drop = trace.replay().iter().position(|r| r.wrong_drop).unwrap();
+        let len = trace.steps.len();
+        key(&mut app, KeyCode::End);
+        for _ in drop..len - 1 {
+            key(&mut app, KeyCode::Left);
+        }
+        let s = screen(&app, 120, 40);
+        assert!(
+            s.contains("WRONG DROP") && s.contains("gesture: pointed at"),
+            "{s}"
+        );
+        insta::assert_snapshot!("replay_wrong_drop_120x40", s);
+        insta::assert_snapshot!("replay_wrong_drop_80x24", screen(&app, 80, 24));
+        key(&mut app, KeyCode::Esc);
+        assert!(matches!(
+            app.overlay,
+            Some(Overlay::History {
+                wrong_only: true,
+                ..
+            })
+        ));
+        key(&mut app, KeyCode::Esc);
+        assert_eq!(app.overlay, None);
+        // replay changed nothing of the session
+        assert_eq!(crate::save::to_toml(&app.session), saved);
+        key(&mut app, KeyCode::Char('w'));
+        let s = screen(&app, 120, 40);
+        assert!(
+            s.contains("Why (w or Esc closes)") && s.contains(" won "),
+            "{s}"
+        );
+        insta::assert_snapshot!("why_120x40", s);
+        insta::assert_snapshot!("why_80x24", screen(&app, 80, 24));
+    }
+
+    #[test]
+    fn replaying_a_robot_decision_explains_it() {
+        let mut app = taught_badly();
+        key(&mut app, KeyCode::Char('h'));
+        key(&mut app, KeyCode::Enter);
+        key(&mut app, KeyCode::Char('w'));
+        let s = screen(&app, 120, 40);
+        assert!(
+            s.contains("Replay of episode") && s.contains(" won "),
+            "{s}"
+        );
+        insta::assert_snapshot!("replay_decision_why_120x40", s);
     }
 
     #[test]

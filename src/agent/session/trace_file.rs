@@ -1,0 +1,288 @@
+//! An episode's trace to and from its form in a session file: the start state as a table,
+//! then one line per step, `chooser option tau` followed by `key=value` fields:
+//! `g=` the teacher's gesture (a thing's name, `pickup` or `drop`), `m=` the models'
+//! version, `q=` the Q-values in play (`option:value:visits,...`), `d=` the arbitration
+//! (`tie:vetoed|model:confidence:proposal:option/p;...|...`). Options are indices
+//! (`Action::index`); numbers are written so that they read back exactly.
+
+use super::resume::{state_file, state_of};
+use super::{Controller, DecisionView, EpisodeTrace, ModelView, TraceStep};
+use crate::domain::{Action, ActionSet, Layout, State, apply};
+use crate::instruct::{Instruction, Spoken, pi_reading};
+use crate::save::Invalid;
+use crate::save::file::ReplayFile;
+use std::fmt::Write;
+
+pub(super) fn trace_file(t: &EpisodeTrace) -> ReplayFile {
+    ReplayFile {
+        episode: t.episode,
+        start: state_file(&t.start),
+        steps: replay_lines(t),
+    }
+}
+
+fn replay_lines(t: &EpisodeTrace) -> Vec<String> {
+    t.replay()
+        .iter()
+        .map(|r| step_line(r.step, &r.before))
+        .collect()
+}
+
+fn step_line(s: &TraceStep, before: &State) -> String {
+    let mut line = format!("{} {} {}", s.chosen_by, s.action.index(), s.tau);
+    if let Some(g) = s.gesture {
+        let word = match g {
+            Instruction::Point(x) => before.thing_name(x),
+            Instruction::Say(Spoken::Pickup) => "pickup".into(),
+            Instruction::Say(Spoken::Drop) => "drop".into(),
+        };
+        let _ = write!(line, " g={word}");
+    }
+    if let Some(m) = s.models {
+        let _ = write!(line, " m={m}");
+    }
+    if !s.q.is_empty() {
+        let q: Vec<String> =
+            s.q.iter()
+                .map(|(a, v, n)| format!("{}:{v}:{n}", a.index()))
+                .collect();
+        let _ = write!(line, " q={}", q.join(","));
+    }
+    if let Some(d) = &s.decision {
+        let _ = write!(line, " d={}:{}", u8::from(d.tie), d.vetoed.0);
+        for m in &d.models {
+            let dist: Vec<String> = m
+                .distribution
+                .iter()
+                .map(|(a, p)| format!("{}/{p}", a.index()))
+                .collect();
+            let _ = write!(
+                line,
+                "|{}:{}:{}:{}",
+                m.controller,
+                m.confidence,
+                m.proposal.index(),
+                dist.join(";")
+            );
+        }
+    }
+    line
+}
+
+/// The trace a file holds, every step checked against the room's rules: each option
+/// admissible where it was taken, each gesture reading as its option, each model version
+/// one of the `models` the session kept.
+pub(super) fn trace_of(
+    f: &ReplayFile,
+    layout: &Layout,
+    models: u32,
+    key: &str,
+) -> Result<EpisodeTrace, Invalid> {
+    let start = state_of(&f.start, layout, &format!("{key}.start"))?;
+    let mut trace = EpisodeTrace::new(f.episode, start);
+    let mut state = start;
+    for (i, line) in f.steps.iter().enumerate() {
+        let at = format!("{key}.steps[{i}]");
+        let step = Line {
+            text: line,
+            at: &at,
+            state: &state,
+            layout,
+        }
+        .step(models)?;
+        state = apply(&state, step.action).0;
+        trace.steps.push(step);
+    }
+    Ok(trace)
+}
+
+/// One step's line being read, with the room it was taken in.
+struct Line<'a> {
+    text: &'a str,
+    at: &'a str,
+    state: &'a State,
+    layout: &'a Layout,
+}
+
+impl Line<'_> {
+    fn bad(&self, what: &str, found: &str) -> Invalid {
+        Invalid::new(self.at, format!("expected {what}, found `{found}`"))
+    }
+
+    fn step(&self, models: u32) -> Result<TraceStep, Invalid> {
+        if self.state.is_done() {
+            return Err(Invalid::new(
+                self.at,
+                "expected no more steps: every object was sorted before this one",
+            ));
+        }
+        let mut words = self.text.split_whitespace();
+        let mut next = |what: &str| words.next().ok_or_else(|| self.bad(what, self.text));
+        let chosen_by = self.controller(next("who chose, the option and its time")?)?;
+        let action = self.admissible(next("the option's index")?)?;
+        let tau = self.number(next("the option's time")?, "the option's time")?;
+        let mut step = TraceStep {
+            action,
+            chosen_by,
+            tau,
+            gesture: None,
+            decision: None,
+            q: Vec::new(),
+            models: None,
+        };
+        for field in words {
+            let (name, value) = field
+                .split_once('=')
+                .ok_or_else(|| self.bad("a field `name=value`", field))?;
+            match name {
+                "g" => step.gesture = Some(self.gesture(value, action)?),
+                "m" => {
+                    let v: u32 = self.number(value, "a models version")?;
+                    if v >= models {
+                        return Err(Invalid::new(
+                            self.at,
+                            format!(
+                                "expected a models version below {models} (the models the save keeps), found {v}"
+                            ),
+                        ));
+                    }
+                    step.models = Some(v);
+                }
+                "q" => step.q = self.q_values(value)?,
+                "d" => step.decision = Some(self.decision(value, chosen_by)?),
+                _ => return Err(self.bad("a field g, m, q or d", field)),
+            }
+        }
+        if (chosen_by == Controller::Teacher) != step.gesture.is_some() {
+            return Err(Invalid::new(
+                self.at,
+                "expected a gesture (g=) exactly on the teacher's steps",
+            ));
+        }
+        Ok(step)
+    }
+
+    fn number<T: std::str::FromStr>(&self, s: &str, what: &str) -> Result<T, Invalid> {
+        s.parse().map_err(|_| self.bad(what, s))
+    }
+
+    fn controller(&self, s: &str) -> Result<Controller, Invalid> {
+        [
+            Controller::Teacher,
+            Controller::Pi,
+            Controller::Phi,
+            Controller::Q,
+        ]
+        .into_iter()
+        .find(|c| c.to_string() == s)
+        .ok_or_else(|| self.bad("teacher, pi, Phi or Q", s))
+    }
+
+    fn option(&self, s: &str) -> Result<Action, Invalid> {
+        let n = 2 + self.layout.n_things();
+        s.parse::<usize>()
+            .ok()
+            .filter(|&i| i < n)
+            .map(Action::from_index)
+            .ok_or_else(|| self.bad(&format!("an option index below {n}"), s))
+    }
+
+    fn admissible(&self, s: &str) -> Result<Action, Invalid> {
+        let a = self.option(s)?;
+        if self.state.admissible().contains(a) {
+            Ok(a)
+        } else {
+            Err(self.bad(
+                "an option admissible in the room at this step",
+                &a.describe(self.state),
+            ))
+        }
+    }
+
+    fn gesture(&self, s: &str, action: Action) -> Result<Instruction, Invalid> {
+        let g = match s {
+            "pickup" => Instruction::Say(Spoken::Pickup),
+            "drop" => Instruction::Say(Spoken::Drop),
+            name => Instruction::Point(
+                self.state
+                    .thing_named(name)
+                    .ok_or_else(|| self.bad("a thing's name, pickup or drop", name))?,
+            ),
+        };
+        if pi_reading(self.state, g) != Some(action) {
+            return Err(self.bad(
+                &format!("a gesture that reads as {}", action.describe(self.state)),
+                s,
+            ));
+        }
+        Ok(g)
+    }
+
+    fn q_values(&self, s: &str) -> Result<Vec<(Action, f64, u32)>, Invalid> {
+        s.split(',')
+            .map(|entry| {
+                let mut parts = entry.split(':');
+                match (parts.next(), parts.next(), parts.next(), parts.next()) {
+                    (Some(a), Some(v), Some(n), None) => Ok((
+                        self.option(a)?,
+                        self.number(v, "a Q-value")?,
+                        self.number(n, "a count of updates")?,
+                    )),
+                    _ => Err(self.bad("option:value:visits", entry)),
+                }
+            })
+            .collect()
+    }
+
+    fn decision(&self, s: &str, chosen_by: Controller) -> Result<DecisionView, Invalid> {
+        let mut parts = s.split('|');
+        let head = parts.next().unwrap_or_default();
+        let (tie, vetoed) = head
+            .split_once(':')
+            .ok_or_else(|| self.bad("tie:vetoed", head))?;
+        let tie = match tie {
+            "0" => false,
+            "1" => true,
+            _ => return Err(self.bad("0 or 1 for a tie", tie)),
+        };
+        let vetoed = ActionSet(self.number(vetoed, "the vetoed options' bits")?);
+        let models = parts
+            .map(|m| self.model(m))
+            .collect::<Result<Vec<_>, _>>()?;
+        // the winner is the step's chooser: every decided option is the winner's
+        let winner = models
+            .iter()
+            .map(|m| m.controller)
+            .find(|&c| c == chosen_by)
+            .ok_or_else(|| self.bad(&format!("{chosen_by}'s view among the models"), s))?;
+        Ok(DecisionView {
+            winner,
+            tie,
+            models,
+            vetoed,
+        })
+    }
+
+    fn model(&self, s: &str) -> Result<ModelView, Invalid> {
+        let parts: Vec<&str> = s.split(':').collect();
+        let [c, confidence, proposal, dist] = parts[..] else {
+            return Err(self.bad("model:confidence:proposal:distribution", s));
+        };
+        let distribution = dist
+            .split(';')
+            .filter(|e| !e.is_empty())
+            .map(|e| {
+                let (a, p) = e
+                    .split_once('/')
+                    .ok_or_else(|| self.bad("option/probability", e))?;
+                Ok((self.option(a)?, self.number(p, "a probability")?))
+            })
+            .collect::<Result<Vec<_>, Invalid>>()?;
+        Ok(ModelView {
+            controller: self.controller(c)?,
+            distribution,
+            confidence: self.number(confidence, "a confidence")?,
+            proposal: self.option(proposal)?,
+        })
+    }
+}

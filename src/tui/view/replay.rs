@@ -1,0 +1,247 @@
+//! Stepping back: the history of finished episodes (`h`), one episode replayed step by
+//! step (the room then, every model's distribution and confidence, the winner, the
+//! reward, the teacher's gesture read both ways), and why a decision went as it did (`w`).
+
+use crate::agent::{Controller, EpisodeRow, ReplayStep, Why};
+use crate::domain::State;
+use crate::instruct::{Instruction, Spoken};
+use crate::tui::app::App;
+use crate::tui::view::bars::ConfidenceBars;
+use crate::tui::view::help::wrap;
+use crate::tui::view::room::RoomView;
+use crate::tui::view::{framed, put};
+use ratatui::buffer::Buffer;
+use ratatui::layout::{Constraint, Layout, Rect};
+use ratatui::text::{Line, Span};
+use ratatui::widgets::{Block, Paragraph, Widget};
+
+/// The model that chose most of an episode's options (the teacher for a taught one).
+fn mostly(row: &EpisodeRow) -> &'static str {
+    if row.phase == crate::agent::Phase::Train {
+        return "teacher";
+    }
+    let shares = [
+        (row.frac_pi, "pi"),
+        (row.frac_phi, "Phi"),
+        (row.frac_q, "Q"),
+    ];
+    shares
+        .iter()
+        .fold(shares[0], |best, &s| if s.0 > best.0 { s } else { best })
+        .1
+}
+
+/// A row of the history: return and wrong drops first, steps beside them.
+fn history_line(row: &EpisodeRow) -> String {
+    format!(
+        "{:>5} {:<5} {:>7.1} {:>7.1} {:>5} {:>4}/{:<4} {:<5} {}",
+        row.episode + 1,
+        row.phase.to_string(),
+        row.ret,
+        row.optimal_return,
+        row.wrong_drops,
+        row.steps,
+        row.optimal_steps,
+        if row.truncated { "cut" } else { "" },
+        mostly(row)
+    )
+}
+
+pub struct History<'a> {
+    pub app: &'a App,
+    pub wrong_only: bool,
+    pub selected: usize,
+}
+
+impl Widget for History<'_> {
+    fn render(self, area: Rect, buf: &mut Buffer) {
+        let t = &self.app.theme;
+        let title = if self.wrong_only {
+            "History: episodes with a wrong drop (x: all)"
+        } else {
+            "History of episodes (x: only wrong drops)"
+        };
+        let inner = framed(area, buf, title, t);
+        let rows = self.app.history_rows(self.wrong_only);
+        let mut lines = vec![Line::styled(
+            format!(
+                "{:>5} {:<5} {:>7} {:>7} {:>5} {:>9} {:<5} {}",
+                "ep", "phase", "return", "optimal", "wrong", "steps/opt", "", "mostly"
+            ),
+            t.dim(),
+        )];
+        if rows.is_empty() {
+            lines.push(Line::raw("No episode with a wrong drop: x lists them all."));
+        }
+        let room = usize::from(inner.height.saturating_sub(3)).max(1);
+        let first = self.selected.saturating_sub(room - 1);
+        for (i, row) in rows.iter().enumerate().skip(first).take(room) {
+            let text = history_line(row);
+            let replayable = self.app.session.trace(row.episode).is_some();
+            let mark = if !replayable { "  -" } else { "" };
+            lines.push(if i == self.selected {
+                Line::styled(format!("> {text}{mark}"), t.pointer())
+            } else if row.wrong_drops > 0 || row.truncated {
+                Line::styled(format!("  {text}{mark}"), t.bad())
+            } else {
+                Line::raw(format!("  {text}{mark}"))
+            });
+        }
+        let keys = Line::from(vec![
+            Span::styled("arrows", t.key()),
+            Span::raw(" choose  "),
+            Span::styled("Enter", t.key()),
+            Span::raw(" replay  "),
+            Span::styled("x", t.key()),
+            Span::raw(" wrong drops only  "),
+            Span::styled("Esc", t.key()),
+            Span::raw(" back to the session"),
+        ]);
+        Paragraph::new(lines).render(inner, buf);
+        let bottom = Rect {
+            y: inner.bottom().saturating_sub(1),
+            height: 1,
+            ..inner
+        };
+        Paragraph::new(keys).render(bottom, buf);
+    }
+}
+
+/// The gesture as the teacher made it.
+fn gesture_text(g: Instruction, state: &State) -> String {
+    match g {
+        Instruction::Point(x) => format!("pointed at {}", state.thing_name(x)),
+        Instruction::Say(Spoken::Pickup) => "said Pickup".into(),
+        Instruction::Say(Spoken::Drop) => "said Drop".into(),
+    }
+}
+
+/// What the step did, in a sentence or two: the option, who chose it, its reward; the
+/// teacher's gesture and both its readings.
+fn step_lines(r: &ReplayStep<'_>, n: usize, k: usize) -> Vec<String> {
+    let s = r.step;
+    let by = match s.chosen_by {
+        Controller::Teacher => "the teacher".to_string(),
+        c => format!("{c}"),
+    };
+    let mut out = vec![format!(
+        "step {}/{n}: {} by {by}, reward {:+.0}{}, time {:.2}",
+        k + 1,
+        s.action.describe(&r.before),
+        r.reward,
+        if r.wrong_drop { " (WRONG DROP)" } else { "" },
+        s.tau
+    )];
+    if let Some((g, pi, phi)) = r.readings() {
+        let attend = phi.map_or("nothing (a spoken word)".to_string(), |x| {
+            format!("Attend({})", r.before.thing_name(x))
+        });
+        out.push(format!(
+            "gesture: {}; pi reading {}, Phi reading {attend}",
+            gesture_text(g, &r.before),
+            pi.describe(&r.before)
+        ));
+    }
+    if let Some(d) = &s.decision
+        && d.tie
+    {
+        out.push("a tie: the tie rule chose".into());
+    }
+    out
+}
+
+pub struct Replay<'a> {
+    pub app: &'a App,
+}
+
+impl Widget for Replay<'_> {
+    fn render(self, area: Rect, buf: &mut Buffer) {
+        let app = self.app;
+        let t = &app.theme;
+        let Some((trace, k)) = app.replayed() else {
+            return;
+        };
+        let steps = trace.replay();
+        let Some(r) = steps.get(k) else { return };
+        let row = app
+            .session
+            .history()
+            .iter()
+            .find(|h| h.episode == trace.episode);
+        let title = format!(
+            "Replay of episode {}{} (left/right, Home/End; w why; Esc back)",
+            trace.episode + 1,
+            row.map_or(String::new(), |h| format!(
+                ": return {:.0}, {} wrong",
+                h.ret, h.wrong_drops
+            ))
+        );
+        let inner = framed(area, buf, &title, t);
+        let mut text = step_lines(r, steps.len(), k);
+        let why = app.replay_why.then_some(app.why.as_ref());
+        let width = usize::from(inner.width.max(1));
+        match why {
+            Some(Some(w)) => text.extend(why_lines(w, width)),
+            Some(None) => text.push("nothing to explain: the teacher chose".into()),
+            None => {}
+        }
+        let wrapped: Vec<String> = text.iter().flat_map(|l| wrap(l, width)).collect();
+        let below = (wrapped.len() as u16).min(inner.height.saturating_sub(6));
+        let [top, bottom] =
+            Layout::vertical([Constraint::Min(5), Constraint::Length(below)]).areas(inner);
+        let side = (top.width * 2 / 5).clamp(24, 40).min(top.width / 2);
+        let [room, bars] =
+            Layout::horizontal([Constraint::Min(10), Constraint::Length(side)]).areas(top);
+        let block = Block::bordered()
+            .border_set(t.border())
+            .border_style(t.dim())
+            .title(Line::styled(" the room before the step ", t.title()));
+        let room_inner = block.inner(room);
+        block.render(room, buf);
+        RoomView {
+            state: &r.before,
+            layout: app.session.layout(),
+            pointer: None,
+            theme: t,
+        }
+        .render(room_inner, buf);
+        ConfidenceBars {
+            decision: r.step.decision.as_ref(),
+            state: &r.before,
+            theme: t,
+            confidence: app.session.config().confidence,
+        }
+        .render(bars, buf);
+        for (i, line) in wrapped.iter().take(usize::from(bottom.height)).enumerate() {
+            let style = if r.wrong_drop && i == 0 {
+                t.bad()
+            } else {
+                ratatui::style::Style::default()
+            };
+            put(buf, bottom, bottom.x, bottom.y + i as u16, line, style);
+        }
+    }
+}
+
+/// The explanation's lines, wrapped to `width`.
+fn why_lines(why: &Why, width: usize) -> Vec<String> {
+    why.lines().iter().flat_map(|l| wrap(l, width)).collect()
+}
+
+/// `w`: why the decision at the current state goes as it does.
+pub struct WhyPanel<'a> {
+    pub app: &'a App,
+}
+
+impl Widget for WhyPanel<'_> {
+    fn render(self, area: Rect, buf: &mut Buffer) {
+        let t = &self.app.theme;
+        let inner = framed(area, buf, "Why (w or Esc closes)", t);
+        let width = usize::from(inner.width.max(1));
+        let lines: Vec<Line> = match &self.app.why {
+            Some(w) => why_lines(w, width).into_iter().map(Line::raw).collect(),
+            None => vec![Line::raw("No decision to explain here.")],
+        };
+        Paragraph::new(lines).render(inner, buf);
+    }
+}
