@@ -26,6 +26,8 @@ pub enum Command {
     Run(RunArgs),
     /// Run an experiment over many seeds and write its tables.
     Experiment(ExperimentArgs),
+    /// Print one saved episode's decisions with why each went as it did.
+    Explain(ExplainArgs),
     /// The Markov logic engine with Alchemy's flags: infer, learnwts, learnstruct
     /// (`sorter mln help` lists them).
     #[command(disable_help_flag = true)]
@@ -77,6 +79,19 @@ pub struct ExperimentArgs {
     /// does (no examples earned from rewards, no relearning).
     #[arg(long)]
     pub teacher_only: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct ExplainArgs {
+    /// The session file (a save or saves/autosave.toml).
+    #[arg(long)]
+    pub load: PathBuf,
+    /// The episode, counted from 1 as the app's history counts (the CSV's episode + 1).
+    #[arg(long, allow_hyphen_values = true, value_parser = whole::<u32>)]
+    pub episode: u32,
+    /// Only this step of it (from 1).
+    #[arg(long, allow_hyphen_values = true, value_parser = whole::<usize>)]
+    pub step: Option<usize>,
 }
 
 #[derive(Args, Debug)]

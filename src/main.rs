@@ -1,7 +1,7 @@
 mod cli;
 
 use clap::Parser;
-use cli::{Cli, Command, ExperimentArgs, RunArgs, TuiArgs};
+use cli::{Cli, Command, ExperimentArgs, ExplainArgs, RunArgs, TuiArgs};
 use sorter::agent::SessionConfig;
 use sorter::domain::Layout;
 use sorter::experiment::{DecisionLog, csv_text, go_on_observed, run_observed, summarise};
@@ -38,6 +38,7 @@ fn main() -> ExitCode {
         Some(Command::Run(args)) => run_command(args),
         Some(Command::Experiment(args)) => experiment_command(args),
         Some(Command::Tui(args)) => tui_command(args),
+        Some(Command::Explain(args)) => explain_command(args),
         Some(Command::Mln(args)) => sorter::mln::cli::run(&args.args)
             .map_err(|e| Failure::Message(e.to_string()))
             .and_then(|summary| out(&format!("{summary}\n"))),
@@ -133,6 +134,13 @@ fn tui_command(args: TuiArgs) -> Result<(), Failure> {
         load: args.load,
     };
     sorter::tui::run(options).map_err(|e| Failure::Message(e.to_string()))
+}
+
+fn explain_command(args: ExplainArgs) -> Result<(), Failure> {
+    let session = sorter::save::load(&args.load).map_err(|e| e.to_string())?;
+    let text = sorter::experiment::explain_episode(&session, args.episode, args.step)
+        .map_err(|e| format!("{}: {e}", args.load.display()))?;
+    out(&text)
 }
 
 fn load_layout(path: &Option<std::path::PathBuf>) -> Result<Layout, String> {

@@ -413,3 +413,57 @@ fn explain_needs_decisions() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("--decisions"));
 }
+
+#[test]
+fn explain_prints_a_saved_episode_s_decisions_and_refuses_what_is_not_there() {
+    let dir = common::dir("explain");
+    let save = dir.join("s.toml");
+    let save_arg = save.to_str().unwrap();
+    let out = common::sorter(&[
+        "run",
+        "--teacher",
+        "noisy:0.3",
+        "--episodes",
+        "4",
+        "--save",
+        save_arg,
+    ]);
+    assert!(out.status.success(), "{}", common::text(&out.stderr));
+    let out = common::sorter(&["explain", "--load", save_arg, "--episode", "8"]);
+    assert!(out.status.success(), "{}", common::text(&out.stderr));
+    let text = common::text(&out.stdout);
+    assert!(text.starts_with("episode 8 (test): return "), "{text}");
+    assert!(text.contains("room: robot at ") && text.contains("why:") && text.contains(" won "));
+    assert!(text.contains("  pi  confidence ") && text.contains("  Q   confidence "));
+    // a taught episode: the teacher's gestures read both ways
+    let out = common::sorter(&[
+        "explain",
+        "--load",
+        save_arg,
+        "--episode",
+        "1",
+        "--step",
+        "1",
+    ]);
+    let text = common::text(&out.stdout);
+    assert!(
+        text.contains("step 1/") && text.contains("gesture: pointed at "),
+        "{text}"
+    );
+    assert!(!text.contains("step 2/"), "{text}");
+    for (args, needle) in [
+        (vec!["--episode", "11"], "expected an episode from 1 to 10"),
+        (vec!["--episode", "0"], "expected an episode from 1 to 10"),
+        (
+            vec!["--episode", "2", "--step", "99"],
+            "expected a step from 1 to",
+        ),
+    ] {
+        let mut all = vec!["explain", "--load", save_arg];
+        all.extend(args);
+        let out = common::sorter(&all);
+        common::one_line_error(&out, needle);
+    }
+    let out = common::sorter(&["explain", "--load", "/nonexistent.toml", "--episode", "1"]);
+    common::one_line_error(&out, "/nonexistent.toml");
+}

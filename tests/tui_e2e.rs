@@ -504,3 +504,66 @@ fn tui_e2e_large_room_in_the_c_locale() {
         );
     });
 }
+
+/// A teacher who errs half the time and the paper's confidence: the robot drops into a
+/// wrong basket now and then. The history finds such an episode, the replay steps back
+/// to the drop, and `w` says why the robot did it.
+#[test]
+fn tui_e2e_replay_steps_back_to_a_wrong_drop_and_explains_it() {
+    let bin = env!("CARGO_BIN_EXE_sorter");
+    let dir = scratch("replay");
+    if !tmux_available() {
+        return;
+    }
+    let t = Tmux::start(
+        &format!(
+            "cd \"{}\" && \"{bin}\" tui --teacher noisy:0.5 --confidence margin --seed 4; sleep 60",
+            dir.display()
+        ),
+        120,
+        40,
+    );
+    t.wait_for("the teaching screen", |s| s.contains("Training episode 1"));
+    for _ in 0..7 {
+        t.keys(&["+"]);
+    }
+    t.wait_for("the screen after training", |s| {
+        s.contains("after training")
+    });
+    t.keys(&["f"]);
+    // the history opens once the fast-forward of 100 episodes is over
+    t.press_until("h", "the history", |s| s.contains("History of episodes"));
+    let s = t.press_until("x", "the episodes with a wrong drop", |s| {
+        s.contains("with a wrong drop")
+    });
+    let newest = s
+        .lines()
+        .find(|l| l.contains("> "))
+        .expect("a selected row");
+    assert!(
+        newest.contains(" test "),
+        "the robot's own episode: {newest}"
+    );
+    t.keys(&["Enter"]);
+    t.wait_for("the replay", |s| s.contains("Replay of episode"));
+    t.keys(&["End"]);
+    let s = t.press_until("Left", "the wrong drop", |s| s.contains("(WRONG DROP)"));
+    let drop = s
+        .lines()
+        .find(|l| l.contains("(WRONG DROP)"))
+        .unwrap()
+        .to_string();
+    assert!(
+        ["Drop by pi", "Drop by Phi", "Drop by Q"]
+            .iter()
+            .any(|d| drop.contains(d)),
+        "the robot dropped: {drop}"
+    );
+    t.keys(&["w"]);
+    let s = t.wait_for("the explanation", |s| s.contains(" won "));
+    assert!(s.contains("(WRONG DROP)"), "still at the drop:\n{s}");
+    t.keys(&["Escape"]);
+    t.wait_for("the history again", |s| s.contains("with a wrong drop"));
+    t.keys(&["Escape"]);
+    t.keys(&["C-c"]);
+}

@@ -14,5 +14,5 @@ pub use explain::{Arbitration, ModelWhy, QValue, Why, explain_decision, q_in_pla
 pub use kinds::{AgentKind, Controller, Phase};
 pub use session::{
     DecisionStats, DecisionView, EpisodeRow, EpisodeTrace, ModelView, Refused, ReplayStep, Session,
-    SessionConfig, StepReport, TraceStep,
+    SessionConfig, StepReport, TraceStep, room_text,
 };

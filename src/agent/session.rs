@@ -29,7 +29,7 @@ mod trace_file;
 
 use super::kinds::{AgentKind, Controller, Phase};
 pub use report::{DecisionStats, DecisionView, EpisodeRow, ModelView, Refused, StepReport};
-pub use trace::{EpisodeTrace, ReplayStep, TraceStep};
+pub use trace::{EpisodeTrace, ReplayStep, TraceStep, room_text};
 
 mod report;
 

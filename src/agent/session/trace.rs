@@ -54,6 +54,74 @@ impl ReplayStep<'_> {
     }
 }
 
+impl ReplayStep<'_> {
+    /// What the step did, in a line or two: the option, who chose it, its reward and
+    /// time; for a taught step the gesture and both its readings; a tie when the tie rule
+    /// chose. `k` of `n` steps.
+    pub fn describe(&self, k: usize, n: usize) -> Vec<String> {
+        let s = self.step;
+        let by = match s.chosen_by {
+            Controller::Teacher => "the teacher".to_string(),
+            c => c.to_string(),
+        };
+        let mut out = vec![format!(
+            "step {}/{n}: {} by {by}, reward {:+.0}{}, time {:.2}",
+            k + 1,
+            s.action.describe(&self.before),
+            self.reward,
+            if self.wrong_drop { " (WRONG DROP)" } else { "" },
+            s.tau
+        )];
+        if let Some((g, pi, phi)) = self.readings() {
+            let gesture = match g {
+                Instruction::Point(x) => format!("pointed at {}", self.before.thing_name(x)),
+                Instruction::Say(w) => format!("said {w:?}"),
+            };
+            let attend = phi.map_or("nothing (a spoken word)".to_string(), |x| {
+                format!("Attend({})", self.before.thing_name(x))
+            });
+            out.push(format!(
+                "gesture: {gesture}; pi reading {}, Phi reading {attend}",
+                pi.describe(&self.before)
+            ));
+        }
+        if s.decision.as_ref().is_some_and(|d| d.tie) {
+            out.push("a tie: the tie rule chose".into());
+        }
+        out
+    }
+}
+
+/// The room in a sentence: where the robot is and what it holds, what is sorted where.
+pub fn room_text(state: &State) -> String {
+    let name = |t| state.thing_name(t);
+    let colour = |t| state.colour(t).name();
+    let mut out = format!("robot at {}", name(state.robot_at()));
+    if let Some(o) = state.carrying() {
+        out += &format!(" holding {} ({})", name(o), colour(o));
+    }
+    let sorted: Vec<String> = state
+        .objects()
+        .filter_map(|o| {
+            state
+                .dropped_in(o)
+                .map(|b| format!("{} ({}) in {} ({})", name(o), colour(o), name(b), colour(b)))
+        })
+        .collect();
+    let loose: Vec<String> = state
+        .objects()
+        .filter(|&o| state.dropped_in(o).is_none() && state.carrying() != Some(o))
+        .map(|o| format!("{} ({})", name(o), colour(o)))
+        .collect();
+    if !loose.is_empty() {
+        out += &format!("; to sort: {}", loose.join(", "));
+    }
+    if !sorted.is_empty() {
+        out += &format!("; dropped: {}", sorted.join(", "));
+    }
+    out
+}
+
 impl EpisodeTrace {
     pub fn new(episode: u32, start: State) -> EpisodeTrace {
         EpisodeTrace {

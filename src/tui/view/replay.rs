@@ -2,9 +2,7 @@
 //! step (the room then, every model's distribution and confidence, the winner, the
 //! reward, the teacher's gesture read both ways), and why a decision went as it did (`w`).
 
-use crate::agent::{Controller, EpisodeRow, ReplayStep, Why};
-use crate::domain::State;
-use crate::instruct::{Instruction, Spoken};
+use crate::agent::{EpisodeRow, Why};
 use crate::tui::app::App;
 use crate::tui::view::bars::ConfidenceBars;
 use crate::tui::view::help::wrap;
@@ -107,49 +105,6 @@ impl Widget for History<'_> {
     }
 }
 
-/// The gesture as the teacher made it.
-fn gesture_text(g: Instruction, state: &State) -> String {
-    match g {
-        Instruction::Point(x) => format!("pointed at {}", state.thing_name(x)),
-        Instruction::Say(Spoken::Pickup) => "said Pickup".into(),
-        Instruction::Say(Spoken::Drop) => "said Drop".into(),
-    }
-}
-
-/// What the step did, in a sentence or two: the option, who chose it, its reward; the
-/// teacher's gesture and both its readings.
-fn step_lines(r: &ReplayStep<'_>, n: usize, k: usize) -> Vec<String> {
-    let s = r.step;
-    let by = match s.chosen_by {
-        Controller::Teacher => "the teacher".to_string(),
-        c => format!("{c}"),
-    };
-    let mut out = vec![format!(
-        "step {}/{n}: {} by {by}, reward {:+.0}{}, time {:.2}",
-        k + 1,
-        s.action.describe(&r.before),
-        r.reward,
-        if r.wrong_drop { " (WRONG DROP)" } else { "" },
-        s.tau
-    )];
-    if let Some((g, pi, phi)) = r.readings() {
-        let attend = phi.map_or("nothing (a spoken word)".to_string(), |x| {
-            format!("Attend({})", r.before.thing_name(x))
-        });
-        out.push(format!(
-            "gesture: {}; pi reading {}, Phi reading {attend}",
-            gesture_text(g, &r.before),
-            pi.describe(&r.before)
-        ));
-    }
-    if let Some(d) = &s.decision
-        && d.tie
-    {
-        out.push("a tie: the tie rule chose".into());
-    }
-    out
-}
-
 pub struct Replay<'a> {
     pub app: &'a App,
 }
@@ -177,7 +132,7 @@ impl Widget for Replay<'_> {
             ))
         );
         let inner = framed(area, buf, &title, t);
-        let mut text = step_lines(r, steps.len(), k);
+        let mut text = r.describe(k, steps.len());
         let why = app.replay_why.then_some(app.why.as_ref());
         let width = usize::from(inner.width.max(1));
         match why {
