@@ -42,5 +42,36 @@ fn save(c: &mut Criterion) {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-criterion_group!(benches, save);
+/// Replay: the memory its traces take, opening an episode (recomputing its rooms and
+/// rewards) and explaining one of its decisions with the models of that moment.
+fn replay(c: &mut Criterion) {
+    let session = long_session();
+    let traces = session.traces();
+    let bytes: usize = traces.iter().map(|t| t.heap_bytes()).sum();
+    let text = sorter::save::to_toml(&session);
+    let saved = text.find("[[replays]]").map_or(0, |at| text.len() - at);
+    eprintln!(
+        "replay: {} traces, {} steps, {:.2} MB in memory ({:.0} bytes per step), {:.2} MB of the {:.2} MB save",
+        traces.len(),
+        traces.iter().map(|t| t.steps.len()).sum::<usize>(),
+        bytes as f64 / 1e6,
+        bytes as f64 / traces.iter().map(|t| t.steps.len()).sum::<usize>() as f64,
+        saved as f64 / 1e6,
+        text.len() as f64 / 1e6
+    );
+    let trace = session.trace(500).unwrap();
+    let decided = (0..trace.steps.len())
+        .find(|&k| trace.steps[k].decision.is_some())
+        .unwrap();
+    let mut g = c.benchmark_group("replay");
+    g.bench_function("open_episode", |b| {
+        b.iter(|| black_box(session.trace(500).unwrap().replay().len()))
+    });
+    g.bench_function("explain_step", |b| {
+        b.iter(|| black_box(session.explain_step(trace, decided)))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, save, replay);
 criterion_main!(benches);

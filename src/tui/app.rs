@@ -204,6 +204,8 @@ pub struct App {
     pub changed: bool,
     /// The episode the last autosave was taken at (autosaves happen at episode ends).
     pub autosaved_episode: u32,
+    /// When the last autosave was asked for (a run autosaves at most every few seconds).
+    pub autosaved_at: Option<std::time::Instant>,
 }
 
 impl App {
@@ -256,6 +258,7 @@ impl App {
             unsaved: false,
             changed: false,
             autosaved_episode,
+            autosaved_at: None,
         };
         app.refresh_decision();
         app.message = match &app.save_path {

@@ -33,6 +33,9 @@ pub enum Msg {
     Loaded(PathBuf, Box<Result<Session, String>>),
 }
 
+/// The longest a running session goes without an autosave at an episode end.
+pub const AUTOSAVE_EVERY: Duration = Duration::from_secs(5);
+
 /// Who asked for a save.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SaveKind {
@@ -305,13 +308,22 @@ pub fn update(app: &mut App, msg: Msg) -> Vec<Effect> {
 /// The autosave, at every episode end (after a fast-forward, at its end) and on quit, when
 /// the session changed: a dropped connection or a crash loses at most the episode in
 /// progress, and quitting a session that did nothing leaves the last autosave alone.
+///
+/// While a run goes on by itself, at most once per `AUTOSAVE_EVERY`: a session of 1000
+/// episodes with their replays takes some 160 ms to write out, longer than an episode at
+/// speed.
 fn autosave(app: &mut App) -> Option<Effect> {
-    let due = app.quit || app.session.episode() != app.autosaved_episode;
+    let recent = app.running
+        && app
+            .autosaved_at
+            .is_some_and(|at| at.elapsed() < AUTOSAVE_EVERY);
+    let due = app.quit || (app.session.episode() != app.autosaved_episode && !recent);
     if !(app.changed && due && app.fast_forward.is_none()) {
         return None;
     }
     app.changed = false;
     app.autosaved_episode = app.session.episode();
+    app.autosaved_at = Some(Instant::now());
     Some(Effect::Save {
         save: SaveKind::Auto,
         path: PathBuf::from(crate::save::AUTOSAVE),
