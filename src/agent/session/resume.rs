@@ -2,7 +2,7 @@
 //! exactly where it stopped. The models' output cache is left out: it is a pure function of
 //! the models and is refilled as states are met.
 
-use super::trace_file::{trace_file, trace_of};
+use super::trace_file::{replays_of, trace_file};
 use super::*;
 use crate::domain::{Colour, MAX_ACTIONS};
 use crate::instruct::{LearnedMln, PhiBinding, PiModel};
@@ -420,28 +420,10 @@ impl Session {
     /// The session a file describes, every part checked against the others; `layout` is
     /// the file's room, already read.
     pub fn from_file(f: &SessionFile, layout: Layout) -> Result<Session, Invalid> {
-        if f.format_version != FORMAT_VERSION {
-            return Err(Invalid::new(
-                "format_version",
-                format!(
-                    "expected {FORMAT_VERSION} (this sorter's session format), found {}",
-                    f.format_version
-                ),
-            ));
-        }
+        counts_agree(f)?;
         let config = config_of(&f.config, &layout)?;
         let seed = config.seed;
         let p = &f.progress;
-        if f.history.len() != p.episode as usize {
-            return Err(Invalid::new(
-                "history",
-                format!(
-                    "expected one row per finished episode ({}), found {}",
-                    p.episode,
-                    f.history.len()
-                ),
-            ));
-        }
         let room = state_of(&f.room, &layout, "room")?;
         let current = f
             .block
@@ -455,15 +437,7 @@ impl Session {
                 "expected a colour index below 256",
             )
         })?;
-        let binding = match p.binding.as_str() {
-            "" => None,
-            name => Some(room.thing_named(name).ok_or_else(|| {
-                Invalid::new(
-                    "progress.binding",
-                    format!("expected a thing of the room, found `{name}`"),
-                )
-            })?),
-        };
+        let binding = binding_of(&p.binding, &room)?;
         let history = f
             .history
             .iter()
@@ -476,47 +450,7 @@ impl Session {
             .map(|m| models_of(m).map(Arc::new))
             .collect::<Result<Vec<_>, _>>()?;
         let versions = (earlier_models.len() + usize::from(f.models.is_some())) as u32;
-        let traces = f
-            .replays
-            .iter()
-            .enumerate()
-            .map(|(i, r)| trace_of(r, &layout, versions, &format!("replays[{i}]")))
-            .collect::<Result<Vec<_>, _>>()?;
-        // finished episodes, each once, in order
-        let out_of_order = |i: usize| {
-            traces[i].episode >= p.episode || (i > 0 && traces[i].episode <= traces[i - 1].episode)
-        };
-        if let Some(i) = (0..traces.len()).find(|&i| out_of_order(i)) {
-            return Err(Invalid::new(
-                &format!("replays[{i}].episode"),
-                format!(
-                    "expected finished episodes in order (below {}), found {}",
-                    p.episode, traces[i].episode
-                ),
-            ));
-        }
-        let trace = f
-            .replay_so_far
-            .as_ref()
-            .map(|r| trace_of(r, &layout, versions, "replay_so_far"))
-            .transpose()?
-            // a save from before replays: the episode is recorded from its start, if it
-            // has not begun
-            .or_else(|| (p.steps_in_episode == 0).then(|| EpisodeTrace::new(p.episode, room)));
-        if let Some(t) = &trace
-            && (t.episode != p.episode || t.steps.len() != p.steps_in_episode as usize)
-        {
-            return Err(Invalid::new(
-                "replay_so_far",
-                format!(
-                    "expected the episode in progress ({}, {} steps so far), found episode {} with {} steps",
-                    p.episode,
-                    p.steps_in_episode,
-                    t.episode,
-                    t.steps.len()
-                ),
-            ));
-        }
+        let (traces, trace) = replays_of(f, &layout, versions, room)?;
         let st = &f.streams;
         Ok(Session {
             env: Env::resume(
@@ -562,15 +496,56 @@ impl Session {
             history,
             traces,
             trace,
-            stats: DecisionStats {
-                decisions: number(&f.decisions.decisions, "decisions.decisions", "a count")?,
-                ties: number(&f.decisions.ties, "decisions.ties", "a count")?,
-                wins: counts_of(&f.decisions.wins, "decisions.wins")?,
-                tie_wins: counts_of(&f.decisions.tie_wins, "decisions.tie_wins")?,
-            },
+            stats: stats_of(&f.decisions)?,
             config,
         })
     }
+}
+
+/// The file's format is this sorter's and its history has a row per finished episode.
+fn counts_agree(f: &SessionFile) -> Result<(), Invalid> {
+    if f.format_version != FORMAT_VERSION {
+        return Err(Invalid::new(
+            "format_version",
+            format!(
+                "expected {FORMAT_VERSION} (this sorter's session format), found {}",
+                f.format_version
+            ),
+        ));
+    }
+    let episodes = f.progress.episode;
+    if f.history.len() != episodes as usize {
+        return Err(Invalid::new(
+            "history",
+            format!(
+                "expected one row per finished episode ({episodes}), found {}",
+                f.history.len()
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// The teacher's Phi reading in force: a thing of the room, or none ("").
+fn binding_of(name: &str, room: &State) -> Result<Option<Thing>, Invalid> {
+    if name.is_empty() {
+        return Ok(None);
+    }
+    room.thing_named(name).map(Some).ok_or_else(|| {
+        Invalid::new(
+            "progress.binding",
+            format!("expected a thing of the room, found `{name}`"),
+        )
+    })
+}
+
+fn stats_of(d: &StatsFile) -> Result<DecisionStats, Invalid> {
+    Ok(DecisionStats {
+        decisions: number(&d.decisions, "decisions.decisions", "a count")?,
+        ties: number(&d.ties, "decisions.ties", "a count")?,
+        wins: counts_of(&d.wins, "decisions.wins")?,
+        tie_wins: counts_of(&d.tie_wins, "decisions.tie_wins")?,
+    })
 }
 
 fn config_of(c: &ConfigFile, layout: &Layout) -> Result<SessionConfig, Invalid> {

@@ -10,7 +10,7 @@ use super::{Controller, DecisionView, EpisodeTrace, ModelView, TraceStep};
 use crate::domain::{Action, ActionSet, Layout, State, apply};
 use crate::instruct::{Instruction, Spoken, pi_reading};
 use crate::save::Invalid;
-use crate::save::file::ReplayFile;
+use crate::save::file::{ReplayFile, SessionFile};
 use std::fmt::Write;
 
 pub(super) fn trace_file(t: &EpisodeTrace) -> ReplayFile {
@@ -69,10 +69,62 @@ fn step_line(s: &TraceStep, before: &State) -> String {
     line
 }
 
+/// The finished episodes' traces a file holds, and the episode in progress's, checked
+/// against the progress (finished episodes in order; the one in progress as far as it
+/// went). A save from before replays has none: its episode in progress is recorded from
+/// its start, `room`, if it has not begun.
+pub(super) fn replays_of(
+    f: &SessionFile,
+    layout: &Layout,
+    versions: u32,
+    room: State,
+) -> Result<(Vec<EpisodeTrace>, Option<EpisodeTrace>), Invalid> {
+    let p = &f.progress;
+    let traces = f
+        .replays
+        .iter()
+        .enumerate()
+        .map(|(i, r)| trace_of(r, layout, versions, &format!("replays[{i}]")))
+        .collect::<Result<Vec<_>, _>>()?;
+    let out_of_order = |i: usize| {
+        traces[i].episode >= p.episode || (i > 0 && traces[i].episode <= traces[i - 1].episode)
+    };
+    if let Some(i) = (0..traces.len()).find(|&i| out_of_order(i)) {
+        return Err(Invalid::new(
+            &format!("replays[{i}].episode"),
+            format!(
+                "expected finished episodes in order (below {}), found {}",
+                p.episode, traces[i].episode
+            ),
+        ));
+    }
+    let trace = f
+        .replay_so_far
+        .as_ref()
+        .map(|r| trace_of(r, layout, versions, "replay_so_far"))
+        .transpose()?
+        .or_else(|| (p.steps_in_episode == 0).then(|| EpisodeTrace::new(p.episode, room)));
+    if let Some(t) = &trace
+        && (t.episode != p.episode || t.steps.len() != p.steps_in_episode as usize)
+    {
+        return Err(Invalid::new(
+            "replay_so_far",
+            format!(
+                "expected the episode in progress ({}, {} steps so far), found episode {} with {} steps",
+                p.episode,
+                p.steps_in_episode,
+                t.episode,
+                t.steps.len()
+            ),
+        ));
+    }
+    Ok((traces, trace))
+}
+
 /// The trace a file holds, every step checked against the room's rules: each option
 /// admissible where it was taken, each gesture reading as its option, each model version
 /// one of the `models` the session kept.
-pub(super) fn trace_of(
+fn trace_of(
     f: &ReplayFile,
     layout: &Layout,
     models: u32,
