@@ -13,7 +13,7 @@ pub mod view;
 
 pub use app::{App, Options};
 
-use ratatui::crossterm::event::{self, Event, KeyEventKind};
+use ratatui::crossterm::event::{self, Event, KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 use update::{Effect, Msg, update};
@@ -42,6 +42,65 @@ pub enum AppError {
 /// rarely costs nothing measurable.
 const IDLE_WAIT: Duration = Duration::from_secs(5);
 
+/// What a front end hands the loop: a key, a reason to draw again (the terminal was
+/// resized, or a dropped frame must be made good), or the end of the session from outside
+/// (the connection went, the server stops, the visitor was idle too long).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Input {
+    Key(KeyEvent),
+    Redraw,
+    Hangup,
+}
+
+/// Where the app is shown and its keys come from: the local terminal ([`run`]) or an SSH
+/// channel (`sorter serve`). The loop ([`drive`]) is the same for both.
+pub trait Frontend {
+    /// Draws the app's frame.
+    fn draw(&mut self, app: &App) -> Result<(), AppError>;
+    /// Waits up to `wait` for an input; `None` when there was none.
+    fn next(&mut self, wait: Duration) -> Result<Option<Input>, AppError>;
+}
+
+/// How a session ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Ended {
+    /// The user quit.
+    Quit,
+    /// The front end hung up; the app was told Ctrl-C first, so that it autosaved.
+    Hangup,
+}
+
+/// Where a session's files go: `saves/` for the local app; a folder of its own for each
+/// visitor of `sorter serve`, so that a save the app names `saves/NAME.toml` lands in that
+/// folder instead.
+#[derive(Clone, Debug, Default)]
+pub struct SaveRoot(Option<std::path::PathBuf>);
+
+impl SaveRoot {
+    /// The saves in `saves/`, as the app names them.
+    pub fn local() -> SaveRoot {
+        SaveRoot(None)
+    }
+
+    /// The saves in `folder` in place of `saves/`.
+    pub fn folder(folder: std::path::PathBuf) -> SaveRoot {
+        SaveRoot(Some(folder))
+    }
+
+    /// The path `path` (as the app names it) stands for; a path outside `saves/` maps
+    /// into the folder by its file name, so that nothing lands outside it.
+    pub fn map(&self, path: &std::path::Path) -> std::path::PathBuf {
+        let Some(root) = &self.0 else {
+            return path.to_path_buf();
+        };
+        if path.starts_with(root) {
+            return path.to_path_buf();
+        }
+        let name = path.file_name().unwrap_or_else(|| "session.toml".as_ref());
+        root.join(name)
+    }
+}
+
 /// Runs the app until the user quits; the terminal is restored on every way out.
 pub fn run(options: Options) -> Result<(), AppError> {
     use std::io::IsTerminal;
@@ -49,17 +108,56 @@ pub fn run(options: Options) -> Result<(), AppError> {
         return Err(AppError::NotATerminal);
     }
     let mut app = start(options)?;
-    let (mut tty, _guard) = terminal::setup().map_err(AppError::Setup)?;
+    let (tty, _guard) = terminal::setup().map_err(AppError::Setup)?;
+    let mut local = Local { tty };
+    drive(&mut app, &mut local, &SaveRoot::local())?;
+    drop(local);
+    Ok(())
+}
+
+/// The local terminal as a front end.
+struct Local {
+    tty: terminal::Tty,
+}
+
+impl Frontend for Local {
+    fn draw(&mut self, app: &App) -> Result<(), AppError> {
+        self.tty
+            .draw(|f| view::draw(f, app))
+            .map(|_| ())
+            .map_err(AppError::Draw)
+    }
+
+    fn next(&mut self, wait: Duration) -> Result<Option<Input>, AppError> {
+        if !event::poll(wait).map_err(AppError::Read)? {
+            return Ok(None);
+        }
+        Ok(match event::read().map_err(AppError::Read)? {
+            Event::Key(k) if k.kind != KeyEventKind::Release => Some(Input::Key(k)),
+            Event::Resize(..) => Some(Input::Redraw),
+            _ => None,
+        })
+    }
+}
+
+/// The event loop, shared by the local app and every `sorter serve` session: draws when
+/// something changed, schedules the animation's ticks, feeds keys, ticks and the workers'
+/// answers to [`update`], and does the effects it asks for (saves under `saves`).
+pub fn drive(
+    app: &mut App,
+    front: &mut impl Frontend,
+    saves: &SaveRoot,
+) -> Result<Ended, AppError> {
     let (tx, rx) = mpsc::channel::<Msg>();
     let mut dirty = true;
     let mut next_tick: Option<Instant> = None;
     loop {
         if dirty {
-            tty.draw(|f| view::draw(f, &app)).map_err(AppError::Draw)?;
+            front.draw(app)?;
             dirty = false;
         }
         if app.quit {
-            break;
+            return Ok(Ended::Quit);
         }
         let now = Instant::now();
         let wait = match (app.tick_interval(), next_tick) {
@@ -74,12 +172,18 @@ pub fn run(options: Options) -> Result<(), AppError> {
             (Some(_), Some(at)) => at.saturating_duration_since(now),
         };
         let mut msgs = Vec::new();
-        if event::poll(wait).map_err(AppError::Read)? {
-            match event::read().map_err(AppError::Read)? {
-                Event::Key(k) if k.kind != KeyEventKind::Release => msgs.push(Msg::Key(k)),
-                Event::Resize(..) => dirty = true,
-                _ => {}
+        match front.next(wait)? {
+            Some(Input::Key(k)) => msgs.push(Msg::Key(k)),
+            Some(Input::Redraw) => dirty = true,
+            Some(Input::Hangup) => {
+                // Ctrl-C quits whatever is open, and the app autosaves on the way out
+                let ctrl_c = KeyEvent::new(KeyCode::Char('c'), KeyModifiers::CONTROL);
+                for effect in update(app, Msg::Key(ctrl_c)) {
+                    spawn(effect, &tx, saves);
+                }
+                return Ok(Ended::Hangup);
             }
+            None => {}
         }
         if let Some(at) = next_tick
             && Instant::now() >= at
@@ -92,13 +196,11 @@ pub fn run(options: Options) -> Result<(), AppError> {
         msgs.extend(rx.try_iter());
         for msg in msgs {
             dirty = true;
-            for effect in update(&mut app, msg) {
-                spawn(effect, &tx);
+            for effect in update(app, msg) {
+                spawn(effect, &tx, saves);
             }
         }
     }
-    drop(tty);
-    Ok(())
 }
 
 /// The app `options` ask for: a new session, a loaded one, or a new one with the list of
@@ -127,7 +229,7 @@ fn start(options: Options) -> Result<App, AppError> {
 }
 
 /// Starts the work an update asked for.
-fn spawn(effect: Effect, tx: &mpsc::Sender<Msg>) {
+fn spawn(effect: Effect, tx: &mpsc::Sender<Msg>, saves: &SaveRoot) {
     match effect {
         Effect::Learn(job) => {
             let tx = tx.clone();
@@ -142,10 +244,12 @@ fn spawn(effect: Effect, tx: &mpsc::Sender<Msg>) {
         }
         // a save or load is quick (milliseconds for a long session): done here, in order
         Effect::Save { save, path, text } => {
+            let path = saves.map(&path);
             let result = crate::save::write(&path, &text).map_err(|e| e.to_string());
             let _ = tx.send(Msg::Saved { save, path, result });
         }
         Effect::Load(path) => {
+            let path = saves.map(&path);
             let result = crate::save::load(&path).map_err(|e| e.to_string());
             let _ = tx.send(Msg::Loaded(path, Box::new(result)));
         }
