@@ -1,4 +1,4 @@
-//! The command line: `sorter [tui|run|experiment|mln] ...`.
+//! The command line: `sorter [tui|run|experiment|mln|serve] ...`.
 
 use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
@@ -30,6 +30,55 @@ pub enum Command {
     /// (`sorter mln help` lists them).
     #[command(disable_help_flag = true)]
     Mln(MlnArgs),
+    /// The app over SSH: every visitor (`ssh -p 2222 NAME@HOST`) gets a private session.
+    Serve(ServeArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct ServeArgs {
+    /// Address and port to listen on (loopback only unless told otherwise; port 0 picks a
+    /// free one).
+    #[arg(long, default_value = "127.0.0.1:2222")]
+    pub listen: std::net::SocketAddr,
+    /// The server's key, made on the first start and kept (mode 0600) so that clients see
+    /// the same fingerprint every time.
+    #[arg(long, default_value = "saves/serve/host_key")]
+    pub host_key: PathBuf,
+    /// The public keys that may connect (OpenSSH's authorized_keys format).
+    #[arg(long, required_unless_present = "open")]
+    pub authorized_keys: Option<PathBuf>,
+    /// Let anyone in, with any key or none (a public demo); said as a warning at start.
+    #[arg(long)]
+    pub open: bool,
+    /// Sessions at once at most.
+    #[arg(long, default_value_t = 16, allow_hyphen_values = true, value_parser = whole::<usize>)]
+    pub max_sessions: usize,
+    /// Sessions at once from one address at most.
+    #[arg(long, default_value_t = 4, allow_hyphen_values = true, value_parser = whole::<usize>)]
+    pub max_per_address: usize,
+    /// Seconds without a key after which a session is closed (autosaved).
+    #[arg(long, default_value_t = 600, allow_hyphen_values = true, value_parser = whole::<u64>)]
+    pub idle_timeout: u64,
+    /// The connection log [default: serve.log beside the host key].
+    #[arg(long)]
+    pub log: Option<PathBuf>,
+    /// Room layout of a new session: a TOML file, or `classic` / `large`; classic when absent.
+    #[arg(long)]
+    pub layout: Option<PathBuf>,
+    /// Who teaches a new session: human (the visitor) or oracle.
+    #[arg(long, default_value = "human", value_parser = parse_serve_teacher)]
+    pub teacher: sorter::instruct::TeacherKind,
+    /// Instructed episodes before the models are learned.
+    #[arg(long, default_value_t = 6, allow_hyphen_values = true, value_parser = whole::<u32>)]
+    pub train_episodes: u32,
+}
+
+/// A served session is taught by the visitor or shows the oracle.
+fn parse_serve_teacher(s: &str) -> Result<sorter::instruct::TeacherKind, String> {
+    match s.parse()? {
+        t @ (sorter::instruct::TeacherKind::Human | sorter::instruct::TeacherKind::Oracle) => Ok(t),
+        _ => Err("expected human or oracle".into()),
+    }
 }
 
 #[derive(Args, Debug)]

@@ -11,4 +11,5 @@ pub mod mln;
 pub mod named;
 pub mod rl;
 pub mod save;
+pub mod serve;
 pub mod tui;

@@ -1,7 +1,7 @@
 mod cli;
 
 use clap::Parser;
-use cli::{Cli, Command, ExperimentArgs, RunArgs, TuiArgs};
+use cli::{Cli, Command, ExperimentArgs, RunArgs, ServeArgs, TuiArgs};
 use sorter::agent::SessionConfig;
 use sorter::domain::Layout;
 use sorter::experiment::{DecisionLog, csv_text, go_on_observed, run_observed, summarise};
@@ -41,6 +41,7 @@ fn main() -> ExitCode {
         Some(Command::Mln(args)) => sorter::mln::cli::run(&args.args)
             .map_err(|e| Failure::Message(e.to_string()))
             .and_then(|summary| out(&format!("{summary}\n"))),
+        Some(Command::Serve(args)) => serve_command(args),
         None => tui_command(cli.tui),
     };
     match result {
@@ -133,6 +134,46 @@ fn tui_command(args: TuiArgs) -> Result<(), Failure> {
         load: args.load,
     };
     sorter::tui::run(options).map_err(|e| Failure::Message(e.to_string()))
+}
+
+fn serve_command(args: ServeArgs) -> Result<(), Failure> {
+    if args.train_episodes == 0 {
+        return Err(
+            "--train-episodes must be at least 1: the models learn from the teaching".into(),
+        );
+    }
+    if args.max_sessions == 0 || args.max_per_address == 0 || args.idle_timeout == 0 {
+        return Err(
+            "--max-sessions, --max-per-address and --idle-timeout must be at least 1".into(),
+        );
+    }
+    let mut config = sorter::serve::ServeConfig::defaults();
+    config.listen = args.listen;
+    config.host_key = args.host_key;
+    config.authorized_keys = args.authorized_keys;
+    config.open = args.open;
+    config.max_sessions = args.max_sessions;
+    config.max_per_address = args.max_per_address;
+    config.idle_timeout = std::time::Duration::from_secs(args.idle_timeout);
+    config.log = args.log;
+    config.app.layout = load_layout(&args.layout)?;
+    config.app.teacher = args.teacher;
+    config.app.train_episodes = args.train_episodes;
+    let open = config.open;
+    let server = sorter::serve::bind(config).map_err(|e| e.to_string())?;
+    let addr = server.local_addr();
+    // the server goes on when nobody reads what it says at start
+    let _ = out(&format!(
+        "sorter serve: listening on {addr} (host key {}); log in {}\n",
+        server.fingerprint(),
+        server.log_path().display()
+    ));
+    if open {
+        let _ = out(&format!(
+            "warning: --open: anyone who can reach {addr} gets a session, with any key or none\n"
+        ));
+    }
+    server.run().map_err(|e| Failure::Message(e.to_string()))
 }
 
 fn load_layout(path: &Option<std::path::PathBuf>) -> Result<Layout, String> {

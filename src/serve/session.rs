@@ -1,0 +1,514 @@
+//! One visitor's session: the app on a thread of its own, driven by the same loop as the
+//! local app ([`crate::tui::drive`]), its keys parsed from the bytes of the SSH channel,
+//! its frames written through crossterm's backend into a bounded queue towards the
+//! channel. A frame the queue has no room for is dropped, never queued: the next frame
+//! that fits is drawn in full, so a slow client sees a later screen whole and never holds
+//! up the server or another visitor.
+
+use crate::serve::keys::KeyParser;
+use crate::serve::log::Log;
+use crate::tui::sgr::Ansi16Writer;
+use crate::tui::theme::{Theme, colour_depth, utf8_locale};
+use crate::tui::{App, AppError, Ended, Frontend, Input, Options, SaveRoot, drive, view};
+use ratatui::Terminal;
+use ratatui::backend::{Backend, ClearType, CrosstermBackend, WindowSize};
+use ratatui::buffer::Cell;
+use ratatui::crossterm::event::KeyEvent;
+use ratatui::layout::{Position, Size};
+use std::collections::VecDeque;
+use std::io::{self, Write};
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{Receiver, RecvTimeoutError};
+use std::time::{Duration, Instant};
+
+/// Frames waiting for the channel at most: one being sent, one ready.
+pub const FRAME_QUEUE: usize = 2;
+/// How long a lone ESC waits for the rest of a sequence before it is the Esc key.
+const ESC_WAIT: Duration = Duration::from_millis(40);
+/// How often a session whose frame was dropped looks whether the client caught up.
+const CATCH_UP: Duration = Duration::from_millis(25);
+
+/// What the connection tells the session.
+#[derive(Debug)]
+pub enum ToSession {
+    /// Bytes the visitor typed.
+    Bytes(Vec<u8>),
+    /// The visitor's window is now this many columns and rows.
+    Resize(u16, u16),
+    /// The session must end.
+    Hangup(EndReason),
+}
+
+/// Why a session ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EndReason {
+    Quit,
+    Idle,
+    Disconnected,
+    Stopping,
+}
+
+impl EndReason {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            EndReason::Quit => "quit",
+            EndReason::Idle => "idle",
+            EndReason::Disconnected => "disconnected",
+            EndReason::Stopping => "server stopping",
+        }
+    }
+}
+
+/// Who is connected.
+#[derive(Clone, Debug)]
+pub struct Visitor {
+    pub user: String,
+    /// The key's fingerprint; `None` for a keyless visitor of an `--open` server.
+    pub key: Option<String>,
+    pub addr: SocketAddr,
+    /// The visitor's folder under the saves folder.
+    pub folder: String,
+}
+
+impl Visitor {
+    pub fn describe(&self) -> String {
+        format!(
+            "{} ({}) from {}",
+            self.user,
+            self.key.as_deref().unwrap_or("no key"),
+            self.addr
+        )
+    }
+}
+
+/// The terminal the client asked for.
+#[derive(Clone, Debug)]
+pub struct Pty {
+    pub term: String,
+    pub columns: u16,
+    pub rows: u16,
+    /// COLORTERM, LANG, LC_ALL and LC_CTYPE as the client sent them.
+    pub env: Vec<(String, String)>,
+}
+
+impl Pty {
+    fn var(&self, name: &str) -> Option<&str> {
+        self.env
+            .iter()
+            .find(|(k, _)| k == name)
+            .map(|(_, v)| v.as_str())
+    }
+
+    /// The colours and glyphs for this terminal: TERM and COLORTERM decide the colours
+    /// (as the local app's [`colour_depth`]); a dumb terminal, or a locale the client sent
+    /// that is not UTF-8, gets ASCII. A client that sends no locale gets UTF-8.
+    pub fn theme(&self, ascii: bool) -> Theme {
+        let term = self.term.as_str();
+        let locale = [
+            self.var("LC_ALL").map(String::from),
+            self.var("LC_CTYPE").map(String::from),
+            self.var("LANG").map(String::from),
+        ];
+        let sent_locale = locale
+            .iter()
+            .any(|v| v.as_deref().is_some_and(|v| !v.is_empty()));
+        Theme {
+            depth: colour_depth(Some(term), self.var("COLORTERM"), None),
+            ascii: ascii || term == "dumb" || (sent_locale && !utf8_locale(locale)),
+        }
+    }
+}
+
+/// Everything a session thread needs.
+pub struct Start {
+    pub visitor: Visitor,
+    pub pty: Pty,
+    pub options: Options,
+    /// The saves folder (`saves`); the session's files go in `saves/<folder>/`.
+    pub saves: PathBuf,
+    pub idle: Duration,
+    pub input: Receiver<ToSession>,
+    pub frames: tokio::sync::mpsc::Sender<Vec<u8>>,
+    /// The last words to the client (the goodbye line), sent once the session is over.
+    pub end: tokio::sync::oneshot::Sender<Vec<u8>>,
+    pub log: Arc<Log>,
+}
+
+/// Runs the session to its end on the calling thread, logs how it ended and sends the
+/// goodbye line. A panic in the app ends this session only: it is caught here and logged.
+pub fn run(start: Start) {
+    let Start {
+        visitor,
+        pty,
+        options,
+        saves,
+        idle,
+        input,
+        frames,
+        end,
+        log,
+    } = start;
+    let began = Instant::now();
+    log.line(&format!(
+        "session start {} at {}x{} TERM={} saves {}",
+        visitor.describe(),
+        pty.columns,
+        pty.rows,
+        pty.term,
+        saves.join(&visitor.folder).display()
+    ));
+    let folder = saves.join(&visitor.folder);
+    let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        session(&pty, options, &folder, idle, input, frames)
+    }));
+    let (why, goodbye) = match outcome {
+        Ok(Ok(reason)) => (reason.as_str().to_string(), goodbye(reason, idle, &folder)),
+        Ok(Err(e)) => (
+            format!("error: {e}"),
+            "sorry: this session failed and was closed; the server goes on".to_string(),
+        ),
+        Err(panic) => {
+            let what = panic
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| panic.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown".into());
+            (
+                format!("panic: {what}"),
+                "sorry: this session failed and was closed; the server goes on".to_string(),
+            )
+        }
+    };
+    log.line(&format!(
+        "session end {} after {:.1} s: {why}",
+        visitor.describe(),
+        began.elapsed().as_secs_f64()
+    ));
+    // leave the alternate screen, show the cursor, then the goodbye on the normal screen
+    let mut bytes = b"\x1b[0m\x1b[?25h\x1b[?1049l".to_vec();
+    bytes.extend_from_slice(goodbye.as_bytes());
+    bytes.extend_from_slice(b"\r\n");
+    let _ = end.send(bytes);
+}
+
+fn goodbye(reason: EndReason, idle: Duration, folder: &std::path::Path) -> String {
+    let saved = format!("your session is autosaved in {}/", folder.display());
+    match reason {
+        EndReason::Quit => format!("goodbye: {saved}; ssh in again to go on where you stopped"),
+        EndReason::Idle => format!(
+            "goodbye: no key for {} s, so the session was closed; {saved}",
+            idle.as_secs()
+        ),
+        EndReason::Stopping => format!("goodbye: the server is stopping; {saved}"),
+        EndReason::Disconnected => format!("goodbye: {saved}"),
+    }
+}
+
+/// The app of a session: resumed from the visitor's autosave when there is one.
+fn session(
+    pty: &Pty,
+    options: Options,
+    folder: &std::path::Path,
+    idle: Duration,
+    input: Receiver<ToSession>,
+    frames: tokio::sync::mpsc::Sender<Vec<u8>>,
+) -> Result<EndReason, AppError> {
+    let ascii = options.ascii;
+    let autosave = folder.join("autosave.toml");
+    let mut app = if autosave.is_file() {
+        match crate::save::load(&autosave) {
+            Ok(s) => App::resume(s, ascii, Some(autosave)),
+            Err(e) => {
+                let mut app = App::new(options);
+                app.message = format!("cannot resume your autosave: {e}");
+                app
+            }
+        }
+    } else {
+        App::new(options)
+    };
+    app.theme = pty.theme(ascii);
+    let state = Arc::new(SinkState::default());
+    let mut sink = FrameSink {
+        buf: Vec::with_capacity(1 << 16),
+        frames: frames.clone(),
+        state: state.clone(),
+    };
+    // the alternate screen, no cursor: sent with the first frame
+    sink.buf.extend_from_slice(b"\x1b[?1049h\x1b[?25l\x1b[2J");
+    let backend = SshBackend {
+        inner: CrosstermBackend::new(Ansi16Writer::new(sink)),
+        size: Size::new(pty.columns.max(1), pty.rows.max(1)),
+    };
+    let terminal = Terminal::new(backend).map_err(AppError::Setup)?;
+    let mut front = SshFront {
+        terminal,
+        input,
+        keys: KeyParser::new(),
+        waiting_since: None,
+        queued: VecDeque::new(),
+        idle,
+        last_key: Instant::now(),
+        state,
+        frames,
+        ended: None,
+    };
+    let ended = drive(
+        &mut app,
+        &mut front,
+        &SaveRoot::folder(folder.to_path_buf()),
+    )?;
+    Ok(match ended {
+        Ended::Quit => EndReason::Quit,
+        Ended::Hangup => front.ended.unwrap_or(EndReason::Disconnected),
+    })
+}
+
+/// What the sink and the front end share about the frames.
+#[derive(Default)]
+struct SinkState {
+    /// A frame was dropped since the last full redraw.
+    dropped: AtomicBool,
+    /// Flushes are held (the clear before a full redraw goes out with the frame).
+    hold: AtomicBool,
+}
+
+/// Collects a frame's bytes and hands the whole frame to the queue on flush, or drops it
+/// when the queue is full.
+struct FrameSink {
+    buf: Vec<u8>,
+    frames: tokio::sync::mpsc::Sender<Vec<u8>>,
+    state: Arc<SinkState>,
+}
+
+impl Write for FrameSink {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        self.buf.extend_from_slice(buf);
+        Ok(buf.len())
+    }
+
+    fn flush(&mut self) -> io::Result<()> {
+        if self.buf.is_empty() || self.state.hold.load(Ordering::SeqCst) {
+            return Ok(());
+        }
+        let frame = std::mem::replace(&mut self.buf, Vec::with_capacity(1 << 16));
+        match self.frames.try_send(frame) {
+            Ok(()) => Ok(()),
+            Err(tokio::sync::mpsc::error::TrySendError::Full(_)) => {
+                self.state.dropped.store(true, Ordering::SeqCst);
+                Ok(())
+            }
+            Err(tokio::sync::mpsc::error::TrySendError::Closed(_)) => Err(io::Error::new(
+                io::ErrorKind::BrokenPipe,
+                "the client is gone",
+            )),
+        }
+    }
+}
+
+/// crossterm's backend with the client's size: the server's own terminal (if it has one)
+/// is never asked.
+struct SshBackend {
+    inner: CrosstermBackend<Ansi16Writer<FrameSink>>,
+    size: Size,
+}
+
+impl Backend for SshBackend {
+    type Error = io::Error;
+
+    fn draw<'a, I>(&mut self, content: I) -> io::Result<()>
+    where
+        I: Iterator<Item = (u16, u16, &'a Cell)>,
+    {
+        self.inner.draw(content)
+    }
+
+    fn hide_cursor(&mut self) -> io::Result<()> {
+        self.inner.hide_cursor()
+    }
+
+    fn show_cursor(&mut self) -> io::Result<()> {
+        self.inner.show_cursor()
+    }
+
+    fn get_cursor_position(&mut self) -> io::Result<Position> {
+        Ok(Position::ORIGIN)
+    }
+
+    fn set_cursor_position<P: Into<Position>>(&mut self, position: P) -> io::Result<()> {
+        self.inner.set_cursor_position(position)
+    }
+
+    fn clear(&mut self) -> io::Result<()> {
+        self.inner.clear()
+    }
+
+    fn clear_region(&mut self, clear_type: ClearType) -> io::Result<()> {
+        self.inner.clear_region(clear_type)
+    }
+
+    fn size(&self) -> io::Result<Size> {
+        Ok(self.size)
+    }
+
+    fn window_size(&mut self) -> io::Result<WindowSize> {
+        Ok(WindowSize {
+            columns_rows: self.size,
+            pixels: Size::default(),
+        })
+    }
+
+    fn flush(&mut self) -> io::Result<()> {
+        Backend::flush(&mut self.inner)
+    }
+}
+
+/// The SSH channel as the loop's front end.
+struct SshFront {
+    terminal: Terminal<SshBackend>,
+    input: Receiver<ToSession>,
+    keys: KeyParser,
+    /// Since when an unfinished sequence waits.
+    waiting_since: Option<Instant>,
+    queued: VecDeque<KeyEvent>,
+    idle: Duration,
+    last_key: Instant,
+    state: Arc<SinkState>,
+    frames: tokio::sync::mpsc::Sender<Vec<u8>>,
+    ended: Option<EndReason>,
+}
+
+impl SshFront {
+    fn take_keys(&mut self, keys: Vec<KeyEvent>) -> Option<Input> {
+        self.queued.extend(keys);
+        self.waiting_since = match (self.keys.waiting(), self.waiting_since) {
+            (false, _) => None,
+            (true, None) => Some(Instant::now()),
+            (true, since) => since,
+        };
+        self.queued.pop_front().map(Input::Key)
+    }
+
+    fn hang_up(&mut self, reason: EndReason) -> Option<Input> {
+        self.ended = Some(reason);
+        Some(Input::Hangup)
+    }
+}
+
+impl Frontend for SshFront {
+    fn draw(&mut self, app: &App) -> Result<(), AppError> {
+        if self.state.dropped.load(Ordering::SeqCst) {
+            if self.frames.capacity() == 0 {
+                // still no room: this frame would be dropped too
+                return Ok(());
+            }
+            // the client caught up: the whole screen again, in one piece
+            self.state.dropped.store(false, Ordering::SeqCst);
+            self.state.hold.store(true, Ordering::SeqCst);
+            let cleared = self.terminal.clear();
+            self.state.hold.store(false, Ordering::SeqCst);
+            cleared.map_err(AppError::Draw)?;
+        }
+        self.terminal
+            .draw(|f| view::draw(f, app))
+            .map(|_| ())
+            .map_err(AppError::Draw)
+    }
+
+    fn next(&mut self, wait: Duration) -> Result<Option<Input>, AppError> {
+        if let Some(k) = self.queued.pop_front() {
+            return Ok(Some(Input::Key(k)));
+        }
+        let now = Instant::now();
+        let idle_at = self.last_key + self.idle;
+        if now >= idle_at {
+            return Ok(self.hang_up(EndReason::Idle));
+        }
+        let mut wait = wait.min(idle_at - now);
+        if let Some(since) = self.waiting_since {
+            let flush_at = since + ESC_WAIT;
+            if now >= flush_at {
+                let keys = self.keys.flush();
+                return Ok(self.take_keys(keys));
+            }
+            wait = wait.min(flush_at - now);
+        }
+        if self.state.dropped.load(Ordering::SeqCst) {
+            if self.frames.capacity() > 0 {
+                return Ok(Some(Input::Redraw));
+            }
+            wait = wait.min(CATCH_UP);
+        }
+        match self.input.recv_timeout(wait) {
+            Ok(ToSession::Bytes(bytes)) => {
+                self.last_key = Instant::now();
+                let keys = self.keys.feed(&bytes);
+                Ok(self.take_keys(keys))
+            }
+            Ok(ToSession::Resize(columns, rows)) => {
+                // the next draw sees the new size, clears and draws the whole screen
+                self.terminal.backend_mut().size = Size::new(columns.max(1), rows.max(1));
+                Ok(Some(Input::Redraw))
+            }
+            Ok(ToSession::Hangup(reason)) => Ok(self.hang_up(reason)),
+            Err(RecvTimeoutError::Timeout) => Ok(None),
+            Err(RecvTimeoutError::Disconnected) => Ok(self.hang_up(EndReason::Disconnected)),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pty(term: &str, env: &[(&str, &str)]) -> Pty {
+        Pty {
+            term: term.into(),
+            columns: 80,
+            rows: 24,
+            env: env
+                .iter()
+                .map(|(k, v)| (k.to_string(), v.to_string()))
+                .collect(),
+        }
+    }
+
+    #[test]
+    fn serve_theme_follows_the_clients_terminal() {
+        use crate::tui::theme::Depth;
+        let t = pty("xterm-256color", &[]).theme(false);
+        assert_eq!((t.depth, t.ascii), (Depth::Indexed256, false));
+        let t = pty("xterm", &[("COLORTERM", "truecolor")]).theme(false);
+        assert_eq!(t.depth, Depth::TrueColour);
+        assert_eq!(pty("xterm-16color", &[]).theme(false).depth, Depth::Ansi16);
+        let t = pty("dumb", &[]).theme(false);
+        assert_eq!((t.depth, t.ascii), (Depth::Mono, true));
+        assert!(pty("xterm", &[("LANG", "C")]).theme(false).ascii);
+        assert!(!pty("xterm", &[("LANG", "en_GB.UTF-8")]).theme(false).ascii);
+    }
+
+    #[test]
+    fn serve_frames_are_dropped_when_the_queue_is_full() {
+        let (tx, mut rx) = tokio::sync::mpsc::channel(FRAME_QUEUE);
+        let state = Arc::new(SinkState::default());
+        let mut sink = FrameSink {
+            buf: Vec::new(),
+            frames: tx,
+            state: state.clone(),
+        };
+        for i in 0..5 {
+            write!(sink, "frame {i}").unwrap();
+            sink.flush().unwrap();
+        }
+        assert!(state.dropped.load(Ordering::SeqCst));
+        assert_eq!(rx.try_recv().unwrap(), b"frame 0");
+        assert_eq!(rx.try_recv().unwrap(), b"frame 1");
+        assert!(rx.try_recv().is_err(), "only {FRAME_QUEUE} frames are held");
+        drop(rx);
+        write!(sink, "late").unwrap();
+        assert!(sink.flush().is_err(), "a closed channel is an error");
+    }
+}
