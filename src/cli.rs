@@ -45,7 +45,7 @@ pub struct ServeArgs {
     #[arg(long, default_value = "saves/serve/host_key")]
     pub host_key: PathBuf,
     /// The public keys that may connect (OpenSSH's authorized_keys format).
-    #[arg(long, required_unless_present = "open")]
+    #[arg(long)]
     pub authorized_keys: Option<PathBuf>,
     /// Let anyone in, with any key or none (a public demo); said as a warning at start.
     #[arg(long)]

@@ -238,7 +238,8 @@ impl Shared {
         let from_ip = sessions.values().filter(|(a, _)| *a == ip).count();
         if from_ip >= c.max_per_address {
             return Err(format!(
-                "sorter serve: {from_ip} sessions from your address already, the most it may have; close one first"
+                "sorter serve: {from_ip} session{} from your address already, the most allowed",
+                if from_ip == 1 { "" } else { "s" }
             ));
         }
         sessions.insert(id, (ip, tx));

@@ -20,7 +20,7 @@ use std::io::{self, Write};
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, RecvTimeoutError};
 use std::time::{Duration, Instant};
 
@@ -161,8 +161,9 @@ pub fn run(start: Start) {
         saves.join(&visitor.folder).display()
     ));
     let folder = saves.join(&visitor.folder);
+    let state = Arc::new(SinkState::default());
     let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        session(&pty, options, &folder, idle, input, frames)
+        session(&pty, options, &folder, idle, input, frames, state.clone())
     }));
     let (why, goodbye) = match outcome {
         Ok(Ok(reason)) => (reason.as_str().to_string(), goodbye(reason, idle, &folder)),
@@ -183,9 +184,11 @@ pub fn run(start: Start) {
         }
     };
     log.line(&format!(
-        "session end {} after {:.1} s: {why}",
+        "session end {} after {:.1} s: {why} ({} frames sent, {} dropped)",
         visitor.describe(),
-        began.elapsed().as_secs_f64()
+        began.elapsed().as_secs_f64(),
+        state.sent.load(Ordering::SeqCst),
+        state.dropped_count.load(Ordering::SeqCst),
     ));
     // leave the alternate screen, show the cursor, then the goodbye on the normal screen
     let mut bytes = b"\x1b[0m\x1b[?25h\x1b[?1049l".to_vec();
@@ -215,6 +218,7 @@ fn session(
     idle: Duration,
     input: Receiver<ToSession>,
     frames: tokio::sync::mpsc::Sender<Vec<u8>>,
+    state: Arc<SinkState>,
 ) -> Result<EndReason, AppError> {
     let ascii = options.ascii;
     let autosave = folder.join("autosave.toml");
@@ -231,7 +235,6 @@ fn session(
         App::new(options)
     };
     app.theme = pty.theme(ascii);
-    let state = Arc::new(SinkState::default());
     let mut sink = FrameSink {
         buf: Vec::with_capacity(1 << 16),
         frames: frames.clone(),
@@ -274,6 +277,9 @@ struct SinkState {
     dropped: AtomicBool,
     /// Flushes are held (the clear before a full redraw goes out with the frame).
     hold: AtomicBool,
+    /// Frames queued for the client, and frames dropped.
+    sent: AtomicU64,
+    dropped_count: AtomicU64,
 }
 
 /// Collects a frame's bytes and hands the whole frame to the queue on flush, or drops it
@@ -296,9 +302,13 @@ impl Write for FrameSink {
         }
         let frame = std::mem::replace(&mut self.buf, Vec::with_capacity(1 << 16));
         match self.frames.try_send(frame) {
-            Ok(()) => Ok(()),
+            Ok(()) => {
+                self.state.sent.fetch_add(1, Ordering::SeqCst);
+                Ok(())
+            }
             Err(tokio::sync::mpsc::error::TrySendError::Full(_)) => {
                 self.state.dropped.store(true, Ordering::SeqCst);
+                self.state.dropped_count.fetch_add(1, Ordering::SeqCst);
                 Ok(())
             }
             Err(tokio::sync::mpsc::error::TrySendError::Closed(_)) => Err(io::Error::new(

@@ -1,0 +1,729 @@
+//! `sorter serve` on loopback: the real binary on a free port in a folder of its own,
+//! visited by russh's client (screens read through a small terminal, `common/screen.rs`)
+//! and, end to end, by the system's `ssh` inside tmux. Two visitors at once have rooms of
+//! their own; an unknown key is refused; the caps on sessions and on sessions per address
+//! hold; an idle session is closed; a window change redraws at the new size; a visitor
+//! that stops reading holds up nobody else; commands, subsystems, a shell without a
+//! terminal and forwarding are refused; SIGTERM says goodbye, autosaves and exits 0.
+
+#[path = "common/bin.rs"]
+mod common;
+#[path = "common/screen.rs"]
+mod screen;
+#[path = "common/tmux.rs"]
+mod tmux;
+
+use russh::keys::{PrivateKey, PrivateKeyWithHashAlg, ssh_key};
+use russh::{Channel, ChannelMsg, client};
+use screen::Screen;
+use std::io::BufRead;
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// A hang guard, not a speed test.
+const LIMIT: Duration = Duration::from_secs(30);
+
+/// A visitor's key, the same for the same seed.
+fn key(seed: u8) -> PrivateKey {
+    PrivateKey::from(ssh_key::private::Ed25519Keypair::from_seed(&[seed; 32]))
+}
+
+/// The server, run from a fresh folder, killed on drop.
+struct Server {
+    child: Child,
+    dir: PathBuf,
+    addr: SocketAddr,
+}
+
+impl Server {
+    /// `sorter serve --listen 127.0.0.1:0` allowing `keys`, with `extra` flags.
+    fn start(name: &str, keys: &[&PrivateKey], extra: &[&str]) -> Server {
+        let dir = common::dir(&format!("serve-{name}"));
+        let text: String = keys
+            .iter()
+            .map(|k| k.public_key().to_openssh().unwrap() + "\n")
+            .collect();
+        std::fs::write(dir.join("authorized_keys"), text).unwrap();
+        let mut child = Command::new(env!("CARGO_BIN_EXE_sorter"))
+            .current_dir(&dir)
+            .args(["serve", "--listen", "127.0.0.1:0"])
+            .args(["--authorized-keys", "authorized_keys"])
+            .args(extra)
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("the binary runs");
+        let mut line = String::new();
+        std::io::BufReader::new(child.stdout.take().unwrap())
+            .read_line(&mut line)
+            .unwrap();
+        let Some(addr) = line
+            .split_whitespace()
+            .find_map(|w| w.parse::<SocketAddr>().ok())
+        else {
+            let _ = child.kill();
+            let out = child.wait_with_output().unwrap();
+            panic!(
+                "no address in {line:?}; stderr: {}",
+                common::text(&out.stderr)
+            )
+        };
+        Server { child, dir, addr }
+    }
+
+    fn log(&self) -> String {
+        std::fs::read_to_string(self.dir.join("saves/serve/serve.log")).unwrap_or_default()
+    }
+
+    /// Sends SIGTERM and waits for the exit.
+    fn terminate(&mut self) -> ExitStatus {
+        let status = Command::new("kill")
+            .args(["-TERM", &self.child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(status.success());
+        let start = Instant::now();
+        loop {
+            if let Some(status) = self.child.try_wait().unwrap() {
+                return status;
+            }
+            assert!(start.elapsed() < LIMIT, "still running after SIGTERM");
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    /// The visitors' folders of saves.
+    fn folders(&self) -> Vec<String> {
+        let mut names: Vec<String> = std::fs::read_dir(self.dir.join("saves"))
+            .map(|d| {
+                d.filter_map(|e| e.ok())
+                    .map(|e| e.file_name().to_string_lossy().into_owned())
+                    .filter(|n| n != "serve")
+                    .collect()
+            })
+            .unwrap_or_default();
+        names.sort();
+        names
+    }
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// Trusts the server's key (a test on loopback).
+struct Trust;
+
+impl client::Handler for Trust {
+    type Error = russh::Error;
+
+    async fn check_server_key(
+        &mut self,
+        _key: &russh::keys::PublicKeyOrCertificate,
+    ) -> Result<bool, Self::Error> {
+        Ok(true)
+    }
+}
+
+/// Connects (from `from`, an address of the loopback range, when given) and logs in.
+async fn login(
+    addr: SocketAddr,
+    from: Option<&str>,
+    user: &str,
+    key: &PrivateKey,
+    config: client::Config,
+) -> Result<client::Handle<Trust>, String> {
+    let stream = match from {
+        Some(ip) => {
+            let socket = tokio::net::TcpSocket::new_v4().unwrap();
+            socket.bind(format!("{ip}:0").parse().unwrap()).unwrap();
+            socket.connect(addr).await.map_err(|e| e.to_string())?
+        }
+        None => tokio::net::TcpStream::connect(addr)
+            .await
+            .map_err(|e| e.to_string())?,
+    };
+    let mut handle = client::connect_stream(Arc::new(config), stream, Trust)
+        .await
+        .map_err(|e| e.to_string())?;
+    let auth = handle
+        .authenticate_publickey(
+            user,
+            PrivateKeyWithHashAlg::new(Arc::new(key.clone()), None),
+        )
+        .await
+        .map_err(|e| e.to_string())?;
+    if auth.success() {
+        Ok(handle)
+    } else {
+        Err(format!("refused: {auth:?}"))
+    }
+}
+
+/// A visitor with a terminal: the channel, the screen it shows, how it ended.
+struct Visitor {
+    _handle: client::Handle<Trust>,
+    channel: Channel<client::Msg>,
+    screen: Screen,
+    closed: bool,
+    exit: Option<u32>,
+    failures: usize,
+}
+
+impl Visitor {
+    async fn open(addr: SocketAddr, user: &str, key: &PrivateKey) -> Visitor {
+        let handle = login(addr, None, user, key, client::Config::default())
+            .await
+            .unwrap();
+        Visitor::terminal(handle, 100, 30).await
+    }
+
+    /// A terminal of `columns` x `rows` on a new session channel, then the shell request
+    /// (which starts the app).
+    async fn terminal(handle: client::Handle<Trust>, columns: u32, rows: u32) -> Visitor {
+        let channel = handle.channel_open_session().await.unwrap();
+        channel
+            .request_pty(true, "xterm-256color", columns, rows, 0, 0, &[])
+            .await
+            .unwrap();
+        channel.request_shell(true).await.unwrap();
+        Visitor {
+            _handle: handle,
+            channel,
+            screen: Screen::new(columns as usize, rows as usize),
+            closed: false,
+            exit: None,
+            failures: 0,
+        }
+    }
+
+    /// Reads one message, waiting up to `wait`; false when none came.
+    async fn pump(&mut self, wait: Duration) -> bool {
+        match tokio::time::timeout(wait, self.channel.wait()).await {
+            Err(_) => false,
+            Ok(None) | Ok(Some(ChannelMsg::Close)) => {
+                self.closed = true;
+                true
+            }
+            Ok(Some(ChannelMsg::Data { data })) => {
+                self.screen.feed(&data);
+                true
+            }
+            Ok(Some(ChannelMsg::ExitStatus { exit_status })) => {
+                self.exit = Some(exit_status);
+                true
+            }
+            Ok(Some(ChannelMsg::Failure)) => {
+                self.failures += 1;
+                true
+            }
+            Ok(Some(_)) => true,
+        }
+    }
+
+    /// Reads until `ok` holds; fails with the screen after [`LIMIT`].
+    async fn until(&mut self, what: &str, ok: impl Fn(&Visitor) -> bool) {
+        let start = Instant::now();
+        while !ok(self) {
+            assert!(
+                !self.closed,
+                "closed while waiting for {what}; the screen:\n{}",
+                self.text()
+            );
+            let left = LIMIT.saturating_sub(start.elapsed());
+            assert!(
+                !left.is_zero(),
+                "timed out waiting for {what}; the screen:\n{}",
+                self.text()
+            );
+            self.pump(left).await;
+        }
+    }
+
+    /// Reads until nothing came for `quiet`.
+    async fn settle(&mut self, quiet: Duration) {
+        while !self.closed && self.pump(quiet).await {}
+    }
+
+    async fn keys(&self, bytes: &[u8]) {
+        self.channel.data(bytes).await.unwrap();
+    }
+
+    fn text(&self) -> String {
+        self.screen.text()
+    }
+
+    fn shows(&self, needle: &str) -> bool {
+        self.text().contains(needle)
+    }
+
+    /// The step count of the teaching panel (`Step 3, optimal 12`).
+    fn step(&self) -> Option<u32> {
+        let text = self.text();
+        let at = text.find("Step ")? + 5;
+        text[at..]
+            .chars()
+            .take_while(char::is_ascii_digit)
+            .collect::<String>()
+            .parse()
+            .ok()
+    }
+}
+
+/// The teaching screen, whole: the panel and the room's bottom row.
+fn teaching(v: &Visitor) -> bool {
+    v.shows("Training episode 1 of") && v.shows("Pointer: ") && v.shows("B3")
+}
+
+#[tokio::test]
+async fn serve_two_visitors_have_rooms_of_their_own() {
+    let (ka, kb) = (key(1), key(2));
+    let mut server = Server::start("two", &[&ka, &kb], &[]);
+    // the same user name, two keys: two folders, never one
+    let mut a = Visitor::open(server.addr, "demo", &ka).await;
+    let mut b = Visitor::open(server.addr, "demo", &kb).await;
+    a.until("a's teaching screen", teaching).await;
+    b.until("b's teaching screen", teaching).await;
+    b.settle(Duration::from_millis(300)).await;
+    let b_before = b.text();
+    let b_bytes = b.screen.bytes;
+    // a moves the pointer and points: a's room changes
+    a.keys(b"\x1b[C").await;
+    a.until("a's pointer on P2", |v| v.shows("Pointer: P2"))
+        .await;
+    a.keys(b"\r").await;
+    a.until("a's first step", |v| v.step() == Some(1)).await;
+    // b's screen never changed, and b was sent nothing at all
+    b.settle(Duration::from_millis(500)).await;
+    assert_eq!(b.text(), b_before, "a's keys changed b's screen");
+    assert_eq!(b.screen.bytes, b_bytes, "b was sent a frame for a's keys");
+    assert_eq!(b.step(), Some(0));
+    assert!(b.shows("Pointer: P1"));
+    // b's own keys change b's own room only
+    b.keys(b"\x1b[B").await;
+    b.until("b's pointer moved", |v| !v.shows("Pointer: P1"))
+        .await;
+    b.keys(b"\r").await;
+    b.until("b's first step", |v| v.step() == Some(1)).await;
+    a.settle(Duration::from_millis(300)).await;
+    assert!(
+        a.shows("Pointer: P2") && a.step() == Some(1),
+        "{}",
+        a.text()
+    );
+    // Ctrl-C quits at once and autosaves: two folders, one autosave each
+    a.keys(b"\x03").await;
+    a.until("a's goodbye", |v| v.closed).await;
+    assert!(a.shows("goodbye"), "{}", a.text());
+    assert_eq!(a.exit, Some(0));
+    b.keys(b"\x03").await;
+    b.until("b's goodbye", |v| v.closed).await;
+    let folders = server.folders();
+    assert_eq!(folders.len(), 2, "{folders:?}");
+    for f in &folders {
+        assert!(f.starts_with("demo-"), "{f}");
+        assert!(
+            server
+                .dir
+                .join("saves")
+                .join(f)
+                .join("autosave.toml")
+                .is_file()
+        );
+    }
+    // what the log says: who, from where, how long, why it ended
+    let log = server.log();
+    assert_eq!(log.matches("session start demo").count(), 2, "{log}");
+    assert_eq!(log.matches(": quit").count(), 2, "{log}");
+    assert!(log.contains("from 127.0.0.1:"), "{log}");
+    assert!(server.terminate().success());
+}
+
+#[tokio::test]
+async fn serve_refuses_an_unknown_key_after_a_delay() {
+    let known = key(3);
+    let server = Server::start("unknown", &[&known], &[]);
+    let stranger = key(4);
+    let start = Instant::now();
+    let refused = login(
+        server.addr,
+        None,
+        "demo",
+        &stranger,
+        client::Config::default(),
+    )
+    .await;
+    assert!(refused.is_err(), "an unknown key got in");
+    assert!(
+        start.elapsed() >= Duration::from_millis(900),
+        "refused at once: {:?}",
+        start.elapsed()
+    );
+    let log = server.log();
+    assert!(log.contains("refused key SHA256:"), "{log}");
+    // without --open a visitor without a key is refused too
+    let stream = tokio::net::TcpStream::connect(server.addr).await.unwrap();
+    let mut handle = client::connect_stream(Arc::new(client::Config::default()), stream, Trust)
+        .await
+        .unwrap();
+    let none = handle.authenticate_none("demo").await.unwrap();
+    assert!(!none.success());
+    // the known key still gets in
+    assert!(
+        login(server.addr, None, "demo", &known, client::Config::default())
+            .await
+            .is_ok()
+    );
+}
+
+#[tokio::test]
+async fn serve_caps_sessions_and_sessions_per_address() {
+    let k = key(5);
+    let server = Server::start(
+        "caps",
+        &[&k],
+        &["--max-sessions", "2", "--max-per-address", "1"],
+    );
+    let open = |from: &'static str| {
+        let k = k.clone();
+        async move {
+            let h = login(
+                server.addr,
+                Some(from),
+                "demo",
+                &k,
+                client::Config::default(),
+            )
+            .await
+            .unwrap();
+            Visitor::terminal(h, 80, 24).await
+        }
+    };
+    let mut first = open("127.0.0.1").await;
+    first.until("the first session", teaching).await;
+    // a second session from the same address: one line, then closed
+    let mut second = open("127.0.0.1").await;
+    second.until("the refusal", |v| v.closed).await;
+    assert!(
+        second.shows("1 session from your address already"),
+        "{}",
+        second.text()
+    );
+    assert_eq!(second.text().trim().lines().count(), 1, "{}", second.text());
+    assert_eq!(second.exit, Some(1));
+    // another address is let in, up to the cap on sessions
+    let mut third = open("127.0.0.2").await;
+    third
+        .until("a session from another address", teaching)
+        .await;
+    let mut fourth = open("127.0.0.3").await;
+    fourth.until("the refusal", |v| v.closed).await;
+    assert!(
+        fourth.shows("all 2 sessions are taken"),
+        "{}",
+        fourth.text()
+    );
+    // a place freed is a place again
+    first.keys(b"\x03").await;
+    first.until("the first goodbye", |v| v.closed).await;
+    let mut fifth = open("127.0.0.4").await;
+    fifth.until("a session in the freed place", teaching).await;
+    let log = server.log();
+    assert_eq!(log.matches("refused: sorter serve:").count(), 2, "{log}");
+}
+
+#[tokio::test]
+async fn serve_closes_an_idle_session() {
+    let k = key(6);
+    let server = Server::start("idle", &[&k], &["--idle-timeout", "2"]);
+    let mut v = Visitor::open(server.addr, "idler", &k).await;
+    v.until("the teaching screen", teaching).await;
+    let start = Instant::now();
+    v.until("the idle goodbye", |v| v.closed).await;
+    assert!(start.elapsed() >= Duration::from_millis(1500));
+    assert!(v.shows("no key for 2 s"), "{}", v.text());
+    let log = server.log();
+    assert!(log.contains(": idle"), "{log}");
+}
+
+#[tokio::test]
+async fn serve_redraws_at_the_new_size_on_a_window_change() {
+    let k = key(7);
+    let server = Server::start("resize", &[&k], &[]);
+    let mut v = Visitor::open(server.addr, "demo", &k).await;
+    v.until("the teaching screen", teaching).await;
+    v.settle(Duration::from_millis(200)).await;
+    let clears = v.screen.clears;
+    v.screen.resize(60, 20);
+    v.channel.window_change(60, 20, 0, 0).await.unwrap();
+    v.until("the screen at 60x20", |v| {
+        v.screen.clears > clears && v.text().lines().nth(19).is_some_and(|l| !l.is_empty())
+    })
+    .await;
+    v.settle(Duration::from_millis(200)).await;
+    assert_eq!(v.screen.outside, 0, "drawn outside 60x20:\n{}", v.text());
+    assert!(v.shows(" 0/12 "), "{}", v.text());
+    // and back up: the whole frame again
+    v.screen.resize(120, 40);
+    v.channel.window_change(120, 40, 0, 0).await.unwrap();
+    v.until("the screen at 120x40", |v| {
+        teaching(v) && v.text().lines().nth(39).is_some_and(|l| !l.is_empty())
+    })
+    .await;
+    drop(server);
+}
+
+#[tokio::test]
+async fn serve_a_visitor_who_stops_reading_holds_up_no_one() {
+    let (ka, kb) = (key(8), key(9));
+    let server = Server::start(
+        "slow",
+        &[&ka, &kb],
+        &["--teacher", "oracle", "--train-episodes", "50"],
+    );
+    // a small window and a small buffer: a client that stops reading stops the server's
+    // writes to it after a few frames
+    let slow_config = client::Config {
+        window_size: 4096,
+        channel_buffer_size: 2,
+        ..Default::default()
+    };
+    let h = login(server.addr, None, "slow", &ka, slow_config)
+        .await
+        .unwrap();
+    let mut slow = Visitor::terminal(h, 100, 30).await;
+    slow.until("the slow visitor's screen", |v| v.step().is_some())
+        .await;
+    slow.keys(b"++").await; // 16 steps a second: many frames
+    // the slow visitor stops reading: nothing is read from its channel from here
+    tokio::time::sleep(Duration::from_secs(2)).await;
+    let mut quick = Visitor::open(server.addr, "quick", &kb).await;
+    quick
+        .until("the quick visitor's screen", |v| v.step().is_some())
+        .await;
+    let first = quick.step().unwrap();
+    quick
+        .until("the quick visitor's oracle going on", |v| {
+            v.step().is_some_and(|s| s >= first + 3)
+        })
+        .await;
+    // and its keys are answered at once
+    quick.keys(b"?").await;
+    quick
+        .until("the help on the quick screen", |v| {
+            v.shows("Help (? or Esc closes)")
+        })
+        .await;
+    // the slow visitor reads again: a whole screen, drawn afresh after the dropped frames
+    let clears = slow.screen.clears;
+    slow.until("the slow visitor's full redraw", |v| {
+        v.screen.clears > clears && v.shows(" sorter ") && v.shows("Room: classic")
+    })
+    .await;
+    // frames were dropped for it, none for the other
+    slow.keys(b"\x03").await;
+    slow.until("the slow goodbye", |v| v.closed).await;
+    quick.keys(b"\x03").await;
+    quick.until("the quick goodbye", |v| v.closed).await;
+    let log = server.log();
+    let dropped = |user: &str| -> u64 {
+        let line = log
+            .lines()
+            .find(|l| l.contains(&format!("session end {user} ")))
+            .unwrap_or_else(|| panic!("no end of {user} in {log}"));
+        let at = line.rfind(", ").unwrap() + 2;
+        line[at..].split(' ').next().unwrap().parse().unwrap()
+    };
+    assert!(dropped("slow") > 0, "{log}");
+    assert_eq!(dropped("quick"), 0, "{log}");
+}
+
+#[tokio::test]
+async fn serve_refuses_commands_subsystems_forwarding_and_a_shell_without_a_terminal() {
+    let k = key(10);
+    let server = Server::start("refuse", &[&k], &[]);
+    let h = login(server.addr, None, "demo", &k, client::Config::default())
+        .await
+        .unwrap();
+    // a command
+    let exec = h.channel_open_session().await.unwrap();
+    exec.exec(true, "cat /etc/passwd").await.unwrap();
+    let mut v = Visitor {
+        _handle: h,
+        channel: exec,
+        screen: Screen::new(80, 24),
+        closed: false,
+        exit: None,
+        failures: 0,
+    };
+    v.until("the command refused", |v| v.failures == 1).await;
+    // a subsystem (sftp) on the same channel
+    v.channel.request_subsystem(true, "sftp").await.unwrap();
+    v.until("the subsystem refused", |v| v.failures == 2).await;
+    assert!(!v.shows("root:"), "{}", v.text());
+    // a shell without a terminal: one line, then closed
+    v.channel.request_shell(true).await.unwrap();
+    v.until("the shell refused", |v| v.closed).await;
+    assert!(v.shows("connect with ssh -t"), "{}", v.text());
+    // forwarding, both ways
+    let h = login(server.addr, None, "demo", &k, client::Config::default())
+        .await
+        .unwrap();
+    assert!(h.tcpip_forward("127.0.0.1", 0).await.is_err());
+    assert!(
+        h.channel_open_direct_tcpip("127.0.0.1", server.addr.port() as u32, "127.0.0.1", 5000)
+            .await
+            .is_err()
+    );
+    let log = server.log();
+    assert!(log.contains("refused a command (cat /etc/passwd)"), "{log}");
+    assert!(log.contains("refused the subsystem sftp"), "{log}");
+}
+
+#[tokio::test]
+async fn serve_sigterm_says_goodbye_autosaves_and_exits_0() {
+    let k = key(11);
+    let mut server = Server::start("sigterm", &[&k], &[]);
+    let mut v = Visitor::open(server.addr, "demo", &k).await;
+    v.until("the teaching screen", teaching).await;
+    v.keys(b"\r").await;
+    v.until("a step", |v| v.step() == Some(1)).await;
+    let status = tokio::task::spawn_blocking(move || {
+        let status = server.terminate();
+        (status, server)
+    });
+    v.until("the goodbye", |v| v.closed).await;
+    let (status, server) = status.await.unwrap();
+    assert!(status.success(), "{status}");
+    assert!(v.shows("the server is stopping"), "{}", v.text());
+    let folders = server.folders();
+    assert_eq!(folders.len(), 1);
+    let save = server
+        .dir
+        .join("saves")
+        .join(&folders[0])
+        .join("autosave.toml");
+    let session = sorter::save::load(&save).unwrap();
+    assert_eq!(session.steps_in_episode(), 1);
+    let log = server.log();
+    assert!(log.contains("SIGTERM: ending every session"), "{log}");
+    assert!(log.contains(": server stopping"), "{log}");
+}
+
+#[test]
+fn serve_bad_flags_and_files_are_one_line_errors() {
+    let dir = common::dir("serve-flags");
+    let d = dir.to_str().unwrap();
+    let out = common::sorter_within(common::FAST, &["serve", "--host-key", &format!("{d}/k")]);
+    common::one_line_error(&out, "--authorized-keys FILE");
+    let missing = format!("{d}/missing");
+    let out = common::sorter_within(
+        common::FAST,
+        &[
+            "serve",
+            "--host-key",
+            &format!("{d}/k"),
+            "--authorized-keys",
+            &missing,
+        ],
+    );
+    common::one_line_error(&out, "cannot read the authorized keys");
+    std::fs::write(dir.join("bad_keys"), "ssh-ed25519 not-base64 x\n").unwrap();
+    let bad = format!("{d}/bad_keys");
+    let out = common::sorter_within(
+        common::FAST,
+        &[
+            "serve",
+            "--host-key",
+            &format!("{d}/k"),
+            "--authorized-keys",
+            &bad,
+        ],
+    );
+    common::one_line_error(&out, "authorized keys");
+    let out = common::sorter_within(common::FAST, &["serve", "--open", "--teacher", "noisy:0.1"]);
+    common::one_line_error(&out, "human or oracle");
+}
+
+/// End to end with the system's ssh in tmux: connect, teach one step, quit, connect
+/// again and go on from the autosave, the server up all along.
+#[test]
+fn serve_e2e_ssh_teach_quit_and_resume() {
+    if !tmux::available("tmux", "-V", "serve_e2e") || !tmux::available("ssh", "-V", "serve_e2e") {
+        return;
+    }
+    let dir = common::dir("serve-e2e");
+    let keygen = Command::new("ssh-keygen")
+        .args(["-q", "-t", "ed25519", "-N", "", "-f"])
+        .arg(dir.join("id"))
+        .status()
+        .expect("ssh-keygen runs");
+    assert!(keygen.success());
+    let mut child = Command::new(env!("CARGO_BIN_EXE_sorter"))
+        .current_dir(&dir)
+        .args([
+            "serve",
+            "--listen",
+            "127.0.0.1:0",
+            "--authorized-keys",
+            "id.pub",
+        ])
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    std::io::BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let addr: SocketAddr = line
+        .split_whitespace()
+        .find_map(|w| w.parse().ok())
+        .expect("the address");
+    struct Kill(Child);
+    impl Drop for Kill {
+        fn drop(&mut self) {
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+    let mut child = Kill(child);
+    let ssh = format!(
+        "ssh -p {} -i {} -o StrictHostKeyChecking=no -o UserKnownHostsFile=/dev/null -o LogLevel=ERROR demo@127.0.0.1; echo EXIT=$?; sleep 60",
+        addr.port(),
+        dir.join("id").display()
+    );
+    let limit = Duration::from_secs(30);
+    {
+        let t = tmux::Tmux::start(&ssh, 100, 30);
+        t.wait_for("the teaching screen", limit, |s| {
+            s.contains("Step 0, optimal") && s.contains("B3")
+        });
+        t.keys(&["Enter"]);
+        t.wait_for("the first step", limit, |s| s.contains("Step 1, optimal"));
+        t.keys(&["q"]);
+        t.wait_for("the question", limit, |s| s.contains("y quit"));
+        t.keys(&["y"]);
+        let s = t.wait_for("the goodbye", limit, |s| s.contains("EXIT="));
+        assert!(s.contains("goodbye") && s.contains("EXIT=0"), "{s}");
+    }
+    let t = tmux::Tmux::start(&ssh, 100, 30);
+    let s = t.wait_for("the resumed session", limit, |s| {
+        s.contains("Step 1, optimal") && s.contains("resumed")
+    });
+    assert!(s.contains("autosave.toml at episode 1, step 1"), "{s}");
+    t.keys(&["C-c"]);
+    t.wait_for("the second goodbye", limit, |s| s.contains("EXIT=0"));
+    assert!(
+        child.0.try_wait().unwrap().is_none(),
+        "the server stopped with its visitors"
+    );
+}
