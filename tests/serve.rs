@@ -172,6 +172,8 @@ struct Visitor {
     _handle: client::Handle<Trust>,
     channel: Channel<client::Msg>,
     screen: Screen,
+    /// Every byte received.
+    raw: Vec<u8>,
     closed: bool,
     exit: Option<u32>,
     failures: usize,
@@ -188,9 +190,23 @@ impl Visitor {
     /// A terminal of `columns` x `rows` on a new session channel, then the shell request
     /// (which starts the app).
     async fn terminal(handle: client::Handle<Trust>, columns: u32, rows: u32) -> Visitor {
+        Visitor::terminal_of(handle, "xterm-256color", &[], columns, rows).await
+    }
+
+    /// The same with this TERM and these environment variables sent first.
+    async fn terminal_of(
+        handle: client::Handle<Trust>,
+        term: &str,
+        env: &[(&str, &str)],
+        columns: u32,
+        rows: u32,
+    ) -> Visitor {
         let channel = handle.channel_open_session().await.unwrap();
+        for (name, value) in env {
+            channel.set_env(false, *name, *value).await.unwrap();
+        }
         channel
-            .request_pty(true, "xterm-256color", columns, rows, 0, 0, &[])
+            .request_pty(true, term, columns, rows, 0, 0, &[])
             .await
             .unwrap();
         channel.request_shell(true).await.unwrap();
@@ -198,6 +214,7 @@ impl Visitor {
             _handle: handle,
             channel,
             screen: Screen::new(columns as usize, rows as usize),
+            raw: Vec::new(),
             closed: false,
             exit: None,
             failures: 0,
@@ -214,6 +231,7 @@ impl Visitor {
             }
             Ok(Some(ChannelMsg::Data { data })) => {
                 self.screen.feed(&data);
+                self.raw.extend_from_slice(&data);
                 true
             }
             Ok(Some(ChannelMsg::ExitStatus { exit_status })) => {
@@ -559,6 +577,7 @@ async fn serve_refuses_commands_subsystems_forwarding_and_a_shell_without_a_term
         _handle: h,
         channel: exec,
         screen: Screen::new(80, 24),
+        raw: Vec::new(),
         closed: false,
         exit: None,
         failures: 0,
@@ -726,4 +745,121 @@ fn serve_e2e_ssh_teach_quit_and_resume() {
         child.0.try_wait().unwrap().is_none(),
         "the server stopped with its visitors"
     );
+}
+
+#[tokio::test]
+async fn serve_open_lets_anyone_in_and_says_so() {
+    let server = Server::start("open", &[&key(12)], &["--open"]);
+    // any key
+    let stranger = key(13);
+    let h = login(
+        server.addr,
+        None,
+        "guest",
+        &stranger,
+        client::Config::default(),
+    )
+    .await
+    .expect("--open lets any key in");
+    let mut v = Visitor::terminal(h, 80, 24).await;
+    v.until("the stranger's session", teaching).await;
+    // no key at all: keyboard-interactive with no questions
+    let stream = tokio::net::TcpStream::connect(server.addr).await.unwrap();
+    let mut h = client::connect_stream(Arc::new(client::Config::default()), stream, Trust)
+        .await
+        .unwrap();
+    let answer = h
+        .authenticate_keyboard_interactive_start("guest", None)
+        .await
+        .unwrap();
+    assert!(
+        matches!(answer, client::KeyboardInteractiveAuthResponse::Success),
+        "{answer:?}"
+    );
+    let mut keyless = Visitor::terminal(h, 80, 24).await;
+    keyless.until("the keyless session", teaching).await;
+    keyless.keys(b"\r\x03").await;
+    keyless.until("the keyless goodbye", |v| v.closed).await;
+    // two folders of guests, never shared: the stranger's by key, the keyless one anew
+    v.keys(b"\r\x03").await;
+    v.until("the stranger's goodbye", |v| v.closed).await;
+    let folders = server.folders();
+    assert_eq!(folders.len(), 2, "{folders:?}");
+    assert!(
+        folders.iter().any(|f| f.starts_with("guest-anon")),
+        "{folders:?}"
+    );
+    let log = server.log();
+    assert!(log.contains("warning: --open"), "{log}");
+    assert!(log.contains("logged in without a key (--open)"), "{log}");
+}
+
+#[tokio::test]
+async fn serve_colours_and_glyphs_follow_the_clients_terminal() {
+    let k = key(14);
+    let server = Server::start("colours", &[&k], &[]);
+    let open = async |term: &str, env: &[(&str, &str)]| {
+        let h = login(server.addr, None, "demo", &k, client::Config::default())
+            .await
+            .unwrap();
+        let mut v = Visitor::terminal_of(h, term, env, 100, 30).await;
+        v.until(term, |v| v.shows("Training episode 1 of") && v.shows("B3"))
+            .await;
+        v.settle(Duration::from_millis(200)).await;
+        String::from_utf8_lossy(&v.raw).into_owned()
+    };
+    let dumb = open("dumb", &[]).await;
+    assert!(
+        !dumb.contains('┌') && dumb.contains("+-"),
+        "box drawing on a dumb terminal"
+    );
+    assert_eq!(
+        colours(&dumb),
+        Vec::<String>::new(),
+        "colours on a dumb terminal"
+    );
+    let ansi = open("xterm-16color", &[]).await;
+    assert!(ansi.contains('┌'));
+    let codes = colours(&ansi);
+    assert!(!codes.is_empty(), "no colour on xterm-16color");
+    assert!(
+        codes
+            .iter()
+            .all(|c| !c.contains("38;") && !c.contains("48;")),
+        "beyond 16 colours: {codes:?}"
+    );
+    let palette = colours(&open("xterm-256color", &[]).await);
+    assert!(palette.iter().any(|c| c.contains("38;5;")), "{palette:?}");
+    assert!(!palette.iter().any(|c| c.contains("38;2;")), "{palette:?}");
+    let truecolour = colours(&open("xterm-256color", &[("COLORTERM", "truecolor")]).await);
+    assert!(
+        truecolour.iter().any(|c| c.contains("38;2;")),
+        "{truecolour:?}"
+    );
+    let c_locale = open("xterm-256color", &[("LANG", "C")]).await;
+    assert!(!c_locale.contains('┌'), "box drawing under LANG=C");
+}
+
+/// The parameters of the SGR sequences that set a colour (30-37, 90-97, 40-47, 100-107, 38;..
+/// and 48;..; the resets 39 and 49 set none).
+fn colours(text: &str) -> Vec<String> {
+    let mut found = Vec::new();
+    for part in text.split("\x1b[").skip(1) {
+        let Some(end) = part.find(|c: char| ('@'..='~').contains(&c)) else {
+            continue;
+        };
+        if !part[end..].starts_with('m') {
+            continue;
+        }
+        let params = &part[..end];
+        let colour = params
+            .split(';')
+            .next()
+            .and_then(|p| p.parse::<u32>().ok())
+            .is_some_and(|n| matches!(n, 30..=38 | 40..=48 | 90..=97 | 100..=107));
+        if colour {
+            found.push(params.to_string());
+        }
+    }
+    found
 }

@@ -162,26 +162,12 @@ pub fn run(start: Start) {
     ));
     let folder = saves.join(&visitor.folder);
     let state = Arc::new(SinkState::default());
-    let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        session(&pty, options, &folder, idle, input, frames, state.clone())
-    }));
+    let outcome = guarded(|| session(&pty, options, &folder, idle, input, frames, state.clone()));
+    let sorry = "sorry: this session failed and was closed; the server goes on".to_string();
     let (why, goodbye) = match outcome {
         Ok(Ok(reason)) => (reason.as_str().to_string(), goodbye(reason, idle, &folder)),
-        Ok(Err(e)) => (
-            format!("error: {e}"),
-            "sorry: this session failed and was closed; the server goes on".to_string(),
-        ),
-        Err(panic) => {
-            let what = panic
-                .downcast_ref::<&str>()
-                .map(|s| s.to_string())
-                .or_else(|| panic.downcast_ref::<String>().cloned())
-                .unwrap_or_else(|| "unknown".into());
-            (
-                format!("panic: {what}"),
-                "sorry: this session failed and was closed; the server goes on".to_string(),
-            )
-        }
+        Ok(Err(e)) => (format!("error: {e}"), sorry),
+        Err(panic) => (format!("panic: {panic}"), sorry),
     };
     log.line(&format!(
         "session end {} after {:.1} s: {why} ({} frames sent, {} dropped)",
@@ -195,6 +181,18 @@ pub fn run(start: Start) {
     bytes.extend_from_slice(goodbye.as_bytes());
     bytes.extend_from_slice(b"\r\n");
     let _ = end.send(bytes);
+}
+
+/// Runs `f`, catching a panic as its message: a panic in one session ends that session
+/// only (the server's threads and the other sessions go on).
+fn guarded<T>(f: impl FnOnce() -> T) -> Result<T, String> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).map_err(|panic| {
+        panic
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| panic.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "unknown".into())
+    })
 }
 
 fn goodbye(reason: EndReason, idle: Duration, folder: &std::path::Path) -> String {
@@ -498,6 +496,20 @@ mod tests {
         assert_eq!((t.depth, t.ascii), (Depth::Mono, true));
         assert!(pty("xterm", &[("LANG", "C")]).theme(false).ascii);
         assert!(!pty("xterm", &[("LANG", "en_GB.UTF-8")]).theme(false).ascii);
+    }
+
+    #[test]
+    fn serve_a_panic_is_caught_as_its_message() {
+        assert_eq!(guarded(|| 7), Ok(7));
+        let n = 3;
+        assert_eq!(
+            guarded(|| -> u32 { panic!("session {n} broke") }),
+            Err("session 3 broke".to_string())
+        );
+        assert_eq!(
+            guarded(|| -> u32 { panic!("static") }),
+            Err("static".into())
+        );
     }
 
     #[test]
