@@ -716,7 +716,7 @@ fn serve_e2e_ssh_teach_quit_and_resume() {
     }
     let mut child = Kill(child);
     let ssh = format!(
-        "ssh -p {} -i {} -o StrictHostKeyChecking=no -o UserKnownHostsFile=/dev/null -o LogLevel=ERROR demo@127.0.0.1; echo EXIT=$?; sleep 60",
+        "ssh -F /dev/null -p {} -i {} -o IdentitiesOnly=yes -o StrictHostKeyChecking=no -o UserKnownHostsFile=/dev/null -o LogLevel=ERROR demo@127.0.0.1; echo EXIT=$?; sleep 60",
         addr.port(),
         dir.join("id").display()
     );
