@@ -863,3 +863,25 @@ fn colours(text: &str) -> Vec<String> {
     }
     found
 }
+
+#[tokio::test]
+async fn serve_a_flood_of_typing_is_dropped_not_piled_up() {
+    let k = key(15);
+    let server = Server::start("flood", &[&k], &[]);
+    let mut v = Visitor::open(server.addr, "flood", &k).await;
+    v.until("the teaching screen", teaching).await;
+    // 4 MB of a key that means nothing, as fast as the link takes it
+    let junk = vec![b'z'; 1 << 20];
+    for _ in 0..4 {
+        v.keys(&junk).await;
+    }
+    // the session still answers a key at once
+    v.settle(Duration::from_millis(300)).await;
+    v.keys(b"\x1b[C").await;
+    v.until("the pointer moved", |v| v.shows("Pointer: P2"))
+        .await;
+    v.keys(b"\x03").await;
+    v.until("the goodbye", |v| v.closed).await;
+    assert!(v.shows("goodbye"), "{}", v.text());
+    drop(server);
+}

@@ -280,6 +280,7 @@ impl russh::server::Server for ServerState {
             pty: None,
             env: Vec::new(),
             to_session: None,
+            typed: Arc::new(AtomicUsize::new(0)),
         }
     }
 }
@@ -298,6 +299,8 @@ struct Connection {
     pty: Option<(String, u16, u16)>,
     env: Vec<(String, String)>,
     to_session: Option<std::sync::mpsc::Sender<ToSession>>,
+    /// Bytes typed that the session has not read yet.
+    typed: Arc<AtomicUsize>,
 }
 
 impl Drop for Connection {
@@ -398,6 +401,7 @@ impl Connection {
             frames: frames_tx,
             end: end_tx,
             log: self.shared.log.clone(),
+            typed: self.typed.clone(),
         };
         self.shared.writers.fetch_add(1, Ordering::SeqCst);
         let shared = self.shared.clone();
@@ -654,7 +658,11 @@ impl russh::server::Handler for Connection {
         data: &[u8],
         _session: &mut Session,
     ) -> Result<(), Self::Error> {
-        self.tell(ToSession::Bytes(data.to_vec()));
+        // typing faster than the app reads is dropped, never piled up
+        if self.typed.load(Ordering::SeqCst) + data.len() <= session::MAX_TYPED {
+            self.typed.fetch_add(data.len(), Ordering::SeqCst);
+            self.tell(ToSession::Bytes(data.to_vec()));
+        }
         Ok(())
     }
 

@@ -20,7 +20,7 @@ use std::io::{self, Write};
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::mpsc::{Receiver, RecvTimeoutError};
 use std::time::{Duration, Instant};
 
@@ -135,7 +135,13 @@ pub struct Start {
     /// The last words to the client (the goodbye line), sent once the session is over.
     pub end: tokio::sync::oneshot::Sender<Vec<u8>>,
     pub log: Arc<Log>,
+    /// Bytes typed and not yet read by the session (the connection drops typing past
+    /// [`MAX_TYPED`] rather than queue it).
+    pub typed: Arc<AtomicUsize>,
 }
+
+/// Bytes of typing a session holds unread at most.
+pub const MAX_TYPED: usize = 1 << 16;
 
 /// Runs the session to its end on the calling thread, logs how it ended and sends the
 /// goodbye line. A panic in the app ends this session only: it is caught here and logged.
@@ -150,6 +156,7 @@ pub fn run(start: Start) {
         frames,
         end,
         log,
+        typed,
     } = start;
     let began = Instant::now();
     log.line(&format!(
@@ -162,7 +169,12 @@ pub fn run(start: Start) {
     ));
     let folder = saves.join(&visitor.folder);
     let state = Arc::new(SinkState::default());
-    let outcome = guarded(|| session(&pty, options, &folder, idle, input, frames, state.clone()));
+    let link = Link {
+        input,
+        frames,
+        typed,
+    };
+    let outcome = guarded(|| session(&pty, options, &folder, idle, link, state.clone()));
     let sorry = "sorry: this session failed and was closed; the server goes on".to_string();
     let (why, goodbye) = match outcome {
         Ok(Ok(reason)) => (reason.as_str().to_string(), goodbye(reason, idle, &folder)),
@@ -208,16 +220,28 @@ fn goodbye(reason: EndReason, idle: Duration, folder: &std::path::Path) -> Strin
     }
 }
 
+/// The session's ends of the connection: what the visitor sends, where the frames go, how
+/// much typing waits unread.
+struct Link {
+    input: Receiver<ToSession>,
+    frames: tokio::sync::mpsc::Sender<Vec<u8>>,
+    typed: Arc<AtomicUsize>,
+}
+
 /// The app of a session: resumed from the visitor's autosave when there is one.
 fn session(
     pty: &Pty,
     options: Options,
     folder: &std::path::Path,
     idle: Duration,
-    input: Receiver<ToSession>,
-    frames: tokio::sync::mpsc::Sender<Vec<u8>>,
+    link: Link,
     state: Arc<SinkState>,
 ) -> Result<EndReason, AppError> {
+    let Link {
+        input,
+        frames,
+        typed,
+    } = link;
     let ascii = options.ascii;
     let autosave = folder.join("autosave.toml");
     let mut app = if autosave.is_file() {
@@ -256,6 +280,7 @@ fn session(
         state,
         frames,
         ended: None,
+        typed,
     };
     let ended = drive(
         &mut app,
@@ -387,6 +412,7 @@ struct SshFront {
     state: Arc<SinkState>,
     frames: tokio::sync::mpsc::Sender<Vec<u8>>,
     ended: Option<EndReason>,
+    typed: Arc<AtomicUsize>,
 }
 
 impl SshFront {
@@ -452,6 +478,7 @@ impl Frontend for SshFront {
         }
         match self.input.recv_timeout(wait) {
             Ok(ToSession::Bytes(bytes)) => {
+                self.typed.fetch_sub(bytes.len(), Ordering::SeqCst);
                 self.last_key = Instant::now();
                 let keys = self.keys.feed(&bytes);
                 Ok(self.take_keys(keys))
