@@ -339,7 +339,11 @@ async fn serve_two_visitors_have_rooms_of_their_own() {
     // Ctrl-C quits at once and autosaves: two folders, one autosave each
     a.keys(b"\x03").await;
     a.until("a's goodbye", |v| v.closed).await;
-    assert!(a.shows("goodbye"), "{}", a.text());
+    assert!(
+        a.shows("goodbye; your session is autosaved in saves/demo-"),
+        "{}",
+        a.text()
+    );
     assert_eq!(a.exit, Some(0));
     b.keys(b"\x03").await;
     b.until("b's goodbye", |v| v.closed).await;
@@ -732,7 +736,10 @@ fn serve_e2e_ssh_teach_quit_and_resume() {
         t.wait_for("the question", limit, |s| s.contains("y quit"));
         t.keys(&["y"]);
         let s = t.wait_for("the goodbye", limit, |s| s.contains("EXIT="));
-        assert!(s.contains("goodbye") && s.contains("EXIT=0"), "{s}");
+        assert!(
+            s.contains("goodbye; your session is autosaved in saves/demo-") && s.contains("EXIT=0"),
+            "{s}"
+        );
     }
     let t = tmux::Tmux::start(&ssh, 100, 30);
     let s = t.wait_for("the resumed session", limit, |s| {

@@ -177,7 +177,10 @@ pub fn run(start: Start) {
     let outcome = guarded(|| session(&pty, options, &folder, idle, link, state.clone()));
     let sorry = "sorry: this session failed and was closed; the server goes on".to_string();
     let (why, goodbye) = match outcome {
-        Ok(Ok(reason)) => (reason.as_str().to_string(), goodbye(reason, idle, &folder)),
+        Ok(Ok(reason)) => (
+            reason.as_str().to_string(),
+            goodbye(reason, idle, &folder, visitor.key.is_some()),
+        ),
         Ok(Err(e)) => (format!("error: {e}"), sorry),
         Err(panic) => (format!("panic: {panic}"), sorry),
     };
@@ -207,17 +210,27 @@ fn guarded<T>(f: impl FnOnce() -> T) -> Result<T, String> {
     })
 }
 
-fn goodbye(reason: EndReason, idle: Duration, folder: &std::path::Path) -> String {
-    let saved = format!("your session is autosaved in {}/", folder.display());
-    match reason {
-        EndReason::Quit => format!("goodbye: {saved}; ssh in again to go on where you stopped"),
+fn goodbye(reason: EndReason, idle: Duration, folder: &std::path::Path, key: bool) -> String {
+    let why = match reason {
+        EndReason::Quit | EndReason::Disconnected => "goodbye".to_string(),
         EndReason::Idle => format!(
-            "goodbye: no key for {} s, so the session was closed; {saved}",
+            "goodbye: no key for {} s, so the session was closed",
             idle.as_secs()
         ),
-        EndReason::Stopping => format!("goodbye: the server is stopping; {saved}"),
-        EndReason::Disconnected => format!("goodbye: {saved}"),
+        EndReason::Stopping => "goodbye: the server is stopping".to_string(),
+    };
+    if !folder.join("autosave.toml").is_file() {
+        return why;
     }
+    let again = if key {
+        "ssh in again with the same key to go on where you stopped"
+    } else {
+        "without a key a new visit starts afresh"
+    };
+    format!(
+        "{why}; your session is autosaved in {}/ ({again})",
+        folder.display()
+    )
 }
 
 /// The session's ends of the connection: what the visitor sends, where the frames go, how
