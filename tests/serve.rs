@@ -892,3 +892,80 @@ async fn serve_a_flood_of_typing_is_dropped_not_piled_up() {
     assert!(v.shows("goodbye"), "{}", v.text());
     drop(server);
 }
+
+#[tokio::test]
+async fn serve_caps_connections_before_they_log_in() {
+    let k = key(16);
+    let server = Server::start(
+        "connections",
+        &[&k],
+        &["--max-sessions", "1", "--max-per-address", "1"],
+    );
+    // 1 session and 4 spare connections from one address: 5 that never log in
+    let addr = server.addr;
+    // a handle is itself a future (the connection's end): kept, not awaited
+    #[allow(clippy::async_yields_async)]
+    let idle = async move || {
+        let socket = tokio::net::TcpSocket::new_v4().unwrap();
+        socket.bind("127.0.0.5:0".parse().unwrap()).unwrap();
+        let stream = socket.connect(addr).await.unwrap();
+        client::connect_stream(Arc::new(client::Config::default()), stream, Trust)
+            .await
+            .unwrap()
+    };
+    let mut held = Vec::new();
+    for _ in 0..5 {
+        held.push(idle().await);
+    }
+    // the sixth from that address is refused even with a good key
+    let refused = login(
+        addr,
+        Some("127.0.0.5"),
+        "demo",
+        &k,
+        client::Config::default(),
+    )
+    .await;
+    assert!(
+        refused.is_err(),
+        "a sixth connection from one address got in"
+    );
+    // another address gets in
+    assert!(
+        login(
+            addr,
+            Some("127.0.0.6"),
+            "demo",
+            &k,
+            client::Config::default()
+        )
+        .await
+        .is_ok()
+    );
+    // one closed, one more may come
+    let gone = held.pop().unwrap();
+    gone.disconnect(russh::Disconnect::ByApplication, "", "")
+        .await
+        .unwrap();
+    drop(gone);
+    let start = Instant::now();
+    loop {
+        match login(
+            addr,
+            Some("127.0.0.5"),
+            "demo",
+            &k,
+            client::Config::default(),
+        )
+        .await
+        {
+            Ok(_) => break,
+            Err(e) => assert!(start.elapsed() < LIMIT, "still refused: {e}"),
+        }
+    }
+    let log = server.log();
+    assert!(
+        log.contains("6 connections open from this address"),
+        "{log}"
+    );
+}

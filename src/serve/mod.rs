@@ -28,6 +28,10 @@ use std::time::{Duration, Instant};
 
 /// How long the server waits at SIGTERM for the sessions to say goodbye.
 const STOP_GRACE: Duration = Duration::from_secs(10);
+/// Connections at once beyond the sessions' caps (visitors still logging in, or refused),
+/// in all and from one address: past them a connection is refused before it logs in.
+const SPARE_CONNECTIONS: usize = 16;
+const SPARE_PER_ADDRESS: usize = 4;
 /// Environment variables a client may send (the rest are ignored).
 const ENV_KEPT: [&str; 4] = ["COLORTERM", "LANG", "LC_ALL", "LC_CTYPE"];
 
@@ -47,6 +51,8 @@ struct Shared {
     next_connection: AtomicU64,
     /// Sessions whose goodbye is still on its way to the client.
     writers: AtomicUsize,
+    /// Connections open now, by address (logged in or not).
+    connections: Mutex<HashMap<IpAddr, usize>>,
     stopping: std::sync::atomic::AtomicBool,
 }
 
@@ -79,6 +85,7 @@ pub fn bind(config: ServeConfig) -> Result<Bound, ServeError> {
         sessions: Mutex::new(HashMap::new()),
         next_connection: AtomicU64::new(1),
         writers: AtomicUsize::new(0),
+        connections: Mutex::new(HashMap::new()),
         stopping: Default::default(),
     });
     Ok(Bound {
@@ -252,6 +259,32 @@ impl Shared {
     fn allowed(&self, key: &PublicKey) -> bool {
         self.config.open || self.keys.iter().any(|k| k.key_data() == key.key_data())
     }
+
+    /// Counts a new connection from `ip`; why it is one too many, if it is.
+    fn connect(&self, ip: IpAddr) -> Option<String> {
+        let mut open = self.connections.lock().unwrap_or_else(|p| p.into_inner());
+        let total: usize = open.values().sum();
+        let here = open.entry(ip).or_insert(0);
+        *here += 1;
+        let c = &self.config;
+        if total + 1 > c.max_sessions + SPARE_CONNECTIONS {
+            Some(format!("{} connections open", total + 1))
+        } else if *here > c.max_per_address + SPARE_PER_ADDRESS {
+            Some(format!("{here} connections open from this address"))
+        } else {
+            None
+        }
+    }
+
+    fn disconnect(&self, ip: IpAddr) {
+        let mut open = self.connections.lock().unwrap_or_else(|p| p.into_inner());
+        if let Some(n) = open.get_mut(&ip) {
+            *n -= 1;
+            if *n == 0 {
+                open.remove(&ip);
+            }
+        }
+    }
 }
 
 struct ServerState {
@@ -264,10 +297,13 @@ impl russh::server::Server for ServerState {
     fn new_client(&mut self, peer: Option<SocketAddr>) -> Connection {
         let id = self.shared.next_connection.fetch_add(1, Ordering::SeqCst);
         let peer = peer.unwrap_or_else(|| SocketAddr::from(([0, 0, 0, 0], 0)));
-        self.shared
-            .log
-            .line(&format!("connection {id} from {peer}"));
+        let over = self.shared.connect(peer.ip());
+        self.shared.log.line(&match &over {
+            None => format!("connection {id} from {peer}"),
+            Some(why) => format!("connection {id} from {peer}: refused: {why}"),
+        });
         Connection {
+            over,
             shared: self.shared.clone(),
             id,
             peer,
@@ -287,6 +323,8 @@ impl russh::server::Server for ServerState {
 
 /// One connection: its login, its one session channel, and the way to its app.
 struct Connection {
+    /// Why this connection is refused before it logs in (too many connections).
+    over: Option<String>,
     shared: Arc<Shared>,
     id: u64,
     peer: SocketAddr,
@@ -305,6 +343,7 @@ struct Connection {
 
 impl Drop for Connection {
     fn drop(&mut self) {
+        self.shared.disconnect(self.peer.ip());
         match &self.to_session {
             Some(tx) => {
                 let _ = tx.send(ToSession::Hangup(EndReason::Disconnected));
@@ -494,6 +533,9 @@ impl russh::server::Handler for Connection {
         user: &str,
         offer: russh::server::PublicKeyOffer<'_>,
     ) -> Result<Auth, Self::Error> {
+        if self.over.is_some() {
+            return Ok(Auth::reject());
+        }
         if self.shared.allowed(offer.public_key) {
             Ok(Auth::Accept)
         } else {
@@ -506,6 +548,9 @@ impl russh::server::Handler for Connection {
         user: &str,
         key: russh::server::VerifiedPublicKey<'_>,
     ) -> Result<Auth, Self::Error> {
+        if self.over.is_some() {
+            return Ok(Auth::reject());
+        }
         if !self.shared.allowed(key.public_key) {
             return Ok(self.refuse_key(user, key.public_key));
         }
@@ -527,7 +572,7 @@ impl russh::server::Handler for Connection {
         _submethods: &str,
         _response: Option<russh::server::Response<'a>>,
     ) -> Result<Auth, Self::Error> {
-        if !self.shared.config.open {
+        if !self.shared.config.open || self.over.is_some() {
             return Ok(Auth::reject());
         }
         self.user = user.to_string();
