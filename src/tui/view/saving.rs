@@ -55,7 +55,8 @@ impl Widget for ConfirmQuit<'_> {
         let lines = vec![
             Line::raw("This session has work that is not saved."),
             Line::styled(
-                format!("(it is autosaved to {} either way)", crate::save::AUTOSAVE),
+                // over SSH the autosave is in the visitor's own folder: no path here
+                "(the autosave keeps it either way)",
                 t.dim(),
             ),
             Line::raw(""),
