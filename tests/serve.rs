@@ -727,27 +727,27 @@ fn serve_e2e_ssh_teach_quit_and_resume() {
     let limit = Duration::from_secs(30);
     {
         let t = tmux::Tmux::start(&ssh, 100, 30);
-        t.wait_for("the teaching screen", limit, |s| {
+        t.wait_within("the teaching screen", limit, |s| {
             s.contains("Step 0, optimal") && s.contains("B3")
         });
         t.keys(&["Enter"]);
-        t.wait_for("the first step", limit, |s| s.contains("Step 1, optimal"));
+        t.wait_within("the first step", limit, |s| s.contains("Step 1, optimal"));
         t.keys(&["q"]);
-        t.wait_for("the question", limit, |s| s.contains("y quit"));
+        t.wait_within("the question", limit, |s| s.contains("y quit"));
         t.keys(&["y"]);
-        let s = t.wait_for("the goodbye", limit, |s| s.contains("EXIT="));
+        let s = t.wait_within("the goodbye", limit, |s| s.contains("EXIT="));
         assert!(
             s.contains("goodbye; your session is autosaved in saves/demo-") && s.contains("EXIT=0"),
             "{s}"
         );
     }
     let t = tmux::Tmux::start(&ssh, 100, 30);
-    let s = t.wait_for("the resumed session", limit, |s| {
+    let s = t.wait_within("the resumed session", limit, |s| {
         s.contains("Step 1, optimal") && s.contains("resumed")
     });
     assert!(s.contains("autosave.toml at episode 1, step 1"), "{s}");
     t.keys(&["C-c"]);
-    t.wait_for("the second goodbye", limit, |s| s.contains("EXIT=0"));
+    t.wait_within("the second goodbye", limit, |s| s.contains("EXIT=0"));
     assert!(
         child.0.try_wait().unwrap().is_none(),
         "the server stopped with its visitors"

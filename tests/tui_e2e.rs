@@ -12,140 +12,16 @@
 mod common;
 use common::dir as scratch;
 use std::process::Command;
-use std::time::{Duration, Instant};
 
-const TIMEOUT: Duration = Duration::from_secs(30);
-
-/// A tmux session on a private server socket, killed on drop.
-struct Tmux {
-    socket: String,
-    name: String,
-}
+#[path = "common/tmux.rs"]
+mod tmux;
+use tmux::Tmux;
 
 /// Whether tmux can run here. Without it the end-to-end tests say so and pass, so that the
 /// README's test command works on a machine without tmux; under CI (CI=true, where
 /// `.ci/run` installs it) a missing tmux is a failure.
 fn tmux_available() -> bool {
-    let found = Command::new("tmux")
-        .arg("-V")
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !found {
-        assert!(
-            std::env::var("CI").as_deref() != Ok("true"),
-            "CI=true but tmux is missing: `.ci/run` installs it"
-        );
-        // written past the test harness's capture, so that the skip is seen
-        use std::io::Write;
-        let _ = writeln!(
-            std::io::stderr(),
-            "tui_e2e skipped: it drives the app in tmux, and tmux is not installed (apt-get install tmux)"
-        );
-    }
-    found
-}
-
-impl Tmux {
-    fn start(command: &str, width: u16, height: u16) -> Tmux {
-        // one tmux server per test: the tests run in parallel
-        static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
-        let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-        let id = format!("sorter-e2e-{}-{n}", std::process::id());
-        let t = Tmux {
-            socket: id.clone(),
-            name: id,
-        };
-        let status = Command::new("tmux")
-            .args([
-                "-u",
-                "-L",
-                &t.socket,
-                "-f",
-                "/dev/null",
-                "new-session",
-                "-d",
-            ])
-            .args([
-                "-s",
-                &t.name,
-                "-x",
-                &width.to_string(),
-                "-y",
-                &height.to_string(),
-            ])
-            .arg(command)
-            .env("LANG", "C.UTF-8")
-            .env_remove("NO_COLOR")
-            .env_remove("TMUX")
-            .status()
-            .unwrap_or_else(|e| {
-                panic!(
-                    "the end-to-end test needs tmux (`.ci/run` installs it): cannot run tmux: {e}"
-                )
-            });
-        assert!(status.success(), "tmux new-session failed: {status}");
-        t
-    }
-
-    fn tmux(&self, args: &[&str]) -> String {
-        let out = Command::new("tmux")
-            .args(["-u", "-L", &self.socket])
-            .args(args)
-            .output()
-            .expect("tmux runs");
-        String::from_utf8_lossy(&out.stdout).into_owned()
-    }
-
-    fn keys(&self, keys: &[&str]) {
-        let mut args = vec!["send-keys", "-t", &self.name];
-        args.extend_from_slice(keys);
-        self.tmux(&args);
-    }
-
-    fn screen(&self) -> String {
-        self.tmux(&["capture-pane", "-p", "-t", &self.name])
-    }
-
-    /// Polls the screen until `ok` holds, doing `between` with each screen that does not;
-    /// fails with the last screen after the timeout.
-    fn poll(&self, what: &str, ok: impl Fn(&str) -> bool, mut between: impl FnMut(&str)) -> String {
-        let start = Instant::now();
-        loop {
-            let s = self.screen();
-            if ok(&s) {
-                return s;
-            }
-            if start.elapsed() > TIMEOUT {
-                panic!("timed out waiting for {what}; the screen:\n{s}");
-            }
-            between(&s);
-        }
-    }
-
-    /// Polls the screen until `ok` holds.
-    fn wait_for(&self, what: &str, ok: impl Fn(&str) -> bool) -> String {
-        self.poll(what, ok, |_| std::thread::sleep(Duration::from_millis(40)))
-    }
-
-    /// Presses `key` until `ok` holds, waiting up to a second for each press to show. For
-    /// a state a few decisions away (an episode's end is held until a key, so the step
-    /// count alone cannot be waited on).
-    fn press_until(&self, key: &str, what: &str, ok: impl Fn(&str) -> bool) -> String {
-        self.poll(what, ok, |before| {
-            self.keys(&[key]);
-            let pressed = Instant::now();
-            while self.screen() == before && pressed.elapsed() < Duration::from_secs(1) {
-                std::thread::sleep(Duration::from_millis(40));
-            }
-        })
-    }
-}
-
-impl Drop for Tmux {
-    fn drop(&mut self) {
-        self.tmux(&["kill-session", "-t", &self.name]);
-        self.tmux(&["kill-server"]);
-    }
+    tmux::available("tmux", "-V", "tui_e2e")
 }
 
 /// The step count on the status line: `step 3, optimal 12` from 120 columns,
@@ -286,12 +162,12 @@ fn tui_e2e_teach_watch_resize_quit() {
     assert!(s.contains("Decisions per model"), "{s}");
 
     // Smaller and back.
-    t.tmux(&["resize-window", "-t", &t.name, "-x", "60", "-y", "20"]);
+    t.tmux(&["resize-window", "-t", t.name(), "-x", "60", "-y", "20"]);
     let s = t.wait_for("the 60x20 screen", |s| {
         s.contains("Tab:") && s.lines().all(|l| l.chars().count() <= 60)
     });
     assert!(s.contains("Confidence"), "{s}");
-    t.tmux(&["resize-window", "-t", &t.name, "-x", "100", "-y", "30"]);
+    t.tmux(&["resize-window", "-t", t.name(), "-x", "100", "-y", "30"]);
     t.wait_for("the 100x30 screen again", |s| {
         s.contains("Episode length") && s.contains("Confidence at this state")
     });
@@ -331,7 +207,7 @@ fn tui_e2e_the_autosave_survives_sigkill_mid_episode() {
         s.contains("Training episode 2") && step(s).is_some_and(|n| n > 0)
     });
     t.keys(&["r"]); // pause, so that the episode stays unfinished
-    let pid = t.tmux(&["display-message", "-p", "-t", &t.name, "#{pane_pid}"]);
+    let pid = t.tmux(&["display-message", "-p", "-t", t.name(), "#{pane_pid}"]);
     let killed = Command::new("kill")
         .args(["-KILL", pid.trim()])
         .status()
@@ -438,7 +314,7 @@ fn large_room_on_a_plain_terminal(name: &str, env: &str, check: impl Fn(&str, &s
         t.tmux(&[
             "resize-window",
             "-t",
-            &t.name,
+            t.name(),
             "-x",
             &w.to_string(),
             "-y",
@@ -451,7 +327,7 @@ fn large_room_on_a_plain_terminal(name: &str, env: &str, check: impl Fn(&str, &s
                 && LARGE_ROOM_THINGS.iter().all(|thing| shows_token(s, thing))
                 && carried(s).is_some()
         });
-        let pane = t.tmux(&["capture-pane", "-p", "-e", "-t", &t.name]);
+        let pane = t.tmux(&["capture-pane", "-p", "-e", "-t", t.name()]);
         check(&size, &s, &pane);
     }
     t.keys(&["q"]);
@@ -466,7 +342,7 @@ fn large_room_on_a_plain_terminal(name: &str, env: &str, check: impl Fn(&str, &s
         "display-message",
         "-p",
         "-t",
-        &t.name,
+        t.name(),
         "#{alternate_on} #{cursor_flag}",
     ]);
     assert_eq!(

@@ -5,6 +5,9 @@
 use std::process::Command;
 use std::time::{Duration, Instant};
 
+/// How long a screen is waited for, unless a test says otherwise.
+pub const TIMEOUT: Duration = Duration::from_secs(30);
+
 pub struct Tmux {
     socket: String,
 }
@@ -61,12 +64,14 @@ impl Tmux {
             .env_remove("NO_COLOR")
             .env_remove("TMUX")
             .status()
-            .expect("tmux runs");
+            .unwrap_or_else(|e| {
+                panic!("the end-to-end tests need tmux (`.ci/run` installs it): cannot run it: {e}")
+            });
         assert!(status.success(), "tmux new-session failed: {status}");
         t
     }
 
-    fn tmux(&self, args: &[&str]) -> String {
+    pub fn tmux(&self, args: &[&str]) -> String {
         let out = Command::new("tmux")
             .args(["-u", "-L", &self.socket])
             .args(args)
@@ -85,8 +90,20 @@ impl Tmux {
         self.tmux(&["capture-pane", "-p", "-t", "main"])
     }
 
-    /// Polls the screen until `ok` holds; fails with the last screen after `limit`.
-    pub fn wait_for(&self, what: &str, limit: Duration, ok: impl Fn(&str) -> bool) -> String {
+    /// The session's name, for `tmux -t`.
+    pub fn name(&self) -> &'static str {
+        "main"
+    }
+
+    /// Polls the screen until `ok` holds, doing `between` with each screen that does not;
+    /// fails with the last screen after `limit`.
+    pub fn poll(
+        &self,
+        what: &str,
+        limit: Duration,
+        ok: impl Fn(&str) -> bool,
+        mut between: impl FnMut(&str),
+    ) -> String {
         let start = Instant::now();
         loop {
             let s = self.screen();
@@ -96,8 +113,33 @@ impl Tmux {
             if start.elapsed() > limit {
                 panic!("timed out waiting for {what}; the screen:\n{s}");
             }
-            std::thread::sleep(Duration::from_millis(40));
+            between(&s);
         }
+    }
+
+    /// Polls the screen until `ok` holds; fails with the last screen after `limit`.
+    pub fn wait_within(&self, what: &str, limit: Duration, ok: impl Fn(&str) -> bool) -> String {
+        self.poll(what, limit, ok, |_| {
+            std::thread::sleep(Duration::from_millis(40))
+        })
+    }
+
+    /// `wait_within` the usual `TIMEOUT`.
+    pub fn wait_for(&self, what: &str, ok: impl Fn(&str) -> bool) -> String {
+        self.wait_within(what, TIMEOUT, ok)
+    }
+
+    /// Presses `key` until `ok` holds, waiting up to a second for each press to show. For
+    /// a state a few decisions away (an episode's end is held until a key, so the step
+    /// count alone cannot be waited on).
+    pub fn press_until(&self, key: &str, what: &str, ok: impl Fn(&str) -> bool) -> String {
+        self.poll(what, TIMEOUT, ok, |before| {
+            self.keys(&[key]);
+            let pressed = Instant::now();
+            while self.screen() == before && pressed.elapsed() < Duration::from_secs(1) {
+                std::thread::sleep(Duration::from_millis(40));
+            }
+        })
     }
 }
 
