@@ -245,12 +245,12 @@ fn spawn(effect: Effect, tx: &mpsc::Sender<Msg>, saves: &SaveRoot) {
         // a save or load is quick (milliseconds for a long session): done here, in order
         Effect::Save { save, path, text } => {
             let path = saves.map(&path);
-            let result = crate::save::write(&path, &text).map_err(|e| e.to_string());
+            let result = crate::save::write(&path, &text);
             let _ = tx.send(Msg::Saved { save, path, result });
         }
         Effect::Load(path) => {
             let path = saves.map(&path);
-            let result = crate::save::load(&path).map_err(|e| e.to_string());
+            let result = crate::save::load(&path);
             let _ = tx.send(Msg::Loaded(path, Box::new(result)));
         }
     }

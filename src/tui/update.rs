@@ -27,10 +27,10 @@ pub enum Msg {
     Saved {
         save: SaveKind,
         path: PathBuf,
-        result: Result<(), String>,
+        result: Result<(), crate::files::FileError>,
     },
     /// A save picked from the list was read, or could not be.
-    Loaded(PathBuf, Box<Result<Session, String>>),
+    Loaded(PathBuf, Box<Result<Session, crate::save::SaveError>>),
 }
 
 /// The longest a running session goes without an autosave at an episode end.
@@ -262,7 +262,7 @@ pub fn update(app: &mut App, msg: Msg) -> Vec<Effect> {
         Msg::Saved { save, path, result } => saved(app, save, path, result),
         Msg::Loaded(path, result) => match *result {
             Ok(session) => app.load(session, path),
-            Err(e) => app.message = e,
+            Err(e) => app.message = e.to_string(),
         },
         Msg::Tick => tick(app),
         Msg::Progress(stage, fraction) => {
@@ -331,7 +331,12 @@ fn autosave(app: &mut App) -> Option<Effect> {
     })
 }
 
-fn saved(app: &mut App, save: SaveKind, path: PathBuf, result: Result<(), String>) {
+fn saved(
+    app: &mut App,
+    save: SaveKind,
+    path: PathBuf,
+    result: Result<(), crate::files::FileError>,
+) {
     match (save, result) {
         (SaveKind::User { then_quit }, Ok(())) => {
             app.unsaved = false;
@@ -361,7 +366,16 @@ fn default_save_name(app: &App) -> String {
 
 /// A save name: letters, digits, `-`, `_` and `.`, not starting with `.`, so that it names
 /// a file in `saves/` and nothing else.
-fn save_path_for(name: &str) -> Result<PathBuf, String> {
+/// A name typed for a save that cannot be one.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum SaveNameError {
+    #[error("a save name is 1-64 letters, digits, - _ or . (not first), found `{0}`")]
+    Malformed(String),
+    #[error("`autosave` is the autosave's own name: choose another")]
+    Autosave,
+}
+
+fn save_path_for(name: &str) -> Result<PathBuf, SaveNameError> {
     let ok = !name.is_empty()
         && name.len() <= 64
         && !name.starts_with('.')
@@ -369,13 +383,10 @@ fn save_path_for(name: &str) -> Result<PathBuf, String> {
             .chars()
             .all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.'));
     if !ok {
-        return Err(format!(
-            "a save name is 1-64 letters, digits, - _ or . (not first), found `{}`",
-            name.escape_debug()
-        ));
+        return Err(SaveNameError::Malformed(name.escape_debug().to_string()));
     }
     if name == "autosave" {
-        return Err("`autosave` is the autosave's own name: choose another".into());
+        return Err(SaveNameError::Autosave);
     }
     Ok(PathBuf::from(crate::save::SAVES_DIR).join(format!("{name}.toml")))
 }
@@ -565,7 +576,7 @@ fn confirm(app: &mut App) -> Option<Effect> {
                 text: crate::save::to_toml(&app.session),
             }),
             Err(e) => {
-                app.message = e;
+                app.message = e.to_string();
                 app.overlay = Some(Overlay::SaveAs { name, then_quit });
                 None
             }
@@ -1300,7 +1311,12 @@ mod tests {
             path: "saves/session.toml".into(),
             result,
         };
-        update(&mut app, saved(Err("disk full".into())));
+        update(
+            &mut app,
+            saved(Err(crate::files::FileError::Io(std::io::Error::other(
+                "disk full",
+            )))),
+        );
         assert!(!app.quit);
         assert_eq!(app.message, "saves/session.toml: cannot save: disk full");
         update(&mut app, saved(Ok(())));
@@ -1377,7 +1393,14 @@ mod tests {
         let before = crate::save::to_toml(&app.session);
         update(
             &mut app,
-            Msg::Loaded("x.toml".into(), Box::new(Err("x.toml:3: bad".into()))),
+            Msg::Loaded(
+                "x.toml".into(),
+                Box::new(Err(crate::save::SaveError {
+                    file: "x.toml".into(),
+                    line: Some(3),
+                    message: "bad".into(),
+                })),
+            ),
         );
         assert_eq!(app.message, "x.toml:3: bad");
         assert_eq!(crate::save::to_toml(&app.session), before);
