@@ -127,62 +127,12 @@ pub fn command(
     if key.kind == KeyEventKind::Release {
         return None;
     }
-    let ctrl = key.modifiers.contains(KeyModifiers::CONTROL);
-    match (overlay, key.code) {
-        // Ctrl-C quits at once, whatever is open (the autosave is still written)
-        (_, KeyCode::Char('c')) if ctrl => return Some(C::QuitAnyway),
-        (Some(Overlay::SaveAs { .. }), code) => {
-            return match code {
-                KeyCode::Esc => Some(C::Back),
-                KeyCode::Enter => Some(C::Confirm),
-                KeyCode::Backspace => Some(C::Erase),
-                KeyCode::Char(c) => Some(C::Input(c)),
-                _ => None,
-            };
-        }
-        (Some(Overlay::ConfirmQuit), code) => {
-            return match code {
-                KeyCode::Esc | KeyCode::Char('n') => Some(C::Back),
-                KeyCode::Char('s') => Some(C::Save),
-                KeyCode::Char('y') | KeyCode::Char('q') => Some(C::QuitAnyway),
-                _ => None,
-            };
-        }
-        (Some(Overlay::History { .. }), code) => {
-            return match code {
-                KeyCode::Esc | KeyCode::Char('h') => Some(C::Back),
-                KeyCode::Enter => Some(C::Confirm),
-                KeyCode::Up | KeyCode::Char('k') => Some(C::ScrollUp),
-                KeyCode::Down | KeyCode::Char('j') => Some(C::ScrollDown),
-                KeyCode::Char('x') => Some(C::WrongOnly),
-                KeyCode::Char('q') => Some(C::Quit),
-                KeyCode::Char('?') => Some(C::Help),
-                _ => None,
-            };
-        }
-        (Some(Overlay::Replay { .. }), code) => {
-            return match code {
-                KeyCode::Esc | KeyCode::Char('h') => Some(C::Back),
-                KeyCode::Left | KeyCode::Char('[') => Some(C::Replay(ReplayMove::Back)),
-                KeyCode::Right | KeyCode::Char(']') => Some(C::Replay(ReplayMove::On)),
-                KeyCode::Home => Some(C::Replay(ReplayMove::First)),
-                KeyCode::End => Some(C::Replay(ReplayMove::Last)),
-                KeyCode::Char('w') => Some(C::Why),
-                KeyCode::Char('q') => Some(C::Quit),
-                _ => None,
-            };
-        }
-        (Some(Overlay::Pick { .. }), code) => {
-            return match code {
-                KeyCode::Esc => Some(C::Back),
-                KeyCode::Enter => Some(C::Confirm),
-                KeyCode::Up | KeyCode::Char('k') => Some(C::ScrollUp),
-                KeyCode::Down | KeyCode::Char('j') => Some(C::ScrollDown),
-                KeyCode::Char('q') => Some(C::Quit),
-                _ => None,
-            };
-        }
-        _ => {}
+    // Ctrl-C quits at once, whatever is open (the autosave is still written)
+    if key.modifiers.contains(KeyModifiers::CONTROL) && key.code == KeyCode::Char('c') {
+        return Some(C::QuitAnyway);
+    }
+    if let Some(meaning) = overlay.and_then(|o| modal_command(o, key.code)) {
+        return meaning;
     }
     match key.code {
         KeyCode::Char('q') => return Some(C::Quit),
@@ -235,6 +185,56 @@ pub fn command(
             code => speed(code),
         },
     }
+}
+
+/// What a key means in a window that takes every key (a prompt, a question, a list, a
+/// replay): `Some(meaning)`, or None for a window that lets the others through.
+fn modal_command(overlay: &Overlay, code: KeyCode) -> Option<Option<Command>> {
+    use Command as C;
+    Some(match (overlay, code) {
+        (Overlay::SaveAs { .. }, code) => match code {
+            KeyCode::Esc => Some(C::Back),
+            KeyCode::Enter => Some(C::Confirm),
+            KeyCode::Backspace => Some(C::Erase),
+            KeyCode::Char(c) => Some(C::Input(c)),
+            _ => None,
+        },
+        (Overlay::ConfirmQuit, code) => match code {
+            KeyCode::Esc | KeyCode::Char('n') => Some(C::Back),
+            KeyCode::Char('s') => Some(C::Save),
+            KeyCode::Char('y') | KeyCode::Char('q') => Some(C::QuitAnyway),
+            _ => None,
+        },
+        (Overlay::History { .. }, code) => match code {
+            KeyCode::Esc | KeyCode::Char('h') => Some(C::Back),
+            KeyCode::Enter => Some(C::Confirm),
+            KeyCode::Up | KeyCode::Char('k') => Some(C::ScrollUp),
+            KeyCode::Down | KeyCode::Char('j') => Some(C::ScrollDown),
+            KeyCode::Char('x') => Some(C::WrongOnly),
+            KeyCode::Char('q') => Some(C::Quit),
+            KeyCode::Char('?') => Some(C::Help),
+            _ => None,
+        },
+        (Overlay::Replay { .. }, code) => match code {
+            KeyCode::Esc | KeyCode::Char('h') => Some(C::Back),
+            KeyCode::Left | KeyCode::Char('[') => Some(C::Replay(ReplayMove::Back)),
+            KeyCode::Right | KeyCode::Char(']') => Some(C::Replay(ReplayMove::On)),
+            KeyCode::Home => Some(C::Replay(ReplayMove::First)),
+            KeyCode::End => Some(C::Replay(ReplayMove::Last)),
+            KeyCode::Char('w') => Some(C::Why),
+            KeyCode::Char('q') => Some(C::Quit),
+            _ => None,
+        },
+        (Overlay::Pick { .. }, code) => match code {
+            KeyCode::Esc => Some(C::Back),
+            KeyCode::Enter => Some(C::Confirm),
+            KeyCode::Up | KeyCode::Char('k') => Some(C::ScrollUp),
+            KeyCode::Down | KeyCode::Char('j') => Some(C::ScrollDown),
+            KeyCode::Char('q') => Some(C::Quit),
+            _ => None,
+        },
+        (Overlay::Help | Overlay::Formulas | Overlay::Why, _) => return None,
+    })
 }
 
 /// Applies a message; returns the work the event loop must do.
@@ -431,22 +431,7 @@ fn start_learning(app: &mut App) -> Option<Effect> {
 fn apply(app: &mut App, c: Command) -> Option<Effect> {
     use Command as C;
     match c {
-        C::Back => {
-            if let Some(Overlay::Replay { list, .. }) = app.overlay {
-                // leaving a replay goes back to the list it was opened from
-                app.overlay = Some(Overlay::History {
-                    wrong_only: list.0,
-                    selected: list.1,
-                });
-            } else if app.overlay.is_some() {
-                app.overlay = None;
-            } else if app.unsaved {
-                app.overlay = Some(Overlay::ConfirmQuit);
-            } else {
-                app.quit = true;
-            }
-            app.refresh_why();
-        }
+        C::Back => back(app),
         C::History => open_history(app),
         C::WrongOnly => {
             if let Some(Overlay::History {
@@ -458,28 +443,8 @@ fn apply(app: &mut App, c: Command) -> Option<Effect> {
                 *selected = 0;
             }
         }
-        C::Replay(to) => {
-            let len = app.replayed().map_or(0, |(t, _)| t.steps.len());
-            if let Some(Overlay::Replay { step, .. }) = &mut app.overlay {
-                *step = match to {
-                    ReplayMove::Back => step.saturating_sub(1),
-                    ReplayMove::On => (*step + 1).min(len.saturating_sub(1)),
-                    ReplayMove::First => 0,
-                    ReplayMove::Last => len.saturating_sub(1),
-                };
-            }
-            app.refresh_why();
-        }
-        C::Why => {
-            if matches!(app.overlay, Some(Overlay::Replay { .. })) {
-                app.replay_why = !app.replay_why;
-            } else if app.decision.is_none() {
-                app.message = "no decision to explain: the models decide after the training".into();
-            } else {
-                toggle(app, Overlay::Why);
-            }
-            app.refresh_why();
-        }
+        C::Replay(to) => replay_move(app, to),
+        C::Why => why(app),
         C::Quit => {
             if app.unsaved {
                 app.overlay = Some(Overlay::ConfirmQuit);
@@ -527,28 +492,7 @@ fn apply(app: &mut App, c: Command) -> Option<Effect> {
             }
         }
         C::SwitchPlot => app.plot = app.plot.other(),
-        C::ScrollUp | C::ScrollDown => {
-            let down = c == C::ScrollDown;
-            let listed = match app.overlay {
-                Some(Overlay::History { wrong_only, .. }) => app.history_rows(wrong_only).len(),
-                _ => 0,
-            };
-            let moved = |selected: usize, len: usize| {
-                if down {
-                    (selected + 1).min(len.saturating_sub(1))
-                } else {
-                    selected.saturating_sub(1)
-                }
-            };
-            match &mut app.overlay {
-                Some(Overlay::Pick { saves, selected }) => {
-                    *selected = moved(*selected, saves.len())
-                }
-                Some(Overlay::History { selected, .. }) => *selected = moved(*selected, listed),
-                _ if down => app.scroll = app.scroll.saturating_add(1),
-                _ => app.scroll = app.scroll.saturating_sub(1),
-            }
-        }
+        C::ScrollUp | C::ScrollDown => scroll(app, c == C::ScrollDown),
         C::Move(_) | C::Point | C::Say(_) | C::Act | C::Step | C::FinishEpisode
             if app.held.is_some() =>
         {
@@ -564,6 +508,73 @@ fn apply(app: &mut App, c: Command) -> Option<Effect> {
         }
     }
     None
+}
+
+/// Esc: out of a replay to its list, out of any other window, else quit (asking first
+/// when the work is not saved).
+fn back(app: &mut App) {
+    if let Some(Overlay::Replay { list, .. }) = app.overlay {
+        app.overlay = Some(Overlay::History {
+            wrong_only: list.0,
+            selected: list.1,
+        });
+    } else if app.overlay.is_some() {
+        app.overlay = None;
+    } else if app.unsaved {
+        app.overlay = Some(Overlay::ConfirmQuit);
+    } else {
+        app.quit = true;
+    }
+    app.refresh_why();
+}
+
+/// Through the replayed episode, never past its ends.
+fn replay_move(app: &mut App, to: ReplayMove) {
+    let len = app.replayed().map_or(0, |(t, _)| t.steps.len());
+    if let Some(Overlay::Replay { step, .. }) = &mut app.overlay {
+        let last = len.saturating_sub(1);
+        *step = match to {
+            ReplayMove::Back => step.saturating_sub(1),
+            ReplayMove::On => (*step + 1).min(last),
+            ReplayMove::First => 0,
+            ReplayMove::Last => last,
+        };
+    }
+    app.refresh_why();
+}
+
+/// `w`: the replayed step's explanation on or off, or the window explaining the current
+/// decision.
+fn why(app: &mut App) {
+    if matches!(app.overlay, Some(Overlay::Replay { .. })) {
+        app.replay_why = !app.replay_why;
+    } else if app.decision.is_none() {
+        app.message = "no decision to explain: the models decide after the training".into();
+    } else {
+        toggle(app, Overlay::Why);
+    }
+    app.refresh_why();
+}
+
+/// Up or down a list (the saves, the history), or a scrolled window.
+fn scroll(app: &mut App, down: bool) {
+    let listed = match app.overlay {
+        Some(Overlay::History { wrong_only, .. }) => app.history_rows(wrong_only).len(),
+        _ => 0,
+    };
+    let moved = |selected: usize, len: usize| {
+        if down {
+            (selected + 1).min(len.saturating_sub(1))
+        } else {
+            selected.saturating_sub(1)
+        }
+    };
+    match &mut app.overlay {
+        Some(Overlay::Pick { saves, selected }) => *selected = moved(*selected, saves.len()),
+        Some(Overlay::History { selected, .. }) => *selected = moved(*selected, listed),
+        _ if down => app.scroll = app.scroll.saturating_add(1),
+        _ => app.scroll = app.scroll.saturating_sub(1),
+    }
 }
 
 /// Enter in the save prompt (save under the name) or in the list of saves (load it).
