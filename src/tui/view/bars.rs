@@ -1,7 +1,7 @@
 //! Side-by-side confidence bars of the pi, Phi and Q models at the current state, each
 //! with the option it proposes; the one whose proposal is executed is marked.
 
-use crate::agent::{ConfidenceKind, Controller, DecisionView};
+use crate::agent::{ConfidenceKind, Controller, DecisionView, ModelView};
 use crate::domain::{Action, State};
 use crate::tui::theme::Theme;
 use crate::tui::view::put;
@@ -81,30 +81,7 @@ impl Widget for ConfidenceBars<'_> {
         };
         let n = d.models.len().max(1) as u16;
         if inner.width < n * 4 || inner.height < 4 {
-            // too small for bars: one line per model
-            let lines: Vec<Line> = d
-                .models
-                .iter()
-                .map(|m| {
-                    Line::from(vec![
-                        Span::styled(
-                            format!("{:<4}", model_name(m.controller)),
-                            t.model(m.controller),
-                        ),
-                        Span::raw(format!(
-                            "{:.2} {}",
-                            m.confidence,
-                            m.proposal.describe(self.state)
-                        )),
-                        Span::raw(if m.controller == d.winner {
-                            " <- chosen"
-                        } else {
-                            ""
-                        }),
-                    ])
-                })
-                .collect();
-            Paragraph::new(lines).render(inner, buf);
+            self.one_line_each(d, inner, buf);
             return;
         }
         // rows: value, bars..., name, proposal, mark, then (when there is room) the model's
@@ -112,65 +89,16 @@ impl Widget for ConfidenceBars<'_> {
         let shown_options = if inner.height >= 11 { 2 } else { 0 };
         let bar_rows = inner.height.saturating_sub(4 + shown_options).max(1);
         let col_w = inner.width / n;
-        let bar_w = col_w.saturating_sub(4).clamp(1, 6);
-        let glyph = t.glyphs().bar.to_string();
         for (i, m) in d.models.iter().enumerate() {
-            let x = inner.x + i as u16 * col_w;
-            let col = Rect::new(x, inner.y, col_w, inner.height);
-            let chosen = m.controller == d.winner;
-            let style = t.model(m.controller);
-            let centre = |s: &str| {
-                let w = s.chars().count() as u16;
-                col.x + col_w.saturating_sub(w) / 2
+            let col = Rect::new(inner.x + i as u16 * col_w, inner.y, col_w, inner.height);
+            let column = Column {
+                col,
+                bar_rows,
+                shown_options,
+                chosen: m.controller == d.winner,
+                tie: d.tie,
             };
-            let text = |buf: &mut Buffer, y: u16, s: &str, st| {
-                let s: String = s.chars().take(col_w as usize).collect();
-                put(buf, col, centre(&s), y, &s, st);
-            };
-            text(buf, col.y, &format!("{:.2}", m.confidence), style);
-            let filled = (m.confidence.clamp(0.0, 1.0) * f64::from(bar_rows)).round() as u16;
-            let bx = col.x + col_w.saturating_sub(bar_w) / 2;
-            for r in 0..filled.min(bar_rows) {
-                let y = col.y + bar_rows - r;
-                put(buf, col, bx, y, &glyph.repeat(bar_w as usize), style);
-            }
-            // a baseline so that an empty bar is visible
-            let base = if t.ascii { "_" } else { "▁" };
-            if filled == 0 {
-                put(
-                    buf,
-                    col,
-                    bx,
-                    col.y + bar_rows,
-                    &base.repeat(bar_w as usize),
-                    t.dim(),
-                );
-            }
-            let name = if chosen {
-                format!("*{}*", model_name(m.controller))
-            } else {
-                model_name(m.controller).to_string()
-            };
-            let name_style = if chosen {
-                style.add_modifier(Modifier::BOLD | Modifier::UNDERLINED)
-            } else {
-                style
-            };
-            text(buf, col.y + bar_rows + 1, &name, name_style);
-            text(
-                buf,
-                col.y + bar_rows + 2,
-                &m.proposal.describe(self.state),
-                style,
-            );
-            if chosen {
-                let mark = if d.tie { "chosen (tie)" } else { "chosen" };
-                text(buf, col.y + bar_rows + 3, mark, t.key());
-            }
-            for (k, (a, p)) in top_options(&m.distribution, m.proposal, shown_options).enumerate() {
-                let line = format!("{} {}", short_name(a, self.state), probability(p));
-                text(buf, col.y + bar_rows + 4 + k as u16, &line, t.dim());
-            }
+            self.column(m, &column, buf);
         }
         // all bars empty: say why, in the room they leave (it puzzles a first-time user)
         if d.tie && d.models.iter().all(|m| m.confidence < 0.005) && bar_rows >= 3 {
@@ -187,6 +115,93 @@ impl Widget for ConfidenceBars<'_> {
                     Rect::new(inner.x + 1, inner.y + 1, inner.width.saturating_sub(2), h),
                     buf,
                 );
+        }
+    }
+}
+
+/// Where one model's column goes and what it marks.
+struct Column {
+    col: Rect,
+    bar_rows: u16,
+    shown_options: u16,
+    chosen: bool,
+    tie: bool,
+}
+
+impl ConfidenceBars<'_> {
+    /// Too small for bars: one line per model.
+    fn one_line_each(&self, d: &DecisionView, inner: Rect, buf: &mut Buffer) {
+        let t = self.theme;
+        let lines: Vec<Line> = d
+            .models
+            .iter()
+            .map(|m| {
+                Line::from(vec![
+                    Span::styled(
+                        format!("{:<4}", model_name(m.controller)),
+                        t.model(m.controller),
+                    ),
+                    Span::raw(format!(
+                        "{:.2} {}",
+                        m.confidence,
+                        m.proposal.describe(self.state)
+                    )),
+                    Span::raw(if m.controller == d.winner {
+                        " <- chosen"
+                    } else {
+                        ""
+                    }),
+                ])
+            })
+            .collect();
+        Paragraph::new(lines).render(inner, buf);
+    }
+
+    /// One model: its confidence as a number and a bar, its name (starred when chosen),
+    /// its proposal, the mark, its top options.
+    fn column(&self, m: &ModelView, c: &Column, buf: &mut Buffer) {
+        let t = self.theme;
+        let (col, bar_rows) = (c.col, c.bar_rows);
+        let col_w = col.width;
+        let bar_w = col_w.saturating_sub(4).clamp(1, 6);
+        let style = t.model(m.controller);
+        let text = |buf: &mut Buffer, y: u16, s: &str, st| {
+            let s: String = s.chars().take(col_w as usize).collect();
+            let w = s.chars().count() as u16;
+            put(buf, col, col.x + col_w.saturating_sub(w) / 2, y, &s, st);
+        };
+        text(buf, col.y, &format!("{:.2}", m.confidence), style);
+        let filled = (m.confidence.clamp(0.0, 1.0) * f64::from(bar_rows)).round() as u16;
+        let bx = col.x + col_w.saturating_sub(bar_w) / 2;
+        let glyph = t.glyphs().bar.to_string();
+        for r in 0..filled.min(bar_rows) {
+            let y = col.y + bar_rows - r;
+            put(buf, col, bx, y, &glyph.repeat(bar_w as usize), style);
+        }
+        // a baseline so that an empty bar is visible
+        if filled == 0 {
+            let base = if t.ascii { "_" } else { "▁" };
+            let line = base.repeat(bar_w as usize);
+            put(buf, col, bx, col.y + bar_rows, &line, t.dim());
+        }
+        let (name, name_style) = if c.chosen {
+            (
+                format!("*{}*", model_name(m.controller)),
+                style.add_modifier(Modifier::BOLD | Modifier::UNDERLINED),
+            )
+        } else {
+            (model_name(m.controller).to_string(), style)
+        };
+        text(buf, col.y + bar_rows + 1, &name, name_style);
+        let proposal = m.proposal.describe(self.state);
+        text(buf, col.y + bar_rows + 2, &proposal, style);
+        if c.chosen {
+            let mark = if c.tie { "chosen (tie)" } else { "chosen" };
+            text(buf, col.y + bar_rows + 3, mark, t.key());
+        }
+        for (k, (a, p)) in top_options(&m.distribution, m.proposal, c.shown_options).enumerate() {
+            let line = format!("{} {}", short_name(a, self.state), probability(p));
+            text(buf, col.y + bar_rows + 4 + k as u16, &line, t.dim());
         }
     }
 }
