@@ -214,28 +214,7 @@ fn run_command(args: RunArgs) -> Result<(), Failure> {
         Some(_) => args.episodes,
         None => total_episodes(args.train_episodes, args.episodes)?,
     };
-    if args.explain && args.decisions.is_none() {
-        // clap's own `requires` message names the missing flag on a line we do not show
-        return Err("--explain adds a column to --decisions: expected --decisions F too".into());
-    }
-    if let Some(path) = &args.csv {
-        check_output(path, "CSV")?;
-    }
-    if let Some(path) = &args.decisions {
-        check_output(path, "the decisions")?;
-    }
-    if let Some(path) = &args.save {
-        check_output(path, "the session")?;
-    }
-    if let (Some(a), Some(b)) = (&args.csv, &args.decisions)
-        && sorter::files::same_file(a, b)
-    {
-        return Err(format!(
-            "--csv and --decisions both name {}: expected two different files",
-            a.display()
-        )
-        .into());
-    }
+    check_run_outputs(&args)?;
     let mut progress = Progress::new("episodes", total >= 1000);
     let mut log = args.decisions.as_ref().map(|_| match args.explain {
         true => DecisionLog::explaining(),
@@ -281,6 +260,40 @@ fn run_command(args: RunArgs) -> Result<(), Failure> {
     if let (Some(path), Some(log)) = (&args.decisions, &log) {
         write_output(path, log.text().as_bytes(), "the decisions")?;
     }
+    out(&run_report(&session, &args))
+}
+
+/// The flags that write files agree: `--explain` has its file, every output can be
+/// written, and `--csv` and `--decisions` are two files.
+fn check_run_outputs(args: &RunArgs) -> Result<(), Failure> {
+    if args.explain && args.decisions.is_none() {
+        // clap's own `requires` message names the missing flag on a line we do not show
+        return Err("--explain adds a column to --decisions: expected --decisions F too".into());
+    }
+    for (path, what) in [
+        (&args.csv, "CSV"),
+        (&args.decisions, "the decisions"),
+        (&args.save, "the session"),
+    ] {
+        if let Some(path) = path {
+            check_output(path, what)?;
+        }
+    }
+    if let (Some(a), Some(b)) = (&args.csv, &args.decisions)
+        && sorter::files::same_file(a, b)
+    {
+        return Err(format!(
+            "--csv and --decisions both name {}: expected two different files",
+            a.display()
+        )
+        .into());
+    }
+    Ok(())
+}
+
+/// What `sorter run` prints at the end: the models when asked, the summary of the last
+/// 100 episodes, who won the decisions, how often the models were learned.
+fn run_report(session: &sorter::agent::Session, args: &RunArgs) -> String {
     let mut text = String::new();
     if args.print_models {
         match session.models() {
@@ -291,7 +304,7 @@ fn run_command(args: RunArgs) -> Result<(), Failure> {
             )),
         }
     }
-    text.push_str(&format!("{}\n", summarise(rows, 100)));
+    text.push_str(&format!("{}\n", summarise(session.history(), 100)));
     let s = session.stats();
     if s.decisions > 0 {
         let pct = |n: u64| 100.0 * n as f64 / s.decisions as f64;
@@ -315,7 +328,7 @@ fn run_command(args: RunArgs) -> Result<(), Failure> {
             session.learnings()
         ));
     }
-    out(&text)
+    text
 }
 
 /// Teaches `config`'s agent in `room`, then runs it `episodes` episodes in `config`'s
