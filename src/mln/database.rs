@@ -2,10 +2,10 @@
 //! Closed-world and functional semantics are applied when a database is used with an MLN
 //! (see `dense`), not here, so that one database can serve several MLNs.
 
-use super::dense::FnvMap;
 use super::error::MlnError;
 use super::model::{GroundAtom, Mln};
 use super::syntax::parse_db;
+use rustc_hash::FxHashMap;
 
 /// The end of a `same_hash` chain.
 const NONE: u32 = u32::MAX;
@@ -14,10 +14,10 @@ const NONE: u32 = u32::MAX;
 #[derive(Debug, Clone, Default)]
 pub struct Database {
     pub(crate) atoms: Vec<(String, Vec<String>, bool)>,
-    /// FNV hash of (predicate, arguments) -> the last position in `atoms` with that hash;
+    /// FxHash of (predicate, arguments) -> the last position in `atoms` with that hash;
     /// the atoms are not stored twice (building the evidence of a decision is on the hot
     /// path).
-    index: FnvMap<u64, u32>,
+    index: FxHashMap<u64, u32>,
     /// For each atom, the previous position with the same hash (`NONE` ends the chain):
     /// collisions chained through one vector rather than a vector per hash, so adding an
     /// atom allocates nothing beyond its own names.
@@ -128,7 +128,7 @@ impl Database {
 
     fn key_hash<S: AsRef<str>>(pred: &str, args: &[S]) -> u64 {
         use std::hash::{Hash, Hasher};
-        let mut h = super::dense::Fnv::default();
+        let mut h = rustc_hash::FxHasher::default();
         pred.hash(&mut h);
         for a in args {
             a.as_ref().hash(&mut h);

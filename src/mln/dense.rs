@@ -6,7 +6,7 @@
 use super::database::Database;
 use super::error::MlnError;
 use super::model::{GroundAtom, Mln};
-use std::collections::HashMap;
+use rustc_hash::FxHashMap;
 
 /// Truth byte: false.
 pub(crate) const F: u8 = 0;
@@ -38,30 +38,6 @@ pub(crate) struct Dense<'a> {
 
 const MAX_ATOMS: usize = 50_000_000;
 
-/// FNV-1a: names are short, and SipHash dominated the per-decision cost.
-#[derive(Default, Clone, Copy)]
-pub(crate) struct Fnv(u64);
-
-impl std::hash::Hasher for Fnv {
-    fn finish(&self) -> u64 {
-        self.0
-    }
-    fn write(&mut self, bytes: &[u8]) {
-        let mut h = if self.0 == 0 {
-            0xcbf2_9ce4_8422_2325
-        } else {
-            self.0
-        };
-        for b in bytes {
-            h ^= *b as u64;
-            h = h.wrapping_mul(0x0100_0000_01b3);
-        }
-        self.0 = h;
-    }
-}
-
-pub(crate) type FnvMap<K, V> = HashMap<K, V, std::hash::BuildHasherDefault<Fnv>>;
-
 /// Up to this many constants a type's domain is searched by a scan, past it by a map.
 const SCAN_MAX: usize = 16;
 
@@ -72,14 +48,14 @@ const SCAN_MAX: usize = 16;
 struct Domain<'a> {
     names: Vec<&'a str>,
     /// Empty until `names` outgrows a scan.
-    index: FnvMap<&'a str, u32>,
+    index: FxHashMap<&'a str, u32>,
 }
 
 impl<'a> Domain<'a> {
     fn new(names: Vec<&'a str>) -> Domain<'a> {
         let mut d = Domain {
             names,
-            index: FnvMap::default(),
+            index: FxHashMap::default(),
         };
         if d.names.len() > SCAN_MAX {
             d.index_all();
@@ -116,7 +92,7 @@ impl<'a> Domain<'a> {
 /// What `Dense::build` needs from the declarations, computed once per MLN.
 #[derive(Debug, Clone)]
 pub(crate) struct Schema {
-    pred_ix: FnvMap<String, usize>,
+    pred_ix: FxHashMap<String, usize>,
     type_of: Vec<Vec<usize>>,
 }
 
