@@ -8,7 +8,7 @@
 //! results are named. Anything else falls back to exact enumeration (same semantics).
 
 use super::database::Database;
-use super::dense::{Dense, Mode, Schema, T};
+use super::dense::{Dense, Mode, Schema, Truth};
 use super::error::MlnError;
 use super::exact::network_marginals;
 use super::ground::{CAtom, CFormula, CTerm, Network, atom_index, compile, query_preds};
@@ -258,8 +258,8 @@ fn walk(
 ) {
     // evidence literals bound at this depth: a true one satisfies every grounding below
     for (a, pos) in &c.ev[depth] {
-        let v = d.val[atom_index(d, a, bind)];
-        if (v == T) == *pos {
+        // (an unknown atom reads as false here: evidence literals name closed atoms)
+        if (d.val[atom_index(d, a, bind)] == Truth::True) == *pos {
             return;
         }
     }

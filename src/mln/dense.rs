@@ -8,12 +8,28 @@ use super::error::MlnError;
 use super::model::{GroundAtom, Mln};
 use rustc_hash::FxHashMap;
 
-/// Truth byte: false.
-pub(crate) const F: u8 = 0;
-/// Truth byte: true.
-pub(crate) const T: u8 = 1;
-/// Truth byte: unknown (an open-world query atom).
-pub(crate) const U: u8 = 2;
+/// A ground atom's truth as the grounder sees it, one byte per atom.
+#[derive(Clone, Copy, PartialEq, Eq, Hash, Debug)]
+#[repr(u8)]
+pub(crate) enum Truth {
+    False,
+    True,
+    /// An open-world query atom.
+    Unknown,
+}
+
+impl Truth {
+    /// The evidence value `b`.
+    pub(crate) fn of(b: bool) -> Truth {
+        if b { Truth::True } else { Truth::False }
+    }
+
+    /// Whether a literal of sign `pos` on an atom of this truth is true by evidence (the
+    /// atom known, and of that sign).
+    pub(crate) fn satisfies(self, pos: bool) -> bool {
+        self == Truth::of(pos)
+    }
+}
 
 /// How query (open) predicates are read from the database.
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
@@ -30,8 +46,8 @@ pub(crate) struct Dense<'a> {
     pub offset: Vec<usize>,
     pub strides: Vec<Vec<usize>>,
     pub total: usize,
-    /// Truth byte per atom as the grounder sees it.
-    pub val: Vec<u8>,
+    /// Truth per atom as the grounder sees it.
+    pub val: Vec<Truth>,
     /// Observed truth per atom (closed world), used in training.
     pub obs: Vec<bool>,
 }
@@ -192,12 +208,12 @@ impl<'a> Dense<'a> {
                 )));
             }
         }
-        let mut val = vec![F; total];
+        let mut val = vec![Truth::False; total];
         let mut obs = vec![false; total];
         for (pi, &o) in open.iter().enumerate() {
             if o {
                 let end = offset.get(pi + 1).copied().unwrap_or(total);
-                val[offset[pi]..end].fill(U);
+                val[offset[pi]..end].fill(Truth::Unknown);
             }
         }
         for (pi, start, t) in resolved {
@@ -209,7 +225,7 @@ impl<'a> Dense<'a> {
                     .sum::<usize>();
             obs[a] = t;
             if !open[pi] || mode == Mode::Infer {
-                val[a] = if t { T } else { F };
+                val[a] = Truth::of(t);
             }
         }
         Ok(Dense {

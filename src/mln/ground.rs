@@ -11,7 +11,7 @@
 //! learning fast.
 
 use super::database::Database;
-use super::dense::{Dense, F, Mode, T, U};
+use super::dense::{Dense, Mode, Truth};
 use super::error::MlnError;
 use super::model::{Formula, Mln, Term};
 
@@ -495,11 +495,8 @@ pub(crate) fn ground_formula(
             .collect();
         // a literal of a constant-only atom true by evidence satisfies every grounding
         for (l, &lv) in clause.iter().zip(&level) {
-            if lv == 0 {
-                let v = d.val[atom_index(d, &l.atom, &bind)];
-                if v != U && (v == T) == l.pos {
-                    return;
-                }
+            if lv == 0 && d.val[atom_index(d, &l.atom, &bind)].satisfies(l.pos) {
+                return;
             }
         }
         let mut lits = Vec::new();
@@ -546,7 +543,7 @@ fn clause_rec(
         for l in clause {
             let a = atom_index(d, &l.atom, bind);
             match d.val[a] {
-                U => {
+                Truth::Unknown => {
                     let q = (qmap[a], l.pos);
                     if lits.iter().any(|x| x.0 == q.0 && x.1 != q.1) {
                         return; // tautology
@@ -556,7 +553,7 @@ fn clause_rec(
                     }
                 }
                 v => {
-                    if (v == T) == l.pos {
+                    if v.satisfies(l.pos) {
                         return;
                     }
                 }
@@ -571,11 +568,8 @@ fn clause_rec(
     'outer: for i in 0..sizes[v] as u32 {
         bind[v] = i;
         for (l, &lv) in clause.iter().zip(level) {
-            if lv == depth + 1 {
-                let x = d.val[atom_index(d, &l.atom, bind)];
-                if x != U && (x == T) == l.pos {
-                    continue 'outer;
-                }
+            if lv == depth + 1 && d.val[atom_index(d, &l.atom, bind)].satisfies(l.pos) {
+                continue 'outer;
             }
         }
         clause_rec(clause, level, f, sizes, d, qmap, depth + 1, bind, lits, out);
@@ -589,9 +583,9 @@ fn ground_expr(e: &CExpr, d: &Dense<'_>, qmap: &[u32], bind: &mut [u32], sizes: 
         CExpr::Atom(a) => {
             let ix = atom_index(d, a, bind);
             match d.val[ix] {
-                F => GExpr::False,
-                T => GExpr::True,
-                _ => GExpr::Atom(qmap[ix]),
+                Truth::False => GExpr::False,
+                Truth::True => GExpr::True,
+                Truth::Unknown => GExpr::Atom(qmap[ix]),
             }
         }
         CExpr::Not(x) => ground_expr(x, d, qmap, bind, sizes).not(),
@@ -816,7 +810,7 @@ impl<'a> Network<'a> {
                     let o = dense.offset[q];
                     vars.extend(
                         (o..o + dense.pred_size(q))
-                            .filter(|&a| dense.val[a] == U)
+                            .filter(|&a| dense.val[a] == Truth::Unknown)
                             .map(|a| Var {
                                 atoms: vec![qmap[a]],
                                 block: false,
@@ -832,7 +826,10 @@ impl<'a> Network<'a> {
                 atom_var[a as usize] = Some((vi, k));
             }
         }
-        let mut truth: Vec<bool> = qatoms.iter().map(|&a| dense.val[a] == T).collect();
+        let mut truth: Vec<bool> = qatoms
+            .iter()
+            .map(|&a| dense.val[a] == Truth::True)
+            .collect();
         let observed: Vec<bool> = qatoms.iter().map(|&a| dense.obs[a]).collect();
         if mode == Mode::Train {
             truth.clone_from(&observed);
@@ -919,7 +916,7 @@ fn block_vars(
         let trues: Vec<usize> = members
             .iter()
             .copied()
-            .filter(|&m| dense.val[m] == T)
+            .filter(|&m| dense.val[m] == Truth::True)
             .collect();
         if trues.len() > 1 {
             let what = "two true atoms in the functional block of";
@@ -927,15 +924,15 @@ fn block_vars(
         }
         if trues.len() == 1 {
             for &m in &members {
-                if dense.val[m] == U {
-                    dense.val[m] = F;
+                if dense.val[m] == Truth::Unknown {
+                    dense.val[m] = Truth::False;
                 }
             }
             continue;
         }
         let cand: Vec<u32> = members
             .iter()
-            .filter(|&&m| dense.val[m] == U)
+            .filter(|&&m| dense.val[m] == Truth::Unknown)
             .map(|&m| qmap[m])
             .collect();
         if cand.is_empty() {

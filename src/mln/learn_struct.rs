@@ -14,7 +14,7 @@
 
 use super::compiled::{FastClause, fast_clauses, for_each_live};
 use super::database::Database;
-use super::dense::{Dense, Mode, Schema};
+use super::dense::{Dense, Mode, Schema, Truth};
 use super::error::MlnError;
 use super::ground::{
     CAtom, CExpr, CFormula, CTerm, compile, compile_one, next_combination, query_preds,
@@ -198,8 +198,8 @@ struct Search<'a> {
 pub struct ColumnCache {
     /// The MLN (in Alchemy syntax) and query predicates the counts are for.
     signature: (String, Vec<usize>),
-    /// Each database as the walk reads it: its constants by type and its truth bytes.
-    dbs: Vec<(Vec<Vec<String>>, Vec<u8>)>,
+    /// Each database as the walk reads it: its constants by type and its truth values.
+    dbs: Vec<(Vec<Vec<String>>, Vec<Truth>)>,
     offsets: Vec<usize>,
     counts: FxHashMap<Vec<Lit>, Vec<f64>>,
 }
@@ -216,7 +216,7 @@ impl std::fmt::Debug for ColumnCache {
 }
 
 /// A database as the walk of a clause reads it (equal ones have equal counts).
-fn walked(d: &Dense<'_>) -> (Vec<Vec<String>>, Vec<u8>) {
+fn walked(d: &Dense<'_>) -> (Vec<Vec<String>>, Vec<Truth>) {
     let consts = d
         .consts
         .iter()
@@ -284,7 +284,7 @@ impl<'a> Search<'a> {
         if old.signature != *signature {
             return;
         }
-        let slot: FxHashMap<&(Vec<Vec<String>>, Vec<u8>), usize> =
+        let slot: FxHashMap<&(Vec<Vec<String>>, Vec<Truth>), usize> =
             old.dbs.iter().enumerate().map(|(j, db)| (db, j)).collect();
         self.old_slot = self
             .dense
