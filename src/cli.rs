@@ -1,6 +1,7 @@
 //! The command line: `sorter [tui|run|experiment|mln] ...`.
 
 use clap::{Args, Parser, Subcommand};
+use sorter::instruct::TeacherKind;
 use std::path::PathBuf;
 
 #[derive(Parser, Debug)]
@@ -61,8 +62,8 @@ pub struct ExperimentArgs {
     /// Instructed episodes before the models are learned (demos varies it).
     #[arg(long, default_value_t = 6, allow_hyphen_values = true, value_parser = whole::<u32>)]
     pub train_episodes: u32,
-    /// Who teaches: oracle, noisy:P or pointing:P (noise varies it).
-    #[arg(long, default_value = "oracle", value_parser = parse_automatic_teacher)]
+    #[arg(long, default_value = "oracle", value_parser = parse_automatic_teacher,
+          help = format!("Who teaches: {} (noise varies it)", TeacherKind::listed(true, false)))]
     pub teacher: sorter::instruct::TeacherKind,
     /// Confidence measure of the instructed agents (confidence varies it).
     #[arg(long, default_value = "critic")]
@@ -90,9 +91,8 @@ pub struct TuiArgs {
     /// Instructed episodes before the models are learned.
     #[arg(long, default_value_t = 6, allow_hyphen_values = true, value_parser = whole::<u32>)]
     pub train_episodes: u32,
-    /// Who teaches the training episodes: human (you, with the keys), oracle, noisy:P or
-    /// pointing:P.
-    #[arg(long, default_value = "human")]
+    #[arg(long, default_value = "human",
+          help = format!("Who teaches the training episodes: {}", TeacherKind::listed(false, true)))]
     pub teacher: sorter::instruct::TeacherKind,
     /// Confidence measure for arbitration (margin is the paper's) [default: critic].
     #[arg(long)]
@@ -113,8 +113,8 @@ pub struct RunArgs {
     /// Confidence measure for arbitration (margin is the paper's).
     #[arg(long, default_value = "critic")]
     pub confidence: sorter::agent::ConfidenceKind,
-    /// Who teaches the training episodes: oracle, noisy:P or pointing:P.
-    #[arg(long, default_value = "oracle", value_parser = parse_automatic_teacher)]
+    #[arg(long, default_value = "oracle", value_parser = parse_automatic_teacher,
+          help = format!("Who teaches the training episodes: {}", TeacherKind::listed(true, false)))]
     pub teacher: sorter::instruct::TeacherKind,
     /// Instructed episodes before the models are learned.
     #[arg(long, default_value_t = 6, allow_hyphen_values = true, value_parser = whole::<u32>)]
@@ -169,7 +169,10 @@ pub struct RunArgs {
 fn parse_automatic_teacher(s: &str) -> Result<sorter::instruct::TeacherKind, String> {
     match s.parse()? {
         sorter::instruct::TeacherKind::Human => {
-            Err("a headless run needs an automatic teacher: oracle, noisy:P or pointing:P".into())
+            let names = TeacherKind::listed(true, false);
+            Err(format!(
+                "a headless run needs an automatic teacher: {names}"
+            ))
         }
         t => Ok(t),
     }

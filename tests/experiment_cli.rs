@@ -4,6 +4,7 @@
 #[path = "common/bin.rs"]
 mod common;
 use common::{dir as out_dir, sorter};
+use sorter::experiment::Experiment;
 use std::path::{Path, PathBuf};
 
 fn experiment(name: &str, seeds: &str, episodes: &str, jobs: &str, out: &Path) -> String {
@@ -144,21 +145,13 @@ fn every_experiment_writes_its_folder_and_one_seed_shows_no_interval() {
         .map(|f| f.0.display().to_string())
         .filter(|n| n.ends_with("summary.md"))
         .collect();
-    assert_eq!(
-        names,
-        [
-            "confidence",
-            "demos",
-            "exp1",
-            "exp2",
-            "fig4",
-            "noise",
-            "table1",
-            "transfer"
-        ]
+    // every experiment of the library's list, each in its folder (sorted as `files` is)
+    let mut every: Vec<String> = (Experiment::All.parts().iter())
         .map(|e| format!("{e}/summary.md"))
-    );
-    assert_eq!(said.lines().count(), 8, "{said}");
+        .collect();
+    every.sort();
+    assert_eq!(names, every);
+    assert_eq!(said.lines().count(), every.len(), "{said}");
     let read = |e: &str| std::fs::read_to_string(out.join(e).join("summary.md")).unwrap();
     for e in ["exp2", "noise", "demos", "transfer", "confidence"] {
         assert!(!read(e).contains('±'), "{e}: an interval from one seed");

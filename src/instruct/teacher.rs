@@ -19,6 +19,39 @@ pub enum TeacherKind {
     Pointing(f64),
 }
 
+/// The teachers a user can name, in the order help texts and errors list them: the name as
+/// typed (P a probability), whether it teaches by itself (a headless run needs one that
+/// does), and a note for the app's help. A new teacher adds its line here, its arms to
+/// `FromStr` and `Display` below, and its paragraph to the README.
+const NAMES: [(&str, bool, &str); 4] = [
+    ("human", false, "you, with the keys"),
+    ("oracle", true, ""),
+    ("noisy:P", true, ""),
+    ("pointing:P", true, ""),
+];
+
+impl TeacherKind {
+    /// The names of `NAMES` as a list in words, `human, oracle, noisy:P or pointing:P`: the
+    /// automatic teachers only when `automatic`, each with its note when `notes`.
+    pub fn listed(automatic: bool, notes: bool) -> String {
+        let names: Vec<String> = (NAMES.iter())
+            .filter(|(_, by_itself, _)| *by_itself || !automatic)
+            .map(|(name, _, note)| {
+                if notes && !note.is_empty() {
+                    format!("{name} ({note})")
+                } else {
+                    name.to_string()
+                }
+            })
+            .collect();
+        match names.split_last() {
+            Some((last, [])) => last.clone(),
+            Some((last, rest)) => format!("{} or {last}", rest.join(", ")),
+            None => String::new(),
+        }
+    }
+}
+
 impl std::str::FromStr for TeacherKind {
     type Err = String;
     fn from_str(s: &str) -> Result<TeacherKind, String> {
@@ -29,9 +62,8 @@ impl std::str::FromStr for TeacherKind {
                 .map(TeacherKind::Noisy)
                 .or_else(|| rate(s, "pointing:").map(TeacherKind::Pointing))
                 .ok_or_else(|| {
-                    format!(
-                        "expected human, oracle, noisy:P or pointing:P with 0 <= P <= 1, found `{s}`"
-                    )
+                    let names = TeacherKind::listed(false, false);
+                    format!("expected {names} with 0 <= P <= 1, found `{s}`")
                 }),
         }
     }
@@ -239,6 +271,22 @@ mod tests {
         }
         let rate = wrong as f64 / total as f64;
         assert!((rate - 0.3).abs() < 0.03, "{rate}");
+    }
+
+    #[test]
+    fn every_listed_teacher_parses_and_the_automatic_ones_teach_by_themselves() {
+        assert_eq!(
+            TeacherKind::listed(false, true),
+            "human (you, with the keys), oracle, noisy:P or pointing:P"
+        );
+        assert_eq!(
+            TeacherKind::listed(true, false),
+            "oracle, noisy:P or pointing:P"
+        );
+        for (name, by_itself, _) in NAMES {
+            let kind: TeacherKind = name.replace('P', "0.5").parse().unwrap();
+            assert_eq!(kind != TeacherKind::Human, by_itself, "{name}");
+        }
     }
 
     #[test]
