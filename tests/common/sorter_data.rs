@@ -1,5 +1,5 @@
 //! Synthetic sorter-shaped databases for the Markov logic engine's tests and benchmarks
-//! (the engine itself knows nothing of sorting). Included by `tests/mln_sorter.rs` and
+//! (the engine itself knows nothing of sorting). Included by `tests/mln/sorter_rule.rs` and
 //! `benches/mln.rs`.
 
 use rand::Rng;

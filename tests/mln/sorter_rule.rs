@@ -8,9 +8,7 @@ use sorter::mln::{
     CompiledQuery, Database, Mln, StructureOptions, WeightOptions, learn_structure, learn_weights,
 };
 
-#[path = "common/sorter_data.rs"]
-mod sorter_data;
-use sorter_data::{COLORS, decls, sorter_db};
+use crate::sorter_data::{COLORS, decls, sorter_db};
 
 #[test]
 fn learns_the_sorting_rule() {

@@ -3,8 +3,7 @@
 //! against known answers, bad flags and bad input one line on stderr, a non-zero exit and
 //! no panic.
 
-#[path = "common/bin.rs"]
-mod common;
+use crate::common;
 
 /// Through `mln::cli::run`, as `main` calls it.
 mod library {
