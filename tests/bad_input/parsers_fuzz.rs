@@ -26,12 +26,12 @@ fn config_of(cases: u32) -> ProptestConfig {
     }
 }
 
-const SMOKERS_MLN: &str = include_str!("data/mln/smokers.mln");
-const GOTO_MLN: &str = include_str!("data/mln/goto.mln");
-const SMOKERS_DB: &str = include_str!("data/mln/smokers.db");
-const GOTO_DB: &str = include_str!("data/mln/goto1.db");
-const CLASSIC: &str = include_str!("../layouts/classic.toml");
-const LARGE: &str = include_str!("../layouts/large.toml");
+const SMOKERS_MLN: &str = include_str!("../data/mln/smokers.mln");
+const GOTO_MLN: &str = include_str!("../data/mln/goto.mln");
+const SMOKERS_DB: &str = include_str!("../data/mln/smokers.db");
+const GOTO_DB: &str = include_str!("../data/mln/goto1.db");
+const CLASSIC: &str = include_str!("../../layouts/classic.toml");
+const LARGE: &str = include_str!("../../layouts/large.toml");
 
 /// Pieces spliced into files: the syntax of all three formats, odd numbers, controls.
 const TOKENS: [&str; 40] = [

@@ -3,10 +3,7 @@
 //! output that is one of the inputs, an input that is a FIFO. Each is refused at once with
 //! one line naming the path and what was expected, and is left as it was.
 
-#[path = "common/bin.rs"]
-mod bin;
-
-use bin::{FAST, dir, one_line_error, sorter_within};
+use crate::common::{FAST, dir, one_line_error, sorter_within};
 use std::os::unix::fs::{FileTypeExt, PermissionsExt};
 use std::path::{Path, PathBuf};
 use std::process::Command;

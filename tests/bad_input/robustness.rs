@@ -3,10 +3,7 @@
 //! clear line on stderr and a non-zero exit (or runs correctly), never a panic, and fails
 //! before a long computation rather than after it.
 
-#[path = "common/bin.rs"]
-mod bin;
-
-use bin::{FAST, dir, one_line_error, sorter, sorter_within, text};
+use crate::common::{FAST, dir, one_line_error, sorter, sorter_within, text};
 use std::io::Read;
 use std::process::{Command, Stdio};
 

@@ -1,0 +1,10 @@
+//! Bad input, one test binary (`cargo test --test bad_input`): paths that are not regular
+//! files (bad_files), flag values, outputs and files at the edges through the real binary
+//! (robustness), and the four file parsers fuzzed (parsers_fuzz).
+
+#[path = "../common/bin.rs"]
+mod common;
+
+mod bad_files;
+mod parsers_fuzz;
+mod robustness;
