@@ -1,8 +1,7 @@
 //! Saved sessions: exact round trips, resuming equals never stopping, bad files refused
 //! with file, line and key, and a failed save leaving the previous one intact.
 
-#[path = "common/bin.rs"]
-mod common;
+use crate::common;
 use proptest::prelude::*;
 use sorter::agent::{AgentKind, Session, SessionConfig};
 use sorter::domain::{Layout, StartMode};

@@ -1,7 +1,6 @@
 //! `sorter run` end to end: figures, determinism and bad input, through the real binary.
 
-#[path = "common/bin.rs"]
-mod common;
+use crate::common;
 use common::{file as tmp, one_line_error, sorter};
 
 /// Mean steps over the last `n` CSV rows, and the mean optimum.

@@ -1,8 +1,7 @@
 //! `sorter experiment` through the real binary: every experiment's folder, and the same
 //! files byte for byte whatever the number of parallel jobs.
 
-#[path = "common/bin.rs"]
-mod common;
+use crate::common;
 use common::{dir as out_dir, sorter};
 use sorter::experiment::Experiment;
 use std::path::{Path, PathBuf};

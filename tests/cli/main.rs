@@ -1,0 +1,10 @@
+//! The command line through the real binary, one test binary (`cargo test --test cli`):
+//! `sorter run` (cli_run), `sorter experiment` (experiment_cli), saving and resuming
+//! (saves).
+
+#[path = "../common/bin.rs"]
+mod common;
+
+mod cli_run;
+mod experiment_cli;
+mod saves;
