@@ -293,6 +293,16 @@ struct Training<'f> {
 }
 
 impl<'f> Training<'f> {
+    /// The flags of a learner: these four, then its own `more`.
+    fn flags(args: &[String], more: &[&str]) -> Result<Flags, MlnError> {
+        let allowed: Vec<&str> = ["-i", "-t", "-o", "-ne"]
+            .iter()
+            .chain(more)
+            .copied()
+            .collect();
+        Flags::parse(args, &allowed)
+    }
+
     fn read(f: &'f Flags) -> Result<Training<'f>, MlnError> {
         let mln_path = f.need(&["-i"])?;
         let mln = Mln::parse(&read(mln_path)?, mln_path)?;
@@ -313,13 +323,9 @@ impl<'f> Training<'f> {
 }
 
 fn learnwts(args: &[String]) -> Result<String, MlnError> {
-    let f = Flags::parse(
+    let f = Training::flags(
         args,
         &[
-            "-i",
-            "-t",
-            "-o",
-            "-ne",
             "-d",
             "-g",
             "--prior-sd",
@@ -361,13 +367,9 @@ fn learnwts(args: &[String]) -> Result<String, MlnError> {
 }
 
 fn learnstruct(args: &[String]) -> Result<String, MlnError> {
-    let f = Flags::parse(
+    let f = Training::flags(
         args,
         &[
-            "-i",
-            "-t",
-            "-o",
-            "-ne",
             "--penalty",
             "-penalty",
             "--max-literals",
