@@ -465,40 +465,63 @@ pub(crate) fn learn_weights_obj(
         let (w, o, _) = fr.data.fit(&[], w0, sd, opts.max_iters);
         return Ok((w, o));
     }
-    match generic_dataset(mln, &cf, &soft, train, &qpreds, opts, names)? {
+    let problem = Problem {
+        mln,
+        cf: &cf,
+        soft: &soft,
+        train,
+        qpreds: &qpreds,
+        opts,
+    };
+    match generic_dataset(problem, names)? {
         Some(data) => {
             let (w, o, _) = data.fit(&[], w0, sd, opts.max_iters);
             Ok((w, o))
         }
-        None => learn_disc_mcsat(mln, &cf, &soft, train, &qpreds, opts),
+        None => learn_disc_mcsat(problem),
     }
 }
 
-fn generic_dataset(
-    mln: &Mln,
-    cf: &[CFormula],
-    soft: &[usize],
-    train: &[Database],
-    qpreds: &[usize],
-    opts: &WeightOptions,
-    names: &[String],
-) -> Result<Option<Dataset>, MlnError> {
-    let mut feat_of = vec![usize::MAX; cf.len()];
-    for (k, &f) in soft.iter().enumerate() {
-        feat_of[f] = k;
+/// What the learners off the fast path share: the MLN and its compiled formulas, the soft
+/// ones (in feature order), the databases, the query predicates and the options.
+#[derive(Clone, Copy)]
+struct Problem<'a> {
+    mln: &'a Mln,
+    cf: &'a [CFormula],
+    soft: &'a [usize],
+    train: &'a [Database],
+    qpreds: &'a [usize],
+    opts: &'a WeightOptions,
+}
+
+impl Problem<'_> {
+    /// Each compiled formula's feature (its place among the soft ones), `usize::MAX` for
+    /// a hard one.
+    fn feature_of(&self) -> Vec<usize> {
+        let mut feat_of = vec![usize::MAX; self.cf.len()];
+        for (k, &f) in self.soft.iter().enumerate() {
+            feat_of[f] = k;
+        }
+        feat_of
     }
-    let nf = soft.len();
+}
+
+/// The counts of every database's worlds when each component can be enumerated (exact
+/// expectations), or None when one is too large (then `learn_disc_mcsat`).
+fn generic_dataset(p: Problem<'_>, names: &[String]) -> Result<Option<Dataset>, MlnError> {
+    let feat_of = p.feature_of();
+    let nf = p.soft.len();
     let mut rows: Vec<Vec<f64>> = Vec::new();
     let mut groups = Vec::new();
-    for (di, db) in train.iter().enumerate() {
-        let net = Network::build(mln, cf, db, qpreds, Mode::Train)?;
+    for (di, db) in p.train.iter().enumerate() {
+        let net = Network::build(p.mln, p.cf, db, p.qpreds, Mode::Train)?;
         let vf = net.var_formulas();
         let name = names.get(di).cloned().unwrap_or_default();
-        let pseudo = opts.method == WeightMethod::Generative;
+        let pseudo = p.opts.method == WeightMethod::Generative;
         // groups: components (discriminative, when small) or single variables
         let mut sets: Vec<(Vec<usize>, Vec<usize>, f64)> = Vec::new();
         if pseudo {
-            let mut per_pred = vec![0usize; mln.preds.len()];
+            let mut per_pred = vec![0usize; p.mln.preds.len()];
             for v in &net.vars {
                 per_pred[net.dense.pred_of(net.qatoms[v.atoms[0] as usize])] += 1;
             }
@@ -508,7 +531,7 @@ fn generic_dataset(
             }
         } else {
             for (vars, fs) in components(&net) {
-                if world_count(&net, &vars) > opts.max_worlds as u128 {
+                if world_count(&net, &vars) > p.opts.max_worlds as u128 {
                     return Ok(None); // too large to enumerate: MC-SAT expectations instead
                 }
                 sets.push((vars, fs, 1.0));
@@ -578,22 +601,13 @@ fn generic_dataset(
 /// (and their variances, for a diagonal Newton step as in Lowd & Domingos 2007) estimated
 /// by MC-SAT under the current weights. Deterministic: the seed of every run derives from
 /// `opts.seed`, the iteration and the database.
-fn learn_disc_mcsat(
-    mln: &Mln,
-    cf: &[CFormula],
-    soft: &[usize],
-    train: &[Database],
-    qpreds: &[usize],
-    opts: &WeightOptions,
-) -> Result<(Vec<f64>, f64), MlnError> {
-    let mut feat_of = vec![usize::MAX; cf.len()];
-    for (k, &f) in soft.iter().enumerate() {
-        feat_of[f] = k;
-    }
-    let nf = soft.len();
-    let mut nets = train
+fn learn_disc_mcsat(p: Problem<'_>) -> Result<(Vec<f64>, f64), MlnError> {
+    let feat_of = p.feature_of();
+    let nf = p.soft.len();
+    let mut nets = p
+        .train
         .iter()
-        .map(|db| Network::build(mln, cf, db, qpreds, Mode::Train))
+        .map(|db| Network::build(p.mln, p.cf, db, p.qpreds, Mode::Train))
         .collect::<Result<Vec<_>, _>>()?;
     let count = |net: &Network<'_>, truth: &[bool], out: &mut [f64]| {
         out.fill(0.0);
@@ -609,10 +623,10 @@ fn learn_disc_mcsat(
         count(net, &net.observed, &mut buf);
         observed.iter_mut().zip(&buf).for_each(|(o, b)| *o += b);
     }
-    let sd = opts.sd();
+    let sd = p.opts.sd();
     let inv = 1.0 / (sd * sd);
     let mut w = vec![0.0; nf];
-    let iters = opts.max_iters.clamp(1, 50);
+    let iters = p.opts.max_iters.clamp(1, 50);
     // Polyak averaging over the second half of the iterations smooths the sampling noise
     let mut avg = vec![0.0; nf];
     let mut navg = 0usize;
@@ -626,9 +640,9 @@ fn learn_disc_mcsat(
                 }
             }
             let mc = super::mcsat::McSatOptions {
-                samples: opts.mcsat_samples.max(1),
-                burn_in: opts.mcsat_samples / 10,
-                seed: opts.seed ^ ((it as u64) << 32) ^ di as u64,
+                samples: p.opts.mcsat_samples.max(1),
+                burn_in: p.opts.mcsat_samples / 10,
+                seed: p.opts.seed ^ ((it as u64) << 32) ^ di as u64,
                 sample_steps: (10 * net.vars.len()).max(20),
                 ..super::mcsat::McSatOptions::default()
             };
