@@ -62,7 +62,16 @@ fn atom() -> impl Strategy<Value = Formula> {
 }
 
 fn formula() -> impl Strategy<Value = Formula> {
-    atom().prop_recursive(3, 12, 3, |inner| {
+    connected(atom(), 12)
+}
+
+/// Formulas of every connective and quantifier over `leaf` atoms, three levels deep and
+/// `size` nodes at most.
+fn connected(
+    leaf: impl Strategy<Value = Formula> + 'static,
+    size: u32,
+) -> impl Strategy<Value = Formula> {
+    leaf.prop_recursive(3, size, 3, |inner| {
         prop_oneof![
             inner.clone().prop_map(|f| Formula::Not(Box::new(f))),
             prop::collection::vec(inner.clone(), 2..4).prop_map(Formula::And),
@@ -71,7 +80,7 @@ fn formula() -> impl Strategy<Value = Formula> {
                 .prop_map(|(a, b)| Formula::Implies(Box::new(a), Box::new(b))),
             (inner.clone(), inner.clone())
                 .prop_map(|(a, b)| Formula::Equiv(Box::new(a), Box::new(b))),
-            (inner.clone(), any::<bool>()).prop_map(|(f, e)| quantify(f, e)),
+            (inner, any::<bool>()).prop_map(|(f, e)| quantify(f, e)),
         ]
     })
 }
@@ -240,15 +249,12 @@ fn brute(m: &Mln, db: &Database, query: &[&str]) -> Vec<(String, f64)> {
         .collect()
 }
 
-/// Every world allowed by the evidence, the functional block and the hard formulas, with
-/// its log-weight (sum of the weights of the true groundings that depend on the query).
-fn brute_worlds(m: &Mln, db: &Database, query: &[&str]) -> BruteWorlds {
+/// Every ground atom of the query predicates over `CONSTS` (arity 0 for a name not in
+/// `PREDS`).
+fn query_atoms(query: &[&str]) -> Vec<(String, Vec<String>)> {
     let mut atoms: Vec<(String, Vec<String>)> = Vec::new();
     for q in query {
-        let (_, ar, _, _) = *PREDS
-            .iter()
-            .find(|p| p.0 == *q)
-            .unwrap_or(&("Z", 0, true, false));
+        let ar = PREDS.iter().find(|p| p.0 == *q).map(|p| p.1).unwrap_or(0);
         match ar {
             0 => atoms.push((q.to_string(), vec![])),
             1 => CONSTS
@@ -263,6 +269,13 @@ fn brute_worlds(m: &Mln, db: &Database, query: &[&str]) -> BruteWorlds {
             }
         }
     }
+    atoms
+}
+
+/// Every world allowed by the evidence, the functional block and the hard formulas, with
+/// its log-weight (sum of the weights of the true groundings that depend on the query).
+fn brute_worlds(m: &Mln, db: &Database, query: &[&str]) -> BruteWorlds {
+    let atoms = query_atoms(query);
     let n = atoms.len();
     let mut lw = Vec::new();
     let mut worlds = Vec::new();
@@ -372,23 +385,7 @@ fn depends(
 ) -> bool {
     let _ = m;
     // collect the query atoms the grounding can mention (all of them: tiny domains)
-    let mut atoms: Vec<(String, Vec<String>)> = Vec::new();
-    for q in query {
-        let ar = PREDS.iter().find(|p| p.0 == *q).map(|p| p.1).unwrap_or(0);
-        match ar {
-            0 => atoms.push((q.to_string(), vec![])),
-            1 => CONSTS
-                .iter()
-                .for_each(|c| atoms.push((q.to_string(), vec![c.to_string()]))),
-            _ => {
-                for a in CONSTS {
-                    for b in CONSTS {
-                        atoms.push((q.to_string(), vec![a.to_string(), b.to_string()]));
-                    }
-                }
-            }
-        }
-    }
+    let atoms = query_atoms(query);
     let mut seen = None;
     for bits in 0u32..(1 << atoms.len()) {
         let q: HashMap<_, _> = atoms
@@ -655,18 +652,7 @@ fn decl_atom(d: &Decls) -> impl Strategy<Value = Formula> + use<> {
 }
 
 fn decl_formula(d: &Decls) -> impl Strategy<Value = Formula> + use<> {
-    decl_atom(d).prop_recursive(3, 10, 3, |inner| {
-        prop_oneof![
-            inner.clone().prop_map(|f| Formula::Not(Box::new(f))),
-            prop::collection::vec(inner.clone(), 2..4).prop_map(Formula::And),
-            prop::collection::vec(inner.clone(), 2..4).prop_map(Formula::Or),
-            (inner.clone(), inner.clone())
-                .prop_map(|(a, b)| Formula::Implies(Box::new(a), Box::new(b))),
-            (inner.clone(), inner.clone())
-                .prop_map(|(a, b)| Formula::Equiv(Box::new(a), Box::new(b))),
-            (inner, any::<bool>()).prop_map(|(f, e)| quantify(f, e)),
-        ]
-    })
+    connected(decl_atom(d), 10)
 }
 
 fn decl_mln() -> impl Strategy<Value = String> {
