@@ -34,15 +34,20 @@ pub(crate) struct Line<'a> {
     end_col: usize,
 }
 
+/// What a token may be, for the error at a character that starts none.
+const A_TOKEN: &str = "a name, a number or one of = { } ( ) , ! ^ v => <=> . +";
+
+/// Splits one line into tokens, each with its column (1-based, in characters); `//` ends
+/// the line.
 fn lex<'a>(file: &'a str, line: usize, text: &str) -> Result<Line<'a>, MlnError> {
     let chars: Vec<char> = text.chars().collect();
     let mut toks = Vec::new();
     let mut i = 0;
-    let err = |col: usize, found: String| MlnError::Parse {
+    let err = |col: usize, expected: &str, found: String| MlnError::Parse {
         file: file.to_string(),
         line,
         col,
-        expected: "a name, a number or one of = { } ( ) , ! ^ v => <=> . +".into(),
+        expected: expected.into(),
         found,
     };
     while i < chars.len() {
@@ -50,98 +55,29 @@ fn lex<'a>(file: &'a str, line: usize, text: &str) -> Result<Line<'a>, MlnError>
         let col = i + 1;
         if c.is_whitespace() {
             i += 1;
-            continue;
-        }
-        if c == '/' && chars.get(i + 1) == Some(&'/') {
+        } else if c == '/' && chars.get(i + 1) == Some(&'/') {
             break;
-        }
-        if c.is_ascii_alphabetic() || c == '_' {
-            let s = i;
-            while i < chars.len()
-                && (chars[i].is_ascii_alphanumeric() || chars[i] == '_' || chars[i] == '-')
-            {
-                // a '-' inside a name only when followed by an alphanumeric (Alchemy allows it in constants)
-                if chars[i] == '-' && !chars.get(i + 1).is_some_and(|c| c.is_ascii_alphanumeric()) {
-                    break;
-                }
-                i += 1;
-            }
-            toks.push((Tok::Ident(chars[s..i].iter().collect()), col));
-            continue;
-        }
-        let starts_num = c.is_ascii_digit()
-            || ((c == '-' || c == '+')
-                && chars
-                    .get(i + 1)
-                    .is_some_and(|d| d.is_ascii_digit() || *d == '.'))
-            || (c == '.' && chars.get(i + 1).is_some_and(|d| d.is_ascii_digit()));
-        if starts_num && (c != '+' || toks.is_empty()) {
-            let s = i;
-            if c == '-' || c == '+' {
-                i += 1;
-            }
-            while i < chars.len() && chars[i].is_ascii_digit() {
-                i += 1;
-            }
-            if i < chars.len()
-                && chars[i] == '.'
-                && chars.get(i + 1).is_some_and(|d| d.is_ascii_digit())
-            {
-                i += 1;
-                while i < chars.len() && chars[i].is_ascii_digit() {
-                    i += 1;
-                }
-            }
-            if i < chars.len() && (chars[i] == 'e' || chars[i] == 'E') {
-                let mut j = i + 1;
-                if j < chars.len() && (chars[j] == '-' || chars[j] == '+') {
-                    j += 1;
-                }
-                if j < chars.len() && chars[j].is_ascii_digit() {
-                    i = j;
-                    while i < chars.len() && chars[i].is_ascii_digit() {
-                        i += 1;
-                    }
-                }
-            }
-            let text: String = chars[s..i].iter().collect();
+        } else if c.is_ascii_alphabetic() || c == '_' {
+            let end = name_end(&chars, i);
+            toks.push((Tok::Ident(chars[i..end].iter().collect()), col));
+            i = end;
+        } else if starts_number(&chars, i) && (c != '+' || toks.is_empty()) {
+            let end = number_end(&chars, i);
+            let text: String = chars[i..end].iter().collect();
             match text.parse::<f64>() {
                 Ok(v) if v.is_finite() => toks.push((Tok::Num(v, text), col)),
                 Ok(_) => {
-                    return Err(MlnError::Parse {
-                        file: file.to_string(),
-                        line,
-                        col,
-                        expected: "a number of at most 1.8e308 in magnitude".into(),
-                        found: format!("'{text}'"),
-                    });
+                    let expected = "a number of at most 1.8e308 in magnitude";
+                    return Err(err(col, expected, format!("'{text}'")));
                 }
-                Err(_) => return Err(err(col, format!("'{text}'"))),
+                Err(_) => return Err(err(col, A_TOKEN, format!("'{text}'"))),
             }
-            continue;
-        }
-        let rest: String = chars[i..chars.len().min(i + 3)].iter().collect();
-        let sym = if rest.starts_with("<=>") {
-            "<=>"
-        } else if rest.starts_with("=>") {
-            "=>"
+            i = end;
         } else {
-            match c {
-                '=' => "=",
-                '{' => "{",
-                '}' => "}",
-                '(' => "(",
-                ')' => ")",
-                ',' => ",",
-                '!' => "!",
-                '^' => "^",
-                '.' => ".",
-                '+' => "+",
-                _ => return Err(err(col, format!("'{c}'"))),
-            }
-        };
-        i += sym.len();
-        toks.push((Tok::Sym(sym), col));
+            let sym = symbol_at(&chars, i).ok_or_else(|| err(col, A_TOKEN, format!("'{c}'")))?;
+            toks.push((Tok::Sym(sym), col));
+            i += sym.len();
+        }
     }
     Ok(Line {
         file,
@@ -149,6 +85,82 @@ fn lex<'a>(file: &'a str, line: usize, text: &str) -> Result<Line<'a>, MlnError>
         toks,
         pos: 0,
         end_col: chars.len() + 1,
+    })
+}
+
+/// Where the name starting at `i` ends: letters, digits, `_`, and a `-` followed by a
+/// letter or digit (Alchemy allows it in constants).
+fn name_end(chars: &[char], mut i: usize) -> usize {
+    while i < chars.len()
+        && (chars[i].is_ascii_alphanumeric() || chars[i] == '_' || chars[i] == '-')
+    {
+        if chars[i] == '-' && !chars.get(i + 1).is_some_and(|c| c.is_ascii_alphanumeric()) {
+            break;
+        }
+        i += 1;
+    }
+    i
+}
+
+/// Whether a number starts at `i`: a digit, a sign before a digit or `.`, or a `.` before
+/// a digit.
+fn starts_number(chars: &[char], i: usize) -> bool {
+    let c = chars[i];
+    let next = chars.get(i + 1);
+    c.is_ascii_digit()
+        || ((c == '-' || c == '+') && next.is_some_and(|d| d.is_ascii_digit() || *d == '.'))
+        || (c == '.' && next.is_some_and(|d| d.is_ascii_digit()))
+}
+
+/// Where the number starting at `i` ends: a sign, digits, a fraction, an exponent.
+fn number_end(chars: &[char], mut i: usize) -> usize {
+    let digits = |mut i: usize| {
+        while i < chars.len() && chars[i].is_ascii_digit() {
+            i += 1;
+        }
+        i
+    };
+    if chars[i] == '-' || chars[i] == '+' {
+        i += 1;
+    }
+    i = digits(i);
+    if i < chars.len() && chars[i] == '.' && chars.get(i + 1).is_some_and(|d| d.is_ascii_digit()) {
+        i = digits(i + 1);
+    }
+    if i < chars.len() && (chars[i] == 'e' || chars[i] == 'E') {
+        let mut j = i + 1;
+        if j < chars.len() && (chars[j] == '-' || chars[j] == '+') {
+            j += 1;
+        }
+        if j < chars.len() && chars[j].is_ascii_digit() {
+            i = digits(j);
+        }
+    }
+    i
+}
+
+/// The symbol at `i` (`<=>` and `=>` before `=`), or None for a character that starts no
+/// token.
+fn symbol_at(chars: &[char], i: usize) -> Option<&'static str> {
+    let rest: String = chars[i..chars.len().min(i + 3)].iter().collect();
+    if rest.starts_with("<=>") {
+        return Some("<=>");
+    }
+    if rest.starts_with("=>") {
+        return Some("=>");
+    }
+    Some(match chars[i] {
+        '=' => "=",
+        '{' => "{",
+        '}' => "}",
+        '(' => "(",
+        ')' => ")",
+        ',' => ",",
+        '!' => "!",
+        '^' => "^",
+        '.' => ".",
+        '+' => "+",
+        _ => return None,
     })
 }
 
