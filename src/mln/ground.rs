@@ -84,10 +84,14 @@ pub(crate) fn compile_one(
     f: &Formula,
     weight: Option<f64>,
 ) -> Result<CFormula, MlnError> {
-    let mut vars: Vec<(String, Option<usize>)> = Vec::new();
-    let mut scope: Vec<(String, usize)> = Vec::new();
-    let mut free = Vec::new();
-    let expr = comp(mln, f, &mut vars, &mut scope, &mut free)?;
+    let mut c = Compiler {
+        mln,
+        vars: Vec::new(),
+        scope: Vec::new(),
+        free: Vec::new(),
+    };
+    let expr = c.expr(f)?;
+    let Compiler { vars, free, .. } = c;
     let var_types = vars
         .iter()
         .map(|(n, t)| {
@@ -104,114 +108,119 @@ pub(crate) fn compile_one(
     })
 }
 
-/// Compiles a formula's body, numbering each variable at its first use (quantified ones
-/// per `scope`) and typing it from the predicate's declaration.
-fn comp(
-    mln: &Mln,
-    f: &Formula,
-    vars: &mut Vec<(String, Option<usize>)>,
-    scope: &mut Vec<(String, usize)>,
-    free: &mut Vec<usize>,
-) -> Result<CExpr, MlnError> {
-    Ok(match f {
-        Formula::Atom { pred, args } => {
-            let pi = mln
-                .pred_index(pred)
-                .ok_or_else(|| MlnError::usage(format!("undeclared predicate '{pred}'")))?;
-            let decl = &mln.preds[pi];
-            if decl.args.len() != args.len() {
-                return Err(MlnError::usage(format!(
-                    "'{pred}' takes {} argument(s), found {}",
-                    decl.args.len(),
-                    args.len()
-                )));
+/// What compiling one formula has met so far: every variable (named, typed from the
+/// first argument position it fills), the quantified ones in scope, the free ones.
+struct Compiler<'m> {
+    mln: &'m Mln,
+    /// Each variable's name and type, by its number.
+    vars: Vec<(String, Option<usize>)>,
+    /// The quantified variables in scope, innermost last.
+    scope: Vec<(String, usize)>,
+    /// The free (implicitly universal) variables, in order of first use.
+    free: Vec<usize>,
+}
+
+impl Compiler<'_> {
+    /// Compiles a formula's body, numbering each variable at its first use (quantified
+    /// ones per `scope`) and typing it from the predicate's declaration.
+    fn expr(&mut self, f: &Formula) -> Result<CExpr, MlnError> {
+        let mut each = |xs: &[Formula]| -> Result<Vec<CExpr>, MlnError> {
+            xs.iter().map(|x| self.expr(x)).collect()
+        };
+        Ok(match f {
+            Formula::Atom { pred, args } => CExpr::Atom(self.atom(pred, args)?),
+            Formula::Not(a) => CExpr::Not(Box::new(self.expr(a)?)),
+            Formula::And(xs) => CExpr::And(each(xs)?),
+            Formula::Or(xs) => CExpr::Or(each(xs)?),
+            Formula::Implies(a, b) => {
+                CExpr::Implies(Box::new(self.expr(a)?), Box::new(self.expr(b)?))
             }
-            let mut cargs = Vec::new();
-            for (t, tyname) in args.iter().zip(&decl.args) {
-                let ty = mln
-                    .type_index(tyname)
-                    .ok_or_else(|| MlnError::usage(format!("undeclared type '{tyname}'")))?;
-                match t {
-                    Term::Var(v) => {
-                        let bound = scope.iter().rev().find(|(n, _)| n == v).map(|x| x.1);
-                        let id = match bound
-                            .or_else(|| free.iter().copied().find(|&id| vars[id].0 == *v))
-                        {
-                            Some(id) => id,
-                            None => {
-                                let id = vars.len();
-                                vars.push((v.clone(), Some(ty)));
-                                free.push(id);
-                                id
-                            }
-                        };
-                        match vars[id].1 {
-                            Some(t0) if t0 != ty => {
-                                return Err(MlnError::usage(format!(
-                                    "variable '{v}' used with types '{}' and '{tyname}'",
-                                    mln.types[t0].name
-                                )));
-                            }
-                            _ => vars[id].1 = Some(ty),
-                        }
-                        cargs.push(CTerm::Var(id));
-                    }
-                    Term::Const(c) => {
-                        let ix = mln.types[ty]
-                            .constants
-                            .iter()
-                            .position(|x| x == c)
-                            .ok_or_else(|| {
-                                MlnError::usage(format!(
-                                    "constant '{c}' is not declared in type '{tyname}'"
-                                ))
-                            })?;
-                        cargs.push(CTerm::Const(ix as u32));
-                    }
+            Formula::Equiv(a, b) => CExpr::Equiv(Box::new(self.expr(a)?), Box::new(self.expr(b)?)),
+            Formula::Exists(vs, b) | Formula::Forall(vs, b) => {
+                let n = self.scope.len();
+                let mut ids = Vec::new();
+                for v in vs {
+                    let id = self.vars.len();
+                    self.vars.push((v.clone(), None));
+                    self.scope.push((v.clone(), id));
+                    ids.push(id);
+                }
+                let body = self.expr(b)?;
+                self.scope.truncate(n);
+                if matches!(f, Formula::Exists(..)) {
+                    CExpr::Exists(ids, Box::new(body))
+                } else {
+                    CExpr::Forall(ids, Box::new(body))
                 }
             }
-            CExpr::Atom(CAtom {
-                pred: pi,
-                args: cargs,
-            })
+        })
+    }
+
+    /// An atom against its predicate's declaration: arity, each argument's type.
+    fn atom(&mut self, pred: &str, args: &[Term]) -> Result<CAtom, MlnError> {
+        let mln = self.mln;
+        let pi = mln
+            .pred_index(pred)
+            .ok_or_else(|| MlnError::usage(format!("undeclared predicate '{pred}'")))?;
+        let decl = &mln.preds[pi];
+        if decl.args.len() != args.len() {
+            return Err(MlnError::usage(format!(
+                "'{pred}' takes {} argument(s), found {}",
+                decl.args.len(),
+                args.len()
+            )));
         }
-        Formula::Not(a) => CExpr::Not(Box::new(comp(mln, a, vars, scope, free)?)),
-        Formula::And(xs) => CExpr::And(
-            xs.iter()
-                .map(|x| comp(mln, x, vars, scope, free))
-                .collect::<Result<_, _>>()?,
-        ),
-        Formula::Or(xs) => CExpr::Or(
-            xs.iter()
-                .map(|x| comp(mln, x, vars, scope, free))
-                .collect::<Result<_, _>>()?,
-        ),
-        Formula::Implies(a, b) => CExpr::Implies(
-            Box::new(comp(mln, a, vars, scope, free)?),
-            Box::new(comp(mln, b, vars, scope, free)?),
-        ),
-        Formula::Equiv(a, b) => CExpr::Equiv(
-            Box::new(comp(mln, a, vars, scope, free)?),
-            Box::new(comp(mln, b, vars, scope, free)?),
-        ),
-        Formula::Exists(vs, b) | Formula::Forall(vs, b) => {
-            let n = scope.len();
-            let mut ids = Vec::new();
-            for v in vs {
-                let id = vars.len();
-                vars.push((v.clone(), None));
-                scope.push((v.clone(), id));
-                ids.push(id);
+        let mut cargs = Vec::new();
+        for (t, tyname) in args.iter().zip(&decl.args) {
+            let ty = mln
+                .type_index(tyname)
+                .ok_or_else(|| MlnError::usage(format!("undeclared type '{tyname}'")))?;
+            cargs.push(match t {
+                Term::Var(v) => CTerm::Var(self.var(v, ty)?),
+                Term::Const(c) => {
+                    let ix = (mln.types[ty].constants.iter())
+                        .position(|x| x == c)
+                        .ok_or_else(|| {
+                            MlnError::usage(format!(
+                                "constant '{c}' is not declared in type '{tyname}'"
+                            ))
+                        })?;
+                    CTerm::Const(ix as u32)
+                }
+            });
+        }
+        Ok(CAtom {
+            pred: pi,
+            args: cargs,
+        })
+    }
+
+    /// The number of variable `v` in an argument of type `ty`: the innermost quantified
+    /// one of that name, else the free one, else a new free variable; an error when it
+    /// already has another type.
+    fn var(&mut self, v: &str, ty: usize) -> Result<usize, MlnError> {
+        let bound = self.scope.iter().rev().find(|(n, _)| n == v).map(|x| x.1);
+        let id = match bound.or_else(|| self.free.iter().copied().find(|&id| self.vars[id].0 == v))
+        {
+            Some(id) => id,
+            None => {
+                let id = self.vars.len();
+                self.vars.push((v.to_string(), Some(ty)));
+                self.free.push(id);
+                id
             }
-            let body = comp(mln, b, vars, scope, free)?;
-            scope.truncate(n);
-            if matches!(f, Formula::Exists(..)) {
-                CExpr::Exists(ids, Box::new(body))
-            } else {
-                CExpr::Forall(ids, Box::new(body))
+        };
+        match self.vars[id].1 {
+            Some(t0) if t0 != ty => Err(MlnError::usage(format!(
+                "variable '{v}' used with types '{}' and '{}'",
+                self.mln.types[t0].name, self.mln.types[ty].name
+            ))),
+            _ => {
+                self.vars[id].1 = Some(ty);
+                Ok(id)
             }
         }
-    })
+    }
 }
 
 /// Negation normal form literals: Some(clauses) for quantifier-free formulas, at most 256 clauses.
