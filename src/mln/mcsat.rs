@@ -400,6 +400,13 @@ pub(crate) fn network_mcsat(net: &Network<'_>, opts: &McSatOptions) -> Result<Ve
     Ok(counts.iter().map(|&c| c as f64 / n).collect())
 }
 
+/// Each ground formula's clauses in MC-SAT's pool: those of F, then (when soft) those of
+/// !F, as ranges of the pool.
+type Ranges = ((usize, usize), (usize, usize));
+
+/// A ground clause: its literals as (query atom, sign).
+type Clause = Vec<(u32, bool)>;
+
 /// Runs MC-SAT and calls `visit` with the state of every sample after burn-in, using the
 /// weights currently stored in the network's ground formulas.
 pub(crate) fn mcsat_run(
@@ -411,63 +418,14 @@ pub(crate) fn mcsat_run(
         return Err(MlnError::usage("MC-SAT needs at least one sample"));
     }
     let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
-    // clause pool: for each ground formula, the clauses of F and of !F
-    let mut pool: Vec<Vec<(u32, bool)>> = Vec::new();
-    let mut ranges: Vec<((usize, usize), (usize, usize))> = Vec::new();
-    for g in &net.formulas {
-        let s = pool.len();
-        pool.extend(g.expr.cnf(false));
-        let m = pool.len();
-        if g.weight.is_some() {
-            pool.extend(g.expr.cnf(true));
-        }
-        ranges.push(((s, m), (m, pool.len())));
-    }
-    let hard: Vec<u32> = net
-        .formulas
-        .iter()
-        .zip(&ranges)
-        .filter(|(g, _)| g.weight.is_none())
-        .flat_map(|(_, r)| (r.0.0 as u32)..(r.0.1 as u32))
-        .collect();
+    let (pool, ranges, hard) = clause_pool(net);
     let mut st = SatState::new(net, pool);
     let steps = if opts.sample_steps > 0 {
         opts.sample_steps
     } else {
         (10 * net.vars.len()).max(100)
     };
-    // initial state: a MaxWalkSAT (MAP) state, then WalkSAT repairs until the hard formulas
-    // hold. The start does not change what the chain converges to, but a strongly coupled
-    // model (friends and smokers with many friendships) has modes MC-SAT does not leave in
-    // any practical time, and the MAP state lies in the most probable one.
-    if opts.map_init {
-        let map = super::maxwalksat::MaxWalkSatOptions {
-            max_flips: (1000 + 20 * net.formulas.len()).min(100_000),
-            seed: opts.seed ^ 0x9e37_79b9_7f4a_7c15,
-            ..super::maxwalksat::MaxWalkSatOptions::default()
-        };
-        let (truth, _) = super::maxwalksat::network_map(net, &map);
-        for (v, var) in net.vars.iter().enumerate() {
-            st.assign(v, var.get(&truth));
-        }
-    } else {
-        st.randomize(&mut rng);
-    }
-    st.set_active(&hard);
-    let mut tries = 0usize;
-    while st.n_unsat() > 0 {
-        if rng.random::<f64>() < 0.9 {
-            st.walksat_move(&mut rng);
-        } else {
-            st.anneal_move(&mut rng, opts.temperature);
-        }
-        tries += 1;
-        if tries > 100_000 + 100 * steps {
-            return Err(MlnError::Inconsistent(
-                "MC-SAT found no state satisfying the hard formulas".into(),
-            ));
-        }
-    }
+    start(net, opts, &mut st, &mut rng, &hard, steps)?;
     // the excursion is short: its chance of ending in S falls with every selected clause
     // it may break, so long ones are almost always thrown away
     let excursion = (2 * net.vars.len()).clamp(4, steps.max(4));
@@ -475,17 +433,7 @@ pub(crate) fn mcsat_run(
     let mut scratch: Vec<usize> = Vec::new();
     let mut active: Vec<u32> = Vec::new();
     for it in 0..opts.burn_in + opts.samples {
-        active.clear();
-        active.extend_from_slice(&hard);
-        for (g, r) in net.formulas.iter().zip(&ranges) {
-            let Some(w) = g.weight else { continue };
-            let sat = g.expr.eval(&st.truth);
-            if w > 0.0 && sat && rng.random::<f64>() < 1.0 - (-w).exp() {
-                active.extend((r.0.0 as u32)..(r.0.1 as u32));
-            } else if w < 0.0 && !sat && rng.random::<f64>() < 1.0 - w.exp() {
-                active.extend((r.1.0 as u32)..(r.1.1 as u32));
-            }
-        }
+        select(net, &ranges, &hard, &st.truth, &mut rng, &mut active);
         st.set_active(&active);
         // SampleSAT (see the module comment). The current state satisfies every formula
         // just selected (only satisfied ones are selected) and the hard ones, so it lies in S.
@@ -508,4 +456,96 @@ pub(crate) fn mcsat_run(
         }
     }
     Ok(())
+}
+
+/// MC-SAT's clause pool: for each ground formula the clauses of F and of !F (`Ranges`),
+/// and the clauses of the hard formulas, which every step selects.
+fn clause_pool(net: &Network<'_>) -> (Vec<Clause>, Vec<Ranges>, Vec<u32>) {
+    let mut pool: Vec<Clause> = Vec::new();
+    let mut ranges: Vec<Ranges> = Vec::new();
+    for g in &net.formulas {
+        let s = pool.len();
+        pool.extend(g.expr.cnf(false));
+        let m = pool.len();
+        if g.weight.is_some() {
+            pool.extend(g.expr.cnf(true));
+        }
+        ranges.push(((s, m), (m, pool.len())));
+    }
+    let hard: Vec<u32> = net
+        .formulas
+        .iter()
+        .zip(&ranges)
+        .filter(|(g, _)| g.weight.is_none())
+        .flat_map(|(_, r)| (r.0.0 as u32)..(r.0.1 as u32))
+        .collect();
+    (pool, ranges, hard)
+}
+
+/// The chain's first state (Poon & Domingos 2006, Alg. 1: one satisfying the hard
+/// formulas): a MaxWalkSAT (MAP) state, or a random one, then WalkSAT repairs until the
+/// hard formulas hold. The start does not change what the chain converges to, but a
+/// strongly coupled model (friends and smokers with many friendships) has modes MC-SAT
+/// does not leave in any practical time, and the MAP state lies in the most probable one.
+fn start(
+    net: &Network<'_>,
+    opts: &McSatOptions,
+    st: &mut SatState<'_>,
+    rng: &mut ChaCha8Rng,
+    hard: &[u32],
+    steps: usize,
+) -> Result<(), MlnError> {
+    if opts.map_init {
+        let map = super::maxwalksat::MaxWalkSatOptions {
+            max_flips: (1000 + 20 * net.formulas.len()).min(100_000),
+            seed: opts.seed ^ 0x9e37_79b9_7f4a_7c15,
+            ..super::maxwalksat::MaxWalkSatOptions::default()
+        };
+        let (truth, _) = super::maxwalksat::network_map(net, &map);
+        for (v, var) in net.vars.iter().enumerate() {
+            st.assign(v, var.get(&truth));
+        }
+    } else {
+        st.randomize(rng);
+    }
+    st.set_active(hard);
+    let mut tries = 0usize;
+    while st.n_unsat() > 0 {
+        if rng.random::<f64>() < 0.9 {
+            st.walksat_move(rng);
+        } else {
+            st.anneal_move(rng, opts.temperature);
+        }
+        tries += 1;
+        if tries > 100_000 + 100 * steps {
+            return Err(MlnError::Inconsistent(
+                "MC-SAT found no state satisfying the hard formulas".into(),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// One step's selection M (Poon & Domingos 2006, Alg. 1) into `active`: every hard
+/// clause, and each soft formula the state `truth` satisfies with probability 1 - e^-w
+/// (for a negative weight, its negation when the state falsifies it, with 1 - e^w).
+fn select(
+    net: &Network<'_>,
+    ranges: &[Ranges],
+    hard: &[u32],
+    truth: &[bool],
+    rng: &mut ChaCha8Rng,
+    active: &mut Vec<u32>,
+) {
+    active.clear();
+    active.extend_from_slice(hard);
+    for (g, r) in net.formulas.iter().zip(ranges) {
+        let Some(w) = g.weight else { continue };
+        let sat = g.expr.eval(truth);
+        if w > 0.0 && sat && rng.random::<f64>() < 1.0 - (-w).exp() {
+            active.extend((r.0.0 as u32)..(r.0.1 as u32));
+        } else if w < 0.0 && !sat && rng.random::<f64>() < 1.0 - w.exp() {
+            active.extend((r.1.0 as u32)..(r.1.1 as u32));
+        }
+    }
 }
