@@ -243,84 +243,23 @@ pub(crate) fn fast_rows(
     let mut groups = Vec::new();
     let mut bases = Vec::new();
     for (di, d) in dense.iter().enumerate() {
-        let mut base = vec![0usize; mln.preds.len()];
-        let mut nq = 0;
-        for &q in qpreds {
-            base[q] = nq;
-            nq += d.pred_size(q);
-        }
-        let mut flag = vec![0u8; nq];
-        for c in hard {
-            for_each_live(c, d, &mut |a| {
-                let qi = base[c.q.pred] + a - d.offset[c.q.pred];
-                flag[qi] |= if c.qpos { 1 } else { 2 };
-            });
-        }
+        let (base, nq) = query_bases(mln, d, qpreds);
+        let flag = hard_flags(hard, d, &base, nq);
         let bad = |qi: usize, what: &str| {
             let name = names.get(di).map_or("?", |s| s.as_str());
             training_error(&train[di], name, d, mln, qi, qpreds, &base, what)
         };
+        let mut out = RowSink {
+            di: di as u32,
+            rows: &mut rows,
+            groups: &mut groups,
+        };
         for &q in qpreds {
-            let o = d.offset[q];
-            let n = d.pred_size(q);
             match mln.preds[q].functional {
-                None => {
-                    for r in 0..n {
-                        let qi = base[q] + r;
-                        let obs = d.obs[o + r];
-                        if (obs && flag[qi] & 2 != 0) || (!obs && flag[qi] & 1 != 0) {
-                            return Err(bad(qi, "the observed value violates a hard formula at"));
-                        }
-                        if flag[qi] != 0 {
-                            continue;
-                        }
-                        let start = rows.len();
-                        rows.push(None);
-                        rows.push(Some((di as u32, qi as u32)));
-                        groups.push((start, 2, start + obs as usize, 1.0));
-                    }
-                }
-                Some(fa) => {
-                    let stride = d.strides[q][fa];
-                    let dom =
-                        d.consts[mln.type_index(&mln.preds[q].args[fa]).expect("typed")].len();
-                    for r in 0..n {
-                        if !(r / stride).is_multiple_of(dom) {
-                            continue;
-                        }
-                        let members: Vec<usize> = (0..dom).map(|k| r + k * stride).collect();
-                        let trues: Vec<usize> =
-                            members.iter().copied().filter(|&m| d.obs[o + m]).collect();
-                        if trues.len() != 1 {
-                            return Err(bad(
-                                base[q] + r,
-                                &format!(
-                                    "expected exactly one true atom in the functional block, found {}, at",
-                                    trues.len()
-                                ),
-                            ));
-                        }
-                        let t = base[q] + trues[0];
-                        if flag[t] & 2 != 0 {
-                            return Err(bad(t, "the observed value violates a hard formula at"));
-                        }
-                        let allowed: Vec<usize> = members
-                            .iter()
-                            .map(|m| base[q] + m)
-                            .filter(|&qi| flag[qi] & 2 == 0)
-                            .collect();
-                        if allowed.len() < 2 || members.iter().any(|m| flag[base[q] + m] & 1 != 0) {
-                            continue; // determined by hard formulas: no information
-                        }
-                        let start = rows.len();
-                        let obs = start + allowed.iter().position(|&x| x == t).expect("allowed");
-                        for qi in &allowed {
-                            rows.push(Some((di as u32, *qi as u32)));
-                        }
-                        groups.push((start, allowed.len(), obs, 1.0));
-                    }
-                }
-            }
+                None => plain_rows(d, q, base[q], &flag, &mut out).map_err(|qi| bad(qi, VIOLATES)),
+                Some(fa) => block_rows(mln, d, (q, fa), base[q], &flag, &mut out)
+                    .map_err(|(qi, what)| bad(qi, &what)),
+            }?;
         }
         bases.push(base);
     }
@@ -334,6 +273,123 @@ pub(crate) fn fast_rows(
         },
         bases,
     })
+}
+
+/// The error at a query atom whose observed value a hard formula forbids.
+const VIOLATES: &str = "the observed value violates a hard formula at";
+
+/// Where `fast_rows` puts one database's rows (each a query atom of database `di`, or None
+/// for the false row of a plain atom) and groups (one a variable: its first row, its
+/// number of rows, the observed row, a weight).
+struct RowSink<'r> {
+    di: u32,
+    rows: &'r mut Vec<Option<(u32, u32)>>,
+    groups: &'r mut Vec<(usize, usize, usize, f64)>,
+}
+
+/// Each query predicate's first query-atom index in `d` (by predicate), and their number.
+fn query_bases(mln: &Mln, d: &Dense<'_>, qpreds: &[usize]) -> (Vec<usize>, usize) {
+    let mut base = vec![0usize; mln.preds.len()];
+    let mut nq = 0;
+    for &q in qpreds {
+        base[q] = nq;
+        nq += d.pred_size(q);
+    }
+    (base, nq)
+}
+
+/// What the hard clauses force on each query atom: 1 when a live grounding needs it true,
+/// 2 when one needs it false (3 both).
+fn hard_flags(
+    hard: &[super::compiled::FastClause],
+    d: &Dense<'_>,
+    base: &[usize],
+    nq: usize,
+) -> Vec<u8> {
+    let mut flag = vec![0u8; nq];
+    for c in hard {
+        for_each_live(c, d, &mut |a| {
+            let qi = base[c.q.pred] + a - d.offset[c.q.pred];
+            flag[qi] |= if c.qpos { 1 } else { 2 };
+        });
+    }
+    flag
+}
+
+/// The rows of plain query predicate `q`: a variable per atom (its false and true rows)
+/// unless the hard clauses decide it; Err(atom) when they forbid its observed value.
+fn plain_rows(
+    d: &Dense<'_>,
+    q: usize,
+    base: usize,
+    flag: &[u8],
+    out: &mut RowSink<'_>,
+) -> Result<(), usize> {
+    let o = d.offset[q];
+    for r in 0..d.pred_size(q) {
+        let qi = base + r;
+        let obs = d.obs[o + r];
+        if (obs && flag[qi] & 2 != 0) || (!obs && flag[qi] & 1 != 0) {
+            return Err(qi);
+        }
+        if flag[qi] != 0 {
+            continue;
+        }
+        let start = out.rows.len();
+        out.rows.push(None);
+        out.rows.push(Some((out.di, qi as u32)));
+        out.groups.push((start, 2, start + obs as usize, 1.0));
+    }
+    Ok(())
+}
+
+/// The rows of functional query predicate `q` (functional in argument `fa`): a variable
+/// per block, a row per atom the hard clauses allow, none when they decide the block;
+/// Err(atom, what) when the block has not exactly one true atom or a hard clause forbids it.
+fn block_rows(
+    mln: &Mln,
+    d: &Dense<'_>,
+    (q, fa): (usize, usize),
+    base: usize,
+    flag: &[u8],
+    out: &mut RowSink<'_>,
+) -> Result<(), (usize, String)> {
+    let o = d.offset[q];
+    let stride = d.strides[q][fa];
+    let dom = d.consts[mln.type_index(&mln.preds[q].args[fa]).expect("typed")].len();
+    for r in 0..d.pred_size(q) {
+        if !(r / stride).is_multiple_of(dom) {
+            continue;
+        }
+        let members: Vec<usize> = (0..dom).map(|k| r + k * stride).collect();
+        let trues: Vec<usize> = members.iter().copied().filter(|&m| d.obs[o + m]).collect();
+        if trues.len() != 1 {
+            let what = format!(
+                "expected exactly one true atom in the functional block, found {}, at",
+                trues.len()
+            );
+            return Err((base + r, what));
+        }
+        let t = base + trues[0];
+        if flag[t] & 2 != 0 {
+            return Err((t, VIOLATES.to_string()));
+        }
+        let allowed: Vec<usize> = members
+            .iter()
+            .map(|m| base + m)
+            .filter(|&qi| flag[qi] & 2 == 0)
+            .collect();
+        if allowed.len() < 2 || members.iter().any(|m| flag[base + m] & 1 != 0) {
+            continue; // determined by hard formulas: no information
+        }
+        let start = out.rows.len();
+        let obs = start + allowed.iter().position(|&x| x == t).expect("allowed");
+        for qi in &allowed {
+            out.rows.push(Some((out.di, *qi as u32)));
+        }
+        out.groups.push((start, allowed.len(), obs, 1.0));
+    }
+    Ok(())
 }
 
 /// A training database that contradicts a hard formula or a functional block at query
