@@ -190,27 +190,36 @@ fn layouts_at_the_edges() {
             &format!("{path}:{needle}"),
         );
     };
-    bad(
-        "c255.toml",
-        &classic.replace("\"blue\"]", "\"c255\"]"),
-        "6:28: key `palette`: unknown colour `c255`",
-    );
-    bad(
-        "o01.toml",
-        &classic.replace("O1 = \"P1\"", "O01 = \"P1\""),
-        "48:7: key `placement.O01`: expected a thing O1..O3 or B1..B3",
-    );
-    bad(
-        "esc.toml",
-        &classic.replace("name = \"classic\"", "name = \"\\u001b[2J\""),
-        "2:8: key `name`: expected a name without control characters",
-    );
-    // a value with an ESC that cleared the terminal the error was printed to
-    bad(
-        "esc-placement.toml",
-        &classic.replace("O1 = \"P1\"", "O1 = \"P\\u001b[2J\""),
-        "48:6: key `placement.O1`: no position named `P\\u{1b}[2J`",
-    );
+    // (file, the classic room's text replaced, by, the error after the path)
+    for (name, from, to, needle) in [
+        (
+            "c255.toml",
+            "\"blue\"]",
+            "\"c255\"]",
+            "6:28: key `palette`: unknown colour `c255`",
+        ),
+        (
+            "o01.toml",
+            "O1 = \"P1\"",
+            "O01 = \"P1\"",
+            "48:7: key `placement.O01`: expected a thing O1..O3 or B1..B3",
+        ),
+        (
+            "esc.toml",
+            "name = \"classic\"",
+            "name = \"\\u001b[2J\"",
+            "2:8: key `name`: expected a name without control characters",
+        ),
+        // a value with an ESC that cleared the terminal the error was printed to
+        (
+            "esc-placement.toml",
+            "O1 = \"P1\"",
+            "O1 = \"P\\u001b[2J\"",
+            "48:6: key `placement.O1`: no position named `P\\u{1b}[2J`",
+        ),
+    ] {
+        bad(name, &classic.replace(from, to), needle);
+    }
     let mut many = classic[..classic.find("[[positions]]").unwrap()].to_string();
     for k in 1..=300 {
         many.push_str(&format!(
