@@ -27,6 +27,9 @@ pub(crate) struct CAtom {
     pub args: Vec<CTerm>,
 }
 
+/// A formula compiled against the declarations: `model::Formula`'s variants again, on
+/// purpose (the duplicates tool pairs the two), with predicates, constants and variables
+/// as indices, so that grounding compares numbers, not names.
 #[derive(Debug, Clone)]
 pub(crate) enum CExpr {
     Atom(CAtom),
