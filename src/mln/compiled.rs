@@ -11,7 +11,7 @@ use super::database::Database;
 use super::dense::{Dense, Mode, Schema, Truth};
 use super::error::MlnError;
 use super::exact::network_marginals;
-use super::ground::{CAtom, CFormula, CTerm, Network, atom_index, compile, query_preds};
+use super::ground::{CAtom, CFormula, CTerm, Network, atom_index, compile, open_mask, query_preds};
 use super::model::{GroundAtom, Mln};
 
 #[derive(Debug, Clone)]
@@ -65,10 +65,7 @@ impl CompiledQuery {
     /// Compiles `mln` for queries of the predicates named in `query`.
     pub fn new(mln: &Mln, query: &[&str]) -> Result<CompiledQuery, MlnError> {
         let qpreds = query_preds(mln, query)?;
-        let mut open = vec![false; mln.preds.len()];
-        for &q in &qpreds {
-            open[q] = true;
-        }
+        let open = open_mask(mln, &qpreds);
         let cf = compile(mln)?;
         let fast = fast_clauses(&cf, &open);
         Ok(CompiledQuery {

@@ -4,9 +4,8 @@
 //! than the limit is refused with an error that points to MC-SAT.
 
 use super::database::Database;
-use super::dense::Mode;
 use super::error::MlnError;
-use super::ground::{Network, compile, next_combination, query_preds};
+use super::ground::{Network, marginals_by, next_combination};
 use super::model::{GroundAtom, Mln};
 
 /// Connected components of variables, each with the ground formulas inside it.
@@ -202,9 +201,7 @@ pub fn infer_exact(
     query: &[&str],
     max_worlds: u64,
 ) -> Result<Vec<(GroundAtom, f64)>, MlnError> {
-    let qp = query_preds(mln, query)?;
-    let cf = compile(mln)?;
-    let net = Network::build(mln, &cf, evidence, &qp, Mode::Infer)?;
-    let probs = network_marginals(&net, max_worlds)?;
-    Ok(net.results(mln, &probs))
+    marginals_by(mln, evidence, query, |net| {
+        network_marginals(net, max_worlds)
+    })
 }

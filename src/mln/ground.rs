@@ -13,7 +13,7 @@
 use super::database::Database;
 use super::dense::{Dense, Mode, Truth};
 use super::error::MlnError;
-use super::model::{Formula, Mln, Term};
+use super::model::{Formula, GroundAtom, Mln, Term};
 
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) enum CTerm {
@@ -769,6 +769,30 @@ pub(crate) struct Network<'a> {
     pub fweights: Vec<Option<f64>>,
 }
 
+/// Which predicates are open (queried): `qpreds` as a mask over the MLN's predicates.
+pub(crate) fn open_mask(mln: &Mln, qpreds: &[usize]) -> Vec<bool> {
+    let mut open = vec![false; mln.preds.len()];
+    for &q in qpreds {
+        open[q] = true;
+    }
+    open
+}
+
+/// The marginals of the `query` predicates' atoms given `evidence`, as `infer` computes
+/// them on the ground network (exact enumeration or MC-SAT), by atom.
+pub(crate) fn marginals_by(
+    mln: &Mln,
+    evidence: &Database,
+    query: &[&str],
+    infer: impl FnOnce(&Network<'_>) -> Result<Vec<f64>, MlnError>,
+) -> Result<Vec<(GroundAtom, f64)>, MlnError> {
+    let qp = query_preds(mln, query)?;
+    let cf = compile(mln)?;
+    let net = Network::build(mln, &cf, evidence, &qp, Mode::Infer)?;
+    let probs = infer(&net)?;
+    Ok(net.results(mln, &probs))
+}
+
 /// The declared predicates named by `query` (each once), or a usage error naming the
 /// first that is not declared.
 pub(crate) fn query_preds(mln: &Mln, query: &[&str]) -> Result<Vec<usize>, MlnError> {
@@ -801,10 +825,7 @@ impl<'a> Network<'a> {
         qpreds: &[usize],
         mode: Mode,
     ) -> Result<Network<'a>, MlnError> {
-        let mut open = vec![false; mln.preds.len()];
-        for &q in qpreds {
-            open[q] = true;
-        }
+        let open = open_mask(mln, qpreds);
         let mut dense = Dense::build(mln, db, &open, mode)?;
         let mut qatoms = Vec::new();
         for &q in qpreds {

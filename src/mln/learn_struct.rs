@@ -17,7 +17,7 @@ use super::database::Database;
 use super::dense::{Dense, Mode, Schema, Truth};
 use super::error::MlnError;
 use super::ground::{
-    CAtom, CExpr, CFormula, CTerm, compile, compile_one, next_combination, query_preds,
+    CAtom, CExpr, CFormula, CTerm, compile, compile_one, next_combination, open_mask, query_preds,
 };
 use super::learn_weights::{FastRows, fast_column, fast_rows};
 use super::model::{Formula, Mln, Term, WeightedFormula};
@@ -616,10 +616,7 @@ pub fn learn_structure_cached(
         return Err(MlnError::usage("expected at least one training database"));
     }
     let qpreds = query_preds(mln, query)?;
-    let mut open = vec![false; mln.preds.len()];
-    for &q in &qpreds {
-        open[q] = true;
-    }
+    let open = open_mask(mln, &qpreds);
     let cf = compile(mln)?;
     let given = given_clauses(mln, &cf, &open)?;
     let mut s = Search::new(mln, train, &qpreds, open, &given, opts)?;

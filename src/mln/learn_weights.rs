@@ -14,7 +14,7 @@ use super::database::Database;
 use super::dense::{Dense, Mode, Schema};
 use super::error::MlnError;
 use super::exact::{components, enumerate, world_count};
-use super::ground::{CFormula, Network, compile, query_preds};
+use super::ground::{CFormula, Network, compile, open_mask, query_preds};
 use super::lbfgs::minimize;
 use super::model::Mln;
 
@@ -487,10 +487,7 @@ pub(crate) fn learn_weights_obj(
         WeightMethod::Discriminative => query_preds(mln, query)?,
         WeightMethod::Generative => (0..mln.preds.len()).collect(),
     };
-    let mut open = vec![false; mln.preds.len()];
-    for &q in &qpreds {
-        open[q] = true;
-    }
+    let open = open_mask(mln, &qpreds);
     let w0 = vec![0.0; soft.len()];
     let sd = opts.sd();
     if opts.method == WeightMethod::Discriminative

@@ -22,9 +22,8 @@
 //! the marginals on `!` blocks are unbiased (Alchemy's are not).
 
 use super::database::Database;
-use super::dense::Mode;
 use super::error::MlnError;
-use super::ground::{Network, compile, query_preds};
+use super::ground::{Network, marginals_by};
 use super::model::{GroundAtom, Mln};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -382,11 +381,7 @@ pub fn mcsat(
     query: &[&str],
     opts: &McSatOptions,
 ) -> Result<Vec<(GroundAtom, f64)>, MlnError> {
-    let qp = query_preds(mln, query)?;
-    let cf = compile(mln)?;
-    let net = Network::build(mln, &cf, evidence, &qp, Mode::Infer)?;
-    let probs = network_mcsat(&net, opts)?;
-    Ok(net.results(mln, &probs))
+    marginals_by(mln, evidence, query, |net| network_mcsat(net, opts))
 }
 
 pub(crate) fn network_mcsat(net: &Network<'_>, opts: &McSatOptions) -> Result<Vec<f64>, MlnError> {
