@@ -148,13 +148,12 @@ impl CompiledQuery {
             .any(|(p, _, _)| self.qpreds.iter().any(|&q| self.mln.preds[q].name == *p))
     }
 
+    /// The fast path's marginals (each query clause has one query literal, so query atoms
+    /// are independent given the evidence, or softmax blocks when functional): each atom's
+    /// summed weight of its live groundings, through a sigmoid or a block's softmax; hard
+    /// clauses force atoms; an error when they leave an atom no value.
     fn fast_probs(&self, fast: &[FastClause], d: &Dense<'_>) -> Result<Vec<f64>, MlnError> {
-        let mut base = vec![0usize; self.mln.preds.len()];
-        let mut nq = 0;
-        for &q in &self.qpreds {
-            base[q] = nq;
-            nq += d.pred_size(q);
-        }
+        let (base, nq) = d.query_bases(self.mln.preds.len(), &self.qpreds);
         let mut score = vec![0.0f64; nq];
         // bit 1: must be true (hard), bit 2: must be false (hard)
         let mut flag = vec![0u8; nq];
@@ -238,6 +237,7 @@ impl CompiledQuery {
         Ok(probs)
     }
 
+    /// The error when hard clauses leave atom `r` of predicate `q` no possible value.
     fn inconsistent(&self, d: &Dense<'_>, q: usize, r: usize) -> MlnError {
         MlnError::Inconsistent(format!(
             "hard formulas leave no possible value for {}",
@@ -246,6 +246,9 @@ impl CompiledQuery {
     }
 }
 
+/// Binds a fast clause's variables depth-first in `c.order`, pruning a binding under which
+/// an evidence literal is true (it satisfies every grounding below), and calls `sink` with
+/// the query atom and binding of every live grounding.
 fn walk(
     c: &FastClause,
     d: &Dense<'_>,

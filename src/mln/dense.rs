@@ -136,6 +136,7 @@ impl Schema {
 }
 
 impl<'a> Dense<'a> {
+    /// The database `db` laid out against `mln` (`open`: the query predicates, read per `mode`).
     pub fn build(
         mln: &'a Mln,
         db: &'a Database,
@@ -145,6 +146,19 @@ impl<'a> Dense<'a> {
         Dense::build_with(&Schema::new(mln), mln, db, open, mode)
     }
 
+    /// Each query predicate's first index among the query atoms (by predicate, of
+    /// `npreds`; 0 for the others), and the number of query atoms.
+    pub fn query_bases(&self, npreds: usize, qpreds: &[usize]) -> (Vec<usize>, usize) {
+        let mut base = vec![0usize; npreds];
+        let mut nq = 0;
+        for &q in qpreds {
+            base[q] = nq;
+            nq += self.pred_size(q);
+        }
+        (base, nq)
+    }
+
+    /// As `build`, with the declarations' `Schema` computed once for many databases.
     pub fn build_with(
         schema: &Schema,
         mln: &'a Mln,

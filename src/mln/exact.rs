@@ -5,20 +5,13 @@
 
 use super::database::Database;
 use super::error::MlnError;
-use super::ground::{Network, marginals_by, next_combination};
+use super::ground::{Network, find_root, marginals_by, next_combination};
 use super::model::{GroundAtom, Mln};
 
 /// Connected components of variables, each with the ground formulas inside it.
 pub(crate) fn components(net: &Network<'_>) -> Vec<(Vec<usize>, Vec<usize>)> {
     let n = net.vars.len();
     let mut parent: Vec<usize> = (0..n).collect();
-    fn find(p: &mut [usize], mut x: usize) -> usize {
-        while p[x] != x {
-            p[x] = p[p[x]];
-            x = p[x];
-        }
-        x
-    }
     let mut buf = Vec::new();
     let mut fvar = Vec::with_capacity(net.formulas.len());
     for g in &net.formulas {
@@ -29,7 +22,7 @@ pub(crate) fn components(net: &Network<'_>) -> Vec<(Vec<usize>, Vec<usize>)> {
             .filter_map(|&a| net.atom_var[a as usize].map(|x| x.0))
             .collect();
         for w in vs.windows(2) {
-            let (a, b) = (find(&mut parent, w[0]), find(&mut parent, w[1]));
+            let (a, b) = (find_root(&mut parent, w[0]), find_root(&mut parent, w[1]));
             if a != b {
                 parent[a.max(b)] = a.min(b);
             }
@@ -39,7 +32,7 @@ pub(crate) fn components(net: &Network<'_>) -> Vec<(Vec<usize>, Vec<usize>)> {
     let mut comp_of = vec![usize::MAX; n];
     let mut comps: Vec<(Vec<usize>, Vec<usize>)> = Vec::new();
     for v in 0..n {
-        let r = find(&mut parent, v);
+        let r = find_root(&mut parent, v);
         if comp_of[r] == usize::MAX {
             comp_of[r] = comps.len();
             comps.push((Vec::new(), Vec::new()));
@@ -49,7 +42,7 @@ pub(crate) fn components(net: &Network<'_>) -> Vec<(Vec<usize>, Vec<usize>)> {
     }
     for (gi, fv) in fvar.iter().enumerate() {
         if let Some(v) = fv {
-            let c = comp_of[find(&mut parent, *v)];
+            let c = comp_of[find_root(&mut parent, *v)];
             comps[c].1.push(gi);
         }
     }

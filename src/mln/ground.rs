@@ -769,6 +769,16 @@ pub(crate) struct Network<'a> {
     pub fweights: Vec<Option<f64>>,
 }
 
+/// The root of `x`'s set in the union-find forest `parent`, halving the path on the way
+/// (Tarjan's path halving); components of ground networks and SampleSAT's clusters.
+pub(crate) fn find_root(parent: &mut [usize], mut x: usize) -> usize {
+    while parent[x] != x {
+        parent[x] = parent[parent[x]];
+        x = parent[x];
+    }
+    x
+}
+
 /// Which predicates are open (queried): `qpreds` as a mask over the MLN's predicates.
 pub(crate) fn open_mask(mln: &Mln, qpreds: &[usize]) -> Vec<bool> {
     let mut open = vec![false; mln.preds.len()];

@@ -243,7 +243,7 @@ pub(crate) fn fast_rows(
     let mut groups = Vec::new();
     let mut bases = Vec::new();
     for (di, d) in dense.iter().enumerate() {
-        let (base, nq) = query_bases(mln, d, qpreds);
+        let (base, nq) = d.query_bases(mln.preds.len(), qpreds);
         let flag = hard_flags(hard, d, &base, nq);
         let bad = |qi: usize, what: &str| {
             let name = names.get(di).map_or("?", |s| s.as_str());
@@ -285,17 +285,6 @@ struct RowSink<'r> {
     di: u32,
     rows: &'r mut Vec<Option<(u32, u32)>>,
     groups: &'r mut Vec<(usize, usize, usize, f64)>,
-}
-
-/// Each query predicate's first query-atom index in `d` (by predicate), and their number.
-fn query_bases(mln: &Mln, d: &Dense<'_>, qpreds: &[usize]) -> (Vec<usize>, usize) {
-    let mut base = vec![0usize; mln.preds.len()];
-    let mut nq = 0;
-    for &q in qpreds {
-        base[q] = nq;
-        nq += d.pred_size(q);
-    }
-    (base, nq)
 }
 
 /// What the hard clauses force on each query atom: 1 when a live grounding needs it true,

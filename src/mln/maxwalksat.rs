@@ -55,6 +55,10 @@ pub fn map_maxwalksat(
     Ok((out, cost))
 }
 
+/// MaxWalkSAT on a ground network (see the module comment): `opts.max_tries` walks of at
+/// most `opts.max_flips` moves, each a random violated formula's variable moved at random
+/// or greedily; the best state met (fewest false hard formulas, then lowest cost) and its
+/// cost, infinite when a hard formula stays false.
 pub(crate) fn network_map(net: &Network<'_>, opts: &MaxWalkSatOptions) -> (Vec<bool>, f64) {
     let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
     let walk = Walk::new(net);

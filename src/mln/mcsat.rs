@@ -23,7 +23,7 @@
 
 use super::database::Database;
 use super::error::MlnError;
-use super::ground::{Network, marginals_by};
+use super::ground::{Network, find_root, marginals_by};
 use super::model::{GroundAtom, Mln};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -138,6 +138,7 @@ impl<'n> SatState<'n> {
         s
     }
 
+    /// Counts each clause's true literals afresh from `truth`.
     fn recount(&mut self) {
         for (ci, c) in self.clauses.iter().enumerate() {
             self.satcount[ci] = c
@@ -147,6 +148,7 @@ impl<'n> SatState<'n> {
         }
     }
 
+    /// Puts clause `ci` in the list of false selected clauses, or takes it out, as its count says.
     fn mark(&mut self, ci: usize) {
         let bad = self.active[ci] && self.satcount[ci] == 0;
         let listed = self.unsat_pos[ci] != NONE;
@@ -179,21 +181,14 @@ impl<'n> SatState<'n> {
         let nv = self.net.vars.len();
         scratch.clear();
         scratch.extend(0..nv);
-        fn find(p: &mut [usize], mut x: usize) -> usize {
-            while p[x] != x {
-                p[x] = p[p[x]];
-                x = p[x];
-            }
-            x
-        }
         for &c in active {
             let mut first = None;
             for &(a, _) in &self.clauses[c as usize] {
                 if let Some((v, _)) = self.net.atom_var[a as usize] {
                     match first {
-                        None => first = Some(find(scratch, v)),
+                        None => first = Some(find_root(scratch, v)),
                         Some(r) => {
-                            let o = find(scratch, v);
+                            let o = find_root(scratch, v);
                             if o != r {
                                 let (lo, hi) = (r.min(o), r.max(o));
                                 scratch[hi] = lo;
@@ -207,7 +202,7 @@ impl<'n> SatState<'n> {
         // members of each component, binary variables only, grouped by root
         let mut members: Vec<(usize, usize)> = (0..nv)
             .filter(|&v| !self.net.vars[v].block)
-            .map(|v| (find(scratch, v), v))
+            .map(|v| (find_root(scratch, v), v))
             .collect();
         members.sort_unstable();
         let mut i = 0;
@@ -247,6 +242,7 @@ impl<'n> SatState<'n> {
         }
     }
 
+    /// Sets query atom `a` to `t`, updating the true-literal counts of the clauses it is in.
     fn set_atom(&mut self, a: u32, t: bool) {
         if self.truth[a as usize] == t {
             return;
@@ -278,6 +274,7 @@ impl<'n> SatState<'n> {
         self.value[v] = k;
     }
 
+    /// How many selected clauses the state falsifies.
     pub fn n_unsat(&self) -> usize {
         self.unsat.len()
     }
@@ -366,6 +363,7 @@ impl<'n> SatState<'n> {
         }
     }
 
+    /// A uniformly random value for every variable (a functional block: one true atom).
     pub fn randomize(&mut self, rng: &mut ChaCha8Rng) {
         for v in 0..self.net.vars.len() {
             let k = rng.random_range(0..self.net.vars[v].size());
@@ -384,6 +382,7 @@ pub fn mcsat(
     marginals_by(mln, evidence, query, |net| network_mcsat(net, opts))
 }
 
+/// Each query atom's marginal: its share of true in the MC-SAT samples after burn-in.
 pub(crate) fn network_mcsat(net: &Network<'_>, opts: &McSatOptions) -> Result<Vec<f64>, MlnError> {
     let mut counts = vec![0u64; net.qatoms.len()];
     mcsat_run(net, opts, &mut |truth| {
