@@ -248,6 +248,17 @@ mod binary {
     }
 
     /// Runs and expects success; returns stdout.
+    /// `sorter mln CMD -i MLN -t DBS -o OUT -ne QUERY`, to which a test may add flags.
+    fn learn<'a>(
+        cmd: &'a str,
+        mln: &'a str,
+        dbs: &'a str,
+        out: &'a str,
+        query: &'a str,
+    ) -> [&'a str; 10] {
+        ["mln", cmd, "-i", mln, "-t", dbs, "-o", out, "-ne", query]
+    }
+
     fn ok(args: &[&str]) -> String {
         let o = sorter(args);
         assert!(o.ok, "{args:?} failed: {}", o.stderr);
@@ -394,20 +405,10 @@ mod binary {
         let dbs = format!("{a1},{a2}");
         for method in ["-d", "-g"] {
             let say = ok(&[
-                "mln",
-                "learnwts",
-                "-i",
-                &mln,
-                "-t",
-                &dbs,
-                "-o",
-                &out,
-                "-ne",
-                "A",
-                method,
-                "--prior-sd",
-                "1000",
-            ]);
+                &learn("learnwts", &mln, &dbs, &out, "A")[..],
+                &[method, "--prior-sd", "1000"],
+            ]
+            .concat());
             assert!(say.contains("from 2 databases"), "{say}");
             let text = std::fs::read_to_string(&out).unwrap();
             let m = Mln::parse(&text, &out).unwrap_or_else(|e| panic!("{e}\n{text}"));
@@ -461,23 +462,10 @@ mod binary {
         }
         let out = d.join("learned.mln").to_str().unwrap().to_string();
         let say = ok(&[
-            "mln",
-            "learnstruct",
-            "-i",
-            &mln,
-            "-t",
-            &dbs.join(","),
-            "-o",
-            &out,
-            "-ne",
-            "Goto",
-            "--penalty",
-            "0.01",
-            "--max-literals",
-            "3",
-            "--beam",
-            "5",
-        ]);
+            &learn("learnstruct", &mln, &dbs.join(","), &out, "Goto")[..],
+            &["--penalty", "0.01", "--max-literals", "3", "--beam", "5"],
+        ]
+        .concat());
         assert!(say.contains("from 5 databases"), "{say}");
         let text = std::fs::read_to_string(&out).unwrap();
         let m = Mln::parse(&text, &out).unwrap_or_else(|e| panic!("{e}\n{text}"));
@@ -548,20 +536,13 @@ mod binary {
         assert!(e.contains("none.db"), "{e}");
         fails(&[&lw[..], &["-t", &db, "--prior-sd", "-1"]].concat());
         fails(&[&lw[..], &["-t", &db, "-d", "-g"]].concat());
-        fails(&[
-            "mln",
-            "learnstruct",
-            "-i",
-            &good,
-            "-t",
-            &db,
-            "-o",
-            &out,
-            "-ne",
-            "Cancer",
-            "--beam",
-            "x",
-        ]);
+        fails(
+            &[
+                &learn("learnstruct", &good, &db, &out, "Cancer")[..],
+                &["--beam", "x"],
+            ]
+            .concat(),
+        );
         // nothing was written by the failed runs
         assert!(!Path::new(&out).exists());
         // help is not an error
@@ -607,19 +588,9 @@ mod binary {
         let bad = write(&d, "bad.db", "isBasket(B1)\nGoto(O1)\n");
         let out = d.join("out.mln");
         let out = out.to_str().unwrap();
+        let dbs = format!("{good},{bad}");
         for cmd in ["learnwts", "learnstruct"] {
-            let err = fails(&[
-                "mln",
-                cmd,
-                "-i",
-                &mln,
-                "-t",
-                &format!("{good},{bad}"),
-                "-o",
-                out,
-                "-ne",
-                "Goto",
-            ]);
+            let err = fails(&learn(cmd, &mln, &dbs, out, "Goto"));
             assert!(err.contains("bad.db"), "{cmd}: {err}");
             assert!(!err.contains("good.db"), "{cmd}: {err}");
         }
