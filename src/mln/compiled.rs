@@ -8,10 +8,10 @@
 //! results are named. Anything else falls back to exact enumeration (same semantics).
 
 use super::database::Database;
-use super::dense::{Dense, Mode, Schema, T};
+use super::dense::{Dense, Mode, Schema, Truth};
 use super::error::MlnError;
 use super::exact::network_marginals;
-use super::ground::{CAtom, CFormula, CTerm, Network, atom_index, compile, query_preds};
+use super::ground::{CAtom, CFormula, CTerm, Network, atom_index, compile, open_mask, query_preds};
 use super::model::{GroundAtom, Mln};
 
 #[derive(Debug, Clone)]
@@ -65,10 +65,7 @@ impl CompiledQuery {
     /// Compiles `mln` for queries of the predicates named in `query`.
     pub fn new(mln: &Mln, query: &[&str]) -> Result<CompiledQuery, MlnError> {
         let qpreds = query_preds(mln, query)?;
-        let mut open = vec![false; mln.preds.len()];
-        for &q in &qpreds {
-            open[q] = true;
-        }
+        let open = open_mask(mln, &qpreds);
         let cf = compile(mln)?;
         let fast = fast_clauses(&cf, &open);
         Ok(CompiledQuery {
@@ -151,13 +148,12 @@ impl CompiledQuery {
             .any(|(p, _, _)| self.qpreds.iter().any(|&q| self.mln.preds[q].name == *p))
     }
 
+    /// The fast path's marginals (each query clause has one query literal, so query atoms
+    /// are independent given the evidence, or softmax blocks when functional): each atom's
+    /// summed weight of its live groundings, through a sigmoid or a block's softmax; hard
+    /// clauses force atoms; an error when they leave an atom no value.
     fn fast_probs(&self, fast: &[FastClause], d: &Dense<'_>) -> Result<Vec<f64>, MlnError> {
-        let mut base = vec![0usize; self.mln.preds.len()];
-        let mut nq = 0;
-        for &q in &self.qpreds {
-            base[q] = nq;
-            nq += d.pred_size(q);
-        }
+        let (base, nq) = d.query_bases(self.mln.preds.len(), &self.qpreds);
         let mut score = vec![0.0f64; nq];
         // bit 1: must be true (hard), bit 2: must be false (hard)
         let mut flag = vec![0u8; nq];
@@ -241,6 +237,7 @@ impl CompiledQuery {
         Ok(probs)
     }
 
+    /// The error when hard clauses leave atom `r` of predicate `q` no possible value.
     fn inconsistent(&self, d: &Dense<'_>, q: usize, r: usize) -> MlnError {
         MlnError::Inconsistent(format!(
             "hard formulas leave no possible value for {}",
@@ -249,6 +246,9 @@ impl CompiledQuery {
     }
 }
 
+/// Binds a fast clause's variables depth-first in `c.order`, pruning a binding under which
+/// an evidence literal is true (it satisfies every grounding below), and calls `sink` with
+/// the query atom and binding of every live grounding.
 fn walk(
     c: &FastClause,
     d: &Dense<'_>,
@@ -258,8 +258,8 @@ fn walk(
 ) {
     // evidence literals bound at this depth: a true one satisfies every grounding below
     for (a, pos) in &c.ev[depth] {
-        let v = d.val[atom_index(d, a, bind)];
-        if (v == T) == *pos {
+        // (an unknown atom reads as false here: evidence literals name closed atoms)
+        if (d.val[atom_index(d, a, bind)] == Truth::True) == *pos {
             return;
         }
     }

@@ -6,14 +6,30 @@
 use super::database::Database;
 use super::error::MlnError;
 use super::model::{GroundAtom, Mln};
-use std::collections::HashMap;
+use rustc_hash::FxHashMap;
 
-/// Truth byte: false.
-pub(crate) const F: u8 = 0;
-/// Truth byte: true.
-pub(crate) const T: u8 = 1;
-/// Truth byte: unknown (an open-world query atom).
-pub(crate) const U: u8 = 2;
+/// A ground atom's truth as the grounder sees it, one byte per atom.
+#[derive(Clone, Copy, PartialEq, Eq, Hash, Debug)]
+#[repr(u8)]
+pub(crate) enum Truth {
+    False,
+    True,
+    /// An open-world query atom.
+    Unknown,
+}
+
+impl Truth {
+    /// The evidence value `b`.
+    pub(crate) fn of(b: bool) -> Truth {
+        if b { Truth::True } else { Truth::False }
+    }
+
+    /// Whether a literal of sign `pos` on an atom of this truth is true by evidence (the
+    /// atom known, and of that sign).
+    pub(crate) fn satisfies(self, pos: bool) -> bool {
+        self == Truth::of(pos)
+    }
+}
 
 /// How query (open) predicates are read from the database.
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
@@ -30,37 +46,13 @@ pub(crate) struct Dense<'a> {
     pub offset: Vec<usize>,
     pub strides: Vec<Vec<usize>>,
     pub total: usize,
-    /// Truth byte per atom as the grounder sees it.
-    pub val: Vec<u8>,
+    /// Truth per atom as the grounder sees it.
+    pub val: Vec<Truth>,
     /// Observed truth per atom (closed world), used in training.
     pub obs: Vec<bool>,
 }
 
 const MAX_ATOMS: usize = 50_000_000;
-
-/// FNV-1a: names are short, and SipHash dominated the per-decision cost.
-#[derive(Default, Clone, Copy)]
-pub(crate) struct Fnv(u64);
-
-impl std::hash::Hasher for Fnv {
-    fn finish(&self) -> u64 {
-        self.0
-    }
-    fn write(&mut self, bytes: &[u8]) {
-        let mut h = if self.0 == 0 {
-            0xcbf2_9ce4_8422_2325
-        } else {
-            self.0
-        };
-        for b in bytes {
-            h ^= *b as u64;
-            h = h.wrapping_mul(0x0100_0000_01b3);
-        }
-        self.0 = h;
-    }
-}
-
-pub(crate) type FnvMap<K, V> = HashMap<K, V, std::hash::BuildHasherDefault<Fnv>>;
 
 /// Up to this many constants a type's domain is searched by a scan, past it by a map.
 const SCAN_MAX: usize = 16;
@@ -72,14 +64,14 @@ const SCAN_MAX: usize = 16;
 struct Domain<'a> {
     names: Vec<&'a str>,
     /// Empty until `names` outgrows a scan.
-    index: FnvMap<&'a str, u32>,
+    index: FxHashMap<&'a str, u32>,
 }
 
 impl<'a> Domain<'a> {
     fn new(names: Vec<&'a str>) -> Domain<'a> {
         let mut d = Domain {
             names,
-            index: FnvMap::default(),
+            index: FxHashMap::default(),
         };
         if d.names.len() > SCAN_MAX {
             d.index_all();
@@ -116,7 +108,7 @@ impl<'a> Domain<'a> {
 /// What `Dense::build` needs from the declarations, computed once per MLN.
 #[derive(Debug, Clone)]
 pub(crate) struct Schema {
-    pred_ix: FnvMap<String, usize>,
+    pred_ix: FxHashMap<String, usize>,
     type_of: Vec<Vec<usize>>,
 }
 
@@ -144,6 +136,7 @@ impl Schema {
 }
 
 impl<'a> Dense<'a> {
+    /// The database `db` laid out against `mln` (`open`: the query predicates, read per `mode`).
     pub fn build(
         mln: &'a Mln,
         db: &'a Database,
@@ -153,6 +146,19 @@ impl<'a> Dense<'a> {
         Dense::build_with(&Schema::new(mln), mln, db, open, mode)
     }
 
+    /// Each query predicate's first index among the query atoms (by predicate, of
+    /// `npreds`; 0 for the others), and the number of query atoms.
+    pub fn query_bases(&self, npreds: usize, qpreds: &[usize]) -> (Vec<usize>, usize) {
+        let mut base = vec![0usize; npreds];
+        let mut nq = 0;
+        for &q in qpreds {
+            base[q] = nq;
+            nq += self.pred_size(q);
+        }
+        (base, nq)
+    }
+
+    /// As `build`, with the declarations' `Schema` computed once for many databases.
     pub fn build_with(
         schema: &Schema,
         mln: &'a Mln,
@@ -216,12 +222,12 @@ impl<'a> Dense<'a> {
                 )));
             }
         }
-        let mut val = vec![F; total];
+        let mut val = vec![Truth::False; total];
         let mut obs = vec![false; total];
         for (pi, &o) in open.iter().enumerate() {
             if o {
                 let end = offset.get(pi + 1).copied().unwrap_or(total);
-                val[offset[pi]..end].fill(U);
+                val[offset[pi]..end].fill(Truth::Unknown);
             }
         }
         for (pi, start, t) in resolved {
@@ -233,7 +239,7 @@ impl<'a> Dense<'a> {
                     .sum::<usize>();
             obs[a] = t;
             if !open[pi] || mode == Mode::Infer {
-                val[a] = if t { T } else { F };
+                val[a] = Truth::of(t);
             }
         }
         Ok(Dense {

@@ -11,9 +11,9 @@
 //! learning fast.
 
 use super::database::Database;
-use super::dense::{Dense, F, Mode, T, U};
+use super::dense::{Dense, Mode, Truth};
 use super::error::MlnError;
-use super::model::{Formula, Mln, Term};
+use super::model::{Formula, GroundAtom, Mln, Term};
 
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) enum CTerm {
@@ -27,6 +27,9 @@ pub(crate) struct CAtom {
     pub args: Vec<CTerm>,
 }
 
+/// A formula compiled against the declarations: `model::Formula`'s variants again, on
+/// purpose (the duplicates tool pairs the two), with predicates, constants and variables
+/// as indices, so that grounding compares numbers, not names.
 #[derive(Debug, Clone)]
 pub(crate) enum CExpr {
     Atom(CAtom),
@@ -84,10 +87,14 @@ pub(crate) fn compile_one(
     f: &Formula,
     weight: Option<f64>,
 ) -> Result<CFormula, MlnError> {
-    let mut vars: Vec<(String, Option<usize>)> = Vec::new();
-    let mut scope: Vec<(String, usize)> = Vec::new();
-    let mut free = Vec::new();
-    let expr = comp(mln, f, &mut vars, &mut scope, &mut free)?;
+    let mut c = Compiler {
+        mln,
+        vars: Vec::new(),
+        scope: Vec::new(),
+        free: Vec::new(),
+    };
+    let expr = c.expr(f)?;
+    let Compiler { vars, free, .. } = c;
     let var_types = vars
         .iter()
         .map(|(n, t)| {
@@ -104,114 +111,119 @@ pub(crate) fn compile_one(
     })
 }
 
-/// Compiles a formula's body, numbering each variable at its first use (quantified ones
-/// per `scope`) and typing it from the predicate's declaration.
-fn comp(
-    mln: &Mln,
-    f: &Formula,
-    vars: &mut Vec<(String, Option<usize>)>,
-    scope: &mut Vec<(String, usize)>,
-    free: &mut Vec<usize>,
-) -> Result<CExpr, MlnError> {
-    Ok(match f {
-        Formula::Atom { pred, args } => {
-            let pi = mln
-                .pred_index(pred)
-                .ok_or_else(|| MlnError::usage(format!("undeclared predicate '{pred}'")))?;
-            let decl = &mln.preds[pi];
-            if decl.args.len() != args.len() {
-                return Err(MlnError::usage(format!(
-                    "'{pred}' takes {} argument(s), found {}",
-                    decl.args.len(),
-                    args.len()
-                )));
+/// What compiling one formula has met so far: every variable (named, typed from the
+/// first argument position it fills), the quantified ones in scope, the free ones.
+struct Compiler<'m> {
+    mln: &'m Mln,
+    /// Each variable's name and type, by its number.
+    vars: Vec<(String, Option<usize>)>,
+    /// The quantified variables in scope, innermost last.
+    scope: Vec<(String, usize)>,
+    /// The free (implicitly universal) variables, in order of first use.
+    free: Vec<usize>,
+}
+
+impl Compiler<'_> {
+    /// Compiles a formula's body, numbering each variable at its first use (quantified
+    /// ones per `scope`) and typing it from the predicate's declaration.
+    fn expr(&mut self, f: &Formula) -> Result<CExpr, MlnError> {
+        let mut each = |xs: &[Formula]| -> Result<Vec<CExpr>, MlnError> {
+            xs.iter().map(|x| self.expr(x)).collect()
+        };
+        Ok(match f {
+            Formula::Atom { pred, args } => CExpr::Atom(self.atom(pred, args)?),
+            Formula::Not(a) => CExpr::Not(Box::new(self.expr(a)?)),
+            Formula::And(xs) => CExpr::And(each(xs)?),
+            Formula::Or(xs) => CExpr::Or(each(xs)?),
+            Formula::Implies(a, b) => {
+                CExpr::Implies(Box::new(self.expr(a)?), Box::new(self.expr(b)?))
             }
-            let mut cargs = Vec::new();
-            for (t, tyname) in args.iter().zip(&decl.args) {
-                let ty = mln
-                    .type_index(tyname)
-                    .ok_or_else(|| MlnError::usage(format!("undeclared type '{tyname}'")))?;
-                match t {
-                    Term::Var(v) => {
-                        let bound = scope.iter().rev().find(|(n, _)| n == v).map(|x| x.1);
-                        let id = match bound
-                            .or_else(|| free.iter().copied().find(|&id| vars[id].0 == *v))
-                        {
-                            Some(id) => id,
-                            None => {
-                                let id = vars.len();
-                                vars.push((v.clone(), Some(ty)));
-                                free.push(id);
-                                id
-                            }
-                        };
-                        match vars[id].1 {
-                            Some(t0) if t0 != ty => {
-                                return Err(MlnError::usage(format!(
-                                    "variable '{v}' used with types '{}' and '{tyname}'",
-                                    mln.types[t0].name
-                                )));
-                            }
-                            _ => vars[id].1 = Some(ty),
-                        }
-                        cargs.push(CTerm::Var(id));
-                    }
-                    Term::Const(c) => {
-                        let ix = mln.types[ty]
-                            .constants
-                            .iter()
-                            .position(|x| x == c)
-                            .ok_or_else(|| {
-                                MlnError::usage(format!(
-                                    "constant '{c}' is not declared in type '{tyname}'"
-                                ))
-                            })?;
-                        cargs.push(CTerm::Const(ix as u32));
-                    }
+            Formula::Equiv(a, b) => CExpr::Equiv(Box::new(self.expr(a)?), Box::new(self.expr(b)?)),
+            Formula::Exists(vs, b) | Formula::Forall(vs, b) => {
+                let n = self.scope.len();
+                let mut ids = Vec::new();
+                for v in vs {
+                    let id = self.vars.len();
+                    self.vars.push((v.clone(), None));
+                    self.scope.push((v.clone(), id));
+                    ids.push(id);
+                }
+                let body = self.expr(b)?;
+                self.scope.truncate(n);
+                if matches!(f, Formula::Exists(..)) {
+                    CExpr::Exists(ids, Box::new(body))
+                } else {
+                    CExpr::Forall(ids, Box::new(body))
                 }
             }
-            CExpr::Atom(CAtom {
-                pred: pi,
-                args: cargs,
-            })
+        })
+    }
+
+    /// An atom against its predicate's declaration: arity, each argument's type.
+    fn atom(&mut self, pred: &str, args: &[Term]) -> Result<CAtom, MlnError> {
+        let mln = self.mln;
+        let pi = mln
+            .pred_index(pred)
+            .ok_or_else(|| MlnError::usage(format!("undeclared predicate '{pred}'")))?;
+        let decl = &mln.preds[pi];
+        if decl.args.len() != args.len() {
+            return Err(MlnError::usage(format!(
+                "'{pred}' takes {} argument(s), found {}",
+                decl.args.len(),
+                args.len()
+            )));
         }
-        Formula::Not(a) => CExpr::Not(Box::new(comp(mln, a, vars, scope, free)?)),
-        Formula::And(xs) => CExpr::And(
-            xs.iter()
-                .map(|x| comp(mln, x, vars, scope, free))
-                .collect::<Result<_, _>>()?,
-        ),
-        Formula::Or(xs) => CExpr::Or(
-            xs.iter()
-                .map(|x| comp(mln, x, vars, scope, free))
-                .collect::<Result<_, _>>()?,
-        ),
-        Formula::Implies(a, b) => CExpr::Implies(
-            Box::new(comp(mln, a, vars, scope, free)?),
-            Box::new(comp(mln, b, vars, scope, free)?),
-        ),
-        Formula::Equiv(a, b) => CExpr::Equiv(
-            Box::new(comp(mln, a, vars, scope, free)?),
-            Box::new(comp(mln, b, vars, scope, free)?),
-        ),
-        Formula::Exists(vs, b) | Formula::Forall(vs, b) => {
-            let n = scope.len();
-            let mut ids = Vec::new();
-            for v in vs {
-                let id = vars.len();
-                vars.push((v.clone(), None));
-                scope.push((v.clone(), id));
-                ids.push(id);
+        let mut cargs = Vec::new();
+        for (t, tyname) in args.iter().zip(&decl.args) {
+            let ty = mln
+                .type_index(tyname)
+                .ok_or_else(|| MlnError::usage(format!("undeclared type '{tyname}'")))?;
+            cargs.push(match t {
+                Term::Var(v) => CTerm::Var(self.var(v, ty)?),
+                Term::Const(c) => {
+                    let ix = (mln.types[ty].constants.iter())
+                        .position(|x| x == c)
+                        .ok_or_else(|| {
+                            MlnError::usage(format!(
+                                "constant '{c}' is not declared in type '{tyname}'"
+                            ))
+                        })?;
+                    CTerm::Const(ix as u32)
+                }
+            });
+        }
+        Ok(CAtom {
+            pred: pi,
+            args: cargs,
+        })
+    }
+
+    /// The number of variable `v` in an argument of type `ty`: the innermost quantified
+    /// one of that name, else the free one, else a new free variable; an error when it
+    /// already has another type.
+    fn var(&mut self, v: &str, ty: usize) -> Result<usize, MlnError> {
+        let bound = self.scope.iter().rev().find(|(n, _)| n == v).map(|x| x.1);
+        let id = match bound.or_else(|| self.free.iter().copied().find(|&id| self.vars[id].0 == v))
+        {
+            Some(id) => id,
+            None => {
+                let id = self.vars.len();
+                self.vars.push((v.to_string(), Some(ty)));
+                self.free.push(id);
+                id
             }
-            let body = comp(mln, b, vars, scope, free)?;
-            scope.truncate(n);
-            if matches!(f, Formula::Exists(..)) {
-                CExpr::Exists(ids, Box::new(body))
-            } else {
-                CExpr::Forall(ids, Box::new(body))
+        };
+        match self.vars[id].1 {
+            Some(t0) if t0 != ty => Err(MlnError::usage(format!(
+                "variable '{v}' used with types '{}' and '{}'",
+                self.mln.types[t0].name, self.mln.types[ty].name
+            ))),
+            _ => {
+                self.vars[id].1 = Some(ty);
+                Ok(id)
             }
         }
-    })
+    }
 }
 
 /// Negation normal form literals: Some(clauses) for quantifier-free formulas, at most 256 clauses.
@@ -495,11 +507,8 @@ pub(crate) fn ground_formula(
             .collect();
         // a literal of a constant-only atom true by evidence satisfies every grounding
         for (l, &lv) in clause.iter().zip(&level) {
-            if lv == 0 {
-                let v = d.val[atom_index(d, &l.atom, &bind)];
-                if v != U && (v == T) == l.pos {
-                    return;
-                }
+            if lv == 0 && d.val[atom_index(d, &l.atom, &bind)].satisfies(l.pos) {
+                return;
             }
         }
         let mut lits = Vec::new();
@@ -546,7 +555,7 @@ fn clause_rec(
         for l in clause {
             let a = atom_index(d, &l.atom, bind);
             match d.val[a] {
-                U => {
+                Truth::Unknown => {
                     let q = (qmap[a], l.pos);
                     if lits.iter().any(|x| x.0 == q.0 && x.1 != q.1) {
                         return; // tautology
@@ -556,7 +565,7 @@ fn clause_rec(
                     }
                 }
                 v => {
-                    if (v == T) == l.pos {
+                    if v.satisfies(l.pos) {
                         return;
                     }
                 }
@@ -571,11 +580,8 @@ fn clause_rec(
     'outer: for i in 0..sizes[v] as u32 {
         bind[v] = i;
         for (l, &lv) in clause.iter().zip(level) {
-            if lv == depth + 1 {
-                let x = d.val[atom_index(d, &l.atom, bind)];
-                if x != U && (x == T) == l.pos {
-                    continue 'outer;
-                }
+            if lv == depth + 1 && d.val[atom_index(d, &l.atom, bind)].satisfies(l.pos) {
+                continue 'outer;
             }
         }
         clause_rec(clause, level, f, sizes, d, qmap, depth + 1, bind, lits, out);
@@ -589,9 +595,9 @@ fn ground_expr(e: &CExpr, d: &Dense<'_>, qmap: &[u32], bind: &mut [u32], sizes: 
         CExpr::Atom(a) => {
             let ix = atom_index(d, a, bind);
             match d.val[ix] {
-                F => GExpr::False,
-                T => GExpr::True,
-                _ => GExpr::Atom(qmap[ix]),
+                Truth::False => GExpr::False,
+                Truth::True => GExpr::True,
+                Truth::Unknown => GExpr::Atom(qmap[ix]),
             }
         }
         CExpr::Not(x) => ground_expr(x, d, qmap, bind, sizes).not(),
@@ -763,6 +769,40 @@ pub(crate) struct Network<'a> {
     pub fweights: Vec<Option<f64>>,
 }
 
+/// The root of `x`'s set in the union-find forest `parent`, halving the path on the way
+/// (Tarjan's path halving); components of ground networks and SampleSAT's clusters.
+pub(crate) fn find_root(parent: &mut [usize], mut x: usize) -> usize {
+    while parent[x] != x {
+        parent[x] = parent[parent[x]];
+        x = parent[x];
+    }
+    x
+}
+
+/// Which predicates are open (queried): `qpreds` as a mask over the MLN's predicates.
+pub(crate) fn open_mask(mln: &Mln, qpreds: &[usize]) -> Vec<bool> {
+    let mut open = vec![false; mln.preds.len()];
+    for &q in qpreds {
+        open[q] = true;
+    }
+    open
+}
+
+/// The marginals of the `query` predicates' atoms given `evidence`, as `infer` computes
+/// them on the ground network (exact enumeration or MC-SAT), by atom.
+pub(crate) fn marginals_by(
+    mln: &Mln,
+    evidence: &Database,
+    query: &[&str],
+    infer: impl FnOnce(&Network<'_>) -> Result<Vec<f64>, MlnError>,
+) -> Result<Vec<(GroundAtom, f64)>, MlnError> {
+    let qp = query_preds(mln, query)?;
+    let cf = compile(mln)?;
+    let net = Network::build(mln, &cf, evidence, &qp, Mode::Infer)?;
+    let probs = infer(&net)?;
+    Ok(net.results(mln, &probs))
+}
+
 /// The declared predicates named by `query` (each once), or a usage error naming the
 /// first that is not declared.
 pub(crate) fn query_preds(mln: &Mln, query: &[&str]) -> Result<Vec<usize>, MlnError> {
@@ -795,10 +835,7 @@ impl<'a> Network<'a> {
         qpreds: &[usize],
         mode: Mode,
     ) -> Result<Network<'a>, MlnError> {
-        let mut open = vec![false; mln.preds.len()];
-        for &q in qpreds {
-            open[q] = true;
-        }
+        let open = open_mask(mln, qpreds);
         let mut dense = Dense::build(mln, db, &open, mode)?;
         let mut qatoms = Vec::new();
         for &q in qpreds {
@@ -816,7 +853,7 @@ impl<'a> Network<'a> {
                     let o = dense.offset[q];
                     vars.extend(
                         (o..o + dense.pred_size(q))
-                            .filter(|&a| dense.val[a] == U)
+                            .filter(|&a| dense.val[a] == Truth::Unknown)
                             .map(|a| Var {
                                 atoms: vec![qmap[a]],
                                 block: false,
@@ -832,7 +869,10 @@ impl<'a> Network<'a> {
                 atom_var[a as usize] = Some((vi, k));
             }
         }
-        let mut truth: Vec<bool> = qatoms.iter().map(|&a| dense.val[a] == T).collect();
+        let mut truth: Vec<bool> = qatoms
+            .iter()
+            .map(|&a| dense.val[a] == Truth::True)
+            .collect();
         let observed: Vec<bool> = qatoms.iter().map(|&a| dense.obs[a]).collect();
         if mode == Mode::Train {
             truth.clone_from(&observed);
@@ -919,7 +959,7 @@ fn block_vars(
         let trues: Vec<usize> = members
             .iter()
             .copied()
-            .filter(|&m| dense.val[m] == T)
+            .filter(|&m| dense.val[m] == Truth::True)
             .collect();
         if trues.len() > 1 {
             let what = "two true atoms in the functional block of";
@@ -927,15 +967,15 @@ fn block_vars(
         }
         if trues.len() == 1 {
             for &m in &members {
-                if dense.val[m] == U {
-                    dense.val[m] = F;
+                if dense.val[m] == Truth::Unknown {
+                    dense.val[m] = Truth::False;
                 }
             }
             continue;
         }
         let cand: Vec<u32> = members
             .iter()
-            .filter(|&&m| dense.val[m] == U)
+            .filter(|&&m| dense.val[m] == Truth::Unknown)
             .map(|&m| qmap[m])
             .collect();
         if cand.is_empty() {

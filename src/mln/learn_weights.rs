@@ -14,7 +14,7 @@ use super::database::Database;
 use super::dense::{Dense, Mode, Schema};
 use super::error::MlnError;
 use super::exact::{components, enumerate, world_count};
-use super::ground::{CFormula, Network, compile, query_preds};
+use super::ground::{CFormula, Network, compile, open_mask, query_preds};
 use super::lbfgs::minimize;
 use super::model::Mln;
 
@@ -243,84 +243,23 @@ pub(crate) fn fast_rows(
     let mut groups = Vec::new();
     let mut bases = Vec::new();
     for (di, d) in dense.iter().enumerate() {
-        let mut base = vec![0usize; mln.preds.len()];
-        let mut nq = 0;
-        for &q in qpreds {
-            base[q] = nq;
-            nq += d.pred_size(q);
-        }
-        let mut flag = vec![0u8; nq];
-        for c in hard {
-            for_each_live(c, d, &mut |a| {
-                let qi = base[c.q.pred] + a - d.offset[c.q.pred];
-                flag[qi] |= if c.qpos { 1 } else { 2 };
-            });
-        }
+        let (base, nq) = d.query_bases(mln.preds.len(), qpreds);
+        let flag = hard_flags(hard, d, &base, nq);
         let bad = |qi: usize, what: &str| {
             let name = names.get(di).map_or("?", |s| s.as_str());
             training_error(&train[di], name, d, mln, qi, qpreds, &base, what)
         };
+        let mut out = RowSink {
+            di: di as u32,
+            rows: &mut rows,
+            groups: &mut groups,
+        };
         for &q in qpreds {
-            let o = d.offset[q];
-            let n = d.pred_size(q);
             match mln.preds[q].functional {
-                None => {
-                    for r in 0..n {
-                        let qi = base[q] + r;
-                        let obs = d.obs[o + r];
-                        if (obs && flag[qi] & 2 != 0) || (!obs && flag[qi] & 1 != 0) {
-                            return Err(bad(qi, "the observed value violates a hard formula at"));
-                        }
-                        if flag[qi] != 0 {
-                            continue;
-                        }
-                        let start = rows.len();
-                        rows.push(None);
-                        rows.push(Some((di as u32, qi as u32)));
-                        groups.push((start, 2, start + obs as usize, 1.0));
-                    }
-                }
-                Some(fa) => {
-                    let stride = d.strides[q][fa];
-                    let dom =
-                        d.consts[mln.type_index(&mln.preds[q].args[fa]).expect("typed")].len();
-                    for r in 0..n {
-                        if !(r / stride).is_multiple_of(dom) {
-                            continue;
-                        }
-                        let members: Vec<usize> = (0..dom).map(|k| r + k * stride).collect();
-                        let trues: Vec<usize> =
-                            members.iter().copied().filter(|&m| d.obs[o + m]).collect();
-                        if trues.len() != 1 {
-                            return Err(bad(
-                                base[q] + r,
-                                &format!(
-                                    "expected exactly one true atom in the functional block, found {}, at",
-                                    trues.len()
-                                ),
-                            ));
-                        }
-                        let t = base[q] + trues[0];
-                        if flag[t] & 2 != 0 {
-                            return Err(bad(t, "the observed value violates a hard formula at"));
-                        }
-                        let allowed: Vec<usize> = members
-                            .iter()
-                            .map(|m| base[q] + m)
-                            .filter(|&qi| flag[qi] & 2 == 0)
-                            .collect();
-                        if allowed.len() < 2 || members.iter().any(|m| flag[base[q] + m] & 1 != 0) {
-                            continue; // determined by hard formulas: no information
-                        }
-                        let start = rows.len();
-                        let obs = start + allowed.iter().position(|&x| x == t).expect("allowed");
-                        for qi in &allowed {
-                            rows.push(Some((di as u32, *qi as u32)));
-                        }
-                        groups.push((start, allowed.len(), obs, 1.0));
-                    }
-                }
-            }
+                None => plain_rows(d, q, base[q], &flag, &mut out).map_err(|qi| bad(qi, VIOLATES)),
+                Some(fa) => block_rows(mln, d, (q, fa), base[q], &flag, &mut out)
+                    .map_err(|(qi, what)| bad(qi, &what)),
+            }?;
         }
         bases.push(base);
     }
@@ -334,6 +273,112 @@ pub(crate) fn fast_rows(
         },
         bases,
     })
+}
+
+/// The error at a query atom whose observed value a hard formula forbids.
+const VIOLATES: &str = "the observed value violates a hard formula at";
+
+/// Where `fast_rows` puts one database's rows (each a query atom of database `di`, or None
+/// for the false row of a plain atom) and groups (one a variable: its first row, its
+/// number of rows, the observed row, a weight).
+struct RowSink<'r> {
+    di: u32,
+    rows: &'r mut Vec<Option<(u32, u32)>>,
+    groups: &'r mut Vec<(usize, usize, usize, f64)>,
+}
+
+/// What the hard clauses force on each query atom: 1 when a live grounding needs it true,
+/// 2 when one needs it false (3 both).
+fn hard_flags(
+    hard: &[super::compiled::FastClause],
+    d: &Dense<'_>,
+    base: &[usize],
+    nq: usize,
+) -> Vec<u8> {
+    let mut flag = vec![0u8; nq];
+    for c in hard {
+        for_each_live(c, d, &mut |a| {
+            let qi = base[c.q.pred] + a - d.offset[c.q.pred];
+            flag[qi] |= if c.qpos { 1 } else { 2 };
+        });
+    }
+    flag
+}
+
+/// The rows of plain query predicate `q`: a variable per atom (its false and true rows)
+/// unless the hard clauses decide it; Err(atom) when they forbid its observed value.
+fn plain_rows(
+    d: &Dense<'_>,
+    q: usize,
+    base: usize,
+    flag: &[u8],
+    out: &mut RowSink<'_>,
+) -> Result<(), usize> {
+    let o = d.offset[q];
+    for r in 0..d.pred_size(q) {
+        let qi = base + r;
+        let obs = d.obs[o + r];
+        if (obs && flag[qi] & 2 != 0) || (!obs && flag[qi] & 1 != 0) {
+            return Err(qi);
+        }
+        if flag[qi] != 0 {
+            continue;
+        }
+        let start = out.rows.len();
+        out.rows.push(None);
+        out.rows.push(Some((out.di, qi as u32)));
+        out.groups.push((start, 2, start + obs as usize, 1.0));
+    }
+    Ok(())
+}
+
+/// The rows of functional query predicate `q` (functional in argument `fa`): a variable
+/// per block, a row per atom the hard clauses allow, none when they decide the block;
+/// Err(atom, what) when the block has not exactly one true atom or a hard clause forbids it.
+fn block_rows(
+    mln: &Mln,
+    d: &Dense<'_>,
+    (q, fa): (usize, usize),
+    base: usize,
+    flag: &[u8],
+    out: &mut RowSink<'_>,
+) -> Result<(), (usize, String)> {
+    let o = d.offset[q];
+    let stride = d.strides[q][fa];
+    let dom = d.consts[mln.type_index(&mln.preds[q].args[fa]).expect("typed")].len();
+    for r in 0..d.pred_size(q) {
+        if !(r / stride).is_multiple_of(dom) {
+            continue;
+        }
+        let members: Vec<usize> = (0..dom).map(|k| r + k * stride).collect();
+        let trues: Vec<usize> = members.iter().copied().filter(|&m| d.obs[o + m]).collect();
+        if trues.len() != 1 {
+            let what = format!(
+                "expected exactly one true atom in the functional block, found {}, at",
+                trues.len()
+            );
+            return Err((base + r, what));
+        }
+        let t = base + trues[0];
+        if flag[t] & 2 != 0 {
+            return Err((t, VIOLATES.to_string()));
+        }
+        let allowed: Vec<usize> = members
+            .iter()
+            .map(|m| base + m)
+            .filter(|&qi| flag[qi] & 2 == 0)
+            .collect();
+        if allowed.len() < 2 || members.iter().any(|m| flag[base + m] & 1 != 0) {
+            continue; // determined by hard formulas: no information
+        }
+        let start = out.rows.len();
+        let obs = start + allowed.iter().position(|&x| x == t).expect("allowed");
+        for qi in &allowed {
+            out.rows.push(Some((out.di, *qi as u32)));
+        }
+        out.groups.push((start, allowed.len(), obs, 1.0));
+    }
+    Ok(())
 }
 
 /// A training database that contradicts a hard formula or a functional block at query
@@ -431,10 +476,7 @@ pub(crate) fn learn_weights_obj(
         WeightMethod::Discriminative => query_preds(mln, query)?,
         WeightMethod::Generative => (0..mln.preds.len()).collect(),
     };
-    let mut open = vec![false; mln.preds.len()];
-    for &q in &qpreds {
-        open[q] = true;
-    }
+    let open = open_mask(mln, &qpreds);
     let w0 = vec![0.0; soft.len()];
     let sd = opts.sd();
     if opts.method == WeightMethod::Discriminative
@@ -465,40 +507,63 @@ pub(crate) fn learn_weights_obj(
         let (w, o, _) = fr.data.fit(&[], w0, sd, opts.max_iters);
         return Ok((w, o));
     }
-    match generic_dataset(mln, &cf, &soft, train, &qpreds, opts, names)? {
+    let problem = Problem {
+        mln,
+        cf: &cf,
+        soft: &soft,
+        train,
+        qpreds: &qpreds,
+        opts,
+    };
+    match generic_dataset(problem, names)? {
         Some(data) => {
             let (w, o, _) = data.fit(&[], w0, sd, opts.max_iters);
             Ok((w, o))
         }
-        None => learn_disc_mcsat(mln, &cf, &soft, train, &qpreds, opts),
+        None => learn_disc_mcsat(problem),
     }
 }
 
-fn generic_dataset(
-    mln: &Mln,
-    cf: &[CFormula],
-    soft: &[usize],
-    train: &[Database],
-    qpreds: &[usize],
-    opts: &WeightOptions,
-    names: &[String],
-) -> Result<Option<Dataset>, MlnError> {
-    let mut feat_of = vec![usize::MAX; cf.len()];
-    for (k, &f) in soft.iter().enumerate() {
-        feat_of[f] = k;
+/// What the learners off the fast path share: the MLN and its compiled formulas, the soft
+/// ones (in feature order), the databases, the query predicates and the options.
+#[derive(Clone, Copy)]
+struct Problem<'a> {
+    mln: &'a Mln,
+    cf: &'a [CFormula],
+    soft: &'a [usize],
+    train: &'a [Database],
+    qpreds: &'a [usize],
+    opts: &'a WeightOptions,
+}
+
+impl Problem<'_> {
+    /// Each compiled formula's feature (its place among the soft ones), `usize::MAX` for
+    /// a hard one.
+    fn feature_of(&self) -> Vec<usize> {
+        let mut feat_of = vec![usize::MAX; self.cf.len()];
+        for (k, &f) in self.soft.iter().enumerate() {
+            feat_of[f] = k;
+        }
+        feat_of
     }
-    let nf = soft.len();
+}
+
+/// The counts of every database's worlds when each component can be enumerated (exact
+/// expectations), or None when one is too large (then `learn_disc_mcsat`).
+fn generic_dataset(p: Problem<'_>, names: &[String]) -> Result<Option<Dataset>, MlnError> {
+    let feat_of = p.feature_of();
+    let nf = p.soft.len();
     let mut rows: Vec<Vec<f64>> = Vec::new();
     let mut groups = Vec::new();
-    for (di, db) in train.iter().enumerate() {
-        let net = Network::build(mln, cf, db, qpreds, Mode::Train)?;
+    for (di, db) in p.train.iter().enumerate() {
+        let net = Network::build(p.mln, p.cf, db, p.qpreds, Mode::Train)?;
         let vf = net.var_formulas();
         let name = names.get(di).cloned().unwrap_or_default();
-        let pseudo = opts.method == WeightMethod::Generative;
+        let pseudo = p.opts.method == WeightMethod::Generative;
         // groups: components (discriminative, when small) or single variables
         let mut sets: Vec<(Vec<usize>, Vec<usize>, f64)> = Vec::new();
         if pseudo {
-            let mut per_pred = vec![0usize; mln.preds.len()];
+            let mut per_pred = vec![0usize; p.mln.preds.len()];
             for v in &net.vars {
                 per_pred[net.dense.pred_of(net.qatoms[v.atoms[0] as usize])] += 1;
             }
@@ -508,7 +573,7 @@ fn generic_dataset(
             }
         } else {
             for (vars, fs) in components(&net) {
-                if world_count(&net, &vars) > opts.max_worlds as u128 {
+                if world_count(&net, &vars) > p.opts.max_worlds as u128 {
                     return Ok(None); // too large to enumerate: MC-SAT expectations instead
                 }
                 sets.push((vars, fs, 1.0));
@@ -578,22 +643,13 @@ fn generic_dataset(
 /// (and their variances, for a diagonal Newton step as in Lowd & Domingos 2007) estimated
 /// by MC-SAT under the current weights. Deterministic: the seed of every run derives from
 /// `opts.seed`, the iteration and the database.
-fn learn_disc_mcsat(
-    mln: &Mln,
-    cf: &[CFormula],
-    soft: &[usize],
-    train: &[Database],
-    qpreds: &[usize],
-    opts: &WeightOptions,
-) -> Result<(Vec<f64>, f64), MlnError> {
-    let mut feat_of = vec![usize::MAX; cf.len()];
-    for (k, &f) in soft.iter().enumerate() {
-        feat_of[f] = k;
-    }
-    let nf = soft.len();
-    let mut nets = train
+fn learn_disc_mcsat(p: Problem<'_>) -> Result<(Vec<f64>, f64), MlnError> {
+    let feat_of = p.feature_of();
+    let nf = p.soft.len();
+    let mut nets = p
+        .train
         .iter()
-        .map(|db| Network::build(mln, cf, db, qpreds, Mode::Train))
+        .map(|db| Network::build(p.mln, p.cf, db, p.qpreds, Mode::Train))
         .collect::<Result<Vec<_>, _>>()?;
     let count = |net: &Network<'_>, truth: &[bool], out: &mut [f64]| {
         out.fill(0.0);
@@ -609,10 +665,10 @@ fn learn_disc_mcsat(
         count(net, &net.observed, &mut buf);
         observed.iter_mut().zip(&buf).for_each(|(o, b)| *o += b);
     }
-    let sd = opts.sd();
+    let sd = p.opts.sd();
     let inv = 1.0 / (sd * sd);
     let mut w = vec![0.0; nf];
-    let iters = opts.max_iters.clamp(1, 50);
+    let iters = p.opts.max_iters.clamp(1, 50);
     // Polyak averaging over the second half of the iterations smooths the sampling noise
     let mut avg = vec![0.0; nf];
     let mut navg = 0usize;
@@ -626,9 +682,9 @@ fn learn_disc_mcsat(
                 }
             }
             let mc = super::mcsat::McSatOptions {
-                samples: opts.mcsat_samples.max(1),
-                burn_in: opts.mcsat_samples / 10,
-                seed: opts.seed ^ ((it as u64) << 32) ^ di as u64,
+                samples: p.opts.mcsat_samples.max(1),
+                burn_in: p.opts.mcsat_samples / 10,
+                seed: p.opts.seed ^ ((it as u64) << 32) ^ di as u64,
                 sample_steps: (10 * net.vars.len()).max(20),
                 ..super::mcsat::McSatOptions::default()
             };
