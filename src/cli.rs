@@ -78,7 +78,10 @@ pub struct ServeArgs {
 
 /// A served session is taught by the visitor or shows the oracle.
 fn parse_serve_teacher(s: &str) -> Result<sorter::instruct::TeacherKind, String> {
-    match s.parse()? {
+    match s
+        .parse()
+        .map_err(|e: sorter::named::NameError| e.to_string())?
+    {
         t @ (sorter::instruct::TeacherKind::Human | sorter::instruct::TeacherKind::Oracle) => Ok(t),
         _ => Err("expected human or oracle".into()),
     }
@@ -231,7 +234,10 @@ pub struct RunArgs {
 
 /// Headless runs have nobody at the keyboard.
 fn parse_automatic_teacher(s: &str) -> Result<sorter::instruct::TeacherKind, String> {
-    match s.parse()? {
+    match s
+        .parse()
+        .map_err(|e: sorter::named::NameError| e.to_string())?
+    {
         sorter::instruct::TeacherKind::Human => {
             let names = TeacherKind::listed(true, false);
             Err(format!(

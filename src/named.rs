@@ -19,15 +19,27 @@ pub fn names<T: clap::ValueEnum>() -> String {
         .join(", ")
 }
 
+/// A name that is none of a kind's: what was expected, and what was found (its control
+/// characters escaped).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("expected {expected}, found `{found}`")]
+pub struct NameError {
+    pub expected: String,
+    pub found: String,
+}
+
+impl NameError {
+    pub fn new(expected: impl Into<String>, found: &str) -> NameError {
+        NameError {
+            expected: expected.into(),
+            found: crate::escape::escape_controls(found).into_owned(),
+        }
+    }
+}
+
 /// The `T` named `s`, or `expected {what} ({names}), found `s``.
-pub fn parse<T: clap::ValueEnum>(s: &str, what: &str) -> Result<T, String> {
-    T::from_str(s, false).map_err(|_| {
-        format!(
-            "expected {what} ({}), found `{}`",
-            names::<T>(),
-            crate::escape::escape_controls(s)
-        )
-    })
+pub fn parse<T: clap::ValueEnum>(s: &str, what: &str) -> Result<T, NameError> {
+    T::from_str(s, false).map_err(|_| NameError::new(format!("{what} ({})", names::<T>()), s))
 }
 
 /// `FromStr` and `Display` for a `ValueEnum` through this module: `named!(AgentKind, "an
@@ -36,8 +48,8 @@ pub fn parse<T: clap::ValueEnum>(s: &str, what: &str) -> Result<T, String> {
 macro_rules! named {
     ($kind:ty, $what:expr) => {
         impl std::str::FromStr for $kind {
-            type Err = String;
-            fn from_str(s: &str) -> Result<$kind, String> {
+            type Err = $crate::named::NameError;
+            fn from_str(s: &str) -> Result<$kind, $crate::named::NameError> {
                 $crate::named::parse(s, $what)
             }
         }

@@ -304,6 +304,7 @@ mod tests {
             "gut"
                 .parse::<ConfidenceKind>()
                 .unwrap_err()
+                .to_string()
                 .contains("margin, entropy")
         );
     }

@@ -19,15 +19,16 @@ pub enum StartMode {
 }
 
 impl std::str::FromStr for StartMode {
-    type Err = String;
-    fn from_str(s: &str) -> Result<StartMode, String> {
+    type Err = crate::named::NameError;
+    fn from_str(s: &str) -> Result<StartMode, crate::named::NameError> {
         match s {
             "fixed" => Ok(StartMode::Fixed),
             "random" => Ok(StartMode::Random),
             _ => match s.strip_prefix("blocks:").map(str::parse::<u32>) {
                 Some(Ok(n)) if n > 0 => Ok(StartMode::Blocks(n)),
-                _ => Err(format!(
-                    "expected fixed, random or blocks:N with N > 0, found `{s}`"
+                _ => Err(crate::named::NameError::new(
+                    "fixed, random or blocks:N with N > 0",
+                    s,
                 )),
             },
         }
@@ -329,6 +330,7 @@ mod tests {
             "sometimes"
                 .parse::<StartMode>()
                 .unwrap_err()
+                .to_string()
                 .contains("fixed, random or blocks:N")
         );
     }

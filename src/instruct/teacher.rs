@@ -53,8 +53,8 @@ impl TeacherKind {
 }
 
 impl std::str::FromStr for TeacherKind {
-    type Err = String;
-    fn from_str(s: &str) -> Result<TeacherKind, String> {
+    type Err = crate::named::NameError;
+    fn from_str(s: &str) -> Result<TeacherKind, crate::named::NameError> {
         match s {
             "human" => Ok(TeacherKind::Human),
             "oracle" => Ok(TeacherKind::Oracle),
@@ -63,7 +63,7 @@ impl std::str::FromStr for TeacherKind {
                 .or_else(|| rate(s, "pointing:").map(TeacherKind::Pointing))
                 .ok_or_else(|| {
                     let names = TeacherKind::listed(false, false);
-                    format!("expected {names} with 0 <= P <= 1, found `{s}`")
+                    crate::named::NameError::new(format!("{names} with 0 <= P <= 1"), s)
                 }),
         }
     }
@@ -300,6 +300,7 @@ mod tests {
             "robot"
                 .parse::<TeacherKind>()
                 .unwrap_err()
+                .to_string()
                 .contains("human, oracle, noisy:P or pointing:P")
         );
         assert_eq!(
@@ -475,7 +476,7 @@ mod tests {
             "pointing:NaN",
             "pointing",
         ] {
-            let e = bad.parse::<TeacherKind>().unwrap_err();
+            let e = bad.parse::<TeacherKind>().unwrap_err().to_string();
             assert!(
                 e.contains("pointing:P with 0 <= P <= 1") && !e.contains('\n'),
                 "{e}"

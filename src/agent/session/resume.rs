@@ -178,8 +178,12 @@ fn phase_of(s: &str, key: &str) -> Result<Phase, Invalid> {
     }
 }
 
-fn parsed<T: std::str::FromStr<Err = String>>(s: &str, key: &str) -> Result<T, Invalid> {
-    s.parse().map_err(|e: String| Invalid::new(key, e))
+fn parsed<T: std::str::FromStr>(s: &str, key: &str) -> Result<T, Invalid>
+where
+    T::Err: fmt::Display,
+{
+    s.parse()
+        .map_err(|e: T::Err| Invalid::new(key, e.to_string()))
 }
 
 fn probability(x: f64, key: &str) -> Result<f64, Invalid> {
