@@ -292,13 +292,38 @@ fn key_spans(t: &crate::tui::theme::Theme, keys: &[(&str, &str)], gap: &str) -> 
 /// The panel beside the room while teaching (and learning).
 pub fn side_panel(app: &App, area: Rect, buf: &mut Buffer) {
     let t = &app.theme;
-    let s = &app.session;
     let block = Block::bordered()
         .border_set(t.border())
         .border_style(t.dim())
         .title(Line::styled(" Teaching ", t.title()));
     let inner = block.inner(area);
     block.render(area, buf);
+    let mut lines = episode_lines(app);
+    let state = app.room();
+    if app.held.is_some() {
+        lines.push(Line::styled(
+            format!("A key starts episode {}.", app.session.episode() + 1),
+            t.key(),
+        ));
+    } else if !app.automatic_teacher() && app.mode() == Mode::Teach {
+        lines.extend(pointer_lines(app));
+    } else if app.mode() == Mode::Teach {
+        lines.push(Line::raw("The teacher points by itself."));
+        lines.push(Line::raw("Watch, or r to pause."));
+    }
+    lines.push(Line::raw(""));
+    lines.push(legend(state, t));
+    Paragraph::new(lines)
+        .wrap(Wrap { trim: false })
+        .render(inner, buf);
+}
+
+/// The side panel's head: the episode (the one that just ended while its end is held,
+/// else the one under way) with its return and wrong drops first, its steps, the last
+/// option, the datasets' sizes.
+fn episode_lines(app: &App) -> Vec<Line<'static>> {
+    let t = &app.theme;
+    let s = &app.session;
     let (d_pi, d_phi) = s.dataset_sizes();
     let train = s.config().train_episodes;
     let heading = |episode: u32, phase: Phase| {
@@ -308,7 +333,6 @@ pub fn side_panel(app: &App, area: Rect, buf: &mut Buffer) {
             format!("Episode {} ({phase})", episode + 1)
         }
     };
-    // the episode that just ended while its end is held, else the one under way
     let (episode, ret, best, wrong, steps, optimal, truncated) = match &app.held {
         Some(h) => (
             format!("{}: over", heading(h.row.episode, h.row.phase)),
@@ -330,7 +354,7 @@ pub fn side_panel(app: &App, area: Rect, buf: &mut Buffer) {
         ),
     };
     let plain = ratatui::style::Style::default();
-    let mut lines = vec![
+    vec![
         Line::styled(episode, t.title()),
         Line::from(vec![
             Span::raw(format!("Return {ret} of {best}, ")),
@@ -354,52 +378,45 @@ pub fn side_panel(app: &App, area: Rect, buf: &mut Buffer) {
         },
         Line::raw(format!("|D_pi| {d_pi}   |D_Phi| {d_phi}")),
         Line::raw(""),
-    ];
-    let state = app.room();
-    if app.held.is_some() {
-        lines.push(Line::styled(
-            format!("A key starts episode {}.", s.episode() + 1),
-            t.key(),
-        ));
-    } else if !app.automatic_teacher() && app.mode() == Mode::Teach {
-        let name = &s.layout().positions[app.pointer.min(s.layout().positions.len() - 1)].name;
-        let here = match app.pointed_thing() {
-            Some(th) => token(state, th),
-            None => "nothing".into(),
-        };
-        lines.push(Line::from(vec![
+    ]
+}
+
+/// A human teacher's lines: where the pointer is, what Enter would do, the keys.
+fn pointer_lines(app: &App) -> Vec<Line<'static>> {
+    let t = &app.theme;
+    let positions = &app.session.layout().positions;
+    let name = &positions[app.pointer.min(positions.len() - 1)].name;
+    let here = match app.pointed_thing() {
+        Some(th) => token(app.room(), th),
+        None => "nothing".into(),
+    };
+    let mut lines = vec![
+        Line::from(vec![
             Span::styled("Pointer: ", t.pointer()),
             Span::raw(format!("{name} {here}")),
-        ]));
-        lines.push(Line::from(vec![
+        ]),
+        Line::from(vec![
             Span::styled("Enter", t.key()),
             Span::raw(format!(
                 " = {}",
                 app.enter_preview().unwrap_or_else(|| "nothing here".into())
             )),
+        ]),
+        Line::raw(""),
+    ];
+    for (k, what) in [
+        ("arrows", "move the pointer"),
+        ("Enter", "point at the thing"),
+        ("p / d", "say Pickup / Drop"),
+        ("a", "let the robot act"),
+        ("o", "oracle teaches the rest"),
+    ] {
+        lines.push(Line::from(vec![
+            Span::styled(format!("{k:<7}"), t.key()),
+            Span::raw(what),
         ]));
-        lines.push(Line::raw(""));
-        for (k, what) in [
-            ("arrows", "move the pointer"),
-            ("Enter", "point at the thing"),
-            ("p / d", "say Pickup / Drop"),
-            ("a", "let the robot act"),
-            ("o", "oracle teaches the rest"),
-        ] {
-            lines.push(Line::from(vec![
-                Span::styled(format!("{k:<7}"), t.key()),
-                Span::raw(what),
-            ]));
-        }
-    } else if app.mode() == Mode::Teach {
-        lines.push(Line::raw("The teacher points by itself."));
-        lines.push(Line::raw("Watch, or r to pause."));
     }
-    lines.push(Line::raw(""));
-    lines.push(legend(state, t));
-    Paragraph::new(lines)
-        .wrap(Wrap { trim: false })
-        .render(inner, buf);
+    lines
 }
 
 /// "Learning the models" with the stage, a gauge and a spinner: never a frozen screen.
