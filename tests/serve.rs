@@ -41,12 +41,16 @@ struct Server {
 impl Server {
     /// `sorter serve --listen 127.0.0.1:0` allowing `keys`, with `extra` flags.
     fn start(name: &str, keys: &[&PrivateKey], extra: &[&str]) -> Server {
-        let dir = common::dir(&format!("serve-{name}"));
         let text: String = keys
             .iter()
             .map(|k| k.public_key().to_openssh().unwrap() + "\n")
             .collect();
-        std::fs::write(dir.join("authorized_keys"), text).unwrap();
+        Server::start_in(common::dir(&format!("serve-{name}")), &text, extra)
+    }
+
+    /// The same in `dir`, allowing the keys of the authorized-keys text `authorized`.
+    fn start_in(dir: PathBuf, authorized: &str, extra: &[&str]) -> Server {
+        std::fs::write(dir.join("authorized_keys"), authorized).unwrap();
         let mut child = Command::new(env!("CARGO_BIN_EXE_sorter"))
             .current_dir(&dir)
             .args(["serve", "--listen", "127.0.0.1:0"])
@@ -752,6 +756,69 @@ fn serve_e2e_ssh_teach_quit_and_resume() {
         child.0.try_wait().unwrap().is_none(),
         "the server stopped with its visitors"
     );
+}
+
+/// The kinds of key OpenSSH makes: RSA and ECDSA keys listed get in through the
+/// system's `ssh` (ed25519 ones are the other tests'), a key not listed does not.
+#[test]
+fn serve_rsa_and_ecdsa_keys_log_in_with_the_system_ssh() {
+    if !tmux::available("ssh", "-V", "serve_key_kinds") {
+        return;
+    }
+    let dir = common::dir("serve-key-kinds");
+    for (kind, bits) in [("rsa", "2048"), ("ecdsa", "256"), ("ed25519", "256")] {
+        let keygen = Command::new("ssh-keygen")
+            .args(["-q", "-t", kind, "-b", bits, "-N", "", "-f"])
+            .arg(dir.join(kind))
+            .status()
+            .expect("ssh-keygen runs");
+        assert!(keygen.success(), "ssh-keygen -t {kind}");
+    }
+    let listed: String = ["rsa", "ecdsa"]
+        .iter()
+        .map(|k| std::fs::read_to_string(dir.join(format!("{k}.pub"))).unwrap())
+        .collect();
+    let server = Server::start_in(dir.clone(), &listed, &[]);
+    let login = |kind: &str| {
+        Command::new("ssh")
+            .args([
+                "-F",
+                "/dev/null",
+                "-p",
+                &server.addr.port().to_string(),
+                "-i",
+            ])
+            .arg(dir.join(kind))
+            .args(["-o", "IdentitiesOnly=yes", "-o", "BatchMode=yes"])
+            .args([
+                "-o",
+                "StrictHostKeyChecking=no",
+                "-o",
+                "UserKnownHostsFile=/dev/null",
+            ])
+            .args(["-o", "LogLevel=ERROR", "demo@127.0.0.1", "true"])
+            .output()
+            .expect("ssh runs")
+    };
+    for kind in ["rsa", "ecdsa"] {
+        // logged in; the command itself is refused, as every command is
+        let out = login(kind);
+        assert!(
+            common::text(&out.stderr).contains("exec request failed"),
+            "{kind}: {}",
+            common::text(&out.stderr)
+        );
+    }
+    let out = login("ed25519");
+    assert!(
+        common::text(&out.stderr).contains("Permission denied"),
+        "{}",
+        common::text(&out.stderr)
+    );
+    let log = server.log();
+    assert_eq!(log.matches("demo logged in with key").count(), 2, "{log}");
+    assert_eq!(log.matches("refused a command (true)").count(), 2, "{log}");
+    assert_eq!(log.matches("refused key").count(), 1, "{log}");
 }
 
 #[tokio::test]
