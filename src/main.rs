@@ -353,64 +353,9 @@ fn transferred_run(
 }
 
 fn experiment_command(args: ExperimentArgs) -> Result<(), Failure> {
-    use sorter::experiment::{Settings, report, run_arms};
-    if !(1..=MAX_SEEDS).contains(&args.seeds) {
-        return Err(format!(
-            "--seeds must be from 1 to {MAX_SEEDS}, found {}",
-            args.seeds
-        )
-        .into());
-    }
-    if args.episodes == 0 {
-        return Err(
-            "--episodes must be at least 1: the tables summarise the episodes after training"
-                .into(),
-        );
-    }
-    if args.train_episodes == 0 {
-        return Err(
-            "--train-episodes must be at least 1: the models learn from the teaching".into(),
-        );
-    }
-    total_episodes(args.train_episodes, args.episodes)?;
-    // demos teaches up to its largest count
-    let most = sorter::experiment::DEMOS.iter().max().copied().unwrap_or(0);
-    total_episodes(most, args.episodes)?;
-    let mut base = SessionConfig::new(
-        load_layout(&args.layout)?,
-        sorter::agent::AgentKind::If,
-        sorter::domain::StartMode::Random,
-        1,
-    );
-    base.teacher = args.teacher;
-    base.train_episodes = args.train_episodes;
-    base.pi_form = args.pi_model;
-    base.confidence = args.confidence;
-    base.learn_from_rewards = !args.teacher_only;
-    let transfer_layout = room(
-        args.transfer_layout
-            .as_deref()
-            .unwrap_or(Path::new("large")),
-    )?;
-    let settings = Settings {
-        base,
-        episodes: args.episodes,
-        seeds: (1..=args.seeds).collect(),
-        transfer_layout,
-    };
-    let parts = args.name.parts();
-    // before the runs, so that a bad --out fails now rather than after them
-    let mut outputs = vec![];
-    for part in &parts {
-        let dir = args.out.join(part.to_string());
-        std::fs::create_dir_all(&dir)
-            .map_err(|e| format!("{}: cannot create folder: {e}", dir.display()))?;
-        for name in sorter::experiment::file_names(*part, &settings) {
-            let path = dir.join(name);
-            check_output(&path, "a report file")?;
-        }
-        outputs.push((*part, dir));
-    }
+    use sorter::experiment::{report, run_arms};
+    let settings = experiment_settings(&args)?;
+    let outputs = experiment_folders(&args, &settings)?;
     let arms = settings.arms(args.name);
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let jobs = args
@@ -451,6 +396,73 @@ fn experiment_command(args: ExperimentArgs) -> Result<(), Failure> {
         started.elapsed().as_secs_f64()
     ));
     out(&text)
+}
+
+/// The experiment's settings from its flags, each checked.
+fn experiment_settings(args: &ExperimentArgs) -> Result<sorter::experiment::Settings, Failure> {
+    if !(1..=MAX_SEEDS).contains(&args.seeds) {
+        return Err(format!(
+            "--seeds must be from 1 to {MAX_SEEDS}, found {}",
+            args.seeds
+        )
+        .into());
+    }
+    if args.episodes == 0 {
+        return Err(
+            "--episodes must be at least 1: the tables summarise the episodes after training"
+                .into(),
+        );
+    }
+    if args.train_episodes == 0 {
+        return Err(
+            "--train-episodes must be at least 1: the models learn from the teaching".into(),
+        );
+    }
+    total_episodes(args.train_episodes, args.episodes)?;
+    // demos teaches up to its largest count
+    let most = sorter::experiment::DEMOS.iter().max().copied().unwrap_or(0);
+    total_episodes(most, args.episodes)?;
+    let mut base = SessionConfig::new(
+        load_layout(&args.layout)?,
+        sorter::agent::AgentKind::If,
+        sorter::domain::StartMode::Random,
+        1,
+    );
+    base.teacher = args.teacher;
+    base.train_episodes = args.train_episodes;
+    base.pi_form = args.pi_model;
+    base.confidence = args.confidence;
+    base.learn_from_rewards = !args.teacher_only;
+    let transfer_layout = room(
+        args.transfer_layout
+            .as_deref()
+            .unwrap_or(Path::new("large")),
+    )?;
+    Ok(sorter::experiment::Settings {
+        base,
+        episodes: args.episodes,
+        seeds: (1..=args.seeds).collect(),
+        transfer_layout,
+    })
+}
+
+/// Each part's folder made and its files checked, before the runs, so that a bad --out
+/// fails now rather than after them.
+fn experiment_folders(
+    args: &ExperimentArgs,
+    settings: &sorter::experiment::Settings,
+) -> Result<Vec<(sorter::experiment::Experiment, std::path::PathBuf)>, Failure> {
+    let mut outputs = vec![];
+    for part in args.name.parts() {
+        let dir = args.out.join(part.to_string());
+        std::fs::create_dir_all(&dir)
+            .map_err(|e| format!("{}: cannot create folder: {e}", dir.display()))?;
+        for name in sorter::experiment::file_names(part, settings) {
+            check_output(&dir.join(name), "a report file")?;
+        }
+        outputs.push((part, dir));
+    }
+    Ok(outputs)
 }
 
 /// The command line as the summaries record it: `--jobs` changes nothing in the results,
