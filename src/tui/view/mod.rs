@@ -128,33 +128,7 @@ pub fn render(app: &App, area: Rect, buf: &mut Buffer) {
     let theme = &app.theme;
     status::title(app, is_wide(area)).render(p.title, buf);
     if p.room.width > 0 && p.room.height > 0 {
-        let block = Block::bordered()
-            .border_set(theme.border())
-            .border_style(theme.dim())
-            .title(Line::styled(
-                format!(" Room: {} ", app.session.layout().name),
-                theme.title(),
-            ));
-        let block = match &app.held {
-            Some(_) => block.title(Line::styled(" episode over: a key goes on ", theme.key())),
-            None => block,
-        };
-        let block = if mode == Mode::Watch {
-            block
-        } else {
-            let border = p.room.width.saturating_sub(2);
-            block.title_bottom(Line::styled(help::goal(border), theme.key()))
-        };
-        let inner = block.inner(p.room);
-        block.render(p.room, buf);
-        let teaching = mode == Mode::Teach && !app.automatic_teacher() && app.held.is_none();
-        room::RoomView {
-            state: app.room(),
-            layout: app.session.layout(),
-            pointer: teaching.then_some(app.pointer),
-            theme,
-        }
-        .render(inner, buf);
+        room_panel(app, p.room, buf);
     }
     if let Some(side) = p.side {
         status::side_panel(app, side, buf);
@@ -189,6 +163,45 @@ pub fn render(app: &App, area: Rect, buf: &mut Buffer) {
     if mode == Mode::Learn {
         status::learning_popup(app, popup(area, 56, 7), buf);
     }
+    overlay(app, area, buf);
+}
+
+/// The room's panel: its border (the episode's end held, the goal while teaching) and the
+/// room, with the pointer while a person teaches.
+fn room_panel(app: &App, area: Rect, buf: &mut Buffer) {
+    let mode = app.mode();
+    let theme = &app.theme;
+    let block = Block::bordered()
+        .border_set(theme.border())
+        .border_style(theme.dim())
+        .title(Line::styled(
+            format!(" Room: {} ", app.session.layout().name),
+            theme.title(),
+        ));
+    let block = match &app.held {
+        Some(_) => block.title(Line::styled(" episode over: a key goes on ", theme.key())),
+        None => block,
+    };
+    let block = if mode == Mode::Watch {
+        block
+    } else {
+        let border = area.width.saturating_sub(2);
+        block.title_bottom(Line::styled(help::goal(border), theme.key()))
+    };
+    let inner = block.inner(area);
+    block.render(area, buf);
+    let teaching = mode == Mode::Teach && !app.automatic_teacher() && app.held.is_none();
+    room::RoomView {
+        state: app.room(),
+        layout: app.session.layout(),
+        pointer: teaching.then_some(app.pointer),
+        theme,
+    }
+    .render(inner, buf);
+}
+
+/// The window open over the screen, if any.
+fn overlay(app: &App, area: Rect, buf: &mut Buffer) {
     match &app.overlay {
         Some(Overlay::Help) => help::Help { app }.render(popup(area, 72, 24), buf),
         Some(Overlay::Formulas) => formulas::Formulas { app }.render(popup(area, 100, 40), buf),
