@@ -77,6 +77,8 @@ fn server(dir: &str) {
     bound.run().unwrap();
 }
 
+/// Trusts the server's key (loopback). tests/serve.rs has the same four lines: an example
+/// cannot use the tests' helpers, and a library item for it would ship test code.
 struct Trust;
 
 impl client::Handler for Trust {

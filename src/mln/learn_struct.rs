@@ -594,6 +594,8 @@ impl Basis {
 
 /// Learns clauses (and weights) for the query predicates from the training databases.
 /// Returns the input MLN's formulas (soft ones reweighted) followed by the learned clauses.
+/// (Its arguments are `learn_weights`'s on purpose, as Alchemy's learnstruct takes
+/// learnwts's inputs: the two signatures look alike and stay two.)
 pub fn learn_structure(
     mln: &Mln,
     train: &[Database],

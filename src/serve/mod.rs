@@ -364,6 +364,15 @@ impl Drop for Connection {
 }
 
 impl Connection {
+    /// The answer to a key offered or proved: a refusal when the connection is over or
+    /// the key is not allowed (logged), none when it may go on.
+    fn key_refused(&self, user: &str, key: &PublicKey) -> Option<Auth> {
+        if self.over.is_some() {
+            return Some(Auth::reject());
+        }
+        (!self.shared.allowed(key)).then(|| self.refuse_key(user, key))
+    }
+
     fn refuse_key(&self, user: &str, key: &PublicKey) -> Auth {
         self.shared.log.line(&format!(
             "connection {} from {}: refused key {} for user {user}",
@@ -533,14 +542,9 @@ impl russh::server::Handler for Connection {
         user: &str,
         offer: russh::server::PublicKeyOffer<'_>,
     ) -> Result<Auth, Self::Error> {
-        if self.over.is_some() {
-            return Ok(Auth::reject());
-        }
-        if self.shared.allowed(offer.public_key) {
-            Ok(Auth::Accept)
-        } else {
-            Ok(self.refuse_key(user, offer.public_key))
-        }
+        Ok(self
+            .key_refused(user, offer.public_key)
+            .unwrap_or(Auth::Accept))
     }
 
     async fn auth_publickey(
@@ -548,11 +552,8 @@ impl russh::server::Handler for Connection {
         user: &str,
         key: russh::server::VerifiedPublicKey<'_>,
     ) -> Result<Auth, Self::Error> {
-        if self.over.is_some() {
-            return Ok(Auth::reject());
-        }
-        if !self.shared.allowed(key.public_key) {
-            return Ok(self.refuse_key(user, key.public_key));
+        if let Some(refused) = self.key_refused(user, key.public_key) {
+            return Ok(refused);
         }
         self.user = user.to_string();
         self.key = Some(key.public_key.clone());
@@ -733,6 +734,8 @@ impl russh::server::Handler for Connection {
         Ok(())
     }
 
+    /// The same as `channel_eof`: a client may send either or both as it goes, and each
+    /// ends the session (russh's trait has the two callbacks).
     async fn channel_close(
         &mut self,
         _channel: ChannelId,
