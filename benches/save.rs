@@ -60,15 +60,14 @@ fn replay(c: &mut Criterion) {
         text.len() as f64 / 1e6
     );
     let trace = session.trace(500).unwrap();
-    let decided = (0..trace.steps.len())
-        .find(|&k| trace.steps[k].decision.is_some())
-        .unwrap();
+    let replayed = trace.replay();
+    let decided = replayed.iter().find(|r| r.step.decision.is_some()).unwrap();
     let mut g = c.benchmark_group("replay");
     g.bench_function("open_episode", |b| {
         b.iter(|| black_box(session.trace(500).unwrap().replay().len()))
     });
     g.bench_function("explain_step", |b| {
-        b.iter(|| black_box(session.explain_step(trace, decided)))
+        b.iter(|| black_box(session.explain_replayed(decided)))
     });
     g.finish();
 }

@@ -160,7 +160,7 @@ fn replaying_an_episode_reproduces_the_live_run_and_its_explanations() {
             assert_eq!(r.step.decision, l.decision, "{at}");
             // the explanation, recomputed with the models and Q-values of that moment
             // (the models were relearned since), is the one given live
-            assert_eq!(s.explain_step(trace, k), l.why, "{at}");
+            assert_eq!(s.explain_replayed(r), l.why, "{at}");
             explained += usize::from(l.why.is_some());
         }
         let row = &s.history()[episode as usize];
@@ -196,8 +196,8 @@ fn replays_survive_a_save_exactly() {
     assert_eq!(loaded.traces(), s.traces());
     assert_eq!(loaded.current_trace(), s.current_trace());
     let last = s.traces().last().unwrap();
-    for k in 0..last.steps.len() {
-        assert_eq!(loaded.explain_step(last, k), s.explain_step(last, k));
+    for r in &last.replay() {
+        assert_eq!(loaded.explain_replayed(r), s.explain_replayed(r));
     }
     // a replay line that breaks the room's rules is refused with its place
     let at = text.find("steps = [\"teacher ").unwrap() + "steps = [\"teacher ".len();

@@ -360,11 +360,9 @@ impl Session {
             std::cmp::Ordering::Greater => None,
         }
     }
-    /// Why the recorded decision `step` of `trace` went as it did, explained with the
-    /// models and Q-values it was taken with; none for a taught step.
-    pub fn explain_step(&self, trace: &EpisodeTrace, step: usize) -> Option<super::Why> {
-        let replayed = trace.replay();
-        let r = replayed.get(step)?;
+    /// Why the replayed decision `r` (of one of this session's traces) went as it did,
+    /// explained with the models and Q-values it was taken with; none for a taught step.
+    pub fn explain_replayed(&self, r: &ReplayStep<'_>) -> Option<super::Why> {
         let view = r.step.decision.as_ref()?;
         let models = r.step.models.and_then(|v| self.models_at(v));
         let rule = self.config.confidence.tie_rule();

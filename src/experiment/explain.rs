@@ -86,7 +86,7 @@ pub fn explain_episode(
                 );
             }
         }
-        if let Some(why) = session.explain_step(trace, k) {
+        if let Some(why) = session.explain_replayed(r) {
             let _ = writeln!(out, "why:");
             for line in why.lines() {
                 let _ = writeln!(out, "  {line}");

@@ -417,7 +417,8 @@ impl App {
             Some(Overlay::Replay { episode, step, .. }) if self.replay_why => self
                 .session
                 .trace(*episode)
-                .and_then(|t| self.session.explain_step(t, *step)),
+                .and_then(|t| t.replay().get(*step).cloned())
+                .and_then(|r| self.session.explain_replayed(&r)),
             _ => None,
         };
     }

@@ -309,9 +309,9 @@ pub fn update(app: &mut App, msg: Msg) -> Vec<Effect> {
 /// the session changed: a dropped connection or a crash loses at most the episode in
 /// progress, and quitting a session that did nothing leaves the last autosave alone.
 ///
-/// While a run goes on by itself, at most once per `AUTOSAVE_EVERY`: a session of 1000
-/// episodes with their replays takes some 160 ms to write out, longer than an episode at
-/// speed.
+/// While a run goes on by itself, at most once per `AUTOSAVE_EVERY` (a crash then loses up
+/// to that much more): a session of 1000 episodes with their replays takes some 160 ms to
+/// write out, longer than an episode at speed.
 fn autosave(app: &mut App) -> Option<Effect> {
     let recent = app.running
         && app

@@ -152,11 +152,6 @@ impl EpisodeTrace {
             .collect()
     }
 
-    /// The room after the last step (the start when nothing was done yet).
-    pub fn end(&self) -> State {
-        self.replay().last().map_or(self.start, |s| s.after)
-    }
-
     /// Bytes this trace holds, counting its heap parts (what `--replays` costs in memory).
     pub fn heap_bytes(&self) -> usize {
         use std::mem::size_of;

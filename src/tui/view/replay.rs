@@ -118,11 +118,7 @@ impl Widget for Replay<'_> {
         };
         let steps = trace.replay();
         let Some(r) = steps.get(k) else { return };
-        let row = app
-            .session
-            .history()
-            .iter()
-            .find(|h| h.episode == trace.episode);
+        let row = app.session.history().get(trace.episode as usize);
         let title = format!(
             "Replay of episode {}{} (left/right, Home/End; w why; Esc back)",
             trace.episode + 1,
