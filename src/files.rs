@@ -155,10 +155,48 @@ pub fn same_file(a: &Path, b: &Path) -> bool {
 /// so a crash leaves either the old file or the new one, never a torn one. Only a new path
 /// or a regular file is replaced (checked again just before the rename).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
+    write_atomic_mode(path, bytes, None)
+}
+
+/// [`write_atomic`] for a secret (a host key): the file is readable by its owner only
+/// (mode 0600) from its first byte.
+pub fn write_private(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
+    write_atomic_mode(path, bytes, Some(0o600))
+}
+
+/// A lock per temporary file: two threads of this process writing one file (two SSH
+/// sessions of one visitor autosaving) take turns, so that neither writes into the
+/// other's temporary file.
+fn lock_for(tmp: &Path) -> std::sync::Arc<std::sync::Mutex<()>> {
+    use std::collections::HashMap;
+    use std::sync::{Arc, Mutex, OnceLock};
+    static LOCKS: OnceLock<Mutex<HashMap<PathBuf, Arc<Mutex<()>>>>> = OnceLock::new();
+    let mut locks = LOCKS
+        .get_or_init(Default::default)
+        .lock()
+        .unwrap_or_else(|e| e.into_inner());
+    Arc::clone(locks.entry(tmp.to_path_buf()).or_default())
+}
+
+fn write_atomic_mode(path: &Path, bytes: &[u8], mode: Option<u32>) -> Result<(), FileError> {
     check_replaceable(path)?;
     let (_, tmp) = temp_beside(path)?;
+    let lock = lock_for(&tmp);
+    let _turn = lock.lock().unwrap_or_else(|e| e.into_inner());
     let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
+        // a stale temporary file (a killed save) goes first: the new one is made afresh,
+        // with its mode from the start
+        let _ = std::fs::remove_file(&tmp);
+        let mut options = std::fs::OpenOptions::new();
+        options.write(true).create_new(true);
+        #[cfg(unix)]
+        if let Some(mode) = mode {
+            use std::os::unix::fs::OpenOptionsExt;
+            options.mode(mode);
+        }
+        #[cfg(not(unix))]
+        let _ = mode;
+        let mut f = options.open(&tmp)?;
         f.write_all(bytes)?;
         f.sync_all()?;
         check_replaceable(path)?;
@@ -203,6 +241,27 @@ pub fn check_writable(path: &Path) -> Result<(), FileError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn threads_writing_one_file_take_turns() {
+        let dir = std::env::temp_dir().join(format!("sorter-turns-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("autosave.toml");
+        let texts: Vec<Vec<u8>> = (0..6u8).map(|i| vec![b'a' + i; 200_000]).collect();
+        std::thread::scope(|s| {
+            for t in &texts {
+                let p = &p;
+                s.spawn(move || {
+                    for _ in 0..10 {
+                        write_atomic(p, t).expect("every write succeeds");
+                    }
+                });
+            }
+        });
+        let last = std::fs::read(&p).unwrap();
+        assert!(texts.contains(&last), "a torn file");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 
     #[test]
     fn bounded_reads_refuse_what_is_longer() {

@@ -144,6 +144,9 @@ fn explain_command(args: ExplainArgs) -> Result<(), Failure> {
     out(&text)
 }
 
+/// The longest idle timeout `serve` takes (a week): longer ones would overflow the clock.
+const MAX_IDLE_TIMEOUT: u64 = 7 * 24 * 3600;
+
 fn serve_command(args: ServeArgs) -> Result<(), Failure> {
     if args.train_episodes == 0 {
         return Err(
@@ -154,6 +157,13 @@ fn serve_command(args: ServeArgs) -> Result<(), Failure> {
         return Err(
             "--max-sessions, --max-per-address and --idle-timeout must be at least 1".into(),
         );
+    }
+    if args.idle_timeout > MAX_IDLE_TIMEOUT {
+        return Err(format!(
+            "--idle-timeout must be at most {MAX_IDLE_TIMEOUT} seconds (a week), found {}",
+            args.idle_timeout
+        )
+        .into());
     }
     let mut config = sorter::serve::ServeConfig::defaults();
     config.listen = args.listen;

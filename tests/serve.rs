@@ -503,6 +503,13 @@ async fn serve_redraws_at_the_new_size_on_a_window_change() {
         teaching(v) && v.text().lines().nth(39).is_some_and(|l| !l.is_empty())
     })
     .await;
+    // an absurd size is drawn at the largest side taken (500), and the session and the
+    // server live on
+    v.channel.window_change(65535, 65535, 0, 0).await.unwrap();
+    v.settle(Duration::from_millis(500)).await;
+    let mut other = Visitor::open(server.addr, "demo2", &k).await;
+    other.until("another visitor's screen", teaching).await;
+    assert!(!v.closed, "{}", v.text());
     drop(server);
 }
 
@@ -677,6 +684,11 @@ fn serve_bad_flags_and_files_are_one_line_errors() {
     common::one_line_error(&out, "authorized keys");
     let out = common::sorter_within(common::FAST, &["serve", "--open", "--teacher", "noisy:0.1"]);
     common::one_line_error(&out, "human or oracle");
+    let out = common::sorter_within(
+        common::FAST,
+        &["serve", "--open", "--idle-timeout", "18446744073709551615"],
+    );
+    common::one_line_error(&out, "--idle-timeout must be at most 604800 seconds");
 }
 
 /// End to end with the system's ssh in tmux: connect, teach one step, quit, connect
@@ -1009,6 +1021,12 @@ async fn serve_caps_connections_before_they_log_in() {
         .await
         .is_ok()
     );
+    // connections refused and kept open hold no place: once one of the five goes, the
+    // next login gets in although three refused ones are still open
+    let mut refused_held = Vec::new();
+    for _ in 0..3 {
+        refused_held.push(idle().await);
+    }
     // one closed, one more may come
     let gone = held.pop().unwrap();
     gone.disconnect(russh::Disconnect::ByApplication, "", "")

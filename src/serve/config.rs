@@ -136,40 +136,12 @@ fn new_host_key() -> std::io::Result<PrivateKey> {
     Ok(PrivateKey::from(pair))
 }
 
-/// Writes `bytes` to `path` readable by the owner only (0600), atomically: a temporary
-/// file beside it, then a rename.
+/// Writes `bytes` to `path`, in a folder made if need be, readable by the owner only.
 fn write_private(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    use std::io::Write;
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    std::fs::create_dir_all(dir)?;
-    let name = path
-        .file_name()
-        .ok_or_else(|| std::io::Error::other("no file name"))?;
-    let tmp = dir.join(format!(
-        ".{}.tmp{}",
-        name.to_string_lossy(),
-        std::process::id()
-    ));
-    let result = (|| {
-        let mut options = std::fs::OpenOptions::new();
-        options.write(true).create_new(true);
-        #[cfg(unix)]
-        {
-            use std::os::unix::fs::OpenOptionsExt;
-            options.mode(0o600);
-        }
-        let mut f = options.open(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)?;
     }
-    result
+    crate::files::write_private(path, bytes).map_err(|e| std::io::Error::other(e.to_string()))
 }
 
 /// The public keys an OpenSSH `authorized_keys` file lists (options before a key are

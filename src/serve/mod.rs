@@ -260,20 +260,21 @@ impl Shared {
         self.config.open || self.keys.iter().any(|k| k.key_data() == key.key_data())
     }
 
-    /// Counts a new connection from `ip`; why it is one too many, if it is.
+    /// Counts a new connection from `ip`, or says why it is one too many (a refused one
+    /// is not counted, so that a flood of refused connections holds no place).
     fn connect(&self, ip: IpAddr) -> Option<String> {
         let mut open = self.connections.lock().unwrap_or_else(|p| p.into_inner());
         let total: usize = open.values().sum();
-        let here = open.entry(ip).or_insert(0);
-        *here += 1;
+        let here = open.get(&ip).copied().unwrap_or(0) + 1;
         let c = &self.config;
         if total + 1 > c.max_sessions + SPARE_CONNECTIONS {
-            Some(format!("{} connections open", total + 1))
-        } else if *here > c.max_per_address + SPARE_PER_ADDRESS {
-            Some(format!("{here} connections open from this address"))
-        } else {
-            None
+            return Some(format!("{} connections open", total + 1));
         }
+        if here > c.max_per_address + SPARE_PER_ADDRESS {
+            return Some(format!("{here} connections open from this address"));
+        }
+        open.insert(ip, here);
+        None
     }
 
     fn disconnect(&self, ip: IpAddr) {
@@ -343,7 +344,9 @@ struct Connection {
 
 impl Drop for Connection {
     fn drop(&mut self) {
-        self.shared.disconnect(self.peer.ip());
+        if self.over.is_none() {
+            self.shared.disconnect(self.peer.ip());
+        }
         match &self.to_session {
             Some(tx) => {
                 let _ = tx.send(ToSession::Hangup(EndReason::Disconnected));
@@ -367,10 +370,15 @@ impl Connection {
     /// The answer to a key offered or proved: a refusal when the connection is over or
     /// the key is not allowed (logged), none when it may go on.
     fn key_refused(&self, user: &str, key: &PublicKey) -> Option<Auth> {
-        if self.over.is_some() {
-            return Some(Auth::reject());
-        }
         (!self.shared.allowed(key)).then(|| self.refuse_key(user, key))
+    }
+
+    /// A connection refused at its start goes at its first word, holding nothing.
+    fn hang_up_if_over(&self) -> Result<(), russh::Error> {
+        match self.over {
+            Some(_) => Err(russh::Error::Disconnect),
+            None => Ok(()),
+        }
     }
 
     fn refuse_key(&self, user: &str, key: &PublicKey) -> Auth {
@@ -526,14 +534,19 @@ async fn write_frames(
     let _ = tokio::time::timeout(brief, write.close()).await;
 }
 
+/// The largest side of a terminal a session draws: a PTY request of 65535 x 65535 would
+/// ask for billions of cells (and abort the whole server), a real terminal is far smaller.
+const MAX_SIDE: u32 = 500;
+
 fn small(n: u32) -> u16 {
-    n.clamp(1, u32::from(u16::MAX)) as u16
+    n.clamp(1, MAX_SIDE) as u16
 }
 
 impl russh::server::Handler for Connection {
     type Error = russh::Error;
 
     async fn auth_none(&mut self, _user: &str) -> Result<Auth, Self::Error> {
+        self.hang_up_if_over()?;
         Ok(Auth::reject())
     }
 
@@ -542,6 +555,7 @@ impl russh::server::Handler for Connection {
         user: &str,
         offer: russh::server::PublicKeyOffer<'_>,
     ) -> Result<Auth, Self::Error> {
+        self.hang_up_if_over()?;
         Ok(self
             .key_refused(user, offer.public_key)
             .unwrap_or(Auth::Accept))
@@ -552,6 +566,7 @@ impl russh::server::Handler for Connection {
         user: &str,
         key: russh::server::VerifiedPublicKey<'_>,
     ) -> Result<Auth, Self::Error> {
+        self.hang_up_if_over()?;
         if let Some(refused) = self.key_refused(user, key.public_key) {
             return Ok(refused);
         }
@@ -573,7 +588,8 @@ impl russh::server::Handler for Connection {
         _submethods: &str,
         _response: Option<russh::server::Response<'a>>,
     ) -> Result<Auth, Self::Error> {
-        if !self.shared.config.open || self.over.is_some() {
+        self.hang_up_if_over()?;
+        if !self.shared.config.open {
             return Ok(Auth::reject());
         }
         self.user = user.to_string();
@@ -704,8 +720,11 @@ impl russh::server::Handler for Connection {
         data: &[u8],
         _session: &mut Session,
     ) -> Result<(), Self::Error> {
-        // typing faster than the app reads is dropped, never piled up
-        if self.typed.load(Ordering::SeqCst) + data.len() <= session::MAX_TYPED {
+        // typing before the app runs goes nowhere; faster than the app reads, it is
+        // dropped, never piled up
+        if self.to_session.is_some()
+            && self.typed.load(Ordering::SeqCst) + data.len() <= session::MAX_TYPED
+        {
             self.typed.fetch_add(data.len(), Ordering::SeqCst);
             self.tell(ToSession::Bytes(data.to_vec()));
         }

@@ -219,7 +219,7 @@ fn goodbye(reason: EndReason, idle: Duration, folder: &std::path::Path, key: boo
         ),
         EndReason::Stopping => "goodbye: the server is stopping".to_string(),
     };
-    if !folder.join("autosave.toml").is_file() {
+    if !autosave_in(folder).is_file() {
         return why;
     }
     let again = if key {
@@ -256,7 +256,7 @@ fn session(
         typed,
     } = link;
     let ascii = options.ascii;
-    let autosave = folder.join("autosave.toml");
+    let autosave = autosave_in(folder);
     let mut app = if autosave.is_file() {
         match crate::save::load(&autosave) {
             Ok(s) => App::resume(s, ascii, Some(autosave)),
@@ -336,13 +336,17 @@ impl Write for FrameSink {
         if self.buf.is_empty() || self.state.hold.load(Ordering::SeqCst) {
             return Ok(());
         }
-        let frame = std::mem::replace(&mut self.buf, Vec::with_capacity(1 << 16));
+        let room = self.buf.len();
+        let frame = std::mem::replace(&mut self.buf, Vec::with_capacity(room));
         match self.frames.try_send(frame) {
             Ok(()) => {
                 self.state.sent.fetch_add(1, Ordering::SeqCst);
                 Ok(())
             }
-            Err(tokio::sync::mpsc::error::TrySendError::Full(_)) => {
+            Err(tokio::sync::mpsc::error::TrySendError::Full(mut frame)) => {
+                // the dropped frame's room holds the next one
+                frame.clear();
+                self.buf = frame;
                 self.state.dropped.store(true, Ordering::SeqCst);
                 self.state.dropped_count.fetch_add(1, Ordering::SeqCst);
                 Ok(())
@@ -506,6 +510,12 @@ impl Frontend for SshFront {
             Err(RecvTimeoutError::Disconnected) => Ok(self.hang_up(EndReason::Disconnected)),
         }
     }
+}
+
+/// The visitor's autosave: the app's own (`save::AUTOSAVE`) in their folder.
+fn autosave_in(folder: &std::path::Path) -> std::path::PathBuf {
+    crate::tui::SaveRoot::folder(folder.to_path_buf())
+        .map(std::path::Path::new(crate::save::AUTOSAVE))
 }
 
 #[cfg(test)]
