@@ -391,9 +391,11 @@ pub fn summary_table(
     out.push_str(" smoothed return within 5% of optimal from episode | wrong drops under 0.05 from episode (seeds never) | decisions pi / Phi / Q (last window) | model learnings per run |\n");
     out.push_str(&"| --- ".repeat(2 + 3 * w.len() + 4));
     out.push_str("|\n");
-    // the optimum of the first arm's episodes (every arm of an experiment meets the same
-    // starts in the same room)
-    let mut optimal: Option<[Vec<Vec<f64>>; 2]> = None;
+    // the optimum of the episodes each group of arms meets: arms with the same start
+    // schedule, taught episodes and room meet the same starts (the start stream is the
+    // seed's own); confidence and demos have several groups
+    let meets = |a: &Arm| (a.teaching.start, a.teaching.episodes, a.transferred);
+    let mut optimal: Vec<(&Arm, [Vec<Vec<f64>>; 2])> = Vec::new();
     for arm in arms {
         let of_arm = runs_of(runs, arm);
         let n = of_arm.len();
@@ -445,13 +447,19 @@ pub fn summary_table(
             shares.join(" / "),
             with_interval(lm, lh, n, 1)
         );
-        if optimal.is_none() {
-            optimal = Some([OPTIMAL_RETURN, OPTIMAL_STEPS].map(|f| per_episode(&of_arm, f)));
+        if !optimal.iter().any(|(a, _)| meets(a) == meets(arm)) {
+            let of_group = [OPTIMAL_RETURN, OPTIMAL_STEPS].map(|f| per_episode(&of_arm, f));
+            optimal.push((arm, of_group));
         }
     }
-    if let Some([ret, steps]) = optimal {
+    let groups = optimal.len();
+    for (arm, [ret, steps]) in optimal {
         let n = ret.len();
-        let _ = write!(out, "| optimal | {n} |");
+        let name = match groups {
+            1 => "optimal".to_string(),
+            _ => format!("optimal, the starts of {}", label(experiment, arm)),
+        };
+        let _ = write!(out, "| {name} | {n} |");
         for &win in &w {
             let (m, h) = window_mean(&ret, win);
             let _ = write!(out, " {} |", with_interval(m, h, n, 2));
@@ -505,7 +513,8 @@ pub fn blocks_table(settings: &Settings, arms: &[Arm], runs: &[Run]) -> String {
         let ret = per_episode(&of_arm, RETURN);
         let wrong = per_episode(&of_arm, WRONG_DROPS);
         let seeds = of_arm.len();
-        for b in 0..(settings.episodes as usize).div_ceil(n) {
+        // whole blocks only: a last one cut short by the run's end has no last window
+        for b in 0..settings.episodes as usize / n {
             let first = (b * n + 1, b * n + head);
             let last = ((b + 1) * n - tail + 1, (b + 1) * n);
             let c = |v: &[Vec<f64>], win, d| {

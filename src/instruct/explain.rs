@@ -88,9 +88,7 @@ impl Contrast {
     pub fn top(&self, n: usize) -> impl Iterator<Item = &Reason> {
         self.reasons.iter().filter(|r| r.value != 0.0).take(n)
     }
-}
 
-impl Contrast {
     /// `Goto(B2) over Goto(B1) by +9.07`, or `Pickup at log-odds +2.10` alone.
     pub fn headline(&self) -> String {
         match &self.runner_up {

@@ -149,7 +149,9 @@ impl LearnedMln {
             &train,
             &[spec.name],
             opts,
-            // a search that panicked left the counts as they were before it
+            // a search that failed or panicked left the counts empty (the search takes them
+            // out while it runs): only speed is lost, the cache changes no result. Copies
+            // of a session (an experiment's arms) share this cache; the last search wins
             &mut columns.lock().unwrap_or_else(|e| e.into_inner()),
         )?;
         LearnedMln::compiled(spec, mln, trained_on, critic, columns)

@@ -354,7 +354,7 @@ mod tests {
 
     #[test]
     fn refusals_are_typed() {
-        let (mln, q, db) = query();
+        let (_, q, db) = query();
         let err = |a: &GroundAtom| q.explain(&db, a).unwrap_err();
         assert!(matches!(
             err(&atom("Cancer", &["Zed"])),
@@ -388,6 +388,5 @@ mod tests {
         let e = hq.explain(&db, &atom("Cancer", &["Anna"])).unwrap_err();
         assert_eq!(e, ExplainError::Decided("Cancer(Anna)".into()));
         assert!(hq.explain(&db, &atom("Cancer", &["Bob"])).is_ok());
-        let _ = mln;
     }
 }

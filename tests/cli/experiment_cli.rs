@@ -158,5 +158,20 @@ fn every_experiment_writes_its_folder_and_one_seed_shows_no_interval() {
     assert!(read("table1").contains("| formula of GotoBasket"));
     assert!(read("transfer").contains("transfer runs in large"));
     assert!(read("demos").contains("| IF 1 taught episode | 1 |"));
+    // arms that meet other starts (other schedules, other taught episodes) have an
+    // optimum each; those of one experiment's one teaching share it
+    let optima = |e: &str| {
+        read(e)
+            .lines()
+            .filter(|l| l.starts_with("| optimal"))
+            .count()
+    };
+    assert_eq!(
+        optima("confidence"),
+        2,
+        "exp1's blocks and exp2's random starts"
+    );
+    assert_eq!(optima("demos"), sorter::experiment::DEMOS.len());
+    assert_eq!(optima("exp2"), 1);
     let _ = std::fs::remove_dir_all(&out);
 }

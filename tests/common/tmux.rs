@@ -12,8 +12,9 @@ pub struct Tmux {
     socket: String,
 }
 
-/// Whether `program -V` (or `program -V` style version flag) runs here; under CI
-/// (CI=true, where `.ci/run` installs what the tests need) a missing one is a failure.
+/// Whether `program version_flag` runs here (it exits 0, or at least answers on stderr, as
+/// `ssh -V` does); without it a test says so and passes, but under CI (CI=true, where
+/// `.ci/run` installs what the tests need) a missing one is a failure.
 pub fn available(program: &str, version_flag: &str, test: &str) -> bool {
     let found = Command::new(program)
         .arg(version_flag)
@@ -27,7 +28,7 @@ pub fn available(program: &str, version_flag: &str, test: &str) -> bool {
         use std::io::Write;
         let _ = writeln!(
             std::io::stderr(),
-            "{test} skipped: it needs {program}, which is not installed"
+            "{test} skipped: it needs {program}, which is not installed (`.ci/run` installs it)"
         );
     }
     found

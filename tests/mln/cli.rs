@@ -247,7 +247,6 @@ mod binary {
         }
     }
 
-    /// Runs and expects success; returns stdout.
     /// `sorter mln CMD -i MLN -t DBS -o OUT -ne QUERY`, to which a test may add flags.
     fn learn<'a>(
         cmd: &'a str,
@@ -259,6 +258,7 @@ mod binary {
         ["mln", cmd, "-i", mln, "-t", dbs, "-o", out, "-ne", query]
     }
 
+    /// Runs and expects success; returns stdout.
     fn ok(args: &[&str]) -> String {
         let o = sorter(args);
         assert!(o.ok, "{args:?} failed: {}", o.stderr);

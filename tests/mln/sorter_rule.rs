@@ -33,11 +33,6 @@ fn learns_the_sorting_rule() {
         // rooms of 6 or 8 things
         let k = if rng.random_bool(0.5) { 3 } else { 4 };
         let db = sorter_db(&mut rng, k, true);
-        let truth: Vec<String> = db
-            .atoms()
-            .filter(|(a, _)| a.pred == "Goto")
-            .map(|(a, _)| a.args[0].clone())
-            .collect();
         let mut ev = Database::new();
         for (a, t) in db.atoms().filter(|(a, _)| a.pred != "Goto") {
             let args: Vec<&str> = a.args.iter().map(|s| s.as_str()).collect();
@@ -56,7 +51,6 @@ fn learns_the_sorting_rule() {
                 .unwrap()
         };
         let best = m.iter().max_by(|a, b| a.1.total_cmp(&b.1)).unwrap();
-        let _ = truth;
         if best.0.args[0].starts_with('B') && col(&best.0.args[0]) == col(&carried_color) {
             right += 1;
         }
