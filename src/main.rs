@@ -353,7 +353,7 @@ fn transferred_run(
     let (agent, confidence) = (config.agent, config.confidence);
     let mut teaching = config.clone();
     teaching.layout = room;
-    let taught = sorter::experiment::taught(teaching)?;
+    let taught = sorter::experiment::taught(teaching, &Default::default())?;
     let alone = taught
         .transfer(config.layout, config.start)
         .with_agent(agent, confidence);

@@ -436,6 +436,11 @@ impl Session {
             data: self.training_data(),
             structure: self.config.structure.clone(),
             previous: self.models.clone(),
+            columns: self
+                .models
+                .as_ref()
+                .map(Models::columns)
+                .unwrap_or_default(),
         }
     }
 

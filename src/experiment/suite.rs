@@ -8,7 +8,7 @@ use super::rules::{RuleOutcome, probe_states, score, teaching_is_informative};
 use super::run::go_on_observed;
 use crate::agent::{AgentKind, ConfidenceKind, DecisionStats, EpisodeRow, Session, SessionConfig};
 use crate::domain::{Layout, StartMode};
-use crate::instruct::{Models, TeacherKind};
+use crate::instruct::{ColumnStore, LearningJob, Models, TeacherKind};
 use crate::mln::MlnError;
 use rayon::prelude::*;
 
@@ -191,14 +191,19 @@ impl Settings {
 }
 
 /// A seed's session at the end of its teaching, its models learned from it (unless the
-/// agent is Q alone; experiments teach as IF, whose copies serve every agent).
-pub fn taught(config: SessionConfig) -> Result<Session, MlnError> {
+/// agent is Q alone; experiments teach as IF, whose copies serve every agent) with the
+/// structure searches' counts in `columns`.
+pub fn taught(config: SessionConfig, columns: &ColumnStore) -> Result<Session, MlnError> {
     let mut session = Session::new(config);
     while session.phase() == crate::agent::Phase::Train {
         session.run_episode();
     }
     if session.config().agent != AgentKind::Q && session.dataset_sizes().0 > 0 {
-        session.learn_models(&mut |_, _| {})?;
+        let job = LearningJob {
+            columns: columns.clone(),
+            ..session.learning_job()
+        };
+        session.set_models(job.run(&mut |_, _| {})?);
     }
     Ok(session)
 }
@@ -251,15 +256,19 @@ pub fn run_arms(
         )
     };
     let probes = probe_states(&settings.base.layout, super::rules::PROBE_STATES);
-    let cells: Vec<(Teaching, u64)> = teachings
+    // the teachings of one seed meet many of the same states: their structure searches
+    // share the counts of one store
+    let columns: Vec<ColumnStore> = seeds.iter().map(|_| ColumnStore::default()).collect();
+    let cells: Vec<(Teaching, usize)> = teachings
         .iter()
-        .flat_map(|&t| seeds.iter().map(move |&s| (t, s)))
+        .flat_map(|&t| (0..seeds.len()).map(move |s| (t, s)))
         .collect();
     let by_cell: Vec<Vec<Run>> = in_parallel(jobs, || {
         cells
             .par_iter()
-            .map(|&(teaching, seed)| {
-                let session = taught(settings.config(teaching, seed))?;
+            .map(|&(teaching, s)| {
+                let seed = seeds[s];
+                let session = taught(settings.config(teaching, seed), &columns[s])?;
                 arms.iter()
                     .filter(|a| a.teaching == teaching)
                     .map(|&arm| {

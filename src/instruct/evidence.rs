@@ -1,7 +1,7 @@
 //! A state as ground predicates (the paper's Table 1 vocabulary), for the Markov logic models.
 
-use crate::domain::{Action, State, Thing};
-use crate::mln::{Database, MlnError};
+use crate::domain::{Action, Colour, State, Thing};
+use crate::mln::{Database, IndexedEvidence, MlnError, Vocabulary};
 
 /// The state's predicates, declared in every model (things and colours come from each
 /// database; each model adds its own target predicate).
@@ -16,37 +16,128 @@ isBasket(thing)
 colorequal(thing, thing)
 ";
 
+/// The state predicates, as declared in `STATE_DECLARATIONS`, with their argument types.
+const STATE_PREDICATES: [(&str, &[usize]); 8] = [
+    ("isCarrying", &[]),
+    ("Carrying", &[THING]),
+    ("Color", &[THING, COLOR]),
+    ("inBasket", &[THING]),
+    ("Botat", &[THING]),
+    ("isObject", &[THING]),
+    ("isBasket", &[THING]),
+    ("colorequal", &[THING, THING]),
+];
+const THING: usize = 0;
+const COLOR: usize = 1;
+const IS_CARRYING: usize = 0;
+const CARRYING: usize = 1;
+const COLOR_OF: usize = 2;
+const IN_BASKET: usize = 3;
+const BOTAT: usize = 4;
+const IS_OBJECT: usize = 5;
+const IS_BASKET: usize = 6;
+const COLOREQUAL: usize = 7;
+
+/// The vocabulary of `indexed_evidence`: the state predicates, types `thing` and `color`.
+pub fn state_vocabulary() -> Vocabulary {
+    Vocabulary {
+        preds: (STATE_PREDICATES.iter())
+            .map(|(name, args)| (name.to_string(), args.to_vec()))
+            .collect(),
+        types: vec!["thing".into(), "color".into()],
+    }
+}
+
+/// An argument of a state atom.
+#[derive(Clone, Copy)]
+enum Arg {
+    Thing(Thing),
+    Colour(Colour),
+}
+
+/// Calls `fact` with every true atom of the state (a `STATE_PREDICATES` index and its
+/// arguments), always in the same order, which fixes the order of the constants in the
+/// named and the indexed evidence alike.
+fn for_each_fact(state: &State, mut fact: impl FnMut(usize, &[Arg])) {
+    use Arg::Thing as T;
+    if let Some(o) = state.carrying() {
+        fact(IS_CARRYING, &[]);
+        fact(CARRYING, &[T(o)]);
+    }
+    for t in state.things() {
+        fact(COLOR_OF, &[T(t), Arg::Colour(state.colour(t))]);
+        fact(
+            if state.is_object(t) {
+                IS_OBJECT
+            } else {
+                IS_BASKET
+            },
+            &[T(t)],
+        );
+        if state.in_basket(t) {
+            fact(IN_BASKET, &[T(t)]);
+        }
+        for u in state.things() {
+            if u != t && state.colour(u) == state.colour(t) {
+                fact(COLOREQUAL, &[T(t), T(u)]);
+            }
+        }
+    }
+    fact(BOTAT, &[T(state.robot_at())]);
+}
+
 /// True ground atoms of a state, as (predicate, arguments); every other atom is false.
 pub fn state_atoms(state: &State) -> Vec<(&'static str, Vec<String>)> {
     // each name built once (formatting them per atom was a good part of a decision)
     let names: Vec<String> = state.things().map(|t| state.thing_name(t)).collect();
-    let name = |t: Thing| names[t.0 as usize].clone();
     let mut atoms = Vec::with_capacity(4 * state.n_things());
-    if let Some(o) = state.carrying() {
-        atoms.push(("isCarrying", vec![]));
-        atoms.push(("Carrying", vec![name(o)]));
-    }
-    for t in state.things() {
-        atoms.push(("Color", vec![name(t), state.colour(t).constant()]));
-        atoms.push((
-            if state.is_object(t) {
-                "isObject"
-            } else {
-                "isBasket"
-            },
-            vec![name(t)],
-        ));
-        if state.in_basket(t) {
-            atoms.push(("inBasket", vec![name(t)]));
-        }
-        for u in state.things() {
-            if u != t && state.colour(u) == state.colour(t) {
-                atoms.push(("colorequal", vec![name(t), name(u)]));
-            }
-        }
-    }
-    atoms.push(("Botat", vec![name(state.robot_at())]));
+    for_each_fact(state, |pred, args| {
+        let args = (args.iter())
+            .map(|a| match a {
+                Arg::Thing(t) => names[t.0 as usize].clone(),
+                Arg::Colour(c) => c.constant(),
+            })
+            .collect();
+        atoms.push((STATE_PREDICATES[pred].0, args));
+    });
     atoms
+}
+
+/// The state as evidence in `state_vocabulary`, its constants numbered as a database of
+/// `state_atoms` would first name them; `things` maps each `thing` constant to its thing.
+pub fn indexed_evidence(state: &State) -> (IndexedEvidence, Vec<Thing>) {
+    let mut ev = IndexedEvidence {
+        consts: vec![Vec::new(), Vec::new()],
+        atoms: Vec::with_capacity(4 * state.n_things()),
+        args: Vec::with_capacity(8 * state.n_things()),
+    };
+    let mut things: Vec<Thing> = Vec::with_capacity(state.n_things());
+    let mut colours: Vec<Colour> = Vec::new();
+    for_each_fact(state, |pred, args| {
+        ev.atoms.push((pred, ev.args.len()));
+        for a in args {
+            let ix = match *a {
+                Arg::Thing(t) => first_place(&mut things, t, || {
+                    ev.consts[THING].push(state.thing_name(t))
+                }),
+                Arg::Colour(c) => {
+                    first_place(&mut colours, c, || ev.consts[COLOR].push(c.constant()))
+                }
+            };
+            ev.args.push(ix);
+        }
+    });
+    (ev, things)
+}
+
+/// The place of `x` in `seen`, appended (and `named`) when it is new.
+fn first_place<X: PartialEq>(seen: &mut Vec<X>, x: X, named: impl FnOnce()) -> u32 {
+    let i = seen.iter().position(|y| *y == x).unwrap_or_else(|| {
+        seen.push(x);
+        named();
+        seen.len() - 1
+    });
+    i as u32
 }
 
 /// The state as an evidence database.

@@ -15,8 +15,8 @@ pub use evidence::{STATE_DECLARATIONS, action_atom, state_atoms, state_database}
 pub use explain::{Contrast, Reason, WhyError};
 pub use instruction::{Instruction, Spoken, phi_reading, pi_reading, point_at};
 pub use models::{
-    LearnedMln, LearningJob, ModelOutputs, Models, PhiBinding, PiForm, PiModel, learn_models,
-    learn_models_from, normalise, structure_options,
+    ColumnStore, LearnedMln, LearningJob, ModelOutputs, Models, PhiBinding, PiForm, PiModel,
+    learn_models, learn_models_from, normalise, structure_options,
 };
 pub use projection::phi_key;
 pub use teacher::{Teacher, TeacherKind};

@@ -3,12 +3,16 @@
 //! background knowledge alone.
 
 use super::dataset::{PhiExample, PiExample, TrainingData, Verdict};
-use super::evidence::{STATE_DECLARATIONS, action_atom, state_database};
-use super::instruction::{Instruction, pi_reading, point_at};
-use crate::domain::{Action, State};
-use crate::mln::{
-    ColumnCache, CompiledQuery, Database, Mln, MlnError, StructureOptions, learn_structure_cached,
+use super::evidence::{
+    STATE_DECLARATIONS, action_atom, indexed_evidence, state_database, state_vocabulary,
 };
+use super::instruction::{Instruction, pi_reading, point_at};
+use crate::domain::{Action, State, Thing};
+use crate::mln::{
+    ColumnCache, CompiledQuery, Database, IndexedEvidence, Mln, MlnError, StructureOptions,
+    VocabularyMap, learn_structure_cached,
+};
+use rustc_hash::FxHashMap;
 use std::sync::{Arc, Mutex};
 
 /// An option kind's MLN: its target predicate and the background formulas it starts from.
@@ -102,9 +106,112 @@ pub struct LearnedMln {
     /// A critic: learned from the options of its kind that rewards judged (target true for
     /// a bonus, false for a penalty), so its marginal is P(this option is right here).
     pub critic: bool,
-    /// The clause counts of its structure search, shared with the MLN relearned from it,
-    /// whose search then walks only the examples that are new.
-    columns: Arc<Mutex<ColumnCache>>,
+    /// The clause counts of the structure searches it was learned with, which the MLNs
+    /// learned after it share.
+    columns: ColumnStore,
+    /// Its marginals at every state it was asked about, shared by its copies.
+    memo: Memo,
+    /// How it reads a state's indexed evidence (None: it is asked with a database).
+    vocabulary: Option<VocabularyMap>,
+}
+
+/// The clause counts of structure searches, one cache per MLN (by title), shared by every
+/// learning given the same store: a session's relearnings and its copies (an experiment's
+/// arms), and in an experiment every teaching of one seed, which meet many of the same
+/// states. It changes no result, only how often a clause is walked over a state.
+#[derive(Clone, Default)]
+pub struct ColumnStore(Arc<Mutex<FxHashMap<String, Arc<Mutex<ColumnCache>>>>>);
+
+impl std::fmt::Debug for ColumnStore {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let n = self.0.lock().map_or(0, |m| m.len());
+        write!(f, "ColumnStore({n} MLNs)")
+    }
+}
+
+impl ColumnStore {
+    /// Runs `search` with the cache of the MLN `title`, or with an empty one while
+    /// another thread searches with it (only speed is lost).
+    fn with_cache<T>(&self, title: &str, search: impl FnOnce(&mut ColumnCache) -> T) -> T {
+        let cache = {
+            let mut caches = self.0.lock().unwrap_or_else(|e| e.into_inner());
+            Arc::clone(caches.entry(title.to_string()).or_default())
+        };
+        match cache.try_lock() {
+            Ok(mut c) => search(&mut c),
+            // a search that panicked left the counts empty (the search takes them out
+            // while it runs), which is a cache like any other
+            Err(std::sync::TryLockError::Poisoned(e)) => search(&mut e.into_inner()),
+            Err(std::sync::TryLockError::WouldBlock) => search(&mut ColumnCache::default()),
+        }
+    }
+}
+
+/// A target atom's marginal: the thing its argument names (None for `Pickup`, `Drop`), and
+/// its probability.
+type Marginal = (Option<Thing>, f64);
+
+/// An MLN's marginals by the state's evidence (`evidence_key`), shared by every copy of
+/// the MLN: the copies of one taught session (an experiment's arms) and the MLNs a
+/// relearning kept (their examples did not change) meet the same states again, and a
+/// marginal is a pure function of the MLN and the evidence, so a copy never asks twice.
+#[derive(Clone, Default)]
+struct Memo(Arc<Mutex<FxHashMap<EvidenceKey, Arc<[Marginal]>>>>);
+
+impl std::fmt::Debug for Memo {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let n = self.0.lock().map_or(0, |m| m.len());
+        write!(f, "Memo({n} states)")
+    }
+}
+
+/// What a state's evidence depends on (`state_atoms`): how many objects and baskets, and
+/// the packed colours, inBasket, Botat and Carrying.
+type EvidenceKey = (usize, usize, u128);
+
+fn evidence_key(state: &State) -> EvidenceKey {
+    (state.n_objects(), state.n_baskets(), state.key().0)
+}
+
+/// A state's evidence, indexed or as a database, each built the first time a model needs
+/// it.
+pub struct Evidence<'s> {
+    state: &'s State,
+    db: Option<Option<Database>>,
+    /// With each `thing` constant's thing.
+    indexed: Option<(IndexedEvidence, Vec<Thing>)>,
+}
+
+impl<'s> Evidence<'s> {
+    pub fn of(state: &'s State) -> Evidence<'s> {
+        Evidence {
+            state,
+            db: None,
+            indexed: None,
+        }
+    }
+
+    fn indexed(&mut self) -> &(IndexedEvidence, Vec<Thing>) {
+        let state = self.state;
+        self.indexed.get_or_insert_with(|| indexed_evidence(state))
+    }
+
+    /// None when the state cannot be written as evidence (models then read nothing).
+    fn database(&mut self) -> Option<&Database> {
+        let state = self.state;
+        self.db
+            .get_or_insert_with(|| state_database(state).ok())
+            .as_ref()
+    }
+}
+
+/// An MLN's name as shown with its formulas: its kind, or `Drop critic`.
+fn title(name: &str, critic: bool) -> String {
+    if critic {
+        format!("{name} critic")
+    } else {
+        name.to_string()
+    }
 }
 
 /// One training example of an MLN: the state, and the target atom when it is true.
@@ -130,6 +237,7 @@ impl LearnedMln {
         opts: &StructureOptions,
         previous: Option<&LearnedMln>,
         critic: bool,
+        columns: &ColumnStore,
     ) -> Result<LearnedMln, MlnError> {
         let trained_on = fingerprint(examples);
         if let Some(p) = previous
@@ -141,20 +249,10 @@ impl LearnedMln {
             .iter()
             .map(|(state, target)| with_target(state, target.clone()))
             .collect::<Result<Vec<_>, _>>()?;
-        let columns = previous
-            .filter(|p| p.name == spec.name && p.critic == critic)
-            .map_or_else(Default::default, |p| Arc::clone(&p.columns));
-        let mln = learn_structure_cached(
-            &seed_mln(spec)?,
-            &train,
-            &[spec.name],
-            opts,
-            // a search that failed or panicked left the counts empty (the search takes them
-            // out while it runs): only speed is lost, the cache changes no result. Copies
-            // of a session (an experiment's arms) share this cache; the last search wins
-            &mut columns.lock().unwrap_or_else(|e| e.into_inner()),
-        )?;
-        LearnedMln::compiled(spec, mln, trained_on, critic, columns)
+        let mln = columns.with_cache(&title(spec.name, critic), |cache| {
+            learn_structure_cached(&seed_mln(spec)?, &train, &[spec.name], opts, cache)
+        })?;
+        LearnedMln::compiled(spec, mln, trained_on, critic, columns.clone())
     }
 
     fn compiled(
@@ -162,15 +260,25 @@ impl LearnedMln {
         mln: Mln,
         trained_on: u64,
         critic: bool,
-        columns: Arc<Mutex<ColumnCache>>,
+        columns: ColumnStore,
     ) -> Result<LearnedMln, MlnError> {
+        let query = CompiledQuery::new(&mln, &[spec.name])?;
+        // the target's argument, if any, must be a thing: it is read as one
+        let target_of_things = (mln.predicates().iter())
+            .find(|p| p.name == spec.name)
+            .is_some_and(|p| p.args.iter().all(|t| t == "thing"));
+        let vocabulary = target_of_things
+            .then(|| query.vocabulary_map(&state_vocabulary()))
+            .flatten();
         Ok(LearnedMln {
             name: spec.name,
-            query: CompiledQuery::new(&mln, &[spec.name])?,
+            query,
             mln,
             trained_on,
             critic,
             columns,
+            memo: Memo::default(),
+            vocabulary,
         })
     }
 
@@ -208,29 +316,46 @@ impl LearnedMln {
 
     /// The name shown with its formulas: the option kind, or `Drop critic`.
     pub fn title(&self) -> String {
-        if self.critic {
-            format!("{} critic", self.name)
-        } else {
-            self.name.to_string()
-        }
+        title(self.name, self.critic)
     }
 
-    /// P(target atom) for each grounding, as (arguments, probability), read as `read`
-    /// says; the arguments are borrowed, so a decision builds no strings for them. An
+    /// P(target atom) for each grounding at `evidence`'s state, remembered. An
     /// inconsistent query reads nothing.
-    fn marginals<T>(
-        &self,
-        evidence: &Database,
-        mut read: impl FnMut(&[&str], f64) -> Option<T>,
-    ) -> Vec<T> {
+    fn marginals(&self, evidence: &mut Evidence) -> Arc<[Marginal]> {
+        let key = evidence_key(evidence.state);
+        if let Some(m) = self.memo.0.lock().ok().and_then(|m| m.get(&key).cloned()) {
+            return m;
+        }
+        let fresh = self.marginals_fresh(evidence);
+        if let Ok(mut memo) = self.memo.0.lock() {
+            memo.insert(key, Arc::clone(&fresh));
+        }
+        fresh
+    }
+
+    /// As `marginals`, asking the MLN: with the indexed evidence where the MLN reads it,
+    /// else with the database.
+    fn marginals_fresh(&self, evidence: &mut Evidence) -> Arc<[Marginal]> {
         let mut out = Vec::new();
-        let queried = self.query.for_each_marginal(evidence, &mut |_, args, p| {
-            out.extend(read(args, p));
-        });
+        let queried = if let Some(map) = &self.vocabulary {
+            let (ev, things) = evidence.indexed();
+            self.query
+                .for_each_marginal_indexed(map, ev, &mut |args, p| {
+                    out.push((args.first().map(|&i| things[i as usize]), p));
+                })
+        } else {
+            let state = evidence.state;
+            let Some(db) = evidence.database() else {
+                return Arc::new([]);
+            };
+            self.query.for_each_marginal(db, &mut |_, args, p| {
+                out.push((args.first().and_then(|a| state.thing_named(a)), p));
+            })
+        };
         if queried.is_err() {
             out.clear();
         }
-        out
+        out.into()
     }
 
     /// The formulas by decreasing |weight|, hard ones first (the paper's Table 1).
@@ -336,6 +461,7 @@ impl PiModel {
         earned: &[PiExample],
         opts: &StructureOptions,
         previous: Option<&PiModel>,
+        columns: &ColumnStore,
         started: &mut dyn FnMut(&'static str),
     ) -> Result<PiModel, MlnError> {
         let before = |name: &str| {
@@ -351,7 +477,7 @@ impl PiModel {
                     started(spec.name);
                     let before =
                         previous.and_then(|p| p.critics.iter().find(|k| k.name == spec.name));
-                    LearnedMln::learn(spec, &judged, opts, before, true)
+                    LearnedMln::learn(spec, &judged, opts, before, true, columns)
                 })
             })
             .collect::<Result<Vec<_>, _>>()?;
@@ -375,6 +501,7 @@ impl PiModel {
                 opts,
                 before(GESTURE_KIND.name),
                 false,
+                columns,
             )?];
             return Ok(PiModel {
                 form,
@@ -387,7 +514,7 @@ impl PiModel {
             .map(|spec| {
                 started(spec.name);
                 let labelled = per_option_examples(spec.name, examples, earned);
-                LearnedMln::learn(spec, &labelled, opts, before(spec.name), false)
+                LearnedMln::learn(spec, &labelled, opts, before(spec.name), false, columns)
             })
             .collect::<Result<Vec<_>, _>>()?;
         Ok(PiModel {
@@ -398,36 +525,36 @@ impl PiModel {
     }
 
     /// P(the option is right here) for each admissible option whose kind has a critic.
-    pub fn critic_given(&self, state: &State, evidence: &Database) -> Vec<(Action, f64)> {
-        self.critics
-            .iter()
-            .flat_map(|critic| {
-                critic.marginals(evidence, |args, p| {
-                    Some((option_of(critic.name, args, state)?, p))
-                })
-            })
-            .filter(|(a, _)| state.admissible().contains(*a))
-            .collect()
+    pub fn critic_given(&self, evidence: &mut Evidence) -> Vec<(Action, f64)> {
+        let state = evidence.state;
+        let mut out = Vec::new();
+        for critic in &self.critics {
+            for &(thing, p) in critic.marginals(evidence).iter() {
+                out.extend(option_of(critic.name, thing, state).map(|a| (a, p)));
+            }
+        }
+        out.retain(|(a, _)| state.admissible().contains(*a));
+        out
     }
 
     pub fn distribution(&self, state: &State) -> Vec<(Action, f64)> {
-        state_database(state)
-            .map(|evidence| self.distribution_given(state, &evidence))
-            .unwrap_or_default()
+        self.distribution_given(&mut Evidence::of(state))
     }
 
-    /// As `distribution`, with the state's evidence already built.
-    pub fn distribution_given(&self, state: &State, evidence: &Database) -> Vec<(Action, f64)> {
-        normalise(self.scores_given(state, evidence))
+    /// As `distribution`, sharing the state's evidence with the other models.
+    pub fn distribution_given(&self, evidence: &mut Evidence) -> Vec<(Action, f64)> {
+        normalise(self.scores_given(evidence))
     }
 
     /// Each admissible option's target-atom marginal, before normalisation.
-    fn scores_given(&self, state: &State, evidence: &Database) -> Vec<(Action, f64)> {
-        let admissible = state.admissible();
-        let mut scores: Vec<(Action, f64)> = admissible.iter().map(|a| (a, 0.0)).collect();
+    fn scores_given(&self, evidence: &mut Evidence) -> Vec<(Action, f64)> {
+        let state = evidence.state;
+        let mut scores: Vec<(Action, f64)> = state.admissible().iter().map(|a| (a, 0.0)).collect();
         for kind in &self.kinds {
-            let read = |args: &[&str], p| Some((option_of(kind.name, args, state)?, p));
-            for (action, p) in kind.marginals(evidence, read) {
+            for &(thing, p) in kind.marginals(evidence).iter() {
+                let Some(action) = option_of(kind.name, thing, state) else {
+                    continue;
+                };
                 if let Some(slot) = scores.iter_mut().find(|(a, _)| *a == action) {
                     slot.1 = p;
                 }
@@ -439,14 +566,13 @@ impl PiModel {
 
 /// The option a target atom of the MLN `kind` stands for: `Point(x)` read as a gesture is,
 /// `GotoObject` only of objects, `GotoBasket` only of baskets.
-fn option_of(kind: &str, args: &[&str], state: &State) -> Option<Action> {
-    let thing = || state.thing_named(args.first()?);
+fn option_of(kind: &str, thing: Option<Thing>, state: &State) -> Option<Action> {
     match kind {
-        "Point" => pi_reading(state, Instruction::Point(thing()?)),
+        "Point" => pi_reading(state, Instruction::Point(thing?)),
         "Pickup" => Some(Action::Pickup),
         "Drop" => Some(Action::Drop),
-        "GotoObject" => thing().filter(|t| state.is_object(*t)).map(Action::Goto),
-        "GotoBasket" => thing().filter(|t| state.is_basket(*t)).map(Action::Goto),
+        "GotoObject" => thing.filter(|t| state.is_object(*t)).map(Action::Goto),
+        "GotoBasket" => thing.filter(|t| state.is_basket(*t)).map(Action::Goto),
         _ => None,
     }
 }
@@ -462,6 +588,7 @@ impl PhiBinding {
         examples: &[PhiExample],
         opts: &StructureOptions,
         previous: Option<&PhiBinding>,
+        columns: &ColumnStore,
     ) -> Result<PhiBinding, MlnError> {
         let labelled: Vec<Labelled> = examples
             .iter()
@@ -479,26 +606,23 @@ impl PhiBinding {
                 opts,
                 previous.map(|p| &p.model),
                 false,
+                columns,
             )?,
         })
     }
 
     /// (thing, probability) for every thing of the state.
-    pub fn binding(&self, state: &State) -> Vec<(crate::domain::Thing, f64)> {
-        state_database(state)
-            .map(|evidence| self.binding_given(state, &evidence))
-            .unwrap_or_default()
+    pub fn binding(&self, state: &State) -> Vec<(Thing, f64)> {
+        self.binding_given(&mut Evidence::of(state))
     }
 
-    /// As `binding`, with the state's evidence already built.
-    pub fn binding_given(
-        &self,
-        state: &State,
-        evidence: &Database,
-    ) -> Vec<(crate::domain::Thing, f64)> {
-        self.model.marginals(evidence, |args, p| {
-            Some((state.thing_named(args.first()?)?, p))
-        })
+    /// As `binding`, sharing the state's evidence with the other models.
+    pub fn binding_given(&self, evidence: &mut Evidence) -> Vec<(Thing, f64)> {
+        let marginals = self.model.marginals(evidence);
+        marginals
+            .iter()
+            .filter_map(|&(t, p)| Some((t?, p)))
+            .collect()
     }
 }
 
@@ -533,14 +657,18 @@ pub struct ModelOutputs {
 impl Models {
     /// Both models' outputs at `state`, from one translation of the state into evidence.
     pub fn outputs(&self, state: &State) -> ModelOutputs {
-        let Ok(evidence) = state_database(state) else {
-            return ModelOutputs::default();
-        };
+        let mut evidence = Evidence::of(state);
         ModelOutputs {
-            pi: self.pi.distribution_given(state, &evidence),
-            critic: self.pi.critic_given(state, &evidence),
-            binding: self.phi.binding_given(state, &evidence),
+            pi: self.pi.distribution_given(&mut evidence),
+            critic: self.pi.critic_given(&mut evidence),
+            binding: self.phi.binding_given(&mut evidence),
         }
+    }
+
+    /// The structure searches' counts these models were learned with, for their
+    /// relearning.
+    pub fn columns(&self) -> ColumnStore {
+        self.phi.model.columns.clone()
     }
 
     /// Model name -> (weight, formula), each by decreasing |weight| (the paper's Table 1).
@@ -574,6 +702,8 @@ pub struct LearningJob {
     pub structure: StructureOptions,
     /// The models in force, whose MLNs are reused where their examples did not change.
     pub previous: Option<Models>,
+    /// The structure searches' counts to learn with (see `ColumnStore`).
+    pub columns: ColumnStore,
 }
 
 impl LearningJob {
@@ -583,6 +713,7 @@ impl LearningJob {
             &self.data,
             &self.structure,
             self.previous.as_ref(),
+            &self.columns,
             progress,
         )
     }
@@ -595,15 +726,17 @@ pub fn learn_models(
     opts: &StructureOptions,
     progress: &mut dyn FnMut(&str, f64),
 ) -> Result<Models, MlnError> {
-    learn_models_from(form, data, opts, None, progress)
+    learn_models_from(form, data, opts, None, &ColumnStore::default(), progress)
 }
 
-/// As `learn_models`, reusing the MLNs of `previous` whose examples did not change.
+/// As `learn_models`, reusing the MLNs of `previous` whose examples did not change, and
+/// the structure searches' counts in `columns`.
 pub fn learn_models_from(
     form: PiForm,
     data: &TrainingData,
     opts: &StructureOptions,
     previous: Option<&Models>,
+    columns: &ColumnStore,
     progress: &mut dyn FnMut(&str, f64),
 ) -> Result<Models, MlnError> {
     if data.pi.is_empty() || data.phi.is_empty() {
@@ -623,13 +756,102 @@ pub fn learn_models_from(
         &data.earned,
         opts,
         previous.map(|m| &m.pi),
+        columns,
         &mut |name| {
             progress(name, done / total);
             done += 1.0;
         },
     )?;
     progress("Attend", (total - 1.0) / total);
-    let phi = PhiBinding::learn(&data.phi, opts, previous.map(|m| &m.phi))?;
+    let phi = PhiBinding::learn(&data.phi, opts, previous.map(|m| &m.phi), columns)?;
     progress("done", 1.0);
     Ok(Models { pi, phi })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::agent::{AgentKind, SessionConfig};
+    use crate::domain::{Layout, StartMode, StartSampler, apply};
+    use rand::SeedableRng;
+
+    /// Every state met from `n` random starts of `layout`, walking random options.
+    fn states(layout: &Layout, n: usize, seed: u64) -> Vec<State> {
+        use rand::Rng;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let mut out = Vec::new();
+        for _ in 0..n {
+            let mut s = StartSampler::new(layout).draw(&mut rng);
+            while !s.is_done() && out.len() < 40 * n {
+                out.push(s);
+                let options: Vec<Action> = s.admissible().iter().collect();
+                s = apply(&s, options[rng.random_range(0..options.len())]).0;
+            }
+        }
+        out
+    }
+
+    /// Every MLN of models taught by a teacher who errs and relearned from rewards (so
+    /// that critics are learned too) reads a state's indexed evidence as its database:
+    /// the same marginals, bit for bit and in the same order, in the room it was taught
+    /// in and in the large one.
+    #[test]
+    fn indexed_evidence_gives_the_database_marginals_bit_for_bit() {
+        let mut config = SessionConfig::new(Layout::classic(), AgentKind::If, StartMode::Random, 3);
+        config.teacher = crate::instruct::TeacherKind::Noisy(0.3);
+        config.replays = false;
+        let session = crate::experiment::run(config, 40, &mut |_, _| {}).unwrap();
+        let models = session.models().expect("learned");
+        assert!(!models.pi.critics.is_empty(), "a critic to check");
+        let mut checked = 0;
+        for layout in [Layout::classic(), Layout::large()] {
+            for s in states(&layout, 30, 5) {
+                let db = state_database(&s).unwrap();
+                let (ev, things) = indexed_evidence(&s);
+                for mln in models.all() {
+                    let map = mln
+                        .vocabulary
+                        .as_ref()
+                        .expect("every model reads states indexed");
+                    let mut named = Vec::new();
+                    (mln.query.for_each_marginal(&db, &mut |_, args, p| {
+                        named.push((
+                            s.thing_named(args.first().copied().unwrap_or("-")),
+                            p.to_bits(),
+                        ))
+                    }))
+                    .unwrap();
+                    let mut indexed = Vec::new();
+                    (mln.query
+                        .for_each_marginal_indexed(map, &ev, &mut |args, p| {
+                            indexed.push((args.first().map(|&i| things[i as usize]), p.to_bits()))
+                        }))
+                    .unwrap();
+                    assert_eq!(named, indexed, "{} at {s}", mln.title());
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked > 1000, "{checked}");
+    }
+
+    /// A model asked again, by itself or by a copy, answers from its memo what it
+    /// answered the first time, and the memo is the fresh query's answer.
+    #[test]
+    fn the_memo_answers_what_the_model_answers() {
+        let config = SessionConfig::new(Layout::classic(), AgentKind::If, StartMode::Random, 4);
+        let session = crate::experiment::run(config, 5, &mut |_, _| {}).unwrap();
+        let models = session.models().expect("learned");
+        let copy = models.clone();
+        for s in states(&Layout::classic(), 10, 6) {
+            let first = models.outputs(&s);
+            let again = copy.outputs(&s);
+            assert_eq!(format!("{first:?}"), format!("{again:?}"));
+            for mln in models.all() {
+                let fresh = mln.marginals_fresh(&mut Evidence::of(&s));
+                assert_eq!(mln.marginals(&mut Evidence::of(&s)), fresh);
+            }
+        }
+        assert!(models.phi.model.memo.0.lock().unwrap().len() >= 10);
+    }
 }

@@ -8,10 +8,10 @@
 //! results are named. Anything else falls back to exact enumeration (same semantics).
 
 use super::database::Database;
-use super::dense::{Dense, Mode, Schema, Truth};
+use super::dense::{Dense, IndexedEvidence, Mode, Schema, Truth, Vocabulary, VocabularyMap};
 use super::error::MlnError;
 use super::exact::network_marginals;
-use super::ground::{CAtom, CFormula, CTerm, Network, atom_index, compile, open_mask, query_preds};
+use super::ground::{CAtom, CFormula, CTerm, Network, compile, open_mask, query_preds};
 use super::model::{GroundAtom, Mln};
 
 #[derive(Debug, Clone)]
@@ -121,6 +121,47 @@ impl CompiledQuery {
             for a in o..o + d.pred_size(q) {
                 d.names_into(&self.schema, q, a, &mut args);
                 sink(&self.mln.preds[q].name, &args, probs[k]);
+                k += 1;
+            }
+        }
+        Ok(())
+    }
+
+    /// How this query reads `vocabulary`'s indexed evidence; None when it cannot (see
+    /// `VocabularyMap::new`, and a model that does not factorise), and then
+    /// `for_each_marginal` answers.
+    pub fn vocabulary_map(&self, vocabulary: &Vocabulary) -> Option<VocabularyMap> {
+        self.fast.as_ref()?;
+        VocabularyMap::new(&self.mln, vocabulary, &self.open)
+    }
+
+    /// As `for_each_marginal` at the evidence `ev` (`map` from `vocabulary_map`), each
+    /// atom's arguments as constant indices: the same probabilities in the same order as
+    /// for the database that names `ev`'s atoms, and not a string built or compared.
+    pub fn for_each_marginal_indexed(
+        &self,
+        map: &VocabularyMap,
+        ev: &IndexedEvidence,
+        sink: &mut dyn FnMut(&[u32], f64),
+    ) -> Result<(), MlnError> {
+        let fast = self
+            .fast
+            .as_ref()
+            .expect("a vocabulary map is made for a fast query");
+        let d = Dense::from_indexed(map, ev, &self.open)?;
+        let probs = self.fast_probs(fast, &d)?;
+        let mut args = Vec::new();
+        let mut k = 0;
+        for &q in &self.qpreds {
+            let o = d.offset[q];
+            for a in o..o + d.pred_size(q) {
+                args.clear();
+                let mut r = a - o;
+                for s in &d.strides[q] {
+                    args.push((r / s) as u32);
+                    r %= s;
+                }
+                sink(&args, probs[k]);
                 k += 1;
             }
         }
@@ -246,6 +287,76 @@ impl CompiledQuery {
     }
 }
 
+/// A fast clause laid against one Dense: each literal's atom as `base` plus the sum of
+/// stride x bound constant over its variables (its constants folded into `base`), so that
+/// finding a grounding's atom is a few multiply-adds (it was a third of a structure search).
+#[derive(Default)]
+struct Plan {
+    /// The evidence literals, those fully bound at depth k (after binding k variables)
+    /// in `lits[ends[k - 1]..ends[k]]` (from 0 at depth 0).
+    lits: Vec<(Placed, bool)>,
+    ends: Vec<usize>,
+    q: Placed,
+    /// (variable, stride) of every placed atom, each atom's run one range.
+    terms: Vec<(usize, usize)>,
+    /// The domain size of the variable bound at each depth.
+    sizes: Vec<u32>,
+}
+
+/// An atom's base index and its range of `Plan::terms`.
+#[derive(Clone, Copy, Default)]
+struct Placed {
+    base: usize,
+    terms: (usize, usize),
+}
+
+impl Plan {
+    /// Lays `c` against `d`, reusing this plan's buffers (a structure search walks
+    /// millions of clause and database pairs, and allocating four vectors for each was a
+    /// good part of its time).
+    fn fill(&mut self, c: &FastClause, d: &Dense<'_>) {
+        let terms = &mut self.terms;
+        terms.clear();
+        let mut place = |a: &CAtom| {
+            let strides = &d.strides[a.pred];
+            let mut base = d.offset[a.pred];
+            let start = terms.len();
+            for (t, &stride) in a.args.iter().zip(strides) {
+                match t {
+                    CTerm::Var(v) => terms.push((*v, stride)),
+                    CTerm::Const(k) => base += *k as usize * stride,
+                }
+            }
+            Placed {
+                base,
+                terms: (start, terms.len()),
+            }
+        };
+        self.lits.clear();
+        self.ends.clear();
+        for at_depth in &c.ev {
+            (self.lits).extend(at_depth.iter().map(|(a, pos)| (place(a), *pos)));
+            self.ends.push(self.lits.len());
+        }
+        self.q = place(&c.q);
+        self.sizes.clear();
+        (self.sizes).extend(
+            c.order
+                .iter()
+                .map(|&v| d.consts[c.var_types[v]].len() as u32),
+        );
+    }
+
+    fn index(&self, a: Placed, bind: &[u32]) -> usize {
+        let terms = &self.terms[a.terms.0..a.terms.1];
+        a.base
+            + terms
+                .iter()
+                .map(|&(v, s)| bind[v] as usize * s)
+                .sum::<usize>()
+    }
+}
+
 /// Binds a fast clause's variables depth-first in `c.order`, pruning a binding under which
 /// an evidence literal is true (it satisfies every grounding below), and calls `sink` with
 /// the query atom and binding of every live grounding.
@@ -256,21 +367,47 @@ fn walk(
     bind: &mut [u32],
     sink: &mut dyn FnMut(usize, &[u32]),
 ) {
+    thread_local! {
+        static PLAN: std::cell::RefCell<Plan> = std::cell::RefCell::default();
+    }
+    PLAN.with(|plan| match plan.try_borrow_mut() {
+        Ok(mut plan) => {
+            plan.fill(c, d);
+            walk_planned(c, &plan, d, depth, bind, sink);
+        }
+        // a sink that walks again gets a plan of its own
+        Err(_) => {
+            let mut own = Plan::default();
+            own.fill(c, d);
+            walk_planned(c, &own, d, depth, bind, sink);
+        }
+    });
+}
+
+fn walk_planned(
+    c: &FastClause,
+    plan: &Plan,
+    d: &Dense<'_>,
+    depth: usize,
+    bind: &mut [u32],
+    sink: &mut dyn FnMut(usize, &[u32]),
+) {
     // evidence literals bound at this depth: a true one satisfies every grounding below
-    for (a, pos) in &c.ev[depth] {
+    let from = if depth == 0 { 0 } else { plan.ends[depth - 1] };
+    for &(a, pos) in &plan.lits[from..plan.ends[depth]] {
         // (an unknown atom reads as false here: evidence literals name closed atoms)
-        if (d.val[atom_index(d, a, bind)] == Truth::True) == *pos {
+        if (d.val[plan.index(a, bind)] == Truth::True) == pos {
             return;
         }
     }
     if depth == c.order.len() {
-        sink(atom_index(d, &c.q, bind), bind);
+        sink(plan.index(plan.q, bind), bind);
         return;
     }
     let v = c.order[depth];
-    for i in 0..d.consts[c.var_types[v]].len() as u32 {
+    for i in 0..plan.sizes[depth] {
         bind[v] = i;
-        walk(c, d, depth + 1, bind, sink);
+        walk_planned(c, plan, d, depth + 1, bind, sink);
     }
 }
 

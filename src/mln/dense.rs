@@ -135,6 +135,134 @@ impl Schema {
     }
 }
 
+/// A database's atoms with their constants as indices: (predicate, where its arguments
+/// start in `args`, truth).
+struct Listed {
+    atoms: Vec<(usize, usize, bool)>,
+    args: Vec<u32>,
+}
+
+/// Each type's constants (the MLN's own first, then the database's in order of first
+/// appearance) and the database's atoms by index; an error names what is undeclared.
+fn resolve<'a>(
+    schema: &Schema,
+    mln: &'a Mln,
+    db: &'a Database,
+) -> Result<(Vec<Vec<&'a str>>, Listed), MlnError> {
+    let nt = mln.types.len();
+    let mut domains: Vec<Domain<'a>> = mln
+        .types
+        .iter()
+        .map(|t| Domain::new(t.constants.iter().map(|s| s.as_str()).collect()))
+        .collect();
+    let type_of = &schema.type_of;
+    let mut listed = Listed {
+        atoms: Vec::with_capacity(db.atoms.len()),
+        args: Vec::with_capacity(2 * db.atoms.len()),
+    };
+    for (p, args, t) in &db.atoms {
+        let Some(&pi) = schema.pred_ix.get(p.as_str()) else {
+            return Err(MlnError::Evidence {
+                expected: "a declared predicate".into(),
+                found: format!("'{p}'"),
+            });
+        };
+        if args.len() != type_of[pi].len() {
+            return Err(MlnError::Evidence {
+                expected: format!("{} argument(s) for '{p}'", type_of[pi].len()),
+                found: format!("{}", args.len()),
+            });
+        }
+        let start = listed.args.len();
+        for (k, a) in args.iter().enumerate() {
+            let ty = type_of[pi][k];
+            if ty >= nt {
+                return Err(MlnError::Evidence {
+                    expected: "a declared type".into(),
+                    found: mln.preds[pi].args[k].clone(),
+                });
+            }
+            listed.args.push(domains[ty].id(a.as_str()));
+        }
+        listed.atoms.push((pi, start, *t));
+    }
+    let consts = domains.into_iter().map(|d| d.names).collect();
+    Ok((consts, listed))
+}
+
+/// Evidence given by constant indices rather than names, in a vocabulary of predicates
+/// and types the caller fixes: a decision's state holds its world as numbers, and naming
+/// it, then finding the names again in every MLN, was most of a query. Every listed atom
+/// is true; every other atom of a closed predicate is false.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct IndexedEvidence {
+    /// Each vocabulary type's constants by index, in the order a database listing the
+    /// same atoms would first name them (so that both lay the atoms out alike).
+    pub consts: Vec<Vec<String>>,
+    /// The true atoms: (vocabulary predicate, where its arguments start in `args`).
+    pub atoms: Vec<(usize, usize)>,
+    /// The atoms' arguments, indices into their types' `consts`, one atom after another.
+    pub args: Vec<u32>,
+}
+
+/// The predicates (name, argument types as indices into `types`) and types (names) that
+/// an `IndexedEvidence` speaks of.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Vocabulary {
+    pub preds: Vec<(String, Vec<usize>)>,
+    pub types: Vec<String>,
+}
+
+/// How one MLN reads a vocabulary: its index of each vocabulary predicate, and for each of
+/// its types the vocabulary type it is (if any), with its predicates' argument types.
+#[derive(Clone, Debug)]
+pub struct VocabularyMap {
+    pred: Vec<usize>,
+    vocabulary_type: Vec<Option<usize>>,
+    type_of: Vec<Vec<usize>>,
+}
+
+impl VocabularyMap {
+    /// None unless the vocabulary's evidence means for `mln` what a database naming it
+    /// would: every vocabulary predicate declared alike and closed (`open` false), and no
+    /// constants of the MLN's own, which a database's would follow.
+    pub fn new(mln: &Mln, vocabulary: &Vocabulary, open: &[bool]) -> Option<VocabularyMap> {
+        if mln.types.iter().any(|t| !t.constants.is_empty()) {
+            return None;
+        }
+        let mut vocabulary_type = vec![None; mln.types.len()];
+        let mut pred = Vec::with_capacity(vocabulary.preds.len());
+        for (name, args) in &vocabulary.preds {
+            let pi = mln.pred_index(name)?;
+            let decl = &mln.preds[pi];
+            if open[pi] || decl.args.len() != args.len() {
+                return None;
+            }
+            for (t, &v) in decl.args.iter().zip(args) {
+                let u = mln.type_index(t)?;
+                if mln.types[u].name != vocabulary.types[v] {
+                    return None;
+                }
+                vocabulary_type[u] = Some(v);
+            }
+            pred.push(pi);
+        }
+        for (u, slot) in vocabulary_type.iter_mut().enumerate() {
+            if slot.is_none() {
+                *slot = vocabulary
+                    .types
+                    .iter()
+                    .position(|t| *t == mln.types[u].name);
+            }
+        }
+        Some(VocabularyMap {
+            pred,
+            vocabulary_type,
+            type_of: Schema::new(mln).type_of,
+        })
+    }
+}
+
 impl<'a> Dense<'a> {
     /// The database `db` laid out against `mln` (`open`: the query predicates, read per `mode`).
     pub fn build(
@@ -166,45 +294,44 @@ impl<'a> Dense<'a> {
         open: &[bool],
         mode: Mode,
     ) -> Result<Dense<'a>, MlnError> {
-        let nt = mln.types.len();
-        let mut domains: Vec<Domain<'a>> = mln
-            .types
-            .iter()
-            .map(|t| Domain::new(t.constants.iter().map(|s| s.as_str()).collect()))
+        let (consts, listed) = resolve(schema, mln, db)?;
+        Dense::lay_out(&schema.type_of, consts, &listed, open, mode)
+    }
+
+    /// `ev` laid out against the MLN `map` was made for (see `VocabularyMap`): the same
+    /// Dense as `build_with` of the database naming the same atoms, found without a name.
+    pub fn from_indexed(
+        map: &VocabularyMap,
+        ev: &'a IndexedEvidence,
+        open: &[bool],
+    ) -> Result<Dense<'a>, MlnError> {
+        let consts = (map.vocabulary_type.iter())
+            .map(|t| {
+                t.map_or_else(Vec::new, |t| {
+                    ev.consts[t].iter().map(String::as_str).collect()
+                })
+            })
             .collect();
-        let type_of = &schema.type_of;
-        // resolve every listed atom first, growing the domains
-        let mut resolved: Vec<(usize, usize, bool)> = Vec::with_capacity(db.atoms.len());
-        let mut flat: Vec<u32> = Vec::with_capacity(2 * db.atoms.len());
-        for (p, args, t) in &db.atoms {
-            let Some(&pi) = schema.pred_ix.get(p.as_str()) else {
-                return Err(MlnError::Evidence {
-                    expected: "a declared predicate".into(),
-                    found: format!("'{p}'"),
-                });
-            };
-            if args.len() != type_of[pi].len() {
-                return Err(MlnError::Evidence {
-                    expected: format!("{} argument(s) for '{p}'", type_of[pi].len()),
-                    found: format!("{}", args.len()),
-                });
-            }
-            let start = flat.len();
-            for (k, a) in args.iter().enumerate() {
-                let ty = type_of[pi][k];
-                if ty >= nt {
-                    return Err(MlnError::Evidence {
-                        expected: "a declared type".into(),
-                        found: mln.preds[pi].args[k].clone(),
-                    });
-                }
-                flat.push(domains[ty].id(a.as_str()));
-            }
-            resolved.push((pi, start, *t));
-        }
-        let consts: Vec<Vec<&'a str>> = domains.into_iter().map(|d| d.names).collect();
-        let mut offset = Vec::with_capacity(mln.preds.len());
-        let mut strides = Vec::with_capacity(mln.preds.len());
+        let listed = Listed {
+            atoms: (ev.atoms.iter())
+                .map(|&(p, start)| (map.pred[p], start, true))
+                .collect(),
+            args: ev.args.clone(),
+        };
+        Dense::lay_out(&map.type_of, consts, &listed, open, Mode::Infer)
+    }
+
+    /// Each predicate's block of atoms (`type_of`: its arguments' types), every atom of a
+    /// closed predicate false and of an open one unknown, then the `listed` atoms set.
+    fn lay_out(
+        type_of: &[Vec<usize>],
+        consts: Vec<Vec<&'a str>>,
+        listed: &Listed,
+        open: &[bool],
+        mode: Mode,
+    ) -> Result<Dense<'a>, MlnError> {
+        let mut offset = Vec::with_capacity(type_of.len());
+        let mut strides = Vec::with_capacity(type_of.len());
         let mut total = 0usize;
         for tys in type_of {
             offset.push(total);
@@ -230,8 +357,8 @@ impl<'a> Dense<'a> {
                 val[offset[pi]..end].fill(Truth::Unknown);
             }
         }
-        for (pi, start, t) in resolved {
-            let ix = &flat[start..start + strides[pi].len()];
+        for &(pi, start, t) in &listed.atoms {
+            let ix = &listed.args[start..start + strides[pi].len()];
             let a = offset[pi]
                 + ix.iter()
                     .zip(&strides[pi])
@@ -301,6 +428,33 @@ impl<'a> Dense<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn vocabulary() -> Vocabulary {
+        Vocabulary {
+            preds: vec![("Smokes".into(), vec![0]), ("Friends".into(), vec![0, 0])],
+            types: vec!["person".into()],
+        }
+    }
+
+    /// A vocabulary map is made only where indexed evidence means what a database would.
+    #[test]
+    fn a_vocabulary_is_read_only_where_it_means_what_a_database_would() {
+        let mln = |text: &str| Mln::parse(text, "t.mln").unwrap();
+        let closed = [false, false, true];
+        let plain = mln("Smokes(person)\nFriends(person, person)\nCancer(person)\n");
+        let map = VocabularyMap::new(&plain, &vocabulary(), &closed).expect("readable");
+        assert_eq!((map.pred, map.vocabulary_type), (vec![0, 1], vec![Some(0)]));
+        // constants of its own would come before the evidence's in a database's layout
+        let own = mln("person = {Anna}\nSmokes(person)\nFriends(person, person)\nCancer(person)\n");
+        assert!(VocabularyMap::new(&own, &vocabulary(), &closed).is_none());
+        // a query predicate is not evidence
+        assert!(VocabularyMap::new(&plain, &vocabulary(), &[true, false, true]).is_none());
+        // nor is a predicate declared otherwise, or missing
+        let other = mln("Smokes(person, person)\nFriends(person, person)\nCancer(person)\n");
+        assert!(VocabularyMap::new(&other, &vocabulary(), &closed).is_none());
+        let missing = mln("Smokes(person)\nCancer(person)\n");
+        assert!(VocabularyMap::new(&missing, &vocabulary(), &[false, true]).is_none());
+    }
 
     /// Scanned or mapped, a domain gives each constant its place of first appearance.
     #[test]

@@ -186,37 +186,104 @@ struct Search<'a> {
     counts: FxHashMap<Vec<Lit>, Vec<f64>>,
     /// Where each database's query atoms start in `counts`' entries, and their total last.
     offsets: Vec<usize>,
-    /// The previous search's counts, and the database there equal to each one here.
-    old: ColumnCache,
-    old_slot: Vec<Option<usize>>,
+    /// The counts of earlier searches, and each database's slot there.
+    cache: ColumnCache,
+    slot: Vec<u32>,
 }
 
-/// What one structure search leaves for the next over much the same databases (a model
-/// relearned with a few more examples): every clause's live groundings per database, so
-/// that only new databases are walked again. The results are the same without it.
+/// What structure searches leave for the next ones over much the same databases (a model
+/// relearned with a few more examples, another teaching of the same starts): every
+/// clause's live groundings in every database met, by the database's content, so that a
+/// clause is walked once per distinct database. The results are the same without it.
 #[derive(Default)]
 pub struct ColumnCache {
     /// The MLN (in Alchemy syntax) and query predicates the counts are for.
     signature: (String, Vec<usize>),
-    /// Each database as the walk reads it: its constants by type and its truth values.
-    dbs: Vec<(Vec<Vec<String>>, Vec<Truth>)>,
-    offsets: Vec<usize>,
-    counts: FxHashMap<Vec<Lit>, Vec<f64>>,
+    /// Every database met, as the walk reads it, by its slot.
+    slots: FxHashMap<Walked, u32>,
+    /// Per clause key, per slot: where its counts start in `counts` (`NOT_COUNTED` if not).
+    segments: FxHashMap<Vec<Lit>, Vec<u32>>,
+    /// The counts (small integers, exact in f32), one database's run after another.
+    counts: Vec<f32>,
 }
+
+/// A slot whose counts of a clause are not kept.
+const NOT_COUNTED: u32 = u32::MAX;
+/// Counts kept at most (128 MB); past it the next search starts the cache afresh.
+const MAX_CACHED_COUNTS: usize = 1 << 25;
 
 impl std::fmt::Debug for ColumnCache {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "ColumnCache({} databases, {} clauses)",
-            self.dbs.len(),
+            "ColumnCache({} databases, {} clauses, {} counts)",
+            self.slots.len(),
+            self.segments.len(),
             self.counts.len()
         )
     }
 }
 
-/// A database as the walk of a clause reads it (equal ones have equal counts).
-fn walked(d: &Dense<'_>) -> (Vec<Vec<String>>, Vec<Truth>) {
+impl ColumnCache {
+    /// Ready for a search of `signature`: emptied when it was for another MLN or is full.
+    fn prepare(&mut self, signature: (String, Vec<usize>)) {
+        if self.signature != signature || self.counts.len() > MAX_CACHED_COUNTS {
+            *self = ColumnCache {
+                signature,
+                ..ColumnCache::default()
+            };
+        }
+    }
+
+    /// The slot of a database, a new one when its content was not met.
+    fn slot(&mut self, d: &Dense<'_>) -> u32 {
+        let next = self.slots.len() as u32;
+        *self.slots.entry(walked(d)).or_insert(next)
+    }
+
+    /// The counts of clause `key` in every database of `slots`, in `out` at `offsets`:
+    /// copied where they were kept, else walked by `walk(database, its run of out)` and
+    /// kept (unless one is not exact in f32; it is then walked again when met again).
+    fn counts(
+        &mut self,
+        key: &[Lit],
+        slots: &[u32],
+        offsets: &[usize],
+        out: &mut [f64],
+        walk: &mut dyn FnMut(usize, &mut [f64]),
+    ) {
+        let mut starts = self.segments.remove(key).unwrap_or_default();
+        for (di, &slot) in slots.iter().enumerate() {
+            let seg = &mut out[offsets[di]..offsets[di + 1]];
+            let slot = slot as usize;
+            if let Some(&start) = starts.get(slot).filter(|&&s| s != NOT_COUNTED) {
+                let kept = &self.counts[start as usize..start as usize + seg.len()];
+                for (x, &y) in seg.iter_mut().zip(kept) {
+                    *x = f64::from(y);
+                }
+                continue;
+            }
+            walk(di, seg);
+            let Ok(start) = u32::try_from(self.counts.len()) else {
+                continue;
+            };
+            if seg.iter().all(|&x| f64::from(x as f32) == x) {
+                self.counts.extend(seg.iter().map(|&x| x as f32));
+                if starts.len() <= slot {
+                    starts.resize(slot + 1, NOT_COUNTED);
+                }
+                starts[slot] = start;
+            }
+        }
+        self.segments.insert(key.to_vec(), starts);
+    }
+}
+
+/// A database as the walk of a clause reads it (equal ones have equal counts): its
+/// constants by type and its truth values.
+type Walked = (Vec<Vec<String>>, Vec<Truth>);
+
+fn walked(d: &Dense<'_>) -> Walked {
     let consts = d
         .consts
         .iter()
@@ -274,34 +341,16 @@ impl<'a> Search<'a> {
             buf: Vec::new(),
             counts: Default::default(),
             offsets,
-            old: ColumnCache::default(),
-            old_slot: Vec::new(),
+            cache: ColumnCache::default(),
+            slot: Vec::new(),
         })
     }
 
-    /// Takes over `old`'s counts where its MLN, query and databases are this search's.
-    fn resume(&mut self, old: ColumnCache, signature: &(String, Vec<usize>)) {
-        if old.signature != *signature {
-            return;
-        }
-        let slot: FxHashMap<&(Vec<Vec<String>>, Vec<Truth>), usize> =
-            old.dbs.iter().enumerate().map(|(j, db)| (db, j)).collect();
-        self.old_slot = self
-            .dense
-            .iter()
-            .map(|d| slot.get(&walked(d)).copied())
-            .collect();
-        self.old = old;
-    }
-
-    /// The counts of this search, to resume the next from.
-    fn into_cache(self, signature: (String, Vec<usize>)) -> ColumnCache {
-        ColumnCache {
-            signature,
-            dbs: self.dense.iter().map(walked).collect(),
-            offsets: self.offsets,
-            counts: self.counts,
-        }
+    /// Counts with `cache`, which earlier searches (of the MLN `signature`) left.
+    fn resume(&mut self, mut cache: ColumnCache, signature: (String, Vec<usize>)) {
+        cache.prepare(signature);
+        self.slot = self.dense.iter().map(|d| cache.slot(d)).collect();
+        self.cache = cache;
     }
 
     /// The feature column of given formula `fi`: the sum of its fast clauses' columns.
@@ -429,26 +478,22 @@ impl<'a> Search<'a> {
     }
 
     /// The live groundings of a clause (one query literal, taken as positive) per query
-    /// atom of every database: walked, or copied from the previous search's equal database.
-    fn clause_counts(&self, c: &Clause, key: &[Lit]) -> Vec<f64> {
+    /// atom of every database: walked, or copied from an earlier walk of an equal database.
+    fn clause_counts(&mut self, c: &Clause, key: &[Lit]) -> Vec<f64> {
         let cf = c.to_cformula();
         let fast: Vec<FastClause> =
             fast_clauses(std::slice::from_ref(&cf), &self.open).unwrap_or_default();
-        let old = self.old.counts.get(key);
         let mut out = vec![0.0; *self.offsets.last().expect("first")];
-        for (di, d) in self.dense.iter().enumerate() {
-            let seg = &mut out[self.offsets[di]..self.offsets[di + 1]];
-            if let (Some(old), Some(j)) = (old, self.old_slot.get(di).copied().flatten()) {
-                seg.copy_from_slice(&old[self.old.offsets[j]..self.old.offsets[j + 1]]);
-                continue;
-            }
-            let base = &self.fr.bases[di];
+        let (dense, bases) = (&self.dense, &self.fr.bases);
+        let mut walk = |di: usize, seg: &mut [f64]| {
+            let d = &dense[di];
             for f in &fast {
                 for_each_live(f, d, &mut |a| {
-                    seg[base[f.q.pred] + a - d.offset[f.q.pred]] += 1.0;
+                    seg[bases[di][f.q.pred] + a - d.offset[f.q.pred]] += 1.0;
                 });
             }
-        }
+        };
+        (self.cache).counts(key, &self.slot, &self.offsets, &mut out, &mut walk);
         out
     }
 
@@ -622,8 +667,7 @@ pub fn learn_structure_cached(
     let cf = compile(mln)?;
     let given = given_clauses(mln, &cf, &open)?;
     let mut s = Search::new(mln, train, &qpreds, open, &given, opts)?;
-    let signature = (mln.to_alchemy(), qpreds.clone());
-    s.resume(std::mem::take(cache), &signature);
+    s.resume(std::mem::take(cache), (mln.to_alchemy(), qpreds.clone()));
     // features: given soft formulas
     let soft: Vec<usize> = (0..cf.len()).filter(|&i| cf[i].weight.is_some()).collect();
     for &fi in &soft {
@@ -696,7 +740,7 @@ pub fn learn_structure_cached(
         score = ll * norm - opts.penalty * lits_of(&learned);
         seeds.push(c);
     }
-    *cache = s.into_cache(signature);
+    *cache = s.cache;
     assemble(mln, &w, &learned)
 }
 
@@ -784,4 +828,68 @@ fn assemble(mln: &Mln, w: &[f64], learned: &[Clause]) -> Result<Mln, MlnError> {
         k += 1;
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    /// `count` databases of 4 things with random P and R; Goto is mostly the thing with
+    /// both (few distinct databases, so that the searches meet the same ones again).
+    fn databases(seed: u64, count: usize) -> Vec<Database> {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        (0..count)
+            .map(|_| {
+                let mut db = Database::new();
+                let star = rng.random_range(0..4);
+                for i in 0..4 {
+                    let c = format!("T{i}");
+                    db.add("P", &[&c], i == star || rng.random_bool(0.3))
+                        .unwrap();
+                    db.add("R", &[&c], i == star).unwrap();
+                }
+                let target = if rng.random_bool(0.8) {
+                    star
+                } else {
+                    (star + 1) % 4
+                };
+                db.add("Goto", &[&format!("T{target}")], true).unwrap();
+                db
+            })
+            .collect()
+    }
+
+    /// Searches with one cache carried through growing, shrinking, repeated and other
+    /// MLNs' data learn what searches without it learn, to the bit, and the cache does
+    /// walk each distinct database once per clause.
+    #[test]
+    fn a_cache_carried_across_searches_changes_no_result() {
+        let mln = Mln::parse("P(thing)\nR(thing)\nGoto(thing!)\n", "g.mln").unwrap();
+        let other = Mln::parse("P(thing)\nR(thing)\nGoto(thing)\n", "o.mln").unwrap();
+        let all = databases(7, 60);
+        let mut cache = ColumnCache::default();
+        let opts = StructureOptions::default();
+        for (m, train) in [
+            (&mln, &all[..20]),
+            (&mln, &all[..40]),
+            (&mln, &all[10..25]),
+            (&other, &all[..30]),
+            (&mln, &all[..]),
+        ] {
+            let cached = learn_structure_cached(m, train, &["Goto"], &opts, &mut cache).unwrap();
+            let fresh = learn_structure(m, train, &["Goto"], &opts).unwrap();
+            assert_eq!(cached.to_alchemy(), fresh.to_alchemy());
+            let weights = |x: &Mln| {
+                x.formulas()
+                    .iter()
+                    .map(|f| f.weight().map(f64::to_bits))
+                    .collect::<Vec<_>>()
+            };
+            assert_eq!(weights(&cached), weights(&fresh));
+        }
+        // the 60 databases have few distinct contents, each kept once
+        assert!(cache.slots.len() < 60, "{cache:?}");
+        assert!(!cache.segments.is_empty() && !cache.counts.is_empty());
+    }
 }

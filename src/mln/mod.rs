@@ -26,6 +26,7 @@ mod syntax;
 
 pub use compiled::CompiledQuery;
 pub use database::Database;
+pub use dense::{IndexedEvidence, Vocabulary, VocabularyMap};
 pub use error::MlnError;
 pub use exact::infer_exact;
 pub use explain::{Contribution, ExplainError, Explanation};
