@@ -115,15 +115,10 @@ impl CompiledQuery {
         let d = Dense::build_with(&self.schema, &self.mln, evidence, &self.open, Mode::Infer)?;
         let probs = self.fast_probs(fast, &d)?;
         let mut args = Vec::new();
-        let mut k = 0;
-        for &q in &self.qpreds {
-            let o = d.offset[q];
-            for a in o..o + d.pred_size(q) {
-                d.names_into(&self.schema, q, a, &mut args);
-                sink(&self.mln.preds[q].name, &args, probs[k]);
-                k += 1;
-            }
-        }
+        self.for_each_query_atom(&d, &probs, &mut |q, a, p| {
+            d.names_into(&self.schema, q, a, &mut args);
+            sink(&self.mln.preds[q].name, &args, p);
+        });
         Ok(())
     }
 
@@ -151,21 +146,34 @@ impl CompiledQuery {
         let d = Dense::from_indexed(map, ev, &self.open)?;
         let probs = self.fast_probs(fast, &d)?;
         let mut args = Vec::new();
+        self.for_each_query_atom(&d, &probs, &mut |q, a, p| {
+            args.clear();
+            let mut r = a - d.offset[q];
+            for s in &d.strides[q] {
+                args.push((r / s) as u32);
+                r %= s;
+            }
+            sink(&args, p);
+        });
+        Ok(())
+    }
+
+    /// Calls `f(predicate, atom, probability)` for every query atom of `d` in order,
+    /// `probs` being `fast_probs`'s answer.
+    fn for_each_query_atom(
+        &self,
+        d: &Dense<'_>,
+        probs: &[f64],
+        f: &mut dyn FnMut(usize, usize, f64),
+    ) {
         let mut k = 0;
         for &q in &self.qpreds {
             let o = d.offset[q];
             for a in o..o + d.pred_size(q) {
-                args.clear();
-                let mut r = a - o;
-                for s in &d.strides[q] {
-                    args.push((r / s) as u32);
-                    r %= s;
-                }
-                sink(&args, probs[k]);
+                f(q, a, probs[k]);
                 k += 1;
             }
         }
-        Ok(())
     }
 
     /// Marginals as a plain vector aligned with `marginals` (no atom names; cheapest call).
