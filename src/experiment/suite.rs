@@ -11,6 +11,7 @@ use crate::domain::{Layout, StartMode};
 use crate::instruct::{ColumnStore, LearningJob, Models, TeacherKind};
 use crate::mln::MlnError;
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// An experiment of the paper's section 6, or one of ours.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, clap::ValueEnum)]
@@ -248,35 +249,39 @@ pub fn run_arms(
     }
     let seeds = &settings.seeds;
     let total = arms.len() * seeds.len();
-    let done = std::sync::atomic::AtomicUsize::new(0);
-    let tick = || {
-        progress(
-            done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1,
-            total,
-        )
-    };
+    let done = AtomicUsize::new(0);
+    let tick = || progress(done.fetch_add(1, Ordering::Relaxed) + 1, total);
     let probes = probe_states(&settings.base.layout, super::rules::PROBE_STATES);
     // the teachings of one seed meet many of the same states: their structure searches
-    // share the counts of one store
+    // share the counts of one store, emptied when the seed's last teaching is done; a
+    // seed's teachings come one after another, so that few stores are full at once
     let columns: Vec<ColumnStore> = seeds.iter().map(|_| ColumnStore::default()).collect();
-    let cells: Vec<(Teaching, usize)> = teachings
+    let teachings_left: Vec<AtomicUsize> = seeds
         .iter()
-        .flat_map(|&t| (0..seeds.len()).map(move |s| (t, s)))
+        .map(|_| AtomicUsize::new(teachings.len()))
+        .collect();
+    let cells: Vec<(usize, Teaching)> = (0..seeds.len())
+        .flat_map(|s| teachings.iter().map(move |&t| (s, t)))
         .collect();
     let by_cell: Vec<Vec<Run>> = in_parallel(jobs, || {
         cells
             .par_iter()
-            .map(|&(teaching, s)| {
+            .map(|&(s, teaching)| {
                 let seed = seeds[s];
                 let session = taught(settings.config(teaching, seed), &columns[s])?;
-                arms.iter()
+                let runs = arms
+                    .iter()
                     .filter(|a| a.teaching == teaching)
                     .map(|&arm| {
                         let r = run_arm(settings, arm, seed, &session, &probes);
                         tick();
                         r
                     })
-                    .collect()
+                    .collect();
+                if teachings_left[s].fetch_sub(1, Ordering::Relaxed) == 1 {
+                    columns[s].clear();
+                }
+                runs
             })
             .collect()
     })?;

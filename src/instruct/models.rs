@@ -130,6 +130,11 @@ impl std::fmt::Debug for ColumnStore {
 }
 
 impl ColumnStore {
+    /// Drops every cache (a learning after it starts afresh).
+    pub fn clear(&self) {
+        self.0.lock().unwrap_or_else(|e| e.into_inner()).clear();
+    }
+
     /// Runs `search` with the cache of the MLN `title`, or with an empty one while
     /// another thread searches with it (only speed is lost).
     fn with_cache<T>(&self, title: &str, search: impl FnOnce(&mut ColumnCache) -> T) -> T {

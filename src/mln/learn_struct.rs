@@ -23,6 +23,7 @@ use super::learn_weights::{FastRows, fast_column, fast_rows};
 use super::model::{Formula, Mln, Term, WeightedFormula};
 use rustc_hash::FxHashMap;
 use rustc_hash::FxHashSet;
+use smallvec::SmallVec;
 
 /// Options for `learn_structure`.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -61,7 +62,9 @@ impl Default for StructureOptions {
 #[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord)]
 struct Lit {
     pred: usize,
-    args: Vec<usize>,
+    /// Its variables, inline up to two (a search clones and compares hundreds of
+    /// thousands of literals, and a vector each was most of its allocations).
+    args: SmallVec<[usize; 2]>,
     pos: bool,
 }
 
@@ -209,8 +212,8 @@ pub struct ColumnCache {
 
 /// A slot whose counts of a clause are not kept.
 const NOT_COUNTED: u32 = u32::MAX;
-/// Counts kept at most (128 MB); past it the next search starts the cache afresh.
-const MAX_CACHED_COUNTS: usize = 1 << 25;
+/// Counts kept at most (32 MB); past it the next search starts the cache afresh.
+const MAX_CACHED_COUNTS: usize = 1 << 23;
 
 impl std::fmt::Debug for ColumnCache {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -540,7 +543,7 @@ impl<'a> Search<'a> {
                 let fresh = pick.iter().filter(|x| x.is_none()).count();
                 if shares && c.var_types.len() + fresh <= self.opts.max_vars {
                     let mut vt = c.var_types.clone();
-                    let args: Vec<usize> = pick
+                    let args: SmallVec<[usize; 2]> = pick
                         .iter()
                         .zip(tys)
                         .map(|(x, &t)| {
@@ -774,7 +777,7 @@ fn given_seed(f: &CFormula, open: &[bool]) -> Option<Clause> {
     let mut var_types = Vec::new();
     let mut lits = Vec::new();
     for l in cl {
-        let mut args = Vec::new();
+        let mut args = SmallVec::new();
         for t in &l.atom.args {
             match t {
                 CTerm::Var(v) => {
