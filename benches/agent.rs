@@ -6,6 +6,10 @@ use sorter::agent::{AgentKind, Session, SessionConfig};
 use sorter::domain::{Layout, StartMode};
 use std::hint::black_box;
 
+/// The binary's allocator, so that a whole run here and as a process do the same work.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 fn trained_session() -> Session {
     let mut s = Session::new(SessionConfig::new(
         Layout::classic(),
