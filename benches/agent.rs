@@ -30,21 +30,27 @@ fn decision(c: &mut Criterion) {
     c.bench_function("decision/three_models_cached", |b| {
         b.iter(|| black_box(s.decision_view()))
     });
-    // a state never seen: the MLN queries themselves (pi: four MLNs, Phi: the binding)
+    // a state never seen: the MLN queries themselves (pi: four MLNs, Phi: the binding),
+    // their memos left aside
     let models = s.models().unwrap().clone();
     let state = *s.state();
+    use sorter::instruct::Evidence;
     c.bench_function("decision/mln_queries_uncached", |b| {
+        b.iter(|| black_box(models.outputs_given(&mut Evidence::fresh(&state))))
+    });
+    // a state another copy of the models met: every MLN answers from its memo
+    c.bench_function("decision/mln_queries_remembered", |b| {
         b.iter(|| black_box(models.outputs(&state)))
     });
     // where the uncached time goes
-    c.bench_function("decision/parts/state_database", |b| {
-        b.iter(|| black_box(sorter::instruct::state_database(&state)))
+    c.bench_function("decision/parts/indexed_evidence", |b| {
+        b.iter(|| black_box(sorter::instruct::indexed_evidence(&state)))
     });
     c.bench_function("decision/parts/pi_distribution", |b| {
-        b.iter(|| black_box(models.pi.distribution(&state)))
+        b.iter(|| black_box(models.pi.distribution_given(&mut Evidence::fresh(&state))))
     });
     c.bench_function("decision/parts/phi_binding", |b| {
-        b.iter(|| black_box(models.phi.binding(&state)))
+        b.iter(|| black_box(models.phi.binding_given(&mut Evidence::fresh(&state))))
     });
     // `run --explain`: the reasons of all three models and the arbitration, one decision
     let view = s.decision_view().unwrap();

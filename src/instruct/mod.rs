@@ -11,12 +11,15 @@ mod projection;
 mod teacher;
 
 pub use dataset::{PhiExample, PiExample, TrainingData, Verdict};
-pub use evidence::{STATE_DECLARATIONS, action_atom, state_atoms, state_database};
+pub use evidence::{
+    STATE_DECLARATIONS, action_atom, indexed_evidence, state_atoms, state_database,
+    state_vocabulary,
+};
 pub use explain::{Contrast, Reason, WhyError};
 pub use instruction::{Instruction, Spoken, phi_reading, pi_reading, point_at};
 pub use models::{
-    ColumnStore, LearnedMln, LearningJob, ModelOutputs, Models, PhiBinding, PiForm, PiModel,
-    learn_models, learn_models_from, normalise, structure_options,
+    ColumnStore, Evidence, LearnedMln, LearningJob, ModelOutputs, Models, PhiBinding, PiForm,
+    PiModel, learn_models, learn_models_from, normalise, structure_options,
 };
 pub use projection::phi_key;
 pub use teacher::{Teacher, TeacherKind};

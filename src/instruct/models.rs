@@ -185,6 +185,8 @@ pub struct Evidence<'s> {
     db: Option<Option<Database>>,
     /// With each `thing` constant's thing.
     indexed: Option<(IndexedEvidence, Vec<Thing>)>,
+    /// Whether the models answer from (and into) their memos.
+    remembered: bool,
 }
 
 impl<'s> Evidence<'s> {
@@ -193,6 +195,16 @@ impl<'s> Evidence<'s> {
             state,
             db: None,
             indexed: None,
+            remembered: true,
+        }
+    }
+
+    /// As `of`, the models asked afresh, their memos neither read nor written (what a
+    /// query at a new state costs, for the benchmarks).
+    pub fn fresh(state: &'s State) -> Evidence<'s> {
+        Evidence {
+            remembered: false,
+            ..Evidence::of(state)
         }
     }
 
@@ -327,6 +339,9 @@ impl LearnedMln {
     /// P(target atom) for each grounding at `evidence`'s state, remembered. An
     /// inconsistent query reads nothing.
     fn marginals(&self, evidence: &mut Evidence) -> Arc<[Marginal]> {
+        if !evidence.remembered {
+            return self.marginals_fresh(evidence);
+        }
         let key = evidence_key(evidence.state);
         if let Some(m) = self.memo.0.lock().ok().and_then(|m| m.get(&key).cloned()) {
             return m;
@@ -662,11 +677,15 @@ pub struct ModelOutputs {
 impl Models {
     /// Both models' outputs at `state`, from one translation of the state into evidence.
     pub fn outputs(&self, state: &State) -> ModelOutputs {
-        let mut evidence = Evidence::of(state);
+        self.outputs_given(&mut Evidence::of(state))
+    }
+
+    /// As `outputs`, from `evidence` (`Evidence::fresh` asks the MLNs afresh).
+    pub fn outputs_given(&self, evidence: &mut Evidence) -> ModelOutputs {
         ModelOutputs {
-            pi: self.pi.distribution_given(&mut evidence),
-            critic: self.pi.critic_given(&mut evidence),
-            binding: self.phi.binding_given(&mut evidence),
+            pi: self.pi.distribution_given(evidence),
+            critic: self.pi.critic_given(evidence),
+            binding: self.phi.binding_given(evidence),
         }
     }
 
