@@ -183,11 +183,10 @@ struct Search<'a> {
     type_of: Vec<Vec<usize>>,
     opts: StructureOptions,
     buf: Vec<Vec<f64>>,
-    /// The live groundings of every clause met (its query literal positive), by key, per
-    /// query atom of every database: each round meets most of the previous round's
-    /// refinements again.
-    counts: FxHashMap<Vec<Lit>, Vec<f64>>,
-    /// Where each database's query atoms start in `counts`' entries, and their total last.
+    /// The feature column of every clause met (its query literal positive), by key: each
+    /// round meets most of the previous round's refinements again.
+    columns: FxHashMap<Vec<Lit>, Vec<f64>>,
+    /// Where each database's query atoms start in a clause's counts, and their total last.
     offsets: Vec<usize>,
     /// The counts of earlier searches, and each database's slot there.
     cache: ColumnCache,
@@ -342,7 +341,7 @@ impl<'a> Search<'a> {
             type_of,
             opts: opts.clone(),
             buf: Vec::new(),
-            counts: Default::default(),
+            columns: Default::default(),
             offsets,
             cache: ColumnCache::default(),
             slot: Vec::new(),
@@ -465,18 +464,18 @@ impl<'a> Search<'a> {
     /// per key.
     fn column(&mut self, c: &Clause, key: Vec<Lit>) -> Vec<f64> {
         let positive = c.lits.iter().any(|l| self.open[l.pred] && l.pos);
-        if !self.counts.contains_key(&key) {
-            let counts = self.clause_counts(c, &key);
-            self.counts.insert(key.clone(), counts);
+        if let Some(col) = self.columns.get(&key) {
+            return signed(col.clone(), positive);
         }
-        let counts = &self.counts[&key];
-        let col = (self.fr.rows.iter())
+        let counts = self.clause_counts(c, &key);
+        let col: Vec<f64> = (self.fr.rows.iter())
             .map(|r| {
                 r.map_or(0.0, |(di, qi)| {
                     counts[self.offsets[di as usize] + qi as usize]
                 })
             })
             .collect();
+        self.columns.insert(key, col.clone());
         signed(col, positive)
     }
 
