@@ -13,8 +13,11 @@
 //! times each visitor presses `+` (9, the default, is the top speed; 0 leaves the app's
 //! default of 4 steps a second).
 
-use russh::keys::{PrivateKey, PrivateKeyWithHashAlg, ssh_key};
+#[path = "../tests/common/ssh.rs"]
+mod ssh;
+
 use russh::{ChannelMsg, client};
+use ssh::Trust;
 use std::net::SocketAddr;
 use std::process::{Command, Stdio};
 use std::sync::Arc;
@@ -77,20 +80,6 @@ fn server(dir: &str) {
     bound.run().unwrap();
 }
 
-/// Trusts the server's key (loopback). tests/serve.rs has the same four lines: an example
-/// cannot use the tests' helpers, and a library item for it would ship test code.
-struct Trust;
-
-impl client::Handler for Trust {
-    type Error = russh::Error;
-    async fn check_server_key(
-        &mut self,
-        _key: &russh::keys::PublicKeyOrCertificate,
-    ) -> Result<bool, Self::Error> {
-        Ok(true)
-    }
-}
-
 /// A visitor whose frames are counted while `counting` is on.
 struct Visitor {
     frames: Arc<AtomicU64>,
@@ -104,23 +93,15 @@ async fn visit(
     n: u64,
 ) -> (client::Handle<Trust>, russh::Channel<client::Msg>, Duration) {
     let start = Instant::now();
-    let key = PrivateKey::from(ssh_key::private::Ed25519Keypair::from_seed(
-        &[(n % 251) as u8 + 1; 32],
-    ));
+    let key = ssh::key((n % 251) as u8 + 1);
     // as OpenSSH does for a terminal: no Nagle delay on the keys
-    let config = Arc::new(client::Config {
+    let config = client::Config {
         nodelay: true,
         ..Default::default()
-    });
-    let mut handle = client::connect(config, addr, Trust).await.unwrap();
-    let auth = handle
-        .authenticate_publickey(
-            format!("load{n}"),
-            PrivateKeyWithHashAlg::new(Arc::new(key), None),
-        )
+    };
+    let handle = ssh::login(addr, None, &format!("load{n}"), &key, config)
         .await
         .unwrap();
-    assert!(auth.success());
     let mut channel = handle.channel_open_session().await.unwrap();
     channel
         .request_pty(true, "xterm-256color", 100, 30, 0, 0, &[])

@@ -10,26 +10,23 @@
 mod common;
 #[path = "common/screen.rs"]
 mod screen;
+#[path = "common/ssh.rs"]
+mod ssh;
 #[path = "common/tmux.rs"]
 mod tmux;
 
-use russh::keys::{PrivateKey, PrivateKeyWithHashAlg, ssh_key};
+use russh::keys::PrivateKey;
 use russh::{Channel, ChannelMsg, client};
 use screen::Screen;
+use ssh::{Trust, key, login};
 use std::io::BufRead;
 use std::net::SocketAddr;
-use std::path::PathBuf;
-use std::process::{Child, Command, ExitStatus, Stdio};
-use std::sync::Arc;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus};
 use std::time::{Duration, Instant};
 
 /// A hang guard, not a speed test.
 const LIMIT: Duration = Duration::from_secs(30);
-
-/// A visitor's key, the same for the same seed.
-fn key(seed: u8) -> PrivateKey {
-    PrivateKey::from(ssh_key::private::Ed25519Keypair::from_seed(&[seed; 32]))
-}
 
 /// The server, run from a fresh folder, killed on drop.
 struct Server {
@@ -48,17 +45,25 @@ impl Server {
         Server::start_in(common::dir(&format!("serve-{name}")), &text, extra)
     }
 
+    /// The same with `--max-sessions` and `--max-per-address`, allowing `key`.
+    fn capped(name: &str, key: &PrivateKey, sessions: u32, per_address: u32) -> Server {
+        let (sessions, per_address) = (sessions.to_string(), per_address.to_string());
+        let caps = [
+            "--max-sessions",
+            &sessions,
+            "--max-per-address",
+            &per_address,
+        ];
+        Server::start(name, &[key], &caps)
+    }
+
     /// The same in `dir`, allowing the keys of the authorized-keys text `authorized`.
     fn start_in(dir: PathBuf, authorized: &str, extra: &[&str]) -> Server {
         std::fs::write(dir.join("authorized_keys"), authorized).unwrap();
-        let mut child = Command::new(env!("CARGO_BIN_EXE_sorter"))
+        let mut child = common::command(&["serve", "--listen", "127.0.0.1:0"])
             .current_dir(&dir)
-            .args(["serve", "--listen", "127.0.0.1:0"])
             .args(["--authorized-keys", "authorized_keys"])
             .args(extra)
-            .stdin(Stdio::null())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
             .spawn()
             .expect("the binary runs");
         let mut line = String::new();
@@ -81,6 +86,19 @@ impl Server {
 
     fn log(&self) -> String {
         std::fs::read_to_string(self.dir.join("saves/serve/serve.log")).unwrap_or_default()
+    }
+
+    /// Fails, showing the log, unless it holds each of `lines`.
+    fn logged(&self, lines: &[&str]) {
+        let log = self.log();
+        for line in lines {
+            assert!(log.contains(line), "no {line:?} in {log}");
+        }
+    }
+
+    /// Logs in as `user` with `key` from 127.0.0.1 with russh's default settings.
+    async fn login(&self, user: &str, key: &PrivateKey) -> Result<client::Handle<Trust>, String> {
+        login(self.addr, None, user, key, client::Config::default()).await
     }
 
     /// Sends SIGTERM and waits for the exit.
@@ -122,55 +140,6 @@ impl Drop for Server {
     }
 }
 
-/// Trusts the server's key (a test on loopback).
-struct Trust;
-
-impl client::Handler for Trust {
-    type Error = russh::Error;
-
-    async fn check_server_key(
-        &mut self,
-        _key: &russh::keys::PublicKeyOrCertificate,
-    ) -> Result<bool, Self::Error> {
-        Ok(true)
-    }
-}
-
-/// Connects (from `from`, an address of the loopback range, when given) and logs in.
-async fn login(
-    addr: SocketAddr,
-    from: Option<&str>,
-    user: &str,
-    key: &PrivateKey,
-    config: client::Config,
-) -> Result<client::Handle<Trust>, String> {
-    let stream = match from {
-        Some(ip) => {
-            let socket = tokio::net::TcpSocket::new_v4().unwrap();
-            socket.bind(format!("{ip}:0").parse().unwrap()).unwrap();
-            socket.connect(addr).await.map_err(|e| e.to_string())?
-        }
-        None => tokio::net::TcpStream::connect(addr)
-            .await
-            .map_err(|e| e.to_string())?,
-    };
-    let mut handle = client::connect_stream(Arc::new(config), stream, Trust)
-        .await
-        .map_err(|e| e.to_string())?;
-    let auth = handle
-        .authenticate_publickey(
-            user,
-            PrivateKeyWithHashAlg::new(Arc::new(key.clone()), None),
-        )
-        .await
-        .map_err(|e| e.to_string())?;
-    if auth.success() {
-        Ok(handle)
-    } else {
-        Err(format!("refused: {auth:?}"))
-    }
-}
-
 /// A visitor with a terminal: the channel, the screen it shows, how it ended.
 struct Visitor {
     _handle: client::Handle<Trust>,
@@ -184,11 +153,30 @@ struct Visitor {
 }
 
 impl Visitor {
-    async fn open(addr: SocketAddr, user: &str, key: &PrivateKey) -> Visitor {
-        let handle = login(addr, None, user, key, client::Config::default())
-            .await
-            .unwrap();
+    /// Logs in to `server` and opens a terminal of 100 x 30.
+    async fn open(server: &Server, user: &str, key: &PrivateKey) -> Visitor {
+        let handle = server.login(user, key).await.unwrap();
         Visitor::terminal(handle, 100, 30).await
+    }
+
+    /// The same, once the app shows the teaching screen.
+    async fn teaching(server: &Server, user: &str, key: &PrivateKey) -> Visitor {
+        let mut v = Visitor::open(server, user, key).await;
+        v.until("the teaching screen", teaching).await;
+        v
+    }
+
+    /// A session channel without a terminal, for the requests the server refuses.
+    fn bare(handle: client::Handle<Trust>, channel: Channel<client::Msg>) -> Visitor {
+        Visitor {
+            _handle: handle,
+            channel,
+            screen: Screen::new(80, 24),
+            raw: Vec::new(),
+            closed: false,
+            exit: None,
+            failures: 0,
+        }
     }
 
     /// A terminal of `columns` x `rows` on a new session channel, then the shell request
@@ -269,6 +257,12 @@ impl Visitor {
         }
     }
 
+    /// Reads until the server closes the channel, saying `why`.
+    async fn refused(&mut self, why: &str) {
+        self.until("the refusal", |v| v.closed).await;
+        assert!(self.shows(why), "{}", self.text());
+    }
+
     /// Reads until nothing came for `quiet`.
     async fn settle(&mut self, quiet: Duration) {
         while !self.closed && self.pump(quiet).await {}
@@ -309,8 +303,8 @@ async fn serve_two_visitors_have_rooms_of_their_own() {
     let (ka, kb) = (key(1), key(2));
     let mut server = Server::start("two", &[&ka, &kb], &[]);
     // the same user name, two keys: two folders, never one
-    let mut a = Visitor::open(server.addr, "demo", &ka).await;
-    let mut b = Visitor::open(server.addr, "demo", &kb).await;
+    let mut a = Visitor::open(&server, "demo", &ka).await;
+    let mut b = Visitor::open(&server, "demo", &kb).await;
     a.until("a's teaching screen", teaching).await;
     b.until("b's teaching screen", teaching).await;
     b.settle(Duration::from_millis(300)).await;
@@ -378,45 +372,28 @@ async fn serve_refuses_an_unknown_key_after_a_delay() {
     let server = Server::start("unknown", &[&known], &[]);
     let stranger = key(4);
     let start = Instant::now();
-    let refused = login(
-        server.addr,
-        None,
-        "demo",
-        &stranger,
-        client::Config::default(),
-    )
-    .await;
+    let refused = server.login("demo", &stranger).await;
     assert!(refused.is_err(), "an unknown key got in");
     assert!(
         start.elapsed() >= Duration::from_millis(900),
         "refused at once: {:?}",
         start.elapsed()
     );
-    let log = server.log();
-    assert!(log.contains("refused key SHA256:"), "{log}");
+    server.logged(&["refused key SHA256:"]);
     // without --open a visitor without a key is refused too
-    let stream = tokio::net::TcpStream::connect(server.addr).await.unwrap();
-    let mut handle = client::connect_stream(Arc::new(client::Config::default()), stream, Trust)
+    let mut handle = ssh::connect(server.addr, None, client::Config::default())
         .await
         .unwrap();
     let none = handle.authenticate_none("demo").await.unwrap();
     assert!(!none.success());
     // the known key still gets in
-    assert!(
-        login(server.addr, None, "demo", &known, client::Config::default())
-            .await
-            .is_ok()
-    );
+    assert!(server.login("demo", &known).await.is_ok());
 }
 
 #[tokio::test]
 async fn serve_caps_sessions_and_sessions_per_address() {
     let k = key(5);
-    let server = Server::start(
-        "caps",
-        &[&k],
-        &["--max-sessions", "2", "--max-per-address", "1"],
-    );
+    let server = Server::capped("caps", &k, 2, 1);
     let open = |from: &'static str| {
         let k = k.clone();
         async move {
@@ -436,12 +413,7 @@ async fn serve_caps_sessions_and_sessions_per_address() {
     first.until("the first session", teaching).await;
     // a second session from the same address: one line, then closed
     let mut second = open("127.0.0.1").await;
-    second.until("the refusal", |v| v.closed).await;
-    assert!(
-        second.shows("1 session from your address already"),
-        "{}",
-        second.text()
-    );
+    second.refused("1 session from your address already").await;
     assert_eq!(second.text().trim().lines().count(), 1, "{}", second.text());
     assert_eq!(second.exit, Some(1));
     // another address is let in, up to the cap on sessions
@@ -450,12 +422,7 @@ async fn serve_caps_sessions_and_sessions_per_address() {
         .until("a session from another address", teaching)
         .await;
     let mut fourth = open("127.0.0.3").await;
-    fourth.until("the refusal", |v| v.closed).await;
-    assert!(
-        fourth.shows("all 2 sessions are taken"),
-        "{}",
-        fourth.text()
-    );
+    fourth.refused("all 2 sessions are taken").await;
     // a place freed is a place again
     first.keys(b"\x03").await;
     first.until("the first goodbye", |v| v.closed).await;
@@ -469,22 +436,19 @@ async fn serve_caps_sessions_and_sessions_per_address() {
 async fn serve_closes_an_idle_session() {
     let k = key(6);
     let server = Server::start("idle", &[&k], &["--idle-timeout", "2"]);
-    let mut v = Visitor::open(server.addr, "idler", &k).await;
-    v.until("the teaching screen", teaching).await;
+    let mut v = Visitor::teaching(&server, "idler", &k).await;
     let start = Instant::now();
     v.until("the idle goodbye", |v| v.closed).await;
     assert!(start.elapsed() >= Duration::from_millis(1500));
     assert!(v.shows("no key for 2 s"), "{}", v.text());
-    let log = server.log();
-    assert!(log.contains(": idle"), "{log}");
+    server.logged(&[": idle"]);
 }
 
 #[tokio::test]
 async fn serve_redraws_at_the_new_size_on_a_window_change() {
     let k = key(7);
     let server = Server::start("resize", &[&k], &[]);
-    let mut v = Visitor::open(server.addr, "demo", &k).await;
-    v.until("the teaching screen", teaching).await;
+    let mut v = Visitor::teaching(&server, "demo", &k).await;
     v.settle(Duration::from_millis(200)).await;
     let clears = v.screen.clears;
     v.screen.resize(60, 20);
@@ -507,7 +471,7 @@ async fn serve_redraws_at_the_new_size_on_a_window_change() {
     // server live on
     v.channel.window_change(65535, 65535, 0, 0).await.unwrap();
     v.settle(Duration::from_millis(500)).await;
-    let mut other = Visitor::open(server.addr, "demo2", &k).await;
+    let mut other = Visitor::open(&server, "demo2", &k).await;
     other.until("another visitor's screen", teaching).await;
     assert!(!v.closed, "{}", v.text());
     drop(server);
@@ -537,7 +501,7 @@ async fn serve_a_visitor_who_stops_reading_holds_up_no_one() {
     slow.keys(b"++").await; // 16 steps a second: many frames
     // the slow visitor stops reading: nothing is read from its channel from here
     tokio::time::sleep(Duration::from_secs(2)).await;
-    let mut quick = Visitor::open(server.addr, "quick", &kb).await;
+    let mut quick = Visitor::open(&server, "quick", &kb).await;
     quick
         .until("the quick visitor's screen", |v| v.step().is_some())
         .await;
@@ -582,21 +546,11 @@ async fn serve_a_visitor_who_stops_reading_holds_up_no_one() {
 async fn serve_refuses_commands_subsystems_forwarding_and_a_shell_without_a_terminal() {
     let k = key(10);
     let server = Server::start("refuse", &[&k], &[]);
-    let h = login(server.addr, None, "demo", &k, client::Config::default())
-        .await
-        .unwrap();
+    let h = server.login("demo", &k).await.unwrap();
     // a command
     let exec = h.channel_open_session().await.unwrap();
     exec.exec(true, "cat /etc/passwd").await.unwrap();
-    let mut v = Visitor {
-        _handle: h,
-        channel: exec,
-        screen: Screen::new(80, 24),
-        raw: Vec::new(),
-        closed: false,
-        exit: None,
-        failures: 0,
-    };
+    let mut v = Visitor::bare(h, exec);
     v.until("the command refused", |v| v.failures == 1).await;
     // a subsystem (sftp) on the same channel
     v.channel.request_subsystem(true, "sftp").await.unwrap();
@@ -607,26 +561,24 @@ async fn serve_refuses_commands_subsystems_forwarding_and_a_shell_without_a_term
     v.until("the shell refused", |v| v.closed).await;
     assert!(v.shows("connect with ssh -t"), "{}", v.text());
     // forwarding, both ways
-    let h = login(server.addr, None, "demo", &k, client::Config::default())
-        .await
-        .unwrap();
+    let h = server.login("demo", &k).await.unwrap();
     assert!(h.tcpip_forward("127.0.0.1", 0).await.is_err());
     assert!(
         h.channel_open_direct_tcpip("127.0.0.1", server.addr.port() as u32, "127.0.0.1", 5000)
             .await
             .is_err()
     );
-    let log = server.log();
-    assert!(log.contains("refused a command (cat /etc/passwd)"), "{log}");
-    assert!(log.contains("refused the subsystem sftp"), "{log}");
+    server.logged(&[
+        "refused a command (cat /etc/passwd)",
+        "refused the subsystem sftp",
+    ]);
 }
 
 #[tokio::test]
 async fn serve_sigterm_says_goodbye_autosaves_and_exits_0() {
     let k = key(11);
     let mut server = Server::start("sigterm", &[&k], &[]);
-    let mut v = Visitor::open(server.addr, "demo", &k).await;
-    v.until("the teaching screen", teaching).await;
+    let mut v = Visitor::teaching(&server, "demo", &k).await;
     v.keys(b"\r").await;
     v.until("a step", |v| v.step() == Some(1)).await;
     let status = tokio::task::spawn_blocking(move || {
@@ -646,49 +598,46 @@ async fn serve_sigterm_says_goodbye_autosaves_and_exits_0() {
         .join("autosave.toml");
     let session = sorter::save::load(&save).unwrap();
     assert_eq!(session.steps_in_episode(), 1);
-    let log = server.log();
-    assert!(log.contains("SIGTERM: ending every session"), "{log}");
-    assert!(log.contains(": server stopping"), "{log}");
+    server.logged(&["SIGTERM: ending every session", ": server stopping"]);
 }
 
 #[test]
 fn serve_bad_flags_and_files_are_one_line_errors() {
     let dir = common::dir("serve-flags");
     let d = dir.to_str().unwrap();
-    let out = common::sorter_within(common::FAST, &["serve", "--host-key", &format!("{d}/k")]);
-    common::one_line_error(&out, "--authorized-keys FILE");
-    let missing = format!("{d}/missing");
-    let out = common::sorter_within(
-        common::FAST,
-        &[
-            "serve",
-            "--host-key",
-            &format!("{d}/k"),
-            "--authorized-keys",
-            &missing,
-        ],
-    );
-    common::one_line_error(&out, "cannot read the authorized keys");
+    let key = format!("{d}/k");
     std::fs::write(dir.join("bad_keys"), "ssh-ed25519 not-base64 x\n").unwrap();
-    let bad = format!("{d}/bad_keys");
-    let out = common::sorter_within(
-        common::FAST,
-        &[
-            "serve",
-            "--host-key",
-            &format!("{d}/k"),
-            "--authorized-keys",
-            &bad,
-        ],
-    );
-    common::one_line_error(&out, "authorized keys");
-    let out = common::sorter_within(common::FAST, &["serve", "--open", "--teacher", "noisy:0.1"]);
-    common::one_line_error(&out, "human or oracle");
-    let out = common::sorter_within(
-        common::FAST,
-        &["serve", "--open", "--idle-timeout", "18446744073709551615"],
-    );
-    common::one_line_error(&out, "--idle-timeout must be at most 604800 seconds");
+    let (missing, bad) = (format!("{d}/missing"), format!("{d}/bad_keys"));
+    let cases: [(&[&str], &str); 5] = [
+        (&["--host-key", &key], "--authorized-keys FILE"),
+        (
+            &["--host-key", &key, "--authorized-keys", &missing],
+            "cannot read the authorized keys",
+        ),
+        (
+            &["--host-key", &key, "--authorized-keys", &bad],
+            "authorized keys",
+        ),
+        (&["--open", "--teacher", "noisy:0.1"], "human or oracle"),
+        (
+            &["--open", "--idle-timeout", "18446744073709551615"],
+            "--idle-timeout must be at most 604800 seconds",
+        ),
+    ];
+    for (flags, error) in cases {
+        let out = common::sorter_within(common::FAST, &[&["serve"], flags].concat());
+        common::one_line_error(&out, error);
+    }
+}
+
+/// A key pair of OpenSSH's `kind` without a passphrase: `file` and `file.pub`.
+fn keygen(file: &Path, kind: &str, bits: &str) {
+    let status = Command::new("ssh-keygen")
+        .args(["-q", "-t", kind, "-b", bits, "-N", "", "-f"])
+        .arg(file)
+        .status()
+        .expect("ssh-keygen runs");
+    assert!(status.success(), "ssh-keygen -t {kind}");
 }
 
 /// End to end with the system's ssh in tmux: connect, teach one step, quit, connect
@@ -699,45 +648,12 @@ fn serve_e2e_ssh_teach_quit_and_resume() {
         return;
     }
     let dir = common::dir("serve-e2e");
-    let keygen = Command::new("ssh-keygen")
-        .args(["-q", "-t", "ed25519", "-N", "", "-f"])
-        .arg(dir.join("id"))
-        .status()
-        .expect("ssh-keygen runs");
-    assert!(keygen.success());
-    let mut child = Command::new(env!("CARGO_BIN_EXE_sorter"))
-        .current_dir(&dir)
-        .args([
-            "serve",
-            "--listen",
-            "127.0.0.1:0",
-            "--authorized-keys",
-            "id.pub",
-        ])
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut line = String::new();
-    std::io::BufReader::new(child.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let addr: SocketAddr = line
-        .split_whitespace()
-        .find_map(|w| w.parse().ok())
-        .expect("the address");
-    struct Kill(Child);
-    impl Drop for Kill {
-        fn drop(&mut self) {
-            let _ = self.0.kill();
-            let _ = self.0.wait();
-        }
-    }
-    let mut child = Kill(child);
+    keygen(&dir.join("id"), "ed25519", "256");
+    let id = std::fs::read_to_string(dir.join("id.pub")).unwrap();
+    let mut server = Server::start_in(dir.clone(), &id, &[]);
     let ssh = format!(
         "ssh -F /dev/null -p {} -i {} -o IdentitiesOnly=yes -o StrictHostKeyChecking=no -o UserKnownHostsFile=/dev/null -o LogLevel=ERROR demo@127.0.0.1; echo EXIT=$?; sleep 60",
-        addr.port(),
+        server.addr.port(),
         dir.join("id").display()
     );
     let limit = Duration::from_secs(30);
@@ -765,7 +681,7 @@ fn serve_e2e_ssh_teach_quit_and_resume() {
     t.keys(&["C-c"]);
     t.wait_within("the second goodbye", limit, |s| s.contains("EXIT=0"));
     assert!(
-        child.0.try_wait().unwrap().is_none(),
+        server.child.try_wait().unwrap().is_none(),
         "the server stopped with its visitors"
     );
 }
@@ -779,12 +695,7 @@ fn serve_rsa_and_ecdsa_keys_log_in_with_the_system_ssh() {
     }
     let dir = common::dir("serve-key-kinds");
     for (kind, bits) in [("rsa", "2048"), ("ecdsa", "256"), ("ed25519", "256")] {
-        let keygen = Command::new("ssh-keygen")
-            .args(["-q", "-t", kind, "-b", bits, "-N", "", "-f"])
-            .arg(dir.join(kind))
-            .status()
-            .expect("ssh-keygen runs");
-        assert!(keygen.success(), "ssh-keygen -t {kind}");
+        keygen(&dir.join(kind), kind, bits);
     }
     let listed: String = ["rsa", "ecdsa"]
         .iter()
@@ -838,20 +749,14 @@ async fn serve_open_lets_anyone_in_and_says_so() {
     let server = Server::start("open", &[&key(12)], &["--open"]);
     // any key
     let stranger = key(13);
-    let h = login(
-        server.addr,
-        None,
-        "guest",
-        &stranger,
-        client::Config::default(),
-    )
-    .await
-    .expect("--open lets any key in");
+    let h = server
+        .login("guest", &stranger)
+        .await
+        .expect("--open lets any key in");
     let mut v = Visitor::terminal(h, 80, 24).await;
     v.until("the stranger's session", teaching).await;
     // no key at all: keyboard-interactive with no questions
-    let stream = tokio::net::TcpStream::connect(server.addr).await.unwrap();
-    let mut h = client::connect_stream(Arc::new(client::Config::default()), stream, Trust)
+    let mut h = ssh::connect(server.addr, None, client::Config::default())
         .await
         .unwrap();
     let answer = h
@@ -875,9 +780,7 @@ async fn serve_open_lets_anyone_in_and_says_so() {
         folders.iter().any(|f| f.starts_with("guest-anon")),
         "{folders:?}"
     );
-    let log = server.log();
-    assert!(log.contains("warning: --open"), "{log}");
-    assert!(log.contains("logged in without a key (--open)"), "{log}");
+    server.logged(&["warning: --open", "logged in without a key (--open)"]);
 }
 
 #[tokio::test]
@@ -885,9 +788,7 @@ async fn serve_colours_and_glyphs_follow_the_clients_terminal() {
     let k = key(14);
     let server = Server::start("colours", &[&k], &[]);
     let open = async |term: &str, env: &[(&str, &str)]| {
-        let h = login(server.addr, None, "demo", &k, client::Config::default())
-            .await
-            .unwrap();
+        let h = server.login("demo", &k).await.unwrap();
         let mut v = Visitor::terminal_of(h, term, env, 100, 30).await;
         v.until(term, |v| v.shows("Training episode 1 of") && v.shows("B3"))
             .await;
@@ -954,8 +855,7 @@ fn colours(text: &str) -> Vec<String> {
 async fn serve_a_flood_of_typing_is_dropped_not_piled_up() {
     let k = key(15);
     let server = Server::start("flood", &[&k], &[]);
-    let mut v = Visitor::open(server.addr, "flood", &k).await;
-    v.until("the teaching screen", teaching).await;
+    let mut v = Visitor::teaching(&server, "flood", &k).await;
     // 4 MB of a key that means nothing, as fast as the link takes it
     let junk = vec![b'z'; 1 << 20];
     for _ in 0..4 {
@@ -975,20 +875,13 @@ async fn serve_a_flood_of_typing_is_dropped_not_piled_up() {
 #[tokio::test]
 async fn serve_caps_connections_before_they_log_in() {
     let k = key(16);
-    let server = Server::start(
-        "connections",
-        &[&k],
-        &["--max-sessions", "1", "--max-per-address", "1"],
-    );
+    let server = Server::capped("connections", &k, 1, 1);
     // 1 session and 4 spare connections from one address: 5 that never log in
     let addr = server.addr;
     // a handle is itself a future (the connection's end): kept, not awaited
     #[allow(clippy::async_yields_async)]
     let idle = async move || {
-        let socket = tokio::net::TcpSocket::new_v4().unwrap();
-        socket.bind("127.0.0.5:0".parse().unwrap()).unwrap();
-        let stream = socket.connect(addr).await.unwrap();
-        client::connect_stream(Arc::new(client::Config::default()), stream, Trust)
+        ssh::connect(addr, Some("127.0.0.5"), client::Config::default())
             .await
             .unwrap()
     };
@@ -1048,9 +941,5 @@ async fn serve_caps_connections_before_they_log_in() {
             Err(e) => assert!(start.elapsed() < LIMIT, "still refused: {e}"),
         }
     }
-    let log = server.log();
-    assert!(
-        log.contains("6 connections open from this address"),
-        "{log}"
-    );
+    server.logged(&["6 connections open from this address"]);
 }

@@ -17,13 +17,7 @@ pub fn sorter(args: &[&str]) -> Output {
 /// Runs the binary, killing it (and failing) if it has not finished within `limit`: for
 /// input that must be refused at once although the run it asks for would take hours.
 pub fn sorter_within(limit: Duration, args: &[&str]) -> Output {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_sorter"))
-        .args(args)
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("binary runs");
+    let mut child = command(args).spawn().expect("binary runs");
     let start = Instant::now();
     loop {
         if child.try_wait().expect("wait").is_some() {
@@ -36,6 +30,17 @@ pub fn sorter_within(limit: Duration, args: &[&str]) -> Output {
         }
         std::thread::sleep(Duration::from_millis(10));
     }
+}
+
+/// The binary with `args`, reading nothing and with its output piped, to be spawned.
+pub fn command(args: &[&str]) -> Command {
+    let mut command = Command::new(env!("CARGO_BIN_EXE_sorter"));
+    command
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
+    command
 }
 
 /// A fresh folder for one test.
