@@ -152,6 +152,10 @@ mod library {
 
     #[test]
     fn bad_flags_are_one_line_errors() {
+        let smokers = data("smokers.mln");
+        let infer_smokers = |query: &[&'static str]| {
+            [&["infer", "-i", &smokers, "-r", "/tmp/x", "-q"], query].concat()
+        };
         for args in [
             vec!["infer", "-x"],
             vec!["frobnicate"],
@@ -159,27 +163,8 @@ mod library {
             vec![
                 "learnwts", "-i", "nope.mln", "-t", "a.db", "-o", "o.mln", "-ne", "P",
             ],
-            vec![
-                "infer",
-                "-i",
-                &data("smokers.mln"),
-                "-r",
-                "/tmp/x",
-                "-q",
-                "Nope",
-                "--exact",
-            ],
-            vec![
-                "infer",
-                "-i",
-                &data("smokers.mln"),
-                "-r",
-                "/tmp/x",
-                "-q",
-                "Smokes",
-                "--exact",
-                "-ms",
-            ],
+            infer_smokers(&["Nope", "--exact"]),
+            infer_smokers(&["Smokes", "--exact", "-ms"]),
             vec![
                 "learnwts",
                 "-i",
@@ -222,12 +207,19 @@ mod binary {
 
     use super::common::{dir, text};
     use sorter::mln::{Formula, Mln};
-    use std::path::Path;
+    use std::path::{Path, PathBuf};
 
     fn write(d: &Path, name: &str, text: &str) -> String {
         let p = d.join(name);
         std::fs::write(&p, text).unwrap();
         p.to_str().unwrap().to_string()
+    }
+
+    /// A fresh folder `name` holding `files` (file name, text): the folder and the files' paths.
+    fn fixture<const N: usize>(name: &str, files: [(&str, &str); N]) -> (PathBuf, [String; N]) {
+        let d = dir(name);
+        let paths = files.map(|(file, text)| write(&d, file, text));
+        (d, paths)
     }
 
     struct Out {
@@ -304,9 +296,7 @@ mod binary {
 
     #[test]
     fn infer_exact_mcsat_and_map() {
-        let d = dir("infer");
-        let mln = write(&d, "s.mln", SMOKE);
-        let db = write(&d, "s.db", "Smokes(Anna)\n");
+        let (d, [mln, db]) = fixture("infer", [("s.mln", SMOKE), ("s.db", "Smokes(Anna)\n")]);
         let out = d.join("out").to_str().unwrap().to_string();
         let base = [
             "mln", "infer", "-i", &mln, "-e", &db, "-r", &out, "-q", "Cancer",
@@ -383,23 +373,18 @@ mod binary {
 
     #[test]
     fn learnwts_writes_parsable_mln_with_known_weights() {
-        let d = dir("learnwts");
         // one formula over 10 constants, 7 true in each of two databases: with a flat prior
         // the weight is the log-odds ln(7/3) of the empirical frequency 0.7
-        let mln = write(
-            &d,
-            "a.mln",
-            "t = {C0, C1, C2, C3, C4, C5, C6, C7, C8, C9}\nA(t)\nB(t)\n0 A(x)\nB(x) => A(x).\n",
-        );
-        let a1 = write(
-            &d,
-            "a1.db",
-            "A(C0)\nA(C1)\nA(C2)\nA(C3)\nA(C4)\nA(C5)\nA(C6)\n",
-        );
-        let a2 = write(
-            &d,
-            "a2.db",
-            "A(C3)\nA(C4)\nA(C5)\nA(C6)\nA(C7)\nA(C8)\nA(C9)\n",
+        let (d, [mln, a1, a2]) = fixture(
+            "learnwts",
+            [
+                (
+                    "a.mln",
+                    "t = {C0, C1, C2, C3, C4, C5, C6, C7, C8, C9}\nA(t)\nB(t)\n0 A(x)\nB(x) => A(x).\n",
+                ),
+                ("a1.db", "A(C0)\nA(C1)\nA(C2)\nA(C3)\nA(C4)\nA(C5)\nA(C6)\n"),
+                ("a2.db", "A(C3)\nA(C4)\nA(C5)\nA(C6)\nA(C7)\nA(C8)\nA(C9)\n"),
+            ],
         );
         let out = d.join("learned.mln").to_str().unwrap().to_string();
         let dbs = format!("{a1},{a2}");
@@ -488,11 +473,15 @@ mod binary {
 
     #[test]
     fn bad_input_is_one_line_and_non_zero() {
-        let d = dir("bad");
-        let good = write(&d, "s.mln", SMOKE);
-        let db = write(&d, "s.db", "Smokes(Anna)\n");
-        let bad = write(&d, "bad.mln", "Smokes(person)\n1 Smokes(x) ^\n");
-        let bad_db = write(&d, "bad.db", "Smokes(Anna)\nCancer(Anna, Bob)\n");
+        let (d, [good, db, bad, bad_db]) = fixture(
+            "bad",
+            [
+                ("s.mln", SMOKE),
+                ("s.db", "Smokes(Anna)\n"),
+                ("bad.mln", "Smokes(person)\n1 Smokes(x) ^\n"),
+                ("bad.db", "Smokes(Anna)\nCancer(Anna, Bob)\n"),
+            ],
+        );
         let out = d.join("out").to_str().unwrap().to_string();
         let missing = d.join("nope.mln").to_str().unwrap().to_string();
 
@@ -555,9 +544,13 @@ mod binary {
         // evidence rules out Goto(A) and Goto(B): the block has one possible atom, and the
         // formula that wants it false is violated whatever MaxWalkSAT does (it used to panic
         // drawing a random other value for that block)
-        let d = dir("map1");
-        let mln = write(&d, "g.mln", "thing = {A, B, C}\nGoto(thing!)\n2 !Goto(x)\n");
-        let db = write(&d, "g.db", "!Goto(A)\n!Goto(B)\n");
+        let (d, [mln, db]) = fixture(
+            "map1",
+            [
+                ("g.mln", "thing = {A, B, C}\nGoto(thing!)\n2 !Goto(x)\n"),
+                ("g.db", "!Goto(A)\n!Goto(B)\n"),
+            ],
+        );
         let out = d.join("out").to_str().unwrap().to_string();
         let say = ok(&[
             "mln", "infer", "-i", &mln, "-e", &db, "-r", &out, "-q", "Goto", "-m",
@@ -578,14 +571,17 @@ mod binary {
 
     #[test]
     fn a_training_database_that_breaks_a_hard_formula_is_named_by_its_file() {
-        let d = dir("named-db");
-        let mln = write(
-            &d,
-            "g.mln",
-            "Goto(thing!)\nisBasket(thing)\n0 Goto(a) v !isBasket(a)\nisBasket(a) v !Goto(a).\n",
+        let (d, [mln, good, bad]) = fixture(
+            "named-db",
+            [
+                (
+                    "g.mln",
+                    "Goto(thing!)\nisBasket(thing)\n0 Goto(a) v !isBasket(a)\nisBasket(a) v !Goto(a).\n",
+                ),
+                ("good.db", "isBasket(B1)\nGoto(B1)\n"),
+                ("bad.db", "isBasket(B1)\nGoto(O1)\n"),
+            ],
         );
-        let good = write(&d, "good.db", "isBasket(B1)\nGoto(B1)\n");
-        let bad = write(&d, "bad.db", "isBasket(B1)\nGoto(O1)\n");
         let out = d.join("out.mln");
         let out = out.to_str().unwrap();
         let dbs = format!("{good},{bad}");
