@@ -43,50 +43,9 @@ pub(super) fn state_file(s: &State) -> StateFile {
 /// A state of `layout`'s room, every field checked.
 pub(super) fn state_of(f: &StateFile, layout: &Layout, key: &str) -> Result<State, Invalid> {
     let (n_obj, n_bas) = (layout.objects, layout.baskets);
-    let n = n_obj + n_bas;
-    let count = |field: &str, len: usize, want: usize, of: &str| {
-        if len == want {
-            Ok(())
-        } else {
-            Err(Invalid::new(
-                &format!("{key}.{field}"),
-                format!("expected {want} entries (one per {of} of the layout), found {len}"),
-            ))
-        }
-    };
-    count("colours", f.colours.len(), n, "thing")?;
-    count("positions", f.positions.len(), n, "thing")?;
-    count("dropped_in", f.dropped_in.len(), n_obj, "object")?;
-    let colours = f
-        .colours
-        .iter()
-        .map(|c| {
-            Colour::from_name(c).ok_or_else(|| {
-                Invalid::new(
-                    &format!("{key}.colours"),
-                    format!("expected a colour name, found `{c}`"),
-                )
-            })
-        })
-        .collect::<Result<Vec<_>, _>>()?;
-    let positions = f
-        .positions
-        .iter()
-        .map(|&p| {
-            (p as usize)
-                .lt(&layout.positions.len())
-                .then_some(p as u8)
-                .ok_or_else(|| {
-                    Invalid::new(
-                        &format!("{key}.positions"),
-                        format!(
-                            "expected a position index below {}, found {p}",
-                            layout.positions.len()
-                        ),
-                    )
-                })
-        })
-        .collect::<Result<Vec<_>, _>>()?;
+    entries_agree(f, layout, key)?;
+    let colours = colours_of(&f.colours, key)?;
+    let positions = positions_of(&f.positions, layout, key)?;
     let probe = State::new(n_obj, n_bas, &colours, &positions, Thing(0));
     let thing = |name: &str, field: &str| {
         probe.thing_named(name).ok_or_else(|| {
@@ -129,6 +88,58 @@ pub(super) fn state_of(f: &StateFile, layout: &Layout, key: &str) -> Result<Stat
         state.carrying = Some(o);
     }
     Ok(state)
+}
+
+/// The state's lists have an entry per thing (per object for `dropped_in`) of the layout.
+fn entries_agree(f: &StateFile, layout: &Layout, key: &str) -> Result<(), Invalid> {
+    let (n_obj, n) = (layout.objects, layout.objects + layout.baskets);
+    for (field, len, want, of) in [
+        ("colours", f.colours.len(), n, "thing"),
+        ("positions", f.positions.len(), n, "thing"),
+        ("dropped_in", f.dropped_in.len(), n_obj, "object"),
+    ] {
+        if len != want {
+            return Err(Invalid::new(
+                &format!("{key}.{field}"),
+                format!("expected {want} entries (one per {of} of the layout), found {len}"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn colours_of(names: &[String], key: &str) -> Result<Vec<Colour>, Invalid> {
+    names
+        .iter()
+        .map(|c| {
+            Colour::from_name(c).ok_or_else(|| {
+                Invalid::new(
+                    &format!("{key}.colours"),
+                    format!("expected a colour name, found `{c}`"),
+                )
+            })
+        })
+        .collect()
+}
+
+fn positions_of(indices: &[u32], layout: &Layout, key: &str) -> Result<Vec<u8>, Invalid> {
+    indices
+        .iter()
+        .map(|&p| {
+            (p as usize)
+                .lt(&layout.positions.len())
+                .then_some(p as u8)
+                .ok_or_else(|| {
+                    Invalid::new(
+                        &format!("{key}.positions"),
+                        format!(
+                            "expected a position index below {}, found {p}",
+                            layout.positions.len()
+                        ),
+                    )
+                })
+        })
+        .collect()
 }
 
 fn action_of(name: &str, state: &State, key: &str) -> Result<Action, Invalid> {
@@ -326,72 +337,24 @@ fn counts_of(xs: &[String; 3], key: &str) -> Result<[u64; 3], Invalid> {
 impl Session {
     /// Everything needed to go on exactly where this session stands.
     pub fn to_file(&self) -> SessionFile {
-        let c = &self.config;
         let (block, next_fresh) = self.schedule.position();
-        let models = self.models.as_ref().map(models_file);
-        let mut taken: Vec<_> = self.tally.taken.iter().collect();
-        taken.sort_by_key(|(k, _)| **k);
-        let state = self.env.state();
         SessionFile {
             format_version: FORMAT_VERSION,
-            layout: layout_toml(&c.layout),
-            config: ConfigFile {
-                agent: text(c.agent),
-                start: text(c.start),
-                seed: text(c.seed),
-                train_episodes: c.train_episodes,
-                teacher: text(c.teacher),
-                confidence: text(c.confidence),
-                q_temperature: c.q_temperature,
-                pi_form: c.pi_form.to_string(),
-                learn_from_rewards: c.learn_from_rewards,
-                q: c.q,
-                structure: c.structure.clone(),
-            },
+            layout: layout_toml(&self.config.layout),
+            config: config_file(&self.config),
             streams: StreamsFile {
                 env: word_pos(self.env.rng()),
                 start: word_pos(&self.start_rng),
                 agent: word_pos(&self.agent_rng),
                 teacher: word_pos(self.teacher.rng()),
             },
-            progress: ProgressFile {
-                episode: self.episode,
-                train_until: self.train_until,
-                phase: self.episode_phase.to_string(),
-                steps_in_episode: self.env.steps(),
-                optimal_steps: self.optimal,
-                optimal_return: self.optimal_return,
-                data_version: text(self.data_version),
-                models_version: text(self.models_version),
-                unlearned_bonuses: self.unlearned_bonuses,
-                learnings: self.learnings,
-                binding: self.binding.map_or(String::new(), |t| state.thing_name(t)),
-                pending_phi: self.pending_phi.map(|p| PendingFile {
-                    key: text(p.key),
-                    action: text(p.action.index()),
-                    reward: p.reward,
-                    tau: p.tau,
-                }),
-            },
-            room: state_file(state),
+            progress: self.progress_file(),
+            room: state_file(self.env.state()),
             block: BlockFile {
                 current: block.as_ref().map(state_file),
                 next_fresh_colour: u32::from(next_fresh),
             },
-            episode_so_far: TallyFile {
-                steps: self.tally.steps,
-                ret: self.tally.ret,
-                wrong_drops: self.tally.wrong_drops,
-                duration: self.tally.duration,
-                chosen_by: self.tally.by,
-                taken: taken
-                    .into_iter()
-                    .map(|(k, set)| TakenFile {
-                        key: text(*k),
-                        actions: set.iter().map(|a| text(a.index())).collect(),
-                    })
-                    .collect(),
-            },
+            episode_so_far: tally_file(&self.tally),
             decisions: StatsFile {
                 decisions: text(self.stats.decisions),
                 ties: text(self.stats.ties),
@@ -400,24 +363,37 @@ impl Session {
             },
             q: q_file(&self.q),
             phi_q: q_file(&self.phi_q),
-            data: DataFile {
-                pi: pi_examples(&self.data.pi),
-                phi: self
-                    .data
-                    .phi
-                    .iter()
-                    .map(|e| PhiExampleFile {
-                        state: state_file(&e.state),
-                        binding: e.state.thing_name(e.binding),
-                    })
-                    .collect(),
-                earned: pi_examples(&self.data.earned),
-            },
-            models,
+            data: data_file(&self.data),
+            models: self.models.as_ref().map(models_file),
             history: self.history.clone(),
             earlier_models: self.earlier_models.iter().map(|m| models_file(m)).collect(),
             replays: self.traces.iter().map(trace_file).collect(),
             replay_so_far: self.trace.as_ref().map(trace_file),
+        }
+    }
+
+    /// Where the session stands in its episodes and in its learning.
+    fn progress_file(&self) -> ProgressFile {
+        ProgressFile {
+            episode: self.episode,
+            train_until: self.train_until,
+            phase: self.episode_phase.to_string(),
+            steps_in_episode: self.env.steps(),
+            optimal_steps: self.optimal,
+            optimal_return: self.optimal_return,
+            data_version: text(self.data_version),
+            models_version: text(self.models_version),
+            unlearned_bonuses: self.unlearned_bonuses,
+            learnings: self.learnings,
+            binding: self
+                .binding
+                .map_or(String::new(), |t| self.env.state().thing_name(t)),
+            pending_phi: self.pending_phi.map(|p| PendingFile {
+                key: text(p.key),
+                action: text(p.action.index()),
+                reward: p.reward,
+                tau: p.tau,
+            }),
         }
     }
 
@@ -503,6 +479,58 @@ impl Session {
             stats: stats_of(&f.decisions)?,
             config,
         })
+    }
+}
+
+fn config_file(c: &SessionConfig) -> ConfigFile {
+    ConfigFile {
+        agent: text(c.agent),
+        start: text(c.start),
+        seed: text(c.seed),
+        train_episodes: c.train_episodes,
+        teacher: text(c.teacher),
+        confidence: text(c.confidence),
+        q_temperature: c.q_temperature,
+        pi_form: c.pi_form.to_string(),
+        learn_from_rewards: c.learn_from_rewards,
+        q: c.q,
+        structure: c.structure.clone(),
+    }
+}
+
+/// The episode so far; the actions taken in each state in key order, so that the same
+/// session writes the same file.
+fn tally_file(t: &Tally) -> TallyFile {
+    let mut taken: Vec<_> = t.taken.iter().collect();
+    taken.sort_by_key(|(k, _)| **k);
+    TallyFile {
+        steps: t.steps,
+        ret: t.ret,
+        wrong_drops: t.wrong_drops,
+        duration: t.duration,
+        chosen_by: t.by,
+        taken: taken
+            .into_iter()
+            .map(|(k, set)| TakenFile {
+                key: text(*k),
+                actions: set.iter().map(|a| text(a.index())).collect(),
+            })
+            .collect(),
+    }
+}
+
+fn data_file(d: &TrainingData) -> DataFile {
+    DataFile {
+        pi: pi_examples(&d.pi),
+        phi: d
+            .phi
+            .iter()
+            .map(|e| PhiExampleFile {
+                state: state_file(&e.state),
+                binding: e.state.thing_name(e.binding),
+            })
+            .collect(),
+        earned: pi_examples(&d.earned),
     }
 }
 
