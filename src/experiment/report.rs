@@ -381,16 +381,7 @@ pub fn summary_table(
     runs: &[Run],
 ) -> String {
     let w = windows(settings.episodes as usize);
-    let span = |(a, z): (usize, usize)| format!("{a}-{z}");
-    let mut out = String::from("| agent | seeds |");
-    for what in ["return", "wrong drops / episode", "steps"] {
-        for &win in &w {
-            let _ = write!(out, " {what} {} |", span(win));
-        }
-    }
-    out.push_str(" smoothed return within 5% of optimal from episode | wrong drops under 0.05 from episode (seeds never) | decisions pi / Phi / Q (last window) | model learnings per run |\n");
-    out.push_str(&"| --- ".repeat(2 + 3 * w.len() + 4));
-    out.push_str("|\n");
+    let mut out = summary_header(&w);
     // the optimum of the episodes each group of arms meets: arms with the same start
     // schedule, taught episodes and room meet the same starts (the start stream is the
     // seed's own); confidence and demos have several groups
@@ -398,55 +389,7 @@ pub fn summary_table(
     let mut optimal: Vec<(&Arm, [Vec<Vec<f64>>; 2])> = Vec::new();
     for arm in arms {
         let of_arm = runs_of(runs, arm);
-        let n = of_arm.len();
-        let cell = |values: &[Vec<f64>], win, d| {
-            let (m, h) = window_mean(values, win);
-            with_interval(m, h, n, d)
-        };
-        let _ = write!(out, "| {} | {n} |", label(experiment, arm));
-        for (f, d) in [(RETURN, 2), (WRONG_DROPS, 3), (STEPS, 2)] {
-            let values = per_episode(&of_arm, f);
-            for &win in &w {
-                let _ = write!(out, " {} |", cell(&values, win, d));
-            }
-        }
-        let ret = smoothed_curve(&per_episode(&of_arm, RETURN), SMOOTHING).mean;
-        let best = smoothed_curve(&per_episode(&of_arm, OPTIMAL_RETURN), SMOOTHING).mean;
-        let near =
-            stays_within(&ret, &best, NEAR_OPTIMAL).map_or("never".into(), |e| e.to_string());
-        let settled: Vec<Option<usize>> = of_arm
-            .iter()
-            .map(|r| settled_at(&r.history, SETTLE_WINDOW, SETTLED_BELOW).map(|e| e + 1))
-            .collect();
-        let reached: Vec<f64> = settled.iter().flatten().map(|&e| e as f64).collect();
-        let never = n - reached.len();
-        let settle = if reached.is_empty() {
-            format!("- ({never})")
-        } else {
-            let (m, h) = mean_ci(&reached);
-            format!("{} ({never})", with_interval(m, h, reached.len(), 0))
-        };
-        let shares: Vec<String> = SHARES
-            .iter()
-            .map(|(_, f)| {
-                format!(
-                    "{:.2}",
-                    window_mean(&per_episode(&of_arm, *f), w[w.len() - 1]).0
-                )
-            })
-            .collect();
-        let (lm, lh) = mean_ci(
-            &of_arm
-                .iter()
-                .map(|r| f64::from(r.learnings))
-                .collect::<Vec<_>>(),
-        );
-        let _ = writeln!(
-            out,
-            " {near} | {settle} | {} | {} |",
-            shares.join(" / "),
-            with_interval(lm, lh, n, 1)
-        );
+        out.push_str(&arm_row(&label(experiment, arm), &of_arm, &w));
         if !optimal.iter().any(|(a, _)| meets(a) == meets(arm)) {
             let of_group = [OPTIMAL_RETURN, OPTIMAL_STEPS].map(|f| per_episode(&of_arm, f));
             optimal.push((arm, of_group));
@@ -454,24 +397,98 @@ pub fn summary_table(
     }
     let groups = optimal.len();
     for (arm, [ret, steps]) in optimal {
-        let n = ret.len();
         let name = match groups {
             1 => "optimal".to_string(),
             _ => format!("optimal, the starts of {}", label(experiment, arm)),
         };
-        let _ = write!(out, "| {name} | {n} |");
-        for &win in &w {
-            let (m, h) = window_mean(&ret, win);
-            let _ = write!(out, " {} |", with_interval(m, h, n, 2));
-        }
-        out.push_str(&" 0 |".repeat(w.len()));
-        for &win in &w {
-            let (m, h) = window_mean(&steps, win);
-            let _ = write!(out, " {} |", with_interval(m, h, n, 2));
-        }
-        out.push_str(" | | | |\n");
+        out.push_str(&optimal_row(&name, &ret, &steps, &w));
     }
     out
+}
+
+/// The summary's two header lines, a column per measure and window.
+fn summary_header(w: &[(usize, usize)]) -> String {
+    let mut out = String::from("| agent | seeds |");
+    for what in ["return", "wrong drops / episode", "steps"] {
+        for &(a, z) in w {
+            let _ = write!(out, " {what} {a}-{z} |");
+        }
+    }
+    out.push_str(" smoothed return within 5% of optimal from episode | wrong drops under 0.05 from episode (seeds never) | decisions pi / Phi / Q (last window) | model learnings per run |\n");
+    out.push_str(&"| --- ".repeat(2 + 3 * w.len() + 4));
+    out.push_str("|\n");
+    out
+}
+
+/// One arm's line of the summary, over its runs `of_arm`.
+fn arm_row(label: &str, of_arm: &[&Run], w: &[(usize, usize)]) -> String {
+    let n = of_arm.len();
+    let mut out = format!("| {label} | {n} |");
+    for (f, d) in [(RETURN, 2), (WRONG_DROPS, 3), (STEPS, 2)] {
+        window_cells(&mut out, &per_episode(of_arm, f), w, d);
+    }
+    let ret = smoothed_curve(&per_episode(of_arm, RETURN), SMOOTHING).mean;
+    let best = smoothed_curve(&per_episode(of_arm, OPTIMAL_RETURN), SMOOTHING).mean;
+    let near = stays_within(&ret, &best, NEAR_OPTIMAL).map_or("never".into(), |e| e.to_string());
+    let shares: Vec<String> = SHARES
+        .iter()
+        .map(|(_, f)| {
+            format!(
+                "{:.2}",
+                window_mean(&per_episode(of_arm, *f), w[w.len() - 1]).0
+            )
+        })
+        .collect();
+    let (lm, lh) = mean_ci(
+        &of_arm
+            .iter()
+            .map(|r| f64::from(r.learnings))
+            .collect::<Vec<_>>(),
+    );
+    let _ = writeln!(
+        out,
+        " {near} | {} | {} | {} |",
+        settled_cell(of_arm),
+        shares.join(" / "),
+        with_interval(lm, lh, n, 1)
+    );
+    out
+}
+
+/// The episode from which wrong drops stay under 0.05, over the seeds that get there,
+/// and how many never do.
+fn settled_cell(of_arm: &[&Run]) -> String {
+    let reached: Vec<f64> = of_arm
+        .iter()
+        .filter_map(|r| settled_at(&r.history, SETTLE_WINDOW, SETTLED_BELOW))
+        .map(|e| (e + 1) as f64)
+        .collect();
+    let never = of_arm.len() - reached.len();
+    if reached.is_empty() {
+        format!("- ({never})")
+    } else {
+        let (m, h) = mean_ci(&reached);
+        format!("{} ({never})", with_interval(m, h, reached.len(), 0))
+    }
+}
+
+/// A group's optimal line: the optimum's return and steps, and no wrong drops.
+fn optimal_row(name: &str, ret: &[Vec<f64>], steps: &[Vec<f64>], w: &[(usize, usize)]) -> String {
+    let mut out = format!("| {name} | {} |", ret.len());
+    window_cells(&mut out, ret, w, 2);
+    out.push_str(&" 0 |".repeat(w.len()));
+    window_cells(&mut out, steps, w, 2);
+    out.push_str(" | | | |\n");
+    out
+}
+
+/// A cell per window: the mean over the runs of `values` (one list per run), with its
+/// interval when there are several.
+fn window_cells(out: &mut String, values: &[Vec<f64>], w: &[(usize, usize)], decimals: usize) {
+    for &win in w {
+        let (m, h) = window_mean(values, win);
+        let _ = write!(out, " {} |", with_interval(m, h, values.len(), decimals));
+    }
 }
 
 /// fig4: the share of decisions each model takes, over the summary windows, beside the
