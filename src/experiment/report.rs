@@ -422,8 +422,7 @@ fn summary_header(w: &[(usize, usize)]) -> String {
 
 /// One arm's line of the summary, over its runs `of_arm`.
 fn arm_row(label: &str, of_arm: &[&Run], w: &[(usize, usize)]) -> String {
-    let n = of_arm.len();
-    let mut out = format!("| {label} | {n} |");
+    let mut out = format!("| {label} | {} |", of_arm.len());
     for (f, d) in [(RETURN, 2), (WRONG_DROPS, 3), (STEPS, 2)] {
         window_cells(&mut out, &per_episode(of_arm, f), w, d);
     }
@@ -439,20 +438,21 @@ fn arm_row(label: &str, of_arm: &[&Run], w: &[(usize, usize)]) -> String {
             )
         })
         .collect();
-    let (lm, lh) = mean_ci(
-        &of_arm
-            .iter()
-            .map(|r| f64::from(r.learnings))
-            .collect::<Vec<_>>(),
-    );
+    let learnings: Vec<f64> = of_arm.iter().map(|r| f64::from(r.learnings)).collect();
     let _ = writeln!(
         out,
         " {near} | {} | {} | {} |",
         settled_cell(of_arm),
         shares.join(" / "),
-        with_interval(lm, lh, n, 1)
+        learnings_cell(&learnings)
     );
     out
+}
+
+/// The model learnings per run (one count a run), their mean with its interval.
+pub(super) fn learnings_cell(per_run: &[f64]) -> String {
+    let (m, h) = mean_ci(per_run);
+    with_interval(m, h, per_run.len(), 1)
 }
 
 /// The episode from which wrong drops stay under 0.05, over the seeds that get there,
