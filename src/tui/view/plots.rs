@@ -178,33 +178,13 @@ struct Column {
 impl Widget for EpisodePlot<'_> {
     fn render(self, area: Rect, buf: &mut Buffer) {
         let t = self.theme;
-        let g = t.glyphs();
         let series = self.kind.series();
         let title = vec![
             Span::styled(format!(" {} ", series.title), t.title()),
             Span::styled(format!("g: {} ", self.kind.other().name()), t.dim()),
         ];
-        // the legend on the bottom border, in short words where the long ones do not fit
-        let mean_of = format!("mean of {AVERAGE_WINDOW}");
-        let entries = [
-            (g.steps, series.value, series.value, t.steps()),
-            (g.average, mean_of.as_str(), "mean", t.average()),
-            (g.optimal, "optimal", "opt", t.optimal()),
-            (g.flagged, series.flag, series.short_flag, t.bad()),
-        ];
-        let long: usize = entries.iter().map(|e| e.1.len() + 3).sum();
-        let short = long + 1 > usize::from(area.width.saturating_sub(2));
-        let mut legend = vec![Span::raw(" ")];
-        legend.extend(entries.iter().map(|&(glyph, long, brief, style)| {
-            Span::styled(
-                format!("{glyph} {} ", if short { brief } else { long }),
-                style,
-            )
-        }));
-        let inner = framed(area, buf, title, legend, t);
+        let inner = framed(area, buf, title, legend(&series, area.width, t), t);
         let rows: Vec<(f64, f64, bool)> = self.history.iter().map(series.of).collect();
-        let values: Vec<f64> = rows.iter().map(|r| r.0).collect();
-        let avg = moving_average(&values, AVERAGE_WINDOW);
         let axis = Axis::around(rows.iter().flat_map(|r| [r.0, r.1]));
         let label = |v: f64| format!("{v:.0}");
         let gutter = [axis.lo, axis.hi]
@@ -217,47 +197,20 @@ impl Widget for EpisodePlot<'_> {
             Paragraph::new("no finished episode yet").render(inner, buf);
             return;
         }
-        let b = bucket_size(rows.len(), plot.width as usize);
-        let cols: Vec<Column> = (0..rows.len().div_ceil(b))
-            .map(|c| {
-                let r = c * b..((c + 1) * b).min(rows.len());
-                let chunk = &rows[r.clone()];
-                Column {
-                    value: mean(&values[r.clone()]),
-                    average: avg[r.end - 1],
-                    optimum: chunk.iter().map(|x| x.1).sum::<f64>() / chunk.len() as f64,
-                    flagged: chunk.iter().any(|x| x.2),
-                }
-            })
-            .collect();
-        let row = |v: f64| plot.y + axis.row(v, plot.height);
-        let cell = |buf: &mut Buffer, x: u16, v: f64, glyph: char, style| {
-            put(buf, plot, x, row(v), &glyph.to_string(), style);
-        };
-        // the average first; the optimum over it, as a line running on past the data to
-        // the right edge; on top the episodes off the optimum's row (an episode on it reads
-        // as the line: optimal) and every flagged one
-        for (x, c) in (plot.x..).zip(&cols) {
-            cell(buf, x, c.average, g.average, t.average());
-        }
+        let cols = columns(&rows, bucket_size(rows.len(), plot.width as usize));
         let last_optimum = cols.last().map_or(0.0, |c| c.optimum);
-        for x in plot.x..plot.right() {
-            let optimum = cols
-                .get(usize::from(x - plot.x))
-                .map_or(last_optimum, |c| c.optimum);
-            cell(buf, x, optimum, g.optimal, t.optimal());
-        }
-        for (x, c) in (plot.x..).zip(&cols) {
-            if c.flagged {
-                cell(buf, x, c.value, g.flagged, t.bad());
-            } else if row(c.value) != row(c.optimum) {
-                cell(buf, x, c.value, g.steps, t.steps());
-            }
-        }
+        draw_columns(buf, plot, &axis, &cols, last_optimum, t);
         // y labels: the axis' ends, and the last optimum on its line
         let y_label = |buf: &mut Buffer, v: f64, style| {
             let s = format!("{:>w$}", label(v), w = usize::from(gutter - 1));
-            put(buf, inner, inner.x, row(v), &s, style);
+            put(
+                buf,
+                inner,
+                inner.x,
+                plot.y + axis.row(v, plot.height),
+                &s,
+                style,
+            );
         };
         y_label(buf, axis.hi, t.dim());
         y_label(buf, axis.lo, t.dim());
@@ -265,6 +218,81 @@ impl Widget for EpisodePlot<'_> {
         let last = self.history.last().map_or(0, |r| r.episode + 1);
         let first = self.history.first().map_or(0, |r| r.episode + 1);
         x_labels(buf, inner, plot, first, last, t);
+    }
+}
+
+/// The episode plot's legend for the bottom border, in short words where the long ones do
+/// not fit in `width`.
+fn legend(series: &Series, width: u16, t: &Theme) -> Vec<Span<'static>> {
+    let g = t.glyphs();
+    let mean_of = format!("mean of {AVERAGE_WINDOW}");
+    let entries = [
+        (g.steps, series.value, series.value, t.steps()),
+        (g.average, mean_of.as_str(), "mean", t.average()),
+        (g.optimal, "optimal", "opt", t.optimal()),
+        (g.flagged, series.flag, series.short_flag, t.bad()),
+    ];
+    let long: usize = entries.iter().map(|e| e.1.len() + 3).sum();
+    let short = long + 1 > usize::from(width.saturating_sub(2));
+    let mut legend = vec![Span::raw(" ")];
+    legend.extend(entries.iter().map(|&(glyph, long, brief, style)| {
+        Span::styled(
+            format!("{glyph} {} ", if short { brief } else { long }),
+            style,
+        )
+    }));
+    legend
+}
+
+/// The episodes `rows` (value, optimum, flagged) in columns of `b` episodes each.
+fn columns(rows: &[(f64, f64, bool)], b: usize) -> Vec<Column> {
+    let values: Vec<f64> = rows.iter().map(|r| r.0).collect();
+    let avg = moving_average(&values, AVERAGE_WINDOW);
+    (0..rows.len().div_ceil(b))
+        .map(|c| {
+            let r = c * b..((c + 1) * b).min(rows.len());
+            let chunk = &rows[r.clone()];
+            Column {
+                value: mean(&values[r.clone()]),
+                average: avg[r.end - 1],
+                optimum: chunk.iter().map(|x| x.1).sum::<f64>() / chunk.len() as f64,
+                flagged: chunk.iter().any(|x| x.2),
+            }
+        })
+        .collect()
+}
+
+/// The average first; the optimum over it, as a line running on past the data to the
+/// right edge at `last_optimum`; on top the episodes off the optimum's row (an episode on
+/// it reads as the line: optimal) and every flagged one.
+fn draw_columns(
+    buf: &mut Buffer,
+    plot: Rect,
+    axis: &Axis,
+    cols: &[Column],
+    last_optimum: f64,
+    t: &Theme,
+) {
+    let g = t.glyphs();
+    let row = |v: f64| plot.y + axis.row(v, plot.height);
+    let cell = |buf: &mut Buffer, x: u16, v: f64, glyph: char, style| {
+        put(buf, plot, x, row(v), &glyph.to_string(), style);
+    };
+    for (x, c) in (plot.x..).zip(cols) {
+        cell(buf, x, c.average, g.average, t.average());
+    }
+    for x in plot.x..plot.right() {
+        let optimum = cols
+            .get(usize::from(x - plot.x))
+            .map_or(last_optimum, |c| c.optimum);
+        cell(buf, x, optimum, g.optimal, t.optimal());
+    }
+    for (x, c) in (plot.x..).zip(cols) {
+        if c.flagged {
+            cell(buf, x, c.value, g.flagged, t.bad());
+        } else if row(c.value) != row(c.optimum) {
+            cell(buf, x, c.value, g.steps, t.steps());
+        }
     }
 }
 
