@@ -682,6 +682,11 @@ impl MlnParser {
         {
             return self.parse_formula(l);
         }
+        self.parse_atom(l)
+    }
+
+    /// A declared predicate and its arguments, each checked against the declaration.
+    fn parse_atom(&mut self, l: &mut Line<'_>) -> Result<Formula, MlnError> {
         let col = l.col();
         let pred = match l.peek().clone() {
             Tok::Ident(p) if !is_keyword(&p) => p,
@@ -694,67 +699,86 @@ impl MlnParser {
         let decl = self.mln.preds[pi].clone();
         let args = parse_args(l, |l, k| {
             let acol = l.col();
-            let is_plus = l.is_sym("+");
-            if is_plus {
-                l.pos += 1;
-            }
-            let term = match l.next() {
-                Tok::Ident(v) if is_var(&v) && !is_keyword(&v) => {
-                    if is_plus && !self.formula.plus.iter().any(|(p, _)| p == &v) {
-                        self.formula.plus.push((v.clone(), acol));
-                    }
-                    Term::Var(v)
-                }
-                Tok::Ident(c) if is_const(&c) && !is_plus => Term::Const(c),
-                Tok::Num(_, c) if c.chars().all(|d| d.is_ascii_digit()) && !is_plus => {
-                    Term::Const(c)
-                }
-                _ => {
-                    l.pos -= 1;
-                    return Err(l.err(if is_plus {
-                        "a variable after '+'"
-                    } else {
-                        "a variable or a constant"
-                    }));
-                }
-            };
-            let Some(ty) = decl.args.get(k).cloned() else {
-                return Err(l.err_at(
-                    acol,
-                    format!("{} argument(s) for '{}'", decl.args.len(), decl.name),
-                    format!("{} or more", k + 1),
-                ));
-            };
-            match &term {
-                Term::Var(v) => {
-                    if let Some((_, t)) = self.formula.vtypes.iter().find(|(n, _)| n == v) {
-                        if *t != ty {
-                            return Err(l.err_at(
-                                acol,
-                                format!("an argument of type '{ty}' for '{}'", decl.name),
-                                format!("variable '{v}' of type '{t}'"),
-                            ));
-                        }
-                    } else {
-                        self.formula.vtypes.push((v.clone(), ty.clone()));
-                    }
-                }
-                Term::Const(c) => {
-                    check_constant_type(&self.mln.types, &ty, c, &decl.name, l, acol)?;
-                    // an unknown constant joins the type
-                    let ti = self
-                        .mln
-                        .type_index(&ty)
-                        .expect("declared with the predicate");
-                    if !self.mln.types[ti].constants.contains(c) {
-                        self.mln.types[ti].constants.push(c.clone());
-                    }
-                }
-            }
+            let term = self.parse_term(l, acol)?;
+            self.type_argument(&term, &decl, k, l, acol)?;
             Ok(term)
         })?;
         check_arity(l, col, &decl.name, decl.args.len(), args.len())?;
         Ok(Formula::Atom { pred, args })
+    }
+
+    /// A variable, `+` and a variable (one weight per constant), or a constant; the `+`
+    /// variables are noted with their column `acol`.
+    fn parse_term(&mut self, l: &mut Line<'_>, acol: usize) -> Result<Term, MlnError> {
+        let is_plus = l.is_sym("+");
+        if is_plus {
+            l.pos += 1;
+        }
+        Ok(match l.next() {
+            Tok::Ident(v) if is_var(&v) && !is_keyword(&v) => {
+                if is_plus && !self.formula.plus.iter().any(|(p, _)| p == &v) {
+                    self.formula.plus.push((v.clone(), acol));
+                }
+                Term::Var(v)
+            }
+            Tok::Ident(c) if is_const(&c) && !is_plus => Term::Const(c),
+            Tok::Num(_, c) if c.chars().all(|d| d.is_ascii_digit()) && !is_plus => Term::Const(c),
+            _ => {
+                l.pos -= 1;
+                return Err(l.err(if is_plus {
+                    "a variable after '+'"
+                } else {
+                    "a variable or a constant"
+                }));
+            }
+        })
+    }
+
+    /// `term` as argument `k` of `decl`, of the type declared there: a variable takes the
+    /// type of its first place and must keep it; a constant of another type only is an
+    /// error, an unknown one joins the type.
+    fn type_argument(
+        &mut self,
+        term: &Term,
+        decl: &PredDecl,
+        k: usize,
+        l: &Line<'_>,
+        acol: usize,
+    ) -> Result<(), MlnError> {
+        let pred = &decl.name;
+        let Some(ty) = decl.args.get(k) else {
+            return Err(l.err_at(
+                acol,
+                format!("{} argument(s) for '{pred}'", decl.args.len()),
+                format!("{} or more", k + 1),
+            ));
+        };
+        match term {
+            Term::Var(v) => {
+                if let Some((_, t)) = self.formula.vtypes.iter().find(|(n, _)| n == v) {
+                    if t != ty {
+                        return Err(l.err_at(
+                            acol,
+                            format!("an argument of type '{ty}' for '{pred}'"),
+                            format!("variable '{v}' of type '{t}'"),
+                        ));
+                    }
+                } else {
+                    self.formula.vtypes.push((v.clone(), ty.to_string()));
+                }
+            }
+            Term::Const(c) => {
+                check_constant_type(&self.mln.types, ty, c, pred, l, acol)?;
+                let ti = self
+                    .mln
+                    .type_index(ty)
+                    .expect("declared with the predicate");
+                if !self.mln.types[ti].constants.contains(c) {
+                    self.mln.types[ti].constants.push(c.clone());
+                }
+            }
+        }
+        Ok(())
     }
 }
 
