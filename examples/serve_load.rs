@@ -151,7 +151,44 @@ async fn load(addr: SocketAddr, pid: u32, max: usize, faster: usize) {
     println!(
         "the oracle teaching at {speed} steps a second in every session: a frame every {expected:.1} ms when nothing is late; the ramp stops past {limit:.0} ms"
     );
-    // connect to first frame, on an idle server
+    first_frames(addr).await;
+    let base = rss_kib(pid);
+    println!(
+        "server memory with no session: {:.1} MiB",
+        base as f64 / 1024.0
+    );
+    println!(
+        "sessions | frame time mean (ms) | slowest session (ms) | server CPU (%) | server RSS (MiB) | per session (MiB) | connect to first frame (ms)"
+    );
+    let counting = Arc::new(AtomicBool::new(false));
+    let mut visitors: Vec<Visitor> = Vec::new();
+    let steps = [1usize, 2, 4, 6, 8, 10, 12, 16, 20, 24, 32, 40, 48, 64];
+    for &target in steps.iter().filter(|&&s| s <= max) {
+        let mut connect = Duration::ZERO;
+        while visitors.len() < target {
+            let n = visitors.len() as u64 + 1;
+            let (visitor, t) = Visitor::teaching_at_speed(addr, n, faster, &counting).await;
+            connect = connect.max(t);
+            visitors.push(visitor);
+        }
+        let (mean, worst, cpu) = frame_times(&visitors, &counting, pid).await;
+        let rss = rss_kib(pid);
+        println!(
+            "{target:8} | {mean:20.1} | {worst:20.1} | {cpu:14.0} | {:16.1} | {:17.2} | {:.1}",
+            rss as f64 / 1024.0,
+            (rss.saturating_sub(base)) as f64 / 1024.0 / target as f64,
+            connect.as_secs_f64() * 1e3
+        );
+        if mean > limit {
+            println!("the frame time passed {limit:.0} ms at {target} sessions");
+            return;
+        }
+    }
+    println!("the frame time stayed under {limit:.0} ms up to {max} sessions");
+}
+
+/// Connect to first frame, on an idle server: 10 visitors one at a time.
+async fn first_frames(addr: SocketAddr) {
     let mut times = Vec::new();
     for n in 0..10 {
         let (handle, _channel, t) = visit(addr, 1000 + n).await;
@@ -167,69 +204,56 @@ async fn load(addr: SocketAddr, pid: u32, max: usize, faster: usize) {
         times[5].as_secs_f64() * 1e3,
         times[9].as_secs_f64() * 1e3
     );
-    let base = rss_kib(pid);
-    println!(
-        "server memory with no session: {:.1} MiB",
-        base as f64 / 1024.0
-    );
-    println!(
-        "sessions | frame time mean (ms) | slowest session (ms) | server CPU (%) | server RSS (MiB) | per session (MiB) | connect to first frame (ms)"
-    );
-    let counting = Arc::new(AtomicBool::new(false));
-    let mut visitors: Vec<Visitor> = Vec::new();
-    let mut n = 0;
-    let steps = [1usize, 2, 4, 6, 8, 10, 12, 16, 20, 24, 32, 40, 48, 64];
-    for &target in steps.iter().filter(|&&s| s <= max) {
-        let mut connect = Duration::ZERO;
-        while visitors.len() < target {
-            n += 1;
-            let (handle, channel, t) = visit(addr, n).await;
-            connect = connect.max(t);
-            channel.data(&b"+".repeat(faster)[..]).await.unwrap();
-            let frames = Arc::new(AtomicU64::new(0));
-            let (f, c) = (frames.clone(), counting.clone());
-            let mut channel = channel;
-            tokio::spawn(async move {
-                while let Some(msg) = channel.wait().await {
-                    if matches!(msg, ChannelMsg::Data { .. }) && c.load(Ordering::Relaxed) {
-                        f.fetch_add(1, Ordering::Relaxed);
-                    }
+}
+
+impl Visitor {
+    /// Visitor `n`, who presses `+` `faster` times and whose frames are counted from then
+    /// on while `counting` is on; with the time to its first frame.
+    async fn teaching_at_speed(
+        addr: SocketAddr,
+        n: u64,
+        faster: usize,
+        counting: &Arc<AtomicBool>,
+    ) -> (Visitor, Duration) {
+        let (handle, mut channel, t) = visit(addr, n).await;
+        channel.data(&b"+".repeat(faster)[..]).await.unwrap();
+        let frames = Arc::new(AtomicU64::new(0));
+        let (f, c) = (frames.clone(), counting.clone());
+        tokio::spawn(async move {
+            while let Some(msg) = channel.wait().await {
+                if matches!(msg, ChannelMsg::Data { .. }) && c.load(Ordering::Relaxed) {
+                    f.fetch_add(1, Ordering::Relaxed);
                 }
-            });
-            visitors.push(Visitor {
-                frames,
-                _handle: handle,
-            });
-        }
-        tokio::time::sleep(WARM_UP).await;
-        for v in &visitors {
-            v.frames.store(0, Ordering::Relaxed);
-        }
-        let cpu_before = cpu_seconds(pid);
-        counting.store(true, Ordering::Relaxed);
-        tokio::time::sleep(WINDOW).await;
-        counting.store(false, Ordering::Relaxed);
-        let cpu = (cpu_seconds(pid) - cpu_before) / WINDOW.as_secs_f64() * 100.0;
-        let ms: Vec<f64> = visitors
-            .iter()
-            .map(|v| {
-                let f = v.frames.load(Ordering::Relaxed).max(1) as f64;
-                WINDOW.as_secs_f64() * 1e3 / f
-            })
-            .collect();
-        let mean = ms.iter().sum::<f64>() / ms.len() as f64;
-        let worst = ms.iter().cloned().fold(0.0, f64::max);
-        let rss = rss_kib(pid);
-        println!(
-            "{target:8} | {mean:20.1} | {worst:20.1} | {cpu:14.0} | {:16.1} | {:17.2} | {:.1}",
-            rss as f64 / 1024.0,
-            (rss.saturating_sub(base)) as f64 / 1024.0 / target as f64,
-            connect.as_secs_f64() * 1e3
-        );
-        if mean > limit {
-            println!("the frame time passed {limit:.0} ms at {target} sessions");
-            return;
-        }
+            }
+        });
+        let visitor = Visitor {
+            frames,
+            _handle: handle,
+        };
+        (visitor, t)
     }
-    println!("the frame time stayed under {limit:.0} ms up to {max} sessions");
+}
+
+/// After a warm-up, the frames each visitor sees over [`WINDOW`]: the mean and the
+/// slowest visitor's time between frames (ms), and the server's CPU (%) meanwhile.
+async fn frame_times(visitors: &[Visitor], counting: &AtomicBool, pid: u32) -> (f64, f64, f64) {
+    tokio::time::sleep(WARM_UP).await;
+    for v in visitors {
+        v.frames.store(0, Ordering::Relaxed);
+    }
+    let cpu_before = cpu_seconds(pid);
+    counting.store(true, Ordering::Relaxed);
+    tokio::time::sleep(WINDOW).await;
+    counting.store(false, Ordering::Relaxed);
+    let cpu = (cpu_seconds(pid) - cpu_before) / WINDOW.as_secs_f64() * 100.0;
+    let ms: Vec<f64> = visitors
+        .iter()
+        .map(|v| {
+            let f = v.frames.load(Ordering::Relaxed).max(1) as f64;
+            WINDOW.as_secs_f64() * 1e3 / f
+        })
+        .collect();
+    let mean = ms.iter().sum::<f64>() / ms.len() as f64;
+    let worst = ms.iter().cloned().fold(0.0, f64::max);
+    (mean, worst, cpu)
 }
