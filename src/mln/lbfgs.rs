@@ -14,11 +14,9 @@ pub(crate) fn minimize(
     if n == 0 {
         return (x, 0);
     }
-    let m = 8;
     let mut g = vec![0.0; n];
     let mut fx = f(&x, &mut g);
-    let mut s_hist: Vec<Vec<f64>> = Vec::new();
-    let mut y_hist: Vec<Vec<f64>> = Vec::new();
+    let mut memory = Memory::default();
     let mut xn = vec![0.0; n];
     let mut gn = vec![0.0; n];
     for it in 0..max_iters {
@@ -26,71 +24,105 @@ pub(crate) fn minimize(
         if !gnorm.is_finite() || gnorm < 1e-7 {
             return (x, it);
         }
-        // two-loop recursion
-        let mut q = g.clone();
-        let k = s_hist.len();
-        let mut alpha = vec![0.0; k];
-        for i in (0..k).rev() {
-            let rho = 1.0 / dot(&y_hist[i], &s_hist[i]);
-            alpha[i] = rho * dot(&s_hist[i], &q);
-            axpy(-alpha[i], &y_hist[i], &mut q);
-        }
-        let gamma = if k > 0 {
-            dot(&s_hist[k - 1], &y_hist[k - 1]) / dot(&y_hist[k - 1], &y_hist[k - 1])
-        } else {
-            1.0 / gnorm.max(1.0)
-        };
-        q.iter_mut().for_each(|v| *v *= gamma);
-        for i in 0..k {
-            let rho = 1.0 / dot(&y_hist[i], &s_hist[i]);
-            let beta = rho * dot(&y_hist[i], &q);
-            axpy(alpha[i] - beta, &s_hist[i], &mut q);
-        }
-        let mut d: Vec<f64> = q.iter().map(|v| -v).collect();
+        let mut d = memory.direction(&g, gnorm);
         let mut slope = dot(&g, &d);
         if slope >= 0.0 {
             // not a descent direction: restart with steepest descent
-            s_hist.clear();
-            y_hist.clear();
+            memory = Memory::default();
             d = g.iter().map(|v| -v / gnorm.max(1.0)).collect();
             slope = dot(&g, &d);
         }
-        let mut t = 1.0;
-        let mut fnew;
-        let mut tries = 0;
-        loop {
-            for i in 0..n {
-                xn[i] = x[i] + t * d[i];
-            }
-            fnew = f(&xn, &mut gn);
-            if fnew.is_finite() && fnew <= fx + 1e-4 * t * slope {
-                break;
-            }
-            t *= 0.5;
-            tries += 1;
-            if tries > 40 {
-                return (x, it);
-            }
-        }
+        let Some(fnew) = line_search(f, &x, &d, fx, slope, &mut xn, &mut gn) else {
+            return (x, it);
+        };
         let s: Vec<f64> = (0..n).map(|i| xn[i] - x[i]).collect();
         let y: Vec<f64> = (0..n).map(|i| gn[i] - g[i]).collect();
         let done = (fx - fnew).abs() <= 1e-12 * fx.abs().max(1.0);
         std::mem::swap(&mut x, &mut xn);
         std::mem::swap(&mut g, &mut gn);
         fx = fnew;
-        if dot(&s, &y) > 1e-12 {
-            s_hist.push(s);
-            y_hist.push(y);
-            if s_hist.len() > m {
-                s_hist.remove(0);
-                y_hist.remove(0);
-            }
-        }
+        memory.remember(s, y);
         if done {
             return (x, it + 1);
         }
     }
     (x, max_iters)
+}
+
+/// The curvature pairs L-BFGS keeps: the last steps `s` and changes of the gradient `y`.
+#[derive(Default)]
+struct Memory {
+    s: Vec<Vec<f64>>,
+    y: Vec<Vec<f64>>,
+}
+
+impl Memory {
+    /// How many pairs are kept.
+    const PAIRS: usize = 8;
+
+    /// The quasi-Newton direction -H g by the two-loop recursion, H the inverse Hessian the
+    /// pairs stand for (a scaled identity before the first pair).
+    fn direction(&self, g: &[f64], gnorm: f64) -> Vec<f64> {
+        let (s, y) = (&self.s, &self.y);
+        let mut q = g.to_vec();
+        let k = s.len();
+        let mut alpha = vec![0.0; k];
+        for i in (0..k).rev() {
+            let rho = 1.0 / dot(&y[i], &s[i]);
+            alpha[i] = rho * dot(&s[i], &q);
+            axpy(-alpha[i], &y[i], &mut q);
+        }
+        let gamma = if k > 0 {
+            dot(&s[k - 1], &y[k - 1]) / dot(&y[k - 1], &y[k - 1])
+        } else {
+            1.0 / gnorm.max(1.0)
+        };
+        q.iter_mut().for_each(|v| *v *= gamma);
+        for i in 0..k {
+            let rho = 1.0 / dot(&y[i], &s[i]);
+            let beta = rho * dot(&y[i], &q);
+            axpy(alpha[i] - beta, &s[i], &mut q);
+        }
+        q.iter().map(|v| -v).collect()
+    }
+
+    /// Keeps a pair whose curvature is positive (others would make H indefinite),
+    /// forgetting the oldest beyond [`Memory::PAIRS`].
+    fn remember(&mut self, s: Vec<f64>, y: Vec<f64>) {
+        if dot(&s, &y) > 1e-12 {
+            self.s.push(s);
+            self.y.push(y);
+            if self.s.len() > Memory::PAIRS {
+                self.s.remove(0);
+                self.y.remove(0);
+            }
+        }
+    }
+}
+
+/// Backtracking from the whole step along `d` until the Armijo condition holds: the new
+/// value, its point and gradient written to `xn` and `gn`; `None` after 40 halvings.
+fn line_search(
+    f: &mut dyn FnMut(&[f64], &mut [f64]) -> f64,
+    x: &[f64],
+    d: &[f64],
+    fx: f64,
+    slope: f64,
+    xn: &mut [f64],
+    gn: &mut [f64],
+) -> Option<f64> {
+    let mut t = 1.0;
+    for _ in 0..=40 {
+        for i in 0..x.len() {
+            xn[i] = x[i] + t * d[i];
+        }
+        let fnew = f(xn, gn);
+        if fnew.is_finite() && fnew <= fx + 1e-4 * t * slope {
+            return Some(fnew);
+        }
+        t *= 0.5;
+    }
+    None
 }
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
