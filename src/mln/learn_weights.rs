@@ -557,65 +557,15 @@ fn generic_dataset(p: Problem<'_>, names: &[String]) -> Result<Option<Dataset>, 
     let mut groups = Vec::new();
     for (di, db) in p.train.iter().enumerate() {
         let net = Network::build(p.mln, p.cf, db, p.qpreds, Mode::Train)?;
-        let vf = net.var_formulas();
         let name = names.get(di).cloned().unwrap_or_default();
-        let pseudo = p.opts.method == WeightMethod::Generative;
-        // groups: components (discriminative, when small) or single variables
-        let mut sets: Vec<(Vec<usize>, Vec<usize>, f64)> = Vec::new();
-        if pseudo {
-            let mut per_pred = vec![0usize; p.mln.preds.len()];
-            for v in &net.vars {
-                per_pred[net.dense.pred_of(net.qatoms[v.atoms[0] as usize])] += 1;
-            }
-            for (vi, v) in net.vars.iter().enumerate() {
-                let p = net.dense.pred_of(net.qatoms[v.atoms[0] as usize]);
-                sets.push((vec![vi], vf[vi].clone(), 1.0 / per_pred[p] as f64));
-            }
-        } else {
-            for (vars, fs) in components(&net) {
-                if world_count(&net, &vars) > p.opts.max_worlds as u128 {
-                    return Ok(None); // too large to enumerate: MC-SAT expectations instead
-                }
-                sets.push((vars, fs, 1.0));
-            }
-        }
+        let Some(sets) = enumerated_sets(p, &net) else {
+            return Ok(None); // too large to enumerate: MC-SAT expectations instead
+        };
         let mut truth = net.observed.clone();
         for (vars, fs, scale) in sets {
-            let atoms: Vec<u32> = vars
-                .iter()
-                .flat_map(|&v| net.vars[v].atoms.iter().copied())
-                .collect();
-            let obs_bits: Vec<bool> = atoms.iter().map(|&a| net.observed[a as usize]).collect();
             let start = rows.len();
-            let mut obs = None;
-            enumerate(
-                &net,
-                &mut truth,
-                &vars,
-                &fs,
-                &|f| net.fweights[f],
-                &mut |t, _| {
-                    let mut row = vec![0.0; nf];
-                    for &gi in &fs {
-                        let g = &net.formulas[gi];
-                        if feat_of[g.f] != usize::MAX && g.expr.eval(t) {
-                            row[feat_of[g.f]] += 1.0;
-                        }
-                    }
-                    if atoms
-                        .iter()
-                        .zip(&obs_bits)
-                        .all(|(&a, &b)| t[a as usize] == b)
-                    {
-                        obs = Some(rows.len());
-                    }
-                    rows.push(row);
-                },
-            );
-            for &a in &atoms {
-                truth[a as usize] = net.observed[a as usize];
-            }
-            let Some(obs) = obs else {
+            let Some(obs) = world_rows(&net, &mut truth, &vars, &fs, &feat_of, nf, &mut rows)
+            else {
                 return Err(MlnError::Inconsistent(format!(
                     "training database {name}: the observed world violates a hard formula or a functional block"
                 )));
@@ -638,6 +588,78 @@ fn generic_dataset(p: Problem<'_>, names: &[String]) -> Result<Option<Dataset>, 
     }))
 }
 
+/// Variables whose worlds are enumerated together, their ground formulas and the set's
+/// weight in the objective.
+type WorldSet = (Vec<usize>, Vec<usize>, f64);
+
+/// The sets of variables whose worlds are enumerated together, with their ground formulas
+/// and the weight of the set in the objective: single variables, each weighed by one over
+/// its predicate's variables (pseudo-likelihood, generative), or whole components
+/// (discriminative); None when a component has more than `max_worlds` worlds.
+fn enumerated_sets(p: Problem<'_>, net: &Network<'_>) -> Option<Vec<WorldSet>> {
+    let vf = net.var_formulas();
+    let mut sets = Vec::new();
+    if p.opts.method == WeightMethod::Generative {
+        let mut per_pred = vec![0usize; p.mln.preds.len()];
+        for v in &net.vars {
+            per_pred[net.dense.pred_of(net.qatoms[v.atoms[0] as usize])] += 1;
+        }
+        for (vi, v) in net.vars.iter().enumerate() {
+            let p = net.dense.pred_of(net.qatoms[v.atoms[0] as usize]);
+            sets.push((vec![vi], vf[vi].clone(), 1.0 / per_pred[p] as f64));
+        }
+    } else {
+        for (vars, fs) in components(net) {
+            if world_count(net, &vars) > p.opts.max_worlds as u128 {
+                return None;
+            }
+            sets.push((vars, fs, 1.0));
+        }
+    }
+    Some(sets)
+}
+
+/// A row of the `nf` feature counts (over the ground formulas `fs`) per world of the
+/// variables `vars`, pushed onto `rows`; the row of the observed world, None when no world
+/// is the observed one. `truth` is left as observed.
+fn world_rows(
+    net: &Network<'_>,
+    truth: &mut [bool],
+    vars: &[usize],
+    fs: &[usize],
+    feat_of: &[usize],
+    nf: usize,
+    rows: &mut Vec<Vec<f64>>,
+) -> Option<usize> {
+    let atoms: Vec<u32> = vars
+        .iter()
+        .flat_map(|&v| net.vars[v].atoms.iter().copied())
+        .collect();
+    let obs_bits: Vec<bool> = atoms.iter().map(|&a| net.observed[a as usize]).collect();
+    let mut obs = None;
+    enumerate(net, truth, vars, fs, &|f| net.fweights[f], &mut |t, _| {
+        let mut row = vec![0.0; nf];
+        for &gi in fs {
+            let g = &net.formulas[gi];
+            if feat_of[g.f] != usize::MAX && g.expr.eval(t) {
+                row[feat_of[g.f]] += 1.0;
+            }
+        }
+        if atoms
+            .iter()
+            .zip(&obs_bits)
+            .all(|(&a, &b)| t[a as usize] == b)
+        {
+            obs = Some(rows.len());
+        }
+        rows.push(row);
+    });
+    for &a in &atoms {
+        truth[a as usize] = net.observed[a as usize];
+    }
+    obs
+}
+
 /// Discriminative learning when some component is too large to enumerate: the gradient
 /// of the conditional log-likelihood is observed minus expected counts, with expectations
 /// (and their variances, for a diagonal Newton step as in Lowd & Domingos 2007) estimated
@@ -651,18 +673,10 @@ fn learn_disc_mcsat(p: Problem<'_>) -> Result<(Vec<f64>, f64), MlnError> {
         .iter()
         .map(|db| Network::build(p.mln, p.cf, db, p.qpreds, Mode::Train))
         .collect::<Result<Vec<_>, _>>()?;
-    let count = |net: &Network<'_>, truth: &[bool], out: &mut [f64]| {
-        out.fill(0.0);
-        for g in &net.formulas {
-            if feat_of[g.f] != usize::MAX && g.expr.eval(truth) {
-                out[feat_of[g.f]] += 1.0;
-            }
-        }
-    };
     let mut observed = vec![0.0; nf];
     let mut buf = vec![0.0; nf];
     for net in &nets {
-        count(net, &net.observed, &mut buf);
+        feature_counts(net, &net.observed, &feat_of, &mut buf);
         observed.iter_mut().zip(&buf).for_each(|(o, b)| *o += b);
     }
     let sd = p.opts.sd();
@@ -681,29 +695,8 @@ fn learn_disc_mcsat(p: Problem<'_>) -> Result<(Vec<f64>, f64), MlnError> {
                     g.weight = Some(w[feat_of[g.f]]);
                 }
             }
-            let mc = super::mcsat::McSatOptions {
-                samples: p.opts.mcsat_samples.max(1),
-                burn_in: p.opts.mcsat_samples / 10,
-                seed: p.opts.seed ^ ((it as u64) << 32) ^ di as u64,
-                sample_steps: (10 * net.vars.len()).max(20),
-                ..super::mcsat::McSatOptions::default()
-            };
-            let mut s1 = vec![0.0; nf];
-            let mut s2 = vec![0.0; nf];
-            let net_ref: &Network<'_> = net;
-            super::mcsat::mcsat_run(net_ref, &mc, &mut |t| {
-                count(net_ref, t, &mut buf);
-                for k in 0..nf {
-                    s1[k] += buf[k];
-                    s2[k] += buf[k] * buf[k];
-                }
-            })?;
-            let n = mc.samples as f64;
-            for k in 0..nf {
-                let m = s1[k] / n;
-                mean[k] += m;
-                var[k] += (s2[k] / n - m * m).max(0.0);
-            }
+            let seed = p.opts.seed ^ ((it as u64) << 32) ^ di as u64;
+            sampled_counts(net, p.opts, seed, &feat_of, &mut mean, &mut var)?;
         }
         let mut biggest: f64 = 0.0;
         for k in 0..nf {
@@ -725,4 +718,51 @@ fn learn_disc_mcsat(p: Problem<'_>) -> Result<(Vec<f64>, f64), MlnError> {
         return Ok((avg, f64::NAN));
     }
     Ok((w, f64::NAN))
+}
+
+/// How many groundings of each soft formula (feature `feat_of[f]`) `truth` satisfies.
+fn feature_counts(net: &Network<'_>, truth: &[bool], feat_of: &[usize], out: &mut [f64]) {
+    out.fill(0.0);
+    for g in &net.formulas {
+        if feat_of[g.f] != usize::MAX && g.expr.eval(truth) {
+            out[feat_of[g.f]] += 1.0;
+        }
+    }
+}
+
+/// Adds to `mean` and `var` each feature's expected count and its variance under the
+/// network's current weights, estimated by an MC-SAT run from `seed`.
+fn sampled_counts(
+    net: &Network<'_>,
+    opts: &WeightOptions,
+    seed: u64,
+    feat_of: &[usize],
+    mean: &mut [f64],
+    var: &mut [f64],
+) -> Result<(), MlnError> {
+    let nf = mean.len();
+    let mc = super::mcsat::McSatOptions {
+        samples: opts.mcsat_samples.max(1),
+        burn_in: opts.mcsat_samples / 10,
+        seed,
+        sample_steps: (10 * net.vars.len()).max(20),
+        ..super::mcsat::McSatOptions::default()
+    };
+    let mut s1 = vec![0.0; nf];
+    let mut s2 = vec![0.0; nf];
+    let mut buf = vec![0.0; nf];
+    super::mcsat::mcsat_run(net, &mc, &mut |t| {
+        feature_counts(net, t, feat_of, &mut buf);
+        for k in 0..nf {
+            s1[k] += buf[k];
+            s2[k] += buf[k] * buf[k];
+        }
+    })?;
+    let n = mc.samples as f64;
+    for k in 0..nf {
+        let m = s1[k] / n;
+        mean[k] += m;
+        var[k] += (s2[k] / n - m * m).max(0.0);
+    }
+    Ok(())
 }
