@@ -197,6 +197,7 @@ pub fn run(args: &[String]) -> Result<String, MlnError> {
 }
 
 fn infer(args: &[String]) -> Result<String, MlnError> {
+    // the same shape as learnwts' and learnstruct's lists: each verb's own flags, one a line
     let f = Flags::parse(
         args,
         &[
@@ -233,54 +234,80 @@ fn infer(args: &[String]) -> Result<String, MlnError> {
     let q = list(f.need(&["-q"])?);
     check_grounding(&f, &mln, &[&evidence])?;
     let seed = f.num(&["--seed", "-seed"], 1u64)?;
-    let modes = [
-        f.has("--exact") || f.has("-exact"),
-        f.has("-ms"),
-        f.has("-m"),
-    ];
-    if modes.iter().filter(|&&x| x).count() > 1 {
-        return Err(MlnError::usage(
-            "expected at most one of --exact, -ms, -m, found several",
-        ));
-    }
-    if modes[2] {
-        let opts = MaxWalkSatOptions {
-            seed,
-            ..MaxWalkSatOptions::default()
-        };
-        let (state, cost) = map_maxwalksat(&mln, &evidence, &q, &opts)?;
-        if cost.is_infinite() {
-            return Err(MlnError::Inconsistent(
-                "MaxWalkSAT found no state satisfying the hard formulas".into(),
-            ));
-        }
-        let text: String = state
-            .iter()
-            .map(|(a, t)| format!("{a} {}\n", *t as u8))
-            .collect();
-        write_atomic(out, &text)?;
-        return Ok(format!(
-            "MAP state of {} atoms (cost {cost:.4}) written to {out}",
-            state.len()
-        ));
-    }
-    let (res, how) = if modes[0] {
-        (
+    let (res, how) = match Inference::named(&f)? {
+        Inference::Map => return write_map(&mln, &evidence, &q, seed, out),
+        Inference::Exact => (
             infer_exact(&mln, &evidence, &q, f.num(&["--max-worlds"], 1u64 << 20)?)?,
             "exact",
-        )
-    } else {
-        let d = McSatOptions::default();
-        let opts = McSatOptions {
-            samples: f.num(&["--samples", "-maxSteps"], d.samples)?,
-            burn_in: f.num(&["--burn-in", "-burnMaxSteps"], d.burn_in)?,
-            seed,
-            ..d
-        };
-        (mcsat(&mln, &evidence, &q, &opts)?, "MC-SAT")
+        ),
+        Inference::McSat => {
+            let d = McSatOptions::default();
+            let opts = McSatOptions {
+                samples: f.num(&["--samples", "-maxSteps"], d.samples)?,
+                burn_in: f.num(&["--burn-in", "-burnMaxSteps"], d.burn_in)?,
+                seed,
+                ..d
+            };
+            (mcsat(&mln, &evidence, &q, &opts)?, "MC-SAT")
+        }
     };
     write_atomic(out, &format_results(&res))?;
     Ok(format!("{} marginals ({how}) written to {out}", res.len()))
+}
+
+/// What `infer` computes: exact marginals, MC-SAT's (the default) or the MAP state.
+enum Inference {
+    Exact,
+    McSat,
+    Map,
+}
+
+impl Inference {
+    /// The one the flags name; naming two is an error.
+    fn named(f: &Flags) -> Result<Inference, MlnError> {
+        let named = [
+            (f.has("--exact") || f.has("-exact"), Inference::Exact),
+            (f.has("-ms"), Inference::McSat),
+            (f.has("-m"), Inference::Map),
+        ];
+        let mut chosen = named.into_iter().filter(|(on, _)| *on).map(|(_, i)| i);
+        match (chosen.next(), chosen.next()) {
+            (None, _) => Ok(Inference::McSat),
+            (Some(one), None) => Ok(one),
+            (Some(_), Some(_)) => Err(MlnError::usage(
+                "expected at most one of --exact, -ms, -m, found several",
+            )),
+        }
+    }
+}
+
+/// MaxWalkSAT's most probable state of the query atoms, written to `out` as 0 and 1.
+fn write_map(
+    mln: &Mln,
+    evidence: &Database,
+    q: &[&str],
+    seed: u64,
+    out: &str,
+) -> Result<String, MlnError> {
+    let opts = MaxWalkSatOptions {
+        seed,
+        ..MaxWalkSatOptions::default()
+    };
+    let (state, cost) = map_maxwalksat(mln, evidence, q, &opts)?;
+    if cost.is_infinite() {
+        return Err(MlnError::Inconsistent(
+            "MaxWalkSAT found no state satisfying the hard formulas".into(),
+        ));
+    }
+    let text: String = state
+        .iter()
+        .map(|(a, t)| format!("{a} {}\n", *t as u8))
+        .collect();
+    write_atomic(out, &text)?;
+    Ok(format!(
+        "MAP state of {} atoms (cost {cost:.4}) written to {out}",
+        state.len()
+    ))
 }
 
 /// What both learners read: `-i` the MLN, `-t` the databases, `-o` the output, `-ne` the
