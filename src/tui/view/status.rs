@@ -56,13 +56,35 @@ pub fn title(app: &App, wide: bool) -> Line<'static> {
 
 /// `episode 3 (train) | return -4 of 141, wrong drops 0 | step 4, optimal 11 | last Goto(O2) by teacher, reward -1 | ...`
 pub fn status_line(app: &App, width: u16) -> Line<'static> {
-    let t = &app.theme;
     let s = &app.session;
     let (d_pi, d_phi) = s.dataset_sizes();
     let short = width < 120;
     // below 70 columns: `R 46/141 W0` for return and wrong drops, `6/12` for step/optimal,
     // `128/s`
     let tiny = width < 70;
+    let mut spans = episode_spans(app, short, tiny);
+    spans.extend(last_step_spans(app, short, tiny));
+    // below 70 columns the dataset sizes give way to the return (the side panel has them)
+    if short && !tiny {
+        spans.push(Span::raw(format!(" | D {d_pi}/{d_phi}")));
+    } else if !short {
+        spans.push(Span::raw(format!(" | D_pi {d_pi} D_Phi {d_phi}")));
+    }
+    if app.running || app.automatic_teacher() && app.mode() == Mode::Teach {
+        let state = if app.running { "running" } else { "paused" };
+        spans.push(Span::raw(if tiny {
+            format!(" | {}/s", app.steps_per_second())
+        } else {
+            format!(" | {} {state}", per_second(app.steps_per_second()))
+        }));
+    }
+    Line::from(spans)
+}
+
+/// The episode, its return and wrong drops, and its step beside the optimum, in fewer
+/// words on `short` and `tiny` widths.
+fn episode_spans(app: &App, short: bool, tiny: bool) -> Vec<Span<'static>> {
+    let s = &app.session;
     let (ret, best, wrong) = (
         s.episode_return(),
         s.optimal_return(),
@@ -91,53 +113,44 @@ pub fn status_line(app: &App, width: u16) -> Line<'static> {
         )
     };
     let wrong_style = if wrong > 0 {
+        app.theme.bad()
+    } else {
+        ratatui::style::Style::default()
+    };
+    vec![
+        Span::raw(head),
+        Span::styled(wrong_text, wrong_style),
+        Span::raw(tail),
+    ]
+}
+
+/// The last step: its action, who chose it and its reward.
+fn last_step_spans(app: &App, short: bool, tiny: bool) -> Vec<Span<'static>> {
+    let t = &app.theme;
+    let Some(last) = &app.last else {
+        return vec![Span::raw("last -")];
+    };
+    let style = if last.reward > 0.0 {
+        t.good()
+    } else if last.reward <= -50.0 {
         t.bad()
     } else {
         ratatui::style::Style::default()
     };
     let mut spans = vec![
-        Span::raw(head),
-        Span::styled(wrong_text, wrong_style),
-        Span::raw(tail),
-    ];
-    match &app.last {
-        Some(last) => {
-            spans.push(Span::raw(if short {
-                format!("{} by ", last.action)
-            } else {
-                format!("last {} by ", last.action)
-            }));
-            spans.push(Span::styled(who(last.by), t.model(last.by)));
-            let style = if last.reward > 0.0 {
-                t.good()
-            } else if last.reward <= -50.0 {
-                t.bad()
-            } else {
-                ratatui::style::Style::default()
-            };
-            spans.push(Span::raw(if short { " " } else { ", reward " }));
-            spans.push(Span::styled(format!("{:+}", last.reward), style));
-            if last.wrong_drop && !tiny {
-                spans.push(Span::styled(" wrong basket", t.bad()));
-            }
-        }
-        None => spans.push(Span::raw("last -")),
-    }
-    // below 70 columns the dataset sizes give way to the return (the side panel has them)
-    if short && !tiny {
-        spans.push(Span::raw(format!(" | D {d_pi}/{d_phi}")));
-    } else if !short {
-        spans.push(Span::raw(format!(" | D_pi {d_pi} D_Phi {d_phi}")));
-    }
-    if app.running || app.automatic_teacher() && app.mode() == Mode::Teach {
-        let state = if app.running { "running" } else { "paused" };
-        spans.push(Span::raw(if tiny {
-            format!(" | {}/s", app.steps_per_second())
+        Span::raw(if short {
+            format!("{} by ", last.action)
         } else {
-            format!(" | {} {state}", per_second(app.steps_per_second()))
-        }));
+            format!("last {} by ", last.action)
+        }),
+        Span::styled(who(last.by), t.model(last.by)),
+        Span::raw(if short { " " } else { ", reward " }),
+        Span::styled(format!("{:+}", last.reward), style),
+    ];
+    if last.wrong_drop && !tiny {
+        spans.push(Span::styled(" wrong basket", t.bad()));
     }
-    Line::from(spans)
+    spans
 }
 
 /// The message, or the fast-forward gauge while it runs.
