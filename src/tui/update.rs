@@ -669,13 +669,7 @@ fn toggle(app: &mut App, o: Overlay) {
 fn act(app: &mut App, c: Command) {
     use Command as C;
     match c {
-        C::Move(dir) => {
-            let points = app.points();
-            match neighbour(&points, app.pointer, dir) {
-                Some(p) => app.pointer = p,
-                None => app.message = format!("no position further {dir:?}").to_lowercase(),
-            }
-        }
+        C::Move(dir) => move_pointer(app, dir),
         C::Point => match app.pointed_thing() {
             Some(t) => instruct(app, Instruction::Point(t)),
             None => {
@@ -699,17 +693,7 @@ fn act(app: &mut App, c: Command) {
             app.running = false;
             one_step(app);
         }
-        C::FinishEpisode => {
-            app.running = false;
-            let episode = app.session.episode();
-            let cap = app.session.layout().step_cap.saturating_add(1);
-            for _ in 0..cap {
-                if app.session.episode() != episode || app.mode() != Mode::Watch {
-                    break;
-                }
-                one_step(app);
-            }
-        }
+        C::FinishEpisode => finish_episode(app),
         C::RunPause => {
             app.running = !app.running;
             app.message = if app.running {
@@ -726,29 +710,57 @@ fn act(app: &mut App, c: Command) {
             };
             app.message = format!("speed {}", per_second(app.steps_per_second()));
         }
-        C::FastForward => {
-            if app.fast_forward.take().is_some() {
-                app.message = "fast-forward stopped".into();
-            } else {
-                app.running = false;
-                app.fast_forward = Some(FastForward {
-                    done: 0,
-                    total: FAST_FORWARD,
-                });
-            }
-        }
-        C::TeachMore => {
-            app.running = false;
-            app.fast_forward = None;
-            app.session.teach_more(TEACH_MORE);
-            app.stale = true;
-            app.running = app.automatic_teacher();
-            app.message = format!(
-                "teach {TEACH_MORE} more episode: arrows, Enter, p, d (the models are learned again after)"
-            );
-        }
+        C::FastForward => fast_forward(app),
+        C::TeachMore => teach_more(app),
         _ => {}
     }
+}
+
+/// The pointer to the next position in `dir`, if there is one.
+fn move_pointer(app: &mut App, dir: Dir) {
+    let points = app.points();
+    match neighbour(&points, app.pointer, dir) {
+        Some(p) => app.pointer = p,
+        None => app.message = format!("no position further {dir:?}").to_lowercase(),
+    }
+}
+
+/// After training: steps to the end of this episode (at most the step cap and one more).
+fn finish_episode(app: &mut App) {
+    app.running = false;
+    let episode = app.session.episode();
+    let cap = app.session.layout().step_cap.saturating_add(1);
+    for _ in 0..cap {
+        if app.session.episode() != episode || app.mode() != Mode::Watch {
+            break;
+        }
+        one_step(app);
+    }
+}
+
+/// Starts the fast-forward of [`FAST_FORWARD`] episodes, or stops the one running.
+fn fast_forward(app: &mut App) {
+    if app.fast_forward.take().is_some() {
+        app.message = "fast-forward stopped".into();
+    } else {
+        app.running = false;
+        app.fast_forward = Some(FastForward {
+            done: 0,
+            total: FAST_FORWARD,
+        });
+    }
+}
+
+/// Back to teaching for [`TEACH_MORE`] episodes; the models are learned again after them.
+fn teach_more(app: &mut App) {
+    app.running = false;
+    app.fast_forward = None;
+    app.session.teach_more(TEACH_MORE);
+    app.stale = true;
+    app.running = app.automatic_teacher();
+    app.message = format!(
+        "teach {TEACH_MORE} more episode: arrows, Enter, p, d (the models are learned again after)"
+    );
 }
 
 /// A teacher's gesture; a refused one changes nothing and says why.
