@@ -11,6 +11,7 @@
 #[path = "common/bin.rs"]
 mod common;
 use common::dir as scratch;
+use std::path::PathBuf;
 use std::process::Command;
 
 #[path = "common/tmux.rs"]
@@ -57,19 +58,63 @@ fn act(t: &Tmux, key: &str, before: u32, what: &str) -> String {
     t.wait_for(what, |s| step(s).is_some_and(|n| n != before))
 }
 
+/// `sorter tui ARGS` in a fresh folder `name` (the app autosaves to saves/ beside it), in
+/// tmux at 100x30; `exec`: the pane's process is the app itself, else the shell that runs
+/// it prints `EXIT=` and its status after it. None without tmux.
+fn app_in_tmux(name: &str, args: &str, exec: bool) -> Option<(Tmux, PathBuf)> {
+    let bin = env!("CARGO_BIN_EXE_sorter");
+    let dir = scratch(name);
+    let cmd = if exec {
+        format!(
+            "sh -c 'cd \"{}\" && exec \"{bin}\" tui {args}'",
+            dir.display()
+        )
+    } else {
+        format!(
+            "sh -c 'cd \"{}\" && \"{bin}\" tui {args}; echo EXIT=$?; sleep 60'",
+            dir.display()
+        )
+    };
+    if !tmux_available() {
+        return None;
+    }
+    Some((Tmux::start(&cmd, 100, 30), dir))
+}
+
+/// The rest of the training, fast (`+` 7 times), taught by the oracle after `o` when
+/// `oracle` (else by the session's own automatic teacher); then the models are learned
+/// and the screen after training shows.
+fn train_fast(t: &Tmux, oracle: bool) {
+    if oracle {
+        t.keys(&["o"]);
+    }
+    for _ in 0..7 {
+        t.keys(&["+"]);
+    }
+    t.wait_for("the screen after training", |s| {
+        s.contains("after training")
+    });
+}
+
+/// Quits: the app asks first (the work is not saved), y quits; the screen once the shell
+/// has printed the exit status.
+fn quit(t: &Tmux) -> String {
+    t.keys(&["q"]);
+    t.wait_for("the quit question", |s| s.contains("not saved"));
+    t.keys(&["y"]);
+    t.wait_for("the exit status", |s| s.contains("EXIT="))
+}
+
+fn resize(t: &Tmux, w: u16, h: u16) {
+    let (w, h) = (w.to_string(), h.to_string());
+    t.tmux(&["resize-window", "-t", t.name(), "-x", &w, "-y", &h]);
+}
+
 #[test]
 fn tui_e2e_teach_watch_resize_quit() {
-    let bin = env!("CARGO_BIN_EXE_sorter");
-    // in a folder of its own: the app autosaves to saves/ beside it
-    let dir = scratch("teach");
-    let cmd = format!(
-        "sh -c 'cd \"{}\" && \"{bin}\" tui --seed 3 --train-episodes 3; echo EXIT=$?; sleep 60'",
-        dir.display()
-    );
-    if !tmux_available() {
+    let Some((t, dir)) = app_in_tmux("teach", "--seed 3 --train-episodes 3", false) else {
         return;
-    }
-    let t = Tmux::start(&cmd, 100, 30);
+    };
     // the whole frame: the panel's first line is drawn before the room's last rows
     let s = t.wait_for("the teaching screen", |s| {
         s.contains("Training episode 1 of 3") && shows_token(s, "B3")
@@ -79,9 +124,37 @@ fn tui_e2e_teach_watch_resize_quit() {
         shows_token(&s, "O1") && shows_token(&s, "B1"),
         "objects and baskets drawn:\n{s}"
     );
+    teach_the_first_episode(&t);
+    train_fast(&t, true);
+    one_decision_after_training(&t);
 
-    // Teach episode 1: each object to the basket below it, with the arrows, Enter, p, d.
-    // The pointer is on P1; positions P1-P3 hold O1-O3, P4-P6 hold B1-B3.
+    // Smaller and back.
+    resize(&t, 60, 20);
+    let s = t.wait_for("the 60x20 screen", |s| {
+        s.contains("Tab:") && s.lines().all(|l| l.chars().count() <= 60)
+    });
+    assert!(s.contains("Confidence"), "{s}");
+    resize(&t, 100, 30);
+    t.wait_for("the 100x30 screen again", |s| {
+        s.contains("Episode length") && s.contains("Confidence at this state")
+    });
+
+    // Quit: exit status 0, the normal screen is back, and the session is autosaved.
+    let s = quit(&t);
+    assert!(s.contains("EXIT=0"), "{s}");
+    assert!(
+        dir.join("saves/autosave.toml").is_file(),
+        "autosaved on quit"
+    );
+    assert!(
+        !s.contains("Confidence at this state"),
+        "still on the alternate screen:\n{s}"
+    );
+}
+
+/// Teaches episode 1: each object to the basket below it, with the arrows, Enter, p, d.
+/// The pointer is on P1; positions P1-P3 hold O1-O3, P4-P6 hold B1-B3.
+fn teach_the_first_episode(t: &Tmux) {
     let mut steps = 0;
     for i in 0..3u32 {
         if i > 0 {
@@ -90,12 +163,12 @@ fn tui_e2e_teach_watch_resize_quit() {
         }
         let p = format!(">P{}<", i + 1);
         t.wait_for(&p, |s| s.contains(&p));
-        let s = act(&t, "Enter", steps, "Enter to point at the object");
+        let s = act(t, "Enter", steps, "Enter to point at the object");
         steps = step(&s).unwrap();
         let line = status(&s).to_string();
         if line.contains(&format!("Goto(O{})", i + 1)) {
             // the robot went there; now say Pickup
-            let s = act(&t, "p", steps, "p to say Pickup");
+            let s = act(t, "p", steps, "p to say Pickup");
             steps = step(&s).unwrap();
             assert!(status(&s).contains("Pickup by teacher"), "{s}");
         } else {
@@ -109,13 +182,13 @@ fn tui_e2e_teach_watch_resize_quit() {
         t.keys(&["Down"]);
         let p = format!(">P{}<", i + 4);
         t.wait_for(&p, |s| s.contains(&p));
-        let s = act(&t, "Enter", steps, "Enter to point at the basket");
+        let s = act(t, "Enter", steps, "Enter to point at the basket");
         steps = step(&s).unwrap();
         assert!(
             status(&s).contains(&format!("Goto(B{}) by teacher", i + 1)),
             "{s}"
         );
-        let s = act(&t, "d", steps, "d to say Drop");
+        let s = act(t, "d", steps, "d to say Drop");
         steps = step(&s).unwrap();
         if i < 2 {
             assert!(status(&s).contains("Drop by teacher"), "{s}");
@@ -132,18 +205,17 @@ fn tui_e2e_teach_watch_resize_quit() {
             assert!(s.contains("episode over: a key goes on"), "{s}");
         }
     }
+}
 
-    // The oracle teaches the rest, fast; then the models are learned.
-    t.keys(&["o"]);
-    for _ in 0..7 {
-        t.keys(&["+"]);
-    }
-    let s = t.wait_for("the screen after training", |s| {
+/// After training, one step: a model decides, the three confidence bars and the plots
+/// show.
+fn one_decision_after_training(t: &Tmux) {
+    let s = t.wait_for("the confidence bars", |s| {
         s.contains("Confidence at this state")
     });
     assert!(s.contains("after training"), "{s}");
     let before = step(&s).unwrap();
-    let s = act(&t, "Space", before, "space to take one decision");
+    let s = act(t, "Space", before, "space to take one decision");
     assert!(
         ["by pi", "by Phi", "by Q"]
             .iter()
@@ -160,48 +232,14 @@ fn tui_e2e_teach_watch_resize_quit() {
     assert!(s.contains("chosen"), "{s}");
     assert!(s.contains("Episode length") && s.contains("optimal"), "{s}");
     assert!(s.contains("Decisions per model"), "{s}");
-
-    // Smaller and back.
-    t.tmux(&["resize-window", "-t", t.name(), "-x", "60", "-y", "20"]);
-    let s = t.wait_for("the 60x20 screen", |s| {
-        s.contains("Tab:") && s.lines().all(|l| l.chars().count() <= 60)
-    });
-    assert!(s.contains("Confidence"), "{s}");
-    t.tmux(&["resize-window", "-t", t.name(), "-x", "100", "-y", "30"]);
-    t.wait_for("the 100x30 screen again", |s| {
-        s.contains("Episode length") && s.contains("Confidence at this state")
-    });
-
-    // Quit: the app asks first (the work is not saved), y quits; exit status 0, the
-    // normal screen is back, and the session is autosaved.
-    t.keys(&["q"]);
-    t.wait_for("the quit question", |s| s.contains("not saved"));
-    t.keys(&["y"]);
-    let s = t.wait_for("the exit status", |s| s.contains("EXIT="));
-    assert!(s.contains("EXIT=0"), "{s}");
-    assert!(
-        dir.join("saves/autosave.toml").is_file(),
-        "autosaved on quit"
-    );
-    assert!(
-        !s.contains("Confidence at this state"),
-        "still on the alternate screen:\n{s}"
-    );
 }
 
 #[test]
 fn tui_e2e_the_autosave_survives_sigkill_mid_episode() {
-    let bin = env!("CARGO_BIN_EXE_sorter");
-    let dir = scratch("kill");
-    // exec: the pane's process is the app itself
-    let cmd = format!(
-        "sh -c 'cd \"{}\" && exec \"{bin}\" tui --seed 5 --train-episodes 2 --teacher oracle'",
-        dir.display()
-    );
-    if !tmux_available() {
+    let Some((t, dir)) = app_in_tmux("kill", "--seed 5 --train-episodes 2 --teacher oracle", true)
+    else {
         return;
-    }
-    let t = Tmux::start(&cmd, 100, 30);
+    };
     // training episode 2 under way, past its first step: episode 1's end was autosaved
     t.wait_for("the second training episode, mid-way", |s| {
         s.contains("Training episode 2") && step(s).is_some_and(|n| n > 0)
@@ -222,7 +260,7 @@ fn tui_e2e_the_autosave_survives_sigkill_mid_episode() {
         "it resumes at the episode's start"
     );
     // and the binary goes on from it
-    let out = Command::new(bin)
+    let out = Command::new(env!("CARGO_BIN_EXE_sorter"))
         .args(["run", "--episodes", "2", "--load"])
         .arg(&save)
         .output()
@@ -301,25 +339,11 @@ fn large_room_on_a_plain_terminal(name: &str, env: &str, check: impl Fn(&str, &s
     t.wait_for("the teaching screen", |s| {
         s.contains("Training episode 1 of 2")
     });
-    t.keys(&["o"]);
-    for _ in 0..7 {
-        t.keys(&["+"]);
-    }
-    t.wait_for("the screen after training", |s| {
-        s.contains("after training")
-    });
+    train_fast(&t, true);
     t.press_until("Space", "the robot carrying", |s| carried(s).is_some());
     for (w, h) in [(80u16, 24u16), (60, 18)] {
         let size = format!("{w}x{h}");
-        t.tmux(&[
-            "resize-window",
-            "-t",
-            t.name(),
-            "-x",
-            &w.to_string(),
-            "-y",
-            &h.to_string(),
-        ]);
+        resize(&t, w, h);
         // until redrawn: tmux cuts the old lines at once, the app redraws on SIGWINCH
         let s = t.wait_for(&format!("every thing whole at {size}"), |s| {
             s.lines().count() == usize::from(h)
@@ -330,10 +354,7 @@ fn large_room_on_a_plain_terminal(name: &str, env: &str, check: impl Fn(&str, &s
         let pane = t.tmux(&["capture-pane", "-p", "-e", "-t", t.name()]);
         check(&size, &s, &pane);
     }
-    t.keys(&["q"]);
-    t.wait_for("the quit question", |s| s.contains("not saved"));
-    t.keys(&["y"]);
-    let s = t.wait_for("the exit status", |s| s.contains("EXIT="));
+    let s = quit(&t);
     assert!(
         s.contains("EXIT=0 TTY=icanon echo"),
         "exit status or tty:\n{s}"
@@ -400,12 +421,7 @@ fn tui_e2e_replay_steps_back_to_a_wrong_drop_and_explains_it() {
         40,
     );
     t.wait_for("the teaching screen", |s| s.contains("Training episode 1"));
-    for _ in 0..7 {
-        t.keys(&["+"]);
-    }
-    t.wait_for("the screen after training", |s| {
-        s.contains("after training")
-    });
+    train_fast(&t, false);
     t.keys(&["f"]);
     // the history opens once the fast-forward of 100 episodes is over
     t.press_until("h", "the history", |s| s.contains("History of episodes"));
