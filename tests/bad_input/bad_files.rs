@@ -3,7 +3,7 @@
 //! output that is one of the inputs, an input that is a FIFO. Each is refused at once with
 //! one line naming the path and what was expected, and is left as it was.
 
-use crate::common::{FAST, dir, one_line_error, sorter_within};
+use crate::common::{FAST, dir, file_in, one_line_error, sorter_within};
 use std::os::unix::fs::{FileTypeExt, PermissionsExt};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -179,11 +179,7 @@ fn experiment_outputs_that_are_not_regular_files_are_refused() {
 #[test]
 fn an_output_that_is_an_input_is_refused() {
     let d = dir("output-is-input");
-    let copy = |from: &str, name: &str| {
-        let p = d.join(name);
-        std::fs::copy(from, &p).unwrap();
-        p.to_str().unwrap().to_string()
-    };
+    let copy = |from: &str, name: &str| file_in(&d, name, std::fs::read(from).unwrap());
     let mln = copy("tests/data/mln/smokers.mln", "smokers.mln");
     let db = copy("tests/data/mln/smokers.db", "smokers.db");
     let other = copy("tests/data/mln/smokers.db", "other.db");

@@ -3,8 +3,9 @@
 //! clear line on stderr and a non-zero exit (or runs correctly), never a panic, and fails
 //! before a long computation rather than after it.
 
-use crate::common::{FAST, dir, one_line_error, sorter, sorter_within, text};
+use crate::common::{FAST, dir, file_in, one_line_error, sorter, sorter_within, text};
 use std::io::Read;
+use std::path::Path;
 use std::process::{Command, Stdio};
 
 #[test]
@@ -177,19 +178,20 @@ fn the_app_without_a_terminal_says_so() {
     one_line_error(&sorter(&[]), "the app needs a terminal");
 }
 
+/// A run of the layout `text`, written to `name` in `d`, fails with one line: the file's
+/// path, then `needle` (line:column and what is wrong).
+fn bad_layout(d: &Path, name: &str, text: &str, needle: &str) {
+    let path = file_in(d, name, text);
+    one_line_error(
+        &sorter(&["run", "--layout", &path, "--episodes", "1"]),
+        &format!("{path}:{needle}"),
+    );
+}
+
 #[test]
 fn layouts_at_the_edges() {
     let d = dir("layouts");
     let classic = std::fs::read_to_string("layouts/classic.toml").unwrap();
-    let bad = |name: &str, text: &str, needle: &str| {
-        let p = d.join(name);
-        std::fs::write(&p, text).unwrap();
-        let path = p.to_str().unwrap();
-        one_line_error(
-            &sorter(&["run", "--layout", path, "--episodes", "1"]),
-            &format!("{path}:{needle}"),
-        );
-    };
     // (file, the classic room's text replaced, by, the error after the path)
     for (name, from, to, needle) in [
         (
@@ -218,7 +220,7 @@ fn layouts_at_the_edges() {
             "48:6: key `placement.O1`: no position named `P\\u{1b}[2J`",
         ),
     ] {
-        bad(name, &classic.replace(from, to), needle);
+        bad_layout(&d, name, &classic.replace(from, to), needle);
     }
     let mut many = classic[..classic.find("[[positions]]").unwrap()].to_string();
     for k in 1..=300 {
@@ -226,13 +228,21 @@ fn layouts_at_the_edges() {
             "[[positions]]\nname = \"P{k}\"\nx = {k}.0\ny = 0.0\n"
         ));
     }
-    bad(
+    bad_layout(
+        &d,
         "many.toml",
         &many,
         "17:1: key `positions`: expected at most 256 positions",
     );
-    // an empty file, a folder, a binary file: one line naming it
-    bad("empty.toml", "", "1:1: key `name`: missing");
+    // an empty file: one line naming it
+    bad_layout(&d, "empty.toml", "", "1:1: key `name`: missing");
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn a_layout_or_mln_that_is_no_text_file_is_refused() {
+    let d = dir("not-text");
+    // a folder, a binary file: one line naming it
     one_line_error(
         &sorter(&["run", "--layout", d.to_str().unwrap()]),
         "cannot read layout",
@@ -244,43 +254,36 @@ fn layouts_at_the_edges() {
         "binary.toml:1:1: cannot read layout: expected UTF-8 text",
     );
     // a device that never ends was read until memory ran out; now no device is read
-    if std::path::Path::new("/dev/zero").exists() {
+    if Path::new("/dev/zero").exists() {
         one_line_error(
             &sorter_within(FAST, &["run", "--layout", "/dev/zero"]),
             "/dev/zero: cannot read layout: expected a regular file, found a character device",
         );
         // the engine's inputs too
         let out = d.join("zero.result");
+        let infer = [
+            "mln",
+            "infer",
+            "-i",
+            "/dev/zero",
+            "-r",
+            out.to_str().unwrap(),
+        ];
         one_line_error(
-            &sorter_within(
-                FAST,
-                &[
-                    "mln",
-                    "infer",
-                    "-i",
-                    "/dev/zero",
-                    "-r",
-                    out.to_str().unwrap(),
-                    "-q",
-                    "P",
-                ],
-            ),
+            &sorter_within(FAST, &[&infer[..], &["-q", "P"]].concat()),
             "/dev/zero: expected a regular file, found a character device",
         );
     }
     std::fs::remove_dir_all(&d).unwrap();
 }
 
+const SMOKERS: &str = "tests/data/mln/smokers.mln";
+
 #[test]
-fn mln_commands_at_the_edges() {
-    let d = dir("mln");
-    let write = |name: &str, text: &str| {
-        let p = d.join(name);
-        std::fs::write(&p, text).unwrap();
-        p.to_str().unwrap().to_string()
-    };
-    let unsat = write("unsat.mln", "t = {A}\nP(t)\nP(x) ^ !P(x).\n");
-    let empty = write("empty.db", "");
+fn mln_inference_at_the_edges() {
+    let d = dir("mln-infer");
+    let unsat = file_in(&d, "unsat.mln", "t = {A}\nP(t)\nP(x) ^ !P(x).\n");
+    let empty = file_in(&d, "empty.db", "");
     let out = d.join("out.txt");
     let r = out.to_str().unwrap();
     // MaxWalkSAT wrote a state violating the hard formulas, with "cost inf", and exit 0
@@ -299,32 +302,37 @@ fn mln_commands_at_the_edges() {
         "usage: expected a value after -r, found ''",
     );
     // an output in a missing folder fails before the work
-    let smokers = "tests/data/mln/smokers.mln";
     let db = "tests/data/mln/smokers.db";
     let nowhere = d.join("no/such/out.txt");
     let nowhere = nowhere.to_str().unwrap();
+    let infer = ["mln", "infer", "-i", SMOKERS, "-e", db, "-r", nowhere];
     one_line_error(
-        &sorter(&[
-            "mln",
-            "infer",
-            "-i",
-            smokers,
-            "-e",
-            db,
-            "-r",
-            nowhere,
-            "-q",
-            "Smokes",
-            "--samples",
-            "1000000000",
-        ]),
+        &sorter(&[&infer[..], &["-q", "Smokes", "--samples", "1000000000"]].concat()),
         &format!("{nowhere}: no folder"),
     );
-    // structure learning options that made it search nothing, or compare with NaN
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn structure_learning_options_that_search_nothing_are_refused() {
+    // options that made it search nothing, or compare with NaN
+    let d = dir("mln-struct");
     let goto = "tests/data/mln/goto.mln";
     let train = "tests/data/mln/goto1.db,tests/data/mln/goto2.db";
     let o = d.join("o.mln");
     let o = o.to_str().unwrap();
+    let learnstruct = [
+        "mln",
+        "learnstruct",
+        "-i",
+        goto,
+        "-t",
+        train,
+        "-o",
+        o,
+        "-ne",
+        "Goto",
+    ];
     for (flag, value, needle) in [
         (
             "--penalty",
@@ -348,34 +356,31 @@ fn mln_commands_at_the_edges() {
         ),
     ] {
         one_line_error(
-            &sorter(&[
-                "mln",
-                "learnstruct",
-                "-i",
-                goto,
-                "-t",
-                train,
-                "-o",
-                o,
-                "-ne",
-                "Goto",
-                flag,
-                value,
-            ]),
+            &sorter(&[&learnstruct[..], &[flag, value]].concat()),
             needle,
         );
     }
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn mln_files_at_the_edges() {
+    let d = dir("mln-files");
+    let empty = file_in(&d, "empty.db", "");
+    let out = d.join("out.txt");
+    let r = out.to_str().unwrap();
     // file errors with file:line:col
-    let dupq = write("dupq.mln", "t = {A}\nP(t)\n1 EXIST x,x P(x)\n");
+    let dupq = file_in(&d, "dupq.mln", "t = {A}\nP(t)\n1 EXIST x,x P(x)\n");
     one_line_error(
         &sorter(&[
             "mln", "infer", "-i", &dupq, "-e", &empty, "-r", r, "-q", "P",
         ]),
         &format!("{dupq}:3:11: expected each variable once after EXIST, found 'x' twice"),
     );
-    let bom = write("bom.db", "\u{feff}Smokes(Anna)\n");
+    // a byte-order mark before the first atom is read past
+    let bom = file_in(&d, "bom.db", "\u{feff}Smokes(Anna)\n");
     let ok = sorter(&[
-        "mln", "infer", "-i", smokers, "-e", &bom, "-r", r, "-q", "Cancer", "--exact",
+        "mln", "infer", "-i", SMOKERS, "-e", &bom, "-r", r, "-q", "Cancer", "--exact",
     ]);
     assert!(ok.status.success(), "{}", text(&ok.stderr));
     assert!(

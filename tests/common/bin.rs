@@ -2,7 +2,7 @@
 //! failure is one clear line. Included with `#[path]` by the tests that run the binary.
 #![allow(dead_code)] // each test file uses some of these
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
@@ -49,6 +49,13 @@ pub fn dir(name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
+}
+
+/// Writes `bytes` to the file `name` in the folder `d`; its path.
+pub fn file_in(d: &Path, name: &str, bytes: impl AsRef<[u8]>) -> String {
+    let p = d.join(name);
+    std::fs::write(&p, bytes).unwrap();
+    p.to_str().unwrap().to_string()
 }
 
 /// A path named `name` in a folder this test binary shares (created, never cleared: each

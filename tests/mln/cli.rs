@@ -205,20 +205,14 @@ mod library {
 /// Through the real binary.
 mod binary {
 
-    use super::common::{dir, text};
+    use super::common::{dir, file_in, text};
     use sorter::mln::{Formula, Mln};
     use std::path::{Path, PathBuf};
-
-    fn write(d: &Path, name: &str, text: &str) -> String {
-        let p = d.join(name);
-        std::fs::write(&p, text).unwrap();
-        p.to_str().unwrap().to_string()
-    }
 
     /// A fresh folder `name` holding `files` (file name, text): the folder and the files' paths.
     fn fixture<const N: usize>(name: &str, files: [(&str, &str); N]) -> (PathBuf, [String; N]) {
         let d = dir(name);
-        let paths = files.map(|(file, text)| write(&d, file, text));
+        let paths = files.map(|(file, text)| file_in(&d, file, text));
         (d, paths)
     }
 
@@ -425,7 +419,7 @@ mod binary {
         // five databases of six things: exactly one thing has both P and R, and Goto is that
         // thing; the others have P or R or neither (a fixed pattern, no randomness)
         let d = dir("learnstruct");
-        let mln = write(&d, "p.mln", "Goto(thing!)\nP(thing)\nR(thing)\nS(thing)\n");
+        let mln = file_in(&d, "p.mln", "Goto(thing!)\nP(thing)\nR(thing)\nS(thing)\n");
         let mut dbs = Vec::new();
         for k in 0..5 {
             let mut text = String::new();
@@ -443,7 +437,7 @@ mod binary {
                     text.push_str(&format!("Goto(T{i})\n"));
                 }
             }
-            dbs.push(write(&d, &format!("p{k}.db"), &text));
+            dbs.push(file_in(&d, &format!("p{k}.db"), &text));
         }
         let out = d.join("learned.mln").to_str().unwrap().to_string();
         let say = ok(&[
