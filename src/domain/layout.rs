@@ -618,10 +618,29 @@ mod tests {
         text.lines().position(|l| l.contains(needle)).unwrap() + 1
     }
 
+    /// Each case (replace this, by that, the message, the line holding `at`, its n-th
+    /// occurrence) is refused with the message at that line of room.toml.
+    fn assert_named(cases: &[(&str, &str, &str, &str, usize)]) {
+        for &(from, to, message, at, nth) in cases {
+            let text = CLASSIC_TOML.replace(from, to);
+            let e = bad(|t| t.replace(from, to));
+            assert!(e.to_string().contains(message), "{e} should say {message}");
+            assert_eq!(e.file, "room.toml");
+            let line = text
+                .lines()
+                .enumerate()
+                .filter(|(_, l)| l.contains(at))
+                .nth(nth)
+                .unwrap()
+                .0
+                + 1;
+            assert_eq!(e.line, line, "{e}: line for {message}");
+        }
+    }
+
     #[test]
-    fn each_bad_layout_is_named() {
-        // (replace this, by that, the message, the line holding `at`, its n-th occurrence)
-        let cases = [
+    fn an_unknown_key_a_twice_named_position_and_a_crowded_room_are_named() {
+        assert_named(&[
             (
                 "step_cap = 200",
                 "step_cap = 200\ncolour = 3",
@@ -643,6 +662,12 @@ mod tests {
                 "[[positions]]",
                 0,
             ),
+        ]);
+    }
+
+    #[test]
+    fn bad_colours_are_named() {
+        assert_named(&[
             (
                 "[\"red\", \"green\", \"blue\"]",
                 "[\"red\"]",
@@ -657,6 +682,12 @@ mod tests {
                 "palette =",
                 0,
             ),
+        ]);
+    }
+
+    #[test]
+    fn numbers_out_of_range_are_named() {
+        assert_named(&[
             (
                 "noise_sd = 0.1",
                 "noise_sd = -0.5",
@@ -671,6 +702,26 @@ mod tests {
                 "speed =",
                 0,
             ),
+            (
+                "step_cap = 200",
+                "step_cap = 5",
+                "expected at least 12",
+                "step_cap",
+                0,
+            ),
+            (
+                "speed = 2.0",
+                "speed = 1e-300",
+                "expected a positive number from 0.000001 to 1000000",
+                "speed =",
+                0,
+            ),
+        ]);
+    }
+
+    #[test]
+    fn bad_placements_are_named() {
+        assert_named(&[
             (
                 "B3 = \"P6\"",
                 "B3 = \"P9\"",
@@ -692,13 +743,12 @@ mod tests {
                 "B4 =",
                 0,
             ),
-            (
-                "step_cap = 200",
-                "step_cap = 5",
-                "expected at least 12",
-                "step_cap",
-                0,
-            ),
+        ]);
+    }
+
+    #[test]
+    fn bad_coordinates_are_named() {
+        assert_named(&[
             (
                 "x = 4.0\ny = 0.0",
                 "x = 0.0\ny = 0.0",
@@ -707,58 +757,38 @@ mod tests {
                 1,
             ),
             (
-                "speed = 2.0",
-                "speed = 1e-300",
-                "expected a positive number from 0.000001 to 1000000",
-                "speed =",
-                0,
-            ),
-            (
                 "x = 4.0\ny = 0.0",
                 "x = 1e300\ny = 0.0",
                 "expected a coordinate from -1000000 to 1000000, found 1e300",
                 "x = 1e300",
                 0,
             ),
-        ];
-        for (from, to, message, at, nth) in cases {
-            let text = CLASSIC_TOML.replace(from, to);
-            let e = bad(|t| t.replace(from, to));
-            assert!(e.to_string().contains(message), "{e} should say {message}");
-            assert_eq!(e.file, "room.toml");
-            let line = text
-                .lines()
-                .enumerate()
-                .filter(|(_, l)| l.contains(at))
-                .nth(nth)
-                .unwrap()
-                .0
-                + 1;
-            assert_eq!(e.line, line, "{e}: line for {message}");
-        }
+        ]);
     }
 
     #[test]
     fn odd_names_and_spellings_are_refused_where_they_stand() {
-        // (replace this, by that, the message, the line holding `at`)
-        let cases = [
+        assert_named(&[
             (
                 "O1 = \"P1\"",
                 "O01 = \"P1\"",
                 "expected a thing O1..O3",
                 "O01 =",
+                0,
             ),
             (
                 "O1 = \"P1\"",
                 "\"O+1\" = \"P1\"",
                 "expected a thing O1..O3",
                 "\"O+1\"",
+                0,
             ),
             (
                 "O1 = \"P1\"",
                 "O0 = \"P1\"",
                 "expected a thing O1..O3",
                 "O0 =",
+                0,
             ),
             // `c<N>` names colours the experiments invent; a layout uses the listed names
             (
@@ -766,27 +796,30 @@ mod tests {
                 "\"c255\"]",
                 "unknown colour `c255`",
                 "palette =",
+                0,
             ),
-            ("\"blue\"]", "\"c0\"]", "unknown colour `c0`", "palette ="),
+            (
+                "\"blue\"]",
+                "\"c0\"]",
+                "unknown colour `c0`",
+                "palette =",
+                0,
+            ),
             (
                 "name = \"classic\"",
                 "name = \"a\\u001b[31mred\"",
                 "key `name`: expected a name without control characters",
                 "name = \"a",
+                0,
             ),
             (
                 "name = \"P2\"",
                 "name = \"P\\t2\"",
                 "key `positions.name`: expected a name without control characters",
                 "name = \"P\\t2\"",
+                0,
             ),
-        ];
-        for (from, to, message, at) in cases {
-            let text = CLASSIC_TOML.replace(from, to);
-            let e = bad(|t| t.replace(from, to));
-            assert!(e.to_string().contains(message), "{e} should say {message}");
-            assert_eq!(e.line, line_of(at, &text), "{e}: line for {message}");
-        }
+        ]);
     }
 
     #[test]
