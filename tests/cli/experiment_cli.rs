@@ -61,34 +61,8 @@ fn experiment_output_does_not_depend_on_jobs() {
             "exp1/summary.md"
         ]
     );
-    // each figure is XML with one mean line of 10 points per agent (IF, SMDP Q) and the
-    // colour changes marked
-    let palette =
-        sorter::experiment::PALETTE.map(|c| format!("#{:02X}{:02X}{:02X}", c.0, c.1, c.2));
     for svg in [&fa[1].1, &fa[3].1] {
-        let text = String::from_utf8(svg.clone()).unwrap();
-        let doc = roxmltree::Document::parse(&text).unwrap();
-        let lines: Vec<(String, usize)> = doc
-            .descendants()
-            .filter(|n| n.has_tag_name("polyline"))
-            .map(|n| {
-                let points = n
-                    .attribute("points")
-                    .unwrap_or("")
-                    .split_whitespace()
-                    .count();
-                (n.attribute("stroke").unwrap_or("").to_string(), points)
-            })
-            .collect();
-        for colour in &palette[..2] {
-            let of: Vec<usize> = lines
-                .iter()
-                .filter(|l| l.0.eq_ignore_ascii_case(colour))
-                .map(|l| l.1)
-                .collect();
-            assert_eq!(of, [10], "{colour}: {lines:?}");
-        }
-        assert!(text.contains("colour change"));
+        a_mean_line_per_agent(&String::from_utf8(svg.clone()).unwrap());
     }
     // the summaries record the command, whose --out differs
     let (sa, sb) = (a.display().to_string(), b.display().to_string());
@@ -101,27 +75,7 @@ fn experiment_output_does_not_depend_on_jobs() {
             pa.display()
         );
     }
-    let summary = String::from_utf8(fa[4].1.clone()).unwrap();
-    // the command as given, without --jobs, and the settings
-    assert!(
-        summary.contains(&format!(
-            "`sorter experiment exp1 --seeds 2 --episodes 10 --out {}`",
-            a.display()
-        )),
-        "{summary}"
-    );
-    assert!(summary.contains("- seeds: 2 (1..=2)"), "{summary}");
-    assert!(summary.contains("blocks:2"), "{summary}");
-    // IF, SMDP Q and the optimum; then five blocks for each agent
-    for row in [
-        "| IF | 2 |",
-        "| SMDP Q | 2 |",
-        "| optimal | 2 |",
-        "| IF | 5 |",
-        "| SMDP Q | 5 |",
-    ] {
-        assert!(summary.contains(row), "{row} missing from {summary}");
-    }
+    exp1_summary_of_two_seeds(&String::from_utf8(fa[4].1.clone()).unwrap(), &a);
     // train rows and test rows of every arm and seed
     let csv = String::from_utf8(fa[2].1.clone()).unwrap();
     assert_eq!(csv.lines().count(), 1 + 2 * 2 * (6 + 10));
@@ -133,6 +87,58 @@ fn experiment_output_does_not_depend_on_jobs() {
     );
     let _ = std::fs::remove_dir_all(&a);
     let _ = std::fs::remove_dir_all(&b);
+}
+
+/// exp1's figure `svg` is XML with one mean line of 10 points per agent (IF, SMDP Q) and
+/// the colour changes marked.
+fn a_mean_line_per_agent(svg: &str) {
+    let palette =
+        sorter::experiment::PALETTE.map(|c| format!("#{:02X}{:02X}{:02X}", c.0, c.1, c.2));
+    let doc = roxmltree::Document::parse(svg).unwrap();
+    let lines: Vec<(String, usize)> = doc
+        .descendants()
+        .filter(|n| n.has_tag_name("polyline"))
+        .map(|n| {
+            let points = n
+                .attribute("points")
+                .unwrap_or("")
+                .split_whitespace()
+                .count();
+            (n.attribute("stroke").unwrap_or("").to_string(), points)
+        })
+        .collect();
+    for colour in &palette[..2] {
+        let of: Vec<usize> = lines
+            .iter()
+            .filter(|l| l.0.eq_ignore_ascii_case(colour))
+            .map(|l| l.1)
+            .collect();
+        assert_eq!(of, [10], "{colour}: {lines:?}");
+    }
+    assert!(svg.contains("colour change"));
+}
+
+/// exp1's summary over 2 seeds of 10 episodes, written to `out`: the command as given
+/// (without --jobs), the settings, the arms and the optimum, then five blocks each.
+fn exp1_summary_of_two_seeds(summary: &str, out: &Path) {
+    assert!(
+        summary.contains(&format!(
+            "`sorter experiment exp1 --seeds 2 --episodes 10 --out {}`",
+            out.display()
+        )),
+        "{summary}"
+    );
+    assert!(summary.contains("- seeds: 2 (1..=2)"), "{summary}");
+    assert!(summary.contains("blocks:2"), "{summary}");
+    for row in [
+        "| IF | 2 |",
+        "| SMDP Q | 2 |",
+        "| optimal | 2 |",
+        "| IF | 5 |",
+        "| SMDP Q | 5 |",
+    ] {
+        assert!(summary.contains(row), "{row} missing from {summary}");
+    }
 }
 
 #[test]
