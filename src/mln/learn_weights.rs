@@ -448,15 +448,7 @@ pub fn learn_weights(
 ) -> Result<Mln, MlnError> {
     let names = Database::names(train);
     let (w, _) = learn_weights_obj(mln, train, query, opts, &names)?;
-    let mut out = mln.clone();
-    let mut k = 0;
-    for f in out.formulas.iter_mut() {
-        if f.weight.is_some() {
-            f.weight = Some(w[k]);
-            k += 1;
-        }
-    }
-    Ok(out)
+    Ok(mln.reweighted(&w))
 }
 
 /// Weights of the soft formulas (in order) and the final objective.

@@ -98,6 +98,16 @@ impl Mln {
         self.formulas = formulas;
         self.lines.clear();
     }
+    /// This MLN with the weights of its soft formulas, in order, from `w` (one each at
+    /// least); hard formulas stay hard.
+    pub(crate) fn reweighted(&self, w: &[f64]) -> Mln {
+        let mut out = self.clone();
+        let soft = out.formulas.iter_mut().filter(|f| f.weight.is_some());
+        for (f, &x) in soft.zip(w) {
+            f.weight = Some(x);
+        }
+        out
+    }
     /// Where formula `i` was read, `file:line`, if it was.
     pub(crate) fn place_of_formula(&self, i: usize) -> Option<String> {
         let line = *self.lines.get(i).filter(|&&l| l > 0)?;

@@ -561,6 +561,8 @@ impl russh::server::Handler for Connection {
             .unwrap_or(Auth::Accept))
     }
 
+    /// The same signature as `auth_publickey_offered` (russh's trait): the key offered
+    /// is checked before the client signs with it, and again once it has.
     async fn auth_publickey(
         &mut self,
         user: &str,

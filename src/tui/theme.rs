@@ -203,6 +203,8 @@ impl Theme {
         })
     }
 
+    // One style a role, alike in shape: the views ask for a role by name (`t.bad()`), and
+    // a role's colour changes here alone.
     pub fn pointer(&self) -> Style {
         self.fg(Color::Yellow).add_modifier(Modifier::BOLD)
     }
@@ -246,6 +248,7 @@ impl Theme {
 
 /// The nearest of the 16 ANSI colours to each named colour, in `Colour`'s order (a few
 /// share one); never-seen colours cycle through the list.
+/// (A table: its rows look alike, one a colour.)
 const ANSI: [Color; 16] = [
     Color::Red,          // red
     Color::Green,        // green

@@ -143,6 +143,8 @@ fn db_errors() {
     ));
 }
 
+// The tests from here to `quantifiers_in_any_case` share a shape (an MLN parsed, then its
+// formulas printed): each is one feature of the syntax, kept whole to read on its own.
 #[test]
 fn zero_arity_and_comments() {
     let m = Mln::parse(
@@ -272,21 +274,23 @@ fn block(db: &str, file: &str) -> (Mln, Database) {
     (mln, db)
 }
 
+/// Why exact inference of G refuses `db`.
+fn exact_error(mln: &Mln, db: &Database) -> String {
+    sorter::mln::infer_exact(mln, db, &["G"], 1 << 20)
+        .unwrap_err()
+        .to_string()
+}
+
 #[test]
 fn a_contradicted_functional_block_is_shown_at_its_evidence_lines() {
-    use sorter::mln::infer_exact;
     let (mln, db) = block("P(A)\nG(A,A)\nG(A,B)\n", "two.db");
     assert_eq!(
-        infer_exact(&mln, &db, &["G"], 1 << 20)
-            .unwrap_err()
-            .to_string(),
+        exact_error(&mln, &db),
         "two.db:3: inconsistent: two true atoms in the functional block of G(A,·): G(A,A) at two.db:2, G(A,B) at two.db:3"
     );
     let (mln, db) = block("P(A)\n!G(A,A)\n", "none.db");
     assert_eq!(
-        infer_exact(&mln, &db, &["G"], 1 << 20)
-            .unwrap_err()
-            .to_string(),
+        exact_error(&mln, &db),
         "none.db:2: inconsistent: every atom false in the functional block of G(A,·): G(A,A) at none.db:2"
     );
     // several evidence files in one keep where each atom came from
@@ -296,9 +300,7 @@ fn a_contradicted_functional_block_is_shown_at_its_evidence_lines() {
     both.merge(&first);
     both.merge(&second);
     assert_eq!(
-        infer_exact(&mln, &both, &["G"], 1 << 20)
-            .unwrap_err()
-            .to_string(),
+        exact_error(&mln, &both),
         "second.db:2: inconsistent: two true atoms in the functional block of G(A,·): G(A,A) at first.db:2, G(A,B) at second.db:2"
     );
 }

@@ -63,16 +63,36 @@ fn sample_joint(rng: &mut ChaCha8Rng, n: usize, w1: f64, w2: f64) -> Database {
     db
 }
 
+/// `n` databases of 10 constants drawn by `sample_joint` from the true model
+/// {-0.5 Q(x); 1.5 E(x) => Q(x)}, from the seed `seed`.
+fn joint_databases(seed: u64, n: usize) -> Vec<Database> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..n)
+        .map(|_| sample_joint(&mut rng, 10, -0.5, 1.5))
+        .collect()
+}
+
+/// The weights of a learned MLN's formulas, in order (all soft).
+fn weights(m: &Mln) -> Vec<f64> {
+    m.formulas().iter().map(|f| f.weight().unwrap()).collect()
+}
+
+/// The learned weights `w` of the formulas are each within 0.1 of the true `truth`.
+fn recovered(what: &str, w: &[f64], truth: [f64; 2]) {
+    eprintln!("recovery {what}: true {truth:?}, learned {w:?}");
+    assert!(
+        (w[0] - truth[0]).abs() < 0.1 && (w[1] - truth[1]).abs() < 0.1,
+        "{what}: {w:?}"
+    );
+}
+
 #[test]
 fn recovers_known_weights() {
     // true model: -0.5 Q(x); 1.5 E(x) => Q(x). 1000 databases of 10 constants sampled
     // exactly from the joint distribution. Tolerance 0.1 (about 2 standard errors here;
     // the seed is fixed, so the test is deterministic).
     let m = Mln::parse("t = {C0}\nE(t)\nQ(t)\n0 Q(x)\n0 E(x) => Q(x)\n", "k.mln").unwrap();
-    let mut rng = ChaCha8Rng::seed_from_u64(7);
-    let train: Vec<Database> = (0..1000)
-        .map(|_| sample_joint(&mut rng, 10, -0.5, 1.5))
-        .collect();
+    let train = joint_databases(7, 1000);
     for method in [WeightMethod::Discriminative, WeightMethod::Generative] {
         let out = learn_weights(
             &m,
@@ -84,24 +104,14 @@ fn recovers_known_weights() {
             },
         )
         .unwrap();
-        let w: Vec<f64> = out.formulas().iter().map(|f| f.weight().unwrap()).collect();
-        eprintln!("recovery {method:?}: true [-0.5, 1.5], learned {w:?}");
-        assert!(
-            (w[0] + 0.5).abs() < 0.1 && (w[1] - 1.5).abs() < 0.1,
-            "{method:?}: {w:?}"
-        );
+        recovered(&format!("{method:?}"), &weights(&out), [-0.5, 1.5]);
     }
     // the same conditional distribution as {a Q(x); b Q(x) <=> E(x)}: log-odds of Q is a - b
     // without E and a + b with E, so a = 0.25, b = 0.75. The equivalence has two clauses
     // with a query literal, which exercises the component-enumeration path.
     let m2 = Mln::parse("t = {C0}\nE(t)\nQ(t)\n0 Q(x)\n0 Q(x) <=> E(x)\n", "k2.mln").unwrap();
     let out = learn_weights(&m2, &train, &["Q"], &WeightOptions::default()).unwrap();
-    let w: Vec<f64> = out.formulas().iter().map(|f| f.weight().unwrap()).collect();
-    eprintln!("recovery equiv: true [0.25, 0.75], learned {w:?}");
-    assert!(
-        (w[0] - 0.25).abs() < 0.1 && (w[1] - 0.75).abs() < 0.1,
-        "equiv: {w:?}"
-    );
+    recovered("equiv", &weights(&out), [0.25, 0.75]);
 }
 
 #[test]
@@ -144,12 +154,7 @@ fn recovers_functional_weights() {
         })
         .collect();
     let out = learn_weights(&m, &train, &["Goto"], &WeightOptions::default()).unwrap();
-    let w: Vec<f64> = out.formulas().iter().map(|f| f.weight().unwrap()).collect();
-    eprintln!("recovery functional: true [0.8, 1.2], learned {w:?}");
-    assert!(
-        (w[0] - 0.8).abs() < 0.1 && (w[1] - 1.2).abs() < 0.1,
-        "{w:?}"
-    );
+    recovered("functional", &weights(&out), [0.8, 1.2]);
 }
 
 #[test]
@@ -158,10 +163,7 @@ fn mcsat_expectations_match_exact_learning() {
     // path on the same data: {a Q(x); b Q(x) <=> E(x)} on 20 sampled databases;
     // tolerance 0.15 (MC-SAT noise, 100 samples per database and iteration)
     let m2 = Mln::parse("t = {C0}\nE(t)\nQ(t)\n0 Q(x)\n0 Q(x) <=> E(x)\n", "k2.mln").unwrap();
-    let mut rng = ChaCha8Rng::seed_from_u64(8);
-    let train: Vec<Database> = (0..20)
-        .map(|_| sample_joint(&mut rng, 10, -0.5, 1.5))
-        .collect();
+    let train = joint_databases(8, 20);
     let exact = learn_weights(&m2, &train, &["Q"], &WeightOptions::default()).unwrap();
     let t0 = std::time::Instant::now();
     let opts = WeightOptions {
@@ -170,16 +172,7 @@ fn mcsat_expectations_match_exact_learning() {
         ..WeightOptions::default()
     };
     let sampled = learn_weights(&m2, &train, &["Q"], &opts).unwrap();
-    let we: Vec<f64> = exact
-        .formulas()
-        .iter()
-        .map(|f| f.weight().unwrap())
-        .collect();
-    let ws: Vec<f64> = sampled
-        .formulas()
-        .iter()
-        .map(|f| f.weight().unwrap())
-        .collect();
+    let (we, ws) = (weights(&exact), weights(&sampled));
     eprintln!("exact {we:?} sampled {ws:?} in {:?}", t0.elapsed());
     for (a, b) in we.iter().zip(&ws) {
         assert!((a - b).abs() < 0.15, "exact {we:?} sampled {ws:?}");
