@@ -3,6 +3,16 @@
 use crate::common;
 use common::{file as tmp, one_line_error, sorter};
 
+/// Runs the binary and expects success (else fails with its stderr).
+///
+/// (The command lines the tests give it stand one word a line, as rustfmt sets them:
+/// two runs whose flags differ still look alike.)
+fn succeeds(args: &[&str]) -> std::process::Output {
+    let out = sorter(args);
+    assert!(out.status.success(), "{}", common::text(&out.stderr));
+    out
+}
+
 /// Mean steps over the last `n` CSV rows, and the mean optimum.
 fn tail_means(csv: &str, n: usize) -> (f64, f64) {
     let rows: Vec<Vec<&str>> = csv
@@ -43,12 +53,7 @@ fn fixed_start_reaches_the_optimum_and_is_deterministic() {
     };
     for p in [&a, &b] {
         let argv = args(p);
-        let out = sorter(&argv.iter().map(String::as_str).collect::<Vec<_>>());
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        let out = succeeds(&argv.iter().map(String::as_str).collect::<Vec<_>>());
         assert!(
             String::from_utf8_lossy(&out.stdout)
                 .contains("3000 episodes after training; last 100: mean return")
@@ -98,7 +103,7 @@ fn fixed_start_reaches_the_optimum_and_is_deterministic() {
 
 #[test]
 fn large_room_runs() {
-    let out = sorter(&[
+    succeeds(&[
         "run",
         "--layout",
         "layouts/large.toml",
@@ -107,23 +112,13 @@ fn large_room_runs() {
         "--seed",
         "3",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
 }
 
 #[test]
 fn a_near_miss_pointing_teacher_runs_and_is_deterministic() {
     let runs: Vec<String> = (0..2)
         .map(|_| {
-            let out = sorter(&["run", "--teacher", "pointing:0.3", "--seed", "1"]);
-            assert!(
-                out.status.success(),
-                "{}",
-                String::from_utf8_lossy(&out.stderr)
-            );
+            let out = succeeds(&["run", "--teacher", "pointing:0.3", "--seed", "1"]);
             String::from_utf8_lossy(&out.stdout).into_owned()
         })
         .collect();
@@ -194,7 +189,7 @@ fn decisions_are_recorded_model_by_model() {
     let path = tmp("decisions.csv");
     let episodes = tmp("episodes.csv");
     let p = path.to_str().unwrap();
-    let out = sorter(&[
+    succeeds(&[
         "run",
         "--agent",
         "if",
@@ -207,11 +202,6 @@ fn decisions_are_recorded_model_by_model() {
         "--csv",
         episodes.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let text = std::fs::read_to_string(&path).unwrap();
     let mut lines = text.lines();
     assert_eq!(lines.next(), Some(sorter::experiment::DECISIONS_HEADER));
@@ -270,12 +260,7 @@ fn a_run_saved_and_loaded_goes_on_as_if_it_had_never_stopped() {
     let (whole, saved, resumed) = (tmp("whole.csv"), tmp("s.toml"), tmp("resumed.csv"));
     let common = ["run", "--teacher", "noisy:0.3", "--seed", "3"];
     let ok = |args: &[&str]| {
-        let out = sorter(args);
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        succeeds(args);
     };
     let path = |p: &std::path::Path| p.to_str().unwrap().to_string();
     ok(&[&common[..], &["--episodes", "50", "--csv", &path(&whole)]].concat());
@@ -314,7 +299,7 @@ fn sorter_alone_takes_the_app_s_flags() {
 #[test]
 fn taught_in_the_classic_room_the_robot_sorts_the_large_one_without_new_teaching() {
     let csv = tmp("transfer.csv");
-    let out = sorter(&[
+    succeeds(&[
         "run",
         "--train-layout",
         "classic",
@@ -327,11 +312,6 @@ fn taught_in_the_classic_room_the_robot_sorts_the_large_one_without_new_teaching
         "--csv",
         csv.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let text = std::fs::read_to_string(&csv).unwrap();
     let rows: Vec<Vec<&str>> = text
         .lines()
@@ -368,12 +348,7 @@ fn explain_adds_a_why_column_and_leaves_the_rest_unchanged() {
         if explain {
             args.push("--explain");
         }
-        let out = sorter(&args);
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        succeeds(&args);
         std::fs::read_to_string(path).unwrap()
     };
     let (plain, why) = (run(&plain, false), run(&why, true));
