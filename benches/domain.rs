@@ -8,13 +8,17 @@ use sorter::domain::{Env, Layout, StartMode};
 use sorter::rl::{QConfig, QLearner};
 use std::hint::black_box;
 
+/// The classic room and the random stream the benches draw from.
+fn classic_room() -> (Env, ChaCha8Rng) {
+    (Env::new(Layout::classic(), 1), ChaCha8Rng::seed_from_u64(2))
+}
+
 fn env_steps(c: &mut Criterion) {
     let mut g = c.benchmark_group("env");
     const STEPS: u64 = 10_000;
     g.throughput(Throughput::Elements(STEPS));
     g.bench_function("random_option_steps", |b| {
-        let mut env = Env::new(Layout::classic(), 1);
-        let mut rng = ChaCha8Rng::seed_from_u64(2);
+        let (mut env, mut rng) = classic_room();
         env.reset(3);
         b.iter(|| {
             for _ in 0..STEPS {
@@ -36,8 +40,7 @@ fn q_updates(c: &mut Criterion) {
     const UPDATES: u64 = 10_000;
     g.throughput(Throughput::Elements(UPDATES));
     g.bench_function("updates", |b| {
-        let mut env = Env::new(Layout::classic(), 1);
-        let mut rng = ChaCha8Rng::seed_from_u64(2);
+        let (mut env, mut rng) = classic_room();
         // a fixed trajectory of transitions, replayed into the learner
         let mut transitions = Vec::new();
         env.reset(3);

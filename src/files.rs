@@ -242,10 +242,16 @@ pub fn check_writable(path: &Path) -> Result<(), FileError> {
 mod tests {
     use super::*;
 
+    /// A folder of this test's own (`name`), created.
+    fn scratch(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("sorter-{name}-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
     #[test]
     fn threads_writing_one_file_take_turns() {
-        let dir = std::env::temp_dir().join(format!("sorter-turns-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
+        let dir = scratch("turns");
         let p = dir.join("autosave.toml");
         let texts: Vec<Vec<u8>> = (0..6u8).map(|i| vec![b'a' + i; 200_000]).collect();
         std::thread::scope(|s| {
@@ -265,8 +271,7 @@ mod tests {
 
     #[test]
     fn bounded_reads_refuse_what_is_longer() {
-        let dir = std::env::temp_dir().join(format!("sorter-bounded-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
+        let dir = scratch("bounded");
         let p = dir.join("f.txt");
         std::fs::write(&p, b"12345").unwrap();
         assert_eq!(read_bounded(&p, 5).unwrap(), b"12345");
@@ -280,8 +285,7 @@ mod tests {
 
     #[test]
     fn replaces_whole_file_and_leaves_no_temp() {
-        let dir = std::env::temp_dir().join(format!("sorter-atomic-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
+        let dir = scratch("atomic");
         let p = dir.join("a.csv");
         write_atomic(&p, b"old").unwrap();
         write_atomic(&p, b"new contents").unwrap();
@@ -304,8 +308,7 @@ mod tests {
 
     #[test]
     fn devices_links_and_read_only_files_are_never_replaced() {
-        let dir = std::env::temp_dir().join(format!("sorter-kinds-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
+        let dir = scratch("kinds");
         // only checked, never written: a failure here must not replace the real devices
         for dev in ["/dev/null", "/dev/full"] {
             let e = check_writable(Path::new(dev)).unwrap_err();

@@ -6,6 +6,8 @@ use crate::agent::Controller;
 use crate::domain::Colour;
 use ratatui::style::{Color, Modifier, Style};
 use ratatui::symbols::border;
+use ratatui::text::Line;
+use ratatui::widgets::Block;
 
 /// ASCII borders: `+`, `-`, `|`.
 pub const ASCII_BORDER: border::Set = border::Set {
@@ -159,6 +161,14 @@ impl Theme {
         } else {
             border::PLAIN
         }
+    }
+
+    /// The frame of a panel of the screen, titled `title` (a popup's frame is not dim).
+    pub fn panel(&self, title: String) -> Block<'static> {
+        Block::bordered()
+            .border_set(self.border())
+            .border_style(self.dim())
+            .title(Line::styled(title, self.title()))
     }
 
     pub fn pointer_border(&self) -> border::Set<'static> {

@@ -902,6 +902,14 @@ mod tests {
         App::new(o)
     }
 
+    /// An app whose oracle teaches `train` episodes.
+    fn oracle(train: u32) -> App {
+        let mut o = Options::defaults();
+        o.train_episodes = train;
+        o.teacher = TeacherKind::Oracle;
+        App::new(o)
+    }
+
     #[test]
     fn tui_keys_mean_what_the_mode_says() {
         let k = |c| KeyEvent::from(c);
@@ -1124,10 +1132,7 @@ mod tests {
 
     #[test]
     fn tui_training_learning_and_fast_forward() {
-        let mut o = Options::defaults();
-        o.train_episodes = 2;
-        o.teacher = TeacherKind::Oracle;
-        let mut app = App::new(o);
+        let mut app = oracle(2);
         assert!(
             app.running && app.tick_interval().is_some(),
             "the oracle plays on ticks"
@@ -1348,10 +1353,7 @@ mod tests {
 
     #[test]
     fn tui_autosaves_at_every_episode_end_and_after_a_fast_forward() {
-        let mut o = Options::defaults();
-        o.train_episodes = 1;
-        o.teacher = TeacherKind::Oracle;
-        let mut app = App::new(o);
+        let mut app = oracle(1);
         let mut autosaves = Vec::new();
         for _ in 0..200 {
             if app.mode() == Mode::Watch {
@@ -1385,10 +1387,7 @@ mod tests {
 
     #[test]
     fn tui_a_save_picked_from_the_list_replaces_the_session() {
-        let mut o = Options::defaults();
-        o.train_episodes = 1;
-        o.teacher = TeacherKind::Oracle;
-        let mut trained = App::new(o);
+        let mut trained = oracle(1);
         train_and_run(&mut trained, 3).unwrap();
         let saved = crate::save::to_toml(&trained.session);
         let mut app = human(1);

@@ -9,7 +9,7 @@ use ratatui::buffer::Buffer;
 use ratatui::layout::Rect;
 use ratatui::style::Modifier;
 use ratatui::text::{Line, Span};
-use ratatui::widgets::{Block, Paragraph, Widget};
+use ratatui::widgets::{Paragraph, Widget};
 
 pub struct ConfidenceBars<'a> {
     pub decision: Option<&'a DecisionView>,
@@ -66,13 +66,7 @@ fn probability(p: f64) -> String {
 impl Widget for ConfidenceBars<'_> {
     fn render(self, area: Rect, buf: &mut Buffer) {
         let t = self.theme;
-        let block = Block::bordered()
-            .border_set(t.border())
-            .border_style(t.dim())
-            .title(Line::styled(
-                format!(" Confidence at this state ({}) ", self.confidence),
-                t.title(),
-            ));
+        let block = t.panel(format!(" Confidence at this state ({}) ", self.confidence));
         let inner = block.inner(area);
         block.render(area, buf);
         let Some(d) = self.decision else {

@@ -171,13 +171,7 @@ pub fn render(app: &App, area: Rect, buf: &mut Buffer) {
 fn room_panel(app: &App, area: Rect, buf: &mut Buffer) {
     let mode = app.mode();
     let theme = &app.theme;
-    let block = Block::bordered()
-        .border_set(theme.border())
-        .border_style(theme.dim())
-        .title(Line::styled(
-            format!(" Room: {} ", app.session.layout().name),
-            theme.title(),
-        ));
+    let block = theme.panel(format!(" Room: {} ", app.session.layout().name));
     let block = match &app.held {
         Some(_) => block.title(Line::styled(" episode over: a key goes on ", theme.key())),
         None => block,

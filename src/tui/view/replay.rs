@@ -11,7 +11,7 @@ use crate::tui::view::{framed, put};
 use ratatui::buffer::Buffer;
 use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::text::{Line, Span};
-use ratatui::widgets::{Block, Paragraph, Widget};
+use ratatui::widgets::{Paragraph, Widget};
 
 /// The model that chose most of an episode's options (the teacher for a taught one).
 fn mostly(row: &EpisodeRow) -> &'static str {
@@ -143,10 +143,7 @@ impl Widget for Replay<'_> {
         let side = (top.width * 2 / 5).clamp(24, 40).min(top.width / 2);
         let [room, bars] =
             Layout::horizontal([Constraint::Min(10), Constraint::Length(side)]).areas(top);
-        let block = Block::bordered()
-            .border_set(t.border())
-            .border_style(t.dim())
-            .title(Line::styled(" the room before the step ", t.title()));
+        let block = t.panel(" the room before the step ".into());
         let room_inner = block.inner(room);
         block.render(room, buf);
         RoomView {

@@ -9,7 +9,7 @@ use ratatui::buffer::Buffer;
 use ratatui::layout::Rect;
 use ratatui::style::Modifier;
 use ratatui::text::{Line, Span};
-use ratatui::widgets::{Block, Paragraph, Widget, Wrap};
+use ratatui::widgets::{Paragraph, Widget, Wrap};
 
 fn who(c: Controller) -> &'static str {
     match c {
@@ -305,10 +305,7 @@ fn key_spans(t: &crate::tui::theme::Theme, keys: &[(&str, &str)], gap: &str) -> 
 /// The panel beside the room while teaching (and learning).
 pub fn side_panel(app: &App, area: Rect, buf: &mut Buffer) {
     let t = &app.theme;
-    let block = Block::bordered()
-        .border_set(t.border())
-        .border_style(t.dim())
-        .title(Line::styled(" Teaching ", t.title()));
+    let block = t.panel(" Teaching ".into());
     let inner = block.inner(area);
     block.render(area, buf);
     let mut lines = episode_lines(app);
