@@ -296,9 +296,18 @@ fn pi_examples_of(
     layout: &Layout,
     key: &str,
 ) -> Result<Vec<PiExample>, Invalid> {
+    each_of(fs, key, |_, f, at| pi_example_of(f, layout, at))
+}
+
+/// Each entry `i` of a list, read by `of` with its key `key[i]` (for the errors).
+pub(super) fn each_of<F, T>(
+    fs: &[F],
+    key: &str,
+    of: impl Fn(usize, &F, &str) -> Result<T, Invalid>,
+) -> Result<Vec<T>, Invalid> {
     fs.iter()
         .enumerate()
-        .map(|(i, f)| pi_example_of(f, layout, &format!("{key}[{i}]")))
+        .map(|(i, f)| of(i, f, &format!("{key}[{i}]")))
         .collect()
 }
 
@@ -418,12 +427,7 @@ impl Session {
             )
         })?;
         let binding = binding_of(&p.binding, &room)?;
-        let history = f
-            .history
-            .iter()
-            .enumerate()
-            .map(|(i, r)| row_of(r, seed, i, &format!("history[{i}]")))
-            .collect::<Result<Vec<_>, _>>()?;
+        let history = each_of(&f.history, "history", |i, r, at| row_of(r, seed, i, at))?;
         let earlier_models = f
             .earlier_models
             .iter()
@@ -677,10 +681,7 @@ fn models_file(m: &Models) -> ModelsFile {
 
 fn models_of(m: &ModelsFile) -> Result<Models, Invalid> {
     let many = |fs: &[MlnFile], critic: bool, key: &str| {
-        fs.iter()
-            .enumerate()
-            .map(|(i, x)| mln_of(x, critic, &format!("{key}[{i}]")))
-            .collect::<Result<Vec<_>, _>>()
+        each_of(fs, key, |_, x, at| mln_of(x, critic, at))
     };
     Ok(Models {
         pi: PiModel {

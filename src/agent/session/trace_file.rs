@@ -5,7 +5,7 @@
 //! (`tie:vetoed|model:confidence:proposal:option/p;...|...`). Options are indices
 //! (`Action::index`); numbers are written so that they read back exactly.
 
-use super::resume::{state_file, state_of};
+use super::resume::{each_of, state_file, state_of};
 use super::{Controller, DecisionView, EpisodeTrace, ModelView, TraceStep};
 use crate::domain::{Action, ActionSet, Layout, State, apply};
 use crate::instruct::{Instruction, Spoken, pi_reading};
@@ -80,12 +80,9 @@ pub(super) fn replays_of(
     room: State,
 ) -> Result<(Vec<EpisodeTrace>, Option<EpisodeTrace>), Invalid> {
     let p = &f.progress;
-    let traces = f
-        .replays
-        .iter()
-        .enumerate()
-        .map(|(i, r)| trace_of(r, layout, versions, &format!("replays[{i}]")))
-        .collect::<Result<Vec<_>, _>>()?;
+    let traces = each_of(&f.replays, "replays", |_, r, at| {
+        trace_of(r, layout, versions, at)
+    })?;
     let out_of_order = |i: usize| {
         traces[i].episode >= p.episode || (i > 0 && traces[i].episode <= traces[i - 1].episode)
     };
