@@ -292,6 +292,7 @@ mod tests {
         assert_eq!(arbitrate_drawn(&[0.1, 0.9, 0.2], &mut rng), (1, false));
     }
 
+    // the same shape as start_modes_parse and teacher_kinds_parse: each type's own names
     #[test]
     fn names_parse() {
         let all = ConfidenceKind::ALL.map(|k| k.to_string());

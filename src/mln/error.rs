@@ -40,6 +40,8 @@ pub enum MlnError {
     /// The evidence (or a training database) contradicts a hard formula or a functional block.
     #[error("inconsistent: {0}")]
     Inconsistent(String),
+    // The variants with a place share a shape (the `#[error]` line, then the fields):
+    // each prints its own message.
     /// As `Inconsistent`, at the evidence line (`file:line`) or file that says so.
     #[error("{place}: inconsistent: {message}")]
     InconsistentAt { place: String, message: String },

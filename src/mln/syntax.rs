@@ -498,6 +498,8 @@ impl MlnParser {
         }
     }
 
+    /// `P(t1, t2!)`: a predicate and its argument types (`!`: the functional one). Its
+    /// comma loop has the shape of `parse_type_decl`'s; each item and error is its own.
     fn parse_pred_decl(&mut self, l: &mut Line<'_>, name: String) -> Result<(), MlnError> {
         l.pos += 1;
         let mut args = Vec::new();

@@ -240,6 +240,8 @@ mod tests {
         s
     }
 
+    // Each test builds its QConfig in the open (alike in shape): the values it checks
+    // against are those it sets.
     #[test]
     fn update_is_equation_two() {
         let cfg = QConfig {

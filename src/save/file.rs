@@ -7,6 +7,9 @@ use crate::mln::StructureOptions;
 use crate::rl::QConfig;
 use serde::{Deserialize, Serialize};
 
+// The structs below share their shape (serde's derives, then fields): each is one table of
+// the file, read and written by `agent::session::resume`.
+
 #[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct SessionFile {

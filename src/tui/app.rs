@@ -156,6 +156,7 @@ pub fn per_second(n: u32) -> String {
     format!("{}/s", count(n.into(), "step"))
 }
 
+/// (Its fields and those of `view::Panels` are alike only in being lists of fields.)
 pub struct App {
     pub session: Session,
     pub theme: Theme,

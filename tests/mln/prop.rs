@@ -709,6 +709,7 @@ proptest! {
     }
 }
 
+// Another proptest block (the shape of the others): its own number of cases.
 proptest! {
     #![proptest_config(config(64))]
 

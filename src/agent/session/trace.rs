@@ -17,7 +17,8 @@ pub struct EpisodeTrace {
     pub steps: Vec<TraceStep>,
 }
 
-/// One step as it was decided.
+/// One step as it was decided. (Its fields and `Layout`'s share a shape only as lists of
+/// fields do.)
 #[derive(Clone, Debug, PartialEq)]
 pub struct TraceStep {
     pub action: Action,

@@ -20,7 +20,7 @@ use ratatui::widgets::{Block, Clear, Paragraph, Widget, Wrap};
 pub const MIN_WIDTH: u16 = 60;
 pub const MIN_HEIGHT: u16 = 18;
 
-/// Where the panels go.
+/// Where the panels go. (A list of fields, like `App`'s.)
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Panels {
     pub title: Rect,
@@ -340,6 +340,8 @@ mod tests {
         app
     }
 
+    // Each screen below is checked, then snapshot at two sizes, in the same few lines: the
+    // snapshots' names are those the files bear, so each call stays written out.
     #[test]
     fn tui_snapshot_history_replay_and_why() {
         let mut app = taught_badly();

@@ -44,6 +44,8 @@ impl Widget for SaveAs<'_> {
     }
 }
 
+// The popups (SaveAs, ConfirmQuit, here and replay's WhyPanel) share their shape: a frame
+// and its lines; each is its own widget with its own words.
 pub struct ConfirmQuit<'a> {
     pub app: &'a App,
 }
