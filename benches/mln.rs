@@ -28,10 +28,18 @@ const CLAUSES: &str = "2.1 Goto(a) v !Carrying(b) v !colorequal(a, b)
 0.4 Goto(a) v !Carrying(b) v !Color(a, c)
 ";
 
-fn bench(c: &mut Criterion) {
+/// The sorter's model, the evidence of one state and 70 training databases, drawn in
+/// that order from one seed.
+fn sorter_data() -> (Mln, Database, Vec<Database>) {
     let model = Mln::parse(&format!("{}{CLAUSES}", decls()), "bench.mln").unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(2024);
     let evidence = sorter_db(&mut rng, 4, false);
+    let train: Vec<Database> = (0..70).map(|_| sorter_db(&mut rng, 4, true)).collect();
+    (model, evidence, train)
+}
+
+fn compiled_query(c: &mut Criterion) {
+    let (model, evidence, _) = sorter_data();
     let cq = CompiledQuery::new(&model, &["Goto"]).unwrap();
     assert!(cq.is_fast());
     c.bench_function("compiled_query_marginals_8_things", |b| {
@@ -40,8 +48,10 @@ fn bench(c: &mut Criterion) {
     c.bench_function("compiled_query_probabilities_8_things", |b| {
         b.iter(|| cq.probabilities(black_box(&evidence)).unwrap())
     });
+}
 
-    let train: Vec<Database> = (0..70).map(|_| sorter_db(&mut rng, 4, true)).collect();
+fn learning(c: &mut Criterion) {
+    let (model, _, train) = sorter_data();
     let mut slow = c.benchmark_group("learning_70_databases");
     slow.sample_size(10);
     slow.bench_function("learn_weights_discriminative", |b| {
@@ -75,7 +85,9 @@ fn bench(c: &mut Criterion) {
         })
     });
     slow.finish();
+}
 
+fn mcsat_smokers(c: &mut Criterion) {
     let smokers = Mln::parse(
         "person = {P1, P2, P3, P4, P5, P6, P7, P8}\nSmokes(person)\nCancer(person)\nFriends(person, person)\n\
          1.5 Smokes(x) => Cancer(x)\n1.1 Friends(x, y) => (Smokes(x) <=> Smokes(y))\n",
@@ -110,5 +122,5 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench);
+criterion_group!(benches, compiled_query, learning, mcsat_smokers);
 criterion_main!(benches);

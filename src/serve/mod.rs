@@ -399,6 +399,21 @@ impl Connection {
         let _ = session.close(channel);
     }
 
+    /// Who logged in on this connection, and the folder of their saves (a new one for a
+    /// visitor without a key: the time tells it apart).
+    fn visitor(&self) -> Visitor {
+        let stamp = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap_or_default()
+            .as_micros() as u64;
+        Visitor {
+            user: self.user.clone(),
+            key: self.key.as_ref().map(config::fingerprint),
+            addr: self.peer,
+            folder: config::folder_name(&self.user, self.key.as_ref(), stamp),
+        }
+    }
+
     /// Starts the app for this connection, or refuses it with one line.
     fn start(&mut self, channel: ChannelId, session: &mut Session) {
         let Some((term, columns, rows)) = self.pty.clone() else {
@@ -406,11 +421,8 @@ impl Connection {
                 "connection {} from {}: refused, no terminal asked for",
                 self.id, self.peer
             ));
-            self.refuse_channel(
-                channel,
-                "sorter serve shows the app on a terminal: connect with ssh -t",
-                session,
-            );
+            let line = "sorter serve shows the app on a terminal: connect with ssh -t";
+            self.refuse_channel(channel, line, session);
             return;
         };
         let Some(write) = self.write.take() else {
@@ -428,17 +440,7 @@ impl Connection {
                 return;
             }
         };
-        let stamp = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .unwrap_or_default()
-            .as_micros() as u64;
-        let folder = config::folder_name(&self.user, self.key.as_ref(), stamp);
-        let visitor = Visitor {
-            user: self.user.clone(),
-            key: self.key.as_ref().map(config::fingerprint),
-            addr: self.peer,
-            folder,
-        };
+        let visitor = self.visitor();
         let (frames_tx, frames) = tokio::sync::mpsc::channel(session::FRAME_QUEUE);
         let (end_tx, end) = tokio::sync::oneshot::channel();
         let c = &self.shared.config;

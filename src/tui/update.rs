@@ -433,16 +433,7 @@ fn apply(app: &mut App, c: Command) -> Option<Effect> {
     match c {
         C::Back => back(app),
         C::History => open_history(app),
-        C::WrongOnly => {
-            if let Some(Overlay::History {
-                wrong_only,
-                selected,
-            }) = &mut app.overlay
-            {
-                *wrong_only = !*wrong_only;
-                *selected = 0;
-            }
-        }
+        C::WrongOnly => toggle_wrong_only(app),
         C::Replay(to) => replay_move(app, to),
         C::Why => why(app),
         C::Quit => {
@@ -453,25 +444,7 @@ fn apply(app: &mut App, c: Command) -> Option<Effect> {
             }
         }
         C::QuitAnyway => app.quit = true,
-        C::Save => {
-            let then_quit = app.overlay == Some(Overlay::ConfirmQuit);
-            app.overlay = Some(Overlay::SaveAs {
-                name: default_save_name(app),
-                then_quit,
-            });
-        }
-        C::Input(ch) => {
-            if let Some(Overlay::SaveAs { name, .. }) = &mut app.overlay
-                && name.len() < 64
-            {
-                name.push(ch);
-            }
-        }
-        C::Erase => {
-            if let Some(Overlay::SaveAs { name, .. }) = &mut app.overlay {
-                name.pop();
-            }
-        }
+        C::Save | C::Input(_) | C::Erase => save_as(app, c),
         C::Confirm => return confirm(app),
         C::Help => {
             app.scroll = 0;
@@ -508,6 +481,45 @@ fn apply(app: &mut App, c: Command) -> Option<Effect> {
         }
     }
     None
+}
+
+/// `x` in the history: its episodes with a wrong drop only, or all again.
+fn toggle_wrong_only(app: &mut App) {
+    if let Some(Overlay::History {
+        wrong_only,
+        selected,
+    }) = &mut app.overlay
+    {
+        *wrong_only = !*wrong_only;
+        *selected = 0;
+    }
+}
+
+/// `s` opens the window that names the save (to quit after it when the quit question was
+/// open); typed characters and backspace edit the name, 64 characters at most.
+fn save_as(app: &mut App, c: Command) {
+    match c {
+        Command::Save => {
+            let then_quit = app.overlay == Some(Overlay::ConfirmQuit);
+            app.overlay = Some(Overlay::SaveAs {
+                name: default_save_name(app),
+                then_quit,
+            });
+        }
+        Command::Input(ch) => {
+            if let Some(Overlay::SaveAs { name, .. }) = &mut app.overlay
+                && name.len() < 64
+            {
+                name.push(ch);
+            }
+        }
+        Command::Erase => {
+            if let Some(Overlay::SaveAs { name, .. }) = &mut app.overlay {
+                name.pop();
+            }
+        }
+        _ => {}
+    }
 }
 
 /// Esc: out of a replay to its list, out of any other window, else quit (asking first

@@ -414,18 +414,8 @@ impl Session {
         let seed = config.seed;
         let p = &f.progress;
         let room = state_of(&f.room, &layout, "room")?;
-        let current = f
-            .block
-            .current
-            .as_ref()
-            .map(|b| state_of(b, &layout, "block.current"))
-            .transpose()?;
-        let next_fresh = u8::try_from(f.block.next_fresh_colour).map_err(|_| {
-            Invalid::new(
-                "block.next_fresh_colour",
-                "expected a colour index below 256",
-            )
-        })?;
+        let episode = super::after_training(p.episode, p.train_until);
+        let schedule = schedule_of(&f.block, &layout, config.start, episode)?;
         let binding = binding_of(&p.binding, &room)?;
         let history = each_of(&f.history, "history", |i, r, at| row_of(r, seed, i, at))?;
         let earlier_models = f
@@ -443,12 +433,7 @@ impl Session {
                 p.steps_in_episode,
                 resumed_stream(seed, STREAM_ENV, &st.env, "streams.env")?,
             ),
-            schedule: StartSchedule::resume(
-                config.start,
-                current,
-                next_fresh,
-                super::after_training(p.episode, p.train_until),
-            ),
+            schedule,
             start_rng: resumed_stream(seed, STREAM_START, &st.start, "streams.start")?,
             agent_rng: resumed_stream(seed, STREAM_AGENT, &st.agent, "streams.agent")?,
             teacher: Teacher::new(
@@ -484,6 +469,28 @@ impl Session {
             config,
         })
     }
+}
+
+/// The start schedule where the file left it: Experiment 1's block and its next
+/// never-seen colour; `episode` is the episode since training ended (None during it).
+fn schedule_of(
+    b: &BlockFile,
+    layout: &Layout,
+    mode: StartMode,
+    episode: Option<u32>,
+) -> Result<StartSchedule, Invalid> {
+    let current = b
+        .current
+        .as_ref()
+        .map(|s| state_of(s, layout, "block.current"))
+        .transpose()?;
+    let next_fresh = u8::try_from(b.next_fresh_colour).map_err(|_| {
+        Invalid::new(
+            "block.next_fresh_colour",
+            "expected a colour index below 256",
+        )
+    })?;
+    Ok(StartSchedule::resume(mode, current, next_fresh, episode))
 }
 
 fn config_file(c: &SessionConfig) -> ConfigFile {
