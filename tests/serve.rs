@@ -96,6 +96,22 @@ impl Server {
         }
     }
 
+    /// Logs in as `demo` with `key` from `from`, an address of the loopback range.
+    async fn login_from(
+        &self,
+        from: &str,
+        key: &PrivateKey,
+    ) -> Result<client::Handle<Trust>, String> {
+        login(
+            self.addr,
+            Some(from),
+            "demo",
+            key,
+            client::Config::default(),
+        )
+        .await
+    }
+
     /// Logs in as `user` with `key` from 127.0.0.1 with russh's default settings.
     async fn login(&self, user: &str, key: &PrivateKey) -> Result<client::Handle<Trust>, String> {
         login(self.addr, None, user, key, client::Config::default()).await
@@ -890,30 +906,13 @@ async fn serve_caps_connections_before_they_log_in() {
         held.push(idle().await);
     }
     // the sixth from that address is refused even with a good key
-    let refused = login(
-        addr,
-        Some("127.0.0.5"),
-        "demo",
-        &k,
-        client::Config::default(),
-    )
-    .await;
+    let refused = server.login_from("127.0.0.5", &k).await;
     assert!(
         refused.is_err(),
         "a sixth connection from one address got in"
     );
     // another address gets in
-    assert!(
-        login(
-            addr,
-            Some("127.0.0.6"),
-            "demo",
-            &k,
-            client::Config::default()
-        )
-        .await
-        .is_ok()
-    );
+    assert!(server.login_from("127.0.0.6", &k).await.is_ok());
     // connections refused and kept open hold no place: once one of the five goes, the
     // next login gets in although three refused ones are still open
     let mut refused_held = Vec::new();
@@ -928,15 +927,7 @@ async fn serve_caps_connections_before_they_log_in() {
     drop(gone);
     let start = Instant::now();
     loop {
-        match login(
-            addr,
-            Some("127.0.0.5"),
-            "demo",
-            &k,
-            client::Config::default(),
-        )
-        .await
-        {
+        match server.login_from("127.0.0.5", &k).await {
             Ok(_) => break,
             Err(e) => assert!(start.elapsed() < LIMIT, "still refused: {e}"),
         }
