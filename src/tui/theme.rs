@@ -6,6 +6,8 @@ use crate::agent::Controller;
 use crate::domain::Colour;
 use ratatui::style::{Color, Modifier, Style};
 use ratatui::symbols::border;
+use ratatui::text::Line;
+use ratatui::widgets::Block;
 
 /// ASCII borders: `+`, `-`, `|`.
 pub const ASCII_BORDER: border::Set = border::Set {
@@ -161,6 +163,14 @@ impl Theme {
         }
     }
 
+    /// The frame of a panel of the screen, titled `title` (a popup's frame is not dim).
+    pub fn panel(&self, title: String) -> Block<'static> {
+        Block::bordered()
+            .border_set(self.border())
+            .border_style(self.dim())
+            .title(Line::styled(title, self.title()))
+    }
+
     pub fn pointer_border(&self) -> border::Set<'static> {
         if self.ascii {
             ASCII_POINTER_BORDER
@@ -203,6 +213,8 @@ impl Theme {
         })
     }
 
+    // One style a role, alike in shape: the views ask for a role by name (`t.bad()`), and
+    // a role's colour changes here alone.
     pub fn pointer(&self) -> Style {
         self.fg(Color::Yellow).add_modifier(Modifier::BOLD)
     }
@@ -246,6 +258,7 @@ impl Theme {
 
 /// The nearest of the 16 ANSI colours to each named colour, in `Colour`'s order (a few
 /// share one); never-seen colours cycle through the list.
+/// (A table: its rows look alike, one a colour.)
 const ANSI: [Color; 16] = [
     Color::Red,          // red
     Color::Green,        // green

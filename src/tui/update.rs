@@ -433,16 +433,7 @@ fn apply(app: &mut App, c: Command) -> Option<Effect> {
     match c {
         C::Back => back(app),
         C::History => open_history(app),
-        C::WrongOnly => {
-            if let Some(Overlay::History {
-                wrong_only,
-                selected,
-            }) = &mut app.overlay
-            {
-                *wrong_only = !*wrong_only;
-                *selected = 0;
-            }
-        }
+        C::WrongOnly => toggle_wrong_only(app),
         C::Replay(to) => replay_move(app, to),
         C::Why => why(app),
         C::Quit => {
@@ -453,25 +444,7 @@ fn apply(app: &mut App, c: Command) -> Option<Effect> {
             }
         }
         C::QuitAnyway => app.quit = true,
-        C::Save => {
-            let then_quit = app.overlay == Some(Overlay::ConfirmQuit);
-            app.overlay = Some(Overlay::SaveAs {
-                name: default_save_name(app),
-                then_quit,
-            });
-        }
-        C::Input(ch) => {
-            if let Some(Overlay::SaveAs { name, .. }) = &mut app.overlay
-                && name.len() < 64
-            {
-                name.push(ch);
-            }
-        }
-        C::Erase => {
-            if let Some(Overlay::SaveAs { name, .. }) = &mut app.overlay {
-                name.pop();
-            }
-        }
+        C::Save | C::Input(_) | C::Erase => save_as(app, c),
         C::Confirm => return confirm(app),
         C::Help => {
             app.scroll = 0;
@@ -508,6 +481,45 @@ fn apply(app: &mut App, c: Command) -> Option<Effect> {
         }
     }
     None
+}
+
+/// `x` in the history: its episodes with a wrong drop only, or all again.
+fn toggle_wrong_only(app: &mut App) {
+    if let Some(Overlay::History {
+        wrong_only,
+        selected,
+    }) = &mut app.overlay
+    {
+        *wrong_only = !*wrong_only;
+        *selected = 0;
+    }
+}
+
+/// `s` opens the window that names the save (to quit after it when the quit question was
+/// open); typed characters and backspace edit the name, 64 characters at most.
+fn save_as(app: &mut App, c: Command) {
+    match c {
+        Command::Save => {
+            let then_quit = app.overlay == Some(Overlay::ConfirmQuit);
+            app.overlay = Some(Overlay::SaveAs {
+                name: default_save_name(app),
+                then_quit,
+            });
+        }
+        Command::Input(ch) => {
+            if let Some(Overlay::SaveAs { name, .. }) = &mut app.overlay
+                && name.len() < 64
+            {
+                name.push(ch);
+            }
+        }
+        Command::Erase => {
+            if let Some(Overlay::SaveAs { name, .. }) = &mut app.overlay {
+                name.pop();
+            }
+        }
+        _ => {}
+    }
 }
 
 /// Esc: out of a replay to its list, out of any other window, else quit (asking first
@@ -669,13 +681,7 @@ fn toggle(app: &mut App, o: Overlay) {
 fn act(app: &mut App, c: Command) {
     use Command as C;
     match c {
-        C::Move(dir) => {
-            let points = app.points();
-            match neighbour(&points, app.pointer, dir) {
-                Some(p) => app.pointer = p,
-                None => app.message = format!("no position further {dir:?}").to_lowercase(),
-            }
-        }
+        C::Move(dir) => move_pointer(app, dir),
         C::Point => match app.pointed_thing() {
             Some(t) => instruct(app, Instruction::Point(t)),
             None => {
@@ -699,17 +705,7 @@ fn act(app: &mut App, c: Command) {
             app.running = false;
             one_step(app);
         }
-        C::FinishEpisode => {
-            app.running = false;
-            let episode = app.session.episode();
-            let cap = app.session.layout().step_cap.saturating_add(1);
-            for _ in 0..cap {
-                if app.session.episode() != episode || app.mode() != Mode::Watch {
-                    break;
-                }
-                one_step(app);
-            }
-        }
+        C::FinishEpisode => finish_episode(app),
         C::RunPause => {
             app.running = !app.running;
             app.message = if app.running {
@@ -726,29 +722,57 @@ fn act(app: &mut App, c: Command) {
             };
             app.message = format!("speed {}", per_second(app.steps_per_second()));
         }
-        C::FastForward => {
-            if app.fast_forward.take().is_some() {
-                app.message = "fast-forward stopped".into();
-            } else {
-                app.running = false;
-                app.fast_forward = Some(FastForward {
-                    done: 0,
-                    total: FAST_FORWARD,
-                });
-            }
-        }
-        C::TeachMore => {
-            app.running = false;
-            app.fast_forward = None;
-            app.session.teach_more(TEACH_MORE);
-            app.stale = true;
-            app.running = app.automatic_teacher();
-            app.message = format!(
-                "teach {TEACH_MORE} more episode: arrows, Enter, p, d (the models are learned again after)"
-            );
-        }
+        C::FastForward => fast_forward(app),
+        C::TeachMore => teach_more(app),
         _ => {}
     }
+}
+
+/// The pointer to the next position in `dir`, if there is one.
+fn move_pointer(app: &mut App, dir: Dir) {
+    let points = app.points();
+    match neighbour(&points, app.pointer, dir) {
+        Some(p) => app.pointer = p,
+        None => app.message = format!("no position further {dir:?}").to_lowercase(),
+    }
+}
+
+/// After training: steps to the end of this episode (at most the step cap and one more).
+fn finish_episode(app: &mut App) {
+    app.running = false;
+    let episode = app.session.episode();
+    let cap = app.session.layout().step_cap.saturating_add(1);
+    for _ in 0..cap {
+        if app.session.episode() != episode || app.mode() != Mode::Watch {
+            break;
+        }
+        one_step(app);
+    }
+}
+
+/// Starts the fast-forward of [`FAST_FORWARD`] episodes, or stops the one running.
+fn fast_forward(app: &mut App) {
+    if app.fast_forward.take().is_some() {
+        app.message = "fast-forward stopped".into();
+    } else {
+        app.running = false;
+        app.fast_forward = Some(FastForward {
+            done: 0,
+            total: FAST_FORWARD,
+        });
+    }
+}
+
+/// Back to teaching for [`TEACH_MORE`] episodes; the models are learned again after them.
+fn teach_more(app: &mut App) {
+    app.running = false;
+    app.fast_forward = None;
+    app.session.teach_more(TEACH_MORE);
+    app.stale = true;
+    app.running = app.automatic_teacher();
+    app.message = format!(
+        "teach {TEACH_MORE} more episode: arrows, Enter, p, d (the models are learned again after)"
+    );
 }
 
 /// A teacher's gesture; a refused one changes nothing and says why.
@@ -887,6 +911,14 @@ mod tests {
     fn human(train: u32) -> App {
         let mut o = Options::defaults();
         o.train_episodes = train;
+        App::new(o)
+    }
+
+    /// An app whose oracle teaches `train` episodes.
+    fn oracle(train: u32) -> App {
+        let mut o = Options::defaults();
+        o.train_episodes = train;
+        o.teacher = TeacherKind::Oracle;
         App::new(o)
     }
 
@@ -1112,10 +1144,7 @@ mod tests {
 
     #[test]
     fn tui_training_learning_and_fast_forward() {
-        let mut o = Options::defaults();
-        o.train_episodes = 2;
-        o.teacher = TeacherKind::Oracle;
-        let mut app = App::new(o);
+        let mut app = oracle(2);
         assert!(
             app.running && app.tick_interval().is_some(),
             "the oracle plays on ticks"
@@ -1336,10 +1365,7 @@ mod tests {
 
     #[test]
     fn tui_autosaves_at_every_episode_end_and_after_a_fast_forward() {
-        let mut o = Options::defaults();
-        o.train_episodes = 1;
-        o.teacher = TeacherKind::Oracle;
-        let mut app = App::new(o);
+        let mut app = oracle(1);
         let mut autosaves = Vec::new();
         for _ in 0..200 {
             if app.mode() == Mode::Watch {
@@ -1373,10 +1399,7 @@ mod tests {
 
     #[test]
     fn tui_a_save_picked_from_the_list_replaces_the_session() {
-        let mut o = Options::defaults();
-        o.train_episodes = 1;
-        o.teacher = TeacherKind::Oracle;
-        let mut trained = App::new(o);
+        let mut trained = oracle(1);
         train_and_run(&mut trained, 3).unwrap();
         let saved = crate::save::to_toml(&trained.session);
         let mut app = human(1);

@@ -2,7 +2,7 @@
 //! failure is one clear line. Included with `#[path]` by the tests that run the binary.
 #![allow(dead_code)] // each test file uses some of these
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
@@ -17,13 +17,7 @@ pub fn sorter(args: &[&str]) -> Output {
 /// Runs the binary, killing it (and failing) if it has not finished within `limit`: for
 /// input that must be refused at once although the run it asks for would take hours.
 pub fn sorter_within(limit: Duration, args: &[&str]) -> Output {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_sorter"))
-        .args(args)
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("binary runs");
+    let mut child = command(args).spawn().expect("binary runs");
     let start = Instant::now();
     loop {
         if child.try_wait().expect("wait").is_some() {
@@ -38,12 +32,30 @@ pub fn sorter_within(limit: Duration, args: &[&str]) -> Output {
     }
 }
 
+/// The binary with `args`, reading nothing and with its output piped, to be spawned.
+pub fn command(args: &[&str]) -> Command {
+    let mut command = Command::new(env!("CARGO_BIN_EXE_sorter"));
+    command
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
+    command
+}
+
 /// A fresh folder for one test.
 pub fn dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("sorter-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
+}
+
+/// Writes `bytes` to the file `name` in the folder `d`; its path.
+pub fn file_in(d: &Path, name: &str, bytes: impl AsRef<[u8]>) -> String {
+    let p = d.join(name);
+    std::fs::write(&p, bytes).unwrap();
+    p.to_str().unwrap().to_string()
 }
 
 /// A path named `name` in a folder this test binary shares (created, never cleared: each

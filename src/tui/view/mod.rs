@@ -20,7 +20,7 @@ use ratatui::widgets::{Block, Clear, Paragraph, Widget, Wrap};
 pub const MIN_WIDTH: u16 = 60;
 pub const MIN_HEIGHT: u16 = 18;
 
-/// Where the panels go.
+/// Where the panels go. (A list of fields, like `App`'s.)
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Panels {
     pub title: Rect,
@@ -171,13 +171,7 @@ pub fn render(app: &App, area: Rect, buf: &mut Buffer) {
 fn room_panel(app: &App, area: Rect, buf: &mut Buffer) {
     let mode = app.mode();
     let theme = &app.theme;
-    let block = Block::bordered()
-        .border_set(theme.border())
-        .border_style(theme.dim())
-        .title(Line::styled(
-            format!(" Room: {} ", app.session.layout().name),
-            theme.title(),
-        ));
+    let block = theme.panel(format!(" Room: {} ", app.session.layout().name));
     let block = match &app.held {
         Some(_) => block.title(Line::styled(" episode over: a key goes on ", theme.key())),
         None => block,
@@ -346,6 +340,8 @@ mod tests {
         app
     }
 
+    // Each screen below is checked, then snapshot at two sizes, in the same few lines: the
+    // snapshots' names are those the files bear, so each call stays written out.
     #[test]
     fn tui_snapshot_history_replay_and_why() {
         let mut app = taught_badly();
