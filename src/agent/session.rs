@@ -96,6 +96,15 @@ fn slot(c: Controller) -> usize {
     }
 }
 
+/// What every model's view of one decision shares: the state's key, the options not
+/// vetoed, the best Q-value there and the Q-learner's visits.
+struct AtState {
+    key: u128,
+    allowed: ActionSet,
+    best_q: f64,
+    visits: u32,
+}
+
 /// Running counts of the episode in progress.
 #[derive(Clone, Debug, Default)]
 struct Tally {
@@ -617,53 +626,15 @@ impl Session {
         } else {
             ActionSet::default()
         };
-        let allowed = allowed(state.admissible(), vetoed);
+        let at = AtState {
+            key,
+            allowed: allowed(state.admissible(), vetoed),
+            best_q,
+            visits: critic_visits,
+        };
         let mut models = Vec::with_capacity(3);
         for &c in self.config.agent.controllers() {
-            let (distribution, visits) = match c {
-                Controller::Pi if self.models.is_some() => (self.pi_distribution(state), None),
-                Controller::Phi if self.models.is_some() => self.phi_distribution(state),
-                Controller::Q => (
-                    self.q.boltzmann(key, allowed, self.config.q_temperature),
-                    Some(critic_visits),
-                ),
-                _ => continue,
-            };
-            let distribution = if kind == ConfidenceKind::Returns && c != Controller::Q {
-                temper(
-                    &distribution,
-                    |a| self.q.value(key, a) - best_q,
-                    critic_visits,
-                )
-            } else if critic {
-                crate::instruct::normalise(
-                    distribution
-                        .into_iter()
-                        .filter(|(a, _)| allowed.contains(*a))
-                        .collect(),
-                )
-            } else {
-                distribution
-            };
-            let proposal = match draws.as_mut() {
-                Some(draws) => {
-                    let tops = top_ties(&distribution).0;
-                    match tops.len() {
-                        0 => None,
-                        1 => Some(tops[0]),
-                        n => Some(tops[draws.random_range(0..n)]),
-                    }
-                }
-                None => top_two(&distribution).0,
-            };
-            let Some(proposal) = proposal else { continue };
-            let confidence = confidence(kind, &distribution, &Evidence { visits });
-            models.push(ModelView {
-                controller: c,
-                distribution,
-                confidence,
-                proposal,
-            });
+            models.extend(self.model_view(c, state, &at, draws.as_mut()));
         }
         let confidences: Vec<f64> = models.iter().map(|m| m.confidence).collect();
         let (i, tie) = match draws.as_mut() {
@@ -676,6 +647,61 @@ impl Session {
             models,
             vetoed,
         }
+    }
+
+    /// Controller `c`'s view of the decision at `state`: its distribution (under `Returns`
+    /// tempered by the Q-values, under `Critic` over the allowed options), its proposal
+    /// (a tie drawn from `draws` under `Critic`) and confidence; None when it has none.
+    fn model_view(
+        &mut self,
+        c: Controller,
+        state: &State,
+        at: &AtState,
+        draws: Option<&mut ChaCha8Rng>,
+    ) -> Option<ModelView> {
+        let kind = self.config.confidence;
+        let (distribution, visits) = match c {
+            Controller::Pi if self.models.is_some() => (self.pi_distribution(state), None),
+            Controller::Phi if self.models.is_some() => self.phi_distribution(state),
+            Controller::Q => (
+                (self.q).boltzmann(at.key, at.allowed, self.config.q_temperature),
+                Some(at.visits),
+            ),
+            _ => return None,
+        };
+        let distribution = if kind == ConfidenceKind::Returns && c != Controller::Q {
+            temper(
+                &distribution,
+                |a| self.q.value(at.key, a) - at.best_q,
+                at.visits,
+            )
+        } else if kind == ConfidenceKind::Critic {
+            crate::instruct::normalise(
+                (distribution.into_iter())
+                    .filter(|(a, _)| at.allowed.contains(*a))
+                    .collect(),
+            )
+        } else {
+            distribution
+        };
+        let proposal = match draws {
+            Some(draws) => {
+                let tops = top_ties(&distribution).0;
+                match tops.len() {
+                    0 => None,
+                    1 => Some(tops[0]),
+                    n => Some(tops[draws.random_range(0..n)]),
+                }
+            }
+            None => top_two(&distribution).0,
+        }?;
+        let confidence = confidence(kind, &distribution, &Evidence { visits });
+        Some(ModelView {
+            controller: c,
+            distribution,
+            confidence,
+            proposal,
+        })
     }
 
     /// Under `Critic`, the options a learner has found wrong at `state`: those the

@@ -171,13 +171,8 @@ pub fn rules_markdown(outcomes: &[RuleOutcome]) -> String {
             .iter()
             .filter(|o| pick(o).goto_right_from_pickup == 1.0)
             .count();
-        let (m, h) = mean_ci(
-            &outcomes
-                .iter()
-                .map(|o| f64::from(o.learnings))
-                .collect::<Vec<_>>(),
-        );
-        let learnings = with_interval(m, h, outcomes.len(), 1);
+        let per_run: Vec<f64> = outcomes.iter().map(|o| f64::from(o.learnings)).collect();
+        let learnings = super::report::learnings_cell(&per_run);
         let _ = writeln!(
             out,
             "| {label} | {} | {} | {} | {} | {} | {} | {} | {informative_right} of {} | {} | {learnings} |",

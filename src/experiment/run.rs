@@ -25,7 +25,8 @@ pub fn run_observed(
 }
 
 /// Goes on with a session (a loaded save) for `episodes` more finished episodes, the one in
-/// progress first; the same as if it had never stopped.
+/// progress first; the same as if it had never stopped. (Its arguments are
+/// `run_observed`'s but for the session: the two ways in, new or loaded, stay apart.)
 pub fn go_on_observed(
     session: Session,
     episodes: u32,

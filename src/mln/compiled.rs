@@ -203,83 +203,29 @@ impl CompiledQuery {
     /// clauses force atoms; an error when they leave an atom no value.
     fn fast_probs(&self, fast: &[FastClause], d: &Dense<'_>) -> Result<Vec<f64>, MlnError> {
         let (base, nq) = d.query_bases(self.mln.preds.len(), &self.qpreds);
-        let mut score = vec![0.0f64; nq];
-        // bit 1: must be true (hard), bit 2: must be false (hard)
-        let mut flag = vec![0u8; nq];
-        let mut bind = [0u32; 16];
-        let mut bindv;
-        for c in fast {
-            let b: &mut [u32] = if c.var_types.len() <= 16 {
-                &mut bind[..c.var_types.len()]
-            } else {
-                bindv = vec![0u32; c.var_types.len()];
-                &mut bindv
-            };
-            let mut sink = |a: usize, _: &[u32]| {
-                let qi = base[c.q.pred] + a - d.offset[c.q.pred];
-                match c.weight {
-                    Some(w) => score[qi] += if c.qpos { w } else { -w },
-                    None => flag[qi] |= if c.qpos { 1 } else { 2 },
-                }
-            };
-            walk(c, d, 0, b, &mut sink);
-        }
+        let (score, flag) = scores(fast, d, &base, nq);
         let mut probs = vec![0.0; nq];
         for &q in &self.qpreds {
             let o = base[q];
             let n = d.pred_size(q);
             let decl = &self.mln.preds[q];
-            match decl.functional {
-                None => {
-                    for i in o..o + n {
-                        probs[i] = match flag[i] {
-                            3 => return Err(self.inconsistent(d, q, i - o)),
-                            1 => 1.0,
-                            2 => 0.0,
-                            _ => 1.0 / (1.0 + (-score[i]).exp()),
-                        };
-                    }
+            let Some(fa) = decl.functional else {
+                for i in o..o + n {
+                    probs[i] = match flag[i] {
+                        3 => return Err(self.inconsistent(d, q, i - o)),
+                        1 => 1.0,
+                        2 => 0.0,
+                        _ => 1.0 / (1.0 + (-score[i]).exp()),
+                    };
                 }
-                Some(fa) => {
-                    let stride = d.strides[q][fa];
-                    let dom = d.consts[self.mln.type_index(&decl.args[fa]).expect("typed")].len();
-                    for r in 0..n {
-                        if !(r / stride).is_multiple_of(dom) {
-                            continue;
-                        }
-                        let members = (0..dom).map(|k| o + r + k * stride);
-                        let musts = members.clone().filter(|&i| flag[i] & 1 != 0).count();
-                        if musts > 1
-                            || members.clone().all(|i| flag[i] & 2 != 0)
-                            || members.clone().any(|i| flag[i] == 3)
-                        {
-                            return Err(self.inconsistent(d, q, r));
-                        }
-                        if musts == 1 {
-                            for i in members {
-                                probs[i] = if flag[i] & 1 != 0 { 1.0 } else { 0.0 };
-                            }
-                            continue;
-                        }
-                        let m = members
-                            .clone()
-                            .filter(|&i| flag[i] == 0)
-                            .map(|i| score[i])
-                            .fold(f64::NEG_INFINITY, f64::max);
-                        let mut z = 0.0;
-                        for i in members.clone() {
-                            let e = if flag[i] == 0 {
-                                (score[i] - m).exp()
-                            } else {
-                                0.0
-                            };
-                            probs[i] = e;
-                            z += e;
-                        }
-                        for i in members {
-                            probs[i] /= z;
-                        }
-                    }
+                continue;
+            };
+            let stride = d.strides[q][fa];
+            let dom = d.consts[self.mln.type_index(&decl.args[fa]).expect("typed")].len();
+            for r in (0..n).filter(|r| (r / stride).is_multiple_of(dom)) {
+                let members: Vec<usize> = (0..dom).map(|k| o + r + k * stride).collect();
+                if !block_probs(&members, &score, &flag, &mut probs) {
+                    return Err(self.inconsistent(d, q, r));
                 }
             }
         }
@@ -293,6 +239,69 @@ impl CompiledQuery {
             d.ground_atom(&self.mln, d.offset[q] + r)
         ))
     }
+}
+
+/// Each query atom's summed weight of its live groundings (by `base`, of `nq` atoms), and
+/// its hard flags: bit 1 must be true, bit 2 must be false.
+fn scores(fast: &[FastClause], d: &Dense<'_>, base: &[usize], nq: usize) -> (Vec<f64>, Vec<u8>) {
+    let mut score = vec![0.0f64; nq];
+    let mut flag = vec![0u8; nq];
+    let mut bind = [0u32; 16];
+    let mut bindv;
+    for c in fast {
+        let b: &mut [u32] = if c.var_types.len() <= 16 {
+            &mut bind[..c.var_types.len()]
+        } else {
+            bindv = vec![0u32; c.var_types.len()];
+            &mut bindv
+        };
+        let mut sink = |a: usize, _: &[u32]| {
+            let qi = base[c.q.pred] + a - d.offset[c.q.pred];
+            match c.weight {
+                Some(w) => score[qi] += if c.qpos { w } else { -w },
+                None => flag[qi] |= if c.qpos { 1 } else { 2 },
+            }
+        };
+        walk(c, d, 0, b, &mut sink);
+    }
+    (score, flag)
+}
+
+/// The probabilities of one functional block (`members`: exactly one is true): a softmax
+/// of the scores of those hard clauses allow, or the one they force; false when they
+/// force none or several.
+fn block_probs(members: &[usize], score: &[f64], flag: &[u8], probs: &mut [f64]) -> bool {
+    let musts = members.iter().filter(|&&i| flag[i] & 1 != 0).count();
+    if musts > 1
+        || members.iter().all(|&i| flag[i] & 2 != 0)
+        || members.iter().any(|&i| flag[i] == 3)
+    {
+        return false;
+    }
+    if musts == 1 {
+        for &i in members {
+            probs[i] = if flag[i] & 1 != 0 { 1.0 } else { 0.0 };
+        }
+        return true;
+    }
+    let m = (members.iter())
+        .filter(|&&i| flag[i] == 0)
+        .map(|&i| score[i])
+        .fold(f64::NEG_INFINITY, f64::max);
+    let mut z = 0.0;
+    for &i in members {
+        let e = if flag[i] == 0 {
+            (score[i] - m).exp()
+        } else {
+            0.0
+        };
+        probs[i] = e;
+        z += e;
+    }
+    for &i in members {
+        probs[i] /= z;
+    }
+    true
 }
 
 /// A fast clause laid against one Dense: each literal's atom as `base` plus the sum of

@@ -670,80 +670,126 @@ pub fn learn_structure_cached(
     let given = given_clauses(mln, &cf, &open)?;
     let mut s = Search::new(mln, train, &qpreds, open, &given, opts)?;
     s.resume(std::mem::take(cache), (mln.to_alchemy(), qpreds.clone()));
-    // features: given soft formulas
-    let soft: Vec<usize> = (0..cf.len()).filter(|&i| cf[i].weight.is_some()).collect();
-    for &fi in &soft {
-        let col = s.given_column(&given, fi);
-        s.fr.data.cols.push(col);
-    }
-    let sd = opts.prior_sd;
-    let mut basis = Basis {
-        groups: s.fr.data.groups.iter().map(|g| (g.0, g.1)).collect(),
-        q: Vec::new(),
-    };
-    for col in &s.fr.data.cols {
-        basis.add(col);
-    }
-    // the likelihood is averaged over the query groundings (as Alchemy's WPLL weights each
-    // predicate by 1/its groundings), so `penalty` is in nats per decision per literal
-    let norm = 1.0 / s.fr.data.groups.len().max(1) as f64;
-    let mut learned: Vec<Clause> = Vec::new();
-    let mut seen: FxHashSet<Vec<Lit>> = FxHashSet::default();
-    // the given soft formulas that are clauses over variables with one query literal are
-    // starting points too: they stay as given, their refinements are new clauses
-    let mut seeds: Vec<Clause> = soft
-        .iter()
-        .filter_map(|&fi| given_seed(&cf[fi], &s.open))
-        .collect();
-    for c in &seeds {
-        seen.insert(c.key(&s.open));
-    }
-    // unit clauses of the query predicates
-    for &q in &qpreds {
-        let c = s.unit_clause(q);
-        let key = c.key(&s.open);
-        seen.insert(key.clone());
-        let col = s.column(&c, key);
-        seeds.push(c.clone());
-        if basis.residual(&col) > REDUNDANT {
-            basis.add(&col);
-            s.fr.data.cols.push(col);
-            learned.push(c);
-        }
-    }
-    let (mut w, _, ll) = s.fr.data.fit(&[], vec![0.0; s.fr.data.cols.len()], sd, 200);
-    let lits_of = |l: &[Clause]| l.iter().map(|c| c.lits.len()).sum::<usize>() as f64;
-    // the score is the likelihood (not the prior, which would reward splitting one weight
-    // over collinear copies of a feature) minus the literal penalty
-    let mut score = ll * norm - opts.penalty * lits_of(&learned);
+    let mut found = s.starting_points(&cf, &given, &qpreds);
     for _round in 0..opts.max_clauses {
-        let round = Round {
-            seeds: &seeds,
-            seen: &seen,
-            basis: &basis,
-            w: &w,
-            base_lits: lits_of(&learned),
-            norm,
-        };
-        let Some((sc, c, col)) = s.best_clause(&round) else {
+        let Some((sc, c, col)) = s.best_clause(&found.round()) else {
             break;
         };
-        if sc <= score + 1e-9 {
+        if sc <= found.score + 1e-9 {
             break;
         }
-        seen.insert(c.key(&s.open));
-        basis.add(&col);
-        s.fr.data.cols.push(col);
-        let mut w0 = w.clone();
-        w0.push(0.0);
-        let (w1, _, ll) = s.fr.data.fit(&[], w0, sd, 200);
-        w = w1;
-        learned.push(c.clone());
-        score = ll * norm - opts.penalty * lits_of(&learned);
-        seeds.push(c);
+        s.accept(&mut found, c, col);
     }
     *cache = s.cache;
-    assemble(mln, &w, &learned)
+    assemble(mln, &found.w, &found.learned)
+}
+
+/// What a search has found so far: the learned clauses, the keys it must not find again,
+/// the clauses its rounds refine, the accepted features' span, their weights and score.
+struct Found {
+    learned: Vec<Clause>,
+    seen: FxHashSet<Vec<Lit>>,
+    seeds: Vec<Clause>,
+    basis: Basis,
+    w: Vec<f64>,
+    /// The likelihood (not the prior, which would reward splitting one weight over
+    /// collinear copies of a feature) times `norm`, minus the literal penalty.
+    score: f64,
+    /// The likelihood is averaged over the query groundings (as Alchemy's WPLL weights
+    /// each predicate by 1/its groundings), so the penalty is in nats per decision per
+    /// literal.
+    norm: f64,
+}
+
+impl Found {
+    fn lits(&self) -> f64 {
+        self.learned.iter().map(|c| c.lits.len()).sum::<usize>() as f64
+    }
+
+    fn round(&self) -> Round<'_> {
+        Round {
+            seeds: &self.seeds,
+            seen: &self.seen,
+            basis: &self.basis,
+            w: &self.w,
+            base_lits: self.lits(),
+            norm: self.norm,
+        }
+    }
+}
+
+impl Search<'_> {
+    /// Where the search starts: the given soft formulas as features (those that are
+    /// clauses of one query literal also as clauses to refine), then the unit clause of
+    /// each query predicate, accepted unless redundant; the weights fitted to them.
+    fn starting_points(
+        &mut self,
+        cf: &[CFormula],
+        given: &[FastClause],
+        qpreds: &[usize],
+    ) -> Found {
+        let soft: Vec<usize> = (0..cf.len()).filter(|&i| cf[i].weight.is_some()).collect();
+        for &fi in &soft {
+            let col = self.given_column(given, fi);
+            self.fr.data.cols.push(col);
+        }
+        let mut basis = Basis {
+            groups: self.fr.data.groups.iter().map(|g| (g.0, g.1)).collect(),
+            q: Vec::new(),
+        };
+        for col in &self.fr.data.cols {
+            basis.add(col);
+        }
+        let mut learned: Vec<Clause> = Vec::new();
+        let mut seen: FxHashSet<Vec<Lit>> = FxHashSet::default();
+        // the given clauses stay as given, their refinements are new clauses
+        let mut seeds: Vec<Clause> = (soft.iter())
+            .filter_map(|&fi| given_seed(&cf[fi], &self.open))
+            .collect();
+        for c in &seeds {
+            seen.insert(c.key(&self.open));
+        }
+        for &q in qpreds {
+            let c = self.unit_clause(q);
+            let key = c.key(&self.open);
+            seen.insert(key.clone());
+            let col = self.column(&c, key);
+            seeds.push(c.clone());
+            if basis.residual(&col) > REDUNDANT {
+                basis.add(&col);
+                self.fr.data.cols.push(col);
+                learned.push(c);
+            }
+        }
+        let w0 = vec![0.0; self.fr.data.cols.len()];
+        let (w, _, ll) = self.fr.data.fit(&[], w0, self.opts.prior_sd, 200);
+        let mut found = Found {
+            learned,
+            seen,
+            seeds,
+            basis,
+            w,
+            score: 0.0,
+            norm: 1.0 / self.fr.data.groups.len().max(1) as f64,
+        };
+        found.score = ll * found.norm - self.opts.penalty * found.lits();
+        found
+    }
+
+    /// Adds clause `c` (feature column `col`) to what the search found, refitting every
+    /// weight from the last ones (the new one from 0).
+    fn accept(&mut self, found: &mut Found, c: Clause, col: Vec<f64>) {
+        found.seen.insert(c.key(&self.open));
+        found.basis.add(&col);
+        self.fr.data.cols.push(col);
+        let mut w0 = found.w.clone();
+        w0.push(0.0);
+        let (w, _, ll) = self.fr.data.fit(&[], w0, self.opts.prior_sd, 200);
+        found.w = w;
+        found.learned.push(c.clone());
+        found.score = ll * found.norm - self.opts.penalty * found.lits();
+        found.seeds.push(c);
+    }
 }
 
 /// The given formulas as fast clauses (each with one query literal), or the error naming
@@ -812,22 +858,15 @@ struct Round<'r> {
 /// The input MLN's formulas (soft ones reweighted with the first weights of `w`), then
 /// the learned clauses with the rest.
 fn assemble(mln: &Mln, w: &[f64], learned: &[Clause]) -> Result<Mln, MlnError> {
-    let mut out = mln.clone();
-    let mut k = 0;
-    for f in out.formulas.iter_mut() {
-        if f.weight.is_some() {
-            f.weight = Some(w[k]);
-            k += 1;
-        }
-    }
-    for c in learned {
+    let given = mln.formulas.iter().filter(|f| f.weight.is_some()).count();
+    let mut out = mln.reweighted(w);
+    for (c, &weight) in learned.iter().zip(&w[given..]) {
         let formula = c.to_formula(mln);
         compile_one(mln, &formula, Some(0.0))?;
         out.formulas.push(WeightedFormula {
             formula,
-            weight: Some(w[k]),
+            weight: Some(weight),
         });
-        k += 1;
     }
     Ok(out)
 }
