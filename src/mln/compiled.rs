@@ -11,7 +11,7 @@ use super::database::Database;
 use super::dense::{Dense, IndexedEvidence, Mode, Schema, Truth, Vocabulary, VocabularyMap};
 use super::error::MlnError;
 use super::exact::network_marginals;
-use super::ground::{CAtom, CFormula, CTerm, Network, compile, open_mask, query_preds};
+use super::ground::{CAtom, CFormula, CLit, CTerm, Network, compile, open_mask, query_preds};
 use super::model::{GroundAtom, Mln};
 
 #[derive(Debug, Clone)]
@@ -428,6 +428,55 @@ fn walk_planned(
     }
 }
 
+/// Clause `c` of formula `fi` (`f`), which has exactly one query literal, with its loop
+/// order: variables of evidence literals first (so pruning happens early), most
+/// constrained first, then the query literal's remaining variables.
+fn fast_clause(fi: usize, f: &CFormula, c: &[CLit], open: &[bool]) -> FastClause {
+    let ql = c.iter().find(|l| open[l.atom.pred]).expect("one");
+    let vars_of = |a: &CAtom| -> Vec<usize> {
+        (a.args.iter())
+            .filter_map(|t| {
+                if let CTerm::Var(v) = t {
+                    Some(*v)
+                } else {
+                    None
+                }
+            })
+            .collect()
+    };
+    let mut order: Vec<usize> = Vec::new();
+    for l in c.iter().filter(|l| !open[l.atom.pred]) {
+        for v in vars_of(&l.atom) {
+            if !order.contains(&v) {
+                order.push(v);
+            }
+        }
+    }
+    for v in vars_of(&ql.atom) {
+        if !order.contains(&v) {
+            order.push(v);
+        }
+    }
+    let mut ev = vec![Vec::new(); order.len() + 1];
+    for l in c.iter().filter(|l| !open[l.atom.pred]) {
+        let depth = vars_of(&l.atom)
+            .iter()
+            .map(|v| order.iter().position(|x| x == v).expect("ordered") + 1)
+            .max()
+            .unwrap_or(0);
+        ev[depth].push((l.atom.clone(), l.pos));
+    }
+    FastClause {
+        formula: fi,
+        weight: f.weight,
+        var_types: f.var_types.clone(),
+        order,
+        ev,
+        q: ql.atom.clone(),
+        qpos: ql.pos,
+    }
+}
+
 /// The fast clauses, or None when some formula does not factorise.
 pub(crate) fn fast_clauses(cf: &[CFormula], open: &[bool]) -> Option<Vec<FastClause>> {
     let mut out = Vec::new();
@@ -450,52 +499,7 @@ pub(crate) fn fast_clauses(cf: &[CFormula], open: &[bool]) -> Option<Vec<FastCla
             if m != 1 {
                 return None;
             }
-            let ql = c.iter().find(|l| open[l.atom.pred]).expect("one");
-            let vars_of = |a: &CAtom| -> Vec<usize> {
-                a.args
-                    .iter()
-                    .filter_map(|t| {
-                        if let CTerm::Var(v) = t {
-                            Some(*v)
-                        } else {
-                            None
-                        }
-                    })
-                    .collect()
-            };
-            // loop order: variables of evidence literals first (so pruning happens early),
-            // most-constrained first, then the query literal's remaining variables
-            let mut order: Vec<usize> = Vec::new();
-            for l in c.iter().filter(|l| !open[l.atom.pred]) {
-                for v in vars_of(&l.atom) {
-                    if !order.contains(&v) {
-                        order.push(v);
-                    }
-                }
-            }
-            for v in vars_of(&ql.atom) {
-                if !order.contains(&v) {
-                    order.push(v);
-                }
-            }
-            let mut ev = vec![Vec::new(); order.len() + 1];
-            for l in c.iter().filter(|l| !open[l.atom.pred]) {
-                let depth = vars_of(&l.atom)
-                    .iter()
-                    .map(|v| order.iter().position(|x| x == v).expect("ordered") + 1)
-                    .max()
-                    .unwrap_or(0);
-                ev[depth].push((l.atom.clone(), l.pos));
-            }
-            out.push(FastClause {
-                formula: fi,
-                weight: f.weight,
-                var_types: f.var_types.clone(),
-                order,
-                ev,
-                q: ql.atom.clone(),
-                qpos: ql.pos,
-            });
+            out.push(fast_clause(fi, f, c, open));
         }
     }
     Some(out)

@@ -226,72 +226,11 @@ impl Compiler<'_> {
     }
 }
 
-/// Negation normal form literals: Some(clauses) for quantifier-free formulas, at most 256 clauses.
+/// Negation normal form literals: Some(clauses) for quantifier-free formulas, at most 256
+/// clauses; tautologies and repeated literals and clauses left out.
 fn to_cnf(e: &CExpr) -> Option<Vec<Vec<CLit>>> {
-    /// The clauses of `e` (of `!e` when `neg`) by pushing negations in and distributing
-    /// Or over And; None under a quantifier or past 256 clauses.
-    fn cnf(e: &CExpr, neg: bool) -> Option<Vec<Vec<CLit>>> {
-        let and = |xs: Vec<Vec<Vec<CLit>>>| -> Option<Vec<Vec<CLit>>> {
-            Some(xs.into_iter().flatten().collect())
-        };
-        let or = |xs: Vec<Vec<Vec<CLit>>>| -> Option<Vec<Vec<CLit>>> {
-            let mut acc: Vec<Vec<CLit>> = vec![vec![]];
-            for x in xs {
-                let mut next = Vec::new();
-                for a in &acc {
-                    for c in &x {
-                        let mut m = a.clone();
-                        m.extend(c.iter().cloned());
-                        next.push(m);
-                    }
-                }
-                if next.len() > 256 {
-                    return None;
-                }
-                acc = next;
-            }
-            Some(acc)
-        };
-        match e {
-            CExpr::Atom(a) => Some(vec![vec![CLit {
-                atom: a.clone(),
-                pos: !neg,
-            }]]),
-            CExpr::Not(a) => cnf(a, !neg),
-            CExpr::And(xs) | CExpr::Or(xs) => {
-                let parts = xs.iter().map(|x| cnf(x, neg)).collect::<Option<Vec<_>>>()?;
-                if matches!(e, CExpr::And(_)) != neg {
-                    and(parts)
-                } else {
-                    or(parts)
-                }
-            }
-            CExpr::Implies(a, b) => {
-                let na = cnf(a, !neg)?;
-                let pb = cnf(b, neg)?;
-                if neg {
-                    // !(a => b) = a ^ !b
-                    and(vec![na, pb])
-                } else {
-                    or(vec![na, pb])
-                }
-            }
-            CExpr::Equiv(a, b) => {
-                // a <=> b = (!a v b) ^ (a v !b);  !(a <=> b) = (a v b) ^ (!a v !b)
-                let (pa, na, pb, nb) =
-                    (cnf(a, false)?, cnf(a, true)?, cnf(b, false)?, cnf(b, true)?);
-                if neg {
-                    and(vec![or(vec![pa, pb])?, or(vec![na, nb])?])
-                } else {
-                    and(vec![or(vec![na, pb])?, or(vec![pa, nb])?])
-                }
-            }
-            CExpr::Exists(..) | CExpr::Forall(..) => None,
-        }
-    }
-    let clauses = cnf(e, false)?;
     let mut out: Vec<Vec<CLit>> = Vec::new();
-    for c in clauses {
+    for c in cnf(e, false)? {
         let mut d: Vec<CLit> = Vec::new();
         let mut taut = false;
         for l in c {
@@ -308,6 +247,68 @@ fn to_cnf(e: &CExpr) -> Option<Vec<Vec<CLit>>> {
         }
     }
     Some(out)
+}
+
+/// The clauses of `e` (of `!e` when `neg`) by pushing negations in and distributing Or
+/// over And; None under a quantifier or past 256 clauses.
+fn cnf(e: &CExpr, neg: bool) -> Option<Vec<Vec<CLit>>> {
+    let and = |xs: Vec<Vec<Vec<CLit>>>| Some(xs.into_iter().flatten().collect());
+    match e {
+        CExpr::Atom(a) => Some(vec![vec![CLit {
+            atom: a.clone(),
+            pos: !neg,
+        }]]),
+        CExpr::Not(a) => cnf(a, !neg),
+        CExpr::And(xs) | CExpr::Or(xs) => {
+            let parts = xs.iter().map(|x| cnf(x, neg)).collect::<Option<Vec<_>>>()?;
+            if matches!(e, CExpr::And(_)) != neg {
+                and(parts)
+            } else {
+                distribute(parts)
+            }
+        }
+        CExpr::Implies(a, b) => {
+            let na = cnf(a, !neg)?;
+            let pb = cnf(b, neg)?;
+            if neg {
+                // !(a => b) = a ^ !b
+                and(vec![na, pb])
+            } else {
+                distribute(vec![na, pb])
+            }
+        }
+        CExpr::Equiv(a, b) => {
+            // a <=> b = (!a v b) ^ (a v !b);  !(a <=> b) = (a v b) ^ (!a v !b)
+            let (pa, na, pb, nb) = (cnf(a, false)?, cnf(a, true)?, cnf(b, false)?, cnf(b, true)?);
+            if neg {
+                and(vec![distribute(vec![pa, pb])?, distribute(vec![na, nb])?])
+            } else {
+                and(vec![distribute(vec![na, pb])?, distribute(vec![pa, nb])?])
+            }
+        }
+        CExpr::Exists(..) | CExpr::Forall(..) => None,
+    }
+}
+
+/// The Or of CNFs `xs` as one CNF: a clause per choice of one clause from each; None past
+/// 256 clauses.
+fn distribute(xs: Vec<Vec<Vec<CLit>>>) -> Option<Vec<Vec<CLit>>> {
+    let mut acc: Vec<Vec<CLit>> = vec![vec![]];
+    for x in xs {
+        let mut next = Vec::new();
+        for a in &acc {
+            for c in &x {
+                let mut m = a.clone();
+                m.extend(c.iter().cloned());
+                next.push(m);
+            }
+        }
+        if next.len() > 256 {
+            return None;
+        }
+        acc = next;
+    }
+    Some(acc)
 }
 
 /// A ground formula over unknown atoms (indices into the query-atom list).
@@ -824,6 +825,35 @@ pub(crate) fn query_preds(mln: &Mln, query: &[&str]) -> Result<Vec<usize>, MlnEr
     Ok(out)
 }
 
+/// The network's variables: each unknown atom of a query predicate, or each functional
+/// block (`block_vars`).
+fn query_vars(
+    mln: &Mln,
+    db: &super::database::Database,
+    dense: &mut Dense<'_>,
+    qmap: &[u32],
+    qpreds: &[usize],
+) -> Result<Vec<Var>, MlnError> {
+    let mut vars = Vec::new();
+    for &q in qpreds {
+        match mln.preds[q].functional {
+            None => {
+                let o = dense.offset[q];
+                vars.extend(
+                    (o..o + dense.pred_size(q))
+                        .filter(|&a| dense.val[a] == Truth::Unknown)
+                        .map(|a| Var {
+                            atoms: vec![qmap[a]],
+                            block: false,
+                        }),
+                );
+            }
+            Some(fa) => vars.extend(block_vars(mln, db, dense, qmap, q, fa)?),
+        }
+    }
+    Ok(vars)
+}
+
 impl<'a> Network<'a> {
     /// The ground network of `cf` over the evidence `db` with `qpreds` unknown: the
     /// evidence made dense, each query atom (or functional block) one variable, every
@@ -846,23 +876,7 @@ impl<'a> Network<'a> {
         for (i, &a) in qatoms.iter().enumerate() {
             qmap[a] = i as u32;
         }
-        let mut vars = Vec::new();
-        for &q in qpreds {
-            match mln.preds[q].functional {
-                None => {
-                    let o = dense.offset[q];
-                    vars.extend(
-                        (o..o + dense.pred_size(q))
-                            .filter(|&a| dense.val[a] == Truth::Unknown)
-                            .map(|a| Var {
-                                atoms: vec![qmap[a]],
-                                block: false,
-                            }),
-                    );
-                }
-                Some(fa) => vars.extend(block_vars(mln, db, &mut dense, &qmap, q, fa)?),
-            }
-        }
+        let vars = query_vars(mln, db, &mut dense, &qmap, qpreds)?;
         let mut atom_var = vec![None; qatoms.len()];
         for (vi, v) in vars.iter().enumerate() {
             for (k, &a) in v.atoms.iter().enumerate() {

@@ -519,60 +519,62 @@ impl<'a> Search<'a> {
         }
         let has_query = c.lits.iter().any(|l| self.open[l.pred]);
         for p in 0..self.mln.preds.len() {
-            if self.open[p] && has_query {
-                continue;
-            }
-            let tys = &self.type_of[p];
-            // each argument: an existing variable of its type or a fresh one
-            let mut choices: Vec<Vec<Option<usize>>> = Vec::new();
-            for &t in tys {
-                let mut ch: Vec<Option<usize>> = (0..c.var_types.len())
-                    .filter(|&v| c.var_types[v] == t)
-                    .map(Some)
-                    .collect();
-                ch.push(None);
-                choices.push(ch);
-            }
-            let mut idx = vec![0usize; tys.len()];
-            'combos: loop {
-                let pick: Vec<Option<usize>> =
-                    idx.iter().zip(&choices).map(|(&i, ch)| ch[i]).collect();
-                let shares =
-                    pick.iter().any(|x| x.is_some()) || tys.is_empty() || c.var_types.is_empty();
-                let fresh = pick.iter().filter(|x| x.is_none()).count();
-                if shares && c.var_types.len() + fresh <= self.opts.max_vars {
-                    let mut vt = c.var_types.clone();
-                    let args: SmallVec<[usize; 2]> = pick
-                        .iter()
-                        .zip(tys)
-                        .map(|(x, &t)| {
-                            x.unwrap_or_else(|| {
-                                vt.push(t);
-                                vt.len() - 1
-                            })
-                        })
-                        .collect();
-                    if !c.lits.iter().any(|l| l.pred == p && l.args == args) {
-                        for pos in [true, false] {
-                            let mut d = Clause {
-                                lits: c.lits.clone(),
-                                var_types: vt.clone(),
-                            };
-                            d.lits.push(Lit {
-                                pred: p,
-                                args: args.clone(),
-                                pos,
-                            });
-                            out.push(d);
-                        }
-                    }
-                }
-                if !next_combination(&mut idx, |k| choices[k].len(), |_, _| {}) {
-                    break 'combos;
-                }
+            if !(self.open[p] && has_query) {
+                self.add_literals(c, p, &mut out);
             }
         }
         out
+    }
+
+    /// `c` with one more literal of predicate `p`, of either sign, into `out`: each
+    /// argument an existing variable of its type or a fresh one (within `max_vars`), at
+    /// least one shared with `c`, and not a literal `c` has.
+    fn add_literals(&self, c: &Clause, p: usize, out: &mut Vec<Clause>) {
+        let tys = &self.type_of[p];
+        let mut choices: Vec<Vec<Option<usize>>> = Vec::new();
+        for &t in tys {
+            let mut ch: Vec<Option<usize>> = (0..c.var_types.len())
+                .filter(|&v| c.var_types[v] == t)
+                .map(Some)
+                .collect();
+            ch.push(None);
+            choices.push(ch);
+        }
+        let mut idx = vec![0usize; tys.len()];
+        loop {
+            let pick: Vec<Option<usize>> = idx.iter().zip(&choices).map(|(&i, ch)| ch[i]).collect();
+            let shares =
+                pick.iter().any(|x| x.is_some()) || tys.is_empty() || c.var_types.is_empty();
+            let fresh = pick.iter().filter(|x| x.is_none()).count();
+            if shares && c.var_types.len() + fresh <= self.opts.max_vars {
+                let mut vt = c.var_types.clone();
+                let args: SmallVec<[usize; 2]> = (pick.iter().zip(tys))
+                    .map(|(x, &t)| {
+                        x.unwrap_or_else(|| {
+                            vt.push(t);
+                            vt.len() - 1
+                        })
+                    })
+                    .collect();
+                if !c.lits.iter().any(|l| l.pred == p && l.args == args) {
+                    for pos in [true, false] {
+                        let mut d = Clause {
+                            lits: c.lits.clone(),
+                            var_types: vt.clone(),
+                        };
+                        d.lits.push(Lit {
+                            pred: p,
+                            args: args.clone(),
+                            pos,
+                        });
+                        out.push(d);
+                    }
+                }
+            }
+            if !next_combination(&mut idx, |k| choices[k].len(), |_, _| {}) {
+                return;
+            }
+        }
     }
 }
 
