@@ -315,6 +315,22 @@ fn carried(screen: &str) -> Option<&str> {
 /// whole, and `check` looks at the screen (its text and the pane with escape codes).
 /// Quitting (q, y) exits 0 with the terminal restored: the normal screen, the cursor
 /// shown, the line discipline cooked again (icanon, echo).
+/// The pane with its colours once two captures 0.1 s apart agree: its text can be whole
+/// while the redraw after a resize is still arriving.
+fn settled_pane(t: &Tmux) -> String {
+    let capture = || t.tmux(&["capture-pane", "-p", "-e", "-t", t.name()]);
+    let mut pane = capture();
+    for _ in 0..30 {
+        std::thread::sleep(std::time::Duration::from_millis(100));
+        let next = capture();
+        if next == pane {
+            break;
+        }
+        pane = next;
+    }
+    pane
+}
+
 fn large_room_on_a_plain_terminal(name: &str, env: &str, check: impl Fn(&str, &str, &str)) {
     let bin = env!("CARGO_BIN_EXE_sorter");
     let layout = concat!(env!("CARGO_MANIFEST_DIR"), "/layouts/large.toml");
@@ -351,8 +367,7 @@ fn large_room_on_a_plain_terminal(name: &str, env: &str, check: impl Fn(&str, &s
                 && LARGE_ROOM_THINGS.iter().all(|thing| shows_token(s, thing))
                 && carried(s).is_some()
         });
-        let pane = t.tmux(&["capture-pane", "-p", "-e", "-t", t.name()]);
-        check(&size, &s, &pane);
+        check(&size, &s, &settled_pane(&t));
     }
     let s = quit(&t);
     assert!(
