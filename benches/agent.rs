@@ -34,9 +34,9 @@ fn decision(c: &mut Criterion) {
     // their memos left aside
     let models = s.models().unwrap().clone();
     let state = *s.state();
-    use sorter::instruct::Evidence;
+    use sorter::instruct::StateEvidence;
     c.bench_function("decision/mln_queries_uncached", |b| {
-        b.iter(|| black_box(models.outputs_given(&mut Evidence::fresh(&state))))
+        b.iter(|| black_box(models.outputs_given(&mut StateEvidence::fresh(&state))))
     });
     // a state another copy of the models met: every MLN answers from its memo
     c.bench_function("decision/mln_queries_remembered", |b| {
@@ -47,10 +47,16 @@ fn decision(c: &mut Criterion) {
         b.iter(|| black_box(sorter::instruct::indexed_evidence(&state)))
     });
     c.bench_function("decision/parts/pi_distribution", |b| {
-        b.iter(|| black_box(models.pi.distribution_given(&mut Evidence::fresh(&state))))
+        b.iter(|| {
+            black_box(
+                models
+                    .pi
+                    .distribution_given(&mut StateEvidence::fresh(&state)),
+            )
+        })
     });
     c.bench_function("decision/parts/phi_binding", |b| {
-        b.iter(|| black_box(models.phi.binding_given(&mut Evidence::fresh(&state))))
+        b.iter(|| black_box(models.phi.binding_given(&mut StateEvidence::fresh(&state))))
     });
     // `run --explain`: the reasons of all three models and the arbitration, one decision
     let view = s.decision_view().unwrap();

@@ -18,8 +18,8 @@ pub use evidence::{
 pub use explain::{Contrast, Reason, WhyError};
 pub use instruction::{Instruction, Spoken, phi_reading, pi_reading, point_at};
 pub use models::{
-    ColumnStore, Evidence, LearnedMln, LearningJob, ModelOutputs, Models, PhiBinding, PiForm,
-    PiModel, learn_models, learn_models_from, normalise, structure_options,
+    ColumnStore, LearnedMln, LearningJob, ModelOutputs, Models, PhiBinding, PiForm, PiModel,
+    StateEvidence, learn_models, learn_models_from, normalise, structure_options,
 };
 pub use projection::phi_key;
 pub use teacher::{Teacher, TeacherKind};

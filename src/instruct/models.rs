@@ -180,7 +180,7 @@ fn evidence_key(state: &State) -> EvidenceKey {
 
 /// A state's evidence, indexed or as a database, each built the first time a model needs
 /// it.
-pub struct Evidence<'s> {
+pub struct StateEvidence<'s> {
     state: &'s State,
     db: Option<Option<Database>>,
     /// With each `thing` constant's thing.
@@ -189,9 +189,9 @@ pub struct Evidence<'s> {
     remembered: bool,
 }
 
-impl<'s> Evidence<'s> {
-    pub fn of(state: &'s State) -> Evidence<'s> {
-        Evidence {
+impl<'s> StateEvidence<'s> {
+    pub fn of(state: &'s State) -> StateEvidence<'s> {
+        StateEvidence {
             state,
             db: None,
             indexed: None,
@@ -201,10 +201,10 @@ impl<'s> Evidence<'s> {
 
     /// As `of`, the models asked afresh, their memos neither read nor written (what a
     /// query at a new state costs, for the benchmarks).
-    pub fn fresh(state: &'s State) -> Evidence<'s> {
-        Evidence {
+    pub fn fresh(state: &'s State) -> StateEvidence<'s> {
+        StateEvidence {
             remembered: false,
-            ..Evidence::of(state)
+            ..StateEvidence::of(state)
         }
     }
 
@@ -338,7 +338,7 @@ impl LearnedMln {
 
     /// P(target atom) for each grounding at `evidence`'s state, remembered. An
     /// inconsistent query reads nothing.
-    fn marginals(&self, evidence: &mut Evidence) -> Arc<[Marginal]> {
+    fn marginals(&self, evidence: &mut StateEvidence) -> Arc<[Marginal]> {
         if !evidence.remembered {
             return self.marginals_fresh(evidence);
         }
@@ -355,7 +355,7 @@ impl LearnedMln {
 
     /// As `marginals`, asking the MLN: with the indexed evidence where the MLN reads it,
     /// else with the database.
-    fn marginals_fresh(&self, evidence: &mut Evidence) -> Arc<[Marginal]> {
+    fn marginals_fresh(&self, evidence: &mut StateEvidence) -> Arc<[Marginal]> {
         let mut out = Vec::new();
         let queried = if let Some(map) = &self.vocabulary {
             let (ev, things) = evidence.indexed();
@@ -545,7 +545,7 @@ impl PiModel {
     }
 
     /// P(the option is right here) for each admissible option whose kind has a critic.
-    pub fn critic_given(&self, evidence: &mut Evidence) -> Vec<(Action, f64)> {
+    pub fn critic_given(&self, evidence: &mut StateEvidence) -> Vec<(Action, f64)> {
         let state = evidence.state;
         let mut out = Vec::new();
         for critic in &self.critics {
@@ -558,16 +558,16 @@ impl PiModel {
     }
 
     pub fn distribution(&self, state: &State) -> Vec<(Action, f64)> {
-        self.distribution_given(&mut Evidence::of(state))
+        self.distribution_given(&mut StateEvidence::of(state))
     }
 
     /// As `distribution`, sharing the state's evidence with the other models.
-    pub fn distribution_given(&self, evidence: &mut Evidence) -> Vec<(Action, f64)> {
+    pub fn distribution_given(&self, evidence: &mut StateEvidence) -> Vec<(Action, f64)> {
         normalise(self.scores_given(evidence))
     }
 
     /// Each admissible option's target-atom marginal, before normalisation.
-    fn scores_given(&self, evidence: &mut Evidence) -> Vec<(Action, f64)> {
+    fn scores_given(&self, evidence: &mut StateEvidence) -> Vec<(Action, f64)> {
         let state = evidence.state;
         let mut scores: Vec<(Action, f64)> = state.admissible().iter().map(|a| (a, 0.0)).collect();
         for kind in &self.kinds {
@@ -633,11 +633,11 @@ impl PhiBinding {
 
     /// (thing, probability) for every thing of the state.
     pub fn binding(&self, state: &State) -> Vec<(Thing, f64)> {
-        self.binding_given(&mut Evidence::of(state))
+        self.binding_given(&mut StateEvidence::of(state))
     }
 
     /// As `binding`, sharing the state's evidence with the other models.
-    pub fn binding_given(&self, evidence: &mut Evidence) -> Vec<(Thing, f64)> {
+    pub fn binding_given(&self, evidence: &mut StateEvidence) -> Vec<(Thing, f64)> {
         let marginals = self.model.marginals(evidence);
         marginals
             .iter()
@@ -677,11 +677,11 @@ pub struct ModelOutputs {
 impl Models {
     /// Both models' outputs at `state`, from one translation of the state into evidence.
     pub fn outputs(&self, state: &State) -> ModelOutputs {
-        self.outputs_given(&mut Evidence::of(state))
+        self.outputs_given(&mut StateEvidence::of(state))
     }
 
-    /// As `outputs`, from `evidence` (`Evidence::fresh` asks the MLNs afresh).
-    pub fn outputs_given(&self, evidence: &mut Evidence) -> ModelOutputs {
+    /// As `outputs`, from `evidence` (`StateEvidence::fresh` asks the MLNs afresh).
+    pub fn outputs_given(&self, evidence: &mut StateEvidence) -> ModelOutputs {
         ModelOutputs {
             pi: self.pi.distribution_given(evidence),
             critic: self.pi.critic_given(evidence),
@@ -872,8 +872,8 @@ mod tests {
             let again = copy.outputs(&s);
             assert_eq!(format!("{first:?}"), format!("{again:?}"));
             for mln in models.all() {
-                let fresh = mln.marginals_fresh(&mut Evidence::of(&s));
-                assert_eq!(mln.marginals(&mut Evidence::of(&s)), fresh);
+                let fresh = mln.marginals_fresh(&mut StateEvidence::of(&s));
+                assert_eq!(mln.marginals(&mut StateEvidence::of(&s)), fresh);
             }
         }
         assert!(models.phi.model.memo.0.lock().unwrap().len() >= 10);
