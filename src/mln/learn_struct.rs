@@ -19,7 +19,7 @@ use super::error::MlnError;
 use super::ground::{
     CAtom, CExpr, CFormula, CTerm, compile, compile_one, next_combination, open_mask, query_preds,
 };
-use super::learn_weights::{FastRows, fast_column, fast_rows};
+use super::learn_weights::{BaseClasses, FastRows, fast_column, fast_rows};
 use super::model::{Formula, Mln, Term, WeightedFormula};
 use rustc_hash::FxHashMap;
 use rustc_hash::FxHashSet;
@@ -391,7 +391,8 @@ impl<'a> Search<'a> {
         let mut beam = r.seeds.to_vec();
         let mut best: Option<(f64, Clause, Vec<f64>)> = None;
         let mut tried: FxHashSet<Vec<Lit>> = FxHashSet::default();
-        let mut fitted = Default::default();
+        // the accepted columns do not change within a round: their classes are found once
+        let mut fitted = (self.fr.data.base_classes(), Default::default());
         for _step in 0..opts.max_literals {
             let mut scored: Vec<(f64, Clause, Vec<f64>)> = Vec::new();
             // redundant refinements cannot be added but may lead somewhere: `Pickup v
@@ -436,12 +437,13 @@ impl<'a> Search<'a> {
     /// The likelihood with `col` added to the accepted features and the weights fitted
     /// warm (`candidate_iters`), or None when `col` is in their span. Different clauses
     /// often have the same column (every thing is an object or a basket, say) and within a
-    /// round a column's answer is always the same, so `fitted` keeps it by the column's bits.
+    /// round a column's answer is always the same, so `fitted` keeps it by the column's bits
+    /// (beside the classes of the accepted columns, which every fit of the round splits).
     fn candidate_ll(
         &self,
         r: &Round,
         col: &[f64],
-        fitted: &mut rustc_hash::FxHashMap<Vec<u64>, Option<f64>>,
+        (base, fitted): &mut (BaseClasses, rustc_hash::FxHashMap<Vec<u64>, Option<f64>>),
     ) -> Option<f64> {
         let bits = col.iter().map(|x| x.to_bits()).collect();
         *fitted.entry(bits).or_insert_with(|| {
@@ -450,10 +452,8 @@ impl<'a> Search<'a> {
             }
             let mut w0 = r.w.to_vec();
             w0.push(0.0);
-            let (_, _, ll) =
-                self.fr
-                    .data
-                    .fit(&[col], w0, self.opts.prior_sd, self.opts.candidate_iters);
+            let (opts, data) = (&self.opts, &self.fr.data);
+            let (_, _, ll) = data.fit_one_more(base, col, w0, opts.prior_sd, opts.candidate_iters);
             Some(ll)
         })
     }

@@ -152,34 +152,39 @@ impl Dataset {
             }
             bounds.push(keys.len());
         }
-        let mut seen: rustc_hash::FxHashMap<&[u64], u32> = Default::default();
-        let mut classes = Classes {
-            source: (0..self.nrows as u32).collect(),
-            nonzero: (0..nf)
-                .map(|f| {
-                    let col = self.col(extra, f);
-                    (0..self.nrows as u32)
-                        .filter(|&r| col[r as usize] != 0.0)
-                        .map(|r| (r, col[r as usize]))
-                        .collect()
-                })
-                .collect(),
-            ..Classes::default()
-        };
-        for (g, b) in bounds.windows(2).enumerate() {
-            let next = classes.reps.len() as u32;
-            let k = *seen.entry(&keys[b[0]..b[1]]).or_insert(next);
-            if k == next {
-                classes.reps.push(g);
-            }
-            classes.class.push(k);
-            let (start, len, _, _) = self.groups[g];
-            let rep = self.groups[classes.reps[k as usize]].0 as u32;
-            for (i, src) in classes.source[start..start + len].iter_mut().enumerate() {
-                *src = rep + i as u32;
-            }
+        let nonzero = (0..nf).map(|f| nonzero_of(self.col(extra, f))).collect();
+        Classes::of_keys(&self.groups, self.nrows, &keys, &bounds, nonzero)
+    }
+
+    /// The classes of this dataset's own columns, from which `fit_one_more` finds those
+    /// with one more column.
+    pub(crate) fn base_classes(&self) -> BaseClasses {
+        BaseClasses(self.classes(&[]))
+    }
+
+    /// As `fit(&[extra], ..)`, its classes found by splitting `base` (this dataset's) by
+    /// `extra`: a structure search fits hundreds of candidate columns against the same
+    /// accepted ones, and finding the classes of every column again was a good part of it.
+    pub(crate) fn fit_one_more(
+        &self,
+        base: &BaseClasses,
+        extra: &[f64],
+        w0: Vec<f64>,
+        sd: f64,
+        max_iters: usize,
+    ) -> (Vec<f64>, f64, f64) {
+        let mut keys: Vec<u64> = Vec::with_capacity(self.groups.len() + self.nrows);
+        let mut bounds = Vec::with_capacity(self.groups.len() + 1);
+        bounds.push(0);
+        for (g, &(start, len, _, _)) in self.groups.iter().enumerate() {
+            keys.push(u64::from(base.0.class[g]));
+            keys.extend(extra[start..start + len].iter().map(|x| x.to_bits()));
+            bounds.push(keys.len());
         }
-        classes
+        let mut nonzero = base.0.nonzero.clone();
+        nonzero.push(nonzero_of(extra));
+        let classes = Classes::of_keys(&self.groups, self.nrows, &keys, &bounds, nonzero);
+        self.fit_with(&[extra], &classes, w0, sd, max_iters)
     }
 
     /// Fits weights (warm start `w0`) with L-BFGS; returns weights and the objective.
@@ -190,13 +195,23 @@ impl Dataset {
         sd: f64,
         max_iters: usize,
     ) -> (Vec<f64>, f64, f64) {
-        let classes = self.classes(extra);
+        self.fit_with(extra, &self.classes(extra), w0, sd, max_iters)
+    }
+
+    fn fit_with(
+        &self,
+        extra: &[&[f64]],
+        classes: &Classes,
+        w0: Vec<f64>,
+        sd: f64,
+        max_iters: usize,
+    ) -> (Vec<f64>, f64, f64) {
         let mut scratch = Scratch::default();
         let (w, _) = minimize(w0, max_iters, &mut |w, g| {
-            self.objective(extra, &classes, w, sd, g, &mut scratch)
+            self.objective(extra, classes, w, sd, g, &mut scratch)
         });
         let mut g = vec![0.0; w.len()];
-        let obj = self.objective(extra, &classes, &w, sd, &mut g, &mut scratch);
+        let obj = self.objective(extra, classes, &w, sd, &mut g, &mut scratch);
         let prior: f64 = w.iter().map(|x| 0.5 * x * x / (sd * sd)).sum();
         (w, obj, prior - obj)
     }
@@ -210,6 +225,51 @@ struct Classes {
     class: Vec<u32>,
     source: Vec<u32>,
     nonzero: Vec<Vec<(u32, f64)>>,
+}
+
+/// A dataset's classes of its own columns (`Dataset::base_classes`).
+pub(crate) struct BaseClasses(Classes);
+
+/// A column's nonzero entries: (row, value).
+fn nonzero_of(col: &[f64]) -> Vec<(u32, f64)> {
+    (0..col.len() as u32)
+        .filter(|&r| col[r as usize] != 0.0)
+        .map(|r| (r, col[r as usize]))
+        .collect()
+}
+
+impl Classes {
+    /// The classes of `groups` whose keys (`keys[bounds[g]..bounds[g + 1]]` for group g)
+    /// are equal, numbered by first appearance, each group's rows sourced from its class's
+    /// first group; `nonzero` as given.
+    fn of_keys(
+        groups: &[(usize, usize, usize, f64)],
+        nrows: usize,
+        keys: &[u64],
+        bounds: &[usize],
+        nonzero: Vec<Vec<(u32, f64)>>,
+    ) -> Classes {
+        let mut seen: rustc_hash::FxHashMap<&[u64], u32> = Default::default();
+        let mut classes = Classes {
+            source: (0..nrows as u32).collect(),
+            nonzero,
+            ..Classes::default()
+        };
+        for (g, b) in bounds.windows(2).enumerate() {
+            let next = classes.reps.len() as u32;
+            let k = *seen.entry(&keys[b[0]..b[1]]).or_insert(next);
+            if k == next {
+                classes.reps.push(g);
+            }
+            classes.class.push(k);
+            let (start, len, _, _) = groups[g];
+            let rep = groups[classes.reps[k as usize]].0 as u32;
+            for (i, src) in classes.source[start..start + len].iter_mut().enumerate() {
+                *src = rep + i as u32;
+            }
+        }
+        classes
+    }
 }
 
 /// Buffers of `Dataset::objective`, reused across its calls: the row scores (then
