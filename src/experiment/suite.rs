@@ -4,7 +4,7 @@
 //! that uses it starts from a copy of that taught session, which is the same as teaching
 //! it separately (`Session::with_agent`), so `all` never repeats a learning.
 
-use super::rules::{RuleOutcome, probe_states, score, teaching_is_informative};
+use super::rules::{RuleOutcome, RuleScore, probe_states, score, teaching_is_informative};
 use super::run::go_on_observed;
 use crate::agent::{AgentKind, ConfidenceKind, DecisionStats, EpisodeRow, Session, SessionConfig};
 use crate::domain::{Layout, StartMode};
@@ -269,11 +269,20 @@ pub fn run_arms(
             .map(|&(s, teaching)| {
                 let seed = seeds[s];
                 let session = taught(settings.config(teaching, seed), &columns[s])?;
+                // the arms' rule scores after the teaching are this one (where one is kept)
+                let scored = |a: &Arm| a.teaching == teaching && scores_rules(a);
+                let taught_score = (session.models())
+                    .filter(|_| arms.iter().any(scored))
+                    .map(|t| score(t, &probes));
                 let runs = arms
                     .iter()
                     .filter(|a| a.teaching == teaching)
                     .map(|&arm| {
-                        let r = run_arm(settings, arm, seed, &session, &probes);
+                        let taught = Taught {
+                            session: &session,
+                            score: taught_score,
+                        };
+                        let r = run_arm(settings, arm, seed, taught, &probes);
                         tick();
                         r
                     })
@@ -309,12 +318,28 @@ fn in_parallel<T: Send>(
         .install(work)
 }
 
+/// Whether an arm's run keeps the rule scores of its models (agents with models, in the
+/// room they were taught in).
+fn scores_rules(arm: &Arm) -> bool {
+    arm.agent != AgentKind::Q && !arm.transferred
+}
+
+/// A seed's taught session, and its models' rule score at the probe states.
+#[derive(Clone, Copy)]
+struct Taught<'t> {
+    session: &'t Session,
+    score: Option<RuleScore>,
+}
+
 /// One arm from its seed's taught session to the end of its episodes alone.
 fn run_arm(
     settings: &Settings,
     arm: Arm,
     seed: u64,
-    taught: &Session,
+    Taught {
+        session: taught,
+        score: taught_score,
+    }: Taught,
     probes: &[crate::domain::State],
 ) -> Result<Run, MlnError> {
     let alone = if arm.transferred {
@@ -334,10 +359,10 @@ fn run_arm(
     }
     let uses_models = arm.agent != AgentKind::Q;
     let models = |s: &Session| s.models().filter(|_| uses_models).map(Models::formulas);
-    let rule = match (taught.models(), session.models()) {
-        (Some(t), Some(e)) if uses_models && !arm.transferred => Some(RuleOutcome {
+    let rule = match (taught_score, session.models()) {
+        (Some(t), Some(e)) if scores_rules(&arm) => Some(RuleOutcome {
             seed,
-            taught: score(t, probes),
+            taught: t,
             end: score(e, probes),
             learnings: session.learnings(),
             informative: teaching_is_informative(taught),
