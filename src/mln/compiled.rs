@@ -43,7 +43,7 @@ pub(crate) fn for_each_live_bound(
     sink: &mut dyn FnMut(usize, &[u32]),
 ) {
     let mut bind = vec![0u32; c.var_types.len()];
-    walk(c, d, 0, &mut bind, sink);
+    walk(c, d, &mut bind, sink);
 }
 
 /// An MLN compiled for repeated exact queries of the same query predicates under changing
@@ -139,10 +139,11 @@ impl CompiledQuery {
         ev: &IndexedEvidence,
         sink: &mut dyn FnMut(&[u32], f64),
     ) -> Result<(), MlnError> {
-        let fast = self
-            .fast
-            .as_ref()
-            .expect("a vocabulary map is made for a fast query");
+        let (Some(fast), true) = (&self.fast, map.fits(&self.schema)) else {
+            return Err(MlnError::usage(
+                "a vocabulary map is read only by the fast query it was made for",
+            ));
+        };
         let d = Dense::from_indexed(map, ev, &self.open)?;
         let probs = self.fast_probs(fast, &d)?;
         let mut args = Vec::new();
@@ -262,7 +263,7 @@ fn scores(fast: &[FastClause], d: &Dense<'_>, base: &[usize], nq: usize) -> (Vec
                 None => flag[qi] |= if c.qpos { 1 } else { 2 },
             }
         };
-        walk(c, d, 0, b, &mut sink);
+        walk(c, d, b, &mut sink);
     }
     (score, flag)
 }
@@ -377,26 +378,20 @@ impl Plan {
 /// Binds a fast clause's variables depth-first in `c.order`, pruning a binding under which
 /// an evidence literal is true (it satisfies every grounding below), and calls `sink` with
 /// the query atom and binding of every live grounding.
-fn walk(
-    c: &FastClause,
-    d: &Dense<'_>,
-    depth: usize,
-    bind: &mut [u32],
-    sink: &mut dyn FnMut(usize, &[u32]),
-) {
+fn walk(c: &FastClause, d: &Dense<'_>, bind: &mut [u32], sink: &mut dyn FnMut(usize, &[u32])) {
     thread_local! {
         static PLAN: std::cell::RefCell<Plan> = std::cell::RefCell::default();
     }
     PLAN.with(|plan| match plan.try_borrow_mut() {
         Ok(mut plan) => {
             plan.fill(c, d);
-            walk_planned(c, &plan, d, depth, bind, sink);
+            walk_planned(c, &plan, d, 0, bind, sink);
         }
         // a sink that walks again gets a plan of its own
         Err(_) => {
             let mut own = Plan::default();
             own.fill(c, d);
-            walk_planned(c, &own, d, depth, bind, sink);
+            walk_planned(c, &own, d, 0, bind, sink);
         }
     });
 }

@@ -223,6 +223,11 @@ pub struct VocabularyMap {
 }
 
 impl VocabularyMap {
+    /// Whether it was made for an MLN of these declarations.
+    pub(crate) fn fits(&self, schema: &Schema) -> bool {
+        self.type_of == schema.type_of
+    }
+
     /// None unless the vocabulary's evidence means for `mln` what a database naming it
     /// would: every vocabulary predicate declared alike and closed (`open` false), and no
     /// constants of the MLN's own, which a database's would follow.
@@ -305,19 +310,36 @@ impl<'a> Dense<'a> {
         ev: &'a IndexedEvidence,
         open: &[bool],
     ) -> Result<Dense<'a>, MlnError> {
-        let consts = (map.vocabulary_type.iter())
+        let consts: Vec<Vec<&str>> = (map.vocabulary_type.iter())
             .map(|t| {
-                t.map_or_else(Vec::new, |t| {
-                    ev.consts[t].iter().map(String::as_str).collect()
-                })
+                t.and_then(|t| ev.consts.get(t))
+                    .map_or_else(Vec::new, |c| c.iter().map(String::as_str).collect())
             })
             .collect();
-        let listed = Listed {
-            atoms: (ev.atoms.iter())
-                .map(|&(p, start)| (map.pred[p], start, true))
-                .collect(),
+        let mut listed = Listed {
+            atoms: Vec::with_capacity(ev.atoms.len()),
             args: ev.args.clone(),
         };
+        for &(p, start) in &ev.atoms {
+            let pi = *map.pred.get(p).ok_or_else(|| MlnError::Evidence {
+                expected: format!("a predicate of the vocabulary's {}", map.pred.len()),
+                found: format!("predicate {p}"),
+            })?;
+            let tys = &map.type_of[pi];
+            let args = ev.args.get(start..start + tys.len());
+            let fits = args.is_some_and(|a| {
+                a.iter()
+                    .zip(tys)
+                    .all(|(&i, &t)| (i as usize) < consts[t].len())
+            });
+            if !fits {
+                return Err(MlnError::Evidence {
+                    expected: format!("{} constant(s) of its types for predicate {p}", tys.len()),
+                    found: format!("{args:?}"),
+                });
+            }
+            listed.atoms.push((pi, start, true));
+        }
         Dense::lay_out(&map.type_of, consts, &listed, open, Mode::Infer)
     }
 
@@ -454,6 +476,49 @@ mod tests {
         assert!(VocabularyMap::new(&other, &vocabulary(), &closed).is_none());
         let missing = mln("Smokes(person)\nCancer(person)\n");
         assert!(VocabularyMap::new(&missing, &vocabulary(), &[false, true]).is_none());
+    }
+
+    /// Indexed evidence that names what is not there is an error, not a panic, and a map
+    /// is read only by the query it was made for.
+    #[test]
+    fn bad_indexed_evidence_is_refused() {
+        use super::super::compiled::CompiledQuery;
+        let text =
+            "Smokes(person)\nFriends(person, person)\nCancer(person)\n1 Smokes(x) => Cancer(x)\n";
+        let mln = Mln::parse(text, "t.mln").unwrap();
+        let q = CompiledQuery::new(&mln, &["Cancer"]).unwrap();
+        let map = q.vocabulary_map(&vocabulary()).expect("readable");
+        let ev = |atoms: Vec<(usize, usize)>, args: Vec<u32>| IndexedEvidence {
+            consts: vec![vec!["Anna".into(), "Bob".into()]],
+            atoms,
+            args,
+        };
+        let mut n = 0;
+        let good = ev(vec![(0, 0), (1, 1)], vec![0, 0, 1]);
+        q.for_each_marginal_indexed(&map, &good, &mut |_, _| n += 1)
+            .unwrap();
+        assert_eq!(n, 2);
+        for bad in [
+            ev(vec![(2, 0)], vec![0]),    // no third predicate
+            ev(vec![(0, 0)], vec![2]),    // no third person
+            ev(vec![(1, 0)], vec![0]),    // Friends with one argument
+            ev(vec![(0, 5)], vec![0, 1]), // arguments past the end
+        ] {
+            let e = q
+                .for_each_marginal_indexed(&map, &bad, &mut |_, _| {})
+                .unwrap_err();
+            assert!(e.to_string().contains("expected"), "{e}");
+        }
+        let other = Mln::parse(
+            "Smokes(person)\nFriends(person, person)\nAsthma(person, person)\n",
+            "o.mln",
+        )
+        .unwrap();
+        let q2 = CompiledQuery::new(&other, &["Asthma"]).unwrap();
+        assert!(
+            q2.for_each_marginal_indexed(&map, &good, &mut |_, _| {})
+                .is_err()
+        );
     }
 
     /// Scanned or mapped, a domain gives each constant its place of first appearance.

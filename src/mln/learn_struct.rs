@@ -211,7 +211,8 @@ pub struct ColumnCache {
 
 /// A slot whose counts of a clause are not kept.
 const NOT_COUNTED: u32 = u32::MAX;
-/// Counts kept at most (32 MB); past it the next search starts the cache afresh.
+/// Counts and their places kept at most (4 bytes each: 32 MB); past it the next search
+/// starts the cache afresh.
 const MAX_CACHED_COUNTS: usize = 1 << 23;
 
 impl std::fmt::Debug for ColumnCache {
@@ -229,7 +230,8 @@ impl std::fmt::Debug for ColumnCache {
 impl ColumnCache {
     /// Ready for a search of `signature`: emptied when it was for another MLN or is full.
     fn prepare(&mut self, signature: (String, Vec<usize>)) {
-        if self.signature != signature || self.counts.len() > MAX_CACHED_COUNTS {
+        let places: usize = self.segments.values().map(Vec::len).sum();
+        if self.signature != signature || self.counts.len() + places > MAX_CACHED_COUNTS {
             *self = ColumnCache {
                 signature,
                 ..ColumnCache::default()
