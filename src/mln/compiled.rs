@@ -56,7 +56,12 @@ pub struct CompiledQuery {
     pub(super) cf: Vec<CFormula>,
     pub(super) fast: Option<Vec<FastClause>>,
     pub(super) schema: Schema,
+    /// Its own number (its copies share it), which its vocabulary maps carry.
+    id: u64,
 }
+
+/// The number of the next compiled query (from 1: a map made by none carries 0).
+static NEXT_QUERY: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
 
 /// Exact fallback limit for non-factorising models.
 const FALLBACK_MAX_WORLDS: u64 = 1 << 22;
@@ -75,6 +80,7 @@ impl CompiledQuery {
             open,
             cf,
             fast,
+            id: NEXT_QUERY.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
         })
     }
 
@@ -127,7 +133,9 @@ impl CompiledQuery {
     /// `for_each_marginal` answers.
     pub fn vocabulary_map(&self, vocabulary: &Vocabulary) -> Option<VocabularyMap> {
         self.fast.as_ref()?;
-        VocabularyMap::new(&self.mln, vocabulary, &self.open)
+        let mut map = VocabularyMap::new(&self.mln, vocabulary, &self.open)?;
+        map.query = self.id;
+        Some(map)
     }
 
     /// As `for_each_marginal` at the evidence `ev` (`map` from `vocabulary_map`), each
@@ -139,7 +147,7 @@ impl CompiledQuery {
         ev: &IndexedEvidence,
         sink: &mut dyn FnMut(&[u32], f64),
     ) -> Result<(), MlnError> {
-        let (Some(fast), true) = (&self.fast, map.fits(&self.schema)) else {
+        let (Some(fast), true) = (&self.fast, map.query == self.id) else {
             return Err(MlnError::usage(
                 "a vocabulary map is read only by the fast query it was made for",
             ));

@@ -220,14 +220,12 @@ pub struct VocabularyMap {
     pred: Vec<usize>,
     vocabulary_type: Vec<Option<usize>>,
     type_of: Vec<Vec<usize>>,
+    /// The compiled query it was made by (`CompiledQuery::vocabulary_map`; 0: none), the
+    /// only one that reads it: a check made at every query, so a number, not declarations.
+    pub(crate) query: u64,
 }
 
 impl VocabularyMap {
-    /// Whether it was made for an MLN of these declarations.
-    pub(crate) fn fits(&self, schema: &Schema) -> bool {
-        self.type_of == schema.type_of
-    }
-
     /// None unless the vocabulary's evidence means for `mln` what a database naming it
     /// would: every vocabulary predicate declared alike and closed (`open` false), and no
     /// constants of the MLN's own, which a database's would follow.
@@ -264,6 +262,7 @@ impl VocabularyMap {
             pred,
             vocabulary_type,
             type_of: Schema::new(mln).type_of,
+            query: 0,
         })
     }
 }

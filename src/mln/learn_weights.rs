@@ -82,9 +82,9 @@ impl Dataset {
     }
 
     /// Negative penalised log-likelihood and its gradient, over the first `cols.len()` features
-    /// plus optional extra columns. The exp and log work is done once per distinct group of
-    /// `classes`; the sums run over every group (and nonzero entry) in order, so the result
-    /// is the same as evaluating each group on its own.
+    /// plus optional extra columns. Groups alike (`classes`) have the same terms, so each
+    /// class is evaluated once, at its first group, and counted as many times as it has
+    /// groups: the sums of every group's terms, in another order.
     fn objective(
         &self,
         extra: &[&[f64]],
@@ -92,9 +92,8 @@ impl Dataset {
         w: &[f64],
         sd: f64,
         grad: &mut [f64],
-        scratch: &mut Scratch,
+        s: &mut Vec<f64>,
     ) -> f64 {
-        let Scratch { s, term } = scratch;
         s.clear();
         s.resize(self.nrows, 0.0);
         for (f, &wf) in w.iter().enumerate() {
@@ -109,27 +108,30 @@ impl Dataset {
             }
         }
         // turn s into coefficients c_r = scale * (1[r = obs] - p_r), on the representatives
-        term.clear();
-        for &g in &classes.reps {
+        let mut ll = 0.0;
+        for (&g, &count) in classes.reps.iter().zip(&classes.count) {
             let (start, len, obs, scale) = self.groups[g];
             let row = &mut s[start..start + len];
+            let observed = row[obs - start];
             let m = row.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-            let z: f64 = row.iter().map(|v| (v - m).exp()).sum();
-            let lz = m + z.ln();
-            term.push(scale * (row[obs - start] - lz));
+            let mut z = 0.0;
             for v in row.iter_mut() {
-                *v = -scale * (*v - lz).exp();
+                *v = (*v - m).exp();
+                z += *v;
+            }
+            ll += count * scale * (observed - m - z.ln());
+            let k = -scale / z;
+            for v in row.iter_mut() {
+                *v *= k;
             }
             row[obs - start] += scale;
         }
-        let ll = (classes.class.iter()).fold(0.0, |ll, &k| ll + term[k as usize]);
         let inv = 1.0 / (sd * sd);
         let mut obj = -ll;
         for (f, &wf) in w.iter().enumerate() {
-            // the zero entries of a column add nothing to its sum (not even a zero's sign)
             let g: f64 = classes.nonzero[f]
                 .iter()
-                .map(|&(r, x)| s[classes.source[r as usize] as usize] * x)
+                .map(|&(r, x)| s[r as usize] * x)
                 .sum();
             grad[f] = -g + wf * inv;
             obj += 0.5 * wf * wf * inv;
@@ -152,8 +154,7 @@ impl Dataset {
             }
             bounds.push(keys.len());
         }
-        let nonzero = (0..nf).map(|f| nonzero_of(self.col(extra, f))).collect();
-        Classes::of_keys(&self.groups, self.nrows, &keys, &bounds, nonzero)
+        Classes::of_keys(self, extra, &keys, &bounds)
     }
 
     /// The classes of this dataset's own columns, from which `fit_one_more` finds those
@@ -181,9 +182,7 @@ impl Dataset {
             keys.extend(extra[start..start + len].iter().map(|x| x.to_bits()));
             bounds.push(keys.len());
         }
-        let mut nonzero = base.0.nonzero.clone();
-        nonzero.push(nonzero_of(extra));
-        let classes = Classes::of_keys(&self.groups, self.nrows, &keys, &bounds, nonzero);
+        let classes = Classes::of_keys(self, &[extra], &keys, &bounds);
         self.fit_with(&[extra], &classes, w0, sd, max_iters)
     }
 
@@ -206,78 +205,66 @@ impl Dataset {
         sd: f64,
         max_iters: usize,
     ) -> (Vec<f64>, f64, f64) {
-        let mut scratch = Scratch::default();
+        let mut s = Vec::new();
         let (w, _) = minimize(w0, max_iters, &mut |w, g| {
-            self.objective(extra, classes, w, sd, g, &mut scratch)
+            self.objective(extra, classes, w, sd, g, &mut s)
         });
         let mut g = vec![0.0; w.len()];
-        let obj = self.objective(extra, classes, &w, sd, &mut g, &mut scratch);
+        let obj = self.objective(extra, classes, &w, sd, &mut g, &mut s);
         let prior: f64 = w.iter().map(|x| 0.5 * x * x / (sd * sd)).sum();
         (w, obj, prior - obj)
     }
 }
 
-/// Groups with identical rows: the first group of each class, every group's class, the
-/// representative's row of every row, and each feature's nonzero entries (row, value).
+/// Groups with identical rows: the first group of each class, every group's class, how
+/// many groups each class has, and each feature's nonzero entries at the first groups'
+/// rows (row, value times its class's count), which are all the gradient reads.
 #[derive(Default)]
 struct Classes {
     reps: Vec<usize>,
     class: Vec<u32>,
-    source: Vec<u32>,
+    count: Vec<f64>,
     nonzero: Vec<Vec<(u32, f64)>>,
 }
 
 /// A dataset's classes of its own columns (`Dataset::base_classes`).
 pub(crate) struct BaseClasses(Classes);
 
-/// A column's nonzero entries: (row, value).
-fn nonzero_of(col: &[f64]) -> Vec<(u32, f64)> {
-    (0..col.len() as u32)
-        .filter(|&r| col[r as usize] != 0.0)
-        .map(|r| (r, col[r as usize]))
-        .collect()
-}
-
 impl Classes {
-    /// The classes of `groups` whose keys (`keys[bounds[g]..bounds[g + 1]]` for group g)
-    /// are equal, numbered by first appearance, each group's rows sourced from its class's
-    /// first group; `nonzero` as given.
-    fn of_keys(
-        groups: &[(usize, usize, usize, f64)],
-        nrows: usize,
-        keys: &[u64],
-        bounds: &[usize],
-        nonzero: Vec<Vec<(u32, f64)>>,
-    ) -> Classes {
+    /// The classes of `data`'s groups whose keys (`keys[bounds[g]..bounds[g + 1]]` for
+    /// group g) are equal, numbered by first appearance; the nonzero entries of its columns
+    /// and `extra`.
+    fn of_keys(data: &Dataset, extra: &[&[f64]], keys: &[u64], bounds: &[usize]) -> Classes {
         let mut seen: rustc_hash::FxHashMap<&[u64], u32> = Default::default();
-        let mut classes = Classes {
-            source: (0..nrows as u32).collect(),
-            nonzero,
-            ..Classes::default()
-        };
-        for (g, b) in bounds.windows(2).enumerate() {
+        let mut classes = Classes::default();
+        for b in bounds.windows(2) {
             let next = classes.reps.len() as u32;
             let k = *seen.entry(&keys[b[0]..b[1]]).or_insert(next);
             if k == next {
-                classes.reps.push(g);
+                classes.reps.push(classes.class.len());
+                classes.count.push(0.0);
             }
+            classes.count[k as usize] += 1.0;
             classes.class.push(k);
-            let (start, len, _, _) = groups[g];
-            let rep = groups[classes.reps[k as usize]].0 as u32;
-            for (i, src) in classes.source[start..start + len].iter_mut().enumerate() {
-                *src = rep + i as u32;
-            }
         }
+        let nf = data.cols.len() + extra.len();
+        classes.nonzero = (0..nf)
+            .map(|f| {
+                let col = data.col(extra, f);
+                let mut nz = Vec::new();
+                for (&g, &count) in classes.reps.iter().zip(&classes.count) {
+                    let (start, len, _, _) = data.groups[g];
+                    for r in start..start + len {
+                        if col[r] != 0.0 {
+                            nz.push((r as u32, col[r] * count));
+                        }
+                    }
+                }
+                nz
+            })
+            .collect();
         classes
     }
-}
-
-/// Buffers of `Dataset::objective`, reused across its calls: the row scores (then
-/// coefficients) and each class's log-likelihood term.
-#[derive(Default)]
-struct Scratch {
-    s: Vec<f64>,
-    term: Vec<f64>,
 }
 
 /// Rows of the fast (factorised) discriminative path: row -> (database, query atom index)
@@ -817,4 +804,105 @@ fn sampled_counts(
         var[k] += (s2[k] / n - m * m).max(0.0);
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    /// Groups of 2 or 3 rows, drawn from a few kinds so that many are alike, over `nf`
+    /// features with small integer counts (as clause counts are).
+    fn dataset(nf: usize, groups: usize, seed: u64) -> Dataset {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let kinds: Vec<(Vec<Vec<f64>>, usize, f64)> = (0..6)
+            .map(|_| {
+                let len = rng.random_range(2..=3);
+                let rows = (0..len)
+                    .map(|_| {
+                        (0..nf)
+                            .map(|_| f64::from(rng.random_range(0..3u8)))
+                            .collect()
+                    })
+                    .collect();
+                (
+                    rows,
+                    rng.random_range(0..len),
+                    [1.0, 0.5][rng.random_range(0..2)],
+                )
+            })
+            .collect();
+        let mut data = Dataset {
+            cols: vec![Vec::new(); nf],
+            ..Dataset::default()
+        };
+        for _ in 0..groups {
+            let (rows, obs, scale) = &kinds[rng.random_range(0..kinds.len())];
+            data.groups
+                .push((data.nrows, rows.len(), data.nrows + obs, *scale));
+            for row in rows {
+                for (col, &x) in data.cols.iter_mut().zip(row) {
+                    col.push(x);
+                }
+            }
+            data.nrows += rows.len();
+        }
+        data
+    }
+
+    /// The objective as its definition reads: every group on its own, a log-sum-exp each.
+    fn by_definition(data: &Dataset, w: &[f64], sd: f64) -> (f64, Vec<f64>) {
+        let mut ll = 0.0;
+        let mut grad: Vec<f64> = w.iter().map(|wf| wf / (sd * sd)).collect();
+        for &(start, len, obs, scale) in &data.groups {
+            let score = |r: usize| (0..w.len()).map(|f| w[f] * data.cols[f][r]).sum::<f64>();
+            let lz = (start..start + len)
+                .map(|r| score(r).exp())
+                .sum::<f64>()
+                .ln();
+            ll += scale * (score(obs) - lz);
+            for (f, g) in grad.iter_mut().enumerate() {
+                let expected: f64 = (start..start + len)
+                    .map(|r| (score(r) - lz).exp() * data.cols[f][r])
+                    .sum();
+                *g -= scale * (data.cols[f][obs] - expected);
+            }
+        }
+        let prior: f64 = w.iter().map(|x| 0.5 * x * x / (sd * sd)).sum();
+        (prior - ll, grad)
+    }
+
+    #[test]
+    fn the_objective_over_classes_is_the_objective_over_every_group() {
+        for seed in 0..5 {
+            let data = dataset(3, 40, seed);
+            let classes = data.classes(&[]);
+            assert!(classes.reps.len() <= 6 && classes.reps.len() > 1, "{seed}");
+            let w = [0.7, -1.3, 0.2];
+            let mut grad = vec![0.0; 3];
+            let obj = data.objective(&[], &classes, &w, 2.0, &mut grad, &mut Vec::new());
+            let (want, want_grad) = by_definition(&data, &w, 2.0);
+            assert!((obj - want).abs() <= 1e-10 * want.abs(), "{obj} vs {want}");
+            for (g, h) in grad.iter().zip(&want_grad) {
+                assert!((g - h).abs() <= 1e-10 * h.abs().max(1.0), "{g} vs {h}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_column_more_splits_the_classes_as_finding_them_again_does() {
+        let whole = dataset(3, 60, 7);
+        let mut data = whole.clone();
+        let extra = data.cols.pop().expect("three");
+        let base = data.base_classes();
+        let w0 = vec![0.1, -0.2, 0.3];
+        let one_more = data.fit_one_more(&base, &extra, w0.clone(), 2.0, 50);
+        let again = data.fit(&[&extra], w0, 2.0, 50);
+        assert_eq!(one_more, again);
+        let fitted = whole.fit(&[], vec![0.1, -0.2, 0.3], 2.0, 50);
+        assert_eq!(one_more, fitted);
+        // and it is the optimum: the gradient by definition vanishes there
+        let (_, grad) = by_definition(&whole, &fitted.0, 2.0);
+        assert!(grad.iter().all(|g| g.abs() < 1e-5), "{grad:?}");
+    }
 }
