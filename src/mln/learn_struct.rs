@@ -256,7 +256,10 @@ impl ColumnCache {
         out: &mut [f64],
         walk: &mut dyn FnMut(usize, &mut [f64]),
     ) {
-        let mut starts = self.segments.remove(key).unwrap_or_default();
+        if !self.segments.contains_key(key) {
+            self.segments.insert(key.to_vec(), Vec::new());
+        }
+        let starts = self.segments.get_mut(key).expect("inserted");
         for (di, &slot) in slots.iter().enumerate() {
             let seg = &mut out[offsets[di]..offsets[di + 1]];
             let slot = slot as usize;
@@ -279,7 +282,6 @@ impl ColumnCache {
                 starts[slot] = start;
             }
         }
-        self.segments.insert(key.to_vec(), starts);
     }
 }
 
@@ -483,15 +485,19 @@ impl<'a> Search<'a> {
 
     /// The live groundings of a clause (one query literal, taken as positive) per query
     /// atom of every database: walked, or copied from an earlier walk of an equal database.
+    /// The clause is compiled for walking only when a database needs it.
     fn clause_counts(&mut self, c: &Clause, key: &[Lit]) -> Vec<f64> {
-        let cf = c.to_cformula();
-        let fast: Vec<FastClause> =
-            fast_clauses(std::slice::from_ref(&cf), &self.open).unwrap_or_default();
+        let mut fast: Option<Vec<FastClause>> = None;
+        let open = &self.open;
         let mut out = vec![0.0; *self.offsets.last().expect("first")];
         let (dense, bases) = (&self.dense, &self.fr.bases);
         let mut walk = |di: usize, seg: &mut [f64]| {
             let d = &dense[di];
-            for f in &fast {
+            let fast = fast.get_or_insert_with(|| {
+                let cf = c.to_cformula();
+                fast_clauses(std::slice::from_ref(&cf), open).unwrap_or_default()
+            });
+            for f in fast.iter() {
                 for_each_live(f, d, &mut |a| {
                     seg[bases[di][f.q.pred] + a - d.offset[f.q.pred]] += 1.0;
                 });
