@@ -31,8 +31,10 @@ pub(crate) struct FastClause {
 
 /// Calls `sink(dense atom)` for every grounding of `c` whose evidence literals are all false
 /// (the groundings whose truth the query atom decides).
-pub(crate) fn for_each_live(c: &FastClause, d: &Dense<'_>, sink: &mut dyn FnMut(usize)) {
-    for_each_live_bound(c, d, &mut |a, _| sink(a));
+pub(crate) fn for_each_live(c: &FastClause, d: &Dense<'_>, mut sink: impl FnMut(usize)) {
+    // a binding on the stack: a search walks millions of clauses of a few variables
+    let mut bind: smallvec::SmallVec<[u32; 4]> = smallvec::smallvec![0; c.var_types.len()];
+    walk(c, d, &mut bind, &mut |a, _: &[u32]| sink(a));
 }
 
 /// As `for_each_live`, with the binding of the clause's variables (constant indices) that
@@ -42,7 +44,7 @@ pub(crate) fn for_each_live_bound(
     d: &Dense<'_>,
     sink: &mut dyn FnMut(usize, &[u32]),
 ) {
-    let mut bind = vec![0u32; c.var_types.len()];
+    let mut bind: smallvec::SmallVec<[u32; 4]> = smallvec::smallvec![0; c.var_types.len()];
     walk(c, d, &mut bind, sink);
 }
 
@@ -386,7 +388,13 @@ impl Plan {
 /// Binds a fast clause's variables depth-first in `c.order`, pruning a binding under which
 /// an evidence literal is true (it satisfies every grounding below), and calls `sink` with
 /// the query atom and binding of every live grounding.
-fn walk(c: &FastClause, d: &Dense<'_>, bind: &mut [u32], sink: &mut dyn FnMut(usize, &[u32])) {
+/// Generic in `sink`, which a structure search calls at millions of groundings.
+fn walk<F: FnMut(usize, &[u32]) + ?Sized>(
+    c: &FastClause,
+    d: &Dense<'_>,
+    bind: &mut [u32],
+    sink: &mut F,
+) {
     thread_local! {
         static PLAN: std::cell::RefCell<Plan> = std::cell::RefCell::default();
     }
@@ -404,13 +412,13 @@ fn walk(c: &FastClause, d: &Dense<'_>, bind: &mut [u32], sink: &mut dyn FnMut(us
     });
 }
 
-fn walk_planned(
+fn walk_planned<F: FnMut(usize, &[u32]) + ?Sized>(
     c: &FastClause,
     plan: &Plan,
     d: &Dense<'_>,
     depth: usize,
     bind: &mut [u32],
-    sink: &mut dyn FnMut(usize, &[u32]),
+    sink: &mut F,
 ) {
     // evidence literals bound at this depth: a true one satisfies every grounding below
     let from = if depth == 0 { 0 } else { plan.ends[depth - 1] };
