@@ -13,6 +13,7 @@ use super::error::MlnError;
 use super::exact::network_marginals;
 use super::ground::{CAtom, CFormula, CLit, CTerm, Network, compile, open_mask, query_preds};
 use super::model::{GroundAtom, Mln};
+use smallvec::SmallVec;
 
 #[derive(Debug, Clone)]
 pub(crate) struct FastClause {
@@ -383,6 +384,12 @@ impl Plan {
                 .map(|&(v, s)| bind[v] as usize * s)
                 .sum::<usize>()
     }
+
+    /// How far `a`'s index moves when variable `v` goes up by one.
+    fn step(&self, a: Placed, v: usize) -> usize {
+        let terms = &self.terms[a.terms.0..a.terms.1];
+        terms.iter().filter(|t| t.0 == v).map(|t| t.1).sum()
+    }
 }
 
 /// Binds a fast clause's variables depth-first in `c.order`, pruning a binding under which
@@ -401,17 +408,49 @@ fn walk<F: FnMut(usize, &[u32]) + ?Sized>(
     PLAN.with(|plan| match plan.try_borrow_mut() {
         Ok(mut plan) => {
             plan.fill(c, d);
-            walk_planned(c, &plan, d, 0, bind, sink);
+            walk_from_top(c, &plan, d, bind, sink);
         }
         // a sink that walks again gets a plan of its own
         Err(_) => {
             let mut own = Plan::default();
             own.fill(c, d);
-            walk_planned(c, &own, d, 0, bind, sink);
+            walk_from_top(c, &own, d, bind, sink);
         }
     });
 }
 
+/// Whether an evidence literal is true (an unknown atom reads as false here: evidence
+/// literals name closed atoms), which satisfies every grounding below it.
+fn satisfied(d: &Dense<'_>, atom: usize, pos: bool) -> bool {
+    (d.val[atom] == Truth::True) == pos
+}
+
+/// The walk before any variable is bound: the literals without variables first.
+fn walk_from_top<F: FnMut(usize, &[u32]) + ?Sized>(
+    c: &FastClause,
+    plan: &Plan,
+    d: &Dense<'_>,
+    bind: &mut [u32],
+    sink: &mut F,
+) {
+    let ground = &plan.lits[..plan.ends[0]];
+    if ground
+        .iter()
+        .any(|&(a, pos)| satisfied(d, plan.index(a, bind), pos))
+    {
+        return;
+    }
+    if c.order.is_empty() {
+        sink(plan.index(plan.q, bind), bind);
+    } else {
+        walk_planned(c, plan, d, 0, bind, sink);
+    }
+}
+
+/// Binds the variable at `depth` to each of its constants in turn, skipping those under
+/// which a literal it completes is true, and goes deeper or, at the last, reaches a live
+/// grounding. The atoms it completes move by a fixed step per constant, so each is found
+/// once per loop and stepped.
 fn walk_planned<F: FnMut(usize, &[u32]) + ?Sized>(
     c: &FastClause,
     plan: &Plan,
@@ -420,22 +459,30 @@ fn walk_planned<F: FnMut(usize, &[u32]) + ?Sized>(
     bind: &mut [u32],
     sink: &mut F,
 ) {
-    // evidence literals bound at this depth: a true one satisfies every grounding below
-    let from = if depth == 0 { 0 } else { plan.ends[depth - 1] };
-    for &(a, pos) in &plan.lits[from..plan.ends[depth]] {
-        // (an unknown atom reads as false here: evidence literals name closed atoms)
-        if (d.val[plan.index(a, bind)] == Truth::True) == pos {
-            return;
-        }
-    }
-    if depth == c.order.len() {
-        sink(plan.index(plan.q, bind), bind);
-        return;
-    }
     let v = c.order[depth];
-    for i in 0..plan.sizes[depth] {
-        bind[v] = i;
-        walk_planned(c, plan, d, depth + 1, bind, sink);
+    bind[v] = 0;
+    let completed: SmallVec<[(usize, usize, bool); 4]> = plan.lits
+        [plan.ends[depth]..plan.ends[depth + 1]]
+        .iter()
+        .map(|&(a, pos)| (plan.index(a, bind), plan.step(a, v), pos))
+        .collect();
+    let last = depth + 1 == c.order.len();
+    let (q, q_step) = match last {
+        true => (plan.index(plan.q, bind), plan.step(plan.q, v)),
+        false => (0, 0),
+    };
+    'constants: for i in 0..plan.sizes[depth] as usize {
+        for &(a, step, pos) in &completed {
+            if satisfied(d, a + i * step, pos) {
+                continue 'constants;
+            }
+        }
+        bind[v] = i as u32;
+        if last {
+            sink(q + i * q_step, bind);
+        } else {
+            walk_planned(c, plan, d, depth + 1, bind, sink);
+        }
     }
 }
 

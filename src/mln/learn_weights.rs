@@ -94,8 +94,12 @@ impl Dataset {
         grad: &mut [f64],
         s: &mut Vec<f64>,
     ) -> f64 {
-        s.clear();
+        // only the classes' first groups are read: only their rows are cleared
         s.resize(self.nrows, 0.0);
+        for &g in &classes.reps {
+            let (start, len, _, _) = self.groups[g];
+            s[start..start + len].fill(0.0);
+        }
         for (f, &wf) in w.iter().enumerate() {
             let col = self.col(extra, f);
             if wf != 0.0 {
