@@ -13,7 +13,6 @@ use super::error::MlnError;
 use super::exact::network_marginals;
 use super::ground::{CAtom, CFormula, CLit, CTerm, Network, compile, open_mask, query_preds};
 use super::model::{GroundAtom, Mln};
-use smallvec::SmallVec;
 
 #[derive(Debug, Clone)]
 pub(crate) struct FastClause {
@@ -330,6 +329,13 @@ struct Plan {
     terms: Vec<(usize, usize)>,
     /// The domain size of the variable bound at each depth.
     sizes: Vec<u32>,
+    /// How far each literal's atom moves when the variable that completes it goes up by
+    /// one (0 for those without variables), and the query atom's for the last variable.
+    steps: Vec<usize>,
+    q_step: usize,
+    /// Where each literal's atom is with its completing variable at 0: each depth of a
+    /// walk writes its own range.
+    starts: Vec<usize>,
 }
 
 /// An atom's base index and its range of `Plan::terms`.
@@ -368,6 +374,15 @@ impl Plan {
             self.ends.push(self.lits.len());
         }
         self.q = place(&c.q);
+        self.steps.clear();
+        self.steps.resize(self.ends[0], 0);
+        for (depth, &v) in c.order.iter().enumerate() {
+            for k in self.ends[depth]..self.ends[depth + 1] {
+                self.steps.push(self.step(self.lits[k].0, v));
+            }
+        }
+        self.q_step = c.order.last().map_or(0, |&v| self.step(self.q, v));
+        self.starts.resize(self.lits.len(), 0);
         self.sizes.clear();
         (self.sizes).extend(
             c.order
@@ -408,13 +423,13 @@ fn walk<F: FnMut(usize, &[u32]) + ?Sized>(
     PLAN.with(|plan| match plan.try_borrow_mut() {
         Ok(mut plan) => {
             plan.fill(c, d);
-            walk_from_top(c, &plan, d, bind, sink);
+            walk_from_top(c, &mut plan, d, bind, sink);
         }
         // a sink that walks again gets a plan of its own
         Err(_) => {
             let mut own = Plan::default();
             own.fill(c, d);
-            walk_from_top(c, &own, d, bind, sink);
+            walk_from_top(c, &mut own, d, bind, sink);
         }
     });
 }
@@ -428,7 +443,7 @@ fn satisfied(d: &Dense<'_>, atom: usize, pos: bool) -> bool {
 /// The walk before any variable is bound: the literals without variables first.
 fn walk_from_top<F: FnMut(usize, &[u32]) + ?Sized>(
     c: &FastClause,
-    plan: &Plan,
+    plan: &mut Plan,
     d: &Dense<'_>,
     bind: &mut [u32],
     sink: &mut F,
@@ -443,17 +458,20 @@ fn walk_from_top<F: FnMut(usize, &[u32]) + ?Sized>(
     if c.order.is_empty() {
         sink(plan.index(plan.q, bind), bind);
     } else {
-        walk_planned(c, plan, d, 0, bind, sink);
+        let mut starts = std::mem::take(&mut plan.starts);
+        walk_planned(c, plan, &mut starts, d, 0, bind, sink);
+        plan.starts = starts;
     }
 }
 
 /// Binds the variable at `depth` to each of its constants in turn, skipping those under
 /// which a literal it completes is true, and goes deeper or, at the last, reaches a live
 /// grounding. The atoms it completes move by a fixed step per constant, so each is found
-/// once per loop and stepped.
+/// once per loop (in its place of `starts`) and stepped.
 fn walk_planned<F: FnMut(usize, &[u32]) + ?Sized>(
     c: &FastClause,
     plan: &Plan,
+    starts: &mut [usize],
     d: &Dense<'_>,
     depth: usize,
     bind: &mut [u32],
@@ -461,27 +479,23 @@ fn walk_planned<F: FnMut(usize, &[u32]) + ?Sized>(
 ) {
     let v = c.order[depth];
     bind[v] = 0;
-    let completed: SmallVec<[(usize, usize, bool); 4]> = plan.lits
-        [plan.ends[depth]..plan.ends[depth + 1]]
-        .iter()
-        .map(|&(a, pos)| (plan.index(a, bind), plan.step(a, v), pos))
-        .collect();
+    let completed = plan.ends[depth]..plan.ends[depth + 1];
+    for k in completed.clone() {
+        starts[k] = plan.index(plan.lits[k].0, bind);
+    }
     let last = depth + 1 == c.order.len();
-    let (q, q_step) = match last {
-        true => (plan.index(plan.q, bind), plan.step(plan.q, v)),
-        false => (0, 0),
-    };
+    let q = if last { plan.index(plan.q, bind) } else { 0 };
     'constants: for i in 0..plan.sizes[depth] as usize {
-        for &(a, step, pos) in &completed {
-            if satisfied(d, a + i * step, pos) {
+        for k in completed.clone() {
+            if satisfied(d, starts[k] + i * plan.steps[k], plan.lits[k].1) {
                 continue 'constants;
             }
         }
         bind[v] = i as u32;
         if last {
-            sink(q + i * q_step, bind);
+            sink(q + i * plan.q_step, bind);
         } else {
-            walk_planned(c, plan, d, depth + 1, bind, sink);
+            walk_planned(c, plan, starts, d, depth + 1, bind, sink);
         }
     }
 }

@@ -81,68 +81,6 @@ impl Dataset {
         if f < nf { &self.cols[f] } else { extra[f - nf] }
     }
 
-    /// Negative penalised log-likelihood and its gradient, over the first `cols.len()` features
-    /// plus optional extra columns. Groups alike (`classes`) have the same terms, so each
-    /// class is evaluated once, at its first group, and counted as many times as it has
-    /// groups: the sums of every group's terms, in another order.
-    fn objective(
-        &self,
-        extra: &[&[f64]],
-        classes: &Classes,
-        w: &[f64],
-        sd: f64,
-        grad: &mut [f64],
-        s: &mut Vec<f64>,
-    ) -> f64 {
-        // only the classes' first groups are read: only their rows are cleared
-        s.resize(self.nrows, 0.0);
-        for &g in &classes.reps {
-            let (start, len, _, _) = self.groups[g];
-            s[start..start + len].fill(0.0);
-        }
-        for (f, &wf) in w.iter().enumerate() {
-            let col = self.col(extra, f);
-            if wf != 0.0 {
-                for &g in &classes.reps {
-                    let (start, len, _, _) = self.groups[g];
-                    for (si, c) in s[start..start + len].iter_mut().zip(&col[start..]) {
-                        *si += wf * c;
-                    }
-                }
-            }
-        }
-        // turn s into coefficients c_r = scale * (1[r = obs] - p_r), on the representatives
-        let mut ll = 0.0;
-        for (&g, &count) in classes.reps.iter().zip(&classes.count) {
-            let (start, len, obs, scale) = self.groups[g];
-            let row = &mut s[start..start + len];
-            let observed = row[obs - start];
-            let m = row.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-            let mut z = 0.0;
-            for v in row.iter_mut() {
-                *v = (*v - m).exp();
-                z += *v;
-            }
-            ll += count * scale * (observed - m - z.ln());
-            let k = -scale / z;
-            for v in row.iter_mut() {
-                *v *= k;
-            }
-            row[obs - start] += scale;
-        }
-        let inv = 1.0 / (sd * sd);
-        let mut obj = -ll;
-        for (f, &wf) in w.iter().enumerate() {
-            let g: f64 = classes.nonzero[f]
-                .iter()
-                .map(|&(r, x)| s[r as usize] * x)
-                .sum();
-            grad[f] = -g + wf * inv;
-            obj += 0.5 * wf * wf * inv;
-        }
-        obj
-    }
-
     /// The groups that are alike under `cols` and `extra`: same length, observed row,
     /// scale and feature values row by row (the sorter's hundreds of query groups have a
     /// few dozen distinct ones).
@@ -187,7 +125,7 @@ impl Dataset {
             bounds.push(keys.len());
         }
         let classes = Classes::of_keys(self, &[extra], &keys, &bounds);
-        self.fit_with(&[extra], &classes, w0, sd, max_iters)
+        classes.fit(w0, sd, max_iters)
     }
 
     /// Fits weights (warm start `w0`) with L-BFGS; returns weights and the objective.
@@ -198,36 +136,22 @@ impl Dataset {
         sd: f64,
         max_iters: usize,
     ) -> (Vec<f64>, f64, f64) {
-        self.fit_with(extra, &self.classes(extra), w0, sd, max_iters)
-    }
-
-    fn fit_with(
-        &self,
-        extra: &[&[f64]],
-        classes: &Classes,
-        w0: Vec<f64>,
-        sd: f64,
-        max_iters: usize,
-    ) -> (Vec<f64>, f64, f64) {
-        let mut s = Vec::new();
-        let (w, _) = minimize(w0, max_iters, &mut |w, g| {
-            self.objective(extra, classes, w, sd, g, &mut s)
-        });
-        let mut g = vec![0.0; w.len()];
-        let obj = self.objective(extra, classes, &w, sd, &mut g, &mut s);
-        let prior: f64 = w.iter().map(|x| 0.5 * x * x / (sd * sd)).sum();
-        (w, obj, prior - obj)
+        self.classes(extra).fit(w0, sd, max_iters)
     }
 }
 
-/// Groups with identical rows: the first group of each class, every group's class, how
-/// many groups each class has, and each feature's nonzero entries at the first groups'
-/// rows (row, value times its class's count), which are all the gradient reads.
+/// Groups with identical rows: the first group of each class, every group's class and how
+/// many groups each class has. The objective reads only the first groups' rows, so they
+/// are laid out again one after another: each class's span there (first row, rows,
+/// observed row, scale), every feature's values on them, and its nonzero ones (place,
+/// value times its class's count), which are all the gradient reads.
 #[derive(Default)]
 struct Classes {
     reps: Vec<usize>,
     class: Vec<u32>,
     count: Vec<f64>,
+    spans: Vec<(usize, usize, usize, f64)>,
+    values: Vec<Vec<f64>>,
     nonzero: Vec<Vec<(u32, f64)>>,
 }
 
@@ -251,16 +175,31 @@ impl Classes {
             classes.count[k as usize] += 1.0;
             classes.class.push(k);
         }
+        let mut width = 0;
+        for &g in &classes.reps {
+            let (start, len, obs, scale) = data.groups[g];
+            classes.spans.push((width, len, width + obs - start, scale));
+            width += len;
+        }
         let nf = data.cols.len() + extra.len();
-        classes.nonzero = (0..nf)
+        classes.values = (0..nf)
             .map(|f| {
                 let col = data.col(extra, f);
+                (classes.reps.iter())
+                    .flat_map(|&g| {
+                        let (start, len, _, _) = data.groups[g];
+                        col[start..start + len].iter().copied()
+                    })
+                    .collect()
+            })
+            .collect();
+        classes.nonzero = (classes.values.iter())
+            .map(|x| {
                 let mut nz = Vec::new();
-                for (&g, &count) in classes.reps.iter().zip(&classes.count) {
-                    let (start, len, _, _) = data.groups[g];
-                    for r in start..start + len {
-                        if col[r] != 0.0 {
-                            nz.push((r as u32, col[r] * count));
+                for (&(start, len, _, _), &count) in classes.spans.iter().zip(&classes.count) {
+                    for j in start..start + len {
+                        if x[j] != 0.0 {
+                            nz.push((j as u32, x[j] * count));
                         }
                     }
                 }
@@ -268,6 +207,66 @@ impl Classes {
             })
             .collect();
         classes
+    }
+
+    /// Fits weights (warm start `w0`) with L-BFGS; returns the weights, the objective and
+    /// the log-likelihood.
+    fn fit(&self, w0: Vec<f64>, sd: f64, max_iters: usize) -> (Vec<f64>, f64, f64) {
+        let mut s = Vec::new();
+        let (w, _) = minimize(w0, max_iters, &mut |w, g| self.objective(w, sd, g, &mut s));
+        let mut g = vec![0.0; w.len()];
+        let obj = self.objective(&w, sd, &mut g, &mut s);
+        let prior: f64 = w.iter().map(|x| 0.5 * x * x / (sd * sd)).sum();
+        (w, obj, prior - obj)
+    }
+
+    /// Negative penalised log-likelihood and its gradient at weights `w` (`s`: a buffer).
+    /// Groups alike have the same terms, so each class is evaluated once, at its first
+    /// group, and counted as many times as it has groups: the sums of every group's terms,
+    /// in another order.
+    fn objective(&self, w: &[f64], sd: f64, grad: &mut [f64], s: &mut Vec<f64>) -> f64 {
+        let width = self
+            .spans
+            .last()
+            .map_or(0, |&(start, len, _, _)| start + len);
+        s.clear();
+        s.resize(width, 0.0);
+        for (x, &wf) in self.values.iter().zip(w) {
+            if wf != 0.0 {
+                for (si, c) in s.iter_mut().zip(x) {
+                    *si += wf * c;
+                }
+            }
+        }
+        // turn s into coefficients c_r = scale * (1[r = obs] - p_r)
+        let mut ll = 0.0;
+        for (&(start, len, obs, scale), &count) in self.spans.iter().zip(&self.count) {
+            let row = &mut s[start..start + len];
+            let observed = row[obs - start];
+            let m = row.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+            let mut z = 0.0;
+            for v in row.iter_mut() {
+                *v = (*v - m).exp();
+                z += *v;
+            }
+            ll += count * scale * (observed - m - z.ln());
+            let k = -scale / z;
+            for v in row.iter_mut() {
+                *v *= k;
+            }
+            row[obs - start] += scale;
+        }
+        let inv = 1.0 / (sd * sd);
+        let mut obj = -ll;
+        for (f, &wf) in w.iter().enumerate() {
+            let g: f64 = self.nonzero[f]
+                .iter()
+                .map(|&(j, x)| s[j as usize] * x)
+                .sum();
+            grad[f] = -g + wf * inv;
+            obj += 0.5 * wf * wf * inv;
+        }
+        obj
     }
 }
 
@@ -884,7 +883,7 @@ mod tests {
             assert!(classes.reps.len() <= 6 && classes.reps.len() > 1, "{seed}");
             let w = [0.7, -1.3, 0.2];
             let mut grad = vec![0.0; 3];
-            let obj = data.objective(&[], &classes, &w, 2.0, &mut grad, &mut Vec::new());
+            let obj = classes.objective(&w, 2.0, &mut grad, &mut Vec::new());
             let (want, want_grad) = by_definition(&data, &w, 2.0);
             assert!((obj - want).abs() <= 1e-10 * want.abs(), "{obj} vs {want}");
             for (g, h) in grad.iter().zip(&want_grad) {
