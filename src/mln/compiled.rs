@@ -352,36 +352,43 @@ impl Plan {
     fn fill(&mut self, c: &FastClause, d: &Dense<'_>) {
         let terms = &mut self.terms;
         terms.clear();
-        let mut place = |a: &CAtom| {
+        // the atom placed, and how far it moves when `completing` goes up by one
+        let mut place = |a: &CAtom, completing: Option<usize>| {
             let strides = &d.strides[a.pred];
             let mut base = d.offset[a.pred];
+            let mut step = 0;
             let start = terms.len();
             for (t, &stride) in a.args.iter().zip(strides) {
                 match t {
-                    CTerm::Var(v) => terms.push((*v, stride)),
+                    CTerm::Var(v) => {
+                        terms.push((*v, stride));
+                        if completing == Some(*v) {
+                            step += stride;
+                        }
+                    }
                     CTerm::Const(k) => base += *k as usize * stride,
                 }
             }
-            Placed {
+            let placed = Placed {
                 base,
                 terms: (start, terms.len()),
-            }
+            };
+            (placed, step)
         };
         self.lits.clear();
         self.ends.clear();
-        for at_depth in &c.ev {
-            (self.lits).extend(at_depth.iter().map(|(a, pos)| (place(a), *pos)));
+        self.steps.clear();
+        for (depth, at_depth) in c.ev.iter().enumerate() {
+            // the literals of depth k are completed by the k-th variable bound
+            let completing = depth.checked_sub(1).map(|k| c.order[k]);
+            for (a, pos) in at_depth {
+                let (placed, step) = place(a, completing);
+                self.lits.push((placed, *pos));
+                self.steps.push(step);
+            }
             self.ends.push(self.lits.len());
         }
-        self.q = place(&c.q);
-        self.steps.clear();
-        self.steps.resize(self.ends[0], 0);
-        for (depth, &v) in c.order.iter().enumerate() {
-            for k in self.ends[depth]..self.ends[depth + 1] {
-                self.steps.push(self.step(self.lits[k].0, v));
-            }
-        }
-        self.q_step = c.order.last().map_or(0, |&v| self.step(self.q, v));
+        (self.q, self.q_step) = place(&c.q, c.order.last().copied());
         self.starts.resize(self.lits.len(), 0);
         self.sizes.clear();
         (self.sizes).extend(
@@ -398,12 +405,6 @@ impl Plan {
                 .iter()
                 .map(|&(v, s)| bind[v] as usize * s)
                 .sum::<usize>()
-    }
-
-    /// How far `a`'s index moves when variable `v` goes up by one.
-    fn step(&self, a: Placed, v: usize) -> usize {
-        let terms = &self.terms[a.terms.0..a.terms.1];
-        terms.iter().filter(|t| t.0 == v).map(|t| t.1).sum()
     }
 }
 

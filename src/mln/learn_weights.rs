@@ -246,7 +246,8 @@ impl Classes {
             let m = row.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
             let mut z = 0.0;
             for v in row.iter_mut() {
-                *v = (*v - m).exp();
+                // exp(0) is 1 exactly: the top row (one of two, often) needs no exp
+                *v = if *v == m { 1.0 } else { (*v - m).exp() };
                 z += *v;
             }
             ll += count * scale * (observed - m - z.ln());
