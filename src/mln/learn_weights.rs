@@ -116,16 +116,7 @@ impl Dataset {
         sd: f64,
         max_iters: usize,
     ) -> (Vec<f64>, f64, f64) {
-        let mut keys: Vec<u64> = Vec::with_capacity(self.groups.len() + self.nrows);
-        let mut bounds = Vec::with_capacity(self.groups.len() + 1);
-        bounds.push(0);
-        for (g, &(start, len, _, _)) in self.groups.iter().enumerate() {
-            keys.push(u64::from(base.0.class[g]));
-            keys.extend(extra[start..start + len].iter().map(|x| x.to_bits()));
-            bounds.push(keys.len());
-        }
-        let classes = Classes::of_keys(self, &[extra], &keys, &bounds);
-        classes.fit(w0, sd, max_iters)
+        Classes::split(self, &base.0, extra).fit(w0, sd, max_iters)
     }
 
     /// Fits weights (warm start `w0`) with L-BFGS; returns weights and the objective.
@@ -165,27 +156,71 @@ impl Classes {
     fn of_keys(data: &Dataset, extra: &[&[f64]], keys: &[u64], bounds: &[usize]) -> Classes {
         let mut seen: rustc_hash::FxHashMap<&[u64], u32> = Default::default();
         let mut classes = Classes::default();
-        for b in bounds.windows(2) {
+        for (g, b) in bounds.windows(2).enumerate() {
             let next = classes.reps.len() as u32;
             let k = *seen.entry(&keys[b[0]..b[1]]).or_insert(next);
-            if k == next {
-                classes.reps.push(classes.class.len());
-                classes.count.push(0.0);
-            }
-            classes.count[k as usize] += 1.0;
-            classes.class.push(k);
+            classes.join(g, k);
         }
+        classes.lay_out(data, extra);
+        classes
+    }
+
+    /// The classes of `base` (those of `data`'s own columns) split by the column `extra`,
+    /// numbered by first appearance as `of_keys` numbers them: a group joins the class of
+    /// its base class whose first group has the same `extra` values, found by comparing
+    /// with the few such classes (a structure search splits for every candidate it fits,
+    /// and hashing every group's key was most of it).
+    fn split(data: &Dataset, base: &Classes, extra: &[f64]) -> Classes {
+        let mut classes = Classes::default();
+        let mut within: Vec<smallvec::SmallVec<[u32; 2]>> =
+            vec![Default::default(); base.reps.len()];
+        let rows = |g: usize| {
+            let (start, len, _, _) = data.groups[g];
+            &extra[start..start + len]
+        };
+        for g in 0..data.groups.len() {
+            let of_base = &mut within[base.class[g] as usize];
+            let alike = |k: &u32| {
+                let (a, b) = (rows(classes.reps[*k as usize]), rows(g));
+                a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+            };
+            let k = match of_base.iter().find(|k| alike(k)) {
+                Some(&k) => k,
+                None => {
+                    of_base.push(classes.reps.len() as u32);
+                    classes.reps.len() as u32
+                }
+            };
+            classes.join(g, k);
+        }
+        classes.lay_out(data, &[extra]);
+        classes
+    }
+
+    /// Group `g` joins class `k`, a new one when `k` is the next number.
+    fn join(&mut self, g: usize, k: u32) {
+        if k as usize == self.reps.len() {
+            self.reps.push(g);
+            self.count.push(0.0);
+        }
+        self.count[k as usize] += 1.0;
+        self.class.push(k);
+    }
+
+    /// The first groups' rows one after another: the spans, every feature's values there
+    /// and their nonzero entries.
+    fn lay_out(&mut self, data: &Dataset, extra: &[&[f64]]) {
         let mut width = 0;
-        for &g in &classes.reps {
+        for &g in &self.reps {
             let (start, len, obs, scale) = data.groups[g];
-            classes.spans.push((width, len, width + obs - start, scale));
+            self.spans.push((width, len, width + obs - start, scale));
             width += len;
         }
         let nf = data.cols.len() + extra.len();
-        classes.values = (0..nf)
+        self.values = (0..nf)
             .map(|f| {
                 let col = data.col(extra, f);
-                (classes.reps.iter())
+                (self.reps.iter())
                     .flat_map(|&g| {
                         let (start, len, _, _) = data.groups[g];
                         col[start..start + len].iter().copied()
@@ -193,10 +228,10 @@ impl Classes {
                     .collect()
             })
             .collect();
-        classes.nonzero = (classes.values.iter())
+        self.nonzero = (self.values.iter())
             .map(|x| {
                 let mut nz = Vec::new();
-                for (&(start, len, _, _), &count) in classes.spans.iter().zip(&classes.count) {
+                for (&(start, len, _, _), &count) in self.spans.iter().zip(&self.count) {
                     for j in start..start + len {
                         if x[j] != 0.0 {
                             nz.push((j as u32, x[j] * count));
@@ -206,7 +241,6 @@ impl Classes {
                 nz
             })
             .collect();
-        classes
     }
 
     /// Fits weights (warm start `w0`) with L-BFGS; returns the weights, the objective and
