@@ -395,16 +395,25 @@ fn experiment_command(args: ExperimentArgs) -> Result<(), Failure> {
     }
     let runs = runs.map_err(|e| format!("model learning failed: {e}"))?;
     let command = recorded_command();
-    let mut text = String::new();
-    for (part, dir) in &outputs {
+    // the experiments' reports are written side by side (their CSVs of every episode are
+    // seconds of formatting at 30 seeds); each is the same whoever writes it
+    let write_report = |(part, dir): &(sorter::experiment::Experiment, std::path::PathBuf)| {
         let files = report(*part, &settings, &runs, &command)
             .map_err(|e| format!("{}: cannot draw a figure: {e}", dir.display()))?;
         for (name, body) in files {
-            let path = dir.join(&name);
-            write_output(&path, body.as_bytes(), "a report file")?;
+            write_output(&dir.join(&name), body.as_bytes(), "a report file")?;
         }
-        text.push_str(&format!("{}: {}\n", part, dir.join("summary.md").display()));
-    }
+        Ok(format!("{}: {}\n", part, dir.join("summary.md").display()))
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs)
+        .build()
+        .map_err(|e| format!("cannot start {jobs} worker threads: {e}"))?;
+    let lines: Vec<Result<String, String>> = pool.install(|| {
+        use rayon::prelude::*;
+        outputs.par_iter().map(write_report).collect()
+    });
+    let text = lines.into_iter().collect::<Result<String, String>>()?;
     say_err(&format!(
         "experiment {} done in {:.1} s",
         args.name,
