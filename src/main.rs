@@ -405,14 +405,11 @@ fn experiment_command(args: ExperimentArgs) -> Result<(), Failure> {
         }
         Ok(format!("{}: {}\n", part, dir.join("summary.md").display()))
     };
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs)
-        .build()
-        .map_err(|e| format!("cannot start {jobs} worker threads: {e}"))?;
-    let lines: Vec<Result<String, String>> = pool.install(|| {
+    let lines: Vec<Result<String, String>> = sorter::experiment::in_parallel(jobs, || {
         use rayon::prelude::*;
-        outputs.par_iter().map(write_report).collect()
-    });
+        Ok(outputs.par_iter().map(write_report).collect())
+    })
+    .map_err(|e| e.to_string())?;
     let text = lines.into_iter().collect::<Result<String, String>>()?;
     say_err(&format!(
         "experiment {} done in {:.1} s",

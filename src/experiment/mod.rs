@@ -28,6 +28,6 @@ pub use series::{
 pub use stats::mean_ci;
 pub use suite::{
     Arm, BLOCKS, DEMOS, Experiment, NOISE_LEVELS, Run, Settings, Teaching, erring_teachers,
-    run_arms, taught,
+    in_parallel, run_arms, taught,
 };
 pub use svg::{Band, Chart, PALETTE, SvgError, svg};

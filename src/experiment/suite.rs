@@ -307,7 +307,7 @@ pub fn run_arms(
 
 /// Runs `work` on `jobs` worker threads: rayon keeps the order of `collect`, so the
 /// result does not depend on `jobs`.
-fn in_parallel<T: Send>(
+pub fn in_parallel<T: Send>(
     jobs: usize,
     work: impl FnOnce() -> Result<T, MlnError> + Send,
 ) -> Result<T, MlnError> {

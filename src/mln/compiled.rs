@@ -257,23 +257,14 @@ impl CompiledQuery {
 fn scores(fast: &[FastClause], d: &Dense<'_>, base: &[usize], nq: usize) -> (Vec<f64>, Vec<u8>) {
     let mut score = vec![0.0f64; nq];
     let mut flag = vec![0u8; nq];
-    let mut bind = [0u32; 16];
-    let mut bindv;
     for c in fast {
-        let b: &mut [u32] = if c.var_types.len() <= 16 {
-            &mut bind[..c.var_types.len()]
-        } else {
-            bindv = vec![0u32; c.var_types.len()];
-            &mut bindv
-        };
-        let mut sink = |a: usize, _: &[u32]| {
+        for_each_live(c, d, |a| {
             let qi = base[c.q.pred] + a - d.offset[c.q.pred];
             match c.weight {
                 Some(w) => score[qi] += if c.qpos { w } else { -w },
                 None => flag[qi] |= if c.qpos { 1 } else { 2 },
             }
-        };
-        walk(c, d, b, &mut sink);
+        });
     }
     (score, flag)
 }

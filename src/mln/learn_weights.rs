@@ -119,7 +119,8 @@ impl Dataset {
         Classes::split(self, &base.0, extra).fit(w0, sd, max_iters)
     }
 
-    /// Fits weights (warm start `w0`) with L-BFGS; returns weights and the objective.
+    /// Fits weights (warm start `w0`) with L-BFGS; returns the weights, the objective and
+    /// the log-likelihood (`Classes::fit`).
     pub fn fit(
         &self,
         extra: &[&[f64]],
