@@ -309,12 +309,6 @@ fn carried(screen: &str) -> Option<&str> {
     token_at(screen, at).filter(|t| t.starts_with('O'))
 }
 
-/// The large room on a plain terminal: the app started under `env` (an `env` argument
-/// list) at 80x24, the oracle teaches (`o`, faster with `+`), then steps until the robot
-/// carries; at 80x24 and at 60x18 every thing is on screen and the carried object reads
-/// whole, and `check` looks at the screen (its text and the pane with escape codes).
-/// Quitting (q, y) exits 0 with the terminal restored: the normal screen, the cursor
-/// shown, the line discipline cooked again (icanon, echo).
 /// The pane with its colours once two captures 0.1 s apart agree: its text can be whole
 /// while the redraw after a resize is still arriving.
 fn settled_pane(t: &Tmux) -> String {
@@ -331,6 +325,12 @@ fn settled_pane(t: &Tmux) -> String {
     pane
 }
 
+/// The large room on a plain terminal: the app started under `env` (an `env` argument
+/// list) at 80x24, the oracle teaches (`o`, faster with `+`), then steps until the robot
+/// carries; at 80x24 and at 60x18 every thing is on screen and the carried object reads
+/// whole, and `check` looks at the screen (its text and the pane with escape codes).
+/// Quitting (q, y) exits 0 with the terminal restored: the normal screen, the cursor
+/// shown, the line discipline cooked again (icanon, echo).
 fn large_room_on_a_plain_terminal(name: &str, env: &str, check: impl Fn(&str, &str, &str)) {
     let bin = env!("CARGO_BIN_EXE_sorter");
     let layout = concat!(env!("CARGO_MANIFEST_DIR"), "/layouts/large.toml");

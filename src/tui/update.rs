@@ -444,7 +444,9 @@ fn apply(app: &mut App, c: Command) -> Option<Effect> {
             }
         }
         C::QuitAnyway => app.quit = true,
-        C::Save | C::Input(_) | C::Erase => save_as(app, c),
+        C::Save => open_save_as(app),
+        C::Input(ch) => type_save_name(app, ch),
+        C::Erase => erase_save_name(app),
         C::Confirm => return confirm(app),
         C::Help => {
             app.scroll = 0;
@@ -496,29 +498,28 @@ fn toggle_wrong_only(app: &mut App) {
 }
 
 /// `s` opens the window that names the save (to quit after it when the quit question was
-/// open); typed characters and backspace edit the name, 64 characters at most.
-fn save_as(app: &mut App, c: Command) {
-    match c {
-        Command::Save => {
-            let then_quit = app.overlay == Some(Overlay::ConfirmQuit);
-            app.overlay = Some(Overlay::SaveAs {
-                name: default_save_name(app),
-                then_quit,
-            });
-        }
-        Command::Input(ch) => {
-            if let Some(Overlay::SaveAs { name, .. }) = &mut app.overlay
-                && name.len() < 64
-            {
-                name.push(ch);
-            }
-        }
-        Command::Erase => {
-            if let Some(Overlay::SaveAs { name, .. }) = &mut app.overlay {
-                name.pop();
-            }
-        }
-        _ => {}
+/// open).
+fn open_save_as(app: &mut App) {
+    let then_quit = app.overlay == Some(Overlay::ConfirmQuit);
+    app.overlay = Some(Overlay::SaveAs {
+        name: default_save_name(app),
+        then_quit,
+    });
+}
+
+/// A typed character goes onto the save's name, 64 bytes at most.
+fn type_save_name(app: &mut App, ch: char) {
+    if let Some(Overlay::SaveAs { name, .. }) = &mut app.overlay
+        && name.len() < 64
+    {
+        name.push(ch);
+    }
+}
+
+/// Backspace takes the name's last character off.
+fn erase_save_name(app: &mut App) {
+    if let Some(Overlay::SaveAs { name, .. }) = &mut app.overlay {
+        name.pop();
     }
 }
 

@@ -259,13 +259,10 @@ fn decisions_are_recorded_model_by_model() {
 fn a_run_saved_and_loaded_goes_on_as_if_it_had_never_stopped() {
     let (whole, saved, resumed) = (tmp("whole.csv"), tmp("s.toml"), tmp("resumed.csv"));
     let common = ["run", "--teacher", "noisy:0.3", "--seed", "3"];
-    let ok = |args: &[&str]| {
-        succeeds(args);
-    };
     let path = |p: &std::path::Path| p.to_str().unwrap().to_string();
-    ok(&[&common[..], &["--episodes", "50", "--csv", &path(&whole)]].concat());
-    ok(&[&common[..], &["--episodes", "20", "--save", &path(&saved)]].concat());
-    ok(&[
+    succeeds(&[&common[..], &["--episodes", "50", "--csv", &path(&whole)]].concat());
+    succeeds(&[&common[..], &["--episodes", "20", "--save", &path(&saved)]].concat());
+    succeeds(&[
         "run",
         "--load",
         &path(&saved),

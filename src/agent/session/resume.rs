@@ -654,22 +654,16 @@ fn tally_of(t: &TallyFile, layout: &Layout) -> Result<Tally, Invalid> {
 }
 
 fn data_of(d: &DataFile, layout: &Layout) -> Result<TrainingData, Invalid> {
-    let phi = d
-        .phi
-        .iter()
-        .enumerate()
-        .map(|(i, e)| {
-            let at = format!("data.phi[{i}]");
-            let state = state_of(&e.state, layout, &format!("{at}.state"))?;
-            let binding = state.thing_named(&e.binding).ok_or_else(|| {
-                Invalid::new(
-                    &format!("{at}.binding"),
-                    format!("expected a thing of the room, found `{}`", e.binding),
-                )
-            })?;
-            Ok(PhiExample { state, binding })
-        })
-        .collect::<Result<Vec<_>, Invalid>>()?;
+    let phi = each_of(&d.phi, "data.phi", |_, e, at| {
+        let state = state_of(&e.state, layout, &format!("{at}.state"))?;
+        let binding = state.thing_named(&e.binding).ok_or_else(|| {
+            Invalid::new(
+                &format!("{at}.binding"),
+                format!("expected a thing of the room, found `{}`", e.binding),
+            )
+        })?;
+        Ok(PhiExample { state, binding })
+    })?;
     Ok(TrainingData {
         pi: pi_examples_of(&d.pi, layout, "data.pi")?,
         phi,

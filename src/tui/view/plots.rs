@@ -84,6 +84,11 @@ impl Axis {
         let up = ((v - self.lo) / (self.hi - self.lo)).clamp(0.0, 1.0);
         (h - (up * h).round()) as u16
     }
+
+    /// The screen row of `v` in `plot`: where its label and its points both go.
+    fn screen_row(&self, v: f64, plot: Rect) -> u16 {
+        plot.y + self.row(v, plot.height)
+    }
 }
 
 /// What the episode plot shows of each episode.
@@ -198,23 +203,15 @@ impl Widget for EpisodePlot<'_> {
             return;
         }
         let cols = columns(&rows, bucket_size(rows.len(), plot.width as usize));
-        let last_optimum = cols.last().map_or(0.0, |c| c.optimum);
-        draw_columns(buf, plot, &axis, &cols, last_optimum, t);
+        draw_columns(buf, plot, &axis, &cols, t);
         // y labels: the axis' ends, and the last optimum on its line
         let y_label = |buf: &mut Buffer, v: f64, style| {
             let s = format!("{:>w$}", label(v), w = usize::from(gutter - 1));
-            put(
-                buf,
-                inner,
-                inner.x,
-                plot.y + axis.row(v, plot.height),
-                &s,
-                style,
-            );
+            put(buf, inner, inner.x, axis.screen_row(v, plot), &s, style);
         };
         y_label(buf, axis.hi, t.dim());
         y_label(buf, axis.lo, t.dim());
-        y_label(buf, last_optimum, t.optimal());
+        y_label(buf, last_optimum(&cols), t.optimal());
         let last = self.history.last().map_or(0, |r| r.episode + 1);
         let first = self.history.first().map_or(0, |r| r.episode + 1);
         x_labels(buf, inner, plot, first, last, t);
@@ -262,21 +259,25 @@ fn columns(rows: &[(f64, f64, bool)], b: usize) -> Vec<Column> {
         .collect()
 }
 
+/// The optimum of the last column, where the optimum's line runs on to the right edge.
+fn last_optimum(cols: &[Column]) -> f64 {
+    cols.last().map_or(0.0, |c| c.optimum)
+}
+
 /// The average first; the optimum over it, as a line running on past the data to the
 /// right edge at `last_optimum`; on top the episodes off the optimum's row (an episode on
 /// it reads as the line: optimal) and every flagged one.
-fn draw_columns(
-    buf: &mut Buffer,
-    plot: Rect,
-    axis: &Axis,
-    cols: &[Column],
-    last_optimum: f64,
-    t: &Theme,
-) {
+fn draw_columns(buf: &mut Buffer, plot: Rect, axis: &Axis, cols: &[Column], t: &Theme) {
     let g = t.glyphs();
-    let row = |v: f64| plot.y + axis.row(v, plot.height);
     let cell = |buf: &mut Buffer, x: u16, v: f64, glyph: char, style| {
-        put(buf, plot, x, row(v), &glyph.to_string(), style);
+        put(
+            buf,
+            plot,
+            x,
+            axis.screen_row(v, plot),
+            &glyph.to_string(),
+            style,
+        );
     };
     for (x, c) in (plot.x..).zip(cols) {
         cell(buf, x, c.average, g.average, t.average());
@@ -284,13 +285,13 @@ fn draw_columns(
     for x in plot.x..plot.right() {
         let optimum = cols
             .get(usize::from(x - plot.x))
-            .map_or(last_optimum, |c| c.optimum);
+            .map_or(last_optimum(cols), |c| c.optimum);
         cell(buf, x, optimum, g.optimal, t.optimal());
     }
     for (x, c) in (plot.x..).zip(cols) {
         if c.flagged {
             cell(buf, x, c.value, g.flagged, t.bad());
-        } else if row(c.value) != row(c.optimum) {
+        } else if axis.screen_row(c.value, plot) != axis.screen_row(c.optimum, plot) {
             cell(buf, x, c.value, g.steps, t.steps());
         }
     }
