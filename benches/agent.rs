@@ -1,5 +1,7 @@
 //! One arbitration decision (three models), its explanation (`run --explain`), and whole 6 + 1000 episode IF runs (an oracle
 //! teacher, and a noisy one whose robot relearns).
+// Test code: an unwrap that fails is a failed test, with its message.
+#![allow(clippy::unwrap_used)]
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use sorter::agent::{AgentKind, Session, SessionConfig};

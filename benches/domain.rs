@@ -1,4 +1,6 @@
 //! Environment option-steps, Q-updates and a whole 1000-episode Q run.
+// Test code: an unwrap that fails is a failed test, with its message.
+#![allow(clippy::unwrap_used)]
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use rand::{Rng, SeedableRng};

@@ -1,6 +1,8 @@
 //! Benchmarks of the Markov logic engine on sorter-sized problems (the data is generated
 //! here: the engine itself knows nothing of sorting).
 //! Run: `cargo bench --bench mln`.
+// Test code: an unwrap that fails is a failed test, with its message.
+#![allow(clippy::unwrap_used)]
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use rand::SeedableRng;

@@ -1,6 +1,8 @@
 //! Saving and loading a session of 6 taught and 1000 further episodes (IF, a teacher wrong
 //! 3 times in 10, so that the robot earned examples of its own): the text, the atomic write
 //! (with its fsync) and the load, checked all the way.
+// Test code: an unwrap that fails is a failed test, with its message.
+#![allow(clippy::unwrap_used)]
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use sorter::agent::{AgentKind, Session, SessionConfig};

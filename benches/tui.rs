@@ -1,5 +1,7 @@
 //! The terminal app: time to render one frame at 120x40 and 60x18 (target under 1 ms), and the idle
 //! CPU of the running binary (in tmux, 10 s untouched while teaching and after training).
+// Test code: an unwrap that fails is a failed test, with its message.
+#![allow(clippy::unwrap_used)]
 
 use criterion::Criterion;
 use ratatui::Terminal;

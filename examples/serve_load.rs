@@ -12,6 +12,8 @@
 //! `cargo run --release --example serve_load [MAX_SESSIONS [PLUS]]`: PLUS is how many
 //! times each visitor presses `+` (9, the default, is the top speed; 0 leaves the app's
 //! default of 4 steps a second).
+// Test code: an unwrap that fails is a failed test, with its message.
+#![allow(clippy::unwrap_used)]
 
 #[path = "../tests/common/ssh.rs"]
 mod ssh;

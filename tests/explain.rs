@@ -2,6 +2,8 @@
 //! `sorter run --agent if --seed 1`, every pi decision's reasons sum to the logit
 //! difference of the two options' MLN marginals, and every Phi binding's to the softmax's
 //! log-ratio; explaining changes no decision.
+// Test code: an unwrap that fails is a failed test, with its message.
+#![allow(clippy::unwrap_used)]
 
 use sorter::agent::{AgentKind, Controller, ModelWhy, SessionConfig, StepReport};
 use sorter::domain::{Layout, StartMode};

@@ -5,6 +5,8 @@
 //! hold; an idle session is closed; a window change redraws at the new size; a visitor
 //! that stops reading holds up nobody else; commands, subsystems, a shell without a
 //! terminal and forwarding are refused; SIGTERM says goodbye, autosaves and exits 0.
+// Test code: an unwrap that fails is a failed test, with its message.
+#![allow(clippy::unwrap_used)]
 
 #[path = "common/bin.rs"]
 mod common;

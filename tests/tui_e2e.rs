@@ -7,6 +7,8 @@
 //! room at 80x24 and 60x18 under TERM=xterm-16color (no 256-colour nor 24-bit codes in the
 //! pane) and under LC_ALL=C (only ASCII), every thing and the carried object whole, and
 //! the terminal restored on quit.
+// Test code: an unwrap that fails is a failed test, with its message.
+#![allow(clippy::unwrap_used)]
 
 #[path = "common/bin.rs"]
 mod common;

@@ -1,4 +1,4 @@
-//! What an experiment writes to DIR/<experiment>/: the long-format CSV of every episode,
+//! What an experiment writes to `DIR/<experiment>/`: the long-format CSV of every episode,
 //! the per-episode curves (raw and smoothed), and `summary.md`, which opens with the
 //! command and settings and leads every table with return and wrong drops.
 

@@ -2,6 +2,8 @@
 //! Algorithm 1 end to end through `Session` (agent_session), the instruction models on
 //! held-out states (instruct_models), and the outcome tests of unlearning bad teaching
 //! (unlearning).
+// Test code: an unwrap that fails is a failed test, with its message.
+#![allow(clippy::unwrap_used)]
 
 mod agent_session;
 mod instruct_models;

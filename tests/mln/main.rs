@@ -3,6 +3,8 @@
 //! smokers MLN, weight and structure learning, the sorter-shaped end-to-end rule, every
 //! parse error's one line, property tests against a brute force, and `sorter mln` through
 //! the library and the real binary.
+// Test code: an unwrap that fails is a failed test, with its message.
+#![allow(clippy::unwrap_used)]
 
 #[path = "../common/bin.rs"]
 mod common;
