@@ -1,5 +1,5 @@
 //! The app's state: the session and everything the screen shows beside it. Changed only
-//! by [`crate::tui::update`]; read by [`crate::tui::view`].
+//! by [`crate::tui::update()`]; read by [`crate::tui::view`].
 
 use crate::agent::{
     AgentKind, Controller, DecisionView, EpisodeRow, EpisodeTrace, Phase, Session, SessionConfig,

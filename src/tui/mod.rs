@@ -1,5 +1,5 @@
 //! The terminal app (ratatui + crossterm): app state ([`app`]), the update from events to
-//! state ([`update`]), view functions that only draw ([`view`]), terminal handling
+//! state ([`update`](mod@update)), view functions that only draw ([`view`]), terminal handling
 //! ([`terminal`], with [`sgr`] writing the 16 named colours as the classic codes) and the
 //! event loop ([`run`]).
 
@@ -142,7 +142,7 @@ impl Frontend for Local {
 
 /// The event loop, shared by the local app and every `sorter serve` session: draws when
 /// something changed, schedules the animation's ticks, feeds keys, ticks and the workers'
-/// answers to [`update`], and does the effects it asks for (saves under `saves`).
+/// answers to [`update()`], and does the effects it asks for (saves under `saves`).
 pub fn drive(
     app: &mut App,
     front: &mut impl Frontend,
