@@ -201,12 +201,55 @@ fn write_atomic_mode(path: &Path, bytes: &[u8], mode: Option<u32>) -> Result<(),
         f.sync_all()?;
         check_replaceable(path)?;
         std::fs::rename(&tmp, path)?;
+        remove_orphans(path);
         Ok(())
     })();
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
     }
     result
+}
+
+/// A temporary file of a save that died before its rename is left beside the file; older
+/// than this it is stale whoever wrote it, since no save writes for an hour.
+const ORPHAN_AGE: std::time::Duration = std::time::Duration::from_secs(3600);
+
+/// Removes the temporary files that writes of `path` by dead processes left beside it
+/// (`.NAME.tmpPID`): those whose process no longer runs, or that are older than
+/// [`ORPHAN_AGE`]. Only `path`'s own temporary files are considered, never another
+/// file's, and a failure to remove one is no reason to fail the save that was written.
+fn remove_orphans(path: &Path) {
+    let (Ok((dir, _)), Some(name)) = (temp_beside(path), path.file_name()) else {
+        return;
+    };
+    let prefix = format!(".{}.tmp", name.to_string_lossy());
+    let Ok(entries) = std::fs::read_dir(&dir) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let file = entry.file_name();
+        let Some(pid) = (file.to_str())
+            .and_then(|f| f.strip_prefix(&prefix))
+            .filter(|pid| !pid.is_empty() && pid.bytes().all(|b| b.is_ascii_digit()))
+            .and_then(|pid| pid.parse::<u32>().ok())
+        else {
+            continue;
+        };
+        let old = (entry.metadata().ok())
+            .and_then(|m| m.modified().ok())
+            .and_then(|t| t.elapsed().ok())
+            .is_some_and(|age| age > ORPHAN_AGE);
+        if pid != std::process::id() && (old || !process_runs(pid)) {
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
+}
+
+/// Whether process `pid` runs. Where the system does not say (no `/proc`), every process
+/// is taken to run, so that only age removes a temporary file.
+fn process_runs(pid: u32) -> bool {
+    let proc = Path::new("/proc");
+    !proc.join("self").exists() || proc.join(pid.to_string()).exists()
 }
 
 /// The folder of `path` and the temporary file beside it that `write_atomic` writes first.
@@ -303,6 +346,32 @@ mod tests {
         assert!(write_atomic(&dir, b"x").is_err());
         assert!(check_writable(Path::new("")).is_err());
         assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_save_removes_its_own_orphans_and_no_one_elses() {
+        let dir = scratch("orphans");
+        let p = dir.join("s.toml");
+        // a process that ran and ended leaves a PID no process has any more
+        let mut child = std::process::Command::new("true").spawn().unwrap();
+        let dead = child.id();
+        child.wait().unwrap();
+        let orphan = dir.join(format!(".s.toml.tmp{dead}"));
+        let other = dir.join(format!(".t.toml.tmp{dead}"));
+        let not_ours = dir.join(format!(".s.toml.tmp{dead}x"));
+        for f in [&orphan, &other, &not_ours] {
+            std::fs::write(f, b"torn").unwrap();
+        }
+        // the parent of this process runs, so its temporary file stays
+        let parent = std::os::unix::process::parent_id();
+        let running = dir.join(format!(".s.toml.tmp{parent}"));
+        std::fs::write(&running, b"being written").unwrap();
+        write_atomic(&p, b"saved").unwrap();
+        assert!(!orphan.exists(), "the dead process's temporary file stays");
+        assert!(running.exists() && other.exists() && not_ours.exists());
+        assert_eq!(std::fs::read(&p).unwrap(), b"saved");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
