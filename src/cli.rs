@@ -97,12 +97,16 @@ pub struct MlnArgs {
 }
 
 #[derive(Args, Debug)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
 pub struct ExperimentArgs {
+    #[command(subcommand)]
+    pub merge: Option<ExperimentCommand>,
     /// Which experiment (all: every one, sharing the runs they have in common).
-    pub name: sorter::experiment::Experiment,
-    /// Seeds 1..=N.
-    #[arg(long, default_value_t = 30, allow_hyphen_values = true, value_parser = whole::<u64>)]
-    pub seeds: u64,
+    #[arg(required = true)]
+    pub name: Option<sorter::experiment::Experiment>,
+    /// Seeds: N (1 to N), A..B (A to B) or a list of them (1..10,15).
+    #[arg(long, default_value = "30", allow_hyphen_values = true)]
+    pub seeds: sorter::experiment::SeedList,
     /// Where DIR/<experiment>/ (summary.md, runs.csv, curves.csv, figures) goes.
     #[arg(long, default_value = "out")]
     pub out: PathBuf,
@@ -134,6 +138,23 @@ pub struct ExperimentArgs {
     /// does (no examples earned from rewards, no relearning).
     #[arg(long)]
     pub teacher_only: bool,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum ExperimentCommand {
+    /// Join the runs of several `--out` folders (other seeds of one command) into one
+    /// report, the same bytes as a single run over all their seeds.
+    Merge(MergeArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct MergeArgs {
+    /// The `--out` folders of the runs to join.
+    #[arg(required = true, num_args = 1..)]
+    pub dirs: Vec<PathBuf>,
+    /// Where DIR/<experiment>/ goes (`out` when absent).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]

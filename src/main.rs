@@ -1,7 +1,8 @@
 mod cli;
+mod experiment_cmd;
 
 use clap::Parser;
-use cli::{Cli, Command, ExperimentArgs, ExplainArgs, RunArgs, ServeArgs, TuiArgs};
+use cli::{Cli, Command, ExplainArgs, RunArgs, ServeArgs, TuiArgs};
 use sorter::agent::SessionConfig;
 use sorter::domain::Layout;
 use sorter::experiment::{DecisionLog, csv_text, go_on_observed, run_observed, summarise};
@@ -41,7 +42,7 @@ fn main() -> ExitCode {
     };
     let result = match cli.command {
         Some(Command::Run(args)) => run_command(args),
-        Some(Command::Experiment(args)) => experiment_command(args),
+        Some(Command::Experiment(args)) => experiment_cmd::experiment_command(args),
         Some(Command::Tui(args)) => tui_command(args),
         Some(Command::Explain(args)) => explain_command(args),
         Some(Command::Mln(args)) => sorter::mln::cli::run(&args.args)
@@ -120,9 +121,6 @@ fn total_episodes(train: u32, episodes: u32) -> Result<u32, String> {
         )
     })
 }
-
-/// Seeds one experiment runs at most (every run's CSV is kept in memory until the end).
-const MAX_SEEDS: u64 = 10_000;
 
 fn tui_command(args: TuiArgs) -> Result<(), Failure> {
     if args.train_episodes == 0 {
@@ -365,140 +363,6 @@ fn transferred_run(
     let mut session = go_on_observed(alone, episodes, show, observe)?;
     session.prepend_history(taught.history());
     Ok(session)
-}
-
-fn experiment_command(args: ExperimentArgs) -> Result<(), Failure> {
-    use sorter::experiment::{report, run_arms};
-    let settings = experiment_settings(&args)?;
-    let outputs = experiment_folders(&args, &settings)?;
-    let arms = settings.arms(args.name);
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let jobs = args
-        .jobs
-        .unwrap_or(cores)
-        .clamp(1, arms.len() * settings.seeds.len());
-    say_err(&format!(
-        "experiment {}: {} arms x {} seeds on {jobs} threads",
-        args.name,
-        arms.len(),
-        settings.seeds.len()
-    ));
-    let started = std::time::Instant::now();
-    let progress = std::sync::Mutex::new(Progress::new("runs", true));
-    let runs = run_arms(&settings, &arms, jobs, &|done, total| {
-        if let Ok(mut p) = progress.lock() {
-            p.update(done as u32, total as u32);
-        }
-    });
-    if let Ok(p) = progress.lock() {
-        p.finish();
-    }
-    let runs = runs.map_err(|e| format!("model learning failed: {e}"))?;
-    let command = recorded_command();
-    // the experiments' reports are written side by side (their CSVs of every episode are
-    // seconds of formatting at 30 seeds); each is the same whoever writes it
-    let write_report = |(part, dir): &(sorter::experiment::Experiment, std::path::PathBuf)| {
-        let files = report(*part, &settings, &runs, &command)
-            .map_err(|e| format!("{}: cannot draw a figure: {e}", dir.display()))?;
-        for (name, body) in files {
-            write_output(&dir.join(&name), body.as_bytes(), "a report file")?;
-        }
-        Ok(format!("{}: {}\n", part, dir.join("summary.md").display()))
-    };
-    let lines: Vec<Result<String, String>> = sorter::experiment::in_parallel(jobs, || {
-        use rayon::prelude::*;
-        Ok(outputs.par_iter().map(write_report).collect())
-    })
-    .map_err(|e| e.to_string())?;
-    let text = lines.into_iter().collect::<Result<String, String>>()?;
-    say_err(&format!(
-        "experiment {} done in {:.1} s",
-        args.name,
-        started.elapsed().as_secs_f64()
-    ));
-    out(&text)
-}
-
-/// The experiment's settings from its flags, each checked.
-fn experiment_settings(args: &ExperimentArgs) -> Result<sorter::experiment::Settings, Failure> {
-    if !(1..=MAX_SEEDS).contains(&args.seeds) {
-        return Err(format!(
-            "--seeds must be from 1 to {MAX_SEEDS}, found {}",
-            args.seeds
-        )
-        .into());
-    }
-    if args.episodes == 0 {
-        return Err(
-            "--episodes must be at least 1: the tables summarise the episodes after training"
-                .into(),
-        );
-    }
-    if args.train_episodes == 0 {
-        return Err(
-            "--train-episodes must be at least 1: the models learn from the teaching".into(),
-        );
-    }
-    total_episodes(args.train_episodes, args.episodes)?;
-    // demos teaches up to its largest count
-    let most = sorter::experiment::DEMOS.iter().max().copied().unwrap_or(0);
-    total_episodes(most, args.episodes)?;
-    let mut base = SessionConfig::new(
-        load_layout(&args.layout)?,
-        sorter::agent::AgentKind::If,
-        sorter::domain::StartMode::Random,
-        1,
-    );
-    base.teacher = args.teacher;
-    base.train_episodes = args.train_episodes;
-    base.pi_form = args.pi_model;
-    base.confidence = args.confidence;
-    base.learn_from_rewards = !args.teacher_only;
-    let transfer_layout = room(
-        args.transfer_layout
-            .as_deref()
-            .unwrap_or(Path::new("large")),
-    )?;
-    Ok(sorter::experiment::Settings {
-        base,
-        episodes: args.episodes,
-        seeds: (1..=args.seeds).collect(),
-        transfer_layout,
-    })
-}
-
-/// Each part's folder made and its files checked, before the runs, so that a bad --out
-/// fails now rather than after them.
-fn experiment_folders(
-    args: &ExperimentArgs,
-    settings: &sorter::experiment::Settings,
-) -> Result<Vec<(sorter::experiment::Experiment, std::path::PathBuf)>, Failure> {
-    let mut outputs = vec![];
-    for part in args.name.parts() {
-        let dir = args.out.join(part.to_string());
-        std::fs::create_dir_all(&dir)
-            .map_err(|e| format!("{}: cannot create folder: {e}", dir.display()))?;
-        for name in sorter::experiment::file_names(part, settings) {
-            check_output(&dir.join(name), "a report file")?;
-        }
-        outputs.push((part, dir));
-    }
-    Ok(outputs)
-}
-
-/// The command line as the summaries record it: `--jobs` changes nothing in the results,
-/// so it is left out and the output is the same whatever the job count.
-fn recorded_command() -> String {
-    let mut words = vec!["sorter".to_string()];
-    let mut args = std::env::args().skip(1);
-    while let Some(a) = args.next() {
-        if a == "--jobs" {
-            args.next();
-        } else if !a.starts_with("--jobs=") {
-            words.push(a);
-        }
-    }
-    words.join(" ")
 }
 
 /// Progress on stderr: a bar on a terminal, a line per tenth for long runs elsewhere.

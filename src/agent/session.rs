@@ -901,13 +901,7 @@ impl Session {
 
     fn finish_episode(&mut self, truncated: bool) -> EpisodeRow {
         let t = &self.tally;
-        let frac = |n: u32| {
-            if t.steps == 0 {
-                0.0
-            } else {
-                n as f64 / t.steps as f64
-            }
-        };
+        let frac = |n: u32| EpisodeRow::share(n, t.steps);
         let row = EpisodeRow {
             seed: self.config.seed,
             episode: self.episode,

@@ -4,6 +4,7 @@
 //! and distribution. With `--explain` a last column `why` holds each model's reasons
 //! (`agent::Why::text`), always quoted (its atoms have commas), items separated by `; `.
 
+use super::csv::quoted;
 use crate::agent::StepReport;
 use std::fmt::Write;
 
@@ -89,9 +90,4 @@ impl DecisionLog {
     pub fn text(&self) -> &str {
         &self.text
     }
-}
-
-/// A CSV field in double quotes, inner quotes doubled (RFC 4180).
-fn quoted(s: &str) -> String {
-    format!("\"{}\"", s.replace('"', "\"\""))
 }

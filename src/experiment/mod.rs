@@ -4,9 +4,11 @@ mod csv;
 mod curve;
 mod decisions;
 mod explain;
+mod merge;
 mod report;
 mod rules;
 mod run;
+mod seeds;
 mod series;
 mod stats;
 mod suite;
@@ -16,11 +18,15 @@ pub use csv::{CSV_HEADER, csv_text};
 pub use curve::settled_at;
 pub use decisions::{DECISIONS_HEADER, DecisionLog};
 pub use explain::{ExplainError, explain_episode};
+pub use merge::{
+    MergeError, PARTS_FILE, Part, merge_runs, merged_args, merged_seeds, without_seeds_and_out,
+};
 pub use report::{
     FILES, ReportFile, file_names, is_colour_rule, label, paper_name, report, summary,
 };
 pub use rules::{PROBE_STATES, RuleOutcome, RuleScore, probe_states, rules_markdown, score};
 pub use run::{RunSummary, go_on_observed, run, run_observed, summarise};
+pub use seeds::{MAX_SEEDS, SeedList};
 pub use series::{
     Curve, SMOOTHING, WINDOW, curve, smooth, smoothed_curve, stays_within, window_mean, windows,
     with_interval,

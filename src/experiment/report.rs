@@ -2,7 +2,9 @@
 //! the per-episode curves (raw and smoothed), and `summary.md`, which opens with the
 //! command and settings and leads every table with return and wrong drops.
 
+use super::csv::field;
 use super::curve::settled_at;
+use super::merge::parts_toml;
 use super::rules::{RuleOutcome, rules_markdown};
 use super::series::{
     SMOOTHING, curve, smoothed_curve, stays_within, window_mean, windows, with_interval,
@@ -59,7 +61,12 @@ pub fn label(experiment: Experiment, arm: &Arm) -> String {
 }
 
 /// The text files every experiment's folder gets.
-pub const FILES: [&str; 3] = ["summary.md", "runs.csv", "curves.csv"];
+pub const FILES: [&str; 4] = [
+    "summary.md",
+    "runs.csv",
+    "curves.csv",
+    super::merge::PARTS_FILE,
+];
 
 /// Every file `experiment`'s folder gets: the text files, then its figures.
 pub fn file_names(experiment: Experiment, settings: &Settings) -> Vec<String> {
@@ -234,13 +241,16 @@ pub const SHARES: [(&str, Measure); 3] = [
     ("Q", |r| r.frac_q),
 ];
 
+/// The columns of `runs.csv`. `by_pi`, `by_phi` and `by_q` count the steps each model
+/// chose, exactly, where the `frac_` columns round their shares.
+pub const LONG_CSV_HEADER: &str = "seed,episode,agent,confidence,teacher,taught_episodes,layout,phase,steps,optimal_steps,return,optimal_return,wrong_drops,truncated,frac_pi,frac_phi,frac_q,duration,by_pi,by_phi,by_q\n";
+
 /// The long-format CSV of every run of `arms`: one row per episode.
 pub fn long_csv(experiment: Experiment, settings: &Settings, arms: &[Arm], runs: &[Run]) -> String {
-    let mut out = String::from(
-        "seed,episode,agent,confidence,teacher,taught_episodes,layout,phase,steps,optimal_steps,return,optimal_return,wrong_drops,truncated,frac_pi,frac_phi,frac_q\n",
-    );
+    let mut out = String::from(LONG_CSV_HEADER);
     for arm in arms {
-        let agent = label(experiment, arm);
+        let label = label(experiment, arm);
+        let agent = field(&label);
         let room = |phase| match (phase, arm.transferred) {
             (Phase::Test, true) => &settings.transfer_layout.name,
             _ => &settings.base.layout.name,
@@ -252,7 +262,7 @@ pub fn long_csv(experiment: Experiment, settings: &Settings, arms: &[Arm], runs:
                 *n += 1;
                 let _ = writeln!(
                     out,
-                    "{},{},{agent},{},{},{},{},{},{},{},{},{},{},{},{:.4},{:.4},{:.4}",
+                    "{},{},{agent},{},{},{},{},{},{},{},{},{},{},{},{:.4},{:.4},{:.4},{},{},{},{}",
                     run.seed,
                     n,
                     arm.confidence,
@@ -268,7 +278,11 @@ pub fn long_csv(experiment: Experiment, settings: &Settings, arms: &[Arm], runs:
                     r.truncated,
                     r.frac_pi,
                     r.frac_phi,
-                    r.frac_q
+                    r.frac_q,
+                    r.duration,
+                    EpisodeRow::count(r.frac_pi, r.steps),
+                    EpisodeRow::count(r.frac_phi, r.steps),
+                    EpisodeRow::count(r.frac_q, r.steps)
                 );
             }
         }
@@ -296,7 +310,8 @@ pub fn curves_csv(experiment: Experiment, arms: &[Arm], runs: &[Run]) -> String 
     )
     .collect();
     for arm in arms {
-        let name = label(experiment, arm);
+        let label = label(experiment, arm);
+        let name = field(&label);
         let of_arm = runs_of(runs, arm);
         for (measure, f) in &measures {
             let values = per_episode(&of_arm, *f);
@@ -319,6 +334,17 @@ pub fn curves_csv(experiment: Experiment, arms: &[Arm], runs: &[Run]) -> String 
     out
 }
 
+/// The seeds as the summary lists them: `1..=30` for a range, else each one.
+fn seeds_in_words(seeds: &[u64]) -> String {
+    let contiguous = seeds.windows(2).all(|p| p[0].checked_add(1) == Some(p[1]));
+    match (seeds.first(), seeds.last()) {
+        (Some(a), Some(z)) if contiguous => format!("{a}..={z}"),
+        _ => (seeds.iter().map(u64::to_string))
+            .collect::<Vec<_>>()
+            .join(", "),
+    }
+}
+
 /// The summary's opening: the command, the version and every setting.
 pub fn preamble(experiment: Experiment, settings: &Settings, command: &str) -> String {
     let b = &settings.base;
@@ -326,7 +352,7 @@ pub fn preamble(experiment: Experiment, settings: &Settings, command: &str) -> S
     format!(
         "# sorter experiment {experiment}\n\n\
          `{command}` (sorter {}; `--jobs` changes nothing in the results and is not recorded)\n\n\
-         - seeds: {} ({}..={})\n\
+         - seeds: {} ({})\n\
          - episodes alone after training: {}; summary windows {}\n\
          - teaching: {} taught episodes by the {} teacher (unless a row says otherwise); pi model {}; {}\n\
          - confidence: {} (unless a row says otherwise)\n\
@@ -335,8 +361,7 @@ pub fn preamble(experiment: Experiment, settings: &Settings, command: &str) -> S
          - intervals: 95% over seeds (Student's t); none is printed for one seed\n\n",
         env!("CARGO_PKG_VERSION"),
         seeds.len(),
-        seeds.first().copied().unwrap_or(0),
-        seeds.last().copied().unwrap_or(0),
+        seeds_in_words(seeds),
         settings.episodes,
         windows(settings.episodes as usize)
             .iter()
@@ -673,19 +698,22 @@ pub fn summary(experiment: Experiment, settings: &Settings, runs: &[Run], comman
     out
 }
 
-/// Every file of `experiment`'s report, figures last.
+/// Every file of `experiment`'s report, figures last: `command` as the summary records
+/// it, `args` its words after `sorter` (for a merge to read back).
 pub fn report(
     experiment: Experiment,
     settings: &Settings,
     runs: &[Run],
     command: &str,
+    args: &[String],
 ) -> Result<Vec<ReportFile>, SvgError> {
     let arms = settings.arms(experiment);
-    let [summary_md, runs_csv, curves] = FILES.map(String::from);
+    let [summary_md, runs_csv, curves, parts] = FILES.map(String::from);
     let mut files = vec![
         (summary_md, summary(experiment, settings, runs, command)),
         (runs_csv, long_csv(experiment, settings, &arms, runs)),
         (curves, curves_csv(experiment, &arms, runs)),
+        (parts, parts_toml(experiment, settings, runs, args)),
     ];
     for figure in figures_of(experiment, settings) {
         let text = svg(&chart(experiment, settings, &figure, runs))?;

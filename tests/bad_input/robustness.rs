@@ -128,10 +128,26 @@ fn experiment_flags_at_the_edges() {
             "18446744073709551615",
         ],
     );
-    one_line_error(&out, "--seeds must be from 1 to 10000");
+    one_line_error(
+        &out,
+        "expected from 1 to 10000 seeds, found 18446744073709551615",
+    );
     one_line_error(
         &sorter(&["experiment", "confidence", "--seeds", "0"]),
-        "--seeds must be from 1 to 10000, found 0",
+        "expected from 1 to 10000 seeds, found 0",
+    );
+    // a range is counted before it is collected
+    one_line_error(
+        &sorter_within(
+            FAST,
+            &[
+                "experiment",
+                "confidence",
+                "--seeds",
+                "5..18446744073709551615",
+            ],
+        ),
+        "expected from 1 to 10000 seeds, found more",
     );
     // no episode after training made a table of NaN
     one_line_error(

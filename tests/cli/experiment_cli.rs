@@ -57,11 +57,12 @@ fn experiment_output_does_not_depend_on_jobs() {
             "exp1/curves.csv",
             "exp1/return.svg",
             "exp1/runs.csv",
+            "exp1/runs.toml",
             "exp1/steps.svg",
             "exp1/summary.md"
         ]
     );
-    for svg in [&fa[1].1, &fa[3].1] {
+    for svg in [&fa[1].1, &fa[4].1] {
         a_mean_line_per_agent(&String::from_utf8(svg.clone()).unwrap());
     }
     // the summaries record the command, whose --out differs
@@ -75,7 +76,7 @@ fn experiment_output_does_not_depend_on_jobs() {
             pa.display()
         );
     }
-    exp1_summary_of_two_seeds(&String::from_utf8(fa[4].1.clone()).unwrap(), &a);
+    exp1_summary_of_two_seeds(&String::from_utf8(fa[5].1.clone()).unwrap(), &a);
     // train rows and test rows of every arm and seed
     let csv = String::from_utf8(fa[2].1.clone()).unwrap();
     assert_eq!(csv.lines().count(), 1 + 2 * 2 * (6 + 10));
@@ -87,6 +88,83 @@ fn experiment_output_does_not_depend_on_jobs() {
     );
     let _ = std::fs::remove_dir_all(&a);
     let _ = std::fs::remove_dir_all(&b);
+}
+
+/// The binary run in the folder `at`.
+fn sorter_in(at: &Path, args: &[&str]) -> std::process::Output {
+    common::command(args).current_dir(at).output().unwrap()
+}
+
+#[test]
+fn seed_ranges_merged_are_the_single_run_byte_for_byte() {
+    // confidence's labels hold commas, exp1's runs are blocks of one start each
+    let root = out_dir("merge");
+    let whole = root.join("whole");
+    std::fs::create_dir_all(&whole).unwrap();
+    let run = |at: &Path, seeds: &str, out: &str| {
+        let o = sorter_in(
+            at,
+            &[
+                "experiment",
+                "confidence",
+                "--seeds",
+                seeds,
+                "--episodes",
+                "10",
+                "--out",
+                out,
+            ],
+        );
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    run(&whole, "3", "m");
+    run(&root, "2..3", "a");
+    run(&root, "1", "b");
+    let merge = |args: &[&str]| sorter_in(&root, &[&["experiment", "merge"], args].concat());
+    let o = merge(&["a", "b", "--out", "m"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(files(&whole.join("m")), files(&root.join("m")));
+    let summary = std::fs::read_to_string(root.join("m/confidence/summary.md")).unwrap();
+    assert!(summary.contains("`sorter experiment confidence --seeds 3 --episodes 10 --out m`"));
+    // a seed in two parts, another command, a folder with no runs: one line each
+    let refused = |args: &[&str], says: &str| {
+        let o = merge(args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && err.contains(says), "{args:?}: {err}");
+        assert_eq!(err.lines().count(), 1, "{err}");
+    };
+    refused(&["a", "a"], "a/confidence: seed 2 is also in a/confidence");
+    run(&root, "4", "c");
+    refused(&["a", "c"], "c/confidence: seed 2 is also in a/confidence");
+    let o = sorter_in(
+        &root,
+        &[
+            "experiment",
+            "confidence",
+            "--seeds",
+            "4..4",
+            "--episodes",
+            "11",
+            "--out",
+            "d",
+        ],
+    );
+    assert!(o.status.success());
+    refused(
+        &["a", "d"],
+        "expected the command of a/confidence with other seeds",
+    );
+    refused(
+        &["nowhere", "a"],
+        "nowhere: expected the --out folder of an experiment",
+    );
+    refused(
+        &["a", "nowhere"],
+        "nowhere/confidence/runs.toml: cannot read",
+    );
+    std::fs::remove_file(root.join("b/confidence/runs.csv")).unwrap();
+    refused(&["a", "b"], "b/confidence/runs.csv: cannot read");
+    let _ = std::fs::remove_dir_all(&root);
 }
 
 /// exp1's figure `svg` is XML with one mean line of 10 points per agent (IF, SMDP Q) and

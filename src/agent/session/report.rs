@@ -36,6 +36,24 @@ pub struct EpisodeRow {
     pub frac_q: f64,
 }
 
+impl EpisodeRow {
+    /// The share of an episode's `steps` that `n` of them are (0 for an empty episode),
+    /// as `frac_pi`, `frac_phi` and `frac_q` hold it.
+    pub fn share(n: u32, steps: u32) -> f64 {
+        if steps == 0 {
+            0.0
+        } else {
+            f64::from(n) / f64::from(steps)
+        }
+    }
+
+    /// The count of steps behind a share of [`EpisodeRow::share`]: exact, since the
+    /// share is a count divided by the steps.
+    pub fn count(share: f64, steps: u32) -> u32 {
+        (share * f64::from(steps)).round() as u32
+    }
+}
+
 /// One model's view of a state: its distribution over the admissible options, its
 /// confidence and the option it proposes.
 #[derive(Clone, Debug, PartialEq)]
