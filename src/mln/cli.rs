@@ -6,12 +6,12 @@
 use super::database::Database;
 use super::error::MlnError;
 use super::exact::infer_exact;
-use super::ground::DEFAULT_MAX_GROUND_CLAUSES;
 use super::learn_struct::{StructureOptions, learn_structure};
 use super::learn_weights::{WeightMethod, WeightOptions, learn_weights};
 use super::maxwalksat::{MaxWalkSatOptions, map_maxwalksat};
 use super::mcsat::{McSatOptions, mcsat};
 use super::model::{Mln, format_results};
+use super::network::DEFAULT_MAX_GROUND_CLAUSES;
 use std::path::Path;
 
 const USAGE: &str = "sorter mln infer -i F.mln -e F.db -r OUT -q P1,P2 [--exact | -ms | -m] [--seed S] [--samples N] [--burn-in N] [--max-worlds N] [--max-ground-clauses N]\n\
@@ -148,7 +148,7 @@ const MAX_GROUND: &str = "--max-ground-clauses";
 fn check_grounding(f: &Flags, mln: &Mln, dbs: &[&Database]) -> Result<(), MlnError> {
     let limit = f.num(&[MAX_GROUND], DEFAULT_MAX_GROUND_CLAUSES)?;
     dbs.iter()
-        .try_for_each(|db| super::ground::check_grounding(mln, db, limit))
+        .try_for_each(|db| super::network::check_grounding(mln, db, limit))
 }
 
 fn list(s: &str) -> Vec<&str> {

@@ -7,12 +7,13 @@
 //! that stop at the first true evidence literal, and never allocate a string until the
 //! results are named. Anything else falls back to exact enumeration (same semantics).
 
+use super::compile::{CAtom, CFormula, CLit, CTerm, compile};
 use super::database::Database;
 use super::dense::{Dense, IndexedEvidence, Mode, Schema, Truth, Vocabulary, VocabularyMap};
 use super::error::MlnError;
 use super::exact::network_marginals;
-use super::ground::{CAtom, CFormula, CLit, CTerm, Network, compile, open_mask, query_preds};
 use super::model::{GroundAtom, Mln};
+use super::network::{Network, open_mask, query_preds};
 
 #[derive(Debug, Clone)]
 pub(crate) struct FastClause {

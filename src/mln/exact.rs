@@ -5,8 +5,9 @@
 
 use super::database::Database;
 use super::error::MlnError;
-use super::ground::{Network, find_root, marginals_by, next_combination};
+use super::ground::next_combination;
 use super::model::{GroundAtom, Mln};
+use super::network::{Network, find_root, marginals_by};
 
 /// Connected components of variables, each with the ground formulas inside it.
 pub(crate) fn components(net: &Network<'_>) -> Vec<(Vec<usize>, Vec<usize>)> {

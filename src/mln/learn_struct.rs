@@ -12,15 +12,15 @@
 //! candidates are scored on the fast factorised path with exact likelihood; the dense
 //! evidence of every database and the feature column of every accepted clause are cached.
 
+use super::compile::{CAtom, CExpr, CFormula, CLit, CTerm, compile, compile_one};
 use super::compiled::{FastClause, fast_clauses, for_each_live};
 use super::database::Database;
 use super::dense::{Dense, Mode, Schema, Truth};
 use super::error::MlnError;
-use super::ground::{
-    CAtom, CExpr, CFormula, CTerm, compile, compile_one, next_combination, open_mask, query_preds,
-};
+use super::ground::next_combination;
 use super::learn_weights::{BaseClasses, FastRows, fast_column, fast_rows};
 use super::model::{Formula, Mln, Term, WeightedFormula};
+use super::network::{open_mask, query_preds};
 use rustc_hash::FxHashMap;
 use rustc_hash::FxHashSet;
 use smallvec::SmallVec;
@@ -120,7 +120,7 @@ impl Clause {
         let cnf = Some(vec![
             self.lits
                 .iter()
-                .map(|l| super::ground::CLit {
+                .map(|l| CLit {
                     atom: CAtom {
                         pred: l.pred,
                         args: l.args.iter().map(|&v| CTerm::Var(v)).collect(),

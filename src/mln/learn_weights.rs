@@ -9,14 +9,15 @@
 //! Generative learning maximises weighted pseudo-log-likelihood over all predicates (each
 //! predicate's terms weighted by 1/its number of groundings, as Alchemy's WPLL).
 
+use super::compile::{CFormula, compile};
 use super::compiled::{fast_clauses, for_each_live};
 use super::database::Database;
 use super::dense::{Dense, Mode, Schema};
 use super::error::MlnError;
 use super::exact::{components, enumerate, world_count};
-use super::ground::{CFormula, Network, compile, open_mask, query_preds};
 use super::lbfgs::minimize;
 use super::model::Mln;
+use super::network::{Network, open_mask, query_preds};
 
 /// Discriminative (conditional likelihood of the query predicates) or generative
 /// (pseudo-likelihood of all predicates).

@@ -5,11 +5,12 @@
 //! the value that lowers the total cost most. Hard formulas cost more than all soft
 //! weights together. Blocks move as one variable (exactly one atom stays true).
 
+use super::compile::compile;
 use super::database::Database;
 use super::dense::Mode;
 use super::error::MlnError;
-use super::ground::{Network, compile, query_preds};
 use super::model::{GroundAtom, Mln};
+use super::network::{Network, query_preds};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 

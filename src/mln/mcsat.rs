@@ -23,8 +23,8 @@
 
 use super::database::Database;
 use super::error::MlnError;
-use super::ground::{Network, find_root, marginals_by};
 use super::model::{GroundAtom, Mln};
+use super::network::{Network, find_root, marginals_by};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 

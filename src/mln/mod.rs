@@ -1,14 +1,16 @@
 //! Markov logic engine in Alchemy's file syntax. Knows nothing of sorting.
 //!
 //! Layers, top to bottom: `syntax` (parse/print `.mln` and `.db`), `model` (the MLN as
-//! data), `dense` (a database indexed against an MLN), `ground` (compiled formulas and
-//! grounding with evidence simplification), then the algorithms: `exact`, `compiled`
+//! data), `dense` (a database indexed against an MLN), `compile` (formulas against the
+//! declarations), `ground` (grounding with evidence simplification), `network` (the
+//! ground network of one database and its marginals), then the algorithms: `exact`, `compiled`
 //! (the fast per-decision query), `explain` (its log-odds as
 //! clause contributions), `mcsat`, `maxwalksat`, `learn_weights`, `learn_struct`,
 //! and `cli`. Nothing here prints.
 #![allow(clippy::needless_range_loop)] // dense index arithmetic reads clearer with indices
 
 pub mod cli;
+mod compile;
 mod compiled;
 mod database;
 mod dense;
@@ -22,6 +24,7 @@ mod learn_weights;
 mod maxwalksat;
 mod mcsat;
 mod model;
+mod network;
 mod syntax;
 
 pub use compiled::CompiledQuery;
