@@ -1,26 +1,37 @@
 //! Structure learning by beam search over clauses (after Kok & Domingos 2005, simplified).
 //! Start: the given formulas plus a unit clause for each query predicate; the beam starts
 //! from the unit clauses, the given soft clauses (over variables, one query literal) and
-//! every clause accepted so far. Each round runs
-//! a beam search for the single clause whose addition most improves the score (the
-//! conditional log-likelihood of the query predicates after relearning all weights,
-//! averaged per query grounding, minus `penalty` per literal of the learned clauses), adds it, and repeats until
-//! no clause improves the score. Refinements: add a literal (either sign) that shares a
-//! variable with the clause, or flip a literal's sign. Honest simplifications: every
-//! candidate has exactly one query literal (with the evidence closed world, a clause
-//! without one is a constant and contributes nothing to the conditional likelihood), so
-//! candidates are scored on the fast factorised path with exact likelihood; the dense
-//! evidence of every database and the feature column of every accepted clause are cached.
+//! every clause accepted so far. Each round runs a beam search for the single clause whose
+//! addition most improves the score (the conditional log-likelihood of the query
+//! predicates after relearning all weights, averaged per query grounding, minus `penalty`
+//! per literal of the learned clauses), adds it, and repeats until no clause improves the
+//! score. Refinements: add a literal (either sign) that shares a variable with the clause,
+//! or flip a literal's sign. Honest simplifications: every candidate has exactly one query
+//! literal (with the evidence closed world, a clause without one is a constant and
+//! contributes nothing to the conditional likelihood), so candidates are scored on the
+//! fast factorised path with exact likelihood; the dense evidence of every database and
+//! the feature column of every accepted clause are cached.
+//!
+//! `clause` holds the candidates and their keys, `cache` the counts kept across searches,
+//! `basis` the span that tells a redundant candidate; the search is here.
 
-use super::compile::{CAtom, CExpr, CFormula, CLit, CTerm, compile, compile_one};
+mod basis;
+mod cache;
+mod clause;
+
+pub use cache::ColumnCache;
+
+use super::compile::{CFormula, compile, compile_one};
 use super::compiled::{FastClause, fast_clauses, for_each_live};
 use super::database::Database;
-use super::dense::{Dense, Mode, Schema, Truth};
+use super::dense::{Dense, Mode, Schema};
 use super::error::MlnError;
 use super::ground::next_combination;
 use super::learn_weights::{BaseClasses, FastRows, fast_column, fast_rows};
-use super::model::{Formula, Mln, Term, WeightedFormula};
+use super::model::{Mln, WeightedFormula};
 use super::network::{open_mask, query_preds};
+use basis::{Basis, REDUNDANT};
+use clause::{Clause, Lit, given_seed};
 use rustc_hash::FxHashMap;
 use rustc_hash::FxHashSet;
 use smallvec::SmallVec;
@@ -59,122 +70,6 @@ impl Default for StructureOptions {
     }
 }
 
-#[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord)]
-struct Lit {
-    pred: usize,
-    /// Its variables, inline up to two (a search clones and compares hundreds of
-    /// thousands of literals, and a vector each was most of its allocations).
-    args: SmallVec<[usize; 2]>,
-    pos: bool,
-}
-
-#[derive(Debug, Clone)]
-struct Clause {
-    lits: Vec<Lit>,
-    var_types: Vec<usize>,
-}
-
-impl Clause {
-    /// A canonical key: literals sorted, variables renamed by first occurrence (repeated
-    /// until stable, which identifies the usual renamings).
-    fn key(&self, open: &[bool]) -> Vec<Lit> {
-        let mut lits = self.lits.clone();
-        // flipping the query literal only negates the feature (same model): ignore its sign
-        for l in &mut lits {
-            if open[l.pred] {
-                l.pos = true;
-            }
-        }
-        for _ in 0..3 {
-            lits.sort();
-            let mut map: Vec<Option<usize>> = vec![None; self.var_types.len()];
-            let mut next = 0;
-            for l in &mut lits {
-                for a in &mut l.args {
-                    let m = *map[*a].get_or_insert_with(|| {
-                        next += 1;
-                        next - 1
-                    });
-                    *a = m;
-                }
-            }
-        }
-        lits.sort();
-        lits
-    }
-
-    /// The clause compiled as the grounder takes it (one Or of literals, typed variables).
-    fn to_cformula(&self) -> CFormula {
-        let lits: Vec<CExpr> = self
-            .lits
-            .iter()
-            .map(|l| {
-                let a = CExpr::Atom(CAtom {
-                    pred: l.pred,
-                    args: l.args.iter().map(|&v| CTerm::Var(v)).collect(),
-                });
-                if l.pos { a } else { CExpr::Not(Box::new(a)) }
-            })
-            .collect();
-        let expr = CExpr::Or(lits);
-        let cnf = Some(vec![
-            self.lits
-                .iter()
-                .map(|l| CLit {
-                    atom: CAtom {
-                        pred: l.pred,
-                        args: l.args.iter().map(|&v| CTerm::Var(v)).collect(),
-                    },
-                    pos: l.pos,
-                })
-                .collect(),
-        ]);
-        let mut free: Vec<usize> = Vec::new();
-        for l in &self.lits {
-            for &a in &l.args {
-                if !free.contains(&a) {
-                    free.push(a);
-                }
-            }
-        }
-        CFormula {
-            weight: Some(0.0),
-            var_types: self.var_types.clone(),
-            free,
-            expr,
-            cnf,
-        }
-    }
-
-    /// The clause as a formula of the MLN, its variables named a, b, c, ... in order.
-    fn to_formula(&self, mln: &Mln) -> Formula {
-        const NAMES: [&str; 12] = ["a", "b", "c", "d", "e", "f", "g", "h", "i", "j", "k", "l"];
-        let name = |v: usize| {
-            if v < NAMES.len() {
-                NAMES[v].to_string()
-            } else {
-                format!("x{v}")
-            }
-        };
-        let parts: Vec<Formula> = self
-            .lits
-            .iter()
-            .map(|l| {
-                let a = Formula::Atom {
-                    pred: mln.preds[l.pred].name.clone(),
-                    args: l.args.iter().map(|&v| Term::Var(name(v))).collect(),
-                };
-                if l.pos { a } else { Formula::Not(Box::new(a)) }
-            })
-            .collect();
-        if parts.len() == 1 {
-            parts.into_iter().next().expect("one")
-        } else {
-            Formula::Or(parts)
-        }
-    }
-}
-
 struct Search<'a> {
     mln: &'a Mln,
     dense: Vec<Dense<'a>>,
@@ -191,111 +86,6 @@ struct Search<'a> {
     /// The counts of earlier searches, and each database's slot there.
     cache: ColumnCache,
     slot: Vec<u32>,
-}
-
-/// What structure searches leave for the next ones over much the same databases (a model
-/// relearned with a few more examples, another teaching of the same starts): every
-/// clause's live groundings in every database met, by the database's content, so that a
-/// clause is walked once per distinct database. The results are the same without it.
-#[derive(Default)]
-pub struct ColumnCache {
-    /// The MLN (in Alchemy syntax) and query predicates the counts are for.
-    signature: (String, Vec<usize>),
-    /// Every database met, as the walk reads it, by its slot.
-    slots: FxHashMap<Walked, u32>,
-    /// Per clause key, per slot: where its counts start in `counts` (`NOT_COUNTED` if not).
-    segments: FxHashMap<Vec<Lit>, Vec<u32>>,
-    /// The counts (small integers, exact in f32), one database's run after another.
-    counts: Vec<f32>,
-}
-
-/// A slot whose counts of a clause are not kept.
-const NOT_COUNTED: u32 = u32::MAX;
-/// Counts and their places kept at most (4 bytes each: 32 MB); past it the next search
-/// starts the cache afresh.
-const MAX_CACHED_COUNTS: usize = 1 << 23;
-
-impl std::fmt::Debug for ColumnCache {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(
-            f,
-            "ColumnCache({} databases, {} clauses, {} counts)",
-            self.slots.len(),
-            self.segments.len(),
-            self.counts.len()
-        )
-    }
-}
-
-impl ColumnCache {
-    /// Ready for a search of `signature`: emptied when it was for another MLN or is full.
-    fn prepare(&mut self, signature: (String, Vec<usize>)) {
-        let places: usize = self.segments.values().map(Vec::len).sum();
-        if self.signature != signature || self.counts.len() + places > MAX_CACHED_COUNTS {
-            *self = ColumnCache {
-                signature,
-                ..ColumnCache::default()
-            };
-        }
-    }
-
-    /// The slot of a database, a new one when its content was not met.
-    fn slot(&mut self, d: &Dense<'_>) -> u32 {
-        let next = self.slots.len() as u32;
-        *self.slots.entry(walked(d)).or_insert(next)
-    }
-
-    /// The counts of clause `key` in every database of `slots`, in `out` at `offsets`:
-    /// copied where they were kept, else walked by `walk(database, its run of out)` and
-    /// kept (unless one is not exact in f32; it is then walked again when met again).
-    fn counts(
-        &mut self,
-        key: &[Lit],
-        slots: &[u32],
-        offsets: &[usize],
-        out: &mut [f64],
-        walk: &mut dyn FnMut(usize, &mut [f64]),
-    ) {
-        if !self.segments.contains_key(key) {
-            self.segments.insert(key.to_vec(), Vec::new());
-        }
-        let starts = self.segments.get_mut(key).expect("inserted");
-        for (di, &slot) in slots.iter().enumerate() {
-            let seg = &mut out[offsets[di]..offsets[di + 1]];
-            let slot = slot as usize;
-            if let Some(&start) = starts.get(slot).filter(|&&s| s != NOT_COUNTED) {
-                let kept = &self.counts[start as usize..start as usize + seg.len()];
-                for (x, &y) in seg.iter_mut().zip(kept) {
-                    *x = f64::from(y);
-                }
-                continue;
-            }
-            walk(di, seg);
-            let Ok(start) = u32::try_from(self.counts.len()) else {
-                continue;
-            };
-            if seg.iter().all(|&x| f64::from(x as f32) == x) {
-                self.counts.extend(seg.iter().map(|&x| x as f32));
-                if starts.len() <= slot {
-                    starts.resize(slot + 1, NOT_COUNTED);
-                }
-                starts[slot] = start;
-            }
-        }
-    }
-}
-
-/// A database as the walk of a clause reads it (equal ones have equal counts): its
-/// constants by type and its truth values.
-type Walked = (Vec<Vec<String>>, Vec<Truth>);
-
-fn walked(d: &Dense<'_>) -> Walked {
-    let consts = d
-        .consts
-        .iter()
-        .map(|c| c.iter().map(|s| s.to_string()).collect())
-        .collect();
-    (consts, d.val.clone())
 }
 
 impl<'a> Search<'a> {
@@ -595,64 +385,9 @@ fn signed(col: Vec<f64>, positive: bool) -> Vec<f64> {
     }
 }
 
-/// Relative squared residual below which a candidate feature counts as redundant.
-const REDUNDANT: f64 = 1e-6;
-
-/// An orthonormal basis of the accepted feature columns, each centred within every group
-/// (a per-group constant does not change a conditional distribution). A candidate whose
-/// centred column lies in the span adds nothing but a way to split weights under the prior,
-/// so it is rejected (sign flips, symmetric copies, complements).
-struct Basis {
-    groups: Vec<(usize, usize)>,
-    q: Vec<Vec<f64>>,
-}
-
-impl Basis {
-    /// `col` less its mean within each group.
-    fn center(&self, col: &[f64]) -> Vec<f64> {
-        let mut x = col.to_vec();
-        for &(start, len) in &self.groups {
-            let m = x[start..start + len].iter().sum::<f64>() / len as f64;
-            x[start..start + len].iter_mut().for_each(|v| *v -= m);
-        }
-        x
-    }
-    /// `x` less its projection on every basis vector (Gram-Schmidt).
-    fn project_out(&self, x: &mut [f64]) {
-        for q in &self.q {
-            let d: f64 = q.iter().zip(x.iter()).map(|(a, b)| a * b).sum();
-            x.iter_mut().zip(q).for_each(|(v, a)| *v -= d * a);
-        }
-    }
-    /// Squared norm of the part of the centred column outside the span, relative to the
-    /// centred column's norm (0 for a constant column).
-    fn residual(&self, col: &[f64]) -> f64 {
-        let mut x = self.center(col);
-        let n0: f64 = x.iter().map(|v| v * v).sum();
-        if n0 < 1e-12 {
-            return 0.0;
-        }
-        self.project_out(&mut x);
-        x.iter().map(|v| v * v).sum::<f64>() / n0
-    }
-    /// Adds `col`'s centred direction to the basis, projected out twice (for numerical
-    /// orthogonality) and normalised, unless nothing of it is new.
-    fn add(&mut self, col: &[f64]) {
-        let mut x = self.center(col);
-        self.project_out(&mut x);
-        self.project_out(&mut x);
-        let n: f64 = x.iter().map(|v| v * v).sum::<f64>().sqrt();
-        if n > 1e-9 {
-            x.iter_mut().for_each(|v| *v /= n);
-            self.q.push(x);
-        }
-    }
-}
-
 /// Learns clauses (and weights) for the query predicates from the training databases.
 /// Returns the input MLN's formulas (soft ones reweighted) followed by the learned clauses.
-/// (Its arguments are `learn_weights`'s on purpose, as Alchemy's learnstruct takes
-/// learnwts's inputs: the two signatures look alike and stay two.)
+/// It takes `learn_weights`'s inputs, as Alchemy's learnstruct takes learnwts's.
 pub fn learn_structure(
     mln: &Mln,
     train: &[Database],
@@ -821,39 +556,6 @@ fn given_clauses(mln: &Mln, cf: &[CFormula], open: &[bool]) -> Result<Vec<FastCl
     })
 }
 
-/// A given soft formula as a starting clause of the search: a clause over variables only
-/// (no constants) with exactly one query literal, its variables renumbered in order.
-fn given_seed(f: &CFormula, open: &[bool]) -> Option<Clause> {
-    let cl = f.single_clause()?;
-    if cl.iter().filter(|l| open[l.atom.pred]).count() != 1 {
-        return None;
-    }
-    let mut map: Vec<Option<usize>> = vec![None; f.var_types.len()];
-    let mut var_types = Vec::new();
-    let mut lits = Vec::new();
-    for l in cl {
-        let mut args = SmallVec::new();
-        for t in &l.atom.args {
-            match t {
-                CTerm::Var(v) => {
-                    let m = *map[*v].get_or_insert_with(|| {
-                        var_types.push(f.var_types[*v]);
-                        var_types.len() - 1
-                    });
-                    args.push(m);
-                }
-                CTerm::Const(_) => return None,
-            }
-        }
-        lits.push(Lit {
-            pred: l.atom.pred,
-            args,
-            pos: l.pos,
-        });
-    }
-    Some(Clause { lits, var_types })
-}
-
 /// What one round of the search starts from: the clauses it refines, the keys it must not
 /// find again, the accepted features' span and weights, and how the score is counted.
 struct Round<'r> {
@@ -879,68 +581,4 @@ fn assemble(mln: &Mln, w: &[f64], learned: &[Clause]) -> Result<Mln, MlnError> {
         });
     }
     Ok(out)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use rand::{Rng, SeedableRng};
-
-    /// `count` databases of 4 things with random P and R; Goto is mostly the thing with
-    /// both (few distinct databases, so that the searches meet the same ones again).
-    fn databases(seed: u64, count: usize) -> Vec<Database> {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-        (0..count)
-            .map(|_| {
-                let mut db = Database::new();
-                let star = rng.random_range(0..4);
-                for i in 0..4 {
-                    let c = format!("T{i}");
-                    db.add("P", &[&c], i == star || rng.random_bool(0.3))
-                        .unwrap();
-                    db.add("R", &[&c], i == star).unwrap();
-                }
-                let target = if rng.random_bool(0.8) {
-                    star
-                } else {
-                    (star + 1) % 4
-                };
-                db.add("Goto", &[&format!("T{target}")], true).unwrap();
-                db
-            })
-            .collect()
-    }
-
-    /// Searches with one cache carried through growing, shrinking, repeated and other
-    /// MLNs' data learn what searches without it learn, to the bit, and the cache does
-    /// walk each distinct database once per clause.
-    #[test]
-    fn a_cache_carried_across_searches_changes_no_result() {
-        let mln = Mln::parse("P(thing)\nR(thing)\nGoto(thing!)\n", "g.mln").unwrap();
-        let other = Mln::parse("P(thing)\nR(thing)\nGoto(thing)\n", "o.mln").unwrap();
-        let all = databases(7, 60);
-        let mut cache = ColumnCache::default();
-        let opts = StructureOptions::default();
-        for (m, train) in [
-            (&mln, &all[..20]),
-            (&mln, &all[..40]),
-            (&mln, &all[10..25]),
-            (&other, &all[..30]),
-            (&mln, &all[..]),
-        ] {
-            let cached = learn_structure_cached(m, train, &["Goto"], &opts, &mut cache).unwrap();
-            let fresh = learn_structure(m, train, &["Goto"], &opts).unwrap();
-            assert_eq!(cached.to_alchemy(), fresh.to_alchemy());
-            let weights = |x: &Mln| {
-                x.formulas()
-                    .iter()
-                    .map(|f| f.weight().map(f64::to_bits))
-                    .collect::<Vec<_>>()
-            };
-            assert_eq!(weights(&cached), weights(&fresh));
-        }
-        // the 60 databases have few distinct contents, each kept once
-        assert!(cache.slots.len() < 60, "{cache:?}");
-        assert!(!cache.segments.is_empty() && !cache.counts.is_empty());
-    }
 }
