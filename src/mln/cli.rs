@@ -197,7 +197,7 @@ pub fn run(args: &[String]) -> Result<String, MlnError> {
 }
 
 fn infer(args: &[String]) -> Result<String, MlnError> {
-    // the same shape as learnwts' and learnstruct's lists: each verb's own flags, one a line
+    // the flags infer takes, one a line, Alchemy's spelling beside ours
     let f = Flags::parse(
         args,
         &[

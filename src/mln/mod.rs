@@ -1,6 +1,6 @@
 //! Markov logic engine in Alchemy's file syntax. Knows nothing of sorting.
 //!
-//! Layers, top to bottom: `syntax` (parse/print `.mln` and `.db`), `model` (the MLN as
+//! Layers, top to bottom: `syntax` (parse `.mln` and `.db`), `model` (the MLN as
 //! data), `dense` (a database indexed against an MLN), `compile` (formulas against the
 //! declarations), `ground` (grounding with evidence simplification), `network` (the
 //! ground network of one database and its marginals), then the algorithms: `exact`, `compiled`
