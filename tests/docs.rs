@@ -177,6 +177,16 @@ fn every_chapter_is_in_the_summary() {
 }
 
 #[test]
+fn the_readme_is_a_front_door() {
+    let readme = fs::read_to_string(root().join("README.md")).unwrap();
+    let lines = readme.lines().count();
+    assert!(
+        lines <= 300,
+        "README.md has {lines} lines: the reference belongs in docs/src"
+    );
+}
+
+#[test]
 fn the_checker_finds_what_is_broken() {
     let from = root().join("docs/src/app.md");
     assert_eq!(broken(&from, "saves.md"), None);
