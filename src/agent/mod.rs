@@ -16,3 +16,4 @@ pub use session::{
     DecisionStats, DecisionView, EpisodeRow, EpisodeTrace, ModelView, Refused, ReplayStep, Session,
     SessionConfig, StepReport, TraceStep, room_text,
 };
+pub use session::{FORMAT_VERSION, Invalid, SessionFile};

@@ -23,11 +23,13 @@ use rustc_hash::FxHashMap;
 use std::fmt;
 use std::sync::Arc;
 
+mod file;
 mod resume;
 mod trace;
 mod trace_file;
 
 use super::kinds::{AgentKind, Controller, Phase};
+pub use file::{FORMAT_VERSION, Invalid, SessionFile};
 pub use report::{DecisionStats, DecisionView, EpisodeRow, ModelView, Refused, StepReport};
 pub use trace::{EpisodeTrace, ReplayStep, TraceStep, room_text};
 

@@ -11,6 +11,7 @@ const MAX_COORDINATE: f64 = 1e6;
 use crate::escape::escape_controls;
 use serde::Deserialize;
 use std::collections::BTreeMap;
+use std::fmt::Write;
 use std::ops::Range;
 use std::path::Path;
 use toml::Spanned;
@@ -165,6 +166,49 @@ impl Layout {
             timing,
             step_cap,
         })
+    }
+
+    /// The layout as the text of a layout file (`layouts/*.toml`'s keys), which `from_toml`
+    /// reads back as the same layout: how a saved session holds its room.
+    pub fn to_toml(&self) -> String {
+        let mut s = String::new();
+        let quoted = |x: &str| toml::Value::String(x.to_string()).to_string();
+        let _ = writeln!(s, "name = {}", quoted(&self.name));
+        let _ = writeln!(s, "objects = {}", self.objects);
+        let _ = writeln!(s, "baskets = {}", self.baskets);
+        let palette: Vec<String> = self.palette.iter().map(|c| quoted(&c.name())).collect();
+        let _ = writeln!(s, "palette = [{}]", palette.join(", "));
+        let _ = writeln!(s, "step_cap = {}", self.step_cap);
+        let float = |x: f64| toml::Value::Float(x).to_string();
+        let _ = writeln!(
+            s,
+            "\n[timing]\nspeed = {}\nnoise_sd = {}",
+            float(self.timing.speed),
+            float(self.timing.noise_sd)
+        );
+        for p in &self.positions {
+            let _ = writeln!(
+                s,
+                "\n[[positions]]\nname = {}\nx = {}\ny = {}",
+                quoted(&p.name),
+                float(p.x),
+                float(p.y)
+            );
+        }
+        if self.pinned.iter().any(Option::is_some) {
+            s.push_str("\n[placement]\n");
+            for (i, pin) in self.pinned.iter().enumerate() {
+                if let Some(p) = pin {
+                    let thing = if i < self.objects {
+                        format!("O{}", i + 1)
+                    } else {
+                        format!("B{}", i + 1 - self.objects)
+                    };
+                    let _ = writeln!(s, "{thing} = {}", quoted(&self.positions[*p].name));
+                }
+            }
+        }
+        s
     }
 
     pub fn n_things(&self) -> usize {
@@ -601,6 +645,14 @@ mod tests {
         let l = Layout::classic();
         assert_eq!((l.objects, l.baskets, l.positions.len()), (3, 3, 6));
         assert!(l.pinned.iter().all(Option::is_some));
+    }
+
+    #[test]
+    fn a_layout_written_as_toml_reads_back_as_itself() {
+        for layout in [Layout::classic(), Layout::large()] {
+            let again = Layout::from_toml(&layout.to_toml(), &layout.name).unwrap();
+            assert_eq!(again, layout, "{}", layout.name);
+        }
     }
 
     #[test]

@@ -2,42 +2,20 @@
 //! needs to go on exactly where it stopped (the room, the config, where every random stream
 //! stands, D_pi and D_Phi, the learned MLNs in Alchemy syntax, both Q-tables, the episode
 //! history and the episode in progress). Saving then loading then saving gives the same
-//! bytes; a session resumed and run on gives the same CSV as one never stopped.
+//! bytes; a session resumed and run on gives the same CSV as one never stopped. The
+//! file's shape and its conversion belong to the session (`agent::SessionFile`); this
+//! module reads and writes the text, and says where in it a refusal stands.
 
-pub mod file;
-
-use crate::agent::Session;
+use crate::agent::{Session, SessionFile};
 use crate::domain::Layout;
 use crate::files::FileError;
-use file::SessionFile;
-use std::fmt::Write;
 use std::path::Path;
 
-/// The session file format this sorter writes and reads.
-pub const FORMAT_VERSION: u32 = 1;
 /// Largest session file read (a session of 1000 episodes takes well under 1 MB).
 const MAX_SAVE_BYTES: u64 = 256 << 20;
 /// Where the app saves by default and autosaves.
 pub const SAVES_DIR: &str = "saves";
 pub const AUTOSAVE: &str = "saves/autosave.toml";
-
-/// A part of a session file that does not fit the rest: the key it sits at (a dotted path
-/// with array indices, `history[3].frac_pi`) and what was expected.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{key}: {message}")]
-pub struct Invalid {
-    pub key: String,
-    pub message: String,
-}
-
-impl Invalid {
-    pub fn new(key: &str, message: impl Into<String>) -> Invalid {
-        Invalid {
-            key: key.to_string(),
-            message: message.into(),
-        }
-    }
-}
 
 /// A session file that could not be read: `file:line: key: what was expected`.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -47,48 +25,6 @@ pub struct SaveError {
     /// 1-based, when the place is known.
     pub line: Option<usize>,
     pub message: String,
-}
-
-/// The layout as a layout file (`layouts/*.toml`'s keys), so that a save holds its room.
-pub fn layout_toml(layout: &Layout) -> String {
-    let mut s = String::new();
-    let quoted = |x: &str| toml::Value::String(x.to_string()).to_string();
-    let _ = writeln!(s, "name = {}", quoted(&layout.name));
-    let _ = writeln!(s, "objects = {}", layout.objects);
-    let _ = writeln!(s, "baskets = {}", layout.baskets);
-    let palette: Vec<String> = layout.palette.iter().map(|c| quoted(&c.name())).collect();
-    let _ = writeln!(s, "palette = [{}]", palette.join(", "));
-    let _ = writeln!(s, "step_cap = {}", layout.step_cap);
-    let float = |x: f64| toml::Value::Float(x).to_string();
-    let _ = writeln!(
-        s,
-        "\n[timing]\nspeed = {}\nnoise_sd = {}",
-        float(layout.timing.speed),
-        float(layout.timing.noise_sd)
-    );
-    for p in &layout.positions {
-        let _ = writeln!(
-            s,
-            "\n[[positions]]\nname = {}\nx = {}\ny = {}",
-            quoted(&p.name),
-            float(p.x),
-            float(p.y)
-        );
-    }
-    if layout.pinned.iter().any(Option::is_some) {
-        s.push_str("\n[placement]\n");
-        for (i, pin) in layout.pinned.iter().enumerate() {
-            if let Some(p) = pin {
-                let thing = if i < layout.objects {
-                    format!("O{}", i + 1)
-                } else {
-                    format!("B{}", i + 1 - layout.objects)
-                };
-                let _ = writeln!(s, "{thing} = {}", quoted(&layout.positions[*p].name));
-            }
-        }
-    }
-    s
 }
 
 /// The session as the text of a session file.
@@ -181,21 +117,4 @@ fn line_of(text: &str, key: &str) -> Option<usize> {
         prefix = path;
     }
     Some(at + 1)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_layout_written_into_a_save_reads_back_as_itself() {
-        for (name, text) in [
-            ("classic", include_str!("../../layouts/classic.toml")),
-            ("large", include_str!("../../layouts/large.toml")),
-        ] {
-            let layout = Layout::from_toml(text, name).unwrap();
-            let again = Layout::from_toml(&layout_toml(&layout), name).unwrap();
-            assert_eq!(again, layout, "{name}");
-        }
-    }
 }

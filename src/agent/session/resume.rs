@@ -1,22 +1,15 @@
-//! A session to and from its saved form (`save::SessionFile`): everything needed to go on
+//! A session to and from its saved form (`file::SessionFile`): everything needed to go on
 //! exactly where it stopped. The models' output cache is left out: it is a pure function of
 //! the models and is refilled as states are met.
 
+use super::file::*;
 use super::trace_file::{replays_of, trace_file};
 use super::*;
 use crate::domain::{Colour, MAX_ACTIONS};
 use crate::instruct::{LearnedMln, PhiBinding, PiModel};
-use crate::save::file::*;
-use crate::save::layout_toml;
-use crate::save::{FORMAT_VERSION, Invalid};
 
 fn text<T: fmt::Display>(x: T) -> String {
     x.to_string()
-}
-
-fn number<T: std::str::FromStr>(s: &str, key: &str, what: &str) -> Result<T, Invalid> {
-    s.parse()
-        .map_err(|_| Invalid::new(key, format!("expected {what}, found `{s}`")))
 }
 
 fn word_pos(rng: &ChaCha8Rng) -> String {
@@ -349,7 +342,7 @@ impl Session {
         let (block, next_fresh) = self.schedule.position();
         SessionFile {
             format_version: FORMAT_VERSION,
-            layout: layout_toml(&self.config.layout),
+            layout: self.config.layout.to_toml(),
             config: config_file(&self.config),
             streams: StreamsFile {
                 env: word_pos(self.env.rng()),

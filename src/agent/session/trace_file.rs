@@ -5,12 +5,11 @@
 //! (`tie:vetoed|model:confidence:proposal:option/p;...|...`). Options are indices
 //! (`Action::index`); numbers are written so that they read back exactly.
 
+use super::file::{Invalid, ReplayFile, SessionFile, number};
 use super::resume::{each_of, state_file, state_of};
 use super::{Controller, DecisionView, EpisodeTrace, ModelView, TraceStep};
 use crate::domain::{Action, ActionSet, Layout, State, apply};
 use crate::instruct::{Instruction, Spoken, pi_reading};
-use crate::save::Invalid;
-use crate::save::file::{ReplayFile, SessionFile};
 use std::fmt::Write;
 
 pub(super) fn trace_file(t: &EpisodeTrace) -> ReplayFile {
@@ -212,7 +211,7 @@ impl Line<'_> {
     }
 
     fn number<T: std::str::FromStr>(&self, s: &str, what: &str) -> Result<T, Invalid> {
-        s.parse().map_err(|_| self.bad(what, s))
+        number(s, self.at, what)
     }
 
     fn controller(&self, s: &str) -> Result<Controller, Invalid> {

@@ -1,14 +1,40 @@
-//! The session file's shape: plain serde structs, readable in TOML. Numbers that do not fit
-//! TOML's 64-bit signed integers (seeds, random-stream positions, packed state keys,
-//! fingerprints) are written as text; options and things by their names.
+//! The session file's shape: plain serde structs, readable in TOML, and what reading one
+//! may find wrong ([`Invalid`]). The session owns its saved form: `resume` converts both
+//! ways and `save` only reads and writes the text. Numbers that do not fit TOML's 64-bit
+//! signed integers (seeds, random-stream positions, packed state keys, fingerprints) are
+//! written as text; options and things by their names.
 
 use crate::agent::EpisodeRow;
 use crate::mln::StructureOptions;
 use crate::rl::QConfig;
 use serde::{Deserialize, Serialize};
 
-// The structs below share their shape (serde's derives, then fields): each is one table of
-// the file, read and written by `agent::session::resume`.
+/// The session file format this sorter writes and reads.
+pub const FORMAT_VERSION: u32 = 1;
+
+/// A part of a session file that does not fit the rest: the key it sits at (a dotted path
+/// with array indices, `history[3].frac_pi`) and what was expected.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{key}: {message}")]
+pub struct Invalid {
+    pub key: String,
+    pub message: String,
+}
+
+impl Invalid {
+    pub fn new(key: &str, message: impl Into<String>) -> Invalid {
+        Invalid {
+            key: key.to_string(),
+            message: message.into(),
+        }
+    }
+}
+
+/// The number `s` reads as, or what was expected there (`what`) at `key`.
+pub fn number<T: std::str::FromStr>(s: &str, key: &str, what: &str) -> Result<T, Invalid> {
+    s.parse()
+        .map_err(|_| Invalid::new(key, format!("expected {what}, found `{s}`")))
+}
 
 #[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
 #[serde(deny_unknown_fields)]
