@@ -23,7 +23,9 @@ use rustc_hash::FxHashMap;
 use std::fmt;
 use std::sync::Arc;
 
+mod decide;
 mod file;
+mod learn;
 mod resume;
 mod trace;
 mod trace_file;
@@ -96,15 +98,6 @@ fn slot(c: Controller) -> usize {
         Controller::Phi => 1,
         Controller::Q | Controller::Teacher => 2,
     }
-}
-
-/// What every model's view of one decision shares: the state's key, the options not
-/// vetoed, the best Q-value there and the Q-learner's visits.
-struct AtState {
-    key: u128,
-    allowed: ActionSet,
-    best_q: f64,
-    visits: u32,
 }
 
 /// Running counts of the episode in progress.
@@ -414,72 +407,6 @@ impl Session {
         }
     }
 
-    /// The training episodes are over and the models have not seen all the examples (the
-    /// teacher's, or those the robot earned since): true only between episodes, so that a
-    /// relearning never changes the models mid-episode.
-    pub fn needs_model_learning(&self) -> bool {
-        self.phase() == Phase::Test
-            && self.tally.steps == 0
-            && self.config.agent != AgentKind::Q
-            && !self.data.pi.is_empty()
-            && (self.models.is_none() || self.models_version != self.data_version)
-    }
-
-    /// How many times the models were learned (the first time, and every relearning).
-    pub fn learnings(&self) -> u32 {
-        self.learnings
-    }
-
-    /// Whether the models were learned at least once (a later learning is a relearning
-    /// from the examples the robot earned or from more teaching).
-    pub fn has_models(&self) -> bool {
-        self.models.is_some()
-    }
-
-    pub fn training_data(&self) -> TrainingData {
-        self.data.clone()
-    }
-
-    /// The model learning this session needs now, to run here or on another thread.
-    pub fn learning_job(&self) -> crate::instruct::LearningJob {
-        crate::instruct::LearningJob {
-            form: self.config.pi_form,
-            data: self.training_data(),
-            structure: self.config.structure.clone(),
-            previous: self.models.clone(),
-            columns: self
-                .models
-                .as_ref()
-                .map(Models::columns)
-                .unwrap_or_default(),
-        }
-    }
-
-    pub fn set_models(&mut self, models: Models) {
-        if let Some(old) = self.models.replace(models) {
-            self.earlier_models.push(Arc::new(old));
-        }
-        self.learnings += 1;
-        self.models_version = self.data_version;
-        self.outputs.clear();
-    }
-
-    /// Learns the models here and now (the runner's way; the TUI learns on a thread).
-    pub fn learn_models(
-        &mut self,
-        progress: &mut dyn FnMut(&str, f64),
-    ) -> Result<(), crate::mln::MlnError> {
-        let models = self.learning_job().run(progress)?;
-        self.set_models(models);
-        Ok(())
-    }
-
-    /// Hands control back to the teacher for `episodes` more episodes, starting now.
-    pub fn teach_more(&mut self, episodes: u32) {
-        self.train_until = self.episode + episodes;
-        self.episode_phase = Phase::Train;
-    }
-
     /// A teacher's gesture (training phase): both readings are stored, the pi reading is
     /// executed. Refused, changing nothing, when the pi reading is not admissible.
     pub fn instruct(&mut self, instruction: Instruction) -> Result<StepReport, Refused> {
@@ -600,183 +527,6 @@ impl Session {
         }
     }
 
-    /// The arbitration at the current state, for display.
-    pub fn decision_view(&mut self) -> Option<DecisionView> {
-        let state = *self.env.state();
-        (!state.is_done()).then(|| self.decide(&state))
-    }
-
-    fn decide(&mut self, state: &State) -> DecisionView {
-        let key = state.key().0;
-        let kind = self.config.confidence;
-        let critic = kind == ConfidenceKind::Critic;
-        // the same decision draws the same ties, whether it is shown first or not; only
-        // `Critic` draws, so the other measures do not seed a stream per decision
-        let mut draws = critic.then(|| {
-            let mut r = stream(self.config.seed, STREAM_TIES);
-            r.set_word_pos(u128::from(self.stats.decisions) * 64);
-            r
-        });
-        let critic_visits = self.q.state_visits(key);
-        let best_q = state
-            .admissible()
-            .iter()
-            .map(|a| self.q.value(key, a))
-            .fold(f64::NEG_INFINITY, f64::max);
-        let vetoed = if critic {
-            self.vetoed(state, best_q)
-        } else {
-            ActionSet::default()
-        };
-        let at = AtState {
-            key,
-            allowed: allowed(state.admissible(), vetoed),
-            best_q,
-            visits: critic_visits,
-        };
-        let mut models = Vec::with_capacity(3);
-        for &c in self.config.agent.controllers() {
-            models.extend(self.model_view(c, state, &at, draws.as_mut()));
-        }
-        let confidences: Vec<f64> = models.iter().map(|m| m.confidence).collect();
-        let (i, tie) = match draws.as_mut() {
-            Some(draws) => arbitrate_drawn(&confidences, draws),
-            None => arbitrate(&confidences),
-        };
-        DecisionView {
-            winner: models[i].controller,
-            tie,
-            models,
-            vetoed,
-        }
-    }
-
-    /// Controller `c`'s view of the decision at `state`: its distribution (under `Returns`
-    /// tempered by the Q-values, under `Critic` over the allowed options), its proposal
-    /// (a tie drawn from `draws` under `Critic`) and confidence; None when it has none.
-    fn model_view(
-        &mut self,
-        c: Controller,
-        state: &State,
-        at: &AtState,
-        draws: Option<&mut ChaCha8Rng>,
-    ) -> Option<ModelView> {
-        let kind = self.config.confidence;
-        let (distribution, visits) = match c {
-            Controller::Pi if self.models.is_some() => (self.pi_distribution(state), None),
-            Controller::Phi if self.models.is_some() => self.phi_distribution(state),
-            Controller::Q => (
-                (self.q).boltzmann(at.key, at.allowed, self.config.q_temperature),
-                Some(at.visits),
-            ),
-            _ => return None,
-        };
-        let distribution = if kind == ConfidenceKind::Returns && c != Controller::Q {
-            temper(
-                &distribution,
-                |a| self.q.value(at.key, a) - at.best_q,
-                at.visits,
-            )
-        } else if kind == ConfidenceKind::Critic {
-            crate::instruct::normalise(
-                (distribution.into_iter())
-                    .filter(|(a, _)| at.allowed.contains(*a))
-                    .collect(),
-            )
-        } else {
-            distribution
-        };
-        let proposal = match draws {
-            Some(draws) => {
-                let tops = top_ties(&distribution).0;
-                match tops.len() {
-                    0 => None,
-                    1 => Some(tops[0]),
-                    n => Some(tops[draws.random_range(0..n)]),
-                }
-            }
-            None => top_two(&distribution).0,
-        }?;
-        let confidence = confidence(kind, &distribution, &Evidence { visits });
-        Some(ModelView {
-            controller: c,
-            distribution,
-            confidence,
-            proposal,
-        })
-    }
-
-    /// Under `Critic`, the options a learner has found wrong at `state`: those the
-    /// Q-learner tried here and values `VETO_GAP` below the best option, and, where the
-    /// agent has a pi model, those its critic MLNs (learned from the options rewards
-    /// judged) give less than `VETO_BELOW` of being right, and those already taken from
-    /// `state` in this episode (coming back proves they led round in a cycle).
-    fn vetoed(&mut self, state: &State, best_q: f64) -> ActionSet {
-        let key = state.key().0;
-        let mut out = ActionSet::default();
-        for a in state.admissible().iter() {
-            if self.q.visits(key, a) > 0 && self.q.value(key, a) < best_q - VETO_GAP {
-                out.insert(a);
-            }
-        }
-        if let Some(taken) = self.tally.taken.get(&key) {
-            out = ActionSet(out.0 | taken.0);
-        }
-        if self.models.is_some() && self.config.agent.controllers().contains(&Controller::Pi) {
-            for &(a, p) in &self.model_outputs(state).critic {
-                if p < VETO_BELOW {
-                    out.insert(a);
-                }
-            }
-        }
-        out
-    }
-
-    fn model_outputs(&mut self, state: &State) -> &ModelOutputs {
-        let models = self.models.as_ref().expect("checked by caller");
-        self.outputs
-            .entry(state.key().0)
-            .or_insert_with(|| models.outputs(state))
-    }
-
-    fn pi_distribution(&mut self, state: &State) -> Vec<(Action, f64)> {
-        self.model_outputs(state).pi.clone()
-    }
-
-    fn binding_distribution(&mut self, state: &State) -> Vec<(Thing, f64)> {
-        self.model_outputs(state).binding.clone()
-    }
-
-    fn argmax_binding(&mut self, state: &State) -> Option<Thing> {
-        self.models.as_ref()?;
-        self.binding_distribution(state)
-            .into_iter()
-            .max_by(|a, b| a.1.total_cmp(&b.1))
-            .map(|(t, _)| t)
-    }
-
-    /// Sum over bindings x of P(Attend(x)) times the projected learner's softmax at
-    /// (s projected onto x); its evidence is the visits of the most probable projection.
-    fn phi_distribution(&mut self, state: &State) -> (Vec<(Action, f64)>, Option<u32>) {
-        let binding = self.binding_distribution(state);
-        let admissible = state.admissible();
-        let mut mix: Vec<(Action, f64)> = admissible.iter().map(|a| (a, 0.0)).collect();
-        for &(x, p) in &binding {
-            let d = self
-                .phi_q
-                .boltzmann(phi_key(state, x), admissible, self.config.q_temperature);
-            for (slot, (_, q)) in mix.iter_mut().zip(d) {
-                slot.1 += p * q;
-            }
-        }
-        let best = binding
-            .iter()
-            .max_by(|a, b| a.1.total_cmp(&b.1))
-            .map(|(t, _)| *t);
-        let visits = best.map_or(0, |x| self.phi_q.state_visits(phi_key(state, x)));
-        (crate::instruct::normalise(mix), Some(visits))
-    }
-
     fn execute(&mut self, action: Action, by: Controller, decided: Decided) -> StepReport {
         let before = *self.env.state();
         let outcome = self
@@ -824,80 +574,6 @@ impl Session {
             outcome,
             finished,
             why: None,
-        }
-    }
-
-    /// Rewards label options. A taught option the environment penalised is marked so in
-    /// D_pi; the robot's own option joins the earned examples when its reward surprised
-    /// the pi model: any penalty, or a bonus for an option it gave less than even odds.
-    fn label(&mut self, before: &State, action: Action, by: Controller, reward: f64) {
-        if !self.config.learn_from_rewards {
-            return;
-        }
-        let Some(verdict) = Verdict::of_reward(reward) else {
-            return;
-        };
-        // the teacher's examples are labelled whatever the agent, so that every agent of
-        // a seed holds the same training data (experiments share it)
-        if by == Controller::Teacher {
-            if let Some(e) = self.data.pi.last_mut() {
-                e.verdict = verdict;
-                self.data_version += 1;
-            }
-            return;
-        }
-        if !self.config.agent.controllers().contains(&Controller::Pi) {
-            return;
-        }
-        let surprised = match verdict {
-            Verdict::Penalised => true,
-            _ => self.models.is_some() && self.doubted(before, action),
-        };
-        if surprised && self.data.earned.len() < MAX_EARNED && !self.data.has_earned(before, action)
-        {
-            self.data.earned.push(PiExample {
-                state: *before,
-                action,
-                verdict,
-                taught: false,
-            });
-            // a penalty is a mistake to learn from at once; bonuses only refine, so they
-            // wait for a batch
-            self.unlearned_bonuses += 1;
-            if verdict == Verdict::Penalised || self.unlearned_bonuses >= BONUS_BATCH {
-                self.data_version += 1;
-                self.unlearned_bonuses = 0;
-            }
-        }
-    }
-
-    /// The pi model gave the option less than even odds, or its critic thought it wrong.
-    fn doubted(&mut self, state: &State, action: Action) -> bool {
-        let out = self.model_outputs(state);
-        let p = |d: &[(Action, f64)]| d.iter().find(|(a, _)| *a == action).map(|(_, p)| *p);
-        p(&out.pi).is_none_or(|p| p < 0.5) || p(&out.critic).is_some_and(|p| p < VETO_BELOW)
-    }
-
-    /// The projected learner updates under the binding in force; it bootstraps from the
-    /// next binding, so each update waits one step (or the episode's end).
-    fn update_phi(&mut self, before: &State, action: Action, outcome: &Outcome) {
-        let Some(x) = self.binding else { return };
-        let key = phi_key(before, x);
-        if let Some(p) = self.pending_phi.take() {
-            let next = Some((key, before.admissible()));
-            self.phi_q.update(p.key, p.action, p.reward, p.tau, next);
-        }
-        let pending = PendingPhi {
-            key,
-            action,
-            reward: outcome.reward,
-            tau: outcome.tau,
-        };
-        if outcome.done || outcome.truncated {
-            self.phi_q
-                .update(key, action, outcome.reward, outcome.tau, None);
-        } else {
-            self.pending_phi = Some(pending);
         }
     }
 
