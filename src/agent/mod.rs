@@ -7,8 +7,8 @@ mod kinds;
 mod session;
 
 pub use confidence::{
-    ConfidenceKind, Evidence, RETURNS_BETA, VETO_BELOW, VETO_GAP, VISITS_K, arbitrate,
-    arbitrate_drawn, confidence, entropy_confidence, margin, temper, top_ties, top_two,
+    ConfidenceKind, Evidence, Measure, RETURNS_BETA, Situation, TieRule, VETO_BELOW, VETO_GAP,
+    VISITS_K, arbitrate, arbitrate_drawn, entropy_confidence, margin, temper, top_ties, top_two,
 };
 pub use explain::{Arbitration, ModelWhy, QValue, Why, explain_decision, q_in_play};
 pub use kinds::{AgentKind, Controller, Phase};

@@ -4,8 +4,7 @@
 //! Q-learners keep updating). The TUI and the experiment runner drive the same `Session`.
 
 use super::confidence::{
-    ConfidenceKind, Evidence, VETO_BELOW, VETO_GAP, arbitrate, arbitrate_drawn, confidence, temper,
-    top_ties, top_two,
+    ConfidenceKind, Evidence, VETO_BELOW, allowed, arbitrate, arbitrate_drawn,
 };
 use crate::domain::{
     Action, ActionSet, Env, Layout, Outcome, StartMode, StartSchedule, State, Thing,
@@ -17,7 +16,7 @@ use crate::instruct::{
 };
 use crate::mln::StructureOptions;
 use crate::rl::{QConfig, QLearner};
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rustc_hash::FxHashMap;
 use std::fmt;
@@ -117,12 +116,6 @@ struct Tally {
 pub const MAX_EARNED: usize = 1000;
 /// Surprising bonuses earned before the models are learned again for them.
 pub const BONUS_BATCH: u32 = 10;
-
-/// The admissible options less the vetoed ones; all of them if every one was vetoed.
-fn allowed(admissible: ActionSet, vetoed: ActionSet) -> ActionSet {
-    let rest = ActionSet(admissible.0 & !vetoed.0);
-    if rest.is_empty() { admissible } else { rest }
-}
 
 /// Independent random streams, so that changing one use never shifts another's draws.
 const STREAM_ENV: u64 = 1;

@@ -3,15 +3,10 @@
 //! between them (Algorithm 1's post-training step).
 
 use super::*;
+use crate::agent::confidence::{Situation, proposal};
 
-/// What every model's view of one decision shares: the state's key, the options not
-/// vetoed, the best Q-value there and the Q-learner's visits.
-struct AtState {
-    key: u128,
-    allowed: ActionSet,
-    best_q: f64,
-    visits: u32,
-}
+/// A model's distribution over the options and the updates behind it (`Evidence`).
+type Given = (Vec<(Action, f64)>, Option<u32>);
 
 impl Session {
     /// The arbitration at the current state, for display.
@@ -20,37 +15,55 @@ impl Session {
         (!state.is_done()).then(|| self.decide(&state))
     }
 
+    /// Algorithm 1's post-training decision at `state`: every model's distribution, judged
+    /// by the measure in force (which may first strike options out), its proposal and
+    /// confidence, and the most confident model.
     pub(super) fn decide(&mut self, state: &State) -> DecisionView {
+        let measure = self.config.confidence.measure();
         let key = state.key().0;
-        let kind = self.config.confidence;
-        let critic = kind == ConfidenceKind::Critic;
-        // the same decision draws the same ties, whether it is shown first or not; only
-        // `Critic` draws, so the other measures do not seed a stream per decision
-        let mut draws = critic.then(|| {
+        // the same decision draws the same ties, whether it is shown first or not; only a
+        // measure whose ties are drawn seeds a stream per decision
+        let mut draws = measure.ties().draws().then(|| {
             let mut r = stream(self.config.seed, STREAM_TIES);
             r.set_word_pos(u128::from(self.stats.decisions) * 64);
             r
         });
-        let critic_visits = self.q.state_visits(key);
-        let best_q = state
-            .admissible()
-            .iter()
-            .map(|a| self.q.value(key, a))
-            .fold(f64::NEG_INFINITY, f64::max);
-        let vetoed = if critic {
-            self.vetoed(state, best_q)
-        } else {
-            ActionSet::default()
-        };
-        let at = AtState {
+        let given = self.instruction_distributions(state);
+        let critic =
+            self.models.is_some() && self.config.agent.controllers().contains(&Controller::Pi);
+        let admissible = state.admissible();
+        let mut at = Situation {
             key,
-            allowed: allowed(state.admissible(), vetoed),
-            best_q,
-            visits: critic_visits,
+            admissible,
+            q: &self.q,
+            best_q: (admissible.iter())
+                .map(|a| self.q.value(key, a))
+                .fold(f64::NEG_INFINITY, f64::max),
+            visits: self.q.state_visits(key),
+            taken: self.tally.taken.get(&key).copied().unwrap_or_default(),
+            critic: (self.outputs.get(&key))
+                .filter(|_| critic)
+                .map(|o| o.critic.as_slice()),
+            allowed: admissible,
         };
+        let vetoed = measure.vetoes(&at);
+        at.allowed = allowed(admissible, vetoed);
         let mut models = Vec::with_capacity(3);
-        for &c in self.config.agent.controllers() {
-            models.extend(self.model_view(c, state, &at, draws.as_mut()));
+        for (c, given) in given {
+            let (distribution, visits) = given.unwrap_or_else(|| {
+                let d = (self.q).boltzmann(key, at.allowed, self.config.q_temperature);
+                (d, Some(at.visits))
+            });
+            let distribution = measure.judged(c, distribution, &at);
+            let Some(proposal) = proposal(&distribution, draws.as_mut()) else {
+                continue;
+            };
+            models.push(ModelView {
+                controller: c,
+                confidence: measure.confidence(&distribution, &Evidence { visits }),
+                distribution,
+                proposal,
+            });
         }
         let confidences: Vec<f64> = models.iter().map(|m| m.confidence).collect();
         let (i, tie) = match draws.as_mut() {
@@ -65,82 +78,22 @@ impl Session {
         }
     }
 
-    /// Controller `c`'s view of the decision at `state`: its distribution (under `Returns`
-    /// tempered by the Q-values, under `Critic` over the allowed options), its proposal
-    /// (a tie drawn from `draws` under `Critic`) and confidence; None when it has none.
-    fn model_view(
-        &mut self,
-        c: Controller,
-        state: &State,
-        at: &AtState,
-        draws: Option<&mut ChaCha8Rng>,
-    ) -> Option<ModelView> {
-        let kind = self.config.confidence;
-        let (distribution, visits) = match c {
-            Controller::Pi if self.models.is_some() => (self.pi_distribution(state), None),
-            Controller::Phi if self.models.is_some() => self.phi_distribution(state),
-            Controller::Q => (
-                (self.q).boltzmann(at.key, at.allowed, self.config.q_temperature),
-                Some(at.visits),
-            ),
-            _ => return None,
-        };
-        let distribution = if kind == ConfidenceKind::Returns && c != Controller::Q {
-            temper(
-                &distribution,
-                |a| self.q.value(at.key, a) - at.best_q,
-                at.visits,
-            )
-        } else if kind == ConfidenceKind::Critic {
-            crate::instruct::normalise(
-                (distribution.into_iter())
-                    .filter(|(a, _)| at.allowed.contains(*a))
-                    .collect(),
-            )
-        } else {
-            distribution
-        };
-        let proposal = match draws {
-            Some(draws) => {
-                let tops = top_ties(&distribution).0;
-                match tops.len() {
-                    0 => None,
-                    1 => Some(tops[0]),
-                    n => Some(tops[draws.random_range(0..n)]),
+    /// The competing models in the order that breaks ties, each with the distribution and
+    /// evidence of an instruction model (None for the Q-learner, whose distribution is
+    /// taken over the options the measure allows). An instruction model not learned yet
+    /// does not compete. The models' outputs at `state` are cached on the way.
+    fn instruction_distributions(&mut self, state: &State) -> Vec<(Controller, Option<Given>)> {
+        let mut out = Vec::with_capacity(3);
+        for &c in self.config.agent.controllers() {
+            match c {
+                Controller::Pi if self.models.is_some() => {
+                    out.push((c, Some((self.pi_distribution(state), None))));
                 }
-            }
-            None => top_two(&distribution).0,
-        }?;
-        let confidence = confidence(kind, &distribution, &Evidence { visits });
-        Some(ModelView {
-            controller: c,
-            distribution,
-            confidence,
-            proposal,
-        })
-    }
-
-    /// Under `Critic`, the options a learner has found wrong at `state`: those the
-    /// Q-learner tried here and values `VETO_GAP` below the best option, and, where the
-    /// agent has a pi model, those its critic MLNs (learned from the options rewards
-    /// judged) give less than `VETO_BELOW` of being right, and those already taken from
-    /// `state` in this episode (coming back proves they led round in a cycle).
-    fn vetoed(&mut self, state: &State, best_q: f64) -> ActionSet {
-        let key = state.key().0;
-        let mut out = ActionSet::default();
-        for a in state.admissible().iter() {
-            if self.q.visits(key, a) > 0 && self.q.value(key, a) < best_q - VETO_GAP {
-                out.insert(a);
-            }
-        }
-        if let Some(taken) = self.tally.taken.get(&key) {
-            out = ActionSet(out.0 | taken.0);
-        }
-        if self.models.is_some() && self.config.agent.controllers().contains(&Controller::Pi) {
-            for &(a, p) in &self.model_outputs(state).critic {
-                if p < VETO_BELOW {
-                    out.insert(a);
+                Controller::Phi if self.models.is_some() => {
+                    out.push((c, Some(self.phi_distribution(state))));
                 }
+                Controller::Q => out.push((c, None)),
+                _ => {}
             }
         }
         out

@@ -1,7 +1,25 @@
-//! How sure each model is, and who acts. The paper's margin (eq. 4) and four measures of
-//! ours aimed at what its section 6.3 finds missing: evidence and earned returns.
+//! How sure each model is, and who acts. The paper's margin (eq. 4) and measures of ours
+//! aimed at what its section 6.3 finds missing: evidence and earned returns. Each measure
+//! is one file here, a [`Measure`]: its scoring, and any vetoes, reshaping of the models'
+//! distributions and tie rule. The session asks the measure in force
+//! ([`ConfidenceKind::measure`]) and names none; a new measure is its file, its variant and
+//! its line in `ConfidenceKind::measure` below.
 
-use crate::domain::Action;
+use crate::agent::Controller;
+use crate::domain::{Action, ActionSet};
+use crate::rl::QLearner;
+
+mod critic;
+mod entropy;
+mod margin;
+mod returns;
+mod visits;
+
+pub use critic::{VETO_BELOW, VETO_GAP};
+pub use entropy::entropy_confidence;
+pub use margin::margin;
+pub use returns::{RETURNS_BETA, temper};
+pub use visits::VISITS_K;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum ConfidenceKind {
@@ -36,30 +54,134 @@ impl ConfidenceKind {
     /// The measure a session uses unless told otherwise.
     pub const DEFAULT: ConfidenceKind = ConfidenceKind::Critic;
 
+    /// The measure's own code: the one place that maps a name to what it does.
+    pub fn measure(self) -> &'static dyn Measure {
+        match self {
+            ConfidenceKind::Margin => &margin::Margin,
+            ConfidenceKind::Entropy => &entropy::Entropy,
+            ConfidenceKind::Visits => &visits::Visits,
+            ConfidenceKind::Returns => &returns::Returns,
+            ConfidenceKind::Critic => &critic::Critic,
+        }
+    }
+
     /// How a tie between equally confident models is broken under this measure, as the
     /// app and the run summary say it: `ties are broken {tie_rule}`.
     pub fn tie_rule(self) -> &'static str {
-        match self {
-            ConfidenceKind::Critic => "by a seeded draw",
-            _ => "in the order pi > Phi > Q",
-        }
+        self.measure().ties().words()
     }
 }
 
 crate::named!(ConfidenceKind, "a confidence measure");
 
-/// Pseudo-count of the `Visits` shrinkage.
-pub const VISITS_K: f64 = 3.0;
-/// Log-probability lost per unit of return the critic expects an option to forgo.
-pub const RETURNS_BETA: f64 = 2.0;
-/// `Critic`: the full-state Q-learner vetoes an option it has tried at a state when its
-/// value there lies this far (in return) below the best admissible option's. A wrong drop
-/// (-50) is worth -10 after one update at alpha 0.2; a plain step costs 1.
-pub const VETO_GAP: f64 = 5.0;
-/// `Critic`: a critic MLN vetoes an option it gives less than this probability of being
-/// right (at least 3:1 that it is wrong; a critic learned from a handful of judged options
-/// can be mildly wrong about a right one, and a veto costs steps).
-pub const VETO_BELOW: f64 = 0.25;
+/// A confidence measure: how sure a model is, and what the measure does around that
+/// score. Only `confidence` is required; a measure that vetoes nothing, leaves the models'
+/// distributions as they are and breaks ties in order keeps the other defaults.
+pub trait Measure {
+    /// How sure a model is of its top option, from its distribution (as `judged` left it)
+    /// and the evidence behind it.
+    fn confidence(&self, distribution: &[(Action, f64)], evidence: &Evidence) -> f64;
+
+    /// The options struck out at this state before the models compete (if every option is
+    /// struck out, none is: see `allowed`).
+    fn vetoes(&self, _at: &Situation<'_>) -> ActionSet {
+        ActionSet::default()
+    }
+
+    /// Model `model`'s distribution as this measure judges it, from the one the model
+    /// gives (the Q-learner's already over `at.allowed`).
+    fn judged(
+        &self,
+        _model: Controller,
+        distribution: Vec<(Action, f64)>,
+        _at: &Situation<'_>,
+    ) -> Vec<(Action, f64)> {
+        distribution
+    }
+
+    /// How ties, between models and among a model's own top options, are broken.
+    fn ties(&self) -> TieRule {
+        TieRule::InOrder
+    }
+}
+
+/// What a measure may know of the state a decision is taken at, beside each model's
+/// distribution: what the full-state Q-learner and the episode have found there.
+pub struct Situation<'a> {
+    /// The state's key in the Q-learner.
+    pub key: u128,
+    pub admissible: ActionSet,
+    /// The full-state Q-learner, its best value over the admissible options and its
+    /// updates of the state.
+    pub q: &'a QLearner,
+    pub best_q: f64,
+    pub visits: u32,
+    /// The options already taken from this state in this episode.
+    pub taken: ActionSet,
+    /// The critic MLNs' P(right) of the options whose kind has one, when the agent has a
+    /// learned pi model (the critics are learned beside it).
+    pub critic: Option<&'a [(Action, f64)]>,
+    /// The admissible options less the measure's vetoes (`allowed`).
+    pub allowed: ActionSet,
+}
+
+impl Situation<'_> {
+    /// A(a) = Q(s, a) - max_b Q(s, b): the return the Q-learner expects option `a` to forgo.
+    pub fn advantage(&self, a: Action) -> f64 {
+        self.q.value(self.key, a) - self.best_q
+    }
+}
+
+/// How equally confident models, and a model's equally probable top options, are told apart.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TieRule {
+    /// The first in the fixed order pi > Phi > Q (the teacher's knowledge first), and a
+    /// model's first top option.
+    InOrder,
+    /// A draw from a seeded stream, one block of it per decision, so that showing a
+    /// decision in the app does not change it.
+    Drawn,
+}
+
+impl TieRule {
+    /// The rule as the app and the run summary say it: `ties are broken {words}`.
+    pub fn words(self) -> &'static str {
+        match self {
+            TieRule::Drawn => "by a seeded draw",
+            TieRule::InOrder => "in the order pi > Phi > Q",
+        }
+    }
+
+    /// Whether the rule draws, so that a decision needs its stream of draws.
+    pub fn draws(self) -> bool {
+        self == TieRule::Drawn
+    }
+}
+
+/// The admissible options less the vetoed ones; all of them if every one was vetoed.
+pub fn allowed(admissible: ActionSet, vetoed: ActionSet) -> ActionSet {
+    let rest = ActionSet(admissible.0 & !vetoed.0);
+    if rest.is_empty() { admissible } else { rest }
+}
+
+/// The option a model proposes: its top one, the first of tied ones, or with `draws` (under
+/// `TieRule::Drawn`) one drawn among them; None for an empty distribution.
+pub fn proposal(
+    distribution: &[(Action, f64)],
+    draws: Option<&mut impl rand::Rng>,
+) -> Option<Action> {
+    match draws {
+        Some(draws) => {
+            let tops = top_ties(distribution).0;
+            match tops.len() {
+                0 => None,
+                1 => Some(tops[0]),
+                n => Some(tops[draws.random_range(0..n)]),
+            }
+        }
+        None => top_two(distribution).0,
+    }
+}
 
 /// What the confidence measures need to know about one model at one state.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -90,10 +212,6 @@ pub fn top_two(distribution: &[(Action, f64)]) -> (Option<Action>, f64) {
     }
 }
 
-pub fn margin(distribution: &[(Action, f64)]) -> f64 {
-    top_two(distribution).1
-}
-
 /// The options tied (within 1e-9) at the top, and the gap from them to the best option
 /// below them: a model indifferent between two options it rates equally is not unsure
 /// about the rest. All options tied: gap 0; a single option: its probability.
@@ -111,58 +229,6 @@ pub fn top_ties(distribution: &[(Action, f64)]) -> (Vec<Action>, f64) {
         _ => 0.0,
     };
     (tops, gap)
-}
-
-/// 1 - H(p) / ln(n); a single admissible action is certain.
-pub fn entropy_confidence(distribution: &[(Action, f64)]) -> f64 {
-    let n = distribution.len();
-    if n <= 1 {
-        return if n == 1 { 1.0 } else { 0.0 };
-    }
-    let h: f64 = distribution
-        .iter()
-        .filter(|(_, p)| *p > 0.0)
-        .map(|(_, p)| -p * p.ln())
-        .sum();
-    (1.0 - h / (n as f64).ln()).clamp(0.0, 1.0)
-}
-
-fn shrink(n: u32) -> f64 {
-    n as f64 / (n as f64 + VISITS_K)
-}
-
-pub fn confidence(
-    kind: ConfidenceKind,
-    distribution: &[(Action, f64)],
-    evidence: &Evidence,
-) -> f64 {
-    let shrunk_margin = || margin(distribution) * evidence.visits.map_or(1.0, shrink);
-    match kind {
-        ConfidenceKind::Margin => margin(distribution),
-        ConfidenceKind::Entropy => entropy_confidence(distribution),
-        // `Returns` distributions arrive tempered (see `temper`)
-        ConfidenceKind::Visits | ConfidenceKind::Returns => shrunk_margin(),
-        ConfidenceKind::Critic => top_ties(distribution).1 * evidence.visits.map_or(1.0, shrink),
-    }
-}
-
-/// The `Returns` reweighting of an instruction model's distribution by the critic.
-pub fn temper(
-    distribution: &[(Action, f64)],
-    advantage: impl Fn(Action) -> f64,
-    critic_visits: u32,
-) -> Vec<(Action, f64)> {
-    let trust = shrink(critic_visits);
-    let weighted: Vec<(Action, f64)> = distribution
-        .iter()
-        .map(|&(a, p)| (a, p * (RETURNS_BETA * advantage(a).min(0.0) * trust).exp()))
-        .collect();
-    let z: f64 = weighted.iter().map(|(_, p)| p).sum();
-    if z > 0.0 {
-        weighted.into_iter().map(|(a, p)| (a, p / z)).collect()
-    } else {
-        distribution.to_vec()
-    }
 }
 
 /// Indices of the values tied (within 1e-9) at the maximum.
@@ -194,57 +260,12 @@ mod tests {
     use super::*;
     use crate::domain::Thing;
 
-    const P: Action = Action::Pickup;
-    const D: Action = Action::Drop;
-    const G: Action = Action::Goto(Thing(0));
+    pub(super) const P: Action = Action::Pickup;
+    pub(super) const D: Action = Action::Drop;
+    pub(super) const G: Action = Action::Goto(Thing(0));
 
-    fn close(a: f64, b: f64) -> bool {
+    pub(super) fn close(a: f64, b: f64) -> bool {
         (a - b).abs() < 1e-12
-    }
-
-    #[test]
-    fn margin_is_equation_four() {
-        assert!(close(margin(&[(P, 0.7), (D, 0.2), (G, 0.1)]), 0.5));
-        assert!(close(margin(&[(P, 0.1), (D, 0.45), (G, 0.45)]), 0.0));
-        assert_eq!(top_two(&[(P, 0.1), (D, 0.45), (G, 0.45)]).0, Some(D));
-        assert!(close(margin(&[(G, 1.0)]), 1.0));
-        assert_eq!(margin(&[]), 0.0);
-    }
-
-    #[test]
-    fn entropy_by_hand() {
-        assert!(close(entropy_confidence(&[(P, 0.5), (D, 0.5)]), 0.0));
-        assert!(close(entropy_confidence(&[(P, 1.0), (D, 0.0)]), 1.0));
-        // p = (0.75, 0.25): H = -(0.75 ln 0.75 + 0.25 ln 0.25) = 0.5623351446; / ln 2
-        let c = entropy_confidence(&[(P, 0.75), (D, 0.25)]);
-        assert!(
-            (c - (1.0 - 0.562_335_144_6 / 2f64.ln())).abs() < 1e-9,
-            "{c}"
-        );
-    }
-
-    #[test]
-    fn visits_shrink_only_learners() {
-        let d = [(P, 0.9), (D, 0.1)];
-        let mln = Evidence { visits: None };
-        let q1 = Evidence { visits: Some(1) };
-        assert!(close(confidence(ConfidenceKind::Visits, &d, &mln), 0.8));
-        // one update: 0.8 * 1 / (1 + 3)
-        assert!(close(confidence(ConfidenceKind::Visits, &d, &q1), 0.2));
-        assert!(close(confidence(ConfidenceKind::Margin, &d, &q1), 0.8));
-    }
-
-    #[test]
-    fn returns_temper_what_the_critic_knows_is_worse() {
-        let d = [(P, 0.6), (D, 0.4)];
-        // the critic saw the state 9 times and rates P 1 unit below the best (D):
-        // p'(P) ~ 0.6 exp(2 * -1 * 9/12) = 0.6 e^-1.5, p'(D) ~ 0.4
-        let t = temper(&d, |a| if a == P { -1.0 } else { 0.0 }, 9);
-        let (wp, wd) = (0.6 * (-1.5f64).exp(), 0.4);
-        assert!(close(t[0].1, wp / (wp + wd)) && close(t[1].1, wd / (wp + wd)));
-        assert_eq!(top_two(&t).0, Some(D));
-        // an unvisited state leaves the distribution alone
-        assert_eq!(temper(&d, |_| -10.0, 0), d.to_vec());
     }
 
     #[test]
@@ -253,28 +274,6 @@ mod tests {
         assert_eq!(arbitrate(&[1.0, 1.0, 0.5]), (0, true));
         assert_eq!(arbitrate(&[0.3, 0.7, 0.7]), (1, true));
         assert_eq!(arbitrate(&[0.0]), (0, false));
-    }
-
-    #[test]
-    fn critic_counts_the_gap_below_equally_good_options() {
-        // two baskets of the right colour at 0.48, the drop at 0.04: the margin is 0, the
-        // gap below the tie 0.44
-        let d = [(P, 0.04), (D, 0.48), (G, 0.48)];
-        assert!(close(margin(&d), 0.0));
-        let (tops, gap) = top_ties(&d);
-        assert_eq!(tops, vec![D, G]);
-        assert!(close(gap, 0.44));
-        let mln = Evidence { visits: None };
-        assert!(close(confidence(ConfidenceKind::Critic, &d, &mln), 0.44));
-        // uniform: no gap; a single option: its probability
-        assert!(close(top_ties(&[(P, 0.5), (D, 0.5)]).1, 0.0));
-        assert!(close(top_ties(&[(P, 1.0)]).1, 1.0));
-        // a learner with one update is shrunk as under `visits`
-        let q1 = Evidence { visits: Some(1) };
-        assert!(close(
-            confidence(ConfidenceKind::Critic, &[(P, 0.9), (D, 0.1)], &q1),
-            0.2
-        ));
     }
 
     #[test]
@@ -292,7 +291,6 @@ mod tests {
         assert_eq!(arbitrate_drawn(&[0.1, 0.9, 0.2], &mut rng), (1, false));
     }
 
-    // the same shape as start_modes_parse and teacher_kinds_parse: each type's own names
     #[test]
     fn names_parse() {
         let all = ConfidenceKind::ALL.map(|k| k.to_string());
