@@ -13,6 +13,7 @@ mod critic;
 mod entropy;
 mod margin;
 mod returns;
+mod top;
 mod visits;
 
 pub use critic::{VETO_BELOW, VETO_GAP};
@@ -27,6 +28,9 @@ pub enum ConfidenceKind {
     Margin,
     /// One minus the normalised entropy of the distribution.
     Entropy,
+    /// The top probability (the maximum softmax probability, a classifier's usual
+    /// confidence): a model split between two equally good options is half sure, not unsure.
+    Top,
     /// The margin, with a Q-learner's margin shrunk by n / (n + k) for n updates of the
     /// state, so that one lucky update does not hand control to an ignorant learner.
     Visits,
@@ -44,9 +48,10 @@ pub enum ConfidenceKind {
 
 impl ConfidenceKind {
     /// Every measure, in the order the experiments and help texts list them.
-    pub const ALL: [ConfidenceKind; 5] = [
+    pub const ALL: [ConfidenceKind; 6] = [
         ConfidenceKind::Margin,
         ConfidenceKind::Entropy,
+        ConfidenceKind::Top,
         ConfidenceKind::Visits,
         ConfidenceKind::Returns,
         ConfidenceKind::Critic,
@@ -59,6 +64,7 @@ impl ConfidenceKind {
         match self {
             ConfidenceKind::Margin => &margin::Margin,
             ConfidenceKind::Entropy => &entropy::Entropy,
+            ConfidenceKind::Top => &top::Top,
             ConfidenceKind::Visits => &visits::Visits,
             ConfidenceKind::Returns => &returns::Returns,
             ConfidenceKind::Critic => &critic::Critic,
@@ -294,7 +300,10 @@ mod tests {
     #[test]
     fn names_parse() {
         let all = ConfidenceKind::ALL.map(|k| k.to_string());
-        assert_eq!(all, ["margin", "entropy", "visits", "returns", "critic"]);
+        assert_eq!(
+            all,
+            ["margin", "entropy", "top", "visits", "returns", "critic"]
+        );
         assert_eq!(crate::named::names::<ConfidenceKind>(), all.join(", "));
         for k in all {
             assert_eq!(k.parse::<ConfidenceKind>().unwrap().to_string(), k);
