@@ -15,7 +15,6 @@ fn classic_room() -> (Env, ChaCha8Rng) {
     (Env::new(Layout::classic(), 1), ChaCha8Rng::seed_from_u64(2))
 }
 
-// The benchmarks open alike (a criterion group, its throughput): each measures its own loop.
 fn env_steps(c: &mut Criterion) {
     let mut g = c.benchmark_group("env");
     const STEPS: u64 = 10_000;

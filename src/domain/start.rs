@@ -18,8 +18,6 @@ pub enum StartMode {
     Blocks(u32),
 }
 
-// `FromStr` and `Display` here have the shape of TeacherKind's (instruct/teacher.rs):
-// each type reads and prints its own names, so the two pairs of impls stay apart.
 impl std::str::FromStr for StartMode {
     type Err = crate::named::NameError;
     fn from_str(s: &str) -> Result<StartMode, crate::named::NameError> {
@@ -321,8 +319,6 @@ mod tests {
         }
     }
 
-    // the same shape as teacher_kinds_parse and confidence's names_parse: each type's own
-    // names, tested beside it
     #[test]
     fn start_modes_parse() {
         assert_eq!(

@@ -240,8 +240,6 @@ mod tests {
         s
     }
 
-    // Each test builds its QConfig in the open (alike in shape): the values it checks
-    // against are those it sets.
     #[test]
     fn update_is_equation_two() {
         let cfg = QConfig {

@@ -195,8 +195,8 @@ fn check_db(text: &str) -> Result<(), TestCaseError> {
     check_mln_error(Database::parse(text, "f.db", &mln).map(drop), "f.db")
 }
 
-// A random and a mutated test per parser, alike in shape: each its own test, so that
-// proptest reports and shrinks a failure of one parser apart from the others.
+// One random and one mutated test per parser, so that proptest reports and shrinks a
+// failure of one parser apart from the others.
 proptest! {
     #![proptest_config(config())]
 

@@ -143,8 +143,6 @@ fn db_errors() {
     ));
 }
 
-// The tests from here to `quantifiers_in_any_case` share a shape (an MLN parsed, then its
-// formulas printed): each is one feature of the syntax, kept whole to read on its own.
 #[test]
 fn zero_arity_and_comments() {
     let m = Mln::parse(

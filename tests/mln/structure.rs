@@ -56,8 +56,6 @@ fn planted(seed: u64, count: usize) -> Vec<Database> {
     train
 }
 
-// The tests here start alike (an MLN of the planted predicates, `planted` databases):
-// each searches with its own MLN and limits, kept whole to read on its own.
 #[test]
 fn finds_planted_clause() {
     // 70 databases of 6 things; P and R random; exactly one thing has both P and R, and the
