@@ -6,7 +6,7 @@
 use super::kinds::Controller;
 use super::session::DecisionView;
 use crate::domain::{Action, State, Thing};
-use crate::instruct::{Contrast, Models, WhyError};
+use crate::instruct::{Contrast, ContrastError, Models};
 use crate::rl::QLearner;
 use std::fmt;
 
@@ -23,7 +23,7 @@ pub struct QValue {
 pub enum ModelWhy {
     /// pi (its proposal against its runner-up) or Phi (the binding's thing against the
     /// next), or why that could not be explained.
-    Mln(Result<Contrast, WhyError>),
+    Mln(Result<Contrast, ContrastError>),
     /// The Q-learner's values of the options in play, best first.
     Q(Vec<QValue>),
 }
@@ -170,7 +170,7 @@ fn runner_up(distribution: &[(Action, f64)], chosen: Action) -> Option<Action> {
 
 /// The binding the session follows (the most probable thing, as `max_by` picks it) against
 /// the most probable other thing.
-fn explain_binding(models: &Models, state: &State) -> Result<Contrast, WhyError> {
+fn explain_binding(models: &Models, state: &State) -> Result<Contrast, ContrastError> {
     let binding = models.phi.binding(state);
     let top = |skip: Option<Thing>| {
         binding
@@ -179,7 +179,7 @@ fn explain_binding(models: &Models, state: &State) -> Result<Contrast, WhyError>
             .max_by(|a, b| a.1.total_cmp(&b.1))
             .map(|(t, _)| *t)
     };
-    let none = || WhyError::Alone("the binding".into());
+    let none = || ContrastError::Alone("the binding".into());
     let chosen = top(None).ok_or_else(none)?;
     let next = top(Some(chosen)).ok_or_else(none)?;
     models.phi.explain(state, chosen, next)

@@ -1,5 +1,6 @@
-//! The Instruction Framework: confidence measures, arbitration, and the session that runs
-//! Algorithm 1 for both the terminal app and the headless runner.
+//! The agent: confidence measures, arbitration, and the session that runs Algorithm 1 for
+//! both the terminal app and the headless runner, with its saved form, its episodes'
+//! traces and the explanations of its decisions.
 
 mod confidence;
 mod explain;

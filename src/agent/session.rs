@@ -31,10 +31,10 @@ mod trace_file;
 
 use super::kinds::{AgentKind, Controller, Phase};
 pub use file::{FORMAT_VERSION, Invalid, SessionFile};
-pub use report::{DecisionStats, DecisionView, EpisodeRow, ModelView, Refused, StepReport};
+pub use records::{DecisionStats, DecisionView, EpisodeRow, ModelView, Refused, StepReport};
 pub use trace::{EpisodeTrace, ReplayStep, TraceStep, room_text};
 
-mod report;
+mod records;
 
 #[derive(Clone, Debug)]
 pub struct SessionConfig {

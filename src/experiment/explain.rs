@@ -4,9 +4,9 @@
 use crate::agent::{Session, room_text};
 use std::fmt::Write;
 
-/// What cannot be explained.
+/// An episode or step `sorter explain` asks for that the save does not hold.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-pub enum ExplainError {
+pub enum ReplayError {
     #[error("expected an episode from 1 to {finished} (the finished episodes), found {found}")]
     NoSuchEpisode { found: u32, finished: u32 },
     #[error("episode {0} was not recorded for replay (the save was made before replays were kept)")]
@@ -25,17 +25,17 @@ pub fn explain_episode(
     session: &Session,
     episode: u32,
     step: Option<usize>,
-) -> Result<String, ExplainError> {
+) -> Result<String, ReplayError> {
     let finished = session.history().len() as u32;
     if episode == 0 || episode > finished {
-        return Err(ExplainError::NoSuchEpisode {
+        return Err(ReplayError::NoSuchEpisode {
             found: episode,
             finished,
         });
     }
     let trace = session
         .trace(episode - 1)
-        .ok_or(ExplainError::NotRecorded(episode))?;
+        .ok_or(ReplayError::NotRecorded(episode))?;
     let steps = trace.replay();
     let row = &session.history()[episode as usize - 1];
     let mut out = format!(
@@ -50,7 +50,7 @@ pub fn explain_episode(
     );
     let only = match step {
         Some(k) if k == 0 || k > steps.len() => {
-            return Err(ExplainError::NoSuchStep {
+            return Err(ReplayError::NoSuchStep {
                 episode,
                 steps: steps.len(),
                 found: k,

@@ -15,7 +15,7 @@ mod svg;
 pub use csv::{CSV_HEADER, csv_text};
 pub use curve::settled_at;
 pub use decisions::{DECISIONS_HEADER, DecisionLog};
-pub use explain::{ExplainError, explain_episode};
+pub use explain::{ReplayError, explain_episode};
 pub use report::{
     FILES, ReportFile, file_names, is_colour_rule, label, paper_name, report, summary,
 };

@@ -20,7 +20,7 @@ use std::fmt;
 
 /// Why an instruction model's choice cannot be explained here.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum WhyError {
+pub enum ContrastError {
     /// The engine refused (off the fast path, a hard formula decides, ...).
     #[error(transparent)]
     Engine(#[from] ExplainError),
@@ -216,25 +216,25 @@ impl PiModel {
         state: &State,
         chosen: Action,
         runner_up: Option<Action>,
-    ) -> Result<Contrast, WhyError> {
+    ) -> Result<Contrast, ContrastError> {
         let evidence = state_database(state).map_err(ExplainError::from)?;
         match self.form {
             PiForm::PerOption => self.explain_per_option(state, &evidence, chosen, runner_up),
             PiForm::Gesture => {
-                let r = runner_up.ok_or_else(|| WhyError::Alone(chosen.describe(state)))?;
+                let r = runner_up.ok_or_else(|| ContrastError::Alone(chosen.describe(state)))?;
                 self.explain_gesture(state, &evidence, [chosen, r])
             }
         }
     }
 
-    fn side(&self, state: &State, action: Action) -> Result<Side<'_>, WhyError> {
+    fn side(&self, state: &State, action: Action) -> Result<Side<'_>, ContrastError> {
         let (kind, args) = action_atom(state, action);
         let label = action.describe(state);
         let mln = self
             .kinds
             .iter()
             .find(|k| k.name == kind)
-            .ok_or_else(|| WhyError::NoModel(label.clone()))?;
+            .ok_or_else(|| ContrastError::NoModel(label.clone()))?;
         Ok(Side {
             mln,
             atom: atom(kind, args),
@@ -249,7 +249,7 @@ impl PiModel {
         evidence: &Database,
         chosen: Action,
         runner_up: Option<Action>,
-    ) -> Result<Contrast, WhyError> {
+    ) -> Result<Contrast, ContrastError> {
         let c = self.side(state, chosen)?;
         let ce = c.mln.query().explain(evidence, &c.atom)?;
         let about = format!("for {}", c.label);
@@ -274,12 +274,12 @@ impl PiModel {
         state: &State,
         evidence: &Database,
         [chosen, r]: [Action; 2],
-    ) -> Result<Contrast, WhyError> {
+    ) -> Result<Contrast, ContrastError> {
         let label = chosen.describe(state);
         let mln = self
             .kinds
             .first()
-            .ok_or_else(|| WhyError::NoModel(label.clone()))?;
+            .ok_or_else(|| ContrastError::NoModel(label.clone()))?;
         let thing = |a: Action| match point_at(state, a) {
             Instruction::Point(x) => x,
             Instruction::Say(_) => state.robot_at(),
@@ -313,7 +313,7 @@ fn block_contrast(
     evidence: &Database,
     things: (Thing, Thing),
     labels: (String, String),
-) -> Result<Contrast, WhyError> {
+) -> Result<Contrast, ContrastError> {
     let x = atom(mln.name, vec![state.thing_name(things.0)]);
     let y = atom(mln.name, vec![state.thing_name(things.1)]);
     let e = mln.query().explain_ratio(evidence, &x, &y)?;
@@ -349,7 +349,7 @@ impl PhiBinding {
         state: &State,
         chosen: Thing,
         runner_up: Thing,
-    ) -> Result<Contrast, WhyError> {
+    ) -> Result<Contrast, ContrastError> {
         let evidence = state_database(state).map_err(ExplainError::from)?;
         let labels = (
             format!("Attend({})", state.thing_name(chosen)),

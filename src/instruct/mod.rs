@@ -15,7 +15,7 @@ pub use evidence::{
     STATE_DECLARATIONS, action_atom, indexed_evidence, state_atoms, state_database,
     state_vocabulary,
 };
-pub use explain::{Contrast, Reason, WhyError};
+pub use explain::{Contrast, ContrastError, Reason};
 pub use instruction::{Instruction, Spoken, phi_reading, pi_reading, point_at};
 pub use models::{
     ColumnStore, LearnedMln, LearningJob, ModelOutputs, Models, PhiBinding, PiForm, PiModel,

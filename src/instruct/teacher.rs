@@ -106,11 +106,6 @@ impl Teacher {
         &self.rng
     }
 
-    /// Whether this teacher instructs by itself.
-    pub fn is_automatic(&self) -> bool {
-        self.kind != TeacherKind::Human
-    }
-
     /// The gesture at `state`, or None for the human (who gestures through the app).
     /// Every gesture given has an admissible pi reading (`Session::step` relies on it).
     pub fn instruct(&mut self, state: &State, layout: &Layout) -> Option<Instruction> {

@@ -1,5 +1,5 @@
-//! What a session reports: an episode's CSV row, a step, a decision with every model's
-//! view, the counts over decisions, and a gesture refused.
+//! What a session records and hands out: an episode's CSV row, a step, a decision with
+//! every model's view, the counts over decisions, and a gesture refused.
 
 use super::{Controller, Phase};
 use crate::domain::{Action, ActionSet, Outcome, State};
