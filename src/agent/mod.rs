@@ -1,5 +1,6 @@
-//! The Instruction Framework: confidence measures, arbitration, and the session that runs
-//! Algorithm 1 for both the terminal app and the headless runner.
+//! The agent: confidence measures, arbitration, and the session that runs Algorithm 1 for
+//! both the terminal app and the headless runner, with its saved form, its episodes'
+//! traces and the explanations of its decisions.
 
 mod confidence;
 mod explain;
@@ -7,8 +8,8 @@ mod kinds;
 mod session;
 
 pub use confidence::{
-    ConfidenceKind, Evidence, RETURNS_BETA, VETO_BELOW, VETO_GAP, VISITS_K, arbitrate,
-    arbitrate_drawn, confidence, entropy_confidence, margin, temper, top_ties, top_two,
+    ConfidenceKind, Evidence, Measure, RETURNS_BETA, Situation, TieRule, VETO_BELOW, VETO_GAP,
+    VISITS_K, arbitrate, arbitrate_drawn, entropy_confidence, margin, temper, top_ties, top_two,
 };
 pub use explain::{Arbitration, ModelWhy, QValue, Why, explain_decision, q_in_play};
 pub use kinds::{AgentKind, Controller, Phase};
@@ -16,3 +17,4 @@ pub use session::{
     DecisionStats, DecisionView, EpisodeRow, EpisodeTrace, ModelView, Refused, ReplayStep, Session,
     SessionConfig, StepReport, TraceStep, room_text,
 };
+pub use session::{FORMAT_VERSION, Invalid, SessionFile};

@@ -17,7 +17,7 @@ mod svg;
 pub use csv::{CSV_HEADER, csv_text};
 pub use curve::settled_at;
 pub use decisions::{DECISIONS_HEADER, DecisionLog};
-pub use explain::{ExplainError, explain_episode};
+pub use explain::{ReplayError, explain_episode};
 pub use merge::{
     MergeError, PARTS_FILE, Part, merge_runs, merged_args, merged_seeds, without_seeds_and_out,
 };
