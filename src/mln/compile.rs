@@ -4,14 +4,15 @@
 
 use super::error::MlnError;
 use super::model::{Formula, Mln, Term};
+use rustc_hash::{FxHashMap, FxHashSet};
 
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub(crate) enum CTerm {
     Var(usize),
     Const(u32),
 }
 
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub(crate) struct CAtom {
     pub pred: usize,
     pub args: Vec<CTerm>,
@@ -32,7 +33,7 @@ pub(crate) enum CExpr {
     Forall(Vec<usize>, Box<CExpr>),
 }
 
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub(crate) struct CLit {
     pub atom: CAtom,
     pub pos: bool,
@@ -217,26 +218,37 @@ impl Compiler<'_> {
 }
 
 /// Negation normal form literals: Some(clauses) for quantifier-free formulas, at most 256
-/// clauses; tautologies and repeated literals and clauses left out.
+/// clauses; tautologies and repeated literals and clauses left out (each literal and
+/// clause looked up by hash, so that a disjunction of many copies takes linear time).
 fn to_cnf(e: &CExpr) -> Option<Vec<Vec<CLit>>> {
     let mut out: Vec<Vec<CLit>> = Vec::new();
+    let mut clauses: FxHashSet<Vec<CLit>> = FxHashSet::default();
     for c in cnf(e, false)? {
-        let mut d: Vec<CLit> = Vec::new();
-        let mut taut = false;
-        for l in c {
-            if d.iter().any(|x| x.atom == l.atom && x.pos != l.pos) {
-                taut = true;
-                break;
-            }
-            if !d.contains(&l) {
-                d.push(l);
-            }
-        }
-        if !taut && !out.contains(&d) {
+        if let Some(d) = merged_clause(c)
+            && clauses.insert(d.clone())
+        {
             out.push(d);
         }
     }
     Some(out)
+}
+
+/// Clause `c` with each repeated literal kept once (the first), or None when it holds an
+/// atom in both signs (a tautology).
+fn merged_clause(c: Vec<CLit>) -> Option<Vec<CLit>> {
+    let mut sign: FxHashMap<&CAtom, bool> = FxHashMap::default();
+    let mut first = Vec::with_capacity(c.len());
+    for l in &c {
+        match sign.insert(&l.atom, l.pos) {
+            Some(pos) if pos != l.pos => return None,
+            seen => first.push(seen.is_none()),
+        }
+    }
+    Some(
+        (c.into_iter().zip(first))
+            .filter_map(|(l, f)| f.then_some(l))
+            .collect(),
+    )
 }
 
 /// The clauses of `e` (of `!e` when `neg`) by pushing negations in and distributing Or
@@ -281,10 +293,22 @@ fn cnf(e: &CExpr, neg: bool) -> Option<Vec<Vec<CLit>>> {
 }
 
 /// The Or of CNFs `xs` as one CNF: a clause per choice of one clause from each; None past
-/// 256 clauses.
+/// 256 clauses. A part of one clause extends every clause in place, so that a long
+/// disjunction of literals is built in linear time (a part of several clauses at least
+/// doubles the count, which can happen at most 8 times).
 fn distribute(xs: Vec<Vec<Vec<CLit>>>) -> Option<Vec<Vec<CLit>>> {
     let mut acc: Vec<Vec<CLit>> = vec![vec![]];
-    for x in xs {
+    for mut x in xs {
+        if x.len() == 1 {
+            let c = x.pop().expect("one clause");
+            if let Some((last, rest)) = acc.split_last_mut() {
+                for a in rest {
+                    a.extend(c.iter().cloned());
+                }
+                last.extend(c);
+            }
+            continue;
+        }
         let mut next = Vec::new();
         for a in &acc {
             for c in &x {
@@ -299,4 +323,46 @@ fn distribute(xs: Vec<Vec<Vec<CLit>>>) -> Option<Vec<Vec<CLit>>> {
         acc = next;
     }
     Some(acc)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn clauses(mln: &str, formula: &str) -> Option<Vec<Vec<(usize, bool)>>> {
+        let m = Mln::parse(&format!("{mln}\n1 {formula}\n"), "m.mln").unwrap();
+        let cnf = compile(&m).unwrap().pop().unwrap().cnf?;
+        Some(
+            cnf.iter()
+                .map(|c| c.iter().map(|l| (l.atom.pred, l.pos)).collect())
+                .collect(),
+        )
+    }
+
+    /// Repeated literals are kept once, in the order first met; an atom in both signs
+    /// makes the clause a tautology, which is left out.
+    #[test]
+    fn repeated_literals_are_merged_and_tautologies_dropped() {
+        let decls = "t = {A}\nP(t)\nQ(t)";
+        let c = clauses(decls, "P(x) v Q(x) v P(x) v !Q(y) v Q(x)");
+        assert_eq!(c, Some(vec![vec![(0, true), (1, true), (1, false)]]));
+        assert_eq!(clauses(decls, "P(x) v Q(x) v !P(x)"), Some(vec![]));
+        let c = clauses(decls, "(P(x) ^ Q(x)) v P(x) v P(x)");
+        assert_eq!(c, Some(vec![vec![(0, true)], vec![(1, true), (0, true)]]));
+    }
+
+    /// A disjunction of 200,000 copies of one atom is one clause of one literal, found in
+    /// linear time (comparing each literal with those before took minutes).
+    #[test]
+    fn a_long_disjunction_of_copies_compiles_in_linear_time() {
+        let body = vec!["P(x)"; 200_000].join(" v ");
+        let start = std::time::Instant::now();
+        let c = clauses("t = {A}\nP(t)", &body);
+        assert_eq!(c, Some(vec![vec![(0, true)]]));
+        assert!(
+            start.elapsed().as_secs_f64() < 10.0,
+            "{:?}",
+            start.elapsed()
+        );
+    }
 }

@@ -11,6 +11,7 @@
 
 use super::compile::{CAtom, CExpr, CFormula, CLit, CTerm};
 use super::dense::{Dense, Truth};
+use rustc_hash::FxHashSet;
 
 /// A ground formula over unknown atoms (indices into the query-atom list).
 #[derive(Debug, Clone, PartialEq)]
@@ -113,27 +114,41 @@ impl GExpr {
                     parts.into_iter().flatten().collect()
                 } else {
                     let mut acc: Vec<Vec<(u32, bool)>> = vec![vec![]];
-                    for p in parts {
+                    for mut p in parts {
+                        if p.len() == 1 {
+                            let c = p.pop().expect("one clause");
+                            acc.iter_mut().for_each(|a| a.extend_from_slice(&c));
+                            continue;
+                        }
                         let mut next = Vec::new();
                         for a in &acc {
                             for c in &p {
-                                let mut m = a.clone();
-                                for l in c {
-                                    if !m.contains(l) {
-                                        m.push(*l);
-                                    }
-                                }
-                                next.push(m);
+                                next.push([&a[..], &c[..]].concat());
                             }
                         }
                         acc = next;
                     }
-                    acc.retain(|c| !c.iter().any(|&(a, p)| c.contains(&(a, !p))));
-                    acc
+                    acc.into_iter().filter_map(merged_clause).collect()
                 }
             }
         }
     }
+}
+
+/// Ground clause `c` with each repeated literal kept once (the first), or None when it
+/// holds an atom in both signs (a tautology); linear in its length.
+fn merged_clause(c: Vec<(u32, bool)>) -> Option<Vec<(u32, bool)>> {
+    let mut seen: FxHashSet<(u32, bool)> = FxHashSet::default();
+    let mut out = Vec::with_capacity(c.len());
+    for l in c {
+        if seen.insert(l) {
+            out.push(l);
+        }
+    }
+    if out.iter().any(|&(a, p)| seen.contains(&(a, !p))) {
+        return None;
+    }
+    Some(out)
 }
 
 /// Steps `idx` to the next combination in odometer order (the last position fastest,
@@ -361,5 +376,35 @@ fn ground_expr(e: &CExpr, d: &Dense<'_>, qmap: &[u32], bind: &mut [u32], sizes: 
                 }
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The clausal form of a ground disjunction keeps each literal once, in the order
+    /// first met, drops tautologies, and takes linear time over 200,000 copies.
+    #[test]
+    fn ground_clauses_merge_repeated_literals() {
+        let a = |i| GExpr::Atom(i);
+        let or = GExpr::Or(vec![a(1), GExpr::Not(Box::new(a(2))), a(1), a(3)]);
+        assert_eq!(or.cnf(false), vec![vec![(1, true), (2, false), (3, true)]]);
+        let and = GExpr::And(vec![a(1), a(2)]);
+        let mixed = GExpr::Or(vec![and, a(1), a(1)]);
+        assert_eq!(
+            mixed.cnf(false),
+            vec![vec![(1, true)], vec![(2, true), (1, true)]]
+        );
+        let taut = GExpr::Or(vec![a(1), GExpr::Not(Box::new(a(1)))]);
+        assert!(taut.cnf(false).is_empty());
+        let start = std::time::Instant::now();
+        let copies = GExpr::Or(vec![a(0); 200_000]);
+        assert_eq!(copies.cnf(false), vec![vec![(0, true)]]);
+        assert!(
+            start.elapsed().as_secs_f64() < 10.0,
+            "{:?}",
+            start.elapsed()
+        );
     }
 }
