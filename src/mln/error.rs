@@ -26,9 +26,9 @@ pub enum MlnError {
         "exact inference refused: {worlds} worlds in one component exceed the limit of {limit}; use MC-SAT (-ms) instead"
     )]
     TooManyWorlds { worlds: String, limit: u64 },
-    /// Grounding refused before it starts: the ground formulas would not fit in memory.
+    /// Grounding refused before it starts: the ground clauses would not fit in memory.
     #[error(
-        "grounding refused: {} ground formulas (about {}) exceed the limit of {limit}; raise it with --max-ground-clauses N",
+        "grounding refused: {} ground clauses (about {}) exceed the limit of {limit}; raise it with --max-ground-clauses N",
         show_count(*.clauses),
         show_bytes(*.bytes)
     )]
@@ -40,8 +40,6 @@ pub enum MlnError {
     /// The evidence (or a training database) contradicts a hard formula or a functional block.
     #[error("inconsistent: {0}")]
     Inconsistent(String),
-    // The variants with a place share a shape (the `#[error]` line, then the fields):
-    // each prints its own message.
     /// As `Inconsistent`, at the evidence line (`file:line`) or file that says so.
     #[error("{place}: inconsistent: {message}")]
     InconsistentAt { place: String, message: String },

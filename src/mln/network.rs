@@ -60,29 +60,90 @@ pub(crate) struct GroundFormula {
 pub const DEFAULT_MAX_GROUND_CLAUSES: u64 = 500_000;
 
 /// Refuses, before grounding, an MLN whose formulas would have more than `limit` ground
-/// formulas over `db`'s domains. The count is the product of each formula's variable
-/// domains (an upper bound: the evidence drops some); it takes the domains and no more.
+/// clauses over `db`'s domains. A formula counts the product of its variables' domains,
+/// or, when more, its groundings (the product of its free variables' domains) times the
+/// clauses MC-SAT converts each into (`clauses_per_grounding`); both are upper bounds
+/// (the evidence drops some), found from the domains and no more.
 pub(crate) fn check_grounding(mln: &Mln, db: &Database, limit: u64) -> Result<(), MlnError> {
     let dense = Dense::build(mln, db, &vec![false; mln.preds.len()], Mode::Infer)?;
     let (mut clauses, mut bytes) = (0f64, 0f64);
     for f in compile(mln)? {
-        let n: f64 = f
-            .var_types
-            .iter()
+        let sizes: Vec<f64> = (f.var_types.iter())
             .map(|&t| dense.consts[t].len() as f64)
-            .product();
+            .collect();
+        // every binding of every variable, free or bound, is at least one ground clause
+        let all: f64 = sizes.iter().product();
+        let free: f64 = f.free.iter().map(|&v| sizes[v]).product();
+        let n = all.max(free * clauses_per_grounding(&f, &sizes));
         let each = std::mem::size_of::<GroundFormula>() + atoms_in(&f.expr) * GROUND_ATOM_BYTES;
         clauses += n;
         bytes += n * each as f64;
     }
     if clauses > limit as f64 {
+        // a count past f64's range is shown as its largest value
         return Err(MlnError::TooManyGroundClauses {
-            clauses,
-            bytes,
+            clauses: clauses.min(f64::MAX),
+            bytes: bytes.min(f64::MAX),
             limit,
         });
     }
     Ok(())
+}
+
+/// The clauses one grounding of `f` becomes: one when it is grounded as one clause, else
+/// those of F, and of !F when it is weighted, that MC-SAT's clausal form (`GExpr::cnf`)
+/// gives, counted on the formula without building them (`sizes`: each variable's domain).
+fn clauses_per_grounding(f: &CFormula, sizes: &[f64]) -> f64 {
+    if f.single_clause().is_some() {
+        return 1.0;
+    }
+    let (pos, neg) = clause_counts(&f.expr, sizes);
+    (pos + if f.weight.is_some() { neg } else { 0.0 }).max(1.0)
+}
+
+/// How many clauses the clausal forms of `e` and of `!e` have at most, for one binding of
+/// its free variables: a conjunction adds its parts' clauses, a disjunction multiplies
+/// them (it takes one clause of each part), and a quantifier is the conjunction or
+/// disjunction of its body over its variables' domains. Past f64's range it is infinite.
+fn clause_counts(e: &CExpr, sizes: &[f64]) -> (f64, f64) {
+    let both = |a: &CExpr, b: &CExpr| (clause_counts(a, sizes), clause_counts(b, sizes));
+    match e {
+        CExpr::Atom(_) => (1.0, 1.0),
+        CExpr::Not(a) => {
+            let (p, n) = clause_counts(a, sizes);
+            (n, p)
+        }
+        CExpr::And(xs) | CExpr::Or(xs) => {
+            let parts = xs.iter().map(|x| clause_counts(x, sizes));
+            let (sum, product) = parts.fold(((0.0, 0.0), (1.0, 1.0)), |(s, m), (p, n)| {
+                ((s.0 + p, s.1 + n), (m.0 * p, m.1 * n))
+            });
+            if matches!(e, CExpr::And(_)) {
+                (sum.0, product.1)
+            } else {
+                (product.0, sum.1)
+            }
+        }
+        // a => b is !a v b
+        CExpr::Implies(a, b) => {
+            let ((ap, an), (bp, bn)) = both(a, b);
+            (an * bp, ap + bn)
+        }
+        // a <=> b is grounded as (a ^ b) v (!a ^ !b)
+        CExpr::Equiv(a, b) => {
+            let ((ap, an), (bp, bn)) = both(a, b);
+            ((ap + bp) * (an + bn), an * bn + ap * bp)
+        }
+        CExpr::Exists(vs, body) | CExpr::Forall(vs, body) => {
+            let copies: f64 = vs.iter().map(|&v| sizes[v]).product();
+            let (p, n) = clause_counts(body, sizes);
+            if matches!(e, CExpr::Forall(..)) {
+                (copies * p, n.powf(copies))
+            } else {
+                (p.powf(copies), copies * n)
+            }
+        }
+    }
 }
 
 /// Bytes a ground atom takes in a ground formula: its literal in the clause and its entry
@@ -388,5 +449,38 @@ fn block_error(
     match place {
         Some(place) => MlnError::InconsistentAt { place, message },
         None => MlnError::Inconsistent(message),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The clause counts of `formula` (over zero-arity atoms A..F) and the clauses
+    /// MC-SAT's clausal form has for its one grounding with every atom unknown.
+    fn counted_and_built(formula: &str) -> ((f64, f64), (usize, usize)) {
+        let mln = Mln::parse(&format!("A\nB\nC\nD\nE\nF\n1 {formula}\n"), "c.mln").unwrap();
+        let cf = compile(&mln).unwrap();
+        let db = Database::new();
+        let all: Vec<usize> = (0..6).collect();
+        let net = Network::build(&mln, &cf, &db, &all, Mode::Infer).unwrap();
+        let g = &net.formulas[0].expr;
+        let built = (g.cnf(false).len(), g.cnf(true).len());
+        (clause_counts(&cf[0].expr, &[]), built)
+    }
+
+    /// The count is what the conversion builds, or more where it drops tautologies.
+    #[test]
+    fn the_clause_count_bounds_the_clausal_form() {
+        let (counted, built) = counted_and_built("(A ^ B) v (C ^ D) v (E ^ F)");
+        assert_eq!((counted, built), ((8.0, 3.0), (8, 3)));
+        let (counted, built) = counted_and_built("(A => B) ^ !(C v D)");
+        assert_eq!((counted, built), ((3.0, 2.0), (3, 2)));
+        let (counted, built) = counted_and_built("((A <=> B) <=> C) v (D ^ E)");
+        assert_eq!(counted, (30.0, 7.0));
+        assert!(
+            built.0 as f64 <= counted.0 && built.1 as f64 <= counted.1,
+            "{built:?}"
+        );
     }
 }

@@ -391,6 +391,39 @@ fn mln_files_at_the_edges() {
     std::fs::remove_dir_all(&d).unwrap();
 }
 
+/// Formulas whose clausal form doubles with every part (a disjunction of 30 conjunctions,
+/// 14 nested equivalences) are refused before MC-SAT converts them, by the count of their
+/// clauses, with one line.
+#[test]
+fn a_clausal_form_that_would_not_fit_is_refused_before_it_is_built() {
+    let d = dir("clausal");
+    let decls: String = (0..60).map(|i| format!("A{i}\n")).collect();
+    let ors: Vec<String> = (0..30)
+        .map(|i| format!("(A{} ^ A{})", 2 * i, 2 * i + 1))
+        .collect();
+    let equivs = (1..15).fold("A0".to_string(), |f, i| format!("({f} <=> A{i})"));
+    let empty = file_in(&d, "empty.db", "");
+    let r = d.join("out");
+    let r = r.to_str().unwrap();
+    // every atom is a query atom, so that the evidence simplifies nothing away
+    let query: Vec<String> = (0..60).map(|i| format!("A{i}")).collect();
+    let query = query.join(",");
+    for (name, formula) in [("ors", ors.join(" v ")), ("equivs", equivs)] {
+        let mln = file_in(
+            &d,
+            &format!("{name}.mln"),
+            format!("{decls}1.0 {formula}\n"),
+        );
+        let args = [
+            "mln", "infer", "-i", &mln, "-e", &empty, "-r", r, "-q", &query, "-ms",
+        ];
+        let out = sorter_within(FAST, &args);
+        one_line_error(&out, "ground clauses (about");
+        one_line_error(&out, "exceed the limit of 500000");
+    }
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
 #[test]
 fn grounding_that_would_not_fit_is_refused_before_it_starts() {
     // 20^6 groundings of one formula: 3.9 GB and an abort, in every algorithm
@@ -410,7 +443,7 @@ fn grounding_that_would_not_fit_is_refused_before_it_starts() {
     let (chain, empty) = (chain.to_str().unwrap(), empty.to_str().unwrap());
     let out = d.join("out");
     let out = out.to_str().unwrap();
-    let refused = "grounding refused: 64000000 ground formulas (about 9.7 GB) exceed the limit of 500000; raise it with --max-ground-clauses N";
+    let refused = "grounding refused: 64000000 ground clauses (about 9.7 GB) exceed the limit of 500000; raise it with --max-ground-clauses N";
     for mode in ["--exact", "-ms", "-m"] {
         let args = [
             "mln", "infer", "-i", chain, "-e", empty, "-r", out, "-q", "R,S", mode,
@@ -440,7 +473,7 @@ fn grounding_that_would_not_fit_is_refused_before_it_starts() {
     ];
     one_line_error(
         &sorter(&[&smokers[..], &["10"]].concat()),
-        "ground formulas (about",
+        "ground clauses (about",
     );
     let ok = sorter(&[&smokers[..], &["1000"]].concat());
     assert!(ok.status.success(), "{}", text(&ok.stderr));
