@@ -26,6 +26,18 @@ pub enum MlnError {
         "exact inference refused: {worlds} worlds in one component exceed the limit of {limit}; use MC-SAT (-ms) instead"
     )]
     TooManyWorlds { worlds: String, limit: u64 },
+    /// Exact inference refused because one component's worlds would not fit in the memory
+    /// it may take, whatever `--max-worlds` allows.
+    #[error(
+        "exact inference refused: {worlds} worlds in one component would take about {} (more than {}); use MC-SAT (-ms) instead",
+        show_bytes(*.bytes),
+        show_bytes(*.cap)
+    )]
+    WorldsPastMemory {
+        worlds: String,
+        bytes: f64,
+        cap: f64,
+    },
     /// Grounding refused before it starts: the ground clauses would not fit in memory.
     #[error(
         "grounding refused: {} ground clauses (about {}) exceed the limit of {limit}; raise it with --max-ground-clauses N",

@@ -122,15 +122,36 @@ pub(crate) fn enumerate(
     }
 }
 
+/// Bytes the worlds of one component may take while they are enumerated; however large
+/// `--max-worlds` is, exact inference refuses a component whose worlds would take more,
+/// before enumerating it.
+const KEPT_WORLDS_BYTES: u128 = 1 << 30;
+
+/// Bytes one world of a component of `atoms` atoms is kept in at most: its log-weight and
+/// its true atoms.
+fn world_bytes(atoms: usize) -> u128 {
+    (std::mem::size_of::<f64>() + std::mem::size_of::<Vec<u32>>() + 4 * atoms) as u128
+}
+
 /// Exact marginals of a built network.
 pub(crate) fn network_marginals(net: &Network<'_>, max_worlds: u64) -> Result<Vec<f64>, MlnError> {
     let comps = components(net);
     for (vars, _) in &comps {
         let wc = world_count(net, vars);
+        let worlds = || worlds_text(vars.iter().map(|&v| net.vars[v].size()));
         if wc > max_worlds as u128 {
             return Err(MlnError::TooManyWorlds {
-                worlds: worlds_text(vars.iter().map(|&v| net.vars[v].size())),
+                worlds: worlds(),
                 limit: max_worlds,
+            });
+        }
+        let atoms: usize = vars.iter().map(|&v| net.vars[v].atoms.len()).sum();
+        let bytes = wc.saturating_mul(world_bytes(atoms));
+        if bytes > KEPT_WORLDS_BYTES {
+            return Err(MlnError::WorldsPastMemory {
+                worlds: worlds(),
+                bytes: bytes as f64,
+                cap: KEPT_WORLDS_BYTES as f64,
             });
         }
     }

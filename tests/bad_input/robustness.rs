@@ -391,6 +391,40 @@ fn mln_files_at_the_edges() {
     std::fs::remove_dir_all(&d).unwrap();
 }
 
+/// Exact inference over 36 linked atoms with `--max-worlds` at its largest is refused by
+/// the memory their 2^36 worlds would take, before enumerating them.
+#[test]
+fn worlds_that_would_not_fit_are_refused_whatever_max_worlds_says() {
+    let d = dir("worlds");
+    let atoms: Vec<String> = (0..36).map(|i| format!("A{i}")).collect();
+    let mln = format!("{}\n1.0 {}\n", atoms.join("\n"), atoms.join(" ^ "));
+    let mln = file_in(&d, "linked.mln", mln);
+    let empty = file_in(&d, "empty.db", "");
+    let r = d.join("out");
+    let (r, query) = (r.to_str().unwrap(), atoms.join(","));
+    let args = [
+        "mln",
+        "infer",
+        "-i",
+        &mln,
+        "-e",
+        &empty,
+        "-r",
+        r,
+        "-q",
+        &query,
+        "--exact",
+        "--max-worlds",
+        "18446744073709551615",
+    ];
+    let out = sorter_within(FAST, &args);
+    one_line_error(
+        &out,
+        "exact inference refused: 68719476736 worlds in one component would take about 12.1 TB (more than 1.1 GB); use MC-SAT (-ms) instead",
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
 /// Formulas whose clausal form doubles with every part (a disjunction of 30 conjunctions,
 /// 14 nested equivalences) are refused before MC-SAT converts them, by the count of their
 /// clauses, with one line.
