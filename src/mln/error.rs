@@ -26,9 +26,21 @@ pub enum MlnError {
         "exact inference refused: {worlds} worlds in one component exceed the limit of {limit}; use MC-SAT (-ms) instead"
     )]
     TooManyWorlds { worlds: String, limit: u64 },
-    /// Grounding refused before it starts: the ground formulas would not fit in memory.
+    /// Exact inference refused because one component's worlds would not fit in the memory
+    /// it may take, whatever `--max-worlds` allows.
     #[error(
-        "grounding refused: {} ground formulas (about {}) exceed the limit of {limit}; raise it with --max-ground-clauses N",
+        "exact inference refused: {worlds} worlds in one component would take about {} (more than {}); use MC-SAT (-ms) instead",
+        show_bytes(*.bytes),
+        show_bytes(*.cap)
+    )]
+    WorldsPastMemory {
+        worlds: String,
+        bytes: f64,
+        cap: f64,
+    },
+    /// Grounding refused before it starts: the ground clauses would not fit in memory.
+    #[error(
+        "grounding refused: {} ground clauses (about {}) exceed the limit of {limit}; raise it with --max-ground-clauses N",
         show_count(*.clauses),
         show_bytes(*.bytes)
     )]
@@ -40,8 +52,6 @@ pub enum MlnError {
     /// The evidence (or a training database) contradicts a hard formula or a functional block.
     #[error("inconsistent: {0}")]
     Inconsistent(String),
-    // The variants with a place share a shape (the `#[error]` line, then the fields):
-    // each prints its own message.
     /// As `Inconsistent`, at the evidence line (`file:line`) or file that says so.
     #[error("{place}: inconsistent: {message}")]
     InconsistentAt { place: String, message: String },
