@@ -4,6 +4,7 @@ mod csv;
 mod curve;
 mod decisions;
 mod explain;
+mod figures;
 mod merge;
 mod report;
 mod rules;

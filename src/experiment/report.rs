@@ -4,14 +4,15 @@
 
 use super::csv::field;
 use super::curve::settled_at;
+use super::figures::{chart, figures_of};
 use super::merge::parts_toml;
 use super::rules::{RuleOutcome, rules_markdown};
 use super::series::{
     SMOOTHING, curve, smoothed_curve, stays_within, window_mean, windows, with_interval,
 };
 use super::stats::mean_ci;
-use super::suite::{Arm, BLOCKS, Experiment, Run, Settings};
-use super::svg::{Band, Chart, SvgError, svg};
+use super::suite::{Arm, Experiment, Run, Settings};
+use super::svg::{SvgError, svg};
 use crate::agent::{AgentKind, EpisodeRow, Phase};
 use crate::domain::StartMode;
 use std::fmt::Write;
@@ -73,140 +74,6 @@ pub fn file_names(experiment: Experiment, settings: &Settings) -> Vec<String> {
     let mut names: Vec<String> = FILES.map(String::from).to_vec();
     names.extend(figures_of(experiment, settings).into_iter().map(|f| f.file));
     names
-}
-
-/// One figure: its file, title, measure and the arms drawn.
-struct Figure {
-    file: String,
-    title: String,
-    y_label: &'static str,
-    arms: Vec<Arm>,
-    /// Draw the model shares of the first arm instead of one curve per arm.
-    shares: bool,
-    measure: Measure,
-    optimum: Option<Measure>,
-}
-
-/// The figures of `experiment`: return and episode length of its arms (split where one
-/// figure would hold too many), fig4's model shares.
-fn figures_of(experiment: Experiment, settings: &Settings) -> Vec<Figure> {
-    let arms = settings.arms(experiment);
-    let groups: Vec<(&str, Vec<Arm>)> = match experiment {
-        Experiment::Noise => ["noisy", "pointing"]
-            .iter()
-            .map(|kind| {
-                let keep = |a: &&Arm| {
-                    let t = a.teaching.teacher.to_string();
-                    a.agent == AgentKind::Q || t == "oracle" || t.starts_with(kind)
-                };
-                (*kind, arms.iter().filter(keep).copied().collect())
-            })
-            .collect(),
-        Experiment::Confidence => ["exp1", "exp2"]
-            .iter()
-            .map(|e| {
-                let blocks = *e == "exp1";
-                let of = |a: &&Arm| matches!(a.teaching.start, StartMode::Blocks(_)) == blocks;
-                (*e, arms.iter().filter(of).copied().collect())
-            })
-            .collect(),
-        _ => vec![("", arms.clone())],
-    };
-    let mut out = vec![];
-    for (group, arms) in groups {
-        let suffix = if group.is_empty() {
-            String::new()
-        } else {
-            format!("-{group}")
-        };
-        let of = if group.is_empty() {
-            String::new()
-        } else {
-            format!(", {group}")
-        };
-        for (stem, what, y_label, measure, optimum) in [
-            ("return", "Return", "return", RETURN, OPTIMAL_RETURN),
-            ("steps", "Episode length", "steps", STEPS, OPTIMAL_STEPS),
-        ] {
-            out.push(Figure {
-                file: format!("{stem}{suffix}.svg"),
-                title: format!("{experiment}{of}: {what}"),
-                y_label,
-                arms: arms.clone(),
-                shares: false,
-                measure,
-                optimum: Some(optimum),
-            });
-        }
-    }
-    if experiment == Experiment::Fig4 {
-        out.push(Figure {
-            file: "shares.svg".into(),
-            title: "fig4: IF's decisions taken by each model".into(),
-            y_label: "share of decisions",
-            arms: arms.clone(),
-            shares: true,
-            measure: STEPS,
-            optimum: None,
-        });
-    }
-    out
-}
-
-/// The chart of one figure.
-fn chart(experiment: Experiment, settings: &Settings, figure: &Figure, runs: &[Run]) -> Chart {
-    let band = |name: String, values: &[Vec<f64>]| {
-        let c = smoothed_curve(values, SMOOTHING);
-        Band {
-            name,
-            mean: c.mean,
-            lo: c.lo,
-            hi: c.hi,
-        }
-    };
-    let bands: Vec<Band> = if figure.shares {
-        let of_arm = runs_of(runs, &figure.arms[0]);
-        SHARES
-            .iter()
-            .map(|(name, f)| band(name.to_string(), &per_episode(&of_arm, *f)))
-            .collect()
-    } else {
-        figure
-            .arms
-            .iter()
-            .map(|a| {
-                band(
-                    label(experiment, a),
-                    &per_episode(&runs_of(runs, a), figure.measure),
-                )
-            })
-            .collect()
-    };
-    let optimum = figure.optimum.and_then(|f| {
-        let first = figure.arms.first()?;
-        let values = per_episode(&runs_of(runs, first), f);
-        Some((
-            "optimal".to_string(),
-            smoothed_curve(&values, SMOOTHING).mean,
-        ))
-    });
-    let marks = match (experiment, settings.blocks()) {
-        (Experiment::Exp1, StartMode::Blocks(n)) => (1..BLOCKS)
-            .map(|b| (b * n + 1, "colour change".to_string()))
-            .collect(),
-        _ => vec![],
-    };
-    Chart {
-        title: figure.title.clone(),
-        x_label: format!(
-            "episode after training (mean over seeds of a {SMOOTHING}-episode moving average, 95% band)"
-        ),
-        y_label: figure.y_label.into(),
-        first_episode: 1,
-        bands,
-        optimum,
-        marks,
-    }
 }
 
 /// One file of the report: its name in the experiment's folder and its text.
