@@ -76,6 +76,8 @@ pub struct ServeArgs {
     /// Instructed episodes before the models are learned.
     #[arg(long, default_value_t = 6, allow_hyphen_values = true, value_parser = whole::<u32>)]
     pub train_episodes: u32,
+    #[command(flatten)]
+    pub limits: sorter::serve::Limits,
 }
 
 /// A served session is taught by the visitor or shows the oracle.

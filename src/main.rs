@@ -182,6 +182,7 @@ fn serve_command(args: ServeArgs) -> Result<(), Failure> {
     config.app.layout = load_layout(&args.layout)?;
     config.app.teacher = args.teacher;
     config.app.train_episodes = args.train_episodes;
+    config.limits = args.limits;
     let open = config.open;
     let server = sorter::serve::bind(config).map_err(|e| e.to_string())?;
     let addr = server.local_addr();

@@ -894,34 +894,19 @@ async fn serve_a_flood_of_typing_is_dropped_not_piled_up() {
 async fn serve_caps_connections_before_they_log_in() {
     let k = key(16);
     let server = Server::capped("connections", &k, 1, 1);
-    // 1 session and 4 spare connections from one address: 5 that never log in
     let addr = server.addr;
     // a handle is itself a future (the connection's end): kept, not awaited
     #[allow(clippy::async_yields_async)]
-    let idle = async move || {
-        ssh::connect(addr, Some("127.0.0.5"), client::Config::default())
-            .await
-            .unwrap()
-    };
-    let mut held = Vec::new();
-    for _ in 0..5 {
-        held.push(idle().await);
-    }
-    // the sixth from that address is refused even with a good key
+    let idle = async move || ssh::connect(addr, Some("127.0.0.5"), client::Config::default()).await;
+    // two connections logging in from one address (the default of
+    // --max-startups-per-address) that never log in
+    let mut held = vec![idle().await.unwrap(), idle().await.unwrap()];
+    // the third from that address is closed at once, even with a good key
     let refused = server.login_from("127.0.0.5", &k).await;
-    assert!(
-        refused.is_err(),
-        "a sixth connection from one address got in"
-    );
+    assert!(refused.is_err(), "a third connection logging in got in");
     // another address gets in
     assert!(server.login_from("127.0.0.6", &k).await.is_ok());
-    // connections refused and kept open hold no place: once one of the five goes, the
-    // next login gets in although three refused ones are still open
-    let mut refused_held = Vec::new();
-    for _ in 0..3 {
-        refused_held.push(idle().await);
-    }
-    // one closed, one more may come
+    // one of the two goes: the next login from that address gets in
     let gone = held.pop().unwrap();
     gone.disconnect(russh::Disconnect::ByApplication, "", "")
         .await
@@ -934,5 +919,5 @@ async fn serve_caps_connections_before_they_log_in() {
             Err(e) => assert!(start.elapsed() < LIMIT, "still refused: {e}"),
         }
     }
-    server.logged(&["6 connections open from this address"]);
+    server.logged(&["refused at once: 2 connections logging in from this address"]);
 }

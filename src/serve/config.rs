@@ -41,6 +41,8 @@ pub enum ServeError {
     },
     #[error("cannot start the server: {0}")]
     Runtime(std::io::Error),
+    #[error("the limit on open files ({0}) leaves no room for connections: raise it (ulimit -n)")]
+    Descriptors(u64),
 }
 
 /// `sorter serve`'s flags, checked.
@@ -63,6 +65,9 @@ pub struct ServeConfig {
     pub app: Options,
     /// How long a refused login waits before the answer.
     pub auth_delay: Duration,
+    /// The login grace, the caps on connections logging in, the log's size, when a
+    /// session is unattended.
+    pub limits: crate::serve::Limits,
 }
 
 impl ServeConfig {
@@ -80,6 +85,7 @@ impl ServeConfig {
             saves: PathBuf::from(crate::save::SAVES_DIR),
             app: Options::defaults(),
             auth_delay: Duration::from_secs(1),
+            limits: crate::serve::Limits::default(),
         }
     }
 
