@@ -61,13 +61,34 @@ impl Server {
 
     /// The same in `dir`, allowing the keys of the authorized-keys text `authorized`.
     fn start_in(dir: PathBuf, authorized: &str, extra: &[&str]) -> Server {
+        Server::launch(dir, authorized, extra, None)
+    }
+
+    /// The same, with the limit on open files (soft and hard) set to `files` when given,
+    /// as `ulimit -n` would.
+    fn launch(dir: PathBuf, authorized: &str, extra: &[&str], files: Option<u64>) -> Server {
+        use std::os::unix::process::CommandExt;
         std::fs::write(dir.join("authorized_keys"), authorized).unwrap();
-        let mut child = common::command(&["serve", "--listen", "127.0.0.1:0"])
+        let mut command = common::command(&["serve", "--listen", "127.0.0.1:0"]);
+        command
             .current_dir(&dir)
             .args(["--authorized-keys", "authorized_keys"])
-            .args(extra)
-            .spawn()
-            .expect("the binary runs");
+            .args(extra);
+        if let Some(n) = files {
+            let limit = libc::rlimit {
+                rlim_cur: n,
+                rlim_max: n,
+            };
+            // SAFETY: setrlimit is async-signal-safe and reads only `limit`, a copy
+            // moved into the closure.
+            unsafe {
+                command.pre_exec(move || match libc::setrlimit(libc::RLIMIT_NOFILE, &limit) {
+                    0 => Ok(()),
+                    _ => Err(std::io::Error::last_os_error()),
+                });
+            }
+        }
+        let mut child = command.spawn().expect("the binary runs");
         let mut line = String::new();
         std::io::BufReader::new(child.stdout.take().unwrap())
             .read_line(&mut line)
@@ -88,6 +109,21 @@ impl Server {
 
     fn log(&self) -> String {
         std::fs::read_to_string(self.dir.join("saves/serve/serve.log")).unwrap_or_default()
+    }
+
+    /// Waits until the log holds `line` (written when a connection closes, say); fails
+    /// with the log after [`LIMIT`].
+    fn logs(&self, line: &str) {
+        let start = Instant::now();
+        while !self.log().contains(line) {
+            assert!(start.elapsed() < LIMIT, "no {line:?} in {}", self.log());
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    /// The server is still running.
+    fn alive(&mut self) -> bool {
+        self.child.try_wait().unwrap().is_none()
     }
 
     /// Fails, showing the log, unless it holds each of `lines`.
@@ -387,7 +423,8 @@ async fn serve_two_visitors_have_rooms_of_their_own() {
 #[tokio::test]
 async fn serve_refuses_an_unknown_key_after_a_delay() {
     let known = key(3);
-    let server = Server::start("unknown", &[&known], &[]);
+    // a short grace, so that the connections left open by the client are closed soon
+    let server = Server::start("unknown", &[&known], &["--login-grace", "3"]);
     let stranger = key(4);
     let start = Instant::now();
     let refused = server.login("demo", &stranger).await;
@@ -406,6 +443,18 @@ async fn serve_refuses_an_unknown_key_after_a_delay() {
     assert!(!none.success());
     // the known key still gets in
     assert!(server.login("demo", &known).await.is_ok());
+    // an attempt without a key is logged as a refused key is, when it goes
+    handle
+        .disconnect(russh::Disconnect::ByApplication, "", "")
+        .await
+        .unwrap();
+    server.logs("refused user demo without a key");
+    // a name the client chose is cut to 64 characters and escaped
+    let long = format!("{}\x1b[2J", "m".repeat(30_000));
+    assert!(server.login(&long, &stranger).await.is_err());
+    let cut = format!("for user {}... (29940 more characters)", "m".repeat(64));
+    server.logs(&cut);
+    assert!(!server.log().contains('\x1b'));
 }
 
 #[tokio::test]
@@ -617,6 +666,12 @@ async fn serve_sigterm_says_goodbye_autosaves_and_exits_0() {
     let session = sorter::save::load(&save).unwrap();
     assert_eq!(session.steps_in_episode(), 1);
     server.logged(&["SIGTERM: ending every session", ": server stopping"]);
+    // the log, a visitor's folder and their saves are the server owner's only
+    use std::os::unix::fs::PermissionsExt;
+    let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
+    assert_eq!(mode(&server.dir.join("saves/serve/serve.log")), 0o600);
+    assert_eq!(mode(save.parent().unwrap()), 0o700);
+    assert_eq!(mode(&save), 0o600);
 }
 
 #[test]
@@ -626,7 +681,7 @@ fn serve_bad_flags_and_files_are_one_line_errors() {
     let key = format!("{d}/k");
     std::fs::write(dir.join("bad_keys"), "ssh-ed25519 not-base64 x\n").unwrap();
     let (missing, bad) = (format!("{d}/missing"), format!("{d}/bad_keys"));
-    let cases: [(&[&str], &str); 5] = [
+    let cases: [(&[&str], &str); 10] = [
         (&["--host-key", &key], "--authorized-keys FILE"),
         (
             &["--host-key", &key, "--authorized-keys", &missing],
@@ -641,6 +696,14 @@ fn serve_bad_flags_and_files_are_one_line_errors() {
             &["--open", "--idle-timeout", "18446744073709551615"],
             "--idle-timeout must be at most 604800 seconds",
         ),
+        (&["--open", "--login-grace", "0"], "at least 1 second"),
+        (
+            &["--open", "--max-startups", "20:30:10"],
+            "1 <= START <= FULL",
+        ),
+        (&["--open", "--max-startups", "10:30"], "START:RATE:FULL"),
+        (&["--open", "--log-max-bytes", "100"], "at least 4096 bytes"),
+        (&["--open", "--unattended", "x"], "expected a whole number"),
     ];
     for (flags, error) in cases {
         let out = common::sorter_within(common::FAST, &[&["serve"], flags].concat());
@@ -920,4 +983,135 @@ async fn serve_caps_connections_before_they_log_in() {
         }
     }
     server.logged(&["refused at once: 2 connections logging in from this address"]);
+}
+
+/// Plain TCP connections from `from` that never say a word (not even the SSH version).
+async fn silent(addr: SocketAddr, from: &str, n: usize) -> Vec<tokio::net::TcpStream> {
+    let mut held = Vec::new();
+    for _ in 0..n {
+        let socket = tokio::net::TcpSocket::new_v4().unwrap();
+        socket.bind(format!("{from}:0").parse().unwrap()).unwrap();
+        if let Ok(stream) = socket.connect(addr).await {
+            held.push(stream);
+        }
+    }
+    held
+}
+
+#[tokio::test]
+async fn serve_stays_up_when_connections_outnumber_its_descriptors() {
+    let k = key(17);
+    let text = k.public_key().to_openssh().unwrap() + "\n";
+    let mut server = Server::launch(common::dir("serve-descriptors"), &text, &[], Some(64));
+    server.logs("descriptors: 64 (hard limit 64); at most 32 connections at once");
+    // 200 from one address: all but 2 are closed at once, holding nothing
+    let flood = silent(server.addr, "127.0.0.7", 200).await;
+    let mut v = Visitor::teaching(&server, "demo", &k).await;
+    // 2 from each of 40 addresses: more than the descriptors allow, each over the budget
+    // closed at once
+    let mut crowd = Vec::new();
+    for i in 0..40 {
+        crowd.extend(silent(server.addr, &format!("127.0.1.{}", i + 1), 2).await);
+    }
+    assert!(server.alive(), "the server stopped: {}", server.log());
+    v.keys(b"\x1b[C").await;
+    v.until("the pointer moved", |v| v.shows("Pointer: P2"))
+        .await;
+    drop((flood, crowd));
+    // and after them, a visitor gets in
+    let start = Instant::now();
+    let handle = loop {
+        match server.login_from("127.0.0.8", &k).await {
+            Ok(h) => break h,
+            Err(e) => assert!(start.elapsed() < LIMIT, "still refused: {e}"),
+        }
+    };
+    Visitor::terminal(handle, 80, 24)
+        .await
+        .until("a session after the flood", teaching)
+        .await;
+    assert!(server.alive());
+    server.logged(&["connections open, the most allowed"]);
+}
+
+#[tokio::test]
+async fn serve_drops_every_connection_without_a_terminal_at_the_login_grace() {
+    let k = key(18);
+    let server = Server::start("grace", &[&k], &["--login-grace", "2"]);
+    let began = Instant::now();
+    let mut quiet = silent(server.addr, "127.0.0.11", 1).await;
+    // the key exchange done, never a login, a keepalive every 200 ms
+    let talking = ssh::connect(server.addr, Some("127.0.0.12"), client::Config::default())
+        .await
+        .unwrap();
+    // logged in with no terminal asked for (ssh -N), keepalives too
+    let no_terminal = server.login_from("127.0.0.13", &k).await.unwrap();
+    // a visitor in a session: the grace is not theirs
+    let mut v = Visitor::teaching(&server, "demo", &k).await;
+    let ended = async {
+        let keep = async {
+            loop {
+                let _ = talking.send_keepalive(false).await;
+                let _ = no_terminal.send_keepalive(false).await;
+                tokio::time::sleep(Duration::from_millis(200)).await;
+            }
+        };
+        tokio::select! {
+            _ = keep => {}
+            _ = async {
+                while !(talking.is_closed() && no_terminal.is_closed()) {
+                    tokio::time::sleep(Duration::from_millis(20)).await;
+                }
+            } => {}
+        }
+    };
+    tokio::time::timeout(Duration::from_secs(6), ended)
+        .await
+        .expect("a connection without a terminal outlived the grace");
+    use tokio::io::AsyncReadExt;
+    let mut buf = [0u8; 256];
+    let quiet_end = tokio::time::timeout(Duration::from_secs(2), async {
+        while matches!(quiet[0].read(&mut buf).await, Ok(n) if n > 0) {}
+    });
+    quiet_end
+        .await
+        .expect("a silent connection outlived the grace");
+    let took = began.elapsed();
+    assert!(
+        took >= Duration::from_secs(2),
+        "dropped before the grace: {took:?}"
+    );
+    // the visitor goes on
+    v.keys(b"\x1b[C").await;
+    v.until("the pointer moved", |v| v.shows("Pointer: P2"))
+        .await;
+    server.logs("127.0.0.13");
+    let log = server.log();
+    assert_eq!(
+        log.matches("dropped at the login grace time").count(),
+        3,
+        "{log}"
+    );
+}
+
+#[tokio::test]
+async fn serve_drops_new_connections_at_random_past_max_startups() {
+    let k = key(19);
+    // from 1 connection logging in, every new one is dropped
+    let server = Server::start("startups", &[&k], &["--max-startups", "1:100:1"]);
+    let held = silent(server.addr, "127.0.0.14", 1).await;
+    // the server has counted it once it answers a second (from another address)
+    let start = Instant::now();
+    loop {
+        assert!(server.login_from("127.0.0.15", &k).await.is_err());
+        if server.log().contains("random early drop at 100%") {
+            break;
+        }
+        assert!(start.elapsed() < LIMIT, "{}", server.log());
+    }
+    drop(held);
+    let start = Instant::now();
+    while let Err(e) = server.login_from("127.0.0.15", &k).await {
+        assert!(start.elapsed() < LIMIT, "still dropped: {e}");
+    }
 }
