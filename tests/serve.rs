@@ -172,6 +172,44 @@ impl Server {
         }
     }
 
+    /// What the server wrote on its stderr, once it has exited.
+    fn stderr(&mut self) -> String {
+        use std::io::Read;
+        let mut text = String::new();
+        if let Some(mut err) = self.child.stderr.take() {
+            err.read_to_string(&mut text).unwrap();
+        }
+        text
+    }
+
+    /// Logs in as `demo` with `key` from `from` through a pipe the test can cut (the
+    /// task it returns, aborted): the server then sees the client vanish mid-stream,
+    /// as when a laptop lid closes.
+    async fn login_cuttable(
+        &self,
+        from: &str,
+        key: &PrivateKey,
+    ) -> (client::Handle<Trust>, tokio::task::JoinHandle<()>) {
+        let socket = tokio::net::TcpSocket::new_v4().unwrap();
+        socket.bind(format!("{from}:0").parse().unwrap()).unwrap();
+        let mut tcp = socket.connect(self.addr).await.unwrap();
+        let (near, mut far) = tokio::io::duplex(1 << 16);
+        let pipe = tokio::spawn(async move {
+            let _ = tokio::io::copy_bidirectional(&mut far, &mut tcp).await;
+        });
+        let config = std::sync::Arc::new(client::Config::default());
+        let mut handle = client::connect_stream(config, near, Trust).await.unwrap();
+        let key = russh::keys::PrivateKeyWithHashAlg::new(std::sync::Arc::new(key.clone()), None);
+        assert!(
+            handle
+                .authenticate_publickey("demo", key)
+                .await
+                .unwrap()
+                .success()
+        );
+        (handle, pipe)
+    }
+
     /// The visitors' folders of saves.
     fn folders(&self) -> Vec<String> {
         let mut names: Vec<String> = std::fs::read_dir(self.dir.join("saves"))
@@ -1114,4 +1152,53 @@ async fn serve_drops_new_connections_at_random_past_max_startups() {
     while let Err(e) = server.login_from("127.0.0.15", &k).await {
         assert!(start.elapsed() < LIMIT, "still dropped: {e}");
     }
+}
+
+#[tokio::test]
+async fn serve_sessions_cut_while_frames_flow_are_all_autosaved() {
+    // nine visitors, each with a key (and so a folder) of their own
+    let keys: Vec<PrivateKey> = (21..30).map(key).collect();
+    let mut server = Server::start("cut", &keys.iter().collect::<Vec<_>>(), &[]);
+    let mut visitors = Vec::new();
+    for (i, k) in keys.iter().enumerate() {
+        let (handle, pipe) = server
+            .login_cuttable(&format!("127.0.2.{}", i + 1), k)
+            .await;
+        let mut v = Visitor::terminal(handle, 100, 30).await;
+        v.until("the teaching screen", teaching).await;
+        v.keys(b"\r").await;
+        v.until("a step", |v| v.step() == Some(1)).await;
+        visitors.push((v, pipe));
+    }
+    // every visitor floods redraws and is cut off in the middle of them
+    for (v, pipe) in &visitors {
+        for n in 0..100u32 {
+            v.channel
+                .window_change(60 + n % 40, 20, 0, 0)
+                .await
+                .unwrap();
+        }
+        pipe.abort();
+    }
+    let start = Instant::now();
+    while server.log().matches("session end").count() < 9 {
+        assert!(start.elapsed() < LIMIT, "{}", server.log());
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    let log = server.log();
+    assert_eq!(
+        log.matches(": disconnected; autosaved in").count(),
+        9,
+        "{log}"
+    );
+    let folders = server.folders();
+    assert_eq!(folders.len(), 9, "{folders:?}");
+    for folder in folders {
+        let save = server.dir.join("saves").join(folder).join("autosave.toml");
+        assert_eq!(sorter::save::load(&save).unwrap().steps_in_episode(), 1);
+    }
+    drop(visitors);
+    assert!(server.terminate().success());
+    let stderr = server.stderr();
+    assert!(!stderr.contains("cursor"), "{stderr}");
 }

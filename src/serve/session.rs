@@ -174,20 +174,21 @@ pub fn run(start: Start) {
         frames,
         typed,
     };
-    let outcome = guarded(|| session(&pty, options, &folder, idle, link, state.clone()));
+    let (outcome, saved) = guarded(|| session(&pty, options, &folder, idle, link, state.clone()))
+        .unwrap_or_else(|panic| (Err(format!("panic: {panic}")), Saved::Nothing));
     let sorry = "sorry: this session failed and was closed; the server goes on".to_string();
     let (why, goodbye) = match outcome {
-        Ok(Ok(reason)) => (
+        Ok(reason) => (
             reason.as_str().to_string(),
             goodbye(reason, idle, &folder, visitor.key.is_some()),
         ),
-        Ok(Err(e)) => (format!("error: {e}"), sorry),
-        Err(panic) => (format!("panic: {panic}"), sorry),
+        Err(e) => (e, sorry),
     };
     log.line(&format!(
-        "session end {} after {:.1} s: {why} ({} frames sent, {} dropped)",
+        "session end {} after {:.1} s: {why}; {} ({} frames sent, {} dropped)",
         visitor.describe(),
         began.elapsed().as_secs_f64(),
+        saved.describe(&autosave_in(&folder)),
         state.sent.load(Ordering::SeqCst),
         state.dropped_count.load(Ordering::SeqCst),
     ));
@@ -241,7 +242,42 @@ struct Link {
     typed: Arc<AtomicUsize>,
 }
 
-/// The app of a session: resumed from the visitor's autosave when there is one.
+/// Where a session's work is once it ended.
+#[derive(Debug, PartialEq, Eq)]
+enum Saved {
+    /// Everything the visitor did is in the autosave (written at the end, or before it
+    /// with nothing new since).
+    All,
+    /// The visitor did nothing that needed saving.
+    Nothing,
+    /// Work was not saved: why (the app's message).
+    Lost(String),
+}
+
+impl Saved {
+    /// What a session's work became, from the app at its end: an app with nothing
+    /// unsaved has all of it in its autosave (or never did anything).
+    fn of(app: &App, autosave: &std::path::Path) -> Saved {
+        match (app.changed, autosave.is_file()) {
+            (false, true) => Saved::All,
+            (false, false) => Saved::Nothing,
+            (true, _) => Saved::Lost(app.message.clone()),
+        }
+    }
+
+    fn describe(&self, autosave: &std::path::Path) -> String {
+        match self {
+            Saved::All => format!("autosaved in {}", autosave.display()),
+            Saved::Nothing => "nothing to autosave".into(),
+            Saved::Lost(why) => format!("NOT autosaved: {why}"),
+        }
+    }
+}
+
+/// The app of a session: resumed from the visitor's autosave when there is one. However
+/// its loop ends (a quit, a hang-up, an error drawing, a panic), the visitor's work is
+/// autosaved before this returns: the loop does it at a quit or hang-up, and after an
+/// error or a panic the app is hung up here.
 fn session(
     pty: &Pty,
     options: Options,
@@ -249,7 +285,7 @@ fn session(
     idle: Duration,
     link: Link,
     state: Arc<SinkState>,
-) -> Result<EndReason, AppError> {
+) -> (Result<EndReason, String>, Saved) {
     let Link {
         input,
         frames,
@@ -259,7 +295,7 @@ fn session(
     let autosave = autosave_in(folder);
     let mut app = if autosave.is_file() {
         match crate::save::load(&autosave) {
-            Ok(s) => App::resume(s, ascii, Some(autosave)),
+            Ok(s) => App::resume(s, ascii, Some(autosave.clone())),
             Err(e) => {
                 let mut app = App::new(options);
                 app.message = format!("cannot resume your autosave: {e}");
@@ -281,7 +317,15 @@ fn session(
         inner: CrosstermBackend::new(Ansi16Writer::new(sink)),
         size: Size::new(pty.columns.max(1), pty.rows.max(1)),
     };
-    let terminal = Terminal::new(backend).map_err(AppError::Setup)?;
+    let terminal = match Terminal::new(backend) {
+        Ok(terminal) => terminal,
+        Err(e) => {
+            return (
+                Err(format!("error: {}", AppError::Setup(e))),
+                Saved::Nothing,
+            );
+        }
+    };
     let mut front = SshFront {
         terminal,
         input,
@@ -295,15 +339,17 @@ fn session(
         ended: None,
         typed,
     };
-    let ended = drive(
-        &mut app,
-        &mut front,
-        &SaveRoot::folder(folder.to_path_buf()),
-    )?;
-    Ok(match ended {
-        Ended::Quit => EndReason::Quit,
-        Ended::Hangup => front.ended.unwrap_or(EndReason::Disconnected),
-    })
+    let saves = SaveRoot::folder(folder.to_path_buf());
+    let ended = match guarded(|| drive(&mut app, &mut front, &saves)) {
+        Ok(Ok(Ended::Quit)) => Ok(EndReason::Quit),
+        Ok(Ok(Ended::Hangup)) => Ok(front.ended.unwrap_or(EndReason::Disconnected)),
+        Ok(Err(e)) => Err(format!("error: {e}")),
+        Err(panic) => Err(format!("panic: {panic}")),
+    };
+    if ended.is_err() && guarded(|| crate::tui::hang_up(&mut app, &saves)).is_err() {
+        return (ended, Saved::Lost("the autosave panicked too".into()));
+    }
+    (ended, Saved::of(&app, &autosave))
 }
 
 /// What the sink and the front end share about the frames.
@@ -313,13 +359,18 @@ struct SinkState {
     dropped: AtomicBool,
     /// Flushes are held (the clear before a full redraw goes out with the frame).
     hold: AtomicBool,
+    /// The client is gone (the frames' channel closed): the session hangs up, its frames
+    /// go nowhere.
+    gone: AtomicBool,
     /// Frames queued for the client, and frames dropped.
     sent: AtomicU64,
     dropped_count: AtomicU64,
 }
 
 /// Collects a frame's bytes and hands the whole frame to the queue on flush, or drops it
-/// when the queue is full.
+/// when the queue is full. A client gone is no error here: the frame is let go and the
+/// front end hangs up at its next look, so that the loop ends through its hang-up (and
+/// autosaves) rather than through an error drawing.
 struct FrameSink {
     buf: Vec<u8>,
     frames: tokio::sync::mpsc::Sender<Vec<u8>>,
@@ -351,10 +402,12 @@ impl Write for FrameSink {
                 self.state.dropped_count.fetch_add(1, Ordering::SeqCst);
                 Ok(())
             }
-            Err(tokio::sync::mpsc::error::TrySendError::Closed(_)) => Err(io::Error::new(
-                io::ErrorKind::BrokenPipe,
-                "the client is gone",
-            )),
+            Err(tokio::sync::mpsc::error::TrySendError::Closed(mut frame)) => {
+                frame.clear();
+                self.buf = frame;
+                self.state.gone.store(true, Ordering::SeqCst);
+                Ok(())
+            }
         }
     }
 }
@@ -451,6 +504,9 @@ impl SshFront {
 
 impl Frontend for SshFront {
     fn draw(&mut self, app: &App) -> Result<(), AppError> {
+        if self.state.gone.load(Ordering::SeqCst) {
+            return Ok(());
+        }
         if self.state.dropped.load(Ordering::SeqCst) {
             if self.frames.capacity() == 0 {
                 // still no room: this frame would be dropped too
@@ -470,6 +526,9 @@ impl Frontend for SshFront {
     }
 
     fn next(&mut self, wait: Duration) -> Result<Option<Input>, AppError> {
+        if self.state.gone.load(Ordering::SeqCst) {
+            return Ok(self.hang_up(EndReason::Disconnected));
+        }
         if let Some(k) = self.queued.pop_front() {
             return Ok(Some(Input::Key(k)));
         }
@@ -581,6 +640,11 @@ mod tests {
         assert!(rx.try_recv().is_err(), "only {FRAME_QUEUE} frames are held");
         drop(rx);
         write!(sink, "late").unwrap();
-        assert!(sink.flush().is_err(), "a closed channel is an error");
+        sink.flush().unwrap();
+        assert!(
+            state.gone.load(Ordering::SeqCst),
+            "a closed channel is a client gone"
+        );
+        assert!(sink.buf.is_empty());
     }
 }

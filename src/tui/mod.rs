@@ -176,11 +176,7 @@ pub fn drive(
             Some(Input::Key(k)) => msgs.push(Msg::Key(k)),
             Some(Input::Redraw) => dirty = true,
             Some(Input::Hangup) => {
-                // Ctrl-C quits whatever is open, and the app autosaves on the way out
-                let ctrl_c = KeyEvent::new(KeyCode::Char('c'), KeyModifiers::CONTROL);
-                for effect in update(app, Msg::Key(ctrl_c)) {
-                    spawn(effect, &tx, saves);
-                }
+                hang_up(app, saves);
                 return Ok(Ended::Hangup);
             }
             None => {}
@@ -200,6 +196,18 @@ pub fn drive(
                 spawn(effect, &tx, saves);
             }
         }
+    }
+}
+
+/// Ends the app from outside: Ctrl-C, which quits whatever is open, and the autosave it
+/// asks for, written before this returns. The loop calls it at a hang-up; `sorter serve`
+/// also calls it when a session's loop failed or panicked, so that the visitor's work is
+/// saved however the session ends.
+pub fn hang_up(app: &mut App, saves: &SaveRoot) {
+    let (tx, _answers) = mpsc::channel();
+    let ctrl_c = KeyEvent::new(KeyCode::Char('c'), KeyModifiers::CONTROL);
+    for effect in update(app, Msg::Key(ctrl_c)) {
+        spawn(effect, &tx, saves);
     }
 }
 
