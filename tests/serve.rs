@@ -988,7 +988,65 @@ async fn serve_a_flood_of_typing_is_dropped_not_piled_up() {
     v.keys(b"\x03").await;
     v.until("the goodbye", |v| v.closed).await;
     assert!(v.shows("goodbye"), "{}", v.text());
-    drop(server);
+    // keys past the rate were dropped, and the log counts them
+    server.logs("session end");
+    let dropped = counted(&server.log(), "keys dropped");
+    assert!(dropped > 1000, "{dropped} keys dropped: {}", server.log());
+}
+
+/// The number before `what` in the log's last session end line (`... 12 keys dropped`).
+fn counted(log: &str, what: &str) -> u64 {
+    let line = log
+        .lines()
+        .rev()
+        .find(|l| l.contains("session end"))
+        .unwrap();
+    let before = &line[..line.find(what).unwrap()];
+    let number = before.split_whitespace().last().unwrap();
+    number.trim_start_matches('(').parse().unwrap()
+}
+
+#[tokio::test]
+async fn serve_coalesces_a_flood_of_window_changes() {
+    let k = key(30);
+    let server = Server::start("resizes", &[&k], &[]);
+    let mut v = Visitor::teaching(&server, "demo", &k).await;
+    let began = Instant::now();
+    for n in 0..2000u32 {
+        v.channel
+            .window_change(60 + n % 40, 20 + n % 10, 0, 0)
+            .await
+            .unwrap();
+    }
+    let took = began.elapsed();
+    v.settle(Duration::from_millis(300)).await;
+    v.keys(b"\x03").await;
+    v.until("the goodbye", |v| v.closed).await;
+    server.logs("session end");
+    let log = server.log();
+    let frames = counted(&log, "frames sent") + counted(&log, "dropped;");
+    // at most one redraw per frame interval while they came (and the first, the last, the
+    // goodbye's)
+    let most = took.as_millis() as u64 / 33 + 10;
+    assert!(
+        frames <= most,
+        "{frames} frames for 2000 changes in {took:?}: {log}"
+    );
+}
+
+#[tokio::test]
+async fn serve_an_unattended_session_slows_to_the_default_speed() {
+    let k = key(31);
+    let flags = ["--unattended", "1", "--teacher", "oracle"];
+    let server = Server::start("unattended", &[&k], &flags);
+    let mut v = Visitor::open(&server, "demo", &k).await;
+    v.until("the oracle's session", |v| v.shows("Room: classic"))
+        .await;
+    v.keys(b"+++").await;
+    v.until("faster", |v| v.shows("speed 32 steps/s")).await;
+    // no key for a second: back to the default, as if `-` was pressed three times
+    v.until("the default speed", |v| v.shows("speed 4 steps/s"))
+        .await;
 }
 
 #[tokio::test]

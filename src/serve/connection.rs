@@ -207,6 +207,7 @@ impl Connection {
             options: c.app.clone(),
             saves: c.saves.clone(),
             idle: c.idle_timeout,
+            unattended: c.limits.unattended(),
             input,
             frames: frames_tx,
             end: end_tx,

@@ -30,6 +30,14 @@ pub const FRAME_QUEUE: usize = 2;
 const ESC_WAIT: Duration = Duration::from_millis(40);
 /// How often a session whose frame was dropped looks whether the client caught up.
 const CATCH_UP: Duration = Duration::from_millis(25);
+/// The frame interval: window changes redraw at most once in it (a client sending
+/// thousands of them costs one redraw per interval, not one each).
+pub const FRAME_INTERVAL: Duration = Duration::from_millis(33);
+/// Keys a session takes per second, and in one burst: a person types far fewer, holding
+/// an arrow key repeats some 30 a second; past them keys are dropped, so that a flood of
+/// keys costs no more than a visitor typing fast.
+pub const KEY_RATE: f64 = 60.0;
+pub const KEY_BURST: f64 = 60.0;
 
 /// What the connection tells the session.
 #[derive(Debug)]
@@ -130,6 +138,9 @@ pub struct Start {
     /// The saves folder (`saves`); the session's files go in `saves/<folder>/`.
     pub saves: PathBuf,
     pub idle: Duration,
+    /// No key for this long and the session is unattended: it slows to the default speed
+    /// and stops fast-forwarding.
+    pub unattended: Duration,
     pub input: Receiver<ToSession>,
     pub frames: tokio::sync::mpsc::Sender<Vec<u8>>,
     /// The last words to the client (the goodbye line), sent once the session is over.
@@ -152,6 +163,7 @@ pub fn run(start: Start) {
         options,
         saves,
         idle,
+        unattended,
         input,
         frames,
         end,
@@ -173,6 +185,7 @@ pub fn run(start: Start) {
         input,
         frames,
         typed,
+        unattended,
     };
     let (outcome, saved) = guarded(|| session(&pty, options, &folder, idle, link, state.clone()))
         .unwrap_or_else(|panic| (Err(format!("panic: {panic}")), Saved::Nothing));
@@ -185,12 +198,13 @@ pub fn run(start: Start) {
         Err(e) => (e, sorry),
     };
     log.line(&format!(
-        "session end {} after {:.1} s: {why}; {} ({} frames sent, {} dropped)",
+        "session end {} after {:.1} s: {why}; {} ({} frames sent, {} dropped; {} keys dropped)",
         visitor.describe(),
         began.elapsed().as_secs_f64(),
         saved.describe(&autosave_in(&folder)),
         state.sent.load(Ordering::SeqCst),
         state.dropped_count.load(Ordering::SeqCst),
+        state.keys_dropped.load(Ordering::SeqCst),
     ));
     // leave the alternate screen, show the cursor, then the goodbye on the normal screen
     let mut bytes = b"\x1b[0m\x1b[?25h\x1b[?1049l".to_vec();
@@ -235,11 +249,12 @@ fn goodbye(reason: EndReason, idle: Duration, folder: &std::path::Path, key: boo
 }
 
 /// The session's ends of the connection: what the visitor sends, where the frames go, how
-/// much typing waits unread.
+/// much typing waits unread, how long without a key makes the session unattended.
 struct Link {
     input: Receiver<ToSession>,
     frames: tokio::sync::mpsc::Sender<Vec<u8>>,
     typed: Arc<AtomicUsize>,
+    unattended: Duration,
 }
 
 /// Where a session's work is once it ended.
@@ -290,6 +305,7 @@ fn session(
         input,
         frames,
         typed,
+        unattended,
     } = link;
     let ascii = options.ascii;
     let autosave = autosave_in(folder);
@@ -333,11 +349,16 @@ fn session(
         waiting_since: None,
         queued: VecDeque::new(),
         idle,
+        unattended,
         last_key: Instant::now(),
         state,
         frames,
         ended: None,
         typed,
+        resized_at: None,
+        resize_due: None,
+        keys_left: KEY_BURST,
+        keys_at: Instant::now(),
     };
     let saves = SaveRoot::folder(folder.to_path_buf());
     let ended = match guarded(|| drive(&mut app, &mut front, &saves)) {
@@ -365,6 +386,8 @@ struct SinkState {
     /// Frames queued for the client, and frames dropped.
     sent: AtomicU64,
     dropped_count: AtomicU64,
+    /// Keys dropped past [`KEY_RATE`].
+    keys_dropped: AtomicU64,
 }
 
 /// Collects a frame's bytes and hands the whole frame to the queue on flush, or drops it
@@ -478,16 +501,37 @@ struct SshFront {
     waiting_since: Option<Instant>,
     queued: VecDeque<KeyEvent>,
     idle: Duration,
+    unattended: Duration,
     last_key: Instant,
     state: Arc<SinkState>,
     frames: tokio::sync::mpsc::Sender<Vec<u8>>,
     ended: Option<EndReason>,
     typed: Arc<AtomicUsize>,
+    /// When a window change last redrew, and when the next one is due (changes that came
+    /// within the frame interval wait for it, one redraw for all).
+    resized_at: Option<Instant>,
+    resize_due: Option<Instant>,
+    /// Keys the bucket holds (refilled at [`KEY_RATE`] up to [`KEY_BURST`]), and when it
+    /// was last refilled.
+    keys_left: f64,
+    keys_at: Instant,
 }
 
 impl SshFront {
     fn take_keys(&mut self, keys: Vec<KeyEvent>) -> Option<Input> {
-        self.queued.extend(keys);
+        let now = Instant::now();
+        let refill = now.duration_since(self.keys_at).as_secs_f64() * KEY_RATE;
+        self.keys_left = (self.keys_left + refill).min(KEY_BURST);
+        self.keys_at = now;
+        let taken = (self.keys_left as usize).min(keys.len());
+        self.keys_left -= taken as f64;
+        let dropped = keys.len() - taken;
+        if dropped > 0 {
+            self.state
+                .keys_dropped
+                .fetch_add(dropped as u64, Ordering::SeqCst);
+        }
+        self.queued.extend(keys.into_iter().take(taken));
         self.waiting_since = match (self.keys.waiting(), self.waiting_since) {
             (false, _) => None,
             (true, None) => Some(Instant::now()),
@@ -500,6 +544,48 @@ impl SshFront {
         self.ended = Some(reason);
         Some(Input::Hangup)
     }
+
+    /// A window change: the new size, and a redraw now unless one was made in the frame
+    /// interval (then at its end, for every change until then).
+    fn resized(&mut self, columns: u16, rows: u16) -> Option<Input> {
+        self.terminal.backend_mut().size = Size::new(columns.max(1), rows.max(1));
+        let now = Instant::now();
+        match self.resized_at {
+            Some(at) if now < at + FRAME_INTERVAL => {
+                self.resize_due.get_or_insert(at + FRAME_INTERVAL);
+                None
+            }
+            _ => {
+                self.resized_at = Some(now);
+                Some(Input::Redraw)
+            }
+        }
+    }
+
+    /// An unattended session (no key for [`Link::unattended`]) is brought back to what a
+    /// visitor who walked away should cost: its fast-forward stopped and its speed down to
+    /// the default, one key of the app's own at a time (`f`, then `-`), as the visitor
+    /// would press them.
+    fn calm(&mut self, app: &App) {
+        use crate::tui::app::{DEFAULT_SPEED, Mode};
+        if self.last_key.elapsed() < self.unattended
+            || !self.queued.is_empty()
+            || app.overlay.is_some()
+        {
+            return;
+        }
+        let automatic = app.mode() == Mode::Teach && app.automatic_teacher();
+        let key = match app.mode() {
+            Mode::Watch if app.fast_forward.is_some() => 'f',
+            Mode::Watch if app.speed > DEFAULT_SPEED => '-',
+            Mode::Teach if automatic && app.speed > DEFAULT_SPEED => '-',
+            _ => return,
+        };
+        self.queued
+            .push_back(KeyEvent::from(ratatui::crossterm::event::KeyCode::Char(
+                key,
+            )));
+    }
 }
 
 impl Frontend for SshFront {
@@ -507,6 +593,7 @@ impl Frontend for SshFront {
         if self.state.gone.load(Ordering::SeqCst) {
             return Ok(());
         }
+        self.calm(app);
         if self.state.dropped.load(Ordering::SeqCst) {
             if self.frames.capacity() == 0 {
                 // still no room: this frame would be dropped too
@@ -552,6 +639,14 @@ impl Frontend for SshFront {
             }
             wait = wait.min(CATCH_UP);
         }
+        if let Some(due) = self.resize_due {
+            if now >= due {
+                self.resize_due = None;
+                self.resized_at = Some(now);
+                return Ok(Some(Input::Redraw));
+            }
+            wait = wait.min(due - now);
+        }
         match self.input.recv_timeout(wait) {
             Ok(ToSession::Bytes(bytes)) => {
                 self.typed.fetch_sub(bytes.len(), Ordering::SeqCst);
@@ -559,11 +654,8 @@ impl Frontend for SshFront {
                 let keys = self.keys.feed(&bytes);
                 Ok(self.take_keys(keys))
             }
-            Ok(ToSession::Resize(columns, rows)) => {
-                // the next draw sees the new size, clears and draws the whole screen
-                self.terminal.backend_mut().size = Size::new(columns.max(1), rows.max(1));
-                Ok(Some(Input::Redraw))
-            }
+            // the next draw sees the new size, clears and draws the whole screen
+            Ok(ToSession::Resize(columns, rows)) => Ok(self.resized(columns, rows)),
             Ok(ToSession::Hangup(reason)) => Ok(self.hang_up(reason)),
             Err(RecvTimeoutError::Timeout) => Ok(None),
             Err(RecvTimeoutError::Disconnected) => Ok(self.hang_up(EndReason::Disconnected)),
