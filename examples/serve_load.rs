@@ -105,11 +105,9 @@ async fn visit(
         .await
         .unwrap();
     let mut channel = handle.channel_open_session().await.unwrap();
-    channel
-        .request_pty(true, "xterm-256color", 100, 30, 0, 0, &[])
+    ssh::terminal(&channel, "xterm-256color", 100, 30)
         .await
         .unwrap();
-    channel.request_shell(true).await.unwrap();
     loop {
         match channel.wait().await {
             Some(ChannelMsg::Data { .. }) => break,

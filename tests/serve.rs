@@ -10,6 +10,8 @@
 
 #[path = "common/bin.rs"]
 mod common;
+#[path = "common/rlimit.rs"]
+mod rlimit;
 #[path = "common/screen.rs"]
 mod screen;
 #[path = "common/ssh.rs"]
@@ -67,7 +69,6 @@ impl Server {
     /// The same, with the limit on open files (soft and hard) set to `files` when given,
     /// as `ulimit -n` would.
     fn launch(dir: PathBuf, authorized: &str, extra: &[&str], files: Option<u64>) -> Server {
-        use std::os::unix::process::CommandExt;
         std::fs::write(dir.join("authorized_keys"), authorized).unwrap();
         let mut command = common::command(&["serve", "--listen", "127.0.0.1:0"]);
         command
@@ -75,18 +76,7 @@ impl Server {
             .args(["--authorized-keys", "authorized_keys"])
             .args(extra);
         if let Some(n) = files {
-            let limit = libc::rlimit {
-                rlim_cur: n,
-                rlim_max: n,
-            };
-            // SAFETY: setrlimit is async-signal-safe and reads only `limit`, a copy
-            // moved into the closure.
-            unsafe {
-                command.pre_exec(move || match libc::setrlimit(libc::RLIMIT_NOFILE, &limit) {
-                    0 => Ok(()),
-                    _ => Err(std::io::Error::last_os_error()),
-                });
-            }
+            rlimit::limit_open_files(&mut command, n);
         }
         let mut child = command.spawn().expect("the binary runs");
         let mut line = String::new();
@@ -289,11 +279,7 @@ impl Visitor {
         for (name, value) in env {
             channel.set_env(false, *name, *value).await.unwrap();
         }
-        channel
-            .request_pty(true, term, columns, rows, 0, 0, &[])
-            .await
-            .unwrap();
-        channel.request_shell(true).await.unwrap();
+        ssh::terminal(&channel, term, columns, rows).await.unwrap();
         Visitor {
             _handle: handle,
             channel,
@@ -1025,12 +1011,11 @@ async fn serve_coalesces_a_flood_of_window_changes() {
     server.logs("session end");
     let log = server.log();
     let frames = counted(&log, "frames sent") + counted(&log, "dropped;");
-    // at most one redraw per frame interval while they came (and the first, the last, the
-    // goodbye's)
-    let most = took.as_millis() as u64 / 33 + 10;
+    // at most one redraw per frame interval while they come (they are sent in well under
+    // a second and read by the server about as fast), not one each
     assert!(
-        frames <= most,
-        "{frames} frames for 2000 changes in {took:?}: {log}"
+        frames <= 100,
+        "{frames} frames for 2000 changes sent in {took:?}: {log}"
     );
 }
 

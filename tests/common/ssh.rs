@@ -71,3 +71,17 @@ pub async fn login(
         Err(format!("refused: {auth:?}"))
     }
 }
+
+/// Starts the app on `channel` as `ssh -t` does: a terminal of `term`, `columns` x
+/// `rows`, then the shell request.
+pub async fn terminal(
+    channel: &russh::Channel<client::Msg>,
+    term: &str,
+    columns: u32,
+    rows: u32,
+) -> Result<(), russh::Error> {
+    channel
+        .request_pty(true, term, columns, rows, 0, 0, &[])
+        .await?;
+    channel.request_shell(true).await
+}

@@ -1,0 +1,416 @@
+//! `sorter serve` attacked as a public demo host is: the server in a child process (a
+//! fresh folder, one authorized key), hostile clients and one visitor on loopback (each
+//! bound to an address of 127.0.0.0/8, so that "from another address" is real). One
+//! command per measurement of the guide's table (docs/src/serve.md):
+//!
+//! - `descriptors`: the server under a limit of 1024 open files, 1100 silent connections
+//!   from one address; a visitor from another gets a first frame during and after;
+//! - `grace`: 32 silent connections and 18 that finish the key exchange and send a
+//!   keepalive every second without logging in, from 4 addresses; a visitor from a fifth
+//!   gets in, and all 50 are gone by the login grace (30 s) + 5 s;
+//! - `log SECS`: 8 loops of refused logins (wrong keys, no key, 30,000-character names)
+//!   for SECS seconds; the log's size and the refusals it counts;
+//! - `resize`: 20,000 window changes from one visitor, and 10 s of a key flood: the
+//!   server's CPU time for each, beside a visitor who does nothing;
+//! - `cut`: 9 visitors taught one step, each cut off while redraws flow: how many of the
+//!   autosaves hold their step, and whether the server's stderr speaks of the cursor.
+//!
+//! `cargo run --release --example serve_attack -- descriptors|grace|log SECS|resize|cut`
+// Test code: an unwrap that fails is a failed measurement, with its message.
+#![allow(clippy::unwrap_used)]
+
+#[path = "../tests/common/rlimit.rs"]
+mod rlimit;
+#[path = "../tests/common/ssh.rs"]
+mod ssh;
+
+use russh::{ChannelMsg, client};
+use ssh::Trust;
+use std::net::SocketAddr;
+use std::process::{Child, Command, Stdio};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    if args.get(1).map(String::as_str) == Some("--server") {
+        return server(&args[2]);
+    }
+    let what = args.get(1).map(String::as_str).unwrap_or("");
+    let secs: u64 = args.get(2).and_then(|a| a.parse().ok()).unwrap_or(600);
+    let files = (what == "descriptors").then_some(1024);
+    let mut server = Server::start(files);
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap();
+    runtime.block_on(async {
+        match what {
+            "descriptors" => descriptors(&server).await,
+            "grace" => grace(&server).await,
+            "log" => log(&server, Duration::from_secs(secs)).await,
+            "resize" => resize(&server).await,
+            "cut" => cut(&server).await,
+            _ => eprintln!("usage: serve_attack descriptors|grace|log SECS|resize|cut"),
+        }
+    });
+    println!("server still running: {}", server.alive());
+    server.stop();
+    if what == "cut" {
+        let stderr = server.stderr();
+        println!(
+            "server stderr: {} bytes, {} lines about the cursor",
+            stderr.len(),
+            stderr.matches("cursor").count()
+        );
+    }
+}
+
+/// The server: `sorter serve` in `dir`, allowing the key of seed 1; its address on stdout.
+fn server(dir: &str) {
+    std::env::set_current_dir(dir).unwrap();
+    let key = ssh::key(1).public_key().to_openssh().unwrap();
+    std::fs::write("authorized_keys", key + "\n").unwrap();
+    let mut config = sorter::serve::ServeConfig::defaults();
+    config.listen = "127.0.0.1:0".parse().unwrap();
+    config.authorized_keys = Some("authorized_keys".into());
+    let bound = sorter::serve::bind(config).unwrap();
+    println!("{}", bound.local_addr());
+    bound.run().unwrap();
+}
+
+/// The server's child process, its folder and address.
+struct Server {
+    child: Child,
+    dir: std::path::PathBuf,
+    addr: SocketAddr,
+}
+
+impl Server {
+    /// Starts the server, with the limit on open files (soft and hard) at `files` when
+    /// given (`ulimit -n`).
+    fn start(files: Option<u64>) -> Server {
+        let dir = std::env::temp_dir().join(format!("sorter-serve-attack-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut command = Command::new(std::env::current_exe().unwrap());
+        command
+            .args(["--server", dir.to_str().unwrap()])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped());
+        if let Some(n) = files {
+            rlimit::limit_open_files(&mut command, n);
+        }
+        let mut child = command.spawn().unwrap();
+        let mut line = String::new();
+        std::io::BufRead::read_line(
+            &mut std::io::BufReader::new(child.stdout.take().unwrap()),
+            &mut line,
+        )
+        .unwrap();
+        let addr = line.trim().parse().expect("the server's address");
+        Server { child, dir, addr }
+    }
+
+    fn alive(&mut self) -> bool {
+        self.child.try_wait().unwrap().is_none()
+    }
+
+    fn log(&self) -> String {
+        std::fs::read_to_string(self.dir.join("saves/serve/serve.log")).unwrap_or_default()
+    }
+
+    /// The log and its rotated file's sizes in bytes.
+    fn log_bytes(&self) -> (u64, u64) {
+        let size = |name: &str| {
+            std::fs::metadata(self.dir.join("saves/serve").join(name)).map_or(0, |m| m.len())
+        };
+        (size("serve.log"), size("serve.log.1"))
+    }
+
+    /// The server's CPU time so far (user and system, from /proc).
+    fn cpu(&self) -> Duration {
+        let stat = std::fs::read_to_string(format!("/proc/{}/stat", self.child.id())).unwrap();
+        let fields: Vec<&str> = stat[stat.rfind(')').unwrap() + 2..].split(' ').collect();
+        let ticks: u64 = fields[11].parse::<u64>().unwrap() + fields[12].parse::<u64>().unwrap();
+        Duration::from_millis(ticks * 10)
+    }
+
+    /// SIGTERM, and the wait for the exit.
+    fn stop(&mut self) {
+        let _ = Command::new("kill")
+            .args(["-TERM", &self.child.id().to_string()])
+            .status();
+        let _ = self.child.wait();
+    }
+
+    fn stderr(&mut self) -> String {
+        use std::io::Read;
+        let mut text = String::new();
+        if let Some(mut err) = self.child.stderr.take() {
+            let _ = err.read_to_string(&mut text);
+        }
+        text
+    }
+}
+
+/// A TCP socket bound to `from` (an address of 127.0.0.0/8), connected to `addr`.
+async fn tcp(addr: SocketAddr, from: &str) -> std::io::Result<tokio::net::TcpStream> {
+    let socket = tokio::net::TcpSocket::new_v4()?;
+    socket.bind(format!("{from}:0").parse().unwrap())?;
+    socket.connect(addr).await
+}
+
+/// The visitor: logs in from `from` with the authorized key, asks for a terminal and
+/// waits for the first frame; the channel and the time it took.
+async fn visit(
+    addr: SocketAddr,
+    from: &str,
+) -> Result<(client::Handle<Trust>, russh::Channel<client::Msg>, Duration), String> {
+    let start = Instant::now();
+    let handle = ssh::login(addr, Some(from), "demo", &ssh::key(1), Default::default()).await?;
+    let channel = app(&handle).await?;
+    Ok((handle, channel, start.elapsed()))
+}
+
+/// The app on a new channel of `handle`, once its first frame came.
+async fn app(handle: &client::Handle<Trust>) -> Result<russh::Channel<client::Msg>, String> {
+    let mut channel = handle
+        .channel_open_session()
+        .await
+        .map_err(|e| e.to_string())?;
+    ssh::terminal(&channel, "xterm-256color", 100, 30)
+        .await
+        .map_err(|e| e.to_string())?;
+    loop {
+        match channel.wait().await {
+            Some(ChannelMsg::Data { .. }) => return Ok(channel),
+            Some(_) => {}
+            None => return Err("closed before the first frame".into()),
+        }
+    }
+}
+
+/// Reads a channel until `quiet` passes without a message, or it closes.
+async fn drain(channel: &mut russh::Channel<client::Msg>, quiet: Duration) {
+    while let Ok(Some(_)) = tokio::time::timeout(quiet, channel.wait()).await {}
+}
+
+fn first_frame(what: &str, visited: &Result<(impl Sized, impl Sized, Duration), String>) {
+    match visited {
+        Ok((_, _, took)) => println!("{what}: first frame after {:.1} ms", ms(*took)),
+        Err(e) => println!("{what}: refused: {e}"),
+    }
+}
+
+fn ms(d: Duration) -> f64 {
+    d.as_secs_f64() * 1000.0
+}
+
+async fn descriptors(server: &Server) {
+    let began = Instant::now();
+    let mut held = Vec::new();
+    for _ in 0..1100 {
+        if let Ok(s) = tcp(server.addr, "127.0.0.2").await {
+            held.push(s);
+        }
+    }
+    println!(
+        "1100 silent connections from 127.0.0.2 made in {:.0} ms",
+        ms(began.elapsed())
+    );
+    first_frame(
+        "visitor from 127.0.0.1 during",
+        &visit(server.addr, "127.0.0.1").await,
+    );
+    drop(held);
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    first_frame(
+        "visitor from 127.0.0.1 after",
+        &visit(server.addr, "127.0.0.1").await,
+    );
+    let log = server.log();
+    println!(
+        "{}",
+        log.lines()
+            .find(|l| l.contains("descriptors:"))
+            .unwrap_or("")
+    );
+}
+
+async fn grace(server: &Server) {
+    use tokio::io::AsyncReadExt;
+    let began = Instant::now();
+    // first the 18 that talk (the harder case: they send packets), then the 32 silent
+    let mut talking = Vec::new();
+    for n in 0..18 {
+        let from = format!("127.0.4.{}", n % 4 + 1);
+        if let Ok(h) = ssh::connect(server.addr, Some(&from), Default::default()).await {
+            talking.push(h);
+        }
+    }
+    let mut silent = Vec::new();
+    for a in 1..=4 {
+        for _ in 0..8 {
+            let mut s = tcp(server.addr, &format!("127.0.4.{a}")).await.unwrap();
+            silent.push(tokio::spawn(async move {
+                let mut buf = [0u8; 512];
+                while matches!(s.read(&mut buf).await, Ok(n) if n > 0) {}
+                began.elapsed()
+            }));
+        }
+    }
+    println!(
+        "18 that talk: {} past the key exchange (the rest closed at once); 32 silent opened",
+        talking.len()
+    );
+    first_frame(
+        "visitor from 127.0.0.5",
+        &visit(server.addr, "127.0.0.5").await,
+    );
+    let mut talking_gone = Duration::ZERO;
+    while !talking.is_empty() && began.elapsed() < Duration::from_secs(120) {
+        for h in &talking {
+            let _ = h.send_keepalive(false).await;
+        }
+        talking.retain(|h| !h.is_closed());
+        talking_gone = began.elapsed();
+        tokio::time::sleep(Duration::from_secs(1)).await;
+    }
+    let mut ends = Vec::new();
+    for s in silent {
+        ends.push(s.await.unwrap());
+    }
+    let at_once = ends.iter().filter(|d| **d < Duration::from_secs(1)).count();
+    let last = ends.iter().max().copied().unwrap_or_default();
+    println!(
+        "silent: {at_once} closed at once, the last of the rest {:.1} s after the start; the talking ones gone by {:.1} s (keepalive every second)",
+        last.as_secs_f64(),
+        talking_gone.as_secs_f64()
+    );
+}
+
+async fn log(server: &Server, length: Duration) {
+    let began = Instant::now();
+    let mut loops = Vec::new();
+    for n in 0..8u8 {
+        let addr = server.addr;
+        loops.push(tokio::spawn(async move {
+            let mut tries = 0u64;
+            while began.elapsed() < length {
+                let name = match tries % 3 {
+                    0 => "x".repeat(30_000),
+                    _ => format!("guest{tries}"),
+                };
+                let from = "127.0.0.9";
+                if tries.is_multiple_of(2) {
+                    let wrong = ssh::key(100 + n);
+                    let _ = ssh::login(addr, Some(from), &name, &wrong, Default::default()).await;
+                } else if let Ok(mut h) = ssh::connect(addr, Some(from), Default::default()).await {
+                    let _ = h.authenticate_none(&name).await;
+                }
+                tries += 1;
+            }
+            tries
+        }));
+    }
+    let mut tries = 0;
+    for l in loops {
+        tries += l.await.unwrap();
+    }
+    let (now, old) = server.log_bytes();
+    let log = server.log();
+    let counted: u64 = log
+        .lines()
+        .filter(|l| l.contains(" more "))
+        .filter_map(|l| l.split_whitespace().nth(1)?.parse::<u64>().ok())
+        .sum();
+    println!(
+        "{tries} refused logins in {:.0} s; log {now} bytes (+{old} rotated), {} lines, {counted} more counted in its collapsed lines",
+        began.elapsed().as_secs_f64(),
+        log.lines().count()
+    );
+}
+
+async fn resize(server: &Server) {
+    let (_h, mut idle, _) = visit(server.addr, "127.0.0.1").await.unwrap();
+    let cpu = server.cpu();
+    drain(&mut idle, Duration::from_secs(10)).await;
+    let quiet = server.cpu() - cpu;
+    println!(
+        "a visitor doing nothing for 10 s: {:.0} ms of server CPU",
+        ms(quiet)
+    );
+    let (_h2, mut v, _) = visit(server.addr, "127.0.0.2").await.unwrap();
+    drain(&mut v, Duration::from_millis(300)).await;
+    let cpu = server.cpu();
+    for n in 0..20_000u32 {
+        v.window_change(60 + n % 40, 20 + n % 10, 0, 0)
+            .await
+            .unwrap();
+    }
+    drain(&mut v, Duration::from_secs(2)).await;
+    println!(
+        "20,000 window changes: {:.0} ms of server CPU",
+        ms(server.cpu() - cpu)
+    );
+    let cpu = server.cpu();
+    let flooding = Instant::now();
+    let junk = vec![b'z'; 4096];
+    while flooding.elapsed() < Duration::from_secs(10) {
+        v.data(&junk[..]).await.unwrap();
+        while let Ok(Some(_)) = tokio::time::timeout(Duration::ZERO, v.wait()).await {}
+    }
+    let flood = server.cpu() - cpu;
+    println!(
+        "10 s of a key flood: {:.0} ms of server CPU, {:.1}% of a core beyond a visitor doing nothing",
+        ms(flood),
+        (flood.saturating_sub(quiet)).as_secs_f64() * 10.0
+    );
+}
+
+async fn cut(server: &Server) {
+    let mut cut = 0;
+    for n in 1..=9 {
+        let from = format!("127.0.5.{n}");
+        let mut tcp = tcp(server.addr, &from).await.unwrap();
+        let (near, mut far) = tokio::io::duplex(1 << 16);
+        let pipe = tokio::spawn(async move {
+            let _ = tokio::io::copy_bidirectional(&mut far, &mut tcp).await;
+        });
+        let config = Arc::new(client::Config::default());
+        let mut handle = client::connect_stream(config, near, Trust).await.unwrap();
+        let key = russh::keys::PrivateKeyWithHashAlg::new(Arc::new(ssh::key(1)), None);
+        let user = format!("cut{n}");
+        assert!(
+            handle
+                .authenticate_publickey(user, key)
+                .await
+                .unwrap()
+                .success()
+        );
+        let mut channel = app(&handle).await.unwrap();
+        drain(&mut channel, Duration::from_millis(500)).await;
+        channel.data(&b"\r"[..]).await.unwrap();
+        drain(&mut channel, Duration::from_millis(300)).await;
+        for n in 0..100u32 {
+            channel.window_change(60 + n % 40, 20, 0, 0).await.unwrap();
+        }
+        pipe.abort();
+        cut += 1;
+    }
+    tokio::time::sleep(Duration::from_secs(2)).await;
+    let mut stepped = 0;
+    for entry in std::fs::read_dir(server.dir.join("saves")).unwrap() {
+        let save = entry.unwrap().path().join("autosave.toml");
+        if let Ok(s) = sorter::save::load(&save) {
+            stepped += usize::from(s.steps_in_episode() == 1);
+        }
+    }
+    let log = server.log();
+    println!(
+        "{cut} cut while frames flowed: {stepped} autosaves with their step, {} session ends logged as autosaved",
+        log.matches("; autosaved in").count()
+    );
+}
