@@ -125,6 +125,9 @@ async fn connection(
         ip: peer.ip(),
         state: state.clone(),
     };
+    // keys and frames go at once, not held back to fill a packet (Nagle's algorithm
+    // with delayed acknowledgements would add some 40 ms to each)
+    let _ = stream.set_nodelay(config.nodelay);
     let deadline = tokio::time::Instant::now() + shared.config.limits.login_grace();
     let handler = Connection::new(shared.clone(), id, peer, state.clone());
     // the version exchange is the client's first word: it has the grace time too
