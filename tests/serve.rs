@@ -4,7 +4,10 @@
 //! their own; an unknown key is refused; the caps on sessions and on sessions per address
 //! hold; an idle session is closed; a window change redraws at the new size; a visitor
 //! that stops reading holds up nobody else; commands, subsystems, a shell without a
-//! terminal and forwarding are refused; SIGTERM says goodbye, autosaves and exits 0.
+//! terminal and forwarding are refused; SIGTERM says goodbye, autosaves and exits 0. As a
+//! public host: few descriptors, the login grace, MaxStartups, the log's cut, sessions cut
+//! off mid-frame autosaved, window changes coalesced, keys rate-limited, unattended
+//! sessions slowed.
 // Test code: an unwrap that fails is a failed test, with its message.
 #![allow(clippy::unwrap_used)]
 

@@ -6,6 +6,12 @@
 //! address, are capped; an idle session is closed; no shell, command, subsystem, X11, agent
 //! or port forwarding is ever offered. Every connection is logged ([`log`]); SIGTERM ends
 //! every session with a goodbye line (each autosaved) and the server exits.
+//!
+//! Before a login a connection is cheap and short: the accept loop never stops and closes
+//! a connection over a cap at once (`listen`), with the caps sized below the descriptor
+//! limit and OpenSSH's MaxStartups and LoginGraceTime as the model ([`limits`]); the
+//! handler of each connection (`connection`) logs what the client chose cut and
+//! escaped.
 
 pub mod config;
 mod connection;
