@@ -4,6 +4,11 @@
 //! channel. A frame the queue has no room for is dropped, never queued: the next frame
 //! that fits is drawn in full, so a slow client sees a later screen whole and never holds
 //! up the server or another visitor.
+//!
+//! Over 700 lines: the front end, its frame sink and the way the session ends (the
+//! autosave however it ends, the rate of keys and redraws, the unattended slow-down)
+//! share one state and are read together; the frame sink and backend are the part to
+//! move out first.
 
 use crate::serve::keys::KeyParser;
 use crate::serve::log::Log;
