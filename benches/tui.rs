@@ -1,15 +1,17 @@
-//! The terminal app: time to render one frame at 120x40 and 60x18 (target under 1 ms), and the idle
+//! The terminal app: time to render one frame at 120x40, 80x24 and 60x18 (target under 1 ms), and the idle
 //! CPU of the running binary (in tmux, 10 s untouched while teaching and after training).
 
 use criterion::Criterion;
 use ratatui::Terminal;
 use ratatui::backend::TestBackend;
 use sorter::instruct::TeacherKind;
-use sorter::tui::update::train_and_run;
-use sorter::tui::{App, Options, view};
+use sorter::tui::{self, App, Options, view};
 use std::hint::black_box;
 use std::process::Command;
 use std::time::Duration;
+#[path = "../tests/common/train.rs"]
+mod train;
+use train::train_and_run;
 
 fn frames(c: &mut Criterion) {
     let teaching = App::new(Options::defaults());
@@ -17,7 +19,7 @@ fn frames(c: &mut Criterion) {
     o.teacher = TeacherKind::Oracle;
     let mut trained = App::new(o);
     train_and_run(&mut trained, 120).expect("training ends");
-    for (w, h) in [(120, 40), (60, 18)] {
+    for (w, h) in [(120, 40), (80, 24), (60, 18)] {
         for (name, app) in [("teaching", &teaching), ("after_training", &trained)] {
             let mut t = Terminal::new(TestBackend::new(w, h)).unwrap();
             c.bench_function(&format!("tui/frame_{w}x{h}_{name}"), |b| {

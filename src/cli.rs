@@ -37,8 +37,8 @@ pub enum Command {
     Serve(ServeArgs),
 }
 
-// The argument structs look alike (clap attributes a field): each command lists its own
-// flags, so `--layout` or `--seed` stands in several, with that command's help.
+// Each command lists its own flags, so that a flag such as `--layout` or `--seed` appears
+// in several commands, each time with the help that fits its command.
 #[derive(Args, Debug)]
 pub struct ServeArgs {
     /// Address and port to listen on (loopback only unless told otherwise; port 0 picks a

@@ -156,7 +156,8 @@ pub fn per_second(n: u32) -> String {
     format!("{}/s", count(n.into(), "step"))
 }
 
-/// (Its fields and those of `view::Panels` are alike only in being lists of fields.)
+/// The app: the session, and what the screen shows beside it (the pointer, the window
+/// open, the last message, the episode end held on screen).
 pub struct App {
     pub session: Session,
     pub theme: Theme,

@@ -1,15 +1,24 @@
-//! The terminal app (ratatui + crossterm): app state ([`app`]), the update from events to
-//! state ([`update`]), view functions that only draw ([`view`]), terminal handling
+//! The terminal app (ratatui + crossterm): app state ([`app`]), what a key means
+//! ([`keys`]), the update from events to state ([`update`], with the save-name prompt in
+//! [`save_prompt`]), view functions that only draw ([`view`]), terminal handling
 //! ([`terminal`], with [`sgr`] writing the 16 named colours as the classic codes) and the
 //! event loop ([`run`]).
 
 pub mod app;
 pub mod geometry;
+pub mod keys;
+pub mod save_prompt;
 pub mod sgr;
 pub mod terminal;
 pub mod theme;
 pub mod update;
 pub mod view;
+
+/// A trained app for the app's unit tests (shared with the integration tests and the
+/// benchmark, which include the same file).
+#[cfg(test)]
+#[path = "../../tests/common/train.rs"]
+mod train;
 
 pub use app::{App, Options};
 

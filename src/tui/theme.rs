@@ -213,8 +213,8 @@ impl Theme {
         })
     }
 
-    // One style a role, alike in shape: the views ask for a role by name (`t.bad()`), and
-    // a role's colour changes here alone.
+    // The styles by role: a view asks for a role by name (`t.bad()`), so that a role's
+    // colour is changed here and nowhere else.
     pub fn pointer(&self) -> Style {
         self.fg(Color::Yellow).add_modifier(Modifier::BOLD)
     }
@@ -258,7 +258,6 @@ impl Theme {
 
 /// The nearest of the 16 ANSI colours to each named colour, in `Colour`'s order (a few
 /// share one); never-seen colours cycle through the list.
-/// (A table: its rows look alike, one a colour.)
 const ANSI: [Color; 16] = [
     Color::Red,          // red
     Color::Green,        // green

@@ -5,6 +5,10 @@
 #[path = "../common/bin.rs"]
 mod common;
 
+use sorter::tui;
+#[path = "../common/train.rs"]
+mod train;
+
 mod cli_run;
 mod experiment_cli;
 mod saves;

@@ -225,8 +225,9 @@ fn a_failed_save_leaves_the_previous_one_intact() {
 
 #[test]
 fn the_app_resumed_from_its_save_goes_on_as_the_app_never_stopped() {
+    use crate::train::{train_and_run, update_learning};
     use ratatui::crossterm::event::{KeyCode, KeyEvent};
-    use sorter::tui::update::{Msg, train_and_run, update, update_learning};
+    use sorter::tui::update::{Msg, update};
     use sorter::tui::{App, Options};
     let key = |c| Msg::Key(KeyEvent::from(c));
     let mut o = Options::defaults();
