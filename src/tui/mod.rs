@@ -1,6 +1,6 @@
 //! The terminal app (ratatui + crossterm): app state ([`app`]), what a key means
-//! ([`keys`]), the update from events to state ([`update`], with the save-name prompt in
-//! [`save_prompt`]), view functions that only draw ([`view`]), terminal handling
+//! ([`keys`]), the update from events to state ([`update`](mod@update), with the save-name
+//! prompt in [`save_prompt`]), view functions that only draw ([`view`]), terminal handling
 //! ([`terminal`], with [`sgr`] writing the 16 named colours as the classic codes) and the
 //! event loop ([`run`]).
 
@@ -151,7 +151,7 @@ impl Frontend for Local {
 
 /// The event loop, shared by the local app and every `sorter serve` session: draws when
 /// something changed, schedules the animation's ticks, feeds keys, ticks and the workers'
-/// answers to [`update`], and does the effects it asks for (saves under `saves`).
+/// answers to [`update()`], and does the effects it asks for (saves under `saves`).
 pub fn drive(
     app: &mut App,
     front: &mut impl Frontend,
