@@ -7,7 +7,7 @@ use crate::tui::update::{Effect, SaveKind};
 use std::path::PathBuf;
 
 /// The longest save name, in bytes.
-const MAX_NAME: usize = 64;
+pub const MAX_NAME: usize = 64;
 
 /// A name typed for a save that cannot be one.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
