@@ -139,11 +139,18 @@ fn tui_command(args: TuiArgs) -> Result<(), Failure> {
         ascii: args.ascii,
         load: args.load,
     };
-    sorter::tui::run(options).map_err(|e| Failure::Message(e.to_string()))
+    let farewell = sorter::tui::run(options).map_err(|e| Failure::Message(e.to_string()))?;
+    out(&format!("{farewell}\n"))
+}
+
+/// A saved session, or an error naming a file that is not one.
+fn load_session(path: &Path) -> Result<sorter::agent::Session, String> {
+    sorter::save::autosaves::summary(path).map_err(|e| e.to_string())?;
+    sorter::save::load(path).map_err(|e| e.to_string())
 }
 
 fn explain_command(args: ExplainArgs) -> Result<(), Failure> {
-    let session = sorter::save::load(&args.load).map_err(|e| e.to_string())?;
+    let session = load_session(&args.load)?;
     let text = sorter::experiment::explain_episode(&session, args.episode, args.step)
         .map_err(|e| format!("{}: {e}", args.load.display()))?;
     out(&text)
@@ -215,7 +222,7 @@ fn room(path: &Path) -> Result<Layout, String> {
 
 fn run_command(args: RunArgs) -> Result<(), Failure> {
     let loaded = match &args.load {
-        Some(path) => Some(sorter::save::load(path).map_err(|e| e.to_string())?),
+        Some(path) => Some(load_session(path)?),
         None => None,
     };
     if loaded.is_none() && args.train_episodes == 0 && args.agent != sorter::agent::AgentKind::Q {

@@ -107,6 +107,33 @@ fn quit(t: &Tmux) -> String {
     t.wait_for("the exit status", |s| s.contains("EXIT="))
 }
 
+/// The one autosave in `dir`'s `saves/autosave/`.
+fn only_autosave(dir: &std::path::Path) -> PathBuf {
+    let files = autosaves(dir);
+    assert_eq!(files.len(), 1, "one autosave: {files:?}");
+    files.into_iter().next().unwrap()
+}
+
+/// The autosaves in `dir`'s `saves/autosave/`, by name (by the time their session started).
+fn autosaves(dir: &std::path::Path) -> Vec<PathBuf> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir.join("saves/autosave"))
+        .map(|d| d.filter_map(|e| e.ok().map(|e| e.path())).collect())
+        .unwrap_or_default();
+    files.sort();
+    files
+}
+
+/// `sorter tui ARGS` again in the folder `dir` of an earlier session (as `app_in_tmux`
+/// without `exec`).
+fn app_again_in(dir: &std::path::Path, args: &str) -> Tmux {
+    let bin = env!("CARGO_BIN_EXE_sorter");
+    let cmd = format!(
+        "sh -c 'cd \"{}\" && \"{bin}\" tui {args}; echo EXIT=$?; sleep 60'",
+        dir.display()
+    );
+    Tmux::start(&cmd, 100, 30)
+}
+
 fn resize(t: &Tmux, w: u16, h: u16) {
     let (w, h) = (w.to_string(), h.to_string());
     t.tmux(&["resize-window", "-t", t.name(), "-x", &w, "-y", &h]);
@@ -141,12 +168,18 @@ fn tui_e2e_teach_watch_resize_quit() {
         s.contains("Episode length") && s.contains("Confidence at this state")
     });
 
-    // Quit: exit status 0, the normal screen is back, and the session is autosaved.
+    // Quit: exit status 0, the normal screen is back, and the session is autosaved in a
+    // file of its own, which the farewell line names with the command that resumes it.
     let s = quit(&t);
     assert!(s.contains("EXIT=0"), "{s}");
+    let autosave = only_autosave(&dir);
+    let shown = autosave.strip_prefix(&dir).unwrap().display().to_string();
+    let s = t.tmux(&["capture-pane", "-p", "-J", "-t", t.name()]);
     assert!(
-        dir.join("saves/autosave.toml").is_file(),
-        "autosaved on quit"
+        s.contains(&format!(
+            "sorter: the session is saved in {shown}; resume it with: sorter tui --load {shown}"
+        )),
+        "{s}"
     );
     assert!(
         !s.contains("Confidence at this state"),
@@ -253,7 +286,7 @@ fn tui_e2e_the_autosave_survives_sigkill_mid_episode() {
         .status()
         .unwrap();
     assert!(killed.success());
-    let save = dir.join("saves/autosave.toml");
+    let save = only_autosave(&dir);
     let session = sorter::save::load(&save).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(session.episode(), 1, "episode 1 was the last to end");
     assert_eq!(
@@ -475,4 +508,87 @@ fn tui_e2e_replay_steps_back_to_a_wrong_drop_and_explains_it() {
     t.wait_for("the history again", |s| s.contains("with a wrong drop"));
     t.keys(&["Escape"]);
     t.keys(&["C-c"]);
+}
+
+#[test]
+fn tui_e2e_a_second_session_leaves_the_first_ones_autosave_and_offers_it() {
+    let Some((t, dir)) = app_in_tmux(
+        "twice",
+        "--seed 4 --train-episodes 2 --teacher oracle",
+        false,
+    ) else {
+        return;
+    };
+    train_fast(&t, false);
+    quit(&t);
+    drop(t);
+    let first = only_autosave(&dir);
+    let episodes = sorter::save::load(&first).unwrap().episode();
+    assert!(
+        episodes >= 2,
+        "the training's episodes are in it: {episodes}"
+    );
+
+    // the next session offers the first one on its first screen; Esc starts afresh
+    let t = app_again_in(&dir, "--seed 9 --train-episodes 2 --teacher oracle");
+    let s = t.wait_for("the offer to resume", |s| {
+        s.contains("Resume the last session?")
+    });
+    assert!(
+        s.contains(&format!("at episode {}", episodes + 1)) && s.contains("just now"),
+        "{s}"
+    );
+    t.keys(&["Escape"]);
+    train_fast(&t, false);
+    quit(&t);
+    drop(t);
+    let both = autosaves(&dir);
+    assert_eq!(both.len(), 2, "a file each: {both:?}");
+    assert_eq!(both[0], first, "the first session's file is kept");
+    let again = sorter::save::load(&first).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(again.episode(), episodes, "and unchanged");
+
+    // a third session resumes the newest on Enter and goes on in its file
+    let t = app_again_in(&dir, "");
+    t.wait_for("the offer to resume", |s| {
+        s.contains("Resume the last session?")
+    });
+    t.keys(&["Enter"]);
+    t.wait_for("the resumed session", |s| s.contains("after training"));
+    t.keys(&["q"]);
+    let s = t.wait_for("the exit status", |s| s.contains("EXIT="));
+    assert!(s.contains("EXIT=0"), "{s}");
+    assert_eq!(autosaves(&dir), both, "resuming adds no file");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn tui_e2e_a_save_shows_saved_to_within_300_ms() {
+    let Some((t, dir)) = app_in_tmux("quick", "--seed 2 --train-episodes 1", false) else {
+        return;
+    };
+    t.wait_for("the teaching screen", |s| {
+        s.contains("Training episode 1 of 1")
+    });
+    t.keys(&["s"]);
+    t.wait_for("the save window", |s| s.contains("Save the session"));
+    for _ in 0.."session".len() {
+        t.keys(&["BSpace"]);
+    }
+    t.keys(&["-l", "quick"]);
+    t.wait_for("the name typed", |s| s.contains("saves/quick.toml"));
+    let pressed = std::time::Instant::now();
+    t.keys(&["Enter"]);
+    let s = t.wait_within("saved to", std::time::Duration::from_secs(5), |s| {
+        s.contains("saved to saves/quick.toml")
+    });
+    let took = pressed.elapsed();
+    assert!(
+        took < std::time::Duration::from_millis(300),
+        "`saved to` took {took:?}:\n{s}"
+    );
+    assert!(dir.join("saves/quick.toml").is_file());
+    t.keys(&["q"]);
+    t.wait_for("the exit status", |s| s.contains("EXIT="));
+    let _ = std::fs::remove_dir_all(&dir);
 }

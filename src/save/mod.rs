@@ -4,6 +4,7 @@
 //! history and the episode in progress). Saving then loading then saving gives the same
 //! bytes; a session resumed and run on gives the same CSV as one never stopped.
 
+pub mod autosaves;
 pub mod file;
 
 use crate::agent::Session;

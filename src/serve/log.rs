@@ -44,7 +44,7 @@ pub fn utc_now() -> String {
 }
 
 /// Seconds since the epoch as a UTC date and time (the civil calendar from the day count).
-fn utc(secs: u64, millis: u32) -> String {
+pub fn utc(secs: u64, millis: u32) -> String {
     let days = (secs / 86_400) as i64;
     let rest = secs % 86_400;
     let z = days + 719_468;

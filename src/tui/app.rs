@@ -7,10 +7,11 @@ use crate::agent::{
 };
 use crate::domain::{Action, Layout, REWARD_WRONG_DROP, StartMode, State, Thing};
 use crate::instruct::{Instruction, TeacherKind, pi_reading};
+use crate::save::autosaves::Summary;
 use crate::tui::theme::Theme;
 use crate::tui::view::room::thing_at;
 use std::path::PathBuf;
-use std::time::Duration;
+use std::time::{Duration, SystemTime};
 
 /// What `sorter tui` was asked for.
 #[derive(Clone, Debug)]
@@ -73,10 +74,18 @@ pub enum Overlay {
     },
     /// q or Esc with work not saved: save, quit anyway, or go back.
     ConfirmQuit,
-    /// `--load FOLDER`: the saves found there, and the one selected.
+    /// `--load FOLDER`: the saves found there (newest first), the one selected, and when
+    /// the list was read (the ages shown are counted to it).
     Pick {
-        saves: Vec<PathBuf>,
+        saves: Vec<Summary>,
         selected: usize,
+        at: SystemTime,
+    },
+    /// A new session's first screen, when an earlier session's autosave is there: resume
+    /// it (Enter) or start afresh (Esc).
+    Offer {
+        save: Summary,
+        at: SystemTime,
     },
     /// `h`: the finished episodes, newest first, `selected` counted in the list shown
     /// (`x`: only those with a wrong drop).
@@ -204,6 +213,12 @@ pub struct App {
     pub unsaved: bool,
     /// The session changed since the last autosave.
     pub changed: bool,
+    /// Where this session autosaves: a file of its own (`saves/autosave/<start>.toml` in
+    /// the local app), so that no session overwrites another's.
+    pub autosave: PathBuf,
+    /// How the last autosave went (None: none was written since the session started or
+    /// was loaded).
+    pub autosaved: Option<Result<(), String>>,
     /// The episode the last autosave was taken at (autosaves happen at episode ends).
     pub autosaved_episode: u32,
     /// When the last autosave was asked for (a run autosaves at most every few seconds).
@@ -259,6 +274,8 @@ impl App {
             save_path,
             unsaved: false,
             changed: false,
+            autosave: PathBuf::from(crate::save::AUTOSAVE),
+            autosaved: None,
             autosaved_episode,
             autosaved_at: None,
         };
@@ -275,10 +292,23 @@ impl App {
         app
     }
 
-    /// Swaps in a loaded session, keeping the screen's settings.
+    /// Swaps in a loaded session, keeping the screen's settings and where it autosaves.
     pub fn load(&mut self, session: Session, path: PathBuf) {
         let ascii = self.theme.ascii;
+        let autosave = std::mem::take(&mut self.autosave);
         *self = App::resume(session, ascii, Some(path));
+        self.autosave = autosave;
+        self.autosave_in_loaded();
+    }
+
+    /// A loaded autosave goes on autosaving in its own file: it is the same session going
+    /// on. A session loaded from any other save autosaves in this app's own file.
+    pub fn autosave_in_loaded(&mut self) {
+        if let Some(path) = &self.save_path
+            && crate::save::autosaves::in_autosave_folder(path)
+        {
+            self.autosave = path.clone();
+        }
     }
 
     fn welcome(&self) -> String {
@@ -316,7 +346,7 @@ impl App {
     /// Time to the next animation tick; `None` when nothing animates and the app only
     /// waits for keys.
     pub fn tick_interval(&self) -> Option<Duration> {
-        if self.quit {
+        if self.quit || matches!(self.overlay, Some(Overlay::Offer { .. })) {
             None
         } else if self.fast_forward.is_some() {
             Some(Duration::from_millis(1))

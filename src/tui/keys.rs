@@ -180,6 +180,12 @@ fn modal_command(overlay: &Overlay, code: KeyCode) -> Option<Option<Command>> {
             KeyCode::Char('q') => Some(C::Quit),
             _ => None,
         },
+        (Overlay::Offer { .. }, code) => match code {
+            KeyCode::Enter | KeyCode::Char('y') => Some(C::Confirm),
+            KeyCode::Esc | KeyCode::Char('n') => Some(C::Back),
+            KeyCode::Char('q') => Some(C::Quit),
+            _ => None,
+        },
         (Overlay::Help | Overlay::Formulas | Overlay::Why, _) => return None,
     })
 }

@@ -22,6 +22,8 @@ mod train;
 
 pub use app::{App, Options};
 
+use crate::save::autosaves;
+
 use ratatui::crossterm::event::{self, Event, KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
@@ -40,6 +42,8 @@ pub enum AppError {
     Read(std::io::Error),
     #[error(transparent)]
     Load(#[from] crate::save::SaveError),
+    #[error(transparent)]
+    NotASession(#[from] crate::save::autosaves::NotASession),
     #[error("{}: cannot list the saves: {error}", folder.display())]
     ListSaves {
         folder: std::path::PathBuf,
@@ -50,6 +54,8 @@ pub enum AppError {
 /// How long the loop blocks waiting for a key when nothing animates. Waking up this
 /// rarely costs nothing measurable.
 const IDLE_WAIT: Duration = Duration::from_secs(5);
+/// How long at most a worker's answer waits to be shown: one frame at 30 frames a second.
+const FRAME: Duration = Duration::from_millis(33);
 
 /// What a front end hands the loop: a key, a reason to draw again (the terminal was
 /// resized, or a dropped frame must be made good), or the end of the session from outside
@@ -110,18 +116,58 @@ impl SaveRoot {
     }
 }
 
-/// Runs the app until the user quits; the terminal is restored on every way out.
-pub fn run(options: Options) -> Result<(), AppError> {
+/// Runs the app until the user quits; the terminal is restored on every way out. Returns
+/// the line to print once the terminal is back: where the session is saved and the command
+/// that resumes it.
+pub fn run(options: Options) -> Result<String, AppError> {
     use std::io::IsTerminal;
     if !std::io::stdout().is_terminal() {
         return Err(AppError::NotATerminal);
     }
-    let mut app = start(options)?;
-    let (tty, _guard) = terminal::setup().map_err(AppError::Setup)?;
-    let mut local = Local { tty };
-    drive(&mut app, &mut local, &SaveRoot::local())?;
-    drop(local);
-    Ok(())
+    let autosaves = std::path::Path::new(autosaves::DIR);
+    let mut app = start(options, autosaves, std::time::SystemTime::now())?;
+    let reserved = app.autosave.clone();
+    let ended = (|| {
+        let (tty, _guard) = terminal::setup().map_err(AppError::Setup)?;
+        let mut local = Local { tty };
+        drive(&mut app, &mut local, &SaveRoot::local())
+    })();
+    autosaves::release(&reserved);
+    ended?;
+    // the newest KEEP sessions stay; a pruning that fails leaves files, nothing worse
+    let _ = autosaves::prune(autosaves, autosaves::KEEP);
+    Ok(farewell(&app))
+}
+
+/// The line after quitting: where the session is saved and the exact command that resumes
+/// it, or why it could not be saved, or that nothing needed saving.
+pub fn farewell(app: &App) -> String {
+    let resume = |path: &std::path::Path| {
+        let shown = shell_word(&path.display().to_string());
+        format!(
+            "sorter: the session is saved in {shown}; resume it with: sorter tui --load {shown}"
+        )
+    };
+    match (&app.autosaved, &app.save_path) {
+        (Some(Ok(())), _) => resume(&app.autosave),
+        (Some(Err(e)), _) => format!(
+            "sorter: the session could not be autosaved to {}: {e}",
+            app.autosave.display()
+        ),
+        (None, Some(path)) => resume(path),
+        (None, None) => "sorter: nothing was done, so nothing was saved".into(),
+    }
+}
+
+/// `word` as one word of a shell command: as it is when it holds only characters the shell
+/// leaves alone, else in single quotes.
+fn shell_word(word: &str) -> String {
+    let plain = |c: char| c.is_ascii_alphanumeric() || "/._-+:=@".contains(c);
+    if !word.is_empty() && word.chars().all(plain) {
+        word.to_string()
+    } else {
+        format!("'{}'", word.replace('\'', "'\\''"))
+    }
 }
 
 /// The local terminal as a front end.
@@ -180,6 +226,12 @@ pub fn drive(
             }
             (Some(_), Some(at)) => at.saturating_duration_since(now),
         };
+        // a worker's answer can come at any moment: look for it every frame
+        let wait = if app.learning.is_some() {
+            wait.min(FRAME)
+        } else {
+            wait
+        };
         let mut msgs = Vec::new();
         match front.next(wait)? {
             Some(Input::Key(k)) => msgs.push(Msg::Key(k)),
@@ -202,38 +254,58 @@ pub fn drive(
                 .tick_interval()
                 .map(|every| at.max(Instant::now() - every) + every);
         }
+        // a save or load answers at once: its answer is applied before the next draw, not
+        // after the next key
         msgs.extend(rx.try_iter());
-        for msg in msgs {
-            dirty = true;
-            for effect in update(app, msg) {
-                spawn(effect, &tx, saves);
+        while !msgs.is_empty() {
+            for msg in std::mem::take(&mut msgs) {
+                dirty = true;
+                for effect in update(app, msg) {
+                    spawn(effect, &tx, saves);
+                }
             }
+            msgs.extend(rx.try_iter());
         }
     }
 }
 
-/// The app `options` ask for: a new session, a loaded one, or a new one with the list of
-/// the saves in a folder open. Read before the terminal is taken, so that a bad file is
-/// reported as plain text.
-fn start(options: Options) -> Result<App, AppError> {
+/// The app `options` ask for: a new session (offering the most recent earlier autosave in
+/// `autosaves` on its first screen), a loaded one, or a new one with the list of the saves
+/// in a folder open. A new session autosaves to a file of its own there, named by `now`.
+/// Read before the terminal is taken, so that a bad file is reported as plain text.
+pub fn start(
+    options: Options,
+    autosaves: &std::path::Path,
+    now: std::time::SystemTime,
+) -> Result<App, AppError> {
     let Some(path) = options.load.clone() else {
-        return Ok(App::new(options));
+        let earlier = autosaves::latest(autosaves);
+        let mut app = App::new(options);
+        app.autosave = autosaves::reserve(autosaves, now);
+        if let Some(save) = earlier {
+            app.overlay = Some(app::Overlay::Offer { save, at: now });
+        }
+        return Ok(app);
     };
     if !path.is_dir() {
+        autosaves::summary(&path)?;
         let session = crate::save::load(&path)?;
-        return Ok(App::resume(session, options.ascii, Some(path)));
+        let mut app = App::resume(session, options.ascii, Some(path));
+        app.autosave = autosaves::reserve(autosaves, now);
+        app.autosave_in_loaded();
+        return Ok(app);
     }
-    let mut saves: Vec<std::path::PathBuf> = std::fs::read_dir(&path)
-        .map_err(|error| AppError::ListSaves {
-            folder: path.clone(),
-            error,
-        })?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "toml") && p.is_file())
-        .collect();
-    saves.sort();
+    let saves = autosaves::listing(&path).map_err(|error| AppError::ListSaves {
+        folder: path.clone(),
+        error,
+    })?;
     let mut app = App::new(options);
-    app.overlay = Some(app::Overlay::Pick { saves, selected: 0 });
+    app.autosave = autosaves::reserve(autosaves, now);
+    app.overlay = Some(app::Overlay::Pick {
+        saves,
+        selected: 0,
+        at: now,
+    });
     Ok(app)
 }
 

@@ -4,7 +4,7 @@
 
 use crate::tui::app::{App, Overlay};
 use crate::tui::update::{Effect, SaveKind};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// The longest save name, in bytes.
 pub const MAX_NAME: usize = 64;
@@ -18,14 +18,21 @@ pub enum SaveNameError {
     Autosave,
 }
 
-/// The name `s` offers: the file last saved to or loaded, unless the autosave, else
+/// Whether `path` is an autosave (`autosave.toml`, or a file in an `autosave/` folder):
+/// its name is not one to offer for `s`.
+fn is_autosave(path: &Path) -> bool {
+    path.file_stem().is_some_and(|s| s == "autosave")
+        || crate::save::autosaves::in_autosave_folder(path)
+}
+
+/// The name `s` offers: the file last saved to or loaded, unless an autosave, else
 /// `session`.
 fn default_save_name(app: &App) -> String {
     app.save_path
-        .as_ref()
-        .and_then(|p| p.file_stem())
+        .as_deref()
+        .filter(|p| !is_autosave(p))
+        .and_then(Path::file_stem)
         .map(|s| s.to_string_lossy().into_owned())
-        .filter(|s| s != "autosave")
         .unwrap_or_else(|| "session".into())
 }
 

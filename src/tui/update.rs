@@ -151,7 +151,7 @@ fn autosave(app: &mut App) -> Option<Effect> {
     app.autosaved_at = Some(Instant::now());
     Some(Effect::Save {
         save: SaveKind::Auto,
-        path: PathBuf::from(crate::save::AUTOSAVE),
+        path: app.autosave.clone(),
         text: crate::save::to_toml(&app.session),
     })
 }
@@ -172,9 +172,10 @@ fn saved(
         (SaveKind::User { .. }, Err(e)) => {
             app.message = format!("{}: cannot save: {e}", path.display());
         }
-        (SaveKind::Auto, Ok(())) => {}
+        (SaveKind::Auto, Ok(())) => app.autosaved = Some(Ok(())),
         (SaveKind::Auto, Err(e)) => {
             app.message = format!("{}: cannot autosave: {e}", path.display());
+            app.autosaved = Some(Err(e.to_string()));
         }
     }
 }
@@ -345,7 +346,9 @@ fn scroll(app: &mut App, down: bool) {
         }
     };
     match &mut app.overlay {
-        Some(Overlay::Pick { saves, selected }) => *selected = moved(*selected, saves.len()),
+        Some(Overlay::Pick {
+            saves, selected, ..
+        }) => *selected = moved(*selected, saves.len()),
         Some(Overlay::History { selected, .. }) => *selected = moved(*selected, listed),
         _ if down => app.scroll = app.scroll.saturating_add(1),
         _ => app.scroll = app.scroll.saturating_sub(1),
@@ -356,7 +359,10 @@ fn scroll(app: &mut App, down: bool) {
 fn confirm(app: &mut App) -> Option<Effect> {
     match app.overlay.take() {
         Some(Overlay::SaveAs { name, then_quit }) => save_prompt::confirm(app, name, then_quit),
-        Some(Overlay::Pick { saves, selected }) => saves.get(selected).cloned().map(Effect::Load),
+        Some(Overlay::Pick {
+            saves, selected, ..
+        }) => saves.get(selected).map(|s| Effect::Load(s.path.clone())),
+        Some(Overlay::Offer { save, .. }) => Some(Effect::Load(save.path)),
         Some(Overlay::History {
             wrong_only,
             selected,

@@ -440,8 +440,18 @@ fn tui_a_save_picked_from_the_list_replaces_the_session() {
     train_and_run(&mut trained, 3).unwrap();
     let saved = crate::save::to_toml(&trained.session);
     let mut app = human(1);
-    let saves: Vec<std::path::PathBuf> = vec!["saves/a.toml".into(), "saves/b.toml".into()];
-    app.overlay = Some(Overlay::Pick { saves, selected: 0 });
+    let saves = ["saves/a.toml", "saves/b.toml"]
+        .map(|p| crate::save::autosaves::Summary {
+            path: p.into(),
+            episode: 0,
+            modified: None,
+        })
+        .to_vec();
+    app.overlay = Some(Overlay::Pick {
+        saves,
+        selected: 0,
+        at: std::time::SystemTime::UNIX_EPOCH,
+    });
     update(&mut app, key(KeyCode::Down));
     update(&mut app, key(KeyCode::Down));
     let effects = update(&mut app, key(KeyCode::Enter));

@@ -70,10 +70,7 @@ pub const KEYS: &[(&str, &[(&str, &str)])] = &[
                 "h",
                 "history: replay a finished episode (left/right, Home/End, w)",
             ),
-            (
-                "s",
-                "save to saves/NAME.toml (autosave: saves/autosave.toml)",
-            ),
+            ("s", "save to saves/NAME.toml (each session also autosaves)"),
             ("Esc", "close a window, or quit"),
             ("q  Ctrl-C", "quit (q asks first if the work is not saved)"),
         ],

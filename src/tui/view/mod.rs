@@ -203,12 +203,20 @@ fn overlay(app: &App, area: Rect, buf: &mut Buffer) {
             saving::SaveAs { app, name }.render(popup(area, 50, 7), buf)
         }
         Some(Overlay::ConfirmQuit) => saving::ConfirmQuit { app }.render(popup(area, 50, 7), buf),
-        Some(Overlay::Pick { saves, selected }) => saving::Pick {
+        Some(Overlay::Pick {
+            saves,
+            selected,
+            at,
+        }) => saving::Pick {
             app,
             saves,
             selected: *selected,
+            at: *at,
         }
-        .render(popup(area, 70, 16), buf),
+        .render(popup(area, 76, 16), buf),
+        Some(Overlay::Offer { save, at }) => {
+            saving::Offer { app, save, at: *at }.render(popup(area, 64, 7), buf)
+        }
         Some(Overlay::History {
             wrong_only,
             selected,

@@ -1,13 +1,15 @@
 //! The windows of saving and resuming: the name to save under (`s`), the question before
-//! quitting unsaved work, and the list of saves (`sorter tui --load FOLDER`).
+//! quitting unsaved work, the list of saves (`sorter tui --load FOLDER`) and the offer to
+//! resume an earlier session.
 
+use crate::save::autosaves::{self, Summary};
 use crate::tui::app::App;
 use crate::tui::view::framed;
 use ratatui::buffer::Buffer;
 use ratatui::layout::Rect;
 use ratatui::text::{Line, Span};
 use ratatui::widgets::{Paragraph, Widget, Wrap};
-use std::path::PathBuf;
+use std::time::SystemTime;
 
 /// A key and what it does, as the windows list them.
 fn key_line<'a>(app: &App, keys: &[(&'a str, &'a str)]) -> Line<'a> {
@@ -44,8 +46,6 @@ impl Widget for SaveAs<'_> {
     }
 }
 
-// The popups (SaveAs, ConfirmQuit, here and replay's WhyPanel) share their shape: a frame
-// and its lines; each is its own widget with its own words.
 pub struct ConfirmQuit<'a> {
     pub app: &'a App,
 }
@@ -75,8 +75,32 @@ impl Widget for ConfirmQuit<'_> {
 
 pub struct Pick<'a> {
     pub app: &'a App,
-    pub saves: &'a [PathBuf],
+    pub saves: &'a [Summary],
     pub selected: usize,
+    /// When the list was read: the ages are counted to it.
+    pub at: SystemTime,
+}
+
+/// A save as a list shows it, in `width` columns: its path, then `episode 110, 2 h ago`,
+/// or `ep 110, 2 h` when that does not fit (never a word cut).
+fn save_line(save: &Summary, at: SystemTime, width: usize) -> String {
+    let path = save.path.display().to_string();
+    let age = autosaves::age(save.modified, at);
+    let episode = save.episode + 1;
+    let long = format!("{path}  episode {episode}, {age}");
+    if long.chars().count() <= width {
+        return long;
+    }
+    let short_age = age
+        .replace(" ago", "")
+        .replace(" min", "m")
+        .replace(" h", "h");
+    let short = format!("{path} ep {episode}, {short_age}");
+    if short.chars().count() <= width {
+        short
+    } else {
+        format!("{path} ep {episode}")
+    }
 }
 
 impl Widget for Pick<'_> {
@@ -90,12 +114,13 @@ impl Widget for Pick<'_> {
         // keep the selected line in view
         let room = usize::from(inner.height.saturating_sub(2)).max(1);
         let first = self.selected.saturating_sub(room - 1);
-        for (i, path) in self.saves.iter().enumerate().skip(first).take(room) {
-            let name = path.display().to_string();
+        let width = usize::from(inner.width).saturating_sub(2);
+        for (i, save) in self.saves.iter().enumerate().skip(first).take(room) {
+            let text = save_line(save, self.at, width);
             lines.push(if i == self.selected {
-                Line::styled(format!("> {name}"), t.pointer())
+                Line::styled(format!("> {text}"), t.pointer())
             } else {
-                Line::raw(format!("  {name}"))
+                Line::raw(format!("  {text}"))
             });
         }
         lines.push(Line::raw(""));
@@ -108,5 +133,39 @@ impl Widget for Pick<'_> {
             ],
         ));
         Paragraph::new(lines).render(inner, buf);
+    }
+}
+
+/// The first screen's offer to resume an earlier session's autosave.
+pub struct Offer<'a> {
+    pub app: &'a App,
+    pub save: &'a Summary,
+    pub at: SystemTime,
+}
+
+impl Widget for Offer<'_> {
+    fn render(self, area: Rect, buf: &mut Buffer) {
+        let t = &self.app.theme;
+        let inner = framed(area, buf, "Resume the last session?", t);
+        let age = autosaves::age(self.save.modified, self.at);
+        let lines = vec![
+            Line::raw(format!(
+                "An earlier session was autosaved {age} at episode {}:",
+                self.save.episode + 1
+            )),
+            Line::styled(self.save.path.display().to_string(), t.pointer()),
+            Line::raw(""),
+            key_line(
+                self.app,
+                &[
+                    ("Enter", "resume it"),
+                    ("Esc", "start afresh"),
+                    ("q", "quit"),
+                ],
+            ),
+        ];
+        Paragraph::new(lines)
+            .wrap(Wrap { trim: false })
+            .render(inner, buf);
     }
 }

@@ -243,15 +243,21 @@ fn tui_snapshot_saving_windows() {
     let s = screen(&app, 60, 18);
     assert!(s.contains("saves/session.toml"));
     insta::assert_snapshot!("save_as_60x18", s);
+    let at = std::time::SystemTime::UNIX_EPOCH + std::time::Duration::from_secs(1_000_000);
     app.overlay = Some(crate::tui::app::Overlay::Pick {
         saves: (1..=20)
-            .map(|i| format!("saves/s{i:02}.toml").into())
+            .map(|i| crate::save::autosaves::Summary {
+                path: format!("saves/s{i:02}.toml").into(),
+                episode: i * 5,
+                modified: Some(at - std::time::Duration::from_secs(u64::from(i) * 1000)),
+            })
             .collect(),
         selected: 17,
+        at,
     });
     let s = screen(&app, 80, 24);
     assert!(
-        s.contains("> saves/s18.toml"),
+        s.contains("> saves/s18.toml  episode 91, 5 h ago"),
         "the selected save stays in view"
     );
     insta::assert_snapshot!("pick_80x24", s);
