@@ -203,6 +203,8 @@ pub struct App {
     pub ticks: u64,
     /// Scroll offset of the formulas overlay.
     pub scroll: u16,
+    /// Sideways scroll of the formulas overlay, in columns (long formulas at 60x18).
+    pub hscroll: u16,
     /// Times the models were learned.
     pub rounds: u32,
     /// The state changed since `decision` was computed.
@@ -269,6 +271,7 @@ impl App {
             quit: false,
             ticks: 0,
             scroll: 0,
+            hscroll: 0,
             rounds,
             stale: false,
             save_path,

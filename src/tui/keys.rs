@@ -20,6 +20,9 @@ pub enum Command {
     Move(Dir),
     ScrollUp,
     ScrollDown,
+    /// Left and right in the formulas: long formulas scroll sideways.
+    ScrollLeft,
+    ScrollRight,
     Point,
     Say(Spoken),
     /// The robot acts without an instruction.
@@ -96,6 +99,8 @@ pub fn command(
         match key.code {
             KeyCode::Up | KeyCode::Char('k') => return Some(C::ScrollUp),
             KeyCode::Down | KeyCode::Char('j') => return Some(C::ScrollDown),
+            KeyCode::Left if overlay == Some(&Overlay::Formulas) => return Some(C::ScrollLeft),
+            KeyCode::Right if overlay == Some(&Overlay::Formulas) => return Some(C::ScrollRight),
             _ => {}
         }
     }

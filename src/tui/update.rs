@@ -39,6 +39,9 @@ pub enum Msg {
 /// The longest a running session goes without an autosave at an episode end.
 pub const AUTOSAVE_EVERY: Duration = Duration::from_secs(5);
 
+/// Columns a long formula moves by on left or right.
+const SIDEWAYS: u16 = 8;
+
 /// Who asked for a save.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SaveKind {
@@ -246,6 +249,7 @@ fn apply(app: &mut App, c: Command) -> Option<Effect> {
                 app.message = "no formulas yet: the models are learned after the training".into();
             } else {
                 app.scroll = 0;
+                app.hscroll = 0;
                 toggle(app, Overlay::Formulas);
             }
         }
@@ -257,6 +261,8 @@ fn apply(app: &mut App, c: Command) -> Option<Effect> {
         }
         C::SwitchPlot => app.plot = app.plot.other(),
         C::ScrollUp | C::ScrollDown => scroll(app, c == C::ScrollDown),
+        C::ScrollLeft => app.hscroll = app.hscroll.saturating_sub(SIDEWAYS),
+        C::ScrollRight => app.hscroll = app.hscroll.saturating_add(SIDEWAYS),
         C::Move(_) | C::Point | C::Say(_) | C::Act | C::Step | C::FinishEpisode
             if app.held.is_some() =>
         {

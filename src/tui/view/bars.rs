@@ -66,7 +66,15 @@ fn probability(p: f64) -> String {
 impl Widget for ConfidenceBars<'_> {
     fn render(self, area: Rect, buf: &mut Buffer) {
         let t = self.theme;
-        let block = t.panel(format!(" Confidence at this state ({}) ", self.confidence));
+        let title = crate::tui::view::fitting(
+            usize::from(area.width.saturating_sub(2)),
+            &[
+                format!(" Confidence at this state ({}) ", self.confidence),
+                format!(" Confidence ({}) ", self.confidence),
+                " Confidence ".to_string(),
+            ],
+        );
+        let block = t.panel(title);
         let inner = block.inner(area);
         block.render(area, buf);
         let Some(d) = self.decision else {

@@ -257,6 +257,17 @@ pub fn framed(area: Rect, buf: &mut Buffer, title: &str, theme: &crate::tui::the
     inner
 }
 
+/// The first of `forms` (longest first) that fits in `width` columns, else the last: a
+/// short form chosen by width, never a word cut.
+pub fn fitting(width: usize, forms: &[String]) -> String {
+    forms
+        .iter()
+        .find(|f| f.chars().count() <= width)
+        .or(forms.last())
+        .cloned()
+        .unwrap_or_default()
+}
+
 /// Below the minimum size: a clear request, never a panic.
 fn tiny(area: Rect, buf: &mut Buffer) {
     let text = format!(
@@ -290,5 +301,7 @@ pub fn buffer_text(buf: &Buffer) -> String {
     out
 }
 
+#[cfg(test)]
+mod fit_tests;
 #[cfg(test)]
 mod tests;

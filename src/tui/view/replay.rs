@@ -29,20 +29,65 @@ fn mostly(row: &EpisodeRow) -> &'static str {
         .1
 }
 
-/// A row of the history: return and wrong drops first, steps beside them.
-fn history_line(row: &EpisodeRow) -> String {
-    format!(
-        "{:>5} {:<5} {:>7.1} {:>7.1} {:>5} {:>4}/{:<4} {:<5} {}",
-        row.episode + 1,
-        row.phase.to_string(),
-        row.ret,
-        row.optimal_return,
-        row.wrong_drops,
-        row.steps,
-        row.optimal_steps,
-        if row.truncated { "cut" } else { "" },
-        mostly(row)
-    )
+/// The history's columns: their widths (ep, phase, return, optimal, wrong, steps/opt,
+/// cut) and headers, the full ones when the window is wide enough, else short ones.
+struct Columns {
+    widths: [usize; 7],
+    names: [&'static str; 8],
+}
+
+const WIDE: Columns = Columns {
+    widths: [5, 5, 6, 7, 5, 9, 3],
+    names: [
+        "ep",
+        "phase",
+        "return",
+        "optimal",
+        "wrong",
+        "steps/opt",
+        "",
+        "mostly",
+    ],
+};
+const NARROW: Columns = Columns {
+    widths: [4, 5, 4, 4, 5, 7, 3],
+    names: ["ep", "phase", "ret", "opt", "wrong", "steps", "", "mostly"],
+};
+
+impl Columns {
+    /// The columns that fit `width` (two columns of the selection mark, then the table).
+    fn for_width(width: usize) -> &'static Columns {
+        let wide = 2 + WIDE.widths.iter().map(|w| w + 1).sum::<usize>() + "teacher".len();
+        if width >= wide { &WIDE } else { &NARROW }
+    }
+
+    fn header(&self) -> String {
+        let [ep, phase, ret, opt, wrong, steps, cut] = self.widths;
+        let n = self.names;
+        format!(
+            "  {:>ep$} {:<phase$} {:>ret$} {:>opt$} {:>wrong$} {:^steps$} {:<cut$} {}",
+            n[0], n[1], n[2], n[3], n[4], n[5], n[6], n[7]
+        )
+    }
+
+    /// A row of the history: return and wrong drops first, steps beside them; returns are
+    /// whole numbers, as everywhere else.
+    fn row(&self, row: &EpisodeRow) -> String {
+        let [ep, phase, ret, opt, wrong, steps, cut] = self.widths;
+        let half = (steps - 1) / 2;
+        format!(
+            "{:>ep$} {:<phase$} {:>ret$.0} {:>opt$.0} {:>wrong$} {:>half$}/{:<half$} {:<cut$} {}",
+            row.episode + 1,
+            row.phase.to_string(),
+            row.ret,
+            row.optimal_return,
+            row.wrong_drops,
+            row.steps,
+            row.optimal_steps,
+            if row.truncated { "cut" } else { "" },
+            mostly(row)
+        )
+    }
 }
 
 pub struct History<'a> {
@@ -61,20 +106,15 @@ impl Widget for History<'_> {
         };
         let inner = framed(area, buf, title, t);
         let rows = self.app.history_rows(self.wrong_only);
-        let mut lines = vec![Line::styled(
-            format!(
-                "{:>5} {:<5} {:>7} {:>7} {:>5} {:>9} {:<5} {}",
-                "ep", "phase", "return", "optimal", "wrong", "steps/opt", "", "mostly"
-            ),
-            t.dim(),
-        )];
+        let columns = Columns::for_width(usize::from(inner.width));
+        let mut lines = vec![Line::styled(columns.header(), t.dim())];
         if rows.is_empty() {
             lines.push(Line::raw("No episode with a wrong drop: x lists them all."));
         }
         let room = usize::from(inner.height.saturating_sub(3)).max(1);
         let first = self.selected.saturating_sub(room - 1);
         for (i, row) in rows.iter().enumerate().skip(first).take(room) {
-            let text = history_line(row);
+            let text = columns.row(row);
             let replayable = self.app.session.trace(row.episode).is_some();
             let mark = if !replayable { "  -" } else { "" };
             lines.push(if i == self.selected {
@@ -85,16 +125,38 @@ impl Widget for History<'_> {
                 Line::raw(format!("  {text}{mark}"))
             });
         }
-        let keys = Line::from(vec![
-            Span::styled("arrows", t.key()),
-            Span::raw(" choose  "),
-            Span::styled("Enter", t.key()),
-            Span::raw(" replay  "),
-            Span::styled("x", t.key()),
-            Span::raw(" wrong drops only  "),
-            Span::styled("Esc", t.key()),
-            Span::raw(" back to the session"),
-        ]);
+        let filter = if self.wrong_only {
+            ["all episodes", "all"]
+        } else {
+            ["wrong drops only", "wrong only"]
+        };
+        let long = [
+            ("arrows", "choose"),
+            ("Enter", "replay"),
+            ("x", filter[0]),
+            ("Esc", "back to the session"),
+        ];
+        let short = [
+            ("arrows", "choose"),
+            ("Enter", "replay"),
+            ("x", filter[1]),
+            ("Esc", "back"),
+        ];
+        let width: usize = long.iter().map(|(k, w)| k.len() + w.len() + 3).sum();
+        let chosen = if width <= usize::from(inner.width) + 2 {
+            long
+        } else {
+            short
+        };
+        let mut spans = Vec::new();
+        for (i, (k, what)) in chosen.iter().enumerate() {
+            if i > 0 {
+                spans.push(Span::raw("  "));
+            }
+            spans.push(Span::styled(*k, t.key()));
+            spans.push(Span::raw(format!(" {what}")));
+        }
+        let keys = Line::from(spans);
         Paragraph::new(lines).render(inner, buf);
         let bottom = Rect {
             y: inner.bottom().saturating_sub(1),
@@ -119,13 +181,22 @@ impl Widget for Replay<'_> {
         let steps = trace.replay();
         let Some(r) = steps.get(k) else { return };
         let row = app.session.history().get(trace.episode as usize);
-        let title = format!(
-            "Replay of episode {}{} (left/right, Home/End; w why; Esc back)",
+        let head = format!(
+            "Replay of episode {}{}",
             trace.episode + 1,
             row.map_or(String::new(), |h| format!(
                 ": return {:.0}, {} wrong",
                 h.ret, h.wrong_drops
             ))
+        );
+        let title = crate::tui::view::fitting(
+            usize::from(area.width.saturating_sub(4)),
+            &[
+                format!("{head} (left/right, Home/End; w why; Esc back)"),
+                format!("{head} (w why; Esc back)"),
+                head.clone(),
+                format!("Replay of episode {}", trace.episode + 1),
+            ],
         );
         let inner = framed(area, buf, &title, t);
         let mut text = r.describe(k, steps.len());

@@ -11,17 +11,17 @@ use ratatui::Terminal;
 use ratatui::backend::TestBackend;
 use ratatui::crossterm::event::{KeyCode, KeyEvent};
 
-fn screen(app: &App, w: u16, h: u16) -> String {
+pub(super) fn screen(app: &App, w: u16, h: u16) -> String {
     let mut t = Terminal::new(TestBackend::new(w, h)).unwrap();
     t.draw(|f| draw(f, app)).unwrap();
     buffer_text(t.backend().buffer())
 }
 
-fn key(app: &mut App, c: KeyCode) {
+pub(super) fn key(app: &mut App, c: KeyCode) {
     update(app, Msg::Key(KeyEvent::from(c)));
 }
 
-fn teaching(ascii: bool) -> App {
+pub(super) fn teaching(ascii: bool) -> App {
     let mut app = App::new(Options::defaults());
     app.theme = Theme {
         depth: Depth::Ansi16,
@@ -30,7 +30,7 @@ fn teaching(ascii: bool) -> App {
     app
 }
 
-fn trained(ascii: bool) -> App {
+pub(super) fn trained(ascii: bool) -> App {
     let mut o = Options::defaults();
     o.teacher = TeacherKind::Oracle;
     let mut app = App::new(o);
@@ -46,7 +46,7 @@ fn trained(ascii: bool) -> App {
 
 /// Taught by a teacher who points at a wrong target half the time, then 12 episodes
 /// alone: the history holds taught episodes with wrong drops.
-fn taught_badly() -> App {
+pub(super) fn taught_badly() -> App {
     let mut o = Options::defaults();
     o.teacher = TeacherKind::Noisy(0.5);
     let mut app = App::new(o);
