@@ -124,3 +124,26 @@ fn tui_long_formulas_scroll_sideways_at_60x18() {
         "m opens the formulas at their start"
     );
 }
+
+#[test]
+fn tui_at_60x18_the_teaching_hint_and_the_key_priorities_stay() {
+    let app = teaching(false);
+    let s = screen(&app, 60, 18);
+    let lines: Vec<&str> = s.lines().collect();
+    assert!(lines[16].starts_with(" Enter = Goto(O1)"), "{s}");
+    let keys = lines[17];
+    for k in [
+        "arrows",
+        "Ent point",
+        "p pick",
+        "d drop",
+        "o oracle",
+        "? help",
+        "q quit",
+    ] {
+        assert!(keys.contains(k), "`{k}` in `{keys}`");
+    }
+    assert!(!keys.contains("a act"), "`a` goes first: {keys}");
+    let wide = screen(&app, 80, 24);
+    assert!(wide.contains("a act o oracle ? help q quit"), "{wide}");
+}

@@ -158,7 +158,9 @@ pub fn render(app: &App, area: Rect, buf: &mut Buffer) {
         .render(r, buf);
     }
     status::status_line(app, area.width).render(p.status, buf);
-    status::message_line(app, p.message.width).render(p.message, buf);
+    // without the teaching panel (60x18), what Enter will do leads the message line
+    let teaching_hint = p.side.is_none() && mode == Mode::Teach && !app.automatic_teacher();
+    status::message_line(app, p.message.width, teaching_hint).render(p.message, buf);
     status::hint_line(app, area.width).render(p.hint, buf);
     if mode == Mode::Learn {
         status::learning_popup(app, popup(area, 56, 7), buf);

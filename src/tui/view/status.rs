@@ -153,8 +153,9 @@ fn last_step_spans(app: &App, short: bool, tiny: bool) -> Vec<Span<'static>> {
     spans
 }
 
-/// The message, or the fast-forward gauge while it runs.
-pub fn message_line(app: &App, width: u16) -> Line<'static> {
+/// The message, or the fast-forward gauge while it runs; led by what Enter will do when
+/// `enter_hint` (the teaching panel that says it is not on screen).
+pub fn message_line(app: &App, width: u16, enter_hint: bool) -> Line<'static> {
     let t = &app.theme;
     if let Some(ff) = app.fast_forward {
         let label = format!(" fast-forward {}/{} episodes ", ff.done, ff.total);
@@ -168,6 +169,22 @@ pub fn message_line(app: &App, width: u16) -> Line<'static> {
             ),
             Span::raw("]"),
         ]);
+    }
+    if enter_hint && app.held.is_none() {
+        let hint = format!(
+            " Enter = {}",
+            app.enter_preview().unwrap_or_else(|| "nothing here".into())
+        );
+        let rest = (width as usize).saturating_sub(hint.chars().count() + 3);
+        let mut spans = vec![Span::styled(hint, t.key())];
+        if !app.message.is_empty() && rest >= 8 {
+            spans.push(Span::raw(" | "));
+            spans.push(Span::styled(
+                shorten(&app.message, rest),
+                if app.alerting() { t.bad() } else { t.average() },
+            ));
+        }
+        return Line::from(spans);
     }
     Line::styled(
         format!(
@@ -227,6 +244,20 @@ const COMPACT_TEACH_KEYS: [(&str, &str); 8] = [
     ("?", "help"),
     ("q", "quit"),
 ];
+/// The same keys in shorter words, for the narrowest terminals.
+const NARROW_TEACH_KEYS: [(&str, &str); 8] = [
+    ("arrows", "move"),
+    ("Ent", "point"),
+    ("p", "pick"),
+    ("d", "drop"),
+    ("a", "act"),
+    ("o", "oracle"),
+    ("?", "help"),
+    ("q", "quit"),
+];
+/// The order in which teaching keys leave a line too narrow for all (`?` never does: the
+/// help lists them all).
+const TEACH_DROPPED_FIRST: [&str; 5] = ["a", "q", "o", "d", "p"];
 
 pub fn hint_line(app: &App, width: u16) -> Line<'static> {
     let t = &app.theme;
@@ -244,7 +275,19 @@ pub fn hint_line(app: &App, width: u16) -> Line<'static> {
         return key_spans(t, &fit(&r(&COMPACT_WATCH_KEYS), width), " ");
     }
     if width < 100 && app.mode() == Mode::Teach && !app.automatic_teacher() {
-        return key_spans(t, &fit(&COMPACT_TEACH_KEYS, width), " ");
+        let keys = if keys_width(&COMPACT_TEACH_KEYS) <= usize::from(width) {
+            COMPACT_TEACH_KEYS
+        } else {
+            NARROW_TEACH_KEYS
+        };
+        let mut keys = keys.to_vec();
+        for k in TEACH_DROPPED_FIRST {
+            if keys_width(&keys) <= usize::from(width) {
+                break;
+            }
+            keys.retain(|(key, _)| *key != k);
+        }
+        return key_spans(t, &keys, " ");
     }
     let keys: &[(&str, &str)] = match app.mode() {
         Mode::Teach if app.automatic_teacher() => &[
@@ -281,13 +324,19 @@ pub fn hint_line(app: &App, width: u16) -> Line<'static> {
     key_spans(t, &r(keys), "  ")
 }
 
+/// The columns `key_spans` takes for `keys` with a one-space gap.
+fn keys_width(keys: &[(&str, &str)]) -> usize {
+    1 + keys
+        .iter()
+        .map(|(k, w)| k.len() + w.len() + 2)
+        .sum::<usize>()
+}
+
 /// The compact keys that fit in `width`: the last ones before `? help` go first (the
 /// help lists them all).
 fn fit<'a>(keys: &[(&'a str, &'a str)], width: u16) -> Vec<(&'a str, &'a str)> {
-    let len =
-        |ks: &[(&str, &str)]| 1 + ks.iter().map(|(k, w)| k.len() + w.len() + 2).sum::<usize>();
     let mut keys = keys.to_vec();
-    while len(&keys) > width as usize && keys.len() > 2 {
+    while keys_width(&keys) > width as usize && keys.len() > 2 {
         keys.remove(keys.len() - 3);
     }
     keys
