@@ -32,8 +32,23 @@ fn main() -> ExitCode {
                 }
                 _ => String::new(),
             };
+            // clap's tip ("a similar argument exists") and the help of the command in use
+            let tips: Vec<&str> = text
+                .lines()
+                .filter_map(|l| l.trim_start().strip_prefix("tip: "))
+                .collect();
+            let tips = if tips.is_empty() {
+                String::new()
+            } else {
+                format!("; tip: {}", tips.join("; "))
+            };
+            use clap::CommandFactory;
+            let command = std::env::args()
+                .nth(1)
+                .filter(|a| Cli::command().find_subcommand(a).is_some())
+                .map_or("sorter".to_string(), |sub| format!("sorter {sub}"));
             say_err(&format!(
-                "sorter: {}{values} (see sorter --help)",
+                "sorter: {}{values}{tips} (see {command} --help)",
                 first.trim_start_matches("error: ")
             ));
             return ExitCode::from(2);

@@ -121,6 +121,10 @@ impl SaveRoot {
 /// that resumes it.
 pub fn run(options: Options) -> Result<String, AppError> {
     use std::io::IsTerminal;
+    // a file that is not a session is named as such, with or without a terminal
+    if let Some(path) = options.load.as_deref().filter(|p| !p.is_dir()) {
+        autosaves::summary(path)?;
+    }
     if !std::io::stdout().is_terminal() {
         return Err(AppError::NotATerminal);
     }

@@ -158,6 +158,19 @@ fn bad_input_is_one_clear_line() {
     );
     one_line_error(&sorter(&["run", "--start", "blocks:0"]), "blocks:N");
     one_line_error(&sorter(&["run", "--frobnicate"]), "--frobnicate");
+    // clap's tip stays, and the pointer is the help of the command in use
+    one_line_error(
+        &sorter(&["run", "--agnet", "q"]),
+        "tip: a similar argument exists: '--agent' (see sorter run --help)",
+    );
+    one_line_error(
+        &sorter(&["tu"]),
+        "tip: a similar subcommand exists: 'tui' (see sorter --help)",
+    );
+    one_line_error(
+        &sorter(&["tui", "--load", "Cargo.toml"]),
+        "Cargo.toml: not a saved session",
+    );
     one_line_error(
         &sorter(&["run", "--layout", "no/such.toml"]),
         "no/such.toml: cannot read layout",
