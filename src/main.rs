@@ -33,8 +33,23 @@ fn main() -> ExitCode {
                 }
                 _ => String::new(),
             };
+            // clap's tip ("a similar argument exists") and the help of the command in use
+            let tips: Vec<&str> = text
+                .lines()
+                .filter_map(|l| l.trim_start().strip_prefix("tip: "))
+                .collect();
+            let tips = if tips.is_empty() {
+                String::new()
+            } else {
+                format!("; tip: {}", tips.join("; "))
+            };
+            use clap::CommandFactory;
+            let command = std::env::args()
+                .nth(1)
+                .filter(|a| Cli::command().find_subcommand(a).is_some())
+                .map_or("sorter".to_string(), |sub| format!("sorter {sub}"));
             say_err(&format!(
-                "sorter: {}{values} (see sorter --help)",
+                "sorter: {}{values}{tips} (see {command} --help)",
                 first.trim_start_matches("error: ")
             ));
             return ExitCode::from(2);
@@ -137,11 +152,18 @@ fn tui_command(args: TuiArgs) -> Result<(), Failure> {
         ascii: args.ascii,
         load: args.load,
     };
-    sorter::tui::run(options).map_err(|e| Failure::Message(e.to_string()))
+    let farewell = sorter::tui::run(options).map_err(|e| Failure::Message(e.to_string()))?;
+    out(&format!("{farewell}\n"))
+}
+
+/// A saved session, or an error naming a file that is not one.
+fn load_session(path: &Path) -> Result<sorter::agent::Session, String> {
+    sorter::save::autosaves::summary(path).map_err(|e| e.to_string())?;
+    sorter::save::load(path).map_err(|e| e.to_string())
 }
 
 fn explain_command(args: ExplainArgs) -> Result<(), Failure> {
-    let session = sorter::save::load(&args.load).map_err(|e| e.to_string())?;
+    let session = load_session(&args.load)?;
     let text = sorter::experiment::explain_episode(&session, args.episode, args.step)
         .map_err(|e| format!("{}: {e}", args.load.display()))?;
     out(&text)
@@ -214,7 +236,7 @@ fn room(path: &Path) -> Result<Layout, String> {
 
 fn run_command(args: RunArgs) -> Result<(), Failure> {
     let loaded = match &args.load {
-        Some(path) => Some(sorter::save::load(path).map_err(|e| e.to_string())?),
+        Some(path) => Some(load_session(path)?),
         None => None,
     };
     if loaded.is_none() && args.train_episodes == 0 && args.agent != sorter::agent::AgentKind::Q {

@@ -6,6 +6,8 @@
 //! file's shape and its conversion belong to the session (`agent::SessionFile`); this
 //! module reads and writes the text, and says where in it a refusal stands.
 
+pub mod autosaves;
+
 use crate::agent::{Session, SessionFile};
 use crate::domain::Layout;
 use crate::files::FileError;

@@ -1,16 +1,19 @@
-//! Events to state changes. `command` maps a key to what it means in the current mode;
-//! `update` applies a message to the app. Neither touches the terminal; the only effect
-//! that leaves the app is a request to learn the models on a worker thread.
+//! Events to state changes: [`update`] applies a message (a key's [`Command`], a tick, a
+//! worker's answer) to the app and returns the work the event loop must do for it
+//! ([`Effect`]: learn the models on a worker thread, write a session file, read one). It
+//! never touches the terminal nor a file itself.
 
 use crate::agent::{Controller, Phase, Session, StepReport};
-use crate::instruct::{Instruction, LearningJob, Models, Spoken};
+use crate::instruct::{Instruction, LearningJob, Models};
 use crate::mln::MlnError;
 use crate::tui::app::{
     App, FAST_FORWARD, FastForward, Learning, Mode, Overlay, SPEEDS, TEACH_MORE, Tab, count,
     per_second,
 };
 use crate::tui::geometry::{Dir, neighbour};
-use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
+use crate::tui::keys::{Command, ReplayMove, command};
+use crate::tui::save_prompt;
+use ratatui::crossterm::event::KeyEvent;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -36,6 +39,9 @@ pub enum Msg {
 /// The longest a running session goes without an autosave at an episode end.
 pub const AUTOSAVE_EVERY: Duration = Duration::from_secs(5);
 
+/// Columns a long formula moves by on left or right.
+const SIDEWAYS: u16 = 8;
+
 /// Who asked for a save.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SaveKind {
@@ -57,184 +63,6 @@ pub enum Effect {
     },
     /// Read this session file and answer with `Msg::Loaded`.
     Load(PathBuf),
-}
-
-/// What a key means.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Command {
-    Quit,
-    /// Esc: closes an overlay, else quits.
-    Back,
-    Help,
-    Formulas,
-    NextTab,
-    /// `g`: the episode plot shows the other series.
-    SwitchPlot,
-    Move(Dir),
-    ScrollUp,
-    ScrollDown,
-    Point,
-    Say(Spoken),
-    /// The robot acts without an instruction.
-    Act,
-    /// The oracle teaches the rest of the training.
-    OracleRest,
-    Step,
-    FinishEpisode,
-    RunPause,
-    Faster,
-    Slower,
-    FastForward,
-    TeachMore,
-    /// `s`: asks for a name to save under.
-    Save,
-    /// A character typed into the save name.
-    Input(char),
-    /// Backspace in the save name.
-    Erase,
-    /// Enter in a prompt or list.
-    Confirm,
-    /// Quit without asking (`y` to the question, Ctrl-C anywhere); the autosave is still
-    /// written.
-    QuitAnyway,
-    /// `h`: the history of episodes, or back from it.
-    History,
-    /// `x` in the history: only the episodes with a wrong drop, or all.
-    WrongOnly,
-    /// Through the replayed episode.
-    Replay(ReplayMove),
-    /// `w`: why the decision goes as it does (in replay: the step's).
-    Why,
-}
-
-/// Where a replay goes.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ReplayMove {
-    Back,
-    On,
-    First,
-    Last,
-}
-
-/// The meaning of a key in this mode, with this overlay open.
-pub fn command(
-    key: KeyEvent,
-    mode: Mode,
-    automatic: bool,
-    overlay: Option<&Overlay>,
-) -> Option<Command> {
-    use Command as C;
-    if key.kind == KeyEventKind::Release {
-        return None;
-    }
-    // Ctrl-C quits at once, whatever is open (the autosave is still written)
-    if key.modifiers.contains(KeyModifiers::CONTROL) && key.code == KeyCode::Char('c') {
-        return Some(C::QuitAnyway);
-    }
-    if let Some(meaning) = overlay.and_then(|o| modal_command(o, key.code)) {
-        return meaning;
-    }
-    match key.code {
-        KeyCode::Char('q') => return Some(C::Quit),
-        KeyCode::Esc => return Some(C::Back),
-        KeyCode::Char('?') | KeyCode::F(1) => return Some(C::Help),
-        KeyCode::Char('m') => return Some(C::Formulas),
-        KeyCode::Char('h') => return Some(C::History),
-        KeyCode::Char('w') => return Some(C::Why),
-        KeyCode::Char('s') => return Some(C::Save),
-        KeyCode::Tab => return Some(C::NextTab),
-        _ => {}
-    }
-    if matches!(overlay, Some(Overlay::Formulas | Overlay::Help)) {
-        match key.code {
-            KeyCode::Up | KeyCode::Char('k') => return Some(C::ScrollUp),
-            KeyCode::Down | KeyCode::Char('j') => return Some(C::ScrollDown),
-            _ => {}
-        }
-    }
-    let arrows = |code| match code {
-        KeyCode::Up => Some(C::Move(Dir::Up)),
-        KeyCode::Down => Some(C::Move(Dir::Down)),
-        KeyCode::Left => Some(C::Move(Dir::Left)),
-        KeyCode::Right => Some(C::Move(Dir::Right)),
-        _ => None,
-    };
-    let speed = |code| match code {
-        KeyCode::Char('+') | KeyCode::Char('=') => Some(C::Faster),
-        KeyCode::Char('-') | KeyCode::Char('_') => Some(C::Slower),
-        KeyCode::Char('r') => Some(C::RunPause),
-        KeyCode::Char(' ') => Some(C::Step),
-        _ => None,
-    };
-    match mode {
-        Mode::Teach if automatic => speed(key.code).or_else(|| arrows(key.code)),
-        Mode::Teach => match key.code {
-            KeyCode::Enter => Some(C::Point),
-            KeyCode::Char('p') => Some(C::Say(Spoken::Pickup)),
-            KeyCode::Char('d') => Some(C::Say(Spoken::Drop)),
-            KeyCode::Char('a') => Some(C::Act),
-            KeyCode::Char('o') => Some(C::OracleRest),
-            code => arrows(code),
-        },
-        Mode::Learn => None,
-        Mode::Watch => match key.code {
-            KeyCode::Enter => Some(C::FinishEpisode),
-            KeyCode::Char('f') => Some(C::FastForward),
-            KeyCode::Char('t') => Some(C::TeachMore),
-            KeyCode::Char('g') => Some(C::SwitchPlot),
-            code => speed(code),
-        },
-    }
-}
-
-/// What a key means in a window that takes every key (a prompt, a question, a list, a
-/// replay): `Some(meaning)`, or None for a window that lets the others through.
-fn modal_command(overlay: &Overlay, code: KeyCode) -> Option<Option<Command>> {
-    use Command as C;
-    Some(match (overlay, code) {
-        (Overlay::SaveAs { .. }, code) => match code {
-            KeyCode::Esc => Some(C::Back),
-            KeyCode::Enter => Some(C::Confirm),
-            KeyCode::Backspace => Some(C::Erase),
-            KeyCode::Char(c) => Some(C::Input(c)),
-            _ => None,
-        },
-        (Overlay::ConfirmQuit, code) => match code {
-            KeyCode::Esc | KeyCode::Char('n') => Some(C::Back),
-            KeyCode::Char('s') => Some(C::Save),
-            KeyCode::Char('y') | KeyCode::Char('q') => Some(C::QuitAnyway),
-            _ => None,
-        },
-        (Overlay::History { .. }, code) => match code {
-            KeyCode::Esc | KeyCode::Char('h') => Some(C::Back),
-            KeyCode::Enter => Some(C::Confirm),
-            KeyCode::Up | KeyCode::Char('k') => Some(C::ScrollUp),
-            KeyCode::Down | KeyCode::Char('j') => Some(C::ScrollDown),
-            KeyCode::Char('x') => Some(C::WrongOnly),
-            KeyCode::Char('q') => Some(C::Quit),
-            KeyCode::Char('?') => Some(C::Help),
-            _ => None,
-        },
-        (Overlay::Replay { .. }, code) => match code {
-            KeyCode::Esc | KeyCode::Char('h') => Some(C::Back),
-            KeyCode::Left | KeyCode::Char('[') => Some(C::Replay(ReplayMove::Back)),
-            KeyCode::Right | KeyCode::Char(']') => Some(C::Replay(ReplayMove::On)),
-            KeyCode::Home => Some(C::Replay(ReplayMove::First)),
-            KeyCode::End => Some(C::Replay(ReplayMove::Last)),
-            KeyCode::Char('w') => Some(C::Why),
-            KeyCode::Char('q') => Some(C::Quit),
-            _ => None,
-        },
-        (Overlay::Pick { .. }, code) => match code {
-            KeyCode::Esc => Some(C::Back),
-            KeyCode::Enter => Some(C::Confirm),
-            KeyCode::Up | KeyCode::Char('k') => Some(C::ScrollUp),
-            KeyCode::Down | KeyCode::Char('j') => Some(C::ScrollDown),
-            KeyCode::Char('q') => Some(C::Quit),
-            _ => None,
-        },
-        (Overlay::Help | Overlay::Formulas | Overlay::Why, _) => return None,
-    })
 }
 
 /// Applies a message; returns the work the event loop must do.
@@ -326,7 +154,7 @@ fn autosave(app: &mut App) -> Option<Effect> {
     app.autosaved_at = Some(Instant::now());
     Some(Effect::Save {
         save: SaveKind::Auto,
-        path: PathBuf::from(crate::save::AUTOSAVE),
+        path: app.autosave.clone(),
         text: crate::save::to_toml(&app.session),
     })
 }
@@ -347,48 +175,12 @@ fn saved(
         (SaveKind::User { .. }, Err(e)) => {
             app.message = format!("{}: cannot save: {e}", path.display());
         }
-        (SaveKind::Auto, Ok(())) => {}
+        (SaveKind::Auto, Ok(())) => app.autosaved = Some(Ok(())),
         (SaveKind::Auto, Err(e)) => {
             app.message = format!("{}: cannot autosave: {e}", path.display());
+            app.autosaved = Some(Err(e.to_string()));
         }
     }
-}
-
-/// The name `s` offers: the file last saved to or loaded, else `session`.
-fn default_save_name(app: &App) -> String {
-    app.save_path
-        .as_ref()
-        .and_then(|p| p.file_stem())
-        .map(|s| s.to_string_lossy().into_owned())
-        .filter(|s| s != "autosave")
-        .unwrap_or_else(|| "session".into())
-}
-
-/// A save name: letters, digits, `-`, `_` and `.`, not starting with `.`, so that it names
-/// a file in `saves/` and nothing else.
-/// A name typed for a save that cannot be one.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-pub enum SaveNameError {
-    #[error("a save name is 1-64 letters, digits, - _ or . (not first), found `{0}`")]
-    Malformed(String),
-    #[error("`autosave` is the autosave's own name: choose another")]
-    Autosave,
-}
-
-fn save_path_for(name: &str) -> Result<PathBuf, SaveNameError> {
-    let ok = !name.is_empty()
-        && name.len() <= 64
-        && !name.starts_with('.')
-        && name
-            .chars()
-            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.'));
-    if !ok {
-        return Err(SaveNameError::Malformed(name.escape_debug().to_string()));
-    }
-    if name == "autosave" {
-        return Err(SaveNameError::Autosave);
-    }
-    Ok(PathBuf::from(crate::save::SAVES_DIR).join(format!("{name}.toml")))
 }
 
 /// When the training is over and the models are not learned yet, asks for learning.
@@ -444,9 +236,9 @@ fn apply(app: &mut App, c: Command) -> Option<Effect> {
             }
         }
         C::QuitAnyway => app.quit = true,
-        C::Save => open_save_as(app),
-        C::Input(ch) => type_save_name(app, ch),
-        C::Erase => erase_save_name(app),
+        C::Save => save_prompt::open(app),
+        C::Input(ch) => save_prompt::type_char(app, ch),
+        C::Erase => save_prompt::erase(app),
         C::Confirm => return confirm(app),
         C::Help => {
             app.scroll = 0;
@@ -457,6 +249,7 @@ fn apply(app: &mut App, c: Command) -> Option<Effect> {
                 app.message = "no formulas yet: the models are learned after the training".into();
             } else {
                 app.scroll = 0;
+                app.hscroll = 0;
                 toggle(app, Overlay::Formulas);
             }
         }
@@ -468,6 +261,8 @@ fn apply(app: &mut App, c: Command) -> Option<Effect> {
         }
         C::SwitchPlot => app.plot = app.plot.other(),
         C::ScrollUp | C::ScrollDown => scroll(app, c == C::ScrollDown),
+        C::ScrollLeft => app.hscroll = app.hscroll.saturating_sub(SIDEWAYS),
+        C::ScrollRight => app.hscroll = app.hscroll.saturating_add(SIDEWAYS),
         C::Move(_) | C::Point | C::Say(_) | C::Act | C::Step | C::FinishEpisode
             if app.held.is_some() =>
         {
@@ -494,32 +289,6 @@ fn toggle_wrong_only(app: &mut App) {
     {
         *wrong_only = !*wrong_only;
         *selected = 0;
-    }
-}
-
-/// `s` opens the window that names the save (to quit after it when the quit question was
-/// open).
-fn open_save_as(app: &mut App) {
-    let then_quit = app.overlay == Some(Overlay::ConfirmQuit);
-    app.overlay = Some(Overlay::SaveAs {
-        name: default_save_name(app),
-        then_quit,
-    });
-}
-
-/// A typed character goes onto the save's name, 64 bytes at most.
-fn type_save_name(app: &mut App, ch: char) {
-    if let Some(Overlay::SaveAs { name, .. }) = &mut app.overlay
-        && name.len() < 64
-    {
-        name.push(ch);
-    }
-}
-
-/// Backspace takes the name's last character off.
-fn erase_save_name(app: &mut App) {
-    if let Some(Overlay::SaveAs { name, .. }) = &mut app.overlay {
-        name.pop();
     }
 }
 
@@ -583,7 +352,9 @@ fn scroll(app: &mut App, down: bool) {
         }
     };
     match &mut app.overlay {
-        Some(Overlay::Pick { saves, selected }) => *selected = moved(*selected, saves.len()),
+        Some(Overlay::Pick {
+            saves, selected, ..
+        }) => *selected = moved(*selected, saves.len()),
         Some(Overlay::History { selected, .. }) => *selected = moved(*selected, listed),
         _ if down => app.scroll = app.scroll.saturating_add(1),
         _ => app.scroll = app.scroll.saturating_sub(1),
@@ -593,19 +364,11 @@ fn scroll(app: &mut App, down: bool) {
 /// Enter in the save prompt (save under the name) or in the list of saves (load it).
 fn confirm(app: &mut App) -> Option<Effect> {
     match app.overlay.take() {
-        Some(Overlay::SaveAs { name, then_quit }) => match save_path_for(&name) {
-            Ok(path) => Some(Effect::Save {
-                save: SaveKind::User { then_quit },
-                path,
-                text: crate::save::to_toml(&app.session),
-            }),
-            Err(e) => {
-                app.message = e.to_string();
-                app.overlay = Some(Overlay::SaveAs { name, then_quit });
-                None
-            }
-        },
-        Some(Overlay::Pick { saves, selected }) => saves.get(selected).cloned().map(Effect::Load),
+        Some(Overlay::SaveAs { name, then_quit }) => save_prompt::confirm(app, name, then_quit),
+        Some(Overlay::Pick {
+            saves, selected, ..
+        }) => saves.get(selected).map(|s| Effect::Load(s.path.clone())),
+        Some(Overlay::Offer { save, .. }) => Some(Effect::Load(save.path)),
         Some(Overlay::History {
             wrong_only,
             selected,
@@ -858,586 +621,5 @@ fn tick(app: &mut App) {
     }
 }
 
-/// `update`, with the model learning it asks for done here and now rather than on a
-/// worker thread; returns the other effects (saves, loads) for the caller.
-pub fn update_learning(app: &mut App, msg: Msg) -> Vec<Effect> {
-    let mut effects = update(app, msg);
-    while let Some(i) = effects.iter().position(|e| matches!(e, Effect::Learn(..))) {
-        let Effect::Learn(job) = effects.remove(i) else {
-            unreachable!("found at i")
-        };
-        let result = job.run(&mut |_, _| {});
-        effects.extend(update(app, Msg::Learned(Box::new(result))));
-    }
-    effects
-}
-
-/// Drives an app through its training with the keys' own paths (space, with the oracle
-/// teaching the rest), learns the models here and now, and takes `episodes` episodes after
-/// training: a trained app for tests, benchmarks and demos.
-pub fn train_and_run(app: &mut App, episodes: u32) -> Result<(), String> {
-    use ratatui::crossterm::event::KeyEvent;
-    let key = |c| Msg::Key(KeyEvent::from(c));
-    if app.mode() == Mode::Teach && !app.automatic_teacher() {
-        update(app, key(KeyCode::Char('o')));
-    }
-    let mut guard = 0u32;
-    while app.mode() != Mode::Watch {
-        guard += 1;
-        if guard > 100_000 {
-            return Err("the training did not end".into());
-        }
-        app.held = None;
-        update_learning(app, key(KeyCode::Char(' ')));
-    }
-    for _ in 0..episodes {
-        app.held = None;
-        update_learning(app, key(KeyCode::Enter));
-    }
-    app.held = None;
-    Ok(())
-}
-
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::domain::Action;
-    use crate::instruct::{TeacherKind, oracle_action};
-    use crate::tui::app::Options;
-
-    fn key(c: KeyCode) -> Msg {
-        Msg::Key(KeyEvent::from(c))
-    }
-
-    fn human(train: u32) -> App {
-        let mut o = Options::defaults();
-        o.train_episodes = train;
-        App::new(o)
-    }
-
-    /// An app whose oracle teaches `train` episodes.
-    fn oracle(train: u32) -> App {
-        let mut o = Options::defaults();
-        o.train_episodes = train;
-        o.teacher = TeacherKind::Oracle;
-        App::new(o)
-    }
-
-    #[test]
-    fn tui_keys_mean_what_the_mode_says() {
-        let k = |c| KeyEvent::from(c);
-        let ctrl_c = KeyEvent::new(KeyCode::Char('c'), KeyModifiers::CONTROL);
-        for mode in [Mode::Teach, Mode::Learn, Mode::Watch] {
-            assert_eq!(
-                command(k(KeyCode::Char('q')), mode, false, None),
-                Some(Command::Quit)
-            );
-            assert_eq!(command(ctrl_c, mode, true, None), Some(Command::QuitAnyway));
-            assert_eq!(
-                command(ctrl_c, mode, false, Some(&Overlay::ConfirmQuit)),
-                Some(Command::QuitAnyway)
-            );
-            assert_eq!(
-                command(k(KeyCode::Char('?')), mode, false, None),
-                Some(Command::Help)
-            );
-        }
-        assert_eq!(
-            command(k(KeyCode::Enter), Mode::Teach, false, None),
-            Some(Command::Point)
-        );
-        assert_eq!(
-            command(k(KeyCode::Enter), Mode::Watch, false, None),
-            Some(Command::FinishEpisode)
-        );
-        assert_eq!(
-            command(k(KeyCode::Char('p')), Mode::Teach, false, None),
-            Some(Command::Say(Spoken::Pickup))
-        );
-        assert_eq!(
-            command(k(KeyCode::Char('d')), Mode::Teach, false, None),
-            Some(Command::Say(Spoken::Drop))
-        );
-        assert_eq!(
-            command(k(KeyCode::Left), Mode::Teach, false, None),
-            Some(Command::Move(Dir::Left))
-        );
-        assert_eq!(
-            command(k(KeyCode::Char(' ')), Mode::Teach, true, None),
-            Some(Command::Step)
-        );
-        assert_eq!(
-            command(k(KeyCode::Char('f')), Mode::Watch, false, None),
-            Some(Command::FastForward)
-        );
-        assert_eq!(
-            command(k(KeyCode::Char('f')), Mode::Learn, false, None),
-            None
-        );
-        assert_eq!(
-            command(
-                k(KeyCode::Down),
-                Mode::Watch,
-                false,
-                Some(&Overlay::Formulas)
-            ),
-            Some(Command::ScrollDown)
-        );
-        let mut release = k(KeyCode::Char('q'));
-        release.kind = KeyEventKind::Release;
-        assert_eq!(command(release, Mode::Teach, false, None), None);
-    }
-
-    #[test]
-    fn tui_a_human_teaches_by_pointing_and_speaking() {
-        let mut app = human(1);
-        assert_eq!(app.mode(), Mode::Teach);
-        assert_eq!(app.tick_interval(), None, "an idle app waits for keys only");
-        update(&mut app, key(KeyCode::Right));
-        assert_eq!(app.pointer, 1);
-        update(&mut app, key(KeyCode::Left));
-        assert_eq!(app.pointer, 0);
-        // teach the whole episode: pointer onto the oracle's target, then Enter, or speak
-        let mut said = 0;
-        while app.mode() == Mode::Teach {
-            let state = *app.session.state();
-            let steps = app.session.steps_in_episode();
-            match oracle_action(&state, app.session.layout()) {
-                Action::Goto(t) => {
-                    app.pointer = state.position(t);
-                    update(&mut app, key(KeyCode::Enter));
-                }
-                Action::Pickup => {
-                    said += 1;
-                    update(&mut app, key(KeyCode::Char('p')));
-                }
-                Action::Drop => {
-                    said += 1;
-                    update(&mut app, key(KeyCode::Char('d')));
-                }
-            }
-            if app.mode() == Mode::Teach {
-                assert_eq!(app.session.steps_in_episode(), steps + 1, "{}", app.message);
-            }
-        }
-        assert_eq!(said, 6);
-        let (pi, phi) = app.session.dataset_sizes();
-        let row = &app.session.history()[0];
-        assert_eq!(
-            row.steps, row.optimal_steps,
-            "the oracle's gestures are optimal"
-        );
-        // every gesture is in D_pi; spoken words have no Phi reading
-        assert_eq!((pi, phi), (row.steps as usize, row.steps as usize - said));
-        assert_eq!(app.mode(), Mode::Learn);
-        assert!(app.learning.is_some());
-    }
-
-    /// Points at `t` with the pointer and Enter.
-    fn point(app: &mut App, t: crate::domain::Thing) {
-        app.pointer = app.session.state().position(t);
-        update(app, key(KeyCode::Enter));
-    }
-
-    #[test]
-    fn tui_an_episode_end_is_held_until_a_key_that_acts_on_the_room() {
-        let mut app = human(2);
-        while app.held.is_none() {
-            let state = *app.session.state();
-            let gesture =
-                crate::instruct::point_at(&state, oracle_action(&state, app.session.layout()));
-            let crate::instruct::Instruction::Point(t) = gesture else {
-                unreachable!("the oracle points")
-            };
-            point(&mut app, t);
-        }
-        let held = app.held.clone().unwrap();
-        assert!(held.state.is_done(), "the final room, every object sorted");
-        assert_eq!(app.room(), &held.state);
-        assert_ne!(app.room(), app.session.state());
-        assert!(
-            app.message.starts_with("episode 1 (train) over: return "),
-            "{}",
-            app.message
-        );
-        assert!(!app.alerting(), "a clean episode is no bad news");
-        // ? opens the help and keeps the end; the next key that acts on the room only
-        // lets go of it
-        update(&mut app, key(KeyCode::Char('?')));
-        assert!(app.held.is_some());
-        update(&mut app, key(KeyCode::Enter));
-        assert_eq!(app.held, None);
-        assert_eq!(app.session.steps_in_episode(), 0, "Enter did nothing else");
-        assert_eq!(app.message, "episode 2 starts");
-        assert_eq!(app.room(), app.session.state());
-    }
-
-    #[test]
-    fn tui_truncation_and_wrong_drops_are_flagged_in_words() {
-        let mut o = Options::defaults();
-        o.layout.step_cap = 6;
-        o.train_episodes = 2;
-        let mut app = App::new(o);
-        for _ in 0..6 {
-            update(&mut app, key(KeyCode::Char('a')));
-        }
-        assert!(
-            app.message
-                .contains("over: TRUNCATED at 6 steps, room unsorted, return "),
-            "{}",
-            app.message
-        );
-        assert!(app.alerting());
-        assert!(app.held.as_ref().is_some_and(|h| h.row.truncated));
-        // a wrong drop: O1 into a basket of another colour
-        update(&mut app, key(KeyCode::Char('a')));
-        let state = *app.session.state();
-        let o1 = state.objects().next().unwrap();
-        let wrong = state
-            .baskets()
-            .find(|&b| state.colour(b) != state.colour(o1))
-            .unwrap();
-        for t in [o1, o1, wrong, wrong] {
-            if app.session.state().robot_at() == t || app.session.state().carrying() == Some(t) {
-                let word = if app.session.state().carrying().is_some() {
-                    'd'
-                } else {
-                    'p'
-                };
-                update(&mut app, key(KeyCode::Char(word)));
-            } else {
-                point(&mut app, t);
-            }
-        }
-        let last = app.last.clone().unwrap();
-        assert!(last.action == "Drop" && last.wrong_drop, "{last:?}");
-        // a key that means nothing replaces the message, any other clears it
-        update(&mut app, key(KeyCode::Char('x')));
-        assert_eq!(app.message, "x does nothing here (? lists the keys)");
-        update(&mut app, key(KeyCode::Right));
-        assert_eq!(app.message, "");
-    }
-
-    #[test]
-    fn tui_counts_are_singular_for_one() {
-        use crate::tui::app::{count, per_second};
-        assert_eq!(count(1, "wrong drop"), "1 wrong drop");
-        assert_eq!(count(0, "wrong drop"), "0 wrong drops");
-        assert_eq!(per_second(1), "1 step/s");
-        assert_eq!(per_second(4), "4 steps/s");
-        let mut app = human(1);
-        app.speed = 0;
-        update(&mut app, key(KeyCode::Char('o')));
-        update(&mut app, key(KeyCode::Char('-')));
-        assert_eq!(app.message, "speed 1 step/s");
-    }
-
-    #[test]
-    fn tui_a_refused_gesture_changes_nothing_and_says_why() {
-        let mut app = human(1);
-        let before = *app.session.state();
-        // Drop with empty hands is not possible
-        update(&mut app, key(KeyCode::Char('d')));
-        assert_eq!(*app.session.state(), before);
-        assert_eq!(app.session.dataset_sizes(), (0, 0));
-        assert!(!app.message.is_empty());
-    }
-
-    #[test]
-    fn tui_training_learning_and_fast_forward() {
-        let mut app = oracle(2);
-        assert!(
-            app.running && app.tick_interval().is_some(),
-            "the oracle plays on ticks"
-        );
-        train_and_run(&mut app, 1).unwrap();
-        assert_eq!(app.mode(), Mode::Watch);
-        assert!(app.decision.is_some());
-        assert_eq!(app.decision.as_ref().unwrap().models.len(), 3);
-        assert_eq!(app.session.history().len(), 3);
-        assert_eq!(app.tick_interval(), None);
-        update(&mut app, key(KeyCode::Char('f')));
-        let mut ticks = 0;
-        while app.fast_forward.is_some() {
-            update(&mut app, Msg::Tick);
-            ticks += 1;
-            assert!(ticks < 10_000);
-        }
-        assert_eq!(app.session.history().len(), 103);
-        // t hands control back to the teacher; the models are learned again after
-        update(&mut app, key(KeyCode::Char('t')));
-        assert_eq!(app.mode(), Mode::Teach);
-        let mut learn = false;
-        for _ in 0..500 {
-            let effects = update(&mut app, key(KeyCode::Char(' ')));
-            learn = effects.iter().any(|e| matches!(e, Effect::Learn(..)));
-            if learn {
-                break;
-            }
-        }
-        assert!(learn);
-        assert_eq!(app.mode(), Mode::Learn);
-    }
-
-    #[test]
-    fn tui_a_relearning_between_episodes_does_not_stop_a_fast_forward() {
-        let mut o = Options::defaults();
-        o.train_episodes = 2;
-        o.teacher = TeacherKind::Noisy(0.5);
-        let mut app = App::new(o);
-        train_and_run(&mut app, 0).unwrap();
-        let first = app.session.learnings();
-        update(&mut app, key(KeyCode::Char('f')));
-        let mut relearned = 0;
-        let mut ticks = 0;
-        while app.fast_forward.is_some() {
-            ticks += 1;
-            assert!(ticks < 10_000);
-            let job = update(&mut app, Msg::Tick)
-                .into_iter()
-                .find_map(|e| match e {
-                    Effect::Learn(job) => Some(job),
-                    _ => None,
-                });
-            if let Some(job) = job {
-                assert!(app.learning.as_ref().is_some_and(|l| l.relearning));
-                assert!(
-                    app.fast_forward.is_some(),
-                    "the relearning paused it, no more"
-                );
-                let result = job.run(&mut |_, _| {});
-                update(&mut app, Msg::Learned(Box::new(result)));
-                assert_eq!(app.mode(), Mode::Watch);
-                relearned += 1;
-            }
-        }
-        assert!(
-            relearned > 0,
-            "a noisy teacher's robot earns examples to relearn from"
-        );
-        assert_eq!(app.session.learnings(), first + relearned);
-        assert_eq!(app.session.history().len(), 102);
-    }
-
-    #[test]
-    fn tui_enter_finishes_the_episode_under_the_largest_step_cap() {
-        // `step_cap + 1` wrapped to 0 here, and Enter did nothing
-        let mut o = Options::defaults();
-        o.layout.step_cap = u32::MAX;
-        o.train_episodes = 1;
-        o.teacher = TeacherKind::Oracle;
-        let mut app = App::new(o);
-        train_and_run(&mut app, 0).unwrap();
-        let episode = app.session.episode();
-        update(&mut app, key(KeyCode::Enter));
-        assert_eq!(app.session.episode(), episode + 1, "{}", app.message);
-    }
-
-    #[test]
-    fn tui_speed_and_overlays() {
-        let mut app = human(1);
-        let s = app.steps_per_second();
-        update(&mut app, key(KeyCode::Char('?')));
-        assert_eq!(app.overlay, Some(Overlay::Help));
-        update(&mut app, key(KeyCode::Esc));
-        assert_eq!(app.overlay, None);
-        assert!(!app.quit);
-        update(&mut app, key(KeyCode::Char('m')));
-        assert_eq!(
-            app.overlay, None,
-            "no formulas before the models are learned"
-        );
-        update(&mut app, key(KeyCode::Char('o')));
-        update(&mut app, key(KeyCode::Char('+')));
-        assert!(app.steps_per_second() > s);
-        update(&mut app, key(KeyCode::Esc));
-        assert!(app.quit);
-    }
-
-    /// The session file a list of effects writes, if it writes one to `path`.
-    fn written(effects: &[Effect], path: &str) -> Option<String> {
-        effects.iter().find_map(|e| match e {
-            Effect::Save { path: p, text, .. } if p == std::path::Path::new(path) => {
-                Some(text.clone())
-            }
-            _ => None,
-        })
-    }
-
-    #[test]
-    fn tui_quitting_unsaved_work_asks_first_and_the_autosave_is_written_either_way() {
-        let mut app = human(1);
-        // nothing done: q quits at once and leaves the last autosave alone
-        let effects = update(&mut app, key(KeyCode::Char('q')));
-        assert!(app.quit && effects.is_empty());
-        let mut app = human(1);
-        update(&mut app, key(KeyCode::Char('a')));
-        for quit in [KeyCode::Char('q'), KeyCode::Esc] {
-            update(&mut app, key(quit));
-            assert_eq!(app.overlay, Some(Overlay::ConfirmQuit));
-            assert!(!app.quit);
-            update(&mut app, key(KeyCode::Esc));
-            assert_eq!(app.overlay, None, "Esc goes back");
-        }
-        update(&mut app, key(KeyCode::Char('q')));
-        let effects = update(&mut app, key(KeyCode::Char('y')));
-        assert!(app.quit);
-        let text = written(&effects, crate::save::AUTOSAVE).expect("autosaved on quit");
-        let resumed = crate::save::from_toml(&text, "autosave").unwrap();
-        assert_eq!(resumed.steps_in_episode(), 1);
-        // Ctrl-C asks nothing, even from the question, and autosaves too
-        let ctrl_c = Msg::Key(KeyEvent::new(KeyCode::Char('c'), KeyModifiers::CONTROL));
-        let mut app = human(1);
-        update(&mut app, key(KeyCode::Char('a')));
-        update(&mut app, key(KeyCode::Char('q')));
-        let effects = update(&mut app, ctrl_c);
-        assert!(app.quit);
-        assert!(written(&effects, crate::save::AUTOSAVE).is_some());
-    }
-
-    #[test]
-    fn tui_s_saves_under_a_name_and_then_q_quits_at_once() {
-        let mut app = human(1);
-        update(&mut app, key(KeyCode::Char('a')));
-        update(&mut app, key(KeyCode::Char('s')));
-        assert_eq!(
-            app.overlay,
-            Some(Overlay::SaveAs {
-                name: "session".into(),
-                then_quit: false
-            })
-        );
-        for _ in 0.."session".len() {
-            update(&mut app, key(KeyCode::Backspace));
-        }
-        // keys that mean something elsewhere are letters of the name here
-        for c in "q/x".chars() {
-            update(&mut app, key(KeyCode::Char(c)));
-        }
-        assert!(!app.quit);
-        assert!(update(&mut app, key(KeyCode::Enter)).is_empty());
-        assert!(app.message.contains("found `q/x`"), "{}", app.message);
-        update(&mut app, key(KeyCode::Backspace));
-        update(&mut app, key(KeyCode::Backspace));
-        update(&mut app, key(KeyCode::Char('1')));
-        let effects = update(&mut app, key(KeyCode::Enter));
-        let text = written(&effects, "saves/q1.toml").expect("saved under the name");
-        assert_eq!(text, crate::save::to_toml(&app.session));
-        let path = std::path::PathBuf::from("saves/q1.toml");
-        update(
-            &mut app,
-            Msg::Saved {
-                save: SaveKind::User { then_quit: false },
-                path: path.clone(),
-                result: Ok(()),
-            },
-        );
-        assert_eq!(app.message, "saved to saves/q1.toml");
-        assert_eq!(app.save_path, Some(path));
-        update(&mut app, key(KeyCode::Char('q')));
-        assert!(app.quit, "saved work: no question");
-    }
-
-    #[test]
-    fn tui_saving_from_the_quit_question_quits_once_written() {
-        let mut app = human(1);
-        update(&mut app, key(KeyCode::Char('a')));
-        update(&mut app, key(KeyCode::Char('q')));
-        update(&mut app, key(KeyCode::Char('s')));
-        let effects = update(&mut app, key(KeyCode::Enter));
-        assert!(written(&effects, "saves/session.toml").is_some());
-        assert!(!app.quit, "not before the file is written");
-        let saved = |result| Msg::Saved {
-            save: SaveKind::User { then_quit: true },
-            path: "saves/session.toml".into(),
-            result,
-        };
-        update(
-            &mut app,
-            saved(Err(crate::files::FileError::Io(std::io::Error::other(
-                "disk full",
-            )))),
-        );
-        assert!(!app.quit);
-        assert_eq!(app.message, "saves/session.toml: cannot save: disk full");
-        update(&mut app, saved(Ok(())));
-        assert!(app.quit);
-    }
-
-    #[test]
-    fn tui_autosaves_at_every_episode_end_and_after_a_fast_forward() {
-        let mut app = oracle(1);
-        let mut autosaves = Vec::new();
-        for _ in 0..200 {
-            if app.mode() == Mode::Watch {
-                break;
-            }
-            let effects = update_learning(&mut app, Msg::Tick);
-            autosaves.extend(written(&effects, crate::save::AUTOSAVE));
-        }
-        // the taught episode's end: resumed, it starts the next episode
-        assert_eq!(autosaves.len(), 1);
-        let resumed = crate::save::from_toml(&autosaves[0], "autosave").unwrap();
-        assert_eq!((resumed.episode(), resumed.steps_in_episode()), (1, 0));
-        update(&mut app, key(KeyCode::Char('f')));
-        let mut during = 0;
-        let mut last = None;
-        let mut ticks = 0;
-        while app.fast_forward.is_some() {
-            ticks += 1;
-            assert!(ticks < 10_000);
-            let effects = update_learning(&mut app, Msg::Tick);
-            if app.fast_forward.is_some() {
-                during += written(&effects, crate::save::AUTOSAVE).iter().count();
-            } else {
-                last = written(&effects, crate::save::AUTOSAVE);
-            }
-        }
-        assert_eq!(during, 0, "a fast-forward autosaves at its end only");
-        let resumed = crate::save::from_toml(&last.expect("autosaved at the end"), "a").unwrap();
-        assert_eq!(resumed.episode(), app.session.episode());
-    }
-
-    #[test]
-    fn tui_a_save_picked_from_the_list_replaces_the_session() {
-        let mut trained = oracle(1);
-        train_and_run(&mut trained, 3).unwrap();
-        let saved = crate::save::to_toml(&trained.session);
-        let mut app = human(1);
-        let saves: Vec<std::path::PathBuf> = vec!["saves/a.toml".into(), "saves/b.toml".into()];
-        app.overlay = Some(Overlay::Pick { saves, selected: 0 });
-        update(&mut app, key(KeyCode::Down));
-        update(&mut app, key(KeyCode::Down));
-        let effects = update(&mut app, key(KeyCode::Enter));
-        assert!(
-            matches!(&effects[..], [Effect::Load(p)] if p == std::path::Path::new("saves/b.toml"))
-        );
-        let session = crate::save::from_toml(&saved, "saves/b.toml").unwrap();
-        update(
-            &mut app,
-            Msg::Loaded("saves/b.toml".into(), Box::new(Ok(session))),
-        );
-        assert_eq!(crate::save::to_toml(&app.session), saved);
-        assert_eq!(app.mode(), Mode::Watch);
-        assert!(
-            app.message.starts_with("resumed saves/b.toml at episode 5"),
-            "{}",
-            app.message
-        );
-        // a file that does not load says why and changes nothing
-        let before = crate::save::to_toml(&app.session);
-        update(
-            &mut app,
-            Msg::Loaded(
-                "x.toml".into(),
-                Box::new(Err(crate::save::SaveError {
-                    file: "x.toml".into(),
-                    line: Some(3),
-                    message: "bad".into(),
-                })),
-            ),
-        );
-        assert_eq!(app.message, "x.toml:3: bad");
-        assert_eq!(crate::save::to_toml(&app.session), before);
-    }
-}
+mod tests;
