@@ -4,9 +4,6 @@ use crate::common;
 use common::{file as tmp, one_line_error, sorter};
 
 /// Runs the binary and expects success (else fails with its stderr).
-///
-/// (The command lines the tests give it stand one word a line, as rustfmt sets them:
-/// two runs whose flags differ still look alike.)
 fn succeeds(args: &[&str]) -> std::process::Output {
     let out = sorter(args);
     assert!(out.status.success(), "{}", common::text(&out.stderr));
