@@ -544,7 +544,12 @@ fn tui_e2e_a_second_session_leaves_the_first_ones_autosave_and_offers_it() {
     drop(t);
     let both = autosaves(&dir);
     assert_eq!(both.len(), 2, "a file each: {both:?}");
-    assert_eq!(both[0], first, "the first session's file is kept");
+    // (two sessions started in one second are T.toml and T-2.toml, which sort the other
+    // way round)
+    assert!(
+        both.contains(&first),
+        "the first session's file is kept: {both:?}"
+    );
     let again = sorter::save::load(&first).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(again.episode(), episodes, "and unchanged");
 
