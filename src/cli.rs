@@ -259,9 +259,14 @@ pub struct RunArgs {
 
 /// Headless runs have nobody at the keyboard.
 fn parse_automatic_teacher(s: &str) -> Result<sorter::instruct::TeacherKind, String> {
+    // a bad name lists only the teachers this command takes
+    let automatic = || {
+        let names = TeacherKind::listed(true, false);
+        sorter::named::NameError::new(format!("{names} with 0 <= P <= 1"), s).to_string()
+    };
     match s
         .parse()
-        .map_err(|e: sorter::named::NameError| e.to_string())?
+        .map_err(|_: sorter::named::NameError| automatic())?
     {
         sorter::instruct::TeacherKind::Human => {
             let names = TeacherKind::listed(true, false);

@@ -127,7 +127,7 @@ fn a_near_miss_pointing_teacher_runs_and_is_deterministic() {
     assert_eq!(runs[0], runs[1]);
     one_line_error(
         &sorter(&["run", "--teacher", "pointing:1.5"]),
-        "expected human, oracle, noisy:P or pointing:P with 0 <= P <= 1, found `pointing:1.5`",
+        "expected oracle, noisy:P or pointing:P with 0 <= P <= 1, found `pointing:1.5`",
     );
     // the app takes it too (and then asks for a terminal, which a test's pipe is not)
     one_line_error(
