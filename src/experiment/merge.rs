@@ -173,14 +173,19 @@ pub struct Part {
     records: Vec<RunRecord>,
 }
 
+/// The text of one of a part's files, at most [`MAX_PART_BYTES`] of UTF-8.
+fn read_text(file: &Path) -> Result<String, MergeError> {
+    let bytes = crate::files::read_bounded(file, MAX_PART_BYTES)
+        .map_err(|e| MergeError::new(file, format!("cannot read: {e}")))?;
+    String::from_utf8(bytes)
+        .map_err(|_| MergeError::new(file, "expected UTF-8 text, found a byte that is not"))
+}
+
 impl Part {
     /// Reads `dir/runs.toml`, a folder of `experiment`.
     pub fn read(dir: &Path, experiment: Experiment) -> Result<Part, MergeError> {
         let file = dir.join(PARTS_FILE);
-        let bytes = crate::files::read_bounded(&file, MAX_PART_BYTES)
-            .map_err(|e| MergeError::new(&file, format!("cannot read: {e}")))?;
-        let text = String::from_utf8(bytes)
-            .map_err(|_| MergeError::new(&file, "expected UTF-8 text, found a byte that is not"))?;
+        let text = read_text(&file)?;
         let parts: PartsFile = toml::from_str(&text).map_err(|e| {
             let line = e
                 .span()
@@ -229,11 +234,9 @@ impl Part {
     /// command, over the merged seeds: the arms do not depend on the seeds).
     pub fn runs(self, experiment: Experiment, settings: &Settings) -> Result<Vec<Run>, MergeError> {
         let arms = settings.arms(experiment);
+        let parts_file = self.dir.join(PARTS_FILE);
         let file = self.dir.join(super::report::FILES[1]);
-        let bytes = crate::files::read_bounded(&file, MAX_PART_BYTES)
-            .map_err(|e| MergeError::new(&file, format!("cannot read: {e}")))?;
-        let text = String::from_utf8(bytes)
-            .map_err(|_| MergeError::new(&file, "expected UTF-8 text, found a byte that is not"))?;
+        let text = read_text(&file)?;
         let mut rows = text.lines().enumerate();
         if rows.next().map(|(_, header)| header) != Some(super::report::LONG_CSV_HEADER.trim_end())
         {
@@ -246,13 +249,13 @@ impl Part {
         for record in self.records {
             let arm = *(arms.get(record.arm)).ok_or_else(|| {
                 MergeError::new(
-                    &self.dir.join(PARTS_FILE),
+                    &parts_file,
                     format!("arm {} is not an arm of {experiment}", record.arm),
                 )
             })?;
             let seed: u64 = record.seed.parse().map_err(|_| {
                 MergeError::new(
-                    &self.dir.join(PARTS_FILE),
+                    &parts_file,
                     format!("expected a seed, found `{}`", record.seed),
                 )
             })?;
@@ -281,10 +284,7 @@ impl Part {
             let formulas = |f: Option<Vec<MlnRecord>>| match f {
                 None => Ok(None),
                 Some(f) => formulas_of(f).map(Some).ok_or_else(|| {
-                    MergeError::new(
-                        &self.dir.join(PARTS_FILE),
-                        "expected as many weights as formulas",
-                    )
+                    MergeError::new(&parts_file, "expected as many weights as formulas")
                 }),
             };
             runs.push(Run {
