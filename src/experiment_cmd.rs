@@ -143,7 +143,10 @@ fn experiment_folders(
 /// job count.
 fn recorded_args() -> Vec<String> {
     let mut words = vec![];
-    let mut args = std::env::args().skip(1);
+    // args_os: a word that is not UTF-8 (a folder's name) is recorded lossily, not a panic
+    let mut args = std::env::args_os()
+        .skip(1)
+        .map(|a| a.to_string_lossy().into_owned());
     while let Some(a) = args.next() {
         if a == "--jobs" {
             args.next();

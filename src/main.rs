@@ -44,8 +44,9 @@ fn main() -> ExitCode {
                 format!("; tip: {}", tips.join("; "))
             };
             use clap::CommandFactory;
-            let command = std::env::args()
+            let command = std::env::args_os()
                 .nth(1)
+                .and_then(|a| a.into_string().ok())
                 .filter(|a| Cli::command().find_subcommand(a).is_some())
                 .map_or("sorter".to_string(), |sub| format!("sorter {sub}"));
             say_err(&format!(

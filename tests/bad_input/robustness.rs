@@ -529,3 +529,42 @@ fn grounding_that_would_not_fit_is_refused_before_it_starts() {
     assert!(ok.status.success(), "{}", text(&ok.stderr));
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+#[test]
+fn words_that_are_not_utf8_are_no_panic() {
+    use std::os::unix::ffi::OsStrExt;
+    let odd = std::ffi::OsStr::from_bytes(b"o\xff");
+    // a bad first word is clap's one-line error
+    let o = Command::new(env!("CARGO_BIN_EXE_sorter"))
+        .arg(odd)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
+    assert!(!text(&o.stderr).contains("panicked"), "{}", text(&o.stderr));
+    // a folder named so is used, and recorded lossily in the summary
+    let d = dir("not-utf8");
+    let o = Command::new(env!("CARGO_BIN_EXE_sorter"))
+        .args([
+            "experiment",
+            "exp1",
+            "--seeds",
+            "1",
+            "--episodes",
+            "2",
+            "--out",
+        ])
+        .arg(odd)
+        .current_dir(&d)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let summary = std::fs::read_dir(&d)
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap()
+        .path();
+    let summary = std::fs::read_to_string(summary.join("exp1/summary.md")).unwrap();
+    assert!(summary.contains("--out o\u{fffd}"), "{summary}");
+    std::fs::remove_dir_all(&d).unwrap();
+}
