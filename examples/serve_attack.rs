@@ -13,9 +13,13 @@
 //! - `resize`: 20,000 window changes from one visitor, and 10 s of a key flood: the
 //!   server's CPU time for each, beside a visitor who does nothing;
 //! - `cut`: 9 visitors taught one step, each cut off while redraws flow: how many of the
-//!   autosaves hold their step, and whether the server's stderr speaks of the cursor.
+//!   autosaves hold their step, and whether the server's stderr speaks of the cursor;
+//! - `share SECS [CORES]`: 4 visitors from one address and 1 from another, each taught by
+//!   the oracle and then starting a fast-forward every 100 ms, for SECS seconds; the CPU each address used, from the
+//!   server's log, with the cores shared as the server sees them (or CORES of them: a
+//!   number far above the machine's turns the sharing off, for comparison).
 //!
-//! `cargo run --release --example serve_attack -- descriptors|grace|log SECS|resize|cut`
+//! `cargo run --release --example serve_attack -- descriptors|grace|log SECS|resize|cut|share SECS [CORES]`
 // Test code: an unwrap that fails is a failed measurement, with its message.
 #![allow(clippy::unwrap_used)]
 
@@ -34,12 +38,13 @@ use std::time::{Duration, Instant};
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     if args.get(1).map(String::as_str) == Some("--server") {
-        return server(&args[2]);
+        return server(&args[2], args.get(3).and_then(|c| c.parse().ok()));
     }
     let what = args.get(1).map(String::as_str).unwrap_or("");
     let secs: u64 = args.get(2).and_then(|a| a.parse().ok()).unwrap_or(600);
     let files = (what == "descriptors").then_some(1024);
-    let mut server = Server::start(files);
+    let cores = args.get(3).cloned().filter(|_| what == "share");
+    let mut server = Server::start(files, cores.as_deref());
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
@@ -52,7 +57,10 @@ fn main() {
             "log" => log(&server, Duration::from_secs(secs)).await,
             "resize" => resize(&server).await,
             "cut" => cut(&server).await,
-            _ => eprintln!("usage: serve_attack descriptors|grace|log SECS|resize|cut"),
+            "share" => share(&server, Duration::from_secs(secs)).await,
+            _ => eprintln!(
+                "usage: serve_attack descriptors|grace|log SECS|resize|cut|share SECS [CORES]"
+            ),
         }
     });
     println!("server still running: {}", server.alive());
@@ -68,13 +76,14 @@ fn main() {
 }
 
 /// The server: `sorter serve` in `dir`, allowing the key of seed 1; its address on stdout.
-fn server(dir: &str) {
+fn server(dir: &str, cores: Option<f64>) {
     std::env::set_current_dir(dir).unwrap();
     let key = ssh::key(1).public_key().to_openssh().unwrap();
     std::fs::write("authorized_keys", key + "\n").unwrap();
     let mut config = sorter::serve::ServeConfig::defaults();
     config.listen = "127.0.0.1:0".parse().unwrap();
     config.authorized_keys = Some("authorized_keys".into());
+    config.limits.cpu_cores = cores;
     let bound = sorter::serve::bind(config).unwrap();
     println!("{}", bound.local_addr());
     bound.run().unwrap();
@@ -90,13 +99,15 @@ struct Server {
 impl Server {
     /// Starts the server, with the limit on open files (soft and hard) at `files` when
     /// given (`ulimit -n`).
-    fn start(files: Option<u64>) -> Server {
+    /// The cores the sessions share are the machine's, or `cores`.
+    fn start(files: Option<u64>, cores: Option<&str>) -> Server {
         let dir = std::env::temp_dir().join(format!("sorter-serve-attack-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
         let mut command = Command::new(std::env::current_exe().unwrap());
         command
             .args(["--server", dir.to_str().unwrap()])
+            .args(cores)
             .stdout(Stdio::piped())
             .stderr(Stdio::piped());
         if let Some(n) = files {
@@ -412,5 +423,80 @@ async fn cut(server: &Server) {
     println!(
         "{cut} cut while frames flowed: {stepped} autosaves with their step, {} session ends logged as autosaved",
         log.matches("; autosaved in").count()
+    );
+}
+
+async fn share(server: &Server, length: Duration) {
+    let froms = [
+        "127.0.0.1",
+        "127.0.0.1",
+        "127.0.0.1",
+        "127.0.0.1",
+        "127.0.0.2",
+    ];
+    // one at a time: an address has 2 places for connections that are logging in
+    let mut visitors = Vec::new();
+    for (n, from) in froms.into_iter().enumerate() {
+        let user = format!("share{n}");
+        let handle = ssh::login(
+            server.addr,
+            Some(from),
+            &user,
+            &ssh::key(1),
+            Default::default(),
+        )
+        .await
+        .unwrap();
+        let mut channel = app(&handle).await.unwrap();
+        visitors.push(tokio::spawn(async move {
+            // the oracle teaches the rest at the fastest speed; then `f` goes on after each
+            // taught episode, and fast-forwards once the models are learned
+            channel.data(&b"o+++++++++"[..]).await.unwrap();
+            let began = Instant::now();
+            while began.elapsed() < length {
+                channel.data(&b"f"[..]).await.unwrap();
+                let quiet = drain(&mut channel, Duration::from_millis(100));
+                let _ = tokio::time::timeout(Duration::from_millis(100), quiet).await;
+            }
+            channel.data(&b"\x03"[..]).await.unwrap();
+            drain(&mut channel, Duration::from_secs(5)).await;
+            drop(handle);
+        }));
+    }
+    let cpu = server.cpu();
+    let began = Instant::now();
+    for v in visitors {
+        v.await.unwrap();
+    }
+    let (spent, took) = (server.cpu() - cpu, began.elapsed());
+    tokio::time::sleep(Duration::from_secs(1)).await;
+    let log = server.log();
+    for from in ["127.0.0.1", "127.0.0.2"] {
+        let ends: Vec<&str> = log
+            .lines()
+            .filter(|l| l.contains("session end") && l.contains(&format!("from {from}:")))
+            .collect();
+        let field = |line: &str, after: &str, before: &str| -> f64 {
+            let from = line.find(after).unwrap() + after.len();
+            let to = from + line[from..].find(before).unwrap();
+            line[from..to].parse().unwrap()
+        };
+        let cpu: f64 = ends.iter().map(|l| field(l, "cpu ", " s,")).sum();
+        let held: f64 = ends.iter().map(|l| field(l, "held back ", " s)")).sum();
+        let length = ends
+            .iter()
+            .map(|l| field(l, " after ", " s:"))
+            .fold(0.0, f64::max);
+        println!(
+            "{from}: {} sessions, {cpu:.1} s of CPU in {length:.1} s ({:.2} cores), held back {held:.1} s in all",
+            ends.len(),
+            cpu / length.max(1e-9)
+        );
+    }
+    println!(
+        "the server: {:.1} s of CPU in {:.1} s ({:.2} cores)",
+        spent.as_secs_f64(),
+        took.as_secs_f64(),
+        spent.as_secs_f64() / took.as_secs_f64()
     );
 }

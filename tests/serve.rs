@@ -629,7 +629,7 @@ async fn serve_a_visitor_who_stops_reading_holds_up_no_one() {
             .lines()
             .find(|l| l.contains(&format!("session end {user} ")))
             .unwrap_or_else(|| panic!("no end of {user} in {log}"));
-        let at = line.rfind(", ").unwrap() + 2;
+        let at = line.find("frames sent, ").unwrap() + "frames sent, ".len();
         line[at..].split(' ').next().unwrap().parse().unwrap()
     };
     assert!(dropped("slow") > 0, "{log}");
@@ -1019,6 +1019,54 @@ async fn serve_coalesces_a_flood_of_window_changes() {
     assert!(
         frames <= 100,
         "{frames} frames for 2000 changes sent in {took:?}: {log}"
+    );
+}
+
+#[tokio::test]
+async fn serve_an_address_uses_no_more_than_its_cpu_share() {
+    let k = key(32);
+    let cores = 0.1;
+    let flags = ["--cpu-cores", "0.1", "--teacher", "oracle"];
+    let server = Server::start("cpu-share", &[&k], &flags);
+    let mut v = Visitor::open(&server, "demo", &k).await;
+    v.until("the oracle's session", |v| v.shows("Room: classic"))
+        .await;
+    v.keys(b"+++++++++").await;
+    v.until("the models", |v| v.shows("after training")).await;
+    // a fast-forward started every 100 ms for 8 s: unthrottled, seconds of CPU
+    let began = Instant::now();
+    while began.elapsed() < Duration::from_secs(8) {
+        v.keys(b"f").await;
+        let pressed = Instant::now();
+        while pressed.elapsed() < Duration::from_millis(100) {
+            v.pump(Duration::from_millis(20)).await;
+        }
+    }
+    v.keys(b"\x03").await;
+    v.until("the goodbye", |v| v.closed).await;
+    server.logs("session end");
+    let log = server.log();
+    let line = log
+        .lines()
+        .rev()
+        .find(|l| l.contains("session end"))
+        .unwrap();
+    let seconds = |after: &str, before: &str| -> f64 {
+        let from = line.find(after).unwrap() + after.len();
+        let to = from + line[from..].find(before).unwrap();
+        line[from..to].parse().unwrap()
+    };
+    let (length, cpu, held) = (
+        seconds(" after ", " s:"),
+        seconds("cpu ", " s,"),
+        seconds("held back ", " s)"),
+    );
+    assert!(held > 0.0, "never held back: {line}");
+    // the share, the burst, and the work of the session's start and of its last look
+    let bound = cores * length + 0.25 + 0.5;
+    assert!(
+        cpu <= bound,
+        "{cpu} s of CPU over {length} s at {cores} cores: {line}"
     );
 }
 

@@ -213,6 +213,7 @@ impl Connection {
             end: end_tx,
             log: self.shared.log.clone(),
             typed: self.typed.clone(),
+            share: self.shared.shares.join(self.peer.ip(), Instant::now()),
         };
         self.shared.writers.fetch_add(1, Ordering::SeqCst);
         let shared = self.shared.clone();

@@ -27,6 +27,10 @@ pub struct Limits {
     /// default speed and stops fast-forwarding.
     #[arg(long, default_value_t = 60, value_parser = seconds)]
     pub unattended: u64,
+    /// The cores the sessions share (a number like 1.5; default: the machine's). Each
+    /// address with a session may use an equal part of them, however many sessions it has.
+    #[arg(long, value_parser = cores)]
+    pub cpu_cores: Option<f64>,
 }
 
 impl Default for Limits {
@@ -41,6 +45,7 @@ impl Default for Limits {
             max_startups_per_address: 2,
             log_max_bytes: 10_000_000,
             unattended: 60,
+            cpu_cores: None,
         }
     }
 }
@@ -72,6 +77,16 @@ fn seconds(s: &str) -> Result<u64, String> {
         0 => Err("expected at least 1 second".into()),
         n if n > MAX_SECONDS => Err(format!("expected at most {MAX_SECONDS} seconds (a week)")),
         n => Ok(n),
+    }
+}
+
+fn cores(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(x) if x.is_finite() && (0.01..=4096.0).contains(&x) => Ok(x),
+        _ => Err(format!(
+            "expected a number of cores from 0.01 to 4096 (like 1 or 1.5), found `{}`",
+            crate::escape::escape_controls(s)
+        )),
     }
 }
 

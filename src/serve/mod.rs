@@ -20,6 +20,7 @@ pub mod limits;
 mod listen;
 pub mod log;
 pub mod session;
+pub mod share;
 
 pub use config::{ServeConfig, ServeError};
 pub use limits::Limits;
@@ -63,6 +64,8 @@ struct Shared {
     /// The connections open, and which new ones are let in.
     admission: Admission,
     stopping: std::sync::atomic::AtomicBool,
+    /// The cores, shared fairly between the addresses with a session.
+    shares: Arc<share::CpuShares>,
 }
 
 /// Reads the host key (making it the first time), the authorized keys and the log, raises
@@ -103,6 +106,7 @@ pub fn bind(config: ServeConfig) -> Result<Bound, ServeError> {
         .set_nonblocking(true)
         .map_err(ServeError::Runtime)?;
     let rng = rand_chacha::ChaCha8Rng::seed_from_u64(config.app.seed);
+    let shares = share::CpuShares::of(config.limits.cpu_cores);
     let shared = Arc::new(Shared {
         config,
         keys,
@@ -112,6 +116,7 @@ pub fn bind(config: ServeConfig) -> Result<Bound, ServeError> {
         writers: AtomicUsize::new(0),
         admission: Admission::new(caps, rng),
         stopping: Default::default(),
+        shares,
     });
     Ok(Bound {
         listener,

@@ -12,6 +12,7 @@
 
 use crate::serve::keys::KeyParser;
 use crate::serve::log::Log;
+use crate::serve::share::{Share, thread_cpu_time};
 use crate::tui::sgr::Ansi16Writer;
 use crate::tui::theme::{Theme, colour_depth, utf8_locale};
 use crate::tui::{App, AppError, Ended, Frontend, Input, Options, SaveRoot, drive, view};
@@ -43,6 +44,11 @@ pub const FRAME_INTERVAL: Duration = Duration::from_millis(33);
 /// keys costs no more than a visitor typing fast.
 pub const KEY_RATE: f64 = 60.0;
 pub const KEY_BURST: f64 = 60.0;
+/// The longest a session is held back at once for its address's CPU share (more debt is
+/// held at the next look), so that a held session still answers within a second.
+const MAX_HOLD: Duration = Duration::from_secs(1);
+/// How often a held session looks whether its client is gone.
+const HOLD_SLICE: Duration = Duration::from_millis(50);
 
 /// What the connection tells the session.
 #[derive(Debug)]
@@ -154,6 +160,8 @@ pub struct Start {
     /// Bytes typed and not yet read by the session (the connection drops typing past
     /// [`MAX_TYPED`] rather than queue it).
     pub typed: Arc<AtomicUsize>,
+    /// The session's part of its address's CPU share.
+    pub share: Share,
 }
 
 /// Bytes of typing a session holds unread at most.
@@ -174,6 +182,7 @@ pub fn run(start: Start) {
         end,
         log,
         typed,
+        share,
     } = start;
     let began = Instant::now();
     log.line(&format!(
@@ -191,6 +200,7 @@ pub fn run(start: Start) {
         frames,
         typed,
         unattended,
+        share,
     };
     let (outcome, saved) = guarded(|| session(&pty, options, &folder, idle, link, state.clone()))
         .unwrap_or_else(|panic| (Err(format!("panic: {panic}")), Saved::Nothing));
@@ -203,13 +213,16 @@ pub fn run(start: Start) {
         Err(e) => (e, sorry),
     };
     log.line(&format!(
-        "session end {} after {:.1} s: {why}; {} ({} frames sent, {} dropped; {} keys dropped)",
+        "session end {} after {:.1} s: {why}; {} ({} frames sent, {} dropped; {} keys dropped; \
+         cpu {:.2} s, held back {:.2} s)",
         visitor.describe(),
         began.elapsed().as_secs_f64(),
         saved.describe(&autosave_in(&folder)),
         state.sent.load(Ordering::SeqCst),
         state.dropped_count.load(Ordering::SeqCst),
         state.keys_dropped.load(Ordering::SeqCst),
+        thread_cpu_time().as_secs_f64(),
+        state.held_us.load(Ordering::SeqCst) as f64 / 1e6,
     ));
     // leave the alternate screen, show the cursor, then the goodbye on the normal screen
     let mut bytes = b"\x1b[0m\x1b[?25h\x1b[?1049l".to_vec();
@@ -260,6 +273,7 @@ struct Link {
     frames: tokio::sync::mpsc::Sender<Vec<u8>>,
     typed: Arc<AtomicUsize>,
     unattended: Duration,
+    share: Share,
 }
 
 /// Where a session's work is once it ended.
@@ -311,6 +325,7 @@ fn session(
         frames,
         typed,
         unattended,
+        share,
     } = link;
     let ascii = options.ascii;
     let autosave = autosave_in(folder);
@@ -364,6 +379,8 @@ fn session(
         resize_due: None,
         keys_left: KEY_BURST,
         keys_at: Instant::now(),
+        share,
+        cpu_seen: thread_cpu_time(),
     };
     let saves = SaveRoot::folder(folder.to_path_buf());
     let ended = match guarded(|| drive(&mut app, &mut front, &saves)) {
@@ -393,6 +410,8 @@ struct SinkState {
     dropped_count: AtomicU64,
     /// Keys dropped past [`KEY_RATE`].
     keys_dropped: AtomicU64,
+    /// Microseconds the session was held back for its address's CPU share.
+    held_us: AtomicU64,
 }
 
 /// Collects a frame's bytes and hands the whole frame to the queue on flush, or drops it
@@ -520,6 +539,10 @@ struct SshFront {
     /// was last refilled.
     keys_left: f64,
     keys_at: Instant,
+    share: Share,
+    /// The thread's CPU time when the session last rested: what it used since is paid
+    /// from its address's share at the next look for input.
+    cpu_seen: Duration,
 }
 
 impl SshFront {
@@ -617,7 +640,43 @@ impl Frontend for SshFront {
             .map_err(AppError::Draw)
     }
 
+    /// Pays the work done since the last look from the address's CPU share, holds back
+    /// while the share is in debt, then looks for input.
     fn next(&mut self, wait: Duration) -> Result<Option<Input>, AppError> {
+        let cpu = thread_cpu_time();
+        let hold = self
+            .share
+            .pay(cpu.saturating_sub(self.cpu_seen), Instant::now())
+            .min(MAX_HOLD);
+        if !hold.is_zero() {
+            self.hold_back(hold);
+        }
+        let input = self.look(wait);
+        self.share.rest(Instant::now());
+        self.cpu_seen = thread_cpu_time();
+        input
+    }
+}
+
+impl SshFront {
+    /// Waits `hold` (in slices, so that a client gone is seen), reading nothing: keys wait
+    /// in the channel, and the ticks that fall due meanwhile make one tick, not many.
+    fn hold_back(&mut self, hold: Duration) {
+        let start = Instant::now();
+        let until = start + hold;
+        while !self.state.gone.load(Ordering::SeqCst) {
+            let now = Instant::now();
+            if now >= until {
+                break;
+            }
+            std::thread::sleep((until - now).min(HOLD_SLICE));
+        }
+        self.state
+            .held_us
+            .fetch_add(start.elapsed().as_micros() as u64, Ordering::SeqCst);
+    }
+
+    fn look(&mut self, wait: Duration) -> Result<Option<Input>, AppError> {
         if self.state.gone.load(Ordering::SeqCst) {
             return Ok(self.hang_up(EndReason::Disconnected));
         }
