@@ -14,7 +14,9 @@
 //! escaped.
 
 pub mod config;
+
 mod connection;
+mod frames;
 pub mod keys;
 pub mod limits;
 mod listen;
