@@ -78,6 +78,8 @@ pub struct ServeArgs {
     pub train_episodes: u32,
     #[command(flatten)]
     pub limits: sorter::serve::Limits,
+    #[command(flatten)]
+    pub audience: sorter::serve::config::Audience,
 }
 
 /// A served session is taught by the visitor or shows the oracle.

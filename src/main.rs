@@ -204,6 +204,7 @@ fn serve_command(args: ServeArgs) -> Result<(), Failure> {
     config.app.teacher = args.teacher;
     config.app.train_episodes = args.train_episodes;
     config.limits = args.limits;
+    config.audience = args.audience;
     let open = config.open;
     let server = sorter::serve::bind(config).map_err(|e| e.to_string())?;
     let addr = server.local_addr();

@@ -1070,6 +1070,102 @@ async fn serve_an_address_uses_no_more_than_its_cpu_share() {
     );
 }
 
+/// The printable text of `bytes`, its escape sequences (`ESC [ ... letter`) left out.
+fn strip_escapes(bytes: &[u8]) -> String {
+    let text = String::from_utf8_lossy(bytes);
+    let mut out = String::new();
+    let mut chars = text.chars();
+    while let Some(c) = chars.next() {
+        if c == '\x1b' {
+            for d in chars.by_ref() {
+                if d.is_ascii_alphabetic() {
+                    break;
+                }
+            }
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
+/// Where the pointer's box starts on a screen (its double-lined top-left corner).
+fn pointer_at(v: &Visitor) -> Option<(usize, usize)> {
+    v.text()
+        .lines()
+        .enumerate()
+        .find_map(|(row, line)| line.chars().position(|c| c == '╔').map(|col| (row, col)))
+}
+
+#[tokio::test]
+async fn serve_watchers_follow_the_presenter_read_only_at_their_own_size() {
+    let k = key(33);
+    let server = Server::start("present", &[&k], &["--present"]);
+    let handle = server.login("watch", &k).await.unwrap();
+    let mut small = Visitor::terminal(handle, 60, 18).await;
+    small
+        .until("the waiting screen", |v| {
+            v.shows("Waiting for the presenter")
+        })
+        .await;
+    let mut ada = Visitor::teaching(&server, "ada", &k).await;
+    small.until("the room", |v| v.shows("Room: classic")).await;
+    let handle = server.login("watch", &k).await.unwrap();
+    let mut wide = Visitor::terminal(handle, 120, 40).await;
+    wide.until("the room", |v| v.shows("Room: classic")).await;
+    ada.until("the count", |v| v.shows("2 watching")).await;
+    // the presenter moves the pointer: both watchers see it move, each at their size
+    let (was_small, was_wide) = (pointer_at(&small), pointer_at(&wide));
+    assert!(
+        was_small.is_some() && was_wide.is_some(),
+        "{}",
+        small.text()
+    );
+    ada.keys(b"\x1b[C").await;
+    small
+        .until("the pointer moved", |v| pointer_at(v) != was_small)
+        .await;
+    wide.until("the pointer moved", |v| pointer_at(v) != was_wide)
+        .await;
+    // a watcher's keys change nothing in the presenter's session
+    ada.settle(Duration::from_millis(300)).await;
+    let (before, step) = (pointer_at(&ada), ada.step());
+    small.keys(b"\r\x1b[D a").await;
+    small.until("the note", |v| v.shows("read-only")).await;
+    ada.settle(Duration::from_millis(300)).await;
+    assert_eq!((pointer_at(&ada), ada.step()), (before, step));
+    // a watcher's window change redraws only theirs
+    let seen = ada.raw.len();
+    wide.channel.window_change(100, 30, 0, 0).await.unwrap();
+    wide.screen.resize(100, 30);
+    wide.until("the new size", |v| {
+        v.text().lines().count() == 30 && v.shows("Room: classic")
+    })
+    .await;
+    ada.settle(Duration::from_millis(300)).await;
+    // at most the style reset and hidden cursor of a draw with no cell changed
+    let text = strip_escapes(&ada.raw[seen..]);
+    assert!(
+        text.is_empty(),
+        "the presenter's screen was sent again: {text:?}"
+    );
+    // the presenter leaves: the watchers wait; back, they follow again
+    ada.keys(b"\x03").await;
+    ada.until("the goodbye", |v| v.closed).await;
+    small
+        .until("the waiting screen", |v| {
+            v.shows("Waiting for the presenter")
+        })
+        .await;
+    let _ada = Visitor::teaching(&server, "ada", &k).await;
+    small
+        .until("the room again", |v| v.shows("Room: classic"))
+        .await;
+    small.keys(b"q").await;
+    small.until("the goodbye", |v| v.closed).await;
+    server.logs("watcher end watch");
+}
+
 #[tokio::test]
 async fn serve_an_unattended_session_slows_to_the_default_speed() {
     let k = key(31);

@@ -68,7 +68,30 @@ pub struct ServeConfig {
     /// The login grace, the caps on connections logging in, the log's size, when a
     /// session is unattended.
     pub limits: crate::serve::Limits,
+    /// Whether one visitor presents to watchers, and who may watch.
+    pub audience: Audience,
 }
+
+/// `sorter serve --present`: one visitor presents and others watch their robot.
+#[derive(clap::Args, Clone, Debug, Default)]
+pub struct Audience {
+    /// One visitor presents: the first to open a session (with any name but `watch`)
+    /// while no one presents. Anyone who logs in as `watch` (with a key of the
+    /// authorized or the audience keys, or any with --open) watches the presenter's
+    /// robot, read-only, at their own window's size.
+    #[arg(long)]
+    pub present: bool,
+    /// Keys that may log in as `watch` (OpenSSH's authorized_keys format), beside the
+    /// authorized keys.
+    #[arg(long, requires = "present")]
+    pub audience_keys: Option<PathBuf>,
+    /// Watchers at once at most (they do not take the visitors' places).
+    #[arg(long, default_value_t = 100, requires = "present", value_parser = clap::value_parser!(u32).range(1..=10_000))]
+    pub max_watchers: u32,
+}
+
+/// The user name a watcher logs in with.
+pub const WATCHER: &str = "watch";
 
 impl ServeConfig {
     /// The defaults: loopback port 2222, 16 sessions, 4 per address, 10 minutes idle.
@@ -86,6 +109,11 @@ impl ServeConfig {
             app: Options::defaults(),
             auth_delay: Duration::from_secs(1),
             limits: crate::serve::Limits::default(),
+            audience: Audience {
+                present: false,
+                audience_keys: None,
+                max_watchers: 100,
+            },
         }
     }
 

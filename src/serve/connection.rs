@@ -6,7 +6,7 @@
 use super::listen::ConnState;
 use super::log::client_text;
 use super::session::{self, EndReason, Pty, ToSession, Visitor};
-use super::{Shared, config};
+use super::{Shared, config, watcher};
 use russh::keys::PublicKey;
 use russh::server::{Auth, ChannelOpenHandle, Msg, Session};
 use russh::{Channel, ChannelId, ChannelWriteHalf};
@@ -119,7 +119,7 @@ impl Connection {
     /// (logged), none when it may go on.
     fn key_refused(&mut self, user: &str, key: &PublicKey) -> Option<Auth> {
         self.offered_key = true;
-        (!self.shared.allowed(key)).then(|| self.refuse_key(user, key))
+        (!self.shared.allowed(user, key)).then(|| self.refuse_key(user, key))
     }
 
     fn refuse_key(&self, user: &str, key: &PublicKey) -> Auth {
@@ -184,6 +184,9 @@ impl Connection {
             return;
         };
         let (tx, input) = std::sync::mpsc::channel();
+        if self.shared.watching(&self.user) {
+            return self.start_watcher(channel, session, (write, tx, input), (columns, rows), term);
+        }
         let slot = match self.shared.admit(self.id, self.peer.ip(), tx.clone()) {
             Ok(slot) => slot,
             Err(line) => {
@@ -196,6 +199,11 @@ impl Connection {
         let (frames_tx, frames) = tokio::sync::mpsc::channel(session::FRAME_QUEUE);
         let (end_tx, end) = tokio::sync::oneshot::channel();
         let c = &self.shared.config;
+        let present = c.audience.present.then(|| session::Presenting {
+            stage: self.shared.stage.clone(),
+            id: self.id,
+            wake: tx.clone(),
+        });
         let start = session::Start {
             visitor,
             pty: Pty {
@@ -214,7 +222,71 @@ impl Connection {
             log: self.shared.log.clone(),
             typed: self.typed.clone(),
             share: self.shared.shares.join(self.peer.ip(), Instant::now()),
+            present,
         };
+        self.launch(channel, session, (write, frames, end), tx, move || {
+            let _slot = slot;
+            session::run(start);
+        });
+    }
+
+    /// A watcher of the presenter's robot, or the one line that refuses them.
+    fn start_watcher(
+        &mut self,
+        channel: ChannelId,
+        session: &mut Session,
+        (write, tx, input): (
+            ChannelWriteHalf<Msg>,
+            std::sync::mpsc::Sender<ToSession>,
+            std::sync::mpsc::Receiver<ToSession>,
+        ),
+        (columns, rows): (u16, u16),
+        term: String,
+    ) {
+        let most = self.shared.config.audience.max_watchers as usize;
+        let Some(seat) = self.shared.stage.watch((columns, rows), most) else {
+            let line =
+                format!("sorter serve: all {most} places to watch are taken; try again later");
+            self.refused(&format!("refused: {line}"));
+            self.refuse_channel(channel, &line, session);
+            return;
+        };
+        let (frames_tx, frames) = tokio::sync::mpsc::channel(session::FRAME_QUEUE);
+        let (end_tx, end) = tokio::sync::oneshot::channel();
+        let start = watcher::Start {
+            visitor: self.visitor(),
+            pty: Pty {
+                term,
+                columns,
+                rows,
+                env: std::mem::take(&mut self.env),
+            },
+            input,
+            frames: frames_tx,
+            end: end_tx,
+            log: self.shared.log.clone(),
+            typed: self.typed.clone(),
+            seat,
+        };
+        self.launch(channel, session, (write, frames, end), tx, move || {
+            watcher::run(start)
+        });
+    }
+
+    /// Sends the frames of `body` (a session's or a watcher's thread) to the channel, and
+    /// runs it on a thread of its own.
+    fn launch(
+        &mut self,
+        channel: ChannelId,
+        session: &mut Session,
+        (write, frames, end): (
+            ChannelWriteHalf<Msg>,
+            tokio::sync::mpsc::Receiver<Vec<u8>>,
+            tokio::sync::oneshot::Receiver<Vec<u8>>,
+        ),
+        tx: std::sync::mpsc::Sender<ToSession>,
+        body: impl FnOnce() + Send + 'static,
+    ) {
         self.shared.writers.fetch_add(1, Ordering::SeqCst);
         let shared = self.shared.clone();
         let state = self.state.clone();
@@ -225,10 +297,7 @@ impl Connection {
         });
         let spawned = std::thread::Builder::new()
             .name(format!("sorter-session-{}", self.id))
-            .spawn(move || {
-                let _slot = slot;
-                session::run(start);
-            });
+            .spawn(body);
         if let Err(e) = spawned {
             self.shared.log.line(&format!(
                 "connection {} from {}: cannot start a session: {e}",

@@ -13,6 +13,7 @@
 //! handler of each connection (`connection`) logs what the client chose cut and
 //! escaped.
 
+pub mod audience;
 pub mod config;
 
 mod connection;
@@ -23,6 +24,7 @@ mod listen;
 pub mod log;
 pub mod session;
 pub mod share;
+mod watcher;
 
 pub use config::{ServeConfig, ServeError};
 pub use limits::Limits;
@@ -68,6 +70,9 @@ struct Shared {
     stopping: std::sync::atomic::AtomicBool,
     /// The cores, shared fairly between the addresses with a session.
     shares: Arc<share::CpuShares>,
+    /// The presenter and the watchers (with `--present`), and the keys that may watch.
+    stage: Arc<audience::Stage>,
+    audience_keys: Vec<PublicKey>,
 }
 
 /// Reads the host key (making it the first time), the authorized keys and the log, raises
@@ -78,6 +83,10 @@ pub fn bind(config: ServeConfig) -> Result<Bound, ServeError> {
         (Some(path), _) => config::authorized_keys(path)?,
         (None, true) => Vec::new(),
         (None, false) => return Err(ServeError::NoAccess),
+    };
+    let audience_keys = match &config.audience.audience_keys {
+        Some(path) => config::authorized_keys(path)?,
+        None => Vec::new(),
     };
     let host_key = config::host_key(&config.host_key)?;
     let log_path = config.log_path();
@@ -119,6 +128,8 @@ pub fn bind(config: ServeConfig) -> Result<Bound, ServeError> {
         admission: Admission::new(caps, rng),
         stopping: Default::default(),
         shares,
+        stage: audience::Stage::new(),
+        audience_keys,
     });
     Ok(Bound {
         listener,
@@ -311,7 +322,15 @@ impl Shared {
         })
     }
 
-    fn allowed(&self, key: &PublicKey) -> bool {
-        self.config.open || self.keys.iter().any(|k| k.key_data() == key.key_data())
+    /// Whether `user` may log in with `key`: a visitor with an authorized key (any with
+    /// `--open`), a watcher with one of the audience keys as well.
+    fn allowed(&self, user: &str, key: &PublicKey) -> bool {
+        let known = |keys: &[PublicKey]| keys.iter().any(|k| k.key_data() == key.key_data());
+        self.config.open || known(&self.keys) || (self.watching(user) && known(&self.audience_keys))
+    }
+
+    /// Whether `user` logs in to watch.
+    fn watching(&self, user: &str) -> bool {
+        self.config.audience.present && user == config::WATCHER
     }
 }

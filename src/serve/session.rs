@@ -5,6 +5,7 @@
 //! that fits is drawn in full, so a slow client sees a later screen whole and never holds
 //! up the server or another visitor ([`super::frames`]).
 
+use crate::serve::audience::{OnStage, Stage};
 use crate::serve::frames::{SinkState, SshBackend};
 use crate::serve::keys::KeyParser;
 use crate::serve::log::Log;
@@ -51,6 +52,8 @@ pub enum ToSession {
     Resize(u16, u16),
     /// The session must end.
     Hangup(EndReason),
+    /// Draw again (a watcher needs a picture of the presenter's screen).
+    Redraw,
 }
 
 /// Why a session ended.
@@ -154,6 +157,16 @@ pub struct Start {
     pub typed: Arc<AtomicUsize>,
     /// The session's part of its address's CPU share.
     pub share: Share,
+    /// With `--present`: the stage this session presents on when no one else does.
+    pub present: Option<Presenting>,
+}
+
+/// A session that may present: the stage, its connection's number, and its own input
+/// (woken to draw when a watcher needs a picture).
+pub struct Presenting {
+    pub stage: Arc<Stage>,
+    pub id: u64,
+    pub wake: std::sync::mpsc::Sender<ToSession>,
 }
 
 /// Bytes of typing a session holds unread at most.
@@ -175,6 +188,7 @@ pub fn run(start: Start) {
         log,
         typed,
         share,
+        present,
     } = start;
     let began = Instant::now();
     log.line(&format!(
@@ -194,8 +208,13 @@ pub fn run(start: Start) {
         unattended,
         share,
     };
-    let (outcome, saved) = guarded(|| session(&pty, options, &folder, idle, link, state.clone()))
-        .unwrap_or_else(|panic| (Err(format!("panic: {panic}")), Saved::Nothing));
+    let on_stage = present.and_then(|p| p.stage.present(p.id, &visitor.user, p.wake));
+    if on_stage.is_some() {
+        log.line(&format!("{} presents", visitor.describe()));
+    }
+    let (outcome, saved) =
+        guarded(|| session(&pty, options, &folder, idle, link, state.clone(), on_stage))
+            .unwrap_or_else(|panic| (Err(format!("panic: {panic}")), Saved::Nothing));
     let sorry = "sorry: this session failed and was closed; the server goes on".to_string();
     let (why, goodbye) = match outcome {
         Ok(reason) => (
@@ -311,6 +330,7 @@ fn session(
     idle: Duration,
     link: Link,
     state: Arc<SinkState>,
+    on_stage: Option<OnStage>,
 ) -> (Result<EndReason, String>, Saved) {
     let Link {
         input,
@@ -363,6 +383,8 @@ fn session(
         keys_at: Instant::now(),
         share,
         cpu_seen: thread_cpu_time(),
+        on_stage,
+        publish_due: None,
     };
     let saves = SaveRoot::folder(folder.to_path_buf());
     let ended = match guarded(|| drive(&mut app, &mut front, &saves)) {
@@ -404,6 +426,10 @@ struct SshFront {
     /// The thread's CPU time when the session last rested: what it used since is paid
     /// from its address's share at the next look for input.
     cpu_seen: Duration,
+    /// The stage, while this session presents; and when the watchers' pictures that had
+    /// to wait are due.
+    on_stage: Option<OnStage>,
+    publish_due: Option<Instant>,
 }
 
 impl SshFront {
@@ -482,6 +508,11 @@ impl Frontend for SshFront {
         if self.state.gone.load(Ordering::SeqCst) {
             return Ok(());
         }
+        // the watchers' pictures first: a presenter whose own client reads slowly holds
+        // up no watcher
+        if let Some(on) = &self.on_stage {
+            self.publish_due = on.publish(app, Instant::now());
+        }
         self.calm(app);
         if self.state.dropped.load(Ordering::SeqCst) {
             if self.frames.capacity() == 0 {
@@ -495,8 +526,14 @@ impl Frontend for SshFront {
             self.state.hold.store(false, Ordering::SeqCst);
             cleared.map_err(AppError::Draw)?;
         }
+        let watchers = self.on_stage.as_ref().map(OnStage::watchers);
         self.terminal
-            .draw(|f| view::draw(f, app))
+            .draw(|f| {
+                view::draw(f, app);
+                if let Some(n) = watchers {
+                    crate::serve::watcher::tag_watchers(f, n);
+                }
+            })
             .map(|_| ())
             .map_err(AppError::Draw)
     }
@@ -564,6 +601,13 @@ impl SshFront {
             }
             wait = wait.min(CATCH_UP);
         }
+        if let Some(due) = self.publish_due {
+            if now >= due {
+                self.publish_due = None;
+                return Ok(Some(Input::Redraw));
+            }
+            wait = wait.min(due - now);
+        }
         if let Some(due) = self.resize_due {
             if now >= due {
                 self.resize_due = None;
@@ -582,6 +626,7 @@ impl SshFront {
             // the next draw sees the new size, clears and draws the whole screen
             Ok(ToSession::Resize(columns, rows)) => Ok(self.resized(columns, rows)),
             Ok(ToSession::Hangup(reason)) => Ok(self.hang_up(reason)),
+            Ok(ToSession::Redraw) => Ok(Some(Input::Redraw)),
             Err(RecvTimeoutError::Timeout) => Ok(None),
             Err(RecvTimeoutError::Disconnected) => Ok(self.hang_up(EndReason::Disconnected)),
         }
