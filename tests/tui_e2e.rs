@@ -464,7 +464,7 @@ fn tui_e2e_replay_steps_back_to_a_wrong_drop_and_explains_it() {
     }
     let t = Tmux::start(
         &format!(
-            "cd \"{}\" && \"{bin}\" tui --teacher noisy:0.5 --confidence margin --seed 4; sleep 60",
+            "cd \"{}\" && \"{bin}\" tui --teacher noisy:0.5 --confidence margin --seed 5; sleep 60",
             dir.display()
         ),
         120,

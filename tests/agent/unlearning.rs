@@ -202,3 +202,63 @@ fn penalised_drops_teach_the_critics_the_colour_rule() {
     assert!(end.drops_at_right >= 0.95, "{end:?}");
     assert_eq!(end.holds_at_wrong_with_critics, 1.0, "{end:?}");
 }
+
+/// Wrong drops over all 1000 episodes after a clean oracle's six taught episodes, and the
+/// run's history.
+fn oracle_run(seed: u64) -> (u32, Vec<sorter::agent::EpisodeRow>) {
+    let s = run(
+        config(StartMode::Random, seed, TeacherKind::Oracle),
+        1000,
+        &mut |_, _| {},
+    )
+    .unwrap();
+    let h = s.history().to_vec();
+    let wrong = h
+        .iter()
+        .filter(|r| r.phase == Phase::Test)
+        .map(|r| r.wrong_drops)
+        .sum();
+    (wrong, h)
+}
+
+/// Seed 52 dropped wrongly 4 times in 1000 episodes (seeds 53 and 54 once each) while
+/// Phi valued Goto(B2) at the projection onto the attended B3, where B2's colour is not
+/// seen: Phi now judges each option where it is the attended thing's.
+#[test]
+fn a_clean_oracle_leaves_no_trickle_of_wrong_drops() {
+    for seed in [52, 53, 54] {
+        let (wrong, h) = oracle_run(seed);
+        let episodes = h.iter().filter(|r| r.phase == Phase::Test).count();
+        assert!(
+            f64::from(wrong) <= 0.002 * episodes as f64,
+            "seed {seed}: {wrong} wrong drops in {episodes} episodes"
+        );
+    }
+}
+
+/// The first 50 episodes alone after a teacher wrong three times in ten: seeds 1, 11 and
+/// 13 were at 91.5%, 94.6% and 92.4% of the optimal return with 5, 3 and 3 wrong drops
+/// while Phi judged every option at every projection.
+#[test]
+fn a_noisy_teacher_s_first_fifty_episodes_are_near_the_optimum() {
+    for seed in [1, 11, 13] {
+        let s = run(
+            config(StartMode::Random, seed, TeacherKind::Noisy(0.3)),
+            50,
+            &mut |_, _| {},
+        )
+        .unwrap();
+        let first50: Vec<_> = (s.history().iter())
+            .filter(|r| r.phase == Phase::Test)
+            .collect();
+        assert_eq!(first50.len(), 50);
+        let ret: f64 = first50.iter().map(|r| r.ret).sum();
+        let best: f64 = first50.iter().map(|r| r.optimal_return).sum();
+        let wrong: u32 = first50.iter().map(|r| r.wrong_drops).sum();
+        assert!(ret >= 0.98 * best, "seed {seed}: return {ret} of {best}");
+        assert!(
+            wrong <= 1,
+            "seed {seed}: {wrong} wrong drops in 50 episodes"
+        );
+    }
+}

@@ -122,18 +122,34 @@ impl Session {
             .map(|(t, _)| t)
     }
 
-    /// Sum over bindings x of P(Attend(x)) times the projected learner's softmax at
-    /// (s projected onto x); its evidence is the visits of the most probable projection.
+    /// Phi's distribution: each option judged where it is the attended thing's. At the
+    /// projection onto x (`phi_key`: x, its colour, the carried object, the robot's
+    /// place) the projected learner's softmax is a sound verdict only on the options that
+    /// concern x (Goto(x), and Pickup or Drop when the robot stands at x): the outcome of
+    /// any other option depends on things the projection leaves out, such as another
+    /// basket's colour, so its value there mixes rooms that differ where it matters. An
+    /// option's mass is therefore the sum over bindings x it concerns of P(Attend(x)) times
+    /// the softmax's share of it at (s projected onto x), normalised over the options; the
+    /// mass the softmaxes gave to options not concerning their x follows these verdicts.
+    /// (Judged everywhere, Goto(B2) was valued at the projection onto the attended B3 by
+    /// rooms in which B2 had B3's colour, and led a clean oracle's robot to wrong drops.)
+    /// Its evidence is the visits of the most probable projection.
     fn phi_distribution(&mut self, state: &State) -> (Vec<(Action, f64)>, Option<u32>) {
         let binding = self.binding_distribution(state);
         let admissible = state.admissible();
+        let concerned = |a: Action| match a {
+            Action::Goto(y) => y,
+            Action::Pickup | Action::Drop => state.robot_at(),
+        };
         let mut mix: Vec<(Action, f64)> = admissible.iter().map(|a| (a, 0.0)).collect();
         for &(x, p) in &binding {
             let d = self
                 .phi_q
                 .boltzmann(phi_key(state, x), admissible, self.config.q_temperature);
-            for (slot, (_, q)) in mix.iter_mut().zip(d) {
-                slot.1 += p * q;
+            for (slot, (a, q)) in mix.iter_mut().zip(d) {
+                if concerned(a) == x {
+                    slot.1 += p * q;
+                }
             }
         }
         let best = binding
