@@ -140,6 +140,9 @@ pub struct ExperimentArgs {
     /// does (no examples earned from rewards, no relearning).
     #[arg(long)]
     pub teacher_only: bool,
+    /// Questions each robot may ask its teacher in a run (`ask` varies it; 0 never asks).
+    #[arg(long, default_value_t = 0, allow_hyphen_values = true, value_parser = whole::<u32>)]
+    pub ask_budget: u32,
 }
 
 #[derive(Subcommand, Debug)]
@@ -241,6 +244,10 @@ pub struct RunArgs {
     /// contributions to its log-odds, the Q-values) and who won the arbitration by how much.
     #[arg(long)]
     pub explain: bool,
+    /// Questions the robot may ask the teacher where its models disagree or are unsure
+    /// about a Drop or a Goto to a basket (the teacher answers; 0 never asks).
+    #[arg(long, default_value_t = 0, allow_hyphen_values = true, value_parser = whole::<u32>)]
+    pub ask_budget: u32,
     /// Print the learned models' formulas with weights (Alchemy syntax).
     #[arg(long)]
     pub print_models: bool,

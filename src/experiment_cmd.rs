@@ -105,6 +105,7 @@ fn experiment_settings(args: &ExperimentArgs) -> Result<Settings, Failure> {
     base.pi_form = args.pi_model;
     base.confidence = args.confidence;
     base.learn_from_rewards = !args.teacher_only;
+    base.ask_budget = args.ask_budget;
     let transfer_layout = room(
         args.transfer_layout
             .as_deref()

@@ -253,10 +253,8 @@ fn run_command(args: RunArgs) -> Result<(), Failure> {
     };
     check_run_outputs(&args)?;
     let mut progress = Progress::new("episodes", total >= 1000);
-    let mut log = args.decisions.as_ref().map(|_| match args.explain {
-        true => DecisionLog::explaining(),
-        false => DecisionLog::new(),
-    });
+    let mut log =
+        (args.decisions.as_ref()).map(|_| DecisionLog::new(args.ask_budget > 0, args.explain));
     let mut show = |done, total| progress.update(done, total);
     let mut observe = |episode, report: &_| {
         if let Some(log) = &mut log {
@@ -266,6 +264,7 @@ fn run_command(args: RunArgs) -> Result<(), Failure> {
     let session = match loaded {
         Some(mut session) => {
             session.set_explain(args.explain);
+            session.set_ask_budget(args.ask_budget);
             go_on_observed(session, args.episodes, &mut show, &mut observe)
         }
         None => {
@@ -278,6 +277,7 @@ fn run_command(args: RunArgs) -> Result<(), Failure> {
             config.pi_form = args.pi_model;
             config.learn_from_rewards = !args.teacher_only;
             config.explain = args.explain;
+            config.ask_budget = args.ask_budget;
             match taught_in {
                 Some(room) => transferred_run(config, room, args.episodes, &mut show, &mut observe),
                 None => run_observed(config, args.episodes, &mut show, &mut observe),

@@ -22,6 +22,7 @@ use rustc_hash::FxHashMap;
 use std::fmt;
 use std::sync::Arc;
 
+mod ask;
 mod decide;
 mod file;
 mod learn;
@@ -30,6 +31,7 @@ mod trace;
 mod trace_file;
 
 use super::kinds::{AgentKind, Controller, Phase};
+pub use ask::{ASK_BELOW, Question};
 pub use file::{FORMAT_VERSION, Invalid, SessionFile};
 pub use records::{DecisionStats, DecisionView, EpisodeRow, ModelView, Refused, StepReport};
 pub use trace::{EpisodeTrace, ReplayStep, TraceStep, room_text};
@@ -60,6 +62,9 @@ pub struct SessionConfig {
     /// Keep every episode's trace for replay (`Session::trace`). Read-only too; the
     /// experiments, which never replay, leave it off to save the memory.
     pub replays: bool,
+    /// Questions the robot may put to the teacher in this run (`ask.rs`); 0 never asks.
+    /// A setting of the run, like `explain`, not saved with the session.
+    pub ask_budget: u32,
 }
 
 impl SessionConfig {
@@ -81,6 +86,7 @@ impl SessionConfig {
             learn_from_rewards: true,
             explain: false,
             replays: true,
+            ask_budget: 0,
         }
     }
 }
@@ -189,6 +195,7 @@ pub struct Session {
     /// The episode in progress, when it is recorded from its start.
     trace: Option<EpisodeTrace>,
     stats: DecisionStats,
+    asking: ask::Asking,
 }
 
 impl Session {
@@ -222,6 +229,7 @@ impl Session {
             traces: Vec::new(),
             trace: None,
             stats: DecisionStats::default(),
+            asking: ask::Asking::default(),
             config,
         };
         s.begin_episode();
@@ -452,6 +460,9 @@ impl Session {
             return self.execute(action, Controller::Q, Decided::Alone(seen));
         }
         let view = self.decide(&state);
+        if let Some(about) = self.question(&state, &view) {
+            return self.ask(about, view);
+        }
         let seen = self.q_seen(&state);
         let why = self.config.explain.then(|| {
             let rule = self.config.confidence.tie_rule();
@@ -567,6 +578,7 @@ impl Session {
             outcome,
             finished,
             why: None,
+            question: None,
         }
     }
 

@@ -4,7 +4,7 @@
 //! and distribution. With `--explain` a last column `why` holds each model's reasons
 //! (`agent::Why::text`), always quoted (its atoms have commas), items separated by `; `.
 
-use super::csv::quoted;
+use super::csv::{field, quoted};
 use crate::agent::StepReport;
 use std::fmt::Write;
 
@@ -18,23 +18,28 @@ pub struct DecisionLog {
     /// The episode's return and wrong drops up to the step being recorded.
     ret: f64,
     wrong_drops: u32,
+    /// Whether the rows carry the `question` and `answer` columns.
+    questions: bool,
     /// Whether the rows carry the `why` column.
     why: bool,
 }
 
 impl DecisionLog {
-    pub fn new() -> DecisionLog {
-        DecisionLog {
-            text: format!("{DECISIONS_HEADER}\n"),
-            ..DecisionLog::default()
+    /// The log's header: the `question` and `answer` columns when the run may ask, the
+    /// `why` column when it explains (the reports must then carry `StepReport::why`).
+    pub fn new(questions: bool, why: bool) -> DecisionLog {
+        let mut text = DECISIONS_HEADER.to_string();
+        if questions {
+            text.push_str(",question,answer");
         }
-    }
-
-    /// As `new`, with the `why` column (the reports must carry `StepReport::why`).
-    pub fn explaining() -> DecisionLog {
+        if why {
+            text.push_str(",why");
+        }
+        text.push('\n');
         DecisionLog {
-            text: format!("{DECISIONS_HEADER},why\n"),
-            why: true,
+            text,
+            questions,
+            why,
             ..DecisionLog::default()
         }
     }
@@ -73,6 +78,12 @@ impl DecisionLog {
                     m.proposal.describe(&report.before),
                     distribution.join(" "),
                 );
+                if self.questions {
+                    let (q, a) = report.question.map_or_else(Default::default, |q| {
+                        (q.text(&report.before), q.answer_text(&report.before))
+                    });
+                    let _ = write!(self.text, ",{},{}", field(&q), field(&a));
+                }
                 if self.why {
                     let why = report.why.as_ref().map(|w| w.text(m.controller));
                     let _ = write!(self.text, ",{}", quoted(&why.unwrap_or_default()));

@@ -56,6 +56,14 @@ pub fn label(experiment: Experiment, arm: &Arm) -> String {
             let n = arm.teaching.episodes;
             let _ = write!(out, " {n} taught episode{}", if n == 1 { "" } else { "s" });
         }
+        Experiment::Ask => {
+            let (n, q) = (arm.teaching.episodes, arm.ask_budget);
+            let _ = write!(
+                out,
+                " {n} taught episodes, {q} question{}",
+                if q == 1 { "" } else { "s" }
+            );
+        }
         _ => {}
     }
     out
@@ -222,7 +230,7 @@ pub fn preamble(experiment: Experiment, settings: &Settings, command: &str) -> S
          - seeds: {} ({})\n\
          - episodes alone after training: {}; summary windows {}\n\
          - teaching: {} taught episodes by the {} teacher (unless a row says otherwise); pi model {}; {}\n\
-         - confidence: {} (unless a row says otherwise)\n\
+         - confidence: {} (unless a row says otherwise){}\n\
          - room: {} ({} objects, {} baskets, {} positions){}\n\
          - exp1's start schedule: {} (blocks counted after training; the training shows the first block's start)\n\
          - intervals: 95% over seeds (Student's t); none is printed for one seed\n\n",
@@ -244,6 +252,12 @@ pub fn preamble(experiment: Experiment, settings: &Settings, command: &str) -> S
             "teacher's examples only, learned once (--teacher-only)"
         },
         b.confidence,
+        match (experiment, b.ask_budget) {
+            (Experiment::Ask, _) =>
+                "; questions the robot may ask per run: as each row says".into(),
+            (_, 0) => String::new(),
+            (_, n) => format!("; questions the robot may ask per run: {n}"),
+        },
         b.layout.name,
         b.layout.objects,
         b.layout.baskets,
@@ -540,6 +554,57 @@ pub fn is_colour_rule(clause: &str) -> bool {
         })
 }
 
+/// The teacher's inputs of a run: the gestures of the taught episodes (one per taught
+/// step) and the questions answered after them (the steps after training that no model
+/// chose).
+fn teacher_inputs(run: &Run) -> (f64, f64) {
+    let mut gestures = 0;
+    let mut questions = 0;
+    for r in &run.history {
+        match r.phase {
+            Phase::Train => gestures += r.steps,
+            Phase::Test => {
+                let by: u32 = SHARES
+                    .iter()
+                    .map(|(_, f)| EpisodeRow::count(f(r), r.steps))
+                    .sum();
+                questions += r.steps - by;
+            }
+        }
+    }
+    (f64::from(gestures), f64::from(questions))
+}
+
+/// Per arm of the ask experiment: the teacher's inputs (gestures and questions), and the
+/// return and wrong drops of the first window alone.
+fn effort_table(settings: &Settings, arms: &[Arm], runs: &[Run]) -> String {
+    let first = windows(settings.episodes as usize)[0];
+    let mut out = format!(
+        "| agent | seeds | teacher's inputs (gestures + questions) | questions asked | return {0}-{1} | wrong drops / episode {0}-{1} |\n| --- | --- | --- | --- | --- | --- |\n",
+        first.0, first.1
+    );
+    for arm in arms {
+        let of_arm = runs_of(runs, arm);
+        let inputs: Vec<(f64, f64)> = of_arm.iter().map(|r| teacher_inputs(r)).collect();
+        let total: Vec<f64> = inputs.iter().map(|(g, q)| g + q).collect();
+        let asked: Vec<f64> = inputs.iter().map(|(_, q)| *q).collect();
+        let n = of_arm.len();
+        let cell = |(m, h): (f64, f64), decimals| with_interval(m, h, n, decimals);
+        let ret = window_mean(&per_episode(&of_arm, RETURN), first);
+        let wrong = window_mean(&per_episode(&of_arm, WRONG_DROPS), first);
+        let _ = writeln!(
+            out,
+            "| {} | {n} | {} | {} | {} | {} |",
+            label(Experiment::Ask, arm),
+            cell(mean_ci(&total), 1),
+            cell(mean_ci(&asked), 1),
+            cell(ret, 2),
+            cell(wrong, 3),
+        );
+    }
+    out
+}
+
 /// `summary.md` of `experiment`.
 pub fn summary(experiment: Experiment, settings: &Settings, runs: &[Run], command: &str) -> String {
     let arms = settings.arms(experiment);
@@ -559,6 +624,12 @@ pub fn summary(experiment: Experiment, settings: &Settings, runs: &[Run], comman
         Experiment::Table1 => {
             out.push('\n');
             out.push_str(&formulas_table(&runs_of(runs, &arms[0])));
+        }
+        Experiment::Ask => {
+            out.push_str(
+                "\nThe teacher's effort beside what it buys in the first episodes alone:\n\n",
+            );
+            out.push_str(&effort_table(settings, &arms, runs));
         }
         _ => {}
     }

@@ -32,7 +32,9 @@ pub enum Experiment {
     Demos,
     /// Taught in the classic room, run in the large one with no new teaching.
     Transfer,
-    /// Every experiment above, sharing the runs they have in common.
+    /// The robot asks: 0, 5 and 20 questions per run beside 3, 6 and 12 taught episodes.
+    Ask,
+    /// Every experiment above but ask, sharing the runs they have in common.
     All,
 }
 
@@ -43,10 +45,11 @@ impl Experiment {
     pub fn parts(self) -> Vec<Experiment> {
         use clap::ValueEnum;
         match self {
+            // asking is measured on its own: its nine arms would add half the cost of all
             Experiment::All => Experiment::value_variants()
                 .iter()
                 .copied()
-                .filter(|e| *e != Experiment::All)
+                .filter(|e| !matches!(e, Experiment::All | Experiment::Ask))
                 .collect(),
             e => vec![e],
         }
@@ -59,6 +62,9 @@ pub const NOISE_LEVELS: [f64; 5] = [0.0, 0.1, 0.2, 0.3, 0.5];
 pub const DEMOS: [u32; 5] = [1, 2, 3, 6, 12];
 /// Blocks of experiment 1.
 pub const BLOCKS: u32 = 5;
+/// Questions per run of the ask experiment, and the taught episodes beside them.
+pub const ASK_BUDGETS: [u32; 3] = [0, 5, 20];
+pub const ASK_DEMOS: [u32; 3] = [3, 6, 12];
 
 /// The teachers wrong with probability `p`, one of each kind.
 pub fn erring_teachers(p: f64) -> [TeacherKind; 2] {
@@ -81,6 +87,8 @@ pub struct Arm {
     pub teaching: Teaching,
     /// Runs in the transfer room rather than the room it was taught in.
     pub transferred: bool,
+    /// Questions the robot may ask its teacher in the run (`SessionConfig::ask_budget`).
+    pub ask_budget: u32,
 }
 
 /// What every experiment shares: the room, the default teaching and agents, the seeds.
@@ -115,6 +123,7 @@ impl Settings {
             confidence: self.base.confidence,
             teaching,
             transferred: false,
+            ask_budget: self.base.ask_budget,
         }
     }
 
@@ -156,6 +165,15 @@ impl Settings {
                 .iter()
                 .map(|&episodes| with(AgentKind::If, Teaching { episodes, ..random }))
                 .chain([q])
+                .collect(),
+            Experiment::Ask => ASK_DEMOS
+                .iter()
+                .flat_map(|&episodes| {
+                    ASK_BUDGETS.iter().map(move |&ask_budget| Arm {
+                        ask_budget,
+                        ..with(AgentKind::If, Teaching { episodes, ..random })
+                    })
+                })
                 .collect(),
             Experiment::Transfer => [AgentKind::If, AgentKind::Q]
                 .map(|a| Arm {
@@ -348,12 +366,9 @@ fn run_arm(
         taught.clone()
     };
     // as `sorter run` goes on, relearning after the last episode too
-    let mut session = go_on_observed(
-        alone.with_agent(arm.agent, arm.confidence),
-        settings.episodes,
-        &mut |_, _| {},
-        &mut |_, _| {},
-    )?;
+    let mut alone = alone.with_agent(arm.agent, arm.confidence);
+    alone.set_ask_budget(arm.ask_budget);
+    let mut session = go_on_observed(alone, settings.episodes, &mut |_, _| {}, &mut |_, _| {})?;
     if arm.transferred {
         session.prepend_history(taught.history());
     }

@@ -89,6 +89,9 @@ pub struct StepReport {
     pub finished: Option<EpisodeRow>,
     /// Why the decision went so, when the session explains (`SessionConfig::explain`).
     pub why: Option<super::super::Why>,
+    /// The question the robot asked instead of acting, with the teacher's answer (the
+    /// step executed the answer; `decision` is the decision that was in doubt).
+    pub question: Option<super::Question>,
 }
 
 /// Counts over the post-training decisions: who won, how often a tie decided.

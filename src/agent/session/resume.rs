@@ -459,6 +459,7 @@ impl Session {
             traces,
             trace,
             stats: stats_of(&f.decisions)?,
+            asking: super::ask::Asking::default(),
             config,
         })
     }
@@ -602,6 +603,7 @@ fn config_of(c: &ConfigFile, layout: &Layout) -> Result<SessionConfig, Invalid> 
         learn_from_rewards: c.learn_from_rewards,
         explain: false,
         replays: true,
+        ask_budget: 0,
     })
 }
 

@@ -1,0 +1,238 @@
+//! The robot asks (Confidence-Based Autonomy's request for a demonstration, inside the
+//! sorting task): where the competing models disagree about an option that matters, or
+//! the winner is unsure of it, the robot puts a question to the teacher instead of acting.
+//! The teacher's answer is a gesture like any taught one: both its readings join D_pi and
+//! D_Phi, its pi reading is executed and labelled by its reward, and the models learn from
+//! it at the next relearning. A budget per run bounds the questions; a budget of 0 never
+//! asks and draws nothing, so the run is the one without asking.
+
+use super::*;
+use rustc_hash::FxHashSet;
+
+/// The winner's probability of an option that matters below which it is unsure of it.
+pub const ASK_BELOW: f64 = 0.5;
+
+/// The questions of this run: how many were asked, and where (one question per state:
+/// its answer is in the data from then on).
+#[derive(Clone, Debug, Default)]
+pub(super) struct Asking {
+    asked: u32,
+    at: FxHashSet<u128>,
+}
+
+/// A question the robot put to the teacher, and the gesture that answered it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Question {
+    /// The option in doubt: a Drop, or a Goto to a basket.
+    pub about: Action,
+    pub answer: Instruction,
+}
+
+impl Question {
+    /// The question as the robot words it: "Drop O1r into B2g?" about a Drop, "point where
+    /// O1r goes" about a Goto to a basket.
+    pub fn text(&self, state: &State) -> String {
+        let carried = state
+            .carrying()
+            .map_or_else(|| "it".to_string(), |o| state.thing_name(o));
+        match self.about {
+            Action::Drop => format!(
+                "Drop {carried} into {}?",
+                state.thing_name(state.robot_at())
+            ),
+            _ => format!("point where {carried} goes"),
+        }
+    }
+
+    /// The answer in words: the thing the teacher pointed at, or the word spoken.
+    pub fn answer_text(&self, state: &State) -> String {
+        match self.answer {
+            Instruction::Point(x) => format!("point at {}", state.thing_name(x)),
+            Instruction::Say(w) => format!("say {w:?}"),
+        }
+    }
+}
+
+/// The options a wrong choice of which costs a drop: a Drop, and a Goto to a basket
+/// with an object in hand (which leads to one).
+fn matters(state: &State, a: Action) -> bool {
+    match a {
+        Action::Drop => true,
+        Action::Goto(b) => state.is_basket(b) && state.carrying().is_some(),
+        Action::Pickup => false,
+    }
+}
+
+/// The option that matters which the decision `view` is in doubt about: one that a
+/// competing model proposes while another proposes otherwise, or the winner's own
+/// proposal when it gives it less than `ASK_BELOW`. A model with no confidence (one that
+/// knows nothing of the state, as a Q-learner that never met it) holds no opinion to
+/// disagree with.
+pub(super) fn in_doubt(state: &State, view: &DecisionView) -> Option<Action> {
+    let winner = view.models.iter().find(|m| m.controller == view.winner)?;
+    let opinions = || view.models.iter().filter(|m| m.confidence > 0.0);
+    let disagree = opinions().any(|m| m.proposal != winner.proposal);
+    let unsure = (winner.distribution.iter())
+        .find(|(a, _)| *a == winner.proposal)
+        .is_some_and(|(_, p)| *p < ASK_BELOW);
+    if matters(state, winner.proposal) && (disagree || unsure) {
+        return Some(winner.proposal);
+    }
+    (disagree.then(|| opinions().map(|m| m.proposal)))
+        .into_iter()
+        .flatten()
+        .find(|a| matters(state, *a))
+}
+
+impl Session {
+    /// Questions asked in this run so far.
+    pub fn questions_asked(&self) -> u32 {
+        self.asking.asked
+    }
+
+    /// Sets the number of questions this run may ask from now on (`SessionConfig::
+    /// ask_budget`), e.g. for a loaded save; the questions already asked count against it.
+    pub fn set_ask_budget(&mut self, budget: u32) {
+        self.config.ask_budget = budget;
+    }
+
+    /// The question to ask at `state` instead of acting on `view`: none when the budget
+    /// is spent, the state was asked about already, the teacher cannot answer headless
+    /// (a human), or nothing that matters is in doubt.
+    pub(super) fn question(&self, state: &State, view: &DecisionView) -> Option<Action> {
+        let a = &self.asking;
+        if a.asked >= self.config.ask_budget
+            || self.teacher.kind() == TeacherKind::Human
+            || a.at.contains(&state.key().0)
+        {
+            return None;
+        }
+        in_doubt(state, view)
+    }
+
+    /// Asks the teacher about `about` at the current state and executes the answer as a
+    /// taught gesture (stored in D_pi and D_Phi, labelled by its reward); the report
+    /// carries the decision that was in doubt and the question with its answer.
+    pub(super) fn ask(&mut self, about: Action, view: DecisionView) -> StepReport {
+        let state = *self.env.state();
+        let answer = (self.teacher)
+            .instruct(&state, &self.config.layout)
+            .expect("only an automatic teacher is asked");
+        self.asking.asked += 1;
+        self.asking.at.insert(state.key().0);
+        let mut report = self
+            .instruct(answer)
+            .expect("automatic teachers gesture admissibly");
+        report.decision = Some(view);
+        report.question = Some(Question { about, answer });
+        report
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::agent::confidence::ConfidenceKind;
+
+    fn session(teacher: TeacherKind, budget: u32, seed: u64) -> Session {
+        let mut c = SessionConfig::new(Layout::classic(), AgentKind::If, StartMode::Random, seed);
+        c.teacher = teacher;
+        c.train_episodes = 2;
+        c.ask_budget = budget;
+        c.confidence = ConfidenceKind::DEFAULT;
+        c.replays = false;
+        Session::new(c)
+    }
+
+    /// Runs `episodes` after the training, learning whenever due; returns every report.
+    fn run(s: &mut Session, episodes: u32) -> Vec<StepReport> {
+        let mut reports = Vec::new();
+        for _ in 0..s.config().train_episodes + episodes {
+            if s.needs_model_learning() {
+                s.learn_models(&mut |_, _| {}).unwrap();
+            }
+            s.run_episode_observed(&mut |r| reports.push(r.clone()));
+        }
+        reports
+    }
+
+    #[test]
+    fn a_budget_is_never_exceeded_and_each_answer_joins_the_data() {
+        let mut s = session(TeacherKind::Noisy(0.3), 3, 4);
+        let taught = {
+            run(&mut s, 0);
+            s.dataset_sizes().0
+        };
+        let reports = run(&mut s, 60);
+        let asked: Vec<&StepReport> = reports.iter().filter(|r| r.question.is_some()).collect();
+        assert_eq!(asked.len(), 3, "the budget of 3 is spent in 60 episodes");
+        assert_eq!(s.questions_asked(), 3);
+        assert_eq!(s.dataset_sizes().0, taught + 3);
+        let data = s.training_data();
+        for (r, e) in asked.iter().zip(&data.pi[taught..]) {
+            let q = r.question.unwrap();
+            assert!(matters(&r.before, q.about));
+            // the answer's pi reading is what was executed, and what D_pi holds
+            assert_eq!(pi_reading(&r.before, q.answer), Some(r.action));
+            assert_eq!((e.state, e.action, e.taught), (r.before, r.action, true));
+            assert_eq!(r.chosen_by, Controller::Teacher);
+            assert!(r.decision.is_some());
+        }
+    }
+
+    #[test]
+    fn a_human_is_not_asked_headless() {
+        let h = session(TeacherKind::Human, 20, 52);
+        assert!(h.question(h.state(), &dummy_view()).is_none());
+    }
+
+    fn dummy_view() -> DecisionView {
+        DecisionView {
+            models: vec![],
+            winner: Controller::Pi,
+            tie: false,
+            vetoed: ActionSet::default(),
+        }
+    }
+
+    #[test]
+    fn doubt_is_about_what_matters() {
+        // a state where the robot carries an object: the oracle's first episode until
+        // its first Pickup
+        let mut s = session(TeacherKind::Oracle, 0, 1);
+        while s.state().carrying().is_none() {
+            s.step();
+        }
+        let state = *s.state();
+        let view = |props: [(Controller, Action, f64); 2]| DecisionView {
+            models: props
+                .iter()
+                .map(|&(controller, proposal, p)| ModelView {
+                    controller,
+                    distribution: vec![(proposal, p)],
+                    confidence: 0.5,
+                    proposal,
+                })
+                .collect(),
+            winner: Controller::Pi,
+            tie: false,
+            vetoed: ActionSet::default(),
+        };
+        let basket = state.baskets().next().unwrap();
+        let object = state.objects().next().unwrap();
+        let (gb, go) = (Action::Goto(basket), Action::Goto(object));
+        // agreement on a sure Goto to a basket: no doubt
+        let sure = view([(Controller::Pi, gb, 0.9), (Controller::Phi, gb, 0.9)]);
+        assert_eq!(in_doubt(&state, &sure), None);
+        // the winner unsure of it
+        let unsure = view([(Controller::Pi, gb, 0.4), (Controller::Phi, gb, 0.9)]);
+        assert_eq!(in_doubt(&state, &unsure), Some(gb));
+        // disagreement about Gotos to objects does not matter
+        let other = Action::Goto(state.objects().nth(1).unwrap());
+        let objects = view([(Controller::Pi, go, 0.9), (Controller::Phi, other, 0.9)]);
+        assert_eq!(in_doubt(&state, &objects), None);
+        // a disagreement where another model would go to a basket
+        let mixed = view([(Controller::Pi, go, 0.9), (Controller::Phi, gb, 0.9)]);
+        assert_eq!(in_doubt(&state, &mixed), Some(gb));
+    }
+}
