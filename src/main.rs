@@ -63,7 +63,12 @@ fn main() -> ExitCode {
         Some(Command::Explain(args)) => explain_command(args),
         Some(Command::Mln(args)) => sorter::mln::cli::run(&args.args)
             .map_err(|e| Failure::Message(e.to_string()))
-            .and_then(|summary| out(&format!("{summary}\n"))),
+            .and_then(|done| {
+                if let Some(stopped) = &done.stopped {
+                    say_err(&format!("sorter: {stopped}"));
+                }
+                out(&format!("{}\n", done.summary))
+            }),
         Some(Command::Serve(args)) => serve_command(args),
         None => tui_command(cli.tui),
     };

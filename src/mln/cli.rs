@@ -1,22 +1,54 @@
 //! The command line with Alchemy's flag names: `infer`, `learnwts`, `learnstruct`.
 //! Flags are parsed by hand because Alchemy's are multi-letter with one dash (`-ne`,
 //! `-ms`). Outputs are written to a temporary file and renamed, so a reader never sees a
-//! half-written file. The returned string is a short summary for stdout.
+//! half-written file. What a command returns is a short summary for stdout and, when its
+//! time budget (`--max-seconds`) stopped it, the line for stderr that says where.
 
+use super::budget::{Budget, Progress};
 use super::database::Database;
 use super::error::MlnError;
 use super::exact::infer_exact;
-use super::learn_struct::{StructureOptions, learn_structure};
-use super::learn_weights::{WeightMethod, WeightOptions, learn_weights};
+use super::learn_struct::{StructureOptions, learn_structure_within};
+use super::learn_weights::{WeightMethod, WeightOptions, learn_weights_within};
 use super::maxwalksat::{MaxWalkSatOptions, map_maxwalksat};
-use super::mcsat::{McSatOptions, mcsat};
+use super::mcsat::{McSatOptions, mcsat_within};
 use super::model::{Mln, format_results};
 use super::network::DEFAULT_MAX_GROUND_CLAUSES;
 use std::path::Path;
 
-const USAGE: &str = "sorter mln infer -i F.mln -e F.db -r OUT -q P1,P2 [--exact | -ms | -m] [--seed S] [--samples N] [--burn-in N] [--max-worlds N] [--max-ground-clauses N]\n\
-sorter mln learnwts -i F.mln -t A.db,B.db -o OUT.mln -ne P1,P2 [-d | -g] [--prior-sd X] [--max-iters N] [--max-ground-clauses N]\n\
-sorter mln learnstruct -i F.mln -t A.db,B.db -o OUT.mln -ne P1,P2 [--penalty X] [--max-literals N] [--max-vars N] [--beam N] [--max-clauses N] [--max-ground-clauses N]";
+const USAGE: &str = "sorter mln infer -i F.mln -e F.db -r OUT -q P1,P2 [--exact | -ms | -m] [--seed S] [--samples N] [--burn-in N] [--max-seconds SECS] [--max-worlds N] [--max-ground-clauses N]\n\
+sorter mln learnwts -i F.mln -t A.db,B.db -o OUT.mln -ne P1,P2 [-d | -g] [--prior-sd X] [--max-iters N] [--max-seconds SECS] [--max-ground-clauses N]\n\
+sorter mln learnstruct -i F.mln -t A.db,B.db -o OUT.mln -ne P1,P2 [--penalty X] [--max-literals N] [--max-vars N] [--beam N] [--max-clauses N] [--max-seconds SECS] [--max-ground-clauses N]";
+
+/// What a command that ran says: its summary (stdout) and, when its time budget stopped
+/// it, where (stderr).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Outcome {
+    pub summary: String,
+    pub stopped: Option<String>,
+}
+
+impl Outcome {
+    fn done(summary: String) -> Outcome {
+        Outcome {
+            summary,
+            stopped: None,
+        }
+    }
+
+    /// `summary`, with the line saying where `what` stopped when the budget stopped it
+    /// (`kept`: what the written output holds then).
+    fn after(summary: String, what: &str, p: &Progress, budget: &Budget, kept: &str) -> Outcome {
+        let stopped = (p.stopped).then(|| {
+            format!(
+                "{what} stopped at its time budget of {} s after {}; {kept}",
+                budget.given().unwrap_or(0.0),
+                p.describe()
+            )
+        });
+        Outcome { summary, stopped }
+    }
+}
 
 /// Usage text.
 pub fn usage() -> &'static str {
@@ -90,6 +122,18 @@ impl Flags {
             n => Ok(n),
         }
     }
+    /// `--max-seconds`: a positive number of seconds from now, or no limit when absent.
+    fn budget(&self) -> Result<Budget, MlnError> {
+        match self.get(&[MAX_SECONDS]) {
+            None => Ok(Budget::unlimited()),
+            Some(v) => match v.trim().parse::<f64>() {
+                Ok(x) if x > 0.0 && x.is_finite() => Ok(Budget::seconds(x)),
+                _ => Err(MlnError::usage(format!(
+                    "expected a positive number of seconds after {MAX_SECONDS}, found '{v}'"
+                ))),
+            },
+        }
+    }
     fn num<T: std::str::FromStr>(&self, names: &[&str], default: T) -> Result<T, MlnError> {
         match self.get(names) {
             None => Ok(default),
@@ -143,6 +187,10 @@ fn write_atomic(path: &str, text: &str) -> Result<(), MlnError> {
 /// The flag that raises (or lowers) the limit on ground formulas per database.
 const MAX_GROUND: &str = "--max-ground-clauses";
 
+/// The flag of the time budget of MC-SAT and the learners. There is no default budget:
+/// without it a run is a function of its inputs and seed alone.
+const MAX_SECONDS: &str = "--max-seconds";
+
 /// Refuses, before the work, databases over which the MLN would ground more formulas than
 /// `--max-ground-clauses` allows.
 fn check_grounding(f: &Flags, mln: &Mln, dbs: &[&Database]) -> Result<(), MlnError> {
@@ -169,7 +217,7 @@ fn load_dbs(files: &str, mln: &Mln) -> Result<Vec<Database>, MlnError> {
 }
 
 /// Runs one subcommand; `args[0]` is `infer`, `learnwts` or `learnstruct`.
-pub fn run(args: &[String]) -> Result<String, MlnError> {
+pub fn run(args: &[String]) -> Result<Outcome, MlnError> {
     let Some(cmd) = args.first() else {
         return Err(MlnError::usage(
             format!("expected infer, learnwts or learnstruct, found nothing\n{USAGE}")
@@ -183,20 +231,20 @@ pub fn run(args: &[String]) -> Result<String, MlnError> {
             .lines()
             .find(|l| l.starts_with(&format!("sorter mln {cmd} ")))
     {
-        return Ok(line.to_string());
+        return Ok(Outcome::done(line.to_string()));
     }
     match cmd.as_str() {
         "infer" => infer(rest),
         "learnwts" => learnwts(rest),
         "learnstruct" => learnstruct(rest),
-        "help" | "--help" | "-h" => Ok(USAGE.to_string()),
+        "help" | "--help" | "-h" => Ok(Outcome::done(USAGE.to_string())),
         other => Err(MlnError::usage(format!(
             "expected infer, learnwts or learnstruct, found '{other}'"
         ))),
     }
 }
 
-fn infer(args: &[String]) -> Result<String, MlnError> {
+fn infer(args: &[String]) -> Result<Outcome, MlnError> {
     // the flags infer takes, one a line, Alchemy's spelling beside ours
     let f = Flags::parse(
         args,
@@ -216,9 +264,11 @@ fn infer(args: &[String]) -> Result<String, MlnError> {
             "--burn-in",
             "-burnMaxSteps",
             "--max-worlds",
+            MAX_SECONDS,
             MAX_GROUND,
         ],
     )?;
+    let budget = f.budget()?;
     let mln_path = f.need(&["-i"])?;
     let mln = Mln::parse(&read(mln_path)?, mln_path)?;
     let mut evidence = Database::new();
@@ -234,12 +284,20 @@ fn infer(args: &[String]) -> Result<String, MlnError> {
     let q = list(f.need(&["-q"])?);
     check_grounding(&f, &mln, &[&evidence])?;
     let seed = f.num(&["--seed", "-seed"], 1u64)?;
-    let (res, how) = match Inference::named(&f)? {
-        Inference::Map => return write_map(&mln, &evidence, &q, seed, out),
-        Inference::Exact => (
-            infer_exact(&mln, &evidence, &q, f.num(&["--max-worlds"], 1u64 << 20)?)?,
-            "exact",
-        ),
+    let how = Inference::named(&f)?;
+    if budget.given().is_some() && !matches!(how, Inference::McSat) {
+        return Err(MlnError::usage(format!(
+            "expected {MAX_SECONDS} only with MC-SAT (-ms), found it with --exact or -m"
+        )));
+    }
+    let (res, progress) = match how {
+        Inference::Map => return write_map(&mln, &evidence, &q, seed, out).map(Outcome::done),
+        Inference::Exact => {
+            let res = infer_exact(&mln, &evidence, &q, f.num(&["--max-worlds"], 1u64 << 20)?)?;
+            write_atomic(out, &format_results(&res))?;
+            let summary = format!("{} marginals (exact) written to {out}", res.len());
+            return Ok(Outcome::done(summary));
+        }
         Inference::McSat => {
             let d = McSatOptions::default();
             let opts = McSatOptions {
@@ -248,11 +306,13 @@ fn infer(args: &[String]) -> Result<String, MlnError> {
                 seed,
                 ..d
             };
-            (mcsat(&mln, &evidence, &q, &opts)?, "MC-SAT")
+            mcsat_within(&mln, &evidence, &q, &opts, &budget)?
         }
     };
     write_atomic(out, &format_results(&res))?;
-    Ok(format!("{} marginals ({how}) written to {out}", res.len()))
+    let summary = format!("{} marginals (MC-SAT) written to {out}", res.len());
+    let kept = "the marginals written are those of the samples drawn";
+    Ok(Outcome::after(summary, "MC-SAT", &progress, &budget, kept))
 }
 
 /// What `infer` computes: exact marginals, MC-SAT's (the default) or the MAP state.
@@ -349,7 +409,7 @@ impl<'f> Training<'f> {
     }
 }
 
-fn learnwts(args: &[String]) -> Result<String, MlnError> {
+fn learnwts(args: &[String]) -> Result<Outcome, MlnError> {
     let f = Training::flags(
         args,
         &[
@@ -358,9 +418,11 @@ fn learnwts(args: &[String]) -> Result<String, MlnError> {
             "--prior-sd",
             "-priorStdDev",
             "--max-iters",
+            MAX_SECONDS,
             MAX_GROUND,
         ],
     )?;
+    let budget = f.budget()?;
     let Training { mln, train, out, q } = Training::read(&f)?;
     if f.has("-d") && f.has("-g") {
         return Err(MlnError::usage("expected one of -d or -g, found both"));
@@ -384,16 +446,24 @@ fn learnwts(args: &[String]) -> Result<String, MlnError> {
         max_iters: f.num(&["--max-iters"], 200usize)?,
         ..WeightOptions::default()
     };
-    let learned = learn_weights(&mln, &train, &q, &opts)?;
+    let (learned, progress) = learn_weights_within(&mln, &train, &q, &opts, &budget)?;
     write_atomic(out, &learned.to_alchemy())?;
-    Ok(format!(
+    let summary = format!(
         "learned {} weights from {} databases ({method:?}), written to {out}",
         learned.formulas().iter().filter(|x| !x.is_hard()).count(),
         train.len()
+    );
+    let kept = "the weights written are those of the last iteration done";
+    Ok(Outcome::after(
+        summary,
+        "weight learning",
+        &progress,
+        &budget,
+        kept,
     ))
 }
 
-fn learnstruct(args: &[String]) -> Result<String, MlnError> {
+fn learnstruct(args: &[String]) -> Result<Outcome, MlnError> {
     let f = Training::flags(
         args,
         &[
@@ -406,9 +476,11 @@ fn learnstruct(args: &[String]) -> Result<String, MlnError> {
             "--beam",
             "-beamSize",
             "--max-clauses",
+            MAX_SECONDS,
             MAX_GROUND,
         ],
     )?;
+    let budget = f.budget()?;
     let Training { mln, train, out, q } = Training::read(&f)?;
     let d = StructureOptions::default();
     let penalty = f.num(&["--penalty", "-penalty"], d.penalty)?;
@@ -426,11 +498,19 @@ fn learnstruct(args: &[String]) -> Result<String, MlnError> {
         max_clauses: f.num(&["--max-clauses"], d.max_clauses)?,
         ..d
     };
-    let learned = learn_structure(&mln, &train, &q, &opts)?;
+    let (learned, progress) = learn_structure_within(&mln, &train, &q, &opts, &budget)?;
     write_atomic(out, &learned.to_alchemy())?;
     let added = learned.formulas().len() - mln.formulas().len();
-    Ok(format!(
+    let summary = format!(
         "learned {added} clauses from {} databases, written to {out}",
         train.len()
+    );
+    let kept = "the clauses written are those of the rounds done";
+    Ok(Outcome::after(
+        summary,
+        "structure learning",
+        &progress,
+        &budget,
+        kept,
     ))
 }

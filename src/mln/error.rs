@@ -49,6 +49,15 @@ pub enum MlnError {
         bytes: f64,
         limit: u64,
     },
+    /// A run that its time budget stopped before it had anything to give.
+    #[error(
+        "{what} stopped at its time budget of {seconds} s after {progress}, with nothing to write; raise --max-seconds"
+    )]
+    Stopped {
+        what: String,
+        seconds: f64,
+        progress: String,
+    },
     /// The evidence (or a training database) contradicts a hard formula or a functional block.
     #[error("inconsistent: {0}")]
     Inconsistent(String),

@@ -2,17 +2,22 @@
 //! Armijo line search. Objectives here are smooth and convex (log-linear likelihood plus
 //! a Gaussian prior), so this is all that weight learning needs.
 
+use super::budget::Budget;
+
 /// Minimises `f` from `x0`. `f(x, grad)` returns the value and writes the gradient.
-/// Returns the minimiser and the number of iterations used.
+/// Returns the minimiser, the number of iterations used and whether `budget` ran out
+/// first (it is checked before each iteration; every iterate is a point the line search
+/// accepted, so the one reached is a usable answer).
 pub(crate) fn minimize(
     x0: Vec<f64>,
     max_iters: usize,
+    budget: &Budget,
     f: &mut dyn FnMut(&[f64], &mut [f64]) -> f64,
-) -> (Vec<f64>, usize) {
+) -> (Vec<f64>, usize, bool) {
     let n = x0.len();
     let mut x = x0;
     if n == 0 {
-        return (x, 0);
+        return (x, 0, false);
     }
     let mut g = vec![0.0; n];
     let mut fx = f(&x, &mut g);
@@ -22,7 +27,10 @@ pub(crate) fn minimize(
     for it in 0..max_iters {
         let gnorm = g.iter().map(|v| v * v).sum::<f64>().sqrt();
         if !gnorm.is_finite() || gnorm < 1e-7 {
-            return (x, it);
+            return (x, it, false);
+        }
+        if budget.expired() {
+            return (x, it, true);
         }
         let mut d = memory.direction(&g, gnorm);
         let mut slope = dot(&g, &d);
@@ -33,7 +41,7 @@ pub(crate) fn minimize(
             slope = dot(&g, &d);
         }
         let Some(fnew) = line_search(f, &x, &d, fx, slope, &mut xn, &mut gn) else {
-            return (x, it);
+            return (x, it, false);
         };
         let s: Vec<f64> = (0..n).map(|i| xn[i] - x[i]).collect();
         let y: Vec<f64> = (0..n).map(|i| gn[i] - g[i]).collect();
@@ -43,10 +51,10 @@ pub(crate) fn minimize(
         fx = fnew;
         memory.remember(s, y);
         if done {
-            return (x, it + 1);
+            return (x, it + 1, false);
         }
     }
-    (x, max_iters)
+    (x, max_iters, false)
 }
 
 /// The curvature pairs L-BFGS keeps: the last steps `s` and changes of the gradient `y`.
@@ -136,13 +144,25 @@ fn axpy(a: f64, x: &[f64], y: &mut [f64]) {
 
 #[cfg(test)]
 mod tests {
-    use super::minimize;
+    use super::{Budget, minimize};
+
+    #[test]
+    fn a_budget_run_out_stops_before_the_next_iteration() {
+        let mut quadratic = |x: &[f64], g: &mut [f64]| {
+            g[0] = 2.0 * (x[0] - 3.0);
+            (x[0] - 3.0).powi(2)
+        };
+        let (x, iters, stopped) = minimize(vec![0.0], 100, &Budget::seconds(0.0), &mut quadratic);
+        assert_eq!((x, iters, stopped), (vec![0.0], 0, true));
+        let (x, _, stopped) = minimize(vec![0.0], 100, &Budget::seconds(3600.0), &mut quadratic);
+        assert!((x[0] - 3.0).abs() < 1e-6 && !stopped, "{x:?}");
+    }
 
     #[test]
     fn a_quadratic_s_known_minimum() {
         // f(x) = sum_i c_i (x_i - m_i)^2 with c = (1, 10, 100): minimum at m, value 0
         let (c, m) = ([1.0, 10.0, 100.0], [3.0, -2.0, 0.5]);
-        let (x, iters) = minimize(vec![0.0; 3], 100, &mut |x, g| {
+        let (x, iters, _) = minimize(vec![0.0; 3], 100, &Budget::unlimited(), &mut |x, g| {
             let mut f = 0.0;
             for i in 0..3 {
                 f += c[i] * (x[i] - m[i]).powi(2);
@@ -161,7 +181,7 @@ mod tests {
     fn rosenbrock_s_valley() {
         // f(x, y) = (1 - x)^2 + 100 (y - x^2)^2, minimum 0 at (1, 1), from the textbook
         // start (-1.2, 1)
-        let (x, _) = minimize(vec![-1.2, 1.0], 500, &mut |v, g| {
+        let (x, _, _) = minimize(vec![-1.2, 1.0], 500, &Budget::unlimited(), &mut |v, g| {
             let (x, y) = (v[0], v[1]);
             g[0] = -2.0 * (1.0 - x) - 400.0 * x * (y - x * x);
             g[1] = 200.0 * (y - x * x);
@@ -175,6 +195,9 @@ mod tests {
 
     #[test]
     fn nothing_to_minimise() {
-        assert_eq!(minimize(vec![], 10, &mut |_, _| 0.0), (vec![], 0));
+        assert_eq!(
+            minimize(vec![], 10, &Budget::unlimited(), &mut |_, _| 0.0),
+            (vec![], 0, false)
+        );
     }
 }

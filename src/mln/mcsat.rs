@@ -21,6 +21,7 @@
 //! are variables with one value per atom: moves keep exactly one atom true, which is why
 //! the marginals on `!` blocks are unbiased (Alchemy's are not).
 
+use super::budget::{Budget, Progress};
 use super::database::Database;
 use super::error::MlnError;
 use super::model::{GroundAtom, Mln};
@@ -379,19 +380,51 @@ pub fn mcsat(
     query: &[&str],
     opts: &McSatOptions,
 ) -> Result<Vec<(GroundAtom, f64)>, MlnError> {
-    marginals_by(mln, evidence, query, |net| network_mcsat(net, opts))
+    mcsat_within(mln, evidence, query, opts, &Budget::unlimited()).map(|(m, _)| m)
+}
+
+/// As `mcsat`, stopping when `budget` runs out: the marginals are then the shares of the
+/// samples drawn after burn-in, and the progress says how many. A run stopped before its
+/// first counted sample has no marginals to give and is an error saying where it stopped.
+pub fn mcsat_within(
+    mln: &Mln,
+    evidence: &Database,
+    query: &[&str],
+    opts: &McSatOptions,
+    budget: &Budget,
+) -> Result<(Vec<(GroundAtom, f64)>, Progress), MlnError> {
+    let mut progress = None;
+    let marginals = marginals_by(mln, evidence, query, |net| {
+        let (m, p) = network_mcsat(net, opts, budget)?;
+        progress = Some(p);
+        Ok(m)
+    })?;
+    let progress =
+        progress.unwrap_or_else(|| Progress::finished(opts.samples, opts.samples, "samples"));
+    Ok((marginals, progress))
 }
 
 /// Each query atom's marginal: its share of true in the MC-SAT samples after burn-in.
-pub(crate) fn network_mcsat(net: &Network<'_>, opts: &McSatOptions) -> Result<Vec<f64>, MlnError> {
+pub(crate) fn network_mcsat(
+    net: &Network<'_>,
+    opts: &McSatOptions,
+    budget: &Budget,
+) -> Result<(Vec<f64>, Progress), MlnError> {
     let mut counts = vec![0u64; net.qatoms.len()];
-    mcsat_run(net, opts, &mut |truth| {
+    let progress = mcsat_run(net, opts, budget, &mut |truth| {
         for (c, &t) in counts.iter_mut().zip(truth) {
             *c += t as u64;
         }
     })?;
-    let n = opts.samples as f64;
-    Ok(counts.iter().map(|&c| c as f64 / n).collect())
+    if progress.done == 0 {
+        return Err(MlnError::Stopped {
+            what: "MC-SAT".into(),
+            seconds: budget.given().unwrap_or(0.0),
+            progress: progress.describe(),
+        });
+    }
+    let n = progress.done as f64;
+    Ok((counts.iter().map(|&c| c as f64 / n).collect(), progress))
 }
 
 /// Each ground formula's clauses in MC-SAT's pool: those of F, then (when soft) those of
@@ -402,12 +435,14 @@ type Ranges = ((usize, usize), (usize, usize));
 type Clause = Vec<(u32, bool)>;
 
 /// Runs MC-SAT and calls `visit` with the state of every sample after burn-in, using the
-/// weights currently stored in the network's ground formulas.
+/// weights currently stored in the network's ground formulas, until the samples are drawn
+/// or `budget` runs out (checked before every sample); says how many were counted.
 pub(crate) fn mcsat_run(
     net: &Network<'_>,
     opts: &McSatOptions,
+    budget: &Budget,
     visit: &mut dyn FnMut(&[bool]),
-) -> Result<(), MlnError> {
+) -> Result<Progress, MlnError> {
     if opts.samples == 0 {
         return Err(MlnError::usage("MC-SAT needs at least one sample"));
     }
@@ -427,6 +462,9 @@ pub(crate) fn mcsat_run(
     let mut scratch: Vec<usize> = Vec::new();
     let mut active: Vec<u32> = Vec::new();
     for it in 0..opts.burn_in + opts.samples {
+        if budget.expired() {
+            return Ok(stopped_at(it, opts));
+        }
         select(net, &ranges, &hard, &st.truth, &mut rng, &mut active);
         st.set_active(&active);
         // SampleSAT (see the module comment). The current state satisfies every formula
@@ -449,7 +487,24 @@ pub(crate) fn mcsat_run(
             visit(&st.truth);
         }
     }
-    Ok(())
+    Ok(Progress::finished(opts.samples, opts.samples, "samples"))
+}
+
+/// Where a run stopped before its sample `it` (burn-in counted): the samples counted, and
+/// how much of the burn-in was done.
+fn stopped_at(it: usize, opts: &McSatOptions) -> Progress {
+    let done = it.saturating_sub(opts.burn_in);
+    Progress {
+        done,
+        planned: opts.samples,
+        unit: "samples",
+        stopped: true,
+        detail: if it < opts.burn_in {
+            format!("in the burn-in, after {it} of its {}", opts.burn_in)
+        } else {
+            "after the burn-in".into()
+        },
+    }
 }
 
 /// MC-SAT's clause pool: for each ground formula the clauses of F and of !F (`Ranges`),

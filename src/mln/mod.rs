@@ -9,6 +9,7 @@
 //! and `cli`. Nothing here prints.
 #![allow(clippy::needless_range_loop)] // dense index arithmetic reads clearer with indices
 
+mod budget;
 pub mod cli;
 mod compile;
 mod compiled;
@@ -27,16 +28,19 @@ mod model;
 mod network;
 mod syntax;
 
+pub use budget::{Budget, Progress};
 pub use compiled::CompiledQuery;
 pub use database::Database;
 pub use dense::{IndexedEvidence, Vocabulary, VocabularyMap};
 pub use error::MlnError;
 pub use exact::infer_exact;
 pub use explain::{Contribution, ExplainError, Explanation};
-pub use learn_struct::{ColumnCache, StructureOptions, learn_structure, learn_structure_cached};
-pub use learn_weights::{WeightMethod, WeightOptions, learn_weights};
+pub use learn_struct::{
+    ColumnCache, StructureOptions, learn_structure, learn_structure_cached, learn_structure_within,
+};
+pub use learn_weights::{WeightMethod, WeightOptions, learn_weights, learn_weights_within};
 pub use maxwalksat::{MaxWalkSatOptions, map_maxwalksat};
-pub use mcsat::{McSatOptions, mcsat};
+pub use mcsat::{McSatOptions, mcsat, mcsat_within};
 pub use model::{
     Formula, GroundAtom, Mln, PredDecl, Term, TypeDecl, WeightedFormula, format_results,
 };

@@ -21,7 +21,7 @@ mod library {
     }
 
     fn run(args: &[&str]) -> Result<String, sorter::mln::MlnError> {
-        cli::run(&args.iter().map(|s| s.to_string()).collect::<Vec<_>>())
+        cli::run(&args.iter().map(|s| s.to_string()).collect::<Vec<_>>()).map(|o| o.summary)
     }
 
     #[test]
@@ -585,5 +585,152 @@ mod binary {
             assert!(!err.contains("good.db"), "{cmd}: {err}");
         }
         assert!(!Path::new(out).exists(), "nothing written");
+    }
+
+    /// The count `N` in `after N of` of a line that says where a run stopped.
+    fn done_of(line: &str) -> usize {
+        let rest = line.split(" after ").nth(1).unwrap();
+        rest.split(' ').next().unwrap().parse().unwrap()
+    }
+
+    /// MC-SAT under `--max-seconds` stops where the budget runs out: past its burn-in it
+    /// writes the marginals of the samples drawn and says how many on stderr; in its
+    /// burn-in it has nothing to write, and fails with one line.
+    #[test]
+    fn mcsat_stops_at_its_time_budget_and_says_where() {
+        let d = dir("budget-mcsat");
+        let out = d.join("out");
+        let out = out.to_str().unwrap();
+        let (mln, db) = ("tests/data/mln/smokers.mln", "tests/data/mln/smokers.db");
+        let mut infer: Vec<&str> = "mln infer -q Smokes,Cancer -i".split(' ').collect();
+        infer.extend([mln, "-e", db, "-r", out]);
+        let o = sorter(
+            &[
+                &infer[..],
+                &["--samples", "1000000000", "--burn-in", "10"],
+                &["--max-seconds", "0.3"],
+            ]
+            .concat(),
+        );
+        assert!(o.ok, "{}", o.stderr);
+        assert_eq!(o.stdout, format!("8 marginals (MC-SAT) written to {out}\n"));
+        assert_eq!(o.stderr.lines().count(), 1, "{}", o.stderr);
+        let line = o.stderr.trim_end();
+        assert!(
+            line.starts_with("sorter: MC-SAT stopped at its time budget of 0.3 s after "),
+            "{line}"
+        );
+        assert!(line.ends_with(" of 1000000000 samples (after the burn-in); the marginals written are those of the samples drawn"), "{line}");
+        let n = done_of(line);
+        assert!(n > 0 && n < 1_000_000_000, "{line}");
+        let result = std::fs::read_to_string(out).unwrap();
+        assert_eq!(marginal(&result, "Smokes(Anna)"), 1.0);
+        assert!((0.0..=1.0).contains(&marginal(&result, "Cancer(Bob)")));
+        std::fs::remove_file(out).unwrap();
+        // a microsecond is over before the first sample: nothing is written
+        let err = fails(&[&infer[..], &["--max-seconds", "0.000001"]].concat());
+        assert_eq!(
+            err,
+            "sorter: MC-SAT stopped at its time budget of 0.000001 s after 0 of 10000 samples (in the burn-in, after 0 of its 1000), with nothing to write; raise --max-seconds"
+        );
+        assert!(!Path::new(out).exists());
+        // only MC-SAT takes a budget, and only a positive one
+        for (extra, needle) in [
+            (["--exact", "--max-seconds", "1"], "only with MC-SAT"),
+            (["-m", "--max-seconds", "1"], "only with MC-SAT"),
+            (["-ms", "--max-seconds", "0"], "positive number of seconds"),
+            (
+                ["-ms", "--max-seconds", "inf"],
+                "positive number of seconds",
+            ),
+            (["-ms", "--max-seconds", "-2"], "positive number of seconds"),
+        ] {
+            let err = fails(&[&infer[..], &extra[..]].concat());
+            assert!(err.contains(needle), "{extra:?}: {err}");
+        }
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    /// The learners under `--max-seconds`: weight learning writes the weights of the last
+    /// iteration done and says how many; stopped before the first it fails; structure
+    /// learning keeps the rounds done (none, for a microsecond).
+    #[test]
+    fn learners_stop_at_their_time_budget_and_say_where() {
+        // a ring of 200 linked atoms: one component of 2^200 worlds, so the expectations
+        // come from MC-SAT at every iteration (at most 50, some 7 s here for three copies)
+        let n = 200;
+        let people: Vec<String> = (1..=n).map(|i| format!("P{i}")).collect();
+        let mln = format!(
+            "p = {{{}}}\nQ(p)\nL(p,p)\n1 L(x,y) => (Q(x) <=> Q(y))\n",
+            people.join(",")
+        );
+        let db: String = (1..=n)
+            .map(|i| {
+                format!(
+                    "L(P{i},P{})\n{}Q(P{i})\n",
+                    i % n + 1,
+                    if i % 3 == 0 { "!" } else { "" }
+                )
+            })
+            .collect();
+        let (d, [mln, db]) = fixture(
+            "budget-learn",
+            [("ring.mln", mln.as_str()), ("ring.db", db.as_str())],
+        );
+        let out = d.join("out.mln");
+        let out = out.to_str().unwrap();
+        let dbs = format!("{db},{db},{db}");
+        let o = sorter(
+            &[
+                &learn("learnwts", &mln, &dbs, out, "Q")[..],
+                &["--max-seconds", "2"],
+            ]
+            .concat(),
+        );
+        assert!(o.ok, "{}", o.stderr);
+        let line = o.stderr.trim_end();
+        assert_eq!(o.stderr.lines().count(), 1, "{}", o.stderr);
+        assert!(
+            line.starts_with("sorter: weight learning stopped at its time budget of 2 s after "),
+            "{line}"
+        );
+        assert!(line.ends_with(" of at most 50 iterations; the weights written are those of the last iteration done"), "{line}");
+        let done = done_of(line);
+        assert!(done > 0 && done < 50, "{line}");
+        let learned = Mln::parse(&std::fs::read_to_string(out).unwrap(), out).unwrap();
+        assert!(learned.formulas()[0].weight.is_some_and(f64::is_finite));
+        std::fs::remove_file(out).unwrap();
+        let err = fails(
+            &[
+                &learn("learnwts", &mln, &dbs, out, "Q")[..],
+                &["--max-seconds", "0.000001"],
+            ]
+            .concat(),
+        );
+        assert_eq!(
+            err,
+            "sorter: weight learning stopped at its time budget of 0.000001 s after 0 of at most 50 iterations, with nothing to write; raise --max-seconds"
+        );
+        assert!(!Path::new(out).exists());
+        // structure learning stopped in its first round writes the given formulas
+        let goto = |f: &str| format!("tests/data/mln/{f}");
+        let dbs = ["goto1.db", "goto2.db", "goto3.db"].map(goto).join(",");
+        let decls = goto("goto-decls.mln");
+        let o = sorter(
+            &[
+                &learn("learnstruct", &decls, &dbs, out, "Goto")[..],
+                &["--max-seconds", "0.000001"],
+            ]
+            .concat(),
+        );
+        assert!(o.ok, "{}", o.stderr);
+        assert_eq!(
+            o.stderr,
+            "sorter: structure learning stopped at its time budget of 0.000001 s after 0 of at most 10 rounds (0 clauses added; round 1 stopped after 0 candidates); the clauses written are those of the rounds done\n"
+        );
+        let given = Mln::parse(&std::fs::read_to_string(&decls).unwrap(), &decls).unwrap();
+        let written = Mln::parse(&std::fs::read_to_string(out).unwrap(), out).unwrap();
+        assert_eq!(written, given);
+        std::fs::remove_dir_all(&d).unwrap();
     }
 }

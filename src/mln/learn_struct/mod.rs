@@ -21,6 +21,7 @@ mod clause;
 
 pub use cache::ColumnCache;
 
+use super::budget::{Budget, Progress};
 use super::compile::{CFormula, compile, compile_one};
 use super::compiled::{FastClause, fast_clauses, for_each_live};
 use super::database::Database;
@@ -180,7 +181,13 @@ impl<'a> Search<'a> {
     /// candidate by the likelihood with its weight fitted warm (`candidate_iters`) minus
     /// the literal penalty; keep the `beam` best and up to 3 x `beam` redundant stepping
     /// stones; return the best candidate met, with its score and feature column.
-    fn best_clause(&mut self, r: &Round) -> Option<(f64, Clause, Vec<f64>)> {
+    /// Stops when `budget` runs out (checked before each candidate), with the error the
+    /// number of candidates scored.
+    fn best_clause(
+        &mut self,
+        r: &Round,
+        budget: &Budget,
+    ) -> Result<Option<(f64, Clause, Vec<f64>)>, usize> {
         let opts = self.opts.clone();
         let mut beam = r.seeds.to_vec();
         let mut best: Option<(f64, Clause, Vec<f64>)> = None;
@@ -201,6 +208,9 @@ impl<'a> Search<'a> {
                     let key = d.key(&self.open);
                     if r.seen.contains(&key) || !tried.insert(key.clone()) {
                         continue;
+                    }
+                    if budget.expired() {
+                        return Err(tried.len() - 1);
                     }
                     let col = self.column(&d, key);
                     let Some(ll) = self.candidate_ll(r, &col, &mut fitted) else {
@@ -225,7 +235,7 @@ impl<'a> Search<'a> {
             }
             beam = scored.into_iter().map(|x| x.1).chain(stones).collect();
         }
-        best
+        Ok(best)
     }
 
     /// The likelihood with `col` added to the accepted features and the weights fitted
@@ -397,6 +407,19 @@ pub fn learn_structure(
     learn_structure_cached(mln, train, query, opts, &mut ColumnCache::default())
 }
 
+/// As `learn_structure`, stopping when `budget` runs out: the clauses accepted in the
+/// rounds done are kept (with the weights fitted when the last was accepted), the round
+/// in progress is left out, and the progress says how many rounds were done.
+pub fn learn_structure_within(
+    mln: &Mln,
+    train: &[Database],
+    query: &[&str],
+    opts: &StructureOptions,
+    budget: &Budget,
+) -> Result<(Mln, Progress), MlnError> {
+    search(mln, train, query, opts, &mut ColumnCache::default(), budget)
+}
+
 /// As `learn_structure`, resuming from (and leaving for the next search) the clause
 /// counts of `cache`: a relearning over mostly the same databases walks only the new ones.
 pub fn learn_structure_cached(
@@ -406,6 +429,18 @@ pub fn learn_structure_cached(
     opts: &StructureOptions,
     cache: &mut ColumnCache,
 ) -> Result<Mln, MlnError> {
+    search(mln, train, query, opts, cache, &Budget::unlimited()).map(|(m, _)| m)
+}
+
+/// The search of `learn_structure_cached` until `budget` runs out.
+fn search(
+    mln: &Mln,
+    train: &[Database],
+    query: &[&str],
+    opts: &StructureOptions,
+    cache: &mut ColumnCache,
+    budget: &Budget,
+) -> Result<(Mln, Progress), MlnError> {
     if train.is_empty() {
         return Err(MlnError::usage("expected at least one training database"));
     }
@@ -416,17 +451,31 @@ pub fn learn_structure_cached(
     let mut s = Search::new(mln, train, &qpreds, open, &given, opts)?;
     s.resume(std::mem::take(cache), (mln.to_alchemy(), qpreds.clone()));
     let mut found = s.starting_points(&cf, &given, &qpreds);
-    for _round in 0..opts.max_clauses {
-        let Some((sc, c, col)) = s.best_clause(&found.round()) else {
+    let mut progress = Progress::finished(0, opts.max_clauses, "rounds");
+    for round in 0..opts.max_clauses {
+        progress.done = round;
+        let best = match s.best_clause(&found.round(), budget) {
+            Ok(best) => best,
+            Err(scored) => {
+                progress.stopped = true;
+                progress.detail = format!(
+                    "{round} clauses added; round {} stopped after {scored} candidates",
+                    round + 1
+                );
+                break;
+            }
+        };
+        let Some((sc, c, col)) = best else {
             break;
         };
         if sc <= found.score + 1e-9 {
             break;
         }
         s.accept(&mut found, c, col);
+        progress.done = round + 1;
     }
     *cache = s.cache;
-    assemble(mln, &found.w, &found.learned)
+    Ok((assemble(mln, &found.w, &found.learned)?, progress))
 }
 
 /// What a search has found so far: the learned clauses, the keys it must not find again,

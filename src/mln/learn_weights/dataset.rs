@@ -1,6 +1,7 @@
 //! The weight-learning objective: every group's rows of formula counts, the classes of
 //! groups that are alike (the objective reads one group of each), and the fit by L-BFGS.
 
+use crate::mln::budget::{Budget, Progress};
 use crate::mln::lbfgs::minimize;
 
 /// Rows of all groups, column-major by feature so that candidate features can be appended.
@@ -67,6 +68,21 @@ impl Dataset {
         max_iters: usize,
     ) -> (Vec<f64>, f64, f64) {
         self.classes(extra).fit(w0, sd, max_iters)
+    }
+
+    /// As `fit(&[], ..)` until `budget` runs out, with how many iterations were done and
+    /// whether the budget stopped them.
+    pub(crate) fn fit_within(
+        &self,
+        w0: Vec<f64>,
+        sd: f64,
+        max_iters: usize,
+        budget: &Budget,
+    ) -> (Vec<f64>, f64, Progress) {
+        let (w, obj, _, (iters, stopped)) = self.classes(&[]).fit_within(w0, sd, max_iters, budget);
+        let mut progress = Progress::finished(iters, max_iters, "iterations");
+        progress.stopped = stopped;
+        (w, obj, progress)
     }
 }
 
@@ -185,12 +201,27 @@ impl Classes {
     /// Fits weights (warm start `w0`) with L-BFGS; returns the weights, the objective and
     /// the log-likelihood.
     fn fit(&self, w0: Vec<f64>, sd: f64, max_iters: usize) -> (Vec<f64>, f64, f64) {
+        let (w, obj, ll, _) = self.fit_within(w0, sd, max_iters, &Budget::unlimited());
+        (w, obj, ll)
+    }
+
+    /// As `fit` until `budget` runs out; also the iterations done and whether the budget
+    /// stopped them.
+    fn fit_within(
+        &self,
+        w0: Vec<f64>,
+        sd: f64,
+        max_iters: usize,
+        budget: &Budget,
+    ) -> (Vec<f64>, f64, f64, (usize, bool)) {
         let mut s = Vec::new();
-        let (w, _) = minimize(w0, max_iters, &mut |w, g| self.objective(w, sd, g, &mut s));
+        let (w, iters, stopped) = minimize(w0, max_iters, budget, &mut |w, g| {
+            self.objective(w, sd, g, &mut s)
+        });
         let mut g = vec![0.0; w.len()];
         let obj = self.objective(&w, sd, &mut g, &mut s);
         let prior: f64 = w.iter().map(|x| 0.5 * x * x / (sd * sd)).sum();
-        (w, obj, prior - obj)
+        (w, obj, prior - obj, (iters, stopped))
     }
 
     /// Negative penalised log-likelihood and its gradient at weights `w` (`s`: a buffer).

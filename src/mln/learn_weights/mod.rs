@@ -18,6 +18,7 @@ mod fast_rows;
 pub(crate) use dataset::{BaseClasses, Dataset};
 pub(crate) use fast_rows::{FastRows, fast_column, fast_rows};
 
+use super::budget::{Budget, Progress};
 use super::compile::{CFormula, compile};
 use super::compiled::fast_clauses;
 use super::database::Database;
@@ -82,19 +83,41 @@ pub fn learn_weights(
     query: &[&str],
     opts: &WeightOptions,
 ) -> Result<Mln, MlnError> {
-    let names = Database::names(train);
-    let (w, _) = learn_weights_obj(mln, train, query, opts, &names)?;
-    Ok(mln.reweighted(&w))
+    learn_weights_within(mln, train, query, opts, &Budget::unlimited()).map(|(m, _)| m)
 }
 
-/// Weights of the soft formulas (in order) and the final objective.
-pub(crate) fn learn_weights_obj(
+/// As `learn_weights`, stopping when `budget` runs out with the weights of the last
+/// iteration done, and saying how many were done. A run stopped before its first
+/// iteration has learned nothing and is an error saying so.
+pub fn learn_weights_within(
+    mln: &Mln,
+    train: &[Database],
+    query: &[&str],
+    opts: &WeightOptions,
+    budget: &Budget,
+) -> Result<(Mln, Progress), MlnError> {
+    let names = Database::names(train);
+    let (w, _, progress) = learn_weights_run(mln, train, query, opts, &names, budget)?;
+    if progress.stopped && progress.done == 0 {
+        return Err(MlnError::Stopped {
+            what: "weight learning".into(),
+            seconds: budget.given().unwrap_or(0.0),
+            progress: progress.describe(),
+        });
+    }
+    Ok((mln.reweighted(&w), progress))
+}
+
+/// Weights of the soft formulas (in order), the final objective and how far the
+/// iterations got before they ended or `budget` ran out.
+fn learn_weights_run(
     mln: &Mln,
     train: &[Database],
     query: &[&str],
     opts: &WeightOptions,
     names: &[String],
-) -> Result<(Vec<f64>, f64), MlnError> {
+    budget: &Budget,
+) -> Result<(Vec<f64>, f64, Progress), MlnError> {
     if train.is_empty() {
         return Err(MlnError::usage("expected at least one training database"));
     }
@@ -132,8 +155,7 @@ pub(crate) fn learn_weights_obj(
             }
             fr.data.cols.push(col);
         }
-        let (w, o, _) = fr.data.fit(&[], w0, sd, opts.max_iters);
-        return Ok((w, o));
+        return Ok(fr.data.fit_within(w0, sd, opts.max_iters, budget));
     }
     let problem = Problem {
         mln,
@@ -144,11 +166,8 @@ pub(crate) fn learn_weights_obj(
         opts,
     };
     match generic_dataset(problem, names)? {
-        Some(data) => {
-            let (w, o, _) = data.fit(&[], w0, sd, opts.max_iters);
-            Ok((w, o))
-        }
-        None => learn_disc_mcsat(problem),
+        Some(data) => Ok(data.fit_within(w0, sd, opts.max_iters, budget)),
+        None => learn_disc_mcsat(problem, budget),
     }
 }
 
@@ -293,7 +312,10 @@ fn world_rows(
 /// (and their variances, for a diagonal Newton step as in Lowd & Domingos 2007) estimated
 /// by MC-SAT under the current weights. Deterministic: the seed of every run derives from
 /// `opts.seed`, the iteration and the database.
-fn learn_disc_mcsat(p: Problem<'_>) -> Result<(Vec<f64>, f64), MlnError> {
+fn learn_disc_mcsat(
+    p: Problem<'_>,
+    budget: &Budget,
+) -> Result<(Vec<f64>, f64, Progress), MlnError> {
     let feat_of = p.feature_of();
     let nf = p.soft.len();
     let mut nets = p
@@ -314,17 +336,29 @@ fn learn_disc_mcsat(p: Problem<'_>) -> Result<(Vec<f64>, f64), MlnError> {
     // Polyak averaging over the second half of the iterations smooths the sampling noise
     let mut avg = vec![0.0; nf];
     let mut navg = 0usize;
+    let mut progress = Progress::finished(iters, iters, "iterations");
     for it in 0..iters {
         let mut mean = vec![0.0; nf];
         let mut var = vec![0.0; nf];
+        let mut complete = !budget.expired();
         for (di, net) in nets.iter_mut().enumerate() {
+            if !complete {
+                break;
+            }
             for g in net.formulas.iter_mut() {
                 if feat_of[g.f] != usize::MAX {
                     g.weight = Some(w[feat_of[g.f]]);
                 }
             }
             let seed = p.opts.seed ^ ((it as u64) << 32) ^ di as u64;
-            sampled_counts(net, p.opts, seed, &feat_of, &mut mean, &mut var)?;
+            complete = sampled_counts(net, p.opts, seed, &feat_of, &mut mean, &mut var, budget)?;
+        }
+        // an iteration the budget cut short has expectations from too few samples: it is
+        // left out, and the weights are those of the iterations done
+        if !complete {
+            progress.done = it;
+            progress.stopped = true;
+            break;
         }
         let mut biggest: f64 = 0.0;
         for k in 0..nf {
@@ -334,7 +368,7 @@ fn learn_disc_mcsat(p: Problem<'_>) -> Result<(Vec<f64>, f64), MlnError> {
             biggest = biggest.max(step.abs());
         }
         if biggest < 1e-3 {
-            return Ok((w, f64::NAN));
+            return Ok((w, f64::NAN, Progress::finished(it + 1, iters, "iterations")));
         }
         if it >= iters / 2 {
             avg.iter_mut().zip(&w).for_each(|(a, x)| *a += x);
@@ -343,9 +377,9 @@ fn learn_disc_mcsat(p: Problem<'_>) -> Result<(Vec<f64>, f64), MlnError> {
     }
     if navg > 0 {
         avg.iter_mut().for_each(|a| *a /= navg as f64);
-        return Ok((avg, f64::NAN));
+        return Ok((avg, f64::NAN, progress));
     }
-    Ok((w, f64::NAN))
+    Ok((w, f64::NAN, progress))
 }
 
 /// How many groundings of each soft formula (feature `feat_of[f]`) `truth` satisfies.
@@ -359,7 +393,8 @@ fn feature_counts(net: &Network<'_>, truth: &[bool], feat_of: &[usize], out: &mu
 }
 
 /// Adds to `mean` and `var` each feature's expected count and its variance under the
-/// network's current weights, estimated by an MC-SAT run from `seed`.
+/// network's current weights, estimated by an MC-SAT run from `seed`; false (and nothing
+/// added) when `budget` ran out before the run's samples were drawn.
 fn sampled_counts(
     net: &Network<'_>,
     opts: &WeightOptions,
@@ -367,7 +402,8 @@ fn sampled_counts(
     feat_of: &[usize],
     mean: &mut [f64],
     var: &mut [f64],
-) -> Result<(), MlnError> {
+    budget: &Budget,
+) -> Result<bool, MlnError> {
     let nf = mean.len();
     let mc = super::mcsat::McSatOptions {
         samples: opts.mcsat_samples.max(1),
@@ -379,18 +415,21 @@ fn sampled_counts(
     let mut s1 = vec![0.0; nf];
     let mut s2 = vec![0.0; nf];
     let mut buf = vec![0.0; nf];
-    super::mcsat::mcsat_run(net, &mc, &mut |t| {
+    let progress = super::mcsat::mcsat_run(net, &mc, budget, &mut |t| {
         feature_counts(net, t, feat_of, &mut buf);
         for k in 0..nf {
             s1[k] += buf[k];
             s2[k] += buf[k] * buf[k];
         }
     })?;
+    if progress.stopped {
+        return Ok(false);
+    }
     let n = mc.samples as f64;
     for k in 0..nf {
         let m = s1[k] / n;
         mean[k] += m;
         var[k] += (s2[k] / n - m * m).max(0.0);
     }
-    Ok(())
+    Ok(true)
 }
