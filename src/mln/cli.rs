@@ -5,7 +5,7 @@
 //! time budget (`--max-seconds`) stopped it, the line for stderr that says where.
 
 use super::budget::{Budget, Progress};
-use super::database::Database;
+use super::database::{Database, MAX_DATABASE_BYTES};
 use super::error::MlnError;
 use super::exact::infer_exact;
 use super::learn_struct::{StructureOptions, learn_structure_within};
@@ -206,13 +206,20 @@ fn list(s: &str) -> Vec<&str> {
         .collect()
 }
 
+/// The databases `files` names, refused at the line past which they would take more
+/// memory together than `MAX_DATABASE_BYTES`.
 fn load_dbs(files: &str, mln: &Mln) -> Result<Vec<Database>, MlnError> {
     let fs = list(files);
     if fs.is_empty() {
         return Err(MlnError::usage("expected at least one .db file"));
     }
+    let mut used = 0.0;
     fs.iter()
-        .map(|f| Database::parse(&read(f)?, f, mln))
+        .map(|f| {
+            let db = Database::parse_within(&read(f)?, f, mln, MAX_DATABASE_BYTES - used)?;
+            used += db.memory_estimate();
+            Ok(db)
+        })
         .collect()
 }
 
@@ -274,7 +281,7 @@ fn infer(args: &[String]) -> Result<Outcome, MlnError> {
     let mut evidence = Database::new();
     if let Some(e) = f.get(&["-e"]) {
         for db in load_dbs(e, &mln)? {
-            evidence.merge(&db);
+            evidence.absorb(db);
         }
     }
     let out = f.need(&["-r"])?;

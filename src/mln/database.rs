@@ -10,6 +10,15 @@ use rustc_hash::FxHashMap;
 /// The end of a `same_hash` chain.
 const NONE: u32 = u32::MAX;
 
+/// The most memory the evidence or training databases of one command may take, the text
+/// read included, as `Database::atom_bytes` estimates it: some 4 million atoms of two
+/// arguments. Past it a database is refused at the line that would cross it.
+pub const MAX_DATABASE_BYTES: f64 = 1e9;
+
+/// What the index of a database against an MLN (`dense::Listed` and its domains) holds per
+/// listed atom besides its arguments' indices.
+const DENSE_BYTES_PER_ATOM: usize = 24 + 2 * 24;
+
 /// Ground atoms listed for one world. Later entries for the same atom replace earlier ones.
 #[derive(Debug, Clone, Default)]
 pub struct Database {
@@ -47,13 +56,58 @@ impl Database {
     /// Parses an Alchemy `.db` file (`Pred(A,B)`, `!Pred(A)`, zero-arity `Pred`), checked
     /// against the MLN's declarations.
     pub fn parse(text: &str, file: &str, mln: &Mln) -> Result<Database, MlnError> {
+        Database::parse_within(text, file, mln, MAX_DATABASE_BYTES)
+    }
+
+    /// As `parse`, refusing at its line the atom past which the text and the atoms read
+    /// would take more than `cap` bytes of memory (`bytes` estimates them as they are
+    /// read), before they are taken.
+    pub fn parse_within(text: &str, file: &str, mln: &Mln, cap: f64) -> Result<Database, MlnError> {
         let mut db = Database::new();
-        for (p, a, t, line) in parse_db(text, file, mln)? {
+        let mut bytes = text.len() as f64;
+        parse_db(text, file, mln, &mut |(p, a, t, line)| {
+            bytes += Database::atom_bytes(&p, &a);
+            if bytes > cap {
+                return Err(MlnError::DatabasePastMemory {
+                    place: format!("{file}:{line}"),
+                    atoms: db.len() + 1,
+                    bytes,
+                    cap,
+                });
+            }
             db.insert(p, a, t, Some((0, line)));
-        }
+            Ok(())
+        })?;
         db.files.push(file.to_string());
         db.source = Some(file.to_string());
         Ok(db)
+    }
+
+    /// The memory one listed atom takes, estimated from its names: its entry, position and
+    /// hash link, each at twice its size (a vector doubles as it grows), the hash map's
+    /// entry at four times (its load and its growth), and its names each with a
+    /// word of allocator overhead, rounded up to a word. The estimate is what the database
+    /// and the index built from it (`dense`) hold together: `tests/bad_input` measures a
+    /// 50 MB file's peak against it.
+    fn atom_bytes(pred: &str, args: &[String]) -> f64 {
+        const WORD: usize = 8;
+        let name = |s: &str| s.len().div_ceil(WORD) * WORD + WORD;
+        let entry = std::mem::size_of::<(String, Vec<String>, bool)>()
+            + std::mem::size_of::<Option<(usize, usize)>>()
+            + std::mem::size_of::<u32>();
+        let heap = name(pred)
+            + std::mem::size_of_val(args)
+            + WORD
+            + args.iter().map(|a| name(a)).sum::<usize>();
+        (2 * entry + 4 * 16 + heap + DENSE_BYTES_PER_ATOM + args.len() * 4) as f64
+    }
+
+    /// The memory the atoms listed take, as `parse_within` estimates it.
+    pub fn memory_estimate(&self) -> f64 {
+        self.atoms
+            .iter()
+            .map(|(p, a, _)| Database::atom_bytes(p, a))
+            .sum()
     }
 
     /// The file the database was read from, if it was.
@@ -118,11 +172,23 @@ impl Database {
     /// Adds every atom of `other` (a later one overrides an earlier), keeping where each
     /// was read: the evidence of several `.db` files in one.
     pub fn merge(&mut self, other: &Database) {
+        self.absorb(other.clone());
+    }
+
+    /// As `merge`, taking `other`'s atoms rather than copying them: evidence read from
+    /// several files is held once. An empty database takes `other` whole.
+    pub fn absorb(&mut self, other: Database) {
+        if self.atoms.is_empty() && self.files.is_empty() {
+            let source = self.source.take();
+            *self = other;
+            self.source = source;
+            return;
+        }
         let base = self.files.len();
-        self.files.extend(other.files.iter().cloned());
-        for (i, (p, a, t)) in other.atoms.iter().enumerate() {
-            let origin = other.origin[i].map(|(f, line)| (base + f, line));
-            self.insert(p.clone(), a.clone(), *t, origin);
+        self.files.extend(other.files);
+        for ((p, a, t), origin) in other.atoms.into_iter().zip(other.origin) {
+            let origin = origin.map(|(f, line)| (base + f, line));
+            self.insert(p, a, t, origin);
         }
     }
 

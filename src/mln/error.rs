@@ -38,6 +38,18 @@ pub enum MlnError {
         bytes: f64,
         cap: f64,
     },
+    /// A database refused at the line whose atom would take its memory past the cap.
+    #[error(
+        "{place}: evidence refused: {atoms} atoms with the text read would take about {} (more than {}); list fewer atoms",
+        show_bytes(*.bytes),
+        show_bytes(*.cap)
+    )]
+    DatabasePastMemory {
+        place: String,
+        atoms: usize,
+        bytes: f64,
+        cap: f64,
+    },
     /// Grounding refused before it starts: the ground clauses would not fit in memory.
     #[error(
         "grounding refused: {} ground clauses (about {}) exceed the limit of {limit}; raise it with --max-ground-clauses N",
@@ -58,6 +70,15 @@ pub enum MlnError {
         seconds: f64,
         progress: String,
     },
+    /// Grounding refused before it starts: within `--max-ground-clauses`, but past the
+    /// memory the process may take.
+    #[error(
+        "grounding refused: {} ground clauses would take about {}, more than the {} this process may take; lower --max-ground-clauses or the domains",
+        show_count(*.clauses),
+        show_bytes(*.bytes),
+        show_bytes(*.cap)
+    )]
+    GroundingPastMemory { clauses: f64, bytes: f64, cap: f64 },
     /// The evidence (or a training database) contradicts a hard formula or a functional block.
     #[error("inconsistent: {0}")]
     Inconsistent(String),

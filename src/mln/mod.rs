@@ -24,13 +24,14 @@ mod learn_struct;
 mod learn_weights;
 mod maxwalksat;
 mod mcsat;
+mod memory;
 mod model;
 mod network;
 mod syntax;
 
 pub use budget::{Budget, Progress};
 pub use compiled::CompiledQuery;
-pub use database::Database;
+pub use database::{Database, MAX_DATABASE_BYTES};
 pub use dense::{IndexedEvidence, Vocabulary, VocabularyMap};
 pub use error::MlnError;
 pub use exact::infer_exact;

@@ -87,6 +87,16 @@ pub(crate) fn check_grounding(mln: &Mln, db: &Database, limit: u64) -> Result<()
             limit,
         });
     }
+    // a limit raised past what the process can hold is refused too: the allocation would
+    // fail midway and end the process
+    let cap = super::memory::memory_cap();
+    if bytes > cap {
+        return Err(MlnError::GroundingPastMemory {
+            clauses,
+            bytes,
+            cap,
+        });
+    }
     Ok(())
 }
 

@@ -325,3 +325,35 @@ fn a_formula_structure_learning_cannot_take_is_named_at_its_line() {
         "s.mln:4: structure learning needs every given formula that mentions a query predicate to be a clause with one query literal, found `P(x) ^ Q(x)`"
     );
 }
+
+/// A database is refused at the line whose atom takes its estimated memory (the text
+/// read, then each atom as it is read) past the cap, before the atom is kept; under the
+/// cap it is read whole, and the default cap is 1 GB.
+#[test]
+fn a_database_past_its_memory_cap_is_refused_at_its_line() {
+    let m = Mln::parse("t = {O1}\nG(t)\nR(t,t)\n", "m.mln").unwrap();
+    let text: String = (0..1000).map(|i| format!("R(A{i:03},B{i:03})\n")).collect();
+    let whole = Database::parse_within(&text, "big.db", &m, 1e9).unwrap();
+    assert_eq!(whole.len(), 1000);
+    // every atom has names of the same lengths, so the same estimate: the cap that the
+    // first 400 fit in leaves no room for the 401st
+    let first: String = text.lines().take(400).map(|l| format!("{l}\n")).collect();
+    let part = Database::parse(&first, "part.db", &m).unwrap();
+    let cap = text.len() as f64 + part.memory_estimate() + 1.0;
+    let e = Database::parse_within(&text, "big.db", &m, cap)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.starts_with(
+            "big.db:401: evidence refused: 401 atoms with the text read would take about "
+        ),
+        "{e}"
+    );
+    assert!(e.ends_with("; list fewer atoms"), "{e}");
+    assert!(
+        part.memory_estimate() > 400.0 * 100.0,
+        "{}",
+        part.memory_estimate()
+    );
+    assert_eq!(sorter::mln::MAX_DATABASE_BYTES, 1e9);
+}

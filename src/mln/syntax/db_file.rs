@@ -8,9 +8,14 @@ use crate::mln::model::Mln;
 /// A ground atom of a `.db` file: predicate, arguments, truth, and its line.
 pub(crate) type DbAtom = (String, Vec<String>, bool, usize);
 
-/// Parses a `.db` file against the MLN's declarations.
-pub(crate) fn parse_db(text: &str, file: &str, mln: &Mln) -> Result<Vec<DbAtom>, MlnError> {
-    let mut out = Vec::new();
+/// Parses a `.db` file against the MLN's declarations, handing each atom to `take` as it
+/// is read (so that a large file is never held twice, and `take` may refuse it).
+pub(crate) fn parse_db(
+    text: &str,
+    file: &str,
+    mln: &Mln,
+    take: &mut dyn FnMut(DbAtom) -> Result<(), MlnError>,
+) -> Result<(), MlnError> {
     let text = blank_block_comments(strip_bom(text), file)?;
     for (i, raw) in text.lines().enumerate() {
         let mut l = lex(file, i + 1, raw)?;
@@ -55,7 +60,7 @@ pub(crate) fn parse_db(text: &str, file: &str, mln: &Mln) -> Result<Vec<DbAtom>,
         if !l.at_end() {
             return Err(l.err("end of line after the ground atom"));
         }
-        out.push((pred, args, truth, i + 1));
+        take((pred, args, truth, i + 1))?;
     }
-    Ok(out)
+    Ok(())
 }
