@@ -9,6 +9,7 @@ pub mod files;
 pub mod instruct;
 pub mod mln;
 pub mod named;
+pub mod out_of_memory;
 pub mod rl;
 pub mod save;
 pub mod serve;

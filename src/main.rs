@@ -12,8 +12,11 @@ use std::process::ExitCode;
 
 /// mimalloc: the experiments' structure searches allocate millions of small vectors, and
 /// the system allocator spent a quarter of their time (`perf`); results do not depend on it.
+/// An allocation it cannot make ends the process with one line and exit status 1 (see
+/// `sorter::out_of_memory`), not an abort.
 #[global_allocator]
-static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+static ALLOCATOR: sorter::out_of_memory::Exiting<mimalloc::MiMalloc> =
+    sorter::out_of_memory::Exiting(mimalloc::MiMalloc);
 
 fn main() -> ExitCode {
     let cli = match Cli::try_parse() {

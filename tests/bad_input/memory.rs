@@ -11,7 +11,7 @@ use std::time::Instant;
 const ULIMIT_KB: u64 = 4_000_000;
 
 /// `sorter args` in `sh -c` under `ulimit -v kb`, killed (and failing) past `FAST`.
-fn sorter_under(kb: u64, args: &[&str]) -> Output {
+fn sorter_under<S: AsRef<std::ffi::OsStr>>(kb: u64, args: &[S]) -> Output {
     let mut child = Command::new("sh")
         .arg("-c")
         .arg(format!("ulimit -v {kb} && exec \"$0\" \"$@\""))
@@ -27,7 +27,7 @@ fn sorter_under(kb: u64, args: &[&str]) -> Output {
         if start.elapsed() > FAST * 3 {
             let _ = child.kill();
             let _ = child.wait();
-            panic!("{args:?} still running after {:?}", FAST * 3);
+            panic!("still running after {:?}", FAST * 3);
         }
         std::thread::sleep(std::time::Duration::from_millis(10));
     }
@@ -128,6 +128,17 @@ fn friends_db(d: &std::path::Path, name: &str, bytes: usize) -> String {
     path.to_str().unwrap().to_string()
 }
 
+/// `sorter mln infer` of the smokers with the evidence `db`, writing into `d`.
+fn smokers_with(d: &std::path::Path, db: &str) -> Vec<String> {
+    let out = d.join("out").to_str().unwrap().to_string();
+    let smokers = "tests/data/mln/smokers.mln";
+    [
+        "mln", "infer", "-i", smokers, "-e", db, "-r", &out, "-q", "Smokes",
+    ]
+    .map(String::from)
+    .to_vec()
+}
+
 /// The largest resident set of the children waited for so far, in bytes.
 fn children_peak() -> f64 {
     // SAFETY: getrusage writes only the struct it is given.
@@ -143,14 +154,8 @@ fn children_peak() -> f64 {
 #[ignore = "writes 290 MB of databases and reads them: some 25 s"]
 fn large_databases_are_refused_before_1_gb() {
     let d = dir("memory-dbs");
-    let smokers = "tests/data/mln/smokers.mln";
-    let out = d.join("out");
-    let out = out.to_str().unwrap();
     let big = friends_db(&d, "big.db", 240_000_000);
-    let args = [
-        "mln", "infer", "-i", smokers, "-e", &big, "-r", out, "-q", "Smokes",
-    ];
-    let o = sorter_under(ULIMIT_KB, &args);
+    let o = sorter_under(ULIMIT_KB, &smokers_with(&d, &big));
     refused(&o, "evidence refused: ");
     refused(
         &o,
@@ -158,11 +163,26 @@ fn large_databases_are_refused_before_1_gb() {
     );
     assert!(text(&o.stderr).contains("big.db:"), "{}", text(&o.stderr));
     let fifty = friends_db(&d, "fifty.db", 50_000_000);
-    let args = [
-        "mln", "infer", "-i", smokers, "-e", &fifty, "-r", out, "-q", "Smokes",
-    ];
-    refused(&sorter_under(ULIMIT_KB, &args), "domains too large");
+    let o = sorter_under(ULIMIT_KB, &smokers_with(&d, &fifty));
+    refused(&o, "domains too large");
     let peak = children_peak();
     assert!(peak < 1e9, "a child took {peak} bytes");
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+/// An allocation the system refuses (here under a 150 MB address space, reading a 30 MB
+/// `.db`) ends the process with one line and exit status 1, not an abort with a
+/// backtrace.
+#[test]
+fn an_allocation_that_fails_ends_with_one_line() {
+    let d = dir("memory-alloc");
+    let db = friends_db(&d, "thirty.db", 30_000_000);
+    let o = sorter_under(150_000, &smokers_with(&d, &db));
+    refused(&o, "sorter: out of memory: an allocation of ");
+    assert!(
+        text(&o.stderr).ends_with(" bytes failed\n"),
+        "{}",
+        text(&o.stderr)
+    );
     std::fs::remove_dir_all(&d).unwrap();
 }
