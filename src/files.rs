@@ -104,6 +104,43 @@ pub fn read_bounded(path: &Path, max: u64) -> Result<Vec<u8>, FileError> {
     Ok(bytes)
 }
 
+/// Where the first byte that is not UTF-8 stands in a file: its line and column (1-based,
+/// the column in characters), its offset from the file's start, and the byte.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct NotUtf8 {
+    pub line: usize,
+    pub col: usize,
+    pub offset: usize,
+    pub byte: u8,
+}
+
+impl std::fmt::Display for NotUtf8 {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "expected UTF-8 text, found the byte 0x{:02X} (at byte {} of the file)",
+            self.byte, self.offset
+        )
+    }
+}
+
+/// `bytes` as text, or where its first byte that is not UTF-8 stands.
+pub fn utf8_text(bytes: Vec<u8>) -> Result<String, NotUtf8> {
+    String::from_utf8(bytes).map_err(|e| {
+        let offset = e.utf8_error().valid_up_to();
+        let bytes = e.as_bytes();
+        // the part before is valid UTF-8 by definition of `valid_up_to`
+        let before = std::str::from_utf8(&bytes[..offset]).unwrap_or_default();
+        let line_start = before.rfind('\n').map_or(0, |nl| nl + 1);
+        NotUtf8 {
+            line: before.matches('\n').count() + 1,
+            col: before[line_start..].chars().count() + 1,
+            offset,
+            byte: bytes[offset],
+        }
+    })
+}
+
 /// Checks that `path` may be replaced: it is a new path, or a regular file (not a link)
 /// that is not read-only. The mode bits are checked here, since a rename replaces a
 /// read-only file and root may open one for writing.
@@ -283,6 +320,20 @@ pub fn check_writable(path: &Path) -> Result<(), FileError> {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn the_first_byte_that_is_not_utf8_is_placed() {
+        assert_eq!(super::utf8_text(b"ok\n".to_vec()).unwrap(), "ok\n");
+        let e = super::utf8_text(b"one\nt\xc3\xa9o \xff\n".to_vec()).unwrap_err();
+        assert_eq!((e.line, e.col, e.offset, e.byte), (2, 5, 9, 0xff));
+        assert_eq!(
+            e.to_string(),
+            "expected UTF-8 text, found the byte 0xFF (at byte 9 of the file)"
+        );
+        // a sequence cut short at the end
+        let e = super::utf8_text(b"\xc3".to_vec()).unwrap_err();
+        assert_eq!((e.line, e.col, e.offset, e.byte), (1, 1, 0, 0xc3));
+    }
+
     use super::*;
 
     /// A folder of this test's own (`name`), created.

@@ -78,7 +78,8 @@ fn main() -> ExitCode {
     match result {
         Ok(()) | Err(Failure::StdoutGone) => ExitCode::SUCCESS,
         Err(Failure::Message(message)) => {
-            say_err(&format!("sorter: {message}"));
+            // one readable line whatever the input: long echoed values are cut
+            say_err(&sorter::escape::shorten(&format!("sorter: {message}")));
             ExitCode::FAILURE
         }
     }

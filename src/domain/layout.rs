@@ -3,7 +3,7 @@
 
 use super::colour::Colour;
 use super::state::{MAX_BASKETS, MAX_OBJECTS, MAX_POSITIONS, MAX_THINGS};
-use crate::escape::escape_controls;
+use crate::escape::{escape_controls, shorten};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::fmt::Write;
@@ -56,10 +56,10 @@ pub struct Layout {
 }
 
 /// A layout that could not be read: `file:line:col: message` (the file alone when the
-/// place is not known, `line` 0), shown with control characters escaped: the message
-/// quotes the file's values.
+/// place is not known, `line` 0), shown with control characters escaped and long quoted
+/// values cut (`escape::shorten`): the message quotes the file's values.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{file}{}: {}", place(*.line, *.col), escape_controls(.message))]
+#[error("{file}{}: {}", place(*.line, *.col), shorten(&escape_controls(.message)))]
 pub struct LayoutError {
     pub file: String,
     pub line: usize,
@@ -125,16 +125,8 @@ impl Layout {
         };
         let bytes = crate::files::read_bounded(path, MAX_LAYOUT_BYTES)
             .map_err(|e| fail(0, 0, format!("cannot read layout: {e}")))?;
-        let text = String::from_utf8(bytes).map_err(|e| {
-            let valid = e.utf8_error().valid_up_to();
-            let before = std::str::from_utf8(&e.as_bytes()[..valid]).unwrap_or_default();
-            let (line, col) = line_col(before, valid);
-            fail(
-                line,
-                col,
-                "cannot read layout: expected UTF-8 text, found a byte that is not".into(),
-            )
-        })?;
+        let text = crate::files::utf8_text(bytes)
+            .map_err(|e| fail(e.line, e.col, format!("cannot read layout: {e}")))?;
         Layout::from_toml(&text, &file)
     }
 

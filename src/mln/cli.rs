@@ -175,8 +175,16 @@ const MAX_INPUT_BYTES: u64 = 1 << 28;
 fn read(path: &str) -> Result<String, MlnError> {
     let bytes = crate::files::read_bounded(Path::new(path), MAX_INPUT_BYTES)
         .map_err(|e| io_error(path, e))?;
-    String::from_utf8(bytes)
-        .map_err(|_| io_error(path, "expected UTF-8 text, found a byte that is not"))
+    crate::files::utf8_text(bytes).map_err(|e| MlnError::Parse {
+        file: path.to_string(),
+        line: e.line,
+        col: e.col,
+        expected: "UTF-8 text".into(),
+        found: format!(
+            "the byte 0x{:02X} (at byte {} of the file)",
+            e.byte, e.offset
+        ),
+    })
 }
 
 /// Writes `text` to `path` through a temporary file and a rename (see `crate::files`).

@@ -1,15 +1,15 @@
 //! One error type for the whole engine. Every variant renders as a single line so that a
 //! command-line caller can print it verbatim; file errors follow `file:line:col: expected X, found Y`.
 
-use crate::escape::escape_controls;
+use crate::escape::echo;
 use thiserror::Error;
 
 /// Everything that can go wrong in the engine. Never a panic.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum MlnError {
     /// A syntax or type error in a `.mln` or `.db` file; what was found is shown with its
-    /// control characters escaped.
-    #[error("{file}:{line}:{col}: expected {expected}, found {}", escape_controls(.found))]
+    /// control characters escaped and a long one cut to 120 characters.
+    #[error("{file}:{line}:{col}: expected {expected}, found {}", echo(.found))]
     Parse {
         file: String,
         line: usize,
@@ -19,7 +19,7 @@ pub enum MlnError {
     },
     /// Evidence that does not fit the declarations (only for atoms added through the API,
     /// which carry no position).
-    #[error("evidence: expected {expected}, found {}", escape_controls(.found))]
+    #[error("evidence: expected {expected}, found {}", echo(.found))]
     Evidence { expected: String, found: String },
     /// Exact inference refused because the query has too many worlds.
     #[error(

@@ -148,21 +148,20 @@ pub fn summary(path: &Path) -> Result<Summary, NotASession> {
     };
     let file = std::fs::File::open(path).map_err(|e| fail(format!("cannot read it: {e}")))?;
     let modified = file.metadata().and_then(|m| m.modified()).ok();
-    let mut lines = std::io::BufReader::new(file).lines().take(PEEK_LINES);
+    let mut lines = utf8_lines(std::io::BufReader::new(file)).take(PEEK_LINES);
     let first = match lines.next() {
-        Some(Ok(line)) => line,
-        Some(Err(_)) => return Err(fail("it is not UTF-8 text".into())),
+        Some(line) => line.map_err(fail)?,
         None => return Err(fail("it is empty".into())),
     };
     if !first.starts_with("format_version") {
         return Err(fail(format!(
             "its first line is `{}`, not `format_version = 1`",
-            crate::escape::escape_controls(first.trim())
+            crate::escape::echo(first.trim())
         )));
     }
     let mut in_progress = false;
     for line in lines {
-        let line = line.map_err(|_| fail("it is not UTF-8 text".into()))?;
+        let line = line.map_err(fail)?;
         if line.starts_with('[') {
             in_progress = line.trim() == "[progress]";
         } else if in_progress && let Some(value) = line.strip_prefix("episode = ") {
@@ -178,6 +177,45 @@ pub fn summary(path: &Path) -> Result<Summary, NotASession> {
         }
     }
     Err(fail("it has no [progress] table with an episode".into()))
+}
+
+/// The lines of `reader`, each as text or, for the first that is not UTF-8 (or cannot be
+/// read), why, naming the line, the column and the byte's offset in the file.
+fn utf8_lines(mut reader: impl BufRead) -> impl Iterator<Item = Result<String, String>> {
+    let (mut number, mut offset, mut failed) = (0usize, 0usize, false);
+    std::iter::from_fn(move || {
+        if failed {
+            return None;
+        }
+        let mut bytes = Vec::new();
+        let read = match reader.read_until(b'\n', &mut bytes) {
+            Ok(0) => return None,
+            Ok(n) => n,
+            Err(e) => {
+                failed = true;
+                return Some(Err(format!("cannot read it: {e}")));
+            }
+        };
+        number += 1;
+        let start = offset;
+        offset += read;
+        // as `BufRead::lines`: without its newline, and a carriage return before it
+        if bytes.last() == Some(&b'\n') {
+            bytes.pop();
+            if bytes.last() == Some(&b'\r') {
+                bytes.pop();
+            }
+        }
+        Some(crate::files::utf8_text(bytes).map_err(|e| {
+            failed = true;
+            format!(
+                "it is not UTF-8 text: line {number}, column {}, the byte 0x{:02X} at byte {} of the file",
+                e.col,
+                e.byte,
+                start + e.offset
+            )
+        }))
+    })
 }
 
 /// How long ago `then` was, in the largest whole unit: `just now`, `5 min ago`, `3 h ago`,

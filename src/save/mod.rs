@@ -50,11 +50,12 @@ pub fn write(path: &Path, text: &str) -> Result<(), FileError> {
 
 /// The session a file's text describes; `file` names it in errors.
 pub fn from_toml(text: &str, file: &str) -> Result<Session, SaveError> {
-    // what the file holds is echoed escaped: an ESC in a save cannot clear the terminal
+    // what the file holds is echoed escaped (an ESC in a save cannot clear the terminal)
+    // and cut (a value of 100,000 characters is shown by its first 120 and its length)
     let fail = |line: Option<usize>, message: String| SaveError {
         file: file.to_string(),
         line,
-        message: crate::escape::escape_controls(&message).into_owned(),
+        message: crate::escape::shorten(&crate::escape::escape_controls(&message)),
     };
     let f: SessionFile = toml::from_str(text).map_err(|e| {
         let line = e.span().map(|s| text[..s.start].matches('\n').count() + 1);
@@ -73,10 +74,13 @@ pub fn load(path: &Path) -> Result<Session, SaveError> {
         line: None,
         message: format!("cannot read the session: {e}"),
     })?;
-    let text = String::from_utf8(bytes).map_err(|_| SaveError {
+    let text = crate::files::utf8_text(bytes).map_err(|e| SaveError {
         file: file.clone(),
-        line: None,
-        message: "expected a session file in UTF-8 text".into(),
+        line: Some(e.line),
+        message: format!(
+            "column {}: expected a session file in UTF-8 text, found the byte 0x{:02X} (at byte {} of the file)",
+            e.col, e.byte, e.offset
+        ),
     })?;
     from_toml(&text, &file)
 }

@@ -293,6 +293,92 @@ fn a_layout_or_mln_that_is_no_text_file_is_refused() {
     std::fs::remove_dir_all(&d).unwrap();
 }
 
+/// A layout, a `.mln`, a `.db` or a session file with a byte that is not UTF-8 on its
+/// second line is refused at that line, its column and the byte's offset said.
+#[test]
+fn a_byte_that_is_not_utf8_is_placed_in_each_file() {
+    let d = dir("not-utf8-files");
+    let bad = |name: &str, text: &[u8]| {
+        let p = d.join(name);
+        std::fs::write(&p, text).unwrap();
+        p.to_str().unwrap().to_string()
+    };
+    let layout = bad("room.toml", b"name = \"r\"\nobjects = 3 # \xe9t\xff\n");
+    let o = sorter(&["run", "--layout", &layout]);
+    one_line_error(
+        &o,
+        "room.toml:2:15: cannot read layout: expected UTF-8 text, found the byte 0xE9 (at byte 25 of the file)",
+    );
+    let mln = bad("m.mln", b"P(t)\n1.0 P(\xffA)\n");
+    let out = d.join("out");
+    let out = out.to_str().unwrap();
+    let o = sorter(&["mln", "infer", "-i", &mln, "-r", out, "-q", "P"]);
+    one_line_error(
+        &o,
+        "m.mln:2:7: expected UTF-8 text, found the byte 0xFF (at byte 11 of the file)",
+    );
+    let db = bad("e.db", b"Smokes(Anna)\nSmokes(B\xc3)\n");
+    let o = sorter(&[
+        "mln", "infer", "-i", SMOKERS, "-e", &db, "-r", out, "-q", "Cancer",
+    ]);
+    one_line_error(
+        &o,
+        "e.db:2:9: expected UTF-8 text, found the byte 0xC3 (at byte 21 of the file)",
+    );
+    let session = bad("s.toml", b"format_version = 1\nseed = \"\xfe\"\n");
+    let o = sorter(&["run", "--load", &session, "--episodes", "0"]);
+    one_line_error(
+        &o,
+        "s.toml: not a saved session (it is not UTF-8 text: line 2, column 9, the byte 0xFE at byte 27 of the file)",
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+/// A value of 100,000 characters in a layout, a `.mln`, a `.db` or a session file is
+/// echoed by its first 120 characters and its length, on a line of at most 300.
+#[test]
+fn a_long_value_is_cut_with_its_length() {
+    let d = dir("long-values");
+    let long = "A".repeat(100_000);
+    // the value as the message quotes it, its quotes counted when they are part of it
+    let check = |o: &std::process::Output| {
+        one_line_error(o, " characters)");
+        assert!(text(&o.stderr).contains(" (10000"), "{}", text(&o.stderr));
+        assert!(
+            text(&o.stderr).contains(&"A".repeat(110)),
+            "{}",
+            text(&o.stderr)
+        );
+        assert!(
+            !text(&o.stderr).contains(&"A".repeat(121)),
+            "{}",
+            text(&o.stderr)
+        );
+        assert!(
+            text(&o.stderr).chars().count() <= 301,
+            "{}",
+            text(&o.stderr)
+        );
+    };
+    let out = d.join("out");
+    let out = out.to_str().unwrap();
+    let mln = file_in(&d, "m.mln", format!("P(t)\n1.0 P(x) {long}\n"));
+    check(&sorter(&["mln", "infer", "-i", &mln, "-r", out, "-q", "P"]));
+    let db = file_in(&d, "e.db", format!("Smokes(a{long})\n"));
+    check(&sorter(&[
+        "mln", "infer", "-i", SMOKERS, "-e", &db, "-r", out, "-q", "Cancer",
+    ]));
+    let layout = file_in(
+        &d,
+        "room.toml",
+        format!("name = \"r\"\nobjects = \"{long}\"\n"),
+    );
+    check(&sorter(&["run", "--layout", &layout]));
+    let session = file_in(&d, "s.toml", format!("{long}\n"));
+    check(&sorter(&["run", "--load", &session, "--episodes", "0"]));
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
 const SMOKERS: &str = "tests/data/mln/smokers.mln";
 
 #[test]
