@@ -2,20 +2,62 @@
 //! with mutations of real files (lines deleted, doubled, swapped, tokens and control
 //! characters spliced in, the file cut short). Whatever the input: no panic, and an error
 //! names the file and a line (a layout error also the key or table it is about), with no
-//! raw control character in it. From a fixed seed, so every run tries the same inputs:
-//! `CASES` per parser and kind of input (random, mutated): 10000 inputs per parser, a few
-//! seconds for all four in a release build.
+//! raw control character in it, and a line of at most some 300 characters (long values
+//! cut). From a fixed seed, so every run tries the same inputs: `cases()` per parser and
+//! kind of input (random, mutated), 10000 inputs per parser in CI, a few seconds for all
+//! four in a release build. At scale, `SORTER_FUZZ_CASES=N` runs N inputs per parser,
+//! and `--nocapture` shows each parser's slowest input as it is met:
+//! `SORTER_FUZZ_CASES=1000000 cargo test --release --test bad_input parsers_fuzz -- --nocapture`.
 
 use proptest::prelude::*;
 use sorter::domain::Layout;
 use sorter::mln::{Database, Mln, MlnError};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Instant;
 
-const CASES: u32 = 5000;
-const SAVE_CASES: u32 = CASES;
+/// Inputs per parser and kind: half of `SORTER_FUZZ_CASES`, 5000 without it.
+fn cases() -> u32 {
+    std::env::var("SORTER_FUZZ_CASES")
+        .ok()
+        .and_then(|n| n.parse::<u32>().ok())
+        .map_or(5000, |n| (n / 2).max(1))
+}
 
 fn config() -> ProptestConfig {
-    config_of(CASES)
+    config_of(cases())
 }
+
+/// The longest error line a parser may give: the message's 300 characters and the
+/// file's place before it.
+const LONGEST_LINE: usize = 340;
+
+/// Runs `check` on `text`, and shows the input when it is the slowest `parser` has met
+/// (in microseconds, kept in `slowest`).
+fn timed(
+    parser: &str,
+    slowest: &AtomicU64,
+    text: &str,
+    check: fn(&str) -> Result<(), TestCaseError>,
+) -> Result<(), TestCaseError> {
+    let start = Instant::now();
+    let result = check(text);
+    let micros = start.elapsed().as_micros() as u64;
+    if micros > slowest.fetch_max(micros, Ordering::Relaxed) {
+        let head: String = text.chars().take(60).collect();
+        eprintln!(
+            "{parser}: slowest input so far {micros} us, {} bytes: {head:?}",
+            text.len()
+        );
+    }
+    result
+}
+
+static SLOWEST: [AtomicU64; 4] = [
+    AtomicU64::new(0),
+    AtomicU64::new(0),
+    AtomicU64::new(0),
+    AtomicU64::new(0),
+];
 
 fn config_of(cases: u32) -> ProptestConfig {
     ProptestConfig {
@@ -154,6 +196,7 @@ fn check_layout(text: &str) -> Result<(), TestCaseError> {
     };
     let shown = e.to_string();
     prop_assert!(e.line >= 1 && e.col >= 1, "{shown}");
+    prop_assert!(shown.chars().count() <= LONGEST_LINE, "too long: {shown}");
     prop_assert!(
         !shown.chars().any(char::is_control),
         "raw control: {shown:?}"
@@ -173,6 +216,7 @@ fn check_layout(text: &str) -> Result<(), TestCaseError> {
 fn check_mln_error(result: Result<(), MlnError>, file: &str) -> Result<(), TestCaseError> {
     let Err(e) = result else { return Ok(()) };
     let shown = e.to_string();
+    prop_assert!(shown.chars().count() <= LONGEST_LINE, "too long: {shown}");
     prop_assert!(
         !shown.chars().any(char::is_control),
         "raw control: {shown:?}"
@@ -202,32 +246,35 @@ proptest! {
 
     #[test]
     fn layouts_random(text in random_text()) {
-        check_layout(&text)?;
+        timed("layout", &SLOWEST[0], &text, check_layout)?;
     }
 
     #[test]
     fn layouts_mutated(large in any::<bool>(), e in edits()) {
-        check_layout(&mutate(if large { LARGE } else { CLASSIC }, &e))?;
+        let text = mutate(if large { LARGE } else { CLASSIC }, &e);
+        timed("layout", &SLOWEST[0], &text, check_layout)?;
     }
 
     #[test]
     fn mln_random(text in random_text()) {
-        check_mln(&text)?;
+        timed(".mln", &SLOWEST[1], &text, check_mln)?;
     }
 
     #[test]
     fn mln_mutated(goto in any::<bool>(), e in edits()) {
-        check_mln(&mutate(if goto { GOTO_MLN } else { SMOKERS_MLN }, &e))?;
+        let text = mutate(if goto { GOTO_MLN } else { SMOKERS_MLN }, &e);
+        timed(".mln", &SLOWEST[1], &text, check_mln)?;
     }
 
     #[test]
     fn db_random(text in random_text()) {
-        check_db(&text)?;
+        timed(".db", &SLOWEST[2], &text, check_db)?;
     }
 
     #[test]
     fn db_mutated(goto in any::<bool>(), e in edits()) {
-        check_db(&mutate(if goto { GOTO_DB } else { SMOKERS_DB }, &e))?;
+        let text = mutate(if goto { GOTO_DB } else { SMOKERS_DB }, &e);
+        timed(".db", &SLOWEST[2], &text, check_db)?;
     }
 }
 
@@ -253,6 +300,7 @@ fn check_save(text: &str) -> Result<(), TestCaseError> {
     };
     let shown = e.to_string();
     prop_assert!(shown.starts_with("s.toml"), "{shown}");
+    prop_assert!(shown.chars().count() <= LONGEST_LINE, "too long: {shown}");
     prop_assert!(
         !shown.chars().any(char::is_control),
         "raw control: {shown:?}"
@@ -261,15 +309,16 @@ fn check_save(text: &str) -> Result<(), TestCaseError> {
 }
 
 proptest! {
-    #![proptest_config(config_of(SAVE_CASES))]
+    #![proptest_config(config())]
 
     #[test]
     fn saves_random(text in random_text()) {
-        check_save(&text)?;
+        timed("session", &SLOWEST[3], &text, check_save)?;
     }
 
     #[test]
     fn saves_mutated(e in edits()) {
-        check_save(&mutate(small_save(), &e))?;
+        let text = mutate(small_save(), &e);
+        timed("session", &SLOWEST[3], &text, check_save)?;
     }
 }
