@@ -12,8 +12,11 @@ use std::process::ExitCode;
 
 /// mimalloc: the experiments' structure searches allocate millions of small vectors, and
 /// the system allocator spent a quarter of their time (`perf`); results do not depend on it.
+/// An allocation it cannot make ends the process with one line and exit status 1 (see
+/// `sorter::out_of_memory`), not an abort.
 #[global_allocator]
-static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+static ALLOCATOR: sorter::out_of_memory::Exiting<mimalloc::MiMalloc> =
+    sorter::out_of_memory::Exiting(mimalloc::MiMalloc);
 
 fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
@@ -63,14 +66,20 @@ fn main() -> ExitCode {
         Some(Command::Explain(args)) => explain_command(args),
         Some(Command::Mln(args)) => sorter::mln::cli::run(&args.args)
             .map_err(|e| Failure::Message(e.to_string()))
-            .and_then(|summary| out(&format!("{summary}\n"))),
+            .and_then(|done| {
+                if let Some(stopped) = &done.stopped {
+                    say_err(&format!("sorter: {stopped}"));
+                }
+                out(&format!("{}\n", done.summary))
+            }),
         Some(Command::Serve(args)) => serve_command(args),
         None => tui_command(cli.tui),
     };
     match result {
         Ok(()) | Err(Failure::StdoutGone) => ExitCode::SUCCESS,
         Err(Failure::Message(message)) => {
-            say_err(&format!("sorter: {message}"));
+            // one readable line whatever the input: long echoed values are cut
+            say_err(&sorter::escape::shorten(&format!("sorter: {message}")));
             ExitCode::FAILURE
         }
     }

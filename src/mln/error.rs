@@ -1,15 +1,15 @@
 //! One error type for the whole engine. Every variant renders as a single line so that a
 //! command-line caller can print it verbatim; file errors follow `file:line:col: expected X, found Y`.
 
-use crate::escape::escape_controls;
+use crate::escape::echo;
 use thiserror::Error;
 
 /// Everything that can go wrong in the engine. Never a panic.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum MlnError {
     /// A syntax or type error in a `.mln` or `.db` file; what was found is shown with its
-    /// control characters escaped.
-    #[error("{file}:{line}:{col}: expected {expected}, found {}", escape_controls(.found))]
+    /// control characters escaped and a long one cut to 120 characters.
+    #[error("{file}:{line}:{col}: expected {expected}, found {}", echo(.found))]
     Parse {
         file: String,
         line: usize,
@@ -19,7 +19,7 @@ pub enum MlnError {
     },
     /// Evidence that does not fit the declarations (only for atoms added through the API,
     /// which carry no position).
-    #[error("evidence: expected {expected}, found {}", escape_controls(.found))]
+    #[error("evidence: expected {expected}, found {}", echo(.found))]
     Evidence { expected: String, found: String },
     /// Exact inference refused because the query has too many worlds.
     #[error(
@@ -38,6 +38,18 @@ pub enum MlnError {
         bytes: f64,
         cap: f64,
     },
+    /// A database refused at the line whose atom would take its memory past the cap.
+    #[error(
+        "{place}: evidence refused: {atoms} atoms with the text read would take about {} (more than {}); list fewer atoms",
+        show_bytes(*.bytes),
+        show_bytes(*.cap)
+    )]
+    DatabasePastMemory {
+        place: String,
+        atoms: usize,
+        bytes: f64,
+        cap: f64,
+    },
     /// Grounding refused before it starts: the ground clauses would not fit in memory.
     #[error(
         "grounding refused: {} ground clauses (about {}) exceed the limit of {limit}; raise it with --max-ground-clauses N",
@@ -49,6 +61,24 @@ pub enum MlnError {
         bytes: f64,
         limit: u64,
     },
+    /// A run that its time budget stopped before it had anything to give.
+    #[error(
+        "{what} stopped at its time budget of {seconds} s after {progress}, with nothing to write; raise --max-seconds"
+    )]
+    Stopped {
+        what: String,
+        seconds: f64,
+        progress: String,
+    },
+    /// Grounding refused before it starts: within `--max-ground-clauses`, but past the
+    /// memory the process may take.
+    #[error(
+        "grounding refused: {} ground clauses would take about {}, more than the {} this process may take; lower --max-ground-clauses or the domains",
+        show_count(*.clauses),
+        show_bytes(*.bytes),
+        show_bytes(*.cap)
+    )]
+    GroundingPastMemory { clauses: f64, bytes: f64, cap: f64 },
     /// The evidence (or a training database) contradicts a hard formula or a functional block.
     #[error("inconsistent: {0}")]
     Inconsistent(String),
