@@ -197,7 +197,7 @@ fn replays_survive_a_save_exactly() {
     );
     assert_eq!(loaded.traces(), s.traces());
     assert_eq!(loaded.current_trace(), s.current_trace());
-    let last = s.traces().last().unwrap();
+    let last = s.traces().back().unwrap();
     for r in &last.replay() {
         assert_eq!(loaded.explain_replayed(r), s.explain_replayed(r));
     }

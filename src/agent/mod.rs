@@ -14,7 +14,9 @@ pub use confidence::{
 pub use explain::{Arbitration, ModelWhy, QValue, Why, explain_decision, q_in_play};
 pub use kinds::{AgentKind, Controller, Phase};
 pub use session::{
+    DEFAULT_MAX_MEMORY, FORMAT_VERSION, HISTORY_ROW_BYTES, Invalid, NotKept, SessionFile,
+};
+pub use session::{
     DecisionStats, DecisionView, EpisodeRow, EpisodeTrace, ModelView, Refused, ReplayStep, Session,
     SessionConfig, StepReport, TraceStep, room_text,
 };
-pub use session::{FORMAT_VERSION, Invalid, SessionFile};

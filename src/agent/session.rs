@@ -19,18 +19,21 @@ use crate::rl::{QConfig, QLearner};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rustc_hash::FxHashMap;
+use std::collections::VecDeque;
 use std::fmt;
 use std::sync::Arc;
 
 mod decide;
 mod file;
 mod learn;
+mod memory;
 mod resume;
 mod trace;
 mod trace_file;
 
 use super::kinds::{AgentKind, Controller, Phase};
 pub use file::{FORMAT_VERSION, Invalid, SessionFile};
+pub use memory::{DEFAULT_MAX_MEMORY, HISTORY_ROW_BYTES, NotKept};
 pub use records::{DecisionStats, DecisionView, EpisodeRow, ModelView, Refused, StepReport};
 pub use trace::{EpisodeTrace, ReplayStep, TraceStep, room_text};
 
@@ -60,6 +63,10 @@ pub struct SessionConfig {
     /// Keep every episode's trace for replay (`Session::trace`). Read-only too; the
     /// experiments, which never replay, leave it off to save the memory.
     pub replays: bool,
+    /// Most bytes the history and the replays take together (`memory.rs`): the oldest
+    /// replays are dropped beyond it. Not saved: a loaded session takes the bound of the
+    /// program that loads it.
+    pub max_memory: usize,
 }
 
 impl SessionConfig {
@@ -81,6 +88,7 @@ impl SessionConfig {
             learn_from_rewards: true,
             explain: false,
             replays: true,
+            max_memory: DEFAULT_MAX_MEMORY,
         }
     }
 }
@@ -184,8 +192,13 @@ pub struct Session {
     optimal_return: f64,
     tally: Tally,
     history: Vec<EpisodeRow>,
-    /// The finished episodes' traces, by episode (those recorded: see `replays`).
-    traces: Vec<EpisodeTrace>,
+    /// The finished episodes' traces, by episode (those recorded: see `replays`), the
+    /// oldest dropped first beyond `max_memory`.
+    traces: VecDeque<EpisodeTrace>,
+    /// Bytes the traces take (`EpisodeTrace::heap_bytes`).
+    trace_bytes: usize,
+    /// The episodes below this one had their traces dropped to keep the bound.
+    replays_dropped: u32,
     /// The episode in progress, when it is recorded from its start.
     trace: Option<EpisodeTrace>,
     stats: DecisionStats,
@@ -219,7 +232,9 @@ impl Session {
             optimal_return: 0.0,
             tally: Tally::default(),
             history: Vec::new(),
-            traces: Vec::new(),
+            traces: VecDeque::new(),
+            trace_bytes: 0,
+            replays_dropped: 0,
             trace: None,
             stats: DecisionStats::default(),
             config,
@@ -270,6 +285,10 @@ impl Session {
         for t in self.traces.iter_mut().chain(self.trace.as_mut()) {
             t.episode += offset;
         }
+        if self.replays_dropped > 0 {
+            self.replays_dropped += offset;
+        }
+        self.keep_within_bound();
     }
 
     fn begin_episode(&mut self) {
@@ -339,8 +358,8 @@ impl Session {
             .ok()?;
         Some(&self.traces[i])
     }
-    /// Every recorded trace of a finished episode, in order.
-    pub fn traces(&self) -> &[EpisodeTrace] {
+    /// Every kept trace of a finished episode, in order.
+    pub fn traces(&self) -> &VecDeque<EpisodeTrace> {
         &self.traces
     }
     /// The episode in progress so far, when it is recorded.
@@ -592,7 +611,10 @@ impl Session {
         self.q.end_episode();
         self.phi_q.end_episode();
         self.history.push(row.clone());
-        self.traces.extend(self.trace.take());
+        match self.trace.take() {
+            Some(trace) => self.keep_trace(trace),
+            None => self.keep_within_bound(),
+        }
         self.episode += 1;
         self.begin_episode();
         row

@@ -9,8 +9,9 @@ use std::fmt::Write;
 pub enum ReplayError {
     #[error("expected an episode from 1 to {finished} (the finished episodes), found {found}")]
     NoSuchEpisode { found: u32, finished: u32 },
-    #[error("episode {0} was not recorded for replay (the save was made before replays were kept)")]
-    NotRecorded(u32),
+    /// Dropped to keep the session's memory bound, or never recorded.
+    #[error("{0}")]
+    NotKept(#[from] crate::agent::NotKept),
     #[error("expected a step from 1 to {steps} of episode {episode}, found {found}")]
     NoSuchStep {
         episode: u32,
@@ -35,7 +36,7 @@ pub fn explain_episode(
     }
     let trace = session
         .trace(episode - 1)
-        .ok_or(ReplayError::NotRecorded(episode))?;
+        .ok_or_else(|| session.not_kept(episode - 1))?;
     let steps = trace.replay();
     let row = &session.history()[episode as usize - 1];
     let mut out = format!(

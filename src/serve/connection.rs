@@ -208,6 +208,7 @@ impl Connection {
             saves: c.saves.clone(),
             idle: c.idle_timeout,
             unattended: c.limits.unattended(),
+            max_memory: c.limits.max_session_memory,
             input,
             frames: frames_tx,
             end: end_tx,

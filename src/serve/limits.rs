@@ -27,6 +27,10 @@ pub struct Limits {
     /// default speed and stops fast-forwarding.
     #[arg(long, default_value_t = 60, value_parser = seconds)]
     pub unattended: u64,
+    /// Bytes of history and replays each visitor's session keeps at most (a number, or
+    /// with K, M or G for KiB, MiB, GiB): beyond them its oldest replays are dropped.
+    #[arg(long, default_value = "16M", value_parser = size)]
+    pub max_session_memory: usize,
 }
 
 impl Default for Limits {
@@ -41,6 +45,7 @@ impl Default for Limits {
             max_startups_per_address: 2,
             log_max_bytes: 10_000_000,
             unattended: 60,
+            max_session_memory: DEFAULT_SESSION_MEMORY,
         }
     }
 }
@@ -54,6 +59,10 @@ impl Limits {
         Duration::from_secs(self.unattended)
     }
 }
+
+/// Each visitor's bound on history and replays (`--max-session-memory`): 16 MiB, so that
+/// the 16 sessions the server admits by default hold 256 MiB of them at most.
+pub const DEFAULT_SESSION_MEMORY: usize = 16 << 20;
 
 /// The longest time limit taken (a week): longer ones would overflow the clock.
 const MAX_SECONDS: u64 = 7 * 24 * 3600;
@@ -80,6 +89,35 @@ fn count(s: &str) -> Result<usize, String> {
         0 => Err("expected at least 1".into()),
         n => usize::try_from(n).map_err(|_| "too large".to_string()),
     }
+}
+
+/// A size in bytes, or in KiB, MiB or GiB with K, M or G after it; at least 64 KiB (a few
+/// episodes' replays).
+fn size(s: &str) -> Result<usize, String> {
+    let (digits, unit) = match s.strip_suffix(['K', 'M', 'G']) {
+        Some(d) => (d, &s[d.len()..]),
+        None => (s, ""),
+    };
+    let shift = match unit {
+        "K" => 10,
+        "M" => 20,
+        "G" => 30,
+        _ => 0,
+    };
+    let bytes = whole(digits)
+        .ok()
+        .and_then(|n| n.checked_mul(1 << shift))
+        .and_then(|n| usize::try_from(n).ok())
+        .ok_or_else(|| {
+            format!(
+                "expected a size in bytes, or with K, M or G (16M), found `{}`",
+                crate::escape::escape_controls(s)
+            )
+        })?;
+    if bytes < 64 << 10 {
+        return Err(format!("expected at least 64K, found `{s}`"));
+    }
+    Ok(bytes)
 }
 
 /// At least a few lines fit in a log before it rotates.
@@ -224,6 +262,18 @@ mod tests {
         ] {
             assert!(MaxStartups::parse(bad).is_err(), "{bad}");
         }
+    }
+
+    #[test]
+    fn serve_session_memory_reads_sizes_with_their_units() {
+        assert_eq!(size("16M"), Ok(16 << 20));
+        assert_eq!(size("65536"), Ok(64 << 10));
+        assert_eq!(size("2G"), Ok(2 << 30));
+        assert_eq!(size("64K"), Ok(64 << 10));
+        for bad in ["", "M", "16 M", "16MB", "-1M", "1K", "99999999999G"] {
+            assert!(size(bad).is_err(), "{bad}");
+        }
+        assert_eq!(Limits::default().max_session_memory, DEFAULT_SESSION_MEMORY);
     }
 
     #[test]

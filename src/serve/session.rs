@@ -146,6 +146,8 @@ pub struct Start {
     /// No key for this long and the session is unattended: it slows to the default speed
     /// and stops fast-forwarding.
     pub unattended: Duration,
+    /// Bytes of history and replays the session keeps at most (`--max-session-memory`).
+    pub max_memory: usize,
     pub input: Receiver<ToSession>,
     pub frames: tokio::sync::mpsc::Sender<Vec<u8>>,
     /// The last words to the client (the goodbye line), sent once the session is over.
@@ -169,6 +171,7 @@ pub fn run(start: Start) {
         saves,
         idle,
         unattended,
+        max_memory,
         input,
         frames,
         end,
@@ -191,6 +194,7 @@ pub fn run(start: Start) {
         frames,
         typed,
         unattended,
+        max_memory,
     };
     let (outcome, saved) = guarded(|| session(&pty, options, &folder, idle, link, state.clone()))
         .unwrap_or_else(|panic| (Err(format!("panic: {panic}")), Saved::Nothing));
@@ -260,6 +264,7 @@ struct Link {
     frames: tokio::sync::mpsc::Sender<Vec<u8>>,
     typed: Arc<AtomicUsize>,
     unattended: Duration,
+    max_memory: usize,
 }
 
 /// Where a session's work is once it ended.
@@ -311,6 +316,7 @@ fn session(
         frames,
         typed,
         unattended,
+        max_memory,
     } = link;
     let ascii = options.ascii;
     let autosave = autosave_in(folder);
@@ -326,6 +332,7 @@ fn session(
     } else {
         App::new(options)
     };
+    app.session.set_max_memory(max_memory);
     app.theme = pty.theme(ascii);
     let mut sink = FrameSink {
         buf: Vec::with_capacity(1 << 16),

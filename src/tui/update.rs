@@ -424,10 +424,7 @@ fn open_replay(app: &mut App, wrong_only: bool, selected: usize) {
             app.refresh_why();
         }
         Some(e) => {
-            app.message = format!(
-                "episode {} was not recorded for replay (a save from before replays)",
-                e + 1
-            );
+            app.message = app.session.not_kept(e).to_string();
             app.overlay = Some(list);
         }
         None => app.overlay = Some(list),

@@ -119,9 +119,17 @@ pub struct ProgressFile {
     pub models_version: String,
     pub unlearned_bonuses: u32,
     pub learnings: u32,
+    /// The episodes below this one had their replays dropped to keep the session's memory
+    /// bound (none: 0, and the key is left out).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub replays_dropped: u32,
     /// The teacher's Phi reading in force ("" for none).
     pub binding: String,
     pub pending_phi: Option<PendingFile>,
+}
+
+fn is_zero(n: &u32) -> bool {
+    *n == 0
 }
 
 #[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]

@@ -387,6 +387,7 @@ impl Session {
             models_version: text(self.models_version),
             unlearned_bonuses: self.unlearned_bonuses,
             learnings: self.learnings,
+            replays_dropped: self.replays_dropped,
             binding: self
                 .binding
                 .map_or(String::new(), |t| self.env.state().thing_name(t)),
@@ -418,8 +419,9 @@ impl Session {
             .collect::<Result<Vec<_>, _>>()?;
         let versions = (earlier_models.len() + usize::from(f.models.is_some())) as u32;
         let (traces, trace) = replays_of(f, &layout, versions, room)?;
+        let trace_bytes = traces.iter().map(EpisodeTrace::heap_bytes).sum();
         let st = &f.streams;
-        Ok(Session {
+        let mut session = Session {
             env: Env::resume(
                 layout.clone(),
                 room,
@@ -456,11 +458,15 @@ impl Session {
             optimal_return: p.optimal_return,
             tally: tally_of(&f.episode_so_far, &layout)?,
             history,
-            traces,
+            traces: traces.into(),
+            trace_bytes,
+            replays_dropped: p.replays_dropped,
             trace,
             stats: stats_of(&f.decisions)?,
             config,
-        })
+        };
+        session.keep_within_bound();
+        Ok(session)
     }
 }
 
@@ -602,6 +608,7 @@ fn config_of(c: &ConfigFile, layout: &Layout) -> Result<SessionConfig, Invalid> 
         learn_from_rewards: c.learn_from_rewards,
         explain: false,
         replays: true,
+        max_memory: DEFAULT_MAX_MEMORY,
     })
 }
 

@@ -153,7 +153,8 @@ impl EpisodeTrace {
             .collect()
     }
 
-    /// Bytes this trace holds, counting its heap parts (what `--replays` costs in memory).
+    /// Bytes this trace holds, counting its heap parts (what `--replays` costs in memory):
+    /// by the lengths, so that a trace read from a file counts as the one written.
     pub fn heap_bytes(&self) -> usize {
         use std::mem::size_of;
         let view = |d: &DecisionView| {
@@ -162,7 +163,7 @@ impl EpisodeTrace {
                     .iter()
                     .map(|m| {
                         size_of::<super::ModelView>()
-                            + m.distribution.capacity() * size_of::<(Action, f64)>()
+                            + m.distribution.len() * size_of::<(Action, f64)>()
                     })
                     .sum::<usize>()
         };
@@ -172,7 +173,7 @@ impl EpisodeTrace {
                 .iter()
                 .map(|s| {
                     size_of::<TraceStep>()
-                        + s.q.capacity() * size_of::<(Action, f64, u32)>()
+                        + s.q.len() * size_of::<(Action, f64, u32)>()
                         + s.decision.as_ref().map_or(0, view)
                 })
                 .sum::<usize>()

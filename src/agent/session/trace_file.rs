@@ -82,15 +82,26 @@ pub(super) fn replays_of(
     let traces = each_of(&f.replays, "replays", |_, r, at| {
         trace_of(r, layout, versions, at)
     })?;
+    if p.replays_dropped > p.episode {
+        return Err(Invalid::new(
+            "progress.replays_dropped",
+            format!(
+                "expected at most the episodes finished ({}), found {}",
+                p.episode, p.replays_dropped
+            ),
+        ));
+    }
     let out_of_order = |i: usize| {
-        traces[i].episode >= p.episode || (i > 0 && traces[i].episode <= traces[i - 1].episode)
+        traces[i].episode >= p.episode
+            || traces[i].episode < p.replays_dropped
+            || (i > 0 && traces[i].episode <= traces[i - 1].episode)
     };
     if let Some(i) = (0..traces.len()).find(|&i| out_of_order(i)) {
         return Err(Invalid::new(
             &format!("replays[{i}].episode"),
             format!(
-                "expected finished episodes in order (below {}), found {}",
-                p.episode, traces[i].episode
+                "expected finished episodes in order (from {}, the first whose replay is kept, to below {}), found {}",
+                p.replays_dropped, p.episode, traces[i].episode
             ),
         ));
     }

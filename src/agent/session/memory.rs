@@ -1,0 +1,185 @@
+//! The bound on a session's memory. Of what a session keeps, two parts grow with every
+//! episode however long it runs: the history (one `EpisodeRow` per finished episode) and
+//! the replays (one `EpisodeTrace` per episode, with every step's decision). Together they
+//! are held under `SessionConfig::max_memory`: when a finished episode's trace takes them
+//! over it, the oldest replays are dropped, first to last, and the episode numbers they
+//! covered are remembered so that replay and `explain` can say the episode is no longer
+//! kept. The history is never dropped (the CSV and the plots read it): it costs
+//! [`HISTORY_ROW_BYTES`] an episode, so that a bound of [`DEFAULT_MAX_MEMORY`] holds the
+//! history of some 400,000 episodes. What the robot has learned (the Q-tables, the
+//! examples, the models) is not counted: it is the session itself, and the examples are
+//! bounded by `MAX_EARNED`.
+
+use super::{EpisodeRow, EpisodeTrace, Session};
+
+/// The default bound on the history and the replays of a session together: 32 MiB, some
+/// 2,500 episodes of IF's replays in the paper's room (about 12 KB an episode, 800 bytes
+/// a step) or 500 of Q's in the eight-and-four room while it still wanders.
+pub const DEFAULT_MAX_MEMORY: usize = 32 << 20;
+
+/// Bytes one episode's row of the history takes.
+pub const HISTORY_ROW_BYTES: usize = std::mem::size_of::<EpisodeRow>();
+
+/// Why an episode cannot be replayed.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum NotKept {
+    /// Its replay was dropped to keep the session under its memory bound.
+    #[error(
+        "episode {0} is no longer kept for replay: the session keeps the replays of its latest episodes within its memory bound ({mib:.1} MiB with the history; the latest {2} episodes are kept)",
+        mib = *.1 as f64 / f64::from(1 << 20)
+    )]
+    Dropped(u32, usize, usize),
+    /// It was never recorded (a save from before replays, or the episodes of the room a
+    /// session was transferred from).
+    #[error("episode {0} was not recorded for replay (a save from before replays were kept)")]
+    NotRecorded(u32),
+}
+
+impl Session {
+    /// Keeps the history and the replays within the session's memory bound, dropping the
+    /// oldest replays first (the one in progress is never dropped: it is at most one
+    /// episode's `step_cap` steps).
+    pub(super) fn keep_within_bound(&mut self) {
+        let history = self.history.len() * HISTORY_ROW_BYTES;
+        while self.trace_bytes + history > self.config.max_memory {
+            let Some(t) = self.traces.pop_front() else {
+                break;
+            };
+            self.trace_bytes -= t.heap_bytes();
+            self.replays_dropped = self.replays_dropped.max(t.episode + 1);
+        }
+    }
+
+    /// A finished episode's trace, kept for replay within the bound.
+    pub(super) fn keep_trace(&mut self, mut trace: EpisodeTrace) {
+        trace.steps.shrink_to_fit();
+        for step in &mut trace.steps {
+            step.q.shrink_to_fit();
+        }
+        self.trace_bytes += trace.heap_bytes();
+        self.traces.push_back(trace);
+        self.keep_within_bound();
+    }
+
+    /// Bounds the history and the replays by `bytes` from now on (`sorter serve
+    /// --max-session-memory`), dropping the oldest replays at once if they are over it.
+    pub fn set_max_memory(&mut self, bytes: usize) {
+        self.config.max_memory = bytes;
+        self.keep_within_bound();
+    }
+
+    /// Bytes the history and the kept replays take now (what the bound holds down).
+    pub fn bounded_bytes(&self) -> usize {
+        self.history.len() * HISTORY_ROW_BYTES + self.trace_bytes
+    }
+
+    /// Episodes before this one had their replays dropped to keep the bound (0: none).
+    pub fn replays_dropped(&self) -> u32 {
+        self.replays_dropped
+    }
+
+    /// Why the finished episode `episode` (0-based) has no trace to replay.
+    pub fn not_kept(&self, episode: u32) -> NotKept {
+        if episode < self.replays_dropped {
+            NotKept::Dropped(episode + 1, self.config.max_memory, self.traces.len())
+        } else {
+            NotKept::NotRecorded(episode + 1)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::agent::{AgentKind, SessionConfig};
+    use crate::domain::{Layout, StartMode};
+
+    fn run(max_memory: usize, episodes: u32) -> Session {
+        let mut config = SessionConfig::new(Layout::classic(), AgentKind::If, StartMode::Random, 7);
+        config.max_memory = max_memory;
+        crate::experiment::run(config, episodes, &mut |_, _| {}).unwrap()
+    }
+
+    #[test]
+    fn the_oldest_replays_are_dropped_beyond_the_bound_and_no_decision_changes() {
+        let bound = 256 << 10;
+        let bounded = run(bound, 200);
+        let whole = run(usize::MAX, 200);
+        assert_eq!(bounded.history(), whole.history());
+        assert!(
+            bounded.bounded_bytes() <= bound,
+            "{}",
+            bounded.bounded_bytes()
+        );
+        assert!(
+            whole.bounded_bytes() > bound,
+            "the test must cross the bound"
+        );
+        let first = bounded.traces().front().unwrap().episode;
+        assert_eq!(first, bounded.replays_dropped());
+        assert!(first > 0);
+        // the kept ones are the latest, whole and equal to the unbounded session's
+        let kept: Vec<_> = bounded.traces().iter().collect();
+        assert_eq!(kept.len() as u32, bounded.episode() - first);
+        for t in kept {
+            assert_eq!(Some(t), whole.trace(t.episode));
+        }
+        assert!(bounded.trace(first - 1).is_none());
+        let said = bounded.not_kept(0).to_string();
+        assert!(
+            said.starts_with("episode 1 is no longer kept for replay"),
+            "{said}"
+        );
+        assert_eq!(
+            whole.not_kept(0),
+            NotKept::NotRecorded(1),
+            "an episode never dropped is said not recorded"
+        );
+    }
+
+    #[test]
+    fn a_lower_bound_set_later_drops_at_once_and_a_save_keeps_what_was_dropped() {
+        let mut s = run(usize::MAX, 60);
+        s.set_max_memory(64 << 10);
+        assert!(s.bounded_bytes() <= 64 << 10);
+        let dropped = s.replays_dropped();
+        assert!(dropped > 0);
+        let text = crate::save::to_toml(&s);
+        let mut loaded = crate::save::from_toml(&text, "s.toml").unwrap();
+        assert_eq!(loaded.replays_dropped(), dropped);
+        // a loaded session takes its loader's bound, and keeps what it can under it
+        loaded.set_max_memory(64 << 10);
+        assert!(crate::save::to_toml(&loaded) == text);
+    }
+
+    #[test]
+    fn replays_before_the_dropped_mark_are_refused() {
+        let mut s = run(usize::MAX, 30);
+        s.set_max_memory(64 << 10);
+        let text = crate::save::to_toml(&s);
+        let n = s.replays_dropped();
+        let bad = text.replacen(
+            &format!("replays_dropped = {n}"),
+            &format!("replays_dropped = {}", n + 1),
+            1,
+        );
+        let e = crate::save::from_toml(&bad, "s.toml")
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(
+            e.contains("replays[0].episode: expected finished episodes in order"),
+            "{e}"
+        );
+        let past = format!("replays_dropped = {}", s.episode() + 1);
+        let bad = text.replacen(&format!("replays_dropped = {n}"), &past, 1);
+        let e = crate::save::from_toml(&bad, "s.toml")
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(
+            e.contains("progress.replays_dropped: expected at most"),
+            "{e}"
+        );
+    }
+}
