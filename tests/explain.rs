@@ -202,7 +202,8 @@ fn replays_survive_a_save_exactly() {
         assert_eq!(loaded.explain_replayed(r), s.explain_replayed(r));
     }
     // a replay line that breaks the room's rules is refused with its place
-    let at = text.find("steps = [\"teacher ").unwrap() + "steps = [\"teacher ".len();
+    let first = "steps = [\n    \"teacher ";
+    let at = text.find(first).unwrap() + first.len();
     let bad = format!("{}9{}", &text[..at], &text[at + 1..]);
     sorter::save::write(&path, &bad).unwrap();
     let Err(e) = sorter::save::load(&path) else {
@@ -210,7 +211,10 @@ fn replays_survive_a_save_exactly() {
     };
     let e = e.to_string();
     assert!(
-        e.contains("replays[0].steps[0]") && e.contains("expected an option"),
+        e.contains(&format!(
+            ":{}: replays[0].steps[0]",
+            text[..at].lines().count()
+        )) && e.contains("expected an option"),
         "{e}"
     );
     std::fs::remove_dir_all(&dir).unwrap();

@@ -23,6 +23,8 @@ use std::collections::VecDeque;
 use std::fmt;
 use std::sync::Arc;
 
+mod checks;
+mod compact;
 mod decide;
 mod file;
 mod learn;
@@ -199,6 +201,8 @@ pub struct Session {
     trace_bytes: usize,
     /// The episodes below this one had their traces dropped to keep the bound.
     replays_dropped: u32,
+    /// The first rows of the history were in the room this session was taught in.
+    earlier_rows: u32,
     /// The episode in progress, when it is recorded from its start.
     trace: Option<EpisodeTrace>,
     stats: DecisionStats,
@@ -235,6 +239,7 @@ impl Session {
             traces: VecDeque::new(),
             trace_bytes: 0,
             replays_dropped: 0,
+            earlier_rows: 0,
             trace: None,
             stats: DecisionStats::default(),
             config,
@@ -272,10 +277,14 @@ impl Session {
     }
 
     /// Puts the episodes of the session this one was transferred from before its own
-    /// (numbered after them), so that its history reads from the first taught episode.
+    /// (numbered after them), so that its history reads from the first taught episode;
+    /// the session's own count of episodes moves on with it, so that its save agrees.
     pub fn prepend_history(&mut self, earlier: &[EpisodeRow]) {
         let mut rows = earlier.to_vec();
         let offset = rows.len() as u32;
+        self.episode += offset;
+        self.train_until += offset;
+        self.earlier_rows += offset;
         rows.extend(self.history.drain(..).map(|r| EpisodeRow {
             episode: r.episode + offset,
             ..r

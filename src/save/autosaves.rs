@@ -156,8 +156,9 @@ pub fn summary(path: &Path) -> Result<Summary, NotASession> {
     };
     if !first.starts_with("format_version") {
         return Err(fail(format!(
-            "its first line is `{}`, not `format_version = 1`",
-            crate::escape::escape_controls(first.trim())
+            "its first line is `{}`, not `format_version = {}`",
+            crate::escape::escape_controls(first.trim()),
+            crate::agent::FORMAT_VERSION
         )));
     }
     let mut in_progress = false;
@@ -290,7 +291,7 @@ mod tests {
         let e = summary(&cargo).unwrap_err();
         assert!(
             e.to_string()
-                .ends_with("Cargo.toml: not a saved session (its first line is `[package]`, not `format_version = 1`); session files are what `s` in the app or `sorter run --save` writes"),
+                .ends_with("Cargo.toml: not a saved session (its first line is `[package]`, not `format_version = 2`); session files are what `s` in the app or `sorter run --save` writes"),
             "{e}"
         );
         let listed = listing(&dir).unwrap();

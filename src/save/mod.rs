@@ -13,8 +13,10 @@ use crate::domain::Layout;
 use crate::files::FileError;
 use std::path::Path;
 
-/// Largest session file read (a session of 1000 episodes takes well under 1 MB).
-const MAX_SAVE_BYTES: u64 = 256 << 20;
+/// Largest session file read, and so written (`write` refuses a longer text): a session's
+/// replays and history are bounded (`SessionConfig::max_memory`), and what else grows is
+/// the Q-tables, a line per state met.
+pub const MAX_SAVE_BYTES: u64 = 256 << 20;
 /// Where the app saves by default and autosaves.
 pub const SAVES_DIR: &str = "saves";
 pub const AUTOSAVE: &str = "saves/autosave.toml";
@@ -29,9 +31,10 @@ pub struct SaveError {
     pub message: String,
 }
 
-/// The session as the text of a session file.
+/// The session as the text of a session file, every list one entry to a line (so that
+/// each line of the history, of a Q-table and of a replay has its own line number).
 pub fn to_toml(session: &Session) -> String {
-    toml::to_string(&session.to_file()).expect("a session file is plain TOML")
+    toml::to_string_pretty(&session.to_file()).expect("a session file is plain TOML")
 }
 
 /// Writes the session to `path` atomically (temp file, fsync, rename): an interrupted save
@@ -40,8 +43,20 @@ pub fn save(path: &Path, session: &Session) -> Result<(), FileError> {
     write(path, &to_toml(session))
 }
 
-/// Writes a session file's text as `save` does, creating its folder (`saves/`) if need be.
+/// Writes a session file's text as `save` does, creating its folder (`saves/`) if need be;
+/// a text longer than a load reads is refused and nothing is written.
 pub fn write(path: &Path, text: &str) -> Result<(), FileError> {
+    write_within(path, text, MAX_SAVE_BYTES)
+}
+
+/// `write` with the longest text `max` (the tests lower it).
+pub fn write_within(path: &Path, text: &str, max: u64) -> Result<(), FileError> {
+    if text.len() as u64 > max {
+        return Err(FileError::Io(std::io::Error::other(format!(
+            "the session's text is {} bytes, over the {max} a load reads: nothing was written",
+            text.len()
+        ))));
+    }
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)?;
     }
@@ -104,6 +119,7 @@ fn line_of(text: &str, key: &str) -> Option<usize> {
                 (at..lines.len())
                     .filter(|&l| lines[l].trim() == header)
                     .nth(i)
+                    .or_else(|| array_entry(&lines, at, name, i))
             }
             None => {
                 let header = format!("[{path}]");
@@ -119,4 +135,20 @@ fn line_of(text: &str, key: &str) -> Option<usize> {
         prefix = path;
     }
     Some(at + 1)
+}
+
+/// The line of entry `i` of the array `name = [` at or after line `at`: written one entry
+/// to a line after its opening line (or all on that line when it has one entry).
+fn array_entry(lines: &[&str], at: usize, name: &str, i: usize) -> Option<usize> {
+    let open = (at..lines.len()).find(|&l| {
+        lines[l]
+            .trim_start()
+            .strip_prefix(name)
+            .is_some_and(|r| r.trim_start().starts_with('='))
+    })?;
+    if lines[open].trim_end().ends_with('[') {
+        Some(open + 1 + i).filter(|&l| l < lines.len())
+    } else {
+        Some(open)
+    }
 }

@@ -9,8 +9,9 @@ use crate::mln::StructureOptions;
 use crate::rl::QConfig;
 use serde::{Deserialize, Serialize};
 
-/// The session file format this sorter writes and reads.
-pub const FORMAT_VERSION: u32 = 1;
+/// The session file format this sorter writes: 2, whose history and Q-tables are compact
+/// lines (`compact.rs`). It reads format 1 too (the same file with those as tables).
+pub const FORMAT_VERSION: u32 = 2;
 
 /// A part of a session file that does not fit the rest: the key it sits at (a dotted path
 /// with array indices, `history[3].frac_pi`) and what was expected.
@@ -55,7 +56,12 @@ pub struct SessionFile {
     pub phi_q: QFile,
     pub data: DataFile,
     pub models: Option<ModelsFile>,
+    /// Format 1's history, a table per finished episode (format 2 leaves it empty).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub history: Vec<EpisodeRow>,
+    /// Format 2's history, a line per finished episode (`compact::history_line`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub episodes: Vec<String>,
     /// The models learned before `models`, oldest first: what replay explains the earlier
     /// episodes' decisions with.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -123,6 +129,10 @@ pub struct ProgressFile {
     /// bound (none: 0, and the key is left out).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub replays_dropped: u32,
+    /// The first rows of the history were episodes in the room the session was taught in
+    /// (`sorter run --train-layout`), checked against no room (none: 0, left out).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub earlier_rows: u32,
     /// The teacher's Phi reading in force ("" for none).
     pub binding: String,
     pub pending_phi: Option<PendingFile>,
@@ -194,9 +204,13 @@ pub struct StatsFile {
 #[serde(deny_unknown_fields)]
 pub struct QFile {
     pub epsilon: f64,
-    /// One row per state met, sorted by key, so that the file does not depend on a hash
-    /// map's order.
+    /// Format 1: one row per state met, sorted by key, so that the file does not depend on
+    /// a hash map's order.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub rows: Vec<QRowFile>,
+    /// Format 2: the same rows as lines (`compact::q_file`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub table: Vec<String>,
 }
 
 #[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]

@@ -2,10 +2,11 @@
 //! exactly where it stopped. The models' output cache is left out: it is a pure function of
 //! the models and is refilled as states are met.
 
+use super::compact;
 use super::file::*;
 use super::trace_file::{replays_of, trace_file};
 use super::*;
-use crate::domain::{Colour, MAX_ACTIONS};
+use crate::domain::Colour;
 use crate::instruct::{LearnedMln, PhiBinding, PiModel};
 
 fn text<T: fmt::Display>(x: T) -> String {
@@ -215,52 +216,6 @@ fn mln_of(f: &MlnFile, critic: bool, key: &str) -> Result<LearnedMln, Invalid> {
         .map_err(|e| Invalid::new(&format!("{key}.mln"), e.to_string()))
 }
 
-fn q_file(q: &QLearner) -> QFile {
-    QFile {
-        epsilon: q.epsilon(),
-        rows: q
-            .rows()
-            .into_iter()
-            .map(|(key, q, visits)| QRowFile {
-                key: text(key),
-                q: q.to_vec(),
-                visits: visits.to_vec(),
-            })
-            .collect(),
-    }
-}
-
-fn q_of(f: &QFile, config: QConfig, layout: &Layout, key: &str) -> Result<QLearner, Invalid> {
-    probability(f.epsilon, &format!("{key}.epsilon"))?;
-    let options = 2 + layout.objects + layout.baskets;
-    let mut rows = Vec::with_capacity(f.rows.len());
-    for (i, r) in f.rows.iter().enumerate() {
-        let at = format!("{key}.rows[{i}]");
-        let k: u128 = number(&r.key, &format!("{at}.key"), "a packed state key")?;
-        let (Ok(q), Ok(visits)) = (
-            <[f64; MAX_ACTIONS]>::try_from(r.q.as_slice()),
-            <[u32; MAX_ACTIONS]>::try_from(r.visits.as_slice()),
-        ) else {
-            return Err(Invalid::new(
-                &at,
-                format!("expected {MAX_ACTIONS} values in q and in visits"),
-            ));
-        };
-        if let Some(a) = (options..MAX_ACTIONS).find(|&a| visits[a] != 0 || q[a] != config.initial)
-        {
-            return Err(Invalid::new(
-                &at,
-                format!(
-                    "has a value for option {a}, but the layout has only {options} options (Goto to {} things)",
-                    options - 2
-                ),
-            ));
-        }
-        rows.push((k, q, visits));
-    }
-    Ok(QLearner::resume(config, f.epsilon, rows))
-}
-
 fn pi_example_file(e: &PiExample) -> PiExampleFile {
     PiExampleFile {
         state: state_file(&e.state),
@@ -304,26 +259,6 @@ pub(super) fn each_of<F, T>(
         .collect()
 }
 
-fn row_of(f: &EpisodeRow, seed: u64, index: usize, key: &str) -> Result<EpisodeRow, Invalid> {
-    if f.episode as usize != index {
-        return Err(Invalid::new(
-            &format!("{key}.episode"),
-            format!(
-                "expected {index} (the rows in episode order), found {}",
-                f.episode
-            ),
-        ));
-    }
-    for (name, x) in [
-        ("frac_pi", f.frac_pi),
-        ("frac_phi", f.frac_phi),
-        ("frac_q", f.frac_q),
-    ] {
-        probability(x, &format!("{key}.{name}"))?;
-    }
-    Ok(EpisodeRow { seed, ..f.clone() })
-}
-
 fn count_text(xs: [u64; 3]) -> [String; 3] {
     xs.map(text)
 }
@@ -363,11 +298,12 @@ impl Session {
                 wins: count_text(self.stats.wins),
                 tie_wins: count_text(self.stats.tie_wins),
             },
-            q: q_file(&self.q),
-            phi_q: q_file(&self.phi_q),
+            q: compact::q_file(&self.q),
+            phi_q: compact::q_file(&self.phi_q),
             data: data_file(&self.data),
             models: self.models.as_ref().map(models_file),
-            history: self.history.clone(),
+            history: Vec::new(),
+            episodes: self.history.iter().map(compact::history_line).collect(),
             earlier_models: self.earlier_models.iter().map(|m| models_file(m)).collect(),
             replays: self.traces.iter().map(trace_file).collect(),
             replay_so_far: self.trace.as_ref().map(trace_file),
@@ -388,6 +324,7 @@ impl Session {
             unlearned_bonuses: self.unlearned_bonuses,
             learnings: self.learnings,
             replays_dropped: self.replays_dropped,
+            earlier_rows: self.earlier_rows,
             binding: self
                 .binding
                 .map_or(String::new(), |t| self.env.state().thing_name(t)),
@@ -411,14 +348,16 @@ impl Session {
         let episode = super::after_training(p.episode, p.train_until);
         let schedule = schedule_of(&f.block, &layout, config.start, episode)?;
         let binding = binding_of(&p.binding, &room)?;
-        let history = each_of(&f.history, "history", |i, r, at| row_of(r, seed, i, at))?;
         let earlier_models = f
             .earlier_models
             .iter()
-            .map(|m| models_of(m).map(Arc::new))
+            .enumerate()
+            .map(|(k, m)| models_of(m, &format!("earlier_models[{k}]")).map(Arc::new))
             .collect::<Result<Vec<_>, _>>()?;
         let versions = (earlier_models.len() + usize::from(f.models.is_some())) as u32;
         let (traces, trace) = replays_of(f, &layout, versions, room)?;
+        let traces = VecDeque::from(traces);
+        let history = super::checks::rows_of(f, &layout, seed, &traces)?;
         let trace_bytes = traces.iter().map(EpisodeTrace::heap_bytes).sum();
         let st = &f.streams;
         let mut session = Session {
@@ -435,10 +374,14 @@ impl Session {
                 config.teacher,
                 resumed_stream(seed, STREAM_TEACHER, &st.teacher, "streams.teacher")?,
             ),
-            q: q_of(&f.q, config.q, &layout, "q")?,
-            phi_q: q_of(&f.phi_q, config.q, &layout, "phi_q")?,
+            q: compact::q_of(&f.q, f.format_version, config.q, &layout, "q")?,
+            phi_q: compact::q_of(&f.phi_q, f.format_version, config.q, &layout, "phi_q")?,
             data: data_of(&f.data, &layout)?,
-            models: f.models.as_ref().map(models_of).transpose()?,
+            models: f
+                .models
+                .as_ref()
+                .map(|m| models_of(m, "models"))
+                .transpose()?,
             earlier_models,
             data_version: number(&p.data_version, "progress.data_version", "a count")?,
             models_version: number(&p.models_version, "progress.models_version", "a count")?,
@@ -458,9 +401,10 @@ impl Session {
             optimal_return: p.optimal_return,
             tally: tally_of(&f.episode_so_far, &layout)?,
             history,
-            traces: traces.into(),
+            traces,
             trace_bytes,
             replays_dropped: p.replays_dropped,
+            earlier_rows: p.earlier_rows,
             trace,
             stats: stats_of(&f.decisions)?,
             config,
@@ -546,23 +490,24 @@ fn data_file(d: &TrainingData) -> DataFile {
 
 /// The file's format is this sorter's and its history has a row per finished episode.
 fn counts_agree(f: &SessionFile) -> Result<(), Invalid> {
-    if f.format_version != FORMAT_VERSION {
+    if !(1..=FORMAT_VERSION).contains(&f.format_version) {
         return Err(Invalid::new(
             "format_version",
             format!(
-                "expected {FORMAT_VERSION} (this sorter's session format), found {}",
+                "expected 1 to {FORMAT_VERSION} (the session formats this sorter reads), found {}",
                 f.format_version
             ),
         ));
     }
     let episodes = f.progress.episode;
-    if f.history.len() != episodes as usize {
+    let (key, rows) = match f.format_version {
+        1 => ("history", f.history.len()),
+        _ => ("episodes", f.episodes.len()),
+    };
+    if rows != episodes as usize {
         return Err(Invalid::new(
-            "history",
-            format!(
-                "expected one row per finished episode ({episodes}), found {}",
-                f.history.len()
-            ),
+            key,
+            format!("expected one row per finished episode ({episodes}), found {rows}"),
         ));
     }
     Ok(())
@@ -680,18 +625,20 @@ fn models_file(m: &Models) -> ModelsFile {
     }
 }
 
-fn models_of(m: &ModelsFile) -> Result<Models, Invalid> {
+/// The models a file holds at `key` (`models`, or `earlier_models[k]` for the earlier
+/// ones), each MLN checked at its own key.
+fn models_of(m: &ModelsFile, key: &str) -> Result<Models, Invalid> {
     let many = |fs: &[MlnFile], critic: bool, key: &str| {
         each_of(fs, key, |_, x, at| mln_of(x, critic, at))
     };
     Ok(Models {
         pi: PiModel {
-            form: parsed(&m.pi_form, "models.pi_form")?,
-            kinds: many(&m.pi, false, "models.pi")?,
-            critics: many(&m.critics, true, "models.critics")?,
+            form: parsed(&m.pi_form, &format!("{key}.pi_form"))?,
+            kinds: many(&m.pi, false, &format!("{key}.pi"))?,
+            critics: many(&m.critics, true, &format!("{key}.critics"))?,
         },
         phi: PhiBinding {
-            model: mln_of(&m.phi, false, "models.phi")?,
+            model: mln_of(&m.phi, false, &format!("{key}.phi"))?,
         },
     })
 }
