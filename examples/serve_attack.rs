@@ -13,9 +13,15 @@
 //! - `resize`: 20,000 window changes from one visitor, and 10 s of a key flood: the
 //!   server's CPU time for each, beside a visitor who does nothing;
 //! - `cut`: 9 visitors taught one step, each cut off while redraws flow: how many of the
-//!   autosaves hold their step, and whether the server's stderr speaks of the cursor.
+//!   autosaves hold their step, and whether the server's stderr speaks of the cursor;
+//! - `memory SECS N`: N visitors (1 by default) hand the teaching to the oracle, run at
+//!   the top speed and fast-forward again every 2 s (so that the session is never
+//!   unattended, the worst case) for SECS seconds, then leave: the server's RSS before,
+//!   at its peak and 5 s after they left, and the autosaves' sizes.
 //!
-//! `cargo run --release --example serve_attack -- descriptors|grace|log SECS|resize|cut`
+//! The server allocates with mimalloc, as the `sorter` binary does.
+//!
+//! `cargo run --release --example serve_attack -- descriptors|grace|log SECS|resize|cut|memory SECS N`
 // Test code: an unwrap that fails is a failed measurement, with its message.
 #![allow(clippy::unwrap_used)]
 
@@ -30,6 +36,9 @@ use std::net::SocketAddr;
 use std::process::{Child, Command, Stdio};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
+
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -52,7 +61,13 @@ fn main() {
             "log" => log(&server, Duration::from_secs(secs)).await,
             "resize" => resize(&server).await,
             "cut" => cut(&server).await,
-            _ => eprintln!("usage: serve_attack descriptors|grace|log SECS|resize|cut"),
+            "memory" => {
+                let n = args.get(3).and_then(|a| a.parse().ok()).unwrap_or(1);
+                memory(&server, Duration::from_secs(secs), n).await
+            }
+            _ => {
+                eprintln!("usage: serve_attack descriptors|grace|log SECS|resize|cut|memory SECS N")
+            }
         }
     });
     println!("server still running: {}", server.alive());
@@ -135,6 +150,17 @@ impl Server {
         let fields: Vec<&str> = stat[stat.rfind(')').unwrap() + 2..].split(' ').collect();
         let ticks: u64 = fields[11].parse::<u64>().unwrap() + fields[12].parse::<u64>().unwrap();
         Duration::from_millis(ticks * 10)
+    }
+
+    /// The server's resident memory now, in MiB (VmRSS, from /proc).
+    fn rss(&self) -> f64 {
+        let status = std::fs::read_to_string(format!("/proc/{}/status", self.child.id())).unwrap();
+        let kb: f64 = status
+            .lines()
+            .find_map(|l| l.strip_prefix("VmRSS:"))
+            .and_then(|v| v.split_whitespace().next()?.parse().ok())
+            .unwrap();
+        kb / 1024.0
     }
 
     /// SIGTERM, and the wait for the exit.
@@ -412,5 +438,62 @@ async fn cut(server: &Server) {
     println!(
         "{cut} cut while frames flowed: {stepped} autosaves with their step, {} session ends logged as autosaved",
         log.matches("; autosaved in").count()
+    );
+}
+
+async fn memory(server: &Server, length: Duration, sessions: usize) {
+    let before = server.rss();
+    let mut visitors = Vec::new();
+    for n in 0..sessions {
+        let from = format!("127.0.6.{}", n + 1);
+        let (handle, channel, _) = visit(server.addr, &from).await.unwrap();
+        channel.data(&b"o"[..]).await.unwrap();
+        for _ in 0..9 {
+            channel.data(&b"+"[..]).await.unwrap();
+        }
+        visitors.push((handle, channel));
+    }
+    let began = Instant::now();
+    let mut peak = before;
+    let mut last = Instant::now();
+    while began.elapsed() < length {
+        for (_, channel) in &mut visitors {
+            while let Ok(Some(_)) = tokio::time::timeout(Duration::ZERO, channel.wait()).await {}
+            if last.elapsed() >= Duration::from_secs(2) {
+                channel.data(&b"f"[..]).await.unwrap();
+            }
+        }
+        if last.elapsed() >= Duration::from_secs(2) {
+            last = Instant::now();
+        }
+        peak = peak.max(server.rss());
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    let at_end = server.rss();
+    for (handle, channel) in visitors {
+        let _ = channel.eof().await;
+        drop(channel);
+        let _ = handle
+            .disconnect(russh::Disconnect::ByApplication, "", "en")
+            .await;
+    }
+    tokio::time::sleep(Duration::from_secs(5)).await;
+    let after = server.rss();
+    let mut sizes = Vec::new();
+    let mut episodes = Vec::new();
+    for entry in std::fs::read_dir(server.dir.join("saves")).unwrap() {
+        let save = entry.unwrap().path().join("autosave.toml");
+        if let Ok(m) = std::fs::metadata(&save) {
+            sizes.push(m.len() as f64 / f64::from(1 << 20));
+            if let Ok(s) = sorter::save::load(&save) {
+                episodes.push(s.episode());
+            }
+        }
+    }
+    println!(
+        "{sessions} sessions fast for {:.0} s: server RSS {before:.1} MiB before, {peak:.1} MiB at the peak, {at_end:.1} MiB at the end, {after:.1} MiB 5 s after they left ({:+.0}% of before); autosaves {:.2?} MiB at episodes {episodes:?}",
+        length.as_secs_f64(),
+        100.0 * (after - before) / before,
+        sizes
     );
 }

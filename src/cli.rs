@@ -248,8 +248,9 @@ pub struct RunArgs {
     /// does (no examples earned from rewards, no relearning).
     #[arg(long)]
     pub teacher_only: bool,
-    /// Save the session at the end (a session file, see "Saving and resuming").
-    #[arg(long)]
+    /// Save the session at the end (a session file, see "Saving and resuming"); not with
+    /// --train-layout, whose examples are states of another room than the session's.
+    #[arg(long, conflicts_with = "train_layout")]
     pub save: Option<PathBuf>,
     /// Go on with a saved session for --episodes more episodes (its own room, agent,
     /// teacher and seed; the flags that would set them are refused).

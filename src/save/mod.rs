@@ -40,6 +40,9 @@ pub fn to_toml(session: &Session) -> String {
 /// Writes the session to `path` atomically (temp file, fsync, rename): an interrupted save
 /// leaves the previous file as it was.
 pub fn save(path: &Path, session: &Session) -> Result<(), FileError> {
+    if let Some(why) = session.unsavable() {
+        return Err(FileError::Io(std::io::Error::other(why)));
+    }
     write(path, &to_toml(session))
 }
 

@@ -150,7 +150,7 @@ fn every_bad_file_is_refused_with_file_line_key_and_what_was_expected() {
     let e = error_with(&text, row, "\n    \"3 trained ");
     assert!(
         e.starts_with(&format!(
-            "bad.toml:{at}: episodes[3]: phase: expected train or test, found `trained`"
+            "bad.toml:{at}: episodes.lines[3]: phase: expected train or test, found `trained`"
         )),
         "{e}"
     );
@@ -164,11 +164,11 @@ fn every_bad_file_is_refused_with_file_line_key_and_what_was_expected() {
     // 6 taught and 8 more episodes
     let e = error_with(&text, "\nepisode = 14\n", "\nepisode = 15\n");
     assert!(
-        e.contains("episodes: expected one row per finished episode (15), found 14"),
+        e.contains("episodes.lines: expected one row per finished episode (15), found 14"),
         "{e}"
     );
     let e = error_with(&text, "\"8 test ", "\"9 test ");
-    assert!(e.contains("episodes[8]: episode: expected 8"), "{e}");
+    assert!(e.contains("episodes.lines[8]: episode: expected 8"), "{e}");
     // MLN text that does not parse
     let e = error_with(&text, "GotoBasket(a) v", "GotoBasket(a) v v");
     assert!(e.contains("models.pi[") && e.contains(".mln"), "{e}");
@@ -379,7 +379,7 @@ fn impossible_history_values_are_refused_at_their_line() {
     ] {
         let (e, at) = row_error(&text, i, field, to);
         assert!(
-            e.starts_with(&format!("bad.toml:{at}: episodes[{i}]: ")) && e.contains(said),
+            e.starts_with(&format!("bad.toml:{at}: episodes.lines[{i}]: ")) && e.contains(said),
             "{to} as field {field}: {e}"
         );
     }
@@ -390,7 +390,7 @@ fn impossible_history_values_are_refused_at_their_line() {
     let (e, at) = row_error(&text, kept, 7, &longer.to_string());
     assert!(
         e.starts_with(&format!(
-            "bad.toml:{at}: episodes[{kept}]: duration: expected "
+            "bad.toml:{at}: episodes.lines[{kept}]: duration: expected "
         )) && e.ends_with(&format!(
             "(the episode's replay, kept in the file), found {longer}"
         )),
@@ -414,6 +414,9 @@ fn a_long_sessions_save_loads_and_one_over_the_limit_is_never_written() {
     save::write_within(&path, &text, text.len() as u64).unwrap();
     let loaded = save::load(&path).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(csv_text(loaded.history()), csv_text(s.history()));
+    // the quick look of `--load` and the app's list finds its episode near the top
+    let seen = save::autosaves::summary(&path).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(seen.episode, s.episode());
     let other = dir.join("over.toml");
     let e = save::write_within(&other, &text, text.len() as u64 - 1).unwrap_err();
     assert!(

@@ -17,7 +17,7 @@ use crate::domain::{
 use std::collections::VecDeque;
 
 /// Where a row stands in the file: format 1's `history[i]` table (a field's key is
-/// `history[i].ret`) or format 2's `episodes[i]` line (the field named in the message).
+/// `history[i].ret`) or format 2's `episodes.lines[i]` line (the field named in the message).
 struct At {
     key: String,
     line: bool,
@@ -42,12 +42,12 @@ pub(super) fn rows_of(
     traces: &VecDeque<EpisodeTrace>,
 ) -> Result<Vec<EpisodeRow>, Invalid> {
     let line = f.format_version >= 2;
-    let (old, new) = (!f.history.is_empty(), !f.episodes.is_empty());
+    let (old, new) = (!f.history.is_empty(), !f.episode_lines().is_empty());
     if (line && old) || (!line && new) {
         let (field, wanted) = if new {
-            ("episodes", "history")
+            ("episodes.lines", "history")
         } else {
-            ("history", "episodes")
+            ("history", "episodes.lines")
         };
         return Err(Invalid::new(
             field,
@@ -58,10 +58,10 @@ pub(super) fn rows_of(
         ));
     }
     let rows: Vec<EpisodeRow> = if line {
-        f.episodes
+        f.episode_lines()
             .iter()
             .enumerate()
-            .map(|(i, l)| super::compact::history_row(l, seed, &format!("episodes[{i}]")))
+            .map(|(i, l)| super::compact::history_row(l, seed, &format!("episodes.lines[{i}]")))
             .collect::<Result<_, _>>()?
     } else {
         f.history
@@ -83,7 +83,7 @@ pub(super) fn rows_of(
     let mut kept = traces.iter().peekable();
     for (i, row) in rows.iter().enumerate() {
         let at = At {
-            key: format!("{}[{i}]", if line { "episodes" } else { "history" }),
+            key: format!("{}[{i}]", if line { "episodes.lines" } else { "history" }),
             line,
         };
         let here = i >= p.earlier_rows as usize;

@@ -59,9 +59,10 @@ pub struct SessionFile {
     /// Format 1's history, a table per finished episode (format 2 leaves it empty).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub history: Vec<EpisodeRow>,
-    /// Format 2's history, a line per finished episode (`compact::history_line`).
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub episodes: Vec<String>,
+    /// Format 2's history, a line per finished episode (`compact::history_line`), in a
+    /// table of its own so that the tables before it stay at the file's top.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub episodes: Option<EpisodesFile>,
     /// The models learned before `models`, oldest first: what replay explains the earlier
     /// episodes' decisions with.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -72,6 +73,19 @@ pub struct SessionFile {
     /// The trace of the episode in progress, from its start.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub replay_so_far: Option<ReplayFile>,
+}
+
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct EpisodesFile {
+    pub lines: Vec<String>,
+}
+
+impl SessionFile {
+    /// Format 2's history lines (none in format 1).
+    pub fn episode_lines(&self) -> &[String] {
+        self.episodes.as_ref().map_or(&[], |e| &e.lines)
+    }
 }
 
 /// One episode's trace: its start and one line per step (`agent::session` trace format:

@@ -68,6 +68,14 @@ impl Session {
         self.keep_within_bound();
     }
 
+    /// Why this session's save could not be loaded, if it could not: a session taught in
+    /// another room (`transfer`) holds examples of that room's states.
+    pub fn unsavable(&self) -> Option<&'static str> {
+        (self.earlier_rows > 0).then_some(
+            "a session taught in another room cannot be saved: its examples are states of that room",
+        )
+    }
+
     /// Bytes the history and the kept replays take now (what the bound holds down).
     pub fn bounded_bytes(&self) -> usize {
         self.history.len() * HISTORY_ROW_BYTES + self.trace_bytes

@@ -303,7 +303,9 @@ impl Session {
             data: data_file(&self.data),
             models: self.models.as_ref().map(models_file),
             history: Vec::new(),
-            episodes: self.history.iter().map(compact::history_line).collect(),
+            episodes: (!self.history.is_empty()).then(|| EpisodesFile {
+                lines: self.history.iter().map(compact::history_line).collect(),
+            }),
             earlier_models: self.earlier_models.iter().map(|m| models_file(m)).collect(),
             replays: self.traces.iter().map(trace_file).collect(),
             replay_so_far: self.trace.as_ref().map(trace_file),
@@ -502,7 +504,7 @@ fn counts_agree(f: &SessionFile) -> Result<(), Invalid> {
     let episodes = f.progress.episode;
     let (key, rows) = match f.format_version {
         1 => ("history", f.history.len()),
-        _ => ("episodes", f.episodes.len()),
+        _ => ("episodes.lines", f.episode_lines().len()),
     };
     if rows != episodes as usize {
         return Err(Invalid::new(
