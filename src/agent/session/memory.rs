@@ -12,9 +12,9 @@
 
 use super::{EpisodeRow, EpisodeTrace, Session};
 
-/// The default bound on the history and the replays of a session together: 32 MiB, some
-/// 2,500 episodes of IF's replays in the paper's room (about 12 KB an episode, 800 bytes
-/// a step) or 500 of Q's in the eight-and-four room while it still wanders.
+/// The default bound on the history and the replays of a session together: 32 MiB, the
+/// replays of some 5,600 episodes of IF in the paper's room (about 450 bytes a step),
+/// 8,600 of Q, or 700 of Q in the eight-and-four room while it still wanders.
 pub const DEFAULT_MAX_MEMORY: usize = 32 << 20;
 
 /// Bytes one episode's row of the history takes.
