@@ -25,7 +25,7 @@ fn save(c: &mut Criterion) {
         "session of {} episodes: {} bytes, {} Q-table rows",
         session.history().len(),
         text.len(),
-        text.matches("[[q.rows]]").count() + text.matches("[[phi_q.rows]]").count()
+        session.q().states()
     );
     let mut g = c.benchmark_group("save_1006_episodes");
     g.bench_function("to_toml", |b| {
