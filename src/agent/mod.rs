@@ -17,4 +17,6 @@ pub use session::{
     ASK_BELOW, DecisionStats, DecisionView, EpisodeRow, EpisodeTrace, ModelView, Question, Refused,
     ReplayStep, Session, SessionConfig, StepReport, TraceStep, room_text,
 };
-pub use session::{FORMAT_VERSION, Invalid, SessionFile};
+pub use session::{
+    DEFAULT_MAX_MEMORY, FORMAT_VERSION, HISTORY_ROW_BYTES, Invalid, NotKept, SessionFile,
+};

@@ -19,13 +19,17 @@ use crate::rl::{QConfig, QLearner};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rustc_hash::FxHashMap;
+use std::collections::VecDeque;
 use std::fmt;
 use std::sync::Arc;
 
 mod ask;
+mod checks;
+mod compact;
 mod decide;
 mod file;
 mod learn;
+mod memory;
 mod resume;
 mod trace;
 mod trace_file;
@@ -33,6 +37,7 @@ mod trace_file;
 use super::kinds::{AgentKind, Controller, Phase};
 pub use ask::{ASK_BELOW, Question};
 pub use file::{FORMAT_VERSION, Invalid, SessionFile};
+pub use memory::{DEFAULT_MAX_MEMORY, HISTORY_ROW_BYTES, NotKept};
 pub use records::{DecisionStats, DecisionView, EpisodeRow, ModelView, Refused, StepReport};
 pub use trace::{EpisodeTrace, ReplayStep, TraceStep, room_text};
 
@@ -65,6 +70,10 @@ pub struct SessionConfig {
     /// Questions the robot may put to the teacher in this run (`ask.rs`); 0 never asks.
     /// A setting of the run, like `explain`, not saved with the session.
     pub ask_budget: u32,
+    /// Most bytes the history and the replays take together (`memory.rs`): the oldest
+    /// replays are dropped beyond it. Not saved: a loaded session takes the bound of the
+    /// program that loads it.
+    pub max_memory: usize,
 }
 
 impl SessionConfig {
@@ -87,6 +96,7 @@ impl SessionConfig {
             explain: false,
             replays: true,
             ask_budget: 0,
+            max_memory: DEFAULT_MAX_MEMORY,
         }
     }
 }
@@ -190,8 +200,15 @@ pub struct Session {
     optimal_return: f64,
     tally: Tally,
     history: Vec<EpisodeRow>,
-    /// The finished episodes' traces, by episode (those recorded: see `replays`).
-    traces: Vec<EpisodeTrace>,
+    /// The finished episodes' traces, by episode (those recorded: see `replays`), the
+    /// oldest dropped first beyond `max_memory`.
+    traces: VecDeque<EpisodeTrace>,
+    /// Bytes the traces take (`EpisodeTrace::heap_bytes`).
+    trace_bytes: usize,
+    /// The episodes below this one had their traces dropped to keep the bound.
+    replays_dropped: u32,
+    /// The first rows of the history were in the room this session was taught in.
+    earlier_rows: u32,
     /// The episode in progress, when it is recorded from its start.
     trace: Option<EpisodeTrace>,
     stats: DecisionStats,
@@ -226,7 +243,10 @@ impl Session {
             optimal_return: 0.0,
             tally: Tally::default(),
             history: Vec::new(),
-            traces: Vec::new(),
+            traces: VecDeque::new(),
+            trace_bytes: 0,
+            replays_dropped: 0,
+            earlier_rows: 0,
             trace: None,
             stats: DecisionStats::default(),
             asking: ask::Asking::default(),
@@ -265,10 +285,14 @@ impl Session {
     }
 
     /// Puts the episodes of the session this one was transferred from before its own
-    /// (numbered after them), so that its history reads from the first taught episode.
+    /// (numbered after them), so that its history reads from the first taught episode;
+    /// the session's own count of episodes moves on with it, so that its save agrees.
     pub fn prepend_history(&mut self, earlier: &[EpisodeRow]) {
         let mut rows = earlier.to_vec();
         let offset = rows.len() as u32;
+        self.episode += offset;
+        self.train_until += offset;
+        self.earlier_rows += offset;
         rows.extend(self.history.drain(..).map(|r| EpisodeRow {
             episode: r.episode + offset,
             ..r
@@ -278,6 +302,10 @@ impl Session {
         for t in self.traces.iter_mut().chain(self.trace.as_mut()) {
             t.episode += offset;
         }
+        if self.replays_dropped > 0 {
+            self.replays_dropped += offset;
+        }
+        self.keep_within_bound();
     }
 
     fn begin_episode(&mut self) {
@@ -347,8 +375,8 @@ impl Session {
             .ok()?;
         Some(&self.traces[i])
     }
-    /// Every recorded trace of a finished episode, in order.
-    pub fn traces(&self) -> &[EpisodeTrace] {
+    /// Every kept trace of a finished episode, in order.
+    pub fn traces(&self) -> &VecDeque<EpisodeTrace> {
         &self.traces
     }
     /// The episode in progress so far, when it is recorded.
@@ -604,7 +632,10 @@ impl Session {
         self.q.end_episode();
         self.phi_q.end_episode();
         self.history.push(row.clone());
-        self.traces.extend(self.trace.take());
+        match self.trace.take() {
+            Some(trace) => self.keep_trace(trace),
+            None => self.keep_within_bound(),
+        }
         self.episode += 1;
         self.begin_episode();
         row

@@ -31,6 +31,10 @@ pub struct Limits {
     /// address with a session may use an equal part of them, however many sessions it has.
     #[arg(long, value_parser = cores)]
     pub cpu_cores: Option<f64>,
+    /// Bytes of history and replays each visitor's session keeps at most (a number, or
+    /// with K, M or G for KiB, MiB, GiB): beyond them its oldest replays are dropped.
+    #[arg(long, default_value = "16M", value_parser = size)]
+    pub max_session_memory: usize,
 }
 
 impl Default for Limits {
@@ -46,6 +50,7 @@ impl Default for Limits {
             log_max_bytes: 10_000_000,
             unattended: 60,
             cpu_cores: None,
+            max_session_memory: DEFAULT_SESSION_MEMORY,
         }
     }
 }
@@ -57,6 +62,29 @@ impl Limits {
 
     pub fn unattended(&self) -> Duration {
         Duration::from_secs(self.unattended)
+    }
+}
+
+/// Each visitor's bound on history and replays (`--max-session-memory`): 16 MiB, so that
+/// the 16 sessions the server admits by default hold 256 MiB of them at most.
+pub const DEFAULT_SESSION_MEMORY: usize = 16 << 20;
+
+/// Gives the memory freed by an ended session back to the system: mimalloc's (the
+/// binary's allocator) collected with its abandoned pages, and glibc's heap trimmed (what
+/// the tests and examples allocate with, and the C libraries). Without it a server's RSS
+/// stays at its peak after its sessions end (issue 23); `serve_attack memory` measures it.
+pub fn give_back_memory() {
+    // the binary's global allocator; linked in whatever the allocator in use
+    use mimalloc as _;
+    unsafe extern "C" {
+        fn mi_collect(force: bool);
+    }
+    // SAFETY: mi_collect only frees what no allocation refers to; it takes no pointers.
+    unsafe { mi_collect(true) };
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: malloc_trim returns free heap pages to the system and takes no pointers.
+    unsafe {
+        libc::malloc_trim(0);
     }
 }
 
@@ -95,6 +123,35 @@ fn count(s: &str) -> Result<usize, String> {
         0 => Err("expected at least 1".into()),
         n => usize::try_from(n).map_err(|_| "too large".to_string()),
     }
+}
+
+/// A size in bytes, or in KiB, MiB or GiB with K, M or G after it; at least 64 KiB (a few
+/// episodes' replays).
+fn size(s: &str) -> Result<usize, String> {
+    let (digits, unit) = match s.strip_suffix(['K', 'M', 'G']) {
+        Some(d) => (d, &s[d.len()..]),
+        None => (s, ""),
+    };
+    let shift = match unit {
+        "K" => 10,
+        "M" => 20,
+        "G" => 30,
+        _ => 0,
+    };
+    let bytes = whole(digits)
+        .ok()
+        .and_then(|n| n.checked_mul(1 << shift))
+        .and_then(|n| usize::try_from(n).ok())
+        .ok_or_else(|| {
+            format!(
+                "expected a size in bytes, or with K, M or G (16M), found `{}`",
+                crate::escape::escape_controls(s)
+            )
+        })?;
+    if bytes < 64 << 10 {
+        return Err(format!("expected at least 64K, found `{s}`"));
+    }
+    Ok(bytes)
 }
 
 /// At least a few lines fit in a log before it rotates.
@@ -239,6 +296,18 @@ mod tests {
         ] {
             assert!(MaxStartups::parse(bad).is_err(), "{bad}");
         }
+    }
+
+    #[test]
+    fn serve_session_memory_reads_sizes_with_their_units() {
+        assert_eq!(size("16M"), Ok(16 << 20));
+        assert_eq!(size("65536"), Ok(64 << 10));
+        assert_eq!(size("2G"), Ok(2 << 30));
+        assert_eq!(size("64K"), Ok(64 << 10));
+        for bad in ["", "M", "16 M", "16MB", "-1M", "1K", "99999999999G"] {
+            assert!(size(bad).is_err(), "{bad}");
+        }
+        assert_eq!(Limits::default().max_session_memory, DEFAULT_SESSION_MEMORY);
     }
 
     #[test]

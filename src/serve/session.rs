@@ -147,6 +147,8 @@ pub struct Start {
     /// No key for this long and the session is unattended: it slows to the default speed
     /// and stops fast-forwarding.
     pub unattended: Duration,
+    /// Bytes of history and replays the session keeps at most (`--max-session-memory`).
+    pub max_memory: usize,
     pub input: Receiver<ToSession>,
     pub frames: tokio::sync::mpsc::Sender<Vec<u8>>,
     /// The last words to the client (the goodbye line), sent once the session is over.
@@ -182,6 +184,7 @@ pub fn run(start: Start) {
         saves,
         idle,
         unattended,
+        max_memory,
         input,
         frames,
         end,
@@ -207,6 +210,7 @@ pub fn run(start: Start) {
         typed,
         unattended,
         share,
+        max_memory,
     };
     let on_stage = present.and_then(|p| p.stage.present(p.id, &visitor.user, p.wake));
     if on_stage.is_some() {
@@ -240,6 +244,8 @@ pub fn run(start: Start) {
     bytes.extend_from_slice(goodbye.as_bytes());
     bytes.extend_from_slice(b"\r\n");
     let _ = end.send(bytes);
+    // the app and its session are dropped: what they held goes back to the system
+    super::limits::give_back_memory();
 }
 
 /// Runs `f`, catching a panic as its message: a panic in one session ends that session
@@ -285,6 +291,7 @@ struct Link {
     typed: Arc<AtomicUsize>,
     unattended: Duration,
     share: Share,
+    max_memory: usize,
 }
 
 /// Where a session's work is once it ended.
@@ -338,6 +345,7 @@ fn session(
         typed,
         unattended,
         share,
+        max_memory,
     } = link;
     let ascii = options.ascii;
     let autosave = autosave_in(folder);
@@ -353,6 +361,7 @@ fn session(
     } else {
         App::new(options)
     };
+    app.session.set_max_memory(max_memory);
     app.theme = pty.theme(ascii);
     let backend = SshBackend::new(frames.clone(), state.clone(), pty.columns, pty.rows);
     let terminal = match Terminal::new(backend) {
