@@ -337,12 +337,15 @@ fn impossible_history_values_are_refused_at_their_line() {
         8,
         0,
     );
-    s.set_max_memory(64 << 10);
+    s.set_max_memory(16 << 10);
     assert!(s.replays_dropped() > 8, "{}", s.replays_dropped());
     let text = save::to_toml(&s);
     assert!(save::from_toml(&text, "good.toml").is_ok());
     // fields: episode phase steps optimal_steps ret optimal_return wrong_drops duration
     // truncated by_pi by_phi by_q
+    // as many options to Q as the episode has steps: with pi's and Phi's, too many
+    let (line, _) = episode_line(&text, 7);
+    let steps = line.split(' ').nth(2).unwrap().to_string();
     for (i, field, to, said) in [
         (7, 4, "18446744073709551615", "ret: expected what"),
         (7, 5, "-100000000", "optimal_return: expected 14"),
@@ -366,7 +369,7 @@ fn impossible_history_values_are_refused_at_their_line() {
         (
             7,
             11,
-            "23",
+            steps.as_str(),
             "by_q: expected the models' options to be at most",
         ),
         (
