@@ -165,7 +165,7 @@ fn tui_e2e_teach_watch_resize_quit() {
     assert!(s.contains("Confidence"), "{s}");
     resize(&t, 100, 30);
     t.wait_for("the 100x30 screen again", |s| {
-        s.contains("Episode length") && s.contains("Confidence at this state")
+        s.contains("Steps over the optimum") && s.contains("Confidence at this state")
     });
 
     // Quit: exit status 0, the normal screen is back, and the session is autosaved in a
@@ -265,7 +265,10 @@ fn one_decision_after_training(t: &Tmux) {
         assert!(bars.contains(name), "bar {name} missing:\n{s}");
     }
     assert!(s.contains("chosen"), "{s}");
-    assert!(s.contains("Episode length") && s.contains("optimal"), "{s}");
+    assert!(
+        s.contains("Steps over the optimum") && s.contains("optimal"),
+        "{s}"
+    );
     assert!(s.contains("Decisions per model"), "{s}");
 }
 

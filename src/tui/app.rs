@@ -128,9 +128,9 @@ pub struct FastForward {
 /// What the episode plot shows (`g` switches).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum PlotKind {
-    /// Steps per episode against the optimum, truncated episodes marked.
+    /// Steps per episode over the optimum from its start, truncated episodes marked.
     Length,
-    /// Return per episode against the optimal return, wrong drops marked.
+    /// Return per episode minus the optimal return from its start, wrong drops marked.
     Return,
 }
 

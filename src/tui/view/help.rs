@@ -53,7 +53,10 @@ pub const KEYS: &[(&str, &[(&str, &str)])] = &[
             ("r  + -", "run / pause, faster, slower"),
             ("f", "fast-forward 100 episodes (f again stops)"),
             ("t", "teach one more episode, then the models are relearned"),
-            ("g", "the episode plot: its length, or its return"),
+            (
+                "g",
+                "the episode plot: steps, or return, against the optimum",
+            ),
             ("w", "why: the reasons behind the decision the bars show"),
             (
                 "m",

@@ -1,6 +1,7 @@
-//! The running episode plot (`g` switches between the episode length and the return: the
-//! values, a moving average, the optimum, and the episodes truncated or with a wrong drop
-//! marked) and the share of decisions each model took per episode (the paper's Fig 4),
+//! The running episode plot (`g` switches between the episode length and the return,
+//! each as the distance from the optimum from the episode's own start: the values, a
+//! moving average, the optimum as one straight line, and the episodes truncated or with a
+//! wrong drop marked) and the share of decisions each model took per episode (the paper's Fig 4),
 //! drawn cell by cell with the theme's glyphs so that they read in ASCII and without
 //! colour.
 
@@ -28,9 +29,22 @@ pub struct SharePlot<'a> {
     pub theme: &'a Theme,
 }
 
-/// Episodes per column so that `n` episodes fit in `width` columns.
-pub fn bucket_size(n: usize, width: usize) -> usize {
-    n.div_ceil(width.max(1)).max(1)
+/// The episodes each of `width` columns shows, so that `n` episodes span the whole width:
+/// a run of episodes per column when there are more episodes than columns (their mean is
+/// drawn), else each episode over a run of columns. The first column starts at the first
+/// episode and the last ends at the last, so that the x-axis' labels at the plot's two
+/// ends are the episodes drawn there.
+pub fn spans(n: usize, width: usize) -> Vec<std::ops::Range<usize>> {
+    if n == 0 || width == 0 {
+        return Vec::new();
+    }
+    (0..width)
+        .map(|x| {
+            let lo = x * n / width;
+            let hi = ((x + 1) * n / width).max(lo + 1);
+            lo..hi
+        })
+        .collect()
 }
 
 /// Moving average of the last `window` values at each index.
@@ -51,71 +65,109 @@ fn mean(v: &[f64]) -> f64 {
     v.iter().sum::<f64>() / v.len().max(1) as f64
 }
 
-/// The y-axis of a plot: from just below the smallest value shown to just above the
-/// largest (a margin of 5% of the range, at least 1), on whole numbers. It depends on the
-/// data only, so that the same data gets the same axis at any size.
+/// Whole values per row of the y-axis, smallest first: 1 to 9, then 10, 15, 20, 25, 30,
+/// 40, 50, 60, 80, 100, 150, ...
+fn steps_per_row() -> impl Iterator<Item = f64> {
+    let units = (1..10).map(f64::from);
+    let tens = (0..).flat_map(|e| {
+        [10.0, 15.0, 20.0, 25.0, 30.0, 40.0, 50.0, 60.0, 80.0].map(|m| m * 10f64.powi(e))
+    });
+    units.chain(tens)
+}
+
+/// The y-axis of a plot of `rows` rows: each row stands for one whole value, `step` apart
+/// (1, 2, 5, 10, ...: the smallest at which the data and the optimum's 0 fit), so that a
+/// row's label is the value drawn on it and a value drawn there is within half a step of
+/// it. The optimum's 0 is on the bottom row when no value is below it and the optimum is a
+/// least (steps), on the top row when none is above it and the optimum is a most (return).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Axis {
+    /// The value of the bottom row.
     pub lo: f64,
-    pub hi: f64,
+    /// The values between two rows.
+    pub step: f64,
+    pub rows: u16,
 }
 
 impl Axis {
-    pub fn around(values: impl Iterator<Item = f64>) -> Axis {
-        let (min, max) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
-            (lo.min(v), hi.max(v))
-        });
-        let (min, max) = if min.is_finite() {
-            (min, max)
+    pub fn fit(values: impl Iterator<Item = f64>, rows: u16, optimum_on_top: bool) -> Axis {
+        let (min, max) = values.fold((0.0f64, 0.0f64), |(lo, hi), v| (lo.min(v), hi.max(v)));
+        let spare_rows = f64::from(rows.max(1) - 1);
+        let step = steps_per_row()
+            .find(|k| (max / k).ceil() - (min / k).floor() <= spare_rows)
+            .unwrap_or(1.0);
+        let bottom = (min / step).floor();
+        let lo = if optimum_on_top && max <= 0.0 {
+            // the optimum on the top row
+            -spare_rows
         } else {
-            (0.0, 0.0)
+            bottom
         };
-        let margin = (0.05 * (max - min)).max(1.0);
         Axis {
-            lo: (min - margin).floor(),
-            hi: (max + margin).ceil(),
+            lo: lo * step,
+            step,
+            rows,
         }
     }
 
-    /// The row (from the top, of `height`) where `v` is drawn: `hi` on the first, `lo` on
-    /// the last.
-    pub fn row(&self, v: f64, height: u16) -> u16 {
-        let h = f64::from(height.saturating_sub(1));
-        let up = ((v - self.lo) / (self.hi - self.lo)).clamp(0.0, 1.0);
-        (h - (up * h).round()) as u16
+    /// The value of the top row.
+    pub fn hi(&self) -> f64 {
+        self.lo + self.step * f64::from(self.rows.saturating_sub(1))
+    }
+
+    /// The row (from the top) on which `v` is drawn: the one whose value is nearest.
+    pub fn row(&self, v: f64) -> u16 {
+        let from_top = ((self.hi() - v) / self.step).round();
+        from_top.clamp(0.0, f64::from(self.rows.saturating_sub(1))) as u16
+    }
+
+    /// The value a row stands for, and its label.
+    pub fn value(&self, row: u16) -> f64 {
+        self.hi() - self.step * f64::from(row)
     }
 
     /// The screen row of `v` in `plot`: where its label and its points both go.
     fn screen_row(&self, v: f64, plot: Rect) -> u16 {
-        plot.y + self.row(v, plot.height)
+        plot.y + self.row(v)
     }
 }
 
-/// What the episode plot shows of each episode.
+/// What the episode plot shows of each episode: how far it is from the optimum from its
+/// own start, so that the optimum is one straight line whatever the start.
 struct Series {
     title: &'static str,
     value: &'static str,
+    short_value: &'static str,
     flag: &'static str,
     short_flag: &'static str,
-    of: fn(&EpisodeRow) -> (f64, f64, bool),
+    of: fn(&EpisodeRow) -> (f64, bool),
+    /// The optimum is the most a value can be (a return), not the least (steps).
+    optimum_is_most: bool,
 }
 
 impl PlotKind {
     fn series(self) -> Series {
         match self {
             PlotKind::Length => Series {
-                title: "Episode length",
-                value: "steps",
+                title: "Steps over the optimum",
+                value: "episode",
+                short_value: "ep",
                 flag: "truncated",
                 short_flag: "cut",
-                of: |r| (f64::from(r.steps), f64::from(r.optimal_steps), r.truncated),
+                of: |r| {
+                    let extra = f64::from(r.steps) - f64::from(r.optimal_steps);
+                    (extra, r.truncated)
+                },
+                optimum_is_most: false,
             },
             PlotKind::Return => Series {
-                title: "Return",
-                value: "return",
+                title: "Return minus the optimum",
+                value: "episode",
+                short_value: "ep",
                 flag: "wrong drop",
                 short_flag: "wrong",
-                of: |r| (r.ret, r.optimal_return, r.wrong_drops > 0),
+                of: |r| (r.ret - r.optimal_return, r.wrong_drops > 0),
+                optimum_is_most: true,
             },
         }
     }
@@ -162,7 +214,7 @@ fn framed<'a>(
     inner
 }
 
-/// The x-axis labels: first and last episode numbers.
+/// The x-axis labels: the episodes drawn in the plot's first and last columns, under them.
 fn x_labels(buf: &mut Buffer, inner: Rect, plot: Rect, first: u32, last: u32, t: &Theme) {
     let y = inner.bottom().saturating_sub(1);
     put(buf, inner, plot.x, y, &format!("{first}"), t.dim());
@@ -171,12 +223,11 @@ fn x_labels(buf: &mut Buffer, inner: Rect, plot: Rect, first: u32, last: u32, t:
     put(buf, inner, x, y, &l, t.dim());
 }
 
-/// One column of the episode plot: the mean value and optimum of its episodes, the moving
-/// average at its last episode, and whether one of them is flagged.
+/// One column of the episode plot: the mean value of its episodes, the moving average at
+/// its last episode, and whether one of them is flagged.
 struct Column {
     value: f64,
     average: f64,
-    optimum: f64,
     flagged: bool,
 }
 
@@ -189,10 +240,13 @@ impl Widget for EpisodePlot<'_> {
             Span::styled(format!("g: {} ", self.kind.other().name()), t.dim()),
         ];
         let inner = framed(area, buf, title, legend(&series, area.width, t), t);
-        let rows: Vec<(f64, f64, bool)> = self.history.iter().map(series.of).collect();
-        let axis = Axis::around(rows.iter().flat_map(|r| [r.0, r.1]));
+        let rows: Vec<(f64, bool)> = self.history.iter().map(series.of).collect();
+        // one axis from the episodes themselves: a column's mean and the moving average
+        // lie between their smallest and largest
+        let height = inner.height.saturating_sub(1);
+        let axis = Axis::fit(rows.iter().map(|r| r.0), height, series.optimum_is_most);
         let label = |v: f64| format!("{v:.0}");
-        let gutter = [axis.lo, axis.hi]
+        let gutter = [axis.lo, axis.hi()]
             .iter()
             .map(|&v| label(v).len() as u16 + 1)
             .max()
@@ -202,16 +256,32 @@ impl Widget for EpisodePlot<'_> {
             Paragraph::new("no finished episode yet").render(inner, buf);
             return;
         }
-        let cols = columns(&rows, bucket_size(rows.len(), plot.width as usize));
+        let cols = columns(&rows, plot.width as usize);
         draw_columns(buf, plot, &axis, &cols, t);
-        // y labels: the axis' ends, and the last optimum on its line
-        let y_label = |buf: &mut Buffer, v: f64, style| {
-            let s = format!("{:>w$}", label(v), w = usize::from(gutter - 1));
-            put(buf, inner, inner.x, axis.screen_row(v, plot), &s, style);
-        };
-        y_label(buf, axis.hi, t.dim());
-        y_label(buf, axis.lo, t.dim());
-        y_label(buf, last_optimum(&cols), t.optimal());
+        // y labels: the axis' ends, the optimum's row, and the rows of the highest and
+        // lowest values drawn, each the value of its row
+        let (lowest, highest) = cols.iter().fold((0.0f64, 0.0f64), |(lo, hi), c| {
+            (lo.min(c.value), hi.max(c.value))
+        });
+        let mut labelled = vec![axis.row(axis.hi()), axis.row(axis.lo)];
+        labelled.extend([axis.row(highest), axis.row(lowest)]);
+        for row in labelled {
+            let s = format!(
+                "{:>w$}",
+                label(axis.value(row)),
+                w = usize::from(gutter - 1)
+            );
+            put(buf, inner, inner.x, plot.y + row, &s, t.dim());
+        }
+        let zero = format!("{:>w$}", label(0.0), w = usize::from(gutter - 1));
+        put(
+            buf,
+            inner,
+            inner.x,
+            axis.screen_row(0.0, plot),
+            &zero,
+            t.optimal(),
+        );
         let last = self.history.last().map_or(0, |r| r.episode + 1);
         let first = self.history.first().map_or(0, |r| r.episode + 1);
         x_labels(buf, inner, plot, first, last, t);
@@ -224,7 +294,7 @@ fn legend(series: &Series, width: u16, t: &Theme) -> Vec<Span<'static>> {
     let g = t.glyphs();
     let mean_of = format!("mean of {AVERAGE_WINDOW}");
     let entries = [
-        (g.steps, series.value, series.value, t.steps()),
+        (g.steps, series.value, series.short_value, t.steps()),
         (g.average, mean_of.as_str(), "mean", t.average()),
         (g.optimal, "optimal", "opt", t.optimal()),
         (g.flagged, series.flag, series.short_flag, t.bad()),
@@ -241,32 +311,23 @@ fn legend(series: &Series, width: u16, t: &Theme) -> Vec<Span<'static>> {
     legend
 }
 
-/// The episodes `rows` (value, optimum, flagged) in columns of `b` episodes each.
-fn columns(rows: &[(f64, f64, bool)], b: usize) -> Vec<Column> {
+/// The episodes `rows` (value, flagged) over `width` columns (see [`spans`]).
+fn columns(rows: &[(f64, bool)], width: usize) -> Vec<Column> {
     let values: Vec<f64> = rows.iter().map(|r| r.0).collect();
     let avg = moving_average(&values, AVERAGE_WINDOW);
-    (0..rows.len().div_ceil(b))
-        .map(|c| {
-            let r = c * b..((c + 1) * b).min(rows.len());
-            let chunk = &rows[r.clone()];
-            Column {
-                value: mean(&values[r.clone()]),
-                average: avg[r.end - 1],
-                optimum: chunk.iter().map(|x| x.1).sum::<f64>() / chunk.len() as f64,
-                flagged: chunk.iter().any(|x| x.2),
-            }
+    spans(rows.len(), width)
+        .into_iter()
+        .map(|r| Column {
+            value: mean(&values[r.clone()]),
+            average: avg[r.end - 1],
+            flagged: rows[r].iter().any(|x| x.1),
         })
         .collect()
 }
 
-/// The optimum of the last column, where the optimum's line runs on to the right edge.
-fn last_optimum(cols: &[Column]) -> f64 {
-    cols.last().map_or(0.0, |c| c.optimum)
-}
-
-/// The average first; the optimum over it, as a line running on past the data to the
-/// right edge at `last_optimum`; on top the episodes off the optimum's row (an episode on
-/// it reads as the line: optimal) and every flagged one.
+/// The optimum first, as one straight line at 0 across the plot; the average over it; on
+/// top every episode (an optimal one on the optimum's line: the robot's points are never
+/// hidden by it), a flagged one in red.
 fn draw_columns(buf: &mut Buffer, plot: Rect, axis: &Axis, cols: &[Column], t: &Theme) {
     let g = t.glyphs();
     let cell = |buf: &mut Buffer, x: u16, v: f64, glyph: char, style| {
@@ -279,19 +340,16 @@ fn draw_columns(buf: &mut Buffer, plot: Rect, axis: &Axis, cols: &[Column], t: &
             style,
         );
     };
+    for x in plot.x..plot.right() {
+        cell(buf, x, 0.0, g.optimal, t.optimal());
+    }
     for (x, c) in (plot.x..).zip(cols) {
         cell(buf, x, c.average, g.average, t.average());
-    }
-    for x in plot.x..plot.right() {
-        let optimum = cols
-            .get(usize::from(x - plot.x))
-            .map_or(last_optimum(cols), |c| c.optimum);
-        cell(buf, x, optimum, g.optimal, t.optimal());
     }
     for (x, c) in (plot.x..).zip(cols) {
         if c.flagged {
             cell(buf, x, c.value, g.flagged, t.bad());
-        } else if axis.screen_row(c.value, plot) != axis.screen_row(c.optimum, plot) {
+        } else {
             cell(buf, x, c.value, g.steps, t.steps());
         }
     }
@@ -319,10 +377,9 @@ impl Widget for SharePlot<'_> {
                 .render(inner, buf);
             return;
         }
-        let b = bucket_size(rows.len(), plot.width as usize);
         let h = plot.height;
-        for c in 0..rows.len().div_ceil(b) {
-            let chunk = &rows[c * b..((c + 1) * b).min(rows.len())];
+        for (x, span) in (plot.x..).zip(spans(rows.len(), plot.width as usize)) {
+            let chunk = &rows[span];
             let m = |f: fn(&EpisodeRow) -> f64| {
                 chunk.iter().map(|r| f(r)).sum::<f64>() / chunk.len() as f64
             };
@@ -331,7 +388,6 @@ impl Widget for SharePlot<'_> {
             let a = cells(pi);
             let b2 = cells(pi + phi).max(a);
             let c2 = cells(pi + phi + q).max(b2);
-            let x = plot.x + c as u16;
             for r in 0..c2.min(h) {
                 let (glyph, style) = if r < a {
                     (g.share_pi, t.model(Controller::Pi))
@@ -365,122 +421,233 @@ mod tests {
     use crate::tui::view::buffer_text;
 
     #[test]
-    fn tui_moving_average_and_buckets() {
+    fn tui_moving_average_and_spans() {
         assert_eq!(
             moving_average(&[2.0, 4.0, 6.0, 8.0], 2),
             vec![2.0, 3.0, 5.0, 7.0]
         );
-        assert_eq!(bucket_size(10, 20), 1);
-        assert_eq!(bucket_size(100, 30), 4);
-        assert_eq!(bucket_size(0, 0), 1);
+        // more episodes than columns: runs of 1 or 2, from the first to the last
+        let s = spans(109, 74);
+        assert_eq!((s.len(), s[0].start, s[73].end), (74, 0, 109));
+        assert!(s.windows(2).all(|w| w[0].end == w[1].start), "{s:?}");
+        // fewer: each episode over a run of columns
+        assert_eq!(spans(3, 6), [0..1, 0..1, 1..2, 1..2, 2..3, 2..3]);
+        assert!(spans(0, 10).is_empty());
+    }
+
+    fn row(i: u32, steps: u32, optimal_steps: u32, ret: f64, optimal_return: f64) -> EpisodeRow {
+        EpisodeRow {
+            seed: 1,
+            episode: i,
+            phase: Phase::Test,
+            steps,
+            optimal_steps,
+            ret,
+            optimal_return,
+            wrong_drops: 0,
+            duration: 10.0,
+            truncated: false,
+            frac_pi: 1.0,
+            frac_phi: 0.0,
+            frac_q: 0.0,
+        }
     }
 
     /// Episodes of 12 to 18 steps (optimal 12), the fourth truncated, the sixth with a
     /// wrong drop.
     fn history() -> Vec<EpisodeRow> {
         (0..20u32)
-            .map(|i| EpisodeRow {
-                seed: 1,
-                episode: i,
-                phase: Phase::Test,
-                steps: 12 + (i * 5) % 7,
-                optimal_steps: 12,
-                ret: 141.0 - f64::from((i * 5) % 7) - if i == 5 { 100.0 } else { 0.0 },
-                optimal_return: 141.0,
-                wrong_drops: u32::from(i == 5),
-                duration: 10.0,
-                truncated: i == 3,
-                frac_pi: 1.0,
-                frac_phi: 0.0,
-                frac_q: 0.0,
+            .map(|i| {
+                let extra = (i * 5) % 7;
+                let wrong = if i == 5 { 100.0 } else { 0.0 };
+                EpisodeRow {
+                    wrong_drops: u32::from(i == 5),
+                    truncated: i == 3,
+                    ..row(i, 12 + extra, 12, 141.0 - f64::from(extra) - wrong, 141.0)
+                }
             })
             .collect()
     }
 
-    fn plot(kind: PlotKind, w: u16, h: u16) -> Vec<String> {
-        let theme = Theme {
+    fn theme(ascii: bool) -> Theme {
+        Theme {
             depth: Depth::Mono,
-            ascii: true,
-        };
+            ascii,
+        }
+    }
+
+    fn draw(widget: impl Widget, w: u16, h: u16) -> Vec<String> {
         let area = Rect::new(0, 0, w, h);
         let mut buf = Buffer::empty(area);
-        EpisodePlot {
-            history: &history(),
-            kind,
-            theme: &theme,
-        }
-        .render(area, &mut buf);
+        widget.render(area, &mut buf);
         buffer_text(&buf).lines().map(str::to_string).collect()
     }
 
-    /// The y label of each plot row that has one, with the plot's first column.
+    fn plot_of(history: &[EpisodeRow], kind: PlotKind, ascii: bool, w: u16, h: u16) -> Vec<String> {
+        let theme = theme(ascii);
+        draw(
+            EpisodePlot {
+                history,
+                kind,
+                theme: &theme,
+            },
+            w,
+            h,
+        )
+    }
+
+    fn plot(kind: PlotKind, w: u16, h: u16) -> Vec<String> {
+        plot_of(&history(), kind, true, w, h)
+    }
+
+    /// The plot's rows (inside the border, above the x labels) as characters.
+    fn plot_rows(lines: &[String]) -> Vec<Vec<char>> {
+        lines[1..lines.len() - 2]
+            .iter()
+            .map(|l| l.chars().collect())
+            .collect()
+    }
+
+    /// The y label of each plot row that has one (its index in `plot_rows`), with the
+    /// plot's first column.
     fn y_labels(lines: &[String]) -> (Vec<(usize, String)>, usize) {
-        let rows = &lines[1..lines.len() - 2];
+        let rows = plot_rows(lines);
         // the gutter: up to the first column that is blank on every row
-        let x = (1..)
-            .find(|&x| rows.iter().all(|l| &l[x..=x] == " "))
-            .unwrap();
+        let x = (1..).find(|&x| rows.iter().all(|l| l[x] == ' ')).unwrap();
         let labels = rows
             .iter()
             .enumerate()
             .filter_map(|(i, l)| {
-                let label = l[1..x].trim();
-                (!label.is_empty()).then(|| (i + 1, label.to_string()))
+                let label: String = l[1..x].iter().collect();
+                let label = label.trim();
+                (!label.is_empty()).then(|| (i, label.to_string()))
             })
             .collect();
         (labels, x + 1)
     }
 
-    /// The plot column (from 0) of the highest value drawn.
-    fn highest(lines: &[String], x0: usize) -> Option<usize> {
-        lines[1..lines.len() - 2]
-            .iter()
-            .find_map(|l| l[x0..].find(['o', 'x']))
+    /// The label of the plot row where `glyph` is drawn in plot column `col`.
+    fn label_at(lines: &[String], col: usize, glyph: char) -> Option<String> {
+        let (labels, x0) = y_labels(lines);
+        let rows = plot_rows(lines);
+        let r = rows.iter().position(|l| l[x0 + col] == glyph)?;
+        labels.into_iter().find(|l| l.0 == r).map(|l| l.1)
     }
 
     #[test]
-    fn tui_the_axis_runs_from_just_below_the_minimum_to_just_above_the_maximum() {
-        assert_eq!(
-            Axis::around([12.0, 18.0].into_iter()),
-            Axis { lo: 11.0, hi: 19.0 }
-        );
-        assert_eq!(
-            Axis::around([-300.0, 141.0].into_iter()),
-            Axis {
-                lo: -323.0,
-                hi: 164.0
+    fn tui_each_row_stands_for_one_value_with_the_optimum_at_an_end() {
+        let a = Axis::fit([0.0, 6.0].into_iter(), 9, false);
+        assert_eq!((a.lo, a.step, a.hi()), (0.0, 1.0, 8.0));
+        assert_eq!((a.row(8.0), a.row(0.0), a.row(1.0)), (0, 8, 7));
+        assert_eq!(a.value(7), 1.0);
+        // a truncation's 188 extra steps on 8 rows: 30 a row, the 188 on the row of 180
+        let a = Axis::fit([0.0, 1.0, 188.0].into_iter(), 8, false);
+        assert_eq!((a.lo, a.step), (0.0, 30.0));
+        assert_eq!(a.value(a.row(188.0)), 180.0);
+        // returns short of the optimum: 0 on the top row
+        let a = Axis::fit([-310.0, -1.0].into_iter(), 10, true);
+        assert_eq!((a.hi(), a.step, a.row(0.0)), (0.0, 40.0, 0));
+        assert_eq!(a.value(a.row(-310.0)), -320.0);
+    }
+
+    #[test]
+    fn tui_a_row_is_labelled_with_the_value_drawn_on_it_in_unicode_and_ascii() {
+        // ten optimal episodes of 10 steps and one of 11: the 11 is one step over the
+        // optimum, drawn on the row labelled 1, never on the optimum's
+        let mut h: Vec<EpisodeRow> = (0..10).map(|i| row(i, 10, 10, 142.0, 142.0)).collect();
+        h.push(row(10, 11, 10, 141.0, 142.0));
+        for (ascii, point) in [(true, 'o'), (false, '•')] {
+            for (w, hgt) in [(40, 8), (60, 12), (90, 20)] {
+                for (kind, over) in [(PlotKind::Length, "1"), (PlotKind::Return, "-1")] {
+                    let lines = plot_of(&h, kind, ascii, w, hgt);
+                    let text = lines.join("\n");
+                    let (_, x0) = y_labels(&lines);
+                    let last = usize::from(w) - 2 - x0;
+                    assert_eq!(
+                        label_at(&lines, last, point).as_deref(),
+                        Some(over),
+                        "{text}"
+                    );
+                    assert_eq!(label_at(&lines, 0, point).as_deref(), Some("0"), "{text}");
+                }
             }
-        );
-        let a = Axis { lo: 11.0, hi: 19.0 };
-        assert_eq!((a.row(19.0, 9), a.row(11.0, 9), a.row(12.0, 9)), (0, 8, 7));
+        }
     }
 
     #[test]
-    fn tui_the_same_data_is_drawn_the_same_at_any_size() {
+    fn tui_a_perfect_robot_is_one_flat_line_whatever_the_optimum_of_each_start() {
+        // optimal every time, from starts whose optimum is 11 or 12 steps
+        let h: Vec<EpisodeRow> = (0..30)
+            .map(|i| {
+                let opt = 11 + i % 2;
+                row(i, opt, opt, 153.0 - f64::from(opt), 153.0 - f64::from(opt))
+            })
+            .collect();
+        for kind in [PlotKind::Length, PlotKind::Return] {
+            for (ascii, point) in [(true, 'o'), (false, '•')] {
+                let lines = plot_of(&h, kind, ascii, 60, 12);
+                let text = lines.join("\n");
+                let (labels, x0) = y_labels(&lines);
+                let rows = plot_rows(&lines);
+                let drawn: Vec<usize> = (0..rows.len())
+                    .filter(|&r| rows[r][x0..rows[r].len() - 1].iter().any(|&c| c != ' '))
+                    .collect();
+                assert_eq!(drawn.len(), 1, "{text}");
+                let line = &rows[drawn[0]][x0..rows[drawn[0]].len() - 1];
+                assert!(line.iter().all(|&c| c == point), "{text}");
+                assert!(labels.contains(&(drawn[0], "0".to_string())), "{text}");
+            }
+        }
+    }
+
+    #[test]
+    fn tui_the_x_labels_are_the_episodes_drawn_at_the_plots_two_ends() {
+        // 109 episodes in 74 columns: the shares fill the plot to its right edge
+        let h: Vec<EpisodeRow> = (0..109).map(|i| row(i, 12, 12, 141.0, 141.0)).collect();
+        let theme = theme(true);
+        let lines = draw(
+            SharePlot {
+                history: &h,
+                theme: &theme,
+            },
+            80,
+            12,
+        );
+        let text = lines.join("\n");
+        let bottom: Vec<char> = lines[lines.len() - 3].chars().collect();
+        // `|  0% ####...#|`: the plot from column 6 to 78, the last column drawn
+        assert_eq!(bottom[78], '#', "{text}");
+        assert!(bottom[6..79].iter().all(|&c| c == '#'), "{text}");
+        let ticks = &lines[lines.len() - 2];
+        assert!(ticks.starts_with("|     1 "), "{text}");
+        assert!(ticks.ends_with(" episode 109|"), "{text}");
+        // and the episode plot: its last column holds the last episode, under its label
+        for (w, hgt) in [(40, 8), (60, 12), (90, 20)] {
+            let lines = plot(PlotKind::Length, w, hgt);
+            let text = lines.join("\n");
+            let rows = plot_rows(&lines);
+            let right = usize::from(w) - 2;
+            assert!(rows.iter().any(|l| l[right] == 'o'), "{text}");
+            assert!(lines[lines.len() - 2].ends_with(" episode 20|"), "{text}");
+        }
+    }
+
+    #[test]
+    fn tui_the_length_plot_flags_truncations_and_draws_the_mean() {
         for (w, h) in [(40, 8), (60, 12), (90, 20)] {
             let lines = plot(PlotKind::Length, w, h);
-            let (labels, x0) = y_labels(&lines);
             let text = lines.join("\n");
-            // the axis' ends and the optimum, whatever the size
-            assert_eq!(labels.first().map(|l| l.1.as_str()), Some("19"), "{text}");
-            assert_eq!(labels.last().map(|l| l.1.as_str()), Some("11"), "{text}");
-            let optimum = labels.iter().find(|l| l.1 == "12").expect("optimum label");
-            // the optimum is a line on its row, running on to the right edge
-            let row = &lines[optimum.0];
-            assert!(row.trim_end_matches('|').ends_with("=="), "{text}");
-            assert!(row.matches('=').count() > usize::from(w) / 4, "{text}");
-            // one column per episode: the 18-step episode highest, the truncated one
-            // flagged, the mean drawn as a line of its own
-            assert_eq!(highest(&lines, x0), Some(4), "{text}");
-            let plot_rows = &lines[1..lines.len() - 2];
-            assert_eq!(
-                plot_rows.iter().filter(|l| l[x0..].contains('x')).count(),
-                1
-            );
+            let (labels, x0) = y_labels(&lines);
+            assert!(labels.iter().any(|l| l.1 == "0"), "{text}");
+            // the highest, 6 steps over, labelled with its row's value
+            let highest = labels.iter().map(|l| l.1.parse::<i32>().unwrap());
+            assert!(highest.clone().any(|v| (v - 6).abs() <= 1), "{text}");
+            let rows = plot_rows(&lines);
+            assert_eq!(rows.iter().filter(|l| l[x0..].contains(&'x')).count(), 1);
             let legend = if w < 50 { "x cut" } else { "x truncated" };
             assert!(text.contains(legend), "{text}");
-            let inside = |l: &String| l[x0..l.len() - 1].contains('-');
-            assert!(plot_rows.iter().any(inside), "{text}");
+            let inside = |l: &Vec<char>| l[x0..l.len() - 1].contains(&'-');
+            assert!(rows.iter().any(inside), "{text}");
         }
     }
 
@@ -488,16 +655,23 @@ mod tests {
     fn tui_the_return_plot_flags_wrong_drops() {
         let lines = plot(PlotKind::Return, 60, 14);
         let text = lines.join("\n");
-        assert!(text.contains(" Return g: length "), "{text}");
+        assert!(
+            text.contains(" Return minus the optimum g: length "),
+            "{text}"
+        );
         assert!(text.contains("x wrong drop"), "{text}");
         let (labels, x0) = y_labels(&lines);
-        // returns from 37 (the wrong drop) to 141: 5% of the range beyond each
-        assert_eq!(labels.first().map(|l| l.1.as_str()), Some("147"), "{text}");
-        assert_eq!(labels.last().map(|l| l.1.as_str()), Some("31"), "{text}");
-        let flagged: Vec<usize> = lines[1..lines.len() - 2]
-            .iter()
-            .filter_map(|l| l[x0..].find('x'))
+        // the optimum on the top row, the wrong drop's -104 on the row of -105 (15 a row)
+        assert_eq!(labels.first(), Some(&(0, "0".to_string())), "{text}");
+        let rows = plot_rows(&lines);
+        let flagged: Vec<usize> = (0..rows.len())
+            .filter(|&r| rows[r][x0..].contains(&'x'))
             .collect();
-        assert_eq!(flagged, [5], "{text}");
+        assert_eq!(flagged.len(), 1, "{text}");
+        let label = labels
+            .iter()
+            .find(|l| l.0 == flagged[0])
+            .map(|l| l.1.clone());
+        assert_eq!(label.as_deref(), Some("-105"), "{text}");
     }
 }

@@ -139,14 +139,14 @@ fn tui_snapshot_after_training_with_bars_and_plots() {
     let mut app = trained(false);
     let s = screen(&app, 100, 30);
     assert!(s.contains("*pi*") || s.contains("*Phi*") || s.contains("*Q*"));
-    assert!(s.contains("Episode length") && s.contains("Decisions per model"));
+    assert!(s.contains("Steps over the optimum") && s.contains("Decisions per model"));
     insta::assert_snapshot!("trained_100x30", s);
     insta::assert_snapshot!("trained_80x24_room", screen(&app, 80, 24));
     key(&mut app, KeyCode::Tab);
     insta::assert_snapshot!("trained_80x24_plots", screen(&app, 80, 24));
     key(&mut app, KeyCode::Char('g'));
     let s = screen(&app, 80, 24);
-    assert!(s.contains(" Return g: length ") && s.contains("x wrong drop"));
+    assert!(s.contains(" Return minus the optimum g: length ") && s.contains("x wrong drop"));
     insta::assert_snapshot!("trained_80x24_return", s);
 }
 
