@@ -151,6 +151,23 @@ pub struct Held {
     pub row: EpisodeRow,
 }
 
+/// The episode the screen shows: the one that just ended while its end is held, else the
+/// one under way. The status line and the side panel both read it, so that they never
+/// show two episodes at once.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EpisodeShown {
+    pub episode: u32,
+    pub phase: Phase,
+    pub ret: f64,
+    pub optimal_return: f64,
+    pub wrong_drops: u32,
+    pub steps: u32,
+    pub optimal_steps: u32,
+    pub truncated: bool,
+    /// It is over (its end is held on screen).
+    pub over: bool,
+}
+
 /// `1 step`, `2 steps`.
 pub fn count(n: u64, noun: &str) -> String {
     if n == 1 {
@@ -425,6 +442,43 @@ impl App {
         self.held
             .as_ref()
             .map_or(self.session.state(), |h| &h.state)
+    }
+
+    /// The episode on screen (see [`EpisodeShown`]).
+    pub fn episode_shown(&self) -> EpisodeShown {
+        let s = &self.session;
+        match &self.held {
+            Some(Held { row, .. }) => EpisodeShown {
+                episode: row.episode,
+                phase: row.phase,
+                ret: row.ret,
+                optimal_return: row.optimal_return,
+                wrong_drops: row.wrong_drops,
+                steps: row.steps,
+                optimal_steps: row.optimal_steps,
+                truncated: row.truncated,
+                over: true,
+            },
+            None => EpisodeShown {
+                episode: s.episode(),
+                phase: s.phase(),
+                ret: s.episode_return(),
+                optimal_return: s.optimal_return(),
+                wrong_drops: s.episode_wrong_drops(),
+                steps: s.steps_in_episode(),
+                optimal_steps: s.optimal_steps(),
+                truncated: false,
+                over: false,
+            },
+        }
+    }
+
+    /// Lets go of the episode end held on screen: the room, the panels and `Last:` all go
+    /// on to the episode under way, of which no step is taken yet.
+    pub fn let_go(&mut self) {
+        if self.held.take().is_some() {
+            self.last = None;
+        }
     }
 
     /// Recomputes the arbitration shown in the confidence bars (after training only), and

@@ -110,7 +110,7 @@ pub fn update(app: &mut App, msg: Msg) -> Vec<Effect> {
                     } else {
                         // the training's last room was shown while learning: let go of it
                         app.running = false;
-                        app.held = None;
+                        app.let_go();
                         app.message =
                             "models learned: space takes a decision, r runs, f fast-forwards"
                                 .into();
@@ -268,7 +268,7 @@ fn apply(app: &mut App, c: Command) -> Option<Effect> {
         {
             // a key that acts on the room first lets go of the last episode's end
             app.overlay = None;
-            app.held = None;
+            app.let_go();
             app.message = format!("episode {} starts", app.session.episode() + 1);
         }
         other => {

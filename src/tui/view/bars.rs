@@ -17,6 +17,9 @@ pub struct ConfidenceBars<'a> {
     pub theme: &'a Theme,
     /// The measure in use: it decides how a tie is broken.
     pub confidence: ConfidenceKind,
+    /// What the panel says without a decision: why there is none (an episode's end, a
+    /// taught step).
+    pub none: String,
 }
 
 pub fn model_name(c: Controller) -> &'static str {
@@ -78,7 +81,9 @@ impl Widget for ConfidenceBars<'_> {
         let inner = block.inner(area);
         block.render(area, buf);
         let Some(d) = self.decision else {
-            Paragraph::new("no decision to take here").render(inner, buf);
+            Paragraph::new(self.none)
+                .wrap(ratatui::widgets::Wrap { trim: true })
+                .render(inner, buf);
             return;
         };
         let n = d.models.len().max(1) as u16;
@@ -243,6 +248,7 @@ mod tests {
             state: &state,
             theme: &theme,
             confidence: ConfidenceKind::DEFAULT,
+            none: String::new(),
         }
         .render(area, &mut buf);
         (0..area.height)

@@ -134,11 +134,28 @@ pub fn render(app: &App, area: Rect, buf: &mut Buffer) {
         status::side_panel(app, side, buf);
     }
     if let Some(r) = p.bars {
+        // an episode's end held on screen has no decision to take: the bars wait for the
+        // key that starts the next episode rather than show its first state's
+        let (decision, none) = match &app.held {
+            Some(h) => (
+                None,
+                format!(
+                    "Episode {} is over: no decision at its end. A key starts episode {}.",
+                    h.row.episode + 1,
+                    app.session.episode() + 1
+                ),
+            ),
+            None => (
+                app.decision.as_ref(),
+                "No decision to take here.".to_string(),
+            ),
+        };
         bars::ConfidenceBars {
-            decision: app.decision.as_ref(),
-            state: app.session.state(),
+            decision,
+            state: app.room(),
             theme,
             confidence: app.session.config().confidence,
+            none,
         }
         .render(r, buf);
     }

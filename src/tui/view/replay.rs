@@ -229,6 +229,7 @@ impl Widget for Replay<'_> {
             state: &r.before,
             theme: t,
             confidence: app.session.config().confidence,
+            none: taught(r),
         }
         .render(bars, buf);
         for (i, line) in wrapped.iter().take(usize::from(bottom.height)).enumerate() {
@@ -239,6 +240,28 @@ impl Widget for Replay<'_> {
             };
             put(buf, bottom, bottom.x, bottom.y + i as u16, line, style);
         }
+    }
+}
+
+/// The bars' panel at a step without a decision: what the teacher did there (no model
+/// decided a taught step), or why else there was none.
+fn taught(r: &crate::agent::ReplayStep) -> String {
+    let action = r.step.action.describe(&r.before);
+    match r.step.gesture {
+        Some(crate::instruct::Instruction::Point(x)) => format!(
+            "Taught: the teacher pointed at {}, read as {action}. No model decided.",
+            r.before.thing_name(x)
+        ),
+        Some(crate::instruct::Instruction::Say(w)) => {
+            format!("Taught: the teacher said {w:?}, read as {action}. No model decided.")
+        }
+        None if r.step.chosen_by == crate::agent::Controller::Teacher => {
+            format!("Taught: the teacher chose {action}. No model decided.")
+        }
+        None => format!(
+            "{action} by {}, with no decision recorded.",
+            r.step.chosen_by
+        ),
     }
 }
 

@@ -84,14 +84,10 @@ pub fn status_line(app: &App, width: u16) -> Line<'static> {
 /// The episode, its return and wrong drops, and its step beside the optimum, in fewer
 /// words on `short` and `tiny` widths.
 fn episode_spans(app: &App, short: bool, tiny: bool) -> Vec<Span<'static>> {
-    let s = &app.session;
-    let (ret, best, wrong) = (
-        s.episode_return(),
-        s.optimal_return(),
-        s.episode_wrong_drops(),
-    );
-    let (episode, phase) = (s.episode() + 1, s.phase());
-    let (steps, optimal) = (s.steps_in_episode(), s.optimal_steps());
+    let e = app.episode_shown();
+    let (ret, best, wrong) = (e.ret, e.optimal_return, e.wrong_drops);
+    let (episode, phase) = (e.episode + 1, e.phase);
+    let (steps, optimal) = (e.steps, e.optimal_steps);
     // return and wrong drops first (steps cannot see a drop into the wrong basket)
     let (head, wrong_text, tail) = if tiny {
         (
@@ -392,26 +388,15 @@ fn episode_lines(app: &App) -> Vec<Line<'static>> {
             format!("Episode {} ({phase})", episode + 1)
         }
     };
-    let (episode, ret, best, wrong, steps, optimal, truncated) = match &app.held {
-        Some(h) => (
-            format!("{}: over", heading(h.row.episode, h.row.phase)),
-            h.row.ret,
-            h.row.optimal_return,
-            h.row.wrong_drops,
-            h.row.steps,
-            h.row.optimal_steps,
-            h.row.truncated,
-        ),
-        None => (
-            heading(s.episode(), s.phase()),
-            s.episode_return(),
-            s.optimal_return(),
-            s.episode_wrong_drops(),
-            s.steps_in_episode(),
-            s.optimal_steps(),
-            false,
-        ),
+    let e = app.episode_shown();
+    let head = heading(e.episode, e.phase);
+    let episode = if e.over {
+        format!("{head}: over")
+    } else {
+        head
     };
+    let (ret, best, wrong) = (e.ret, e.optimal_return, e.wrong_drops);
+    let (steps, optimal, truncated) = (e.steps, e.optimal_steps, e.truncated);
     let plain = ratatui::style::Style::default();
     vec![
         Line::styled(episode, t.title()),

@@ -556,3 +556,88 @@ fn tui_never_panics_at_any_size() {
         }
     }
 }
+
+/// The lines of the screen at 100x30 that tell the episode: the status line (the room
+/// panel and the side panel are checked through the whole screen).
+fn status_of(s: &str) -> String {
+    s.lines().nth(27).unwrap_or_default().to_string()
+}
+
+#[test]
+fn tui_one_episode_at_a_time_on_screen_while_teaching() {
+    let mut o = Options::defaults();
+    o.train_episodes = 6;
+    let mut app = App::new(o);
+    while app.session.history().len() < 2 || app.held.is_none() {
+        if app.held.is_some() {
+            key(&mut app, KeyCode::Right);
+        }
+        let state = *app.session.state();
+        match crate::instruct::point_at(
+            &state,
+            crate::instruct::oracle_action(&state, app.session.layout()),
+        ) {
+            crate::instruct::Instruction::Point(t) => {
+                app.pointer = state.position(t);
+                key(&mut app, KeyCode::Enter);
+            }
+            crate::instruct::Instruction::Say(_) => unreachable!("the oracle points"),
+        }
+    }
+    // the end of episode 2: the panel, the status line and `Last:` all tell it
+    let s = screen(&app, 100, 30);
+    assert!(s.contains("Training episode 2 of 6: over"), "{s}");
+    assert!(s.contains("Last: Drop by teacher, +50"), "{s}");
+    let status = status_of(&s);
+    assert!(status.starts_with(" ep 2 train | ret "), "{status}\n{s}");
+    assert!(status.contains("Drop by teacher +50"), "{status}");
+    // the next key that acts on the room: all of them on episode 3, no step yet
+    key(&mut app, KeyCode::Right);
+    let s = screen(&app, 100, 30);
+    assert!(
+        s.contains("Training episode 3 of 6") && !s.contains(": over"),
+        "{s}"
+    );
+    assert!(s.contains("Last: -") && !s.contains("+50"), "{s}");
+    let status = status_of(&s);
+    assert!(status.starts_with(" ep 3 train | ret 0/"), "{status}");
+    assert!(status.contains("| last - |"), "{status}");
+}
+
+#[test]
+fn tui_one_episode_at_a_time_on_screen_after_a_fast_forward() {
+    let mut app = trained(false);
+    key(&mut app, KeyCode::Char('f'));
+    while app.fast_forward.is_some() || app.learning.is_some() {
+        for effect in update(&mut app, Msg::Tick) {
+            if let crate::tui::update::Effect::Learn(job) = effect {
+                let result = job.run(&mut |_, _| {});
+                update(&mut app, Msg::Learned(Box::new(result)));
+            }
+        }
+    }
+    let held = app.held.clone().expect("the last episode's end is held");
+    let ended = held.row.episode + 1;
+    // the bars do not propose the next episode's first option under the last room
+    let s = screen(&app, 100, 30);
+    assert!(s.contains(&format!("Episode {ended} is over")), "{s}");
+    assert!(!s.contains("chosen"), "{s}");
+    assert!(s.contains("episode over: a key goes on"), "{s}");
+    let status = status_of(&s);
+    assert!(
+        status.starts_with(&format!(" ep {ended} test | ")),
+        "{status}"
+    );
+    let steps = format!(" {}/{} steps ", held.row.steps, held.row.optimal_steps);
+    assert!(status.contains(&steps), "{status}");
+    // space lets go: the next episode everywhere, its first decision in the bars
+    key(&mut app, KeyCode::Char(' '));
+    let s = screen(&app, 100, 30);
+    assert!(s.contains("chosen") && !s.contains("is over"), "{s}");
+    let status = status_of(&s);
+    assert!(
+        status.starts_with(&format!(" ep {} test | ", ended + 1)),
+        "{status}"
+    );
+    assert!(status.contains("| last - |"), "{status}");
+}
