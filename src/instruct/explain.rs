@@ -47,6 +47,9 @@ pub struct Reason {
     pub because: String,
     /// The value it is about: `for Goto(B2)`, or `against Goto(B1)` for the runner-up's.
     pub about: String,
+    /// Every grounding of it met compares a thing with itself (`not colorequal(O1,O1)`):
+    /// a fact of no state in particular, so that it is not listed among the reasons.
+    pub self_comparison: bool,
 }
 
 impl fmt::Display for Reason {
@@ -84,9 +87,13 @@ pub struct Contrast {
 }
 
 impl Contrast {
-    /// The `n` largest reasons that count (value not zero).
+    /// The `n` largest reasons that count (value not zero) and tell something of the
+    /// state (not a thing compared with itself).
     pub fn top(&self, n: usize) -> impl Iterator<Item = &Reason> {
-        self.reasons.iter().filter(|r| r.value != 0.0).take(n)
+        self.reasons
+            .iter()
+            .filter(|r| r.value != 0.0 && !r.self_comparison)
+            .take(n)
     }
 
     /// `Goto(B2) over Goto(B1) by +9.07`, or `Pickup at log-odds +2.10` alone.
@@ -141,8 +148,17 @@ fn because(c: &Contribution) -> String {
     }
 }
 
+/// Whether a ground clause's facts (its literals but the query's) compare a thing with
+/// itself: an atom of two or more arguments, all the same (`colorequal(O1,O1)`).
+fn compares_with_itself(c: &Contribution) -> bool {
+    c.literals.iter().enumerate().any(|(k, (a, _))| {
+        k != c.query_literal && a.args.len() > 1 && a.args.iter().all(|x| *x == a.args[0])
+    })
+}
+
 /// Nets the placed contributions per formula of each MLN (the paper's w_i dn_i), words
-/// taken from the first grounding met, sorted by decreasing |value|.
+/// taken from the first grounding met that does not compare a thing with itself (else the
+/// first), sorted by decreasing |value|.
 fn reasons(placed: &[Placed]) -> Vec<Reason> {
     let mut out: Vec<Reason> = Vec::new();
     for p in placed {
@@ -151,7 +167,14 @@ fn reasons(placed: &[Placed]) -> Vec<Reason> {
             .iter_mut()
             .find(|r| r.model == p.model && r.formula == formula)
         {
-            Some(r) => r.value += p.value,
+            Some(r) => {
+                r.value += p.value;
+                if r.self_comparison && !compares_with_itself(p.contribution) {
+                    r.self_comparison = false;
+                    r.because = because(p.contribution);
+                    r.about = p.about.clone();
+                }
+            }
             None => out.push(Reason {
                 model: p.model,
                 formula,
@@ -159,6 +182,7 @@ fn reasons(placed: &[Placed]) -> Vec<Reason> {
                 value: p.value,
                 because: because(p.contribution),
                 about: p.about.clone(),
+                self_comparison: compares_with_itself(p.contribution),
             }),
         }
     }

@@ -167,7 +167,7 @@ pub fn lines(app: &App, width: u16) -> Vec<Line<'static>> {
         }
     }
     section(&mut out, "The room");
-    let legend = "Objects O1r, baskets B1g, the robot @ (@ has O1r: it carries O1); the letter after the name is the colour. The pointer's box has a double border (ASCII: #).";
+    let legend = "Objects O1r, baskets B1g, the robot @ (@ has O1r: it carries O1); the letter after the name is the colour; . is an empty position. The pointer's box has a double border (ASCII: #).";
     out.extend(wrap(legend, width).into_iter().map(Line::raw));
     out
 }

@@ -321,6 +321,8 @@ pub fn buffer_text(buf: &Buffer) -> String {
 }
 
 #[cfg(test)]
+mod detail_tests;
+#[cfg(test)]
 mod fit_tests;
 #[cfg(test)]
 mod tests;

@@ -74,9 +74,11 @@ impl Columns {
     /// whole numbers, as everywhere else.
     fn row(&self, row: &EpisodeRow) -> String {
         let [ep, phase, ret, opt, wrong, steps, cut] = self.widths;
-        let half = (steps - 1) / 2;
+        // the slash under the header's (`steps/opt`), else in the middle of the column
+        let left = self.names[5].find('/').unwrap_or((steps - 1) / 2);
+        let right = steps - 1 - left;
         format!(
-            "{:>ep$} {:<phase$} {:>ret$.0} {:>opt$.0} {:>wrong$} {:>half$}/{:<half$} {:<cut$} {}",
+            "{:>ep$} {:<phase$} {:>ret$.0} {:>opt$.0} {:>wrong$} {:>left$}/{:<right$} {:<cut$} {}",
             row.episode + 1,
             row.phase.to_string(),
             row.ret,

@@ -241,17 +241,18 @@ impl Widget for RoomView<'_> {
     }
 }
 
-/// A one-line legend of the glyphs and of the colour letters in use.
-pub fn legend(state: &State, theme: &Theme) -> Line<'static> {
+/// The legend of the glyphs and of the colour letters in use, in two lines: the things,
+/// then the empty position and the colours (so that no entry is split by the wrapping).
+pub fn legend(state: &State, theme: &Theme) -> [Line<'static>; 2] {
     let mut colours: Vec<_> = state.colours().to_vec();
     colours.sort();
     colours.dedup();
-    let mut spans = vec![Span::raw("O object  B basket  @ robot  ")];
+    let mut spans = vec![Span::raw(". empty  ")];
     for c in colours {
         spans.push(Span::styled(
             format!("{}={} ", colour_tag(c), c.name()),
             theme.thing(c),
         ));
     }
-    Line::from(spans)
+    [Line::raw("O object  B basket  @ robot"), Line::from(spans)]
 }

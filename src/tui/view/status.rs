@@ -367,7 +367,7 @@ pub fn side_panel(app: &App, area: Rect, buf: &mut Buffer) {
         lines.push(Line::raw("Watch, or r to pause."));
     }
     lines.push(Line::raw(""));
-    lines.push(legend(state, t));
+    lines.extend(legend(state, t));
     Paragraph::new(lines)
         .wrap(Wrap { trim: false })
         .render(inner, buf);
@@ -420,7 +420,12 @@ fn episode_lines(app: &App) -> Vec<Line<'static>> {
             ]),
             None => Line::raw("Last: -"),
         },
-        Line::raw(format!("|D_pi| {d_pi}   |D_Phi| {d_phi}")),
+        // in ASCII a `|D_pi|` against the panel's `|` border would read as one more border
+        Line::raw(if t.ascii {
+            format!("D_pi: {d_pi}   D_Phi: {d_phi}")
+        } else {
+            format!("|D_pi| {d_pi}   |D_Phi| {d_phi}")
+        }),
         Line::raw(""),
     ]
 }
