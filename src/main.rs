@@ -23,36 +23,7 @@ fn main() -> ExitCode {
             return ExitCode::SUCCESS;
         }
         Err(e) => {
-            // clap's first line says what was wrong; the usage block below it is noise here,
-            // but for a value not among a flag's, the values are what the user needs
-            let text = e.render().to_string();
-            let first = text.lines().next().unwrap_or("bad arguments");
-            let values = match e.get(clap::error::ContextKind::ValidValue) {
-                Some(clap::error::ContextValue::Strings(v)) => {
-                    format!(": expected one of {}", v.join(", "))
-                }
-                _ => String::new(),
-            };
-            // clap's tip ("a similar argument exists") and the help of the command in use
-            let tips: Vec<&str> = text
-                .lines()
-                .filter_map(|l| l.trim_start().strip_prefix("tip: "))
-                .collect();
-            let tips = if tips.is_empty() {
-                String::new()
-            } else {
-                format!("; tip: {}", tips.join("; "))
-            };
-            use clap::CommandFactory;
-            let command = std::env::args_os()
-                .nth(1)
-                .and_then(|a| a.into_string().ok())
-                .filter(|a| Cli::command().find_subcommand(a).is_some())
-                .map_or("sorter".to_string(), |sub| format!("sorter {sub}"));
-            say_err(&format!(
-                "sorter: {}{values}{tips} (see {command} --help)",
-                first.trim_start_matches("error: ")
-            ));
+            say_err(&usage_error(&e));
             return ExitCode::from(2);
         }
     };
@@ -74,6 +45,43 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// A command line clap refused, in three lines: what was wrong (with the values a flag
+/// takes, and clap's tip: "a similar argument exists"), clap's usage line of the command
+/// in use, and the pointer to that command's own help.
+fn usage_error(e: &clap::Error) -> String {
+    let text = e.render().to_string();
+    let first = text.lines().next().unwrap_or("bad arguments");
+    let values = match e.get(clap::error::ContextKind::ValidValue) {
+        Some(clap::error::ContextValue::Strings(v)) => {
+            format!(": expected one of {}", v.join(", "))
+        }
+        _ => String::new(),
+    };
+    let tips: Vec<&str> = text
+        .lines()
+        .filter_map(|l| l.trim_start().strip_prefix("tip: "))
+        .collect();
+    let tips = if tips.is_empty() {
+        String::new()
+    } else {
+        format!("; tip: {}", tips.join("; "))
+    };
+    use clap::CommandFactory;
+    let command = std::env::args_os()
+        .nth(1)
+        .and_then(|a| a.into_string().ok())
+        .filter(|a| Cli::command().find_subcommand(a).is_some())
+        .map_or("sorter".to_string(), |sub| format!("sorter {sub}"));
+    let usage = text
+        .lines()
+        .find(|l| l.starts_with("Usage: "))
+        .map_or_else(|| format!("Usage: {command} [OPTIONS]"), str::to_string);
+    format!(
+        "sorter: {}{values}{tips}\n{usage}\nFor more information, try '{command} --help'.",
+        first.trim_start_matches("error: ")
+    )
 }
 
 /// Why a command stopped early.

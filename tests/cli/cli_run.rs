@@ -1,7 +1,7 @@
 //! `sorter run` end to end: figures, determinism and bad input, through the real binary.
 
 use crate::common;
-use common::{file as tmp, one_line_error, sorter};
+use common::{file as tmp, one_line_error, sorter, usage_error};
 
 /// Runs the binary and expects success (else fails with its stderr).
 fn succeeds(args: &[&str]) -> std::process::Output {
@@ -138,31 +138,53 @@ fn a_near_miss_pointing_teacher_runs_and_is_deterministic() {
 
 #[test]
 fn bad_input_is_one_clear_line() {
-    one_line_error(
+    // what the parser refuses: the error first, clap's usage of the command and the
+    // pointer to its own help below it
+    usage_error(
         &sorter(&["run", "--agent", "robot"]),
         "expected one of q, pi, phi, if",
+        "sorter run",
     );
-    one_line_error(&sorter(&["run", "--episodes", "many"]), "--episodes");
+    usage_error(
+        &sorter(&["run", "--episodes", "many"]),
+        "--episodes",
+        "sorter run",
+    );
     // negative and malformed numbers are explained, not taken for flags
-    one_line_error(
+    usage_error(
         &sorter(&["run", "--seed", "-1"]),
         "expected a whole number (0, 1, 2, ...), found `-1`",
+        "sorter run",
     );
-    one_line_error(&sorter(&["run", "--episodes", "2.5"]), "found `2.5`");
+    usage_error(
+        &sorter(&["run", "--episodes", "2.5"]),
+        "found `2.5`",
+        "sorter run",
+    );
     one_line_error(
         &sorter(&["run", "--agent", "if", "--train-episodes", "0"]),
         "--train-episodes 0 with --agent if: expected at least 1",
     );
-    one_line_error(&sorter(&["run", "--start", "blocks:0"]), "blocks:N");
-    one_line_error(&sorter(&["run", "--frobnicate"]), "--frobnicate");
-    // clap's tip stays, and the pointer is the help of the command in use
-    one_line_error(
-        &sorter(&["run", "--agnet", "q"]),
-        "tip: a similar argument exists: '--agent' (see sorter run --help)",
+    usage_error(
+        &sorter(&["run", "--start", "blocks:0"]),
+        "blocks:N",
+        "sorter run",
     );
-    one_line_error(
+    usage_error(
+        &sorter(&["run", "--frobnicate"]),
+        "--frobnicate",
+        "sorter run",
+    );
+    // clap's tip stays, and the pointer is the help of the command in use
+    usage_error(
+        &sorter(&["run", "--agnet", "q"]),
+        "tip: a similar argument exists: '--agent'",
+        "sorter run",
+    );
+    usage_error(
         &sorter(&["tu"]),
-        "tip: a similar subcommand exists: 'tui' (see sorter --help)",
+        "tip: a similar subcommand exists: 'tui'",
+        "sorter",
     );
     one_line_error(
         &sorter(&["tui", "--load", "Cargo.toml"]),
@@ -298,9 +320,7 @@ fn sorter_alone_takes_the_app_s_flags() {
     one_line_error(&out, "the app needs a terminal");
     assert_eq!(out.status.code(), Some(1));
     // a flag of `run` is not one of the app's
-    let out = sorter(&["--agent", "if"]);
-    assert_eq!(out.status.code(), Some(2));
-    one_line_error(&out, "--agent");
+    usage_error(&sorter(&["--agent", "if"]), "--agent", "sorter");
 }
 
 #[test]

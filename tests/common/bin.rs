@@ -70,15 +70,57 @@ pub fn text(bytes: &[u8]) -> String {
     String::from_utf8_lossy(bytes).into_owned()
 }
 
-/// A failure: non-zero exit, one line `sorter: ...` on stderr containing `needle`, no panic.
+/// A failure: non-zero exit, one line `sorter: ...` on stderr containing `needle` (a refusal
+/// of the parser, exit status 2: that line, then clap's usage line and the pointer to the
+/// command's own help), no panic.
 pub fn one_line_error(out: &Output, needle: &str) {
     let err = text(&out.stderr);
     assert!(!out.status.success(), "succeeded: {}", text(&out.stdout));
     assert!(!err.contains("panicked"), "panicked: {err}");
-    assert_eq!(err.lines().count(), 1, "not one line: {err}");
+    if out.status.code() == Some(2) {
+        // refused by the parser: clap's usage and the pointer to the help follow
+        let lines: Vec<&str> = err.lines().collect();
+        let usage = lines.get(1).and_then(|l| l.strip_prefix("Usage: "));
+        let command: Vec<&str> = usage
+            .unwrap_or_default()
+            .split(' ')
+            .take_while(|w| !w.starts_with(['-', '[', '<']))
+            .collect();
+        let pointer = format!("For more information, try '{} --help'.", command.join(" "));
+        assert!(
+            lines.len() == 3 && usage.is_some() && lines[2] == pointer,
+            "not the error, the usage and the pointer: {err}"
+        );
+    } else {
+        assert_eq!(err.lines().count(), 1, "not one line: {err}");
+    }
     assert!(
-        err.starts_with("sorter: ") && err.contains(needle),
+        err.starts_with("sorter: ") && err.lines().next().unwrap_or_default().contains(needle),
         "expected `{needle}` in: {err}"
+    );
+}
+
+/// A command line the parser refused (exit status 2): the error on the first line (with
+/// `needle`), then the usage line of `command` (`sorter run`) and the pointer to its own
+/// help, nothing else.
+pub fn usage_error(out: &Output, needle: &str, command: &str) {
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(!err.contains("panicked"), "panicked: {err}");
+    let lines: Vec<&str> = err.lines().collect();
+    assert_eq!(lines.len(), 3, "not three lines: {err}");
+    assert!(
+        lines[0].starts_with("sorter: ") && lines[0].contains(needle),
+        "expected `{needle}` in: {err}"
+    );
+    assert!(
+        lines[1].starts_with(&format!("Usage: {command} ")),
+        "the usage of {command}: {err}"
+    );
+    assert_eq!(
+        lines[2],
+        format!("For more information, try '{command} --help'."),
+        "{err}"
     );
 }
 
