@@ -172,12 +172,24 @@ impl ConfidenceBars<'_> {
         let col_w = col.width;
         let bar_w = col_w.saturating_sub(4).clamp(1, 6);
         let style = t.model(m.controller);
-        let text = |buf: &mut Buffer, y: u16, s: &str, st| {
-            let s: String = s.chars().take(col_w as usize).collect();
+        // the first of `forms` (longest first) that leaves a column to the next model's
+        // (unless the row is this model's `alone`), else the last one whole if it fits the
+        // column: never a word cut, nor two models' words run together
+        let fitted = |buf: &mut Buffer, y: u16, forms: &[String], st, alone: bool| {
+            let room = if alone {
+                col_w
+            } else {
+                col_w.saturating_sub(1)
+            };
+            let s = crate::tui::view::fitting(usize::from(room), forms);
             let w = s.chars().count() as u16;
-            put(buf, col, col.x + col_w.saturating_sub(w) / 2, y, &s, st);
+            if w <= col_w {
+                put(buf, col, col.x + col_w.saturating_sub(w) / 2, y, &s, st);
+            }
         };
-        text(buf, col.y, &format!("{:.2}", m.confidence), style);
+        let text =
+            |buf: &mut Buffer, y: u16, forms: &[String], st| fitted(buf, y, forms, st, false);
+        text(buf, col.y, &[format!("{:.2}", m.confidence)], style);
         let filled = (m.confidence.clamp(0.0, 1.0) * f64::from(bar_rows)).round() as u16;
         let bx = col.x + col_w.saturating_sub(bar_w) / 2;
         let glyph = t.glyphs().bar.to_string();
@@ -199,15 +211,24 @@ impl ConfidenceBars<'_> {
         } else {
             (model_name(m.controller).to_string(), style)
         };
-        text(buf, col.y + bar_rows + 1, &name, name_style);
-        let proposal = m.proposal.describe(self.state);
+        text(buf, col.y + bar_rows + 1, &[name], name_style);
+        let proposal = [
+            m.proposal.describe(self.state),
+            short_name(m.proposal, self.state),
+        ];
         text(buf, col.y + bar_rows + 2, &proposal, style);
         if c.chosen {
-            let mark = if c.tie { "chosen (tie)" } else { "chosen" };
-            text(buf, col.y + bar_rows + 3, mark, t.key());
+            let marks = if c.tie {
+                ["chosen (tie)", "tie"]
+            } else {
+                ["chosen", "won"]
+            };
+            let marks = marks.map(String::from);
+            fitted(buf, col.y + bar_rows + 3, &marks, t.key(), true);
         }
         for (k, (a, p)) in top_options(&m.distribution, m.proposal, c.shown_options).enumerate() {
-            let line = format!("{} {}", short_name(a, self.state), probability(p));
+            let name = short_name(a, self.state);
+            let line = [format!("{name} {}", probability(p)), name];
             text(buf, col.y + bar_rows + 4 + k as u16, &line, t.dim());
         }
     }

@@ -41,18 +41,47 @@ fn screens() -> Vec<(&'static str, App)> {
     let mut s = teaching(false);
     key(&mut s, KeyCode::Char('s'));
     out.push(("save", s));
+    let at = std::time::SystemTime::UNIX_EPOCH + std::time::Duration::from_secs(1_000_000);
+    let summary = |i: u32| crate::save::autosaves::Summary {
+        path: format!("saves/autosave/2026-12-25T07-{i:02}-00.toml").into(),
+        episode: i * 5,
+        modified: Some(at - std::time::Duration::from_secs(u64::from(i) * 1000)),
+    };
+    let mut o = teaching(false);
+    o.overlay = Some(Overlay::Offer {
+        save: summary(21),
+        at,
+    });
+    out.push(("resume offer", o));
+    let mut l = teaching(false);
+    l.overlay = Some(Overlay::Pick {
+        saves: (1..=20).map(summary).collect(),
+        selected: 3,
+        at,
+    });
+    out.push(("load list", l));
+    let mut m = teaching(false);
+    m.learning = Some(crate::tui::app::Learning {
+        stage: "pi model for Goto: structure search, clause 3 of 12".into(),
+        fraction: 0.4,
+        relearning: false,
+    });
+    out.push(("learning popup", m));
     out
 }
 
 /// What a screen shows of its own: the window alone when one is open (the screen behind
 /// it is cut by the window's frame, as it should be), else the whole screen.
 fn own_text(app: &App, w: u16, h: u16) -> String {
-    if app.overlay.is_none() {
-        return screen(app, w, h);
-    }
     let area = Rect::new(0, 0, w, h);
     let mut buf = Buffer::empty(area);
-    overlay(app, area, &mut buf);
+    if app.overlay.is_some() {
+        overlay(app, area, &mut buf);
+    } else if app.learning.is_some() {
+        status::learning_popup(app, popup(area, 56, 7), &mut buf);
+    } else {
+        return screen(app, w, h);
+    }
     buffer_text(&buf)
 }
 
@@ -64,28 +93,50 @@ fn words(text: &str) -> std::collections::BTreeSet<String> {
         .collect()
 }
 
-/// The words cut on a screen `width` columns wide: a word right against a border (`│`,
-/// `┐`, `┘`, `─`, `┤`) or in the screen's last column that the same screen drawn at
-/// 200x60 does not hold as a whole word (`cri` of `critic`), each with its line.
+/// The words cut on a screen `width` columns wide, each with its line: a word right
+/// against a border (`│`, `┐`, `┘`, `─`, `┤`), in the screen's last column or before an
+/// ellipsis (`...`, `…`) that the same screen drawn at 200x60 does not hold as a whole word
+/// (`cri` of `critic`), and words run together (`Goto(B3Goto(O1`: a letter or digit, or a
+/// `)`, right before a capital that starts no word of the screen at 200x60).
 fn cut_words(text: &str, width: usize, whole: &std::collections::BTreeSet<String>) -> Vec<String> {
     let mut cuts = Vec::new();
     for line in text.lines() {
         let chars: Vec<char> = line.chars().collect();
-        for (i, c) in chars.iter().enumerate() {
-            let at_edge = match chars.get(i + 1) {
-                Some(next) => matches!(next, '│' | '┐' | '┘' | '─' | '┤'),
-                None => i + 1 >= width,
-            };
-            if !c.is_alphabetic() || !at_edge {
-                continue;
-            }
+        let word_at = |i: usize| -> String {
             let start = chars[..=i]
                 .iter()
                 .rposition(|c| !c.is_alphanumeric())
                 .map_or(0, |p| p + 1);
-            let word: String = chars[start..=i].iter().collect();
-            if !whole.contains(&word) {
-                cuts.push(format!("`{word}` in `{}`", line.trim_end()));
+            chars[start..=i].iter().collect()
+        };
+        for (i, c) in chars.iter().enumerate() {
+            let next = chars.get(i + 1);
+            let at_edge = match next {
+                Some(next) => matches!(next, '│' | '┐' | '┘' | '─' | '┤' | '…'),
+                None => i + 1 >= width,
+            };
+            let ellipsis = chars[i + 1..].starts_with(&['.', '.', '.']);
+            if c.is_alphabetic() && (at_edge || ellipsis) && !whole.contains(&word_at(i)) {
+                cuts.push(format!("`{}` in `{}`", word_at(i), line.trim_end()));
+            }
+            // a capital glued to what is before it, where the large screen has no such word
+            if let Some(&n) = next
+                && n.is_uppercase()
+                && (c.is_alphanumeric() || *c == ')')
+            {
+                let end = chars[i + 1..]
+                    .iter()
+                    .position(|c| !c.is_alphanumeric())
+                    .map_or(chars.len(), |p| i + 1 + p);
+                let glued = if *c == ')' {
+                    None
+                } else {
+                    Some(word_at(end - 1))
+                };
+                if glued.as_ref().is_none_or(|w| !whole.contains(w)) {
+                    let shown: String = chars[i.saturating_sub(8)..end].iter().collect();
+                    cuts.push(format!("run together `{shown}` in `{}`", line.trim_end()));
+                }
             }
         }
     }
