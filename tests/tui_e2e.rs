@@ -232,7 +232,10 @@ fn teach_the_first_episode(t: &Tmux) {
                 "the object shows in its basket:\n{s}"
             );
         } else {
-            assert_eq!(steps, 0, "the episode is over:\n{s}");
+            // the episode is over, and the status line tells the same episode as the
+            // panel until a key lets go of it
+            assert!(status(&s).starts_with(" ep 1 train | "), "{s}");
+            assert!(steps > 0, "the episode is over at its last step:\n{s}");
             assert!(s.contains("episode 1 (train) over"), "{s}");
             // the final room is held until a key: every object in its basket
             assert!(s.contains("Training episode 1 of 3: over"), "{s}");
