@@ -47,8 +47,8 @@ pub struct Reason {
     pub because: String,
     /// The value it is about: `for Goto(B2)`, or `against Goto(B1)` for the runner-up's.
     pub about: String,
-    /// Every grounding of it met compares a thing with itself (`not colorequal(O1,O1)`):
-    /// a fact of no state in particular, so that it is not listed among the reasons.
+    /// Every grounding of it met compares a thing with itself (`colorequal(O1,O1)`); the
+    /// words then leave that fact out (it holds of no state in particular).
     pub self_comparison: bool,
 }
 
@@ -87,13 +87,9 @@ pub struct Contrast {
 }
 
 impl Contrast {
-    /// The `n` largest reasons that count (value not zero) and tell something of the
-    /// state (not a thing compared with itself).
+    /// The `n` largest reasons that count (value not zero).
     pub fn top(&self, n: usize) -> impl Iterator<Item = &Reason> {
-        self.reasons
-            .iter()
-            .filter(|r| r.value != 0.0 && !r.self_comparison)
-            .take(n)
+        self.reasons.iter().filter(|r| r.value != 0.0).take(n)
     }
 
     /// `Goto(B2) over Goto(B1) by +9.07`, or `Pickup at log-odds +2.10` alone.
@@ -126,13 +122,13 @@ struct Placed<'a> {
 }
 
 /// The facts that hold in a live ground clause: every literal but the query literal is
-/// false, so its negation is what the world says.
+/// false, so its negation is what the world says; a thing compared with itself left out.
 fn because(c: &Contribution) -> String {
     let facts: Vec<String> = c
         .literals
         .iter()
         .enumerate()
-        .filter(|(k, _)| *k != c.query_literal)
+        .filter(|(k, (a, _))| *k != c.query_literal && !with_itself(a))
         .map(|(_, (a, pos))| {
             if *pos {
                 format!("not {a}")
@@ -148,17 +144,24 @@ fn because(c: &Contribution) -> String {
     }
 }
 
+/// An atom of two or more arguments, all the same (`colorequal(O1,O1)`): a thing compared
+/// with itself, true or false of every state alike.
+fn with_itself(a: &crate::mln::GroundAtom) -> bool {
+    a.args.len() > 1 && a.args.iter().all(|x| *x == a.args[0])
+}
+
 /// Whether a ground clause's facts (its literals but the query's) compare a thing with
-/// itself: an atom of two or more arguments, all the same (`colorequal(O1,O1)`).
+/// itself.
 fn compares_with_itself(c: &Contribution) -> bool {
-    c.literals.iter().enumerate().any(|(k, (a, _))| {
-        k != c.query_literal && a.args.len() > 1 && a.args.iter().all(|x| *x == a.args[0])
-    })
+    c.literals
+        .iter()
+        .enumerate()
+        .any(|(k, (a, _))| k != c.query_literal && with_itself(a))
 }
 
 /// Nets the placed contributions per formula of each MLN (the paper's w_i dn_i), words
-/// taken from the first grounding met that does not compare a thing with itself (else the
-/// first), sorted by decreasing |value|.
+/// taken from the first grounding met that does not compare a thing with itself (else from
+/// the first, that fact left out), sorted by decreasing |value|.
 fn reasons(placed: &[Placed]) -> Vec<Reason> {
     let mut out: Vec<Reason> = Vec::new();
     for p in placed {
