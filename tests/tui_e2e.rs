@@ -165,7 +165,7 @@ fn tui_e2e_teach_watch_resize_quit() {
     assert!(s.contains("Confidence"), "{s}");
     resize(&t, 100, 30);
     t.wait_for("the 100x30 screen again", |s| {
-        s.contains("Episode length") && s.contains("Confidence at this state")
+        s.contains("Steps over the optimum") && s.contains("Confidence at this state")
     });
 
     // Quit: exit status 0, the normal screen is back, and the session is autosaved in a
@@ -232,7 +232,10 @@ fn teach_the_first_episode(t: &Tmux) {
                 "the object shows in its basket:\n{s}"
             );
         } else {
-            assert_eq!(steps, 0, "the episode is over:\n{s}");
+            // the episode is over, and the status line tells the same episode as the
+            // panel until a key lets go of it
+            assert!(status(&s).starts_with(" ep 1 train | "), "{s}");
+            assert!(steps > 0, "the episode is over at its last step:\n{s}");
             assert!(s.contains("episode 1 (train) over"), "{s}");
             // the final room is held until a key: every object in its basket
             assert!(s.contains("Training episode 1 of 3: over"), "{s}");
@@ -265,7 +268,10 @@ fn one_decision_after_training(t: &Tmux) {
         assert!(bars.contains(name), "bar {name} missing:\n{s}");
     }
     assert!(s.contains("chosen"), "{s}");
-    assert!(s.contains("Episode length") && s.contains("optimal"), "{s}");
+    assert!(
+        s.contains("Steps over the optimum") && s.contains("optimal"),
+        "{s}"
+    );
     assert!(s.contains("Decisions per model"), "{s}");
 }
 

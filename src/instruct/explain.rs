@@ -47,6 +47,9 @@ pub struct Reason {
     pub because: String,
     /// The value it is about: `for Goto(B2)`, or `against Goto(B1)` for the runner-up's.
     pub about: String,
+    /// Every grounding of it met compares a thing with itself (`colorequal(O1,O1)`); the
+    /// words then leave that fact out (it holds of no state in particular).
+    pub self_comparison: bool,
 }
 
 impl fmt::Display for Reason {
@@ -119,13 +122,13 @@ struct Placed<'a> {
 }
 
 /// The facts that hold in a live ground clause: every literal but the query literal is
-/// false, so its negation is what the world says.
+/// false, so its negation is what the world says; a thing compared with itself left out.
 fn because(c: &Contribution) -> String {
     let facts: Vec<String> = c
         .literals
         .iter()
         .enumerate()
-        .filter(|(k, _)| *k != c.query_literal)
+        .filter(|(k, (a, _))| *k != c.query_literal && !with_itself(a))
         .map(|(_, (a, pos))| {
             if *pos {
                 format!("not {a}")
@@ -141,8 +144,24 @@ fn because(c: &Contribution) -> String {
     }
 }
 
+/// An atom of two or more arguments, all the same (`colorequal(O1,O1)`): a thing compared
+/// with itself, true or false of every state alike.
+fn with_itself(a: &crate::mln::GroundAtom) -> bool {
+    a.args.len() > 1 && a.args.iter().all(|x| *x == a.args[0])
+}
+
+/// Whether a ground clause's facts (its literals but the query's) compare a thing with
+/// itself.
+fn compares_with_itself(c: &Contribution) -> bool {
+    c.literals
+        .iter()
+        .enumerate()
+        .any(|(k, (a, _))| k != c.query_literal && with_itself(a))
+}
+
 /// Nets the placed contributions per formula of each MLN (the paper's w_i dn_i), words
-/// taken from the first grounding met, sorted by decreasing |value|.
+/// taken from the first grounding met that does not compare a thing with itself (else from
+/// the first, that fact left out), sorted by decreasing |value|.
 fn reasons(placed: &[Placed]) -> Vec<Reason> {
     let mut out: Vec<Reason> = Vec::new();
     for p in placed {
@@ -151,7 +170,14 @@ fn reasons(placed: &[Placed]) -> Vec<Reason> {
             .iter_mut()
             .find(|r| r.model == p.model && r.formula == formula)
         {
-            Some(r) => r.value += p.value,
+            Some(r) => {
+                r.value += p.value;
+                if r.self_comparison && !compares_with_itself(p.contribution) {
+                    r.self_comparison = false;
+                    r.because = because(p.contribution);
+                    r.about = p.about.clone();
+                }
+            }
             None => out.push(Reason {
                 model: p.model,
                 formula,
@@ -159,6 +185,7 @@ fn reasons(placed: &[Placed]) -> Vec<Reason> {
                 value: p.value,
                 because: because(p.contribution),
                 about: p.about.clone(),
+                self_comparison: compares_with_itself(p.contribution),
             }),
         }
     }

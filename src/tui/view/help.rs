@@ -53,7 +53,10 @@ pub const KEYS: &[(&str, &[(&str, &str)])] = &[
             ("r  + -", "run / pause, faster, slower"),
             ("f", "fast-forward 100 episodes (f again stops)"),
             ("t", "teach one more episode, then the models are relearned"),
-            ("g", "the episode plot: its length, or its return"),
+            (
+                "g",
+                "the episode plot: steps, or return, against the optimum",
+            ),
             ("w", "why: the reasons behind the decision the bars show"),
             (
                 "m",
@@ -164,7 +167,7 @@ pub fn lines(app: &App, width: u16) -> Vec<Line<'static>> {
         }
     }
     section(&mut out, "The room");
-    let legend = "Objects O1r, baskets B1g, the robot @ (@ has O1r: it carries O1); the letter after the name is the colour. The pointer's box has a double border (ASCII: #).";
+    let legend = "Objects O1r, baskets B1g, the robot @ (@ has O1r: it carries O1); the letter after the name is the colour; . is an empty position. The pointer's box has a double border (ASCII: #).";
     out.extend(wrap(legend, width).into_iter().map(Line::raw));
     out
 }

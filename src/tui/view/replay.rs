@@ -74,9 +74,11 @@ impl Columns {
     /// whole numbers, as everywhere else.
     fn row(&self, row: &EpisodeRow) -> String {
         let [ep, phase, ret, opt, wrong, steps, cut] = self.widths;
-        let half = (steps - 1) / 2;
+        // the slash under the header's (`steps/opt`), else in the middle of the column
+        let left = self.names[5].find('/').unwrap_or((steps - 1) / 2);
+        let right = steps - 1 - left;
         format!(
-            "{:>ep$} {:<phase$} {:>ret$.0} {:>opt$.0} {:>wrong$} {:>half$}/{:<half$} {:<cut$} {}",
+            "{:>ep$} {:<phase$} {:>ret$.0} {:>opt$.0} {:>wrong$} {:>left$}/{:<right$} {:<cut$} {}",
             row.episode + 1,
             row.phase.to_string(),
             row.ret,
@@ -229,6 +231,7 @@ impl Widget for Replay<'_> {
             state: &r.before,
             theme: t,
             confidence: app.session.config().confidence,
+            none: taught(r),
         }
         .render(bars, buf);
         for (i, line) in wrapped.iter().take(usize::from(bottom.height)).enumerate() {
@@ -239,6 +242,28 @@ impl Widget for Replay<'_> {
             };
             put(buf, bottom, bottom.x, bottom.y + i as u16, line, style);
         }
+    }
+}
+
+/// The bars' panel at a step without a decision: what the teacher did there (no model
+/// decided a taught step), or why else there was none.
+fn taught(r: &crate::agent::ReplayStep) -> String {
+    let action = r.step.action.describe(&r.before);
+    match r.step.gesture {
+        Some(crate::instruct::Instruction::Point(x)) => format!(
+            "Taught: the teacher pointed at {}, read as {action}. No model decided.",
+            r.before.thing_name(x)
+        ),
+        Some(crate::instruct::Instruction::Say(w)) => {
+            format!("Taught: the teacher said {w:?}, read as {action}. No model decided.")
+        }
+        None if r.step.chosen_by == crate::agent::Controller::Teacher => {
+            format!("Taught: the teacher chose {action}. No model decided.")
+        }
+        None => format!(
+            "{action} by {}, with no decision recorded.",
+            r.step.chosen_by
+        ),
     }
 }
 
