@@ -656,9 +656,10 @@ mod binary {
     /// learning keeps the rounds done (none, for a microsecond).
     #[test]
     fn learners_stop_at_their_time_budget_and_say_where() {
-        // a ring of 200 linked atoms: one component of 2^200 worlds, so the expectations
-        // come from MC-SAT at every iteration (at most 50, some 7 s here for three copies)
-        let n = 200;
+        // a ring of 500 linked atoms: one component of 2^500 worlds, so the expectations
+        // come from MC-SAT at every iteration (at most 50, some 15 s on an idle 2-core
+        // machine for three copies: far over the budget, and a first iteration well in it)
+        let n = 500;
         let people: Vec<String> = (1..=n).map(|i| format!("P{i}")).collect();
         let mln = format!(
             "p = {{{}}}\nQ(p)\nL(p,p)\n1 L(x,y) => (Q(x) <=> Q(y))\n",
@@ -683,7 +684,7 @@ mod binary {
         let o = sorter(
             &[
                 &learn("learnwts", &mln, &dbs, out, "Q")[..],
-                &["--max-seconds", "2"],
+                &["--max-seconds", "2", "--max-ground-clauses", "2000000"],
             ]
             .concat(),
         );
@@ -703,7 +704,12 @@ mod binary {
         let err = fails(
             &[
                 &learn("learnwts", &mln, &dbs, out, "Q")[..],
-                &["--max-seconds", "0.000001"],
+                &[
+                    "--max-seconds",
+                    "0.000001",
+                    "--max-ground-clauses",
+                    "2000000",
+                ],
             ]
             .concat(),
         );
