@@ -23,10 +23,15 @@
 //!   unattended, the worst case) for SECS seconds, then leave: the server's RSS before,
 //!   at its peak and 5 s after they left, and the autosaves' sizes.
 //!
+//! - `audience N`: a presenter's robot running alone at the default speed, then at 64
+//!   steps/s, each time first alone and then with N watchers (from N addresses): the
+//!   presenter's and the watchers' frame gaps (median, p95), a watcher's first frame, the
+//!   server's CPU and RSS.
+//!
 //! The server allocates with mimalloc, as the `sorter` binary does.
 //!
 //! `cargo run --release --example serve_attack -- WHAT`, WHAT one of
-//! `descriptors|grace|log SECS|resize|cut|share SECS [CORES]|memory SECS N`.
+//! `descriptors|grace|log SECS|resize|cut|share SECS [CORES]|memory SECS N|audience N`.
 // Test code: an unwrap that fails is a failed measurement, with its message.
 #![allow(clippy::unwrap_used)]
 
@@ -45,18 +50,19 @@ use std::time::{Duration, Instant};
 #[global_allocator]
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
-const USAGE: &str = "descriptors|grace|log SECS|resize|cut|share SECS [CORES]|memory SECS N";
+const USAGE: &str =
+    "descriptors|grace|log SECS|resize|cut|share SECS [CORES]|memory SECS N|audience N";
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     if args.get(1).map(String::as_str) == Some("--server") {
-        return server(&args[2], args.get(3).and_then(|c| c.parse().ok()));
+        return server(&args[2], &args[3], args.get(4).and_then(|c| c.parse().ok()));
     }
     let what = args.get(1).map(String::as_str).unwrap_or("");
     let secs: u64 = args.get(2).and_then(|a| a.parse().ok()).unwrap_or(600);
     let files = (what == "descriptors").then_some(1024);
     let cores = args.get(3).cloned().filter(|_| what == "share");
-    let mut server = Server::start(files, cores.as_deref());
+    let mut server = Server::start(files, what, cores.as_deref());
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
@@ -70,6 +76,7 @@ fn main() {
             "resize" => resize(&server).await,
             "cut" => cut(&server).await,
             "share" => share(&server, Duration::from_secs(secs)).await,
+            "audience" => audience(&server, secs as usize).await,
             "memory" => {
                 let n = args.get(3).and_then(|a| a.parse().ok()).unwrap_or(1);
                 memory(&server, Duration::from_secs(secs), n).await
@@ -90,7 +97,7 @@ fn main() {
 }
 
 /// The server: `sorter serve` in `dir`, allowing the key of seed 1; its address on stdout.
-fn server(dir: &str, cores: Option<f64>) {
+fn server(dir: &str, what: &str, cores: Option<f64>) {
     std::env::set_current_dir(dir).unwrap();
     let key = ssh::key(1).public_key().to_openssh().unwrap();
     std::fs::write("authorized_keys", key + "\n").unwrap();
@@ -98,6 +105,7 @@ fn server(dir: &str, cores: Option<f64>) {
     config.listen = "127.0.0.1:0".parse().unwrap();
     config.authorized_keys = Some("authorized_keys".into());
     config.limits.cpu_cores = cores;
+    config.audience.present = what == "audience";
     let bound = sorter::serve::bind(config).unwrap();
     println!("{}", bound.local_addr());
     bound.run().unwrap();
@@ -113,14 +121,15 @@ struct Server {
 impl Server {
     /// Starts the server, with the limit on open files (soft and hard) at `files` when
     /// given (`ulimit -n`).
-    /// The cores the sessions share are the machine's, or `cores`.
-    fn start(files: Option<u64>, cores: Option<&str>) -> Server {
+    /// The server for the measurement `what`; the cores the sessions share are the
+    /// machine's, or `cores`.
+    fn start(files: Option<u64>, what: &str, cores: Option<&str>) -> Server {
         let dir = std::env::temp_dir().join(format!("sorter-serve-attack-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
         let mut command = Command::new(std::env::current_exe().unwrap());
         command
-            .args(["--server", dir.to_str().unwrap()])
+            .args(["--server", dir.to_str().unwrap(), what])
             .args(cores)
             .stdout(Stdio::piped())
             .stderr(Stdio::piped());
@@ -581,4 +590,113 @@ async fn memory(server: &Server, length: Duration, sessions: usize) {
         100.0 * (after - before) / before,
         sizes
     );
+}
+
+/// The gaps between a channel's frames over `length`.
+async fn frame_gaps(channel: &mut russh::Channel<client::Msg>, length: Duration) -> Vec<Duration> {
+    let began = Instant::now();
+    let mut last: Option<Instant> = None;
+    let mut gaps = Vec::new();
+    while began.elapsed() < length {
+        let left = length.saturating_sub(began.elapsed());
+        match tokio::time::timeout(left, channel.wait()).await {
+            Ok(Some(ChannelMsg::Data { .. })) => {
+                let now = Instant::now();
+                if let Some(l) = last {
+                    gaps.push(now - l);
+                }
+                last = Some(now);
+            }
+            Ok(Some(_)) => {}
+            Ok(None) | Err(_) => break,
+        }
+    }
+    gaps
+}
+
+fn quantile(xs: &mut [Duration], q: f64) -> f64 {
+    if xs.is_empty() {
+        return f64::NAN;
+    }
+    xs.sort();
+    ms(xs[((xs.len() - 1) as f64 * q).round() as usize])
+}
+
+async fn audience(server: &Server, watchers: usize) {
+    let handle = ssh::login(
+        server.addr,
+        Some("127.0.0.1"),
+        "ada",
+        &ssh::key(1),
+        Default::default(),
+    )
+    .await
+    .unwrap();
+    let mut presenter = app(&handle).await.unwrap();
+    // the oracle teaches at the top speed, the models are learned, then the robot runs
+    // alone: at the default speed (4 steps/s), then at 64
+    presenter.data(&b"o+++++++"[..]).await.unwrap();
+    drain(&mut presenter, Duration::from_secs(8)).await;
+    presenter.data(&b"-------r"[..]).await.unwrap();
+    for (speed, keys) in [
+        ("the default speed (4 steps/s)", &b""[..]),
+        ("64 steps/s", &b"++++"[..]),
+    ] {
+        presenter.data(keys).await.unwrap();
+        let alone = frame_gaps(&mut presenter, Duration::from_secs(10)).await;
+        let (cpu, at) = (server.cpu(), Instant::now());
+        let mut firsts = Vec::new();
+        let mut seats = Vec::new();
+        for n in 0..watchers {
+            let from = format!("127.0.2.{}", n + 1);
+            let began = Instant::now();
+            let h = ssh::login(
+                server.addr,
+                Some(&from),
+                "watch",
+                &ssh::key(1),
+                Default::default(),
+            )
+            .await
+            .unwrap();
+            let c = app(&h).await.unwrap();
+            firsts.push(began.elapsed());
+            seats.push((h, c));
+        }
+        let length = Duration::from_secs(20);
+        let watching: Vec<_> = seats
+            .into_iter()
+            .map(|(h, mut c)| {
+                tokio::spawn(async move {
+                    let gaps = frame_gaps(&mut c, length).await;
+                    drop(h);
+                    gaps
+                })
+            })
+            .collect();
+        let mut with = frame_gaps(&mut presenter, length).await;
+        let mut gaps = Vec::new();
+        for w in watching {
+            gaps.extend(w.await.unwrap());
+        }
+        let spent = (server.cpu() - cpu).as_secs_f64() / at.elapsed().as_secs_f64();
+        let mut alone = alone;
+        println!(
+            "{speed}, {watchers} watchers: presenter's frame gap median {:.0} ms, p95 {:.0} ms \
+             (alone {:.0} / {:.0}); watchers' frame gap median {:.0} ms, p95 {:.0} ms; \
+             a watcher's first frame median {:.0} ms, worst {:.0} ms; server {:.2} cores, RSS {:.0} MiB",
+            quantile(&mut with, 0.5),
+            quantile(&mut with, 0.95),
+            quantile(&mut alone, 0.5),
+            quantile(&mut alone, 0.95),
+            quantile(&mut gaps, 0.5),
+            quantile(&mut gaps, 0.95),
+            quantile(&mut firsts, 0.5),
+            quantile(&mut firsts, 1.0),
+            spent,
+            server.rss(),
+        );
+        tokio::time::sleep(Duration::from_secs(2)).await;
+    }
+    drop(handle);
 }
