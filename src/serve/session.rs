@@ -3,7 +3,7 @@
 //! its frames written through crossterm's backend into a bounded queue towards the
 //! channel. A frame the queue has no room for is dropped, never queued: the next frame
 //! that fits is drawn in full, so a slow client sees a later screen whole and never holds
-//! up the server or another visitor ([`super::frames`]).
+//! up the server or another visitor (`serve::frames`).
 
 use crate::serve::audience::{OnStage, Stage};
 use crate::serve::frames::{SinkState, SshBackend};
