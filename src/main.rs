@@ -383,6 +383,13 @@ fn run_report(session: &sorter::agent::Session, args: &RunArgs) -> String {
             session.learnings()
         ));
     }
+    let budget = session.config().ask_budget;
+    if budget > 0 {
+        text.push_str(&format!(
+            "questions asked {} of a budget of {budget}\n",
+            session.questions_asked()
+        ));
+    }
     text
 }
 

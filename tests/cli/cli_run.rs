@@ -99,6 +99,38 @@ fn fixed_start_reaches_the_optimum_and_is_deterministic() {
 }
 
 #[test]
+fn a_run_that_may_ask_says_how_many_questions_it_asked() {
+    let out = succeeds(&[
+        "run",
+        "--agent",
+        "if",
+        "--seed",
+        "1",
+        "--teacher",
+        "noisy:0.3",
+        "--episodes",
+        "30",
+        "--ask-budget",
+        "3",
+    ]);
+    let text = common::text(&out.stdout);
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("questions asked "))
+        .unwrap_or_else(|| panic!("no questions line in {text}"));
+    let asked: u32 = line["questions asked ".len()..]
+        .split(' ')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(asked <= 3 && line.ends_with(" of a budget of 3"), "{line}");
+    // with no budget the line is not there
+    let quiet = succeeds(&["run", "--agent", "if", "--seed", "1", "--episodes", "5"]);
+    assert!(!common::text(&quiet.stdout).contains("questions asked"));
+}
+
+#[test]
 fn large_room_runs() {
     succeeds(&[
         "run",
