@@ -75,6 +75,17 @@ struct Shared {
     audience_keys: Vec<PublicKey>,
 }
 
+/// The connections the server wants room for at once: the sessions, the watchers (they
+/// hold connections too, apart from the visitors' places) and those logging in.
+fn connections_wanted(config: &ServeConfig) -> usize {
+    let watchers = if config.audience.present {
+        config.audience.max_watchers as usize
+    } else {
+        0
+    };
+    config.max_sessions + watchers + config.limits.max_startups.full
+}
+
 /// Reads the host key (making it the first time), the authorized keys and the log, raises
 /// the descriptor limit and binds the address.
 pub fn bind(config: ServeConfig) -> Result<Bound, ServeError> {
@@ -97,7 +108,7 @@ pub fn bind(config: ServeConfig) -> Result<Bound, ServeError> {
         })?;
     let descriptors = Descriptors::raise().map_err(ServeError::Runtime)?;
     let l = &config.limits;
-    let wanted = config.max_sessions + l.max_startups.full;
+    let wanted = connections_wanted(&config);
     let connections = descriptors.connection_budget(wanted);
     if connections < 2 {
         return Err(ServeError::Descriptors(descriptors.soft));
@@ -332,5 +343,19 @@ impl Shared {
     /// Whether `user` logs in to watch.
     fn watching(&self, user: &str) -> bool {
         self.config.audience.present && user == config::WATCHER
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn serve_watchers_are_counted_in_the_connection_budget() {
+        let mut config = ServeConfig::defaults();
+        assert_eq!(connections_wanted(&config), 16 + 100);
+        config.audience.present = true;
+        config.audience.max_watchers = 50;
+        assert_eq!(connections_wanted(&config), 16 + 50 + 100);
     }
 }
