@@ -62,6 +62,19 @@ fn main() -> ExitCode {
 fn usage_error(e: &clap::Error) -> String {
     let text = e.render().to_string();
     let first = text.lines().next().unwrap_or("bad arguments");
+    // a message that ends in a colon lists what it means on the indented lines under it
+    // ("the following required arguments were not provided:")
+    let listed: Vec<&str> = text
+        .lines()
+        .skip(1)
+        .take_while(|l| l.starts_with("  ") && !l.trim().is_empty())
+        .map(str::trim)
+        .collect();
+    let first = if first.ends_with(':') && !listed.is_empty() {
+        format!("{first} {}", listed.join(", "))
+    } else {
+        first.to_string()
+    };
     let values = match e.get(clap::error::ContextKind::ValidValue) {
         Some(clap::error::ContextValue::Strings(v)) => {
             format!(": expected one of {}", v.join(", "))

@@ -177,6 +177,12 @@ fn bad_input_is_one_clear_line() {
         "expected one of q, pi, phi, if",
         "sorter run",
     );
+    // a message clap ends in a colon says what it lists on its own line
+    usage_error(
+        &sorter(&["serve", "--audience-keys", "keys"]),
+        "the following required arguments were not provided: --present",
+        "sorter serve",
+    );
     usage_error(
         &sorter(&["run", "--episodes", "many"]),
         "--episodes",
