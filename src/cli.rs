@@ -76,6 +76,9 @@ pub struct ServeArgs {
     /// Instructed episodes before the models are learned.
     #[arg(long, default_value_t = 6, allow_hyphen_values = true, value_parser = whole::<u32>)]
     pub train_episodes: u32,
+    /// No mouse: visitors' clicks and wheel go to their terminal (to select text).
+    #[arg(long)]
+    pub no_mouse: bool,
     #[command(flatten)]
     pub limits: sorter::serve::Limits,
     #[command(flatten)]
@@ -197,6 +200,9 @@ pub struct TuiArgs {
     /// Only ASCII: no box drawing or other special glyphs (for plain terminals).
     #[arg(long)]
     pub ascii: bool,
+    /// No mouse: clicks and the wheel go to the terminal (to select text), not the app.
+    #[arg(long)]
+    pub no_mouse: bool,
     /// Resume a saved session (a file), or pick one from a folder of saves (`saves`).
     #[arg(long, conflicts_with_all = ["layout", "seed", "train_episodes", "teacher", "confidence"])]
     pub load: Option<PathBuf>,

@@ -181,6 +181,7 @@ fn tui_command(args: TuiArgs) -> Result<(), Failure> {
         teacher: args.teacher,
         confidence: args.confidence,
         ascii: args.ascii,
+        mouse: !args.no_mouse,
         load: args.load,
     };
     let farewell = sorter::tui::run(options).map_err(|e| Failure::Message(e.to_string()))?;
@@ -233,6 +234,7 @@ fn serve_command(args: ServeArgs) -> Result<(), Failure> {
     config.app.layout = load_layout(&args.layout)?;
     config.app.teacher = args.teacher;
     config.app.train_episodes = args.train_episodes;
+    config.app.mouse = !args.no_mouse;
     config.limits = args.limits;
     config.audience = args.audience;
     let open = config.open;

@@ -104,6 +104,14 @@ impl SshBackend {
     }
 }
 
+impl SshBackend {
+    /// Adds `sequence` to what the first frame sends before it draws (the mouse reports
+    /// the app asks for).
+    pub fn greet(&mut self, sequence: &str) -> io::Result<()> {
+        io::Write::write_all(&mut self.inner, sequence.as_bytes())
+    }
+}
+
 impl Backend for SshBackend {
     type Error = io::Error;
 

@@ -1,20 +1,24 @@
-//! Keys from the raw bytes an SSH client sends: printable characters (UTF-8), Enter,
-//! Backspace, Tab, Ctrl-letters (Ctrl-C among them), Esc, and the escape sequences of the
-//! arrows, Home/End, Page Up/Down, Delete, Insert and F1-F12 in both their CSI (`ESC [`)
-//! and SS3 (`ESC O`) forms, as crossterm's [`KeyEvent`]s, so that a visitor's keys go to the
-//! same `update` as the local app's. A sequence may arrive split across packets: the
-//! unfinished part waits for the next packet, and a lone ESC that nothing follows within a
-//! moment ([`KeyParser::flush`]) is the Esc key.
+//! Keys and mouse reports from the raw bytes an SSH client sends: printable characters
+//! (UTF-8), Enter, Backspace, Tab, Ctrl-letters (Ctrl-C among them), Esc, the escape
+//! sequences of the arrows, Home/End, Page Up/Down, Delete, Insert and F1-F12 in both their
+//! CSI (`ESC [`) and SS3 (`ESC O`) forms, and the mouse in xterm's SGR encoding (`ESC [ <
+//! b ; x ; y M`), urxvt's (`ESC [ b ; x ; y M`) and the legacy X10 one (`ESC [ M` and
+//! three bytes), as crossterm's [`Event`]s, so that a visitor's input goes to the same
+//! `update` as the local app's. A sequence may arrive split across packets: the unfinished
+//! part waits for the next packet, and a lone ESC that nothing follows within a moment
+//! ([`InputParser::flush`]) is the Esc key.
 
-use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
+use ratatui::crossterm::event::{
+    Event, KeyCode, KeyEvent, KeyModifiers, MouseButton, MouseEvent, MouseEventKind,
+};
 
 /// The longest sequence waited for; anything longer is dropped as noise.
 const MAX_PENDING: usize = 32;
 const ESC: u8 = 0x1b;
 
-/// The parser's state: the bytes of an unfinished key.
+/// The parser's state: the bytes of an unfinished key or mouse report.
 #[derive(Debug, Default)]
-pub struct KeyParser {
+pub struct InputParser {
     pending: Vec<u8>,
     /// The last byte was CR, so that a CR LF pair is one Enter.
     after_cr: bool,
@@ -22,19 +26,20 @@ pub struct KeyParser {
 
 /// What the front of the pending bytes is.
 enum Parse {
-    /// A key (or nothing, for a sequence that means no key here) taking this many bytes.
-    Done(Option<KeyEvent>, usize),
+    /// A key or a mouse report (or nothing, for a sequence that means nothing here) taking
+    /// this many bytes.
+    Done(Option<Event>, usize),
     /// The start of a key whose rest has not arrived.
     Unfinished,
 }
 
-impl KeyParser {
-    pub fn new() -> KeyParser {
-        KeyParser::default()
+impl InputParser {
+    pub fn new() -> InputParser {
+        InputParser::default()
     }
 
-    /// The keys these bytes finish; an unfinished key waits for more.
-    pub fn feed(&mut self, bytes: &[u8]) -> Vec<KeyEvent> {
+    /// The keys and mouse reports these bytes finish; an unfinished one waits for more.
+    pub fn feed(&mut self, bytes: &[u8]) -> Vec<Event> {
         self.pending.extend_from_slice(bytes);
         let mut keys = Vec::new();
         let mut at = 0;
@@ -65,7 +70,7 @@ impl KeyParser {
 
     /// After a pause with nothing more: a waiting ESC is the Esc key (and what followed it
     /// is read again on its own); half a character is dropped.
-    pub fn flush(&mut self) -> Vec<KeyEvent> {
+    pub fn flush(&mut self) -> Vec<Event> {
         let pending = std::mem::take(&mut self.pending);
         match pending.split_first() {
             Some((&ESC, rest)) => {
@@ -80,12 +85,12 @@ impl KeyParser {
     }
 }
 
-fn key(code: KeyCode) -> KeyEvent {
-    KeyEvent::new(code, KeyModifiers::NONE)
+fn key(code: KeyCode) -> Event {
+    Event::Key(KeyEvent::new(code, KeyModifiers::NONE))
 }
 
-fn with(code: KeyCode, modifiers: KeyModifiers) -> KeyEvent {
-    KeyEvent::new(code, modifiers)
+fn with(code: KeyCode, modifiers: KeyModifiers) -> Event {
+    Event::Key(KeyEvent::new(code, modifiers))
 }
 
 /// The key at the front of `b` (not empty).
@@ -147,17 +152,17 @@ fn escape(b: &[u8]) -> Parse {
         ESC => Parse::Done(Some(key(KeyCode::Esc)), 1),
         _ => match character(&b[1..]) {
             Parse::Unfinished => Parse::Unfinished,
-            Parse::Done(Some(k), used) => Parse::Done(
+            Parse::Done(Some(Event::Key(k)), used) => Parse::Done(
                 Some(with(k.code, k.modifiers | KeyModifiers::ALT)),
                 used + 1,
             ),
-            Parse::Done(None, used) => Parse::Done(None, used + 1),
+            Parse::Done(_, used) => Parse::Done(None, used + 1),
         },
     }
 }
 
 /// `ESC O x`: the arrows and Home/End in the application mode, F1-F4.
-fn ss3(c: u8) -> Option<KeyEvent> {
+fn ss3(c: u8) -> Option<Event> {
     let code = match c {
         b'A' => KeyCode::Up,
         b'B' => KeyCode::Down,
@@ -174,6 +179,9 @@ fn ss3(c: u8) -> Option<KeyEvent> {
 
 /// `ESC [ params final`: parameters are digits and `;`, the final byte 0x40-0x7e.
 fn csi(b: &[u8]) -> Parse {
+    if b.get(2) == Some(&b'M') {
+        return legacy_mouse(b);
+    }
     let Some(end) = b[2..].iter().position(|c| (0x40..=0x7e).contains(c)) else {
         // still the parameters: wait for the final byte
         return if b[2..].iter().all(|c| (0x20..=0x3f).contains(c)) {
@@ -184,6 +192,9 @@ fn csi(b: &[u8]) -> Parse {
     };
     let end = end + 2;
     let params = std::str::from_utf8(&b[2..end]).unwrap_or("");
+    if matches!(b[end], b'M' | b'm') {
+        return Parse::Done(sgr_mouse(params, b[end] == b'm'), end + 1);
+    }
     let mut numbers = params.split(';').map(|p| p.parse::<u16>().ok());
     let first = numbers.next().flatten();
     let modifiers = numbers
@@ -218,6 +229,79 @@ fn csi(b: &[u8]) -> Parse {
     Parse::Done(code.map(|c| with(c, modifiers)), end + 1)
 }
 
+/// `ESC [ M b x y`: the X10 encoding, each of the three bytes 32 more than its value, the
+/// coordinates from 1 (so only up to column and row 223).
+fn legacy_mouse(b: &[u8]) -> Parse {
+    let [_, _, _, button, column, row, ..] = *b else {
+        return Parse::Unfinished;
+    };
+    let cell = |v: u8| u16::from(v.saturating_sub(33));
+    let event = (button >= 32 && column > 32 && row > 32)
+        .then(|| mouse(u16::from(button - 32), false, cell(column), cell(row)))
+        .flatten();
+    Parse::Done(event, 6)
+}
+
+/// The parameters of `ESC [ < b ; x ; y M` (SGR, `m` for a release) or `ESC [ b ; x ; y
+/// M` (urxvt, whose `b` is 32 more), the coordinates from 1.
+fn sgr_mouse(params: &str, released: bool) -> Option<Event> {
+    let (sgr, params) = match params.strip_prefix('<') {
+        Some(rest) => (true, rest),
+        None => (false, params),
+    };
+    let mut numbers = params.split(';').map(|p| p.parse::<u16>().ok());
+    let (Some(Some(button)), Some(Some(column)), Some(Some(row)), None) = (
+        numbers.next(),
+        numbers.next(),
+        numbers.next(),
+        numbers.next(),
+    ) else {
+        return None;
+    };
+    let button = if sgr { button } else { button.checked_sub(32)? };
+    if column == 0 || row == 0 {
+        return None;
+    }
+    mouse(button, released, column - 1, row - 1)
+}
+
+/// xterm's button code: the low two bits the button (3: released, in the legacy forms),
+/// 4 Shift, 8 Alt, 16 Ctrl, 32 a motion, 64 the wheel.
+fn mouse(code: u16, released: bool, column: u16, row: u16) -> Option<Event> {
+    let button = match code & 3 {
+        0 => MouseButton::Left,
+        1 => MouseButton::Middle,
+        _ => MouseButton::Right,
+    };
+    let kind = match (code & 64 != 0, code & 32 != 0, code & 3) {
+        (true, _, 0) => MouseEventKind::ScrollUp,
+        (true, _, 1) => MouseEventKind::ScrollDown,
+        (true, _, 2) => MouseEventKind::ScrollLeft,
+        (true, _, _) => MouseEventKind::ScrollRight,
+        (false, true, 3) => MouseEventKind::Moved,
+        (false, true, _) => MouseEventKind::Drag(button),
+        (false, false, 3) => MouseEventKind::Up(MouseButton::Left),
+        (false, false, _) if released => MouseEventKind::Up(button),
+        (false, false, _) => MouseEventKind::Down(button),
+    };
+    let mut modifiers = KeyModifiers::NONE;
+    for (bit, m) in [
+        (4, KeyModifiers::SHIFT),
+        (8, KeyModifiers::ALT),
+        (16, KeyModifiers::CONTROL),
+    ] {
+        if code & bit != 0 {
+            modifiers |= m;
+        }
+    }
+    Some(Event::Mouse(MouseEvent {
+        kind,
+        column,
+        row,
+        modifiers,
+    }))
+}
+
 /// xterm's modifier parameter: 1 + Shift(1) + Alt(2) + Ctrl(4).
 fn modifiers_of(n: u16) -> KeyModifiers {
     let bits = n.saturating_sub(1);
@@ -238,13 +322,32 @@ fn modifiers_of(n: u16) -> KeyModifiers {
 mod tests {
     use super::*;
 
-    fn codes(keys: &[KeyEvent]) -> Vec<KeyCode> {
-        keys.iter().map(|k| k.code).collect()
+    fn codes(events: &[Event]) -> Vec<KeyCode> {
+        events
+            .iter()
+            .map(|e| match e {
+                Event::Key(k) => k.code,
+                other => panic!("not a key: {other:?}"),
+            })
+            .collect()
+    }
+
+    fn event(code: KeyCode, modifiers: KeyModifiers) -> Event {
+        Event::Key(KeyEvent::new(code, modifiers))
+    }
+
+    fn click(kind: MouseEventKind, column: u16, row: u16) -> Event {
+        Event::Mouse(MouseEvent {
+            kind,
+            column,
+            row,
+            modifiers: KeyModifiers::NONE,
+        })
     }
 
     #[test]
     fn serve_keys_plain_bytes() {
-        let mut p = KeyParser::new();
+        let mut p = InputParser::new();
         let keys = p.feed(b"q?a\r\x7f\t");
         assert_eq!(
             codes(&keys),
@@ -258,21 +361,17 @@ mod tests {
             ]
         );
         let ctrl_c = p.feed(b"\x03");
-        assert_eq!(
-            ctrl_c,
-            [KeyEvent::new(KeyCode::Char('c'), KeyModifiers::CONTROL)]
-        );
+        assert_eq!(ctrl_c, [event(KeyCode::Char('c'), KeyModifiers::CONTROL)]);
         // CR LF is one Enter, LF alone is one too
         assert_eq!(codes(&p.feed(b"\r\n\n")), [KeyCode::Enter, KeyCode::Enter]);
-        let upper = p.feed(b"Q");
-        assert_eq!(upper[0].code, KeyCode::Char('Q'));
+        assert_eq!(codes(&p.feed(b"Q")), [KeyCode::Char('Q')]);
         assert_eq!(codes(&p.feed("é".as_bytes())), [KeyCode::Char('é')]);
         assert!(!p.waiting());
     }
 
     #[test]
     fn serve_keys_escape_sequences() {
-        let mut p = KeyParser::new();
+        let mut p = InputParser::new();
         assert_eq!(
             codes(&p.feed(b"\x1b[A\x1b[B\x1b[C\x1b[D\x1bOA\x1b[5~\x1b[6~\x1b[3~\x1b[H\x1b[15~")),
             [
@@ -289,38 +388,35 @@ mod tests {
             ]
         );
         let ctrl_right = p.feed(b"\x1b[1;5C");
-        assert_eq!(
-            ctrl_right,
-            [KeyEvent::new(KeyCode::Right, KeyModifiers::CONTROL)]
-        );
+        assert_eq!(ctrl_right, [event(KeyCode::Right, KeyModifiers::CONTROL)]);
         // an unknown sequence is no key, and what follows is read
         assert_eq!(codes(&p.feed(b"\x1b[200~x")), [KeyCode::Char('x')]);
         let alt = p.feed(b"\x1bq");
-        assert_eq!(alt, [KeyEvent::new(KeyCode::Char('q'), KeyModifiers::ALT)]);
+        assert_eq!(alt, [event(KeyCode::Char('q'), KeyModifiers::ALT)]);
     }
 
     #[test]
     fn serve_keys_split_across_packets() {
         // every split of a stream of keys gives the same keys
         let stream: &[u8] = b"\x1b[Ax\x1bOB\x1b[1;5D\xc3\xa9\x1b[6~\r";
-        let mut whole = KeyParser::new();
+        let mut whole = InputParser::new();
         let expected = whole.feed(stream);
         assert_eq!(expected.len(), 7);
         for cut in 0..=stream.len() {
-            let mut p = KeyParser::new();
+            let mut p = InputParser::new();
             let mut keys = p.feed(&stream[..cut]);
             keys.extend(p.feed(&stream[cut..]));
             assert_eq!(keys, expected, "split at {cut}");
         }
         // one byte at a time
-        let mut p = KeyParser::new();
-        let keys: Vec<KeyEvent> = stream.iter().flat_map(|b| p.feed(&[*b])).collect();
+        let mut p = InputParser::new();
+        let keys: Vec<Event> = stream.iter().flat_map(|b| p.feed(&[*b])).collect();
         assert_eq!(keys, expected);
     }
 
     #[test]
     fn serve_keys_lone_escape_is_esc_after_a_pause() {
-        let mut p = KeyParser::new();
+        let mut p = InputParser::new();
         assert!(p.feed(b"\x1b").is_empty());
         assert!(p.waiting());
         assert_eq!(codes(&p.flush()), [KeyCode::Esc]);
@@ -332,10 +428,84 @@ mod tests {
         assert!(p.feed(b"\x1b[").is_empty());
         assert_eq!(codes(&p.flush()), [KeyCode::Esc, KeyCode::Char('[')]);
         // noise never grows the buffer without bound
-        let mut p = KeyParser::new();
+        let mut p = InputParser::new();
         let mut noise = b"\x1b[".to_vec();
         noise.extend(std::iter::repeat_n(b'1', 100));
         p.feed(&noise);
         assert!(!p.waiting());
+    }
+
+    #[test]
+    fn serve_keys_mouse_in_the_sgr_urxvt_and_legacy_encodings() {
+        use MouseButton::{Left, Right};
+        use MouseEventKind::{Down, ScrollDown, ScrollUp, Up};
+        let mut p = InputParser::new();
+        // SGR: a left press at column 10, row 5 (from 1) and its release
+        assert_eq!(
+            p.feed(b"\x1b[<0;10;5M\x1b[<0;10;5m"),
+            [click(Down(Left), 9, 4), click(Up(Left), 9, 4)]
+        );
+        // the wheel, a right press, a Ctrl-click
+        assert_eq!(
+            p.feed(b"\x1b[<64;1;1M\x1b[<65;300;200M\x1b[<2;3;4M"),
+            [
+                click(ScrollUp, 0, 0),
+                click(ScrollDown, 299, 199),
+                click(Down(Right), 2, 3)
+            ]
+        );
+        let ctrl = p.feed(b"\x1b[<16;2;2M");
+        assert!(
+            matches!(ctrl[..], [Event::Mouse(m)] if m.modifiers == KeyModifiers::CONTROL),
+            "{ctrl:?}"
+        );
+        // urxvt: the button 32 more
+        assert_eq!(p.feed(b"\x1b[32;10;5M"), [click(Down(Left), 9, 4)]);
+        // legacy X10: ESC [ M and three bytes, each 32 more (coordinates from 1)
+        assert_eq!(
+            p.feed(&[0x1b, b'[', b'M', 32, 32 + 10, 32 + 5]),
+            [click(Down(Left), 9, 4)]
+        );
+        assert_eq!(
+            p.feed(&[0x1b, b'[', b'M', 32 + 3, 32 + 10, 32 + 5]),
+            [click(Up(Left), 9, 4)]
+        );
+        // malformed reports are nothing, and what follows is read
+        assert_eq!(codes(&p.feed(b"\x1b[<0;0;5Mx")), [KeyCode::Char('x')]);
+        assert_eq!(codes(&p.feed(b"\x1b[<0;5Mx")), [KeyCode::Char('x')]);
+        assert_eq!(codes(&p.feed(b"\x1b[<99999;1;1My")), [KeyCode::Char('y')]);
+        assert!(!p.waiting());
+    }
+
+    #[test]
+    fn serve_keys_mouse_reports_split_at_every_byte_parse_the_same() {
+        let mut stream: Vec<u8> = b"a\x1b[<0;12;7M\x1b[<0;12;7m\x1b[<65;3;9M".to_vec();
+        stream.extend_from_slice(&[0x1b, b'[', b'M', 32, 32 + 40, 32 + 20]);
+        stream.extend_from_slice(b"\x1b[35;1;2M\r");
+        let expected = InputParser::new().feed(&stream);
+        assert_eq!(expected.len(), 7, "{expected:?}");
+        for cut in 0..=stream.len() {
+            let mut p = InputParser::new();
+            let mut events = p.feed(&stream[..cut]);
+            events.extend(p.feed(&stream[cut..]));
+            assert_eq!(events, expected, "split at {cut}");
+        }
+        let mut p = InputParser::new();
+        let events: Vec<Event> = stream.iter().flat_map(|b| p.feed(&[*b])).collect();
+        assert_eq!(events, expected);
+        // a report cut by a pause is not a click: Esc and the rest as keys
+        let mut p = InputParser::new();
+        assert!(p.feed(b"\x1b[<0;1").is_empty());
+        assert_eq!(
+            codes(&p.flush()),
+            [
+                KeyCode::Esc,
+                KeyCode::Char('['),
+                KeyCode::Char('<'),
+                KeyCode::Char('0'),
+                KeyCode::Char(';'),
+                KeyCode::Char('1')
+            ]
+        );
     }
 }

@@ -7,13 +7,13 @@
 
 use crate::serve::audience::{OnStage, Stage};
 use crate::serve::frames::{SinkState, SshBackend};
-use crate::serve::keys::KeyParser;
+use crate::serve::keys::InputParser;
 use crate::serve::log::Log;
 use crate::serve::share::{Share, thread_cpu_time};
 use crate::tui::theme::{Theme, colour_depth, utf8_locale};
 use crate::tui::{App, AppError, Ended, Frontend, Input, Options, SaveRoot, drive, view};
 use ratatui::Terminal;
-use ratatui::crossterm::event::KeyEvent;
+use ratatui::crossterm::event::{Event, KeyEvent};
 use ratatui::layout::Size;
 use std::collections::VecDeque;
 use std::net::SocketAddr;
@@ -239,8 +239,10 @@ pub fn run(start: Start) {
         thread_cpu_time().as_secs_f64(),
         state.held_us.load(Ordering::SeqCst) as f64 / 1e6,
     ));
-    // leave the alternate screen, show the cursor, then the goodbye on the normal screen
-    let mut bytes = b"\x1b[0m\x1b[?25h\x1b[?1049l".to_vec();
+    // stop the mouse reports, leave the alternate screen, show the cursor, then the goodbye
+    // on the normal screen
+    let mut bytes = crate::tui::mouse::DISABLE.as_bytes().to_vec();
+    bytes.extend_from_slice(b"\x1b[0m\x1b[?25h\x1b[?1049l");
     bytes.extend_from_slice(goodbye.as_bytes());
     bytes.extend_from_slice(b"\r\n");
     let _ = end.send(bytes);
@@ -348,6 +350,7 @@ fn session(
         max_memory,
     } = link;
     let ascii = options.ascii;
+    let options_mouse = options.mouse;
     let autosave = autosave_in(folder);
     let mut app = if autosave.is_file() {
         match crate::save::load(&autosave) {
@@ -363,8 +366,13 @@ fn session(
     };
     app.session.set_max_memory(max_memory);
     app.theme = pty.theme(ascii);
-    let backend = SshBackend::new(frames.clone(), state.clone(), pty.columns, pty.rows);
-    let terminal = match Terminal::new(backend) {
+    let mut backend = SshBackend::new(frames.clone(), state.clone(), pty.columns, pty.rows);
+    let greeted = if options_mouse {
+        backend.greet(crate::tui::mouse::ENABLE)
+    } else {
+        Ok(())
+    };
+    let terminal = match greeted.and_then(|()| Terminal::new(backend)) {
         Ok(terminal) => terminal,
         Err(e) => {
             return (
@@ -376,9 +384,10 @@ fn session(
     let mut front = SshFront {
         terminal,
         input,
-        keys: KeyParser::new(),
+        keys: InputParser::new(),
         waiting_since: None,
         queued: VecDeque::new(),
+        mouse: options_mouse,
         idle,
         unattended,
         last_key: Instant::now(),
@@ -412,10 +421,14 @@ fn session(
 struct SshFront {
     terminal: Terminal<SshBackend>,
     input: Receiver<ToSession>,
-    keys: KeyParser,
+    keys: InputParser,
     /// Since when an unfinished sequence waits.
     waiting_since: Option<Instant>,
-    queued: VecDeque<KeyEvent>,
+    /// Keys and clicks read, waiting for the loop.
+    queued: VecDeque<Input>,
+    /// Whether the visitor's terminal was asked for mouse reports (without, a report that
+    /// comes anyway is read as nothing).
+    mouse: bool,
     idle: Duration,
     unattended: Duration,
     last_key: Instant,
@@ -442,7 +455,21 @@ struct SshFront {
 }
 
 impl SshFront {
-    fn take_keys(&mut self, keys: Vec<KeyEvent>) -> Option<Input> {
+    /// Takes what the parser read, up to what the key bucket holds (a click costs a key):
+    /// the keys, and the clicks and turns of the wheel the app reads.
+    fn take_keys(&mut self, events: Vec<Event>) -> Option<Input> {
+        let size = self.terminal.backend().size;
+        let screen = ratatui::layout::Rect::new(0, 0, size.width, size.height);
+        let keys: Vec<Input> = events
+            .into_iter()
+            .filter_map(|e| match e {
+                Event::Key(k) => Some(Input::Key(k)),
+                Event::Mouse(m) if self.mouse && crate::tui::mouse::wanted(&m) => {
+                    Some(Input::Mouse(m, screen))
+                }
+                _ => None,
+            })
+            .collect();
         let now = Instant::now();
         let refill = now.duration_since(self.keys_at).as_secs_f64() * KEY_RATE;
         self.keys_left = (self.keys_left + refill).min(KEY_BURST);
@@ -461,7 +488,7 @@ impl SshFront {
             (true, None) => Some(Instant::now()),
             (true, since) => since,
         };
-        self.queued.pop_front().map(Input::Key)
+        self.queued.pop_front()
     }
 
     fn hang_up(&mut self, reason: EndReason) -> Option<Input> {
@@ -505,10 +532,9 @@ impl SshFront {
             Mode::Teach if automatic && app.speed > DEFAULT_SPEED => '-',
             _ => return,
         };
-        self.queued
-            .push_back(KeyEvent::from(ratatui::crossterm::event::KeyCode::Char(
-                key,
-            )));
+        self.queued.push_back(Input::Key(KeyEvent::from(
+            ratatui::crossterm::event::KeyCode::Char(key),
+        )));
     }
 }
 
@@ -587,8 +613,8 @@ impl SshFront {
         if self.state.gone.load(Ordering::SeqCst) {
             return Ok(self.hang_up(EndReason::Disconnected));
         }
-        if let Some(k) = self.queued.pop_front() {
-            return Ok(Some(Input::Key(k)));
+        if let Some(input) = self.queued.pop_front() {
+            return Ok(Some(input));
         }
         let now = Instant::now();
         let idle_at = self.last_key + self.idle;

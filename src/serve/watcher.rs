@@ -5,7 +5,7 @@
 
 use crate::serve::audience::{Scene, Seat, fit};
 use crate::serve::frames::{SinkState, SshBackend};
-use crate::serve::keys::KeyParser;
+use crate::serve::keys::InputParser;
 use crate::serve::log::Log;
 use crate::serve::session::{EndReason, Pty, ToSession, Visitor};
 use crate::tui::theme::Theme;
@@ -117,7 +117,7 @@ fn watch(
     typed: &AtomicUsize,
     frames: &tokio::sync::mpsc::Sender<Vec<u8>>,
 ) -> Result<EndReason, String> {
-    let mut keys = KeyParser::new();
+    let mut keys = InputParser::new();
     let mut dirty = true;
     let mut resize_due: Option<(Instant, u16, u16)> = None;
     let mut resized_at: Option<Instant> = None;
@@ -156,7 +156,12 @@ fn watch(
         match input.recv_timeout(LOOK) {
             Ok(ToSession::Bytes(bytes)) => {
                 typed.fetch_sub(bytes.len(), Ordering::SeqCst);
-                for k in keys.feed(&bytes) {
+                // a watcher's terminal is never asked for mouse reports: only keys count
+                let read = keys.feed(&bytes).into_iter().filter_map(|e| match e {
+                    ratatui::crossterm::event::Event::Key(k) => Some(k),
+                    _ => None,
+                });
+                for k in read {
                     let ctrl_c =
                         k.code == KeyCode::Char('c') && k.modifiers.contains(KeyModifiers::CONTROL);
                     match k.code {

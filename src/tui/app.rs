@@ -22,6 +22,8 @@ pub struct Options {
     pub teacher: TeacherKind,
     pub confidence: Option<crate::agent::ConfidenceKind>,
     pub ascii: bool,
+    /// Clicks point and the wheel scrolls (off: the terminal selects text as usual).
+    pub mouse: bool,
     /// A session file to resume, or a folder of them to pick from.
     pub load: Option<PathBuf>,
 }
@@ -36,6 +38,7 @@ impl Options {
             teacher: TeacherKind::Human,
             confidence: None,
             ascii: false,
+            mouse: true,
             load: None,
         }
     }

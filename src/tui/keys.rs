@@ -18,6 +18,8 @@ pub enum Command {
     /// `g`: the episode plot shows the other series.
     SwitchPlot,
     Move(Dir),
+    /// The pointer to this position (a click on a thing that is not under it).
+    Aim(usize),
     ScrollUp,
     ScrollDown,
     /// Left and right in the formulas: long formulas scroll sideways.

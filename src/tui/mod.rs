@@ -7,6 +7,7 @@
 pub mod app;
 pub mod geometry;
 pub mod keys;
+pub mod mouse;
 pub mod save_prompt;
 pub mod sgr;
 pub mod terminal;
@@ -24,7 +25,10 @@ pub use app::{App, Options};
 
 use crate::save::autosaves;
 
-use ratatui::crossterm::event::{self, Event, KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
+use ratatui::crossterm::event::{
+    self, Event, KeyCode, KeyEvent, KeyEventKind, KeyModifiers, MouseEvent,
+};
+use ratatui::layout::Rect;
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 use update::{Effect, Msg, update};
@@ -63,6 +67,8 @@ const FRAME: Duration = Duration::from_millis(33);
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum Input {
     Key(KeyEvent),
+    /// A click or a turn of the wheel, on a screen of this area.
+    Mouse(MouseEvent, Rect),
     Redraw,
     Hangup,
 }
@@ -129,10 +135,11 @@ pub fn run(options: Options) -> Result<String, AppError> {
         return Err(AppError::NotATerminal);
     }
     let autosaves = std::path::Path::new(autosaves::DIR);
+    let mouse = options.mouse;
     let mut app = start(options, autosaves, std::time::SystemTime::now())?;
     let reserved = app.autosave.clone();
     let ended = (|| {
-        let (tty, _guard) = terminal::setup().map_err(AppError::Setup)?;
+        let (tty, _guard) = terminal::setup(mouse).map_err(AppError::Setup)?;
         let mut local = Local { tty };
         drive(&mut app, &mut local, &SaveRoot::local())
     })();
@@ -193,6 +200,10 @@ impl Frontend for Local {
         }
         Ok(match event::read().map_err(AppError::Read)? {
             Event::Key(k) if k.kind != KeyEventKind::Release => Some(Input::Key(k)),
+            Event::Mouse(m) if mouse::wanted(&m) => {
+                let size = self.tty.size().map_err(AppError::Read)?;
+                Some(Input::Mouse(m, Rect::new(0, 0, size.width, size.height)))
+            }
             Event::Resize(..) => Some(Input::Redraw),
             _ => None,
         })
@@ -239,6 +250,7 @@ pub fn drive(
         let mut msgs = Vec::new();
         match front.next(wait)? {
             Some(Input::Key(k)) => msgs.push(Msg::Key(k)),
+            Some(Input::Mouse(m, screen)) => msgs.push(Msg::Mouse(m, screen)),
             Some(Input::Redraw) => dirty = true,
             Some(Input::Hangup) => {
                 hang_up(app, saves);

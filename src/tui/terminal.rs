@@ -1,11 +1,13 @@
-//! Terminal setup and restore: raw mode and the alternate screen on the way in; on the
-//! way out restored on a normal quit, on an error (the guard's drop), on a panic (a panic
+//! Terminal setup and restore: raw mode, the alternate screen and (unless turned off) the
+//! mouse reports on the way in; on the way out restored on a normal quit, on an error (the guard's drop), on a panic (a panic
 //! hook) and on SIGTERM, SIGINT and SIGHUP (a signal thread). In raw mode Ctrl-C arrives
 //! as a key, and the app quits on it.
 
+use crate::tui::mouse;
 use crate::tui::sgr::Ansi16Writer;
 use ratatui::Terminal;
 use ratatui::backend::CrosstermBackend;
+use ratatui::crossterm::style::Print;
 use ratatui::crossterm::{cursor, execute, terminal};
 use std::io::{self, BufWriter, Stdout};
 use std::sync::Once;
@@ -33,22 +35,32 @@ impl Drop for Guard {
     }
 }
 
-/// Leaves raw mode and the alternate screen and shows the cursor; does nothing when the
+/// Leaves raw mode and the alternate screen, stops the mouse reports (asking a terminal to
+/// stop what it never started is harmless) and shows the cursor; does nothing when the
 /// terminal is not in the app's mode. Safe to call from any thread, more than once.
 pub fn restore() {
     if ACTIVE.swap(false, Ordering::SeqCst) {
         let _ = terminal::disable_raw_mode();
-        let _ = execute!(io::stdout(), terminal::LeaveAlternateScreen, cursor::Show);
+        let _ = execute!(
+            io::stdout(),
+            Print(mouse::DISABLE),
+            terminal::LeaveAlternateScreen,
+            cursor::Show
+        );
     }
 }
 
-/// Enters raw mode and the alternate screen, with the panic hook and the signal thread.
-pub fn setup() -> io::Result<(Tty, Guard)> {
+/// Enters raw mode and the alternate screen (with the mouse reports when `mouse`), with
+/// the panic hook and the signal thread.
+pub fn setup(mouse: bool) -> io::Result<(Tty, Guard)> {
     install_hooks()?;
     terminal::enable_raw_mode()?;
     ACTIVE.store(true, Ordering::SeqCst);
     let guard = Guard;
     execute!(io::stdout(), terminal::EnterAlternateScreen, cursor::Hide)?;
+    if mouse {
+        execute!(io::stdout(), Print(self::mouse::ENABLE))?;
+    }
     let out = BufWriter::with_capacity(FRAME_BUFFER, io::stdout());
     let terminal = Terminal::new(CrosstermBackend::new(Ansi16Writer::new(out)))?;
     Ok((terminal, guard))

@@ -13,13 +13,17 @@ use crate::tui::app::{
 use crate::tui::geometry::{Dir, neighbour};
 use crate::tui::keys::{Command, ReplayMove, command};
 use crate::tui::save_prompt;
-use ratatui::crossterm::event::KeyEvent;
+use ratatui::crossterm::event::{KeyEvent, MouseEvent};
+use ratatui::layout::Rect;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 /// Everything the event loop feeds the app.
 pub enum Msg {
     Key(KeyEvent),
+    /// A click or a turn of the wheel on a screen of this area (where things are drawn
+    /// depends on it).
+    Mouse(MouseEvent, Rect),
     /// An animation tick.
     Tick,
     /// The worker reports progress of the model learning.
@@ -85,6 +89,15 @@ pub fn update(app: &mut App, msg: Msg) -> Vec<Effect> {
                         name.escape_debug()
                     );
                 }
+            }
+        }
+        Msg::Mouse(event, screen) => {
+            let commands = crate::tui::mouse::commands(app, event, screen);
+            if crate::tui::mouse::is_click(&event) {
+                app.message.clear();
+            }
+            for c in commands {
+                effects.extend(apply(app, c));
             }
         }
         Msg::Saved { save, path, result } => saved(app, save, path, result),
@@ -263,7 +276,7 @@ fn apply(app: &mut App, c: Command) -> Option<Effect> {
         C::ScrollUp | C::ScrollDown => scroll(app, c == C::ScrollDown),
         C::ScrollLeft => app.hscroll = app.hscroll.saturating_sub(SIDEWAYS),
         C::ScrollRight => app.hscroll = app.hscroll.saturating_add(SIDEWAYS),
-        C::Move(_) | C::Point | C::Say(_) | C::Act | C::Step | C::FinishEpisode
+        C::Move(_) | C::Aim(_) | C::Point | C::Say(_) | C::Act | C::Step | C::FinishEpisode
             if app.held.is_some() =>
         {
             // a key that acts on the room first lets go of the last episode's end
@@ -443,6 +456,7 @@ fn act(app: &mut App, c: Command) {
     use Command as C;
     match c {
         C::Move(dir) => move_pointer(app, dir),
+        C::Aim(position) => app.pointer = position,
         C::Point => match app.pointed_thing() {
             Some(t) => instruct(app, Instruction::Point(t)),
             None => {

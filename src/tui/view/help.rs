@@ -40,6 +40,10 @@ pub const KEYS: &[(&str, &[(&str, &str)])] = &[
                 "Enter",
                 "point: Goto the thing, or Pickup/Drop where the robot is",
             ),
+            (
+                "click",
+                "a thing: the pointer goes there; the pointed one: point",
+            ),
             ("p  d", "say Pickup / say Drop"),
             ("a", "let the robot act on its own (the Q-learner)"),
             ("o", "let the oracle teach the rest of the training"),
@@ -75,6 +79,7 @@ pub const KEYS: &[(&str, &[(&str, &str)])] = &[
             ),
             ("s", "save to saves/NAME.toml (each session also autosaves)"),
             ("Esc", "close a window, or quit"),
+            ("wheel", "scroll the help, formulas, history; step a replay"),
             ("q  Ctrl-C", "quit (q asks first if the work is not saved)"),
         ],
     ),

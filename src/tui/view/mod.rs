@@ -188,29 +188,46 @@ pub fn render(app: &App, area: Rect, buf: &mut Buffer) {
 /// The room's panel: its border (the episode's end held, the goal while teaching) and the
 /// room, with the pointer while a person teaches.
 fn room_panel(app: &App, area: Rect, buf: &mut Buffer) {
-    let mode = app.mode();
+    let block = room_block(app, area);
+    let inner = block.inner(area);
+    block.render(area, buf);
+    room_view(app).render(inner, buf);
+}
+
+fn room_block(app: &App, area: Rect) -> Block<'static> {
     let theme = &app.theme;
     let block = theme.panel(format!(" Room: {} ", app.session.layout().name));
     let block = match &app.held {
         Some(_) => block.title(Line::styled(" episode over: a key goes on ", theme.key())),
         None => block,
     };
-    let block = if mode == Mode::Watch {
+    if app.mode() == Mode::Watch {
         block
     } else {
         let border = area.width.saturating_sub(2);
         block.title_bottom(Line::styled(help::goal(border), theme.key()))
-    };
-    let inner = block.inner(area);
-    block.render(area, buf);
-    let teaching = mode == Mode::Teach && !app.automatic_teacher() && app.held.is_none();
+    }
+}
+
+pub(crate) fn room_view(app: &App) -> room::RoomView<'_> {
+    let teaching = app.mode() == Mode::Teach && !app.automatic_teacher() && app.held.is_none();
     room::RoomView {
         state: app.room(),
         layout: app.session.layout(),
         pointer: teaching.then_some(app.pointer),
-        theme,
+        theme: &app.theme,
     }
-    .render(inner, buf);
+}
+
+/// The position drawn at (`column`, `row`) of a screen of `area`: where a click points,
+/// found by the very layout [`render`] draws.
+pub fn position_at(app: &App, area: Rect, column: u16, row: u16) -> Option<usize> {
+    if too_small(area) {
+        return None;
+    }
+    let room = panels(area, app.mode(), app.tab).room;
+    let inner = room_block(app, room).inner(room);
+    room_view(app).position_at(inner, column, row)
 }
 
 /// The window open over the screen, if any.

@@ -3,13 +3,14 @@
 //! colour; the robot `@` and what it carries; sorted objects inside their baskets; the
 //! pointer as a double (ASCII: `#`) border with `>P1<` in the title. The boxes take the
 //! largest size at which none overlaps another and each holds its lines whole; where none
-//! fits, the room is a list, a line per row of the room.
+//! fits, the room is a list, a line per row of the room. [`RoomView::position_at`] finds
+//! the position drawn under a mouse click by the same arrangement.
 
 use crate::domain::{Layout, State, Thing};
 use crate::tui::geometry::{distinct, place};
 use crate::tui::theme::{Theme, colour_tag};
 use ratatui::buffer::Buffer;
-use ratatui::layout::Rect;
+use ratatui::layout::{Position, Rect};
 use ratatui::style::Modifier;
 use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, Paragraph, Widget};
@@ -67,19 +68,39 @@ fn width(items: &[Span]) -> usize {
 /// Items flowed into lines of at most `w` columns, an item never cut; the robot's item
 /// (the last, when `robot_line`) starts a line of its own.
 fn flow(items: Vec<Vec<Span<'static>>>, w: usize, robot_line: bool) -> Vec<Vec<Span<'static>>> {
-    let n = items.len();
-    let mut lines: Vec<Vec<Span<'static>>> = Vec::new();
-    for (i, item) in items.into_iter().enumerate() {
+    let widths: Vec<usize> = items.iter().map(|i| width(i)).collect();
+    let mut items = items.into_iter();
+    lines_of(&widths, w, robot_line)
+        .into_iter()
+        .map(|line| {
+            let mut spans = Vec::new();
+            for i in 0..line.len() {
+                if i > 0 {
+                    spans.push(Span::raw(" "));
+                }
+                spans.extend(items.next().unwrap_or_default());
+            }
+            spans
+        })
+        .collect()
+}
+
+/// How items of these widths flow into lines of at most `w` columns, a space between two
+/// items: the items' indices, line by line.
+fn lines_of(widths: &[usize], w: usize, robot_line: bool) -> Vec<Vec<usize>> {
+    let n = widths.len();
+    let mut lines: Vec<(Vec<usize>, usize)> = Vec::new();
+    for (i, &iw) in widths.iter().enumerate() {
         let fresh = robot_line && i + 1 == n;
         match lines.last_mut() {
-            Some(line) if !fresh && width(line) + 1 + width(&item) <= w => {
-                line.push(Span::raw(" "));
-                line.extend(item);
+            Some((line, used)) if !fresh && *used + 1 + iw <= w => {
+                line.push(i);
+                *used += 1 + iw;
             }
-            _ => lines.push(item),
+            _ => lines.push((vec![i], iw)),
         }
     }
-    lines
+    lines.into_iter().map(|(line, _)| line).collect()
 }
 
 impl RoomView<'_> {
@@ -194,8 +215,8 @@ impl RoomView<'_> {
     }
 
     /// The positions row by row (by the layout's y, then x), `P1 O1r` each, flowed
-    /// into the area's lines.
-    fn list(&self, area: Rect, buf: &mut Buffer) {
+    /// into the area's lines: each line's entries, as (position, spans).
+    fn list_lines(&self, area: Rect) -> Vec<Vec<(usize, Vec<Span<'static>>)>> {
         let points = self.points();
         let robot = self.state.position(self.state.robot_at());
         let mut order: Vec<usize> = (0..points.len()).collect();
@@ -219,19 +240,67 @@ impl RoomView<'_> {
         // a line (or more) per row of the room
         let mut lines = Vec::new();
         for row in order.chunk_by(|&a, &b| (points[a].1 - points[b].1).abs() < 1e-3) {
-            lines.extend(flow(
-                row.iter().map(|&p| entry(p)).collect(),
-                usize::from(area.width),
-                false,
-            ));
+            let entries: Vec<(usize, Vec<Span<'static>>)> =
+                row.iter().map(|&p| (p, entry(p))).collect();
+            let widths: Vec<usize> = entries.iter().map(|(_, e)| width(e)).collect();
+            let mut entries = entries.into_iter();
+            for line in lines_of(&widths, usize::from(area.width), false) {
+                lines.push(entries.by_ref().take(line.len()).collect());
+            }
         }
-        Paragraph::new(lines.into_iter().map(Line::from).collect::<Vec<_>>()).render(area, buf);
+        lines
     }
+
+    fn list(&self, area: Rect, buf: &mut Buffer) {
+        let lines = self.list_lines(area).into_iter().map(|entries| {
+            let mut spans = Vec::new();
+            for (i, (_, entry)) in entries.into_iter().enumerate() {
+                if i > 0 {
+                    spans.push(Span::raw(" "));
+                }
+                spans.extend(entry);
+            }
+            Line::from(spans)
+        });
+        Paragraph::new(lines.collect::<Vec<_>>()).render(area, buf);
+    }
+
+    /// The position drawn at (`column`, `row`) when the room fills `area`: its box, or its
+    /// entry in the list (a click between two entries is on neither).
+    pub fn position_at(&self, area: Rect, column: u16, row: u16) -> Option<usize> {
+        let at = Position::new(column, row);
+        if !drawable(self.layout, area) || !area.contains(at) {
+            return None;
+        }
+        match self.arrange(area) {
+            Arrangement::Boxes(boxes) => boxes.iter().position(|b| b.contains(at)),
+            Arrangement::List => {
+                let line = self
+                    .list_lines(area)
+                    .into_iter()
+                    .nth(usize::from(row - area.y))?;
+                let mut x = usize::from(area.x);
+                for (p, entry) in line {
+                    let end = x + width(&entry);
+                    if (x..end).contains(&usize::from(column)) {
+                        return Some(p);
+                    }
+                    x = end + 1;
+                }
+                None
+            }
+        }
+    }
+}
+
+/// Whether the room is drawn at all in `area`.
+fn drawable(layout: &Layout, area: Rect) -> bool {
+    !layout.positions.is_empty() && area.width >= 3 && area.height >= 1
 }
 
 impl Widget for RoomView<'_> {
     fn render(self, area: Rect, buf: &mut Buffer) {
-        if self.layout.positions.is_empty() || area.width < 3 || area.height < 1 {
+        if !drawable(self.layout, area) {
             return;
         }
         match self.arrange(area) {

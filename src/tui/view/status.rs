@@ -455,7 +455,7 @@ fn pointer_lines(app: &App) -> Vec<Line<'static>> {
     ];
     for (k, what) in [
         ("arrows", "move the pointer"),
-        ("Enter", "point at the thing"),
+        ("Enter", "point, or double-click"),
         ("p / d", "say Pickup / Drop"),
         ("a", "let the robot act"),
         ("o", "oracle teaches the rest"),
