@@ -1097,27 +1097,9 @@ fn pointer_at(v: &Visitor) -> Option<(usize, usize)> {
         .find_map(|(row, line)| line.chars().position(|c| c == '╔').map(|col| (row, col)))
 }
 
-/// Where the room (left of the side panel) shows `name` as a word, as (column, row).
+/// Where the room (left of the side panel) shows `name`.
 fn room_cell(v: &Visitor, name: &str) -> Option<(usize, usize)> {
-    v.text().lines().enumerate().find_map(|(row, line)| {
-        let chars: Vec<char> = line.chars().take(46).collect();
-        let word: Vec<char> = name.chars().collect();
-        (0..chars.len().saturating_sub(word.len()))
-            .find(|&c| {
-                chars[c..c + word.len()] == word[..] && !chars[c + word.len()].is_ascii_digit()
-            })
-            .map(|col| (col, row))
-    })
-}
-
-/// A left click at (column, row) from 0, in xterm's SGR encoding: the press and the release.
-fn click((column, row): (usize, usize)) -> Vec<u8> {
-    format!(
-        "\x1b[<0;{c};{r}M\x1b[<0;{c};{r}m",
-        c = column + 1,
-        r = row + 1
-    )
-    .into_bytes()
+    screen::word_at(&v.text(), name, 46)
 }
 
 #[tokio::test]
@@ -1149,7 +1131,7 @@ async fn serve_watchers_follow_the_presenter_read_only_at_their_own_size() {
     let asks_mouse = |v: &Visitor| v.raw.windows(8).any(|w| w == b"\x1b[?1000h");
     assert!(asks_mouse(&ada) && !asks_mouse(&small) && !asks_mouse(&wide));
     let p3 = room_cell(&ada, "P3").expect("P3 in the presenter's room");
-    ada.keys(&click(p3)).await;
+    ada.keys(&screen::sgr_click(p3)).await;
     small
         .until("the pointer moved", |v| pointer_at(v) != was_small)
         .await;
@@ -1158,7 +1140,7 @@ async fn serve_watchers_follow_the_presenter_read_only_at_their_own_size() {
     ada.until("the pointer on P3", |v| v.shows(">P3<")).await;
     // a second click on the pointed thing points at it: the robot goes to O3
     let step = ada.step();
-    ada.keys(&click(p3)).await;
+    ada.keys(&screen::sgr_click(p3)).await;
     ada.until("the taught step", |v| {
         v.step() != step && v.shows("Goto(O3)")
     })
@@ -1437,7 +1419,7 @@ async fn serve_no_mouse_leaves_the_visitors_terminal_selecting_text() {
     assert!(!ada.raw.windows(8).any(|w| w == b"\x1b[?1000h"));
     // a click sent anyway changes nothing: the app reads it as no key at all
     let p3 = room_cell(&ada, "P3").expect("P3 in the room");
-    ada.keys(&click(p3)).await;
+    ada.keys(&screen::sgr_click(p3)).await;
     ada.keys(b"\x1b[C").await;
     ada.until("the arrow moved the pointer", |v| v.shows(">P2<"))
         .await;

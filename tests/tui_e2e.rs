@@ -6,7 +6,9 @@
 //! leaves an autosave that resumes at that episode's start. And plain terminals: the large
 //! room at 80x24 and 60x18 under TERM=xterm-16color (no 256-colour nor 24-bit codes in the
 //! pane) and under LC_ALL=C (only ASCII), every thing and the carried object whole, and
-//! the terminal restored on quit.
+//! the terminal restored on quit. And the mouse: a training episode taught by clicks (the
+//! SGR bytes a terminal sends), then SIGTERM, after which the terminal is restored with
+//! its mouse reports off.
 // Test code: an unwrap that fails is a failed test, with its message.
 #![allow(clippy::unwrap_used)]
 
@@ -16,6 +18,8 @@ use common::dir as scratch;
 use std::path::PathBuf;
 use std::process::Command;
 
+#[path = "common/screen.rs"]
+mod screen;
 #[path = "common/tmux.rs"]
 mod tmux;
 use tmux::Tmux;
@@ -420,12 +424,12 @@ fn large_room_on_a_plain_terminal(name: &str, env: &str, check: impl Fn(&str, &s
         "-p",
         "-t",
         t.name(),
-        "#{alternate_on} #{cursor_flag}",
+        "#{alternate_on} #{cursor_flag} #{mouse_standard_flag} #{mouse_sgr_flag}",
     ]);
     assert_eq!(
         flags.trim(),
-        "0 1",
-        "alternate screen off, cursor shown:\n{s}"
+        "0 1 0 0",
+        "alternate screen off, cursor shown, no mouse reports:\n{s}"
     );
     assert!(!shows_token(&s, "B1"), "the room is still drawn:\n{s}");
     let _ = std::fs::remove_dir_all(&dir);
@@ -601,5 +605,93 @@ fn tui_e2e_a_save_shows_saved_to_within_300_ms() {
     assert!(dir.join("saves/quick.toml").is_file());
     t.keys(&["q"]);
     t.wait_for("the exit status", |s| s.contains("EXIT="));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A left click on `name` in the room as the pane shows it, in xterm's SGR encoding (the
+/// bytes a terminal sends), press and release.
+fn click(t: &Tmux, name: &str) {
+    let s = t.screen();
+    let at = screen::word_at(&s, name, 60).unwrap_or_else(|| panic!("no {name} in:\n{s}"));
+    let bytes = String::from_utf8(screen::sgr_click(at)).unwrap();
+    t.keys(&["-l", &bytes]);
+}
+
+/// Points at the thing on `name` by clicks: one to aim where the pointer is elsewhere, one
+/// to point. Returns the screen once the step is taken, and the clicks.
+fn point_by_clicks(t: &Tmux, name: &str) -> (String, u32) {
+    let s = t.screen();
+    let before = step(&s).unwrap();
+    let mut clicks = 0;
+    let pointed = format!(">{name}<");
+    if !s.contains(&pointed) {
+        click(t, name);
+        clicks += 1;
+        t.wait_for(&pointed, |s| s.contains(&pointed));
+    }
+    click(t, name);
+    let s = t.wait_for("the step the click took", |s| {
+        step(s).is_some_and(|n| n != before)
+    });
+    (s, clicks + 1)
+}
+
+fn mouse_flags(t: &Tmux) -> String {
+    let format = "#{alternate_on} #{cursor_flag} #{mouse_standard_flag} #{mouse_sgr_flag}";
+    t.tmux(&["display-message", "-p", "-t", t.name(), format])
+        .trim()
+        .to_string()
+}
+
+#[test]
+fn tui_e2e_clicks_teach_an_episode_and_sigterm_stops_the_mouse() {
+    let Some((t, dir)) = app_in_tmux("mouse", "--seed 3 --train-episodes 2", false) else {
+        return;
+    };
+    t.wait_for("the teaching screen", |s| {
+        s.contains("Training episode 1 of 2") && shows_token(s, "B3")
+    });
+    assert_eq!(mouse_flags(&t), "1 0 1 1", "the app asks for SGR clicks");
+    // each object to the basket below it: P1-P3 hold O1-O3, P4-P6 hold B1-B3
+    let mut clicks = 0;
+    for i in 1..=3 {
+        let (s, c) = point_by_clicks(&t, &format!("P{i}"));
+        clicks += c;
+        if status(&s).contains(&format!("Goto(O{i})")) {
+            let (s, c) = point_by_clicks(&t, &format!("P{i}"));
+            clicks += c;
+            assert!(status(&s).contains("Pickup by teacher"), "{s}");
+        }
+        let (s, c) = point_by_clicks(&t, &format!("P{}", i + 3));
+        clicks += c;
+        assert!(
+            status(&s).contains(&format!("Goto(B{i}) by teacher")),
+            "{s}"
+        );
+        let (s, c) = point_by_clicks(&t, &format!("P{}", i + 3));
+        clicks += c;
+        if i < 3 {
+            assert!(status(&s).contains("Drop by teacher"), "{s}");
+        } else {
+            assert!(s.contains("A key starts episode 2."), "{s}");
+        }
+    }
+    assert!(clicks <= 18, "{clicks} clicks for the episode");
+    // a click lets go of the episode's end, as a key does
+    click(&t, "P1");
+    t.wait_for("episode 2", |s| s.contains("Training episode 2 of 2"));
+    // SIGTERM: the app ends, and the terminal is back, mouse reports off
+    let shell = t.tmux(&["display-message", "-p", "-t", t.name(), "#{pane_pid}"]);
+    let app = Command::new("pgrep")
+        .args(["-P", shell.trim()])
+        .output()
+        .unwrap();
+    let pid = String::from_utf8_lossy(&app.stdout).trim().to_string();
+    assert!(!pid.is_empty(), "the app's process");
+    let killed = Command::new("kill").args(["-TERM", &pid]).status().unwrap();
+    assert!(killed.success());
+    let s = t.wait_for("the exit status", |s| s.contains("EXIT="));
+    assert!(s.contains("EXIT=143"), "{s}");
+    assert_eq!(mouse_flags(&t), "0 1 0 0", "the terminal restored:\n{s}");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -188,3 +188,24 @@ impl Screen {
         Some(end + 1)
     }
 }
+
+/// Where the first `width` columns of `text` show `name` as a word (`P1`, not the start of
+/// `P12`), as (column, row) from 0.
+pub fn word_at(text: &str, name: &str, width: usize) -> Option<(usize, usize)> {
+    let word: Vec<char> = name.chars().collect();
+    text.lines().enumerate().find_map(|(row, line)| {
+        let chars: Vec<char> = line.chars().take(width).collect();
+        (0..chars.len().saturating_sub(word.len()))
+            .find(|&c| {
+                chars[c..c + word.len()] == word[..] && !chars[c + word.len()].is_ascii_digit()
+            })
+            .map(|col| (col, row))
+    })
+}
+
+/// A left click at (column, row) from 0 as a terminal sends it in xterm's SGR encoding:
+/// the press and the release.
+pub fn sgr_click((column, row): (usize, usize)) -> Vec<u8> {
+    let (c, r) = (column + 1, row + 1);
+    format!("\x1b[<0;{c};{r}M\x1b[<0;{c};{r}m").into_bytes()
+}

@@ -67,11 +67,11 @@ fn click_on(app: &mut App, screen: Rect, position: usize) {
     );
 }
 
-/// Teaches the first episode with clicks alone, each option the oracle's: a click on the
-/// thing to go to (a second one where the first only aimed), a click on the robot's own
-/// place for Pickup and Drop. Returns the clicks it took.
-fn teach_by_clicks(app: &mut App, screen: Rect) -> u32 {
-    let mut clicks = 0;
+/// Teaches an episode with clicks alone, each option the oracle's: a click on the thing to
+/// go to (a second one where the first only aimed), a click on the robot's own place for
+/// Pickup and Drop. Returns the clicks it took, and the gestures (a double click is one).
+fn teach_by_clicks(app: &mut App, screen: Rect) -> (u32, u32) {
+    let (mut clicks, mut gestures) = (0, 0);
     while app.mode() == Mode::Teach && app.held.is_none() {
         let state = *app.session.state();
         let wanted = oracle_action(&state, app.session.layout());
@@ -84,6 +84,9 @@ fn teach_by_clicks(app: &mut App, screen: Rect) -> u32 {
         while app.session.steps_in_episode() == steps && app.held.is_none() {
             click_on(app, screen, target);
             clicks += 1;
+            if tries == 0 {
+                gestures += 1;
+            }
             tries += 1;
             if app.held.is_none() {
                 assert_eq!(app.pointer, target, "a click aims at its position");
@@ -96,14 +99,14 @@ fn teach_by_clicks(app: &mut App, screen: Rect) -> u32 {
             );
         }
         let taught = app.session.current_trace().and_then(|t| t.steps.last());
-        let done = app.held.as_ref().map(|h| h.row.episode);
+        // the episode's last step ends it: its end is held
         assert!(
-            done == Some(0) || taught.is_some_and(|s| s.action == wanted),
+            app.held.is_some() || taught.is_some_and(|s| s.action == wanted),
             "the click taught {wanted:?}: {}",
             app.message
         );
     }
-    clicks
+    (clicks, gestures)
 }
 
 fn arrangement(app: &App, screen: Rect) -> Arrangement {
@@ -145,7 +148,7 @@ fn tui_clicks_teach_an_episode_in_both_rooms_in_boxes_and_in_the_list() {
         if arrangement(&app, screen) == Arrangement::List {
             lists += 1;
         }
-        let clicks = teach_by_clicks(&mut app, screen);
+        let (clicks, _) = teach_by_clicks(&mut app, screen);
         let trace = app.session.trace(0).expect("the taught episode");
         assert!(
             trace.steps.iter().all(|s| s.gesture.is_some()),
@@ -232,4 +235,108 @@ fn tui_the_wheel_scrolls_the_help_and_a_click_closes_it() {
     // with no window open the wheel does nothing
     update(&mut app, wheel(MouseEventKind::ScrollDown));
     assert_eq!((app.overlay.clone(), app.pointer), (None, 0));
+}
+
+/// The fewest arrow keys from `from` to `to` (each arrow goes to the neighbour the app's
+/// arrows go to).
+fn arrows_between(app: &App, from: usize, to: usize) -> u32 {
+    use crate::tui::geometry::{Dir, neighbour};
+    let points = app.points();
+    let mut seen = vec![None; points.len()];
+    seen[from] = Some(0);
+    let mut queue = std::collections::VecDeque::from([from]);
+    while let Some(p) = queue.pop_front() {
+        for dir in [Dir::Up, Dir::Down, Dir::Left, Dir::Right] {
+            if let Some(n) = neighbour(&points, p, dir)
+                && seen[n].is_none()
+            {
+                seen[n] = seen[p].map(|d: u32| d + 1);
+                queue.push_back(n);
+            }
+        }
+    }
+    seen[to].expect("every position is reachable by the arrows")
+}
+
+/// Teaches the whole training (the oracle's options, from the session's own starts) by
+/// keys, the fewest arrows to each thing then Enter, `p` and `d` to speak, a key to let go
+/// of each episode's end: the keys it took.
+fn teach_by_keys(app: &mut App) -> u32 {
+    let mut keys = 0;
+    let key = |app: &mut App, c: KeyCode| update(app, Msg::Key(KeyEvent::from(c)));
+    while app.mode() == Mode::Teach {
+        if app.held.is_some() {
+            // any key that acts on the room lets go of the end, and does nothing else
+            key(app, KeyCode::Right);
+            assert!(app.held.is_none());
+            keys += 1;
+            continue;
+        }
+        let state = *app.session.state();
+        match oracle_action(&state, app.session.layout()) {
+            Action::Goto(t) => {
+                let to = state.position(t);
+                keys += arrows_between(app, app.pointer, to) + 1;
+                app.pointer = to;
+                key(app, KeyCode::Enter);
+            }
+            Action::Pickup => {
+                keys += 1;
+                key(app, KeyCode::Char('p'));
+            }
+            Action::Drop => {
+                keys += 1;
+                key(app, KeyCode::Char('d'));
+            }
+        }
+    }
+    keys
+}
+
+#[test]
+fn tui_six_episodes_by_mouse_take_fewer_inputs_than_by_arrows() {
+    let six = |layout: &Layout| {
+        let mut o = Options::defaults();
+        o.layout = layout.clone();
+        App::new(o)
+    };
+    for (layout, screen) in [
+        (Layout::classic(), Rect::new(0, 0, 80, 24)),
+        (Layout::large(), Rect::new(0, 0, 80, 24)),
+    ] {
+        let mut by_keys = six(&layout);
+        let keys = teach_by_keys(&mut by_keys);
+        let mut by_mouse = six(&layout);
+        let (mut clicks, mut gestures) = (0, 0);
+        while by_mouse.mode() == Mode::Teach {
+            if by_mouse.held.is_some() {
+                click_on(&mut by_mouse, screen, 0);
+                (clicks, gestures) = (clicks + 1, gestures + 1);
+                continue;
+            }
+            let (c, g) = teach_by_clicks(&mut by_mouse, screen);
+            (clicks, gestures) = (clicks + c, gestures + g);
+        }
+        // the same teaching either way
+        let steps = |app: &App| -> Vec<Vec<Action>> {
+            (0..6)
+                .map(|e| {
+                    app.session
+                        .trace(e)
+                        .unwrap()
+                        .steps
+                        .iter()
+                        .map(|s| s.action)
+                        .collect()
+                })
+                .collect()
+        };
+        assert_eq!(steps(&by_keys), steps(&by_mouse));
+        println!(
+            "{}: 6 episodes taught by {keys} keys (arrows, Enter, p, d) or {clicks} clicks \
+             ({gestures} gestures, a double click one)",
+            layout.name
+        );
+        assert!(clicks < keys, "{clicks} clicks, {keys} keys");
+    }
 }
