@@ -203,6 +203,16 @@ pub struct TuiArgs {
     /// No mouse: clicks and the wheel go to the terminal (to select text), not the app.
     #[arg(long)]
     pub no_mouse: bool,
+    /// Share this screen, read-only, over SSH: watchers log in as `watch` at this address
+    /// (port 0 picks a free one; the app's first message says which).
+    #[arg(long, value_name = "ADDR:PORT")]
+    pub share: Option<std::net::SocketAddr>,
+    /// Keys that may watch the shared screen (OpenSSH's authorized_keys format).
+    #[arg(long, requires = "share", conflicts_with = "share_open")]
+    pub share_keys: Option<PathBuf>,
+    /// Let anyone who can reach the address watch, with any key or none.
+    #[arg(long, requires = "share")]
+    pub share_open: bool,
     /// Resume a saved session (a file), or pick one from a folder of saves (`saves`).
     #[arg(long, conflicts_with_all = ["layout", "seed", "train_episodes", "teacher", "confidence"])]
     pub load: Option<PathBuf>,

@@ -184,7 +184,42 @@ fn tui_command(args: TuiArgs) -> Result<(), Failure> {
         mouse: !args.no_mouse,
         load: args.load,
     };
-    let farewell = sorter::tui::run(options).map_err(|e| Failure::Message(e.to_string()))?;
+    let Some(listen) = args.share else {
+        let farewell =
+            sorter::tui::run(options, None).map_err(|e| Failure::Message(e.to_string()))?;
+        return out(&format!("{farewell}\n"));
+    };
+    // the screen shared: a server of watchers only, on a thread of its own, stopped when
+    // the app quits
+    let mut config = sorter::serve::ServeConfig::defaults();
+    config.listen = listen;
+    config.open = args.share_open;
+    config.audience.present = true;
+    config.audience.audience_keys = args.share_keys;
+    config.screen_only = true;
+    config.log = Some(std::path::PathBuf::from("saves/serve/share.log"));
+    let server = sorter::serve::bind(config).map_err(|e| e.to_string())?;
+    let address = server.local_addr();
+    let (wake, woken) = std::sync::mpsc::channel();
+    let name = std::env::var("USER").unwrap_or_else(|_| "the presenter".into());
+    let on = server
+        .stage()
+        .present(0, &name, wake)
+        .ok_or("the stage is taken")?;
+    let audience = sorter::serve::audience::LocalStage {
+        on,
+        wake: woken,
+        address,
+    };
+    let (stop, stopped) = tokio::sync::oneshot::channel();
+    let serving = std::thread::spawn(move || server.run_until(stopped));
+    let ended = sorter::tui::run(options, Some(Box::new(audience)));
+    let _ = stop.send(());
+    let served = serving
+        .join()
+        .map_err(|_| Failure::Message("the screen's server panicked".into()))?;
+    let farewell = ended.map_err(|e| Failure::Message(e.to_string()))?;
+    served.map_err(|e| Failure::Message(e.to_string()))?;
     out(&format!("{farewell}\n"))
 }
 

@@ -736,6 +736,22 @@ fn serve_bad_flags_and_files_are_one_line_errors() {
         let out = common::sorter_within(common::FAST, &[&["serve"], flags].concat());
         common::one_line_error(&out, error);
     }
+    // the local app's shared screen names who may watch, like the server
+    let tui: [(&[&str], &str); 2] = [
+        (
+            &["tui", "--share", "127.0.0.1:0"],
+            "--share needs --share-keys FILE",
+        ),
+        (&["tui", "--share-open"], "--share <ADDR:PORT>"),
+    ];
+    for (flags, error) in tui {
+        let out = common::sorter_within(common::FAST, flags);
+        assert!(!out.status.success());
+        assert!(
+            common::text(&out.stderr).contains(error),
+            "{flags:?}: {out:?}"
+        );
+    }
 }
 
 /// A key pair of OpenSSH's `kind` without a passphrase: `file` and `file.pub`.
@@ -1423,4 +1439,65 @@ async fn serve_no_mouse_leaves_the_visitors_terminal_selecting_text() {
     ada.keys(b"\x1b[C").await;
     ada.until("the arrow moved the pointer", |v| v.shows(">P2<"))
         .await;
+}
+
+#[tokio::test]
+async fn serve_tui_share_shows_the_local_screen_to_watchers_read_only() {
+    if !tmux::available("tmux", "-V", "serve_tui_share") {
+        return;
+    }
+    let dir = common::dir("serve-share");
+    let bin = env!("CARGO_BIN_EXE_sorter");
+    let app = format!(
+        "sh -c 'cd \"{}\" && exec \"{bin}\" tui --seed 3 --share 127.0.0.1:0 --share-open'",
+        dir.display()
+    );
+    let t = tmux::Tmux::start(&app, 100, 30);
+    let s = t.wait_for("the sharing message", |s| {
+        s.contains("sharing this screen on")
+    });
+    let at = s.find("127.0.0.1:").unwrap() + "127.0.0.1:".len();
+    let port: u16 = s[at..]
+        .chars()
+        .take_while(char::is_ascii_digit)
+        .collect::<String>()
+        .parse()
+        .unwrap();
+    let addr: std::net::SocketAddr = ([127, 0, 0, 1], port).into();
+    let k = key(35);
+    let handle = login(addr, None, "watch", &k, client::Config::default())
+        .await
+        .unwrap();
+    let mut small = Visitor::terminal(handle, 60, 18).await;
+    small.until("the room", |v| v.shows("Room: classic")).await;
+    t.wait_for("the count", |s| s.contains("1 watching"));
+    // the person at the keyboard moves the pointer: the watcher sees it move
+    let was = pointer_at(&small);
+    assert!(was.is_some(), "{}", small.text());
+    t.keys(&["Right"]);
+    t.wait_for("the pointer on P2", |s| s.contains(">P2<"));
+    small
+        .until("the pointer moved", |v| pointer_at(v) != was)
+        .await;
+    // the watcher's keys change nothing on the shared screen
+    small.keys(b"\r\x1b[Da").await;
+    small.until("the note", |v| v.shows("read-only")).await;
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    let s = t.screen();
+    assert!(s.contains(">P2<") && s.contains("Step 0,"), "{s}");
+    // any other name is refused: the server shows one screen and opens no session
+    let handle = login(addr, None, "ada", &k, client::Config::default())
+        .await
+        .unwrap();
+    let mut ada = Visitor::terminal(handle, 80, 24).await;
+    ada.refused("log in as watch").await;
+    // the app quits: the watcher is told goodbye, the server is gone
+    t.keys(&["C-c"]);
+    small.until("the goodbye", |v| v.closed).await;
+    let began = Instant::now();
+    while tokio::net::TcpStream::connect(addr).await.is_ok() {
+        assert!(began.elapsed() < LIMIT, "the server still listens");
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -184,6 +184,37 @@ impl OnStage {
     }
 }
 
+/// The local app's place on the stage (`sorter tui --share`): the app's frames are the
+/// presenter's, and a watcher who comes wakes the app through `wake` to draw a picture.
+pub struct LocalStage {
+    pub on: OnStage,
+    pub wake: std::sync::mpsc::Receiver<ToSession>,
+    /// Where watchers connect from, said in the app's first message.
+    pub address: std::net::SocketAddr,
+}
+
+impl crate::tui::Audience for LocalStage {
+    fn publish(&mut self, app: &App, now: Instant) -> Option<Instant> {
+        self.on.publish(app, now)
+    }
+
+    fn watchers(&self) -> usize {
+        self.on.watchers()
+    }
+
+    fn wants_picture(&mut self) -> bool {
+        self.wake.try_iter().count() > 0
+    }
+
+    fn describe(&self) -> String {
+        format!(
+            "sharing this screen on {}: ssh -t -p {} watch@HOST",
+            self.address,
+            self.address.port()
+        )
+    }
+}
+
 impl Drop for OnStage {
     fn drop(&mut self) {
         let mut inner = self.stage.lock();

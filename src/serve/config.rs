@@ -29,6 +29,10 @@ pub enum ServeError {
         "no --authorized-keys FILE given: name the keys that may connect, or --open to let anyone in"
     )]
     NoAccess,
+    #[error(
+        "--share needs --share-keys FILE (the keys that may watch) or --share-open to let anyone watch"
+    )]
+    NoAudience,
     #[error("{}: cannot open the log: {error}", path.display())]
     Log {
         path: PathBuf,
@@ -70,6 +74,9 @@ pub struct ServeConfig {
     pub limits: crate::serve::Limits,
     /// Whether one visitor presents to watchers, and who may watch.
     pub audience: Audience,
+    /// `sorter tui --share`: the server only shows the local app's screen to watchers
+    /// and opens no session of its own.
+    pub screen_only: bool,
 }
 
 /// `sorter serve --present`: one visitor presents and others watch their robot.
@@ -114,6 +121,7 @@ impl ServeConfig {
                 audience_keys: None,
                 max_watchers: 100,
             },
+            screen_only: false,
         }
     }
 

@@ -187,6 +187,15 @@ impl Connection {
         if self.shared.watching(&self.user) {
             return self.start_watcher(channel, session, (write, tx, input), (columns, rows), term);
         }
+        if self.shared.config.screen_only {
+            let line = format!(
+                "sorter tui --share shows one screen, read-only: log in as {}",
+                config::WATCHER
+            );
+            self.refused(&format!("refused: {line}"));
+            self.refuse_channel(channel, &line, session);
+            return;
+        }
         let slot = match self.shared.admit(self.id, self.peer.ip(), tx.clone()) {
             Ok(slot) => slot,
             Err(line) => {
@@ -269,7 +278,14 @@ impl Connection {
             typed: self.typed.clone(),
             seat,
         };
+        let Some(slot) = self.shared.seat_watcher(self.id, tx.clone()) else {
+            let line = "sorter serve: the server is stopping; try again later";
+            self.refused(&format!("refused: {line}"));
+            self.refuse_channel(channel, line, session);
+            return;
+        };
         self.launch(channel, session, (write, frames, end), tx, move || {
+            let _slot = slot;
             watcher::run(start)
         });
     }

@@ -62,6 +62,9 @@ struct Shared {
     keys: Vec<PublicKey>,
     log: Arc<Log>,
     sessions: Mutex<HashMap<u64, (IpAddr, std::sync::mpsc::Sender<ToSession>)>>,
+    /// The watchers (apart from the sessions: they take none of the visitors' places),
+    /// told to end at a stop as the sessions are.
+    watchers: Mutex<HashMap<u64, std::sync::mpsc::Sender<ToSession>>>,
     next_connection: AtomicU64,
     /// Sessions whose goodbye is still on its way to the client.
     writers: AtomicUsize,
@@ -93,6 +96,10 @@ pub fn bind(config: ServeConfig) -> Result<Bound, ServeError> {
     let keys = match (&config.authorized_keys, config.open) {
         (Some(path), _) => config::authorized_keys(path)?,
         (None, true) => Vec::new(),
+        (None, false) if config.screen_only && config.audience.audience_keys.is_some() => {
+            Vec::new()
+        }
+        (None, false) if config.screen_only => return Err(ServeError::NoAudience),
         (None, false) => return Err(ServeError::NoAccess),
     };
     let audience_keys = match &config.audience.audience_keys {
@@ -134,6 +141,7 @@ pub fn bind(config: ServeConfig) -> Result<Bound, ServeError> {
         keys,
         log: Arc::new(log),
         sessions: Mutex::new(HashMap::new()),
+        watchers: Mutex::new(HashMap::new()),
         next_connection: AtomicU64::new(1),
         writers: AtomicUsize::new(0),
         admission: Admission::new(caps, rng),
@@ -167,20 +175,35 @@ impl Bound {
         self.shared.config.log_path()
     }
 
+    /// The presenter's stage: `sorter tui --share` puts the local app on it.
+    pub fn stage(&self) -> Arc<audience::Stage> {
+        self.shared.stage.clone()
+    }
+
     /// Serves until SIGTERM or SIGINT, then ends every session (each says goodbye and
     /// autosaves) and returns.
     pub fn run(self) -> Result<(), ServeError> {
+        // kept to the end: a dropped sender would end the serving at once
+        let (keep, quit) = tokio::sync::oneshot::channel();
+        let result = self.run_until(quit);
+        drop(keep);
+        result
+    }
+
+    /// Serves until SIGTERM, SIGINT or a word (or the end) of `stop`: the local app that
+    /// shares its screen quit.
+    pub fn run_until(self, quit: tokio::sync::oneshot::Receiver<()>) -> Result<(), ServeError> {
         let runtime = tokio::runtime::Builder::new_multi_thread()
             .worker_threads(2)
             .enable_all()
             .build()
             .map_err(ServeError::Runtime)?;
-        let result = runtime.block_on(self.serve());
+        let result = runtime.block_on(self.serve(quit));
         runtime.shutdown_timeout(Duration::from_secs(1));
         result
     }
 
-    async fn serve(self) -> Result<(), ServeError> {
+    async fn serve(self, quit: tokio::sync::oneshot::Receiver<()>) -> Result<(), ServeError> {
         use tokio::signal::unix::{SignalKind, signal};
         let Bound {
             listener,
@@ -245,6 +268,7 @@ impl Bound {
         let signal = tokio::select! {
             _ = terminate.recv() => "SIGTERM",
             _ = interrupt.recv() => "SIGINT",
+            _ = quit => "the shared app quit",
         };
         shared.log.line(&format!("{signal}: ending every session"));
         stop(&shared).await;
@@ -270,6 +294,14 @@ async fn stop(shared: &Shared) {
             let _ = tx.send(ToSession::Hangup(EndReason::Stopping));
         }
     }
+    for tx in shared
+        .watchers
+        .lock()
+        .unwrap_or_else(|p| p.into_inner())
+        .values()
+    {
+        let _ = tx.send(ToSession::Hangup(EndReason::Stopping));
+    }
     let began = Instant::now();
     while began.elapsed() < STOP_GRACE {
         let live = shared
@@ -294,6 +326,22 @@ impl Drop for Slot {
     fn drop(&mut self) {
         self.shared
             .sessions
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .remove(&self.id);
+    }
+}
+
+/// A watcher's place in the list a stop goes through, given back on drop.
+struct WatcherSlot {
+    shared: Arc<Shared>,
+    id: u64,
+}
+
+impl Drop for WatcherSlot {
+    fn drop(&mut self) {
+        self.shared
+            .watchers
             .lock()
             .unwrap_or_else(|p| p.into_inner())
             .remove(&self.id);
@@ -328,6 +376,24 @@ impl Shared {
         }
         sessions.insert(id, (ip, tx));
         Ok(Slot {
+            shared: self.clone(),
+            id,
+        })
+    }
+
+    /// A watcher's place in the list a stop goes through; none once the server stops
+    /// (checked under the list's lock, so that no watcher slips past a stop).
+    fn seat_watcher(
+        self: &Arc<Self>,
+        id: u64,
+        tx: std::sync::mpsc::Sender<ToSession>,
+    ) -> Option<WatcherSlot> {
+        let mut watchers = self.watchers.lock().unwrap_or_else(|p| p.into_inner());
+        if self.stopping.load(Ordering::SeqCst) {
+            return None;
+        }
+        watchers.insert(id, tx);
+        Some(WatcherSlot {
             shared: self.clone(),
             id,
         })

@@ -566,7 +566,7 @@ impl Frontend for SshFront {
             .draw(|f| {
                 view::draw(f, app);
                 if let Some(n) = watchers {
-                    crate::serve::watcher::tag_watchers(f, n);
+                    view::tag_watchers(f, n);
                 }
             })
             .map(|_| ())

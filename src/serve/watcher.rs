@@ -260,19 +260,3 @@ fn help(f: &mut Frame, name: Option<&str>) {
         .block(Block::bordered().title(" Watching "))
         .render(cell, f.buffer_mut());
 }
-
-/// The presenter's own screen says how many watch, at the right of its title line.
-pub fn tag_watchers(f: &mut Frame, watchers: usize) {
-    let area = f.area();
-    let tag = format!(" {watchers} watching ");
-    let width = tag.chars().count() as u16;
-    if area.width < width + 40 || area.height == 0 {
-        return;
-    }
-    let at = Rect::new(area.right() - width, area.y, width, 1);
-    Paragraph::new(Line::styled(
-        tag,
-        Style::default().add_modifier(Modifier::REVERSED),
-    ))
-    .render(at, f.buffer_mut());
-}

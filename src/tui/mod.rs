@@ -125,7 +125,24 @@ impl SaveRoot {
 /// Runs the app until the user quits; the terminal is restored on every way out. Returns
 /// the line to print once the terminal is back: where the session is saved and the command
 /// that resumes it.
-pub fn run(options: Options) -> Result<String, AppError> {
+/// Watchers of the local app's screen (`sorter tui --share`): told of every frame drawn,
+/// so that they see what the person at the keyboard sees.
+pub trait Audience {
+    /// Draws the app for the watchers; when their pictures had to wait, when they are due
+    /// (the app draws again then).
+    fn publish(&mut self, app: &App, now: Instant) -> Option<Instant>;
+    /// Watchers now, for the title line.
+    fn watchers(&self) -> usize;
+    /// Whether a watcher came since the last look and waits for a first picture.
+    fn wants_picture(&mut self) -> bool;
+    /// The line the app starts with: where to watch from.
+    fn describe(&self) -> String;
+}
+
+/// How often the app looks for a watcher who came, while it shares its screen.
+const AUDIENCE_LOOK: Duration = Duration::from_millis(100);
+
+pub fn run(options: Options, audience: Option<Box<dyn Audience>>) -> Result<String, AppError> {
     use std::io::IsTerminal;
     // a file that is not a session is named as such, with or without a terminal
     if let Some(path) = options.load.as_deref().filter(|p| !p.is_dir()) {
@@ -138,9 +155,16 @@ pub fn run(options: Options) -> Result<String, AppError> {
     let mouse = options.mouse;
     let mut app = start(options, autosaves, std::time::SystemTime::now())?;
     let reserved = app.autosave.clone();
+    if let Some(a) = &audience {
+        app.message = a.describe();
+    }
     let ended = (|| {
         let (tty, _guard) = terminal::setup(mouse).map_err(AppError::Setup)?;
-        let mut local = Local { tty };
+        let mut local = Local {
+            tty,
+            audience,
+            publish_due: None,
+        };
         drive(&mut app, &mut local, &SaveRoot::local())
     })();
     autosaves::release(&reserved);
@@ -184,17 +208,41 @@ fn shell_word(word: &str) -> String {
 /// The local terminal as a front end.
 struct Local {
     tty: terminal::Tty,
+    audience: Option<Box<dyn Audience>>,
+    /// When the watchers' pictures that had to wait are due.
+    publish_due: Option<Instant>,
 }
 
 impl Frontend for Local {
     fn draw(&mut self, app: &App) -> Result<(), AppError> {
+        let watchers = self.audience.as_mut().map(|a| {
+            self.publish_due = a.publish(app, Instant::now());
+            a.watchers()
+        });
         self.tty
-            .draw(|f| view::draw(f, app))
+            .draw(|f| {
+                view::draw(f, app);
+                if let Some(n) = watchers {
+                    view::tag_watchers(f, n);
+                }
+            })
             .map(|_| ())
             .map_err(AppError::Draw)
     }
 
     fn next(&mut self, wait: Duration) -> Result<Option<Input>, AppError> {
+        let wait = match &mut self.audience {
+            Some(a) => {
+                let now = Instant::now();
+                if a.wants_picture() || self.publish_due.is_some_and(|due| now >= due) {
+                    self.publish_due = None;
+                    return Ok(Some(Input::Redraw));
+                }
+                let due = self.publish_due.map_or(wait, |d| d - now);
+                wait.min(due).min(AUDIENCE_LOOK)
+            }
+            None => wait,
+        };
         if !event::poll(wait).map_err(AppError::Read)? {
             return Ok(None);
         }

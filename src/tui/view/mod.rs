@@ -13,6 +13,7 @@ use crate::tui::app::{App, Mode, Overlay, Tab};
 use ratatui::Frame;
 use ratatui::buffer::Buffer;
 use ratatui::layout::{Constraint, Layout, Rect};
+use ratatui::style::{Modifier, Style};
 use ratatui::text::Line;
 use ratatui::widgets::{Block, Clear, Paragraph, Widget, Wrap};
 
@@ -268,6 +269,23 @@ fn overlay(app: &App, area: Rect, buf: &mut Buffer) {
         Some(Overlay::Why) => replay::WhyPanel { app }.render(popup(area, 100, 22), buf),
         None => {}
     }
+}
+
+/// The presenter's own screen (served, or shared with `sorter tui --share`) says how many
+/// watch, at the right of its title line.
+pub fn tag_watchers(f: &mut Frame, watchers: usize) {
+    let area = f.area();
+    let tag = format!(" {watchers} watching ");
+    let width = tag.chars().count() as u16;
+    if area.width < width + 40 || area.height == 0 {
+        return;
+    }
+    let at = Rect::new(area.right() - width, area.y, width, 1);
+    Paragraph::new(Line::styled(
+        tag,
+        Style::default().add_modifier(Modifier::REVERSED),
+    ))
+    .render(at, f.buffer_mut());
 }
 
 /// A centred rectangle of at most `w` x `h`, cleared.
