@@ -1,5 +1,6 @@
-//! The terminal app: time to render one frame at 120x40, 80x24 and 60x18 (target under 1 ms), and the idle
-//! CPU of the running binary (in tmux, 10 s untouched while teaching and after training).
+//! The terminal app: time to render one frame at 120x40, 80x24 and 60x18 (target under 1 ms), a
+//! presenter's frame that also draws the watchers' pictures at 1 and 10 window sizes, and the
+//! idle CPU of the running binary (in tmux, 10 s untouched while teaching and after training).
 // Test code: an unwrap that fails is a failed test, with its message.
 #![allow(clippy::unwrap_used)]
 
@@ -32,6 +33,35 @@ fn frames(c: &mut Criterion) {
                 })
             });
         }
+    }
+}
+
+/// A presenter's frame at 80x24 after training, and the watchers' pictures it draws at the
+/// same time: every frame here is one at which the pictures are due (at most one per
+/// 100 ms in the server), so this is the costliest frame a presenter draws.
+fn presenter_frames(c: &mut Criterion) {
+    use sorter::serve::audience::{RENDER_INTERVAL, Stage};
+    let mut o = Options::defaults();
+    o.teacher = TeacherKind::Oracle;
+    let mut app = App::new(o);
+    train_and_run(&mut app, 120).expect("training ends");
+    for sizes in [0u16, 1, 10] {
+        let stage = Stage::new();
+        let (wake, _woken) = std::sync::mpsc::channel();
+        let on = stage.present(1, "ada", wake).unwrap();
+        let _seats: Vec<_> = (0..sizes)
+            .map(|i| stage.watch((80 + 4 * i, 24 + i), 100).unwrap())
+            .collect();
+        let mut t = Terminal::new(TestBackend::new(80, 24)).unwrap();
+        let mut now = std::time::Instant::now();
+        c.bench_function(&format!("tui/presenter_frame_80x24_{sizes}_sizes"), |b| {
+            b.iter(|| {
+                now += RENDER_INTERVAL;
+                black_box(on.publish(&app, now));
+                t.clear().unwrap();
+                t.draw(|f| view::draw(f, black_box(&app))).unwrap();
+            })
+        });
     }
 }
 
@@ -113,6 +143,7 @@ fn idle_cpu(label: &str, args: &[&str], keys: &[&str], marker: &str, secs: u64) 
 fn main() {
     let mut c = Criterion::default().configure_from_args();
     frames(&mut c);
+    presenter_frames(&mut c);
     c.final_summary();
     idle_cpu(
         "teaching, waiting for a key",
