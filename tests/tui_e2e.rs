@@ -676,6 +676,8 @@ fn tui_e2e_clicks_teach_an_episode_and_sigterm_stops_the_mouse() {
             assert!(s.contains("A key starts episode 2."), "{s}");
         }
     }
+    // the TestBackend script of tui::mouse::tests takes as many for this episode
+    println!("episode 1 of the classic room taught by {clicks} clicks in tmux");
     assert!(clicks <= 18, "{clicks} clicks for the episode");
     // a click lets go of the episode's end, as a key does
     click(&t, "P1");
