@@ -34,7 +34,23 @@ pub struct SaveError {
 /// The session as the text of a session file, every list one entry to a line (so that
 /// each line of the history, of a Q-table and of a replay has its own line number).
 pub fn to_toml(session: &Session) -> String {
-    toml::to_string_pretty(&session.to_file()).expect("a session file is plain TOML")
+    pretty(&session.to_file())
+}
+
+/// `toml::to_string_pretty`'s text, put together in one pass: that function inserts each
+/// table's header into the text written so far, which moves the rest of the text once a
+/// table (5 of the 6 s of saving a session with 8,600 replays, `perf record` of `sorter
+/// run --load x.toml --episodes 0 --save y.toml`); its buffer's `Display` writes the same
+/// text in order.
+fn pretty(file: &SessionFile) -> String {
+    use serde::Serialize;
+    use std::fmt::Write;
+    let mut buffer = toml::ser::Buffer::new();
+    file.serialize(toml::ser::Serializer::pretty(&mut buffer))
+        .expect("a session file is plain TOML");
+    let mut text = String::new();
+    write!(text, "{buffer}").expect("a String takes any text");
+    text
 }
 
 /// Writes the session to `path` atomically (temp file, fsync, rename): an interrupted save
@@ -157,5 +173,31 @@ fn array_entry(lines: &[&str], at: usize, name: &str, i: usize) -> Option<usize>
         Some(open + 1 + i).filter(|&l| l < lines.len())
     } else {
         Some(open)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::agent::{AgentKind, SessionConfig};
+    use crate::domain::StartMode;
+
+    #[test]
+    fn the_text_in_one_pass_is_the_tomls_pretty_text() {
+        for (agent, episodes) in [
+            (AgentKind::If, 40),
+            (AgentKind::Q, 30),
+            (AgentKind::Phi, 12),
+        ] {
+            let mut config = SessionConfig::new(Layout::classic(), agent, StartMode::Random, 3);
+            config.teacher = crate::instruct::TeacherKind::Noisy(0.3);
+            let s = crate::experiment::run(config, episodes, &mut |_, _| {}).unwrap();
+            let file = s.to_file();
+            assert_eq!(
+                pretty(&file),
+                toml::to_string_pretty(&file).unwrap(),
+                "{agent}"
+            );
+        }
     }
 }
