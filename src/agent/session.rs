@@ -37,7 +37,7 @@ mod trace_file;
 use super::kinds::{AgentKind, Controller, Phase};
 pub use ask::{ASK_BELOW, Question};
 pub use file::{FORMAT_VERSION, Invalid, SessionFile};
-pub use memory::{DEFAULT_MAX_MEMORY, HISTORY_ROW_BYTES, NotKept};
+pub use memory::{DEFAULT_MAX_MEMORY, DEFAULT_MAX_Q_MEMORY, HISTORY_ROW_BYTES, NotKept};
 pub use records::{DecisionStats, DecisionView, EpisodeRow, ModelView, Refused, StepReport};
 pub use trace::{EpisodeTrace, ReplayStep, TraceStep, room_text};
 
@@ -74,6 +74,9 @@ pub struct SessionConfig {
     /// replays are dropped beyond it. Not saved: a loaded session takes the bound of the
     /// program that loads it.
     pub max_memory: usize,
+    /// Most bytes each Q-table's rows take (`rl::table`): the least updated states are
+    /// forgotten beyond it. Not saved, as `max_memory`.
+    pub max_q_memory: usize,
 }
 
 impl SessionConfig {
@@ -97,6 +100,7 @@ impl SessionConfig {
             replays: true,
             ask_budget: 0,
             max_memory: DEFAULT_MAX_MEMORY,
+            max_q_memory: DEFAULT_MAX_Q_MEMORY,
         }
     }
 }
@@ -224,8 +228,8 @@ impl Session {
             start_rng: stream(config.seed, STREAM_START),
             agent_rng: stream(config.seed, STREAM_AGENT),
             teacher: Teacher::new(config.teacher, stream(config.seed, STREAM_TEACHER)),
-            q: QLearner::new(config.q),
-            phi_q: QLearner::new(config.q),
+            q: QLearner::new(config.q).bounded(config.max_q_memory),
+            phi_q: QLearner::new(config.q).bounded(config.max_q_memory),
             data: TrainingData::default(),
             models: None,
             earlier_models: Vec::new(),

@@ -1,8 +1,8 @@
 //! The SMDP Q-learner: Q(s,o) <- (1-a) Q(s,o) + a [R + gamma^tau max_o' Q(s',o')].
 
+use super::table::{Row, Table};
 use crate::domain::{Action, ActionSet, MAX_ACTIONS};
 use rand::Rng;
-use rustc_hash::FxHashMap;
 use serde::{Deserialize, Serialize};
 
 /// Hyperparameters. The defaults reach the optimum of the classic room from a fixed start
@@ -37,54 +37,66 @@ impl Default for QConfig {
     }
 }
 
-#[derive(Clone, Debug, Serialize, Deserialize)]
-struct Entry {
-    q: [f64; MAX_ACTIONS],
-    visits: [u32; MAX_ACTIONS],
-}
+/// The bound on a Q-table's memory unless the session states another
+/// (`SessionConfig::max_q_memory`): 64 MiB, some 800,000 states met of the eight-and-four
+/// room at the two or three options a state is left by (`table.rs`).
+pub const DEFAULT_MAX_Q_BYTES: usize = 64 << 20;
 
-/// Q-values keyed by a packed state (the full state's or a projection's).
-#[derive(Clone, Debug, Serialize, Deserialize)]
+/// Q-values keyed by a packed state (the full state's or a projection's), in compact rows
+/// within a bound on their memory (`table.rs`): beyond it the least updated states are
+/// forgotten, and met again as new.
+#[derive(Clone, Debug)]
 pub struct QLearner {
     config: QConfig,
     epsilon: f64,
-    table: FxHashMap<u128, Entry>,
+    table: Table,
 }
 
 impl QLearner {
+    /// A learner that knows nothing yet, bounded by [`DEFAULT_MAX_Q_BYTES`].
     pub fn new(config: QConfig) -> QLearner {
         QLearner {
             config,
             epsilon: config.epsilon,
-            table: FxHashMap::default(),
+            table: Table::new(DEFAULT_MAX_Q_BYTES),
         }
     }
 
-    /// A learner resumed from a saved session: (key, Q, visits) per state met.
+    /// The same learner bounded by `max_bytes` (rows dropped at once if over it).
+    pub fn bounded(mut self, max_bytes: usize) -> QLearner {
+        self.set_max_bytes(max_bytes);
+        self
+    }
+
+    /// Bounds the table by `max_bytes` from now on, forgetting the least updated states at
+    /// once if it is over.
+    pub fn set_max_bytes(&mut self, max_bytes: usize) {
+        self.table.set_max_bytes(max_bytes);
+    }
+
+    /// A learner resumed from a saved session: its rows by key, each given once, bounded
+    /// by `max_bytes` once they are all in.
     pub(crate) fn resume(
         config: QConfig,
         epsilon: f64,
-        rows: impl IntoIterator<Item = (u128, [f64; MAX_ACTIONS], [u32; MAX_ACTIONS])>,
+        rows: impl IntoIterator<Item = (u128, Row)>,
+        max_bytes: usize,
     ) -> QLearner {
+        let mut table = Table::new(usize::MAX);
+        for (key, row) in rows {
+            table.insert(key, row);
+        }
+        table.set_max_bytes(max_bytes);
         QLearner {
             config,
             epsilon,
-            table: rows
-                .into_iter()
-                .map(|(key, q, visits)| (key, Entry { q, visits }))
-                .collect(),
+            table,
         }
     }
 
-    /// (key, Q, visits) per state met, sorted by key.
-    pub(crate) fn rows(&self) -> Vec<(u128, [f64; MAX_ACTIONS], [u32; MAX_ACTIONS])> {
-        let mut rows: Vec<_> = self
-            .table
-            .iter()
-            .map(|(&key, e)| (key, e.q, e.visits))
-            .collect();
-        rows.sort_by_key(|r| r.0);
-        rows
+    /// The rows of the states met, sorted by key.
+    pub(crate) fn rows(&self) -> Vec<(u128, &Row)> {
+        self.table.sorted()
     }
 
     pub fn config(&self) -> &QConfig {
@@ -93,32 +105,47 @@ impl QLearner {
     pub fn epsilon(&self) -> f64 {
         self.epsilon
     }
-    /// States with at least one update.
+    /// States with at least one update (those kept within the bound).
     pub fn states(&self) -> usize {
         self.table.len()
     }
 
+    /// The bytes the table's rows are counted at, and its bound.
+    pub fn bytes(&self) -> (usize, usize) {
+        (self.table.bytes(), self.table.max_bytes())
+    }
+
+    /// States forgotten to keep the bound since this learner was made or loaded.
+    pub fn states_dropped(&self) -> u64 {
+        self.table.dropped()
+    }
+
     pub fn value(&self, key: u128, a: Action) -> f64 {
+        let initial = self.config.initial;
         self.table
-            .get(&key)
-            .map_or(self.config.initial, |e| e.q[a.index()])
+            .get(key)
+            .map_or(initial, |r| r.value(a.index(), initial))
     }
 
     /// Updates of (s, a) so far.
     pub fn visits(&self, key: u128, a: Action) -> u32 {
-        self.table.get(&key).map_or(0, |e| e.visits[a.index()])
+        self.table.get(key).map_or(0, |r| r.visits(a.index()))
     }
 
     /// Updates of any action at s so far.
     pub fn state_visits(&self, key: u128) -> u32 {
-        self.table.get(&key).map_or(0, |e| e.visits.iter().sum())
+        self.table.get(key).map_or(0, Row::state_visits)
     }
 
     /// Q(s, .) in one look-up; untried pairs hold the initial value.
     fn row(&self, key: u128) -> [f64; MAX_ACTIONS] {
-        self.table
-            .get(&key)
-            .map_or([self.config.initial; MAX_ACTIONS], |e| e.q)
+        let mut q = [self.config.initial; MAX_ACTIONS];
+        if let Some(r) = self.table.get(key) {
+            for (i, v, _) in r.options() {
+                q[i] = v;
+            }
+        }
+        q
     }
 
     fn max_value(&self, key: u128, admissible: ActionSet) -> f64 {
@@ -187,13 +214,12 @@ impl QLearner {
             _ => 0.0,
         };
         let (alpha, initial) = (self.config.alpha, self.config.initial);
-        let e = self.table.entry(key).or_insert_with(|| Entry {
-            q: [initial; MAX_ACTIONS],
-            visits: [0; MAX_ACTIONS],
+        self.table.update(key, a.index(), initial, |q, n| {
+            (
+                (1.0 - alpha) * q + alpha * (reward + future),
+                n.saturating_add(1),
+            )
         });
-        let i = a.index();
-        e.q[i] = (1.0 - alpha) * e.q[i] + alpha * (reward + future);
-        e.visits[i] += 1;
     }
 
     /// Call at the end of every episode: decays exploration.
@@ -213,7 +239,7 @@ impl QLearner {
         if n == 0 {
             return Vec::new();
         }
-        if !self.table.contains_key(&key) {
+        if self.table.get(key).is_none() {
             return admissible.iter().map(|a| (a, 1.0 / n as f64)).collect();
         }
         let q = self.row(key);

@@ -13,7 +13,7 @@
 use super::file::{Invalid, QFile, QRowFile, number};
 use super::{EpisodeRow, Phase};
 use crate::domain::{Layout, MAX_ACTIONS};
-use crate::rl::{QConfig, QLearner};
+use crate::rl::{QConfig, QLearner, Row};
 use std::fmt::Write;
 
 /// An episode's history row as a line.
@@ -120,9 +120,10 @@ pub(super) fn q_file(q: &QLearner) -> QFile {
     let table = q
         .rows()
         .into_iter()
-        .map(|(key, values, visits)| {
-            let mut line = key.to_string();
-            for (a, (v, n)) in values.iter().zip(visits).enumerate() {
+        .map(|(key, row)| {
+            let mut line = String::with_capacity(24 + 16 * row.len());
+            let _ = write!(line, "{key}");
+            for (a, v, n) in row.options() {
                 if v.to_bits() != initial || n != 0 {
                     let _ = write!(line, " {a}:{v}:{n}");
                 }
@@ -137,16 +138,15 @@ pub(super) fn q_file(q: &QLearner) -> QFile {
     }
 }
 
-type Row = (u128, [f64; MAX_ACTIONS], [u32; MAX_ACTIONS]);
-
 /// A Q-learner from its file: format 1's `rows` tables or format 2's `table` lines (the
-/// other left empty), every value on an option the layout has.
+/// other left empty), every value on an option the layout has, bounded by `max_bytes`.
 pub(super) fn q_of(
     f: &QFile,
     version: u32,
     config: QConfig,
     layout: &Layout,
     key: &str,
+    max_bytes: usize,
 ) -> Result<QLearner, Invalid> {
     let epsilon = f.epsilon;
     if !(0.0..=1.0).contains(&epsilon) {
@@ -168,44 +168,59 @@ pub(super) fn q_of(
             format!("expected `{wanted}` in a session file of format {version}"),
         ));
     }
-    let rows = if version == 1 {
-        f.rows
-            .iter()
-            .enumerate()
-            .map(|(i, r)| q_row_v1(r, config, options, &format!("{key}.rows[{i}]")))
-            .collect::<Result<Vec<_>, _>>()?
+    let (field, n) = if version == 1 {
+        ("rows", f.rows.len())
     } else {
-        f.table
-            .iter()
-            .enumerate()
-            .map(|(i, line)| q_line(line, config, options, &format!("{key}.table[{i}]")))
-            .collect::<Result<Vec<_>, _>>()?
+        ("table", f.table.len())
     };
-    if let Some(i) = (1..rows.len()).find(|&i| rows[i].0 <= rows[i - 1].0) {
-        let field = if version == 1 { "rows" } else { "table" };
-        return Err(Invalid::new(
-            &format!("{key}.{field}[{i}]"),
-            "expected the states in increasing order of their keys, each once",
-        ));
+    let mut rows = Vec::with_capacity(n);
+    for i in 0..n {
+        let at = format!("{key}.{field}[{i}]");
+        let row = if version == 1 {
+            q_row_v1(&f.rows[i], config, options, &at)?
+        } else {
+            q_line(&f.table[i], config, options, &at)?
+        };
+        if rows.last().is_some_and(|(last, _)| row.0 <= *last) {
+            return Err(Invalid::new(
+                &at,
+                "expected the states in increasing order of their keys, each once",
+            ));
+        }
+        rows.push(row);
     }
-    Ok(QLearner::resume(config, epsilon, rows))
+    Ok(QLearner::resume(config, epsilon, rows, max_bytes))
 }
 
-fn q_row_v1(r: &QRowFile, config: QConfig, options: usize, at: &str) -> Result<Row, Invalid> {
+/// A row of the options whose value or count is not the initial one (the others are).
+fn row_of(q: &[f64], visits: &[u32], initial: f64) -> Row {
+    let mut row = Row::default();
+    for (a, (&v, &n)) in q.iter().zip(visits).enumerate() {
+        if v.to_bits() != initial.to_bits() || n != 0 {
+            row.set(a, v, n);
+        }
+    }
+    row
+}
+
+fn q_row_v1(
+    r: &QRowFile,
+    config: QConfig,
+    options: usize,
+    at: &str,
+) -> Result<(u128, Row), Invalid> {
     let k: u128 = number(&r.key, &format!("{at}.key"), "a packed state key")?;
-    let (Ok(q), Ok(visits)) = (
-        <[f64; MAX_ACTIONS]>::try_from(r.q.as_slice()),
-        <[u32; MAX_ACTIONS]>::try_from(r.visits.as_slice()),
-    ) else {
+    if r.q.len() != MAX_ACTIONS || r.visits.len() != MAX_ACTIONS {
         return Err(Invalid::new(
             at,
             format!("expected {MAX_ACTIONS} values in q and in visits"),
         ));
-    };
-    if let Some(a) = (options..MAX_ACTIONS).find(|&a| visits[a] != 0 || q[a] != config.initial) {
+    }
+    if let Some(a) = (options..MAX_ACTIONS).find(|&a| r.visits[a] != 0 || r.q[a] != config.initial)
+    {
         return Err(beyond(at, a, options));
     }
-    Ok((k, q, visits))
+    Ok((k, row_of(&r.q, &r.visits, config.initial)))
 }
 
 fn beyond(at: &str, a: usize, options: usize) -> Invalid {
@@ -218,7 +233,7 @@ fn beyond(at: &str, a: usize, options: usize) -> Invalid {
     )
 }
 
-fn q_line(line: &str, config: QConfig, options: usize, at: &str) -> Result<Row, Invalid> {
+fn q_line(line: &str, config: QConfig, options: usize, at: &str) -> Result<(u128, Row), Invalid> {
     let mut words = line.split_whitespace();
     let k: u128 = number(words.next().unwrap_or_default(), at, "a packed state key")?;
     let (mut q, mut visits) = ([config.initial; MAX_ACTIONS], [0; MAX_ACTIONS]);
@@ -256,5 +271,5 @@ fn q_line(line: &str, config: QConfig, options: usize, at: &str) -> Result<Row, 
         q[a] = v;
         visits[a] = number(n, at, "a count of updates")?;
     }
-    Ok((k, q, visits))
+    Ok((k, row_of(&q, &visits, config.initial)))
 }

@@ -17,6 +17,11 @@ use super::{EpisodeRow, EpisodeTrace, Session};
 /// 8,600 of Q, or 700 of Q in the eight-and-four room while it still wanders.
 pub const DEFAULT_MAX_MEMORY: usize = 32 << 20;
 
+/// The default bound on each Q-table of a session (`SessionConfig::max_q_memory`): what
+/// the robot has learned by trial is bounded apart from the history and the replays, and
+/// beyond it the least updated states are forgotten (`rl::table`).
+pub const DEFAULT_MAX_Q_MEMORY: usize = crate::rl::DEFAULT_MAX_Q_BYTES;
+
 /// Bytes one episode's row of the history takes.
 pub const HISTORY_ROW_BYTES: usize = std::mem::size_of::<EpisodeRow>();
 
@@ -66,6 +71,14 @@ impl Session {
     pub fn set_max_memory(&mut self, bytes: usize) {
         self.config.max_memory = bytes;
         self.keep_within_bound();
+    }
+
+    /// Bounds each Q-table by `bytes` from now on, forgetting the least updated states at
+    /// once if one is over it.
+    pub fn set_max_q_memory(&mut self, bytes: usize) {
+        self.config.max_q_memory = bytes;
+        self.q.set_max_bytes(bytes);
+        self.phi_q.set_max_bytes(bytes);
     }
 
     /// Why this session's save could not be loaded, if it could not: a session taught in
@@ -142,6 +155,77 @@ mod tests {
             whole.not_kept(0),
             NotKept::NotRecorded(1),
             "an episode never dropped is said not recorded"
+        );
+    }
+
+    /// A Q session in the paper's room from random starts, run episode by episode with
+    /// each Q-table bounded by `max_q`: its history, and the first episode after which a
+    /// state had been forgotten.
+    fn q_run(max_q: usize, episodes: u32) -> (Session, Option<u32>) {
+        let mut config = SessionConfig::new(Layout::classic(), AgentKind::Q, StartMode::Random, 5);
+        config.max_q_memory = max_q;
+        let mut s = Session::new(config);
+        let mut first_drop = None;
+        for _ in 0..episodes {
+            s.run_episode();
+            if s.q().states_dropped() > 0 && first_drop.is_none() {
+                first_drop = Some(s.episode());
+            }
+        }
+        (s, first_drop)
+    }
+
+    #[test]
+    fn no_decision_changes_until_the_q_bound_is_reached_and_the_bound_holds() {
+        let (whole, never) = q_run(usize::MAX, 150);
+        assert_eq!(never, None);
+        let (used, _) = whole.q().bytes();
+        // a bound the table reaches exactly is never crossed: every decision is the same
+        let (exact, none) = q_run(used, 150);
+        assert_eq!(none, None);
+        assert_eq!(exact.history(), whole.history());
+        assert_eq!(crate::save::to_toml(&exact), crate::save::to_toml(&whole));
+        // a third of it: states are forgotten, the table stays within the bound, and the
+        // episodes before the first forgetting are the same
+        let bound = used / 3;
+        let (bounded, first) = q_run(bound, 150);
+        let first = first.expect("a third of the table must forget states") as usize;
+        assert!(bounded.q().bytes().0 <= bound, "{:?}", bounded.q().bytes());
+        assert!(bounded.q().states() < whole.q().states());
+        assert_eq!(
+            bounded.history()[..first - 1],
+            whole.history()[..first - 1],
+            "the episodes before the first forgetting"
+        );
+        assert_ne!(bounded.history(), whole.history(), "forgetting must tell");
+    }
+
+    #[test]
+    fn a_bounded_q_session_resumed_forgets_as_one_never_stopped() {
+        let (whole, _) = q_run(usize::MAX, 60);
+        let bound = whole.q().bytes().0 / 3;
+        let (straight, first) = q_run(bound, 120);
+        let first = first.expect("the bound is reached");
+        assert!(
+            first < 60,
+            "the save must come after the first forgetting: {first}"
+        );
+        let (half, _) = q_run(bound, 60);
+        let text = crate::save::to_toml(&half);
+        let mut resumed = crate::save::from_toml(&text, "s.toml").unwrap();
+        resumed.set_max_q_memory(bound);
+        assert_eq!(
+            crate::save::to_toml(&resumed),
+            text,
+            "the bound drops nothing more"
+        );
+        for _ in 0..60 {
+            resumed.run_episode();
+        }
+        assert_eq!(resumed.history(), straight.history());
+        assert_eq!(
+            crate::save::to_toml(&resumed),
+            crate::save::to_toml(&straight)
         );
     }
 

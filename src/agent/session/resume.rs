@@ -376,8 +376,22 @@ impl Session {
                 config.teacher,
                 resumed_stream(seed, STREAM_TEACHER, &st.teacher, "streams.teacher")?,
             ),
-            q: compact::q_of(&f.q, f.format_version, config.q, &layout, "q")?,
-            phi_q: compact::q_of(&f.phi_q, f.format_version, config.q, &layout, "phi_q")?,
+            q: compact::q_of(
+                &f.q,
+                f.format_version,
+                config.q,
+                &layout,
+                "q",
+                config.max_q_memory,
+            )?,
+            phi_q: compact::q_of(
+                &f.phi_q,
+                f.format_version,
+                config.q,
+                &layout,
+                "phi_q",
+                config.max_q_memory,
+            )?,
             data: data_of(&f.data, &layout)?,
             models: f
                 .models
@@ -558,6 +572,7 @@ fn config_of(c: &ConfigFile, layout: &Layout) -> Result<SessionConfig, Invalid> 
         replays: true,
         ask_budget: 0,
         max_memory: DEFAULT_MAX_MEMORY,
+        max_q_memory: DEFAULT_MAX_Q_MEMORY,
     })
 }
 
