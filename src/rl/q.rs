@@ -79,10 +79,10 @@ impl QLearner {
     pub(crate) fn resume(
         config: QConfig,
         epsilon: f64,
-        rows: impl IntoIterator<Item = (u128, Row)>,
+        rows: Vec<(u128, Row)>,
         max_bytes: usize,
     ) -> QLearner {
-        let mut table = Table::new(usize::MAX);
+        let mut table = Table::with_capacity(usize::MAX, rows.len());
         for (key, row) in rows {
             table.insert(key, row);
         }

@@ -102,6 +102,22 @@ impl Row {
         true
     }
 
+    /// A row of the options `(index, value, updates)`, given in increasing index order.
+    pub fn of(options: impl Iterator<Item = (usize, f64, u32)>) -> Row {
+        let mut bits = 0u16;
+        let cells: Vec<Cell> = options
+            .map(|(i, q, visits)| {
+                debug_assert!(bits >> i == 0, "options in increasing order");
+                bits |= 1 << i;
+                Cell::new(q, visits)
+            })
+            .collect();
+        Row {
+            options: bits,
+            cells: cells.into_boxed_slice(),
+        }
+    }
+
     /// Options with a cell.
     pub fn len(&self) -> usize {
         self.cells.len()
@@ -140,8 +156,13 @@ pub struct Table {
 
 impl Table {
     pub fn new(max_bytes: usize) -> Table {
+        Table::with_capacity(max_bytes, 0)
+    }
+
+    /// A table with room for `rows` rows before its map grows.
+    pub fn with_capacity(max_bytes: usize, rows: usize) -> Table {
         Table {
-            rows: FxHashMap::default(),
+            rows: FxHashMap::with_capacity_and_hasher(rows, Default::default()),
             cells: 0,
             max_bytes,
             dropped: 0,

@@ -175,15 +175,16 @@ pub(super) fn q_of(
     };
     let mut rows = Vec::with_capacity(n);
     for i in 0..n {
-        let at = format!("{key}.{field}[{i}]");
+        let at = || format!("{key}.{field}[{i}]");
         let row = if version == 1 {
-            q_row_v1(&f.rows[i], config, options, &at)?
+            q_row_v1(&f.rows[i], config, options, &at())?
         } else {
-            q_line(&f.table[i], config, options, &at)?
+            // the line's place is only written out for an error: a table has a million
+            q_line(&f.table[i], config, options).map_err(|e| Invalid::new(&at(), e.message))?
         };
         if rows.last().is_some_and(|(last, _)| row.0 <= *last) {
             return Err(Invalid::new(
-                &at,
+                &at(),
                 "expected the states in increasing order of their keys, each once",
             ));
         }
@@ -194,13 +195,13 @@ pub(super) fn q_of(
 
 /// A row of the options whose value or count is not the initial one (the others are).
 fn row_of(q: &[f64], visits: &[u32], initial: f64) -> Row {
-    let mut row = Row::default();
-    for (a, (&v, &n)) in q.iter().zip(visits).enumerate() {
-        if v.to_bits() != initial.to_bits() || n != 0 {
-            row.set(a, v, n);
-        }
-    }
-    row
+    Row::of(
+        q.iter()
+            .zip(visits)
+            .enumerate()
+            .filter(|(_, (v, n))| v.to_bits() != initial.to_bits() || **n != 0)
+            .map(|(a, (&v, &n))| (a, v, n)),
+    )
 }
 
 fn q_row_v1(
@@ -233,7 +234,9 @@ fn beyond(at: &str, a: usize, options: usize) -> Invalid {
     )
 }
 
-fn q_line(line: &str, config: QConfig, options: usize, at: &str) -> Result<(u128, Row), Invalid> {
+/// A Q-table line's row; the error's key is left for the caller to give.
+fn q_line(line: &str, config: QConfig, options: usize) -> Result<(u128, Row), Invalid> {
+    let at = "";
     let mut words = line.split_whitespace();
     let k: u128 = number(words.next().unwrap_or_default(), at, "a packed state key")?;
     let (mut q, mut visits) = ([config.initial; MAX_ACTIONS], [0; MAX_ACTIONS]);
