@@ -34,21 +34,45 @@ pub struct SaveError {
 /// The session as the text of a session file, every list one entry to a line (so that
 /// each line of the history, of a Q-table and of a replay has its own line number).
 pub fn to_toml(session: &Session) -> String {
-    pretty(&session.to_file())
+    // the file's parts are let go before the text is written out: they and the buffer
+    // and the text, each some the size of the text, are never held all at once
+    let buffer = buffer_of(&session.to_file());
+    text_of(&buffer)
 }
 
-/// `toml::to_string_pretty`'s text, put together in one pass: that function inserts each
-/// table's header into the text written so far, which moves the rest of the text once a
-/// table (5 of the 6 s of saving a session with 8,600 replays, `perf record` of `sorter
-/// run --load x.toml --episodes 0 --save y.toml`); its buffer's `Display` writes the same
-/// text in order.
+/// The text `toml::to_string_pretty` gives, as `to_toml` writes it.
+#[cfg(test)]
 fn pretty(file: &SessionFile) -> String {
+    text_of(&buffer_of(file))
+}
+
+/// The file in `toml`'s pretty buffer, to be written out by its `Display`, which writes
+/// the text in one pass: `toml::to_string_pretty` instead inserts each table's header into
+/// the text written so far, which moves the rest of the text once a table (5 of the 6 s
+/// of saving a session with 8,600 replays, `perf record` of `sorter run --load x.toml
+/// --episodes 0 --save y.toml`).
+fn buffer_of(file: &SessionFile) -> toml::ser::Buffer {
     use serde::Serialize;
-    use std::fmt::Write;
     let mut buffer = toml::ser::Buffer::new();
     file.serialize(toml::ser::Serializer::pretty(&mut buffer))
         .expect("a session file is plain TOML");
-    let mut text = String::new();
+    buffer
+}
+
+/// The buffer's text in a string of its exact length (counted first), so that the text
+/// is never copied into a string twice its size as it grows.
+fn text_of(buffer: &toml::ser::Buffer) -> String {
+    use std::fmt::Write;
+    struct Count(usize);
+    impl Write for Count {
+        fn write_str(&mut self, s: &str) -> std::fmt::Result {
+            self.0 += s.len();
+            Ok(())
+        }
+    }
+    let mut count = Count(0);
+    write!(count, "{buffer}").expect("counting takes any text");
+    let mut text = String::with_capacity(count.0);
     write!(text, "{buffer}").expect("a String takes any text");
     text
 }
