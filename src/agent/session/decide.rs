@@ -100,6 +100,7 @@ impl Session {
     }
 
     pub(super) fn model_outputs(&mut self, state: &State) -> &ModelOutputs {
+        self.outputs_within_bound(state.key().0);
         let models = self.models.as_ref().expect("checked by caller");
         self.outputs
             .entry(state.key().0)

@@ -22,6 +22,13 @@ pub const DEFAULT_MAX_MEMORY: usize = 32 << 20;
 /// beyond it the least updated states are forgotten (`rl::table`).
 pub const DEFAULT_MAX_Q_MEMORY: usize = crate::rl::DEFAULT_MAX_Q_BYTES;
 
+/// States whose models' outputs are cached at most (`Session::outputs`): some 600 bytes
+/// each in the eight-and-four room (the pi model's distribution, the critics' and the Phi
+/// model's), so some 20 MB. The cache is a function of the models (a loaded session
+/// starts with it empty and decides the same), so emptying it when full changes no
+/// decision, only the time to compute the outputs of the states met again.
+pub const MAX_CACHED_OUTPUTS: usize = 1 << 15;
+
 /// Bytes one episode's row of the history takes.
 pub const HISTORY_ROW_BYTES: usize = std::mem::size_of::<EpisodeRow>();
 
@@ -64,6 +71,13 @@ impl Session {
         self.trace_bytes += trace.heap_bytes();
         self.traces.push_back(trace);
         self.keep_within_bound();
+    }
+
+    /// Empties the models' output cache when it is full and `key` is not in it.
+    pub(super) fn outputs_within_bound(&mut self, key: u128) {
+        if self.outputs.len() >= MAX_CACHED_OUTPUTS && !self.outputs.contains_key(&key) {
+            self.outputs.clear();
+        }
     }
 
     /// Bounds the history and the replays by `bytes` from now on (`sorter serve
@@ -227,6 +241,31 @@ mod tests {
             crate::save::to_toml(&resumed),
             crate::save::to_toml(&straight)
         );
+    }
+
+    #[test]
+    fn emptying_the_models_output_cache_changes_no_decision() {
+        let config = || {
+            let mut c = SessionConfig::new(Layout::classic(), AgentKind::If, StartMode::Random, 9);
+            c.teacher = crate::instruct::TeacherKind::Noisy(0.3);
+            c
+        };
+        let whole = crate::experiment::run(config(), 40, &mut |_, _| {}).unwrap();
+        let mut emptied = Session::new(config());
+        for _ in 0..whole.history().len() {
+            if emptied.needs_model_learning() {
+                emptied.learn_models(&mut |_, _| {}).unwrap();
+            }
+            // every step meets an empty cache
+            loop {
+                emptied.outputs.clear();
+                if emptied.step().finished.is_some() {
+                    break;
+                }
+            }
+        }
+        assert_eq!(emptied.history(), whole.history());
+        assert_eq!(crate::save::to_toml(&emptied), crate::save::to_toml(&whole));
     }
 
     #[test]
