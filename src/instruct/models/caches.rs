@@ -69,6 +69,13 @@ impl std::fmt::Debug for Memo {
     }
 }
 
+/// States an MLN's memo holds at most: some 300 bytes each (the key and a marginal per
+/// grounding), so some 10 MB an MLN. A session in the eight-and-four room meets hundreds
+/// of thousands of states, and a memo of every one took most of its memory (10,000
+/// episodes of IF: 713 MB at its peak). A marginal is a pure function of the MLN and the
+/// evidence, so emptying a full memo changes no answer, only the time to ask again.
+const MEMO_STATES: usize = 1 << 15;
+
 /// What a state's evidence depends on (`state_atoms`): how many objects and baskets, and
 /// the packed colours, inBasket, Botat and Carrying.
 type EvidenceKey = (usize, usize, u128);
@@ -134,6 +141,9 @@ impl LearnedMln {
         }
         let fresh = self.marginals_fresh(evidence);
         if let Ok(mut memo) = self.memo.0.lock() {
+            if memo.len() >= MEMO_STATES {
+                memo.clear();
+            }
             memo.insert(key, Arc::clone(&fresh));
         }
         fresh
