@@ -539,6 +539,14 @@ impl Models {
         }
     }
 
+    /// Empties the memos of the MLNs that no later models share: these models are kept
+    /// only to explain earlier decisions, and a memo is a cache (its marginals are asked
+    /// again if they are needed), so the models a session relearned stop holding the
+    /// states they met.
+    pub fn forget_unshared_memos(&self) {
+        self.all().for_each(|m| m.memo.forget_unless_shared());
+    }
+
     /// The structure searches' counts these models were learned with, for their
     /// relearning.
     pub fn columns(&self) -> ColumnStore {

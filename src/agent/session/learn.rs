@@ -48,6 +48,7 @@ impl Session {
 
     pub fn set_models(&mut self, models: Models) {
         if let Some(old) = self.models.replace(models) {
+            old.forget_unshared_memos();
             self.earlier_models.push(Arc::new(old));
         }
         self.learnings += 1;

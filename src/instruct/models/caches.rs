@@ -76,6 +76,17 @@ impl std::fmt::Debug for Memo {
 /// evidence, so emptying a full memo changes no answer, only the time to ask again.
 const MEMO_STATES: usize = 1 << 15;
 
+impl Memo {
+    /// Empties the memo if no other MLN shares it.
+    pub(super) fn forget_unless_shared(&self) {
+        if Arc::strong_count(&self.0) == 1
+            && let Ok(mut memo) = self.0.lock()
+        {
+            *memo = FxHashMap::default();
+        }
+    }
+}
+
 /// What a state's evidence depends on (`state_atoms`): how many objects and baskets, and
 /// the packed colours, inBasket, Botat and Carrying.
 type EvidenceKey = (usize, usize, u128);
