@@ -34,7 +34,47 @@ pub struct SaveError {
 /// The session as the text of a session file, every list one entry to a line (so that
 /// each line of the history, of a Q-table and of a replay has its own line number).
 pub fn to_toml(session: &Session) -> String {
-    toml::to_string_pretty(&session.to_file()).expect("a session file is plain TOML")
+    // the file's parts are let go before the text is written out: they and the buffer
+    // and the text, each some the size of the text, are never held all at once
+    let buffer = buffer_of(&session.to_file());
+    text_of(&buffer)
+}
+
+/// The text `toml::to_string_pretty` gives, as `to_toml` writes it.
+#[cfg(test)]
+fn pretty(file: &SessionFile) -> String {
+    text_of(&buffer_of(file))
+}
+
+/// The file in `toml`'s pretty buffer, to be written out by its `Display`, which writes
+/// the text in one pass: `toml::to_string_pretty` instead inserts each table's header into
+/// the text written so far, which moves the rest of the text once a table (5 of the 6 s
+/// of saving a session with 8,600 replays, `perf record` of `sorter run --load x.toml
+/// --episodes 0 --save y.toml`).
+fn buffer_of(file: &SessionFile) -> toml::ser::Buffer {
+    use serde::Serialize;
+    let mut buffer = toml::ser::Buffer::new();
+    file.serialize(toml::ser::Serializer::pretty(&mut buffer))
+        .expect("a session file is plain TOML");
+    buffer
+}
+
+/// The buffer's text in a string of its exact length (counted first), so that the text
+/// is never copied into a string twice its size as it grows.
+fn text_of(buffer: &toml::ser::Buffer) -> String {
+    use std::fmt::Write;
+    struct Count(usize);
+    impl Write for Count {
+        fn write_str(&mut self, s: &str) -> std::fmt::Result {
+            self.0 += s.len();
+            Ok(())
+        }
+    }
+    let mut count = Count(0);
+    write!(count, "{buffer}").expect("counting takes any text");
+    let mut text = String::with_capacity(count.0);
+    write!(text, "{buffer}").expect("a String takes any text");
+    text
 }
 
 /// Writes the session to `path` atomically (temp file, fsync, rename): an interrupted save
@@ -157,5 +197,31 @@ fn array_entry(lines: &[&str], at: usize, name: &str, i: usize) -> Option<usize>
         Some(open + 1 + i).filter(|&l| l < lines.len())
     } else {
         Some(open)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::agent::{AgentKind, SessionConfig};
+    use crate::domain::StartMode;
+
+    #[test]
+    fn the_text_in_one_pass_is_the_tomls_pretty_text() {
+        for (agent, episodes) in [
+            (AgentKind::If, 40),
+            (AgentKind::Q, 30),
+            (AgentKind::Phi, 12),
+        ] {
+            let mut config = SessionConfig::new(Layout::classic(), agent, StartMode::Random, 3);
+            config.teacher = crate::instruct::TeacherKind::Noisy(0.3);
+            let s = crate::experiment::run(config, episodes, &mut |_, _| {}).unwrap();
+            let file = s.to_file();
+            assert_eq!(
+                pretty(&file),
+                toml::to_string_pretty(&file).unwrap(),
+                "{agent}"
+            );
+        }
     }
 }
