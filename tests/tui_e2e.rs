@@ -551,7 +551,9 @@ fn tui_e2e_a_second_session_leaves_the_first_ones_autosave_and_offers_it() {
     // (the `+` keys wait until Esc is read: an ESC that a key follows at once reads as
     // Alt with that key)
     t.keys(&["Escape"]);
-    t.wait_for("the offer closed", |s| !s.contains("Resume the last session?"));
+    t.wait_for("the offer closed", |s| {
+        !s.contains("Resume the last session?")
+    });
     train_fast(&t, false);
     quit(&t);
     drop(t);

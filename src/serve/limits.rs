@@ -31,8 +31,9 @@ pub struct Limits {
     /// address with a session may use an equal part of them, however many sessions it has.
     #[arg(long, value_parser = cores)]
     pub cpu_cores: Option<f64>,
-    /// Bytes of history and replays each visitor's session keeps at most (a number, or
-    /// with K, M or G for KiB, MiB, GiB): beyond them its oldest replays are dropped.
+    /// Bytes of history and replays each visitor's session keeps at most, and of each of
+    /// its Q-tables (a number, or with K, M or G for KiB, MiB, GiB): beyond them its
+    /// oldest replays are dropped and its least updated states forgotten.
     #[arg(long, default_value = "16M", value_parser = size)]
     pub max_session_memory: usize,
 }

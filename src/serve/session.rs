@@ -365,6 +365,7 @@ fn session(
         App::new(options)
     };
     app.session.set_max_memory(max_memory);
+    app.session.set_max_q_memory(max_memory);
     app.theme = pty.theme(ascii);
     let mut backend = SshBackend::new(frames.clone(), state.clone(), pty.columns, pty.rows);
     let greeted = if options_mouse {
