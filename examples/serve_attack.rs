@@ -18,20 +18,23 @@
 //!   the oracle and then starting a fast-forward every 100 ms, for SECS seconds; the CPU
 //!   each address used, from the server's log, with the cores shared as the server sees
 //!   them (or CORES of them: a number far above the machine's turns the sharing off);
-//! - `memory SECS N`: N visitors (1 by default) hand the teaching to the oracle, run at
-//!   the top speed and fast-forward again every 2 s (so that the session is never
-//!   unattended, the worst case) for SECS seconds, then leave: the server's RSS before,
-//!   at its peak and 5 s after they left, and the autosaves' sizes.
+//! - `memory SECS N [ROUNDS]`: N visitors (1 by default) hand the teaching to the oracle,
+//!   run at the top speed and fast-forward again every 2 s (so that the session is never
+//!   unattended, the worst case) for SECS seconds, then leave, ROUNDS times (1 by
+//!   default): the server's RSS (anonymous and the program's files) and the bytes it
+//!   holds by its allocator's count before, at the peak, at the end, 5 s and a minute
+//!   after they left; the autosaves' sizes.
 //!
 //! - `audience N`: a presenter's robot running alone at the default speed, then at 64
 //!   steps/s, each time first alone and then with N watchers (from N addresses): the
 //!   presenter's and the watchers' frame gaps (median, p95), a watcher's first frame, the
 //!   server's CPU and RSS.
 //!
-//! The server allocates with mimalloc, as the `sorter` binary does.
+//! The server allocates with mimalloc, as the `sorter` binary does, and counts what it
+//! holds.
 //!
 //! `cargo run --release --example serve_attack -- WHAT`, WHAT one of
-//! `descriptors|grace|log SECS|resize|cut|share SECS [CORES]|memory SECS N|audience N`.
+//! `descriptors|grace|log SECS|resize|cut|share SECS [CORES]|memory SECS N [ROUNDS]|audience N`.
 // Test code: an unwrap that fails is a failed measurement, with its message.
 #![allow(clippy::unwrap_used)]
 
@@ -47,11 +50,15 @@ use std::process::{Child, Command, Stdio};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+/// The server allocates as the `sorter` binary does (mimalloc, ending the process with one
+/// line when it is refused memory), and counts the bytes it holds for `memory`.
 #[global_allocator]
-static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+static ALLOCATOR: sorter::out_of_memory::Exiting<
+    sorter::out_of_memory::Counting<mimalloc::MiMalloc>,
+> = sorter::out_of_memory::Exiting(sorter::out_of_memory::Counting::new(mimalloc::MiMalloc));
 
 const USAGE: &str =
-    "descriptors|grace|log SECS|resize|cut|share SECS [CORES]|memory SECS N|audience N";
+    "descriptors|grace|log SECS|resize|cut|share SECS [CORES]|memory SECS N [ROUNDS]|audience N";
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -79,7 +86,8 @@ fn main() {
             "audience" => audience(&server, secs as usize).await,
             "memory" => {
                 let n = args.get(3).and_then(|a| a.parse().ok()).unwrap_or(1);
-                memory(&server, Duration::from_secs(secs), n).await
+                let rounds = args.get(4).and_then(|a| a.parse().ok()).unwrap_or(1);
+                memory(&server, Duration::from_secs(secs), n, rounds).await
             }
             _ => eprintln!("usage: serve_attack {USAGE}"),
         }
@@ -107,8 +115,40 @@ fn server(dir: &str, what: &str, cores: Option<f64>) {
     config.limits.cpu_cores = cores;
     config.audience.present = what == "audience";
     let bound = sorter::serve::bind(config).unwrap();
+    // what the allocator's callers hold, for `memory`: rewritten every 100 ms
+    std::thread::spawn(|| {
+        loop {
+            let _ = std::fs::write(
+                "live.tmp",
+                format!("{} {}", ALLOCATOR.0.live(), committed()),
+            );
+            let _ = std::fs::rename("live.tmp", "live");
+            std::thread::sleep(Duration::from_millis(100));
+        }
+    });
     println!("{}", bound.local_addr());
     bound.run().unwrap();
+}
+
+/// The bytes mimalloc has taken from the system and not given back (its commit).
+fn committed() -> usize {
+    unsafe extern "C" {
+        fn mi_process_info(
+            elapsed: *mut usize,
+            user: *mut usize,
+            system: *mut usize,
+            rss: *mut usize,
+            peak_rss: *mut usize,
+            commit: *mut usize,
+            peak_commit: *mut usize,
+            faults: *mut usize,
+        );
+    }
+    let mut v = [0usize; 8];
+    let [a, b, c, d, e, f, g, h] = v.each_mut();
+    // SAFETY: mi_process_info writes one number into each pointer given, all live here.
+    unsafe { mi_process_info(a, b, c, d, e, f, g, h) };
+    v[5]
 }
 
 /// The server's child process, its folder and address.
@@ -182,6 +222,31 @@ impl Server {
         kb / 1024.0
     }
 
+    /// The bytes the server's code holds (allocated, not freed) in MiB, by its allocator's
+    /// count.
+    fn live(&self) -> (f64, f64) {
+        std::thread::sleep(Duration::from_millis(150));
+        let text = std::fs::read_to_string(self.dir.join("live")).unwrap_or_default();
+        let mut n = text.split_whitespace().map(|t| {
+            t.parse::<f64>()
+                .map_or(f64::NAN, |b| b / f64::from(1 << 20))
+        });
+        (n.next().unwrap_or(f64::NAN), n.next().unwrap_or(f64::NAN))
+    }
+
+    /// The server's resident memory now in MiB, anonymous and file-backed (the code).
+    fn rss_kinds(&self) -> (f64, f64) {
+        let status = std::fs::read_to_string(format!("/proc/{}/status", self.child.id())).unwrap();
+        let field = |name: &str| {
+            status
+                .lines()
+                .find_map(|l| l.strip_prefix(name))
+                .and_then(|v| v.split_whitespace().next()?.parse::<f64>().ok())
+                .map_or(f64::NAN, |kb| kb / 1024.0)
+        };
+        (field("RssAnon:"), field("RssFile:"))
+    }
+
     /// SIGTERM, and the wait for the exit.
     fn stop(&mut self) {
         let _ = Command::new("kill")
@@ -215,26 +280,8 @@ async fn visit(
 ) -> Result<(client::Handle<Trust>, russh::Channel<client::Msg>, Duration), String> {
     let start = Instant::now();
     let handle = ssh::login(addr, Some(from), "demo", &ssh::key(1), Default::default()).await?;
-    let channel = app(&handle).await?;
+    let channel = ssh::app(&handle).await?;
     Ok((handle, channel, start.elapsed()))
-}
-
-/// The app on a new channel of `handle`, once its first frame came.
-async fn app(handle: &client::Handle<Trust>) -> Result<russh::Channel<client::Msg>, String> {
-    let mut channel = handle
-        .channel_open_session()
-        .await
-        .map_err(|e| e.to_string())?;
-    ssh::terminal(&channel, "xterm-256color", 100, 30)
-        .await
-        .map_err(|e| e.to_string())?;
-    loop {
-        match channel.wait().await {
-            Some(ChannelMsg::Data { .. }) => return Ok(channel),
-            Some(_) => {}
-            None => return Err("closed before the first frame".into()),
-        }
-    }
 }
 
 /// Reads a channel until `quiet` passes without a message, or it closes.
@@ -435,7 +482,7 @@ async fn cut(server: &Server) {
                 .unwrap()
                 .success()
         );
-        let mut channel = app(&handle).await.unwrap();
+        let mut channel = ssh::app(&handle).await.unwrap();
         drain(&mut channel, Duration::from_millis(500)).await;
         channel.data(&b"\r"[..]).await.unwrap();
         drain(&mut channel, Duration::from_millis(300)).await;
@@ -481,7 +528,7 @@ async fn share(server: &Server, length: Duration) {
         )
         .await
         .unwrap();
-        let mut channel = app(&handle).await.unwrap();
+        let mut channel = ssh::app(&handle).await.unwrap();
         visitors.push(tokio::spawn(async move {
             // the oracle teaches the rest at the fastest speed; then `f` goes on after each
             // taught episode, and fast-forwards once the models are learned
@@ -535,8 +582,52 @@ async fn share(server: &Server, length: Duration) {
     );
 }
 
-async fn memory(server: &Server, length: Duration, sessions: usize) {
-    let before = server.rss();
+async fn memory(server: &Server, length: Duration, sessions: usize, rounds: usize) {
+    let seen = |server: &Server| (server.rss(), server.rss_kinds(), server.live());
+    let shown = |(rss, (anon, file), (live, commit)): (f64, (f64, f64), (f64, f64))| {
+        format!(
+            "{rss:.1} MiB ({anon:.1} anonymous, {file:.1} files; held {live:.1}, mimalloc's commit {commit:.1})"
+        )
+    };
+    let before = seen(server);
+    println!("server RSS before: {}", shown(before));
+    for round in 1..=rounds {
+        let cpu = server.cpu();
+        let peak = fast_sessions(server, length, sessions).await;
+        let at_end = seen(server);
+        let spent = server.cpu() - cpu;
+        tokio::time::sleep(Duration::from_secs(5)).await;
+        let after = seen(server);
+        tokio::time::sleep(Duration::from_secs(55)).await;
+        let idle = seen(server);
+        println!(
+            "round {round}: {sessions} sessions fast for {:.0} s ({:.1} s of server CPU): {peak:.1} MiB at the peak, {} at the end, {} 5 s after they left ({:+.0}% of before), {} after an idle minute ({:+.0}%)",
+            length.as_secs_f64(),
+            spent.as_secs_f64(),
+            shown(at_end),
+            shown(after),
+            100.0 * (after.0 - before.0) / before.0,
+            shown(idle),
+            100.0 * (idle.0 - before.0) / before.0,
+        );
+    }
+    let mut sizes = Vec::new();
+    let mut episodes = Vec::new();
+    for entry in std::fs::read_dir(server.dir.join("saves")).unwrap() {
+        let save = entry.unwrap().path().join("autosave.toml");
+        if let Ok(m) = std::fs::metadata(&save) {
+            sizes.push(m.len() as f64 / f64::from(1 << 20));
+            if let Ok(s) = sorter::save::load(&save) {
+                episodes.push(s.episode());
+            }
+        }
+    }
+    println!("autosaves {sizes:.2?} MiB at episodes {episodes:?}");
+}
+
+/// `sessions` visitors who hand the teaching to the oracle, run at the top speed and
+/// fast-forward again every 2 s for `length`, then leave: the server's peak RSS in MiB.
+async fn fast_sessions(server: &Server, length: Duration, sessions: usize) -> f64 {
     let mut visitors = Vec::new();
     for n in 0..sessions {
         let from = format!("127.0.6.{}", n + 1);
@@ -548,7 +639,7 @@ async fn memory(server: &Server, length: Duration, sessions: usize) {
         visitors.push((handle, channel));
     }
     let began = Instant::now();
-    let mut peak = before;
+    let mut peak = 0f64;
     let mut last = Instant::now();
     while began.elapsed() < length {
         for (_, channel) in &mut visitors {
@@ -563,7 +654,6 @@ async fn memory(server: &Server, length: Duration, sessions: usize) {
         peak = peak.max(server.rss());
         tokio::time::sleep(Duration::from_millis(50)).await;
     }
-    let at_end = server.rss();
     for (handle, channel) in visitors {
         let _ = channel.eof().await;
         drop(channel);
@@ -571,25 +661,7 @@ async fn memory(server: &Server, length: Duration, sessions: usize) {
             .disconnect(russh::Disconnect::ByApplication, "", "en")
             .await;
     }
-    tokio::time::sleep(Duration::from_secs(5)).await;
-    let after = server.rss();
-    let mut sizes = Vec::new();
-    let mut episodes = Vec::new();
-    for entry in std::fs::read_dir(server.dir.join("saves")).unwrap() {
-        let save = entry.unwrap().path().join("autosave.toml");
-        if let Ok(m) = std::fs::metadata(&save) {
-            sizes.push(m.len() as f64 / f64::from(1 << 20));
-            if let Ok(s) = sorter::save::load(&save) {
-                episodes.push(s.episode());
-            }
-        }
-    }
-    println!(
-        "{sessions} sessions fast for {:.0} s: server RSS {before:.1} MiB before, {peak:.1} MiB at the peak, {at_end:.1} MiB at the end, {after:.1} MiB 5 s after they left ({:+.0}% of before); autosaves {:.2?} MiB at episodes {episodes:?}",
-        length.as_secs_f64(),
-        100.0 * (after - before) / before,
-        sizes
-    );
+    peak
 }
 
 /// The gaps between a channel's frames over `length`.
@@ -632,7 +704,7 @@ async fn audience(server: &Server, watchers: usize) {
     )
     .await
     .unwrap();
-    let mut presenter = app(&handle).await.unwrap();
+    let mut presenter = ssh::app(&handle).await.unwrap();
     // the oracle teaches at the top speed, the models are learned, then the robot runs
     // alone: at the default speed (4 steps/s), then at 64
     presenter.data(&b"o+++++++"[..]).await.unwrap();
@@ -659,7 +731,7 @@ async fn audience(server: &Server, watchers: usize) {
             )
             .await
             .unwrap();
-            let c = app(&h).await.unwrap();
+            let c = ssh::app(&h).await.unwrap();
             firsts.push(began.elapsed());
             seats.push((h, c));
         }

@@ -104,17 +104,7 @@ async fn visit(
     let handle = ssh::login(addr, None, &format!("load{n}"), &key, config)
         .await
         .unwrap();
-    let mut channel = handle.channel_open_session().await.unwrap();
-    ssh::terminal(&channel, "xterm-256color", 100, 30)
-        .await
-        .unwrap();
-    loop {
-        match channel.wait().await {
-            Some(ChannelMsg::Data { .. }) => break,
-            Some(_) => {}
-            None => panic!("closed before the first frame"),
-        }
-    }
+    let channel = ssh::app(&handle).await.unwrap();
     (handle, channel, start.elapsed())
 }
 

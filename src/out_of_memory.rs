@@ -38,6 +38,70 @@ unsafe impl<A: GlobalAlloc> GlobalAlloc for Exiting<A> {
     }
 }
 
+/// A global allocator over `A` that counts the bytes its callers hold (allocated and not
+/// yet freed). It is for measuring what a server still holds after its sessions end, beside
+/// what the system sees (the resident set): the difference is memory the allocator keeps
+/// for itself. Counting costs an atomic addition per call, so the `sorter` binary does not
+/// count; the memory test and `serve_attack memory` do.
+pub struct Counting<A> {
+    inner: A,
+    live: std::sync::atomic::AtomicUsize,
+}
+
+impl<A> Counting<A> {
+    pub const fn new(inner: A) -> Counting<A> {
+        Counting {
+            inner,
+            live: std::sync::atomic::AtomicUsize::new(0),
+        }
+    }
+
+    /// Bytes allocated through this allocator and not yet freed.
+    pub fn live(&self) -> usize {
+        self.live.load(std::sync::atomic::Ordering::Relaxed)
+    }
+
+    fn counted(&self, p: *mut u8, size: usize) -> *mut u8 {
+        if !p.is_null() {
+            self.live
+                .fetch_add(size, std::sync::atomic::Ordering::Relaxed);
+        }
+        p
+    }
+}
+
+// SAFETY: every call is passed to `A` unchanged; the count is only added to and taken from.
+unsafe impl<A: GlobalAlloc> GlobalAlloc for Counting<A> {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        // SAFETY: the caller's contract is passed on as it is.
+        self.counted(unsafe { self.inner.alloc(layout) }, layout.size())
+    }
+
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        // SAFETY: as for `alloc`.
+        self.counted(unsafe { self.inner.alloc_zeroed(layout) }, layout.size())
+    }
+
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        self.live
+            .fetch_sub(layout.size(), std::sync::atomic::Ordering::Relaxed);
+        // SAFETY: as for `alloc`.
+        unsafe { self.inner.dealloc(ptr, layout) }
+    }
+
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        // SAFETY: as for `alloc`.
+        let p = unsafe { self.inner.realloc(ptr, layout, new_size) };
+        if !p.is_null() {
+            self.live
+                .fetch_sub(layout.size(), std::sync::atomic::Ordering::Relaxed);
+            self.live
+                .fetch_add(new_size, std::sync::atomic::Ordering::Relaxed);
+        }
+        p
+    }
+}
+
 /// `p`, or the end of the process when it is null (an allocation of `size` bytes failed).
 fn non_null(p: *mut u8, size: usize) -> *mut u8 {
     if p.is_null() {

@@ -1,5 +1,5 @@
-//! A russh client of `sorter serve` on loopback: included with `#[path]` by tests/serve.rs
-//! and examples/serve_load.rs, so that the visitors of both connect and log in alike.
+//! A russh client of `sorter serve` on loopback: included with `#[path]` by tests/serve.rs,
+//! tests/serve_memory.rs and the examples, so that their visitors connect and log in alike.
 
 use russh::client;
 use russh::keys::{PrivateKey, PrivateKeyWithHashAlg, ssh_key};
@@ -84,4 +84,24 @@ pub async fn terminal(
         .request_pty(true, term, columns, rows, 0, 0, &[])
         .await?;
     channel.request_shell(true).await
+}
+
+/// The app on a new channel of `handle` (an `xterm-256color` terminal of 100x30), once its
+/// first frame came. (tests/serve.rs reads its frames through a screen of its own.)
+#[allow(dead_code)]
+pub async fn app(handle: &client::Handle<Trust>) -> Result<russh::Channel<client::Msg>, String> {
+    let mut channel = handle
+        .channel_open_session()
+        .await
+        .map_err(|e| e.to_string())?;
+    terminal(&channel, "xterm-256color", 100, 30)
+        .await
+        .map_err(|e| e.to_string())?;
+    loop {
+        match channel.wait().await {
+            Some(russh::ChannelMsg::Data { .. }) => return Ok(channel),
+            Some(_) => {}
+            None => return Err("closed before the first frame".into()),
+        }
+    }
 }
