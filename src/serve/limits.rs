@@ -69,25 +69,6 @@ impl Limits {
 /// the 16 sessions the server admits by default hold 256 MiB of them at most.
 pub const DEFAULT_SESSION_MEMORY: usize = 16 << 20;
 
-/// Gives the memory freed by an ended session back to the system: mimalloc's (the
-/// binary's allocator) collected with its abandoned pages, and glibc's heap trimmed (what
-/// the tests and examples allocate with, and the C libraries). Without it a server's RSS
-/// stays at its peak after its sessions end (issue 23); `serve_attack memory` measures it.
-pub fn give_back_memory() {
-    // the binary's global allocator; linked in whatever the allocator in use
-    use mimalloc as _;
-    unsafe extern "C" {
-        fn mi_collect(force: bool);
-    }
-    // SAFETY: mi_collect only frees what no allocation refers to; it takes no pointers.
-    unsafe { mi_collect(true) };
-    #[cfg(all(target_os = "linux", target_env = "gnu"))]
-    // SAFETY: malloc_trim returns free heap pages to the system and takes no pointers.
-    unsafe {
-        libc::malloc_trim(0);
-    }
-}
-
 /// The longest time limit taken (a week): longer ones would overflow the clock.
 const MAX_SECONDS: u64 = 7 * 24 * 3600;
 

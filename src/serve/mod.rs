@@ -22,6 +22,7 @@ pub mod keys;
 pub mod limits;
 mod listen;
 pub mod log;
+mod memory;
 pub mod session;
 pub mod share;
 mod watcher;
@@ -170,6 +171,7 @@ impl Bound {
     /// Serves until SIGTERM or SIGINT, then ends every session (each says goodbye and
     /// autosaves) and returns.
     pub fn run(self) -> Result<(), ServeError> {
+        memory::for_serving();
         let runtime = tokio::runtime::Builder::new_multi_thread()
             .worker_threads(2)
             .enable_all()

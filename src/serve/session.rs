@@ -245,7 +245,7 @@ pub fn run(start: Start) {
     bytes.extend_from_slice(b"\r\n");
     let _ = end.send(bytes);
     // the app and its session are dropped: what they held goes back to the system
-    super::limits::give_back_memory();
+    super::memory::give_back();
 }
 
 /// Runs `f`, catching a panic as its message: a panic in one session ends that session
