@@ -22,6 +22,7 @@ pub mod keys;
 pub mod limits;
 mod listen;
 pub mod log;
+mod memory;
 pub mod session;
 pub mod share;
 mod watcher;
@@ -183,6 +184,7 @@ impl Bound {
     /// Serves until SIGTERM or SIGINT, then ends every session (each says goodbye and
     /// autosaves) and returns.
     pub fn run(self) -> Result<(), ServeError> {
+        memory::for_serving();
         // kept to the end: a dropped sender would end the serving at once
         let (keep, quit) = tokio::sync::oneshot::channel();
         let result = self.run_until(quit);
