@@ -491,6 +491,7 @@ impl Session {
         if let Some(about) = self.question(&state, &view) {
             return self.ask(about, view);
         }
+        let pictured = self.look_ahead(&state);
         let seen = self.q_seen(&state);
         let why = self.config.explain.then(|| {
             let rule = self.config.confidence.tie_rule();
@@ -524,6 +525,7 @@ impl Session {
         }
         let mut report = self.execute(action, view.winner, Decided::Arbitrated(view, seen));
         report.why = why;
+        report.question = pictured;
         report
     }
 

@@ -79,9 +79,9 @@ impl DecisionLog {
                     distribution.join(" "),
                 );
                 if self.questions {
-                    let (q, a) = report.question.map_or_else(Default::default, |q| {
-                        (q.text(&report.before), q.answer_text(&report.before))
-                    });
+                    let (q, a) = report
+                        .question
+                        .map_or_else(Default::default, |q| (q.text(), q.answer_text()));
                     let _ = write!(self.text, ",{},{}", field(&q), field(&a));
                 }
                 if self.why {

@@ -7,6 +7,8 @@
 //! asks and draws nothing, so the run is the one without asking.
 
 use super::*;
+use crate::agent::confidence::top_two;
+use crate::domain::apply;
 use rustc_hash::FxHashSet;
 
 /// The winner's probability of an option that matters below which it is unsure of it.
@@ -26,12 +28,19 @@ pub struct Question {
     /// The option in doubt: a Drop, or a Goto to a basket.
     pub about: Action,
     pub answer: Instruction,
+    /// The state the question is about: the robot's own, or, for a question of the look
+    /// ahead, the state one Goto away that the robot pictured (`Session::look_ahead`).
+    pub at: State,
+    /// Whether `at` is a pictured state: its answer joins the data but is not executed.
+    pub pictured: bool,
 }
 
 impl Question {
     /// The question as the robot words it: "Drop O1r into B2g?" about a Drop, "point where
-    /// O1r goes" about a Goto to a basket.
-    pub fn text(&self, state: &State) -> String {
+    /// O1r goes" about a Goto to a basket; a pictured state's question says where the
+    /// robot would stand ("at B2g: point where O1r goes").
+    pub fn text(&self) -> String {
+        let state = &self.at;
         let carried = state
             .carrying()
             .map_or_else(|| "it".to_string(), |o| state.thing_name(o));
@@ -40,12 +49,17 @@ impl Question {
                 "Drop {carried} into {}?",
                 state.thing_name(state.robot_at())
             ),
+            _ if self.pictured => format!(
+                "at {}: point where {carried} goes",
+                state.thing_name(state.robot_at())
+            ),
             _ => format!("point where {carried} goes"),
         }
     }
 
     /// The answer in words: the thing the teacher pointed at, or the word spoken.
-    pub fn answer_text(&self, state: &State) -> String {
+    pub fn answer_text(&self) -> String {
+        let state = &self.at;
         match self.answer {
             Instruction::Point(x) => format!("point at {}", state.thing_name(x)),
             Instruction::Say(w) => format!("say {w:?}"),
@@ -61,6 +75,17 @@ fn matters(state: &State, a: Action) -> bool {
         Action::Goto(b) => state.is_basket(b) && state.carrying().is_some(),
         Action::Pickup => false,
     }
+}
+
+/// The basket an option that matters puts the carried object into: the basket a Drop is
+/// made at, or the basket of a Goto with an object in hand.
+fn basket_of(state: &State, a: Action) -> Option<Thing> {
+    let b = match a {
+        Action::Drop => state.robot_at(),
+        Action::Goto(b) => b,
+        Action::Pickup => return None,
+    };
+    (matters(state, a) && state.is_basket(b)).then_some(b)
 }
 
 /// The option that matters which the decision `view` is in doubt about: one that a
@@ -100,14 +125,79 @@ impl Session {
     /// is spent, the state was asked about already, the teacher cannot answer headless
     /// (a human), or nothing that matters is in doubt.
     pub(super) fn question(&self, state: &State, view: &DecisionView) -> Option<Action> {
-        let a = &self.asking;
-        if a.asked >= self.config.ask_budget
-            || self.teacher.kind() == TeacherKind::Human
-            || a.at.contains(&state.key().0)
-        {
+        if !self.may_ask() || self.asking.at.contains(&state.key().0) {
             return None;
         }
         in_doubt(state, view)
+    }
+
+    /// Questions are left in the budget and an automatic teacher answers them.
+    fn may_ask(&self) -> bool {
+        self.asking.asked < self.config.ask_budget && self.teacher.kind() != TeacherKind::Human
+    }
+
+    /// The look ahead: with an object in hand and the pi model sending it to basket b, the
+    /// robot pictures each state one Goto away and asks about the first at which the pi
+    /// model would put the object somewhere else (a Drop at another basket, or a Goto to
+    /// one). The two cannot both be right unless two baskets share the object's colour, so
+    /// the pi model contradicts itself there; yet the robot never stands there when it
+    /// follows its model, and a clean teacher never does either: the data holds no example
+    /// that could tell which of the two is wrong. The teacher's answer at the pictured
+    /// state (the gesture it would make there) joins D_pi and D_Phi as a taught example,
+    /// unexecuted, with no reward to judge it: "Drop O1r into B2g?" answered by pointing at
+    /// the right basket is the negative example of a Drop at a wrong basket that no
+    /// demonstration gives. Once the models agree with themselves, nothing is asked.
+    pub(super) fn look_ahead(&mut self, state: &State) -> Option<Question> {
+        if !self.may_ask() || state.carrying().is_none() || self.models.is_none() {
+            return None;
+        }
+        let here = top_two(&self.model_outputs(state).pi).0?;
+        let basket = basket_of(state, here)?;
+        for x in state.admissible().iter() {
+            let Action::Goto(to) = x else { continue };
+            let pictured = apply(state, Action::Goto(to)).0;
+            if self.asking.at.contains(&pictured.key().0) {
+                continue;
+            }
+            let Some(there) = top_two(&self.model_outputs(&pictured).pi).0 else {
+                continue;
+            };
+            if basket_of(&pictured, there).is_none_or(|b| b == basket) {
+                continue;
+            }
+            let answer = (self.teacher)
+                .instruct(&pictured, &self.config.layout)
+                .expect("only an automatic teacher is asked");
+            self.asking.asked += 1;
+            self.asking.at.insert(pictured.key().0);
+            self.learn_from_answer(&pictured, answer);
+            return Some(Question {
+                about: there,
+                answer,
+                at: pictured,
+                pictured: true,
+            });
+        }
+        None
+    }
+
+    /// The teacher's answer at a pictured state joins D_pi and D_Phi as a taught gesture
+    /// would, without being executed.
+    fn learn_from_answer(&mut self, at: &State, answer: Instruction) {
+        let action = pi_reading(at, answer).expect("automatic teachers gesture admissibly");
+        self.data.pi.push(PiExample {
+            state: *at,
+            action,
+            verdict: Verdict::Shown,
+            taught: true,
+        });
+        if let Some(x) = phi_reading(answer) {
+            self.data.phi.push(PhiExample {
+                state: *at,
+                binding: x,
+            });
+        }
+        self.data_version += 1;
     }
 
     /// Asks the teacher about `about` at the current state and executes the answer as a
@@ -124,7 +214,12 @@ impl Session {
             .instruct(answer)
             .expect("automatic teachers gesture admissibly");
         report.decision = Some(view);
-        report.question = Some(Question { about, answer });
+        report.question = Some(Question {
+            about,
+            answer,
+            at: state,
+            pictured: false,
+        });
         report
     }
 }
@@ -171,13 +266,56 @@ mod tests {
         let data = s.training_data();
         for (r, e) in asked.iter().zip(&data.pi[taught..]) {
             let q = r.question.unwrap();
-            assert!(matters(&r.before, q.about));
-            // the answer's pi reading is what was executed, and what D_pi holds
-            assert_eq!(pi_reading(&r.before, q.answer), Some(r.action));
-            assert_eq!((e.state, e.action, e.taught), (r.before, r.action, true));
-            assert_eq!(r.chosen_by, Controller::Teacher);
-            assert!(r.decision.is_some());
+            assert!(matters(&q.at, q.about));
+            // D_pi holds the answer's pi reading at the state asked about
+            let answered = pi_reading(&q.at, q.answer);
+            assert_eq!((Some(e.state), answered), (Some(q.at), Some(e.action)));
+            assert!(e.taught && r.decision.is_some());
+            if q.pictured {
+                // one Goto away, and the robot's own decision was executed
+                let one_goto_away = (r.before.admissible().iter())
+                    .any(|a| matches!(a, Action::Goto(_)) && apply(&r.before, a).0 == q.at);
+                assert!(one_goto_away);
+                assert_ne!(r.chosen_by, Controller::Teacher);
+            } else {
+                // the answer is what was executed
+                assert_eq!((q.at, answered), (r.before, Some(r.action)));
+                assert_eq!(r.chosen_by, Controller::Teacher);
+            }
         }
+    }
+
+    #[test]
+    fn a_clean_oracle_is_asked_about_the_wrong_baskets_it_never_shows() {
+        let mut s = session(TeacherKind::Oracle, 10, 1);
+        let reports = run(&mut s, 40);
+        let pictured: Vec<Question> = (reports.iter())
+            .filter_map(|r| r.question)
+            .filter(|q| q.pictured)
+            .collect();
+        assert!(
+            !pictured.is_empty(),
+            "a colour-blind Drop model contradicts itself"
+        );
+        let layout = Layout::classic();
+        for q in &pictured {
+            let answered = pi_reading(&q.at, q.answer);
+            assert_eq!(
+                answered,
+                Some(crate::instruct::oracle_action(&q.at, &layout))
+            );
+        }
+        // the evidence no demonstration holds: "no" to a Drop at a wrong basket
+        let wrong_basket = |q: &&Question| {
+            let o = q.at.carrying().expect("asked with an object in hand");
+            q.about == Action::Drop && q.at.colour(o) != q.at.colour(q.at.robot_at())
+        };
+        let refused = pictured.iter().filter(wrong_basket);
+        assert!(refused.clone().count() > 0);
+        assert!(refused.into_iter().all(|q| matches!(
+            pi_reading(&q.at, q.answer),
+            Some(Action::Goto(b)) if q.at.is_basket(b)
+        )));
     }
 
     #[test]
