@@ -525,7 +525,7 @@ impl Session {
         }
         let mut report = self.execute(action, view.winner, Decided::Arbitrated(view, seen));
         report.why = why;
-        report.question = pictured;
+        report.questions = pictured;
         report
     }
 
@@ -608,7 +608,7 @@ impl Session {
             outcome,
             finished,
             why: None,
-            question: None,
+            questions: Vec::new(),
         }
     }
 

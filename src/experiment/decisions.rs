@@ -79,9 +79,10 @@ impl DecisionLog {
                     distribution.join(" "),
                 );
                 if self.questions {
-                    let (q, a) = report
-                        .question
-                        .map_or_else(Default::default, |q| (q.text(), q.answer_text()));
+                    let q: Vec<String> = report.questions.iter().map(|q| q.text()).collect();
+                    let a: Vec<String> =
+                        (report.questions.iter()).map(|q| q.answer_text()).collect();
+                    let (q, a) = (q.join("; "), a.join("; "));
                     let _ = write!(self.text, ",{},{}", field(&q), field(&a));
                 }
                 if self.why {

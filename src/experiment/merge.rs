@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// The `runs.toml` format this sorter writes and reads.
-pub const PARTS_VERSION: u32 = 1;
+pub const PARTS_VERSION: u32 = 2;
 /// The largest `runs.toml` or `runs.csv` a merge reads (a 30-seed `exp2` writes about
 /// 10 MB of `runs.csv`).
 const MAX_PART_BYTES: u64 = 1 << 30;
@@ -79,6 +79,7 @@ struct MlnRecord {
 #[serde(deny_unknown_fields)]
 struct RuleRecord {
     taught: [f64; 5],
+    early: [f64; 5],
     end: [f64; 5],
     learnings: u32,
     informative: bool,
@@ -147,6 +148,7 @@ pub fn parts_toml(
                 end_formulas: run.end_formulas.as_ref().map(formulas_record),
                 rule: run.rule.map(|r| RuleRecord {
                     taught: score_record(&r.taught),
+                    early: score_record(&r.early),
                     end: score_record(&r.end),
                     learnings: r.learnings,
                     informative: r.informative,
@@ -277,6 +279,7 @@ impl Part {
             let rule = record.rule.map(|r| RuleOutcome {
                 seed,
                 taught: score_of(r.taught),
+                early: score_of(r.early),
                 end: score_of(r.end),
                 learnings: r.learnings,
                 informative: r.informative,

@@ -22,10 +22,11 @@ pub use explain::{ReplayError, explain_episode};
 pub use merge::{
     MergeError, PARTS_FILE, Part, merge_runs, merged_args, merged_seeds, without_seeds_and_out,
 };
-pub use report::{
-    FILES, ReportFile, file_names, is_colour_rule, label, paper_name, report, summary,
+pub use report::{FILES, ReportFile, file_names, label, paper_name, report, summary};
+pub use rules::{
+    PROBE_EPISODE, PROBE_STATES, RuleOutcome, RuleScore, is_colour_clause, is_colour_rule,
+    probe_states, rules_markdown, score,
 };
-pub use rules::{PROBE_STATES, RuleOutcome, RuleScore, probe_states, rules_markdown, score};
 pub use run::{RunSummary, go_on_observed, run, run_observed, summarise};
 pub use seeds::{MAX_SEEDS, SeedList};
 pub use series::{

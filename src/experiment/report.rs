@@ -6,7 +6,7 @@ use super::csv::field;
 use super::curve::settled_at;
 use super::figures::{chart, figures_of};
 use super::merge::parts_toml;
-use super::rules::{RuleOutcome, rules_markdown};
+use super::rules::{RuleOutcome, colour_clauses_markdown, is_colour_rule, rules_markdown};
 use super::series::{
     SMOOTHING, curve, smoothed_curve, stays_within, window_mean, windows, with_interval,
 };
@@ -499,7 +499,11 @@ pub fn formulas_table(runs: &[&Run]) -> String {
         let _ = writeln!(
             out,
             "| `{text}` | {} | {} of {seeds} | {} | {lo:.2} to {hi:.2} |",
-            if is_colour_rule(text) { "yes" } else { "" },
+            if ws.iter().all(|&w| is_colour_rule(w, text)) {
+                "yes"
+            } else {
+                ""
+            },
             ws.len(),
             with_interval(m, h, ws.len(), 2),
         );
@@ -510,7 +514,7 @@ pub fn formulas_table(runs: &[&Run]) -> String {
             r.taught_formulas.as_ref().is_some_and(|m| {
                 m.iter()
                     .filter(|(title, _)| title == "GotoBasket")
-                    .any(|(_, fs)| fs.iter().any(|(_, t)| is_colour_rule(t)))
+                    .any(|(_, fs)| fs.iter().any(|(w, t)| is_colour_rule(*w, t)))
             })
         })
         .count();
@@ -520,38 +524,12 @@ pub fn formulas_table(runs: &[&Run]) -> String {
     );
     let outcomes: Vec<RuleOutcome> = runs.iter().filter_map(|r| r.rule).collect();
     out.push_str(&rules_markdown(&outcomes));
+    let ends: Vec<(u64, &super::suite::Formulas)> = (runs.iter())
+        .filter_map(|r| Some((r.seed, r.end_formulas.as_ref()?)))
+        .collect();
+    out.push('\n');
+    out.push_str(&colour_clauses_markdown(&ends));
     out
-}
-
-/// A clause that makes Goto(b) likelier when b's colour equals the carried object's:
-/// `GotoBasket(x)` with `!colorequal` over x and some y and `!Carrying(y)`.
-pub fn is_colour_rule(clause: &str) -> bool {
-    let literals: Vec<&str> = clause.split(" v ").map(str::trim).collect();
-    let args = |lit: &str, name: &str| -> Option<Vec<String>> {
-        let inner = lit
-            .strip_prefix(name)?
-            .strip_prefix('(')?
-            .strip_suffix(')')?;
-        Some(inner.split(',').map(|a| a.trim().to_string()).collect())
-    };
-    literals
-        .iter()
-        .filter_map(|l| args(l, "GotoBasket"))
-        .any(|target| {
-            let x = &target[0];
-            literals
-                .iter()
-                .filter_map(|l| args(l, "!Carrying"))
-                .any(|carried| {
-                    let y = &carried[0];
-                    literals
-                        .iter()
-                        .filter_map(|l| args(l, "!colorequal"))
-                        .any(|pair| {
-                            (pair[0] == *x && pair[1] == *y) || (pair[0] == *y && pair[1] == *x)
-                        })
-                })
-        })
 }
 
 /// The teacher's inputs of a run: the gestures of the taught episodes (one per taught
@@ -658,29 +636,4 @@ pub fn report(
         files.push((figure.file, text));
     }
     Ok(files)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_colour_rule_by_its_literals() {
-        assert!(is_colour_rule(
-            "GotoBasket(a) v isObject(a) v !colorequal(a,b) v !Carrying(b)"
-        ));
-        assert!(is_colour_rule(
-            "!Carrying(b) v !colorequal(b,a) v GotoBasket(a)"
-        ));
-        // some object's colour, not the carried one's
-        assert!(!is_colour_rule(
-            "GotoBasket(a) v !colorequal(a,b) v !isObject(b)"
-        ));
-        assert!(!is_colour_rule(
-            "!GotoBasket(a) v !colorequal(a,b) v !Carrying(b)"
-        ));
-        assert!(!is_colour_rule(
-            "GotoBasket(a) v !colorequal(c,b) v !Carrying(b)"
-        ));
-    }
 }

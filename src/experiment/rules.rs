@@ -1,8 +1,9 @@
 //! Did the structure search find the colour rule? `sorter experiment table1` scores the
 //! learned pi model against the Sorter Domain's rule on a fixed set of reachable states
 //! where the robot carries an object: Drop exactly at a basket of the carried object's
-//! colour, and otherwise Goto such a basket. Scored after the teaching (the first models)
-//! and at the end of the run (after relearning from the rewards).
+//! colour, and otherwise Goto such a basket. Scored after the teaching (the first models),
+//! after the first `PROBE_EPISODE` episodes alone (what a demonstration's audience sees)
+//! and at the end of the run (after relearning from the rewards and the answers).
 
 use super::series::with_interval;
 use super::stats::mean_ci;
@@ -17,6 +18,9 @@ use std::fmt::Write;
 pub const PROBE_STATES: usize = 2000;
 /// The probe states do not depend on the run's seed: every seed is scored on the same.
 const PROBE_SEED: u64 = 99;
+/// The episodes alone after which the models are scored a second time (the end of the
+/// run when it is shorter).
+pub const PROBE_EPISODE: u32 = 50;
 
 /// Reachable states where the robot carries an object, each from a fresh random start:
 /// a random number of the oracle's options, then (half the time) one random Goto, so that
@@ -123,11 +127,13 @@ pub fn score(models: &Models, states: &[State]) -> RuleScore {
     }
 }
 
-/// One seed's scores after the teaching and at the end.
+/// One seed's scores after the teaching, after `PROBE_EPISODE` episodes alone and at the
+/// end.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RuleOutcome {
     pub seed: u64,
     pub taught: RuleScore,
+    pub early: RuleScore,
     pub end: RuleScore,
     pub learnings: u32,
     /// Whether the teaching could tell the colour rule from its look-alikes: some taught
@@ -147,17 +153,20 @@ pub(super) fn teaching_is_informative(session: &Session) -> bool {
     })
 }
 
-/// The Markdown table: a row after the teaching and a row at the end.
+/// The Markdown table: a row after the teaching, one after `PROBE_EPISODE` episodes alone
+/// and one at the end.
 pub fn rules_markdown(outcomes: &[RuleOutcome]) -> String {
     let mut out = String::from(
         "| models | seeds | Drop at a right basket (pi) | no Drop at a wrong basket (pi) | no Drop at a wrong basket (pi and critics) | seeds never dropping wrong (pi and critics) | from the pickup, Goto a right basket (pi) | seeds always going right from the pickup (pi) | of the seeds taught objects of two colours | after a detour, Goto a right basket (pi) | model learnings per run |\n\
          | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
     );
+    let early_label = format!("after {PROBE_EPISODE} episodes alone");
     for (label, pick) in [
         (
             "after the teaching",
             (|o: &RuleOutcome| o.taught) as fn(&RuleOutcome) -> RuleScore,
         ),
+        (&early_label, |o: &RuleOutcome| o.early),
         ("at the end of the run", |o: &RuleOutcome| o.end),
     ] {
         let scores: Vec<RuleScore> = outcomes.iter().map(pick).collect();
@@ -185,6 +194,89 @@ pub fn rules_markdown(outcomes: &[RuleOutcome]) -> String {
             all(&|s| s.goto_right_from_pickup),
             informative.len(),
             col(&|s| s.goto_right_after_detour),
+        );
+    }
+    out
+}
+
+/// A clause of weight `weight` that makes Goto(b) likelier when b's colour equals the
+/// carried object's (see `is_colour_clause`).
+pub fn is_colour_rule(weight: f64, clause: &str) -> bool {
+    is_colour_clause("GotoBasket", weight, clause)
+}
+
+/// A clause of the MLN of `target` (`GotoBasket` or `Drop`) that links its option to the
+/// basket's colour being the carried object's: the target atom positive, `!Carrying(y)`,
+/// and over the basket x and y either `!colorequal` in a clause of positive weight (the
+/// option likelier where the colours agree) or `colorequal` in one of negative weight
+/// (the option unlikelier where they differ). The basket is the target's argument for
+/// `GotoBasket(x)`, and for the argument-less `Drop` the thing the robot is at
+/// (`!Botat(x)`).
+pub fn is_colour_clause(target: &str, weight: f64, clause: &str) -> bool {
+    let colour_literal = if weight < 0.0 {
+        "colorequal"
+    } else {
+        "!colorequal"
+    };
+    let literals: Vec<&str> = clause.split(" v ").map(str::trim).collect();
+    let args = |lit: &str, name: &str| -> Option<Vec<String>> {
+        let inner = lit
+            .strip_prefix(name)?
+            .strip_prefix('(')?
+            .strip_suffix(')')?;
+        Some(inner.split(',').map(|a| a.trim().to_string()).collect())
+    };
+    let baskets: Vec<String> = if target == "Drop" {
+        if !literals.contains(&"Drop") {
+            return false;
+        }
+        (literals.iter())
+            .filter_map(|l| Some(args(l, "!Botat")?.remove(0)))
+            .collect()
+    } else {
+        (literals.iter())
+            .filter_map(|l| Some(args(l, target)?.remove(0)))
+            .collect()
+    };
+    baskets.iter().any(|x| {
+        (literals.iter())
+            .filter_map(|l| args(l, "!Carrying"))
+            .any(|carried| {
+                let y = &carried[0];
+                (literals.iter())
+                    .filter_map(|l| args(l, colour_literal))
+                    .any(|pair| {
+                        (pair[0] == *x && pair[1] == *y) || (pair[0] == *y && pair[1] == *x)
+                    })
+            })
+    })
+}
+
+/// Per seed, the colour clauses of its Drop and GotoBasket MLNs at the end of the run
+/// with their weights (a dash where none was learned): the rules as the models state them.
+pub fn colour_clauses_markdown(ends: &[(u64, &super::suite::Formulas)]) -> String {
+    let mut out = String::from(
+        "| seed | Drop: colour clauses at the end (weight) | GotoBasket: colour clauses at the end (weight) |\n| --- | --- | --- |\n",
+    );
+    for (seed, formulas) in ends {
+        let cell = |target: &str| {
+            let found: Vec<String> = (formulas.iter())
+                .filter(|(title, _)| title == target)
+                .flat_map(|(_, fs)| fs.iter())
+                .filter(|(w, text)| is_colour_clause(target, *w, text))
+                .map(|(w, text)| format!("`{text}` ({w:.2})"))
+                .collect();
+            if found.is_empty() {
+                "-".to_string()
+            } else {
+                found.join(", ")
+            }
+        };
+        let _ = writeln!(
+            out,
+            "| {seed} | {} | {} |",
+            cell("Drop"),
+            cell("GotoBasket")
         );
     }
     out
@@ -258,5 +350,55 @@ mod tests {
         assert!(right_basket(&s, Thing(4)));
         assert!(!right_basket(&s, Thing(3)));
         assert!(!right_basket(&s, Thing(1)));
+    }
+
+    #[test]
+    fn the_colour_rule_by_its_literals() {
+        assert!(is_colour_rule(
+            4.0,
+            "GotoBasket(a) v isObject(a) v !colorequal(a,b) v !Carrying(b)"
+        ));
+        assert!(is_colour_rule(
+            4.0,
+            "!Carrying(b) v !colorequal(b,a) v GotoBasket(a)"
+        ));
+        // some object's colour, not the carried one's
+        assert!(!is_colour_rule(
+            4.0,
+            "GotoBasket(a) v !colorequal(a,b) v !isObject(b)"
+        ));
+        assert!(!is_colour_rule(
+            4.0,
+            "!GotoBasket(a) v !colorequal(a,b) v !Carrying(b)"
+        ));
+        assert!(!is_colour_rule(
+            4.0,
+            "GotoBasket(a) v !colorequal(c,b) v !Carrying(b)"
+        ));
+        // the same rule from the other side: a Goto to a basket of another colour unlikely
+        assert!(is_colour_rule(
+            -4.0,
+            "GotoBasket(a) v colorequal(a,b) v !Carrying(b)"
+        ));
+        assert!(!is_colour_rule(
+            4.0,
+            "GotoBasket(a) v colorequal(a,b) v !Carrying(b)"
+        ));
+        // the Drop rule: at the basket x the robot is at, of the carried y's colour
+        assert!(is_colour_clause(
+            "Drop",
+            4.0,
+            "Drop v !colorequal(a,b) v !Carrying(a) v !Botat(b)"
+        ));
+        assert!(!is_colour_clause(
+            "Drop",
+            4.0,
+            "Drop v !Carrying(a) v Botat(a) v !colorequal(a,b)"
+        ));
+        assert!(!is_colour_clause(
+            "Drop",
+            4.0,
+            "!Drop v !colorequal(a,b) v !Carrying(a) v !Botat(b)"
+        ));
     }
 }

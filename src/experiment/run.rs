@@ -48,6 +48,12 @@ fn drive(
         if session.needs_model_learning() {
             session.learn_models(&mut |_, _| {})?;
             learned(session);
+            // right after the teaching, the robot's questions and their relearnings
+            session.review(&mut |s| {
+                s.learn_models(&mut |_, _| {})?;
+                learned(s);
+                Ok(())
+            })?;
         }
         Ok(())
     };

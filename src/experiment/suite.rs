@@ -218,11 +218,17 @@ pub fn taught(config: SessionConfig, columns: &ColumnStore) -> Result<Session, M
         session.run_episode();
     }
     if session.config().agent != AgentKind::Q && session.dataset_sizes().0 > 0 {
-        let job = LearningJob {
-            columns: columns.clone(),
-            ..session.learning_job()
+        let mut learn = |session: &mut Session| {
+            let job = LearningJob {
+                columns: columns.clone(),
+                ..session.learning_job()
+            };
+            session.set_models(job.run(&mut |_, _| {})?);
+            Ok(())
         };
-        session.set_models(job.run(&mut |_, _| {})?);
+        learn(&mut session)?;
+        // the teaching ends with the robot's questions, shared by every arm as the rest
+        session.review(&mut learn)?;
     }
     Ok(session)
 }
@@ -368,16 +374,25 @@ fn run_arm(
     // as `sorter run` goes on, relearning after the last episode too
     let mut alone = alone.with_agent(arm.agent, arm.confidence);
     alone.set_ask_budget(arm.ask_budget);
-    let mut session = go_on_observed(alone, settings.episodes, &mut |_, _| {}, &mut |_, _| {})?;
+    // scored after the first episodes alone too: two calls run as one would, since the
+    // models due after episode 50 are learned before episode 51 either way
+    let early = settings.episodes.min(super::rules::PROBE_EPISODE);
+    let session = go_on_observed(alone, early, &mut |_, _| {}, &mut |_, _| {})?;
+    let early_score = (session.models())
+        .filter(|_| taught_score.is_some() && scores_rules(&arm))
+        .map(|m| score(m, probes));
+    let rest = settings.episodes - early;
+    let mut session = go_on_observed(session, rest, &mut |_, _| {}, &mut |_, _| {})?;
     if arm.transferred {
         session.prepend_history(taught.history());
     }
     let uses_models = arm.agent != AgentKind::Q;
     let models = |s: &Session| s.models().filter(|_| uses_models).map(Models::formulas);
-    let rule = match (taught_score, session.models()) {
-        (Some(t), Some(e)) if scores_rules(&arm) => Some(RuleOutcome {
+    let rule = match (taught_score, early_score, session.models()) {
+        (Some(t), Some(early), Some(e)) if scores_rules(&arm) => Some(RuleOutcome {
             seed,
             taught: t,
+            early,
             end: score(e, probes),
             learnings: session.learnings(),
             informative: teaching_is_informative(taught),

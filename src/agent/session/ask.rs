@@ -9,10 +9,14 @@
 use super::*;
 use crate::agent::confidence::top_two;
 use crate::domain::apply;
+use crate::instruct::PiModel;
 use rustc_hash::FxHashSet;
 
 /// The winner's probability of an option that matters below which it is unsure of it.
 pub const ASK_BELOW: f64 = 0.5;
+
+/// Questions the review at the end of the teaching may ask (`Session::review`).
+pub const REVIEW_QUESTIONS: u32 = 20;
 
 /// The questions of this run: how many were asked, and where (one question per state:
 /// its answer is in the data from then on).
@@ -20,6 +24,9 @@ pub const ASK_BELOW: f64 = 0.5;
 pub(super) struct Asking {
     asked: u32,
     at: FxHashSet<u128>,
+    /// The review at the end of the teaching was done, and how many it asked.
+    reviewed: bool,
+    reviewed_count: u32,
 }
 
 /// A question the robot put to the teacher, and the gesture that answered it.
@@ -88,6 +95,42 @@ fn basket_of(state: &State, a: Action) -> Option<Thing> {
     (matters(state, a) && state.is_basket(b)).then_some(b)
 }
 
+/// Up to `left` states one Goto from `state`, not asked about yet, at which `pi` would put
+/// the carried object into another basket than the one it sends it to from `state`, each
+/// with the option it would take there (see `Session::pictured_questions`).
+fn contradictions(
+    pi: &PiModel,
+    state: &State,
+    asked: &FxHashSet<u128>,
+    left: usize,
+) -> Vec<(State, Action)> {
+    let mut out = Vec::new();
+    if state.carrying().is_none() {
+        return out;
+    }
+    let here = top_two(&pi.distribution(state)).0;
+    let Some(basket) = here.and_then(|a| basket_of(state, a)) else {
+        return out;
+    };
+    for x in state.admissible().iter() {
+        if out.len() >= left {
+            break;
+        }
+        let Action::Goto(to) = x else { continue };
+        let pictured = apply(state, Action::Goto(to)).0;
+        if asked.contains(&pictured.key().0) {
+            continue;
+        }
+        let Some(there) = top_two(&pi.distribution(&pictured)).0 else {
+            continue;
+        };
+        if basket_of(&pictured, there).is_some_and(|b| b != basket) {
+            out.push((pictured, there));
+        }
+    }
+    out
+}
+
 /// The option that matters which the decision `view` is in doubt about: one that a
 /// competing model proposes while another proposes otherwise, or the winner's own
 /// proposal when it gives it less than `ASK_BELOW`. A model with no confidence (one that
@@ -137,52 +180,116 @@ impl Session {
     }
 
     /// The look ahead: with an object in hand and the pi model sending it to basket b, the
-    /// robot pictures each state one Goto away and asks about the first at which the pi
+    /// robot pictures each state one Goto away and asks about every one at which the pi
     /// model would put the object somewhere else (a Drop at another basket, or a Goto to
-    /// one). The two cannot both be right unless two baskets share the object's colour, so
-    /// the pi model contradicts itself there; yet the robot never stands there when it
-    /// follows its model, and a clean teacher never does either: the data holds no example
-    /// that could tell which of the two is wrong. The teacher's answer at the pictured
-    /// state (the gesture it would make there) joins D_pi and D_Phi as a taught example,
-    /// unexecuted, with no reward to judge it: "Drop O1r into B2g?" answered by pointing at
-    /// the right basket is the negative example of a Drop at a wrong basket that no
-    /// demonstration gives. Once the models agree with themselves, nothing is asked.
-    pub(super) fn look_ahead(&mut self, state: &State) -> Option<Question> {
-        if !self.may_ask() || state.carrying().is_none() || self.models.is_none() {
-            return None;
+    /// one), while its budget lasts (`pictured_questions`).
+    pub(super) fn look_ahead(&mut self, state: &State) -> Vec<Question> {
+        let left = self.config.ask_budget.saturating_sub(self.asking.asked);
+        let asked = self.pictured_questions(state, left);
+        self.asking.asked += asked.len() as u32;
+        asked
+    }
+
+    /// The review, at the end of the teaching while the teacher is still there: from every
+    /// taught state with an object in hand, the questions of the look ahead, up to
+    /// `REVIEW_QUESTIONS` in all; the models are relearned (`learn`) after each round
+    /// that asked something, until a round finds no contradiction. Only right after the
+    /// teaching, with models learned from it, an automatic teacher no reward has
+    /// contradicted, and relearning on (the paper's set-up, `--teacher-only`, learns once
+    /// from the teacher alone). The questions asked, in order.
+    pub fn review(
+        &mut self,
+        learn: &mut dyn FnMut(&mut Session) -> Result<(), crate::mln::MlnError>,
+    ) -> Result<Vec<Question>, crate::mln::MlnError> {
+        let mut asked = Vec::new();
+        let due = self.models.is_some()
+            && self.episode == self.train_until
+            && self.tally.steps == 0
+            && !self.asking.reviewed
+            && self.config.learn_from_rewards
+            && self.teacher.kind() != TeacherKind::Human
+            && self.config.agent.controllers().contains(&Controller::Pi)
+            && !self.teacher_seen_to_err();
+        if !due {
+            return Ok(asked);
         }
-        let here = top_two(&self.model_outputs(state).pi).0?;
-        let basket = basket_of(state, here)?;
-        for x in state.admissible().iter() {
-            let Action::Goto(to) = x else { continue };
-            let pictured = apply(state, Action::Goto(to)).0;
-            if self.asking.at.contains(&pictured.key().0) {
-                continue;
+        self.asking.reviewed = true;
+        loop {
+            let mut taught: Vec<State> = (self.data.pi.iter())
+                .filter(|e| e.taught && e.state.carrying().is_some())
+                .map(|e| e.state)
+                .collect();
+            let mut seen = FxHashSet::default();
+            taught.retain(|s| seen.insert(s.key().0));
+            let before = asked.len();
+            for state in &taught {
+                let left = REVIEW_QUESTIONS - asked.len() as u32;
+                asked.extend(self.pictured_questions(state, left));
             }
-            let Some(there) = top_two(&self.model_outputs(&pictured).pi).0 else {
-                continue;
-            };
-            if basket_of(&pictured, there).is_none_or(|b| b == basket) {
-                continue;
+            self.asking.reviewed_count = asked.len() as u32;
+            if asked.len() == before {
+                return Ok(asked);
             }
+            learn(self)?;
+        }
+    }
+
+    /// A reward contradicted one of the teacher's gestures. The review's answers are never
+    /// executed, so no reward can judge them: they are worth asking only of a teacher
+    /// the robot has not seen err (a teacher who errs is asked in the episodes, where the
+    /// answer is executed and judged, `--ask-budget`).
+    fn teacher_seen_to_err(&self) -> bool {
+        (self.data.pi.iter()).any(|e| e.taught && e.verdict == Verdict::Penalised)
+    }
+
+    /// Questions the review asked (`review`).
+    pub fn questions_reviewed(&self) -> u32 {
+        self.asking.reviewed_count
+    }
+
+    /// Up to `left` questions about the states one Goto from `state` at which the pi
+    /// model contradicts its own choice at `state`. With an object in hand and the pi
+    /// model sending it to basket b, a pictured state where it would put the object
+    /// somewhere else (a Drop at another basket, or a Goto to one) cannot be right beside
+    /// b unless two baskets share the object's colour; yet the robot never stands there
+    /// when it follows its model, and a clean teacher never does either: the data holds
+    /// no example that could tell which of the two is wrong. The teacher's answer at the
+    /// pictured state (the gesture it would make there) joins D_pi as a taught example,
+    /// unexecuted, with no reward to judge it: "Drop O1r into B2g?" answered by pointing
+    /// at the right basket is the negative example of a Drop at a wrong basket that no
+    /// demonstration gives. Once the model agrees with itself, nothing is asked. Only the
+    /// pi model is asked at a pictured state (through its MLNs' own memory, not the
+    /// session's cache of full outputs).
+    fn pictured_questions(&mut self, state: &State, left: u32) -> Vec<Question> {
+        let automatic = self.teacher.kind() != TeacherKind::Human;
+        let contradictions = match self.models.as_ref() {
+            Some(models) if automatic && left > 0 => {
+                contradictions(&models.pi, state, &self.asking.at, left as usize)
+            }
+            _ => Vec::new(),
+        };
+        let mut asked = Vec::with_capacity(contradictions.len());
+        for (pictured, there) in contradictions {
             let answer = (self.teacher)
                 .instruct(&pictured, &self.config.layout)
                 .expect("only an automatic teacher is asked");
-            self.asking.asked += 1;
             self.asking.at.insert(pictured.key().0);
             self.learn_from_answer(&pictured, answer);
-            return Some(Question {
+            asked.push(Question {
                 about: there,
                 answer,
                 at: pictured,
                 pictured: true,
             });
         }
-        None
+        asked
     }
 
-    /// The teacher's answer at a pictured state joins D_pi and D_Phi as a taught gesture
-    /// would, without being executed.
+    /// The teacher's answer at a pictured state joins D_pi as a taught gesture would,
+    /// without being executed. It answers the pi model's contradiction, so D_Phi is left
+    /// as it was: the binding is relearned only from gestures the robot acted on, and a
+    /// relearning after the answers redoes the pi model's MLNs alone (the Attend search is
+    /// the longest of them: 0.50 s of a run's 1.13 s of learning when it joined).
     fn learn_from_answer(&mut self, at: &State, answer: Instruction) {
         let action = pi_reading(at, answer).expect("automatic teachers gesture admissibly");
         self.data.pi.push(PiExample {
@@ -191,12 +298,6 @@ impl Session {
             verdict: Verdict::Shown,
             taught: true,
         });
-        if let Some(x) = phi_reading(answer) {
-            self.data.phi.push(PhiExample {
-                state: *at,
-                binding: x,
-            });
-        }
         self.data_version += 1;
     }
 
@@ -214,12 +315,12 @@ impl Session {
             .instruct(answer)
             .expect("automatic teachers gesture admissibly");
         report.decision = Some(view);
-        report.question = Some(Question {
+        report.questions = vec![Question {
             about,
             answer,
             at: state,
             pictured: false,
-        });
+        }];
         report
     }
 }
@@ -259,13 +360,14 @@ mod tests {
             s.dataset_sizes().0
         };
         let reports = run(&mut s, 60);
-        let asked: Vec<&StepReport> = reports.iter().filter(|r| r.question.is_some()).collect();
+        let asked: Vec<(&StepReport, Question)> = (reports.iter())
+            .flat_map(|r| r.questions.iter().map(move |q| (r, *q)))
+            .collect();
         assert_eq!(asked.len(), 3, "the budget of 3 is spent in 60 episodes");
         assert_eq!(s.questions_asked(), 3);
         assert_eq!(s.dataset_sizes().0, taught + 3);
         let data = s.training_data();
-        for (r, e) in asked.iter().zip(&data.pi[taught..]) {
-            let q = r.question.unwrap();
+        for ((r, q), e) in asked.iter().zip(&data.pi[taught..]) {
             assert!(matters(&q.at, q.about));
             // D_pi holds the answer's pi reading at the state asked about
             let answered = pi_reading(&q.at, q.answer);
@@ -290,7 +392,7 @@ mod tests {
         let mut s = session(TeacherKind::Oracle, 10, 1);
         let reports = run(&mut s, 40);
         let pictured: Vec<Question> = (reports.iter())
-            .filter_map(|r| r.question)
+            .flat_map(|r| r.questions.iter().copied())
             .filter(|q| q.pictured)
             .collect();
         assert!(

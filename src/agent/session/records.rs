@@ -89,9 +89,10 @@ pub struct StepReport {
     pub finished: Option<EpisodeRow>,
     /// Why the decision went so, when the session explains (`SessionConfig::explain`).
     pub why: Option<super::super::Why>,
-    /// The question the robot asked instead of acting, with the teacher's answer (the
-    /// step executed the answer; `decision` is the decision that was in doubt).
-    pub question: Option<super::Question>,
+    /// The questions the robot asked at this step, with the teacher's answers: the one it
+    /// asked instead of acting (the step executed the answer; `decision` is the decision
+    /// that was in doubt), or those of its look ahead (answers kept, not executed).
+    pub questions: Vec<super::Question>,
 }
 
 /// Counts over the post-training decisions: who won, how often a tie decided.
