@@ -533,24 +533,13 @@ pub fn formulas_table(runs: &[&Run]) -> String {
 }
 
 /// The teacher's inputs of a run: the gestures of the taught episodes (one per taught
-/// step) and the questions answered after them (the steps after training that no model
-/// chose).
+/// step) and the questions it answered (the review's and those of the episodes alone).
 fn teacher_inputs(run: &Run) -> (f64, f64) {
-    let mut gestures = 0;
-    let mut questions = 0;
-    for r in &run.history {
-        match r.phase {
-            Phase::Train => gestures += r.steps,
-            Phase::Test => {
-                let by: u32 = SHARES
-                    .iter()
-                    .map(|(_, f)| EpisodeRow::count(f(r), r.steps))
-                    .sum();
-                questions += r.steps - by;
-            }
-        }
-    }
-    (f64::from(gestures), f64::from(questions))
+    let gestures: u32 = (run.history.iter())
+        .filter(|r| r.phase == Phase::Train)
+        .map(|r| r.steps)
+        .sum();
+    (f64::from(gestures), f64::from(run.questions))
 }
 
 /// Per arm of the ask experiment: the teacher's inputs (gestures and questions), and the

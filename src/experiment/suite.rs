@@ -245,6 +245,9 @@ pub struct Run {
     pub history: Vec<EpisodeRow>,
     pub stats: DecisionStats,
     pub learnings: u32,
+    /// The questions the teacher answered: the review's at the end of the teaching, and
+    /// those asked in the episodes alone (`--ask-budget`).
+    pub questions: u32,
     /// The models' formulas (by MLN: weight and text) right after the teaching, and at
     /// the end (agents with models); the models themselves are not kept, they hold
     /// the structure search's caches.
@@ -405,6 +408,7 @@ fn run_arm(
         history: session.history().to_vec(),
         stats: session.stats().clone(),
         learnings: session.learnings(),
+        questions: session.questions_reviewed() + session.questions_asked(),
         taught_formulas: models(taught),
         end_formulas: models(&session),
         rule,

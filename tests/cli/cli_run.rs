@@ -402,8 +402,8 @@ fn taught_in_the_classic_room_the_robot_sorts_the_large_one_without_new_teaching
 }
 
 /// `--explain` adds a quoted `why` column and nothing else: the other columns are the
-/// bytes of a run without it, whose first row is the one the README shows (as before
-/// explanations existed).
+/// bytes of a run without it, whose first row is the one the README shows (its models
+/// learned after the teaching's review).
 #[test]
 fn explain_adds_a_why_column_and_leaves_the_rest_unchanged() {
     let (plain, why) = (tmp("plain.csv"), tmp("why.csv"));
@@ -417,7 +417,7 @@ fn explain_adds_a_why_column_and_leaves_the_rest_unchanged() {
         std::fs::read_to_string(path).unwrap()
     };
     let (plain, why) = (run(&plain, false), run(&why, true));
-    let first = "6,0,-1,0,-1,Pickup,pi,false,,pi,0.528338,Pickup,Pickup=0.6843 Goto(O1)=0.1560 Goto(O2)=0.1560 Goto(B1)=0.0012 Goto(B2)=0.0012 Goto(B3)=0.0012";
+    let first = "6,0,-1,0,-1,Pickup,pi,false,,pi,0.516902,Pickup,Pickup=0.6687 Goto(O1)=0.1518 Goto(O2)=0.1518 Goto(B1)=0.0092 Goto(B2)=0.0092 Goto(B3)=0.0092";
     assert_eq!(plain.lines().nth(1), Some(first));
     let mut lines = why.lines();
     let header = format!("{},why", sorter::experiment::DECISIONS_HEADER);
