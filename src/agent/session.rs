@@ -495,6 +495,7 @@ impl Session {
         if let Some(about) = self.question(&state, &view) {
             return self.ask(about, view);
         }
+        let pictured = self.look_ahead(&state);
         let seen = self.q_seen(&state);
         let why = self.config.explain.then(|| {
             let rule = self.config.confidence.tie_rule();
@@ -528,6 +529,7 @@ impl Session {
         }
         let mut report = self.execute(action, view.winner, Decided::Arbitrated(view, seen));
         report.why = why;
+        report.questions = pictured;
         report
     }
 
@@ -610,7 +612,7 @@ impl Session {
             outcome,
             finished,
             why: None,
-            question: None,
+            questions: Vec::new(),
         }
     }
 

@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// The `runs.toml` format this sorter writes and reads.
-pub const PARTS_VERSION: u32 = 1;
+pub const PARTS_VERSION: u32 = 2;
 /// The largest `runs.toml` or `runs.csv` a merge reads (a 30-seed `exp2` writes about
 /// 10 MB of `runs.csv`).
 const MAX_PART_BYTES: u64 = 1 << 30;
@@ -58,6 +58,7 @@ struct RunRecord {
     seed: String,
     episodes: usize,
     learnings: u32,
+    questions: u32,
     decisions: u64,
     ties: u64,
     wins: [u64; 3],
@@ -79,6 +80,7 @@ struct MlnRecord {
 #[serde(deny_unknown_fields)]
 struct RuleRecord {
     taught: [f64; 5],
+    early: [f64; 5],
     end: [f64; 5],
     learnings: u32,
     informative: bool,
@@ -139,6 +141,7 @@ pub fn parts_toml(
                 seed: run.seed.to_string(),
                 episodes: run.history.len(),
                 learnings: run.learnings,
+                questions: run.questions,
                 decisions: run.stats.decisions,
                 ties: run.stats.ties,
                 wins: run.stats.wins,
@@ -147,6 +150,7 @@ pub fn parts_toml(
                 end_formulas: run.end_formulas.as_ref().map(formulas_record),
                 rule: run.rule.map(|r| RuleRecord {
                     taught: score_record(&r.taught),
+                    early: score_record(&r.early),
                     end: score_record(&r.end),
                     learnings: r.learnings,
                     informative: r.informative,
@@ -277,6 +281,7 @@ impl Part {
             let rule = record.rule.map(|r| RuleOutcome {
                 seed,
                 taught: score_of(r.taught),
+                early: score_of(r.early),
                 end: score_of(r.end),
                 learnings: r.learnings,
                 informative: r.informative,
@@ -298,6 +303,7 @@ impl Part {
                     tie_wins: record.tie_wins,
                 },
                 learnings: record.learnings,
+                questions: record.questions,
                 taught_formulas: formulas(record.taught_formulas)?,
                 end_formulas: formulas(record.end_formulas)?,
                 rule,

@@ -218,11 +218,17 @@ pub fn taught(config: SessionConfig, columns: &ColumnStore) -> Result<Session, M
         session.run_episode();
     }
     if session.config().agent != AgentKind::Q && session.dataset_sizes().0 > 0 {
-        let job = LearningJob {
-            columns: columns.clone(),
-            ..session.learning_job()
+        let mut learn = |session: &mut Session| {
+            let job = LearningJob {
+                columns: columns.clone(),
+                ..session.learning_job()
+            };
+            session.set_models(job.run(&mut |_, _| {})?);
+            Ok(())
         };
-        session.set_models(job.run(&mut |_, _| {})?);
+        learn(&mut session)?;
+        // the teaching ends with the robot's questions, shared by every arm as the rest
+        session.review(&mut learn)?;
     }
     Ok(session)
 }
@@ -239,6 +245,9 @@ pub struct Run {
     pub history: Vec<EpisodeRow>,
     pub stats: DecisionStats,
     pub learnings: u32,
+    /// The questions the teacher answered: the review's at the end of the teaching, and
+    /// those asked in the episodes alone (`--ask-budget`).
+    pub questions: u32,
     /// The models' formulas (by MLN: weight and text) right after the teaching, and at
     /// the end (agents with models); the models themselves are not kept, they hold
     /// the structure search's caches.
@@ -368,16 +377,25 @@ fn run_arm(
     // as `sorter run` goes on, relearning after the last episode too
     let mut alone = alone.with_agent(arm.agent, arm.confidence);
     alone.set_ask_budget(arm.ask_budget);
-    let mut session = go_on_observed(alone, settings.episodes, &mut |_, _| {}, &mut |_, _| {})?;
+    // scored after the first episodes alone too: two calls run as one would, since the
+    // models due after episode 50 are learned before episode 51 either way
+    let early = settings.episodes.min(super::rules::PROBE_EPISODE);
+    let session = go_on_observed(alone, early, &mut |_, _| {}, &mut |_, _| {})?;
+    let early_score = (session.models())
+        .filter(|_| taught_score.is_some() && scores_rules(&arm))
+        .map(|m| score(m, probes));
+    let rest = settings.episodes - early;
+    let mut session = go_on_observed(session, rest, &mut |_, _| {}, &mut |_, _| {})?;
     if arm.transferred {
         session.prepend_history(taught.history());
     }
     let uses_models = arm.agent != AgentKind::Q;
     let models = |s: &Session| s.models().filter(|_| uses_models).map(Models::formulas);
-    let rule = match (taught_score, session.models()) {
-        (Some(t), Some(e)) if scores_rules(&arm) => Some(RuleOutcome {
+    let rule = match (taught_score, early_score, session.models()) {
+        (Some(t), Some(early), Some(e)) if scores_rules(&arm) => Some(RuleOutcome {
             seed,
             taught: t,
+            early,
             end: score(e, probes),
             learnings: session.learnings(),
             informative: teaching_is_informative(taught),
@@ -390,6 +408,7 @@ fn run_arm(
         history: session.history().to_vec(),
         stats: session.stats().clone(),
         learnings: session.learnings(),
+        questions: session.questions_reviewed() + session.questions_asked(),
         taught_formulas: models(taught),
         end_formulas: models(&session),
         rule,
