@@ -250,20 +250,26 @@ mod tests {
             c.teacher = crate::instruct::TeacherKind::Noisy(0.3);
             c
         };
-        let whole = crate::experiment::run(config(), 40, &mut |_, _| {}).unwrap();
-        let mut emptied = Session::new(config());
-        for _ in 0..whole.history().len() {
-            if emptied.needs_model_learning() {
-                emptied.learn_models(&mut |_, _| {}).unwrap();
-            }
-            // every step meets an empty cache
-            loop {
-                emptied.outputs.clear();
-                if emptied.step().finished.is_some() {
-                    break;
+        let drive = |empty: bool| {
+            let mut s = Session::new(config());
+            for _ in 0..46 {
+                if s.needs_model_learning() {
+                    s.learn_models(&mut |_, _| {}).unwrap();
+                }
+                loop {
+                    if empty {
+                        s.outputs.clear();
+                    }
+                    if s.step().finished.is_some() {
+                        break;
+                    }
                 }
             }
-        }
+            s
+        };
+        // every step of one meets an empty cache
+        let (whole, emptied) = (drive(false), drive(true));
+        assert_eq!(whole.history().len(), 46);
         assert_eq!(emptied.history(), whole.history());
         assert_eq!(crate::save::to_toml(&emptied), crate::save::to_toml(&whole));
     }
