@@ -278,7 +278,10 @@ impl Connection {
             typed: self.typed.clone(),
             seat,
         };
-        let Some(slot) = self.shared.seat_watcher(self.id, tx.clone()) else {
+        let Some(slot) = self
+            .shared
+            .seat_watcher(self.id, self.peer.ip(), tx.clone())
+        else {
             let line = "sorter serve: the server is stopping; try again later";
             self.refused(&format!("refused: {line}"));
             self.refuse_channel(channel, line, session);

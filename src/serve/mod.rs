@@ -57,15 +57,19 @@ pub struct Bound {
     descriptors: Descriptors,
 }
 
+/// The sessions (or the watchers) running: each one's address, and its input to tell it to
+/// end.
+type Places = Mutex<HashMap<u64, (IpAddr, std::sync::mpsc::Sender<ToSession>)>>;
+
 /// What every connection shares.
 struct Shared {
     config: ServeConfig,
     keys: Vec<PublicKey>,
     log: Arc<Log>,
-    sessions: Mutex<HashMap<u64, (IpAddr, std::sync::mpsc::Sender<ToSession>)>>,
+    sessions: Places,
     /// The watchers (apart from the sessions: they take none of the visitors' places),
     /// told to end at a stop as the sessions are.
-    watchers: Mutex<HashMap<u64, std::sync::mpsc::Sender<ToSession>>>,
+    watchers: Places,
     next_connection: AtomicU64,
     /// Sessions whose goodbye is still on its way to the client.
     writers: AtomicUsize,
@@ -290,19 +294,11 @@ impl Bound {
 /// Tells every session to end and waits (a while at most) until each has said goodbye.
 async fn stop(shared: &Shared) {
     shared.stopping.store(true, Ordering::SeqCst);
-    {
-        let sessions = shared.sessions.lock().unwrap_or_else(|p| p.into_inner());
-        for (_, tx) in sessions.values() {
+    for places in [&shared.sessions, &shared.watchers] {
+        let places = places.lock().unwrap_or_else(|p| p.into_inner());
+        for (_, tx) in places.values() {
             let _ = tx.send(ToSession::Hangup(EndReason::Stopping));
         }
-    }
-    for tx in shared
-        .watchers
-        .lock()
-        .unwrap_or_else(|p| p.into_inner())
-        .values()
-    {
-        let _ = tx.send(ToSession::Hangup(EndReason::Stopping));
     }
     let began = Instant::now();
     while began.elapsed() < STOP_GRACE {
@@ -318,32 +314,22 @@ async fn stop(shared: &Shared) {
     }
 }
 
-/// A session's place under the caps, given back on drop.
+/// A session's place under the caps (or a watcher's in the list a stop goes through),
+/// given back on drop.
 struct Slot {
     shared: Arc<Shared>,
     id: u64,
+    watcher: bool,
 }
 
 impl Drop for Slot {
     fn drop(&mut self) {
-        self.shared
-            .sessions
-            .lock()
-            .unwrap_or_else(|p| p.into_inner())
-            .remove(&self.id);
-    }
-}
-
-/// A watcher's place in the list a stop goes through, given back on drop.
-struct WatcherSlot {
-    shared: Arc<Shared>,
-    id: u64,
-}
-
-impl Drop for WatcherSlot {
-    fn drop(&mut self) {
-        self.shared
-            .watchers
+        let places = if self.watcher {
+            &self.shared.watchers
+        } else {
+            &self.shared.sessions
+        };
+        places
             .lock()
             .unwrap_or_else(|p| p.into_inner())
             .remove(&self.id);
@@ -380,6 +366,7 @@ impl Shared {
         Ok(Slot {
             shared: self.clone(),
             id,
+            watcher: false,
         })
     }
 
@@ -388,16 +375,18 @@ impl Shared {
     fn seat_watcher(
         self: &Arc<Self>,
         id: u64,
+        ip: IpAddr,
         tx: std::sync::mpsc::Sender<ToSession>,
-    ) -> Option<WatcherSlot> {
+    ) -> Option<Slot> {
         let mut watchers = self.watchers.lock().unwrap_or_else(|p| p.into_inner());
         if self.stopping.load(Ordering::SeqCst) {
             return None;
         }
-        watchers.insert(id, tx);
-        Some(WatcherSlot {
+        watchers.insert(id, (ip, tx));
+        Some(Slot {
             shared: self.clone(),
             id,
+            watcher: true,
         })
     }
 

@@ -350,7 +350,7 @@ fn session(
         max_memory,
     } = link;
     let ascii = options.ascii;
-    let options_mouse = options.mouse;
+    let mouse = options.mouse;
     let autosave = autosave_in(folder);
     let mut app = if autosave.is_file() {
         match crate::save::load(&autosave) {
@@ -368,7 +368,7 @@ fn session(
     app.session.set_max_q_memory(max_memory);
     app.theme = pty.theme(ascii);
     let mut backend = SshBackend::new(frames.clone(), state.clone(), pty.columns, pty.rows);
-    let greeted = if options_mouse {
+    let greeted = if mouse {
         backend.greet(crate::tui::mouse::ENABLE)
     } else {
         Ok(())
@@ -388,7 +388,7 @@ fn session(
         keys: InputParser::new(),
         waiting_since: None,
         queued: VecDeque::new(),
-        mouse: options_mouse,
+        mouse,
         idle,
         unattended,
         last_key: Instant::now(),
