@@ -181,6 +181,7 @@ pub struct ExplainArgs {
 }
 
 #[derive(Args, Debug)]
+#[command(group = clap::ArgGroup::new("watchers").args(["share_keys", "share_open"]))]
 pub struct TuiArgs {
     /// Room layout: a TOML file, or `classic` / `large` (the embedded rooms); classic when absent.
     #[arg(long)]
@@ -205,10 +206,15 @@ pub struct TuiArgs {
     pub no_mouse: bool,
     /// Share this screen, read-only, over SSH: watchers log in as `watch` at this address
     /// (port 0 picks a free one; the app's first message says which).
-    #[arg(long, value_name = "ADDR:PORT")]
+    #[arg(long, value_name = "ADDR:PORT", requires = "watchers")]
     pub share: Option<std::net::SocketAddr>,
     /// Keys that may watch the shared screen (OpenSSH's authorized_keys format).
-    #[arg(long, requires = "share", conflicts_with = "share_open")]
+    #[arg(
+        long,
+        value_name = "FILE",
+        requires = "share",
+        conflicts_with = "share_open"
+    )]
     pub share_keys: Option<PathBuf>,
     /// Let anyone who can reach the address watch, with any key or none.
     #[arg(long, requires = "share")]

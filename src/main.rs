@@ -190,7 +190,12 @@ fn tui_command(args: TuiArgs) -> Result<(), Failure> {
         return out(&format!("{farewell}\n"));
     };
     // the screen shared: a server of watchers only, on a thread of its own, stopped when
-    // the app quits
+    // the app quits; without a terminal nothing is bound nor written
+    if !std::io::IsTerminal::is_terminal(&std::io::stdout()) {
+        return Err(Failure::Message(
+            sorter::tui::AppError::NotATerminal.to_string(),
+        ));
+    }
     let mut config = sorter::serve::ServeConfig::defaults();
     config.listen = listen;
     config.open = args.share_open;

@@ -740,7 +740,7 @@ fn serve_bad_flags_and_files_are_one_line_errors() {
     let tui: [(&[&str], &str); 2] = [
         (
             &["tui", "--share", "127.0.0.1:0"],
-            "--share needs --share-keys FILE",
+            "<--share-keys <FILE>|--share-open>",
         ),
         (&["tui", "--share-open"], "--share <ADDR:PORT>"),
     ];
@@ -752,6 +752,13 @@ fn serve_bad_flags_and_files_are_one_line_errors() {
             "{flags:?}: {out:?}"
         );
     }
+    // without a terminal to share, nothing is bound and no host key is made
+    let out = common::command(&["tui", "--share", "127.0.0.1:0", "--share-open"])
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    common::one_line_error(&out, "the app needs a terminal");
+    assert!(!dir.join("saves").exists(), "nothing written");
 }
 
 /// A key pair of OpenSSH's `kind` without a passphrase: `file` and `file.pub`.
