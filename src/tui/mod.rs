@@ -122,9 +122,6 @@ impl SaveRoot {
     }
 }
 
-/// Runs the app until the user quits; the terminal is restored on every way out. Returns
-/// the line to print once the terminal is back: where the session is saved and the command
-/// that resumes it.
 /// Watchers of the local app's screen (`sorter tui --share`): told of every frame drawn,
 /// so that they see what the person at the keyboard sees.
 pub trait Audience {
@@ -142,6 +139,9 @@ pub trait Audience {
 /// How often the app looks for a watcher who came, while it shares its screen.
 const AUDIENCE_LOOK: Duration = Duration::from_millis(100);
 
+/// Runs the app until the user quits; the terminal is restored on every way out. Returns
+/// the line to print once the terminal is back: where the session is saved and the command
+/// that resumes it. With an `audience`, its watchers see every frame.
 pub fn run(options: Options, audience: Option<Box<dyn Audience>>) -> Result<String, AppError> {
     use std::io::IsTerminal;
     // a file that is not a session is named as such, with or without a terminal
