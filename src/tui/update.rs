@@ -117,6 +117,10 @@ pub fn update(app: &mut App, msg: Msg) -> Vec<Effect> {
             match *result {
                 Ok(models) => {
                     app.session.set_models(models);
+                    // right after the teaching an automatic teacher is asked the review's
+                    // questions; their answers make the models due again, and the next
+                    // learning goes to the worker as this one did
+                    app.session.review_round();
                     app.rounds += 1;
                     if relearning {
                         app.message = "models relearned from the robot's own rewards".into();

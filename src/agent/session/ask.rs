@@ -202,7 +202,23 @@ impl Session {
         learn: &mut dyn FnMut(&mut Session) -> Result<(), crate::mln::MlnError>,
     ) -> Result<Vec<Question>, crate::mln::MlnError> {
         let mut asked = Vec::new();
+        loop {
+            let round = self.review_round();
+            if round.is_empty() {
+                return Ok(asked);
+            }
+            asked.extend(round);
+            learn(self)?;
+        }
+    }
+
+    /// One round of the review (`review`), for a front end that learns the models on a
+    /// worker (the app): the questions asked with the models as they are, after which the
+    /// models need learning again; none once a round found no contradiction, when the
+    /// review is not due, or while the models lag the data.
+    pub fn review_round(&mut self) -> Vec<Question> {
         let due = self.models.is_some()
+            && self.models_version == self.data_version
             && self.episode == self.train_until
             && self.tally.steps == 0
             && !self.asking.reviewed
@@ -211,27 +227,22 @@ impl Session {
             && self.config.agent.controllers().contains(&Controller::Pi)
             && !self.teacher_seen_to_err();
         if !due {
-            return Ok(asked);
+            return Vec::new();
         }
-        self.asking.reviewed = true;
-        loop {
-            let mut taught: Vec<State> = (self.data.pi.iter())
-                .filter(|e| e.taught && e.state.carrying().is_some())
-                .map(|e| e.state)
-                .collect();
-            let mut seen = FxHashSet::default();
-            taught.retain(|s| seen.insert(s.key().0));
-            let before = asked.len();
-            for state in &taught {
-                let left = REVIEW_QUESTIONS - asked.len() as u32;
-                asked.extend(self.pictured_questions(state, left));
-            }
-            self.asking.reviewed_count = asked.len() as u32;
-            if asked.len() == before {
-                return Ok(asked);
-            }
-            learn(self)?;
+        let mut taught: Vec<State> = (self.data.pi.iter())
+            .filter(|e| e.taught && e.state.carrying().is_some())
+            .map(|e| e.state)
+            .collect();
+        let mut seen = FxHashSet::default();
+        taught.retain(|s| seen.insert(s.key().0));
+        let mut asked = Vec::new();
+        for state in &taught {
+            let left = REVIEW_QUESTIONS - self.asking.reviewed_count - asked.len() as u32;
+            asked.extend(self.pictured_questions(state, left));
         }
+        self.asking.reviewed_count += asked.len() as u32;
+        self.asking.reviewed = asked.is_empty();
+        asked
     }
 
     /// A reward contradicted one of the teacher's gestures. The review's answers are never

@@ -484,3 +484,26 @@ fn tui_a_save_picked_from_the_list_replaces_the_session() {
     assert_eq!(app.message, "x.toml:3: bad");
     assert_eq!(crate::save::to_toml(&app.session), before);
 }
+
+#[test]
+fn tui_an_automatic_teacher_is_asked_the_review_as_headless() {
+    // the app learns on a worker, the runner in place: both review the teaching alike
+    let mut reviewed = 0;
+    for seed in 1..=4 {
+        let mut o = Options::defaults();
+        o.teacher = TeacherKind::Oracle;
+        o.seed = seed;
+        let mut app = App::new(o);
+        train_and_run(&mut app, 0).unwrap();
+        let config = app.session.config().clone();
+        let headless = crate::experiment::run(config, 0, &mut |_, _| {}).unwrap();
+        assert_eq!(
+            app.session.questions_reviewed(),
+            headless.questions_reviewed(),
+            "seed {seed}"
+        );
+        assert_eq!(app.session.learnings(), headless.learnings(), "seed {seed}");
+        reviewed += app.session.questions_reviewed();
+    }
+    assert!(reviewed > 0, "some seed's teaching was reviewed");
+}
