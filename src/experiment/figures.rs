@@ -4,10 +4,13 @@
 
 use super::report::{
     Measure, OPTIMAL_RETURN, OPTIMAL_STEPS, RETURN, SHARES, STEPS, label, per_episode, runs_of,
+    teacher_inputs,
 };
-use super::series::{SMOOTHING, smoothed_curve};
+use super::series::{SMOOTHING, smoothed_curve, window_mean, windows};
+use super::stats::mean_ci;
 use super::suite::{Arm, BLOCKS, Experiment, Run, Settings};
 use super::svg::{Band, Chart};
+use super::svg_points::{Point, PointsChart, Series};
 use crate::agent::AgentKind;
 use crate::domain::StartMode;
 
@@ -147,5 +150,57 @@ pub(super) fn chart(
         bands,
         optimum,
         marks,
+    }
+}
+
+/// The ask experiment's figure of effort: the return of the first window alone against
+/// the teacher's inputs (gestures and questions, mean over seeds), a series per question
+/// budget through its teachings (3, 6 and 12 episodes), each point with the 95% interval
+/// of its return; the optimum of that window dashed.
+pub(super) fn effort_chart(settings: &Settings, arms: &[Arm], runs: &[Run]) -> PointsChart {
+    let first = windows(settings.episodes as usize)[0];
+    let mut budgets: Vec<u32> = arms.iter().map(|a| a.ask_budget).collect();
+    budgets.dedup();
+    budgets.sort_unstable();
+    budgets.dedup();
+    let series = (budgets.iter())
+        .map(|&q| {
+            let mut points: Vec<Point> = (arms.iter())
+                .filter(|a| a.ask_budget == q)
+                .map(|a| {
+                    let of_arm = runs_of(runs, a);
+                    let inputs: Vec<f64> = (of_arm.iter())
+                        .map(|r| {
+                            let (gestures, questions) = teacher_inputs(r);
+                            gestures + questions
+                        })
+                        .collect();
+                    let (y, h) = window_mean(&per_episode(&of_arm, RETURN), first);
+                    Point {
+                        x: mean_ci(&inputs).0,
+                        y,
+                        lo: y - h,
+                        hi: y + h,
+                    }
+                })
+                .collect();
+            points.sort_by(|a, b| a.x.total_cmp(&b.x));
+            Series {
+                name: format!("{q} question{}", if q == 1 { "" } else { "s" }),
+                points,
+            }
+        })
+        .collect();
+    let optimum = arms
+        .first()
+        .map(|a| window_mean(&per_episode(&runs_of(runs, a), OPTIMAL_RETURN), first).0);
+    PointsChart {
+        title: format!("ask: return in episodes {}-{} alone", first.0, first.1),
+        x_label:
+            "teacher's inputs (gestures + questions; mean over seeds, 95% interval of the return)"
+                .into(),
+        y_label: "return".into(),
+        series,
+        reference: optimum.map(|o| ("optimal".to_string(), o)),
     }
 }

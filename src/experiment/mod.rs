@@ -14,6 +14,7 @@ mod series;
 mod stats;
 mod suite;
 mod svg;
+mod svg_points;
 
 pub use csv::{CSV_HEADER, csv_text};
 pub use curve::settled_at;

@@ -4,7 +4,7 @@
 
 use super::csv::field;
 use super::curve::settled_at;
-use super::figures::{chart, figures_of};
+use super::figures::{chart, effort_chart, figures_of};
 use super::merge::parts_toml;
 use super::rules::{RuleOutcome, colour_clauses_markdown, is_colour_rule, rules_markdown};
 use super::series::{
@@ -13,6 +13,7 @@ use super::series::{
 use super::stats::mean_ci;
 use super::suite::{Arm, Experiment, Run, Settings};
 use super::svg::{SvgError, svg};
+use super::svg_points::points_svg;
 use crate::agent::{AgentKind, EpisodeRow, Phase};
 use crate::domain::StartMode;
 use std::fmt::Write;
@@ -81,8 +82,14 @@ pub const FILES: [&str; 4] = [
 pub fn file_names(experiment: Experiment, settings: &Settings) -> Vec<String> {
     let mut names: Vec<String> = FILES.map(String::from).to_vec();
     names.extend(figures_of(experiment, settings).into_iter().map(|f| f.file));
+    if experiment == Experiment::Ask {
+        names.push(EFFORT_FILE.into());
+    }
     names
 }
+
+/// The ask experiment's figure of the teacher's effort (`figures::effort_chart`).
+pub const EFFORT_FILE: &str = "effort.svg";
 
 /// One file of the report: its name in the experiment's folder and its text.
 pub type ReportFile = (String, String);
@@ -534,7 +541,7 @@ pub fn formulas_table(runs: &[&Run]) -> String {
 
 /// The teacher's inputs of a run: the gestures of the taught episodes (one per taught
 /// step) and the questions it answered (the review's and those of the episodes alone).
-fn teacher_inputs(run: &Run) -> (f64, f64) {
+pub(super) fn teacher_inputs(run: &Run) -> (f64, f64) {
     let gestures: u32 = (run.history.iter())
         .filter(|r| r.phase == Phase::Train)
         .map(|r| r.steps)
@@ -623,6 +630,10 @@ pub fn report(
     for figure in figures_of(experiment, settings) {
         let text = svg(&chart(experiment, settings, &figure, runs))?;
         files.push((figure.file, text));
+    }
+    if experiment == Experiment::Ask {
+        let chart = effort_chart(settings, &arms, runs);
+        files.push((EFFORT_FILE.into(), points_svg(&chart)?));
     }
     Ok(files)
 }

@@ -82,9 +82,13 @@ const BAND_OPACITY: f64 = 0.2;
 /// The font, by family name only: the SVG viewer picks it, nothing is read or fetched.
 const FONT: &str = "sans-serif";
 
-type Area<'a> = DrawingArea<SVGBackend<'a>, Shift>;
+pub(super) type Area<'a> = DrawingArea<SVGBackend<'a>, Shift>;
 type Plot<'a, 'b> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordi64, RangedCoordf64>>;
-type Drawn = Result<(), DrawingAreaErrorKind<std::io::Error>>;
+pub(super) type Drawn = Result<(), DrawingAreaErrorKind<std::io::Error>>;
+type Framed<'a, 'b, X, Y> = Result<
+    ChartContext<'a, SVGBackend<'b>, Cartesian2d<X, Y>>,
+    DrawingAreaErrorKind<std::io::Error>,
+>;
 
 /// The chart as an SVG document (a String), deterministic: same input, same bytes.
 /// NaN and infinite values are skipped; a chart with nothing to draw is an error.
@@ -103,19 +107,8 @@ pub fn svg(chart: &Chart) -> Result<String, SvgError> {
 /// Refuses what has no picture: no bands, more bands than colours, a band without points
 /// or whose three series differ in length (its points would not line up).
 fn check(chart: &Chart) -> Result<(), SvgError> {
-    if chart.bands.is_empty() {
-        return Err(SvgError::NoBands);
-    }
-    if chart.bands.len() > PALETTE.len() {
-        return Err(SvgError::TooManyBands {
-            found: chart.bands.len(),
-            max: PALETTE.len(),
-        });
-    }
+    check_series(chart.bands.iter().map(|b| (b.name.as_str(), b.mean.len())))?;
     for b in &chart.bands {
-        if b.mean.is_empty() {
-            return Err(SvgError::EmptyBand(escape_controls(&b.name).into_owned()));
-        }
         if b.lo.len() != b.mean.len() || b.hi.len() != b.mean.len() {
             return Err(SvgError::Lengths {
                 name: escape_controls(&b.name).into_owned(),
@@ -123,6 +116,28 @@ fn check(chart: &Chart) -> Result<(), SvgError> {
                 lo: b.lo.len(),
                 hi: b.hi.len(),
             });
+        }
+    }
+    Ok(())
+}
+
+/// Refuses no series, more series than colours, or a series without points, given each
+/// series' name and number of points.
+pub(super) fn check_series<'a>(
+    series: impl ExactSizeIterator<Item = (&'a str, usize)>,
+) -> Result<(), SvgError> {
+    if series.len() == 0 {
+        return Err(SvgError::NoBands);
+    }
+    if series.len() > PALETTE.len() {
+        return Err(SvgError::TooManyBands {
+            found: series.len(),
+            max: PALETTE.len(),
+        });
+    }
+    for (name, points) in series {
+        if points == 0 {
+            return Err(SvgError::EmptyBand(escape_controls(name).into_owned()));
         }
     }
     Ok(())
@@ -142,7 +157,13 @@ fn shown(chart: &Chart) -> impl Iterator<Item = f64> + '_ {
 /// span each side, or 1 when the span is 0), not from 0: the curves' differences are the
 /// point of the figure.
 fn y_range(chart: &Chart) -> Result<Range<f64>, SvgError> {
-    let (lo, hi) = shown(chart).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+    padded(shown(chart))
+}
+
+/// From just below the smallest of `values` to just above the largest (5% of the span
+/// each side, or 1 when the span is 0); an error when there is none.
+pub(super) fn padded(values: impl Iterator<Item = f64>) -> Result<Range<f64>, SvgError> {
+    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
         (lo.min(v), hi.max(v))
     });
     if lo > hi {
@@ -177,20 +198,8 @@ fn points(first: u32, values: &[f64]) -> Vec<(i64, f64)> {
 /// Title, axes, bands, optimum, marks and the legend, onto `root`. The grid is faint and
 /// has no fine lines, so that the marks stand out from it.
 fn render(chart: &Chart, root: &Area<'_>, ys: Range<f64>) -> Drawn {
-    root.fill(&WHITE)?;
-    let mut plot = ChartBuilder::on(root)
-        .caption(escape_controls(&chart.title), (FONT, 20))
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(60)
-        .build_cartesian_2d(x_range(chart), ys)?;
-    plot.configure_mesh()
-        .x_desc(escape_controls(&chart.x_label))
-        .y_desc(escape_controls(&chart.y_label))
-        .label_style((FONT, 13))
-        .light_line_style(TRANSPARENT)
-        .bold_line_style(BLACK.mix(0.08))
-        .draw()?;
+    let labels = [&chart.title, &chart.x_label, &chart.y_label];
+    let mut plot = frame(root, labels, x_range(chart), ys)?;
     for (band, colour) in chart.bands.iter().zip(PALETTE) {
         draw_band(&mut plot, chart.first_episode, band, colour)?;
     }
@@ -198,6 +207,44 @@ fn render(chart: &Chart, root: &Area<'_>, ys: Range<f64>) -> Drawn {
         draw_optimum(&mut plot, chart.first_episode, name, values)?;
     }
     draw_marks(&mut plot, &chart.marks)?;
+    legend(&mut plot)
+}
+
+/// The white page, its title, and the axes with their labels (title, x and y) over `xs`
+/// and `ys`, under a faint grid with no fine lines.
+pub(super) fn frame<'a, 'b, X, Y>(
+    root: &'a Area<'b>,
+    [title, x_label, y_label]: [&String; 3],
+    xs: X,
+    ys: Y,
+) -> Framed<'a, 'b, X::CoordDescType, Y::CoordDescType>
+where
+    X: plotters::coord::ranged1d::AsRangedCoord,
+    Y: plotters::coord::ranged1d::AsRangedCoord,
+    X::CoordDescType: plotters::coord::ranged1d::ValueFormatter<X::Value>,
+    Y::CoordDescType: plotters::coord::ranged1d::ValueFormatter<Y::Value>,
+{
+    root.fill(&WHITE)?;
+    let mut plot = ChartBuilder::on(root)
+        .caption(escape_controls(title), (FONT, 20))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(xs, ys)?;
+    plot.configure_mesh()
+        .x_desc(escape_controls(x_label))
+        .y_desc(escape_controls(y_label))
+        .label_style((FONT, 13))
+        .light_line_style(TRANSPARENT)
+        .bold_line_style(BLACK.mix(0.08))
+        .draw()?;
+    Ok(plot)
+}
+
+/// The legend of every named series, at the lower right.
+pub(super) fn legend<'a, 'b: 'a, X: Ranged, Y: Ranged>(
+    plot: &mut ChartContext<'a, SVGBackend<'b>, Cartesian2d<X, Y>>,
+) -> Drawn {
     plot.configure_series_labels()
         .position(SeriesLabelPosition::LowerRight)
         .background_style(WHITE.mix(0.85))
