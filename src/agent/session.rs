@@ -443,6 +443,16 @@ impl Session {
     /// A teacher's gesture (training phase): both readings are stored, the pi reading is
     /// executed. Refused, changing nothing, when the pi reading is not admissible.
     pub fn instruct(&mut self, instruction: Instruction) -> Result<StepReport, Refused> {
+        self.taught(instruction, Vec::new())
+    }
+
+    /// `instruct`, the step recording `questions`: the robot's question that the gesture
+    /// answers (`answer_question`).
+    fn taught(
+        &mut self,
+        instruction: Instruction,
+        questions: Vec<Question>,
+    ) -> Result<StepReport, Refused> {
         let before = *self.env.state();
         let action = pi_reading(&before, instruction).ok_or_else(|| match instruction {
             Instruction::Point(x) => Refused::NothingToDo(before.thing_name(x)),
@@ -462,7 +472,8 @@ impl Session {
             });
             self.binding = Some(x);
         }
-        Ok(self.execute(action, Controller::Teacher, Decided::Taught(instruction)))
+        let decided = Decided::Taught(instruction);
+        Ok(self.execute(action, Controller::Teacher, decided, questions))
     }
 
     /// Takes one decision and executes it. Training: the automatic teacher instructs, or,
@@ -479,7 +490,7 @@ impl Session {
             let action = self
                 .q
                 .act(state.key().0, state.admissible(), &mut self.agent_rng);
-            return self.execute(action, Controller::Q, Decided::Alone(seen));
+            return self.execute(action, Controller::Q, Decided::Alone(seen), Vec::new());
         }
         if self.config.agent == AgentKind::Q {
             // one model, nothing to arbitrate: the Q-learner acts epsilon-greedily
@@ -489,13 +500,20 @@ impl Session {
                 .act(state.key().0, state.admissible(), &mut self.agent_rng);
             self.stats.decisions += 1;
             self.stats.wins[slot(Controller::Q)] += 1;
-            return self.execute(action, Controller::Q, Decided::Alone(seen));
+            return self.execute(action, Controller::Q, Decided::Alone(seen), Vec::new());
         }
         let view = self.decide(&state);
-        if let Some(about) = self.question(&state, &view) {
+        // a question posed here and not answered: the teacher left it to the robot
+        let declined = self.declined();
+        let automatic = self.teacher.kind() != TeacherKind::Human;
+        if declined.is_none()
+            && automatic
+            && let Some(about) = self.question(&state, &view)
+        {
             return self.ask(about, view);
         }
-        let pictured = self.look_ahead(&state);
+        let mut questions: Vec<Question> = declined.into_iter().collect();
+        questions.extend(self.look_ahead(&state));
         let seen = self.q_seen(&state);
         let why = self.config.explain.then(|| {
             let rule = self.config.confidence.tie_rule();
@@ -527,9 +545,10 @@ impl Session {
         if self.config.agent.controllers().contains(&Controller::Phi) {
             self.binding = self.argmax_binding(&state);
         }
-        let mut report = self.execute(action, view.winner, Decided::Arbitrated(view, seen));
+        let winner = view.winner;
+        let decided = Decided::Arbitrated(view, seen);
+        let mut report = self.execute(action, winner, decided, questions);
         report.why = why;
-        report.questions = pictured;
         report
     }
 
@@ -565,7 +584,15 @@ impl Session {
         }
     }
 
-    fn execute(&mut self, action: Action, by: Controller, decided: Decided) -> StepReport {
+    /// Executes `action`, chosen by `by` as `decided`; the step records `questions`, the
+    /// robot's questions at it with their answers.
+    fn execute(
+        &mut self,
+        action: Action,
+        by: Controller,
+        decided: Decided,
+        questions: Vec<Question>,
+    ) -> StepReport {
         let before = *self.env.state();
         let outcome = self
             .env
@@ -586,6 +613,7 @@ impl Session {
                 decision: decision.clone(),
                 q,
                 models,
+                questions: questions.clone(),
             });
         }
         let next = (!outcome.done).then(|| (outcome.state.key().0, outcome.state.admissible()));
@@ -612,7 +640,7 @@ impl Session {
             outcome,
             finished,
             why: None,
-            questions: Vec::new(),
+            questions,
         }
     }
 

@@ -66,7 +66,7 @@ fn answers_land_in_the_data_and_the_decision_log() {
     assert_eq!(taught.len(), before + asked.len());
     for ((r, q), e) in asked.iter().zip(&taught[before..]) {
         let right = oracle_action(&q.at, &c.layout);
-        assert_eq!(pi_reading(&q.at, q.answer), Some(right));
+        assert_eq!(q.answer.and_then(|a| pi_reading(&q.at, a)), Some(right));
         assert_eq!((e.state, e.action), (q.at, right));
         if !q.pictured {
             assert_eq!((r.before, r.action), (q.at, right));

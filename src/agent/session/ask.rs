@@ -24,6 +24,9 @@ pub const REVIEW_QUESTIONS: u32 = 20;
 pub(super) struct Asking {
     asked: u32,
     at: FxHashSet<u128>,
+    /// The question posed at the current state and not answered yet, with the decision
+    /// that was in doubt. Not saved: a loaded session poses it again.
+    pending: Option<(Question, DecisionView)>,
     /// The review at the end of the teaching was done, and how many it asked.
     reviewed: bool,
     reviewed_count: u32,
@@ -34,7 +37,9 @@ pub(super) struct Asking {
 pub struct Question {
     /// The option in doubt: a Drop, or a Goto to a basket.
     pub about: Action,
-    pub answer: Instruction,
+    /// The teacher's gesture; none while the question waits for it, or when the teacher
+    /// let the robot decide (Esc in the app).
+    pub answer: Option<Instruction>,
     /// The state the question is about: the robot's own, or, for a question of the look
     /// ahead, the state one Goto away that the robot pictured (`Session::look_ahead`).
     pub at: State,
@@ -64,13 +69,29 @@ impl Question {
         }
     }
 
-    /// The answer in words: the thing the teacher pointed at, or the word spoken.
+    /// The question a person is asked after saying no to a Drop, or about a Goto to a
+    /// basket: where the carried object goes, to be pointed at.
+    pub fn where_text(&self) -> String {
+        let carried =
+            (self.at.carrying()).map_or_else(|| "it".to_string(), |o| self.at.thing_name(o));
+        format!("point where {carried} goes")
+    }
+
+    /// The answer in words: the thing the teacher pointed at, the word spoken, or that
+    /// the teacher left the decision to the robot.
     pub fn answer_text(&self) -> String {
         let state = &self.at;
         match self.answer {
-            Instruction::Point(x) => format!("point at {}", state.thing_name(x)),
-            Instruction::Say(w) => format!("say {w:?}"),
+            Some(Instruction::Point(x)) => format!("point at {}", state.thing_name(x)),
+            Some(Instruction::Say(w)) => format!("say {w:?}"),
+            None => "let it decide".into(),
         }
+    }
+
+    /// The gesture that says yes: the one whose pi reading is the option asked about
+    /// (pointing at the basket of a Goto, at the robot's own place for a Drop).
+    pub fn yes(&self) -> Instruction {
+        crate::instruct::point_at(&self.at, self.about)
     }
 }
 
@@ -165,18 +186,99 @@ impl Session {
     }
 
     /// The question to ask at `state` instead of acting on `view`: none when the budget
-    /// is spent, the state was asked about already, the teacher cannot answer headless
-    /// (a human), or nothing that matters is in doubt.
+    /// is spent, the state was asked about already, or nothing that matters is in doubt.
     pub(super) fn question(&self, state: &State, view: &DecisionView) -> Option<Action> {
-        if !self.may_ask() || self.asking.at.contains(&state.key().0) {
+        if self.asking.asked >= self.config.ask_budget || self.asking.at.contains(&state.key().0) {
             return None;
         }
         in_doubt(state, view)
     }
 
-    /// Questions are left in the budget and an automatic teacher answers them.
-    fn may_ask(&self) -> bool {
-        self.asking.asked < self.config.ask_budget && self.teacher.kind() != TeacherKind::Human
+    /// Poses the question the robot has at the current state instead of acting, if it
+    /// has one (see `question`): it counts against the budget at once, and the state is
+    /// not asked about again, whether the teacher answers or lets the robot decide. Only
+    /// where `step` would arbitrate (after the training, an agent with models to weigh);
+    /// the question posed and not answered yet is given again.
+    pub fn pose_question(&mut self) -> Option<Question> {
+        let state = *self.env.state();
+        if let Some(q) = self.pending_question() {
+            return Some(q);
+        }
+        let arbitrates = self.phase() == Phase::Test
+            && self.episode_phase == Phase::Test
+            && self.config.agent != AgentKind::Q
+            && !state.is_done();
+        if !arbitrates {
+            return None;
+        }
+        let view = self.decide(&state);
+        let about = self.question(&state, &view)?;
+        Some(self.pose(about, view))
+    }
+
+    /// Poses the question about `about` at the current state, `view` being the decision
+    /// in doubt.
+    fn pose(&mut self, about: Action, view: DecisionView) -> Question {
+        let state = *self.env.state();
+        self.asking.asked += 1;
+        self.asking.at.insert(state.key().0);
+        let q = Question {
+            about,
+            answer: None,
+            at: state,
+            pictured: false,
+        };
+        self.asking.pending = Some((q, view));
+        q
+    }
+
+    /// The question posed at the current state and not answered yet.
+    pub fn pending_question(&self) -> Option<Question> {
+        let (q, _) = self.asking.pending.as_ref()?;
+        (q.at == *self.env.state() && self.phase() == Phase::Test).then_some(*q)
+    }
+
+    /// The question posed at the current state, taken to be answered; a question left
+    /// from another state (the session moved on without answering) is dropped.
+    fn take_pending(&mut self) -> Option<(Question, DecisionView)> {
+        self.pending_question()?;
+        self.asking.pending.take()
+    }
+
+    /// Answers the question posed with a gesture, executed as a taught gesture (both
+    /// readings stored in D_pi and D_Phi, the option labelled by its reward); the report
+    /// carries the decision that was in doubt and the question with its answer. Refused,
+    /// changing nothing and leaving the question posed, when the gesture reads as no
+    /// admissible option, or when no question is posed.
+    pub fn answer_question(&mut self, answer: Instruction) -> Result<StepReport, Refused> {
+        let (q, view) = self.take_pending().ok_or(Refused::NoQuestion)?;
+        let asked = Question {
+            answer: Some(answer),
+            ..q
+        };
+        match self.taught(answer, vec![asked]) {
+            Ok(mut report) => {
+                report.decision = Some(view);
+                Ok(report)
+            }
+            Err(e) => {
+                self.asking.pending = Some((q, view));
+                Err(e)
+            }
+        }
+    }
+
+    /// Leaves the question posed to the robot: it acts on its own decision (`step`), and
+    /// the report carries the question with no answer. With no question posed, it is a
+    /// step like any other.
+    pub fn decline_question(&mut self) -> StepReport {
+        self.step()
+    }
+
+    /// The question posed at `state` that the teacher left to the robot, as the step
+    /// that acts on its own decision reports it.
+    pub(super) fn declined(&mut self) -> Option<Question> {
+        self.take_pending().map(|(q, _)| q)
     }
 
     /// The look ahead: with an object in hand and the pi model sending it to basket b, the
@@ -288,7 +390,7 @@ impl Session {
             self.learn_from_answer(&pictured, answer);
             asked.push(Question {
                 about: there,
-                answer,
+                answer: Some(answer),
                 at: pictured,
                 pictured: true,
             });
@@ -312,27 +414,15 @@ impl Session {
         self.data_version += 1;
     }
 
-    /// Asks the teacher about `about` at the current state and executes the answer as a
-    /// taught gesture (stored in D_pi and D_Phi, labelled by its reward); the report
-    /// carries the decision that was in doubt and the question with its answer.
+    /// An automatic teacher is asked about `about` at the current state: the question is
+    /// posed and answered at once, as a person answers it in the app.
     pub(super) fn ask(&mut self, about: Action, view: DecisionView) -> StepReport {
-        let state = *self.env.state();
+        self.pose(about, view);
         let answer = (self.teacher)
-            .instruct(&state, &self.config.layout)
+            .instruct(self.env.state(), &self.config.layout)
             .expect("only an automatic teacher is asked");
-        self.asking.asked += 1;
-        self.asking.at.insert(state.key().0);
-        let mut report = self
-            .instruct(answer)
-            .expect("automatic teachers gesture admissibly");
-        report.decision = Some(view);
-        report.questions = vec![Question {
-            about,
-            answer,
-            at: state,
-            pictured: false,
-        }];
-        report
+        self.answer_question(answer)
+            .expect("automatic teachers gesture admissibly")
     }
 }
 
@@ -381,7 +471,7 @@ mod tests {
         for ((r, q), e) in asked.iter().zip(&data.pi[taught..]) {
             assert!(matters(&q.at, q.about));
             // D_pi holds the answer's pi reading at the state asked about
-            let answered = pi_reading(&q.at, q.answer);
+            let answered = q.answer.and_then(|a| pi_reading(&q.at, a));
             assert_eq!((Some(e.state), answered), (Some(q.at), Some(e.action)));
             assert!(e.taught && r.decision.is_some());
             if q.pictured {
@@ -412,7 +502,7 @@ mod tests {
         );
         let layout = Layout::classic();
         for q in &pictured {
-            let answered = pi_reading(&q.at, q.answer);
+            let answered = q.answer.and_then(|a| pi_reading(&q.at, a));
             assert_eq!(
                 answered,
                 Some(crate::instruct::oracle_action(&q.at, &layout))
@@ -426,24 +516,93 @@ mod tests {
         let refused = pictured.iter().filter(wrong_basket);
         assert!(refused.clone().count() > 0);
         assert!(refused.into_iter().all(|q| matches!(
-            pi_reading(&q.at, q.answer),
+            q.answer.and_then(|a| pi_reading(&q.at, a)),
             Some(Action::Goto(b)) if q.at.is_basket(b)
         )));
     }
 
-    #[test]
-    fn a_human_is_not_asked_headless() {
-        let h = session(TeacherKind::Human, 20, 52);
-        assert!(h.question(h.state(), &dummy_view()).is_none());
+    /// A person's session taught by hand with the oracle's gestures, its models learned.
+    fn taught_by_hand(budget: u32, seed: u64) -> Session {
+        let mut c = session(TeacherKind::Human, budget, seed).config().clone();
+        c.replays = true;
+        let mut s = Session::new(c);
+        let layout = Layout::classic();
+        while s.phase() == Phase::Train {
+            assert_eq!(s.pose_question(), None, "never while teaching");
+            let state = *s.state();
+            let gesture =
+                crate::instruct::point_at(&state, crate::instruct::oracle_action(&state, &layout));
+            s.instruct(gesture).unwrap();
+        }
+        s.learn_models(&mut |_, _| {}).unwrap();
+        s
     }
 
-    fn dummy_view() -> DecisionView {
-        DecisionView {
-            models: vec![],
-            winner: Controller::Pi,
-            tie: false,
-            vetoed: ActionSet::default(),
+    /// Steps on (learning whenever due) until the robot poses a question, within `steps`.
+    fn until_asked(s: &mut Session, steps: u32) -> Option<Question> {
+        for _ in 0..steps {
+            if let Some(q) = s.pose_question() {
+                return Some(q);
+            }
+            if s.needs_model_learning() {
+                s.learn_models(&mut |_, _| {}).unwrap();
+            }
+            let r = s.step();
+            assert!(
+                r.questions.is_empty(),
+                "a person is asked only by pose_question"
+            );
         }
+        None
+    }
+
+    #[test]
+    fn a_person_is_asked_once_per_budget_and_may_let_the_robot_decide() {
+        let mut s = taught_by_hand(1, 4);
+        let q = until_asked(&mut s, 3000).expect("a question within 3000 steps");
+        assert!(matters(&q.at, q.about) && q.answer.is_none() && !q.pictured);
+        assert_eq!((q.at, s.questions_asked()), (*s.state(), 1));
+        // posed until answered: the same question again, not a second one
+        assert_eq!(s.pose_question(), Some(q));
+        assert_eq!(s.questions_asked(), 1);
+        let taught = s.dataset_sizes().0;
+        let r = s.decline_question();
+        assert_ne!(r.chosen_by, Controller::Teacher);
+        assert_eq!(r.questions, vec![q]);
+        assert_eq!(
+            s.dataset_sizes().0,
+            taught,
+            "a declined question teaches nothing"
+        );
+        let trace = s.current_trace().or_else(|| s.traces().back()).unwrap();
+        assert_eq!(trace.steps.last().unwrap().questions, vec![q]);
+        assert_eq!(s.pending_question(), None);
+        // the budget is spent
+        assert_eq!(until_asked(&mut s, 2000), None);
+    }
+
+    #[test]
+    fn a_persons_answer_is_a_taught_gesture_and_a_refused_one_changes_nothing() {
+        let mut s = taught_by_hand(2, 4);
+        let q = until_asked(&mut s, 3000).expect("a question within 3000 steps");
+        // every question is asked with an object in hand: no Pickup then
+        let pickup = Instruction::Say(crate::instruct::Spoken::Pickup);
+        assert!(s.answer_question(pickup).is_err());
+        assert_eq!(s.pending_question(), Some(q), "still asked");
+        let taught = s.dataset_sizes().0;
+        let r = s.answer_question(q.yes()).unwrap();
+        assert_eq!(
+            (r.before, r.action, r.chosen_by),
+            (q.at, q.about, Controller::Teacher)
+        );
+        assert!(r.decision.is_some());
+        assert_eq!(r.questions[0].answer, Some(q.yes()));
+        let data = s.training_data();
+        assert_eq!(data.pi.len(), taught + 1);
+        let e = &data.pi[taught];
+        assert_eq!((e.state, e.action, e.taught), (q.at, q.about, true));
+        // no question is waiting now
+        assert_eq!(s.answer_question(q.yes()).err(), Some(Refused::NoQuestion));
     }
 
     #[test]

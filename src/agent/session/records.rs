@@ -13,6 +13,9 @@ pub enum Refused {
     /// The spoken word's option is not admissible here.
     #[error("{0} is not possible here")]
     NotPossible(String),
+    /// An answer with no question of the robot's waiting for it.
+    #[error("the robot asked nothing here")]
+    NoQuestion,
 }
 
 /// One CSV row: DESIGN.md's per-episode record (saved without the seed, the session's).

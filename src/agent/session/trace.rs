@@ -4,7 +4,7 @@
 //! and the rewards are not stored: the room's rules are pure (`domain::apply`), so they
 //! are recomputed exactly from the start and the options.
 
-use super::{Controller, DecisionView};
+use super::{Controller, DecisionView, Question};
 use crate::domain::{Action, REWARD_WRONG_DROP, State, apply};
 use crate::instruct::{Instruction, phi_reading};
 
@@ -34,6 +34,8 @@ pub struct TraceStep {
     pub q: Vec<(Action, f64, u32)>,
     /// Which of the session's learned models decided (`Session::models_at`), if any.
     pub models: Option<u32>,
+    /// The robot's questions at this step, with their answers (`StepReport::questions`).
+    pub questions: Vec<Question>,
 }
 
 /// A step replayed: the room before and after it, its reward, and the step as decided.
@@ -88,6 +90,18 @@ impl ReplayStep<'_> {
         }
         if s.decision.as_ref().is_some_and(|d| d.tie) {
             out.push("a tie: the tie rule chose".into());
+        }
+        for q in &s.questions {
+            let whose = match (q.pictured, q.answer) {
+                (true, _) => "kept as a taught example, not executed",
+                (false, Some(_)) => "executed as a taught gesture",
+                (false, None) => "the robot acted on its own decision",
+            };
+            out.push(format!(
+                "the robot asked: {} answer: {} ({whose})",
+                q.text(),
+                q.answer_text()
+            ));
         }
         out
     }
@@ -174,6 +188,7 @@ impl EpisodeTrace {
                 .map(|s| {
                     size_of::<TraceStep>()
                         + s.q.len() * size_of::<(Action, f64, u32)>()
+                        + s.questions.len() * size_of::<Question>()
                         + s.decision.as_ref().map_or(0, view)
                 })
                 .sum::<usize>()

@@ -188,6 +188,7 @@ impl Line<'_> {
             decision: None,
             q: Vec::new(),
             models: None,
+            questions: Vec::new(),
         };
         for field in words {
             let (name, value) = field
