@@ -219,6 +219,11 @@ pub struct TuiArgs {
     /// Let anyone who can reach the address watch, with any key or none.
     #[arg(long, requires = "share")]
     pub share_open: bool,
+    /// Questions the robot may ask you after the teaching, where its models disagree or
+    /// are unsure about a Drop or a Goto to a basket (0 never asks; a loaded session
+    /// takes it too, its count starting afresh).
+    #[arg(long, default_value_t = 0, allow_hyphen_values = true, value_parser = whole::<u32>)]
+    pub ask_budget: u32,
     /// Resume a saved session (a file), or pick one from a folder of saves (`saves`).
     #[arg(long, conflicts_with_all = ["layout", "seed", "train_episodes", "teacher", "confidence"])]
     pub load: Option<PathBuf>,

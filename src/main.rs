@@ -183,6 +183,7 @@ fn tui_command(args: TuiArgs) -> Result<(), Failure> {
         ascii: args.ascii,
         mouse: !args.no_mouse,
         load: args.load,
+        ask_budget: args.ask_budget,
     };
     let Some(listen) = args.share else {
         let farewell =

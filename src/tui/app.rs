@@ -2,8 +2,8 @@
 //! by [`crate::tui::update()`]; read by [`crate::tui::view`].
 
 use crate::agent::{
-    AgentKind, Controller, DecisionView, EpisodeRow, EpisodeTrace, Phase, Session, SessionConfig,
-    StepReport, Why,
+    AgentKind, Controller, DecisionView, EpisodeRow, EpisodeTrace, Phase, Question, Session,
+    SessionConfig, StepReport, Why,
 };
 use crate::domain::{Action, Layout, REWARD_WRONG_DROP, StartMode, State, Thing};
 use crate::instruct::{Instruction, TeacherKind, pi_reading};
@@ -26,6 +26,9 @@ pub struct Options {
     pub mouse: bool,
     /// A session file to resume, or a folder of them to pick from.
     pub load: Option<PathBuf>,
+    /// Questions the robot may ask the person after the teaching (`--ask-budget`; 0
+    /// never asks), for a new session and a loaded one alike.
+    pub ask_budget: u32,
 }
 
 impl Options {
@@ -40,6 +43,7 @@ impl Options {
             ascii: false,
             mouse: true,
             load: None,
+            ask_budget: 0,
         }
     }
 }
@@ -137,6 +141,28 @@ pub enum PlotKind {
     Return,
 }
 
+/// The robot's question on screen, waiting for the person's answer: the run or
+/// fast-forward it stopped goes on once it is answered.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Asked {
+    pub question: Question,
+    /// The person said no (`n`): the robot asks where the carried object goes instead.
+    pub said_no: bool,
+    pub was_running: bool,
+    pub fast_forward: Option<FastForward>,
+}
+
+impl Asked {
+    /// The question as the robot words it now: its own, or after a no, where to point.
+    pub fn text(&self) -> String {
+        if self.said_no {
+            self.question.where_text()
+        } else {
+            self.question.text()
+        }
+    }
+}
+
 /// The last step, as the status line tells it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LastStep {
@@ -201,6 +227,8 @@ pub struct App {
     pub oracle_rest: bool,
     pub speed: usize,
     pub fast_forward: Option<FastForward>,
+    /// The robot's question waiting for the person's answer (`--ask-budget`).
+    pub asked: Option<Asked>,
     pub learning: Option<Learning>,
     pub last: Option<LastStep>,
     /// The arbitration at the current state (cached: computing it runs inference).
@@ -257,6 +285,7 @@ impl App {
         );
         config.train_episodes = options.train_episodes;
         config.teacher = options.teacher;
+        config.ask_budget = options.ask_budget;
         if let Some(c) = options.confidence {
             config.confidence = c;
         }
@@ -280,6 +309,7 @@ impl App {
             oracle_rest: false,
             speed: DEFAULT_SPEED,
             fast_forward: None,
+            asked: None,
             learning: None,
             last: None,
             decision: None,
@@ -315,8 +345,10 @@ impl App {
         app
     }
 
-    /// Swaps in a loaded session, keeping the screen's settings and where it autosaves.
-    pub fn load(&mut self, session: Session, path: PathBuf) {
+    /// Swaps in a loaded session, keeping the screen's settings (the questions the robot
+    /// may ask among them) and where it autosaves.
+    pub fn load(&mut self, mut session: Session, path: PathBuf) {
+        session.set_ask_budget(self.session.config().ask_budget);
         let ascii = self.theme.ascii;
         let autosave = std::mem::take(&mut self.autosave);
         *self = App::resume(session, ascii, Some(path));
@@ -403,6 +435,11 @@ impl App {
     /// The thing under the pointer.
     pub fn pointed_thing(&self) -> Option<Thing> {
         thing_at(self.session.state(), self.pointer)
+    }
+
+    /// A person is asked, and may point to answer.
+    pub fn pointing(&self) -> bool {
+        self.asked.is_some() && self.held.is_none()
     }
 
     /// What Enter would do now: the pi reading of pointing at the thing under the pointer.

@@ -57,6 +57,12 @@ pub enum Command {
     Replay(ReplayMove),
     /// `w`: why the decision goes as it does (in replay: the step's).
     Why,
+    /// `y` to the robot's question: the option it asked about, as a taught gesture.
+    Yes,
+    /// `n` to the robot's question: it asks where the carried object goes instead.
+    No,
+    /// Esc at the robot's question: the robot acts on its own decision.
+    LetItDecide,
 }
 
 /// Where a replay goes.
@@ -68,12 +74,14 @@ pub enum ReplayMove {
     Last,
 }
 
-/// The meaning of a key in this mode, with this overlay open.
+/// The meaning of a key in this mode, with this overlay open; `asked` while the robot's
+/// question waits for an answer (`y`, `n`, Esc, or pointing with the arrows and Enter).
 pub fn command(
     key: KeyEvent,
     mode: Mode,
     automatic: bool,
     overlay: Option<&Overlay>,
+    asked: bool,
 ) -> Option<Command> {
     use Command as C;
     if key.kind == KeyEventKind::Release {
@@ -85,6 +93,19 @@ pub fn command(
     }
     if let Some(meaning) = overlay.and_then(|o| modal_command(o, key.code)) {
         return meaning;
+    }
+    if asked && overlay.is_none() {
+        match key.code {
+            KeyCode::Char('y') => return Some(C::Yes),
+            KeyCode::Char('n') => return Some(C::No),
+            KeyCode::Esc => return Some(C::LetItDecide),
+            KeyCode::Enter => return Some(C::Point),
+            KeyCode::Up => return Some(C::Move(Dir::Up)),
+            KeyCode::Down => return Some(C::Move(Dir::Down)),
+            KeyCode::Left => return Some(C::Move(Dir::Left)),
+            KeyCode::Right => return Some(C::Move(Dir::Right)),
+            _ => {}
+        }
     }
     match key.code {
         KeyCode::Char('q') => return Some(C::Quit),
@@ -200,6 +221,36 @@ fn modal_command(overlay: &Overlay, code: KeyCode) -> Option<Option<Command>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The meaning of a key with no question of the robot's waiting.
+    fn command(
+        key: KeyEvent,
+        mode: Mode,
+        automatic: bool,
+        overlay: Option<&Overlay>,
+    ) -> Option<Command> {
+        super::command(key, mode, automatic, overlay, false)
+    }
+
+    #[test]
+    fn tui_keys_answer_the_robots_question() {
+        let asked =
+            |c, overlay| super::command(KeyEvent::from(c), Mode::Watch, false, overlay, true);
+        assert_eq!(asked(KeyCode::Char('y'), None), Some(Command::Yes));
+        assert_eq!(asked(KeyCode::Char('n'), None), Some(Command::No));
+        assert_eq!(asked(KeyCode::Esc, None), Some(Command::LetItDecide));
+        assert_eq!(asked(KeyCode::Enter, None), Some(Command::Point));
+        assert_eq!(asked(KeyCode::Up, None), Some(Command::Move(Dir::Up)));
+        assert_eq!(asked(KeyCode::Char('q'), None), Some(Command::Quit));
+        // a window open over the question takes its keys: Esc closes it
+        assert_eq!(
+            asked(KeyCode::Esc, Some(&Overlay::Why)),
+            Some(Command::Back)
+        );
+        // without a question, y and n mean nothing after the training
+        let k = KeyEvent::from(KeyCode::Char('y'));
+        assert_eq!(command(k, Mode::Watch, false, None), None);
+    }
 
     #[test]
     fn tui_keys_mean_what_the_mode_says() {

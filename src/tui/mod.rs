@@ -361,7 +361,8 @@ pub fn start(
     };
     if !path.is_dir() {
         autosaves::summary(&path)?;
-        let session = crate::save::load(&path)?;
+        let mut session = crate::save::load(&path)?;
+        session.set_ask_budget(options.ask_budget);
         let mut app = App::resume(session, options.ascii, Some(path));
         app.autosave = autosaves::reserve(autosaves, now);
         app.autosave_in_loaded();

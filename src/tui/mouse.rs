@@ -57,15 +57,16 @@ pub fn commands(app: &App, event: MouseEvent, screen: Rect) -> Vec<Command> {
     }
 }
 
-/// A left click: over the room while a person teaches, at a thing to aim at or point at;
-/// over a window that only shows (the help, the formulas, `w`), it closes it.
+/// A left click: over the room while a person teaches or is asked, at a thing to aim at
+/// or point at; over a window that only shows (the help, the formulas, `w`), it closes it.
 fn click(app: &App, event: MouseEvent, screen: Rect) -> Vec<Command> {
     match &app.overlay {
         Some(Overlay::Help | Overlay::Formulas | Overlay::Why) => return vec![Command::Back],
         Some(_) => return Vec::new(),
         None => {}
     }
-    if app.mode() != Mode::Teach || app.automatic_teacher() {
+    let teaching = app.mode() == Mode::Teach && !app.automatic_teacher();
+    if !teaching && !app.pointing() {
         return Vec::new();
     }
     match crate::tui::view::position_at(app, screen, event.column, event.row) {

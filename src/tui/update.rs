@@ -4,10 +4,11 @@
 //! never touches the terminal nor a file itself.
 
 use crate::agent::{Controller, Phase, Session, StepReport};
+use crate::instruct::TeacherKind;
 use crate::instruct::{Instruction, LearningJob, Models};
 use crate::mln::MlnError;
 use crate::tui::app::{
-    App, FAST_FORWARD, FastForward, Learning, Mode, Overlay, SPEEDS, TEACH_MORE, Tab, count,
+    App, Asked, FAST_FORWARD, FastForward, Learning, Mode, Overlay, SPEEDS, TEACH_MORE, Tab, count,
     per_second,
 };
 use crate::tui::geometry::{Dir, neighbour};
@@ -77,10 +78,15 @@ pub fn update(app: &mut App, msg: Msg) -> Vec<Effect> {
             // every key clears the last message: what it does says something new
             app.message.clear();
             let automatic = app.automatic_teacher();
-            match command(key, app.mode(), automatic, app.overlay.as_ref()) {
+            let asked = app.asked.is_some();
+            match command(key, app.mode(), automatic, app.overlay.as_ref(), asked) {
                 Some(c) => effects.extend(apply(app, c)),
                 None if app.mode() == Mode::Learn => {
                     app.message = "the models are being learned: a moment (q quits)".into();
+                }
+                None if asked => {
+                    let name = key.code.to_string();
+                    app.message = format!("{} does nothing here: {WAITING}", name.escape_debug());
                 }
                 None => {
                     let name = key.code.to_string();
@@ -146,8 +152,36 @@ pub fn update(app: &mut App, msg: Msg) -> Vec<Effect> {
     if app.stale {
         app.refresh_decision();
     }
+    if app.message.is_empty()
+        && let Some(asked) = &app.asked
+    {
+        app.message = prompt(asked);
+    }
     effects.extend(autosave(app));
     effects
+}
+
+/// What the robot waits for while its question is on screen.
+const WAITING: &str = "the robot waits for your answer: y, n, point at a thing, or Esc";
+
+/// The robot's question in the message line, with the keys that answer it.
+fn prompt(asked: &Asked) -> String {
+    if asked.said_no {
+        format!(
+            "the robot asks: {} (arrows and Enter, or a click; Esc: let it decide)",
+            asked.text()
+        )
+    } else {
+        let q = &asked.question;
+        let yes = match q.about {
+            crate::domain::Action::Drop => "yes".to_string(),
+            a => a.describe(&q.at),
+        };
+        format!(
+            "the robot asks: {} (y {yes}, n no, or point; Esc: let it decide)",
+            asked.text()
+        )
+    }
 }
 
 /// The autosave, at every episode end (after a fast-forward, at its end) and on quit, when
@@ -459,6 +493,24 @@ fn toggle(app: &mut App, o: Overlay) {
 fn act(app: &mut App, c: Command) {
     use Command as C;
     match c {
+        C::Step | C::FinishEpisode | C::RunPause | C::FastForward if app.asked.is_some() => {
+            app.message = WAITING.into();
+        }
+        C::Yes => {
+            if let Some(asked) = &app.asked {
+                let yes = asked.question.yes();
+                answer(app, yes);
+            }
+        }
+        C::No => {
+            if let Some(asked) = &mut app.asked {
+                asked.said_no = true;
+            }
+        }
+        C::LetItDecide => {
+            let r = app.session.decline_question();
+            answered(app, &r);
+        }
         C::Move(dir) => move_pointer(app, dir),
         C::Aim(position) => app.pointer = position,
         C::Point => match app.pointed_thing() {
@@ -526,6 +578,9 @@ fn finish_episode(app: &mut App) {
             break;
         }
         one_step(app);
+        if app.asked.is_some() {
+            break;
+        }
     }
 }
 
@@ -543,9 +598,11 @@ fn fast_forward(app: &mut App) {
 }
 
 /// Back to teaching for [`TEACH_MORE`] episodes; the models are learned again after them.
+/// A question of the robot's waiting is dropped: the teaching answers it better.
 fn teach_more(app: &mut App) {
     app.running = false;
     app.fast_forward = None;
+    app.asked = None;
     app.session.teach_more(TEACH_MORE);
     app.stale = true;
     app.running = app.automatic_teacher();
@@ -554,12 +611,84 @@ fn teach_more(app: &mut App) {
     );
 }
 
-/// A teacher's gesture; a refused one changes nothing and says why.
+/// A teacher's gesture, or the answer to the robot's question; a refused one changes
+/// nothing and says why.
 fn instruct(app: &mut App, i: Instruction) {
+    if app.asked.is_some() {
+        return answer(app, i);
+    }
     match app.session.instruct(i) {
         Ok(r) => after_step(app, &r),
         Err(e) => app.message = e.to_string(),
     }
+}
+
+/// The person's gesture answers the robot's question (`y` is the gesture whose reading is
+/// the option asked about). After a no, that option is refused: the person said it is
+/// wrong.
+fn answer(app: &mut App, i: Instruction) {
+    let Some(asked) = &app.asked else { return };
+    let q = asked.question;
+    if asked.said_no && crate::instruct::pi_reading(&q.at, i) == Some(q.about) {
+        app.message = format!(
+            "you said no to {}: point elsewhere, or y after all",
+            q.about.describe(&q.at)
+        );
+        return;
+    }
+    match app.session.answer_question(i) {
+        Ok(r) => answered(app, &r),
+        Err(e) => app.message = e.to_string(),
+    }
+}
+
+/// The robot's question answered (or left to it) by step `r`: the run or fast-forward it
+/// stopped goes on, and the message says what was answered.
+fn answered(app: &mut App, r: &StepReport) {
+    let asked = app.asked.take();
+    if let Some(a) = &asked {
+        app.running = a.was_running;
+        app.fast_forward = a.fast_forward;
+    }
+    after_step(app, r);
+    if let (Some(a), Some(q), None) = (&asked, r.questions.first(), &r.finished) {
+        app.message = format!(
+            "answered \"{}\": {}; the robot did {}",
+            a.text(),
+            q.answer_text(),
+            r.action.describe(&r.before)
+        );
+    }
+}
+
+/// Before the robot acts alone, a person may be asked (`--ask-budget`): the robot's
+/// question at the current state goes on screen, the run or fast-forward pausing until it
+/// is answered, the pointer on the thing asked about (Enter there says yes). True while a
+/// question waits, when the robot must not act.
+fn pose(app: &mut App) -> bool {
+    if app.asked.is_some() {
+        return true;
+    }
+    if app.session.teacher() != TeacherKind::Human || app.mode() != Mode::Watch {
+        return false;
+    }
+    let Some(question) = app.session.pose_question() else {
+        return false;
+    };
+    app.asked = Some(Asked {
+        question,
+        said_no: false,
+        was_running: app.running,
+        fast_forward: app.fast_forward.take(),
+    });
+    app.running = false;
+    app.let_go();
+    if let Instruction::Point(t) = question.yes() {
+        app.pointer = question.at.position(t);
+    }
+    app.message.clear();
+    app.stale = true;
+    true
 }
 
 /// One decision of whoever decides now: the oracle (after `o`), the session's automatic
@@ -574,6 +703,7 @@ fn one_step(app: &mut App) {
             let action = crate::instruct::oracle_action(&state, app.session.layout());
             instruct(app, crate::instruct::point_at(&state, action));
         }
+        Mode::Watch if pose(app) => {}
         _ => {
             let r = app.session.step();
             after_step(app, &r);
@@ -603,6 +733,10 @@ fn tick(app: &mut App) {
         while ff.done < ff.total && app.mode() == Mode::Watch {
             let episode = app.session.episode();
             while app.session.episode() == episode && app.mode() == Mode::Watch {
+                app.fast_forward = Some(ff);
+                if pose(app) {
+                    return;
+                }
                 let r = app.session.step();
                 app.record(&r);
             }
@@ -628,7 +762,7 @@ fn tick(app: &mut App) {
             return;
         }
         for _ in 0..app.steps_per_tick() {
-            if app.mode() != mode {
+            if app.mode() != mode || app.asked.is_some() {
                 break;
             }
             one_step(app);
@@ -636,5 +770,7 @@ fn tick(app: &mut App) {
     }
 }
 
+#[cfg(test)]
+pub(crate) mod asking_tests;
 #[cfg(test)]
 mod tests;

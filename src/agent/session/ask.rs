@@ -88,6 +88,43 @@ impl Question {
         }
     }
 
+    /// Why the robot is in doubt about the option asked, in the decision `view` at the
+    /// state asked about: the models that propose otherwise, or the winner's probability
+    /// of it below `ASK_BELOW`.
+    pub fn doubt(&self, view: &DecisionView) -> String {
+        let state = &self.at;
+        let about = self.about.describe(state);
+        let p = |m: &ModelView| {
+            (m.distribution.iter())
+                .find(|(a, _)| *a == self.about)
+                .map_or(0.0, |(_, p)| *p)
+        };
+        let others: Vec<String> = (view.models.iter())
+            .filter(|m| m.confidence > 0.0 && m.proposal != self.about)
+            .map(|m| format!("{} proposes {}", m.controller, m.proposal.describe(state)))
+            .collect();
+        let Some(winner) = view.models.iter().find(|m| m.controller == view.winner) else {
+            return format!("no model decides {about} here");
+        };
+        if others.is_empty() {
+            format!(
+                "{} proposes {about} at only {:.3} (below {ASK_BELOW})",
+                winner.controller,
+                p(winner)
+            )
+        } else {
+            let backers: Vec<String> = (view.models.iter())
+                .filter(|m| m.proposal == self.about)
+                .map(|m| format!("{} at {:.3}", m.controller, p(m)))
+                .collect();
+            format!(
+                "{about} is proposed by {}, but {}",
+                backers.join(" and "),
+                others.join(" and ")
+            )
+        }
+    }
+
     /// The gesture that says yes: the one whose pi reading is the option asked about
     /// (pointing at the basket of a Goto, at the robot's own place for a Drop).
     pub fn yes(&self) -> Instruction {

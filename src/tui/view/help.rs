@@ -70,6 +70,18 @@ pub const KEYS: &[(&str, &[(&str, &str)])] = &[
         ],
     ),
     (
+        "The robot asks (--ask-budget N)",
+        &[
+            ("y", "yes: the option asked about, as your gesture"),
+            ("n", "no: then point where the object goes"),
+            (
+                "Enter",
+                "point at the thing under the pointer (or click it)",
+            ),
+            ("Esc", "let the robot decide (the question still counts)"),
+        ],
+    ),
+    (
         "Always",
         &[
             ("?", "this help (arrows scroll)"),

@@ -197,10 +197,24 @@ fn room_panel(app: &App, area: Rect, buf: &mut Buffer) {
 
 fn room_block(app: &App, area: Rect) -> Block<'static> {
     let theme = &app.theme;
-    let block = theme.panel(format!(" Room: {} ", app.session.layout().name));
-    let block = match &app.held {
-        Some(_) => block.title(Line::styled(" episode over: a key goes on ", theme.key())),
-        None => block,
+    let name = format!(" Room: {} ", app.session.layout().name);
+    // the question beside the room's name, in the words that fit the border
+    let room_for_question = usize::from(area.width).saturating_sub(name.chars().count() + 3);
+    let block = theme.panel(name);
+    let block = match (&app.held, &app.asked) {
+        (Some(_), _) => block.title(Line::styled(" episode over: a key goes on ", theme.key())),
+        (None, Some(asked)) => {
+            let text = asked.text();
+            let forms = [
+                format!(" The robot asks: {text} "),
+                format!(" asks: {text} "),
+            ];
+            block.title(Line::styled(
+                fitting(room_for_question, &forms),
+                theme.key().add_modifier(Modifier::REVERSED),
+            ))
+        }
+        (None, None) => block,
     };
     if app.mode() == Mode::Watch {
         block
@@ -215,7 +229,7 @@ pub(crate) fn room_view(app: &App) -> room::RoomView<'_> {
     room::RoomView {
         state: app.room(),
         layout: app.session.layout(),
-        pointer: teaching.then_some(app.pointer),
+        pointer: (teaching || app.pointing()).then_some(app.pointer),
         theme: &app.theme,
     }
 }

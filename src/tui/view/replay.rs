@@ -282,10 +282,23 @@ impl Widget for WhyPanel<'_> {
         let t = &self.app.theme;
         let inner = framed(area, buf, "Why (w or Esc closes)", t);
         let width = usize::from(inner.width.max(1));
-        let lines: Vec<Line> = match &self.app.why {
-            Some(w) => why_lines(w, width).into_iter().map(Line::raw).collect(),
-            None => vec![Line::raw("No decision to explain here.")],
-        };
+        let mut lines: Vec<Line> = Vec::new();
+        if let (Some(asked), Some(view)) = (&self.app.asked, &self.app.decision) {
+            let q = &asked.question;
+            let text = format!("The robot asks: {}", asked.text());
+            lines.extend(
+                wrap(&text, width)
+                    .into_iter()
+                    .map(|l| Line::styled(l, t.key())),
+            );
+            let doubt = format!("In doubt: {}.", q.doubt(view));
+            lines.extend(wrap(&doubt, width).into_iter().map(Line::raw));
+            lines.push(Line::raw(""));
+        }
+        match &self.app.why {
+            Some(w) => lines.extend(why_lines(w, width).into_iter().map(Line::raw)),
+            None => lines.push(Line::raw("No decision to explain here.")),
+        }
         Paragraph::new(lines).render(inner, buf);
     }
 }

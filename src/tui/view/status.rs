@@ -240,6 +240,25 @@ const COMPACT_TEACH_KEYS: [(&str, &str); 8] = [
     ("?", "help"),
     ("q", "quit"),
 ];
+/// The keys that answer the robot's question.
+const ASKED_KEYS: [(&str, &str); 7] = [
+    ("y", "yes"),
+    ("n", "no"),
+    ("Esc", "robot decides"),
+    ("Ent", "point"),
+    ("arrows", "move"),
+    ("?", "help"),
+    ("q", "quit"),
+];
+const ASKED_KEYS_WIDE: [(&str, &str); 7] = [
+    ("y", "yes, do it"),
+    ("n", "no, I point"),
+    ("Esc", "let the robot decide"),
+    ("Enter", "point"),
+    ("arrows", "move"),
+    ("?", "help"),
+    ("q", "quit"),
+];
 /// The same keys in shorter words, for the narrowest terminals.
 const NARROW_TEACH_KEYS: [(&str, &str); 8] = [
     ("arrows", "move"),
@@ -267,6 +286,24 @@ pub fn hint_line(app: &App, width: u16) -> Line<'static> {
             })
             .collect()
     };
+    if let Some(asked) = &app.asked {
+        // y names the option it takes when the question does not (a Goto's basket)
+        let q = &asked.question;
+        let yes = match q.about {
+            crate::domain::Action::Drop => None,
+            a => Some(a.describe(&q.at)),
+        };
+        let mut keys = if width < 100 {
+            ASKED_KEYS
+        } else {
+            ASKED_KEYS_WIDE
+        }
+        .to_vec();
+        if let Some(yes) = &yes {
+            keys[0].1 = yes;
+        }
+        return key_spans(t, &fit(&keys, width), " ");
+    }
     if width < 100 && app.mode() == Mode::Watch {
         return key_spans(t, &fit(&r(&COMPACT_WATCH_KEYS), width), " ");
     }

@@ -225,6 +225,27 @@ fn tui_help_fits_60x18_and_scrolls_to_its_end() {
 }
 
 #[test]
+fn tui_snapshot_the_robot_asks() {
+    let mut app = crate::tui::update::asking_tests::asked();
+    app.theme = Theme {
+        depth: Depth::Ansi16,
+        ascii: false,
+    };
+    let text = app.asked.as_ref().unwrap().text();
+    for (w, h) in [(80, 24), (60, 18)] {
+        let s = screen(&app, w, h);
+        assert!(s.contains(&format!("asks: {text}")), "{w}x{h}:\n{s}");
+        assert!(s.contains("y ") && s.contains("Esc"), "{w}x{h}:\n{s}");
+    }
+    insta::assert_snapshot!("asked_80x24", screen(&app, 80, 24));
+    // w: the question and why the robot is in doubt, above the reasons
+    key(&mut app, KeyCode::Char('w'));
+    let s = screen(&app, 80, 24);
+    assert!(s.contains("In doubt: "), "{s}");
+    insta::assert_snapshot!("asked_why_80x24", s);
+}
+
+#[test]
 fn tui_snapshot_help_overlay() {
     let mut app = teaching(false);
     key(&mut app, KeyCode::Char('?'));
