@@ -98,7 +98,7 @@ impl ReplayStep<'_> {
                 (false, None) => "the robot acted on its own decision",
             };
             out.push(format!(
-                "the robot asked: {} answer: {} ({whose})",
+                "the robot asked \"{}\"; answer: {} ({whose})",
                 q.text(),
                 q.answer_text()
             ));

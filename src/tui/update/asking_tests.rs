@@ -166,3 +166,36 @@ fn tui_with_no_budget_the_robot_never_asks() {
     assert_eq!(step_until_asked(&mut app, 1500), None);
     assert_eq!(app.session.questions_asked(), 0);
 }
+
+#[test]
+fn tui_the_replay_shows_the_question_and_its_answer() {
+    let mut app = asked();
+    let q = app.asked.as_ref().unwrap().question;
+    let episode = app.session.episode();
+    let k = app.session.steps_in_episode();
+    key(&mut app, KeyCode::Char('y'));
+    // the episode to its end (Enter), then its replay at the step asked
+    while app.session.episode() == episode {
+        app.held = None;
+        key(&mut app, KeyCode::Enter);
+    }
+    key(&mut app, KeyCode::Char('h'));
+    key(&mut app, KeyCode::Enter);
+    for _ in 0..k {
+        key(&mut app, KeyCode::Right);
+    }
+    let area = Rect::new(0, 0, 120, 40);
+    let mut buf = ratatui::buffer::Buffer::empty(area);
+    crate::tui::view::render(&app, area, &mut buf);
+    let screen = crate::tui::view::buffer_text(&buf);
+    let line = format!(
+        "the robot asked \"{}\"; answer: {}",
+        q.text(),
+        Question {
+            answer: Some(q.yes()),
+            ..q
+        }
+        .answer_text()
+    );
+    assert!(screen.contains(&line), "`{line}` not on screen:\n{screen}");
+}
