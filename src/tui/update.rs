@@ -4,16 +4,16 @@
 //! never touches the terminal nor a file itself.
 
 use crate::agent::{Controller, Phase, Session, StepReport};
-use crate::instruct::TeacherKind;
 use crate::instruct::{Instruction, LearningJob, Models};
 use crate::mln::MlnError;
 use crate::tui::app::{
-    App, Asked, FAST_FORWARD, FastForward, Learning, Mode, Overlay, SPEEDS, TEACH_MORE, Tab, count,
+    App, FAST_FORWARD, FastForward, Learning, Mode, Overlay, SPEEDS, TEACH_MORE, Tab, count,
     per_second,
 };
 use crate::tui::geometry::{Dir, neighbour};
 use crate::tui::keys::{Command, ReplayMove, command};
 use crate::tui::save_prompt;
+use asking::{WAITING, answer, answered, pose, prompt};
 use ratatui::crossterm::event::{KeyEvent, MouseEvent};
 use ratatui::layout::Rect;
 use std::path::PathBuf;
@@ -159,29 +159,6 @@ pub fn update(app: &mut App, msg: Msg) -> Vec<Effect> {
     }
     effects.extend(autosave(app));
     effects
-}
-
-/// What the robot waits for while its question is on screen.
-const WAITING: &str = "the robot waits for your answer: y, n, point at a thing, or Esc";
-
-/// The robot's question in the message line, with the keys that answer it.
-fn prompt(asked: &Asked) -> String {
-    if asked.said_no {
-        format!(
-            "the robot asks: {} (arrows and Enter, or a click; Esc: let it decide)",
-            asked.text()
-        )
-    } else {
-        let q = &asked.question;
-        let yes = match q.about {
-            crate::domain::Action::Drop => "yes".to_string(),
-            a => a.describe(&q.at),
-        };
-        format!(
-            "the robot asks: {} (y {yes}, n no, or point; Esc: let it decide)",
-            asked.text()
-        )
-    }
 }
 
 /// The autosave, at every episode end (after a fast-forward, at its end) and on quit, when
@@ -623,74 +600,6 @@ fn instruct(app: &mut App, i: Instruction) {
     }
 }
 
-/// The person's gesture answers the robot's question (`y` is the gesture whose reading is
-/// the option asked about). After a no, that option is refused: the person said it is
-/// wrong.
-fn answer(app: &mut App, i: Instruction) {
-    let Some(asked) = &app.asked else { return };
-    let q = asked.question;
-    if asked.said_no && crate::instruct::pi_reading(&q.at, i) == Some(q.about) {
-        app.message = format!(
-            "you said no to {}: point elsewhere, or y after all",
-            q.about.describe(&q.at)
-        );
-        return;
-    }
-    match app.session.answer_question(i) {
-        Ok(r) => answered(app, &r),
-        Err(e) => app.message = e.to_string(),
-    }
-}
-
-/// The robot's question answered (or left to it) by step `r`: the run or fast-forward it
-/// stopped goes on, and the message says what was answered.
-fn answered(app: &mut App, r: &StepReport) {
-    let asked = app.asked.take();
-    if let Some(a) = &asked {
-        app.running = a.was_running;
-        app.fast_forward = a.fast_forward;
-    }
-    after_step(app, r);
-    if let (Some(a), Some(q), None) = (&asked, r.questions.first(), &r.finished) {
-        app.message = format!(
-            "answered \"{}\": {}; the robot did {}",
-            a.text(),
-            q.answer_text(),
-            r.action.describe(&r.before)
-        );
-    }
-}
-
-/// Before the robot acts alone, a person may be asked (`--ask-budget`): the robot's
-/// question at the current state goes on screen, the run or fast-forward pausing until it
-/// is answered, the pointer on the thing asked about (Enter there says yes). True while a
-/// question waits, when the robot must not act.
-fn pose(app: &mut App) -> bool {
-    if app.asked.is_some() {
-        return true;
-    }
-    if app.session.teacher() != TeacherKind::Human || app.mode() != Mode::Watch {
-        return false;
-    }
-    let Some(question) = app.session.pose_question() else {
-        return false;
-    };
-    app.asked = Some(Asked {
-        question,
-        said_no: false,
-        was_running: app.running,
-        fast_forward: app.fast_forward.take(),
-    });
-    app.running = false;
-    app.let_go();
-    if let Instruction::Point(t) = question.yes() {
-        app.pointer = question.at.position(t);
-    }
-    app.message.clear();
-    app.stale = true;
-    true
-}
-
 /// One decision of whoever decides now: the oracle (after `o`), the session's automatic
 /// teacher or Q during training, the arbitration after.
 fn one_step(app: &mut App) {
@@ -770,6 +679,7 @@ fn tick(app: &mut App) {
     }
 }
 
+mod asking;
 #[cfg(test)]
 pub(crate) mod asking_tests;
 #[cfg(test)]
