@@ -8,7 +8,8 @@
 //! pane) and under LC_ALL=C (only ASCII), every thing and the carried object whole, and
 //! the terminal restored on quit. And the mouse: a training episode taught by clicks (the
 //! SGR bytes a terminal sends), then SIGTERM, after which the terminal is restored with
-//! its mouse reports off.
+//! its mouse reports off. And the robot's question (`--ask-budget 1`): it stops the robot
+//! on screen, and Esc lets the robot decide.
 // Test code: an unwrap that fails is a failed test, with its message.
 #![allow(clippy::unwrap_used)]
 
@@ -701,4 +702,28 @@ fn tui_e2e_clicks_teach_an_episode_and_sigterm_stops_the_mouse() {
     assert!(s.contains("EXIT=143"), "{s}");
     assert_eq!(mouse_flags(&t), "0 1 0 0", "the terminal restored:\n{s}");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn tui_e2e_the_robot_asks_and_a_person_lets_it_decide() {
+    let Some((t, _dir)) = app_in_tmux("e2e-ask", "--ask-budget 1", false) else {
+        return;
+    };
+    train_fast(&t, true);
+    // Enter finishes episodes until the robot stops at its question
+    let asked = t.press_until("Enter", "the robot's question", |s| s.contains("asks:"));
+    assert!(
+        asked.contains("y ") && asked.contains("Esc") && asked.contains("n no"),
+        "{asked}"
+    );
+    t.keys(&["n"]);
+    t.wait_for("where to point", |s| s.contains("point where"));
+    t.keys(&["Escape"]);
+    let after = t.wait_for("the answer", |s| s.contains("answered"));
+    assert!(
+        after.contains("let it decide") && !after.contains("asks:"),
+        "{after}"
+    );
+    let end = quit(&t);
+    assert!(end.contains("EXIT=0"), "{end}");
 }
