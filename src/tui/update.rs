@@ -13,6 +13,7 @@ use crate::tui::app::{
 use crate::tui::geometry::{Dir, neighbour};
 use crate::tui::keys::{Command, ReplayMove, command};
 use crate::tui::save_prompt;
+use asking::{WAITING, answer, answered, pose, prompt};
 use ratatui::crossterm::event::{KeyEvent, MouseEvent};
 use ratatui::layout::Rect;
 use std::path::PathBuf;
@@ -77,10 +78,15 @@ pub fn update(app: &mut App, msg: Msg) -> Vec<Effect> {
             // every key clears the last message: what it does says something new
             app.message.clear();
             let automatic = app.automatic_teacher();
-            match command(key, app.mode(), automatic, app.overlay.as_ref()) {
+            let asked = app.asked.is_some();
+            match command(key, app.mode(), automatic, app.overlay.as_ref(), asked) {
                 Some(c) => effects.extend(apply(app, c)),
                 None if app.mode() == Mode::Learn => {
                     app.message = "the models are being learned: a moment (q quits)".into();
+                }
+                None if asked => {
+                    let name = key.code.to_string();
+                    app.message = format!("{} does nothing here: {WAITING}", name.escape_debug());
                 }
                 None => {
                     let name = key.code.to_string();
@@ -145,6 +151,11 @@ pub fn update(app: &mut App, msg: Msg) -> Vec<Effect> {
     effects.extend(start_learning(app));
     if app.stale {
         app.refresh_decision();
+    }
+    if app.message.is_empty()
+        && let Some(asked) = &app.asked
+    {
+        app.message = prompt(asked);
     }
     effects.extend(autosave(app));
     effects
@@ -459,6 +470,24 @@ fn toggle(app: &mut App, o: Overlay) {
 fn act(app: &mut App, c: Command) {
     use Command as C;
     match c {
+        C::Step | C::FinishEpisode | C::RunPause | C::FastForward if app.asked.is_some() => {
+            app.message = WAITING.into();
+        }
+        C::Yes => {
+            if let Some(asked) = &app.asked {
+                let yes = asked.question.yes();
+                answer(app, yes);
+            }
+        }
+        C::No => {
+            if let Some(asked) = &mut app.asked {
+                asked.said_no = true;
+            }
+        }
+        C::LetItDecide => {
+            let r = app.session.decline_question();
+            answered(app, &r);
+        }
         C::Move(dir) => move_pointer(app, dir),
         C::Aim(position) => app.pointer = position,
         C::Point => match app.pointed_thing() {
@@ -526,6 +555,9 @@ fn finish_episode(app: &mut App) {
             break;
         }
         one_step(app);
+        if app.asked.is_some() {
+            break;
+        }
     }
 }
 
@@ -543,9 +575,11 @@ fn fast_forward(app: &mut App) {
 }
 
 /// Back to teaching for [`TEACH_MORE`] episodes; the models are learned again after them.
+/// A question of the robot's waiting is dropped: the teaching answers it better.
 fn teach_more(app: &mut App) {
     app.running = false;
     app.fast_forward = None;
+    app.asked = None;
     app.session.teach_more(TEACH_MORE);
     app.stale = true;
     app.running = app.automatic_teacher();
@@ -554,8 +588,12 @@ fn teach_more(app: &mut App) {
     );
 }
 
-/// A teacher's gesture; a refused one changes nothing and says why.
+/// A teacher's gesture, or the answer to the robot's question; a refused one changes
+/// nothing and says why.
 fn instruct(app: &mut App, i: Instruction) {
+    if app.asked.is_some() {
+        return answer(app, i);
+    }
     match app.session.instruct(i) {
         Ok(r) => after_step(app, &r),
         Err(e) => app.message = e.to_string(),
@@ -574,6 +612,7 @@ fn one_step(app: &mut App) {
             let action = crate::instruct::oracle_action(&state, app.session.layout());
             instruct(app, crate::instruct::point_at(&state, action));
         }
+        Mode::Watch if pose(app) => {}
         _ => {
             let r = app.session.step();
             after_step(app, &r);
@@ -603,6 +642,10 @@ fn tick(app: &mut App) {
         while ff.done < ff.total && app.mode() == Mode::Watch {
             let episode = app.session.episode();
             while app.session.episode() == episode && app.mode() == Mode::Watch {
+                app.fast_forward = Some(ff);
+                if pose(app) {
+                    return;
+                }
                 let r = app.session.step();
                 app.record(&r);
             }
@@ -628,7 +671,7 @@ fn tick(app: &mut App) {
             return;
         }
         for _ in 0..app.steps_per_tick() {
-            if app.mode() != mode {
+            if app.mode() != mode || app.asked.is_some() {
                 break;
             }
             one_step(app);
@@ -636,5 +679,8 @@ fn tick(app: &mut App) {
     }
 }
 
+mod asking;
+#[cfg(test)]
+pub(crate) mod asking_tests;
 #[cfg(test)]
 mod tests;
