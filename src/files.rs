@@ -94,7 +94,9 @@ pub fn read_bounded(path: &Path, max: u64) -> Result<Vec<u8>, FileError> {
     if !meta.is_file() {
         return Err(FileError::NotRegularInput(Kind::of(meta.file_type())));
     }
-    let mut bytes = Vec::new();
+    // room for the file's size as it stands, so that a text of 77 MiB does not grow into
+    // a buffer of 128 MiB; a file that grows while it is read still ends at `max`
+    let mut bytes = Vec::with_capacity(usize::try_from(meta.len().min(max + 1)).unwrap_or(0));
     std::fs::File::open(path)?
         .take(max + 1)
         .read_to_end(&mut bytes)?;
@@ -192,13 +194,23 @@ pub fn same_file(a: &Path, b: &Path) -> bool {
 /// so a crash leaves either the old file or the new one, never a torn one. Only a new path
 /// or a regular file is replaced (checked again just before the rename).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
-    write_atomic_mode(path, bytes, None)
+    write_atomic_mode(path, None, |out| out.write_all(bytes))
+}
+
+/// [`write_atomic`] of the bytes `write` writes (through a buffer) into the temporary
+/// file, so that a long text need never be held whole: when `write` fails, nothing is
+/// renamed and the temporary file is removed.
+pub fn write_atomic_with(
+    path: &Path,
+    write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> Result<(), FileError> {
+    write_atomic_mode(path, None, write)
 }
 
 /// [`write_atomic`] for a secret (a host key): the file is readable by its owner only
 /// (mode 0600) from its first byte.
 pub fn write_private(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
-    write_atomic_mode(path, bytes, Some(0o600))
+    write_atomic_mode(path, Some(0o600), |out| out.write_all(bytes))
 }
 
 /// A lock per temporary file: two threads of this process writing one file (two SSH
@@ -215,7 +227,11 @@ fn lock_for(tmp: &Path) -> std::sync::Arc<std::sync::Mutex<()>> {
     Arc::clone(locks.entry(tmp.to_path_buf()).or_default())
 }
 
-fn write_atomic_mode(path: &Path, bytes: &[u8], mode: Option<u32>) -> Result<(), FileError> {
+fn write_atomic_mode(
+    path: &Path,
+    mode: Option<u32>,
+    write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> Result<(), FileError> {
     check_replaceable(path)?;
     let (_, tmp) = temp_beside(path)?;
     let lock = lock_for(&tmp);
@@ -234,7 +250,10 @@ fn write_atomic_mode(path: &Path, bytes: &[u8], mode: Option<u32>) -> Result<(),
         #[cfg(not(unix))]
         let _ = mode;
         let mut f = options.open(&tmp)?;
-        f.write_all(bytes)?;
+        let mut buffered = std::io::BufWriter::with_capacity(1 << 16, &mut f);
+        write(&mut buffered)?;
+        buffered.flush()?;
+        drop(buffered);
         f.sync_all()?;
         check_replaceable(path)?;
         std::fs::rename(&tmp, path)?;

@@ -18,6 +18,6 @@ pub use session::{
     ReplayStep, Session, SessionConfig, StepReport, TraceStep, room_text,
 };
 pub use session::{
-    DEFAULT_MAX_MEMORY, DEFAULT_MAX_Q_MEMORY, FORMAT_VERSION, HISTORY_ROW_BYTES, Invalid, NotKept,
-    SessionFile,
+    Bulk, BulkList, DEFAULT_MAX_MEMORY, DEFAULT_MAX_Q_MEMORY, FORMAT_VERSION, HISTORY_ROW_BYTES,
+    Invalid, Lines, NotKept, SessionFile,
 };

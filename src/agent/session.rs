@@ -36,7 +36,7 @@ mod trace_file;
 
 use super::kinds::{AgentKind, Controller, Phase};
 pub use ask::{ASK_BELOW, Question};
-pub use file::{FORMAT_VERSION, Invalid, SessionFile};
+pub use file::{Bulk, BulkList, FORMAT_VERSION, Invalid, Lines, SessionFile};
 pub use memory::{DEFAULT_MAX_MEMORY, DEFAULT_MAX_Q_MEMORY, HISTORY_ROW_BYTES, NotKept};
 pub use records::{DecisionStats, DecisionView, EpisodeRow, ModelView, Refused, StepReport};
 pub use trace::{EpisodeTrace, ReplayStep, TraceStep, room_text};

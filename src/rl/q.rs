@@ -74,15 +74,18 @@ impl QLearner {
         self.table.set_max_bytes(max_bytes);
     }
 
-    /// A learner resumed from a saved session: its rows by key, each given once, bounded
-    /// by `max_bytes` once they are all in.
+    /// A learner resumed from a saved session: its rows by key, each given once (some
+    /// `capacity` of them: the map is made that large at once), bounded by `max_bytes` once
+    /// they are all in. The rows come one at a time, as they are read, so that a load never
+    /// holds a million of them in a list beside the table.
     pub(crate) fn resume(
         config: QConfig,
         epsilon: f64,
-        rows: Vec<(u128, Row)>,
+        rows: impl IntoIterator<Item = (u128, Row)>,
+        capacity: usize,
         max_bytes: usize,
     ) -> QLearner {
-        let mut table = Table::with_capacity(usize::MAX, rows.len());
+        let mut table = Table::with_capacity(usize::MAX, capacity);
         for (key, row) in rows {
             table.insert(key, row);
         }

@@ -414,19 +414,30 @@ fn a_long_sessions_save_loads_and_one_over_the_limit_is_never_written() {
     let dir = common::dir("long-save");
     let path = dir.join("long.toml");
     let text = save::to_toml(&s);
-    save::write_within(&path, &text, text.len() as u64).unwrap();
+    // the save streamed into its file, within a limit it just fits
+    save::save_within(&path, &s, text.len() as u64).unwrap();
+    assert_eq!(std::fs::read_to_string(&path).unwrap(), text);
     let loaded = save::load(&path).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(csv_text(loaded.history()), csv_text(s.history()));
     // the quick look of `--load` and the app's list finds its episode near the top
     let seen = save::autosaves::summary(&path).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(seen.episode, s.episode());
     let other = dir.join("over.toml");
-    let e = save::write_within(&other, &text, text.len() as u64 - 1).unwrap_err();
-    assert!(
-        e.to_string().contains("over the") && e.to_string().contains("nothing was written"),
-        "{e}"
-    );
-    assert!(!other.exists());
+    for e in [
+        save::save_within(&other, &s, text.len() as u64 - 1).unwrap_err(),
+        save::write_within(&other, &text, text.len() as u64 - 1).unwrap_err(),
+    ] {
+        assert!(
+            e.to_string().contains("over the") && e.to_string().contains("nothing was written"),
+            "{e}"
+        );
+        assert!(!other.exists());
+        assert_eq!(
+            std::fs::read_dir(&dir).unwrap().count(),
+            1,
+            "a temporary file was left"
+        );
+    }
 }
 
 /// A bad MLN among the earlier models is reported at its own key and line, not at the

@@ -8,7 +8,7 @@
 //! is kept, its figures are the replay's own. Episodes at or after the end of the
 //! training are post-training (test) episodes.
 
-use super::file::{Invalid, SessionFile};
+use super::file::{Bulk, FORMAT_VERSION, Invalid, SessionFile};
 use super::{EpisodeRow, EpisodeTrace, Phase};
 use crate::domain::{
     Layout, MAX_OBJECTS, REWARD_RIGHT_DROP, REWARD_STEP, REWARD_WRONG_DROP, optimal_return,
@@ -33,16 +33,43 @@ impl At {
     }
 }
 
+/// The file's format is this sorter's and its history has a row per finished episode.
+pub(super) fn counts_agree(f: &SessionFile, bulk: &Bulk<'_>) -> Result<(), Invalid> {
+    if !(1..=FORMAT_VERSION).contains(&f.format_version) {
+        return Err(Invalid::new(
+            "format_version",
+            format!(
+                "expected 1 to {FORMAT_VERSION} (the session formats this sorter reads), found {}",
+                f.format_version
+            ),
+        ));
+    }
+    let episodes = f.progress.episode;
+    let (key, rows) = match f.format_version {
+        1 => ("history", f.history.len()),
+        _ => ("episodes.lines", f.episode_lines(bulk).len()),
+    };
+    if rows != episodes as usize {
+        return Err(Invalid::new(
+            key,
+            format!("expected one row per finished episode ({episodes}), found {rows}"),
+        ));
+    }
+    Ok(())
+}
+
 /// The history a file holds, every row read and checked against the room, the training's
 /// end and the kept replays.
 pub(super) fn rows_of(
     f: &SessionFile,
+    bulk: &Bulk<'_>,
     layout: &Layout,
     seed: u64,
     traces: &VecDeque<EpisodeTrace>,
 ) -> Result<Vec<EpisodeRow>, Invalid> {
     let line = f.format_version >= 2;
-    let (old, new) = (!f.history.is_empty(), !f.episode_lines().is_empty());
+    let lines = f.episode_lines(bulk);
+    let (old, new) = (!f.history.is_empty(), !lines.is_empty());
     if (line && old) || (!line && new) {
         let (field, wanted) = if new {
             ("episodes.lines", "history")
@@ -58,11 +85,15 @@ pub(super) fn rows_of(
         ));
     }
     let rows: Vec<EpisodeRow> = if line {
-        f.episode_lines()
-            .iter()
-            .enumerate()
-            .map(|(i, l)| super::compact::history_row(l, seed, &format!("episodes.lines[{i}]")))
-            .collect::<Result<_, _>>()?
+        let mut rows = Vec::with_capacity(lines.len());
+        for (i, l) in lines.iter().enumerate() {
+            rows.push(super::compact::history_row(
+                l,
+                seed,
+                &format!("episodes.lines[{i}]"),
+            )?);
+        }
+        rows
     } else {
         f.history
             .iter()

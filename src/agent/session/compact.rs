@@ -10,8 +10,10 @@
 //! - A Q-table line: `key option:q:visits ...`, the state's packed key, then every option
 //!   whose value or count is not the initial one (the others are).
 
-use super::file::{Invalid, QFile, QRowFile, number};
-use super::{EpisodeRow, Phase};
+use super::file::BulkList;
+use super::file::{Invalid, Lines, QFile, QRowFile, number};
+use super::trace_file::replay_lines;
+use super::{EpisodeRow, Phase, Session};
 use crate::domain::{Layout, MAX_ACTIONS};
 use crate::rl::{QConfig, QLearner, Row};
 use std::fmt::Write;
@@ -116,21 +118,11 @@ pub(super) fn history_row(line: &str, seed: u64, key: &str) -> Result<EpisodeRow
 
 /// A Q-learner as format 2 writes it: its epsilon and one line per state met, by key.
 pub(super) fn q_file(q: &QLearner) -> QFile {
-    let initial = q.config().initial.to_bits();
-    let table = q
-        .rows()
-        .into_iter()
-        .map(|(key, row)| {
-            let mut line = String::with_capacity(24 + 16 * row.len());
-            let _ = write!(line, "{key}");
-            for (a, v, n) in row.options() {
-                if v.to_bits() != initial || n != 0 {
-                    let _ = write!(line, " {a}:{v}:{n}");
-                }
-            }
-            line
-        })
-        .collect();
+    let mut table = Vec::with_capacity(q.states());
+    let _ = q_lines(q, &mut |line| {
+        table.push(line.to_string());
+        Ok(())
+    });
     QFile {
         epsilon: q.epsilon(),
         rows: Vec::new(),
@@ -138,10 +130,33 @@ pub(super) fn q_file(q: &QLearner) -> QFile {
     }
 }
 
+/// Each line of a Q-learner's `table`, by key, given to `out` one at a time (a save
+/// writes a million of them with no list of them all).
+pub(super) fn q_lines(
+    q: &QLearner,
+    out: &mut dyn FnMut(&str) -> std::io::Result<()>,
+) -> std::io::Result<()> {
+    let initial = q.config().initial.to_bits();
+    let mut line = String::new();
+    for (key, row) in q.rows() {
+        line.clear();
+        let _ = write!(line, "{key}");
+        for (a, v, n) in row.options() {
+            if v.to_bits() != initial || n != 0 {
+                let _ = write!(line, " {a}:{v}:{n}");
+            }
+        }
+        out(&line)?;
+    }
+    Ok(())
+}
+
 /// A Q-learner from its file: format 1's `rows` tables or format 2's `table` lines (the
-/// other left empty), every value on an option the layout has, bounded by `max_bytes`.
+/// other left empty; the lines `table`, from the file or read straight from its text),
+/// every value on an option the layout has, bounded by `max_bytes`.
 pub(super) fn q_of(
     f: &QFile,
+    table: Lines<'_>,
     version: u32,
     config: QConfig,
     layout: &Layout,
@@ -156,7 +171,7 @@ pub(super) fn q_of(
         ));
     }
     let options = 2 + layout.objects + layout.baskets;
-    let (old, new) = (!f.rows.is_empty(), !f.table.is_empty());
+    let (old, new) = (!f.rows.is_empty(), !table.is_empty());
     if (version == 1 && new) || (version >= 2 && old) {
         let (field, wanted) = if new {
             ("table", "rows")
@@ -168,29 +183,42 @@ pub(super) fn q_of(
             format!("expected `{wanted}` in a session file of format {version}"),
         ));
     }
-    let (field, n) = if version == 1 {
-        ("rows", f.rows.len())
-    } else {
-        ("table", f.table.len())
-    };
-    let mut rows = Vec::with_capacity(n);
-    for i in 0..n {
+    let field = if version == 1 { "rows" } else { "table" };
+    // each row goes into the table as it is read; the first refusal stops the reading
+    let mut refused = None;
+    let mut last = None;
+    let mut checked = |i: usize, row: Result<(u128, Row), Invalid>| {
         let at = || format!("{key}.{field}[{i}]");
-        let row = if version == 1 {
-            q_row_v1(&f.rows[i], config, options, &at())?
-        } else {
-            // the line's place is only written out for an error: a table has a million
-            q_line(&f.table[i], config, options).map_err(|e| Invalid::new(&at(), e.message))?
-        };
-        if rows.last().is_some_and(|(last, _)| row.0 <= *last) {
-            return Err(Invalid::new(
-                &at(),
-                "expected the states in increasing order of their keys, each once",
-            ));
-        }
-        rows.push(row);
+        let row = row.and_then(|row| {
+            if last.is_some_and(|last| row.0 <= last) {
+                return Err(Invalid::new(
+                    &at(),
+                    "expected the states in increasing order of their keys, each once",
+                ));
+            }
+            last = Some(row.0);
+            Ok(row)
+        });
+        row.map_err(|e| refused = Some(e)).ok()
+    };
+    let q = if version == 1 {
+        let rows = (f.rows.iter().enumerate()).map_while(|(i, r)| {
+            checked(i, q_row_v1(r, config, options, &format!("{key}.rows[{i}]")))
+        });
+        QLearner::resume(config, epsilon, rows, f.rows.len(), max_bytes)
+    } else {
+        // the line's place is only written out for an error: a table has a million
+        let rows = table.iter().enumerate().map_while(|(i, line)| {
+            let row = q_line(line, config, options)
+                .map_err(|e| Invalid::new(&format!("{key}.table[{i}]"), e.message));
+            checked(i, row)
+        });
+        QLearner::resume(config, epsilon, rows, table.len(), max_bytes)
+    };
+    match refused {
+        Some(e) => Err(e),
+        None => Ok(q),
     }
-    Ok(QLearner::resume(config, epsilon, rows, max_bytes))
 }
 
 /// A row of the options whose value or count is not the initial one (the others are).
@@ -275,4 +303,36 @@ fn q_line(line: &str, config: QConfig, options: usize) -> Result<(u128, Row), In
         visits[a] = number(n, at, "a count of updates")?;
     }
     Ok((k, row_of(&q, &visits, config.initial)))
+}
+
+impl Session {
+    /// The entries of the bulky list `list`, given to `out` one at a time, in the order
+    /// `to_file` holds them.
+    pub fn bulk_lines(
+        &self,
+        list: BulkList,
+        out: &mut dyn FnMut(&str) -> std::io::Result<()>,
+    ) -> std::io::Result<()> {
+        let trace = match list {
+            BulkList::QTable => return q_lines(&self.q, out),
+            BulkList::PhiQTable => return q_lines(&self.phi_q, out),
+            BulkList::EpisodeLines => {
+                return self.history.iter().try_for_each(|r| out(&history_line(r)));
+            }
+            BulkList::ReplaySteps(k) => self.traces.get(k),
+            BulkList::ReplaySoFarSteps => self.trace.as_ref(),
+        };
+        trace.map_or(Ok(()), |t| replay_lines(t).iter().try_for_each(|l| out(l)))
+    }
+
+    /// The entries of the bulky list `list`.
+    pub fn bulk_len(&self, list: BulkList) -> usize {
+        match list {
+            BulkList::QTable => self.q.states(),
+            BulkList::PhiQTable => self.phi_q.states(),
+            BulkList::EpisodeLines => self.history.len(),
+            BulkList::ReplaySteps(k) => self.traces.get(k).map_or(0, |t| t.steps.len()),
+            BulkList::ReplaySoFarSteps => self.trace.as_ref().map_or(0, |t| t.steps.len()),
+        }
+    }
 }

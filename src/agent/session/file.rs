@@ -82,9 +82,97 @@ pub struct EpisodesFile {
 }
 
 impl SessionFile {
-    /// Format 2's history lines (none in format 1).
-    pub fn episode_lines(&self) -> &[String] {
-        self.episodes.as_ref().map_or(&[], |e| &e.lines)
+    /// Format 2's history lines (none in format 1), from `bulk` if they were read there.
+    pub fn episode_lines<'a>(&'a self, bulk: &Bulk<'a>) -> Lines<'a> {
+        bulk.episode_lines
+            .unwrap_or_else(|| Lines::Parsed(self.episodes.as_ref().map_or(&[], |e| &e.lines)))
+    }
+}
+
+/// A list of strings of a session file, one entry to a line: the strings the TOML reader
+/// gave, or the lines of the file's text itself. `save` reads the bulky lists (a Q-table
+/// of a million states, a history of 100,000 episodes) straight from the text, so that a
+/// load holds neither a TOML tree of them nor a string per entry beside the text.
+#[derive(Clone, Copy, Debug)]
+pub enum Lines<'a> {
+    Parsed(&'a [String]),
+    /// `len` lines of the form `    "ENTRY",` (the last one's comma may be left out), each
+    /// entry with no quote, backslash or control character in it, so that it is the
+    /// string TOML reads there.
+    Text {
+        body: &'a str,
+        len: usize,
+    },
+}
+
+impl<'a> Lines<'a> {
+    pub fn len(&self) -> usize {
+        match self {
+            Lines::Parsed(l) => l.len(),
+            Lines::Text { len, .. } => *len,
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Each entry's string, in order.
+    pub fn iter(&self) -> impl Iterator<Item = &'a str> + 'a {
+        let (parsed, text): (&[String], &str) = match *self {
+            Lines::Parsed(l) => (l, ""),
+            Lines::Text { body, .. } => (&[], body),
+        };
+        parsed
+            .iter()
+            .map(String::as_str)
+            .chain(text.lines().map(|l| {
+                let l = l.trim();
+                let l = l.strip_suffix(',').unwrap_or(l);
+                l.strip_prefix('"')
+                    .and_then(|l| l.strip_suffix('"'))
+                    .unwrap_or(l)
+            }))
+    }
+}
+
+/// The bulky lists of a session file that were read straight from its text ([`Lines`]);
+/// the file's own fields for them are then left empty. None: read by the TOML reader.
+#[derive(Clone, Debug, Default)]
+pub struct Bulk<'a> {
+    /// `q.table`.
+    pub q_table: Option<Lines<'a>>,
+    /// `phi_q.table`.
+    pub phi_q_table: Option<Lines<'a>>,
+    /// `episodes.lines`.
+    pub episode_lines: Option<Lines<'a>>,
+    /// `replays[k].steps`, by `k`.
+    pub replay_steps: Vec<Option<Lines<'a>>>,
+    /// `replay_so_far.steps`.
+    pub replay_so_far_steps: Option<Lines<'a>>,
+}
+
+/// One of the bulky lists of a session file, which a save writes entry by entry
+/// (`Session::bulk_lines`) rather than holding them all as strings.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BulkList {
+    QTable,
+    PhiQTable,
+    EpisodeLines,
+    /// `replays[k].steps`.
+    ReplaySteps(usize),
+    ReplaySoFarSteps,
+}
+
+impl<'a> Bulk<'a> {
+    /// The steps of `replays[k]` (`k` None: `replay_so_far`), from here if they were read
+    /// here, else as the TOML reader gave them in `f`.
+    pub fn steps(&self, k: Option<usize>, f: &'a ReplayFile) -> Lines<'a> {
+        let here = match k {
+            Some(k) => self.replay_steps.get(k).copied().flatten(),
+            None => self.replay_so_far_steps,
+        };
+        here.unwrap_or(Lines::Parsed(&f.steps))
     }
 }
 

@@ -274,7 +274,41 @@ fn counts_of(xs: &[String; 3], key: &str) -> Result<[u64; 3], Invalid> {
 impl Session {
     /// Everything needed to go on exactly where this session stands.
     pub fn to_file(&self) -> SessionFile {
+        self.file_with(true)
+    }
+
+    /// The session's file with its bulky lists (`BulkList`) left empty, for a save that
+    /// writes them entry by entry with `bulk_lines`; the history's table is kept when it
+    /// has rows, so that its list has its place.
+    pub fn to_file_without_bulk(&self) -> SessionFile {
+        self.file_with(false)
+    }
+
+    /// The session's file, its bulky lists written out or (`bulk` false) left empty.
+    fn file_with(&self, bulk: bool) -> SessionFile {
         let (block, next_fresh) = self.schedule.position();
+        let q_file = |q: &QLearner| {
+            if bulk {
+                compact::q_file(q)
+            } else {
+                QFile {
+                    epsilon: q.epsilon(),
+                    rows: Vec::new(),
+                    table: Vec::new(),
+                }
+            }
+        };
+        let trace_file = |t: &EpisodeTrace| {
+            if bulk {
+                trace_file(t)
+            } else {
+                ReplayFile {
+                    episode: t.episode,
+                    start: state_file(&t.start),
+                    steps: Vec::new(),
+                }
+            }
+        };
         SessionFile {
             format_version: FORMAT_VERSION,
             layout: self.config.layout.to_toml(),
@@ -298,17 +332,21 @@ impl Session {
                 wins: count_text(self.stats.wins),
                 tie_wins: count_text(self.stats.tie_wins),
             },
-            q: compact::q_file(&self.q),
-            phi_q: compact::q_file(&self.phi_q),
+            q: q_file(&self.q),
+            phi_q: q_file(&self.phi_q),
             data: data_file(&self.data),
             models: self.models.as_ref().map(models_file),
             history: Vec::new(),
             episodes: (!self.history.is_empty()).then(|| EpisodesFile {
-                lines: self.history.iter().map(compact::history_line).collect(),
+                lines: if bulk {
+                    self.history.iter().map(compact::history_line).collect()
+                } else {
+                    Vec::new()
+                },
             }),
             earlier_models: self.earlier_models.iter().map(|m| models_file(m)).collect(),
-            replays: self.traces.iter().map(trace_file).collect(),
-            replay_so_far: self.trace.as_ref().map(trace_file),
+            replays: self.traces.iter().map(&trace_file).collect(),
+            replay_so_far: self.trace.as_ref().map(&trace_file),
         }
     }
 
@@ -342,7 +380,17 @@ impl Session {
     /// The session a file describes, every part checked against the others; `layout` is
     /// the file's room, already read.
     pub fn from_file(f: &SessionFile, layout: Layout) -> Result<Session, Invalid> {
-        counts_agree(f)?;
+        Session::from_parts(f, &Bulk::default(), layout)
+    }
+
+    /// The session a file describes whose bulky lists `bulk` were read straight from its
+    /// text (`save::from_toml`), as `from_file`.
+    pub fn from_parts(
+        f: &SessionFile,
+        bulk: &Bulk<'_>,
+        layout: Layout,
+    ) -> Result<Session, Invalid> {
+        super::checks::counts_agree(f, bulk)?;
         let config = config_of(&f.config, &layout)?;
         let seed = config.seed;
         let p = &f.progress;
@@ -357,9 +405,9 @@ impl Session {
             .map(|(k, m)| models_of(m, &format!("earlier_models[{k}]")).map(Arc::new))
             .collect::<Result<Vec<_>, _>>()?;
         let versions = (earlier_models.len() + usize::from(f.models.is_some())) as u32;
-        let (traces, trace) = replays_of(f, &layout, versions, room)?;
+        let (traces, trace) = replays_of(f, bulk, &layout, versions, room)?;
         let traces = VecDeque::from(traces);
-        let history = super::checks::rows_of(f, &layout, seed, &traces)?;
+        let history = super::checks::rows_of(f, bulk, &layout, seed, &traces)?;
         let trace_bytes = traces.iter().map(EpisodeTrace::heap_bytes).sum();
         let st = &f.streams;
         let mut session = Session {
@@ -378,6 +426,7 @@ impl Session {
             ),
             q: compact::q_of(
                 &f.q,
+                bulk.q_table.unwrap_or(Lines::Parsed(&f.q.table)),
                 f.format_version,
                 config.q,
                 &layout,
@@ -386,6 +435,7 @@ impl Session {
             )?,
             phi_q: compact::q_of(
                 &f.phi_q,
+                bulk.phi_q_table.unwrap_or(Lines::Parsed(&f.phi_q.table)),
                 f.format_version,
                 config.q,
                 &layout,
@@ -503,31 +553,6 @@ fn data_file(d: &TrainingData) -> DataFile {
             .collect(),
         earned: pi_examples(&d.earned),
     }
-}
-
-/// The file's format is this sorter's and its history has a row per finished episode.
-fn counts_agree(f: &SessionFile) -> Result<(), Invalid> {
-    if !(1..=FORMAT_VERSION).contains(&f.format_version) {
-        return Err(Invalid::new(
-            "format_version",
-            format!(
-                "expected 1 to {FORMAT_VERSION} (the session formats this sorter reads), found {}",
-                f.format_version
-            ),
-        ));
-    }
-    let episodes = f.progress.episode;
-    let (key, rows) = match f.format_version {
-        1 => ("history", f.history.len()),
-        _ => ("episodes.lines", f.episode_lines().len()),
-    };
-    if rows != episodes as usize {
-        return Err(Invalid::new(
-            key,
-            format!("expected one row per finished episode ({episodes}), found {rows}"),
-        ));
-    }
-    Ok(())
 }
 
 /// The teacher's Phi reading in force: a thing of the room, or none ("").

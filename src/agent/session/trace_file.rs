@@ -5,7 +5,7 @@
 //! (`tie:vetoed|model:confidence:proposal:option/p;...|...`). Options are indices
 //! (`Action::index`); numbers are written so that they read back exactly.
 
-use super::file::{Invalid, ReplayFile, SessionFile, number};
+use super::file::{Bulk, Invalid, Lines, ReplayFile, SessionFile, number};
 use super::resume::{each_of, state_file, state_of};
 use super::{Controller, DecisionView, EpisodeTrace, ModelView, TraceStep};
 use crate::domain::{Action, ActionSet, Layout, State, apply};
@@ -20,7 +20,8 @@ pub(super) fn trace_file(t: &EpisodeTrace) -> ReplayFile {
     }
 }
 
-fn replay_lines(t: &EpisodeTrace) -> Vec<String> {
+/// Each step's line, in order.
+pub(super) fn replay_lines(t: &EpisodeTrace) -> Vec<String> {
     t.replay()
         .iter()
         .map(|r| step_line(r.step, &r.before))
@@ -74,13 +75,14 @@ fn step_line(s: &TraceStep, before: &State) -> String {
 /// its start, `room`, if it has not begun.
 pub(super) fn replays_of(
     f: &SessionFile,
+    bulk: &Bulk<'_>,
     layout: &Layout,
     versions: u32,
     room: State,
 ) -> Result<(Vec<EpisodeTrace>, Option<EpisodeTrace>), Invalid> {
     let p = &f.progress;
-    let traces = each_of(&f.replays, "replays", |_, r, at| {
-        trace_of(r, layout, versions, at)
+    let traces = each_of(&f.replays, "replays", |k, r, at| {
+        trace_of(r, bulk.steps(Some(k), r), layout, versions, at)
     })?;
     if p.replays_dropped > p.episode {
         return Err(Invalid::new(
@@ -108,7 +110,7 @@ pub(super) fn replays_of(
     let trace = f
         .replay_so_far
         .as_ref()
-        .map(|r| trace_of(r, layout, versions, "replay_so_far"))
+        .map(|r| trace_of(r, bulk.steps(None, r), layout, versions, "replay_so_far"))
         .transpose()?
         .or_else(|| (p.steps_in_episode == 0).then(|| EpisodeTrace::new(p.episode, room)));
     if let Some(t) = &trace
@@ -128,11 +130,13 @@ pub(super) fn replays_of(
     Ok((traces, trace))
 }
 
-/// The trace a file holds, every step checked against the room's rules: each option
-/// admissible where it was taken, each gesture reading as its option, each model version
-/// one of the `models` the session kept.
+/// The trace a file holds (its steps `steps`, from the file or read straight from its
+/// text), every step checked against the room's rules: each option admissible where it
+/// was taken, each gesture reading as its option, each model version one of the `models`
+/// the session kept.
 fn trace_of(
     f: &ReplayFile,
+    steps: Lines<'_>,
     layout: &Layout,
     models: u32,
     key: &str,
@@ -140,7 +144,8 @@ fn trace_of(
     let start = state_of(&f.start, layout, &format!("{key}.start"))?;
     let mut trace = EpisodeTrace::new(f.episode, start);
     let mut state = start;
-    for (i, line) in f.steps.iter().enumerate() {
+    trace.steps.reserve_exact(steps.len());
+    for (i, line) in steps.iter().enumerate() {
         let at = format!("{key}.steps[{i}]");
         let step = Line {
             text: line,
