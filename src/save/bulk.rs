@@ -1,8 +1,8 @@
 //! The bulky lists of a session file read straight from its text. A save of 100,000
 //! episodes of IF in the eight-and-four room holds a Q-table of a million lines and a
 //! history of 100,000; read by the TOML reader, each would be a value of its tree and
-//! then a string of its own, some eight times the text at the reader's peak (802 MiB of
-//! live allocations for a text of 77 MiB). Here each such list, written one entry to a
+//! then a string of its own, ten times the text at the reader's peak (802 MiB of live
+//! allocations for a text of 77 MiB). Here each such list, written one entry to a
 //! line as the writer writes it, is taken out of the text handed to the TOML reader
 //! (`table = [` ... `]` becomes `table = []`) and read in place, line by line
 //! ([`Lines::Text`]). A list in any other shape is left to the TOML reader, which reads

@@ -81,15 +81,19 @@ fn text_of(buffer: &toml::ser::Buffer) -> String {
 /// The one entry a bulky list is given in the text made without it, to mark its place.
 const PLACE: &str = "\u{1}bulk";
 
-/// A string as the TOML writer writes it: between double quotes when it has no quote,
-/// backslash or control character (the writer's first choice), else as the writer says.
-fn toml_string(s: &str) -> String {
-    if s.bytes()
+/// Whether the TOML writer writes `s` as it is between double quotes (its first choice):
+/// it has no quote, backslash or control character.
+fn plain(s: &str) -> bool {
+    !s.bytes()
         .any(|b| b == b'"' || b == b'\\' || b == b'\'' || b < 0x20 || b == 0x7f)
-    {
-        toml::Value::String(s.to_string()).to_string()
-    } else {
+}
+
+/// A string as the TOML writer writes it.
+fn toml_string(s: &str) -> String {
+    if plain(s) {
         format!("\"{s}\"")
+    } else {
+        toml::Value::String(s.to_string()).to_string()
     }
 }
 
@@ -128,7 +132,7 @@ pub fn write_session(out: &mut dyn std::io::Write, session: &Session) -> std::io
         .filter(|l| l.ends_with(&marker))
         .count();
     if places != lists.len() {
-        // a string of the session reads as a place: the text is made whole, as before
+        // a string of the session reads as a place: the text is made whole, from the parts
         return out.write_all(pretty_text(session).as_bytes());
     }
     let mut lists = lists.into_iter();
@@ -160,11 +164,12 @@ fn write_list(
     let one = session.bulk_len(list) == 1;
     write!(out, "{key}[")?;
     session.bulk_lines(list, &mut |entry| {
-        let entry = toml_string(entry);
-        if one {
-            out.write_all(entry.as_bytes())
+        let sep = if one { "" } else { "\n    " };
+        let comma = if one { "" } else { "," };
+        if plain(entry) {
+            write!(out, "{sep}\"{entry}\"{comma}")
         } else {
-            write!(out, "\n    {entry},")
+            write!(out, "{sep}{}{comma}", toml_string(entry))
         }
     })?;
     out.write_all(if one { b"]\n" } else { b"\n]\n" })
