@@ -23,7 +23,8 @@
 //!   unattended, the worst case) for SECS seconds, then leave, ROUNDS times (1 by
 //!   default): the server's RSS (anonymous and the program's files) and the bytes it
 //!   holds by its allocator's count before, at the peak, at the end, 5 s and a minute
-//!   after they left; the autosaves' sizes.
+//!   after they left; the autosaves' sizes; the server's memory maps at those moments,
+//!   kept in its folder.
 //!
 //! - `audience N`: a presenter's robot running alone at the default speed, then at 64
 //!   steps/s, each time first alone and then with N watchers (from N addresses): the
@@ -245,6 +246,14 @@ impl Server {
                 .map_or(f64::NAN, |kb| kb / 1024.0)
         };
         (field("RssAnon:"), field("RssFile:"))
+    }
+
+    /// The server's memory map now (`/proc/PID/smaps`: each mapping's resident, anonymous
+    /// and file-backed kilobytes) kept as `name` in its folder, for a diff between two
+    /// moments.
+    fn keep_smaps(&self, name: &str) {
+        let smaps = std::fs::read(format!("/proc/{}/smaps", self.child.id())).unwrap();
+        std::fs::write(self.dir.join(name), smaps).unwrap();
     }
 
     /// SIGTERM, and the wait for the exit.
@@ -590,6 +599,7 @@ async fn memory(server: &Server, length: Duration, sessions: usize, rounds: usiz
         )
     };
     let before = seen(server);
+    server.keep_smaps("smaps.before");
     println!("server RSS before: {}", shown(before));
     for round in 1..=rounds {
         let cpu = server.cpu();
@@ -598,8 +608,10 @@ async fn memory(server: &Server, length: Duration, sessions: usize, rounds: usiz
         let spent = server.cpu() - cpu;
         tokio::time::sleep(Duration::from_secs(5)).await;
         let after = seen(server);
+        server.keep_smaps(&format!("smaps.round{round}"));
         tokio::time::sleep(Duration::from_secs(55)).await;
         let idle = seen(server);
+        server.keep_smaps(&format!("smaps.round{round}.idle"));
         println!(
             "round {round}: {sessions} sessions fast for {:.0} s ({:.1} s of server CPU): {peak:.1} MiB at the peak, {} at the end, {} 5 s after they left ({:+.0}% of before), {} after an idle minute ({:+.0}%)",
             length.as_secs_f64(),
@@ -623,6 +635,10 @@ async fn memory(server: &Server, length: Duration, sessions: usize, rounds: usiz
         }
     }
     println!("autosaves {sizes:.2?} MiB at episodes {episodes:?}");
+    println!(
+        "memory maps (/proc/PID/smaps) before and 5 s and a minute after each round: {}/smaps.*",
+        server.dir.display()
+    );
 }
 
 /// `sessions` visitors who hand the teaching to the oracle, run at the top speed and
