@@ -234,10 +234,18 @@ impl Connection {
             share: self.shared.shares.join(self.peer.ip(), Instant::now()),
             present,
         };
-        self.launch(channel, session, (write, frames, end), tx, move || {
-            let _slot = slot;
-            session::run(start);
-        });
+        let stack = Some(super::memory::SESSION_STACK);
+        self.launch(
+            channel,
+            session,
+            (write, frames, end),
+            tx,
+            stack,
+            move || {
+                let _slot = slot;
+                session::run(start);
+            },
+        );
     }
 
     /// A watcher of the presenter's robot, or the one line that refuses them.
@@ -287,14 +295,22 @@ impl Connection {
             self.refuse_channel(channel, line, session);
             return;
         };
-        self.launch(channel, session, (write, frames, end), tx, move || {
-            let _slot = slot;
-            watcher::run(start)
-        });
+        self.launch(
+            channel,
+            session,
+            (write, frames, end),
+            tx,
+            None,
+            move || {
+                let _slot = slot;
+                watcher::run(start)
+            },
+        );
     }
 
     /// Sends the frames of `body` (a session's or a watcher's thread) to the channel, and
-    /// runs it on a thread of its own.
+    /// runs it on a thread of its own, with a stack of `stack` bytes (std's default when
+    /// none is given).
     fn launch(
         &mut self,
         channel: ChannelId,
@@ -305,6 +321,7 @@ impl Connection {
             tokio::sync::oneshot::Receiver<Vec<u8>>,
         ),
         tx: std::sync::mpsc::Sender<ToSession>,
+        stack: Option<usize>,
         body: impl FnOnce() + Send + 'static,
     ) {
         self.shared.writers.fetch_add(1, Ordering::SeqCst);
@@ -315,9 +332,11 @@ impl Connection {
             shared.writers.fetch_sub(1, Ordering::SeqCst);
             state.ended.notify_one();
         });
-        let spawned = std::thread::Builder::new()
-            .name(format!("sorter-session-{}", self.id))
-            .spawn(body);
+        let mut thread = std::thread::Builder::new().name(format!("sorter-session-{}", self.id));
+        if let Some(bytes) = stack {
+            thread = thread.stack_size(bytes);
+        }
+        let spawned = thread.spawn(body);
         if let Err(e) = spawned {
             self.shared.log.line(&format!(
                 "connection {} from {}: cannot start a session: {e}",

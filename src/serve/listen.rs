@@ -106,6 +106,10 @@ impl Drop for Counted {
     fn drop(&mut self) {
         let pending = !self.state.started.load(Ordering::SeqCst);
         self.shared.admission.closed(self.ip, pending);
+        if !pending {
+            // the session's connection let its buffers go: the workers give them back
+            super::memory::ended();
+        }
     }
 }
 

@@ -23,6 +23,15 @@
 const MI_OPTION_PURGE_DELAY: i32 = 15;
 const MI_OPTION_ALLOW_THP: i32 = 43;
 
+/// The stack of a session's thread: larger than glibc's cache of ended threads' stacks
+/// (40 MiB unless `glibc.pthread.stack_cache_size` says otherwise), so that when a
+/// session's thread ends, glibc unmaps its stack instead of keeping it for a later
+/// thread, and unmaps the other stacks it kept on the way (the model learners' threads).
+/// With std's 2 MiB, glibc kept every ended session's and learner's stack, 24 KiB
+/// resident each: 384 KiB after 8 fast sessions. Only the pages a session touches are
+/// resident; the rest is address space.
+pub const SESSION_STACK: usize = 48 << 20;
+
 unsafe extern "C" {
     fn mi_collect(force: bool);
     fn mi_option_set(option: i32, value: std::ffi::c_long);
@@ -46,6 +55,77 @@ pub fn for_serving() {
     // no pointers. mimalloc does the same at its start when its option says so.
     unsafe {
         libc::prctl(libc::PR_SET_THP_DISABLE, 1, 0, 0, 0);
+    }
+    // glibc's heap serves only the C libraries (TLS destructors' lists, name lookups);
+    // one arena for them all, which a trim empties, rather than one per thread that
+    // called malloc (16 on 2 cores: 104 KiB after 8 fast sessions)
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt sets one of glibc's malloc parameters; it takes no pointers.
+    unsafe {
+        libc::mallopt(libc::M_ARENA_MAX, 1);
+    }
+}
+
+/// How many sessions and connections have ended: a worker thread of the server's runtime
+/// that sees the count move when it goes idle gives back what it freed of theirs.
+static ENDED: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+
+/// Says that a session or a connection ended, after its thread gave its memory back: the
+/// runtime's workers, which freed the connection's buffers and the frames, give back
+/// theirs when they next go idle.
+pub fn ended() {
+    ENDED.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+}
+
+/// Called by each worker of the server's runtime when it parks (goes idle): gives back
+/// the memory it freed, and the pages of its stack below the frames in use, once for each
+/// new count of ended sessions, so that an idle worker keeps no pages of the sessions it
+/// served, and a busy one pays for it once per ending only.
+pub fn on_park() {
+    thread_local! {
+        static SEEN: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+    }
+    let ended = ENDED.load(std::sync::atomic::Ordering::Relaxed);
+    if SEEN.with(|seen| seen.replace(ended)) != ended {
+        give_back();
+        release_stack_below();
+    }
+}
+
+/// What of the calling thread's stack stays below its frame when the rest is released:
+/// room for the calls the thread makes next without faulting a page back in.
+const STACK_KEPT: usize = 16 << 10;
+
+/// Gives the pages of the calling thread's stack below its current frame (and
+/// [`STACK_KEPT`]) back to the system, as glibc does for a thread that ends: a worker's
+/// deepest call (a key exchange) touched them once, and a live thread keeps every page it
+/// touched (124 KiB of each worker after 8 sessions, against 8 to 64 KiB before any).
+/// They are no frame's: the stack grows down, and a page touched again is a zero page.
+fn release_stack_below() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: pthread_getattr_np fills `attr` (destroyed after) with the calling thread's
+    // stack, which pthread_attr_getstack reads into the two locals. The range given to
+    // madvise lies inside that stack, below the frame of this function by STACK_KEPT:
+    // no frame and no signal handler of this thread is there while it runs this code
+    // (the stack grows down), and MADV_DONTNEED only lets the pages read as zero later.
+    unsafe {
+        let mut attr: libc::pthread_attr_t = std::mem::zeroed();
+        if libc::pthread_getattr_np(libc::pthread_self(), &mut attr) != 0 {
+            return;
+        }
+        let mut low: *mut libc::c_void = std::ptr::null_mut();
+        let mut size = 0;
+        let got = libc::pthread_attr_getstack(&attr, &mut low, &mut size);
+        libc::pthread_attr_destroy(&mut attr);
+        let page = match libc::sysconf(libc::_SC_PAGESIZE) {
+            p if p > 0 => p as usize,
+            _ => return,
+        };
+        let here = std::ptr::addr_of!(page) as usize;
+        let (low, end) = (low as usize, here.saturating_sub(STACK_KEPT) & !(page - 1));
+        if got == 0 && low % page == 0 && low < end && end < low + size {
+            libc::madvise(low as *mut libc::c_void, end - low, libc::MADV_DONTNEED);
+        }
     }
 }
 

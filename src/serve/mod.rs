@@ -201,6 +201,7 @@ impl Bound {
     pub fn run_until(self, quit: tokio::sync::oneshot::Receiver<()>) -> Result<(), ServeError> {
         let runtime = tokio::runtime::Builder::new_multi_thread()
             .worker_threads(2)
+            .on_thread_park(memory::on_park)
             .enable_all()
             .build()
             .map_err(ServeError::Runtime)?;

@@ -248,6 +248,7 @@ pub fn run(start: Start) {
     let _ = end.send(bytes);
     // the app and its session are dropped: what they held goes back to the system
     super::memory::give_back();
+    super::memory::ended();
 }
 
 /// Runs `f`, catching a panic as its message: a panic in one session ends that session
