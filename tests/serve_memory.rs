@@ -23,6 +23,10 @@ const LIMIT: Duration = Duration::from_secs(90);
 
 const MIB: usize = 1 << 20;
 
+/// The visitors at once: each session has a thread of its own, and its first learning
+/// another, whose stacks and heaps are what an ended session may leave behind.
+const VISITORS: usize = 8;
+
 /// The bytes held, by the allocator's count.
 fn held() -> usize {
     ALLOCATOR.0.live()
@@ -90,12 +94,13 @@ fn serve_gives_back_the_memory_of_ended_sessions() {
     std::thread::sleep(Duration::from_secs(1));
     let (held_before, resident_before) = (held(), resident());
 
-    // two visitors hand the teaching to the oracle at the top speed and fast-forward every
-    // second until their sessions hold 64 MiB between them
+    // eight visitors (from addresses of their own) hand the teaching to the oracle at the
+    // top speed and fast-forward every second until their sessions hold 96 MiB between them
     let peak = runtime.block_on(async {
         let mut visitors = Vec::new();
-        for _ in 0..2 {
-            let handle = ssh::login(addr, None, "demo", &key, Default::default())
+        for n in 1..=VISITORS {
+            let from = format!("127.0.7.{n}");
+            let handle = ssh::login(addr, Some(&from), "demo", &key, Default::default())
                 .await
                 .unwrap();
             let channel = ssh::app(&handle).await.unwrap();
@@ -108,8 +113,8 @@ fn serve_gives_back_the_memory_of_ended_sessions() {
         let began = Instant::now();
         let mut peak = resident();
         let mut forwarded = Instant::now();
-        while held() < held_before + 64 * MIB {
-            assert!(began.elapsed() < LIMIT, "the sessions never held 64 MiB");
+        while held() < held_before + 96 * MIB {
+            assert!(began.elapsed() < LIMIT, "the sessions never held 96 MiB");
             let forward = forwarded.elapsed() >= Duration::from_secs(1);
             for (_, channel) in &mut visitors {
                 while let Ok(Some(_)) = tokio::time::timeout(Duration::ZERO, channel.wait()).await {
@@ -143,11 +148,14 @@ fn serve_gives_back_the_memory_of_ended_sessions() {
         held() <= held_before + MIB
     });
     // and it went back to the system at once, not into the allocator's keeping (mimalloc
-    // would give it back later, when a thread of this process allocates or collects)
+    // would give it back later, when a thread of this process allocates or collects), nor
+    // into stacks kept of ended threads, the runtime's workers' pages and glibc's arenas
+    // (1.0 to 1.1 MiB above before in the runs of docs/src/serve.md, 1.7 to 1.8 MiB with
+    // those kept)
     std::thread::sleep(Duration::from_secs(1));
     let after = resident();
     assert!(
-        after <= resident_before + 2 * MIB,
+        after <= resident_before + MIB * 7 / 5,
         "resident {resident_before} before, {peak} at the peak, {after} 1 s after the sessions' \
          memory was freed"
     );
