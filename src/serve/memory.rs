@@ -4,18 +4,30 @@
 //!
 //! The sessions leak nothing: after 8 fast sessions ended, the bytes the server's code
 //! holds (by the allocator's count, `serve_attack memory`) were 0.1 MiB, as before them.
-//! What stayed resident was memory mimalloc kept, for two reasons:
+//! What stayed resident was memory kept for later by the allocators and by glibc's
+//! threads, each seen in a diff of `/proc/PID/smaps` before and after the sessions:
 //! - transparent huge pages: mimalloc asks for them on its arenas, and the kernel fills
 //!   the 2 MiB around any page in use, so that the resident set of an idle server grew
 //!   after its sessions ended (72 MiB 5 s after, 120 MiB a minute after);
 //! - purges that are only scheduled: mimalloc gives freed pages back a second after they
 //!   are freed, but looks for expired delays only when a thread allocates or collects,
-//!   and an idle server does neither (with the huge pages off, 31 MiB stayed resident).
+//!   and an idle server does neither (with the huge pages off, 31 MiB stayed resident);
+//! - the pages the runtime's two workers kept in their own heaps (they free the
+//!   connections' buffers and the frames, and never collect): 948 KiB of mimalloc's arena;
+//! - the stacks glibc keeps of ended threads for later ones (each session's, each model
+//!   learner's), 24 KiB resident each: 384 KiB after 8 sessions;
+//! - the workers' stacks, touched once as deep as a key exchange goes: 176 KiB;
+//! - one glibc arena for each thread that called malloc (the C libraries), 140 KiB.
 //!
-//! So the server turns the huge pages off for itself and has freed pages purged at once;
-//! with both, 3 MiB of the 8 sessions' 358 MiB peak stayed (the program's code read in,
-//! the stacks glibc keeps of ended threads), and a second round of 8 added nothing. The
-//! `sorter` binary's other commands keep mimalloc's defaults: they end when their work
+//! So the server turns the huge pages off for itself, has freed pages purged at once,
+//! caps glibc at one arena, runs each session on a stack larger than glibc's cache of
+//! stacks (so that it is unmapped when the session ends, [`SESSION_STACK`]), and has each
+//! worker give back its pages and the unused part of its stack when it goes idle after a
+//! session ended ([`on_park`]). With all of it, what stays after 8 fast sessions is the
+//! program's code read in (0.9 to 1.8 MiB of file-backed pages, shared with the page
+//! cache) and 0.6 to 0.8 MiB of anonymous memory (mimalloc's pages that blocks in use pin,
+//! its metadata, the workers' frames); a second round of 8 adds nothing. The `sorter`
+//! binary's other commands keep mimalloc's and glibc's defaults: they end when their work
 //! does.
 
 // mimalloc's option numbers (its `mi_option_t`, version 3 as libmimalloc-sys bundles it;
@@ -66,8 +78,9 @@ pub fn for_serving() {
     }
 }
 
-/// How many sessions and connections have ended: a worker thread of the server's runtime
-/// that sees the count move when it goes idle gives back what it freed of theirs.
+/// How many sessions, and connections that had one, have ended: a worker thread of the
+/// server's runtime that sees the count move when it goes idle gives back what it freed
+/// of theirs.
 static ENDED: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
 
 /// Says that a session or a connection ended, after its thread gave its memory back: the
