@@ -174,4 +174,61 @@ mod tests {
         assert_eq!(get(34), 10_000, "generic_collect, between the two");
         assert_eq!(get(MI_OPTION_ALLOW_THP + 1), 0, "minimal_purge_size, after");
     }
+
+    /// The resident kilobytes of the mapping of this process that holds `address`, from
+    /// `/proc/self/smaps`.
+    fn resident_kb_around(address: usize) -> usize {
+        let smaps = std::fs::read_to_string("/proc/self/smaps").unwrap();
+        let mut inside = false;
+        for line in smaps.lines() {
+            let first = line.split_whitespace().next().unwrap_or("");
+            let hex = |t: &str| usize::from_str_radix(t, 16).ok();
+            if let Some((low, high)) = first.split_once('-')
+                && let (Some(low), Some(high)) = (hex(low), hex(high))
+            {
+                inside = (low..high).contains(&address);
+            } else if inside && let Some(kb) = line.strip_prefix("Rss:") {
+                return kb.trim().trim_end_matches(" kB").parse().unwrap();
+            }
+        }
+        panic!("no mapping holds {address:#x}")
+    }
+
+    /// Touches `depth` KiB of the stack below the caller's frame.
+    #[inline(never)]
+    fn deep(depth: usize) -> u8 {
+        let page = std::hint::black_box([depth as u8; 1024]);
+        match depth {
+            0 => page[0],
+            _ => page[1].wrapping_add(deep(depth - 1)),
+        }
+    }
+
+    #[test]
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    fn serve_memory_a_threads_stack_below_its_frame_goes_back() {
+        std::thread::Builder::new()
+            .stack_size(8 << 20)
+            .spawn(|| {
+                let here = 0u8;
+                let at = std::ptr::addr_of!(here) as usize;
+                std::hint::black_box(deep(2048));
+                let touched = resident_kb_around(at);
+                release_stack_below();
+                let after = resident_kb_around(at);
+                assert!(
+                    touched >= 2048,
+                    "{touched} KiB resident after 2 MiB of calls"
+                );
+                assert!(
+                    after <= 128,
+                    "{after} KiB resident after the release ({touched} before)"
+                );
+                // the released pages are a stack again
+                std::hint::black_box(deep(2048));
+            })
+            .unwrap()
+            .join()
+            .unwrap();
+    }
 }
