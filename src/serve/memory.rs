@@ -25,7 +25,7 @@
 //! worker give back its pages and the unused part of its stack when it goes idle after a
 //! session ended ([`on_park`]). With all of it, what stays after 8 fast sessions is the
 //! program's code read in (0.9 to 1.8 MiB of file-backed pages, shared with the page
-//! cache) and 0.6 to 0.8 MiB of anonymous memory (mimalloc's pages that blocks in use pin,
+//! cache) and 0.4 to 0.6 MiB of anonymous memory (mimalloc's pages that blocks in use pin,
 //! its metadata, the workers' frames); a second round of 8 adds nothing. The `sorter`
 //! binary's other commands keep mimalloc's and glibc's defaults: they end when their work
 //! does.
