@@ -119,9 +119,18 @@ fn explaining_changes_no_decision() {
 /// A session taught by a teacher who errs, run on alone with every decision explained live:
 /// (episode, report) per step, and the session.
 fn lived(episodes: u32) -> (sorter::agent::Session, Vec<(u32, StepReport)>) {
+    lived_asking(episodes, 0)
+}
+
+/// As `lived`, the robot asking its teacher up to `ask_budget` questions.
+fn lived_asking(
+    episodes: u32,
+    ask_budget: u32,
+) -> (sorter::agent::Session, Vec<(u32, StepReport)>) {
     let mut config = SessionConfig::new(Layout::classic(), AgentKind::If, StartMode::Random, 3);
     config.teacher = sorter::instruct::TeacherKind::Noisy(0.3);
     config.explain = true;
+    config.ask_budget = ask_budget;
     let mut s = sorter::agent::Session::new(config);
     let mut reports = Vec::new();
     while s.episode() < 6 + episodes {
@@ -215,6 +224,51 @@ fn replays_survive_a_save_exactly() {
             ":{}: replays[0].steps[0]",
             text[..at].lines().count()
         )) && e.contains("expected an option"),
+        "{e}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn the_robots_questions_survive_a_save_in_its_replays() {
+    let (s, reports) = lived_asking(30, 12);
+    let asked: Vec<_> = reports.iter().flat_map(|(_, r)| &r.questions).collect();
+    assert!(
+        asked.iter().any(|q| q.pictured) && asked.iter().any(|q| !q.pictured),
+        "the test wants questions of both kinds: {asked:?}"
+    );
+    let in_traces: usize = (s.traces().iter())
+        .flat_map(|t| &t.steps)
+        .map(|t| t.questions.len())
+        .sum();
+    assert_eq!(
+        in_traces,
+        asked.len(),
+        "every question is in its episode's trace"
+    );
+    let text = sorter::save::to_toml(&s);
+    assert!(
+        text.contains(" k=here:"),
+        "a question about the robot's own state"
+    );
+    let dir = std::env::temp_dir().join(format!("sorter-asked-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("s.toml");
+    sorter::save::write(&path, &text).unwrap();
+    let loaded = sorter::save::load(&path).unwrap();
+    assert_eq!(loaded.traces(), s.traces());
+    assert_eq!(sorter::save::to_toml(&loaded), text);
+    // a question about an option the room does not allow there is refused at its line
+    let at = text.find(" k=here:").unwrap() + " k=here:".len();
+    let bad = format!("{}99{}", &text[..at], &text[at..]);
+    sorter::save::write(&path, &bad).unwrap();
+    let Err(e) = sorter::save::load(&path) else {
+        panic!("a bad question was read")
+    };
+    let e = e.to_string();
+    assert!(
+        e.contains(&format!(":{}: replays[", text[..at].lines().count()))
+            && e.contains("expected an option index below"),
         "{e}"
     );
     std::fs::remove_dir_all(&dir).unwrap();

@@ -2,12 +2,15 @@
 //! then one line per step, `chooser option tau` followed by `key=value` fields:
 //! `g=` the teacher's gesture (a thing's name, `pickup` or `drop`), `m=` the models'
 //! version, `q=` the Q-values in play (`option:value:visits,...`), `d=` the arbitration
-//! (`tie:vetoed|model:confidence:proposal:option/p;...|...`). Options are indices
-//! (`Action::index`); numbers are written so that they read back exactly.
+//! (`tie:vetoed|model:confidence:proposal:option/p;...|...`), `k=` the robot's questions
+//! (`where:option:answer,...`: `here` or the thing a pictured Goto goes to, the option in
+//! doubt, the answer's word as `g=` writes it or `-` when the robot was let decide).
+//! Options are indices (`Action::index`); numbers are written so that they read back
+//! exactly.
 
 use super::file::{Bulk, Invalid, Lines, ReplayFile, SessionFile, number};
 use super::resume::{each_of, state_file, state_of};
-use super::{Controller, DecisionView, EpisodeTrace, ModelView, TraceStep};
+use super::{Controller, DecisionView, EpisodeTrace, ModelView, Question, TraceStep};
 use crate::domain::{Action, ActionSet, Layout, State, apply};
 use crate::instruct::{Instruction, Spoken, pi_reading};
 use std::fmt::Write;
@@ -31,12 +34,7 @@ pub(super) fn replay_lines(t: &EpisodeTrace) -> Vec<String> {
 fn step_line(s: &TraceStep, before: &State) -> String {
     let mut line = format!("{} {} {}", s.chosen_by, s.action.index(), s.tau);
     if let Some(g) = s.gesture {
-        let word = match g {
-            Instruction::Point(x) => before.thing_name(x),
-            Instruction::Say(Spoken::Pickup) => "pickup".into(),
-            Instruction::Say(Spoken::Drop) => "drop".into(),
-        };
-        let _ = write!(line, " g={word}");
+        let _ = write!(line, " g={}", gesture_word(before, g));
     }
     if let Some(m) = s.models {
         let _ = write!(line, " m={m}");
@@ -66,7 +64,41 @@ fn step_line(s: &TraceStep, before: &State) -> String {
             );
         }
     }
+    if !s.questions.is_empty() {
+        let asked: Vec<String> = (s.questions.iter())
+            .map(|q| question_field(q, before))
+            .collect();
+        let _ = write!(line, " k={}", asked.join(","));
+    }
     line
+}
+
+/// A gesture as a step's line writes it: the thing pointed at's name, or the word.
+fn gesture_word(at: &State, g: Instruction) -> String {
+    match g {
+        Instruction::Point(x) => at.thing_name(x),
+        Instruction::Say(Spoken::Pickup) => "pickup".into(),
+        Instruction::Say(Spoken::Drop) => "drop".into(),
+    }
+}
+
+/// One question of a step, `where:option:answer`: where is `here` for the robot's own
+/// state, else the thing whose Goto from `before` leads to the pictured state.
+fn question_field(q: &Question, before: &State) -> String {
+    let place = if q.pictured {
+        (before.admissible().iter())
+            .find_map(|a| match a {
+                Action::Goto(x) if apply(before, a).0 == q.at => Some(before.thing_name(x)),
+                _ => None,
+            })
+            .expect("a pictured state is one Goto away")
+    } else {
+        "here".to_string()
+    };
+    let answer = q
+        .answer
+        .map_or_else(|| "-".to_string(), |g| gesture_word(&q.at, g));
+    format!("{place}:{}:{answer}", q.about.index())
 }
 
 /// The finished episodes' traces a file holds, and the episode in progress's, checked
@@ -215,7 +247,8 @@ impl Line<'_> {
                 }
                 "q" => step.q = self.q_values(value)?,
                 "d" => step.decision = Some(self.decision(value, chosen_by)?),
-                _ => return Err(self.bad("a field g, m, q or d", field)),
+                "k" => step.questions = self.questions(value)?,
+                _ => return Err(self.bad("a field g, m, q, d or k", field)),
             }
         }
         if (chosen_by == Controller::Teacher) != step.gesture.is_some() {
@@ -265,15 +298,7 @@ impl Line<'_> {
     }
 
     fn gesture(&self, s: &str, action: Action) -> Result<Instruction, Invalid> {
-        let g = match s {
-            "pickup" => Instruction::Say(Spoken::Pickup),
-            "drop" => Instruction::Say(Spoken::Drop),
-            name => Instruction::Point(
-                self.state
-                    .thing_named(name)
-                    .ok_or_else(|| self.bad("a thing's name, pickup or drop", name))?,
-            ),
-        };
+        let g = self.word(self.state, s)?;
         if pi_reading(self.state, g) != Some(action) {
             return Err(self.bad(
                 &format!("a gesture that reads as {}", action.describe(self.state)),
@@ -281,6 +306,64 @@ impl Line<'_> {
             ));
         }
         Ok(g)
+    }
+
+    /// A gesture's word at `at`: a thing's name, `pickup` or `drop`.
+    fn word(&self, at: &State, s: &str) -> Result<Instruction, Invalid> {
+        Ok(match s {
+            "pickup" => Instruction::Say(Spoken::Pickup),
+            "drop" => Instruction::Say(Spoken::Drop),
+            name => Instruction::Point(
+                (at.thing_named(name))
+                    .ok_or_else(|| self.bad("a thing's name, pickup or drop", name))?,
+            ),
+        })
+    }
+
+    /// A step's questions (`k=`), each about an option admissible where it was asked,
+    /// answered by a gesture with a reading there, or not answered (`-`).
+    fn questions(&self, s: &str) -> Result<Vec<Question>, Invalid> {
+        s.split(',')
+            .map(|entry| {
+                let mut parts = entry.split(':');
+                let (Some(place), Some(about), Some(answer), None) =
+                    (parts.next(), parts.next(), parts.next(), parts.next())
+                else {
+                    return Err(self.bad("where:option:answer", entry));
+                };
+                let (at, pictured) = match place {
+                    "here" => (*self.state, false),
+                    name => {
+                        let to = (self.state.thing_named(name))
+                            .filter(|&x| self.state.admissible().contains(Action::Goto(x)))
+                            .ok_or_else(|| {
+                                self.bad("here or a thing the robot could go to", name)
+                            })?;
+                        (apply(self.state, Action::Goto(to)).0, true)
+                    }
+                };
+                let about = self.option(about)?;
+                if !at.admissible().contains(about) {
+                    return Err(self.bad("an option admissible where it was asked", entry));
+                }
+                let answer = match answer {
+                    "-" => None,
+                    word => {
+                        let g = self.word(&at, word)?;
+                        if pi_reading(&at, g).is_none() {
+                            return Err(self.bad("a gesture that reads as an option", entry));
+                        }
+                        Some(g)
+                    }
+                };
+                Ok(Question {
+                    about,
+                    answer,
+                    at,
+                    pictured,
+                })
+            })
+            .collect()
     }
 
     fn q_values(&self, s: &str) -> Result<Vec<(Action, f64, u32)>, Invalid> {
