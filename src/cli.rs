@@ -79,6 +79,10 @@ pub struct ServeArgs {
     /// No mouse: visitors' clicks and wheel go to their terminal (to select text).
     #[arg(long)]
     pub no_mouse: bool,
+    /// Questions each visitor's robot may ask them after the teaching, as `sorter tui
+    /// --ask-budget` (0 never asks; a resumed autosave takes it too, its count afresh).
+    #[arg(long, default_value_t = 0, allow_hyphen_values = true, value_parser = whole::<u32>)]
+    pub ask_budget: u32,
     #[command(flatten)]
     pub limits: sorter::serve::Limits,
     #[command(flatten)]

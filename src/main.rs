@@ -276,6 +276,7 @@ fn serve_command(args: ServeArgs) -> Result<(), Failure> {
     config.app.teacher = args.teacher;
     config.app.train_episodes = args.train_episodes;
     config.app.mouse = !args.no_mouse;
+    config.app.ask_budget = args.ask_budget;
     config.limits = args.limits;
     config.audience = args.audience;
     let open = config.open;

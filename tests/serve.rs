@@ -1508,3 +1508,27 @@ async fn serve_tui_share_shows_the_local_screen_to_watchers_read_only() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[tokio::test]
+async fn serve_the_robot_asks_its_visitor_with_the_servers_budget() {
+    let k = key(36);
+    let server = Server::start("ask", &[&k], &["--ask-budget", "1"]);
+    let mut v = Visitor::teaching(&server, "ada", &k).await;
+    // the oracle teaches the rest; faster, so that the episodes alone pass quickly
+    v.keys(b"o+++++++").await;
+    v.until("the screen after training", |v| v.shows("after training"))
+        .await;
+    // Enter finishes an episode at a time, until the robot stops at its question
+    let mut asked = false;
+    for _ in 0..60 {
+        v.keys(b"\r").await;
+        v.settle(Duration::from_millis(300)).await;
+        if v.shows("asks:") {
+            asked = true;
+            break;
+        }
+    }
+    assert!(asked, "no question in 60 episodes:\n{}", v.text());
+    v.keys(b"y").await;
+    v.until("the answer taken", |v| !v.shows("asks:")).await;
+}

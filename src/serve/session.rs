@@ -352,10 +352,15 @@ fn session(
     } = link;
     let ascii = options.ascii;
     let mouse = options.mouse;
+    let ask_budget = options.ask_budget;
     let autosave = autosave_in(folder);
     let mut app = if autosave.is_file() {
         match crate::save::load(&autosave) {
-            Ok(s) => App::resume(s, ascii, Some(autosave.clone())),
+            Ok(mut s) => {
+                // the budget is the server's setting, as `tui --load` takes its flag
+                s.set_ask_budget(ask_budget);
+                App::resume(s, ascii, Some(autosave.clone()))
+            }
             Err(e) => {
                 let mut app = App::new(options);
                 app.message = format!("cannot resume your autosave: {e}");
