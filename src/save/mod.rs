@@ -99,7 +99,7 @@ fn toml_string(s: &str) -> String {
 
 /// Writes the session's text, byte for byte `toml::to_string_pretty` of `to_file`, to
 /// `out` with no copy of its bulky lists: the rest of the file is made as text with one
-/// entry in each list's place ([`PLACE`]), and each list is written there entry by entry
+/// entry in each list's place (`PLACE`), and each list is written there entry by entry
 /// from the session itself. A save of 100,000 episodes of IF in the eight-and-four room so
 /// holds the session and the rest's text (under 1 MB), not the file's parts, `toml`'s
 /// buffer and the text, each some 77 MiB.
