@@ -399,19 +399,23 @@ mod tests {
     fn serve_keys_split_across_packets() {
         // every split of a stream of keys gives the same keys
         let stream: &[u8] = b"\x1b[Ax\x1bOB\x1b[1;5D\xc3\xa9\x1b[6~\r";
-        let mut whole = InputParser::new();
-        let expected = whole.feed(stream);
-        assert_eq!(expected.len(), 7);
+        assert_eq!(same_at_every_split(stream).len(), 7);
+    }
+
+    /// The events of `stream` read whole, after checking that every split of it into two
+    /// packets, and feeding it one byte at a time, read the same.
+    fn same_at_every_split(stream: &[u8]) -> Vec<Event> {
+        let expected = InputParser::new().feed(stream);
         for cut in 0..=stream.len() {
             let mut p = InputParser::new();
-            let mut keys = p.feed(&stream[..cut]);
-            keys.extend(p.feed(&stream[cut..]));
-            assert_eq!(keys, expected, "split at {cut}");
+            let mut events = p.feed(&stream[..cut]);
+            events.extend(p.feed(&stream[cut..]));
+            assert_eq!(events, expected, "split at {cut}");
         }
-        // one byte at a time
         let mut p = InputParser::new();
-        let keys: Vec<Event> = stream.iter().flat_map(|b| p.feed(&[*b])).collect();
-        assert_eq!(keys, expected);
+        let events: Vec<Event> = stream.iter().flat_map(|b| p.feed(&[*b])).collect();
+        assert_eq!(events, expected, "one byte at a time");
+        expected
     }
 
     #[test]
@@ -482,17 +486,8 @@ mod tests {
         let mut stream: Vec<u8> = b"a\x1b[<0;12;7M\x1b[<0;12;7m\x1b[<65;3;9M".to_vec();
         stream.extend_from_slice(&[0x1b, b'[', b'M', 32, 32 + 40, 32 + 20]);
         stream.extend_from_slice(b"\x1b[35;1;2M\r");
-        let expected = InputParser::new().feed(&stream);
+        let expected = same_at_every_split(&stream);
         assert_eq!(expected.len(), 7, "{expected:?}");
-        for cut in 0..=stream.len() {
-            let mut p = InputParser::new();
-            let mut events = p.feed(&stream[..cut]);
-            events.extend(p.feed(&stream[cut..]));
-            assert_eq!(events, expected, "split at {cut}");
-        }
-        let mut p = InputParser::new();
-        let events: Vec<Event> = stream.iter().flat_map(|b| p.feed(&[*b])).collect();
-        assert_eq!(events, expected);
         // a report cut by a pause is not a click: Esc and the rest as keys
         let mut p = InputParser::new();
         assert!(p.feed(b"\x1b[<0;1").is_empty());
