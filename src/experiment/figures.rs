@@ -4,7 +4,7 @@
 
 use super::report::{
     Measure, OPTIMAL_RETURN, OPTIMAL_STEPS, RETURN, SHARES, STEPS, label, per_episode, runs_of,
-    teacher_inputs,
+    total_inputs,
 };
 use super::series::{SMOOTHING, smoothed_curve, window_mean, windows};
 use super::stats::mean_ci;
@@ -160,7 +160,6 @@ pub(super) fn chart(
 pub(super) fn effort_chart(settings: &Settings, arms: &[Arm], runs: &[Run]) -> PointsChart {
     let first = windows(settings.episodes as usize)[0];
     let mut budgets: Vec<u32> = arms.iter().map(|a| a.ask_budget).collect();
-    budgets.dedup();
     budgets.sort_unstable();
     budgets.dedup();
     let series = (budgets.iter())
@@ -169,12 +168,7 @@ pub(super) fn effort_chart(settings: &Settings, arms: &[Arm], runs: &[Run]) -> P
                 .filter(|a| a.ask_budget == q)
                 .map(|a| {
                     let of_arm = runs_of(runs, a);
-                    let inputs: Vec<f64> = (of_arm.iter())
-                        .map(|r| {
-                            let (gestures, questions) = teacher_inputs(r);
-                            gestures + questions
-                        })
-                        .collect();
+                    let inputs: Vec<f64> = of_arm.iter().map(|r| total_inputs(r)).collect();
                     let (y, h) = window_mean(&per_episode(&of_arm, RETURN), first);
                     Point {
                         x: mean_ci(&inputs).0,

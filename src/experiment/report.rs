@@ -539,14 +539,14 @@ pub fn formulas_table(runs: &[&Run]) -> String {
     out
 }
 
-/// The teacher's inputs of a run: the gestures of the taught episodes (one per taught
-/// step) and the questions it answered (the review's and those of the episodes alone).
-pub(super) fn teacher_inputs(run: &Run) -> (f64, f64) {
+/// The teacher's inputs of a run: a gesture per taught step, and the questions it
+/// answered (the review's and those of the episodes alone).
+pub(super) fn total_inputs(run: &Run) -> f64 {
     let gestures: u32 = (run.history.iter())
         .filter(|r| r.phase == Phase::Train)
         .map(|r| r.steps)
         .sum();
-    (f64::from(gestures), f64::from(run.questions))
+    f64::from(gestures + run.questions)
 }
 
 /// Per arm of the ask experiment: the teacher's inputs (gestures and questions), and the
@@ -559,9 +559,8 @@ fn effort_table(settings: &Settings, arms: &[Arm], runs: &[Run]) -> String {
     );
     for arm in arms {
         let of_arm = runs_of(runs, arm);
-        let inputs: Vec<(f64, f64)> = of_arm.iter().map(|r| teacher_inputs(r)).collect();
-        let total: Vec<f64> = inputs.iter().map(|(g, q)| g + q).collect();
-        let asked: Vec<f64> = inputs.iter().map(|(_, q)| *q).collect();
+        let total: Vec<f64> = of_arm.iter().map(|r| total_inputs(r)).collect();
+        let asked: Vec<f64> = of_arm.iter().map(|r| f64::from(r.questions)).collect();
         let n = of_arm.len();
         let cell = |(m, h): (f64, f64), decimals| with_interval(m, h, n, decimals);
         let ret = window_mean(&per_episode(&of_arm, RETURN), first);
